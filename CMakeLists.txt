@@ -1,0 +1,79 @@
+cmake_minimum_required(VERSION 3.25)
+project(liod VERSION 0.1.0 DESCRIPTION "LiDAR-inertial odometry daemon" LANGUAGES CXX)
+
+# A Release build unless the user asked for another one.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+  set_property(CACHE CMAKE_BUILD_TYPE PROPERTY STRINGS Debug Release RelWithDebInfo MinSizeRel)
+endif()
+
+option(LIOD_BUILD_TESTS "Build the unit and integration tests" ON)
+option(LIOD_BUILD_BENCHMARKS "Build the Google Benchmark benchmarks" ON)
+option(LIOD_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
+option(LIOD_NATIVE "Compile with -march=native (the binary then only runs on this CPU)" OFF)
+set(LIOD_SANITIZER "" CACHE STRING "Sanitizers: empty, 'address' (ASan+UBSan) or 'thread' (TSan)")
+set_property(CACHE LIOD_SANITIZER PROPERTY STRINGS "" address thread)
+
+set(CMAKE_CXX_STANDARD 23)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+include(GNUInstallDirs)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
+
+# Per-target settings: warnings, sanitizers, architecture. Every liod target calls this.
+function(liod_configure_target target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
+                                           -Wno-sign-conversion -Wnon-virtual-dtor -Wold-style-cast
+                                           -Woverloaded-virtual -Wnull-dereference)
+  if(LIOD_WARNINGS_AS_ERRORS)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+  if(LIOD_NATIVE)
+    target_compile_options(${target} PRIVATE -march=native)
+  endif()
+  if(LIOD_SANITIZER STREQUAL "address")
+    target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer
+                                             -fno-sanitize-recover=undefined)
+    target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+  elseif(LIOD_SANITIZER STREQUAL "thread")
+    target_compile_options(${target} PRIVATE -fsanitize=thread -fno-omit-frame-pointer)
+    target_link_options(${target} PRIVATE -fsanitize=thread)
+  elseif(NOT LIOD_SANITIZER STREQUAL "")
+    message(FATAL_ERROR "LIOD_SANITIZER must be empty, 'address' or 'thread', not '${LIOD_SANITIZER}'")
+  endif()
+endfunction()
+
+# A library of one module: liod_add_library(NAME SOURCES ... DEPS ...). Public headers live in
+# include/liod/<module>/; dependencies are PUBLIC target links, so the module graph is the link graph.
+function(liod_add_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(${name} ${ARG_SOURCES})
+  target_include_directories(${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+                                            $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_link_libraries(${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  liod_configure_target(${name})
+endfunction()
+
+function(liod_add_tool name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS})
+  liod_configure_target(${name})
+  install(TARGETS ${name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endfunction()
+
+add_subdirectory(src)
+add_subdirectory(tools)
+
+if(LIOD_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,1 @@
+# liod_dataset

@@ -1,0 +1,7 @@
+# Simulator: scenes and ray casting, ground-truth motion, IMU and LiDAR models. No file I/O.
+liod_add_library(liod_sim
+  SOURCES
+    scene.cpp scene_generator.cpp              # scenes, BVH ray casting
+    trajectory.cpp motion.cpp imu_model.cpp    # B-spline motion, procedural motions, IMU
+    lidar_model.cpp scan_simulator.cpp         # LiDAR beam tables and sweep simulation
+  DEPS liod_core)

@@ -1,0 +1,29 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Real captures live beside the checkout (../shared/data/real); tests read them in place.
+set(LIOD_REAL_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data/real" CACHE PATH
+    "Folder of the real sensor captures (shared/data/real)")
+
+# liod_add_test(NAME SOURCES ... DEPS ... LABELS ...): one GoogleTest executable; every TEST in it
+# becomes a ctest test carrying the labels. LIOD_REAL_DATA_DIR is passed as a compile definition.
+function(liod_add_test name)
+  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 120)
+  endif()
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gmock GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+  target_compile_definitions(${name} PRIVATE LIOD_REAL_DATA_DIR="${LIOD_REAL_DATA_DIR}"
+                                             LIOD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  liod_configure_target(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+                       PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT})
+endfunction()
+
+add_subdirectory(unit)
+add_subdirectory(integration)
+if(LIOD_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,13 @@
+find_package(benchmark REQUIRED)
+
+# liod_add_benchmark(NAME SOURCES ... DEPS ...): a Google Benchmark executable. ctest runs each one
+# once as a smoke test (label 'bench'), with a minimal time so it stays quick; run the binary by
+# hand for real figures.
+function(liod_add_benchmark name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;ARGS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} benchmark::benchmark benchmark::benchmark_main)
+  liod_configure_target(${name})
+  add_test(NAME ${name}_smoke COMMAND ${name} --benchmark_min_time=0.01 ${ARG_ARGS})
+  set_tests_properties(${name}_smoke PROPERTIES LABELS bench TIMEOUT 300)
+endfunction()

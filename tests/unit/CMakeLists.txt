@@ -1,0 +1,5 @@
+add_subdirectory(math)
+add_subdirectory(core)
+add_subdirectory(sim)
+add_subdirectory(dataset)
+add_subdirectory(eval)
