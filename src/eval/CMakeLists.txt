@@ -1,1 +1,1 @@
-# liod_eval
+# Trajectory evaluation (pure computation) and its plot (cairo).
