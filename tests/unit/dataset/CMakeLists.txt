@@ -1,0 +1,1 @@
+liod_add_test(test_trajectory_io SOURCES test_trajectory_io.cpp DEPS liod_dataset LABELS unit dataset)
