@@ -5,14 +5,13 @@
 /// All coordinates are in the world frame (z up, metres). A built Scene is immutable, and
 /// intersect() is thread-safe.
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <span>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <Eigen/Core>
-#include <Eigen/Geometry>
 
 namespace liod::sim {
 
@@ -66,41 +65,82 @@ struct Aabb {
   Eigen::Vector3d max = Eigen::Vector3d::Constant(-1e300);
 };
 
+/// A set of primitives with exact nearest-hit ray casting.
+///
+/// Very large primitives (ground planes, long walls) are kept out of the hierarchy and tested for
+/// every ray; all others sit in a bounding-volume hierarchy built with the binned surface-area
+/// heuristic (Wald, "On fast Construction of SAH-based Bounding Volume Hierarchies", IEEE RT 2007),
+/// traversed front to back with early termination at the current nearest hit.
+///
+/// Thread-safety: add()/build() must not run concurrently with anything else; the const members
+/// may be called from any number of threads at once.
 class Scene {
  public:
-  /// Each add returns the primitive id. Adding after build() invalidates the hierarchy until the
-  /// next build().
+  /// Each add returns the primitive id (index in add order over all primitive kinds). Adding
+  /// after build() invalidates the hierarchy until the next build(). Inputs are sanitised: axes are
+  /// re-normalised (a Rect's axis_v is made orthogonal to axis_u, a zero axis becomes a world
+  /// axis) and negative extents are replaced by their absolute values.
   std::uint32_t add(const Rect& r);
   std::uint32_t add(const Box& b);
   std::uint32_t add(const Cylinder& c);
 
-  /// Builds the bounding-volume hierarchy. Must be called before intersect().
+  /// Builds the bounding-volume hierarchy. Must be called before intersect() for speed; without
+  /// it intersect() falls back to testing every primitive (same result, slow).
   void build();
 
-  /// Nearest intersection with distance in (t_min, t_max). Exact for every primitive kind.
+  /// Nearest intersection with distance in (t_min, t_max). Exact for every primitive kind. Of two
+  /// hits at exactly the same distance the lower primitive id wins. The ray direction must be unit
+  /// for Hit::distance to be in metres. Non-finite rays never hit.
   bool intersect(const Ray& ray, double t_min, double t_max, Hit& hit) const;
 
+  /// Reference for intersect(): tests every primitive, ignores the hierarchy. Same result.
+  bool intersect_brute_force(const Ray& ray, double t_min, double t_max, Hit& hit) const;
+
   std::size_t size() const;
+  /// Union of the bounds of all primitives (default, empty Aabb when there are none).
   Aabb bounds() const;
 
+  /// The stored (sanitised) primitives of each kind, in add order within that kind.
+  std::span<const Rect> rects() const { return rects_; }
+  std::span<const Box> boxes() const { return boxes_; }
+  std::span<const Cylinder> cylinders() const { return cylinders_; }
+
+  /// Number of primitives tested for every ray, outside the hierarchy (valid after build()).
+  std::size_t always_tested_count() const { return large_.size(); }
+
  private:
-  // Primitive storage and the hierarchy (kept as plain vectors so the Scene is copyable).
-  std::vector<Rect> rects_;
-  std::vector<Box> boxes_;
-  std::vector<Cylinder> cylinders_;
+  enum class PrimKind : std::uint8_t { kRect, kBox, kCylinder };
   struct PrimRef {
-    std::uint8_t kind;   // 0 rect, 1 box, 2 cylinder
+    PrimKind kind;
     std::uint32_t index;  // into the vector of that kind
   };
-  std::vector<PrimRef> prims_;  // by primitive id
   struct Node {
     Aabb box;
     std::uint32_t left_or_first = 0;  // inner: left child; leaf: first index into order_
     std::uint32_t count = 0;          // 0 for inner nodes, else number of primitives
     std::uint32_t right = 0;          // inner: right child
   };
-  std::vector<Node> nodes_;
+
+  std::uint32_t add_ref(PrimKind kind, std::size_t index);
+  /// Exact test of one primitive; on a hit with distance in (t_min, t_max) fills distance/normal/
+  /// reflectivity of hit and returns true.
+  bool intersect_primitive(std::uint32_t id, const Ray& ray, double t_min, double t_max,
+                           Hit& hit) const;
+  /// Tests one primitive against the current best hit (ties go to the lower id).
+  void test_primitive(std::uint32_t id, const Ray& ray, double t_min, double& best_t, bool& found,
+                      Hit& best) const;
+  std::uint32_t build_node(std::uint32_t first, std::uint32_t count, int depth,
+                           std::vector<Eigen::Vector3d>& centroids);
+
+  // Primitive storage and the hierarchy (kept as plain vectors so the Scene is copyable).
+  std::vector<Rect> rects_;
+  std::vector<Box> boxes_;
+  std::vector<Cylinder> cylinders_;
+  std::vector<PrimRef> prims_;        // by primitive id
+  std::vector<Aabb> prim_bounds_;     // by primitive id
+  std::vector<Node> nodes_;           // nodes_[0] is the root (when not empty)
   std::vector<std::uint32_t> order_;  // primitive ids in leaf order
+  std::vector<std::uint32_t> large_;  // primitive ids tested for every ray
   bool built_ = false;
 };
 
