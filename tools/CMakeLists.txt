@@ -1,1 +1,2 @@
 # Command-line tools. Each is a thin main over the module libraries.
+add_subdirectory(liod-eval)
