@@ -1,1 +1,3 @@
 liod_add_library(liod_core SOURCES pose.cpp DEPS liod_math)
+target_sources(liod_core PRIVATE ikd_tree.cpp)
+target_link_libraries(liod_core PUBLIC Threads::Threads)

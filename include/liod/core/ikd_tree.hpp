@@ -1,0 +1,176 @@
+#pragma once
+/// @file ikd_tree.hpp
+/// An incremental k-d tree map (ikd-Tree) after Cai, Xu, Zhang, "ikd-Tree: An Incremental K-D Tree
+/// for Robotic Applications", arXiv 2102.10808 (cited below as [ikd]), the map structure of a
+/// FAST-LIO2-class odometry (Xu et al., arXiv 2107.06829, Sec. V).
+///
+/// Points are 3-D floats in whatever frame the caller keeps its map in (the odometry's world
+/// frame), in metres. The tree stores points only, no payload.
+///
+/// Thread-safety: an IkdTree is not safe for concurrent calls. All public methods (writes and
+/// queries) must come from one thread at a time (the estimator's). When
+/// IkdTreeConfig::background_rebuild is on, the tree owns one extra worker thread that rebuilds
+/// large unbalanced subtrees ([ikd] Sec. III-C, "parallel rebuild"); that thread never touches the
+/// live tree: it only builds a new subtree from a snapshot of points into nodes handed to it, and
+/// the swap (with replay of the operations logged meanwhile) happens on the caller's thread inside
+/// the next write call or sync_rebuild(). With background_rebuild off the tree is fully
+/// single-threaded and deterministic.
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <cstdint>
+#include <expected>
+#include <limits>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace liod {
+
+/// Closed axis-aligned box: p is inside when min <= p <= max on every axis [m].
+/// A box with min > max on some axis is empty.
+struct Aabb3f {
+  Eigen::Vector3f min = Eigen::Vector3f::Zero();  ///< lower corner [m]
+  Eigen::Vector3f max = Eigen::Vector3f::Zero();  ///< upper corner [m]
+
+  bool contains(const Eigen::Vector3f& p) const {
+    return p.x() >= min.x() && p.x() <= max.x() && p.y() >= min.y() && p.y() <= max.y() &&
+           p.z() >= min.z() && p.z() <= max.z();
+  }
+};
+
+/// Tuning of an IkdTree; defaults follow [ikd] Sec. V and FAST-LIO2.
+struct IkdTreeConfig {
+  /// Side of the downsampling voxel (cube) used by add_points(..., downsample = true) [m];
+  /// the FAST-LIO2 map resolution. Must be finite and > 0.
+  float downsample_side_m = 0.5F;
+  /// Size-balance criterion alpha_bal ([ikd] Eq. 1): a subtree T is unbalanced when one child
+  /// holds more than alpha_bal * (|T| - 1) nodes and more than a median split would give
+  /// (|T| / 2, rounded down). Must lie in [0.5, 1).
+  float alpha_bal = 0.6F;
+  /// Deletion criterion alpha_del ([ikd] Eq. 2): a subtree is rebuilt when more than
+  /// alpha_del * |T| of its nodes are deleted. Must lie in (0, 1).
+  float alpha_del = 0.5F;
+  /// Subtrees with fewer nodes than this are never checked against the criteria (tiny subtrees
+  /// are cheap to search however they look). Must be >= 3.
+  std::size_t min_check_size = 10;
+  /// N_max of [ikd]: subtrees of at least this many nodes are rebuilt by the worker thread (when
+  /// background_rebuild is on); smaller ones are rebuilt in place. Must be >= 1.
+  std::size_t background_rebuild_min_size = 1500;
+  /// Rebuild large subtrees in a second thread. Off: everything runs on the caller's thread and
+  /// results (tree shape included) are deterministic.
+  bool background_rebuild = true;
+};
+
+/// Memory and maintenance counters of an IkdTree.
+struct IkdTreeStats {
+  std::size_t tree_nodes = 0;           ///< nodes in the tree, deleted ones included (= size())
+  std::size_t valid_points = 0;         ///< points not deleted (= valid_size())
+  std::size_t deleted_points = 0;       ///< lazily deleted nodes still in the tree
+  std::size_t pool_nodes = 0;           ///< nodes allocated by the pool (in use, free or lent out)
+  std::size_t free_nodes = 0;           ///< pool nodes on the free list
+  std::size_t pool_bytes = 0;           ///< bytes held by the node pool
+  std::size_t rebuilds_in_place = 0;    ///< subtree rebuilds done on the caller's thread
+  std::size_t rebuilds_background = 0;  ///< subtree rebuilds completed by the worker thread
+  std::size_t replayed_ops = 0;         ///< logged operations replayed onto rebuilt subtrees
+  bool rebuild_in_progress = false;     ///< a background rebuild is pending or running
+};
+
+/// Incremental k-d tree of 3-D points with lazy deletion, on-tree downsampling and partial
+/// rebuilds ([ikd] Alg. 1-4). See the file comment for thread-safety.
+///
+/// Every node holds one point and the bounding box of the valid points of its subtree; all
+/// searches prune with these boxes. Nodes come from a pool with a free list: in steady state no
+/// call allocates per point.
+class IkdTree {
+ public:
+  using Point = Eigen::Vector3f;  ///< [m]
+
+  /// Checks a configuration; the message names the bad field and its value.
+  static std::expected<void, std::string> validate(const IkdTreeConfig& config);
+  /// A tree with the given configuration, or the validation error.
+  static std::expected<IkdTree, std::string> create(const IkdTreeConfig& config);
+
+  /// A tree with the default configuration.
+  IkdTree();
+  ~IkdTree();
+  IkdTree(IkdTree&& other) noexcept;
+  IkdTree& operator=(IkdTree&& other) noexcept;
+  IkdTree(const IkdTree&) = delete;
+  IkdTree& operator=(const IkdTree&) = delete;
+  // A moved-from IkdTree may only be destroyed or assigned to.
+
+  /// Replaces the whole content by a balanced tree of `points` (median split on the axis of
+  /// largest spread, [ikd] Alg. 1 "Build"). Non-finite points are skipped.
+  void build(std::span<const Point> points);
+
+  /// Inserts points ([ikd] Alg. 2). With downsample = false every finite point is added. With
+  /// downsample = true each point p is inserted as in [ikd] Sec. III-B: the voxel of side
+  /// downsample_side_m containing p (index floor(p / side) per axis, computed in double) is
+  /// searched; of its valid points and p, only the one nearest to the voxel centre stays (ties
+  /// go to an existing point, the lexicographically smallest (x, y, z) among equals).
+  /// Non-finite points are skipped. Returns the number of input points added to the tree.
+  std::size_t add_points(std::span<const Point> points, bool downsample);
+
+  /// Lazily deletes every valid point inside the closed box ([ikd] Alg. 3, box-wise delete).
+  /// Returns the number of points deleted.
+  std::size_t delete_box(const Aabb3f& box);
+
+  /// Deletes every valid point exactly equal to one of `points` (point-wise delete). Returns the
+  /// number of points deleted.
+  std::size_t delete_points(std::span<const Point> points);
+
+  /// The up to k valid points nearest to `query` whose distance is <= max_dist_m, sorted by
+  /// increasing distance ([ikd] Sec. IV, k-NN with range limit). out_sq_dists[i] is the squared
+  /// distance [m^2] of out_points[i], computed in float as (dx*dx + dy*dy) + dz*dz. Both vectors
+  /// are resized to the returned count. Among points at exactly equal distance which ones are
+  /// returned is unspecified.
+  std::size_t knn(const Point& query, std::size_t k, float max_dist_m,
+                  std::vector<Point>& out_points, std::vector<float>& out_sq_dists) const;
+
+  /// Fills `out` (cleared first) with every valid point inside the closed box; returns the count.
+  /// Order unspecified.
+  std::size_t box_search(const Aabb3f& box, std::vector<Point>& out) const;
+
+  /// Fills `out` (cleared first) with every valid point whose squared distance to `center` is
+  /// <= radius_m * radius_m (same float formula as knn); returns the count. Order unspecified.
+  std::size_t radius_search(const Point& center, float radius_m, std::vector<Point>& out) const;
+
+  /// Nodes in the tree, lazily deleted ones included.
+  std::size_t size() const;
+  /// Valid (not deleted) points in the tree.
+  std::size_t valid_size() const;
+  /// Fills `out` (cleared first) with all valid points (order unspecified).
+  void flatten(std::vector<Point>& out) const;
+  /// Memory and maintenance counters; O(1).
+  IkdTreeStats stats() const;
+  const IkdTreeConfig& config() const;
+
+  /// Blocks until a pending background rebuild (if any) has finished, then swaps it in.
+  /// Releases a hold set by hold_background_rebuilds_for_testing().
+  void sync_rebuild();
+  /// Test hook: while held, the worker thread does not start a pending rebuild, so a test can run
+  /// operations against a rebuild in flight deterministically (they are logged and replayed).
+  void hold_background_rebuilds_for_testing(bool hold);
+  /// True while a background rebuild is pending (not yet swapped in).
+  bool rebuild_in_progress() const;
+
+  /// Verifies the structure: subtree sizes and deleted counts, lazy labels, bounding boxes equal
+  /// to the boxes of the valid points, the split order and the pool's node count. O(n log n);
+  /// meant for tests. The error names the first violated invariant.
+  std::expected<void, std::string> check_invariants() const;
+
+  /// Largest depth of the tree (root = 1, empty = 0). O(n); meant for tests and benchmarks.
+  std::size_t max_depth() const;
+  /// Nodes (of at least min_check_size nodes) that violate the alpha_bal criterion. O(n); for
+  /// tests. Zero right after build() and after insert-only use without background rebuilds.
+  std::size_t unbalanced_nodes() const;
+
+ private:
+  struct Impl;
+  explicit IkdTree(const IkdTreeConfig& config);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace liod

@@ -1,0 +1,1122 @@
+#include "liod/core/ikd_tree.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <condition_variable>
+#include <mutex>
+#include <thread>
+#include <utility>
+
+namespace liod {
+namespace {
+
+using Point = IkdTree::Point;
+
+constexpr int kDims = 3;
+constexpr float kInf = std::numeric_limits<float>::infinity();
+/// Largest squared distance a search accepts; keeps empty boxes (distance +inf) pruned.
+constexpr float kMaxSqDist = std::numeric_limits<float>::max();
+/// Voxel indices are clamped to this magnitude before the integer conversion.
+constexpr double kMaxVoxelIndex = 1e15;
+/// The voxel search box is grown by this fraction of the side so that rounding in
+/// floor(x / side) never hides a point of the voxel; the exact test is on the index.
+constexpr float kVoxelSearchMargin = 0.01F;
+
+/// One tree node: a point plus the bookkeeping of its subtree ([ikd] Sec. III-A). Exactly one
+/// cache line; the fields searches read come first.
+struct alignas(64) Node {
+  float lo[kDims];  ///< box of the subtree's valid points [m]; empty = (+inf, -inf)
+  float hi[kDims];
+  float p[kDims];  ///< the node's point [m]
+  std::uint8_t axis;
+  bool point_deleted;    ///< this node's point is deleted
+  bool tree_deleted;     ///< every point of the subtree is deleted; children may be stale
+  bool on_rebuild_path;  ///< root or ancestor of the subtree being rebuilt in the background
+  Node* left;
+  Node* right;
+  std::uint32_t size;     ///< nodes in the subtree, deleted ones included
+  std::uint32_t invalid;  ///< deleted nodes in the subtree
+};
+static_assert(sizeof(Node) == 64, "Node must fill exactly one cache line");
+
+struct Box {
+  float lo[kDims];
+  float hi[kDims];
+};
+
+Box to_box(const Aabb3f& b) {
+  return Box{{b.min.x(), b.min.y(), b.min.z()}, {b.max.x(), b.max.y(), b.max.z()}};
+}
+
+Box point_box(const float* p) {
+  return Box{{p[0], p[1], p[2]}, {p[0], p[1], p[2]}};
+}
+
+bool finite(const Point& p) {
+  return p.allFinite();
+}
+
+bool has_nan(const Aabb3f& b) {
+  return b.min.hasNaN() || b.max.hasNaN();
+}
+
+/// Squared distance in float, (dx*dx + dy*dy) + dz*dz as documented in the header.
+inline float sq_dist(const float* a, const float* b) {
+  const float dx = a[0] - b[0];
+  const float dy = a[1] - b[1];
+  const float dz = a[2] - b[2];
+  return dx * dx + dy * dy + dz * dz;
+}
+
+/// Squared distance from q to the node's subtree box; +inf for an empty box.
+inline float box_sq_dist(const Node* n, const float* q) {
+  float d = 0.0F;
+  for (int i = 0; i < kDims; ++i) {
+    const float e = std::max(std::max(n->lo[i] - q[i], q[i] - n->hi[i]), 0.0F);
+    d += e * e;
+  }
+  return d;
+}
+
+inline bool intersects(const Node* n, const Box& b) {
+  for (int i = 0; i < kDims; ++i) {
+    if (n->lo[i] > b.hi[i] || n->hi[i] < b.lo[i]) {
+      return false;
+    }
+  }
+  return true;
+}
+
+/// True when the (non-empty) subtree box of n lies inside b.
+inline bool contains(const Box& b, const Node* n) {
+  for (int i = 0; i < kDims; ++i) {
+    if (n->lo[i] < b.lo[i] || n->hi[i] > b.hi[i]) {
+      return false;
+    }
+  }
+  return true;
+}
+
+inline bool in_box(const Box& b, const float* p) {
+  for (int i = 0; i < kDims; ++i) {
+    if (p[i] < b.lo[i] || p[i] > b.hi[i]) {
+      return false;
+    }
+  }
+  return true;
+}
+
+inline void set_empty_box(Node* n) {
+  for (int i = 0; i < kDims; ++i) {
+    n->lo[i] = kInf;
+    n->hi[i] = -kInf;
+  }
+}
+
+inline std::uint32_t size_of(const Node* n) {
+  return n != nullptr ? n->size : 0U;
+}
+
+/// Marks the whole subtree of n deleted, lazily: only n is written ([ikd] "TreeDeleted" label).
+inline void mark_tree_deleted(Node* n) {
+  n->tree_deleted = true;
+  n->point_deleted = true;
+  n->invalid = n->size;
+  set_empty_box(n);
+}
+
+/// Hands a pending lazy deletion of n down to its children ([ikd] Alg. 3 "Pushdown").
+inline void pushdown(Node* n) {
+  if (!n->tree_deleted) {
+    return;
+  }
+  for (Node* c : {n->left, n->right}) {
+    if (c != nullptr && !c->tree_deleted) {
+      mark_tree_deleted(c);
+    }
+  }
+}
+
+/// Recomputes size, deleted count, labels and box of n from its (accurate) children
+/// ([ikd] Alg. 3 "Pullup").
+inline void pullup(Node* n) {
+  std::uint32_t size = 1;
+  std::uint32_t invalid = n->point_deleted ? 1U : 0U;
+  for (int i = 0; i < kDims; ++i) {
+    n->lo[i] = n->point_deleted ? kInf : n->p[i];
+    n->hi[i] = n->point_deleted ? -kInf : n->p[i];
+  }
+  for (const Node* c : {n->left, n->right}) {
+    if (c == nullptr) {
+      continue;
+    }
+    size += c->size;
+    invalid += c->invalid;
+    for (int i = 0; i < kDims; ++i) {
+      n->lo[i] = std::min(n->lo[i], c->lo[i]);
+      n->hi[i] = std::max(n->hi[i], c->hi[i]);
+    }
+  }
+  n->size = size;
+  n->invalid = invalid;
+  n->tree_deleted = invalid == size;
+}
+
+/// Appends the valid points of an accurate subtree.
+void collect_valid(const Node* n, std::vector<Point>& out) {
+  if (n == nullptr || n->tree_deleted) {
+    return;
+  }
+  if (!n->point_deleted) {
+    out.emplace_back(n->p[0], n->p[1], n->p[2]);
+  }
+  collect_valid(n->left, out);
+  collect_valid(n->right, out);
+}
+
+/// Builds a balanced subtree of [begin, end) into nodes[next...], in pre-order so that a parent
+/// and its left child are neighbours in memory ([ikd] Alg. 1: median split on the axis of
+/// largest spread). Touches nothing but the points and the given nodes, so the worker thread
+/// can run it.
+Node* build_range(Point* begin, Point* end, Node* const* nodes, std::size_t& next) {
+  if (begin == end) {
+    return nullptr;
+  }
+  float lo[kDims] = {kInf, kInf, kInf};
+  float hi[kDims] = {-kInf, -kInf, -kInf};
+  for (const Point* it = begin; it != end; ++it) {
+    for (int i = 0; i < kDims; ++i) {
+      lo[i] = std::min(lo[i], (*it)[i]);
+      hi[i] = std::max(hi[i], (*it)[i]);
+    }
+  }
+  int axis = 0;
+  for (int i = 1; i < kDims; ++i) {
+    if (hi[i] - lo[i] > hi[axis] - lo[axis]) {
+      axis = i;
+    }
+  }
+  Point* mid = begin + (end - begin) / 2;
+  std::nth_element(begin, mid, end,
+                   [axis](const Point& a, const Point& b) { return a[axis] < b[axis]; });
+  Node* n = nodes[next++];
+  for (int i = 0; i < kDims; ++i) {
+    n->lo[i] = lo[i];
+    n->hi[i] = hi[i];
+    n->p[i] = (*mid)[i];
+  }
+  n->axis = static_cast<std::uint8_t>(axis);
+  n->point_deleted = false;
+  n->tree_deleted = false;
+  n->on_rebuild_path = false;
+  n->size = static_cast<std::uint32_t>(end - begin);
+  n->invalid = 0;
+  n->left = build_range(begin, mid, nodes, next);
+  n->right = build_range(mid + 1, end, nodes, next);
+  return n;
+}
+
+/// Chunked node pool with a free list; chunks never move, so node pointers stay valid.
+class NodePool {
+ public:
+  static constexpr std::size_t kChunkNodes = 8192;
+
+  Node* allocate() {
+    if (!free_.empty()) {
+      Node* n = free_.back();
+      free_.pop_back();
+      return n;
+    }
+    for (;;) {
+      if (chunk_ < chunks_.size()) {
+        if (used_ < kChunkNodes) {
+          return &chunks_[chunk_][used_++];
+        }
+        ++chunk_;
+        used_ = 0;
+        continue;
+      }
+      chunks_.push_back(std::make_unique<Node[]>(kChunkNodes));
+    }
+  }
+  void release(Node* n) { free_.push_back(n); }
+  /// Reverses the free list from `from` on, so nodes freed in pre-order are reused in pre-order.
+  void reverse_free_from(std::size_t from) {
+    std::reverse(free_.begin() + static_cast<std::ptrdiff_t>(from), free_.end());
+  }
+  /// Forgets every node (the tree must be dropped too); chunks are kept for reuse.
+  void reset() {
+    free_.clear();
+    chunk_ = 0;
+    used_ = 0;
+  }
+  std::size_t free_count() const { return free_.size(); }
+  std::size_t capacity() const { return chunks_.size() * kChunkNodes; }
+  std::size_t in_use() const { return chunk_ * kChunkNodes + used_ - free_.size(); }
+  std::size_t bytes() const {
+    return capacity() * sizeof(Node) + free_.capacity() * sizeof(Node*) +
+           chunks_.capacity() * sizeof(std::unique_ptr<Node[]>);
+  }
+
+ private:
+  std::vector<std::unique_ptr<Node[]>> chunks_;
+  std::size_t chunk_ = 0;  ///< chunk being bump-allocated
+  std::size_t used_ = 0;   ///< nodes handed out from chunks_[chunk_]
+  std::vector<Node*> free_;
+};
+
+using VoxelKey = std::array<std::int64_t, kDims>;
+
+VoxelKey voxel_key(const float* p, double side) {
+  VoxelKey key{};
+  for (int i = 0; i < kDims; ++i) {
+    const double v = std::floor(static_cast<double>(p[i]) / side);
+    key[static_cast<std::size_t>(i)] =
+        static_cast<std::int64_t>(std::clamp(v, -kMaxVoxelIndex, kMaxVoxelIndex));
+  }
+  return key;
+}
+
+Box voxel_search_box(const VoxelKey& key, double side) {
+  Box b{};
+  const double margin = kVoxelSearchMargin * side;
+  for (int i = 0; i < kDims; ++i) {
+    const double lo = static_cast<double>(key[static_cast<std::size_t>(i)]) * side;
+    b.lo[i] = static_cast<float>(lo - margin);
+    b.hi[i] = static_cast<float>(lo + side + margin);
+  }
+  return b;
+}
+
+/// Squared distance [m^2] in double from p to the centre of voxel `key`.
+double voxel_centre_sq_dist(const float* p, const VoxelKey& key, double side) {
+  double d = 0.0;
+  for (int i = 0; i < kDims; ++i) {
+    const double c = (static_cast<double>(key[static_cast<std::size_t>(i)]) + 0.5) * side;
+    const double e = static_cast<double>(p[i]) - c;
+    d += e * e;
+  }
+  return d;
+}
+
+/// k-NN result kept sorted in the caller's output arrays.
+struct KnnState {
+  float q[kDims];
+  std::size_t k;
+  std::size_t count;
+  float max_sq;
+  float* sq;
+  Point* pts;
+
+  /// Could a point (or a box) at this squared distance still enter the result?
+  bool admissible(float d2) const { return count < k ? d2 <= max_sq : d2 < sq[k - 1]; }
+
+  void push(float d2, const float* p) {
+    std::size_t i = count < k ? count++ : k - 1;
+    while (i > 0 && sq[i - 1] > d2) {
+      sq[i] = sq[i - 1];
+      pts[i] = pts[i - 1];
+      --i;
+    }
+    sq[i] = d2;
+    pts[i] = Point(p[0], p[1], p[2]);
+  }
+};
+
+void knn_rec(const Node* n, KnnState& s) {
+  if (!n->point_deleted) {
+    const float d2 = sq_dist(n->p, s.q);
+    if (s.admissible(d2)) {
+      s.push(d2, n->p);
+    }
+  }
+  const Node* a = n->left;
+  const Node* b = n->right;
+  float da = a != nullptr ? box_sq_dist(a, s.q) : kInf;
+  float db = b != nullptr ? box_sq_dist(b, s.q) : kInf;
+  if (db < da) {
+    std::swap(a, b);
+    std::swap(da, db);
+  }
+  if (a != nullptr && s.admissible(da)) {
+    knn_rec(a, s);
+  }
+  if (b != nullptr && s.admissible(db)) {
+    knn_rec(b, s);
+  }
+}
+
+void radius_rec(const Node* n, const float* c, float r2, std::vector<Point>& out) {
+  if (n == nullptr || box_sq_dist(n, c) > r2) {
+    return;
+  }
+  if (!n->point_deleted && sq_dist(n->p, c) <= r2) {
+    out.emplace_back(n->p[0], n->p[1], n->p[2]);
+  }
+  radius_rec(n->left, c, r2, out);
+  radius_rec(n->right, c, r2, out);
+}
+
+/// Valid points inside `box` that satisfy `pred`; with allow_contains, subtrees whose box lies
+/// inside `box` are taken whole (pred must then be "inside box").
+template <class Pred>
+void search_rec(const Node* n, const Box& box, const Pred& pred, bool allow_contains,
+                std::vector<Point>& out) {
+  if (n == nullptr || !intersects(n, box)) {
+    return;
+  }
+  if (allow_contains && contains(box, n)) {
+    collect_valid(n, out);
+    return;
+  }
+  if (!n->point_deleted && pred(n->p)) {
+    out.emplace_back(n->p[0], n->p[1], n->p[2]);
+  }
+  search_rec(n->left, box, pred, allow_contains, out);
+  search_rec(n->right, box, pred, allow_contains, out);
+}
+
+std::size_t depth_of(const Node* n) {
+  if (n == nullptr) {
+    return 0;
+  }
+  return 1 + std::max(depth_of(n->left), depth_of(n->right));
+}
+
+std::string fmt_node(const Node* n) {
+  return "node at (" + std::to_string(n->p[0]) + ", " + std::to_string(n->p[1]) + ", " +
+         std::to_string(n->p[2]) + ")";
+}
+
+}  // namespace
+
+struct IkdTree::Impl {
+  enum class OpKind : std::uint8_t { kInsert, kDeleteBox, kDeletePoint, kDeleteVoxel };
+  /// A primitive update logged while a background rebuild runs ([ikd] Sec. III-C,
+  /// "operation logger"); replayed onto the rebuilt subtree before the swap.
+  struct Op {
+    OpKind kind;
+    Point p;
+    Box box;
+    VoxelKey key;
+  };
+  enum class JobState : std::uint8_t { kIdle, kPending, kDone };
+
+  explicit Impl(const IkdTreeConfig& c) : cfg(c) {}
+
+  ~Impl() {
+    {
+      const std::lock_guard lock(mtx);
+      stop = true;
+    }
+    cv.notify_all();
+    if (worker.joinable()) {
+      worker.join();
+    }
+  }
+
+  Impl(const Impl&) = delete;
+  Impl& operator=(const Impl&) = delete;
+
+  IkdTreeConfig cfg;
+  Node* root = nullptr;
+  NodePool pool;
+  std::vector<Point> flat_buf;
+  std::vector<Point> voxel_buf;
+  std::vector<Node*> node_buf;
+  std::vector<Node*> path;  ///< ancestors of the node the current recursion is at, root first
+  bool replaying = false;
+  std::size_t rebuilds_in_place = 0;
+  std::size_t rebuilds_background = 0;
+  std::size_t replayed_ops = 0;
+
+  // Background rebuild, caller's thread only.
+  bool bg_active = false;
+  Node* bg_root = nullptr;     ///< root of the old subtree being rebuilt
+  Node** bg_slot = nullptr;    ///< the link that holds bg_root (parent's child or root)
+  std::vector<Node*> bg_path;  ///< ancestors of bg_root, root first
+  std::vector<Op> bg_log;
+  std::size_t bg_lent = 0;  ///< pool nodes handed to the worker
+  std::vector<Point> bg_points;
+  std::vector<Node*> bg_nodes;
+
+  // Shared with the worker; guarded by mtx.
+  std::mutex mtx;
+  std::condition_variable cv;
+  JobState job_state = JobState::kIdle;
+  bool stop = false;
+  bool hold = false;  ///< test hook: the worker leaves a pending job alone
+  std::vector<Point> job_points;
+  std::vector<Node*> job_nodes;
+  Node* job_result = nullptr;
+  std::thread worker;
+
+  // ---- criteria and rebuilds ------------------------------------------------------------------
+
+  /// [ikd] Eq. 1 (alpha_bal, beyond a median split) or Eq. 2 (alpha_del) violated.
+  bool violates(const Node* n) const {
+    if (n->size < cfg.min_check_size) {
+      return false;
+    }
+    const std::uint32_t larger = std::max(size_of(n->left), size_of(n->right));
+    if (larger > n->size / 2 &&
+        static_cast<float>(larger) > cfg.alpha_bal * static_cast<float>(n->size - 1)) {
+      return true;
+    }
+    return static_cast<float>(n->invalid) > cfg.alpha_del * static_cast<float>(n->size);
+  }
+
+  void free_subtree(Node* n) {
+    if (n == nullptr) {
+      return;
+    }
+    pool.release(n);
+    free_subtree(n->left);
+    free_subtree(n->right);
+  }
+
+  void rebuild_in_place(Node*& slot) {
+    Node* old = slot;
+    flat_buf.clear();
+    collect_valid(old, flat_buf);
+    const std::size_t free_before = pool.free_count();
+    free_subtree(old);
+    pool.reverse_free_from(free_before);
+    node_buf.clear();
+    for (std::size_t i = 0; i < flat_buf.size(); ++i) {
+      node_buf.push_back(pool.allocate());
+    }
+    std::size_t next = 0;
+    slot = build_range(flat_buf.data(), flat_buf.data() + flat_buf.size(), node_buf.data(), next);
+    ++rebuilds_in_place;
+  }
+
+  /// Rebuilds the subtree at `slot` (which violates a criterion) in place or in the background,
+  /// or leaves it when it belongs to the subtree being rebuilt in the background.
+  /// Precondition: `path` holds the ancestors of *slot.
+  void maybe_rebuild(Node*& slot) {
+    Node* c = slot;
+    if (c == nullptr) {
+      return;
+    }
+    const bool large = c->size >= cfg.background_rebuild_min_size;
+    if (bg_active) {
+      if (c->on_rebuild_path) {
+        return;  // the subtree being rebuilt, or one of its ancestors
+      }
+      const bool inside = std::find(path.begin(), path.end(), bg_root) != path.end();
+      if (inside && large) {
+        return;  // will be replaced by the background result anyway
+      }
+    }
+    if (cfg.background_rebuild && large && !bg_active && !replaying && c->invalid < c->size) {
+      start_background(slot);
+      return;
+    }
+    rebuild_in_place(slot);
+  }
+
+  void start_background(Node*& slot) {
+    Node* c = slot;
+    bg_points.clear();
+    collect_valid(c, bg_points);
+    bg_nodes.clear();
+    for (std::size_t i = 0; i < bg_points.size(); ++i) {
+      bg_nodes.push_back(pool.allocate());
+    }
+    bg_lent = bg_nodes.size();
+    bg_active = true;
+    bg_root = c;
+    bg_slot = &slot;
+    bg_path.assign(path.begin(), path.end());
+    c->on_rebuild_path = true;
+    for (Node* a : bg_path) {
+      a->on_rebuild_path = true;
+    }
+    bg_log.clear();
+    if (!worker.joinable()) {
+      worker = std::thread([this] { worker_loop(); });
+    }
+    {
+      const std::lock_guard lock(mtx);
+      job_points.swap(bg_points);
+      job_nodes.swap(bg_nodes);
+      job_state = JobState::kPending;
+    }
+    cv.notify_all();
+  }
+
+  void worker_loop() {
+    std::vector<Point> points;
+    std::vector<Node*> nodes;
+    std::unique_lock lock(mtx);
+    for (;;) {
+      cv.wait(lock, [this] { return stop || (job_state == JobState::kPending && !hold); });
+      if (stop) {
+        return;
+      }
+      points.swap(job_points);
+      nodes.swap(job_nodes);
+      lock.unlock();
+      std::size_t next = 0;
+      Node* result = build_range(points.data(), points.data() + points.size(), nodes.data(), next);
+      lock.lock();
+      points.swap(job_points);
+      nodes.swap(job_nodes);
+      job_result = result;
+      job_state = JobState::kDone;
+      cv.notify_all();
+    }
+  }
+
+  /// Swaps in a finished background rebuild; with `wait`, blocks until it is finished.
+  void poll_background(bool wait) {
+    if (!bg_active) {
+      return;
+    }
+    Node* result = nullptr;
+    {
+      std::unique_lock lock(mtx);
+      if (wait) {
+        cv.wait(lock, [this] { return job_state == JobState::kDone; });
+      } else if (job_state != JobState::kDone) {
+        return;
+      }
+      result = job_result;
+      job_result = nullptr;
+      job_state = JobState::kIdle;
+      bg_points.swap(job_points);
+      bg_nodes.swap(job_nodes);
+    }
+    finish_background(result);
+  }
+
+  /// Replays the logged operations onto the rebuilt subtree, then swaps it in for the old one
+  /// and refreshes the ancestors ([ikd] Alg. 4, "ParRebuild", last steps).
+  void finish_background(Node* rebuilt) {
+    bg_active = false;
+    replaying = true;
+    path.clear();
+    Node* sub = rebuilt;
+    for (const Op& op : bg_log) {
+      apply_op(sub, op);
+    }
+    replaying = false;
+    replayed_ops += bg_log.size();
+    bg_log.clear();
+    for (Node* a : bg_path) {
+      pushdown(a);
+    }
+    Node* old = bg_root;
+    *bg_slot = sub;
+    free_subtree(old);
+    for (Node* a : bg_path) {
+      a->on_rebuild_path = false;
+    }
+    for (auto it = bg_path.rbegin(); it != bg_path.rend(); ++it) {
+      pullup(*it);
+    }
+    bg_root = nullptr;
+    bg_slot = nullptr;
+    bg_path.clear();
+    bg_lent = 0;
+    ++rebuilds_background;
+  }
+
+  // ---- updates ------------------------------------------------------------------------------
+
+  Node* new_leaf(const float* p) {
+    Node* n = pool.allocate();
+    for (int i = 0; i < kDims; ++i) {
+      n->lo[i] = p[i];
+      n->hi[i] = p[i];
+      n->p[i] = p[i];
+    }
+    n->axis = 0;
+    n->point_deleted = false;
+    n->tree_deleted = false;
+    n->on_rebuild_path = false;
+    n->left = nullptr;
+    n->right = nullptr;
+    n->size = 1;
+    n->invalid = 0;
+    return n;
+  }
+
+  /// [ikd] Alg. 2; returns whether the subtree at slot now violates a criterion. Violating
+  /// children are rebuilt here unless this node violates too (then the topmost one is rebuilt).
+  bool insert_rec(Node*& slot, const float* p) {
+    Node* n = slot;
+    if (n == nullptr) {
+      slot = new_leaf(p);
+      return false;
+    }
+    if (bg_active && n == bg_root) {
+      bg_log.push_back(Op{OpKind::kInsert, Point(p[0], p[1], p[2]), Box{}, VoxelKey{}});
+    }
+    pushdown(n);
+    path.push_back(n);
+    Node*& child = p[n->axis] < n->p[n->axis] ? n->left : n->right;
+    const bool child_violates = insert_rec(child, p);
+    pullup(n);
+    const bool v = violates(n);
+    if (child_violates && !v) {
+      maybe_rebuild(child);
+      pullup(n);
+    }
+    path.pop_back();
+    return v;
+  }
+
+  void insert_at(Node*& slot, const float* p) {
+    if (insert_rec(slot, p)) {
+      maybe_rebuild(slot);
+    }
+  }
+
+  /// [ikd] Alg. 3: deletes valid points in `search` that satisfy `pred`; a subtree whose box lies
+  /// inside *shortcut is marked deleted whole. Returns whether the subtree now violates.
+  template <class Pred>
+  bool delete_rec(Node*& slot, const Box& search, const Box* shortcut, const Pred& pred,
+                  std::size_t& count) {
+    Node* n = slot;
+    if (n == nullptr || !intersects(n, search)) {
+      return false;
+    }
+    if (shortcut != nullptr && contains(*shortcut, n)) {
+      count += n->size - n->invalid;
+      mark_tree_deleted(n);
+      return violates(n);
+    }
+    path.push_back(n);
+    if (!n->point_deleted && pred(n->p)) {
+      n->point_deleted = true;
+      ++count;
+    }
+    const bool left_violates = delete_rec(n->left, search, shortcut, pred, count);
+    const bool right_violates = delete_rec(n->right, search, shortcut, pred, count);
+    pullup(n);
+    const bool v = violates(n);
+    if (!v && (left_violates || right_violates)) {
+      if (left_violates) {
+        maybe_rebuild(n->left);
+      }
+      if (right_violates) {
+        maybe_rebuild(n->right);
+      }
+      pullup(n);
+    }
+    path.pop_back();
+    return v;
+  }
+
+  template <class Pred>
+  std::size_t delete_at(Node*& slot, const Box& search, const Box* shortcut, const Pred& pred) {
+    std::size_t count = 0;
+    if (delete_rec(slot, search, shortcut, pred, count)) {
+      maybe_rebuild(slot);
+    }
+    return count;
+  }
+
+  std::size_t delete_box_at(Node*& slot, const Box& box) {
+    return delete_at(slot, box, &box, [&box](const float* q) { return in_box(box, q); });
+  }
+
+  std::size_t delete_point_at(Node*& slot, const float* p) {
+    const Box box = point_box(p);
+    return delete_at(slot, box, &box,
+                     [p](const float* q) { return q[0] == p[0] && q[1] == p[1] && q[2] == p[2]; });
+  }
+
+  std::size_t delete_voxel_at(Node*& slot, const VoxelKey& key, const Box& search) {
+    const double side = cfg.downsample_side_m;
+    return delete_at(slot, search, nullptr,
+                     [&key, side](const float* q) { return voxel_key(q, side) == key; });
+  }
+
+  void apply_op(Node*& slot, const Op& op) {
+    switch (op.kind) {
+      case OpKind::kInsert:
+        insert_at(slot, op.p.data());
+        break;
+      case OpKind::kDeleteBox:
+        delete_box_at(slot, op.box);
+        break;
+      case OpKind::kDeletePoint:
+        delete_point_at(slot, op.p.data());
+        break;
+      case OpKind::kDeleteVoxel:
+        delete_voxel_at(slot, op.key, op.box);
+        break;
+    }
+  }
+
+  /// Logs a delete whose region may touch the subtree under background rebuild. The stored box
+  /// of bg_root can only be larger than the truth (stale under a lazy label), so this never
+  /// misses one; a logged delete that touches nothing is harmless.
+  void log_delete(OpKind kind, const Point& p, const Box& box, const VoxelKey& key) {
+    if (bg_active && intersects(bg_root, box)) {
+      bg_log.push_back(Op{kind, p, box, key});
+    }
+  }
+
+  void insert_point(const float* p) { insert_at(root, p); }
+
+  /// On-tree downsampling of [ikd] Sec. III-B. Returns whether p itself was added.
+  bool downsample_insert(const Point& pt) {
+    const double side = cfg.downsample_side_m;
+    const VoxelKey key = voxel_key(pt.data(), side);
+    const Box search = voxel_search_box(key, side);
+    voxel_buf.clear();
+    search_rec(
+        root, search, [&key, side](const float* q) { return voxel_key(q, side) == key; }, false,
+        voxel_buf);
+    const double d_new = voxel_centre_sq_dist(pt.data(), key, side);
+    if (!voxel_buf.empty()) {
+      std::size_t best = 0;
+      double d_best = voxel_centre_sq_dist(voxel_buf[0].data(), key, side);
+      for (std::size_t i = 1; i < voxel_buf.size(); ++i) {
+        const double d = voxel_centre_sq_dist(voxel_buf[i].data(), key, side);
+        const Point& a = voxel_buf[i];
+        const Point& b = voxel_buf[best];
+        if (d < d_best ||
+            (d == d_best && std::tie(a.x(), a.y(), a.z()) < std::tie(b.x(), b.y(), b.z()))) {
+          best = i;
+          d_best = d;
+        }
+      }
+      const Point kept = voxel_buf[best];
+      const bool new_wins = d_new < d_best;
+      if (!new_wins && voxel_buf.size() == 1) {
+        return false;
+      }
+      log_delete(OpKind::kDeleteVoxel, Point::Zero(), search, key);
+      delete_voxel_at(root, key, search);
+      if (!new_wins) {
+        insert_point(kept.data());
+        return false;
+      }
+    }
+    insert_point(pt.data());
+    return true;
+  }
+
+  // ---- checks -------------------------------------------------------------------------------
+
+  struct Summary {
+    std::size_t size = 0;
+    std::size_t invalid = 0;
+    Box valid{{kInf, kInf, kInf}, {-kInf, -kInf, -kInf}};
+    Box all{{kInf, kInf, kInf}, {-kInf, -kInf, -kInf}};
+  };
+
+  static void grow(Box& b, const float* p) {
+    for (int i = 0; i < kDims; ++i) {
+      b.lo[i] = std::min(b.lo[i], p[i]);
+      b.hi[i] = std::max(b.hi[i], p[i]);
+    }
+  }
+  static void grow(Box& b, const Box& o) {
+    for (int i = 0; i < kDims; ++i) {
+      b.lo[i] = std::min(b.lo[i], o.lo[i]);
+      b.hi[i] = std::max(b.hi[i], o.hi[i]);
+    }
+  }
+
+  /// `stale`: an ancestor carries tree_deleted, so this node's stored fields may be outdated.
+  std::expected<Summary, std::string> check_rec(const Node* n, bool stale) const {
+    Summary s;
+    if (n == nullptr) {
+      return s;
+    }
+    const bool children_stale = stale || n->tree_deleted;
+    auto l = check_rec(n->left, children_stale);
+    if (!l) {
+      return l;
+    }
+    auto r = check_rec(n->right, children_stale);
+    if (!r) {
+      return r;
+    }
+    const bool deleted = stale || n->point_deleted;
+    s.size = 1 + l->size + r->size;
+    s.invalid = (deleted ? 1U : 0U) + l->invalid + r->invalid;
+    if (!deleted) {
+      grow(s.valid, n->p);
+    }
+    grow(s.valid, l->valid);
+    grow(s.valid, r->valid);
+    grow(s.all, n->p);
+    grow(s.all, l->all);
+    grow(s.all, r->all);
+    if (n->axis >= kDims) {
+      return std::unexpected(fmt_node(n) + ": split axis " + std::to_string(n->axis));
+    }
+    if (n->left != nullptr && l->all.hi[n->axis] > n->p[n->axis]) {
+      return std::unexpected(fmt_node(n) + ": left subtree reaches past the split");
+    }
+    if (n->right != nullptr && r->all.lo[n->axis] < n->p[n->axis]) {
+      return std::unexpected(fmt_node(n) + ": right subtree reaches below the split");
+    }
+    if (n->on_rebuild_path && !bg_active) {
+      return std::unexpected(fmt_node(n) + ": rebuild-path label without a rebuild");
+    }
+    if (stale) {
+      return s;
+    }
+    if (n->size != s.size) {
+      return std::unexpected(fmt_node(n) + ": size " + std::to_string(n->size) + ", counted " +
+                             std::to_string(s.size));
+    }
+    if (n->invalid != s.invalid) {
+      return std::unexpected(fmt_node(n) + ": deleted count " + std::to_string(n->invalid) +
+                             ", counted " + std::to_string(s.invalid));
+    }
+    if (n->tree_deleted != (s.invalid == s.size)) {
+      return std::unexpected(fmt_node(n) + ": tree_deleted label disagrees with the counts");
+    }
+    for (int i = 0; i < kDims; ++i) {
+      if (n->lo[i] != s.valid.lo[i] || n->hi[i] != s.valid.hi[i]) {
+        return std::unexpected(fmt_node(n) + ": box differs from its valid points on axis " +
+                               std::to_string(i));
+      }
+    }
+    return s;
+  }
+
+  std::size_t count_unbalanced(const Node* n) const {
+    if (n == nullptr || n->size < cfg.min_check_size) {
+      return 0;
+    }
+    const std::uint32_t larger = std::max(size_of(n->left), size_of(n->right));
+    const bool bad = larger > n->size / 2 &&
+                     static_cast<float>(larger) > cfg.alpha_bal * static_cast<float>(n->size - 1);
+    return (bad ? 1U : 0U) + count_unbalanced(n->left) + count_unbalanced(n->right);
+  }
+};
+
+// ---- public API ---------------------------------------------------------------------------
+
+std::expected<void, std::string> IkdTree::validate(const IkdTreeConfig& c) {
+  if (!std::isfinite(c.downsample_side_m) || c.downsample_side_m <= 0.0F) {
+    return std::unexpected("IkdTreeConfig.downsample_side_m must be finite and > 0, got " +
+                           std::to_string(c.downsample_side_m));
+  }
+  if (!(c.alpha_bal >= 0.5F && c.alpha_bal < 1.0F)) {
+    return std::unexpected("IkdTreeConfig.alpha_bal must lie in [0.5, 1), got " +
+                           std::to_string(c.alpha_bal));
+  }
+  if (!(c.alpha_del > 0.0F && c.alpha_del < 1.0F)) {
+    return std::unexpected("IkdTreeConfig.alpha_del must lie in (0, 1), got " +
+                           std::to_string(c.alpha_del));
+  }
+  if (c.min_check_size < 3) {
+    return std::unexpected("IkdTreeConfig.min_check_size must be >= 3, got " +
+                           std::to_string(c.min_check_size));
+  }
+  if (c.background_rebuild_min_size < 1) {
+    return std::unexpected("IkdTreeConfig.background_rebuild_min_size must be >= 1, got " +
+                           std::to_string(c.background_rebuild_min_size));
+  }
+  return {};
+}
+
+std::expected<IkdTree, std::string> IkdTree::create(const IkdTreeConfig& config) {
+  if (auto ok = validate(config); !ok) {
+    return std::unexpected(ok.error());
+  }
+  return IkdTree(config);
+}
+
+IkdTree::IkdTree() : IkdTree(IkdTreeConfig{}) {}
+IkdTree::IkdTree(const IkdTreeConfig& config) : impl_(std::make_unique<Impl>(config)) {}
+IkdTree::~IkdTree() = default;
+IkdTree::IkdTree(IkdTree&& other) noexcept = default;
+IkdTree& IkdTree::operator=(IkdTree&& other) noexcept = default;
+
+void IkdTree::build(std::span<const Point> points) {
+  Impl& m = *impl_;
+  sync_rebuild();
+  m.flat_buf.clear();
+  for (const Point& p : points) {
+    if (finite(p)) {
+      m.flat_buf.push_back(p);
+    }
+  }
+  m.root = nullptr;
+  m.pool.reset();
+  m.node_buf.clear();
+  for (std::size_t i = 0; i < m.flat_buf.size(); ++i) {
+    m.node_buf.push_back(m.pool.allocate());
+  }
+  std::size_t next = 0;
+  m.root = build_range(m.flat_buf.data(), m.flat_buf.data() + m.flat_buf.size(), m.node_buf.data(),
+                       next);
+}
+
+std::size_t IkdTree::add_points(std::span<const Point> points, bool downsample) {
+  Impl& m = *impl_;
+  m.poll_background(false);
+  std::size_t added = 0;
+  for (const Point& p : points) {
+    if (!finite(p)) {
+      continue;
+    }
+    if (downsample) {
+      added += m.downsample_insert(p) ? 1U : 0U;
+    } else {
+      m.insert_point(p.data());
+      ++added;
+    }
+  }
+  return added;
+}
+
+std::size_t IkdTree::delete_box(const Aabb3f& box) {
+  Impl& m = *impl_;
+  m.poll_background(false);
+  if (has_nan(box)) {
+    return 0;
+  }
+  const Box b = to_box(box);
+  m.log_delete(Impl::OpKind::kDeleteBox, Point::Zero(), b, VoxelKey{});
+  return m.delete_box_at(m.root, b);
+}
+
+std::size_t IkdTree::delete_points(std::span<const Point> points) {
+  Impl& m = *impl_;
+  m.poll_background(false);
+  std::size_t count = 0;
+  for (const Point& p : points) {
+    if (!finite(p)) {
+      continue;
+    }
+    m.log_delete(Impl::OpKind::kDeletePoint, p, point_box(p.data()), VoxelKey{});
+    count += m.delete_point_at(m.root, p.data());
+  }
+  return count;
+}
+
+std::size_t IkdTree::knn(const Point& query, std::size_t k, float max_dist_m,
+                         std::vector<Point>& out_points, std::vector<float>& out_sq_dists) const {
+  const Impl& m = *impl_;
+  k = std::min(k, valid_size());
+  out_points.resize(k);
+  out_sq_dists.resize(k);
+  std::size_t found = 0;
+  if (k > 0 && m.root != nullptr && finite(query) && max_dist_m >= 0.0F) {
+    const float max_sq = std::min(max_dist_m * max_dist_m, kMaxSqDist);
+    KnnState s{
+        {query.x(), query.y(), query.z()}, k, 0, max_sq, out_sq_dists.data(), out_points.data()};
+    if (s.admissible(box_sq_dist(m.root, s.q))) {
+      knn_rec(m.root, s);
+    }
+    found = s.count;
+  }
+  out_points.resize(found);
+  out_sq_dists.resize(found);
+  return found;
+}
+
+std::size_t IkdTree::box_search(const Aabb3f& box, std::vector<Point>& out) const {
+  out.clear();
+  if (has_nan(box)) {
+    return 0;
+  }
+  const Box b = to_box(box);
+  search_rec(
+      impl_->root, b, [&b](const float* q) { return in_box(b, q); }, true, out);
+  return out.size();
+}
+
+std::size_t IkdTree::radius_search(const Point& center, float radius_m,
+                                   std::vector<Point>& out) const {
+  out.clear();
+  if (!finite(center) || !(radius_m >= 0.0F)) {
+    return 0;
+  }
+  const float r2 = std::min(radius_m * radius_m, kMaxSqDist);
+  radius_rec(impl_->root, center.data(), r2, out);
+  return out.size();
+}
+
+std::size_t IkdTree::size() const {
+  return size_of(impl_->root);
+}
+
+std::size_t IkdTree::valid_size() const {
+  const Node* r = impl_->root;
+  return r != nullptr ? r->size - r->invalid : 0U;
+}
+
+void IkdTree::flatten(std::vector<Point>& out) const {
+  out.clear();
+  collect_valid(impl_->root, out);
+}
+
+IkdTreeStats IkdTree::stats() const {
+  const Impl& m = *impl_;
+  IkdTreeStats s;
+  s.tree_nodes = size();
+  s.valid_points = valid_size();
+  s.deleted_points = s.tree_nodes - s.valid_points;
+  s.pool_nodes = m.pool.capacity();
+  s.free_nodes = m.pool.free_count();
+  s.pool_bytes = m.pool.bytes();
+  s.rebuilds_in_place = m.rebuilds_in_place;
+  s.rebuilds_background = m.rebuilds_background;
+  s.replayed_ops = m.replayed_ops;
+  s.rebuild_in_progress = m.bg_active;
+  return s;
+}
+
+const IkdTreeConfig& IkdTree::config() const {
+  return impl_->cfg;
+}
+
+void IkdTree::sync_rebuild() {
+  hold_background_rebuilds_for_testing(false);
+  impl_->poll_background(true);
+}
+
+void IkdTree::hold_background_rebuilds_for_testing(bool hold) {
+  {
+    const std::lock_guard lock(impl_->mtx);
+    impl_->hold = hold;
+  }
+  impl_->cv.notify_all();
+}
+
+bool IkdTree::rebuild_in_progress() const {
+  return impl_->bg_active;
+}
+
+std::expected<void, std::string> IkdTree::check_invariants() const {
+  const Impl& m = *impl_;
+  auto s = m.check_rec(m.root, false);
+  if (!s) {
+    return std::unexpected(s.error());
+  }
+  const std::size_t expected_in_use = s->size + m.bg_lent;
+  if (m.pool.in_use() != expected_in_use) {
+    return std::unexpected("pool has " + std::to_string(m.pool.in_use()) +
+                           " nodes in use, tree and rebuild hold " +
+                           std::to_string(expected_in_use));
+  }
+  if (m.bg_active && (m.bg_slot == nullptr || *m.bg_slot != m.bg_root)) {
+    return std::unexpected("background rebuild lost its subtree");
+  }
+  return {};
+}
+
+std::size_t IkdTree::max_depth() const {
+  return depth_of(impl_->root);
+}
+
+std::size_t IkdTree::unbalanced_nodes() const {
+  return impl_->count_unbalanced(impl_->root);
+}
+
+}  // namespace liod

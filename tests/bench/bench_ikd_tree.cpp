@@ -1,0 +1,252 @@
+// ikd-Tree against a static nanoflann k-d tree on a synthetic street map, in the spirit of
+// Table III of FAST-LIO2 (arXiv 2107.06829): build, 5-NN batch of one scan, downsampled insert of
+// one scan, box delete. Run the binary by hand with --benchmark_repetitions=5 for medians.
+
+// GCC 12 reports a spurious null dereference inside std::vector code that nanoflann's
+// buildIndex() inlines into this file; silence that one warning for this translation unit.
+#pragma GCC diagnostic ignored "-Wnull-dereference"
+
+#include <benchmark/benchmark.h>
+
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <nanoflann.hpp>
+#include <random>
+#include <unordered_set>
+#include <vector>
+
+#include "liod/core/ikd_tree.hpp"
+
+namespace {
+
+using liod::IkdTree;
+using Point = IkdTree::Point;
+
+constexpr std::size_t kMapPoints = 200000;
+constexpr std::size_t kScanPoints = 8000;
+constexpr std::size_t kScans = 16;
+constexpr float kVoxelM = 0.15F;  // map resolution [m]
+constexpr float kStreetHalfLengthM = 50.0F;
+constexpr float kStreetHalfWidthM = 10.0F;
+constexpr float kFacadeHeightM = 15.0F;
+constexpr float kSlabM = 1.0F;  // x-extent of one deleted box [m]
+constexpr int kSlabsPerMap = 40;
+
+/// A point on a street: ground plane, two facades and a few parked-car boxes, with noise [m].
+Point street_point(std::mt19937& rng, float noise_m) {
+  std::uniform_real_distribution<float> u(0.0F, 1.0F);
+  std::normal_distribution<float> n(0.0F, noise_m);
+  const float x = (2.0F * u(rng) - 1.0F) * kStreetHalfLengthM;
+  const float surface = u(rng);
+  Point p;
+  if (surface < 0.4F) {
+    p = {x, (2.0F * u(rng) - 1.0F) * kStreetHalfWidthM, 0.0F};
+  } else if (surface < 0.9F) {
+    const float side = surface < 0.65F ? -1.0F : 1.0F;
+    p = {x, side * kStreetHalfWidthM, u(rng) * kFacadeHeightM};
+  } else {
+    // Car flanks: 1.5 m tall boxes every 6 m along y = -6 m.
+    const float car_x = std::round(x / 6.0F) * 6.0F + (u(rng) - 0.5F) * 4.0F;
+    p = {car_x, -6.0F + (u(rng) < 0.5F ? 0.0F : 1.8F), u(rng) * 1.5F};
+  }
+  return p + Point(n(rng), n(rng), n(rng));
+}
+
+struct KeyHash {
+  std::size_t operator()(const std::array<std::int64_t, 3>& k) const {
+    return static_cast<std::size_t>(k[0] * 73856093LL ^ k[1] * 19349663LL ^ k[2] * 83492791LL);
+  }
+};
+
+struct Data {
+  std::vector<Point> map;                 ///< one point per kVoxelM voxel
+  std::vector<Point> queries;             ///< one scan's points
+  std::vector<std::vector<Point>> scans;  ///< new scans to insert
+
+  Data() {
+    std::mt19937 rng(7);
+    std::unordered_set<std::array<std::int64_t, 3>, KeyHash> seen;
+    while (map.size() < kMapPoints) {
+      const Point p = street_point(rng, 0.02F);
+      const std::array<std::int64_t, 3> key = {
+          static_cast<std::int64_t>(std::floor(p.x() / kVoxelM)),
+          static_cast<std::int64_t>(std::floor(p.y() / kVoxelM)),
+          static_cast<std::int64_t>(std::floor(p.z() / kVoxelM))};
+      if (seen.insert(key).second) {
+        map.push_back(p);
+      }
+    }
+    for (std::size_t i = 0; i < kScanPoints; ++i) {
+      queries.push_back(street_point(rng, 0.05F));
+    }
+    scans.resize(kScans);
+    for (auto& s : scans) {
+      for (std::size_t i = 0; i < kScanPoints; ++i) {
+        s.push_back(street_point(rng, 0.03F));
+      }
+    }
+  }
+};
+
+const Data& data() {
+  static const Data d;
+  return d;
+}
+
+liod::IkdTreeConfig ikd_config() {
+  liod::IkdTreeConfig c;
+  c.downsample_side_m = kVoxelM;
+  return c;
+}
+
+IkdTree make_tree() {
+  auto t = IkdTree::create(ikd_config());
+  return std::move(*t);
+}
+
+struct Cloud {
+  const std::vector<Point>* pts;
+  std::size_t kdtree_get_point_count() const { return pts->size(); }
+  float kdtree_get_pt(std::size_t i, std::size_t dim) const {
+    return (*pts)[i][static_cast<Eigen::Index>(dim)];
+  }
+  template <class Bbox>
+  bool kdtree_get_bbox(Bbox& /*bb*/) const {
+    return false;
+  }
+};
+
+using NanoTree =
+    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, Cloud>, Cloud, 3>;
+
+void BM_IkdBuild(benchmark::State& state) {
+  const Data& d = data();
+  IkdTree tree = make_tree();
+  for (auto _ : state) {
+    tree.build(d.map);
+    benchmark::DoNotOptimize(tree.size());
+  }
+  state.counters["depth"] = static_cast<double>(tree.max_depth());
+}
+BENCHMARK(BM_IkdBuild)->Unit(benchmark::kMillisecond);
+
+void BM_NanoflannBuild(benchmark::State& state) {
+  const Data& d = data();
+  const Cloud cloud{&d.map};
+  for (auto _ : state) {
+    NanoTree index(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+    benchmark::DoNotOptimize(&index);
+  }
+}
+BENCHMARK(BM_NanoflannBuild)->Unit(benchmark::kMillisecond);
+
+void run_ikd_knn(benchmark::State& state, const IkdTree& tree) {
+  const Data& d = data();
+  std::vector<Point> pts;
+  std::vector<float> d2;
+  const float unlimited = std::numeric_limits<float>::infinity();
+  for (auto _ : state) {
+    for (const Point& q : d.queries) {
+      benchmark::DoNotOptimize(tree.knn(q, 5, unlimited, pts, d2));
+    }
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * d.queries.size()));
+}
+
+void BM_IkdKnn5(benchmark::State& state) {
+  IkdTree tree = make_tree();
+  tree.build(data().map);
+  run_ikd_knn(state, tree);
+}
+BENCHMARK(BM_IkdKnn5)->Unit(benchmark::kMillisecond);
+
+/// The same batch on a map that has absorbed 8 scans of downsampled inserts (rebuilds included).
+void BM_IkdKnn5AfterUpdates(benchmark::State& state) {
+  IkdTree tree = make_tree();
+  tree.build(data().map);
+  for (std::size_t s = 0; s < kScans / 2; ++s) {
+    tree.add_points(data().scans[s], true);
+  }
+  tree.sync_rebuild();
+  run_ikd_knn(state, tree);
+  state.counters["depth"] = static_cast<double>(tree.max_depth());
+}
+BENCHMARK(BM_IkdKnn5AfterUpdates)->Unit(benchmark::kMillisecond);
+
+void BM_NanoflannKnn5(benchmark::State& state) {
+  const Data& d = data();
+  const Cloud cloud{&d.map};
+  NanoTree index(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+  std::array<std::uint32_t, 5> idx{};
+  std::array<float, 5> d2{};
+  for (auto _ : state) {
+    for (const Point& q : d.queries) {
+      benchmark::DoNotOptimize(index.knnSearch(q.data(), 5, idx.data(), d2.data()));
+    }
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * d.queries.size()));
+}
+BENCHMARK(BM_NanoflannKnn5)->Unit(benchmark::kMillisecond);
+
+/// One scan of 8000 points inserted with on-tree downsampling, cycling through 16 scans: the map
+/// evolves as in a running odometry.
+void BM_IkdInsertDownsampled(benchmark::State& state) {
+  const Data& d = data();
+  IkdTree tree = make_tree();
+  tree.build(d.map);
+  std::size_t s = 0;
+  std::size_t added = 0;
+  for (auto _ : state) {
+    added += tree.add_points(d.scans[s], true);
+    s = (s + 1) % kScans;
+  }
+  state.counters["added_per_scan"] =
+      static_cast<double>(added) / static_cast<double>(state.iterations());
+  state.counters["map_points"] = static_cast<double>(tree.valid_size());
+}
+BENCHMARK(BM_IkdInsertDownsampled)->Unit(benchmark::kMillisecond);
+
+void BM_IkdInsertPlain(benchmark::State& state) {
+  const Data& d = data();
+  IkdTree tree = make_tree();
+  tree.build(d.map);
+  std::size_t s = 0;
+  for (auto _ : state) {
+    tree.add_points(d.scans[s], false);
+    s = (s + 1) % kScans;
+    if (tree.size() > 2 * kMapPoints) {
+      state.PauseTiming();
+      tree.build(d.map);
+      state.ResumeTiming();
+    }
+  }
+}
+BENCHMARK(BM_IkdInsertPlain)->Unit(benchmark::kMillisecond);
+
+/// Box delete of a 1 m slab across the street (about 4000 points), sliding along x as the map
+/// moves with the vehicle; rebuilds triggered by alpha_del are part of the cost.
+void BM_IkdDeleteBox(benchmark::State& state) {
+  const Data& d = data();
+  IkdTree tree = make_tree();
+  tree.build(d.map);
+  int slab = 0;
+  std::size_t deleted = 0;
+  for (auto _ : state) {
+    const float x0 = -kStreetHalfLengthM + static_cast<float>(slab) * kSlabM;
+    const liod::Aabb3f box{Point(x0, -100.0F, -100.0F), Point(x0 + kSlabM, 100.0F, 100.0F)};
+    deleted += tree.delete_box(box);
+    if (++slab == kSlabsPerMap) {
+      state.PauseTiming();
+      tree.build(d.map);
+      slab = 0;
+      state.ResumeTiming();
+    }
+  }
+  state.counters["deleted_per_box"] =
+      static_cast<double>(deleted) / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_IkdDeleteBox)->Unit(benchmark::kMicrosecond);
+
+}  // namespace

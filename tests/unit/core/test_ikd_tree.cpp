@@ -1,0 +1,574 @@
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <map>
+#include <random>
+#include <string>
+#include <tuple>
+#include <vector>
+
+#include "liod/core/ikd_tree.hpp"
+
+namespace liod {
+namespace {
+
+using Point = IkdTree::Point;
+using Key = std::array<std::int64_t, 3>;
+
+bool less_xyz(const Point& a, const Point& b) {
+  return std::tie(a.x(), a.y(), a.z()) < std::tie(b.x(), b.y(), b.z());
+}
+
+std::vector<Point> sorted(std::vector<Point> v) {
+  std::sort(v.begin(), v.end(), less_xyz);
+  return v;
+}
+
+/// The squared distance formula the header documents for knn: (dx*dx + dy*dy) + dz*dz in float.
+float sq_dist(const Point& a, const Point& b) {
+  const float dx = a.x() - b.x();
+  const float dy = a.y() - b.y();
+  const float dz = a.z() - b.z();
+  return dx * dx + dy * dy + dz * dz;
+}
+
+/// Voxel index floor(p / side) in double, as the header documents.
+Key voxel_of(const Point& p, double side) {
+  return {static_cast<std::int64_t>(std::floor(static_cast<double>(p.x()) / side)),
+          static_cast<std::int64_t>(std::floor(static_cast<double>(p.y()) / side)),
+          static_cast<std::int64_t>(std::floor(static_cast<double>(p.z()) / side))};
+}
+
+double centre_sq_dist(const Point& p, const Key& k, double side) {
+  double d = 0.0;
+  for (int i = 0; i < 3; ++i) {
+    const double c = (static_cast<double>(k[static_cast<std::size_t>(i)]) + 0.5) * side;
+    const double e = static_cast<double>(p[i]) - c;
+    d += e * e;
+  }
+  return d;
+}
+
+/// Brute-force model of the map: the multiset of valid points.
+struct Oracle {
+  std::vector<Point> pts;
+
+  void insert(const Point& p) { pts.push_back(p); }
+
+  /// [ikd] Sec. III-B downsampling, written independently: of the voxel's points and p only the
+  /// one nearest to the voxel centre stays; ties favour existing points, then smallest (x, y, z).
+  bool insert_downsampled(const Point& p, double side) {
+    const Key k = voxel_of(p, side);
+    std::vector<Point> in_voxel;
+    std::vector<Point> rest;
+    for (const Point& q : pts) {
+      (voxel_of(q, side) == k ? in_voxel : rest).push_back(q);
+    }
+    if (in_voxel.empty()) {
+      pts.push_back(p);
+      return true;
+    }
+    const auto by_centre = [&](const Point& a, const Point& b) {
+      const double da = centre_sq_dist(a, k, side);
+      const double db = centre_sq_dist(b, k, side);
+      return da < db || (da == db && less_xyz(a, b));
+    };
+    const Point best = *std::min_element(in_voxel.begin(), in_voxel.end(), by_centre);
+    const bool new_wins = centre_sq_dist(p, k, side) < centre_sq_dist(best, k, side);
+    pts = std::move(rest);
+    pts.push_back(new_wins ? p : best);
+    return new_wins;
+  }
+
+  std::size_t delete_if(const auto& pred) {
+    const std::size_t before = pts.size();
+    std::erase_if(pts, pred);
+    return before - pts.size();
+  }
+  std::size_t delete_box(const Aabb3f& b) {
+    return delete_if([&b](const Point& q) { return b.contains(q); });
+  }
+  std::size_t delete_point(const Point& p) {
+    return delete_if([&p](const Point& q) { return q == p; });
+  }
+
+  std::vector<std::pair<float, Point>> knn(const Point& q, std::size_t k, float max_dist) const {
+    const float max_sq = std::min(max_dist * max_dist, std::numeric_limits<float>::max());
+    std::vector<std::pair<float, Point>> all;
+    for (const Point& p : pts) {
+      const float d = sq_dist(p, q);
+      if (d <= max_sq) {
+        all.emplace_back(d, p);
+      }
+    }
+    std::sort(all.begin(), all.end(), [](const auto& a, const auto& b) {
+      return a.first < b.first || (a.first == b.first && less_xyz(a.second, b.second));
+    });
+    all.resize(std::min(all.size(), k));
+    return all;
+  }
+
+  std::vector<Point> box(const Aabb3f& b) const {
+    std::vector<Point> out;
+    for (const Point& p : pts) {
+      if (b.contains(p)) {
+        out.push_back(p);
+      }
+    }
+    return sorted(out);
+  }
+
+  std::vector<Point> radius(const Point& c, float r) const {
+    std::vector<Point> out;
+    for (const Point& p : pts) {
+      if (sq_dist(p, c) <= r * r) {
+        out.push_back(p);
+      }
+    }
+    return sorted(out);
+  }
+};
+
+/// kNN result equal to the oracle's: identical sorted squared distances, and identical points
+/// except that among points exactly at the last distance any may be returned.
+void expect_knn_matches(const IkdTree& tree, const Oracle& oracle, const Point& q, std::size_t k,
+                        float max_dist, const std::string& where) {
+  std::vector<Point> pts;
+  std::vector<float> d2;
+  const std::size_t n = tree.knn(q, k, max_dist, pts, d2);
+  const auto want = oracle.knn(q, k, max_dist);
+  ASSERT_EQ(n, want.size()) << where;
+  ASSERT_EQ(pts.size(), n) << where;
+  ASSERT_EQ(d2.size(), n) << where;
+  std::vector<Point> got_inner;
+  std::vector<Point> want_inner;
+  for (std::size_t i = 0; i < n; ++i) {
+    ASSERT_EQ(d2[i], want[i].first) << where << " rank " << i;
+    ASSERT_EQ(sq_dist(pts[i], q), d2[i]) << where << " rank " << i;
+    if (d2[i] < d2[n - 1]) {
+      got_inner.push_back(pts[i]);
+      want_inner.push_back(want[i].second);
+    } else {
+      ASSERT_NE(std::find(oracle.pts.begin(), oracle.pts.end(), pts[i]), oracle.pts.end())
+          << where << " rank " << i << " returned a point not in the map";
+    }
+  }
+  ASSERT_EQ(sorted(got_inner), sorted(want_inner)) << where;
+}
+
+void expect_same_content(const IkdTree& tree, const Oracle& oracle, const std::string& where) {
+  ASSERT_EQ(tree.valid_size(), oracle.pts.size()) << where;
+  std::vector<Point> flat;
+  tree.flatten(flat);
+  ASSERT_EQ(sorted(flat), sorted(oracle.pts)) << where;
+}
+
+void expect_invariants(const IkdTree& tree, const std::string& where) {
+  const auto ok = tree.check_invariants();
+  ASSERT_TRUE(ok.has_value()) << where << ": " << ok.error();
+}
+
+IkdTree make_tree(const IkdTreeConfig& cfg) {
+  auto t = IkdTree::create(cfg);
+  EXPECT_TRUE(t.has_value()) << t.error();
+  return std::move(*t);
+}
+
+Point random_point(std::mt19937& rng, float extent) {
+  std::uniform_real_distribution<float> u(0.0F, extent);
+  return {u(rng), u(rng), u(rng)};
+}
+
+std::size_t ceil_log2(std::size_t n) {
+  std::size_t d = 0;
+  while ((std::size_t{1} << d) < n) {
+    ++d;
+  }
+  return d;
+}
+
+TEST(IkdTreeConfigTest, RejectsBadValuesNamingTheField) {
+  const auto expect_bad = [](IkdTreeConfig c, const std::string& field) {
+    const auto r = IkdTree::validate(c);
+    ASSERT_FALSE(r.has_value()) << field;
+    EXPECT_NE(r.error().find(field), std::string::npos) << r.error();
+    EXPECT_FALSE(IkdTree::create(c).has_value()) << field;
+  };
+  IkdTreeConfig c;
+  EXPECT_TRUE(IkdTree::validate(c).has_value());
+  c.downsample_side_m = 0.0F;
+  expect_bad(c, "downsample_side_m");
+  c = {};
+  c.downsample_side_m = std::numeric_limits<float>::quiet_NaN();
+  expect_bad(c, "downsample_side_m");
+  c = {};
+  c.alpha_bal = 1.0F;
+  expect_bad(c, "alpha_bal");
+  c = {};
+  c.alpha_bal = 0.4F;
+  expect_bad(c, "alpha_bal");
+  c = {};
+  c.alpha_del = 0.0F;
+  expect_bad(c, "alpha_del");
+  c = {};
+  c.min_check_size = 2;
+  expect_bad(c, "min_check_size");
+  c = {};
+  c.background_rebuild_min_size = 0;
+  expect_bad(c, "background_rebuild_min_size");
+}
+
+TEST(IkdTreeTest, EmptyTreeAnswersNothing) {
+  IkdTree tree;
+  std::vector<Point> pts;
+  std::vector<float> d2;
+  EXPECT_EQ(tree.knn(Point::Zero(), 5, 10.0F, pts, d2), 0U);
+  EXPECT_TRUE(pts.empty());
+  EXPECT_EQ(tree.delete_box({Point::Constant(-1.0F), Point::Constant(1.0F)}), 0U);
+  EXPECT_EQ(tree.box_search({Point::Constant(-1.0F), Point::Constant(1.0F)}, pts), 0U);
+  EXPECT_EQ(tree.size(), 0U);
+  EXPECT_EQ(tree.max_depth(), 0U);
+  expect_invariants(tree, "empty");
+}
+
+TEST(IkdTreeTest, BuildIsBalancedAndHoldsTheInput) {
+  std::mt19937 rng(1);
+  std::vector<Point> input;
+  for (int i = 0; i < 5000; ++i) {
+    input.push_back(random_point(rng, 50.0F));
+  }
+  input.push_back(input[7]);  // a duplicate is kept as its own point
+  IkdTree tree;
+  tree.build(input);
+  EXPECT_EQ(tree.size(), input.size());
+  EXPECT_EQ(tree.valid_size(), input.size());
+  EXPECT_EQ(tree.max_depth(), ceil_log2(input.size() + 1));
+  EXPECT_EQ(tree.unbalanced_nodes(), 0U);
+  expect_invariants(tree, "after build");
+  std::vector<Point> flat;
+  tree.flatten(flat);
+  EXPECT_EQ(sorted(flat), sorted(input));
+  const IkdTreeStats s = tree.stats();
+  EXPECT_EQ(s.tree_nodes, input.size());
+  EXPECT_EQ(s.deleted_points, 0U);
+  EXPECT_GE(s.pool_nodes, input.size());
+  EXPECT_GE(s.pool_bytes, input.size() * 64U);
+}
+
+TEST(IkdTreeTest, NonFiniteInputIsIgnored) {
+  IkdTree tree;
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const float inf = std::numeric_limits<float>::infinity();
+  const std::vector<Point> pts = {{1.0F, 2.0F, 3.0F}, {nan, 0.0F, 0.0F}, {0.0F, inf, 0.0F}};
+  tree.build(pts);
+  EXPECT_EQ(tree.valid_size(), 1U);
+  EXPECT_EQ(tree.add_points(pts, false), 1U);
+  EXPECT_EQ(tree.valid_size(), 2U);
+  // The voxel holds the point twice; a downsampled insert of it leaves one copy.
+  EXPECT_EQ(tree.add_points(pts, true), 0U);
+  EXPECT_EQ(tree.valid_size(), 1U);
+  EXPECT_EQ(tree.add_points(pts, false), 1U);
+  std::vector<Point> out;
+  std::vector<float> d2;
+  EXPECT_EQ(tree.knn({nan, 0.0F, 0.0F}, 3, 10.0F, out, d2), 0U);
+  EXPECT_EQ(tree.knn(Point::Zero(), 3, nan, out, d2), 0U);
+  EXPECT_EQ(tree.delete_box({Point::Constant(nan), Point::Constant(nan)}), 0U);
+  EXPECT_EQ(tree.box_search({Point::Constant(nan), Point::Constant(nan)}, out), 0U);
+  EXPECT_EQ(tree.valid_size(), 2U);
+  EXPECT_EQ(tree.knn(Point::Zero(), 1000000000000ULL, inf, out, d2), 2U);
+  expect_invariants(tree, "non-finite");
+}
+
+TEST(IkdTreeTest, InsertOnlyKeepsEveryNodeBalanced) {
+  IkdTreeConfig cfg;
+  cfg.background_rebuild = false;
+  IkdTree tree = make_tree(cfg);
+  std::mt19937 rng(2);
+  // Sorted insertion along x is the worst case for an unbalanced k-d tree.
+  std::vector<Point> batch;
+  for (int b = 0; b < 40; ++b) {
+    batch.clear();
+    for (int i = 0; i < 100; ++i) {
+      const Point r = random_point(rng, 1.0F);
+      batch.emplace_back(static_cast<float>(b * 100 + i), r.y(), r.z());
+    }
+    ASSERT_EQ(tree.add_points(batch, false), batch.size());
+    ASSERT_EQ(tree.unbalanced_nodes(), 0U) << "batch " << b;
+    expect_invariants(tree, "batch " + std::to_string(b));
+  }
+  EXPECT_EQ(tree.size(), 4000U);
+  EXPECT_GT(tree.stats().rebuilds_in_place, 0U);
+  // alpha_bal = 0.6 bounds the depth by log(n) / log(1 / 0.6), plus the unchecked small subtrees.
+  EXPECT_LE(tree.max_depth(), 2U * ceil_log2(4000U) + 4U);
+}
+
+TEST(IkdTreeTest, DownsampledInsertKeepsOnePointPerVoxelNearestTheCentre) {
+  IkdTreeConfig cfg;
+  cfg.downsample_side_m = 1.0F;
+  cfg.background_rebuild = false;
+  IkdTree tree = make_tree(cfg);
+  Oracle oracle;
+  std::mt19937 rng(3);
+  std::vector<Point> batch;
+  for (int b = 0; b < 60; ++b) {
+    batch.clear();
+    for (int i = 0; i < 80; ++i) {
+      // Points on a coarse lattice collide in voxels, and some land on voxel borders exactly.
+      Point p = random_point(rng, 8.0F);
+      if (i % 5 == 0) {
+        p = p.array().round().matrix();
+      }
+      batch.push_back(p);
+    }
+    std::size_t want_added = 0;
+    for (const Point& p : batch) {
+      want_added += oracle.insert_downsampled(p, cfg.downsample_side_m) ? 1U : 0U;
+    }
+    ASSERT_EQ(tree.add_points(batch, true), want_added) << "batch " << b;
+    expect_same_content(tree, oracle, "batch " + std::to_string(b));
+    std::vector<Point> flat;
+    tree.flatten(flat);
+    std::map<Key, int> per_voxel;
+    for (const Point& p : flat) {
+      ASSERT_EQ(++per_voxel[voxel_of(p, cfg.downsample_side_m)], 1) << "two points in a voxel";
+    }
+  }
+  expect_invariants(tree, "end");
+  EXPECT_LE(tree.valid_size(), 9U * 9U * 9U);  // voxels of [0, 8]^3
+}
+
+struct SequenceParams {
+  bool background = false;
+  std::size_t n_max = 1500;
+  std::uint32_t seed = 0;
+};
+
+class IkdTreeSequenceTest : public ::testing::TestWithParam<SequenceParams> {};
+
+/// Thousands of random operations, every query checked against the brute-force oracle.
+TEST_P(IkdTreeSequenceTest, MatchesBruteForceOracle) {
+  const SequenceParams prm = GetParam();
+  IkdTreeConfig cfg;
+  cfg.downsample_side_m = 0.7F;
+  cfg.background_rebuild = prm.background;
+  cfg.background_rebuild_min_size = prm.n_max;
+  IkdTree tree = make_tree(cfg);
+  Oracle oracle;
+  std::mt19937 rng(prm.seed);
+  constexpr float kExtent = 20.0F;
+  std::vector<Point> initial;
+  for (int i = 0; i < 1500; ++i) {
+    initial.push_back(random_point(rng, kExtent));
+  }
+  tree.build(initial);
+  oracle.pts = initial;
+
+  std::uniform_int_distribution<int> op_dist(0, 99);
+  std::uniform_real_distribution<float> unit(0.0F, 1.0F);
+  std::vector<Point> batch;
+  std::vector<Point> found;
+  constexpr int kOps = 3000;
+  for (int op = 0; op < kOps; ++op) {
+    const std::string where = "op " + std::to_string(op);
+    const int kind = op_dist(rng);
+    if (kind < 25) {
+      const bool downsample = kind < 12;
+      batch.clear();
+      const int n = 1 + static_cast<int>(unit(rng) * 60.0F);
+      const Point centre = random_point(rng, kExtent);
+      for (int i = 0; i < n; ++i) {
+        Point p = centre + (random_point(rng, 4.0F).array() - 2.0F).matrix();
+        if (!oracle.pts.empty() && unit(rng) < 0.1F) {
+          p = oracle.pts[static_cast<std::size_t>(unit(rng) * 0.999F *
+                                                  static_cast<float>(oracle.pts.size()))];
+        }
+        batch.push_back(p);
+      }
+      std::size_t want = 0;
+      for (const Point& p : batch) {
+        if (downsample) {
+          want += oracle.insert_downsampled(p, cfg.downsample_side_m) ? 1U : 0U;
+        } else {
+          oracle.insert(p);
+          ++want;
+        }
+      }
+      ASSERT_EQ(tree.add_points(batch, downsample), want) << where;
+    } else if (kind < 33) {
+      const Point lo = random_point(rng, kExtent);
+      const Point size = random_point(rng, unit(rng) < 0.2F ? 12.0F : 4.0F);
+      const Aabb3f box{lo, lo + size};
+      ASSERT_EQ(tree.delete_box(box), oracle.delete_box(box)) << where;
+    } else if (kind < 40) {
+      batch.clear();
+      for (int i = 0; i < 10 && !oracle.pts.empty(); ++i) {
+        batch.push_back(oracle.pts[static_cast<std::size_t>(
+            unit(rng) * 0.999F * static_cast<float>(oracle.pts.size()))]);
+      }
+      batch.push_back(random_point(rng, kExtent));  // almost surely absent
+      std::size_t want = 0;
+      for (const Point& p : batch) {
+        want += oracle.delete_point(p);
+      }
+      ASSERT_EQ(tree.delete_points(batch), want) << where;
+    } else if (kind < 80) {
+      const Point q = random_point(rng, kExtent + 4.0F) - Point::Constant(2.0F);
+      const std::size_t k = 1 + static_cast<std::size_t>(unit(rng) * 20.0F);
+      const float max_dist =
+          unit(rng) < 0.3F ? std::numeric_limits<float>::infinity() : unit(rng) * 3.0F;
+      expect_knn_matches(tree, oracle, q, k, max_dist, where);
+    } else if (kind < 90) {
+      const Point lo = random_point(rng, kExtent);
+      const Aabb3f box{lo, lo + random_point(rng, 5.0F)};
+      tree.box_search(box, found);
+      ASSERT_EQ(sorted(found), oracle.box(box)) << where;
+    } else if (kind < 97) {
+      const Point c = random_point(rng, kExtent);
+      const float r = unit(rng) * 3.0F;
+      tree.radius_search(c, r, found);
+      ASSERT_EQ(sorted(found), oracle.radius(c, r)) << where;
+    } else {
+      tree.sync_rebuild();
+      ASSERT_FALSE(tree.rebuild_in_progress()) << where;
+    }
+    ASSERT_EQ(tree.valid_size(), oracle.pts.size()) << where;
+    if (op % 100 == 0) {
+      expect_invariants(tree, where);
+    }
+  }
+  tree.sync_rebuild();
+  expect_invariants(tree, "end");
+  expect_same_content(tree, oracle, "end");
+  const IkdTreeStats s = tree.stats();
+  EXPECT_GT(s.rebuilds_in_place + s.rebuilds_background, 0U);
+  if (prm.background) {
+    EXPECT_GT(s.rebuilds_background, 0U);
+  } else {
+    EXPECT_EQ(s.rebuilds_background, 0U);
+  }
+  EXPECT_EQ(s.tree_nodes, s.valid_points + s.deleted_points);
+}
+
+INSTANTIATE_TEST_SUITE_P(Modes, IkdTreeSequenceTest,
+                         ::testing::Values(SequenceParams{false, 1500, 11},
+                                           SequenceParams{false, 1500, 12},
+                                           SequenceParams{true, 48, 13},
+                                           SequenceParams{true, 48, 14},
+                                           SequenceParams{true, 300, 15}));
+
+/// Operations that arrive while the worker holds a subtree are applied to the live tree (queries
+/// see them at once) and replayed onto the rebuilt subtree before the swap.
+TEST(IkdTreeBackgroundTest, OperationsDuringARebuildAreReplayed) {
+  IkdTreeConfig cfg;
+  cfg.background_rebuild = true;
+  cfg.background_rebuild_min_size = 500;
+  cfg.downsample_side_m = 0.5F;
+  IkdTree tree = make_tree(cfg);
+  Oracle oracle;
+  std::mt19937 rng(21);
+  for (int i = 0; i < 4000; ++i) {
+    oracle.insert(random_point(rng, 10.0F));
+  }
+  tree.build(oracle.pts);
+  tree.hold_background_rebuilds_for_testing(true);
+  // Deleting most of the map violates alpha_del at the root: a background rebuild starts.
+  const Aabb3f big{Point::Constant(-1.0F), Point(8.0F, 11.0F, 11.0F)};
+  ASSERT_EQ(tree.delete_box(big), oracle.delete_box(big));
+  ASSERT_TRUE(tree.rebuild_in_progress());
+  const std::size_t replayed_before = tree.stats().replayed_ops;
+
+  std::vector<Point> batch;
+  for (int round = 0; round < 20; ++round) {
+    const std::string where = "round " + std::to_string(round);
+    batch.clear();
+    for (int i = 0; i < 50; ++i) {
+      batch.push_back(random_point(rng, 10.0F));
+    }
+    const bool downsample = round % 2 == 0;
+    std::size_t want = 0;
+    for (const Point& p : batch) {
+      if (downsample) {
+        want += oracle.insert_downsampled(p, cfg.downsample_side_m) ? 1U : 0U;
+      } else {
+        oracle.insert(p);
+        ++want;
+      }
+    }
+    ASSERT_EQ(tree.add_points(batch, downsample), want) << where;
+    const Point lo = random_point(rng, 10.0F);
+    const Aabb3f box{lo, lo + Point::Constant(1.5F)};
+    ASSERT_EQ(tree.delete_box(box), oracle.delete_box(box)) << where;
+    const std::vector<Point> victims = {oracle.pts.front(), oracle.pts.back()};
+    std::size_t want_deleted = 0;
+    for (const Point& v : victims) {
+      want_deleted += oracle.delete_point(v);
+    }
+    ASSERT_EQ(tree.delete_points(victims), want_deleted) << where;
+    for (int q = 0; q < 10; ++q) {
+      expect_knn_matches(tree, oracle, random_point(rng, 10.0F), 5, 2.0F, where);
+    }
+    ASSERT_TRUE(tree.rebuild_in_progress()) << where;
+    expect_invariants(tree, where);
+  }
+  tree.sync_rebuild();
+  EXPECT_FALSE(tree.rebuild_in_progress());
+  const IkdTreeStats s = tree.stats();
+  EXPECT_GE(s.rebuilds_background, 1U);
+  EXPECT_GT(s.replayed_ops, replayed_before);
+  expect_invariants(tree, "after swap");
+  expect_same_content(tree, oracle, "after swap");
+  for (int q = 0; q < 50; ++q) {
+    expect_knn_matches(tree, oracle, random_point(rng, 10.0F), 5, 2.0F, "after swap");
+  }
+}
+
+TEST(IkdTreeTest, PoolReusesNodesInSteadyState) {
+  IkdTreeConfig cfg;
+  cfg.background_rebuild = false;
+  IkdTree tree = make_tree(cfg);
+  std::mt19937 rng(31);
+  std::vector<Point> slab;
+  std::size_t pool_after_warmup = 0;
+  for (int cycle = 0; cycle < 30; ++cycle) {
+    // Slide a window: drop everything, insert a fresh slab of the same size.
+    tree.delete_box({Point::Constant(-1e9F), Point::Constant(1e9F)});
+    slab.clear();
+    for (int i = 0; i < 3000; ++i) {
+      slab.push_back(random_point(rng, 10.0F));
+    }
+    tree.add_points(slab, false);
+    if (cycle == 5) {
+      pool_after_warmup = tree.stats().pool_nodes;
+    }
+  }
+  expect_invariants(tree, "end");
+  EXPECT_EQ(tree.valid_size(), 3000U);
+  EXPECT_EQ(tree.stats().pool_nodes, pool_after_warmup);
+}
+
+TEST(IkdTreeTest, MovedTreeKeepsWorking) {
+  std::mt19937 rng(41);
+  std::vector<Point> pts;
+  for (int i = 0; i < 3000; ++i) {
+    pts.push_back(random_point(rng, 5.0F));
+  }
+  IkdTreeConfig cfg;
+  cfg.background_rebuild_min_size = 100;
+  IkdTree a = make_tree(cfg);
+  a.build(pts);
+  a.delete_box({Point::Constant(-1.0F), Point(3.0F, 6.0F, 6.0F)});
+  IkdTree b = std::move(a);
+  b.add_points(pts, false);
+  b.sync_rebuild();
+  expect_invariants(b, "moved");
+  Oracle oracle;
+  b.flatten(oracle.pts);
+  expect_knn_matches(b, oracle, Point::Constant(2.5F), 8, 1.0F, "moved");
+}
+
+}  // namespace
+}  // namespace liod
