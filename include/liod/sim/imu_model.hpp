@@ -3,10 +3,9 @@
 /// A MEMS IMU: white noise and bias random walk per axis, constant initial bias, rate, gravity,
 /// optional saturation, and a clock offset between the IMU's and the LiDAR's (true) clock.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "liod/core/imu_sample.hpp"
 #include "liod/sim/trajectory.hpp"
@@ -16,23 +15,23 @@ namespace liod::sim {
 inline constexpr double kStandardGravity = 9.80665;  ///< [m/s^2]
 
 struct ImuModel {
-  double rate_hz = 200.0;                ///< 100 - 1000 Hz
-  double gyro_noise_density = 1.7e-4;    ///< white noise [rad/s/sqrt(Hz)]
-  double accel_noise_density = 2.0e-3;   ///< white noise [m/s^2/sqrt(Hz)]
-  double gyro_bias_random_walk = 2.0e-5;   ///< [rad/s^2/sqrt(Hz)]
-  double accel_bias_random_walk = 3.0e-4;  ///< [m/s^3/sqrt(Hz)]
+  double rate_hz = 200.0;                                        ///< 100 - 1000 Hz
+  double gyro_noise_density = 1.7e-4;                            ///< white noise [rad/s/sqrt(Hz)]
+  double accel_noise_density = 2.0e-3;                           ///< white noise [m/s^2/sqrt(Hz)]
+  double gyro_bias_random_walk = 2.0e-5;                         ///< [rad/s^2/sqrt(Hz)]
+  double accel_bias_random_walk = 3.0e-4;                        ///< [m/s^3/sqrt(Hz)]
   Eigen::Vector3d gyro_bias_initial = Eigen::Vector3d::Zero();   ///< [rad/s]
   Eigen::Vector3d accel_bias_initial = Eigen::Vector3d::Zero();  ///< [m/s^2]
   double gravity_mps2 = kStandardGravity;
-  double gyro_range_radps = 0.0;   ///< saturation limit per axis; 0 = none
-  double accel_range_mps2 = 0.0;   ///< saturation limit per axis; 0 = none
+  double gyro_range_radps = 0.0;  ///< saturation limit per axis; 0 = none
+  double accel_range_mps2 = 0.0;  ///< saturation limit per axis; 0 = none
   /// Stamps are written as true_time + clock_offset (the IMU clock runs ahead by this much).
   double clock_offset_s = 0.0;
 };
 
 /// The simulated stream and the true biases at each sample.
 struct ImuSimulation {
-  std::vector<ImuSample> samples;        ///< stamps on the IMU clock
+  std::vector<ImuSample> samples;           ///< stamps on the IMU clock
   std::vector<Eigen::Vector3d> gyro_bias;   ///< true gyro bias at each sample [rad/s]
   std::vector<Eigen::Vector3d> accel_bias;  ///< true accel bias at each sample [m/s^2]
 };

@@ -6,14 +6,14 @@
 /// Reference: Sommer et al., "Efficient Derivative Computation for Cumulative B-Splines on Lie
 /// Groups", CVPR 2020 (arXiv 1911.08860).
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cstddef>
 #include <cstdint>
 #include <span>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <Eigen/Core>
-#include <Eigen/Geometry>
 
 #include "liod/core/pose.hpp"
 #include "liod/core/stamp.hpp"
@@ -24,11 +24,11 @@ namespace liod::sim {
 struct KinematicState {
   StampNs stamp_ns = 0;
   Eigen::Quaterniond q_world_body = Eigen::Quaterniond::Identity();
-  Eigen::Vector3d p_world = Eigen::Vector3d::Zero();      ///< [m]
-  Eigen::Vector3d v_world = Eigen::Vector3d::Zero();      ///< [m/s]
-  Eigen::Vector3d a_world = Eigen::Vector3d::Zero();      ///< [m/s^2], kinematic (no gravity)
-  Eigen::Vector3d omega_body = Eigen::Vector3d::Zero();   ///< angular rate in the body frame [rad/s]
-  Eigen::Vector3d alpha_body = Eigen::Vector3d::Zero();   ///< angular acceleration, body [rad/s^2]
+  Eigen::Vector3d p_world = Eigen::Vector3d::Zero();     ///< [m]
+  Eigen::Vector3d v_world = Eigen::Vector3d::Zero();     ///< [m/s]
+  Eigen::Vector3d a_world = Eigen::Vector3d::Zero();     ///< [m/s^2], kinematic (no gravity)
+  Eigen::Vector3d omega_body = Eigen::Vector3d::Zero();  ///< angular rate in the body frame [rad/s]
+  Eigen::Vector3d alpha_body = Eigen::Vector3d::Zero();  ///< angular acceleration, body [rad/s^2]
 
   StampedPose pose() const { return StampedPose{stamp_ns, q_world_body, p_world}; }
 };
@@ -39,7 +39,10 @@ class Trajectory {
 
   /// Spline through uniformly spaced control poses: control pose i sits at knot t0 + i*dt. The
   /// valid time range is [t0 + dt, t0 + (n-2) dt] (a cubic B-spline needs 4 control points per
-  /// segment). Rotations of neighbouring control poses must differ by less than pi.
+  /// segment). Rotations of neighbouring control poses must differ by less than pi; quaternions
+  /// are normalised and flipped into the hemisphere of their predecessor. Bad input does not
+  /// crash: the longer list is truncated to the shorter, fewer than 4 poses are padded by
+  /// repeating the last one, dt_ns < 1 is taken as 1; no poses gives an invalid (empty) spline.
   static Trajectory from_control_poses(StampNs t0_ns, StampNs dt_ns,
                                        std::vector<Eigen::Quaterniond> rotations,
                                        std::vector<Eigen::Vector3d> positions);
@@ -47,28 +50,52 @@ class Trajectory {
   /// Smooth spline approximating sampled poses (real ground truth from TUM/KITTI/EuRoC files),
   /// with knots every dt_ns over the samples' time span. The samples are resampled to the knot
   /// grid (slerp/linear) and used as control poses, which low-pass filters measurement noise;
-  /// the result is the ground truth from then on. Needs at least two samples.
+  /// the result is the ground truth from then on. The valid range starts at the first sample and
+  /// ends at or after the last; knots outside the samples' span extrapolate along the geodesic
+  /// through the end pose and the pose one knot inside it. Needs at least two samples (one gives
+  /// a spline at rest at that pose, none an empty one); unsorted samples are sorted by stamp.
   static Trajectory fit(std::span<const StampedPose> samples, StampNs dt_ns);
 
   /// The same motion preceded by rest_s seconds at rest at its first pose; time shifts so the
-  /// rest starts at the old start time.
+  /// rest starts at the old start time. Implemented by prepending ceil(rest_s / dt) + 2 copies of
+  /// the first control pose: the spline is exactly at rest (zero v, a, omega, alpha) for
+  /// ceil(rest_s / dt) knots, then blends C2-smoothly into the original motion within two knots;
+  /// from the old start pose on, the original motion is reproduced exactly, delayed by
+  /// (ceil(rest_s / dt) + 2) knots. The rest pose is the first control pose, which equals the
+  /// first pose when the motion starts at rest (as make_motion's do). rest_s <= 0: unchanged.
   Trajectory with_rest(double rest_s) const;
 
-  /// The same motion with every pose transformed: p' = T * p (world frame change).
+  /// The same motion with every pose transformed: p' = T * p (world frame change). Exact: the
+  /// spline is left-invariant, so body-frame rates are unchanged.
   Trajectory transformed(const Eigen::Isometry3d& T_new_old) const;
+
+  /// The same motion with every time shifted by offset_ns (e.g. onto an epoch-scale clock).
+  Trajectory shifted(StampNs offset_ns) const;
 
   StampNs start_ns() const;
   StampNs end_ns() const;
   double duration_s() const;
 
-  /// Kinematics at t (clamped to [start_ns(), end_ns()]).
+  /// Knot spacing [ns].
+  StampNs knot_spacing_ns() const { return dt_ns_; }
+  /// True when the spline has at least one segment (default-constructed ones have none).
+  bool valid() const { return rotations_.size() >= kOrder; }
+
+  /// Kinematics at t (clamped to [start_ns(), end_ns()]). Velocity, acceleration, angular rate
+  /// and angular acceleration are the spline's analytic derivatives (Sommer et al. 2020, Sec. 4;
+  /// Kim et al. 1995). A default-constructed trajectory returns identity at rest at t_ns.
+  /// Thread-safe (const, no caches).
   KinematicState evaluate(StampNs t_ns) const;
 
  private:
+  static constexpr std::size_t kOrder = 4;  ///< cubic: 4 control points per segment
+
   StampNs t0_ns_ = 0;
   StampNs dt_ns_ = 1;
   std::vector<Eigen::Quaterniond> rotations_;
   std::vector<Eigen::Vector3d> positions_;
+  /// rotation_deltas_[j] = log(R_{j-1}^T R_j) for j >= 1 (entry 0 unused) [rad].
+  std::vector<Eigen::Vector3d> rotation_deltas_;
 };
 
 enum class MotionKind { kDrive, kWalk, kHandheld };
@@ -90,6 +117,13 @@ struct MotionConfig {
 ///    lateral sway ~1 Hz) and slow heading changes, inside an area of about 20 x 8 m;
 ///  - handheld: aggressive hand-held motion inside a 6 x 5 x 3 m room: angular-rate peaks of at
 ///    least 3 rad/s and acceleration peaks of at least 10 m/s^2.
+/// Details: the drive's heading is always +x or +-y (each turn to +-y is followed by one back to
+/// +x), so the route never crosses itself; its sensor z stays within a few mm of 0 (ground is
+/// 1.8 m below). The walk loops over a closed course through the origin (y on one side of it).
+/// The handheld motion stays in a 4 x 3 x 1.5 m box centred on the origin. Every motion starts
+/// at t = 0 ns exactly at rest at the identity pose and moves off smoothly (fade-in), so
+/// with_rest() joins it seamlessly. Knots every 50 ms (25 ms for handheld). Same config, same
+/// trajectory. A non-positive or non-finite duration is taken as 1 s.
 Trajectory make_motion(const MotionConfig& config);
 
 }  // namespace liod::sim
