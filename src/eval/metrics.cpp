@@ -7,7 +7,6 @@
 #include <cstdio>
 #include <limits>
 #include <numbers>
-#include <numeric>
 
 #include "liod/core/stamp.hpp"
 
@@ -268,6 +267,8 @@ std::expected<EvaluationResult, std::string> evaluate(std::span<const StampedPos
   r.num_gt = gt.size();
   r.num_est = est.size();
   r.matched = assoc.matched();
+  r.num_outside = assoc.num_outside;
+  r.num_in_gap = assoc.num_in_gap;
 
   std::vector<Eigen::Vector3d> p_est(r.matched);
   std::vector<Eigen::Vector3d> p_gt(r.matched);

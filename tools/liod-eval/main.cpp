@@ -72,6 +72,8 @@ nlohmann::json to_json(const liod::eval::EvaluationResult& r) {
                           {"rot_deg_per_m", number(e.rot_deg_per_m)}});
   }
   return {{"matched", r.matched},
+          {"unmatched_outside_gt", r.num_outside},
+          {"unmatched_in_gt_gaps", r.num_in_gap},
           {"num_gt", r.num_gt},
           {"num_est", r.num_est},
           {"duration_s", number(r.duration_s)},
@@ -93,12 +95,10 @@ nlohmann::json to_json(const liod::eval::EvaluationResult& r) {
           {"rpe_per_length", per_length}};
 }
 
-void print_report(const liod::eval::EvaluationResult& r, const liod::eval::Association& counts,
-                  bool scale, double max_dt_s) {
-  std::cout << "matched poses      : " << r.matched << " of " << r.num_est << " ("
-            << counts.num_outside << " outside the ground truth's time span, " << counts.num_in_gap
-            << " farther than " << max_dt_s << " s from a gt sample); gt has " << r.num_gt
-            << " poses\n";
+void print_report(const liod::eval::EvaluationResult& r, bool scale, double max_dt_s) {
+  std::cout << "matched poses      : " << r.matched << " of " << r.num_est << " (" << r.num_outside
+            << " outside the ground truth's time span, " << r.num_in_gap << " farther than "
+            << max_dt_s << " s from a gt sample); gt has " << r.num_gt << " poses\n";
   std::cout << "duration           : " << fixed(r.duration_s, 3) << " s\n";
   std::cout << "path length (gt)   : " << fixed(r.path_length_m, 3) << " m\n";
   std::cout << "alignment          : " << (scale ? "Sim(3)" : "SE(3)")
@@ -176,8 +176,7 @@ int run(int argc, char** argv) {
     std::cerr << "liod-eval: " << result.error() << "\n";
     return kExitFileError;
   }
-  const liod::eval::Association counts = liod::eval::associate(*gt, *est, options.max_dt_s);
-  print_report(*result, counts, options.align_scale, options.max_dt_s);
+  print_report(*result, options.align_scale, options.max_dt_s);
 
   const nlohmann::json summary = to_json(*result);
   if (cli.has("plot")) {

@@ -134,6 +134,8 @@ struct EvaluationResult {
   std::size_t num_gt = 0;
   std::size_t num_est = 0;
   std::size_t matched = 0;
+  std::size_t num_outside = 0;       ///< estimate poses outside the gt time span (see Association)
+  std::size_t num_in_gap = 0;        ///< estimate poses farther than max_dt from every gt sample
   double duration_s = 0.0;           ///< from the first to the last matched pose [s]
   double path_length_m = 0.0;        ///< ground-truth path over the matched poses [m]
   Alignment alignment;               ///< estimate -> ground truth, fitted on all matched positions
