@@ -40,7 +40,10 @@ struct ImuSimulation {
 /// start + k / rate_hz). Measurement model, body = IMU frame, world z up, g = (0, 0, -gravity):
 ///   gyro  = omega_body + b_g + n_g,   accel = R_world_body^T (a_world - g) + b_a + n_a,
 /// with discrete white noise sigma = density * sqrt(rate) and bias random walk
-/// b_{k+1} = b_k + density * sqrt(1 / rate) * N(0, 1). Same seed, same output.
+/// b_{k+1} = b_k + density * sqrt(1 / rate) * N(0, 1) (sample k carries b_k; b_0 = the initial
+/// bias). Saturation clamps each axis to +-range and sets ImuSample::saturated. Same seed, same
+/// output (std::mt19937_64, a fixed draw order per sample). An invalid trajectory or a
+/// non-positive rate gives an empty simulation. Thread-safe (no shared state).
 ImuSimulation simulate_imu(const Trajectory& trajectory, const ImuModel& model, std::uint64_t seed);
 
 }  // namespace liod::sim
