@@ -1,10 +1,18 @@
 #include "liod/math/so3.hpp"
 
+#include <Eigen/SVD>
 #include <cmath>
 
-#include <Eigen/SVD>
-
 namespace liod::math {
+namespace {
+
+/// (1 - cos(theta)) / theta^2 as 2 sin^2(theta/2) / theta^2: no cancellation for small theta.
+double one_minus_cos_over_theta2(double theta) {
+  const double s = std::sin(0.5 * theta);
+  return 2.0 * s * s / (theta * theta);
+}
+
+}  // namespace
 
 Mat3 hat(const Vec3& v) {
   Mat3 m;
@@ -27,7 +35,7 @@ Mat3 exp_so3(const Vec3& phi) {
     b = 0.5 - theta2 / 24.0;
   } else {
     a = std::sin(theta) / theta;
-    b = (1.0 - std::cos(theta)) / theta2;
+    b = one_minus_cos_over_theta2(theta);
   }
   return Mat3::Identity() + a * K + b * K * K;
 }
@@ -71,7 +79,7 @@ Mat3 right_jacobian(const Vec3& phi) {
     a = 0.5 - theta2 / 24.0;
     b = 1.0 / 6.0 - theta2 / 120.0;
   } else {
-    a = (1.0 - std::cos(theta)) / theta2;
+    a = one_minus_cos_over_theta2(theta);
     b = (theta - std::sin(theta)) / (theta2 * theta);
   }
   return Mat3::Identity() - a * K + b * K * K;
@@ -81,22 +89,33 @@ Mat3 right_jacobian_inv(const Vec3& phi) {
   const double theta2 = phi.squaredNorm();
   const double theta = std::sqrt(theta2);
   const Mat3 K = hat(phi);
-  double c;  // 1/theta^2 - (1 + cos) / (2 theta sin)
+  // c = 1/theta^2 - (1 + cos) / (2 theta sin) = 1/theta^2 - cot(theta/2) / (2 theta). The cot form
+  // keeps full precision near pi, where 1 + cos(theta) cancels to zero in double.
+  double c;
   if (theta < kSmallAngle) {
     c = 1.0 / 12.0 + theta2 / 720.0;
   } else {
-    c = 1.0 / theta2 - (1.0 + std::cos(theta)) / (2.0 * theta * std::sin(theta));
+    const double half = 0.5 * theta;
+    c = 1.0 / theta2 - std::cos(half) / (2.0 * theta * std::sin(half));
   }
   return Mat3::Identity() + 0.5 * K + c * K * K;
 }
 
-Mat3 left_jacobian(const Vec3& phi) { return right_jacobian(-phi); }
+Mat3 left_jacobian(const Vec3& phi) {
+  return right_jacobian(-phi);
+}
 
-Mat3 left_jacobian_inv(const Vec3& phi) { return right_jacobian_inv(-phi); }
+Mat3 left_jacobian_inv(const Vec3& phi) {
+  return right_jacobian_inv(-phi);
+}
 
-Mat3 boxplus(const Mat3& R, const Vec3& phi) { return R * exp_so3(phi); }
+Mat3 boxplus(const Mat3& R, const Vec3& phi) {
+  return R * exp_so3(phi);
+}
 
-Vec3 boxminus(const Mat3& R1, const Mat3& R2) { return log_so3(R2.transpose() * R1); }
+Vec3 boxminus(const Mat3& R1, const Mat3& R2) {
+  return log_so3(R2.transpose() * R1);
+}
 
 Mat3 orthonormalize(const Mat3& M) {
   Eigen::JacobiSVD<Mat3> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
@@ -104,6 +123,27 @@ Mat3 orthonormalize(const Mat3& M) {
   const Mat3 V = svd.matrixV();
   if ((U * V.transpose()).determinant() < 0.0) U.col(2) = -U.col(2);
   return U * V.transpose();
+}
+
+Mat3 exp_action_jacobian(const Vec3& phi, const Vec3& v) {
+  return -exp_so3(phi) * hat(v) * right_jacobian(phi);
+}
+
+Mat3 rotation_action_jacobian(const Mat3& R, const Vec3& v) {
+  return -R * hat(v);
+}
+
+Mat3 inverse_rotation_action_jacobian(const Mat3& R, const Vec3& v) {
+  return hat(R.transpose() * v);
+}
+
+BoxplusJacobians boxplus_jacobians([[maybe_unused]] const Mat3& R, const Vec3& phi) {
+  return {exp_so3(phi).transpose(), right_jacobian(phi)};
+}
+
+BoxminusJacobians boxminus_jacobians(const Mat3& R1, const Mat3& R2) {
+  const Vec3 r = boxminus(R1, R2);
+  return {right_jacobian_inv(r), -left_jacobian_inv(r)};
 }
 
 }  // namespace liod::math
