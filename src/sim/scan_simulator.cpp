@@ -1,0 +1,214 @@
+#include "liod/sim/scan_simulator.hpp"
+
+#include <cmath>
+#include <numbers>
+
+namespace liod::sim {
+namespace {
+
+constexpr double kTwoPi = 2.0 * std::numbers::pi;
+
+// SplitMix64 finaliser: a counter-based generator, so every ray draws from its own stream.
+constexpr std::uint64_t mix64(std::uint64_t x) {
+  x += 0x9E3779B97F4A7C15ULL;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBULL;
+  return x ^ (x >> 31);
+}
+
+class RayRandom {
+ public:
+  RayRandom(std::uint64_t seed, std::uint64_t sweep, std::uint64_t ray)
+      : state_(mix64(seed ^ mix64(sweep * 0x2545F4914F6CDD1DULL ^ mix64(ray)))) {}
+
+  /// Uniform in [0, 1).
+  double uniform() {
+    state_ = mix64(state_);
+    return static_cast<double>(state_ >> 11) * 0x1.0p-53;
+  }
+  /// Standard normal (Box-Muller).
+  double normal() {
+    const double u1 = 1.0 - uniform();  // (0, 1]
+    const double u2 = uniform();
+    return std::sqrt(-2.0 * std::log(u1)) * std::cos(kTwoPi * u2);
+  }
+
+ private:
+  std::uint64_t state_;
+};
+
+// Livox-style non-repetitive pattern: 4 lines, each sweeping the full elevation field of view with
+// a fast oscillation while the pattern turns about z; the frequencies are incommensurate with each
+// other and with the frame rate, so the pattern never repeats and coverage grows with time.
+constexpr double kLivoxAzimuthHz = 13.0901699437;  // 10 Hz * (golden ratio - 0.5)
+constexpr double kLivoxElevationHz = 617.2839506;
+
+Eigen::Vector3d livox_direction(const LidarModel& m, std::uint64_t n, double t_s) {
+  const int line = static_cast<int>(n % static_cast<std::uint64_t>(m.lines));
+  const double phase = kTwoPi * line / m.lines;
+  const double az = kTwoPi * kLivoxAzimuthHz * t_s + phase;
+  const double s = 0.5 + 0.5 * std::sin(kTwoPi * kLivoxElevationHz * t_s + phase * 0.5);
+  const double el =
+      m.fov_min_elevation_rad + s * (m.fov_max_elevation_rad - m.fov_min_elevation_rad);
+  return {std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el)};
+}
+
+}  // namespace
+
+ScanSimulator::ScanSimulator(const Scene& scene, const Trajectory& trajectory, ScanSimConfig config)
+    : scene_(scene), trajectory_(trajectory), config_(std::move(config)) {
+  const LidarModel& m = config_.model;
+  sweep_period_ns_ = 1e9 / m.frame_rate_hz;
+  range_sigma_m_ =
+      config_.noise.range_sigma_m >= 0.0 ? config_.noise.range_sigma_m : m.range_sigma_m;
+  min_range_m_ = config_.noise.min_range_m >= 0.0 ? config_.noise.min_range_m : m.min_range_m;
+  max_range_m_ = config_.noise.max_range_m >= 0.0 ? config_.noise.max_range_m : m.max_range_m;
+}
+
+std::size_t ScanSimulator::num_sweeps() const {
+  const double avail = static_cast<double>(trajectory_.end_ns() - config_.first_sweep_ns);
+  if (avail <= 0.0) return 0;
+  // The last firing of a sweep happens before the next sweep's start.
+  return static_cast<std::size_t>(std::floor(avail / sweep_period_ns_));
+}
+
+StampNs ScanSimulator::sweep_start_ns(std::size_t k) const {
+  return config_.first_sweep_ns +
+         static_cast<StampNs>(std::llround(static_cast<double>(k) * sweep_period_ns_));
+}
+
+LidarScan ScanSimulator::sweep(std::size_t k, SweepStats* stats_out) const {
+  const LidarModel& m = config_.model;
+  LidarScan scan;
+  SweepStats stats;
+  const StampNs start = sweep_start_ns(k);
+  const StampNs next_start = sweep_start_ns(k + 1);
+
+  // Pose cache: consecutive rays often share a firing time (an Ouster column).
+  StampNs cached_t = -1;
+  bool have_cache = false;
+  Eigen::Isometry3d T_world_internal = Eigen::Isometry3d::Identity();
+  auto pose_at = [&](StampNs t) -> const Eigen::Isometry3d& {
+    if (!have_cache || t != cached_t) {
+      const KinematicState s = trajectory_.evaluate(t);
+      Eigen::Isometry3d T_world_imu = Eigen::Isometry3d::Identity();
+      T_world_imu.linear() = s.q_world_body.toRotationMatrix();
+      T_world_imu.translation() = s.p_world;
+      T_world_internal = T_world_imu * config_.T_imu_lidar * m.T_output_internal;
+      cached_t = t;
+      have_cache = true;
+    }
+    return T_world_internal;
+  };
+
+  StampNs first_t = -1;
+  StampNs last_t = start;
+  // Casts one ray defined in the model's internal frame; origin_offset_m is added to the
+  // reported range (Ouster beam origin).
+  auto cast = [&](StampNs t, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
+                  double range_offset_m, std::uint16_t ring, std::uint64_t ray_index) {
+    ++stats.rays;
+    if (first_t < 0) first_t = t;
+    last_t = t;
+    const Eigen::Isometry3d& T = pose_at(t);
+    Ray ray{T * origin, T.linear() * dir};
+    Hit hit;
+    const double max_s = max_range_m_ - range_offset_m + 4.0 * range_sigma_m_;
+    if (!scene_.intersect(ray, 1e-6, max_s, hit)) {
+      ++stats.out_of_range;
+      return;
+    }
+    RayRandom rng(config_.seed, k, ray_index);
+    const double cos_inc = std::abs(hit.normal.dot(ray.direction));
+    if (cos_inc < 0.02 || rng.uniform() < config_.noise.dropout_probability) {
+      ++stats.dropped_noise;
+      return;
+    }
+    double range = hit.distance + range_offset_m + range_sigma_m_ * rng.normal();
+    range = std::round(range / m.range_resolution_m) * m.range_resolution_m;
+    if (range < min_range_m_ || range > max_range_m_) {
+      ++stats.out_of_range;
+      return;
+    }
+    const Eigen::Vector3d p_internal = origin + (range - range_offset_m) * dir;
+    const Eigen::Vector3d p = m.T_output_internal * p_internal;
+    LidarPoint pt;
+    pt.x = static_cast<float>(p.x());
+    pt.y = static_cast<float>(p.y());
+    pt.z = static_cast<float>(p.z());
+    pt.intensity = static_cast<float>(std::round(255.0 * hit.reflectivity * cos_inc));
+    pt.offset_ns = static_cast<std::uint32_t>(t - start);
+    pt.ring = ring;
+    scan.points.push_back(pt);
+    ++stats.returns;
+  };
+
+  if (m.pattern == LidarPattern::kSpinning) {
+    const double rev_ns = sweep_period_ns_;
+    const double ccw = m.clockwise ? -1.0 : 1.0;
+    const std::size_t nb = m.beams.size();
+    // Firing groups of this sweep: fixed count (Ouster) or those starting in [start, next_start).
+    std::uint64_t g_begin = 0;
+    std::uint64_t g_end = 0;
+    if (m.groups_per_sweep > 0) {
+      g_begin = static_cast<std::uint64_t>(k) * static_cast<std::uint64_t>(m.groups_per_sweep);
+      g_end = g_begin + static_cast<std::uint64_t>(m.groups_per_sweep);
+    } else {
+      const double rel0 = static_cast<double>(start - config_.first_sweep_ns);
+      const double rel1 = static_cast<double>(next_start - config_.first_sweep_ns);
+      g_begin = static_cast<std::uint64_t>(std::ceil(rel0 / m.group_period_ns));
+      g_end = static_cast<std::uint64_t>(std::ceil(rel1 / m.group_period_ns));
+    }
+    scan.points.reserve((g_end - g_begin) * nb);
+    for (std::uint64_t g = g_begin; g < g_end; ++g) {
+      // Group time on the global firing grid (kept exact over long sequences).
+      const double group_rel_ns = static_cast<double>(g) * m.group_period_ns;
+      const StampNs t_group =
+          config_.first_sweep_ns + static_cast<StampNs>(std::llround(group_rel_ns));
+      for (std::size_t b = 0; b < nb; ++b) {
+        const Beam& beam = m.beams[b];
+        const StampNs t = t_group + beam.time_offset_ns;
+        // Head angle: Ouster reports the encoder angle of the column; a Velodyne turns
+        // continuously, so each firing sees its own angle.
+        double head;
+        if (m.groups_per_sweep > 0) {
+          head = kTwoPi * static_cast<double>(g % static_cast<std::uint64_t>(m.groups_per_sweep)) /
+                 m.groups_per_sweep;
+        } else {
+          head = kTwoPi * std::fmod(group_rel_ns + beam.time_offset_ns, rev_ns) / rev_ns;
+        }
+        const double theta_e = ccw * head;
+        const double theta = theta_e + beam.azimuth_offset_rad;
+        const double ce = std::cos(beam.elevation_rad);
+        const Eigen::Vector3d dir(std::cos(theta) * ce, std::sin(theta) * ce,
+                                  std::sin(beam.elevation_rad));
+        const double n = m.beam_origin_offset_m;
+        const Eigen::Vector3d origin(n * std::cos(theta_e), n * std::sin(theta_e), 0.0);
+        cast(t, origin, dir, n, m.ring_of_beam[b], g * nb + b);
+      }
+    }
+  } else {
+    const double dt_ns = 1e9 / m.points_per_second;
+    const auto per_sweep =
+        static_cast<std::uint64_t>(std::llround(m.points_per_second / m.frame_rate_hz));
+    const std::uint64_t n0 = static_cast<std::uint64_t>(k) * per_sweep;
+    scan.points.reserve(per_sweep);
+    for (std::uint64_t n = n0; n < n0 + per_sweep; ++n) {
+      const double rel_ns = static_cast<double>(n) * dt_ns;
+      const StampNs t = config_.first_sweep_ns + static_cast<StampNs>(std::llround(rel_ns));
+      const Eigen::Vector3d dir = livox_direction(m, n, rel_ns * 1e-9);
+      cast(t, Eigen::Vector3d::Zero(), dir, 0.0,
+           static_cast<std::uint16_t>(n % static_cast<std::uint64_t>(m.lines)), n);
+    }
+  }
+
+  // Offsets are relative to the first firing of the sweep.
+  scan.start_ns = first_t >= 0 ? first_t : start;
+  const auto shift = static_cast<std::uint32_t>(scan.start_ns - start);
+  for (LidarPoint& p : scan.points) p.offset_ns -= shift;
+  scan.end_ns = last_t;
+  if (stats_out != nullptr) *stats_out = stats;
+  return scan;
+}
+
+}  // namespace liod::sim

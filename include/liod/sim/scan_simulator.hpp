@@ -1,0 +1,71 @@
+#pragma once
+/// @file scan_simulator.hpp
+/// Fires a LiDAR model at a scene from a moving platform. Every point is cast from the sensor pose
+/// at its own firing time (the scan is *not* deskewed), with range noise, dropouts, range limits,
+/// range quantisation and reflectivity-based intensity.
+
+#include <Eigen/Geometry>
+#include <cstdint>
+
+#include "liod/core/scan.hpp"
+#include "liod/core/stamp.hpp"
+#include "liod/sim/lidar_model.hpp"
+#include "liod/sim/scene.hpp"
+#include "liod/sim/trajectory.hpp"
+
+namespace liod::sim {
+
+struct ScanNoise {
+  double range_sigma_m = -1.0;       ///< 1-sigma Gaussian range noise [m]; < 0: the model's default
+  double dropout_probability = 0.0;  ///< chance that a return is lost, per ray
+  double min_range_m = -1.0;         ///< < 0: the model's minimum range
+  double max_range_m = -1.0;         ///< < 0: the model's maximum range
+};
+
+struct ScanSimConfig {
+  LidarModel model;
+  /// Pose of the LiDAR's output frame in the IMU (body) frame: p_imu = T_imu_lidar * p_lidar.
+  Eigen::Isometry3d T_imu_lidar = Eigen::Isometry3d::Identity();
+  ScanNoise noise;
+  std::uint64_t seed = 1;
+  /// Time of sweep 0's start (head angle 0 / first Livox point) [ns, true clock]. Must lie inside
+  /// the trajectory's time range.
+  StampNs first_sweep_ns = 0;
+};
+
+/// Per-sweep figures for summaries.
+struct SweepStats {
+  std::size_t rays = 0;
+  std::size_t returns = 0;
+  std::size_t dropped_noise = 0;  ///< lost to the dropout probability or grazing incidence
+  std::size_t out_of_range = 0;   ///< no surface within range
+};
+
+class ScanSimulator {
+ public:
+  /// The scene and trajectory must outlive the simulator.
+  ScanSimulator(const Scene& scene, const Trajectory& trajectory, ScanSimConfig config);
+
+  /// Number of complete sweeps that fit in the trajectory after first_sweep_ns.
+  std::size_t num_sweeps() const;
+  /// Nominal start time of sweep k (head angle 0) [ns].
+  StampNs sweep_start_ns(std::size_t k) const;
+
+  /// Sweep k. Deterministic: the same config gives byte-identical points whatever the thread or
+  /// call order (each ray has its own random stream derived from seed, sweep and ray index).
+  /// Thread-safe (const, no shared mutable state).
+  LidarScan sweep(std::size_t k, SweepStats* stats = nullptr) const;
+
+  const ScanSimConfig& config() const { return config_; }
+
+ private:
+  const Scene& scene_;
+  const Trajectory& trajectory_;
+  ScanSimConfig config_;
+  double sweep_period_ns_ = 0.0;
+  double range_sigma_m_ = 0.0;
+  double min_range_m_ = 0.0;
+  double max_range_m_ = 0.0;
+};
+
+}  // namespace liod::sim

@@ -1,0 +1,420 @@
+// liod-sim: writes a simulated LiDAR-inertial recording with exact ground truth.
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <numbers>
+#include <random>
+#include <thread>
+
+#include "common/cli.hpp"
+#include "liod/dataset/imu_csv.hpp"
+#include "liod/dataset/recording.hpp"
+#include "liod/dataset/trajectory_io.hpp"
+#include "liod/sim/simulation.hpp"
+
+namespace {
+
+using liod::tools::Cli;
+using liod::tools::CliError;
+using nlohmann::json;
+
+constexpr const char* kHelp =
+    R"(liod-sim: simulate a LiDAR-inertial recording with exact ground truth
+
+Usage: liod-sim --out DIR [options]
+
+Scene and motion
+  --scene KIND            street | room | corridor | field                  [street]
+  --motion KIND           drive | walk | handheld   [street,field: drive; room: handheld;
+                                                     corridor: walk]
+  --duration S            length of the procedural motion, after the rest   [30]
+  --trajectory FILE       real motion instead: a TUM, KITTI or EuRoC ground-truth file
+  --trajectory-format F   tum | kitti | euroc | auto                        [auto]
+  --kitti-times FILE      KITTI times file (default: <stem>_times.txt beside the poses, or 10 Hz)
+  --max-duration S        use only the first S seconds of --trajectory      [all]
+  --rest S                at rest before the motion starts                  [2]
+  --clearance M           free space kept around the path                   [per scene]
+  --seed N                seed of everything random                         [1]
+  --start-time S          the LiDAR clock at the start [s]                  [1700000000]
+
+LiDAR
+  --lidar MODEL           OS1-64 | OS1-128 | VLP-16 | VLP-32C | HDL-32E | Mid-360   [OS1-64]
+  --lidar-mode MODE       Ouster: 512x10 1024x10 2048x10 512x20 1024x20; Velodyne: 5-20 (Hz)
+  --range-noise M         1-sigma range noise [m]                           [model's]
+  --dropout P             probability that a return is lost                 [0.005]
+  --min-range M, --max-range M                                              [model's]
+  --extrinsic X,Y,Z,R,P,Y pose of the LiDAR in the IMU frame: metres, then roll, pitch,
+                          yaw in degrees (T_imu_lidar)                      [0,0,0.1,0,0,0]
+
+IMU
+  --imu-rate HZ           100 - 1000                                        [200]
+  --gyro-noise D          white noise density [rad/s/sqrt(Hz)]             [1.7e-4]
+  --accel-noise D         white noise density [m/s^2/sqrt(Hz)]             [2.0e-3]
+  --gyro-bias-rw D        bias random walk [rad/s^2/sqrt(Hz)]               [2.0e-5]
+  --accel-bias-rw D       bias random walk [m/s^3/sqrt(Hz)]                 [3.0e-4]
+  --gyro-bias X,Y,Z       constant initial bias [rad/s]                     [random, ~0.002]
+  --accel-bias X,Y,Z      constant initial bias [m/s^2]                     [random, ~0.05]
+  --gyro-range R          saturation per axis [rad/s], 0 = none             [0]
+  --accel-range R         saturation per axis [m/s^2], 0 = none             [0]
+  --clock-offset S        IMU clock minus LiDAR clock [s]                   [0]
+
+Output
+  --threads N             sweeps simulated in parallel                      [cores]
+  --perturbed             also write perturbed.tum: the ground truth at 10 Hz with a known
+                          drift and noise (a stand-in estimate to exercise liod-eval)
+  --quiet                 print only the summary line
+  --help
+
+Writes DIR/sim.json, DIR/scans.csv, DIR/scans/NNNNNN.pcd, DIR/imu.csv, DIR/groundtruth.tum,
+DIR/imu_bias.csv; see tools/FORMATS.md.
+)";
+
+liod::sim::MotionKind default_motion(liod::sim::SceneKind s) {
+  using liod::sim::MotionKind;
+  using liod::sim::SceneKind;
+  switch (s) {
+    case SceneKind::kRoom:
+      return MotionKind::kHandheld;
+    case SceneKind::kCorridor:
+      return MotionKind::kWalk;
+    default:
+      return MotionKind::kDrive;
+  }
+}
+
+json vec_json(const Eigen::Vector3d& v) {
+  return json::array({v.x(), v.y(), v.z()});
+}
+
+Eigen::Isometry3d pose_from_xyzrpy(const std::vector<double>& v) {
+  constexpr double kDeg = std::numbers::pi / 180.0;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = Eigen::Vector3d(v[0], v[1], v[2]);
+  T.linear() = (Eigen::AngleAxisd(v[5] * kDeg, Eigen::Vector3d::UnitZ()) *
+                Eigen::AngleAxisd(v[4] * kDeg, Eigen::Vector3d::UnitY()) *
+                Eigen::AngleAxisd(v[3] * kDeg, Eigen::Vector3d::UnitX()))
+                   .toRotationMatrix();
+  return T;
+}
+
+// A stand-in estimate for exercising the evaluation: the ground truth at 10 Hz with a yaw drift of
+// 0.5 deg per 100 m, a 0.4 % scale error in the travelled distance and 2 cm white noise.
+std::vector<liod::StampedPose> perturbed_copy(const std::vector<liod::StampedPose>& gt,
+                                              std::uint64_t seed) {
+  std::vector<liod::StampedPose> out;
+  std::mt19937_64 rng(seed ^ 0x5045525455ULL);
+  std::normal_distribution<double> noise(0.0, 0.02);
+  double dist = 0.0;
+  Eigen::Vector3d est = gt.empty() ? Eigen::Vector3d::Zero() : gt.front().p;
+  Eigen::Vector3d prev = est;
+  liod::StampNs next = gt.empty() ? 0 : gt.front().stamp_ns;
+  for (const liod::StampedPose& g : gt) {
+    const Eigen::Vector3d step = g.p - prev;
+    prev = g.p;
+    dist += step.norm();
+    const double yaw = 0.5 * std::numbers::pi / 180.0 * dist / 100.0;
+    const Eigen::Matrix3d Rz = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    est += 1.004 * (Rz * step);
+    if (g.stamp_ns < next) continue;
+    next += liod::kNsPerSecond / 10;
+    liod::StampedPose p = g;
+    p.p = est + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    p.q = (Eigen::Quaterniond(Rz) * g.q).normalized();
+    out.push_back(p);
+  }
+  return out;
+}
+
+int run(int argc, char** argv) {
+  const Cli cli(argc, argv, {"out",         "scene",        "motion",
+                             "duration",    "trajectory",   "trajectory-format",
+                             "kitti-times", "max-duration", "rest",
+                             "clearance",   "seed",         "start-time",
+                             "lidar",       "lidar-mode",   "range-noise",
+                             "dropout",     "min-range",    "max-range",
+                             "extrinsic",   "imu-rate",     "gyro-noise",
+                             "accel-noise", "gyro-bias-rw", "accel-bias-rw",
+                             "gyro-bias",   "accel-bias",   "gyro-range",
+                             "accel-range", "clock-offset", "threads"},
+                {"help", "perturbed", "quiet"});
+  if (cli.flag("help")) {
+    std::fputs(kHelp, stdout);
+    return 0;
+  }
+  const auto wall0 = std::chrono::steady_clock::now();
+  const std::filesystem::path out_dir = cli.required("out");
+  const bool quiet = cli.flag("quiet");
+
+  liod::sim::SimulationConfig cfg;
+  cfg.seed = static_cast<std::uint64_t>(cli.integer("seed", 1, 0, INT64_MAX));
+  const std::string scene_name = cli.str("scene", "street");
+  if (!liod::sim::parse_scene_kind(scene_name, cfg.scene)) {
+    throw CliError("--scene '" + scene_name + "': allowed street, room, corridor, field");
+  }
+  cfg.motion.kind = default_motion(cfg.scene);
+  if (cli.has("motion")) {
+    const std::string m = cli.str("motion", "");
+    if (!liod::sim::parse_motion_kind(m, cfg.motion.kind)) {
+      throw CliError("--motion '" + m + "': allowed drive, walk, handheld");
+    }
+  }
+  cfg.motion.seed = cfg.seed;
+  cfg.motion.duration_s = cli.real("duration", 30.0, 0.5, 36000.0);
+  cfg.rest_s = cli.real("rest", 2.0, 0.0, 600.0);
+  cfg.clearance_m = cli.real("clearance", -1.0, 0.0, 50.0);
+  cfg.start_ns = liod::from_seconds(cli.real("start-time", 1.7e9, 0.0, 4.0e9));
+  if (cli.has("trajectory")) {
+    liod::dataset::TrajectoryReadOptions opt;
+    opt.kitti_frame = liod::dataset::KittiFrame::kBodyZUp;
+    opt.kitti_times_path = cli.str("kitti-times", "");
+    auto traj = liod::dataset::read_trajectory(cli.str("trajectory", ""),
+                                               cli.str("trajectory-format", "auto"), opt);
+    if (!traj) {
+      std::fprintf(stderr, "liod-sim: %s\n", traj.error().c_str());
+      return 1;
+    }
+    cfg.ground_truth_samples = std::move(*traj);
+    cfg.max_duration_s = cli.real("max-duration", 0.0, 0.0, 1e6);
+  }
+
+  cfg.lidar = cli.str("lidar", "OS1-64");
+  cfg.lidar_mode = cli.str("lidar-mode", "");
+  cfg.noise.range_sigma_m = cli.real("range-noise", -1.0, 0.0, 1.0);
+  cfg.noise.dropout_probability = cli.real("dropout", 0.005, 0.0, 1.0);
+  cfg.noise.min_range_m = cli.real("min-range", -1.0, 0.0, 1000.0);
+  cfg.noise.max_range_m = cli.real("max-range", -1.0, 0.0, 1000.0);
+  cfg.T_imu_lidar = pose_from_xyzrpy(cli.reals("extrinsic", 6, {0.0, 0.0, 0.1, 0.0, 0.0, 0.0}));
+
+  liod::sim::ImuModel& imu = cfg.imu;
+  imu.rate_hz = cli.real("imu-rate", 200.0, 100.0, 1000.0);
+  imu.gyro_noise_density = cli.real("gyro-noise", imu.gyro_noise_density, 0.0, 1.0);
+  imu.accel_noise_density = cli.real("accel-noise", imu.accel_noise_density, 0.0, 10.0);
+  imu.gyro_bias_random_walk = cli.real("gyro-bias-rw", imu.gyro_bias_random_walk, 0.0, 1.0);
+  imu.accel_bias_random_walk = cli.real("accel-bias-rw", imu.accel_bias_random_walk, 0.0, 10.0);
+  {
+    // Default initial biases: seeded, of typical MEMS magnitude.
+    std::mt19937_64 rng(cfg.seed ^ 0x42494153ULL);
+    std::normal_distribution<double> n(0.0, 1.0);
+    const Eigen::Vector3d bg(0.002 * n(rng), 0.002 * n(rng), 0.002 * n(rng));
+    const Eigen::Vector3d ba(0.05 * n(rng), 0.05 * n(rng), 0.05 * n(rng));
+    const auto g = cli.reals("gyro-bias", 3, {bg.x(), bg.y(), bg.z()});
+    const auto a = cli.reals("accel-bias", 3, {ba.x(), ba.y(), ba.z()});
+    imu.gyro_bias_initial = Eigen::Vector3d(g[0], g[1], g[2]);
+    imu.accel_bias_initial = Eigen::Vector3d(a[0], a[1], a[2]);
+  }
+  imu.gyro_range_radps = cli.real("gyro-range", 0.0, 0.0, 1000.0);
+  imu.accel_range_mps2 = cli.real("accel-range", 0.0, 0.0, 10000.0);
+  imu.clock_offset_s = cli.real("clock-offset", 0.0, -10.0, 10.0);
+  const auto hw = std::max(1U, std::thread::hardware_concurrency());
+  const auto threads = static_cast<unsigned>(cli.integer("threads", hw, 1, 256));
+
+  auto sim_or = liod::sim::Simulation::create(cfg);
+  if (!sim_or) {
+    std::fprintf(stderr, "liod-sim: %s\n", sim_or.error().c_str());
+    return 2;
+  }
+  const liod::sim::Simulation& sim = *sim_or;
+  const auto t_setup = std::chrono::steady_clock::now();
+
+  // Sweeps in parallel; each is deterministic on its own, so the output does not depend on the
+  // thread count.
+  auto writer_or = liod::dataset::ScanIndexWriter::create(out_dir);
+  if (!writer_or) {
+    std::fprintf(stderr, "liod-sim: %s\n", writer_or.error().c_str());
+    return 1;
+  }
+  liod::dataset::ScanIndexWriter& writer = *writer_or;
+  const std::size_t n_sweeps = sim.lidar().num_sweeps();
+  std::atomic<std::size_t> next{0};
+  std::mutex mu;
+  std::string first_error;
+  liod::sim::SweepStats total;
+  std::size_t done = 0;
+  auto worker = [&] {
+    for (std::size_t k = next++; k < n_sweeps; k = next++) {
+      liod::sim::SweepStats st;
+      const liod::LidarScan scan = sim.lidar().sweep(k, &st);
+      std::lock_guard lock(mu);
+      if (auto r = writer.write(k, scan); !r && first_error.empty()) first_error = r.error();
+      total.rays += st.rays;
+      total.returns += st.returns;
+      total.dropped_noise += st.dropped_noise;
+      total.out_of_range += st.out_of_range;
+      ++done;
+      if (!quiet && (done % 50 == 0 || done == n_sweeps)) {
+        std::fprintf(stderr, "\rliod-sim: %zu / %zu sweeps", done, n_sweeps);
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (unsigned i = 0; i < threads; ++i) pool.emplace_back(worker);
+  for (std::thread& t : pool) t.join();
+  if (!quiet && n_sweeps > 0) std::fputs("\n", stderr);
+  if (!first_error.empty()) {
+    std::fprintf(stderr, "liod-sim: %s\n", first_error.c_str());
+    return 1;
+  }
+  if (auto r = writer.close(); !r) {
+    std::fprintf(stderr, "liod-sim: %s\n", r.error().c_str());
+    return 1;
+  }
+
+  const std::vector<liod::StampedPose> gt = sim.ground_truth();
+  std::vector<std::pair<std::filesystem::path, std::expected<void, std::string>>> results;
+  results.emplace_back(out_dir / "imu.csv",
+                       liod::dataset::write_imu_csv(out_dir / "imu.csv", sim.imu().samples));
+  results.emplace_back(out_dir / "groundtruth.tum",
+                       liod::dataset::write_tum(out_dir / "groundtruth.tum", gt));
+  if (cli.flag("perturbed")) {
+    results.emplace_back(
+        out_dir / "perturbed.tum",
+        liod::dataset::write_tum(out_dir / "perturbed.tum", perturbed_copy(gt, cfg.seed)));
+  }
+  {
+    const std::filesystem::path p = out_dir / "imu_bias.csv";
+    std::FILE* f = std::fopen(p.c_str(), "w");
+    bool ok = f != nullptr;
+    if (ok) {
+      std::fputs("stamp_ns,bg_x_radps,bg_y_radps,bg_z_radps,ba_x_mps2,ba_y_mps2,ba_z_mps2\n", f);
+      const auto& s = sim.imu();
+      for (std::size_t i = 0; i < s.samples.size(); ++i) {
+        std::fprintf(f, "%lld,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g\n",
+                     static_cast<long long>(s.samples[i].stamp_ns), s.gyro_bias[i].x(),
+                     s.gyro_bias[i].y(), s.gyro_bias[i].z(), s.accel_bias[i].x(),
+                     s.accel_bias[i].y(), s.accel_bias[i].z());
+      }
+      ok = std::fclose(f) == 0;
+    }
+    if (!ok) results.emplace_back(p, std::unexpected(p.string() + ": write failed"));
+  }
+  for (const auto& [path, r] : results) {
+    if (!r) {
+      std::fprintf(stderr, "liod-sim: %s\n", r.error().c_str());
+      return 1;
+    }
+  }
+
+  // Metadata: every parameter, the seed and summary figures.
+  const liod::sim::MotionSummary ms = sim.motion_summary();
+  const liod::sim::LidarModel& lm = sim.lidar_model();
+  const Eigen::Quaterniond q_il(cfg.T_imu_lidar.linear());
+  std::size_t points_total = 0;
+  for (const auto& e : writer.entries()) points_total += e.points;
+  const double wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  json j;
+  j["format"] = "liod-sim recording";
+  j["format_version"] = 1;
+  j["seed"] = cfg.seed;
+  j["scene"] = {{"kind", std::string(liod::sim::scene_kind_name(cfg.scene))},
+                {"clearance_m", cfg.clearance_m},
+                {"primitives", sim.scene().size()}};
+  if (cfg.ground_truth_samples.empty()) {
+    j["motion"] = {{"source", "procedural"},
+                   {"kind", std::string(liod::sim::motion_kind_name(cfg.motion.kind))},
+                   {"duration_s", cfg.motion.duration_s}};
+  } else {
+    j["motion"] = {{"source", "file"},
+                   {"file", cli.str("trajectory", "")},
+                   {"format", cli.str("trajectory-format", "auto")},
+                   {"poses", cfg.ground_truth_samples.size()},
+                   {"max_duration_s", cfg.max_duration_s},
+                   {"knot_dt_s", cfg.knot_dt_s}};
+  }
+  j["motion"]["rest_s"] = cfg.rest_s;
+  j["clock"] = {{"start_ns", cfg.start_ns},
+                {"lidar_clock", "true time"},
+                {"imu_clock_offset_s", imu.clock_offset_s}};
+  j["lidar"] = {
+      {"model", lm.name},
+      {"mode", cfg.lidar_mode},
+      {"frame_rate_hz", lm.frame_rate_hz},
+      {"beams", lm.pattern == liod::sim::LidarPattern::kSpinning ? static_cast<int>(lm.num_beams())
+                                                                 : lm.lines},
+      {"range_sigma_m", cfg.noise.range_sigma_m >= 0 ? cfg.noise.range_sigma_m : lm.range_sigma_m},
+      {"dropout_probability", cfg.noise.dropout_probability},
+      {"min_range_m", cfg.noise.min_range_m >= 0 ? cfg.noise.min_range_m : lm.min_range_m},
+      {"max_range_m", cfg.noise.max_range_m >= 0 ? cfg.noise.max_range_m : lm.max_range_m},
+      {"range_resolution_m", lm.range_resolution_m}};
+  j["extrinsic"] = {{"frame", "T_imu_lidar: p_imu = R * p_lidar + t"},
+                    {"translation_m", vec_json(cfg.T_imu_lidar.translation())},
+                    {"rotation_wxyz", json::array({q_il.w(), q_il.x(), q_il.y(), q_il.z()})}};
+  j["imu"] = {{"rate_hz", imu.rate_hz},
+              {"gyro_noise_density", imu.gyro_noise_density},
+              {"accel_noise_density", imu.accel_noise_density},
+              {"gyro_bias_random_walk", imu.gyro_bias_random_walk},
+              {"accel_bias_random_walk", imu.accel_bias_random_walk},
+              {"gyro_bias_initial", vec_json(imu.gyro_bias_initial)},
+              {"accel_bias_initial", vec_json(imu.accel_bias_initial)},
+              {"gravity_mps2", imu.gravity_mps2},
+              {"gyro_range_radps", imu.gyro_range_radps},
+              {"accel_range_mps2", imu.accel_range_mps2}};
+  j["summary"] = {{"duration_s", ms.duration_s},
+                  {"path_length_m", ms.path_length_m},
+                  {"max_speed_mps", ms.max_speed_mps},
+                  {"max_angular_rate_radps", ms.max_angular_rate_radps},
+                  {"max_accel_mps2", ms.max_accel_mps2},
+                  {"scans", writer.entries().size()},
+                  {"points", points_total},
+                  {"rays", total.rays},
+                  {"dropped", total.dropped_noise},
+                  {"out_of_range", total.out_of_range},
+                  {"imu_samples", sim.imu().samples.size()}};
+  j["files"] = {{"scans", "scans.csv"},
+                {"imu", "imu.csv"},
+                {"groundtruth", "groundtruth.tum"},
+                {"imu_bias", "imu_bias.csv"}};
+  {
+    std::ofstream f(out_dir / "sim.json");
+    f << j.dump(2) << '\n';
+    if (!f) {
+      std::fprintf(stderr, "liod-sim: %s: write failed\n", (out_dir / "sim.json").c_str());
+      return 1;
+    }
+  }
+  const double setup_s = std::chrono::duration<double>(t_setup - wall0).count();
+  if (!quiet) {
+    std::printf(
+        "scene %s (%zu primitives), %s motion, %.1f s, path %.1f m, max %.1f m/s, "
+        "%.2f rad/s, %.1f m/s^2\n",
+        std::string(liod::sim::scene_kind_name(cfg.scene)).c_str(), sim.scene().size(),
+        cfg.ground_truth_samples.empty()
+            ? std::string(liod::sim::motion_kind_name(cfg.motion.kind)).c_str()
+            : "recorded",
+        ms.duration_s, ms.path_length_m, ms.max_speed_mps, ms.max_angular_rate_radps,
+        ms.max_accel_mps2);
+    std::printf(
+        "%s: %zu sweeps, %.0f points/sweep; IMU %zu samples at %.0f Hz; wrote %s in %.1f s "
+        "(set-up %.1f s)\n",
+        lm.name.c_str(), writer.entries().size(),
+        writer.entries().empty()
+            ? 0.0
+            : static_cast<double>(points_total) / static_cast<double>(writer.entries().size()),
+        sim.imu().samples.size(), imu.rate_hz, out_dir.c_str(), wall_s, setup_s);
+  }
+  json line = j["summary"];
+  line["out"] = out_dir.string();
+  line["wall_s"] = wall_s;
+  std::printf("%s\n", line.dump().c_str());
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const CliError& e) {
+    std::fprintf(stderr, "liod-sim: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "liod-sim: %s\n", e.what());
+    return 1;
+  }
+}
