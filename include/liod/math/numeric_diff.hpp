@@ -52,6 +52,7 @@ auto numeric_jacobian(const F& f, const Eigen::MatrixBase<Derived>& x,
 template <int kInDim, typename F, typename X, typename PlusIn, typename MinusOut>
 auto numeric_jacobian_manifold(const F& f, const X& x, const PlusIn& plus_in,
                                const MinusOut& minus_out, double step = kNumericDiffStep) {
+  static_assert(kInDim > 0, "numeric_jacobian_manifold needs a fixed input tangent dimension");
   using Tangent = Eigen::Matrix<double, kInDim, 1>;
   const auto y0 = f(x);
   using Out = typename std::decay_t<decltype(minus_out(y0, y0))>::PlainObject;

@@ -1,7 +1,7 @@
 #pragma once
 /// @file s2.hpp
 /// The 2-sphere S2 of 3-vectors with a fixed length (the gravity vector of the filter state), with
-/// the boxplus/boxminus of IKFoM (He, Xu, Zhang, arXiv 2102.03804, the S2 manifold of its Sec. III)
+/// the boxplus/boxminus of IKFoM (He, Xu, Zhang, arXiv 2102.03804, its S2 manifold)
 /// and the Jacobians an error-state Kalman filter needs.
 ///
 /// Operations (x, y on the sphere, x^ = x / |x|, B(x) the 3x2 tangent basis below):
@@ -11,9 +11,9 @@
 /// chart is the exponential map of the sphere at x, |u| is the geodesic angle [rad].
 ///
 /// Tangent basis B(x). Every S2 carries a unit "pole" p (default -e_z: gravity in a z-up frame) and
-/// the fixed pole frame P = [p1 p2 p] (a rotation; p1, p2 = s2_tangent_basis(p) of the e_z pole,
-/// see below). B(x) is the pole frame's tangent pair (p1, p2) carried to x^ by the minimal rotation
-/// that takes p onto x^:
+/// the fixed pole frame P = [p1 p2 p] (a rotation; [p1 p2] = C(p) with C defined below). B(x) is
+/// the pole frame's tangent pair (p1, p2) carried to x^ by the minimal rotation that takes p onto
+/// x^:
 ///   B(x) = Rmin(p -> x^) [p1 p2] = P C(P^T x^),
 ///   C(w) = [[1 - k wx^2, -k wx wy], [-k wx wy, 1 - k wy^2], [-wx, -wy]],  k = 1 / (1 + wz),
 /// (C(w) = Rmin(e_z -> w) [e_x e_y]). B is orthonormal, tangent (B^T x = 0) and right-handed
