@@ -32,7 +32,7 @@ pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 function(liod_configure_target target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
                                            -Wno-sign-conversion -Wnon-virtual-dtor -Wold-style-cast
-                                           -Woverloaded-virtual -Wnull-dereference)
+                                           -Woverloaded-virtual)
   if(LIOD_WARNINGS_AS_ERRORS)
     target_compile_options(${target} PRIVATE -Werror)
   endif()

@@ -18,8 +18,11 @@ function(liod_add_test name)
   target_compile_definitions(${name} PRIVATE LIOD_REAL_DATA_DIR="${LIOD_REAL_DATA_DIR}"
                                              LIOD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   liod_configure_target(${name})
+  # gtest_discover_tests splits property lists on ';', so the labels travel as one label joined
+  # by '+' ("unit+math"); ctest -L takes a regular expression, so `ctest -L math` still selects.
+  string(REPLACE ";" "+" labels "${ARG_LABELS}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-                       PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT})
+                       PROPERTIES LABELS "${labels}" TIMEOUT ${ARG_TIMEOUT})
 endfunction()
 
 add_subdirectory(unit)

@@ -76,21 +76,21 @@ std::expected<void, std::string> write_pcd(const std::filesystem::path& path,
   if (!out) return std::unexpected(err(path, "cannot open for writing"));
   const std::size_t n = scan.points.size();
   out << "# .PCD v0.7 - Point Cloud Data file format (liod)\n"
-      << "VERSION 0.7\nFIELDS x y z intensity t ring\nSIZE 4 4 4 4 4 2\nTYPE F F F F F U\n"
+      << "VERSION 0.7\nFIELDS x y z intensity t ring\nSIZE 4 4 4 4 8 2\nTYPE F F F F F U\n"
       << "COUNT 1 1 1 1 1 1\nWIDTH " << n << "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " << n
       << "\nDATA binary\n";
-  constexpr std::size_t kStride = 22;
+  constexpr std::size_t kStride = 26;
   std::vector<char> buf(n * kStride);
   for (std::size_t i = 0; i < n; ++i) {
     const LidarPoint& p = scan.points[i];
     char* d = buf.data() + i * kStride;
-    const float t = static_cast<float>(static_cast<double>(p.offset_ns) * 1e-9);
+    const double t = static_cast<double>(p.offset_ns) * 1e-9;
     std::memcpy(d + 0, &p.x, 4);
     std::memcpy(d + 4, &p.y, 4);
     std::memcpy(d + 8, &p.z, 4);
     std::memcpy(d + 12, &p.intensity, 4);
-    std::memcpy(d + 16, &t, 4);
-    std::memcpy(d + 20, &p.ring, 2);
+    std::memcpy(d + 16, &t, 8);
+    std::memcpy(d + 24, &p.ring, 2);
   }
   out.write(buf.data(), static_cast<std::streamsize>(buf.size()));
   if (!out) return std::unexpected(err(path, "write failed"));

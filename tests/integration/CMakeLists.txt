@@ -1,0 +1,5 @@
+# Whole tools run as users run them, on files in a temporary directory.
+liod_add_test(test_liod_sim_tool SOURCES test_liod_sim_tool.cpp
+              DEPS liod_dataset nlohmann_json::nlohmann_json LABELS integration sim TIMEOUT 300)
+target_compile_definitions(test_liod_sim_tool PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>")
+add_dependencies(test_liod_sim_tool liod-sim)

@@ -1,0 +1,140 @@
+// liod-sim as a user runs it: output layout, consistency between its files, and determinism
+// (same seed -> byte-identical output, whatever the thread count).
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+
+#include "liod/dataset/imu_csv.hpp"
+#include "liod/dataset/recording.hpp"
+#include "liod/dataset/trajectory_io.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path temp_dir(const std::string& name) {
+  const fs::path d =
+      fs::temp_directory_path() / ("liod_test_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  return d;
+}
+
+int run(const std::string& args, const fs::path& log) {
+  const std::string cmd = std::string(LIOD_SIM_BIN) + " " + args + " > " + log.string() + " 2>&1";
+  return std::system(cmd.c_str());
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+class LiodSimTool : public ::testing::Test {
+ protected:
+  void TearDown() override {
+    for (const fs::path& d : dirs_) fs::remove_all(d);
+  }
+  fs::path make(const std::string& name) {
+    dirs_.push_back(temp_dir(name));
+    return dirs_.back();
+  }
+  std::vector<fs::path> dirs_;
+};
+
+const char* kArgs =
+    "--scene room --motion handheld --duration 1.5 --rest 0.5 --lidar VLP-16 "
+    "--imu-rate 400 --quiet";
+
+TEST_F(LiodSimTool, WritesAConsistentRecording) {
+  const fs::path out = make("layout");
+  ASSERT_EQ(0, run(std::string(kArgs) + " --seed 3 --threads 2 --out " + out.string(),
+                   out.string() + ".log"))
+      << slurp(out.string() + ".log");
+  for (const char* f : {"sim.json", "scans.csv", "imu.csv", "groundtruth.tum", "imu_bias.csv"}) {
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  }
+  const nlohmann::json meta = nlohmann::json::parse(slurp(out / "sim.json"));
+  EXPECT_EQ(meta["seed"], 3);
+  EXPECT_EQ(meta["lidar"]["model"], "VLP-16");
+  EXPECT_EQ(meta["scene"]["kind"], "room");
+  const auto index = liod::dataset::read_scan_index(out);
+  ASSERT_TRUE(index) << index.error();
+  // About 2 s (1.5 s of motion, 0.5 s at rest, rounded up to whole spline knots).
+  const double duration = meta["summary"]["duration_s"].get<double>();
+  EXPECT_GE(duration, 2.0);
+  EXPECT_LE(duration, 2.2);
+  EXPECT_EQ(index->size(), static_cast<std::size_t>(std::floor(duration * 10.0 + 1e-9)));
+  EXPECT_EQ(meta["summary"]["scans"].get<std::size_t>(), index->size());
+  std::size_t total = 0;
+  for (const auto& e : *index) {
+    const auto scan = liod::dataset::read_scan(out, e);
+    ASSERT_TRUE(scan) << scan.error();
+    EXPECT_EQ(scan->points.size(), e.points);
+    EXPECT_GT(e.points, 10000U) << "a VLP-16 sweep in a closed room returns ~28k points";
+    for (const auto& p : scan->points) {
+      ASSERT_LE(scan->start_ns + static_cast<liod::StampNs>(p.offset_ns), e.end_ns);
+      ASSERT_LT(p.ring, 16);
+    }
+    total += e.points;
+  }
+  EXPECT_EQ(meta["summary"]["points"].get<std::size_t>(), total);
+
+  const auto imu = liod::dataset::read_imu_csv(out / "imu.csv");
+  ASSERT_TRUE(imu) << imu.error();
+  const auto gt = liod::dataset::read_tum(out / "groundtruth.tum");
+  ASSERT_TRUE(gt) << gt.error();
+  // 400 Hz, both ends included; one ground-truth pose per IMU sample.
+  EXPECT_EQ(imu->size(), static_cast<std::size_t>(std::floor(duration * 400.0 + 1e-9)) + 1);
+  EXPECT_EQ(gt->size(), imu->size());
+  EXPECT_EQ(meta["summary"]["imu_samples"].get<std::size_t>(), imu->size());
+  EXPECT_EQ(gt->front().stamp_ns, 1'700'000'000LL * liod::kNsPerSecond);
+  EXPECT_GE(meta["summary"]["max_angular_rate_radps"].get<double>(), 1.0);
+}
+
+TEST_F(LiodSimTool, SameSeedIsByteIdenticalWhateverTheThreadCount) {
+  const fs::path a = make("det_a");
+  const fs::path b = make("det_b");
+  const fs::path c = make("det_c");
+  ASSERT_EQ(0, run(std::string(kArgs) + " --seed 5 --threads 1 --out " + a.string(),
+                   a.string() + ".log"));
+  ASSERT_EQ(0, run(std::string(kArgs) + " --seed 5 --threads 2 --out " + b.string(),
+                   b.string() + ".log"));
+  ASSERT_EQ(0, run(std::string(kArgs) + " --seed 6 --threads 2 --out " + c.string(),
+                   c.string() + ".log"));
+  std::size_t files = 0;
+  for (const auto& entry : fs::recursive_directory_iterator(a)) {
+    if (!entry.is_regular_file()) continue;
+    const fs::path rel = fs::relative(entry.path(), a);
+    ASSERT_TRUE(fs::exists(b / rel)) << rel;
+    EXPECT_EQ(slurp(a / rel), slurp(b / rel)) << rel << " differs between 1 and 2 threads";
+    ++files;
+  }
+  EXPECT_GT(files, 20U);
+  EXPECT_NE(slurp(a / "groundtruth.tum"), slurp(c / "groundtruth.tum"));
+  EXPECT_NE(slurp(a / "scans/000005.pcd"), slurp(c / "scans/000005.pcd"));
+}
+
+TEST_F(LiodSimTool, BadArgumentsGiveClearErrors) {
+  const fs::path out = make("bad");
+  const fs::path log = out.string() + ".log";
+  EXPECT_NE(0, run("--out " + out.string() + " --lidar OS9-64", log));
+  EXPECT_NE(slurp(log).find("OS9-64"), std::string::npos) << slurp(log);
+  EXPECT_NE(0, run("--out " + out.string() + " --imu-rate 5000", log));
+  EXPECT_NE(slurp(log).find("imu-rate"), std::string::npos) << slurp(log);
+  EXPECT_NE(0, run("--out " + out.string() + " --scene moon", log));
+  EXPECT_NE(slurp(log).find("moon"), std::string::npos) << slurp(log);
+  EXPECT_NE(0, run("--bogus", log));
+  EXPECT_NE(slurp(log).find("--bogus"), std::string::npos) << slurp(log);
+  EXPECT_NE(0, run("--out " + out.string() + " --trajectory /nonexistent.tum", log));
+  EXPECT_NE(slurp(log).find("/nonexistent.tum"), std::string::npos) << slurp(log);
+}
+
+}  // namespace
