@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -206,26 +207,40 @@ bool hit_cylinder(const Cylinder& c, const Ray& ray, double t_min, double t_max,
 
 /// Ray data precomputed for the slab tests against node bounds.
 struct RayBoxTester {
-  Eigen::Vector3d origin;
-  Eigen::Vector3d inv_dir;
+  std::array<double, 3> origin{};
+  std::array<double, 3> inv_dir{};
 
-  explicit RayBoxTester(const Ray& ray) : origin(ray.origin) {
+  explicit RayBoxTester(const Ray& ray) {
     for (int i = 0; i < 3; ++i) {
       const double d = ray.direction[i];
+      origin[static_cast<std::size_t>(i)] = ray.origin[i];
       // A huge finite inverse keeps 0 * inv finite when the origin lies on a slab plane.
-      inv_dir[i] = std::abs(d) < 1e-30 ? std::copysign(1e30, d) : 1.0 / d;
+      inv_dir[static_cast<std::size_t>(i)] = std::abs(d) < 1e-30 ? std::copysign(1e30, d) : 1.0 / d;
     }
   }
 
   /// Entry distance into box when the ray overlaps it within (t_min, t_max), else +inf.
   double entry(const Aabb& box, double t_min, double t_max) const {
-    const Eigen::Vector3d t0 = (box.min - origin).cwiseProduct(inv_dir);
-    const Eigen::Vector3d t1 = (box.max - origin).cwiseProduct(inv_dir);
-    const double t_near = std::max(t0.cwiseMin(t1).maxCoeff(), t_min);
-    const double t_far = std::min(t0.cwiseMax(t1).minCoeff(), t_max);
+    double t_near = t_min;
+    double t_far = t_max;
+    for (std::size_t i = 0; i < 3; ++i) {
+      const auto k = static_cast<Eigen::Index>(i);
+      const double t0 = (box.min[k] - origin[i]) * inv_dir[i];
+      const double t1 = (box.max[k] - origin[i]) * inv_dir[i];
+      t_near = std::max(t_near, std::min(t0, t1));
+      t_far = std::min(t_far, std::max(t0, t1));
+    }
     return t_near <= t_far ? t_near : kInf;
   }
 };
+
+/// The next double above x (x finite), without a libm call for the common positive case.
+double next_up(double x) {
+  if (x > 0.0 && x < std::numeric_limits<double>::max()) {
+    return std::bit_cast<double>(std::bit_cast<std::uint64_t>(x) + 1U);
+  }
+  return std::nextafter(x, kInf);
+}
 
 }  // namespace
 
@@ -452,7 +467,7 @@ bool Scene::intersect_primitive(std::uint32_t id, const Ray& ray, double t_min, 
 void Scene::test_primitive(std::uint32_t id, const Ray& ray, double t_min, double& best_t,
                            bool& found, Hit& best) const {
   // Accept a hit at exactly best_t too, so that ties resolve to the lower id in any order.
-  const double upper = found ? std::nextafter(best_t, kInf) : best_t;
+  const double upper = found ? next_up(best_t) : best_t;
   Hit h;
   if (!intersect_primitive(id, ray, t_min, upper, h)) return;
   if (found && (h.distance > best_t || (h.distance == best_t && id > best.primitive_id))) return;
@@ -484,7 +499,7 @@ bool Scene::intersect(const Ray& ray, double t_min, double t_max, Hit& hit) cons
     std::uint32_t node;
     double t;
   };
-  std::array<Entry, kStackSize> stack{};
+  std::array<Entry, kStackSize> stack;  // not zeroed: entries are written before being read
   std::size_t sp = 0;
   double t_root = tester.entry(nodes_[0].box, t_min, best_t);
   if (t_root == kInf) return found;

@@ -748,7 +748,16 @@ void generate_room(Builder& b, const Extent& pe) {
                                            rng.uniform_f(0.5, 0.8)));
       }
     }
-    b.commit(item, true, 0.4);
+    const auto inside = [&](const Shape2& f) {
+      const Eigen::Vector2d r = f.aabb_half();
+      return (f.center - r).cwiseMax(lo) == f.center - r &&
+             (f.center + r).cwiseMin(hi) == f.center + r;
+    };
+    const bool contained = std::all_of(item.boxes.begin(), item.boxes.end(),
+                                       [&](const Box& x) { return inside(footprint(x)); }) &&
+                           std::all_of(item.cylinders.begin(), item.cylinders.end(),
+                                       [&](const Cylinder& x) { return inside(footprint(x)); });
+    if (contained) b.commit(item, true, 0.4);
   }
 }
 

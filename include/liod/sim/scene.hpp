@@ -165,6 +165,13 @@ struct SceneConfig {
 ///  - corridor: a long corridor (floor, ceiling, two walls, end walls) along the path's principal
 ///    axis, nearly featureless along it (sparse door frames only): a degenerate case;
 ///  - field: open ground and a few sparse objects.
+/// Heights: street/field ground lies 1.8 m (sensor height) below the lowest path point; when the
+/// path height varies by more than 0.5 m the ground is tiled along the path, 1.8 m below its
+/// smoothed height. Room/corridor floors lie 1.5 m below the lowest path point, ceilings at least
+/// 0.5 m above the highest. Every primitive except the horizontal ground/floor/ceiling planes
+/// keeps config.clearance_m horizontally from every path point (and from the path polyline).
+/// Non-finite path points are ignored; an empty path counts as one point at (0, 0, 1.8).
+/// Generation is O(primitives + path length) using a spatial hash of the path.
 /// The same config and path always produce the same scene. build() has been called on the result.
 Scene generate_scene(const SceneConfig& config, std::span<const Eigen::Vector3d> path_world);
 

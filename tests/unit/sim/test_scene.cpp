@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <limits>
 #include <numbers>
 #include <random>
@@ -505,17 +506,37 @@ TEST(SceneGenerator, RoomAndCorridorEncloseThePath) {
   }
 }
 
-TEST(SceneGenerator, RoomIsAtLeastSixByFiveAndFurnished) {
+TEST(SceneGenerator, RoomIsAtLeastSixByFiveAndFurnishedInside) {
   // A tiny path (a person standing still) still gets a full-size room.
-  const std::vector<Vector3d> path{{1.0, 1.0, 1.6}, {1.05, 1.0, 1.6}};
-  const Scene scene = generate_scene({SceneKind::kRoom, 4, 1.0}, path);
-  ASSERT_EQ(scene.rects().size(), 2U);  // floor and ceiling
-  const Rect& floor_rect = scene.rects()[0];
-  const double a = 2.0 * std::max(floor_rect.half_u, floor_rect.half_v);
-  const double b = 2.0 * std::min(floor_rect.half_u, floor_rect.half_v);
-  EXPECT_GE(a, 6.0);
-  EXPECT_GE(b, 5.0);
-  EXPECT_GE(scene.boxes().size(), 4U + 3U);  // four walls plus some furniture
+  const std::vector<Vector3d> tiny{{1.0, 1.0, 1.6}, {1.05, 1.0, 1.6}};
+  for (const auto& path : {tiny, room_path()}) {
+    for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+      SCOPED_TRACE("seed " + std::to_string(seed) + " path size " + std::to_string(path.size()));
+      const Scene scene = generate_scene({SceneKind::kRoom, seed, 1.0}, path);
+      ASSERT_EQ(scene.rects().size(), 2U);  // floor and ceiling
+      const Rect& floor_rect = scene.rects()[0];
+      EXPECT_GE(2.0 * std::max(floor_rect.half_u, floor_rect.half_v), 6.0 - 1e-9);
+      EXPECT_GE(2.0 * std::min(floor_rect.half_u, floor_rect.half_v), 5.0 - 1e-9);
+      EXPECT_GE(scene.boxes().size(), 4U + 3U);  // four walls plus some furniture
+      // Furniture (everything but the four walls, which come first) stands inside the room.
+      const Vector2d c = floor_rect.center.head<2>();
+      for (std::size_t i = 4; i < scene.boxes().size(); ++i) {
+        const Box& f = scene.boxes()[i];
+        for (const double su : {-1.0, 1.0}) {
+          for (const double sv : {-1.0, 1.0}) {
+            const Vector3d corner =
+                f.T_world_box * Vector3d(su * f.half_extents.x(), sv * f.half_extents.y(), 0.0);
+            EXPECT_LE(std::abs(corner.x() - c.x()), floor_rect.half_u + 1e-9);
+            EXPECT_LE(std::abs(corner.y() - c.y()), floor_rect.half_v + 1e-9);
+          }
+        }
+      }
+      for (const Cylinder& p : scene.cylinders()) {
+        EXPECT_LE(std::abs(p.base_center.x() - c.x()) + p.radius, floor_rect.half_u + 1e-9);
+        EXPECT_LE(std::abs(p.base_center.y() - c.y()) + p.radius, floor_rect.half_v + 1e-9);
+      }
+    }
+  }
 }
 
 TEST(SceneGenerator, CorridorFollowsThePrincipalAxisAndIsNearlyFeatureless) {
@@ -712,6 +733,7 @@ TEST(SceneBvh, LidarSweepSpeed) {
   int hits = 0;
   int down_misses = 0;
   const auto t0 = std::chrono::steady_clock::now();
+  const std::clock_t cpu0 = std::clock();  // CPU time: the machine may be shared
   for (int sweep = 0; sweep < kSweeps; ++sweep) {
     const Vector3d origin = path[(sweep * 1499 + 300) % path.size()];
     for (const Vector3d& d : directions) {
@@ -723,12 +745,15 @@ TEST(SceneBvh, LidarSweepSpeed) {
       }
     }
   }
-  const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double cpu_s = static_cast<double>(std::clock() - cpu0) / CLOCKS_PER_SEC;
+  const double wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const double rays = static_cast<double>(kSweeps) * kRings * kColumns;
   std::printf(
-      "[ bvh ] %zu primitives, %.0f rays in %.3f s: %.2f Mrays/s, %.1f ms per 64x1024 "
-      "sweep, hit rate %.2f\n",
-      scene.size(), rays, dt, rays / dt * 1e-6, dt / kSweeps * 1e3, hits / rays);
+      "[ bvh ] %zu primitives (%zu outside the BVH), %.0f rays: CPU %.3f s = %.2f Mrays/s "
+      "= %.1f ms per 64x1024 sweep (wall %.1f ms per sweep), hit rate %.3f\n",
+      scene.size(), scene.always_tested_count(), rays, cpu_s, rays / cpu_s * 1e-6,
+      cpu_s / kSweeps * 1e3, wall_s / kSweeps * 1e3, hits / rays);
   EXPECT_EQ(down_misses, 0);
   EXPECT_GT(hits, static_cast<int>(0.5 * rays));
 }
