@@ -1,0 +1,82 @@
+#pragma once
+/// @file odometry_config.hpp
+/// Every tunable of the estimator, with its unit and default. Plain data: the YAML loader
+/// (liod_config) fills it and validates ranges; the core only reads it. Names follow FAST-LIO2's
+/// where the idea is the same, so that its settings port over (same meaning, same units).
+
+#include <Eigen/Core>
+
+namespace liod {
+
+/// Point preprocessing before the filter (FAST-LIO2 `preprocess.*` and top-level keys).
+struct PreprocessConfig {
+  double blind = 0.5;             ///< points closer than this to the LiDAR are dropped [m]
+  double max_range = 150.0;       ///< points farther than this are dropped [m]
+  int point_filter_num = 2;       ///< keep every n-th point of a sweep (1 = all)
+  double filter_size_surf = 0.5;  ///< voxel side for downsampling each scan [m]
+};
+
+/// IMU noise (FAST-LIO2 `mapping.*_cov`). As in FAST-LIO2 these are variances of one sample,
+/// applied as Q * dt^2 per propagation step of length dt.
+struct ImuNoiseConfig {
+  double acc_cov = 0.1;  ///< accelerometer noise [(m/s^2)^2]
+  double gyr_cov = 0.1;  ///< gyroscope noise [(rad/s)^2]
+  double b_acc_cov =
+      1e-4;  ///< accelerometer bias random walk [(m/s^3)^2]: b += N(0, b_acc_cov dt^2)
+  double b_gyr_cov = 1e-4;  ///< gyroscope bias random walk [(rad/s^2)^2]: b += N(0, b_gyr_cov dt^2)
+  double gravity = 9.80665;  ///< local gravity magnitude [m/s^2]
+  /// Samples the driver flagged as saturated get their noise variances multiplied by this.
+  double saturated_noise_scale = 100.0;
+};
+
+/// LiDAR-IMU extrinsic and time offset (FAST-LIO2 `mapping.extrinsic_*`).
+struct ExtrinsicConfig {
+  Eigen::Vector3d extrinsic_T = Eigen::Vector3d::Zero();      ///< t_imu_lidar [m]
+  Eigen::Matrix3d extrinsic_R = Eigen::Matrix3d::Identity();  ///< R_imu_lidar
+  bool extrinsic_est_en = false;                              ///< estimate the extrinsic online
+  double time_offset = 0.0;         ///< LiDAR clock minus IMU clock, initial value [s]
+  bool time_offset_est_en = false;  ///< estimate the time offset online
+};
+
+/// The map (FAST-LIO2 `filter_size_map`, `cube_side_length`, `mapping.det_range`; ikd-Tree).
+struct MapConfig {
+  double filter_size_map = 0.5;      ///< on-tree downsampling box side [m]
+  double cube_side_length = 1000.0;  ///< side of the local map cube kept around the sensor [m]
+  double det_range = 100.0;        ///< the cube moves when the sensor gets this close to a face [m]
+  double alpha_bal = 0.6;          ///< ikd-Tree balance criterion
+  double alpha_del = 0.5;          ///< ikd-Tree deleted-fraction criterion
+  bool background_rebuild = true;  ///< rebuild large subtrees in a second thread
+};
+
+/// The iterated update (FAST-LIO2 `max_iteration`).
+struct UpdateConfig {
+  int max_iteration = 4;               ///< IEKF iterations per scan
+  double convergence_rot = 1e-3;       ///< stop when the rotation step is below this [rad]
+  double convergence_pos = 1e-3;       ///< ... and the position step below this [m]
+  int knn = 5;                         ///< map points per plane fit
+  double plane_thickness = 0.1;        ///< max point-to-fitted-plane distance for a valid plane [m]
+  double max_neighbor_distance = 5.0;  ///< farthest allowed neighbour of a plane fit [m]
+  double lidar_meas_cov = 0.001;       ///< point-to-plane residual variance [m^2]
+  int num_threads = 1;                 ///< residual evaluation threads (1 = single core)
+};
+
+/// Initialisation from the first IMU samples.
+struct InitConfig {
+  double window = 1.0;              ///< IMU data collected before initialising [s]
+  double static_gyro_std = 0.02;    ///< a window is static if the gyro std is below this [rad/s]
+  double static_acc_std = 0.1;      ///< ... and the accelerometer std below this [m/s^2]
+  double init_pos_std = 0.0;        ///< initial position std [m] (0: the odometry frame origin)
+  double init_bias_gyr_std = 0.01;  ///< [rad/s]
+  double init_bias_acc_std = 0.1;   ///< [m/s^2]
+};
+
+struct OdometryConfig {
+  PreprocessConfig preprocess;
+  ImuNoiseConfig imu;
+  ExtrinsicConfig extrinsic;
+  MapConfig map;
+  UpdateConfig update;
+  InitConfig init;
+};
+
+}  // namespace liod
