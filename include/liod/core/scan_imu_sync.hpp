@@ -1,0 +1,71 @@
+#pragma once
+/// @file scan_imu_sync.hpp
+/// Pairs LiDAR sweeps with the IMU samples that cover them: a sweep is released as soon as IMU data
+/// reaches past its end. Pure logic, no threads or clocks: the daemon's estimator thread and
+/// liod-replay feed it the same way. Bad input is counted, never passed on with a wrong stamp.
+
+#include <cstdint>
+#include <vector>
+
+#include "liod/core/scan_bundle.hpp"
+#include "liod/core/stamp.hpp"
+
+namespace liod {
+
+struct SyncConfig {
+  double time_offset_s = 0.0;         ///< LiDAR clock minus IMU clock [s]
+  double max_imu_gap_s = 0.05;        ///< larger steps between IMU samples are reported as gaps [s]
+  std::size_t max_pending_scans = 4;  ///< sweeps waiting for IMU; the oldest is dropped beyond
+};
+
+struct SyncCounters {
+  std::uint64_t imu_received = 0;
+  std::uint64_t imu_out_of_order = 0;  ///< stamp not after the previous one: dropped
+  std::uint64_t imu_gaps = 0;          ///< steps larger than max_imu_gap_s
+  std::uint64_t scans_received = 0;
+  std::uint64_t scans_out_of_order = 0;     ///< start before the previous scan's end: dropped
+  std::uint64_t scans_dropped_waiting = 0;  ///< dropped because too many waited for IMU
+  std::uint64_t scans_without_imu = 0;      ///< released with no IMU before their start: dropped
+  std::uint64_t bundles = 0;
+};
+
+/// Not thread-safe: one producer-side owner (the estimator thread) calls everything.
+class ScanImuSynchronizer {
+ public:
+  explicit ScanImuSynchronizer(SyncConfig config = {});
+
+  void push_imu(const ImuSample& sample);
+  /// Takes the scan's points by move (the caller's vector is left empty).
+  void push_scan(LidarScan&& scan);
+
+  /// Fills `out` with the next complete bundle and returns true, or returns false when the next
+  /// scan still waits for IMU data. `out`'s buffers are reused (no allocation in steady state).
+  bool pop(ScanBundle& out);
+
+  /// Hands back a point buffer that a released bundle no longer needs (cleared, capacity kept),
+  /// so a producer can fill its next sweep without allocating. False when none is spare.
+  bool recycle(std::vector<LidarPoint>& buffer);
+
+  /// Forget everything queued (e.g. after a clock jump); counters are kept.
+  void reset();
+
+  const SyncCounters& counters() const { return counters_; }
+  std::size_t pending_scans() const { return scans_.size(); }
+
+ private:
+  StampNs to_lidar_clock(StampNs imu_stamp) const { return imu_stamp + offset_ns_; }
+  void keep_spare(std::vector<LidarPoint>&& buffer);
+
+  SyncConfig config_;
+  StampNs offset_ns_ = 0;
+  StampNs max_gap_ns_ = 0;
+  std::vector<ImuSample> imu_;                  // time-ordered, oldest first
+  std::vector<LidarScan> scans_;                // waiting for IMU, oldest first
+  std::vector<std::vector<LidarPoint>> spare_;  // point buffers for recycle()
+  StampNs last_scan_end_ = INT64_MIN;
+  bool have_imu_ = false;
+  StampNs last_imu_stamp_ = 0;
+  SyncCounters counters_;
+};
+
+}  // namespace liod

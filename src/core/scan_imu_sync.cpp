@@ -1,0 +1,107 @@
+#include "liod/core/scan_imu_sync.hpp"
+
+#include <algorithm>
+#include <utility>
+
+namespace liod {
+
+ScanImuSynchronizer::ScanImuSynchronizer(SyncConfig config)
+    : config_(config),
+      offset_ns_(from_seconds(config.time_offset_s)),
+      max_gap_ns_(from_seconds(config.max_imu_gap_s)) {}
+
+void ScanImuSynchronizer::push_imu(const ImuSample& sample) {
+  ++counters_.imu_received;
+  if (have_imu_ && sample.stamp_ns <= last_imu_stamp_) {
+    ++counters_.imu_out_of_order;
+    return;
+  }
+  if (have_imu_ && sample.stamp_ns - last_imu_stamp_ > max_gap_ns_) ++counters_.imu_gaps;
+  have_imu_ = true;
+  last_imu_stamp_ = sample.stamp_ns;
+  imu_.push_back(sample);
+}
+
+void ScanImuSynchronizer::push_scan(LidarScan&& scan) {
+  ++counters_.scans_received;
+  const StampNs prev_end = scans_.empty() ? last_scan_end_ : scans_.back().end_ns;
+  if (scan.start_ns < prev_end || scan.end_ns < scan.start_ns) {
+    ++counters_.scans_out_of_order;
+    scan.points.clear();
+    return;
+  }
+  if (scans_.size() >= config_.max_pending_scans) {
+    ++counters_.scans_dropped_waiting;
+    keep_spare(std::move(scans_.front().points));
+    scans_.erase(scans_.begin());
+  }
+  scans_.push_back(std::move(scan));
+  scan.points.clear();
+}
+
+bool ScanImuSynchronizer::pop(ScanBundle& out) {
+  while (!scans_.empty()) {
+    LidarScan& scan = scans_.front();
+    if (!have_imu_ || to_lidar_clock(last_imu_stamp_) < scan.end_ns) return false;
+    // First sample at or before the scan start, and first at or after its end.
+    const auto after_start = std::upper_bound(
+        imu_.begin(), imu_.end(), scan.start_ns,
+        [&](StampNs t, const ImuSample& s) { return t < to_lidar_clock(s.stamp_ns); });
+    if (after_start == imu_.begin()) {
+      // No IMU sample covers the start of this scan: it cannot be deskewed. Drop it.
+      ++counters_.scans_without_imu;
+      last_scan_end_ = scan.end_ns;
+      keep_spare(std::move(scan.points));
+      scans_.erase(scans_.begin());
+      continue;
+    }
+    const auto first = after_start - 1;
+    const auto end_it = std::lower_bound(
+        imu_.begin(), imu_.end(), scan.end_ns,
+        [&](const ImuSample& s, StampNs t) { return to_lidar_clock(s.stamp_ns) < t; });
+    out.imu.assign(first, end_it + 1);
+    out.imu_gap = false;
+    for (std::size_t i = 1; i < out.imu.size(); ++i) {
+      if (out.imu[i].stamp_ns - out.imu[i - 1].stamp_ns > max_gap_ns_) out.imu_gap = true;
+    }
+    // Swap the points out and keep the bundle's old buffer for reuse.
+    std::swap(out.scan.points, scan.points);
+    out.scan.start_ns = scan.start_ns;
+    out.scan.end_ns = scan.end_ns;
+    last_scan_end_ = scan.end_ns;
+    keep_spare(std::move(scan.points));
+    scans_.erase(scans_.begin());
+    // Keep the last sample at or before this scan's end: the next bundle starts from it.
+    const auto keep = std::upper_bound(
+        imu_.begin(), imu_.end(), last_scan_end_,
+        [&](StampNs t, const ImuSample& s) { return t < to_lidar_clock(s.stamp_ns); });
+    if (keep != imu_.begin()) imu_.erase(imu_.begin(), keep - 1);
+    ++counters_.bundles;
+    return true;
+  }
+  return false;
+}
+
+void ScanImuSynchronizer::keep_spare(std::vector<LidarPoint>&& buffer) {
+  if (spare_.size() >= config_.max_pending_scans + 1) return;  // bounded: let it go
+  buffer.clear();
+  spare_.push_back(std::move(buffer));
+}
+
+bool ScanImuSynchronizer::recycle(std::vector<LidarPoint>& buffer) {
+  if (spare_.empty()) return false;
+  std::swap(buffer, spare_.back());
+  spare_.pop_back();
+  buffer.clear();
+  return true;
+}
+
+void ScanImuSynchronizer::reset() {
+  imu_.clear();
+  for (LidarScan& s : scans_) keep_spare(std::move(s.points));
+  scans_.clear();
+  have_imu_ = false;
+  last_scan_end_ = INT64_MIN;
+}
+
+}  // namespace liod
