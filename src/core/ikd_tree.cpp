@@ -305,12 +305,11 @@ struct KnnState {
   float q[kDims];
   std::size_t k;
   std::size_t count;
-  float max_sq;
+  /// Strict bound: a point (or a box) can still enter the result iff its squared distance is
+  /// below it. While fewer than k are found it is just above max_dist^2 (max_dist is inclusive).
+  float bound;
   float* sq;
   Point* pts;
-
-  /// Could a point (or a box) at this squared distance still enter the result?
-  bool admissible(float d2) const { return count < k ? d2 <= max_sq : d2 < sq[k - 1]; }
 
   void push(float d2, const float* p) {
     std::size_t i = count < k ? count++ : k - 1;
@@ -321,41 +320,82 @@ struct KnnState {
     }
     sq[i] = d2;
     pts[i] = Point(p[0], p[1], p[2]);
+    if (count == k) {
+      bound = sq[k - 1];
+    }
+  }
+
+  void offer(const Node* n) {
+    if (!n->point_deleted) {
+      const float d2 = sq_dist(n->p, q);
+      if (d2 < bound) {
+        push(d2, n->p);
+      }
+    }
   }
 };
 
-void knn_rec(const Node* n, KnnState& s) {
-  if (!n->point_deleted) {
-    const float d2 = sq_dist(n->p, s.q);
-    if (s.admissible(d2)) {
-      s.push(d2, n->p);
+/// Depth of the explicit stack of deferred far children; deeper trees fall back to recursion.
+constexpr int kKnnStackDepth = 96;
+
+/// Walks the near side of every split down to a leaf, deferring far children with the distance
+/// to their split plane as a lower bound; a visited subtree is pruned by its own box. Left
+/// subtrees hold points <= the split coordinate, right ones >= it.
+void knn_search(const Node* start, KnnState& s) {
+  struct Deferred {
+    const Node* node;
+    float lower_bound;
+  };
+  std::array<Deferred, kKnnStackDepth> stack;
+  int top = 0;
+  const Node* n = start;
+  float lower_bound = 0.0F;
+  for (;;) {
+    if (n != nullptr && lower_bound < s.bound) {
+      if (n->left == nullptr && n->right == nullptr) {
+        // A leaf's box is its point (or empty), so the box test would repeat the point test.
+        s.offer(n);
+      } else if (box_sq_dist(n, s.q) < s.bound) {
+        s.offer(n);
+        const float diff = s.q[n->axis] - n->p[n->axis];
+        const Node* far_child = diff < 0.0F ? n->right : n->left;
+        if (far_child != nullptr && diff * diff < s.bound) {
+          __builtin_prefetch(far_child);  // visited once the near side is done; hide its miss
+          if (top < kKnnStackDepth) {
+            stack[static_cast<std::size_t>(top++)] = {far_child, diff * diff};
+          } else {
+            knn_search(far_child, s);
+          }
+        }
+        n = diff < 0.0F ? n->left : n->right;
+        lower_bound = 0.0F;
+        continue;
+      }
     }
-  }
-  const Node* a = n->left;
-  const Node* b = n->right;
-  float da = a != nullptr ? box_sq_dist(a, s.q) : kInf;
-  float db = b != nullptr ? box_sq_dist(b, s.q) : kInf;
-  if (db < da) {
-    std::swap(a, b);
-    std::swap(da, db);
-  }
-  if (a != nullptr && s.admissible(da)) {
-    knn_rec(a, s);
-  }
-  if (b != nullptr && s.admissible(db)) {
-    knn_rec(b, s);
+    if (top == 0) {
+      return;
+    }
+    const Deferred& d = stack[static_cast<std::size_t>(--top)];
+    n = d.node;
+    lower_bound = d.lower_bound;
   }
 }
 
 void radius_rec(const Node* n, const float* c, float r2, std::vector<Point>& out) {
-  if (n == nullptr || box_sq_dist(n, c) > r2) {
+  if (box_sq_dist(n, c) > r2) {
     return;
   }
   if (!n->point_deleted && sq_dist(n->p, c) <= r2) {
     out.emplace_back(n->p[0], n->p[1], n->p[2]);
   }
-  radius_rec(n->left, c, r2, out);
-  radius_rec(n->right, c, r2, out);
+  const float diff = c[n->axis] - n->p[n->axis];
+  const bool both = diff * diff <= r2;
+  if (n->left != nullptr && (diff < 0.0F || both)) {
+    radius_rec(n->left, c, r2, out);
+  }
+  if (n->right != nullptr && (diff >= 0.0F || both)) {
+    radius_rec(n->right, c, r2, out);
+  }
 }
 
 /// Valid points inside `box` that satisfy `pred`; with allow_contains, subtrees whose box lies
@@ -373,8 +413,12 @@ void search_rec(const Node* n, const Box& box, const Pred& pred, bool allow_cont
   if (!n->point_deleted && pred(n->p)) {
     out.emplace_back(n->p[0], n->p[1], n->p[2]);
   }
-  search_rec(n->left, box, pred, allow_contains, out);
-  search_rec(n->right, box, pred, allow_contains, out);
+  if (box.lo[n->axis] <= n->p[n->axis]) {
+    search_rec(n->left, box, pred, allow_contains, out);
+  }
+  if (box.hi[n->axis] >= n->p[n->axis]) {
+    search_rec(n->right, box, pred, allow_contains, out);
+  }
 }
 
 std::size_t depth_of(const Node* n) {
@@ -455,11 +499,14 @@ struct IkdTree::Impl {
   // ---- criteria and rebuilds ------------------------------------------------------------------
 
   /// [ikd] Eq. 1 (alpha_bal, beyond a median split) or Eq. 2 (alpha_del) violated.
-  bool violates(const Node* n) const {
+  bool violates(const Node* n) const { return violates(n, size_of(n->left), size_of(n->right)); }
+
+  /// Same, with the children's sizes given (saves touching a child's cache line).
+  bool violates(const Node* n, std::uint32_t left_size, std::uint32_t right_size) const {
     if (n->size < cfg.min_check_size) {
       return false;
     }
-    const std::uint32_t larger = std::max(size_of(n->left), size_of(n->right));
+    const std::uint32_t larger = std::max(left_size, right_size);
     if (larger > n->size / 2 &&
         static_cast<float>(larger) > cfg.alpha_bal * static_cast<float>(n->size - 1)) {
       return true;
@@ -644,13 +691,19 @@ struct IkdTree::Impl {
     return n;
   }
 
-  /// [ikd] Alg. 2; returns whether the subtree at slot now violates a criterion. Violating
-  /// children are rebuilt here unless this node violates too (then the topmost one is rebuilt).
-  bool insert_rec(Node*& slot, const float* p) {
+  struct InsertResult {
+    bool violates;      ///< the subtree at the slot violates a criterion
+    bool restructured;  ///< a rebuild below changed subtree sizes (ancestors need a full pullup)
+  };
+
+  /// [ikd] Alg. 2. Violating children are rebuilt here unless this node violates too (then the
+  /// topmost violating node on the path is rebuilt by its parent). Without a rebuild below, the
+  /// node is updated from the new point alone, so the sibling subtree is never touched.
+  InsertResult insert_rec(Node*& slot, const float* p) {
     Node* n = slot;
     if (n == nullptr) {
       slot = new_leaf(p);
-      return false;
+      return {false, false};
     }
     if (bg_active && n == bg_root) {
       bg_log.push_back(Op{OpKind::kInsert, Point(p[0], p[1], p[2]), Box{}, VoxelKey{}});
@@ -658,19 +711,31 @@ struct IkdTree::Impl {
     pushdown(n);
     path.push_back(n);
     Node*& child = p[n->axis] < n->p[n->axis] ? n->left : n->right;
-    const bool child_violates = insert_rec(child, p);
-    pullup(n);
-    const bool v = violates(n);
-    if (child_violates && !v) {
+    const InsertResult below = insert_rec(child, p);
+    bool restructured = below.restructured;
+    if (restructured) {
+      pullup(n);
+    } else {
+      ++n->size;
+      for (int i = 0; i < kDims; ++i) {
+        n->lo[i] = std::min(n->lo[i], p[i]);
+        n->hi[i] = std::max(n->hi[i], p[i]);
+      }
+      n->tree_deleted = false;
+    }
+    const std::uint32_t child_size = child->size;
+    const bool v = violates(n, child_size, n->size - 1 - child_size);
+    if (below.violates && !v) {
       maybe_rebuild(child);
       pullup(n);
+      restructured = true;
     }
     path.pop_back();
-    return v;
+    return {v, restructured};
   }
 
   void insert_at(Node*& slot, const float* p) {
-    if (insert_rec(slot, p)) {
+    if (insert_rec(slot, p).violates) {
       maybe_rebuild(slot);
     }
   }
@@ -694,8 +759,11 @@ struct IkdTree::Impl {
       n->point_deleted = true;
       ++count;
     }
-    const bool left_violates = delete_rec(n->left, search, shortcut, pred, count);
-    const bool right_violates = delete_rec(n->right, search, shortcut, pred, count);
+    // Left subtrees hold points <= the split coordinate, right ones >= it.
+    const bool left_violates =
+        search.lo[n->axis] <= n->p[n->axis] && delete_rec(n->left, search, shortcut, pred, count);
+    const bool right_violates =
+        search.hi[n->axis] >= n->p[n->axis] && delete_rec(n->right, search, shortcut, pred, count);
     pullup(n);
     const bool v = violates(n);
     if (!v && (left_violates || right_violates)) {
@@ -732,8 +800,9 @@ struct IkdTree::Impl {
 
   std::size_t delete_voxel_at(Node*& slot, const VoxelKey& key, const Box& search) {
     const double side = cfg.downsample_side_m;
-    return delete_at(slot, search, nullptr,
-                     [&key, side](const float* q) { return voxel_key(q, side) == key; });
+    return delete_at(slot, search, nullptr, [&key, &search, side](const float* q) {
+      return in_box(search, q) && voxel_key(q, side) == key;
+    });
   }
 
   void apply_op(Node*& slot, const Op& op) {
@@ -771,8 +840,11 @@ struct IkdTree::Impl {
     const Box search = voxel_search_box(key, side);
     voxel_buf.clear();
     search_rec(
-        root, search, [&key, side](const float* q) { return voxel_key(q, side) == key; }, false,
-        voxel_buf);
+        root, search,
+        [&key, &search, side](const float* q) {
+          return in_box(search, q) && voxel_key(q, side) == key;
+        },
+        false, voxel_buf);
     const double d_new = voxel_centre_sq_dist(pt.data(), key, side);
     if (!voxel_buf.empty()) {
       std::size_t best = 0;
@@ -1008,11 +1080,13 @@ std::size_t IkdTree::knn(const Point& query, std::size_t k, float max_dist_m,
   std::size_t found = 0;
   if (k > 0 && m.root != nullptr && finite(query) && max_dist_m >= 0.0F) {
     const float max_sq = std::min(max_dist_m * max_dist_m, kMaxSqDist);
-    KnnState s{
-        {query.x(), query.y(), query.z()}, k, 0, max_sq, out_sq_dists.data(), out_points.data()};
-    if (s.admissible(box_sq_dist(m.root, s.q))) {
-      knn_rec(m.root, s);
-    }
+    KnnState s{{query.x(), query.y(), query.z()},
+               k,
+               0,
+               std::nextafter(max_sq, kInf),
+               out_sq_dists.data(),
+               out_points.data()};
+    knn_search(m.root, s);
     found = s.count;
   }
   out_points.resize(found);
@@ -1038,7 +1112,9 @@ std::size_t IkdTree::radius_search(const Point& center, float radius_m,
     return 0;
   }
   const float r2 = std::min(radius_m * radius_m, kMaxSqDist);
-  radius_rec(impl_->root, center.data(), r2, out);
+  if (impl_->root != nullptr) {
+    radius_rec(impl_->root, center.data(), r2, out);
+  }
   return out.size();
 }
 

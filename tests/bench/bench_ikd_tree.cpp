@@ -8,6 +8,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -81,12 +82,22 @@ struct Data {
     for (std::size_t i = 0; i < kScanPoints; ++i) {
       queries.push_back(street_point(rng, 0.05F));
     }
+    sweep_order(queries);
     scans.resize(kScans);
     for (auto& s : scans) {
       for (std::size_t i = 0; i < kScanPoints; ++i) {
         s.push_back(street_point(rng, 0.03F));
       }
+      sweep_order(s);
     }
+  }
+
+  /// A spinning LiDAR delivers its points in azimuth order around the sensor (here at the
+  /// origin), and the odometry queries and inserts them in that order.
+  static void sweep_order(std::vector<Point>& scan) {
+    std::sort(scan.begin(), scan.end(), [](const Point& a, const Point& b) {
+      return std::atan2(a.y(), a.x()) < std::atan2(b.y(), b.x());
+    });
   }
 };
 

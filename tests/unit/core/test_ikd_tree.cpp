@@ -63,23 +63,34 @@ struct Oracle {
   /// one nearest to the voxel centre stays; ties favour existing points, then smallest (x, y, z).
   bool insert_downsampled(const Point& p, double side) {
     const Key k = voxel_of(p, side);
-    std::vector<Point> in_voxel;
-    std::vector<Point> rest;
-    for (const Point& q : pts) {
-      (voxel_of(q, side) == k ? in_voxel : rest).push_back(q);
+    const float near = static_cast<float>(side);
+    std::vector<std::size_t> in_voxel;
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      // The cheap distance test only skips the exact index test for points that cannot match.
+      if ((pts[i] - p).cwiseAbs().maxCoeff() <= near && voxel_of(pts[i], side) == k) {
+        in_voxel.push_back(i);
+      }
     }
     if (in_voxel.empty()) {
       pts.push_back(p);
       return true;
     }
-    const auto by_centre = [&](const Point& a, const Point& b) {
+    const auto better = [&](const Point& a, const Point& b) {
       const double da = centre_sq_dist(a, k, side);
       const double db = centre_sq_dist(b, k, side);
       return da < db || (da == db && less_xyz(a, b));
     };
-    const Point best = *std::min_element(in_voxel.begin(), in_voxel.end(), by_centre);
+    Point best = pts[in_voxel[0]];
+    for (const std::size_t i : in_voxel) {
+      if (better(pts[i], best)) {
+        best = pts[i];
+      }
+    }
     const bool new_wins = centre_sq_dist(p, k, side) < centre_sq_dist(best, k, side);
-    pts = std::move(rest);
+    for (auto it = in_voxel.rbegin(); it != in_voxel.rend(); ++it) {
+      pts[*it] = pts.back();
+      pts.pop_back();
+    }
     pts.push_back(new_wins ? p : best);
     return new_wins;
   }
@@ -105,10 +116,13 @@ struct Oracle {
         all.emplace_back(d, p);
       }
     }
-    std::sort(all.begin(), all.end(), [](const auto& a, const auto& b) {
+    const auto by_dist = [](const auto& a, const auto& b) {
       return a.first < b.first || (a.first == b.first && less_xyz(a.second, b.second));
-    });
-    all.resize(std::min(all.size(), k));
+    };
+    const std::size_t n = std::min(all.size(), k);
+    std::partial_sort(all.begin(), all.begin() + static_cast<std::ptrdiff_t>(n), all.end(),
+                      by_dist);
+    all.resize(n);
     return all;
   }
 
