@@ -1,2 +1,3 @@
 # Command-line tools. Each is a thin main over the module libraries.
+add_subdirectory(liod-sim)
 add_subdirectory(liod-eval)
