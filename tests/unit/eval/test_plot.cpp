@@ -12,6 +12,12 @@
 #include "liod/eval/metrics.hpp"
 #include "liod/eval/plot.hpp"
 
+/// fontconfig (used by cairo's toy text API) keeps its configuration in process-global caches that
+/// are never freed; LeakSanitizer would report them in ASan builds.
+extern "C" const char* __lsan_default_suppressions() {
+  return "leak:libfontconfig.so\n";
+}
+
 namespace liod::eval {
 namespace {
 
