@@ -467,17 +467,15 @@ TEST_P(IkdTreeSequenceTest, MatchesBruteForceOracle) {
   EXPECT_EQ(s.tree_nodes, s.valid_points + s.deleted_points);
 }
 
-INSTANTIATE_TEST_SUITE_P(Modes, IkdTreeSequenceTest,
-                         ::testing::Values(SequenceParams{false, 1500, 11},
-                                           SequenceParams{false, 1500, 12},
-                                           SequenceParams{true, 48, 13},
-                                           SequenceParams{true, 48, 14},
-                                           SequenceParams{true, 300, 15}),
-                         [](const ::testing::TestParamInfo<SequenceParams>& info) {
-                           return std::string(info.param.background ? "Background" : "InPlace") +
-                                  "Nmax" + std::to_string(info.param.n_max) + "Seed" +
-                                  std::to_string(info.param.seed);
-                         });
+INSTANTIATE_TEST_SUITE_P(
+    Modes, IkdTreeSequenceTest,
+    ::testing::Values(SequenceParams{false, 1500, 11}, SequenceParams{false, 1500, 12},
+                      SequenceParams{true, 48, 13}, SequenceParams{true, 48, 14},
+                      SequenceParams{true, 300, 15}),
+    [](const ::testing::TestParamInfo<SequenceParams>& case_info) {
+      return std::string(case_info.param.background ? "Background" : "InPlace") + "Nmax" +
+             std::to_string(case_info.param.n_max) + "Seed" + std::to_string(case_info.param.seed);
+    });
 
 /// Operations that arrive while the worker holds a subtree are applied to the live tree (queries
 /// see them at once) and replayed onto the rebuilt subtree before the swap.
