@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <limits>
 #include <map>
+#include <ostream>
 #include <random>
 #include <string>
 #include <tuple>
@@ -360,6 +361,10 @@ struct SequenceParams {
   std::size_t n_max = 1500;
   std::uint32_t seed = 0;
 };
+
+void PrintTo(const SequenceParams& p, std::ostream* os) {
+  *os << (p.background ? "background" : "in-place") << " n_max=" << p.n_max << " seed=" << p.seed;
+}
 
 class IkdTreeSequenceTest : public ::testing::TestWithParam<SequenceParams> {};
 
