@@ -1,0 +1,76 @@
+#pragma once
+/// @file iekf.hpp
+/// The iterated error-state Kalman filter update with point-to-plane measurements (FAST-LIO2,
+/// Xu et al., arXiv 2107.06829, Sec. IV-C, Eq. 15-20; the on-manifold iterated update of IKFoM,
+/// He et al., arXiv 2102.03804, Sec. IV-C).
+///
+/// Iteration j, at the iterate x_j (x_0 = the propagated prior x^, covariance P^):
+///   J       = d((x_j boxplus d) boxminus x^)/dd        (nav_state.hpp: boxminus_jacobian)
+///   P_j     = J^-1 P^ J^-T,     mu = -J^-1 (x_j boxminus x^)
+///   S       = H^T R^-1 H,       g = H^T R^-1 r(x_j)    (R = lidar_meas_cov I)
+///   dx      = mu - K (r + H mu),  K = (S + P_j^-1)^-1 H^T R^-1  (the "state-dimension" gain,
+///             FAST-LIO2 Eq. 20), evaluated as
+///   dx      = mu - (I + P_j S)^-1 P_j (g + S mu),
+///   x_j+1   = x_j boxplus dx.
+/// (S + P^-1)^-1 = (I + P S)^-1 P needs no inverse of P, so a singular prior (e.g. a zero
+/// initial position variance) is fine, and the cost is O(points) for S, g plus 24x24 algebra.
+/// S is accumulated as the dense 13x13 block of the only nonzero H columns (rotation, position,
+/// extrinsic rotation and translation, time offset). Neighbours are searched and planes refitted
+/// at every iteration (not only at the first and after convergence as in FAST-LIO2): it costs a
+/// k-NN query per point and iteration but keeps correspondences right when the prior is far off.
+/// Iteration stops when |dx_rot| < convergence_rot and |dx_pos| < convergence_pos or after
+/// max_iteration iterations; then
+///   P = L (I - K H) P_j L^T = L (I + P_j S)^-1 P_j L^T,  L = reset_jacobian(x_j, dx),
+/// the covariance moved to the tangent space of the final estimate (IKFoM's reset).
+/// The extrinsic and time-offset columns are used only when their estimation is enabled;
+/// otherwise those components are treated as known: their rows and columns of P are zeroed and
+/// they are never changed.
+
+#include <Eigen/Core>
+#include <span>
+
+#include "liod/core/nav_state.hpp"
+#include "liod/core/odometry_config.hpp"
+#include "liod/core/point_to_plane.hpp"
+
+namespace liod {
+
+/// Outcome of one update.
+struct IekfResult {
+  int iterations = 0;             ///< iterations run (measurement evaluations)
+  bool converged = false;         ///< the last step was below the convergence thresholds
+  int valid_correspondences = 0;  ///< of the last evaluation
+  double residual_rms_m = 0.0;    ///< RMS point-to-plane residual of the last evaluation [m]
+  /// Smallest eigenvalue [1/m^2] of the 3x3 position block of H^T R^-1 H and its unit
+  /// eigenvector (world frame): a direction the scan does not constrain when tiny (degeneracy).
+  double min_info_pos = 0.0;
+  math::Vec3 min_info_pos_dir = math::Vec3::UnitX();
+  /// The same for the rotation block [1/rad^2]; the eigenvector is an axis in the IMU frame.
+  double min_info_rot = 0.0;
+  math::Vec3 min_info_rot_dir = math::Vec3::UnitX();
+};
+
+/// The update step. Not thread-safe (holds the measurement model's buffers and worker pool).
+class Iekf {
+ public:
+  Iekf(const UpdateConfig& update, const ExtrinsicConfig& extrinsic,
+       double residual_range_factor = PointToPlaneModel::kDefaultResidualRangeFactor);
+
+  /// Updates x and P (the propagated state at the scan end and its covariance) with the scan's
+  /// points (LiDAR frame at the scan end, deskewed). When no valid correspondence is found x and
+  /// P are left unchanged and converged is false.
+  IekfResult update(NavState& x, Mat24& P, const ScanMotion& motion,
+                    std::span<const Eigen::Vector3f> points_lidar, const NeighborSearch& search);
+
+  /// The measurement model (its planes of the last evaluation, for diagnostics).
+  const PointToPlaneModel& model() const { return model_; }
+
+ private:
+  UpdateConfig config_;
+  bool estimate_extrinsic_;
+  bool estimate_time_offset_;
+  PointToPlaneModel model_;
+  NormalEquations normal_equations_;
+};
+
+}  // namespace liod

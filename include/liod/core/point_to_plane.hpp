@@ -1,0 +1,176 @@
+#pragma once
+/// @file point_to_plane.hpp
+/// The LiDAR measurement model of the filter: point-to-plane residuals against planes fitted to
+/// map neighbours, with their Jacobians (FAST-LIO2, Xu et al., arXiv 2107.06829, Sec. IV-C,
+/// Eq. 12-14), and their accumulation into the normal equations H^T H, H^T r of the
+/// state-dimension update.
+///
+/// Model. A body point p (LiDAR frame at the scan end, already deskewed) maps to the world as
+///   p_w = R_e (R_il p + t_il) + p_e,   R_e = R exp(-omega D),   p_e = p_world_imu - v D,
+///   D = time_offset_s - time_offset_ref_s,
+/// with R, p_world_imu the IMU pose at the state's stamp. The scan end on the IMU clock is
+/// t_end_lidar - time_offset, so an offset change D moves the scan end by -D: the pose there is
+/// the state's pose extrapolated with the angular rate omega (IMU frame) and velocity v (world)
+/// at the scan end, both frozen at their propagated values (first order in D; the change of the
+/// deskew with D is neglected, it is second order for the sub-millisecond corrections the
+/// estimate makes per scan). Residual r = n^T p_w + d for the plane (n, d), |n| = 1.
+///
+/// Jacobian rows (right perturbations; q = R_il p + t_il, Eq = exp(-omega D) q):
+///   dr/dtheta   = Eq x (R^T n)                      dr/dp   = n
+///   dr/dtheta_e = p x ((R_e R_il)^T n)              dr/dt_e = R_e^T n
+///   dr/dD       = n^T (R Jexp(-omega D, q) (-omega) - v),  Jexp(phi, q) = d(exp(phi) q)/dphi.
+///
+/// Plane fit: the total-least-squares plane of the k neighbours (normal = eigenvector of the
+/// smallest eigenvalue of their covariance, through their centroid). Unlike FAST-LIO2's
+/// algebraic fit A n = -1 it is translation invariant and well defined for planes through the
+/// world origin. A fit is valid when k neighbours were found, each within max_neighbor_distance
+/// of the query and within plane_thickness of the plane, and they are not collinear.
+/// Robustness (FAST-LIO2's test 1 - 0.9 |r| / sqrt(|p|) > 0.9): a correspondence is used only when
+/// |r| <= residual_range_factor * sqrt(|p| / 1 m) [m], |p| the point's range.
+
+#include <Eigen/Core>
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <mutex>
+#include <span>
+#include <thread>
+#include <vector>
+
+#include "liod/core/nav_state.hpp"
+#include "liod/core/odometry_config.hpp"
+
+namespace liod {
+
+/// Neighbour search in the map (world frame): the k nearest map points of `query` into `out`
+/// (nearest first) and their squared distances [m^2] into `sq_dist`; fewer than k when the map
+/// has fewer. With num_threads > 1 it is called concurrently from several threads and must be
+/// safe for that.
+using NeighborSearch =
+    std::function<void(const Eigen::Vector3f& query, int k, std::vector<Eigen::Vector3f>& out,
+                       std::vector<float>& sq_dist)>;
+
+/// Plane n^T x + d = 0 in world, |n| = 1, d in metres.
+struct Plane {
+  math::Vec3 normal = math::Vec3::UnitZ();
+  double d = 0.0;
+};
+
+/// Motion at the scan end used by the time-offset column of the model (see the file comment).
+struct ScanMotion {
+  math::Vec3 omega_imu_radps = math::Vec3::Zero();  ///< corrected angular rate, IMU frame
+  math::Vec3 v_world = math::Vec3::Zero();          ///< IMU velocity, world [m/s]
+  double time_offset_ref_s = 0.0;  ///< the time offset the scan was propagated and deskewed with
+};
+
+/// Columns of a measurement Jacobian row (the only nonzero columns of H).
+struct HIdx {
+  static constexpr int kRot = 0;
+  static constexpr int kPos = 3;
+  static constexpr int kRotExt = 6;
+  static constexpr int kPosExt = 9;
+  static constexpr int kTimeOffset = 12;
+  static constexpr int kDim = 13;
+};
+using Vec13 = Eigen::Matrix<double, HIdx::kDim, 1>;
+using Mat13 = Eigen::Matrix<double, HIdx::kDim, HIdx::kDim>;
+
+/// The error-state index (ErrIdx) of each HIdx column.
+inline constexpr int kHColumnToErr[HIdx::kDim] = {
+    ErrIdx::kRot,        ErrIdx::kRot + 1, ErrIdx::kRot + 2,    ErrIdx::kPos,
+    ErrIdx::kPos + 1,    ErrIdx::kPos + 2, ErrIdx::kRotExt,     ErrIdx::kRotExt + 1,
+    ErrIdx::kRotExt + 2, ErrIdx::kPosExt,  ErrIdx::kPosExt + 1, ErrIdx::kPosExt + 2,
+    ErrIdx::kTimeOffset};
+
+/// Total-least-squares plane of `points` (see the file comment); false when fewer than 3 points,
+/// collinear points or a point farther than plane_thickness_m from the plane.
+bool fit_plane(std::span<const Eigen::Vector3f> points, double plane_thickness_m, Plane& out);
+
+/// World point of body point p_lidar under x and motion (the model above).
+math::Vec3 point_to_world(const NavState& x, const ScanMotion& motion, const math::Vec3& p_lidar);
+
+/// Residual r = n^T p_w + d [m], and when h != nullptr its Jacobian row (HIdx columns).
+double point_to_plane_residual(const NavState& x, const ScanMotion& motion, const Plane& plane,
+                               const math::Vec3& p_lidar, Vec13* h = nullptr);
+
+/// Sums over the valid correspondences of one evaluation.
+struct NormalEquations {
+  Mat13 HtH = Mat13::Zero();  ///< sum h h^T [1/m^2 ...] (not divided by the measurement variance)
+  Vec13 Htr = Vec13::Zero();  ///< sum h r
+  int count = 0;              ///< valid correspondences
+  double sum_sq_residual = 0.0;  ///< sum r^2 [m^2]
+
+  void clear() { *this = NormalEquations{}; }
+  void add(const NormalEquations& o) {
+    HtH += o.HtH;
+    Htr += o.Htr;
+    count += o.count;
+    sum_sq_residual += o.sum_sq_residual;
+  }
+};
+
+/// Evaluates all points of a scan. Holds per-point planes and per-thread buffers; not
+/// thread-safe itself (one instance per estimator). With num_threads > 1 a pool of
+/// num_threads - 1 worker threads is created in the constructor and joined in the destructor;
+/// points are split into num_threads contiguous chunks whose sums are added in chunk order, so
+/// results are deterministic for a given thread count. Allocation-free after warm-up.
+class PointToPlaneModel {
+ public:
+  /// FAST-LIO2's robustness factor: |r| <= sqrt(range) / 9.
+  static constexpr double kDefaultResidualRangeFactor = 1.0 / 9.0;
+
+  explicit PointToPlaneModel(const UpdateConfig& config,
+                             double residual_range_factor = kDefaultResidualRangeFactor);
+  ~PointToPlaneModel();
+  PointToPlaneModel(const PointToPlaneModel&) = delete;
+  PointToPlaneModel& operator=(const PointToPlaneModel&) = delete;
+
+  /// Residuals and Jacobians of points_lidar under x. search_neighbors: look up neighbours and
+  /// fit planes at the current world points (else reuse the planes of the last search, which
+  /// must have been made for the same points). Results are summed into `out` (cleared first).
+  void evaluate(const NavState& x, const ScanMotion& motion,
+                std::span<const Eigen::Vector3f> points_lidar, const NeighborSearch& search,
+                bool search_neighbors, NormalEquations& out);
+
+  /// Per-point planes and validity of the last search (valid: a plane was fitted; the residual
+  /// test may still have rejected the point in the last evaluation).
+  std::span<const Plane> planes() const { return planes_; }
+  std::span<const std::uint8_t> plane_valid() const { return plane_valid_; }
+
+ private:
+  struct ChunkBuffers {
+    std::vector<Eigen::Vector3f> neighbors;
+    std::vector<float> sq_dist;
+    NormalEquations sums;
+  };
+  void process_chunk(int chunk);
+
+  void worker_loop();
+  void run_parallel(int n_tasks);
+
+  UpdateConfig config_;
+  double residual_range_factor_;
+  std::vector<Plane> planes_;
+  std::vector<std::uint8_t> plane_valid_;
+  std::vector<ChunkBuffers> chunks_;
+
+  // Inputs of the evaluation in progress (valid only inside evaluate()).
+  const NavState* x_ = nullptr;
+  const ScanMotion* motion_ = nullptr;
+  std::span<const Eigen::Vector3f> points_;
+  const NeighborSearch* search_ = nullptr;
+  bool search_neighbors_ = false;
+
+  // Worker pool (empty when num_threads <= 1).
+  std::vector<std::thread> workers_;
+  std::mutex mutex_;
+  std::condition_variable start_cv_;
+  std::condition_variable done_cv_;
+  std::uint64_t generation_ = 0;
+  int n_tasks_ = 0;
+  int next_task_ = 0;
+  int done_tasks_ = 0;
+  bool stop_ = false;
+};
+
+}  // namespace liod

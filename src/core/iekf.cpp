@@ -1,0 +1,113 @@
+#include "liod/core/iekf.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
+
+namespace liod {
+namespace {
+
+using math::Mat3;
+using math::Vec3;
+
+/// Block-diagonal inverse of a boxminus Jacobian (identity outside the rotation and S2 blocks).
+Mat24 inverse_block_diagonal(const Mat24& J) {
+  Mat24 Jinv = Mat24::Identity();
+  Jinv.block<3, 3>(ErrIdx::kRot, ErrIdx::kRot) =
+      J.block<3, 3>(ErrIdx::kRot, ErrIdx::kRot).inverse();
+  Jinv.block<2, 2>(ErrIdx::kGrav, ErrIdx::kGrav) =
+      J.block<2, 2>(ErrIdx::kGrav, ErrIdx::kGrav).inverse();
+  Jinv.block<3, 3>(ErrIdx::kRotExt, ErrIdx::kRotExt) =
+      J.block<3, 3>(ErrIdx::kRotExt, ErrIdx::kRotExt).inverse();
+  return Jinv;
+}
+
+void smallest_eigen(const Mat3& M, double& value, Vec3& vector) {
+  Eigen::SelfAdjointEigenSolver<Mat3> es(M);
+  value = es.eigenvalues()(0);
+  vector = es.eigenvectors().col(0).normalized();
+}
+
+}  // namespace
+
+Iekf::Iekf(const UpdateConfig& update, const ExtrinsicConfig& extrinsic,
+           double residual_range_factor)
+    : config_(update),
+      estimate_extrinsic_(extrinsic.extrinsic_est_en),
+      estimate_time_offset_(extrinsic.time_offset_est_en),
+      model_(update, residual_range_factor) {}
+
+IekfResult Iekf::update(NavState& x, Mat24& P, const ScanMotion& motion,
+                        std::span<const Eigen::Vector3f> points_lidar,
+                        const NeighborSearch& search) {
+  IekfResult result;
+  // Which H columns (and error-state components) take part.
+  bool column_active[HIdx::kDim];
+  for (int a = 0; a < HIdx::kDim; ++a) {
+    const bool ext = a >= HIdx::kRotExt && a < HIdx::kTimeOffset;
+    const bool time = a == HIdx::kTimeOffset;
+    column_active[a] = (!ext || estimate_extrinsic_) && (!time || estimate_time_offset_);
+  }
+  Mat24 P_prior = P;
+  for (int a = 0; a < HIdx::kDim; ++a) {
+    if (column_active[a]) continue;
+    P_prior.row(kHColumnToErr[a]).setZero();
+    P_prior.col(kHColumnToErr[a]).setZero();
+  }
+
+  const NavState x_prior = x;
+  NavState x_j = x;
+  const double inv_meas_cov = 1.0 / std::max(config_.lidar_meas_cov, 1e-12);
+  const int max_iterations = std::max(1, config_.max_iteration);
+  Mat24 S;
+  Vec24 g;
+  for (int it = 0; it < max_iterations; ++it) {
+    model_.evaluate(x_j, motion, points_lidar, search, true, normal_equations_);
+    const NormalEquations& ne = normal_equations_;
+    result.iterations = it + 1;
+    result.valid_correspondences = ne.count;
+    if (ne.count == 0) break;
+    result.residual_rms_m = std::sqrt(ne.sum_sq_residual / ne.count);
+
+    S.setZero();
+    g.setZero();
+    for (int a = 0; a < HIdx::kDim; ++a) {
+      if (!column_active[a]) continue;
+      g(kHColumnToErr[a]) = ne.Htr(a) * inv_meas_cov;
+      for (int b = 0; b < HIdx::kDim; ++b) {
+        if (column_active[b]) S(kHColumnToErr[a], kHColumnToErr[b]) = ne.HtH(a, b) * inv_meas_cov;
+      }
+    }
+
+    const Mat24 J_inv = inverse_block_diagonal(boxminus_jacobian(x_j, x_prior));
+    const Mat24 P_j = J_inv * P_prior * J_inv.transpose();
+    const Vec24 mu = -J_inv * boxminus(x_j, x_prior);
+    const Mat24 I_plus_PS = Mat24::Identity() + P_j * S;
+    const Eigen::PartialPivLU<Mat24> lu(I_plus_PS);
+    const Mat24 P_post = lu.solve(P_j);  // (I - K H) P_j = (S + P_j^-1)^-1
+    Vec24 dx = mu - P_post * (g + S * mu);
+    for (int a = 0; a < HIdx::kDim; ++a) {
+      if (!column_active[a]) dx(kHColumnToErr[a]) = 0.0;
+    }
+    const NavState x_next = boxplus(x_j, dx);
+    const bool converged = dx.segment<3>(ErrIdx::kRot).norm() < config_.convergence_rot &&
+                           dx.segment<3>(ErrIdx::kPos).norm() < config_.convergence_pos;
+    if (converged || it + 1 == max_iterations) {
+      const Mat24 L = reset_jacobian(x_j, dx);
+      const Mat24 P_new = L * P_post * L.transpose();
+      P = 0.5 * (P_new + P_new.transpose());
+      x = x_next;
+      result.converged = converged;
+      smallest_eigen(S.block<3, 3>(ErrIdx::kPos, ErrIdx::kPos), result.min_info_pos,
+                     result.min_info_pos_dir);
+      smallest_eigen(S.block<3, 3>(ErrIdx::kRot, ErrIdx::kRot), result.min_info_rot,
+                     result.min_info_rot_dir);
+      break;
+    }
+    x_j = x_next;
+  }
+  return result;
+}
+
+}  // namespace liod

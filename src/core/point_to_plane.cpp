@@ -1,0 +1,200 @@
+#include "liod/core/point_to_plane.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+
+namespace liod {
+
+using math::Mat3;
+using math::Vec3;
+
+namespace {
+/// Below this second-smallest covariance eigenvalue [m^2] the neighbours count as collinear.
+constexpr double kMinPlanarSpread_m2 = 1e-10;
+}  // namespace
+
+bool fit_plane(std::span<const Eigen::Vector3f> points, double plane_thickness_m, Plane& out) {
+  if (points.size() < 3) return false;
+  Vec3 centroid = Vec3::Zero();
+  for (const Eigen::Vector3f& p : points) centroid += p.cast<double>();
+  centroid /= static_cast<double>(points.size());
+  Mat3 cov = Mat3::Zero();
+  for (const Eigen::Vector3f& p : points) {
+    const Vec3 e = p.cast<double>() - centroid;
+    cov.noalias() += e * e.transpose();
+  }
+  Eigen::SelfAdjointEigenSolver<Mat3> es;
+  es.computeDirect(cov);
+  if (es.eigenvalues()(1) < kMinPlanarSpread_m2) return false;
+  const Vec3 normal = es.eigenvectors().col(0).normalized();
+  const double d = -normal.dot(centroid);
+  for (const Eigen::Vector3f& p : points) {
+    if (std::abs(normal.dot(p.cast<double>()) + d) > plane_thickness_m) return false;
+  }
+  out.normal = normal;
+  out.d = d;
+  return true;
+}
+
+Vec3 point_to_world(const NavState& x, const ScanMotion& motion, const Vec3& p_lidar) {
+  const double dt_s = x.time_offset_s - motion.time_offset_ref_s;
+  const Vec3 q = x.R_imu_lidar * p_lidar + x.t_imu_lidar;
+  return x.R_world_imu * (math::exp_so3(-motion.omega_imu_radps * dt_s) * q) + x.p_world_imu -
+         motion.v_world * dt_s;
+}
+
+double point_to_plane_residual(const NavState& x, const ScanMotion& motion, const Plane& plane,
+                               const Vec3& p_lidar, Vec13* h) {
+  const double dt_s = x.time_offset_s - motion.time_offset_ref_s;
+  const Vec3 phi = -motion.omega_imu_radps * dt_s;
+  const Mat3 E = math::exp_so3(phi);
+  const Vec3 q = x.R_imu_lidar * p_lidar + x.t_imu_lidar;
+  const Vec3 Eq = E * q;
+  const Vec3 p_world = x.R_world_imu * Eq + x.p_world_imu - motion.v_world * dt_s;
+  const Vec3& n = plane.normal;
+  const double r = n.dot(p_world) + plane.d;
+  if (h != nullptr) {
+    const Mat3 R_e = x.R_world_imu * E;
+    const Vec3 n_imu_end = R_e.transpose() * n;  // normal in the IMU frame at the scan end
+    h->segment<3>(HIdx::kRot) = Eq.cross(x.R_world_imu.transpose() * n);
+    h->segment<3>(HIdx::kPos) = n;
+    h->segment<3>(HIdx::kRotExt) = p_lidar.cross(x.R_imu_lidar.transpose() * n_imu_end);
+    h->segment<3>(HIdx::kPosExt) = n_imu_end;
+    (*h)(HIdx::kTimeOffset) =
+        n.dot(x.R_world_imu * (math::exp_action_jacobian(phi, q) * (-motion.omega_imu_radps)) -
+              motion.v_world);
+  }
+  return r;
+}
+
+PointToPlaneModel::PointToPlaneModel(const UpdateConfig& config, double residual_range_factor)
+    : config_(config), residual_range_factor_(residual_range_factor) {
+  const int n_threads = std::max(1, config_.num_threads);
+  config_.num_threads = n_threads;
+  config_.knn = std::max(3, config_.knn);
+  chunks_.resize(static_cast<std::size_t>(n_threads));
+  for (ChunkBuffers& c : chunks_) {
+    c.neighbors.reserve(static_cast<std::size_t>(config_.knn));
+    c.sq_dist.reserve(static_cast<std::size_t>(config_.knn));
+  }
+  workers_.reserve(static_cast<std::size_t>(n_threads - 1));
+  for (int i = 1; i < n_threads; ++i) workers_.emplace_back([this] { worker_loop(); });
+}
+
+PointToPlaneModel::~PointToPlaneModel() {
+  {
+    const std::lock_guard lock(mutex_);
+    stop_ = true;
+  }
+  start_cv_.notify_all();
+  for (std::thread& t : workers_) t.join();
+}
+
+void PointToPlaneModel::evaluate(const NavState& x, const ScanMotion& motion,
+                                 std::span<const Eigen::Vector3f> points_lidar,
+                                 const NeighborSearch& search, bool search_neighbors,
+                                 NormalEquations& out) {
+  out.clear();
+  if (search_neighbors || planes_.size() != points_lidar.size()) {
+    planes_.resize(points_lidar.size());
+    plane_valid_.assign(points_lidar.size(), 0);
+    search_neighbors = true;
+  }
+  x_ = &x;
+  motion_ = &motion;
+  points_ = points_lidar;
+  search_ = &search;
+  search_neighbors_ = search_neighbors;
+  const int n_chunks = static_cast<int>(chunks_.size());
+  if (n_chunks == 1 || points_lidar.size() < chunks_.size()) {
+    for (int c = 0; c < n_chunks; ++c) chunks_[static_cast<std::size_t>(c)].sums.clear();
+    // Too few points to split: chunk 0 covers everything when there is a single chunk; else
+    // run every chunk here (empty chunks cost nothing).
+    for (int c = 0; c < n_chunks; ++c) process_chunk(c);
+  } else {
+    run_parallel(n_chunks);
+  }
+  for (const ChunkBuffers& c : chunks_) out.add(c.sums);
+  x_ = nullptr;
+  motion_ = nullptr;
+  search_ = nullptr;
+}
+
+void PointToPlaneModel::process_chunk(int chunk) {
+  ChunkBuffers& buf = chunks_[static_cast<std::size_t>(chunk)];
+  buf.sums.clear();
+  const std::size_t n = points_.size();
+  const std::size_t n_chunks = chunks_.size();
+  const std::size_t begin = n * static_cast<std::size_t>(chunk) / n_chunks;
+  const std::size_t end = n * (static_cast<std::size_t>(chunk) + 1) / n_chunks;
+  const double max_sq_dist = config_.max_neighbor_distance * config_.max_neighbor_distance;
+  Vec13 h;
+  for (std::size_t i = begin; i < end; ++i) {
+    const Vec3 p_lidar = points_[i].cast<double>();
+    if (search_neighbors_) {
+      plane_valid_[i] = 0;
+      const Vec3 p_world = point_to_world(*x_, *motion_, p_lidar);
+      buf.neighbors.clear();
+      buf.sq_dist.clear();
+      (*search_)(p_world.cast<float>(), config_.knn, buf.neighbors, buf.sq_dist);
+      if (static_cast<int>(buf.neighbors.size()) < config_.knn ||
+          buf.sq_dist.size() != buf.neighbors.size()) {
+        continue;
+      }
+      const bool near = std::all_of(buf.sq_dist.begin(), buf.sq_dist.end(), [&](float d2) {
+        return static_cast<double>(d2) <= max_sq_dist;
+      });
+      if (!near) continue;
+      if (!fit_plane(buf.neighbors, config_.plane_thickness, planes_[i])) continue;
+      plane_valid_[i] = 1;
+    }
+    if (plane_valid_[i] == 0) continue;
+    const double r = point_to_plane_residual(*x_, *motion_, planes_[i], p_lidar, &h);
+    if (!std::isfinite(r) || std::abs(r) > residual_range_factor_ * std::sqrt(p_lidar.norm())) {
+      continue;
+    }
+    buf.sums.HtH.selfadjointView<Eigen::Upper>().rankUpdate(h);
+    buf.sums.Htr += h * r;
+    buf.sums.count += 1;
+    buf.sums.sum_sq_residual += r * r;
+  }
+  const Mat13 full = buf.sums.HtH.selfadjointView<Eigen::Upper>();
+  buf.sums.HtH = full;
+}
+
+void PointToPlaneModel::worker_loop() {
+  std::uint64_t seen = 0;
+  std::unique_lock lock(mutex_);
+  while (true) {
+    start_cv_.wait(lock, [&] { return stop_ || generation_ != seen; });
+    if (stop_) return;
+    seen = generation_;
+    while (next_task_ < n_tasks_) {
+      const int task = next_task_++;
+      lock.unlock();
+      process_chunk(task);
+      lock.lock();
+      if (++done_tasks_ == n_tasks_) done_cv_.notify_all();
+    }
+  }
+}
+
+void PointToPlaneModel::run_parallel(int n_tasks) {
+  std::unique_lock lock(mutex_);
+  n_tasks_ = n_tasks;
+  next_task_ = 0;
+  done_tasks_ = 0;
+  ++generation_;
+  start_cv_.notify_all();
+  while (next_task_ < n_tasks_) {
+    const int task = next_task_++;
+    lock.unlock();
+    process_chunk(task);
+    lock.lock();
+    ++done_tasks_;
+  }
+  done_cv_.wait(lock, [&] { return done_tasks_ == n_tasks_; });
+}
+
+}  // namespace liod
