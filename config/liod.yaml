@@ -1,0 +1,209 @@
+# liod configuration: every key liod knows, with its default value.
+#
+# Usage: liod --config config/liod.yaml [--set key.path=value ...]
+#   A key's full name is its dotted path (mapping.acc_cov). Keys left out take their defaults;
+#   unknown keys, wrong types, out-of-range values and non-rotation matrices are errors. --set
+#   values are YAML: --set mapping.extrinsic_T=[0.1,0,0.2] --set update.max_iteration=3
+#
+# Above each key: its description; "unit: <unit> | default: <default>" (unit "-": dimensionless);
+# the allowed values. Doubles may be written as integers (1 == 1.0); booleans are true / false.
+#
+# Porting from FAST-LIO2: the same names mean the same thing in the same units. FAST-LIO2's
+# top-level point_filter_num / filter_size_surf live in preprocess:, filter_size_map and
+# cube_side_length in mapping:, max_iteration in update:. extrinsic_T is t_imu_lidar
+# (FAST-LIO2's "LiDAR position in the IMU frame"), extrinsic_R is R_imu_lidar, row-major.
+#
+# Sections:
+#   preprocess  what happens to a sweep before the filter sees it
+#   mapping     IMU noise and gravity, LiDAR-IMU extrinsic and time offset, the local map
+#   update      the iterated Kalman filter update and its point-to-plane residuals
+#   init        static initialisation from the first IMU samples
+
+# Point preprocessing before the filter (FAST-LIO2 preprocess.* and point_filter_num /
+# filter_size_surf).
+preprocess:
+  # Points closer than this to the LiDAR are dropped (vehicle, operator).
+  # unit: m | default: 0.5
+  # allowed: 0 <= value <= 100 [m]
+  blind: 0.5
+
+  # Points farther than this from the LiDAR are dropped.
+  # unit: m | default: 150
+  # allowed: 0 < value <= 10000 [m]
+  max_range: 150
+
+  # Keep every n-th point of a sweep (1 = all points).
+  # unit: - | default: 2
+  # allowed: an integer 1 <= value <= 1000
+  point_filter_num: 2
+
+  # Voxel side for downsampling each scan before matching.
+  # unit: m | default: 0.5
+  # allowed: 0 < value <= 10 [m]
+  filter_size_surf: 0.5
+
+# IMU noise, gravity, LiDAR-IMU extrinsic and time offset, the local map (FAST-LIO2 mapping.*,
+# cube_side_length, filter_size_map; ikd-Tree).
+mapping:
+  # Accelerometer noise variance of one sample (applied as Q dt^2 per step).
+  # unit: (m/s^2)^2 | default: 0.1
+  # allowed: 0 < value <= 100 [(m/s^2)^2]
+  acc_cov: 0.1
+
+  # Gyroscope noise variance of one sample (applied as Q dt^2 per step).
+  # unit: (rad/s)^2 | default: 0.1
+  # allowed: 0 < value <= 100 [(rad/s)^2]
+  gyr_cov: 0.1
+
+  # Accelerometer bias random walk: b += N(0, b_acc_cov dt^2) per step.
+  # unit: (m/s^3)^2 | default: 1.0e-04
+  # allowed: 0 < value <= 1 [(m/s^3)^2]
+  b_acc_cov: 1.0e-04
+
+  # Gyroscope bias random walk: b += N(0, b_gyr_cov dt^2) per step.
+  # unit: (rad/s^2)^2 | default: 1.0e-04
+  # allowed: 0 < value <= 1 [(rad/s^2)^2]
+  b_gyr_cov: 1.0e-04
+
+  # Noise variances of samples the driver flagged as saturated are scaled by this.
+  # unit: - | default: 100
+  # allowed: 1 <= value <= 1000000
+  saturated_noise_scale: 100
+
+  # Local gravity magnitude.
+  # unit: m/s^2 | default: 9.80665
+  # allowed: 9 <= value <= 10.5 [m/s^2]
+  gravity: 9.80665
+
+  # t_imu_lidar: the LiDAR origin in the IMU frame.
+  # unit: m | default: [0, 0, 0]
+  # allowed: [x, y, z] with each -10 <= value <= 10 [m]
+  extrinsic_T: [0, 0, 0]
+
+  # R_imu_lidar, row-major: maps LiDAR-frame vectors into the IMU frame.
+  # unit: - | default: [1, 0, 0, 0, 1, 0, 0, 0, 1]
+  # allowed: 9 numbers (3x3 row-major) forming a rotation: orthonormal, det +1 (tolerance 1e-06)
+  extrinsic_R: [1, 0, 0,
+                0, 1, 0,
+                0, 0, 1]
+
+  # Estimate the LiDAR-IMU extrinsic online (starting from the values above).
+  # unit: - | default: false
+  # allowed: true or false
+  extrinsic_est_en: false
+
+  # LiDAR clock minus IMU clock, initial value.
+  # unit: s | default: 0
+  # allowed: -1 <= value <= 1 [s]
+  time_offset: 0
+
+  # Estimate the LiDAR-IMU time offset online.
+  # unit: - | default: false
+  # allowed: true or false
+  time_offset_est_en: false
+
+  # Side of the on-tree downsampling box of the map.
+  # unit: m | default: 0.5
+  # allowed: 0 < value <= 10 [m]
+  filter_size_map: 0.5
+
+  # Side of the local map cube kept around the sensor.
+  # unit: m | default: 1000
+  # allowed: 0 < value <= 100000 [m]
+  cube_side_length: 1000
+
+  # The map cube moves when the sensor gets this close to one of its faces.
+  # unit: m | default: 100
+  # allowed: 0 < value <= 10000 [m]
+  det_range: 100
+
+  # ikd-Tree size-balance criterion (alpha_bal, ikd-Tree paper Eq. 1).
+  # unit: - | default: 0.6
+  # allowed: 0.5 <= value < 1
+  alpha_bal: 0.6
+
+  # ikd-Tree deleted-fraction criterion (alpha_del, ikd-Tree paper Eq. 2).
+  # unit: - | default: 0.5
+  # allowed: 0 < value < 1
+  alpha_del: 0.5
+
+  # Rebuild large ikd-Tree subtrees in a second thread (off: deterministic).
+  # unit: - | default: true
+  # allowed: true or false
+  background_rebuild: true
+
+# The iterated (IEKF) update: iterations, convergence, point-to-plane residuals (FAST-LIO2
+# max_iteration).
+update:
+  # Maximum IEKF iterations per scan.
+  # unit: - | default: 4
+  # allowed: an integer 1 <= value <= 100
+  max_iteration: 4
+
+  # Iterations stop when the rotation step is below this ...
+  # unit: rad | default: 0.001
+  # allowed: 0 < value <= 1 [rad]
+  convergence_rot: 0.001
+
+  # ... and the position step is below this.
+  # unit: m | default: 0.001
+  # allowed: 0 < value <= 10 [m]
+  convergence_pos: 0.001
+
+  # Map points per plane fit (nearest neighbours of a scan point).
+  # unit: - | default: 5
+  # allowed: an integer 3 <= value <= 50
+  knn: 5
+
+  # Largest point-to-fitted-plane distance for the fit to count as a plane.
+  # unit: m | default: 0.1
+  # allowed: 0 < value <= 10 [m]
+  plane_thickness: 0.1
+
+  # Farthest allowed neighbour of a plane fit.
+  # unit: m | default: 5
+  # allowed: 0 < value <= 100 [m]
+  max_neighbor_distance: 5
+
+  # Variance of one point-to-plane residual.
+  # unit: m^2 | default: 0.001
+  # allowed: 0 < value <= 10 [m^2]
+  lidar_meas_cov: 0.001
+
+  # Threads evaluating residuals (1 = single core).
+  # unit: - | default: 1
+  # allowed: an integer 1 <= value <= 256
+  num_threads: 1
+
+# Initialisation from the first IMU samples (gravity direction, gyro bias) and the initial
+# covariance.
+init:
+  # IMU data collected before initialising.
+  # unit: s | default: 1
+  # allowed: 0 < value <= 60 [s]
+  window: 1
+
+  # The window counts as static if the gyroscope std is below this ...
+  # unit: rad/s | default: 0.02
+  # allowed: 0 < value <= 10 [rad/s]
+  static_gyro_std: 0.02
+
+  # ... and the accelerometer std is below this.
+  # unit: m/s^2 | default: 0.1
+  # allowed: 0 < value <= 10 [m/s^2]
+  static_acc_std: 0.1
+
+  # Initial position std (0: the odometry frame origin is the start).
+  # unit: m | default: 0
+  # allowed: 0 <= value <= 1000 [m]
+  init_pos_std: 0
+
+  # Initial gyroscope bias std.
+  # unit: rad/s | default: 0.01
+  # allowed: 0 <= value <= 1 [rad/s]
+  init_bias_gyr_std: 0.01
+
+  # Initial accelerometer bias std.
+  # unit: m/s^2 | default: 0.1
+  # allowed: 0 <= value <= 10 [m/s^2]
+  init_bias_acc_std: 0.1

@@ -1,0 +1,79 @@
+#pragma once
+/// @file config.hpp
+/// liod's configuration: one YAML file (config/liod.yaml documents every key), validated against a
+/// schema (registry.hpp), with `--set key.path=value` overrides applied after the file.
+///
+/// Layout of the file: top-level sections (`preprocess:`, `mapping:`, `update:`, `init:`, later the
+/// daemon's `sensors:`, `publish:`, `runtime:`), each a mapping of keys; a key's full name is its
+/// dotted path (`mapping.acc_cov`). Missing keys keep their defaults (the struct defaults).
+///
+/// Errors: every function returns all problems found, one message each, formatted
+/// `<source>[:<line>]: <key.path> = <value>: <problem>, allowed <what>` where source is the file
+/// name or `--set`. No exception escapes this module's functions.
+///
+/// Thread-safety: the functions are reentrant; the default registry is built once (thread-safe
+/// static initialisation) and never modified afterwards.
+
+#include <expected>
+#include <filesystem>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "liod/core/odometry_config.hpp"
+
+namespace liod::config {
+
+/// Everything liod reads from its configuration file, one member per section group. The daemon
+/// adds its sections here (sensors, publish, runtime) and registers their keys in the registry.
+struct LiodConfig {
+  OdometryConfig odometry;  ///< estimator tunables: sections preprocess, mapping, update, init
+};
+
+/// All problems found while loading or overriding, one human-readable line each.
+struct ConfigError {
+  std::vector<std::string> messages;
+
+  /// The messages joined by '\n'.
+  [[nodiscard]] std::string to_string() const;
+};
+
+class ConfigRegistry;
+/// The registry of every key liod knows (see registry.hpp).
+const ConfigRegistry& default_registry();
+
+/// Parses a YAML document, then applies `overrides` (see apply_overrides). `source_name` names
+/// the document in messages (usually the file path). Keys not present keep their defaults.
+std::expected<LiodConfig, ConfigError> parse_config(
+    std::string_view yaml_text, std::string_view source_name,
+    std::span<const std::string> overrides = {},
+    const ConfigRegistry& registry = default_registry());
+
+/// Reads and parses a YAML file (messages name it as given), then applies `overrides`.
+std::expected<LiodConfig, ConfigError> load_config_file(
+    const std::filesystem::path& path, std::span<const std::string> overrides = {},
+    const ConfigRegistry& registry = default_registry());
+
+/// Applies `key.path=value` strings in order; each value is parsed as YAML (a scalar, or a flow
+/// sequence such as `[0.1, 0, 0.2]`; a section path takes a flow mapping such as
+/// `mapping={acc_cov: 0.2}`) and validated like a file value, then cross-key constraints are
+/// checked. All-or-nothing: on error `config` is left unchanged. Messages name `--set`.
+std::expected<void, ConfigError> apply_overrides(
+    LiodConfig& config, std::span<const std::string> overrides,
+    const ConfigRegistry& registry = default_registry());
+
+/// The configuration as YAML: every registered key with its value, preceded by comments giving
+/// its description, unit, default and allowed values. Loading the text back gives the same values
+/// (doubles are printed with round-trip precision).
+std::string print_config(const LiodConfig& config,
+                         const ConfigRegistry& registry = default_registry());
+
+/// Checks that a YAML document documents every registered key: each key is present, and the
+/// comment lines directly above it contain `unit: <unit>` and `default: <default>` exactly as
+/// print_config writes them. Returns one message per problem (empty: fully documented).
+std::vector<std::string> check_documentation(std::string_view yaml_text,
+                                             std::string_view source_name,
+                                             const ConfigRegistry& registry = default_registry());
+
+}  // namespace liod::config

@@ -1,0 +1,390 @@
+/// @file loader.cpp
+/// YAML -> LiodConfig through the registry: the file, then `--set` overrides, then constraints.
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <charconv>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <system_error>
+
+#include "liod/config/config.hpp"
+#include "liod/config/registry.hpp"
+
+namespace liod::config {
+namespace {
+
+constexpr int kNoLine = 0;
+
+/// Collects messages `<source>[:<line>]: <key> = <value>: <problem>`.
+class Diagnostics {
+ public:
+  /// `with_lines` false: line numbers are dropped (a --set value is not a file).
+  Diagnostics(std::string source, std::vector<std::string>& messages, bool with_lines = true)
+      : source_(std::move(source)), messages_(messages), with_lines_(with_lines) {}
+
+  void report(int line, std::string_view key, std::string_view value, std::string_view problem) {
+    std::string message = source_;
+    if (with_lines_ && line != kNoLine) message += ":" + std::to_string(line);
+    message += ": ";
+    message += key;
+    message += " = ";
+    message += value;
+    message += ": ";
+    message += problem;
+    messages_.push_back(std::move(message));
+  }
+  void report_plain(int line, std::string_view text) {
+    std::string message = source_;
+    if (with_lines_ && line != kNoLine) message += ":" + std::to_string(line);
+    message += ": ";
+    message += text;
+    messages_.push_back(std::move(message));
+  }
+
+ private:
+  std::string source_;
+  std::vector<std::string>& messages_;
+  bool with_lines_;
+};
+
+int line_of(const YAML::Node& node) {
+  const YAML::Mark mark = node.Mark();
+  return mark.is_null() ? kNoLine : mark.line + 1;
+}
+
+/// A node as the user wrote it, compactly, for messages.
+std::string node_text(const YAML::Node& node) {
+  if (!node.IsDefined() || node.IsNull()) return "null";
+  if (node.IsScalar()) return node.Tag() == "!" ? "\"" + node.Scalar() + "\"" : node.Scalar();
+  if (node.IsSequence()) {
+    std::string out = "[";
+    for (std::size_t i = 0; i < node.size(); ++i) {
+      if (i > 0) out += ", ";
+      out += node_text(node[i]);
+    }
+    return out + "]";
+  }
+  return "{...}";
+}
+
+bool is_plain_scalar(const YAML::Node& node) {
+  return node.IsScalar() && node.Tag() != "!";
+}
+
+std::optional<double> parse_double(const YAML::Node& node) {
+  if (!is_plain_scalar(node)) return std::nullopt;
+  std::string_view text = node.Scalar();
+  if (text.starts_with('+')) text.remove_prefix(1);
+  double value = 0.0;
+  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (error != std::errc{} || end != text.data() + text.size() || text.empty()) {
+    return std::nullopt;
+  }
+  return value;
+}
+
+/// The problem of a node that has the wrong YAML shape for its key.
+std::string wrong_type(const KeySpec& spec, std::string_view expected, const YAML::Node& node) {
+  std::string got;
+  if (node.IsNull()) {
+    got = " (got null)";
+  } else if (node.IsMap()) {
+    got = " (got a mapping)";
+  } else if (node.IsSequence()) {
+    got = " (got a sequence of " + std::to_string(node.size()) + ")";
+  } else if (node.IsScalar() && node.Tag() == "!") {
+    got = " (got a quoted string)";
+  }
+  const std::string allowed = allowed_text(spec);
+  std::string problem = "wrong type, expected " + std::string{expected} + got;
+  if (allowed != expected) problem += "; allowed " + allowed;
+  return problem;
+}
+
+/// Converts a node to the key's value type; the error is the problem text.
+std::expected<ConfigValue, std::string> convert(const YAML::Node& node, const KeySpec& spec) {
+  switch (spec.type) {
+    case ValueType::kBool: {
+      if (is_plain_scalar(node)) {
+        const std::string& s = node.Scalar();
+        if (s == "true" || s == "True" || s == "TRUE") return ConfigValue{true};
+        if (s == "false" || s == "False" || s == "FALSE") return ConfigValue{false};
+      }
+      return std::unexpected(wrong_type(spec, "true or false", node));
+    }
+    case ValueType::kInt: {
+      if (is_plain_scalar(node)) {
+        std::string_view text = node.Scalar();
+        if (text.starts_with('+')) text.remove_prefix(1);
+        std::int64_t value = 0;
+        const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
+        if (error == std::errc::result_out_of_range) {
+          return std::unexpected("out of range, allowed " + allowed_text(spec));
+        }
+        if (error == std::errc{} && end == text.data() + text.size() && !text.empty()) {
+          return ConfigValue{value};
+        }
+      }
+      return std::unexpected(wrong_type(spec, "an integer", node));
+    }
+    case ValueType::kDouble: {
+      if (const auto value = parse_double(node)) return ConfigValue{*value};
+      return std::unexpected(wrong_type(spec, "a number", node));
+    }
+    case ValueType::kString:
+    case ValueType::kEnum: {
+      if (node.IsScalar()) return ConfigValue{node.Scalar()};
+      return std::unexpected(wrong_type(spec, "a string", node));
+    }
+    case ValueType::kVector3:
+    case ValueType::kMatrix3: {
+      const std::size_t count = spec.type == ValueType::kVector3 ? 3 : 9;
+      const std::string expected = "a sequence of " + std::to_string(count) + " numbers";
+      if (!node.IsSequence() || node.size() != count) {
+        return std::unexpected(wrong_type(spec, expected, node));
+      }
+      std::vector<double> elements;
+      for (std::size_t i = 0; i < count; ++i) {
+        const auto element = parse_double(node[i]);
+        if (!element) {
+          return std::unexpected("wrong type, element " + std::to_string(i) + " (" +
+                                 node_text(node[i]) + ") is not a number; allowed " +
+                                 allowed_text(spec));
+        }
+        elements.push_back(*element);
+      }
+      if (count == 3) return ConfigValue{Eigen::Vector3d{elements[0], elements[1], elements[2]}};
+      Eigen::Matrix3d m;
+      for (Eigen::Index r = 0; r < 3; ++r) {
+        for (Eigen::Index c = 0; c < 3; ++c)
+          m(r, c) = elements[static_cast<std::size_t>(3 * r + c)];
+      }
+      return ConfigValue{m};
+    }
+  }
+  return std::unexpected(std::string{"unsupported key type"});
+}
+
+/// Applies YAML nodes to a LiodConfig through the registry.
+class Applier {
+ public:
+  Applier(const ConfigRegistry& registry, LiodConfig& config, Diagnostics& diagnostics)
+      : registry_(registry), config_(config), diagnostics_(diagnostics) {}
+
+  /// One key's value. `value_text` overrides how the value is quoted in messages.
+  void apply_key(const KeySpec& spec, const YAML::Node& node, int line,
+                 const std::string& value_text) {
+    auto value = convert(node, spec);
+    if (!value) {
+      diagnostics_.report(line, spec.path, value_text, value.error());
+      return;
+    }
+    if (auto problem = validate_value(spec, *value)) {
+      diagnostics_.report(line, spec.path, value_text, *problem);
+      return;
+    }
+    spec.set(config_, *value);
+  }
+
+  /// A node found at `path`: a key, a section (walked), or unknown.
+  void apply_path(const std::string& path, const YAML::Node& node, int line,
+                  const std::string& value_text) {
+    if (const KeySpec* spec = registry_.find(path)) {
+      apply_key(*spec, node, line, value_text);
+    } else if (registry_.is_section(path)) {
+      if (node.IsMap()) {
+        apply_mapping(node, path);
+      } else if (!node.IsNull()) {
+        diagnostics_.report(line, path, value_text,
+                            "wrong type, expected a section (a mapping of keys)");
+      }
+    } else {
+      std::string problem = "unknown key";
+      if (const auto suggestion = registry_.suggest(path)) {
+        problem += ", did you mean " + *suggestion + "?";
+      }
+      diagnostics_.report(line, path, value_text, problem);
+    }
+  }
+
+  /// Every entry of a mapping whose keys live under `prefix` ("" at the top level).
+  void apply_mapping(const YAML::Node& mapping, const std::string& prefix) {
+    for (auto it = mapping.begin(); it != mapping.end(); ++it) {
+      const YAML::Node key = it->first;  // copies: `it->` yields a temporary proxy
+      const YAML::Node value = it->second;
+      const int line = line_of(key);
+      if (!key.IsScalar() || key.Scalar().empty()) {
+        diagnostics_.report(line, prefix.empty() ? "(top level)" : prefix, node_text(key),
+                            "a key must be a plain name");
+        continue;
+      }
+      const std::string path = prefix.empty() ? key.Scalar() : prefix + "." + key.Scalar();
+      if (const auto [first, inserted] = first_line_.emplace(path, line); !inserted) {
+        diagnostics_.report(
+            line, path, node_text(value),
+            "duplicate key (first given on line " + std::to_string(first->second) + ")");
+        continue;
+      }
+      apply_path(path, value, line, node_text(value));
+    }
+  }
+
+ private:
+  const ConfigRegistry& registry_;
+  LiodConfig& config_;
+  Diagnostics& diagnostics_;
+  std::map<std::string, int> first_line_;  ///< duplicate detection within one document
+};
+
+std::string_view trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) {
+    s.remove_suffix(1);
+  }
+  return s;
+}
+
+void parse_document(std::string_view text, const std::string& source,
+                    const ConfigRegistry& registry, LiodConfig& config,
+                    std::vector<std::string>& messages) {
+  Diagnostics diagnostics(source, messages);
+  YAML::Node root;
+  try {
+    root = YAML::Load(std::string{text});
+  } catch (const YAML::Exception& e) {
+    diagnostics.report_plain(e.mark.is_null() ? kNoLine : e.mark.line + 1,
+                             "YAML syntax error: " + e.msg);
+    return;
+  }
+  if (!root.IsDefined() || root.IsNull()) return;
+  if (!root.IsMap()) {
+    diagnostics.report_plain(line_of(root),
+                             "the top level must be a mapping of sections, got " + node_text(root));
+    return;
+  }
+  Applier applier(registry, config, diagnostics);
+  applier.apply_mapping(root, "");
+}
+
+void apply_override_list(LiodConfig& config, std::span<const std::string> overrides,
+                         const ConfigRegistry& registry, std::vector<std::string>& messages) {
+  for (const std::string& item : overrides) {
+    Diagnostics diagnostics("--set", messages, false);
+    Applier applier(registry, config, diagnostics);
+    const auto equals = item.find('=');
+    if (equals == std::string::npos) {
+      diagnostics.report_plain(kNoLine, "'" + item + "': expected key.path=value");
+      continue;
+    }
+    const std::string path{trim(std::string_view{item}.substr(0, equals))};
+    const std::string value_text{trim(std::string_view{item}.substr(equals + 1))};
+    if (path.empty()) {
+      diagnostics.report_plain(kNoLine, "'" + item + "': expected key.path=value (empty key)");
+      continue;
+    }
+    YAML::Node value;
+    try {
+      value = YAML::Load(value_text);
+    } catch (const YAML::Exception& e) {
+      diagnostics.report(kNoLine, path, value_text, "YAML syntax error in the value: " + e.msg);
+      continue;
+    }
+    applier.apply_path(path, value, kNoLine, value_text.empty() ? "(empty)" : value_text);
+  }
+}
+
+void check_constraints(const LiodConfig& config, const ConfigRegistry& registry,
+                       const std::string& source, std::vector<std::string>& messages) {
+  for (const auto& constraint : registry.constraints()) {
+    if (constraint.holds(config)) continue;
+    std::string values;
+    for (const auto& key : constraint.keys) {
+      if (!values.empty()) values += ", ";
+      const KeySpec* spec = registry.find(key);
+      values += key + " = " + (spec != nullptr ? format_value(spec->get(config)) : "?");
+    }
+    messages.push_back(source + ": " + values + ": inconsistent, allowed only " +
+                       constraint.requirement);
+  }
+}
+
+std::expected<LiodConfig, ConfigError> parse_impl(std::string_view yaml_text,
+                                                  const std::string& source,
+                                                  std::span<const std::string> overrides,
+                                                  const ConfigRegistry& registry) {
+  std::vector<std::string> messages = registry.problems();
+  LiodConfig config;
+  parse_document(yaml_text, source, registry, config, messages);
+  apply_override_list(config, overrides, registry, messages);
+  check_constraints(config, registry, overrides.empty() ? source : source + " + --set", messages);
+  if (!messages.empty()) return std::unexpected(ConfigError{std::move(messages)});
+  return config;
+}
+
+ConfigError internal_error(const std::string& source, const char* what) {
+  return ConfigError{{source + ": internal error: " + what}};
+}
+
+}  // namespace
+
+std::expected<LiodConfig, ConfigError> parse_config(std::string_view yaml_text,
+                                                    std::string_view source_name,
+                                                    std::span<const std::string> overrides,
+                                                    const ConfigRegistry& registry) {
+  const std::string source{source_name};
+  try {
+    return parse_impl(yaml_text, source, overrides, registry);
+  } catch (const std::exception& e) {
+    return std::unexpected(internal_error(source, e.what()));
+  } catch (...) {
+    return std::unexpected(internal_error(source, "unknown exception"));
+  }
+}
+
+std::expected<LiodConfig, ConfigError> load_config_file(const std::filesystem::path& path,
+                                                        std::span<const std::string> overrides,
+                                                        const ConfigRegistry& registry) {
+  const std::string source = path.string();
+  try {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) {
+      return std::unexpected(
+          ConfigError{{source + ": cannot open the configuration file: " + std::strerror(errno)}});
+    }
+    std::ostringstream text;
+    text << in.rdbuf();
+    if (in.bad()) {
+      return std::unexpected(ConfigError{{source + ": read error"}});
+    }
+    return parse_impl(text.str(), source, overrides, registry);
+  } catch (const std::exception& e) {
+    return std::unexpected(internal_error(source, e.what()));
+  } catch (...) {
+    return std::unexpected(internal_error(source, "unknown exception"));
+  }
+}
+
+std::expected<void, ConfigError> apply_overrides(LiodConfig& config,
+                                                 std::span<const std::string> overrides,
+                                                 const ConfigRegistry& registry) {
+  try {
+    std::vector<std::string> messages = registry.problems();
+    LiodConfig updated = config;
+    apply_override_list(updated, overrides, registry, messages);
+    check_constraints(updated, registry, "--set", messages);
+    if (!messages.empty()) return std::unexpected(ConfigError{std::move(messages)});
+    config = std::move(updated);
+    return {};
+  } catch (const std::exception& e) {
+    return std::unexpected(internal_error("--set", e.what()));
+  } catch (...) {
+    return std::unexpected(internal_error("--set", "unknown exception"));
+  }
+}
+
+}  // namespace liod::config

@@ -1,0 +1,274 @@
+/// @file odometry_keys.cpp
+/// The estimator's keys: every field of OdometryConfig, grouped as in FAST-LIO2's YAML files
+/// (preprocess / mapping) plus liod's update and init sections.
+
+#include "liod/config/registry.hpp"
+
+namespace liod::config {
+
+void register_odometry_keys(ConfigRegistry& registry) {
+  auto add = [&registry](KeySpec spec, auto access) {
+    registry.add(make_key(std::move(spec), access));
+  };
+
+  // ---- preprocess: what happens to a sweep before the filter sees it.
+  registry.add_section("preprocess",
+                       "Point preprocessing before the filter (FAST-LIO2 preprocess.* and "
+                       "point_filter_num / filter_size_surf).");
+  add(
+      {.path = "preprocess.blind",
+       .unit = "m",
+       .description = "Points closer than this to the LiDAR are dropped (vehicle, operator).",
+       .lower = ge(0.0),
+       .upper = le(100.0)},
+      [](auto& c) -> auto& { return c.odometry.preprocess.blind; });
+  add(
+      {.path = "preprocess.max_range",
+       .unit = "m",
+       .description = "Points farther than this from the LiDAR are dropped.",
+       .lower = gt(0.0),
+       .upper = le(10000.0)},
+      [](auto& c) -> auto& { return c.odometry.preprocess.max_range; });
+  add(
+      {.path = "preprocess.point_filter_num",
+       .description = "Keep every n-th point of a sweep (1 = all points).",
+       .lower = ge(1),
+       .upper = le(1000)},
+      [](auto& c) -> auto& { return c.odometry.preprocess.point_filter_num; });
+  add(
+      {.path = "preprocess.filter_size_surf",
+       .unit = "m",
+       .description = "Voxel side for downsampling each scan before matching.",
+       .lower = gt(0.0),
+       .upper = le(10.0)},
+      [](auto& c) -> auto& { return c.odometry.preprocess.filter_size_surf; });
+  registry.add_constraint({.keys = {"preprocess.blind", "preprocess.max_range"},
+                           .requirement = "preprocess.blind < preprocess.max_range",
+                           .holds = [](const LiodConfig& c) {
+                             return c.odometry.preprocess.blind < c.odometry.preprocess.max_range;
+                           }});
+
+  // ---- mapping: IMU noise, gravity, extrinsic, time offset, the local map (ikd-Tree).
+  registry.add_section("mapping",
+                       "IMU noise, gravity, LiDAR-IMU extrinsic and time offset, the local map "
+                       "(FAST-LIO2 mapping.*, cube_side_length, filter_size_map; ikd-Tree).");
+  add(
+      {.path = "mapping.acc_cov",
+       .unit = "(m/s^2)^2",
+       .description = "Accelerometer noise variance of one sample (applied as Q dt^2 per step).",
+       .lower = gt(0.0),
+       .upper = le(100.0)},
+      [](auto& c) -> auto& { return c.odometry.imu.acc_cov; });
+  add(
+      {.path = "mapping.gyr_cov",
+       .unit = "(rad/s)^2",
+       .description = "Gyroscope noise variance of one sample (applied as Q dt^2 per step).",
+       .lower = gt(0.0),
+       .upper = le(100.0)},
+      [](auto& c) -> auto& { return c.odometry.imu.gyr_cov; });
+  add(
+      {.path = "mapping.b_acc_cov",
+       .unit = "(m/s^3)^2",
+       .description = "Accelerometer bias random walk: b += N(0, b_acc_cov dt^2) per step.",
+       .lower = gt(0.0),
+       .upper = le(1.0)},
+      [](auto& c) -> auto& { return c.odometry.imu.b_acc_cov; });
+  add(
+      {.path = "mapping.b_gyr_cov",
+       .unit = "(rad/s^2)^2",
+       .description = "Gyroscope bias random walk: b += N(0, b_gyr_cov dt^2) per step.",
+       .lower = gt(0.0),
+       .upper = le(1.0)},
+      [](auto& c) -> auto& { return c.odometry.imu.b_gyr_cov; });
+  add(
+      {.path = "mapping.saturated_noise_scale",
+       .description = "Noise variances of samples the driver flagged as saturated are scaled by "
+                      "this.",
+       .lower = ge(1.0),
+       .upper = le(1e6)},
+      [](auto& c) -> auto& { return c.odometry.imu.saturated_noise_scale; });
+  add(
+      {.path = "mapping.gravity",
+       .unit = "m/s^2",
+       .description = "Local gravity magnitude.",
+       .lower = ge(9.0),
+       .upper = le(10.5)},
+      [](auto& c) -> auto& { return c.odometry.imu.gravity; });
+  add(
+      {.path = "mapping.extrinsic_T",
+       .unit = "m",
+       .description = "t_imu_lidar: the LiDAR origin in the IMU frame.",
+       .lower = ge(-10.0),
+       .upper = le(10.0)},
+      [](auto& c) -> auto& { return c.odometry.extrinsic.extrinsic_T; });
+  add(
+      {.path = "mapping.extrinsic_R",
+       .description = "R_imu_lidar, row-major: maps LiDAR-frame vectors into the IMU frame.",
+       .rotation = true},
+      [](auto& c) -> auto& { return c.odometry.extrinsic.extrinsic_R; });
+  add(
+      {.path = "mapping.extrinsic_est_en",
+       .description = "Estimate the LiDAR-IMU extrinsic online (starting from the values above)."},
+      [](auto& c) -> auto& { return c.odometry.extrinsic.extrinsic_est_en; });
+  add(
+      {.path = "mapping.time_offset",
+       .unit = "s",
+       .description = "LiDAR clock minus IMU clock, initial value.",
+       .lower = ge(-1.0),
+       .upper = le(1.0)},
+      [](auto& c) -> auto& { return c.odometry.extrinsic.time_offset; });
+  add(
+      {.path = "mapping.time_offset_est_en",
+       .description = "Estimate the LiDAR-IMU time offset online."},
+      [](auto& c) -> auto& { return c.odometry.extrinsic.time_offset_est_en; });
+  add(
+      {.path = "mapping.filter_size_map",
+       .unit = "m",
+       .description = "Side of the on-tree downsampling box of the map.",
+       .lower = gt(0.0),
+       .upper = le(10.0)},
+      [](auto& c) -> auto& { return c.odometry.map.filter_size_map; });
+  add(
+      {.path = "mapping.cube_side_length",
+       .unit = "m",
+       .description = "Side of the local map cube kept around the sensor.",
+       .lower = gt(0.0),
+       .upper = le(100000.0)},
+      [](auto& c) -> auto& { return c.odometry.map.cube_side_length; });
+  add(
+      {.path = "mapping.det_range",
+       .unit = "m",
+       .description = "The map cube moves when the sensor gets this close to one of its faces.",
+       .lower = gt(0.0),
+       .upper = le(10000.0)},
+      [](auto& c) -> auto& { return c.odometry.map.det_range; });
+  add(
+      {.path = "mapping.alpha_bal",
+       .description = "ikd-Tree size-balance criterion (alpha_bal, ikd-Tree paper Eq. 1).",
+       .lower = ge(0.5),
+       .upper = lt(1.0)},
+      [](auto& c) -> auto& { return c.odometry.map.alpha_bal; });
+  add(
+      {.path = "mapping.alpha_del",
+       .description = "ikd-Tree deleted-fraction criterion (alpha_del, ikd-Tree paper Eq. 2).",
+       .lower = gt(0.0),
+       .upper = lt(1.0)},
+      [](auto& c) -> auto& { return c.odometry.map.alpha_del; });
+  add(
+      {.path = "mapping.background_rebuild",
+       .description = "Rebuild large ikd-Tree subtrees in a second thread (off: deterministic)."},
+      [](auto& c) -> auto& { return c.odometry.map.background_rebuild; });
+  registry.add_constraint({.keys = {"mapping.det_range", "mapping.cube_side_length"},
+                           .requirement = "mapping.det_range < mapping.cube_side_length / 2",
+                           .holds = [](const LiodConfig& c) {
+                             return c.odometry.map.det_range <
+                                    0.5 * c.odometry.map.cube_side_length;
+                           }});
+
+  // ---- update: the iterated error-state Kalman filter update.
+  registry.add_section("update",
+                       "The iterated (IEKF) update: iterations, convergence, point-to-plane "
+                       "residuals (FAST-LIO2 max_iteration).");
+  add(
+      {.path = "update.max_iteration",
+       .description = "Maximum IEKF iterations per scan.",
+       .lower = ge(1),
+       .upper = le(100)},
+      [](auto& c) -> auto& { return c.odometry.update.max_iteration; });
+  add(
+      {.path = "update.convergence_rot",
+       .unit = "rad",
+       .description = "Iterations stop when the rotation step is below this ...",
+       .lower = gt(0.0),
+       .upper = le(1.0)},
+      [](auto& c) -> auto& { return c.odometry.update.convergence_rot; });
+  add(
+      {.path = "update.convergence_pos",
+       .unit = "m",
+       .description = "... and the position step is below this.",
+       .lower = gt(0.0),
+       .upper = le(10.0)},
+      [](auto& c) -> auto& { return c.odometry.update.convergence_pos; });
+  add(
+      {.path = "update.knn",
+       .description = "Map points per plane fit (nearest neighbours of a scan point).",
+       .lower = ge(3),
+       .upper = le(50)},
+      [](auto& c) -> auto& { return c.odometry.update.knn; });
+  add(
+      {.path = "update.plane_thickness",
+       .unit = "m",
+       .description = "Largest point-to-fitted-plane distance for the fit to count as a plane.",
+       .lower = gt(0.0),
+       .upper = le(10.0)},
+      [](auto& c) -> auto& { return c.odometry.update.plane_thickness; });
+  add(
+      {.path = "update.max_neighbor_distance",
+       .unit = "m",
+       .description = "Farthest allowed neighbour of a plane fit.",
+       .lower = gt(0.0),
+       .upper = le(100.0)},
+      [](auto& c) -> auto& { return c.odometry.update.max_neighbor_distance; });
+  add(
+      {.path = "update.lidar_meas_cov",
+       .unit = "m^2",
+       .description = "Variance of one point-to-plane residual.",
+       .lower = gt(0.0),
+       .upper = le(10.0)},
+      [](auto& c) -> auto& { return c.odometry.update.lidar_meas_cov; });
+  add(
+      {.path = "update.num_threads",
+       .description = "Threads evaluating residuals (1 = single core).",
+       .lower = ge(1),
+       .upper = le(256)},
+      [](auto& c) -> auto& { return c.odometry.update.num_threads; });
+
+  // ---- init: static initialisation from the first IMU samples.
+  registry.add_section("init",
+                       "Initialisation from the first IMU samples (gravity direction, gyro bias) "
+                       "and the initial covariance.");
+  add(
+      {.path = "init.window",
+       .unit = "s",
+       .description = "IMU data collected before initialising.",
+       .lower = gt(0.0),
+       .upper = le(60.0)},
+      [](auto& c) -> auto& { return c.odometry.init.window; });
+  add(
+      {.path = "init.static_gyro_std",
+       .unit = "rad/s",
+       .description = "The window counts as static if the gyroscope std is below this ...",
+       .lower = gt(0.0),
+       .upper = le(10.0)},
+      [](auto& c) -> auto& { return c.odometry.init.static_gyro_std; });
+  add(
+      {.path = "init.static_acc_std",
+       .unit = "m/s^2",
+       .description = "... and the accelerometer std is below this.",
+       .lower = gt(0.0),
+       .upper = le(10.0)},
+      [](auto& c) -> auto& { return c.odometry.init.static_acc_std; });
+  add(
+      {.path = "init.init_pos_std",
+       .unit = "m",
+       .description = "Initial position std (0: the odometry frame origin is the start).",
+       .lower = ge(0.0),
+       .upper = le(1000.0)},
+      [](auto& c) -> auto& { return c.odometry.init.init_pos_std; });
+  add(
+      {.path = "init.init_bias_gyr_std",
+       .unit = "rad/s",
+       .description = "Initial gyroscope bias std.",
+       .lower = ge(0.0),
+       .upper = le(1.0)},
+      [](auto& c) -> auto& { return c.odometry.init.init_bias_gyr_std; });
+  add(
+      {.path = "init.init_bias_acc_std",
+       .unit = "m/s^2",
+       .description = "Initial accelerometer bias std.",
+       .lower = ge(0.0),
+       .upper = le(10.0)},
+      [](auto& c) -> auto& { return c.odometry.init.init_bias_acc_std; });
+}
+
+}  // namespace liod::config

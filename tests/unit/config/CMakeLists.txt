@@ -1,0 +1,1 @@
+liod_add_test(test_config SOURCES test_config.cpp DEPS liod_config LABELS unit config)

@@ -1,0 +1,542 @@
+/// @file test_config.cpp
+/// liod_config: the shipped config/liod.yaml, print/load round trips, validation errors and
+/// --set overrides, all checked key by key through the registry.
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "liod/config/config.hpp"
+#include "liod/config/registry.hpp"
+
+namespace liod::config {
+namespace {
+
+using ::testing::AllOf;
+using ::testing::HasSubstr;
+using ::testing::IsEmpty;
+using ::testing::Not;
+
+const std::filesystem::path kShippedConfig =
+    std::filesystem::path{LIOD_SOURCE_DIR} / "config" / "liod.yaml";
+
+std::string read_text(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+/// The single error message of a failed parse (fails the test if there is not exactly one).
+std::string single_error(const std::expected<LiodConfig, ConfigError>& result) {
+  EXPECT_FALSE(result.has_value());
+  if (result.has_value()) return {};
+  EXPECT_EQ(result.error().messages.size(), 1U) << result.error().to_string();
+  return result.error().to_string();
+}
+
+std::string parse_error(const std::string& yaml, const std::vector<std::string>& sets = {}) {
+  return single_error(parse_config(yaml, "liod.yaml", sets));
+}
+
+/// Keys whose values differ between two configurations.
+std::vector<std::string> differing_keys(const LiodConfig& a, const LiodConfig& b) {
+  std::vector<std::string> keys;
+  for (const auto& spec : default_registry().keys()) {
+    if (!(spec.get(a) == spec.get(b))) keys.push_back(spec.path);
+  }
+  return keys;
+}
+
+/// A valid value different from the key's default, close to it (so cross-key constraints of
+/// the defaults keep holding), with a long decimal expansion to exercise round-trip precision.
+ConfigValue nudged_value(const KeySpec& spec) {
+  const ConfigValue value = spec.get(LiodConfig{});
+  auto nudge = [&spec](double v, double fraction) {
+    const double hi = spec.upper ? spec.upper->value : v + 1.0;
+    const double lo = spec.lower ? spec.lower->value : v - 1.0;
+    return hi > v ? v + fraction * (hi - v) : v - fraction * (v - lo);
+  };
+  switch (spec.type) {
+    case ValueType::kBool:
+      return ConfigValue{!std::get<bool>(value)};
+    case ValueType::kInt: {
+      const auto v = std::get<std::int64_t>(value);
+      return ConfigValue{spec.upper && static_cast<double>(v + 1) <= spec.upper->value ? v + 1
+                                                                                       : v - 1};
+    }
+    case ValueType::kDouble:
+      return ConfigValue{nudge(std::get<double>(value), 0.0123456789)};
+    case ValueType::kVector3: {
+      Eigen::Vector3d v = std::get<Eigen::Vector3d>(value);
+      for (Eigen::Index i = 0; i < 3; ++i)
+        v[i] = nudge(v[i], 0.0123456789 * static_cast<double>(i + 1));
+      return ConfigValue{v};
+    }
+    case ValueType::kMatrix3: {
+      const Eigen::Matrix3d r =
+          Eigen::AngleAxisd(0.3, Eigen::Vector3d(1.0, -2.0, 3.0).normalized()).toRotationMatrix();
+      return ConfigValue{Eigen::Matrix3d{r * std::get<Eigen::Matrix3d>(value)}};
+    }
+    case ValueType::kString:
+      return ConfigValue{std::get<std::string>(value) + "_x"};
+    case ValueType::kEnum:
+      for (const auto& allowed : spec.allowed) {
+        if (allowed != std::get<std::string>(value)) return ConfigValue{allowed};
+      }
+      return value;
+  }
+  return value;
+}
+
+/// `path=value` for --set, the value printed as YAML.
+std::string set_item(const KeySpec& spec, const ConfigValue& value) {
+  return spec.path + "=" + format_value(value);
+}
+
+// ---------------------------------------------------------------- registry and shipped file
+
+TEST(ConfigRegistry, DefaultRegistryIsSound) {
+  const auto& registry = default_registry();
+  EXPECT_THAT(registry.problems(), IsEmpty());
+  // OdometryConfig has 35 fields (4 preprocess, 6 imu, 5 extrinsic, 6 map, 8 update, 6 init).
+  EXPECT_EQ(registry.keys().size(), 35U);
+  std::set<std::string> paths;
+  for (const auto& spec : registry.keys()) {
+    EXPECT_TRUE(paths.insert(spec.path).second) << spec.path;
+    EXPECT_FALSE(spec.description.empty()) << spec.path;
+    EXPECT_NE(spec.path.find('.'), std::string::npos) << spec.path << " is not in a section";
+  }
+  for (const char* section : {"preprocess", "mapping", "update", "init"}) {
+    EXPECT_TRUE(registry.is_section(section)) << section;
+    EXPECT_FALSE(registry.section_description(section).empty()) << section;
+  }
+}
+
+TEST(ConfigRegistry, EveryKeyIsBoundToItsOwnField) {
+  // Setting one key through --set changes exactly that key, and nothing else.
+  for (const auto& spec : default_registry().keys()) {
+    LiodConfig config;
+    const ConfigValue value = nudged_value(spec);
+    const auto applied = apply_overrides(config, std::vector{set_item(spec, value)});
+    ASSERT_TRUE(applied.has_value()) << applied.error().to_string();
+    EXPECT_EQ(differing_keys(config, LiodConfig{}), std::vector<std::string>{spec.path});
+    EXPECT_TRUE(spec.get(config) == value) << spec.path;
+  }
+}
+
+TEST(ConfigRegistry, BindingsReachTheOdometryConfigFields) {
+  LiodConfig config;
+  const std::vector<std::string> sets = {"preprocess.blind=1.5",
+                                         "preprocess.point_filter_num=3",
+                                         "mapping.acc_cov=0.25",
+                                         "mapping.b_gyr_cov=2e-5",
+                                         "mapping.time_offset=-0.01",
+                                         "mapping.alpha_del=0.3",
+                                         "mapping.extrinsic_est_en=true",
+                                         "update.knn=7",
+                                         "init.window=2.5"};
+  ASSERT_TRUE(apply_overrides(config, sets).has_value());
+  const OdometryConfig& o = config.odometry;
+  EXPECT_EQ(o.preprocess.blind, 1.5);
+  EXPECT_EQ(o.preprocess.point_filter_num, 3);
+  EXPECT_EQ(o.imu.acc_cov, 0.25);
+  EXPECT_EQ(o.imu.b_gyr_cov, 2e-5);
+  EXPECT_EQ(o.extrinsic.time_offset, -0.01);
+  EXPECT_EQ(o.map.alpha_del, 0.3);
+  EXPECT_TRUE(o.extrinsic.extrinsic_est_en);
+  EXPECT_EQ(o.update.knn, 7);
+  EXPECT_EQ(o.init.window, 2.5);
+}
+
+TEST(ConfigShippedFile, LoadsAndEqualsTheStructDefaults) {
+  const auto loaded = load_config_file(kShippedConfig);
+  ASSERT_TRUE(loaded.has_value()) << loaded.error().to_string();
+  const LiodConfig defaults;
+  for (const auto& spec : default_registry().keys()) {
+    EXPECT_TRUE(spec.get(*loaded) == spec.get(defaults))
+        << spec.path << ": file " << format_value(spec.get(*loaded)) << ", struct "
+        << format_value(spec.get(defaults));
+  }
+}
+
+TEST(ConfigShippedFile, DocumentsEveryKeyWithUnitAndDefault) {
+  const std::string text = read_text(kShippedConfig);
+  ASSERT_FALSE(text.empty());
+  EXPECT_THAT(check_documentation(text, kShippedConfig.string()), IsEmpty());
+  // Every key also appears literally as `name:` in the file.
+  for (const auto& spec : default_registry().keys()) {
+    const std::string leaf = spec.path.substr(spec.path.rfind('.') + 1);
+    EXPECT_THAT(text, HasSubstr(leaf + ":")) << spec.path;
+  }
+}
+
+TEST(ConfigDocumentation, ReportsMissingKeysAndComments) {
+  std::string text = read_text(kShippedConfig);
+  // Remove the line `  knn: 5` and the unit/default line above `gravity:`.
+  const auto knn = text.find("  knn: ");
+  ASSERT_NE(knn, std::string::npos);
+  text.erase(knn, text.find('\n', knn) - knn + 1);
+  const auto gravity_unit = text.find("# unit: m/s^2 | default: 9.80665");
+  ASSERT_NE(gravity_unit, std::string::npos);
+  text.erase(gravity_unit, text.find('\n', gravity_unit) - gravity_unit + 1);
+  const auto problems = check_documentation(text, "doc.yaml");
+  ASSERT_EQ(problems.size(), 2U) << ::testing::PrintToString(problems);
+  EXPECT_THAT(problems, ::testing::Contains(AllOf(HasSubstr("update.knn"), HasSubstr("missing"))));
+  EXPECT_THAT(problems, ::testing::Contains(AllOf(HasSubstr("mapping.gravity"),
+                                                  HasSubstr("unit: m/s^2 | default: 9.80665"))));
+}
+
+// ---------------------------------------------------------------- printing
+
+TEST(ConfigPrint, DefaultsPrintDocumentedAndLoadBack) {
+  const std::string printed = print_config(LiodConfig{});
+  EXPECT_THAT(check_documentation(printed, "printed"), IsEmpty());
+  const auto loaded = parse_config(printed, "printed");
+  ASSERT_TRUE(loaded.has_value()) << loaded.error().to_string();
+  EXPECT_THAT(differing_keys(*loaded, LiodConfig{}), IsEmpty());
+}
+
+TEST(ConfigPrint, NonDefaultValuesRoundTripExactly) {
+  LiodConfig config;
+  std::vector<std::string> sets;
+  for (const auto& spec : default_registry().keys())
+    sets.push_back(set_item(spec, nudged_value(spec)));
+  const auto applied = apply_overrides(config, sets);
+  ASSERT_TRUE(applied.has_value()) << applied.error().to_string();
+  ASSERT_EQ(differing_keys(config, LiodConfig{}).size(), default_registry().keys().size());
+
+  const std::string printed = print_config(config);
+  const auto loaded = parse_config(printed, "printed");
+  ASSERT_TRUE(loaded.has_value()) << loaded.error().to_string() << "\n" << printed;
+  EXPECT_THAT(differing_keys(*loaded, config), IsEmpty()) << printed;
+  // The printed text shows units and descriptions as comments.
+  EXPECT_THAT(printed, HasSubstr("# unit: (m/s^2)^2 | default: 0.1"));
+  EXPECT_THAT(printed, HasSubstr("# Accelerometer noise variance"));
+}
+
+// ---------------------------------------------------------------- loading
+
+TEST(ConfigLoad, MissingKeysTakeDefaults) {
+  const auto partial = parse_config("mapping:\n  acc_cov: 0.2\ninit:\n", "partial.yaml");
+  ASSERT_TRUE(partial.has_value()) << partial.error().to_string();
+  EXPECT_EQ(partial->odometry.imu.acc_cov, 0.2);
+  EXPECT_EQ(differing_keys(*partial, LiodConfig{}), std::vector<std::string>{"mapping.acc_cov"});
+
+  for (const char* empty : {"", "# only a comment\n", "~\n"}) {
+    const auto loaded = parse_config(empty, "empty.yaml");
+    ASSERT_TRUE(loaded.has_value()) << loaded.error().to_string();
+    EXPECT_THAT(differing_keys(*loaded, LiodConfig{}), IsEmpty());
+  }
+}
+
+TEST(ConfigLoad, FastLio2StyleValuesAreAccepted) {
+  const auto loaded = parse_config(
+      "preprocess:\n  blind: 4\n  point_filter_num: 4\n"
+      "mapping:\n  acc_cov: 0.1\n  b_acc_cov: 0.0001\n  det_range: 450.0\n"
+      "  extrinsic_est_en:  false\n  extrinsic_T: [ 0.04165, 0.02326, -0.0284 ]\n"
+      "  extrinsic_R: [ 1, 0, 0,\n                 0, 1, 0,\n                 0, 0, 1]\n",
+      "avia.yaml");
+  ASSERT_TRUE(loaded.has_value()) << loaded.error().to_string();
+  EXPECT_EQ(loaded->odometry.preprocess.blind, 4.0);
+  EXPECT_EQ(loaded->odometry.map.det_range, 450.0);
+  EXPECT_EQ(loaded->odometry.extrinsic.extrinsic_T, Eigen::Vector3d(0.04165, 0.02326, -0.0284));
+  EXPECT_EQ(loaded->odometry.extrinsic.extrinsic_R, Eigen::Matrix3d::Identity());
+}
+
+TEST(ConfigLoad, UnknownKeySuggestsTheClosestKey) {
+  const std::string typo = parse_error("mapping:\n  acc_covv: 0.1\n");
+  EXPECT_THAT(typo, AllOf(HasSubstr("liod.yaml:2:"), HasSubstr("mapping.acc_covv = 0.1"),
+                          HasSubstr("unknown key"), HasSubstr("did you mean mapping.acc_cov?")));
+  // FAST-LIO2's filter_size_surf written under mapping: the right name in another section.
+  EXPECT_THAT(parse_error("mapping:\n  filter_size_surf: 0.3\n"),
+              AllOf(HasSubstr("mapping.filter_size_surf = 0.3"),
+                    HasSubstr("did you mean preprocess.filter_size_surf?")));
+  EXPECT_THAT(parse_error("mappin:\n  acc_cov: 0.1\n"),
+              AllOf(HasSubstr("liod.yaml:1: mappin"), HasSubstr("did you mean mapping?")));
+  EXPECT_THAT(parse_error("update:\n  max_iterations: 3\n"),
+              HasSubstr("did you mean update.max_iteration?"));
+  // Nothing close: no suggestion.
+  const std::string far = parse_error("common:\n  lid_topic: /livox/lidar\n");
+  EXPECT_THAT(far, AllOf(HasSubstr("common = {...}"), HasSubstr("unknown key"),
+                         Not(HasSubstr("did you mean"))));
+}
+
+TEST(ConfigLoad, WrongTypesAreErrors) {
+  EXPECT_THAT(parse_error("mapping:\n  acc_cov: abc\n"),
+              AllOf(HasSubstr("liod.yaml:2: mapping.acc_cov = abc: wrong type"),
+                    HasSubstr("a number"), HasSubstr("0 < value <= 100")));
+  EXPECT_THAT(parse_error("mapping:\n  acc_cov: \"0.1\"\n"),
+              AllOf(HasSubstr("mapping.acc_cov = \"0.1\""), HasSubstr("quoted string")));
+  EXPECT_THAT(parse_error("mapping:\n  acc_cov:\n"),
+              AllOf(HasSubstr("mapping.acc_cov = null"), HasSubstr("wrong type")));
+  EXPECT_THAT(parse_error("mapping:\n  extrinsic_est_en: 1\n"),
+              AllOf(HasSubstr("mapping.extrinsic_est_en = 1"), HasSubstr("true or false")));
+  EXPECT_THAT(parse_error("update:\n  max_iteration: 4.5\n"),
+              AllOf(HasSubstr("update.max_iteration = 4.5"), HasSubstr("an integer")));
+  EXPECT_THAT(
+      parse_error("mapping:\n  extrinsic_T: [0.1, 0.2]\n"),
+      AllOf(HasSubstr("mapping.extrinsic_T = [0.1, 0.2]"), HasSubstr("a sequence of 3 numbers")));
+  EXPECT_THAT(parse_error("mapping:\n  extrinsic_T: [0.1, x, 0.2]\n"),
+              AllOf(HasSubstr("mapping.extrinsic_T = [0.1, x, 0.2]"), HasSubstr("element 1")));
+  EXPECT_THAT(parse_error("mapping:\n  extrinsic_R: [1, 0, 0, 0, 1, 0]\n"),
+              AllOf(HasSubstr("mapping.extrinsic_R"), HasSubstr("a sequence of 9 numbers")));
+  EXPECT_THAT(parse_error("mapping: 3\n"),
+              AllOf(HasSubstr("mapping = 3"), HasSubstr("expected a section")));
+  EXPECT_THAT(parse_error("mapping:\n  acc_cov: {a: 1}\n"),
+              AllOf(HasSubstr("mapping.acc_cov"), HasSubstr("got a mapping")));
+}
+
+TEST(ConfigLoad, OutOfRangeValuesAreErrors) {
+  // The message format of the brief, with the line number added.
+  EXPECT_EQ(parse_error("mapping:\n  acc_cov: -1\n"),
+            "liod.yaml:2: mapping.acc_cov = -1: out of range, allowed 0 < value <= 100 "
+            "[(m/s^2)^2]");
+  // Exclusive and inclusive bounds.
+  EXPECT_THAT(parse_error("mapping:\n  acc_cov: 0\n"),
+              HasSubstr("mapping.acc_cov = 0: out of range"));
+  EXPECT_TRUE(parse_config("mapping:\n  acc_cov: 100\n", "x").has_value());
+  EXPECT_THAT(parse_error("mapping:\n  alpha_bal: 1\n"),
+              AllOf(HasSubstr("mapping.alpha_bal = 1: out of range"), HasSubstr("value < 1")));
+  EXPECT_TRUE(parse_config("mapping:\n  alpha_bal: 0.5\n", "x").has_value());
+  EXPECT_THAT(parse_error("update:\n  knn: 2\n"),
+              AllOf(HasSubstr("update.knn = 2: out of range"), HasSubstr("3 <= value <= 50")));
+  EXPECT_THAT(
+      parse_error("update:\n  num_threads: 99999999999999999999\n"),
+      AllOf(HasSubstr("update.num_threads = 99999999999999999999"), HasSubstr("out of range")));
+  EXPECT_THAT(parse_error("mapping:\n  extrinsic_T: [0, 0, 11]\n"),
+              AllOf(HasSubstr("mapping.extrinsic_T = [0, 0, 11]"), HasSubstr("element 2"),
+                    HasSubstr("-10 <= value <= 10 [m]")));
+  EXPECT_THAT(parse_error("mapping:\n  gyr_cov: nan\n"),
+              AllOf(HasSubstr("mapping.gyr_cov = nan"), HasSubstr("not a finite number")));
+}
+
+TEST(ConfigLoad, ExtrinsicRotationIsChecked) {
+  EXPECT_THAT(parse_error("mapping:\n  extrinsic_R: [1.1, 0, 0, 0, 1, 0, 0, 0, 1]\n"),
+              AllOf(HasSubstr("liod.yaml:2: mapping.extrinsic_R = [1.1, 0, 0, 0, 1, 0, 0, 0, 1]"),
+                    HasSubstr("not a rotation"), HasSubstr("orthonormal")));
+  // A reflection is orthonormal but has det -1.
+  EXPECT_THAT(parse_error("mapping:\n  extrinsic_R: [1, 0, 0, 0, 1, 0, 0, 0, -1]\n"),
+              AllOf(HasSubstr("mapping.extrinsic_R = [1, 0, 0, 0, 1, 0, 0, 0, -1]"),
+                    HasSubstr("det = -1")));
+  // An error of 1e-4 (a rotation written with 4 decimals) is beyond the tolerance.
+  EXPECT_THAT(parse_error("mapping:\n  extrinsic_R: [0.7071, -0.7071, 0, 0.7071, 0.7071, 0, 0, 0, "
+                          "1]\n"),
+              HasSubstr("not a rotation"));
+
+  // A rotation perturbed by 1e-8 is accepted and re-orthonormalised.
+  const Eigen::Matrix3d r =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.3, -0.4, 0.5).normalized()).toRotationMatrix();
+  const Eigen::Matrix3d perturbed = r + 1e-8 * Eigen::Matrix3d::Ones();
+  LiodConfig config;
+  const auto applied = apply_overrides(config, std::vector{std::string{"mapping.extrinsic_R="} +
+                                                           format_value(ConfigValue{perturbed})});
+  ASSERT_TRUE(applied.has_value()) << applied.error().to_string();
+  const Eigen::Matrix3d& result = config.odometry.extrinsic.extrinsic_R;
+  EXPECT_LT((result.transpose() * result - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(),
+            1e-14);
+  EXPECT_NEAR(result.determinant(), 1.0, 1e-14);
+  EXPECT_LT((result - r).cwiseAbs().maxCoeff(), 1e-7);
+  EXPECT_GT((result - perturbed).cwiseAbs().maxCoeff(), 1e-9);  // it did change
+}
+
+TEST(ConfigLoad, YamlSyntaxErrorNamesTheLine) {
+  // Line 3 is indented deeper than its sibling on line 2: an illegal mapping value.
+  const std::string error = parse_error("mapping:\n  acc_cov: 0.1\n    gyr_cov: 0.1\n");
+  EXPECT_THAT(error, AllOf(HasSubstr("liod.yaml:3:"), HasSubstr("YAML syntax error")));
+  // An unclosed flow sequence.
+  EXPECT_THAT(parse_error("mapping:\n  extrinsic_T: [0, 0, 0\n"),
+              AllOf(HasSubstr("liod.yaml:"), HasSubstr("YAML syntax error")));
+}
+
+TEST(ConfigLoad, ReportsAllErrorsNotJustTheFirst) {
+  const auto result = parse_config(
+      "preprocess:\n  blind: -1\nmapping:\n  acc_covv: 0.1\n  gyr_cov: x\nupdate:\n  knn: 1\n",
+      "many.yaml");
+  ASSERT_FALSE(result.has_value());
+  const auto& messages = result.error().messages;
+  ASSERT_EQ(messages.size(), 4U) << result.error().to_string();
+  EXPECT_THAT(messages[0], HasSubstr("many.yaml:2: preprocess.blind = -1"));
+  EXPECT_THAT(messages[1], HasSubstr("many.yaml:4: mapping.acc_covv = 0.1"));
+  EXPECT_THAT(messages[2], HasSubstr("many.yaml:5: mapping.gyr_cov = x"));
+  EXPECT_THAT(messages[3], HasSubstr("many.yaml:7: update.knn = 1"));
+}
+
+TEST(ConfigLoad, DuplicateKeysAreErrors) {
+  EXPECT_THAT(parse_error("mapping:\n  acc_cov: 0.1\n  acc_cov: 0.2\n"),
+              AllOf(HasSubstr("liod.yaml:3: mapping.acc_cov = 0.2"), HasSubstr("duplicate"),
+                    HasSubstr("line 2")));
+}
+
+TEST(ConfigLoad, CrossKeyConstraintsAreChecked) {
+  EXPECT_THAT(parse_error("preprocess:\n  blind: 90\n  max_range: 80\n"),
+              AllOf(HasSubstr("liod.yaml: preprocess.blind = 90, preprocess.max_range = 80"),
+                    HasSubstr("preprocess.blind < preprocess.max_range")));
+  EXPECT_THAT(parse_error("", {"mapping.det_range=600"}),
+              AllOf(HasSubstr("mapping.det_range = 600, mapping.cube_side_length = 1000"),
+                    HasSubstr("--set")));
+}
+
+TEST(ConfigLoad, MalformedDocumentsNeverThrow) {
+  for (const char* text :
+       {"[1, 2, 3]\n", "just a scalar\n", "? [a, b]\n: 1\n", "mapping: !!binary aGVsbG8=\n",
+        "\t\x01\xff: \x02\n", "mapping: &a\n  acc_cov: *a\n", "mapping:\n  - acc_cov: 1\n"}) {
+    std::expected<LiodConfig, ConfigError> result;
+    EXPECT_NO_THROW(result = parse_config(text, "bad.yaml")) << text;
+    EXPECT_FALSE(result.has_value()) << text;
+    if (!result.has_value()) {
+      EXPECT_THAT(result.error().to_string(), HasSubstr("bad.yaml")) << text;
+    }
+  }
+}
+
+TEST(ConfigLoad, MissingFileNamesThePath) {
+  const auto result = load_config_file("/nonexistent/dir/liod.yaml");
+  ASSERT_FALSE(result.has_value());
+  EXPECT_THAT(result.error().to_string(),
+              AllOf(HasSubstr("/nonexistent/dir/liod.yaml"), HasSubstr("cannot open")));
+}
+
+// ---------------------------------------------------------------- --set overrides
+
+TEST(ConfigOverrides, ApplyAfterTheFile) {
+  const auto loaded = parse_config(
+      "mapping:\n  acc_cov: 0.2\n  gyr_cov: 0.3\n", "liod.yaml",
+      std::vector<std::string>{"mapping.acc_cov=0.4", "mapping.extrinsic_T=[0.1,0,0.2]",
+                               "update.max_iteration = 3", "mapping.time_offset_est_en=true",
+                               "init={window: 2, static_acc_std: 0.05}"});
+  ASSERT_TRUE(loaded.has_value()) << loaded.error().to_string();
+  const OdometryConfig& o = loaded->odometry;
+  EXPECT_EQ(o.imu.acc_cov, 0.4);
+  EXPECT_EQ(o.imu.gyr_cov, 0.3);
+  EXPECT_EQ(o.extrinsic.extrinsic_T, Eigen::Vector3d(0.1, 0.0, 0.2));
+  EXPECT_EQ(o.update.max_iteration, 3);
+  EXPECT_TRUE(o.extrinsic.time_offset_est_en);
+  EXPECT_EQ(o.init.window, 2.0);
+  EXPECT_EQ(o.init.static_acc_std, 0.05);
+  EXPECT_EQ(differing_keys(*loaded, LiodConfig{}).size(), 7U);
+
+  // The shipped file with overrides.
+  const auto shipped = load_config_file(kShippedConfig, std::vector<std::string>{"update.knn=8"});
+  ASSERT_TRUE(shipped.has_value()) << shipped.error().to_string();
+  EXPECT_EQ(shipped->odometry.update.knn, 8);
+}
+
+TEST(ConfigOverrides, BadOverridesNameSet) {
+  EXPECT_EQ(parse_error("", {"mapping.acc_cov=-1"}),
+            "--set: mapping.acc_cov = -1: out of range, allowed 0 < value <= 100 [(m/s^2)^2]");
+  EXPECT_THAT(parse_error("", {"mapping.acc_covv=0.1"}),
+              AllOf(HasSubstr("--set: mapping.acc_covv = 0.1: unknown key"),
+                    HasSubstr("did you mean mapping.acc_cov?")));
+  EXPECT_THAT(parse_error("", {"mapping.acc_cov"}),
+              AllOf(HasSubstr("--set"), HasSubstr("mapping.acc_cov"), HasSubstr("key.path=value")));
+  EXPECT_THAT(parse_error("", {"mapping.extrinsic_T=[0.1,0"}),
+              AllOf(HasSubstr("--set: mapping.extrinsic_T = [0.1,0"), HasSubstr("YAML syntax")));
+  EXPECT_THAT(parse_error("", {"mapping.extrinsic_T=[0.1,0]"}),
+              AllOf(HasSubstr("--set: mapping.extrinsic_T = [0.1,0]"), HasSubstr("3 numbers")));
+  EXPECT_THAT(parse_error("", {"update.knn="}),
+              AllOf(HasSubstr("--set: update.knn"), HasSubstr("wrong type")));
+  EXPECT_THAT(parse_error("", {"mapping.extrinsic_R=[0,1,0,1,0,0,0,0,1]"}),
+              AllOf(HasSubstr("--set: mapping.extrinsic_R = [0,1,0,1,0,0,0,0,1]"),
+                    HasSubstr("not a rotation")));
+}
+
+TEST(ConfigOverrides, AllOrNothing) {
+  LiodConfig config;
+  const auto result = apply_overrides(
+      config, std::vector<std::string>{"mapping.acc_cov=0.3", "update.knn=1", "init.window=x"});
+  ASSERT_FALSE(result.has_value());
+  EXPECT_EQ(result.error().messages.size(), 2U) << result.error().to_string();
+  EXPECT_THAT(differing_keys(config, LiodConfig{}), IsEmpty());
+}
+
+// ---------------------------------------------------------------- extension
+
+enum class StampSource { kSensor, kHost };
+
+TEST(ConfigExtension, CustomRegistryWithEnumsAndNestedSections) {
+  // A stand-in for the daemon's future sections: an enum bound through make_enum_key and a
+  // three-level path, both stored in existing fields so the test needs no new LiodConfig member.
+  StampSource stamp_storage = StampSource::kSensor;
+  ConfigRegistry registry;
+  register_odometry_keys(registry);
+  registry.add_section("runtime", "Process settings.");
+  registry.add(make_enum_key<StampSource>(
+      {.path = "publish.stamp_source", .description = "Which clock stamps outputs."},
+      [&stamp_storage](auto&) -> StampSource& { return stamp_storage; },
+      {{"sensor", StampSource::kSensor}, {"host", StampSource::kHost}}));
+  registry.add(make_key(
+      {.path = "runtime.threads.count",
+       .description = "Worker threads.",
+       .lower = ge(1),
+       .upper = le(8)},
+      [](auto& c) -> auto& { return c.odometry.update.num_threads; }));
+  registry.add(make_key(
+      {.path = "runtime.threads.batch",
+       .description = "Points per batch, even.",
+       .lower = ge(2),
+       .upper = le(64),
+       .check = [](const ConfigValue& v) -> std::optional<std::string> {
+         if (std::get<std::int64_t>(v) % 2 == 0) return std::nullopt;
+         return "odd, allowed an even number";
+       }},
+      [](auto& c) -> auto& { return c.odometry.update.max_iteration; }));
+  ASSERT_THAT(registry.problems(), IsEmpty());
+  EXPECT_TRUE(registry.is_section("runtime.threads"));
+  EXPECT_THAT(single_error(parse_config(
+                  "", "x", std::vector<std::string>{"runtime.threads.batch=5"}, registry)),
+              HasSubstr("--set: runtime.threads.batch = 5: odd, allowed an even number"));
+
+  const auto loaded =
+      parse_config("publish:\n  stamp_source: host\nruntime:\n  threads:\n    count: 4\n",
+                   "ext.yaml", {}, registry);
+  ASSERT_TRUE(loaded.has_value()) << loaded.error().to_string();
+  EXPECT_EQ(stamp_storage, StampSource::kHost);
+  EXPECT_EQ(loaded->odometry.update.num_threads, 4);
+
+  const std::string printed = print_config(*loaded, registry);
+  EXPECT_THAT(printed,
+              AllOf(HasSubstr("runtime:\n"), HasSubstr("  threads:\n"), HasSubstr("    count: 4\n"),
+                    HasSubstr("allowed: one of: sensor, host")));
+  EXPECT_THAT(check_documentation(printed, "printed", registry), IsEmpty());
+  const auto reloaded = parse_config(printed, "printed", {}, registry);
+  ASSERT_TRUE(reloaded.has_value()) << reloaded.error().to_string();
+  EXPECT_EQ(reloaded->odometry.update.num_threads, 4);
+
+  const std::string bad_enum =
+      single_error(parse_config("publish:\n  stamp_source: gps\n", "ext.yaml", {}, registry));
+  EXPECT_THAT(bad_enum, AllOf(HasSubstr("ext.yaml:2: publish.stamp_source = gps"),
+                              HasSubstr("one of: sensor, host")));
+  EXPECT_THAT(
+      single_error(parse_config("runtime:\n  threads:\n    cont: 2\n", "ext.yaml", {}, registry)),
+      HasSubstr("did you mean runtime.threads.count?"));
+}
+
+TEST(ConfigExtension, RegistrationMistakesAreRecorded) {
+  ConfigRegistry registry;
+  auto acc = [](auto& c) -> auto& {
+    return c.odometry.imu.acc_cov;
+  };
+  registry.add(make_key({.path = "a.x", .description = "x"}, acc));
+  registry.add(make_key({.path = "a.x", .description = "twice"}, acc));
+  registry.add(make_key({.path = "a.x.y", .description = "under a key"}, acc));
+  registry.add(make_key({.path = "a", .description = "a section"}, acc));
+  registry.add(make_key({.path = "a.bad default", .description = "space"}, acc));
+  registry.add(
+      make_key({.path = "a.z", .description = "default 0.1 out of range", .lower = gt(1.0)}, acc));
+  registry.add(KeySpec{.path = "a.unbound", .description = "no binding"});
+  EXPECT_EQ(registry.problems().size(), 6U) << ::testing::PrintToString(registry.problems());
+  EXPECT_EQ(registry.keys().size(), 2U);  // a.x and a.z (recorded, default reported)
+  // A broken registry makes every load fail loudly instead of silently ignoring keys.
+  EXPECT_FALSE(parse_config("", "x", {}, registry).has_value());
+}
+
+}  // namespace
+}  // namespace liod::config
