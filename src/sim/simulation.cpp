@@ -58,7 +58,20 @@ std::expected<Simulation, std::string> Simulation::create(const SimulationConfig
     for (StampedPose& p : samples) p.p -= p0;
     motion = Trajectory::fit(samples, from_seconds(c.knot_dt_s));
   }
-  Trajectory traj = c.rest_s > 0.0 ? motion.with_rest(c.rest_s) : motion;
+  // A rest period can only be prepended to a motion that starts (nearly) at rest: jumping from
+  // rest to a recorded car's 9 m/s within a spline knot would be an unphysical acceleration.
+  // Recorded motion that starts moving is used as is (the estimator then has to initialise on
+  // the move).
+  sim.applied_rest_s_ = c.rest_s;
+  if (c.rest_s > 0.0) {
+    const KinematicState s0 = motion.evaluate(motion.start_ns());
+    if (s0.v_world.norm() > 0.05 || s0.omega_body.norm() > 0.05 || s0.a_world.norm() > 0.5) {
+      sim.applied_rest_s_ = 0.0;
+      sim.rest_note_ = "the motion starts moving (" + std::to_string(s0.v_world.norm()) +
+                       " m/s): no rest period prepended";
+    }
+  }
+  Trajectory traj = sim.applied_rest_s_ > 0.0 ? motion.with_rest(sim.applied_rest_s_) : motion;
   traj = traj.shifted(c.start_ns - traj.start_ns());  // the sequence starts at start_ns
   sim.trajectory_ = std::make_unique<Trajectory>(std::move(traj));
 

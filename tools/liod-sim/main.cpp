@@ -1,4 +1,6 @@
 // liod-sim: writes a simulated LiDAR-inertial recording with exact ground truth.
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -221,6 +223,8 @@ int run(int argc, char** argv) {
   }
   const liod::sim::Simulation& sim = *sim_or;
   const auto t_setup = std::chrono::steady_clock::now();
+  if (!sim.rest_note().empty()) std::fprintf(stderr, "liod-sim: %s\n", sim.rest_note().c_str());
+  const bool progress = !quiet && ::isatty(STDERR_FILENO) == 1;
 
   // Sweeps in parallel; each is deterministic on its own, so the output does not depend on the
   // thread count.
@@ -247,7 +251,7 @@ int run(int argc, char** argv) {
       total.dropped_noise += st.dropped_noise;
       total.out_of_range += st.out_of_range;
       ++done;
-      if (!quiet && (done % 50 == 0 || done == n_sweeps)) {
+      if (progress && (done % 50 == 0 || done == n_sweeps)) {
         std::fprintf(stderr, "\rliod-sim: %zu / %zu sweeps", done, n_sweeps);
       }
     }
@@ -255,7 +259,7 @@ int run(int argc, char** argv) {
   std::vector<std::thread> pool;
   for (unsigned i = 0; i < threads; ++i) pool.emplace_back(worker);
   for (std::thread& t : pool) t.join();
-  if (!quiet && n_sweeps > 0) std::fputs("\n", stderr);
+  if (progress && n_sweeps > 0) std::fputs("\n", stderr);
   if (!first_error.empty()) {
     std::fprintf(stderr, "liod-sim: %s\n", first_error.c_str());
     return 1;
@@ -327,7 +331,8 @@ int run(int argc, char** argv) {
                    {"max_duration_s", cfg.max_duration_s},
                    {"knot_dt_s", cfg.knot_dt_s}};
   }
-  j["motion"]["rest_s"] = cfg.rest_s;
+  j["motion"]["rest_s"] = sim.applied_rest_s();
+  if (!sim.rest_note().empty()) j["motion"]["rest_note"] = sim.rest_note();
   j["clock"] = {{"start_ns", cfg.start_ns},
                 {"lidar_clock", "true time"},
                 {"imu_clock_offset_s", imu.clock_offset_s}};

@@ -65,6 +65,11 @@ class Simulation {
   const ScanSimulator& lidar() const { return *lidar_; }
   const ImuSimulation& imu() const { return imu_; }
 
+  /// The rest period actually prepended: config().rest_s, or 0 when the motion starts moving.
+  double applied_rest_s() const { return applied_rest_s_; }
+  /// Why the rest period was not applied (empty when it was).
+  const std::string& rest_note() const { return rest_note_; }
+
   /// Pose of the IMU frame in the world at each IMU sample's true time.
   std::vector<StampedPose> ground_truth() const;
   MotionSummary motion_summary() const;
@@ -76,6 +81,8 @@ class Simulation {
   std::unique_ptr<Trajectory> trajectory_;
   std::unique_ptr<ScanSimulator> lidar_;
   ImuSimulation imu_;
+  double applied_rest_s_ = 0.0;
+  std::string rest_note_;
 };
 
 }  // namespace liod::sim
