@@ -23,6 +23,9 @@ Mat24 inverse_block_diagonal(const Mat24& J) {
   return Jinv;
 }
 
+/// The iteration also stops only when the time-offset step is below this [s].
+constexpr double kConvergenceTimeOffset_s = 1e-6;
+
 void smallest_eigen(const Mat3& M, double& value, Vec3& vector) {
   Eigen::SelfAdjointEigenSolver<Mat3> es(M);
   value = es.eigenvalues()(0);
@@ -91,8 +94,13 @@ IekfResult Iekf::update(NavState& x, Mat24& P, const ScanMotion& motion,
       if (!column_active[a]) dx(kHColumnToErr[a]) = 0.0;
     }
     const NavState x_next = boxplus(x_j, dx);
+    // Estimated extrinsic and time-offset steps must be small too (the pose alone may be pinned
+    // by its prior while the extrinsic still moves).
     const bool converged = dx.segment<3>(ErrIdx::kRot).norm() < config_.convergence_rot &&
-                           dx.segment<3>(ErrIdx::kPos).norm() < config_.convergence_pos;
+                           dx.segment<3>(ErrIdx::kPos).norm() < config_.convergence_pos &&
+                           dx.segment<3>(ErrIdx::kRotExt).norm() < config_.convergence_rot &&
+                           dx.segment<3>(ErrIdx::kPosExt).norm() < config_.convergence_pos &&
+                           std::abs(dx(ErrIdx::kTimeOffset)) < kConvergenceTimeOffset_s;
     if (converged || it + 1 == max_iterations) {
       const Mat24 L = reset_jacobian(x_j, dx);
       const Mat24 P_new = L * P_post * L.transpose();

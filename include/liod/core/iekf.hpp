@@ -18,8 +18,9 @@
 /// extrinsic rotation and translation, time offset). Neighbours are searched and planes refitted
 /// at every iteration (not only at the first and after convergence as in FAST-LIO2): it costs a
 /// k-NN query per point and iteration but keeps correspondences right when the prior is far off.
-/// Iteration stops when |dx_rot| < convergence_rot and |dx_pos| < convergence_pos or after
-/// max_iteration iterations; then
+/// Iteration stops when |dx_rot| < convergence_rot and |dx_pos| < convergence_pos (and, when
+/// estimated, the extrinsic rotation/translation steps below the same thresholds and the time
+/// offset step below 1 us) or after max_iteration iterations; then
 ///   P = L (I - K H) P_j L^T = L (I + P_j S)^-1 P_j L^T,  L = reset_jacobian(x_j, dx),
 /// the covariance moved to the tangent space of the final estimate (IKFoM's reset).
 /// The extrinsic and time-offset columns are used only when their estimation is enabled;

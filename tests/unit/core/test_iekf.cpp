@@ -1,0 +1,413 @@
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <iostream>
+#include <memory>
+#include <random>
+#include <unordered_map>
+#include <vector>
+
+#include "liod/core/iekf.hpp"
+#include "liod/core/point_to_plane.hpp"
+#include "liod/math/numeric_diff.hpp"
+
+namespace liod {
+namespace {
+
+using math::Mat3;
+using math::Vec3;
+
+constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+
+/// A bounded plane patch: centre, two orthonormal in-plane axes, half extents [m].
+struct Patch {
+  Vec3 c;
+  Vec3 u;
+  Vec3 v;
+  double hu;
+  double hv;
+};
+
+/// Exact k-nearest neighbours within one cell (cell_m) of the query, by a voxel hash: every
+/// point closer than cell_m lies in the 27 cells around the query's.
+class GridMap {
+ public:
+  explicit GridMap(float cell_m) : cell_(cell_m) {}
+  void add(const Eigen::Vector3f& p) { cells_[key(cell_of(p))].push_back(p); }
+  void search(const Eigen::Vector3f& q, int k, std::vector<Eigen::Vector3f>& out,
+              std::vector<float>& sq_dist) const {
+    std::vector<std::pair<float, Eigen::Vector3f>> cand;
+    const Eigen::Vector3i c = cell_of(q);
+    for (int dx = -1; dx <= 1; ++dx) {
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dz = -1; dz <= 1; ++dz) {
+          const auto it = cells_.find(key(c + Eigen::Vector3i(dx, dy, dz)));
+          if (it == cells_.end()) continue;
+          for (const Eigen::Vector3f& p : it->second) cand.emplace_back((p - q).squaredNorm(), p);
+        }
+      }
+    }
+    const std::size_t n = std::min(cand.size(), static_cast<std::size_t>(k));
+    std::partial_sort(cand.begin(), cand.begin() + static_cast<std::ptrdiff_t>(n), cand.end(),
+                      [](const auto& a, const auto& b) { return a.first < b.first; });
+    out.clear();
+    sq_dist.clear();
+    for (std::size_t i = 0; i < n; ++i) {
+      out.push_back(cand[i].second);
+      sq_dist.push_back(cand[i].first);
+    }
+  }
+
+ private:
+  Eigen::Vector3i cell_of(const Eigen::Vector3f& p) const {
+    return (p / cell_).array().floor().cast<int>();
+  }
+  static std::int64_t key(const Eigen::Vector3i& c) {
+    return (static_cast<std::int64_t>(c.x() + 100000) << 42) ^
+           (static_cast<std::int64_t>(c.y() + 100000) << 21) ^ (c.z() + 100000);
+  }
+  float cell_;
+  std::unordered_map<std::int64_t, std::vector<Eigen::Vector3f>> cells_;
+};
+
+/// Map points on a grid of spacing_m over each patch.
+GridMap make_map(const std::vector<Patch>& patches, double spacing_m) {
+  GridMap map(0.5F);
+  for (const Patch& p : patches) {
+    for (double a = -p.hu; a <= p.hu; a += spacing_m) {
+      for (double b = -p.hv; b <= p.hv; b += spacing_m)
+        map.add((p.c + a * p.u + b * p.v).cast<float>());
+    }
+  }
+  return map;
+}
+
+/// n points spread uniformly over the patches (the same count per patch), away from their edges
+/// so that no point's neighbours straddle two planes.
+std::vector<Vec3> sample_world(const std::vector<Patch>& patches, int n, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<Vec3> out;
+  for (int i = 0; i < n; ++i) {
+    const Patch& p = patches[static_cast<std::size_t>(i) % patches.size()];
+    out.push_back(p.c + 0.85 * u(rng) * p.hu * p.u + 0.85 * u(rng) * p.hv * p.v);
+  }
+  return out;
+}
+
+/// A room with a sloped ramp and a slanted wall (several non-parallel planes).
+std::vector<Patch> room_patches() {
+  const Vec3 X = Vec3::UnitX();
+  const Vec3 Y = Vec3::UnitY();
+  const Vec3 Z = Vec3::UnitZ();
+  const Vec3 slant = Vec3(1, 1, 0).normalized();
+  const Vec3 ramp = Vec3(1, 0, 0.4).normalized();
+  return {{Vec3(0, 0, -1.5), X, Y, 6, 5},          {Vec3(0, 0, 2.0), X, Y, 6, 5},
+          {Vec3(6, 0, 0.25), Y, Z, 5, 1.75},       {Vec3(-6, 0, 0.25), Y, Z, 5, 1.75},
+          {Vec3(0, 5, 0.25), X, Z, 6, 1.75},       {Vec3(0, -5, 0.25), X, Z, 6, 1.75},
+          {Vec3(-3, -3, 0.0), slant, Z, 1.5, 1.2}, {Vec3(2, 2, -0.6), ramp, Y, 1.5, 1.0}};
+}
+
+NavState base_state() {
+  NavState x;
+  x.stamp_ns = 1000;
+  x.gravity = math::S2::create(Vec3(0, 0, -1), 9.81).value();
+  x.R_world_imu = (Eigen::AngleAxisd(0.7, Vec3::UnitZ()) * Eigen::AngleAxisd(0.1, Vec3::UnitX()))
+                      .toRotationMatrix();
+  x.p_world_imu = Vec3(0.5, -0.4, 0.3);
+  x.v_world = Vec3(1.0, 0.5, 0.0);
+  x.R_imu_lidar = Eigen::AngleAxisd(0.2, Vec3(1, 2, 3).normalized()).toRotationMatrix();
+  x.t_imu_lidar = Vec3(0.05, -0.1, 0.12);
+  return x;
+}
+
+/// Body points (LiDAR frame at scan end) of world points under the model of point_to_plane.hpp.
+std::vector<Eigen::Vector3f> to_body(const NavState& truth, const ScanMotion& motion,
+                                     const std::vector<Vec3>& world) {
+  const double D = truth.time_offset_s - motion.time_offset_ref_s;
+  const Mat3 R_e = truth.R_world_imu * math::exp_so3(-motion.omega_imu_radps * D);
+  const Vec3 p_e = truth.p_world_imu - motion.v_world * D;
+  std::vector<Eigen::Vector3f> out;
+  for (const Vec3& w : world) {
+    const Vec3 q = R_e.transpose() * (w - p_e);
+    out.push_back((truth.R_imu_lidar.transpose() * (q - truth.t_imu_lidar)).cast<float>());
+  }
+  return out;
+}
+
+Mat24 diag_cov(double rot, double pos, double rot_ext, double pos_ext, double time) {
+  Vec24 s = Vec24::Constant(1e-3);
+  s.segment<3>(ErrIdx::kRot).setConstant(rot);
+  s.segment<3>(ErrIdx::kPos).setConstant(pos);
+  s.segment<3>(ErrIdx::kRotExt).setConstant(rot_ext);
+  s.segment<3>(ErrIdx::kPosExt).setConstant(pos_ext);
+  s(ErrIdx::kTimeOffset) = time;
+  return s.cwiseAbs2().asDiagonal();
+}
+
+TEST(PointToPlane, JacobianRowsMatchFiniteDifferences) {
+  std::mt19937_64 rng(31);
+  std::normal_distribution<double> n(0.0, 1.0);
+  for (int trial = 0; trial < 20; ++trial) {
+    NavState x = base_state();
+    Vec24 d;
+    for (int i = 0; i < ErrIdx::kDim; ++i) d(i) = 0.3 * n(rng);
+    x = boxplus(x, d);
+    ScanMotion motion;
+    motion.omega_imu_radps = Vec3(n(rng), n(rng), n(rng));
+    motion.v_world = Vec3(n(rng), n(rng), n(rng)) * 3.0;
+    motion.time_offset_ref_s = x.time_offset_s - 0.02 * n(rng);  // D != 0
+    Plane plane;
+    plane.normal = Vec3(n(rng), n(rng), n(rng)).normalized();
+    plane.d = 2.0 * n(rng);
+    const Vec3 p_lidar = Vec3(n(rng), n(rng), n(rng)) * 5.0;
+    Vec13 h;
+    const double r = point_to_plane_residual(x, motion, plane, p_lidar, &h);
+    const auto f = [&](const NavState& s) {
+      return Eigen::Matrix<double, 1, 1>(point_to_plane_residual(s, motion, plane, p_lidar));
+    };
+    const auto plus = [](const NavState& s, const Vec24& dd) { return boxplus(s, dd); };
+    const Eigen::Matrix<double, 1, 24> J_num =
+        math::numeric_jacobian_manifold<ErrIdx::kDim>(f, x, plus, math::EuclideanMinus{});
+    Eigen::Matrix<double, 1, 24> J = Eigen::Matrix<double, 1, 24>::Zero();
+    for (int a = 0; a < HIdx::kDim; ++a) J(kHColumnToErr[a]) = h(a);
+    EXPECT_LT((J - J_num).cwiseAbs().maxCoeff(), 1e-6) << trial << "\n" << J << "\n" << J_num;
+    EXPECT_NEAR(r, plane.normal.dot(point_to_world(x, motion, p_lidar)) + plane.d, 1e-12);
+  }
+}
+
+TEST(PointToPlane, PlaneFitAcceptsPlanesAndRejectsCornersAndLines) {
+  const Vec3 n_true = Vec3(0.2, -0.3, 1.0).normalized();
+  const Vec3 u = n_true.unitOrthogonal();
+  const Vec3 v = n_true.cross(u);
+  std::vector<Eigen::Vector3f> pts;
+  for (int i = 0; i < 5; ++i) {
+    pts.push_back(
+        (Vec3(1, 2, 3) + 0.1 * std::cos(i) * u + 0.13 * std::sin(2.0 * i) * v).cast<float>());
+  }
+  Plane plane;
+  ASSERT_TRUE(fit_plane(pts, 0.1, plane));
+  EXPECT_GT(std::abs(plane.normal.dot(n_true)), 1.0 - 1e-9);
+  EXPECT_NEAR(plane.normal.dot(Vec3(1, 2, 3)) + plane.d, 0.0, 1e-6);
+  // A corner: three points on z = 0 and three on x = 0.
+  const std::vector<Eigen::Vector3f> corner = {{0.4F, 0.0F, 0.0F}, {0.4F, 0.4F, 0.0F},
+                                               {0.8F, 0.2F, 0.0F}, {0.0F, 0.0F, 0.4F},
+                                               {0.0F, 0.4F, 0.4F}, {0.0F, 0.2F, 0.8F}};
+  EXPECT_FALSE(fit_plane(corner, 0.1, plane));
+  std::vector<Eigen::Vector3f> line;
+  for (int i = 0; i < 5; ++i) line.push_back((Vec3(1, 2, 3) + 0.1 * i * u).cast<float>());
+  EXPECT_FALSE(fit_plane(line, 0.1, plane));
+  EXPECT_FALSE(fit_plane(std::span<const Eigen::Vector3f>(pts.data(), 2), 0.1, plane));
+}
+
+struct Scenario {
+  std::vector<Patch> patches;
+  GridMap map{0.5F};
+  std::vector<Eigen::Vector3f> body;
+  NavState truth;
+  ScanMotion motion;
+  NeighborSearch search;  ///< set by the caller once the Scenario has its final address
+};
+
+Scenario make_scenario(const std::vector<Patch>& patches, const NavState& truth,
+                       const ScanMotion& motion, int n_points, std::uint64_t seed) {
+  Scenario s;
+  s.patches = patches;
+  s.map = make_map(patches, 0.1);
+  std::mt19937_64 rng(seed);
+  s.truth = truth;
+  s.motion = motion;
+  s.body = to_body(truth, motion, sample_world(patches, n_points, rng));
+  return s;
+}
+
+UpdateConfig test_update_config() {
+  UpdateConfig cfg;
+  cfg.max_iteration = 10;
+  cfg.convergence_rot = 1e-6;
+  cfg.convergence_pos = 1e-6;
+  return cfg;
+}
+
+TEST(Iekf, ConvergesFromAPerturbedPrior) {
+  const NavState truth = base_state();
+  ScanMotion motion;
+  motion.v_world = truth.v_world;
+  auto s = std::make_unique<Scenario>(make_scenario(room_patches(), truth, motion, 1500, 41));
+  s->search = [map = &s->map](const Eigen::Vector3f& q, int k, std::vector<Eigen::Vector3f>& out,
+                              std::vector<float>& d2) { map->search(q, k, out, d2); };
+  Vec24 delta = Vec24::Zero();
+  delta.segment<3>(ErrIdx::kRot) = Vec3(1.0, -2.0, 2.0).normalized() * 3.0 * kDegToRad;
+  delta.segment<3>(ErrIdx::kPos) = Vec3(0.2, -0.15, 0.17).normalized() * 0.3;
+  NavState x = boxplus(truth, delta);
+  Mat24 P = diag_cov(3.0 * kDegToRad, 0.3, 0.0, 0.0, 0.0);
+  Iekf iekf(test_update_config(), ExtrinsicConfig{});
+  const IekfResult res = iekf.update(x, P, motion, s->body, s->search);
+  const double rot_err = math::boxminus(x.R_world_imu, truth.R_world_imu).norm() / kDegToRad;
+  const double pos_err = (x.p_world_imu - truth.p_world_imu).norm();
+  std::cout << "iterations " << res.iterations << " converged " << res.converged << " valid "
+            << res.valid_correspondences << " rms " << res.residual_rms_m << " rot err " << rot_err
+            << " deg pos err " << pos_err << " m, min info pos " << res.min_info_pos << " rot "
+            << res.min_info_rot << "\n";
+  EXPECT_TRUE(res.converged);
+  EXPECT_GT(res.valid_correspondences, 1200);
+  EXPECT_LT(rot_err, 0.01);
+  EXPECT_LT(pos_err, 1e-3);
+  EXPECT_LT(res.residual_rms_m, 1e-3);
+  // Well-constrained geometry: every direction has at least ~1/10 of the points' information.
+  EXPECT_GT(res.min_info_pos, 0.05 * 1500 / 0.001);
+  // The posterior is much tighter than the prior, symmetric and positive definite.
+  EXPECT_LT((P.block<3, 3>(ErrIdx::kPos, ErrIdx::kPos).trace()), 1e-4);
+  EXPECT_LT((P - P.transpose()).norm(), 1e-15);
+  // Positive definite on the estimated components (the disabled ones have zero rows).
+  const Eigen::Matrix<double, ErrIdx::kRotExt, ErrIdx::kRotExt> P_active =
+      P.topLeftCorner<ErrIdx::kRotExt, ErrIdx::kRotExt>();
+  EXPECT_GT(Eigen::SelfAdjointEigenSolver<decltype(P_active)>(P_active).eigenvalues().minCoeff(),
+            0.0);
+  // Disabled extrinsic and time offset are never changed.
+  EXPECT_EQ(x.R_imu_lidar, truth.R_imu_lidar);
+  EXPECT_EQ(x.t_imu_lidar, truth.t_imu_lidar);
+  EXPECT_EQ(x.time_offset_s, truth.time_offset_s);
+}
+
+TEST(Iekf, EstimatesAPerturbedExtrinsic) {
+  const NavState truth = base_state();
+  ScanMotion motion;
+  auto s = std::make_unique<Scenario>(make_scenario(room_patches(), truth, motion, 1500, 42));
+  s->search = [map = &s->map](const Eigen::Vector3f& q, int k, std::vector<Eigen::Vector3f>& out,
+                              std::vector<float>& d2) { map->search(q, k, out, d2); };
+  NavState x = truth;
+  x.R_imu_lidar =
+      math::boxplus(truth.R_imu_lidar, Vec3(0.5, -1.0, 0.8).normalized() * 1.5 * kDegToRad);
+  x.t_imu_lidar += Vec3(0.03, -0.02, 0.04);
+  // A single scan sees T_world_imu T_imu_lidar only: a tight pose prior separates the two.
+  Mat24 P = diag_cov(1e-6, 1e-6, 2.0 * kDegToRad, 0.05, 0.0);
+  ExtrinsicConfig ext;
+  ext.extrinsic_est_en = true;
+  Iekf iekf(test_update_config(), ext);
+  const IekfResult res = iekf.update(x, P, motion, s->body, s->search);
+  const double rot_err = math::boxminus(x.R_imu_lidar, truth.R_imu_lidar).norm() / kDegToRad;
+  const double pos_err = (x.t_imu_lidar - truth.t_imu_lidar).norm();
+  std::cout << "extrinsic: iterations " << res.iterations << " rot err " << rot_err
+            << " deg, pos err " << pos_err << " m\n";
+  EXPECT_TRUE(res.converged);
+  EXPECT_LT(rot_err, 0.01);
+  EXPECT_LT(pos_err, 1e-3);
+}
+
+TEST(Iekf, EstimatesTheTimeOffsetOnlyWhenEnabled) {
+  NavState truth = base_state();
+  ScanMotion motion;
+  motion.omega_imu_radps = Vec3(0.5, -0.3, 1.5);
+  motion.v_world = Vec3(3.0, 1.0, 0.2);
+  motion.time_offset_ref_s = 0.0;
+  truth.time_offset_s = 0.006;  // the scan really ended 6 ms earlier on the IMU clock
+  auto s = std::make_unique<Scenario>(make_scenario(room_patches(), truth, motion, 1500, 43));
+  s->search = [map = &s->map](const Eigen::Vector3f& q, int k, std::vector<Eigen::Vector3f>& out,
+                              std::vector<float>& d2) { map->search(q, k, out, d2); };
+  NavState prior = truth;
+  prior.time_offset_s = 0.0;
+  const Mat24 P0 = diag_cov(1e-6, 1e-6, 0.0, 0.0, 0.01);
+  {
+    NavState x = prior;
+    Mat24 P = P0;
+    ExtrinsicConfig ext;
+    ext.time_offset_est_en = true;
+    Iekf iekf(test_update_config(), ext);
+    const IekfResult res = iekf.update(x, P, motion, s->body, s->search);
+    std::cout << "time offset: estimated " << x.time_offset_s << " s (true 0.006)\n";
+    EXPECT_TRUE(res.converged);
+    EXPECT_NEAR(x.time_offset_s, 0.006, 1e-5);
+    EXPECT_LT(P(ErrIdx::kTimeOffset, ErrIdx::kTimeOffset),
+              0.01 * P0(ErrIdx::kTimeOffset, ErrIdx::kTimeOffset));
+  }
+  {
+    NavState x = prior;
+    Mat24 P = P0;
+    Iekf iekf(test_update_config(), ExtrinsicConfig{});
+    iekf.update(x, P, motion, s->body, s->search);
+    EXPECT_EQ(x.time_offset_s, 0.0);
+    EXPECT_EQ(P(ErrIdx::kTimeOffset, ErrIdx::kTimeOffset), 0.0);
+  }
+}
+
+TEST(Iekf, CorridorIsDegenerateAlongItsAxis) {
+  const Vec3 X = Vec3::UnitX();
+  const Vec3 Y = Vec3::UnitY();
+  const Vec3 Z = Vec3::UnitZ();
+  // Two parallel walls and a floor, along x.
+  const std::vector<Patch> corridor = {{Vec3(0, 0, -1.5), X, Y, 20, 2},
+                                       {Vec3(0, 2, 0.0), X, Z, 20, 1.5},
+                                       {Vec3(0, -2, 0.0), X, Z, 20, 1.5}};
+  NavState truth = base_state();
+  truth.p_world_imu = Vec3(0.0, 0.3, 0.0);
+  ScanMotion motion;
+  auto s = std::make_unique<Scenario>(make_scenario(corridor, truth, motion, 1500, 44));
+  s->search = [map = &s->map](const Eigen::Vector3f& q, int k, std::vector<Eigen::Vector3f>& out,
+                              std::vector<float>& d2) { map->search(q, k, out, d2); };
+  NavState x = truth;
+  x.p_world_imu += Vec3(0.0, 0.05, -0.05);
+  Mat24 P = diag_cov(1e-3, 0.1, 0.0, 0.0, 0.0);
+  Iekf iekf(test_update_config(), ExtrinsicConfig{});
+  const IekfResult res = iekf.update(x, P, motion, s->body, s->search);
+  std::cout << "corridor: min info pos " << res.min_info_pos << " along "
+            << res.min_info_pos_dir.transpose() << "\n";
+  EXPECT_GT(res.valid_correspondences, 1200);
+  EXPECT_LT(res.min_info_pos, 1.0);  // vs ~5e5 per constrained direction
+  EXPECT_GT(std::abs(res.min_info_pos_dir.x()), 0.999);
+  // The constrained directions are corrected, and the unconstrained axis keeps its prior variance.
+  EXPECT_LT(std::abs(x.p_world_imu.y() - truth.p_world_imu.y()), 1e-3);
+  EXPECT_LT(std::abs(x.p_world_imu.z() - truth.p_world_imu.z()), 1e-3);
+  EXPECT_GT(P(ErrIdx::kPos, ErrIdx::kPos), 0.5 * 0.01);
+}
+
+TEST(Iekf, TwoThreadsGiveTheSameUpdate) {
+  const NavState truth = base_state();
+  ScanMotion motion;
+  auto s = std::make_unique<Scenario>(make_scenario(room_patches(), truth, motion, 800, 45));
+  s->search = [map = &s->map](const Eigen::Vector3f& q, int k, std::vector<Eigen::Vector3f>& out,
+                              std::vector<float>& d2) { map->search(q, k, out, d2); };
+  Vec24 delta = Vec24::Zero();
+  delta.segment<3>(ErrIdx::kPos) = Vec3(0.05, 0.02, -0.03);
+  UpdateConfig cfg = test_update_config();
+  NavState x1 = boxplus(truth, delta);
+  NavState x2 = x1;
+  Mat24 P1 = diag_cov(0.01, 0.1, 0.0, 0.0, 0.0);
+  Mat24 P2 = P1;
+  Iekf single(cfg, ExtrinsicConfig{});
+  cfg.num_threads = 2;
+  Iekf dual(cfg, ExtrinsicConfig{});
+  const IekfResult r1 = single.update(x1, P1, motion, s->body, s->search);
+  const IekfResult r2 = dual.update(x2, P2, motion, s->body, s->search);
+  EXPECT_EQ(r1.valid_correspondences, r2.valid_correspondences);
+  EXPECT_EQ(r1.iterations, r2.iterations);
+  EXPECT_LT(boxminus(x1, x2).norm(), 1e-9);
+  EXPECT_LT((P1 - P2).norm(), 1e-12);
+  // Repeated runs are bit-identical.
+  NavState x3 = boxplus(truth, delta);
+  Mat24 P3 = diag_cov(0.01, 0.1, 0.0, 0.0, 0.0);
+  dual.update(x3, P3, motion, s->body, s->search);
+  EXPECT_EQ(boxminus(x3, x2).norm(), 0.0);
+}
+
+TEST(Iekf, NoCorrespondencesLeavesTheStateUnchanged) {
+  GridMap empty(0.5F);
+  const NeighborSearch search = [&](const Eigen::Vector3f& q, int k,
+                                    std::vector<Eigen::Vector3f>& out,
+                                    std::vector<float>& d2) { empty.search(q, k, out, d2); };
+  NavState x = base_state();
+  const NavState x0 = x;
+  Mat24 P = Mat24::Identity();
+  const std::vector<Eigen::Vector3f> pts(10, Eigen::Vector3f(1, 2, 3));
+  Iekf iekf(UpdateConfig{}, ExtrinsicConfig{});
+  const IekfResult res = iekf.update(x, P, ScanMotion{}, pts, search);
+  EXPECT_FALSE(res.converged);
+  EXPECT_EQ(res.valid_correspondences, 0);
+  EXPECT_EQ(boxminus(x, x0).norm(), 0.0);
+  EXPECT_EQ(P, Mat24::Identity());
+}
+
+}  // namespace
+}  // namespace liod
