@@ -1,0 +1,115 @@
+#pragma once
+/// @file odometry.hpp
+/// The estimator's one entry point, the same in the daemon and in liod-replay:
+/// ScanBundle -> propagate (IMU) -> range filter -> deskew -> downsample -> IEKF update against the
+/// map -> map insert and local-map trimming -> OdometryResult.
+///
+/// Frames: world = the odometry frame (z up, gravity (0, 0, -g), yaw 0 and origin at the IMU's
+/// initial pose); the reported pose is T_world_imu at the scan's end.
+/// Time: an input only. Stage timings come from a monotonic clock the caller injects (the core
+/// reads no clock itself); without one they are 0.
+/// Thread-safety: not thread-safe; one estimator thread owns it. The map may use one background
+/// rebuild thread (map.background_rebuild) and the update update.num_threads - 1 workers.
+
+#include <cstdint>
+#include <expected>
+#include <memory>
+#include <span>
+#include <string>
+
+#include "liod/core/imu_sample.hpp"
+#include "liod/core/nav_state.hpp"
+#include "liod/core/odometry_config.hpp"
+#include "liod/core/scan_bundle.hpp"
+
+namespace liod {
+
+/// A monotonic clock in nanoseconds, injected for stage timing (e.g. steady_clock).
+using MonotonicClockNs = StampNs (*)();
+
+enum class OdometryStatus : std::uint8_t {
+  kInitializing,    ///< collecting IMU data for the initial state; no pose yet
+  kMapInitialized,  ///< first scan after initialisation: it seeded the map, no update
+  kTracking,        ///< updated against the map
+  kDegenerate,      ///< updated, but the geometry leaves a direction weakly constrained
+  kSkipped,         ///< the scan could not be used (see skip_reason); the pose is propagated only
+};
+
+const char* to_string(OdometryStatus status);
+
+/// Wall time of each stage of one process() call [ms].
+struct StageTiming {
+  double propagate_ms = 0.0;
+  double preprocess_ms = 0.0;  ///< range filter and decimation
+  double deskew_ms = 0.0;
+  double downsample_ms = 0.0;
+  double update_ms = 0.0;  ///< IEKF (neighbour search, residuals, gain)
+  double map_ms = 0.0;     ///< map insert and local-map trimming
+  double total_ms = 0.0;
+};
+
+struct OdometryHealth {
+  OdometryStatus status = OdometryStatus::kInitializing;
+  const char* skip_reason = "";  ///< static text when status == kSkipped
+  bool static_init = false;      ///< initialised from a detected static period
+  bool imu_gap = false;          ///< the bundle's IMU data had a gap
+  int iterations = 0;
+  bool converged = false;
+  int valid_correspondences = 0;
+  double residual_rms_m = 0.0;
+  /// Degeneracy: smallest eigenvalue of the position / rotation information of the update
+  /// [1/m^2, 1/rad^2] (already divided by the measurement variance) and its direction.
+  double min_info_pos = 0.0;
+  Eigen::Vector3d weak_pos_dir = Eigen::Vector3d::UnitX();  ///< world frame
+  double min_info_rot = 0.0;
+  Eigen::Vector3d weak_rot_dir = Eigen::Vector3d::UnitX();  ///< IMU frame
+  std::size_t points_in = 0;                                ///< points in the sweep
+  std::size_t points_filtered = 0;                          ///< after range filter and decimation
+  std::size_t points_downsampled = 0;                       ///< used by the update
+  std::size_t map_points = 0;  ///< valid points in the map after this scan
+  bool map_moved = false;      ///< the local map cube moved (points were trimmed)
+};
+
+struct OdometryResult {
+  StampNs stamp_ns = 0;   ///< the scan's end, LiDAR clock [ns]
+  bool has_pose = false;  ///< false while initialising
+  NavState state;         ///< at the scan's end (state.stamp_ns is on the IMU clock)
+  Mat24 covariance = Mat24::Zero();
+  OdometryHealth health;
+  StageTiming timing;
+};
+
+class Odometry {
+ public:
+  /// Validates the config (errors name the field and value).
+  static std::expected<Odometry, std::string> create(const OdometryConfig& config,
+                                                     MonotonicClockNs clock = nullptr);
+  Odometry(Odometry&&) noexcept;
+  Odometry& operator=(Odometry&&) noexcept;
+  ~Odometry();
+
+  /// Processes one bundle (see scan_bundle.hpp for what it must contain).
+  OdometryResult process(const ScanBundle& bundle);
+
+  /// High-rate output: the current state propagated (mean only) through `samples` to the IMU
+  /// time target_ns, without changing the filter. False before initialisation or when the samples
+  /// do not reach from the state's stamp.
+  bool predict(std::span<const ImuSample> samples, StampNs target_imu_ns, NavState& out) const;
+
+  bool initialized() const;
+  const NavState& state() const;
+  std::size_t map_size() const;
+  /// Forget the state and the map (e.g. after a clock jump); starts initialising again.
+  void reset();
+
+  /// The deskewed, downsampled points of the last processed scan in the world frame (the
+  /// "registered scan"), for publishing or visualisation.
+  std::span<const Eigen::Vector3f> last_registered_scan() const;
+
+ private:
+  struct Impl;
+  explicit Odometry(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace liod

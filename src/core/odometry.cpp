@@ -1,0 +1,345 @@
+#include "liod/core/odometry.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <utility>
+#include <vector>
+
+#include "liod/core/deskew.hpp"
+#include "liod/core/iekf.hpp"
+#include "liod/core/ikd_tree.hpp"
+#include "liod/core/imu_initializer.hpp"
+#include "liod/core/imu_propagator.hpp"
+#include "liod/core/point_filter.hpp"
+#include "liod/core/point_to_plane.hpp"
+
+namespace liod {
+namespace {
+
+/// The local map cube moves when the sensor comes within kMoveThreshold * det_range of a face
+/// (FAST-LIO2's MOV_THRESHOLD).
+constexpr double kMoveThreshold = 1.5;
+/// Position information below this [1/m^2] (a scan-only standard deviation above 0.1 m along
+/// some direction) marks the update as degenerate.
+constexpr double kDegenerateInfoPos = 100.0;
+/// Fewer valid correspondences than this: the update is not trusted and the scan is skipped.
+constexpr int kMinCorrespondences = 20;
+/// Far extent of the slabs cut off the local map [m].
+constexpr float kFar = 1e7F;
+
+std::string check(bool ok, const char* key, double value, const char* allowed) {
+  if (ok) return {};
+  return std::string("odometry config: ") + key + " = " + std::to_string(value) + ": " + allowed;
+}
+
+}  // namespace
+
+const char* to_string(OdometryStatus status) {
+  switch (status) {
+    case OdometryStatus::kInitializing:
+      return "initializing";
+    case OdometryStatus::kMapInitialized:
+      return "map_initialized";
+    case OdometryStatus::kTracking:
+      return "tracking";
+    case OdometryStatus::kDegenerate:
+      return "degenerate";
+    case OdometryStatus::kSkipped:
+      return "skipped";
+  }
+  return "unknown";
+}
+
+struct Odometry::Impl {
+  Impl(const OdometryConfig& c, MonotonicClockNs clk, IkdTree&& tree)
+      : config(c),
+        clock(clk),
+        initializer(c.init, c.imu, c.extrinsic),
+        propagator(c.imu),
+        iekf(c.update, c.extrinsic),
+        map(std::move(tree)) {
+    search = [this](const Eigen::Vector3f& q, int k, std::vector<Eigen::Vector3f>& out,
+                    std::vector<float>& sq) {
+      map.knn(q, static_cast<std::size_t>(k),
+              static_cast<float>(config.update.max_neighbor_distance), out, sq);
+    };
+  }
+
+  StampNs now() const { return clock != nullptr ? clock() : 0; }
+  static double ms(StampNs a, StampNs b) { return static_cast<double>(b - a) * 1e-6; }
+
+  // World points of the current scan's body points under the current state.
+  void body_to_world() {
+    const Eigen::Matrix3d R = x.R_world_imu * x.R_imu_lidar;
+    const Eigen::Vector3d t = x.R_world_imu * x.t_imu_lidar + x.p_world_imu;
+    const Eigen::Matrix3f Rf = R.cast<float>();
+    const Eigen::Vector3f tf = t.cast<float>();
+    world.resize(body.size());
+    for (std::size_t i = 0; i < body.size(); ++i) world[i] = Rf * body[i] + tf;
+  }
+
+  // FAST-LIO2's moving local map: keep a cube of side cube_side_length around the sensor; when
+  // the sensor comes near a face, move the cube and delete the slab left behind.
+  bool trim_local_map(const Eigen::Vector3d& p) {
+    const double half = 0.5 * config.map.cube_side_length;
+    const double det = config.map.det_range;
+    if (!box_initialized) {
+      box_min = p.array() - half;
+      box_max = p.array() + half;
+      box_initialized = true;
+      return false;
+    }
+    const double near = kMoveThreshold * det;
+    const double move = std::max((config.map.cube_side_length - 2.0 * near) * 0.5 * 0.9,
+                                 det * (kMoveThreshold - 1.0));
+    bool moved = false;
+    for (int i = 0; i < 3; ++i) {
+      Aabb3f cut;
+      cut.min = Eigen::Vector3f::Constant(-kFar);
+      cut.max = Eigen::Vector3f::Constant(kFar);
+      if (p[i] - box_min[i] <= near) {
+        const double old_max = box_max[i];
+        box_min[i] -= move;
+        box_max[i] -= move;
+        cut.min[i] = static_cast<float>(box_max[i]);
+        cut.max[i] = static_cast<float>(old_max + kFar);
+      } else if (box_max[i] - p[i] <= near) {
+        const double old_min = box_min[i];
+        box_min[i] += move;
+        box_max[i] += move;
+        cut.min[i] = static_cast<float>(old_min - kFar);
+        cut.max[i] = static_cast<float>(box_min[i]);
+      } else {
+        continue;
+      }
+      map.delete_box(cut);
+      moved = true;
+    }
+    return moved;
+  }
+
+  OdometryResult process(const ScanBundle& bundle) {
+    OdometryResult r;
+    const StampNs t_start = now();
+    r.stamp_ns = bundle.scan.end_ns;
+    r.health.points_in = bundle.scan.points.size();
+    r.health.imu_gap = bundle.imu_gap;
+    auto skip = [&](const char* why) {
+      r.health.status = OdometryStatus::kSkipped;
+      r.health.skip_reason = why;
+      r.has_pose = initialized;
+      r.state = x;
+      r.covariance = P;
+      r.health.map_points = map.valid_size();
+      r.timing.total_ms = ms(t_start, now());
+      return r;
+    };
+
+    if (!initialized) {
+      for (const ImuSample& s : bundle.imu) initializer.add(s);
+      if (!initializer.ready()) {
+        r.health.status = OdometryStatus::kInitializing;
+        r.timing.total_ms = ms(t_start, now());
+        return r;
+      }
+      auto init = initializer.initialize();
+      if (!init) {
+        initializer.reset();
+        r.health.status = OdometryStatus::kInitializing;
+        r.health.skip_reason = "initialisation failed (no gravity direction)";
+        r.timing.total_ms = ms(t_start, now());
+        return r;
+      }
+      x = init->state;
+      P = init->covariance;
+      static_init = init->static_init;
+      initialized = true;
+    }
+    r.health.static_init = static_init;
+
+    // The scan's time span on the IMU clock.
+    const StampNs offset_ns = from_seconds(x.time_offset_s);
+    const StampNs t_end_imu = bundle.scan.end_ns - offset_ns;
+    const StampNs t_begin_imu = bundle.scan.start_ns - offset_ns;
+    if (t_end_imu <= x.stamp_ns) return skip("scan ends before the filter's state");
+    if (map.size() == 0 && t_begin_imu < x.stamp_ns) {
+      return skip("scan starts before initialisation");
+    }
+
+    // 1. Propagate to the scan's end, recording the trace for deskew.
+    const StampNs t0 = now();
+    if (auto ok = propagator.propagate(x, P, bundle.imu, t_end_imu); !ok) {
+      return skip("IMU data does not cover the scan");
+    }
+    const StampNs t1 = now();
+
+    // 2. Range filter and decimation.
+    range_filter(bundle.scan.points, config.preprocess, filtered.points);
+    filtered.start_ns = bundle.scan.start_ns;
+    filtered.end_ns = bundle.scan.end_ns;
+    r.health.points_filtered = filtered.points.size();
+    const StampNs t2 = now();
+
+    // 3. Deskew every point to the scan's end.
+    if (auto ok = deskew_scan(propagator.trace(), filtered, x.R_imu_lidar, x.t_imu_lidar,
+                              x.time_offset_s, deskewed);
+        !ok) {
+      return skip("deskew failed");
+    }
+    const StampNs t3 = now();
+
+    // 4. Downsample.
+    voxel.filter(deskewed, config.preprocess.filter_size_surf, downsampled);
+    body.resize(downsampled.size());
+    for (std::size_t i = 0; i < downsampled.size(); ++i) {
+      body[i] = Eigen::Vector3f(downsampled[i].x, downsampled[i].y, downsampled[i].z);
+    }
+    r.health.points_downsampled = body.size();
+    const StampNs t4 = now();
+    if (body.size() < static_cast<std::size_t>(kMinCorrespondences)) {
+      return skip("too few points after filtering");
+    }
+
+    // 5. Update against the map (the first scan seeds it instead).
+    StampNs t5 = t4;
+    if (map.size() == 0) {
+      r.health.status = OdometryStatus::kMapInitialized;
+    } else {
+      const ImuTracePoint& end = propagator.trace().back();
+      ScanMotion motion;
+      motion.omega_imu_radps = end.omega_imu_radps;
+      motion.v_world = x.v_world;
+      motion.time_offset_ref_s = x.time_offset_s;
+      NavState x_try = x;
+      Mat24 P_try = P;
+      const IekfResult u = iekf.update(x_try, P_try, motion, body, search);
+      t5 = now();
+      r.health.iterations = u.iterations;
+      r.health.converged = u.converged;
+      r.health.valid_correspondences = u.valid_correspondences;
+      r.health.residual_rms_m = u.residual_rms_m;
+      r.health.min_info_pos = u.min_info_pos;
+      r.health.weak_pos_dir = u.min_info_pos_dir;
+      r.health.min_info_rot = u.min_info_rot;
+      r.health.weak_rot_dir = u.min_info_rot_dir;
+      r.timing.update_ms = ms(t4, t5);
+      if (u.valid_correspondences < kMinCorrespondences) {
+        r.timing.propagate_ms = ms(t0, t1);
+        return skip("too few valid correspondences with the map");
+      }
+      x = x_try;
+      P = P_try;
+      r.health.status = u.min_info_pos < kDegenerateInfoPos ? OdometryStatus::kDegenerate
+                                                            : OdometryStatus::kTracking;
+    }
+
+    // 6. Insert into the map and keep the local map bounded.
+    body_to_world();
+    r.health.map_moved = trim_local_map(x.p_world_imu);
+    map.add_points(world, true);
+    const StampNs t6 = now();
+
+    r.has_pose = true;
+    r.state = x;
+    r.covariance = P;
+    r.health.map_points = map.valid_size();
+    r.timing.propagate_ms = ms(t0, t1);
+    r.timing.preprocess_ms = ms(t1, t2);
+    r.timing.deskew_ms = ms(t2, t3);
+    r.timing.downsample_ms = ms(t3, t4);
+    r.timing.map_ms = ms(t5, t6);
+    r.timing.total_ms = ms(t_start, t6);
+    return r;
+  }
+
+  OdometryConfig config;
+  MonotonicClockNs clock;
+  ImuInitializer initializer;
+  ImuPropagator propagator;
+  Iekf iekf;
+  IkdTree map;
+  VoxelFilter voxel;
+  NeighborSearch search;
+
+  bool initialized = false;
+  bool static_init = false;
+  NavState x;
+  Mat24 P = Mat24::Zero();
+  bool box_initialized = false;
+  Eigen::Vector3d box_min = Eigen::Vector3d::Zero();
+  Eigen::Vector3d box_max = Eigen::Vector3d::Zero();
+
+  // Scratch buffers, reused from scan to scan.
+  LidarScan filtered;
+  std::vector<LidarPoint> deskewed;
+  std::vector<LidarPoint> downsampled;
+  std::vector<Eigen::Vector3f> body;
+  std::vector<Eigen::Vector3f> world;
+};
+
+std::expected<Odometry, std::string> Odometry::create(const OdometryConfig& c,
+                                                      MonotonicClockNs clock) {
+  std::string e;
+  const MapConfig& m = c.map;
+  if (e.empty()) e = check(m.det_range > 0.0, "mapping.det_range", m.det_range, "must be > 0 m");
+  if (e.empty()) {
+    e = check(m.cube_side_length > 2.0 * kMoveThreshold * m.det_range, "mapping.cube_side_length",
+              m.cube_side_length, "must exceed 3 * mapping.det_range");
+  }
+  if (e.empty()) {
+    e = check(c.preprocess.filter_size_surf >= 0.0, "preprocess.filter_size_surf",
+              c.preprocess.filter_size_surf, "must be >= 0 m");
+  }
+  if (!e.empty()) return std::unexpected(e);
+  IkdTreeConfig tc;
+  tc.downsample_side_m = static_cast<float>(m.filter_size_map);
+  tc.alpha_bal = static_cast<float>(m.alpha_bal);
+  tc.alpha_del = static_cast<float>(m.alpha_del);
+  tc.background_rebuild = m.background_rebuild;
+  auto tree = IkdTree::create(tc);
+  if (!tree) return std::unexpected("odometry config: map: " + tree.error());
+  return Odometry(std::make_unique<Impl>(c, clock, std::move(*tree)));
+}
+
+Odometry::Odometry(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Odometry::Odometry(Odometry&&) noexcept = default;
+Odometry& Odometry::operator=(Odometry&&) noexcept = default;
+Odometry::~Odometry() = default;
+
+OdometryResult Odometry::process(const ScanBundle& bundle) {
+  return impl_->process(bundle);
+}
+
+bool Odometry::predict(std::span<const ImuSample> samples, StampNs target_imu_ns,
+                       NavState& out) const {
+  if (!impl_->initialized) return false;
+  out = impl_->x;
+  return ImuPropagator::propagate_mean(out, samples, target_imu_ns).has_value();
+}
+
+bool Odometry::initialized() const {
+  return impl_->initialized;
+}
+const NavState& Odometry::state() const {
+  return impl_->x;
+}
+std::size_t Odometry::map_size() const {
+  return impl_->map.valid_size();
+}
+
+void Odometry::reset() {
+  Impl& i = *impl_;
+  i.initializer.reset();
+  i.initialized = false;
+  i.static_init = false;
+  i.x = NavState{};
+  i.P.setZero();
+  i.box_initialized = false;
+  i.map.build({});
+}
+
+std::span<const Eigen::Vector3f> Odometry::last_registered_scan() const {
+  return impl_->world;
+}
+
+}  // namespace liod

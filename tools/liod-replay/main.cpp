@@ -1,0 +1,249 @@
+// liod-replay: runs the estimator on a recording, as fast as the CPU allows, deterministically.
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "common/cli.hpp"
+#include "liod/config/config.hpp"
+#include "liod/core/odometry.hpp"
+#include "liod/core/scan_imu_sync.hpp"
+#include "liod/dataset/imu_csv.hpp"
+#include "liod/dataset/recording.hpp"
+#include "liod/dataset/trajectory_io.hpp"
+
+namespace {
+
+using liod::tools::Cli;
+using liod::tools::CliError;
+using nlohmann::json;
+
+constexpr const char* kHelp = R"(liod-replay: run liod's estimator on a recording
+
+Usage: liod-replay --config FILE [--set key.path=value ...] --input DIR --trajectory OUT.tum
+                   [--stats OUT.json] [--quiet]
+
+  --config FILE      the YAML configuration (e.g. config/liod.yaml)
+  --set K=V          override a key after the file (repeatable), e.g.
+                     --set mapping.extrinsic_T=[0,0,0.1] --set update.max_iteration=3
+  --input DIR        a liod-sim recording directory (scans.csv, scans/*.pcd, imu.csv)
+  --trajectory FILE  output: pose of the IMU frame in the odometry frame at each scan's end,
+                     TUM format, on the input's LiDAR clock
+  --stats FILE       output: per-scan timing (mean, p50, p95, p99, max, per stage), scans
+                     processed and skipped, map size, peak RSS, as JSON
+  --quiet            print only the summary JSON line
+
+The same input and config always give the same trajectory.
+)";
+
+liod::StampNs steady_now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+json percentiles(std::vector<double> v) {
+  if (v.empty()) return json{{"count", 0}};
+  std::sort(v.begin(), v.end());
+  auto q = [&](double p) {
+    const double idx = p * static_cast<double>(v.size() - 1);
+    const auto lo = static_cast<std::size_t>(std::floor(idx));
+    const auto hi = std::min(lo + 1, v.size() - 1);
+    return v[lo] + (idx - static_cast<double>(lo)) * (v[hi] - v[lo]);
+  };
+  double sum = 0.0;
+  for (double x : v) sum += x;
+  return json{{"count", v.size()}, {"mean", sum / static_cast<double>(v.size())},
+              {"p50", q(0.50)},    {"p95", q(0.95)},
+              {"p99", q(0.99)},    {"max", v.back()}};
+}
+
+int run(int argc, char** argv) {
+  const Cli cli(argc, argv, {"config", "set", "input", "trajectory", "stats"}, {"help", "quiet"});
+  if (cli.flag("help")) {
+    std::fputs(kHelp, stdout);
+    return 0;
+  }
+  const std::filesystem::path input = cli.required("input");
+  const std::filesystem::path traj_path = cli.required("trajectory");
+  const bool quiet = cli.flag("quiet");
+  const std::vector<std::string> overrides = cli.all("set");
+  auto cfg = liod::config::load_config_file(cli.required("config"), overrides);
+  if (!cfg) {
+    std::fprintf(stderr, "liod-replay: %s\n", cfg.error().to_string().c_str());
+    return 2;
+  }
+  const liod::OdometryConfig& oc = cfg->odometry;
+
+  auto index = liod::dataset::read_scan_index(input);
+  if (!index) {
+    std::fprintf(stderr, "liod-replay: %s\n", index.error().c_str());
+    return 1;
+  }
+  auto imu = liod::dataset::read_imu_csv(input / "imu.csv");
+  if (!imu) {
+    std::fprintf(stderr, "liod-replay: %s\n", imu.error().c_str());
+    return 1;
+  }
+  auto odo_or = liod::Odometry::create(oc, &steady_now_ns);
+  if (!odo_or) {
+    std::fprintf(stderr, "liod-replay: %s\n", odo_or.error().c_str());
+    return 2;
+  }
+  liod::Odometry& odometry = *odo_or;
+
+  liod::SyncConfig sc;
+  sc.time_offset_s = oc.extrinsic.time_offset;
+  liod::ScanImuSynchronizer sync(sc);
+
+  const auto wall0 = std::chrono::steady_clock::now();
+  std::vector<liod::StampedPose> trajectory;
+  std::vector<double> t_total;
+  std::map<std::string, std::vector<double>> t_stage;
+  std::map<std::string, std::size_t> status_count;
+  std::map<std::string, std::size_t> skip_count;
+  std::size_t max_map = 0;
+  std::size_t degenerate = 0;
+  double sum_iter = 0.0;
+  double sum_corr = 0.0;
+  std::size_t n_updates = 0;
+  std::size_t next_imu = 0;
+  const liod::StampNs offset_ns = liod::from_seconds(sc.time_offset_s);
+  liod::ScanBundle bundle;
+
+  auto consume = [&](const liod::OdometryResult& r) {
+    ++status_count[liod::to_string(r.health.status)];
+    if (r.health.status == liod::OdometryStatus::kSkipped) ++skip_count[r.health.skip_reason];
+    max_map = std::max(max_map, r.health.map_points);
+    if (r.health.status == liod::OdometryStatus::kTracking ||
+        r.health.status == liod::OdometryStatus::kDegenerate) {
+      t_total.push_back(r.timing.total_ms);
+      t_stage["propagate_ms"].push_back(r.timing.propagate_ms);
+      t_stage["preprocess_ms"].push_back(r.timing.preprocess_ms);
+      t_stage["deskew_ms"].push_back(r.timing.deskew_ms);
+      t_stage["downsample_ms"].push_back(r.timing.downsample_ms);
+      t_stage["update_ms"].push_back(r.timing.update_ms);
+      t_stage["map_ms"].push_back(r.timing.map_ms);
+      t_stage["points_downsampled"].push_back(static_cast<double>(r.health.points_downsampled));
+      sum_iter += r.health.iterations;
+      sum_corr += r.health.valid_correspondences;
+      ++n_updates;
+      if (r.health.status == liod::OdometryStatus::kDegenerate) ++degenerate;
+    }
+    if (r.has_pose && r.health.status != liod::OdometryStatus::kSkipped) {
+      liod::StampedPose p;
+      p.stamp_ns = r.stamp_ns;
+      p.q = Eigen::Quaterniond(r.state.R_world_imu).normalized();
+      p.p = r.state.p_world_imu;
+      trajectory.push_back(p);
+    }
+  };
+
+  for (std::size_t k = 0; k < index->size(); ++k) {
+    const liod::dataset::ScanIndexEntry& e = (*index)[k];
+    auto scan = liod::dataset::read_scan(input, e);
+    if (!scan) {
+      std::fprintf(stderr, "liod-replay: %s (scan skipped)\n", scan.error().c_str());
+      continue;
+    }
+    // The IMU samples that arrive by the time the sweep is complete (a sample period later).
+    while (next_imu < imu->size() && (*imu)[next_imu].stamp_ns + offset_ns <= e.end_ns) {
+      sync.push_imu((*imu)[next_imu++]);
+    }
+    if (next_imu < imu->size()) sync.push_imu((*imu)[next_imu++]);
+    sync.push_scan(std::move(*scan));
+    while (sync.pop(bundle)) consume(odometry.process(bundle));
+    if (!quiet && ::isatty(STDERR_FILENO) == 1 && (k % 50 == 0 || k + 1 == index->size())) {
+      std::fprintf(stderr, "\rliod-replay: %zu / %zu scans", k + 1, index->size());
+    }
+  }
+  while (next_imu < imu->size()) sync.push_imu((*imu)[next_imu++]);
+  while (sync.pop(bundle)) consume(odometry.process(bundle));
+  if (!quiet && ::isatty(STDERR_FILENO) == 1) std::fputs("\n", stderr);
+  const double wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+
+  if (auto w = liod::dataset::write_tum(traj_path, trajectory); !w) {
+    std::fprintf(stderr, "liod-replay: %s\n", w.error().c_str());
+    return 1;
+  }
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  const double peak_rss_mb = static_cast<double>(ru.ru_maxrss) / 1024.0;
+
+  json stats;
+  stats["input"] = input.string();
+  stats["scans_in_input"] = index->size();
+  stats["scans_processed"] = n_updates;
+  stats["status"] = status_count;
+  stats["skipped"] = skip_count;
+  stats["degenerate_scans"] = degenerate;
+  stats["poses_written"] = trajectory.size();
+  stats["scan_time_ms"] = percentiles(t_total);
+  json stages;
+  for (const auto& [name, v] : t_stage) stages[name] = percentiles(v);
+  stats["stages"] = stages;
+  stats["mean_iterations"] = n_updates > 0 ? sum_iter / static_cast<double>(n_updates) : 0.0;
+  stats["mean_correspondences"] = n_updates > 0 ? sum_corr / static_cast<double>(n_updates) : 0.0;
+  stats["map_points_final"] = odometry.map_size();
+  stats["map_points_max"] = max_map;
+  stats["peak_rss_mb"] = peak_rss_mb;
+  stats["wall_s"] = wall_s;
+  const liod::SyncCounters& c = sync.counters();
+  stats["sync"] = {{"imu_received", c.imu_received},
+                   {"imu_out_of_order", c.imu_out_of_order},
+                   {"imu_gaps", c.imu_gaps},
+                   {"scans_received", c.scans_received},
+                   {"scans_out_of_order", c.scans_out_of_order},
+                   {"scans_dropped_waiting", c.scans_dropped_waiting},
+                   {"scans_without_imu", c.scans_without_imu}};
+  if (cli.has("stats")) {
+    std::ofstream f(cli.str("stats", ""));
+    f << stats.dump(2) << '\n';
+    if (!f) {
+      std::fprintf(stderr, "liod-replay: %s: write failed\n", cli.str("stats", "").c_str());
+      return 1;
+    }
+  }
+  if (!quiet) {
+    const json& st = stats["scan_time_ms"];
+    std::printf(
+        "%zu scans: %zu updated (%zu degenerate), %zu poses; per scan %.2f ms mean, "
+        "%.2f p50, %.2f p99, %.2f max; map %zu points; peak RSS %.0f MB; %.1f s\n",
+        index->size(), n_updates, degenerate, trajectory.size(), st.value("mean", 0.0),
+        st.value("p50", 0.0), st.value("p99", 0.0), st.value("max", 0.0), odometry.map_size(),
+        peak_rss_mb, wall_s);
+  }
+  json line = {{"scans", index->size()},
+               {"updated", n_updates},
+               {"poses", trajectory.size()},
+               {"scan_ms_mean", stats["scan_time_ms"].value("mean", 0.0)},
+               {"scan_ms_p99", stats["scan_time_ms"].value("p99", 0.0)},
+               {"map_points", odometry.map_size()},
+               {"peak_rss_mb", peak_rss_mb},
+               {"wall_s", wall_s}};
+  std::printf("%s\n", line.dump().c_str());
+  return trajectory.empty() ? 1 : 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const CliError& e) {
+    std::fprintf(stderr, "liod-replay: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "liod-replay: %s\n", e.what());
+    return 1;
+  }
+}
