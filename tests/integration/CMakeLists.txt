@@ -3,3 +3,11 @@ liod_add_test(test_liod_sim_tool SOURCES test_liod_sim_tool.cpp
               DEPS liod_dataset nlohmann_json::nlohmann_json LABELS integration sim TIMEOUT 300)
 target_compile_definitions(test_liod_sim_tool PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>")
 add_dependencies(test_liod_sim_tool liod-sim)
+
+liod_add_test(test_liod_replay_tool SOURCES test_liod_replay_tool.cpp
+              DEPS liod_dataset liod_eval nlohmann_json::nlohmann_json LABELS integration core
+              TIMEOUT 300)
+target_compile_definitions(test_liod_replay_tool PRIVATE
+                           LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
+                           LIOD_REPLAY_BIN="$<TARGET_FILE:liod-replay>")
+add_dependencies(test_liod_replay_tool liod-sim liod-replay)

@@ -1,0 +1,110 @@
+// liod-replay as a user runs it: on a liod-sim recording it writes a TUM trajectory close to the
+// ground truth, the stats JSON, the same output on every run, and clear errors for bad input.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "liod/dataset/trajectory_io.hpp"
+#include "liod/eval/metrics.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+int sh(const std::string& cmd, const fs::path& log) {
+  return std::system((cmd + " > " + log.string() + " 2>&1").c_str());
+}
+
+class LiodReplayTool : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = fs::temp_directory_path() / ("liod_replay_test_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    // 2 s at rest, then 6 s of driving on a street, VLP-16: cheap to simulate.
+    const int rc = sh(std::string(LIOD_SIM_BIN) + " --out " + (dir_ / "rec").string() +
+                          " --scene street --motion drive --duration 6 --lidar VLP-16 --seed 4"
+                          " --quiet",
+                      dir_.string() + ".simlog");
+    ASSERT_EQ(rc, 0) << slurp(dir_.string() + ".simlog");
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(dir_);
+    fs::remove(dir_.string() + ".simlog");
+  }
+  static std::string replay(const std::string& args) {
+    return std::string(LIOD_REPLAY_BIN) + " --config " + LIOD_SOURCE_DIR +
+           "/config/sim-os1-64.yaml --input " + (dir_ / "rec").string() + " " + args;
+  }
+  static fs::path dir_;
+};
+fs::path LiodReplayTool::dir_;
+
+TEST_F(LiodReplayTool, TracksTheGroundTruthAndWritesStats) {
+  const fs::path est = dir_ / "est.tum";
+  const fs::path stats = dir_ / "stats.json";
+  ASSERT_EQ(
+      0, sh(replay("--trajectory " + est.string() + " --stats " + stats.string()), dir_ / "log1"))
+      << slurp(dir_ / "log1");
+  const auto gt = liod::dataset::read_tum(dir_ / "rec" / "groundtruth.tum");
+  const auto e = liod::dataset::read_tum(est);
+  ASSERT_TRUE(gt && e);
+  // 8 s at 10 Hz, less the ~1 s initialisation window.
+  EXPECT_GE(e->size(), 60U);
+  const auto r = liod::eval::evaluate(*gt, *e);
+  ASSERT_TRUE(r.has_value()) << r.error();
+  // The 20 s OS1-64 street run reaches 5 mm; a VLP-16 sees far less, so allow 10 cm.
+  EXPECT_LT(r->ate_m.rmse, 0.10);
+  EXPECT_EQ(r->matched, e->size());
+
+  const nlohmann::json s = nlohmann::json::parse(slurp(stats));
+  for (const char* key : {"scan_time_ms", "stages", "scans_processed", "map_points_final",
+                          "peak_rss_mb", "status", "skipped"}) {
+    EXPECT_TRUE(s.contains(key)) << key;
+  }
+  for (const char* q : {"mean", "p50", "p95", "p99", "max"}) {
+    EXPECT_GT(s["scan_time_ms"][q].get<double>(), 0.0) << q;
+  }
+  EXPECT_GT(s["map_points_final"].get<double>(), 1000.0);
+  EXPECT_GE(s["scans_processed"].get<std::size_t>(), 60U);
+}
+
+TEST_F(LiodReplayTool, SameInputSameOutput) {
+  const fs::path a = dir_ / "a.tum";
+  const fs::path b = dir_ / "b.tum";
+  ASSERT_EQ(0, sh(replay("--quiet --trajectory " + a.string()), dir_ / "loga"));
+  ASSERT_EQ(0, sh(replay("--quiet --trajectory " + b.string()), dir_ / "logb"));
+  const std::string ta = slurp(a);
+  EXPECT_GT(ta.size(), 1000U);
+  EXPECT_EQ(ta, slurp(b));
+}
+
+TEST_F(LiodReplayTool, BadConfigAndInputGiveClearErrors) {
+  const fs::path log = dir_ / "logbad";
+  const fs::path out = dir_ / "bad.tum";
+  EXPECT_EQ(2, WEXITSTATUS(sh(
+                   replay("--trajectory " + out.string() + " --set mapping.acc_covv=0.1"), log)));
+  EXPECT_NE(slurp(log).find("mapping.acc_covv"), std::string::npos) << slurp(log);
+  EXPECT_EQ(
+      2, WEXITSTATUS(
+             sh(replay("--trajectory " + out.string() + " --set update.max_iteration=-3"), log)));
+  EXPECT_NE(slurp(log).find("update.max_iteration"), std::string::npos) << slurp(log);
+  EXPECT_EQ(
+      1, WEXITSTATUS(sh(std::string(LIOD_REPLAY_BIN) + " --config " + LIOD_SOURCE_DIR +
+                            "/config/liod.yaml --input /nonexistent --trajectory " + out.string(),
+                        log)));
+  EXPECT_NE(slurp(log).find("/nonexistent"), std::string::npos) << slurp(log);
+}
+
+}  // namespace
