@@ -170,6 +170,11 @@ update:
   # allowed: 0 < value <= 10 [m^2]
   lidar_meas_cov: 0.001
 
+  # Scans whose smallest position information is below this are degenerate.
+  # unit: 1/m^2 | default: 10000
+  # allowed: 0 < value <= 1e+12 [1/m^2]
+  degenerate_min_info: 10000
+
   # Threads evaluating residuals (1 = single core).
   # unit: - | default: 1
   # allowed: an integer 1 <= value <= 256

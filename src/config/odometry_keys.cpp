@@ -217,6 +217,13 @@ void register_odometry_keys(ConfigRegistry& registry) {
        .upper = le(10.0)},
       [](auto& c) -> auto& { return c.odometry.update.lidar_meas_cov; });
   add(
+      {.path = "update.degenerate_min_info",
+       .unit = "1/m^2",
+       .description = "Scans whose smallest position information is below this are degenerate.",
+       .lower = gt(0.0),
+       .upper = le(1e12)},
+      [](auto& c) -> auto& { return c.odometry.update.degenerate_min_info; });
+  add(
       {.path = "update.num_threads",
        .description = "Threads evaluating residuals (1 = single core).",
        .lower = ge(1),

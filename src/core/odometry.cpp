@@ -19,9 +19,6 @@ namespace {
 /// The local map cube moves when the sensor comes within kMoveThreshold * det_range of a face
 /// (FAST-LIO2's MOV_THRESHOLD).
 constexpr double kMoveThreshold = 1.5;
-/// Position information below this [1/m^2] (a scan-only standard deviation above 0.1 m along
-/// some direction) marks the update as degenerate.
-constexpr double kDegenerateInfoPos = 100.0;
 /// Fewer valid correspondences than this: the update is not trusted and the scan is skipped.
 constexpr int kMinCorrespondences = 20;
 /// Far extent of the slabs cut off the local map [m].
@@ -229,8 +226,9 @@ struct Odometry::Impl {
       }
       x = x_try;
       P = P_try;
-      r.health.status = u.min_info_pos < kDegenerateInfoPos ? OdometryStatus::kDegenerate
-                                                            : OdometryStatus::kTracking;
+      r.health.status = u.min_info_pos < config.update.degenerate_min_info
+                            ? OdometryStatus::kDegenerate
+                            : OdometryStatus::kTracking;
     }
 
     // 6. Insert into the map and keep the local map bounded.

@@ -793,7 +793,10 @@ void generate_corridor(Builder& b, std::span<const Eigen::Vector3d> path, const 
   constexpr double kFrameDepth_m = 0.05;  // door frames protrude this far from the walls
   const double lateral_margin = b.clearance_m() + kFrameDepth_m + 0.15;
   const double width = std::max(rng.uniform(2.3, 2.7), l_hi - l_lo + 2.0 * lateral_margin);
-  const double end_margin = std::max(1.0, b.clearance_m() + 0.3) + rng.uniform(1.0, 4.0);
+  // The end walls stand beyond every supported LiDAR's range (200 m), so nothing but the sparse
+  // door frames constrains motion along the axis: the degenerate case this scene is for.
+  constexpr double kEndWallDistance_m = 220.0;
+  const double end_margin = kEndWallDistance_m + rng.uniform(1.0, 4.0);
   const double s0 = s_lo - end_margin;
   const double s1 = s_hi + end_margin;
   const double l_mid = 0.5 * (l_lo + l_hi);

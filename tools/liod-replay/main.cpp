@@ -133,6 +133,8 @@ int run(int argc, char** argv) {
       t_stage["update_ms"].push_back(r.timing.update_ms);
       t_stage["map_ms"].push_back(r.timing.map_ms);
       t_stage["points_downsampled"].push_back(static_cast<double>(r.health.points_downsampled));
+      t_stage["min_info_pos"].push_back(r.health.min_info_pos);
+      t_stage["min_info_rot"].push_back(r.health.min_info_rot);
       sum_iter += r.health.iterations;
       sum_corr += r.health.valid_correspondences;
       ++n_updates;

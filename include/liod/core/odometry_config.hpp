@@ -57,7 +57,11 @@ struct UpdateConfig {
   double plane_thickness = 0.1;        ///< max point-to-fitted-plane distance for a valid plane [m]
   double max_neighbor_distance = 5.0;  ///< farthest allowed neighbour of a plane fit [m]
   double lidar_meas_cov = 0.001;       ///< point-to-plane residual variance [m^2]
-  int num_threads = 1;                 ///< residual evaluation threads (1 = single core)
+  /// A scan whose smallest position information (H^T R^-1 H, position block) is below this is
+  /// reported degenerate [1/m^2]; 1e4 means a scan-only standard deviation above 1 cm along
+  /// some direction.
+  double degenerate_min_info = 1e4;
+  int num_threads = 1;  ///< residual evaluation threads (1 = single core)
 };
 
 /// Initialisation from the first IMU samples.

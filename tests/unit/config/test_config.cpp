@@ -106,8 +106,8 @@ std::string set_item(const KeySpec& spec, const ConfigValue& value) {
 TEST(ConfigRegistry, DefaultRegistryIsSound) {
   const auto& registry = default_registry();
   EXPECT_THAT(registry.problems(), IsEmpty());
-  // OdometryConfig has 35 fields (4 preprocess, 6 imu, 5 extrinsic, 6 map, 8 update, 6 init).
-  EXPECT_EQ(registry.keys().size(), 35U);
+  // OdometryConfig has 36 fields (4 preprocess, 6 imu, 5 extrinsic, 6 map, 9 update, 6 init).
+  EXPECT_EQ(registry.keys().size(), 36U);
   std::set<std::string> paths;
   for (const auto& spec : registry.keys()) {
     EXPECT_TRUE(paths.insert(spec.path).second) << spec.path;
