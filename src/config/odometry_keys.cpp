@@ -159,10 +159,12 @@ void register_odometry_keys(ConfigRegistry& registry) {
        .description = "Rebuild large ikd-Tree subtrees in a second thread (off: deterministic)."},
       [](auto& c) -> auto& { return c.odometry.map.background_rebuild; });
   registry.add_constraint({.keys = {"mapping.det_range", "mapping.cube_side_length"},
-                           .requirement = "mapping.det_range < mapping.cube_side_length / 2",
+                           // The cube moves when the sensor is within 1.5 det_range of a face
+                           // (FAST-LIO2), so it must be wider than twice that.
+                           .requirement = "mapping.cube_side_length > 3 * mapping.det_range",
                            .holds = [](const LiodConfig& c) {
-                             return c.odometry.map.det_range <
-                                    0.5 * c.odometry.map.cube_side_length;
+                             return c.odometry.map.cube_side_length >
+                                    3.0 * c.odometry.map.det_range;
                            }});
 
   // ---- update: the iterated error-state Kalman filter update.

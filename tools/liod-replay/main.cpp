@@ -119,7 +119,20 @@ int run(int argc, char** argv) {
   const liod::StampNs offset_ns = liod::from_seconds(sc.time_offset_s);
   liod::ScanBundle bundle;
 
+  // Peak RSS after every minute of input (LiDAR clock): shows whether memory stays bounded.
+  std::vector<std::pair<double, double>> rss_by_minute;
+  liod::StampNs first_stamp = 0;
+  auto peak_rss_now_mb = [] {
+    rusage ru{};
+    getrusage(RUSAGE_SELF, &ru);
+    return static_cast<double>(ru.ru_maxrss) / 1024.0;
+  };
   auto consume = [&](const liod::OdometryResult& r) {
+    if (first_stamp == 0) first_stamp = r.stamp_ns;
+    const double minutes = liod::to_seconds(r.stamp_ns - first_stamp) / 60.0;
+    if (minutes >= static_cast<double>(rss_by_minute.size() + 1)) {
+      rss_by_minute.emplace_back(minutes, peak_rss_now_mb());
+    }
     ++status_count[liod::to_string(r.health.status)];
     if (r.health.status == liod::OdometryStatus::kSkipped) ++skip_count[r.health.skip_reason];
     max_map = std::max(max_map, r.health.map_points);
@@ -177,9 +190,7 @@ int run(int argc, char** argv) {
     std::fprintf(stderr, "liod-replay: %s\n", w.error().c_str());
     return 1;
   }
-  rusage ru{};
-  getrusage(RUSAGE_SELF, &ru);
-  const double peak_rss_mb = static_cast<double>(ru.ru_maxrss) / 1024.0;
+  const double peak_rss_mb = peak_rss_now_mb();
 
   json stats;
   stats["input"] = input.string();
@@ -198,6 +209,11 @@ int run(int argc, char** argv) {
   stats["map_points_final"] = odometry.map_size();
   stats["map_points_max"] = max_map;
   stats["peak_rss_mb"] = peak_rss_mb;
+  json by_minute = json::array();
+  for (const auto& [minute, rss] : rss_by_minute) {
+    by_minute.push_back({{"minute", minute}, {"peak_rss_mb", rss}});
+  }
+  stats["peak_rss_by_minute"] = by_minute;
   stats["wall_s"] = wall_s;
   const liod::SyncCounters& c = sync.counters();
   stats["sync"] = {{"imu_received", c.imu_received},

@@ -240,13 +240,15 @@ TEST(ConfigLoad, MissingKeysTakeDefaults) {
 TEST(ConfigLoad, FastLio2StyleValuesAreAccepted) {
   const auto loaded = parse_config(
       "preprocess:\n  blind: 4\n  point_filter_num: 4\n"
-      "mapping:\n  acc_cov: 0.1\n  b_acc_cov: 0.0001\n  det_range: 450.0\n"
+      // FAST-LIO2's velodyne.yaml det_range; its avia.yaml's 450 with cube_side_length 1000
+      // makes FAST-LIO2's local map move on every scan, which liod rejects with a message.
+      "mapping:\n  acc_cov: 0.1\n  b_acc_cov: 0.0001\n  det_range: 100.0\n"
       "  extrinsic_est_en:  false\n  extrinsic_T: [ 0.04165, 0.02326, -0.0284 ]\n"
       "  extrinsic_R: [ 1, 0, 0,\n                 0, 1, 0,\n                 0, 0, 1]\n",
       "avia.yaml");
   ASSERT_TRUE(loaded.has_value()) << loaded.error().to_string();
   EXPECT_EQ(loaded->odometry.preprocess.blind, 4.0);
-  EXPECT_EQ(loaded->odometry.map.det_range, 450.0);
+  EXPECT_EQ(loaded->odometry.map.det_range, 100.0);
   EXPECT_EQ(loaded->odometry.extrinsic.extrinsic_T, Eigen::Vector3d(0.04165, 0.02326, -0.0284));
   EXPECT_EQ(loaded->odometry.extrinsic.extrinsic_R, Eigen::Matrix3d::Identity());
 }
