@@ -35,11 +35,24 @@ void smallest_eigen(const Mat3& M, double& value, Vec3& vector) {
 }  // namespace
 
 Iekf::Iekf(const UpdateConfig& update, const ExtrinsicConfig& extrinsic,
-           double residual_range_factor)
+           double residual_range_factor, double research_displacement_m)
     : config_(update),
       estimate_extrinsic_(extrinsic.extrinsic_est_en),
       estimate_time_offset_(extrinsic.time_offset_est_en),
+      research_displacement_m_(std::max(0.0, research_displacement_m)),
       model_(update, residual_range_factor) {}
+
+double Iekf::mean_point_displacement_bound(const NavState& a, const NavState& b,
+                                           const ScanMotion& motion, double mean_range_m) {
+  const double t_il = std::max(a.t_imu_lidar.norm(), b.t_imu_lidar.norm());
+  const double lever_m = mean_range_m + t_il;
+  const double d_rot = math::boxminus(b.R_world_imu, a.R_world_imu).norm();
+  const double d_rot_ext = math::boxminus(b.R_imu_lidar, a.R_imu_lidar).norm();
+  const double d_offset_s = std::abs(b.time_offset_s - a.time_offset_s);
+  return (b.p_world_imu - a.p_world_imu).norm() + d_rot * lever_m +
+         (b.t_imu_lidar - a.t_imu_lidar).norm() + d_rot_ext * mean_range_m +
+         d_offset_s * (motion.v_world.norm() + motion.omega_imu_radps.norm() * lever_m);
+}
 
 IekfResult Iekf::update(NavState& x, Mat24& P, const ScanMotion& motion,
                         std::span<const Eigen::Vector3f> points_lidar,
@@ -63,10 +76,25 @@ IekfResult Iekf::update(NavState& x, Mat24& P, const ScanMotion& motion,
   NavState x_j = x;
   const double inv_meas_cov = 1.0 / std::max(config_.lidar_meas_cov, 1e-12);
   const int max_iterations = std::max(1, config_.max_iteration);
+  double mean_range_m = 0.0;
+  for (const Eigen::Vector3f& p : points_lidar) mean_range_m += static_cast<double>(p.norm());
+  if (!points_lidar.empty()) mean_range_m /= static_cast<double>(points_lidar.size());
+  // Planes fitted at `a` are stale at `b` (never with research_displacement_m_ = 0: then every
+  // iteration searches anew).
+  auto stale = [&](const NavState& a, const NavState& b) {
+    return research_displacement_m_ > 0.0 &&
+           mean_point_displacement_bound(a, b, motion, mean_range_m) > research_displacement_m_;
+  };
+  NavState x_searched = x;
   Mat24 S;
   Vec24 g;
   for (int it = 0; it < max_iterations; ++it) {
-    model_.evaluate(x_j, motion, points_lidar, search, true, normal_equations_);
+    const bool search_now = it == 0 || research_displacement_m_ <= 0.0 || stale(x_searched, x_j);
+    if (search_now) {
+      x_searched = x_j;
+      ++result.searches;
+    }
+    model_.evaluate(x_j, motion, points_lidar, search, search_now, normal_equations_);
     const NormalEquations& ne = normal_equations_;
     result.iterations = it + 1;
     result.valid_correspondences = ne.count;
@@ -101,7 +129,9 @@ IekfResult Iekf::update(NavState& x, Mat24& P, const ScanMotion& motion,
                            dx.segment<3>(ErrIdx::kRotExt).norm() < config_.convergence_rot &&
                            dx.segment<3>(ErrIdx::kPosExt).norm() < config_.convergence_pos &&
                            std::abs(dx(ErrIdx::kTimeOffset)) < kConvergenceTimeOffset_s;
-    if (converged || it + 1 == max_iterations) {
+    // Converged on stale planes: iterate once more with a fresh search.
+    const bool final_planes = !stale(x_searched, x_next);
+    if ((converged && final_planes) || it + 1 == max_iterations) {
       const Mat24 L = reset_jacobian(x_j, dx);
       const Mat24 P_new = L * P_post * L.transpose();
       P = 0.5 * (P_new + P_new.transpose());

@@ -6,6 +6,7 @@
 #include <condition_variable>
 #include <mutex>
 #include <thread>
+#include <tuple>
 #include <utility>
 
 namespace liod {
@@ -22,6 +23,10 @@ constexpr double kMaxVoxelIndex = 1e15;
 /// The voxel search box is grown by this fraction of the side so that rounding in
 /// floor(x / side) never hides a point of the voxel; the exact test is on the index.
 constexpr float kVoxelSearchMargin = 0.01F;
+/// Slack [m] (plus kHintRelativeMargin of the query's magnitude) added to the reach a k-NN hint
+/// must cover before it proves a voxel empty, for the float rounding of stored distances.
+constexpr double kHintMargin_m = 1e-3;
+constexpr double kHintRelativeMargin = 1e-6;
 
 /// One tree node: a point plus the bookkeeping of its subtree ([ikd] Sec. III-A). Exactly one
 /// cache line; the fields searches read come first.
@@ -471,6 +476,15 @@ struct IkdTree::Impl {
   std::vector<Node*> node_buf;
   std::vector<Node*> path;  ///< ancestors of the node the current recursion is at, root first
   bool replaying = false;
+  std::uint64_t version = 0;  ///< see IkdTree::version()
+  /// Points of a hinted batch whose voxel the hints proved empty (add_points_downsampled).
+  struct PlainCandidate {
+    VoxelKey key;
+    double centre_sq_dist;
+    std::size_t index;
+  };
+  std::vector<PlainCandidate> plain_buf;
+  std::vector<std::size_t> full_buf;
   std::size_t rebuilds_in_place = 0;
   std::size_t rebuilds_background = 0;
   std::size_t replayed_ops = 0;
@@ -1026,11 +1040,13 @@ void IkdTree::build(std::span<const Point> points) {
   std::size_t next = 0;
   m.root = build_range(m.flat_buf.data(), m.flat_buf.data() + m.flat_buf.size(), m.node_buf.data(),
                        next);
+  ++m.version;
 }
 
 std::size_t IkdTree::add_points(std::span<const Point> points, bool downsample) {
   Impl& m = *impl_;
   m.poll_background(false);
+  ++m.version;
   std::size_t added = 0;
   for (const Point& p : points) {
     if (!finite(p)) {
@@ -1046,6 +1062,88 @@ std::size_t IkdTree::add_points(std::span<const Point> points, bool downsample) 
   return added;
 }
 
+std::size_t IkdTree::add_points_downsampled(std::span<const Point> points, const KnnHints& hints) {
+  Impl& m = *impl_;
+  const std::size_t n = points.size();
+  const bool usable = hints.tree_version == m.version && hints.k > 0 && hints.queries.size() == n &&
+                      hints.counts.size() == n && hints.neighbors.size() == n * hints.k;
+  if (!usable) {
+    return add_points(points, true);
+  }
+  m.poll_background(false);
+  ++m.version;
+  const double side = m.cfg.downsample_side_m;
+  const double max_dist = static_cast<double>(hints.max_dist_m);
+  m.plain_buf.clear();
+  m.full_buf.clear();
+  for (std::size_t i = 0; i < n; ++i) {
+    const Point& p = points[i];
+    if (!finite(p)) {
+      continue;
+    }
+    const VoxelKey key = voxel_key(p.data(), side);
+    const double d_new = voxel_centre_sq_dist(p.data(), key, side);
+    const std::size_t found = std::min<std::size_t>(hints.counts[i], hints.k);
+    const Point* nb = hints.neighbors.data() + i * hints.k;
+    bool existing_in_voxel = false;
+    bool existing_wins = false;
+    for (std::size_t j = 0; j < found; ++j) {
+      if (voxel_key(nb[j].data(), side) == key) {
+        existing_in_voxel = true;
+        existing_wins = existing_wins || voxel_centre_sq_dist(nb[j].data(), key, side) <= d_new;
+      }
+    }
+    if (existing_wins) {
+      continue;  // the voxel keeps its (single) point, as downsample_insert would
+    }
+    bool proven_empty = false;
+    const Point& q = hints.queries[i];
+    if (!existing_in_voxel && finite(q)) {
+      // Every point of V lies within |p - q| + (p's farthest corner of V) of q.
+      double corner_sq = 0.0;
+      for (int a = 0; a < kDims; ++a) {
+        const double lo = static_cast<double>(key[static_cast<std::size_t>(a)]) * side;
+        const double pa = static_cast<double>(p[a]);
+        const double e = std::max(std::abs(pa - lo), std::abs(lo + side - pa));
+        corner_sq += e * e;
+      }
+      const double reach = (p - q).cast<double>().norm() + std::sqrt(corner_sq) + kHintMargin_m +
+                           kHintRelativeMargin * q.cast<double>().norm();
+      if (found == hints.k) {
+        proven_empty = (nb[found - 1] - q).cast<double>().norm() > reach;
+      } else {
+        proven_empty = reach < max_dist;
+      }
+    }
+    if (proven_empty) {
+      m.plain_buf.push_back({key, d_new, i});
+    } else {
+      m.full_buf.push_back(i);
+    }
+  }
+  // One point per empty voxel: the nearest its centre, the earliest of equals (as sequential
+  // downsampled inserts keep the first of equally near points).
+  std::sort(m.plain_buf.begin(), m.plain_buf.end(), [](const auto& a, const auto& b) {
+    return std::tie(a.key, a.centre_sq_dist, a.index) < std::tie(b.key, b.centre_sq_dist, b.index);
+  });
+  std::size_t added = 0;
+  for (std::size_t j = 0; j < m.plain_buf.size(); ++j) {
+    if (j > 0 && m.plain_buf[j].key == m.plain_buf[j - 1].key) {
+      continue;
+    }
+    m.insert_point(points[m.plain_buf[j].index].data());
+    ++added;
+  }
+  for (const std::size_t i : m.full_buf) {
+    added += m.downsample_insert(points[i]) ? 1U : 0U;
+  }
+  return added;
+}
+
+std::uint64_t IkdTree::version() const {
+  return impl_->version;
+}
+
 std::size_t IkdTree::delete_box(const Aabb3f& box) {
   Impl& m = *impl_;
   m.poll_background(false);
@@ -1054,7 +1152,9 @@ std::size_t IkdTree::delete_box(const Aabb3f& box) {
   }
   const Box b = to_box(box);
   m.log_delete(Impl::OpKind::kDeleteBox, Point::Zero(), b, VoxelKey{});
-  return m.delete_box_at(m.root, b);
+  const std::size_t count = m.delete_box_at(m.root, b);
+  m.version += count > 0 ? 1U : 0U;
+  return count;
 }
 
 std::size_t IkdTree::delete_points(std::span<const Point> points) {
@@ -1068,6 +1168,7 @@ std::size_t IkdTree::delete_points(std::span<const Point> points) {
     m.log_delete(Impl::OpKind::kDeletePoint, p, point_box(p.data()), VoxelKey{});
     count += m.delete_point_at(m.root, p.data());
   }
+  m.version += count > 0 ? 1U : 0U;
   return count;
 }
 

@@ -199,6 +199,8 @@ struct Odometry::Impl {
 
     // 5. Update against the map (the first scan seeds it instead).
     StampNs t5 = t4;
+    const std::uint64_t map_version = map.version();
+    bool have_hints = false;
     if (map.size() == 0) {
       r.health.status = OdometryStatus::kMapInitialized;
     } else {
@@ -226,6 +228,7 @@ struct Odometry::Impl {
       }
       x = x_try;
       P = P_try;
+      have_hints = true;
       r.health.status = u.min_info_pos < config.update.degenerate_min_info
                             ? OdometryStatus::kDegenerate
                             : OdometryStatus::kTracking;
@@ -234,7 +237,20 @@ struct Odometry::Impl {
     // 6. Insert into the map and keep the local map bounded.
     body_to_world();
     r.health.map_moved = trim_local_map(x.p_world_imu);
-    map.add_points(world, true);
+    if (have_hints) {
+      // The update's last neighbour search saves most voxel searches of the insert.
+      const PointToPlaneModel& model = iekf.model();
+      KnnHints hints;
+      hints.queries = model.search_points_world();
+      hints.neighbors = model.neighbors();
+      hints.counts = model.neighbor_counts();
+      hints.k = static_cast<std::size_t>(model.knn());
+      hints.max_dist_m = static_cast<float>(config.update.max_neighbor_distance);
+      hints.tree_version = map_version;
+      map.add_points_downsampled(world, hints);
+    } else {
+      map.add_points(world, true);
+    }
     const StampNs t6 = now();
 
     r.has_pose = true;

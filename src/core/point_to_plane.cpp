@@ -12,6 +12,50 @@ using math::Vec3;
 namespace {
 /// Below this second-smallest covariance eigenvalue [m^2] the neighbours count as collinear.
 constexpr double kMinPlanarSpread_m2 = 1e-10;
+/// Largest neighbour count per plane fit (neighbor_counts() are bytes).
+constexpr int kMaxKnn = 255;
+
+/// The per-evaluation constants of the model (file comment of point_to_plane.hpp), so that a
+/// point costs no exponential map: with phi = -omega D, E = exp(phi), R_e = R E,
+/// p_e = p_world_imu - v D, and w = Jr(phi) omega, since
+/// Jexp(phi, q) (-omega) = -E [q]x Jr(phi) (-omega) = E (q x w).
+struct ModelFrame {
+  ModelFrame(const NavState& x, const ScanMotion& motion)
+      : R(x.R_world_imu), R_il(x.R_imu_lidar), t_il(x.t_imu_lidar), v(motion.v_world) {
+    const double dt_s = x.time_offset_s - motion.time_offset_ref_s;
+    const Vec3 phi = -motion.omega_imu_radps * dt_s;
+    E = math::exp_so3(phi);
+    R_e = R * E;
+    p_e = x.p_world_imu - motion.v_world * dt_s;
+    w = math::right_jacobian(phi) * motion.omega_imu_radps;
+  }
+
+  Vec3 world(const Vec3& p_lidar) const { return R_e * (R_il * p_lidar + t_il) + p_e; }
+
+  double residual(const Plane& plane, const Vec3& p_lidar, Vec13* h) const {
+    const Vec3 q = R_il * p_lidar + t_il;
+    const Vec3& n = plane.normal;
+    const double r = n.dot(R_e * q + p_e) + plane.d;
+    if (h != nullptr) {
+      const Vec3 n_imu_end = R_e.transpose() * n;  // normal in the IMU frame at the scan end
+      h->segment<3>(HIdx::kRot) = (E * q).cross(R.transpose() * n);
+      h->segment<3>(HIdx::kPos) = n;
+      h->segment<3>(HIdx::kRotExt) = p_lidar.cross(R_il.transpose() * n_imu_end);
+      h->segment<3>(HIdx::kPosExt) = n_imu_end;
+      (*h)(HIdx::kTimeOffset) = n_imu_end.dot(q.cross(w)) - n.dot(v);
+    }
+    return r;
+  }
+
+  Mat3 R;
+  Mat3 R_il;
+  Vec3 t_il;
+  Vec3 v;
+  Mat3 E;
+  Mat3 R_e;
+  Vec3 p_e;
+  Vec3 w;
+};
 }  // namespace
 
 bool fit_plane(std::span<const Eigen::Vector3f> points, double plane_thickness_m, Plane& out) {
@@ -38,41 +82,19 @@ bool fit_plane(std::span<const Eigen::Vector3f> points, double plane_thickness_m
 }
 
 Vec3 point_to_world(const NavState& x, const ScanMotion& motion, const Vec3& p_lidar) {
-  const double dt_s = x.time_offset_s - motion.time_offset_ref_s;
-  const Vec3 q = x.R_imu_lidar * p_lidar + x.t_imu_lidar;
-  return x.R_world_imu * (math::exp_so3(-motion.omega_imu_radps * dt_s) * q) + x.p_world_imu -
-         motion.v_world * dt_s;
+  return ModelFrame(x, motion).world(p_lidar);
 }
 
 double point_to_plane_residual(const NavState& x, const ScanMotion& motion, const Plane& plane,
                                const Vec3& p_lidar, Vec13* h) {
-  const double dt_s = x.time_offset_s - motion.time_offset_ref_s;
-  const Vec3 phi = -motion.omega_imu_radps * dt_s;
-  const Mat3 E = math::exp_so3(phi);
-  const Vec3 q = x.R_imu_lidar * p_lidar + x.t_imu_lidar;
-  const Vec3 Eq = E * q;
-  const Vec3 p_world = x.R_world_imu * Eq + x.p_world_imu - motion.v_world * dt_s;
-  const Vec3& n = plane.normal;
-  const double r = n.dot(p_world) + plane.d;
-  if (h != nullptr) {
-    const Mat3 R_e = x.R_world_imu * E;
-    const Vec3 n_imu_end = R_e.transpose() * n;  // normal in the IMU frame at the scan end
-    h->segment<3>(HIdx::kRot) = Eq.cross(x.R_world_imu.transpose() * n);
-    h->segment<3>(HIdx::kPos) = n;
-    h->segment<3>(HIdx::kRotExt) = p_lidar.cross(x.R_imu_lidar.transpose() * n_imu_end);
-    h->segment<3>(HIdx::kPosExt) = n_imu_end;
-    (*h)(HIdx::kTimeOffset) =
-        n.dot(x.R_world_imu * (math::exp_action_jacobian(phi, q) * (-motion.omega_imu_radps)) -
-              motion.v_world);
-  }
-  return r;
+  return ModelFrame(x, motion).residual(plane, p_lidar, h);
 }
 
 PointToPlaneModel::PointToPlaneModel(const UpdateConfig& config, double residual_range_factor)
     : config_(config), residual_range_factor_(residual_range_factor) {
   const int n_threads = std::max(1, config_.num_threads);
   config_.num_threads = n_threads;
-  config_.knn = std::max(3, config_.knn);
+  config_.knn = std::clamp(config_.knn, 3, kMaxKnn);
   chunks_.resize(static_cast<std::size_t>(n_threads));
   for (ChunkBuffers& c : chunks_) {
     c.neighbors.reserve(static_cast<std::size_t>(config_.knn));
@@ -99,6 +121,9 @@ void PointToPlaneModel::evaluate(const NavState& x, const ScanMotion& motion,
   if (search_neighbors || planes_.size() != points_lidar.size()) {
     planes_.resize(points_lidar.size());
     plane_valid_.assign(points_lidar.size(), 0);
+    search_points_.resize(points_lidar.size());
+    neighbors_.resize(points_lidar.size() * static_cast<std::size_t>(config_.knn));
+    neighbor_counts_.assign(points_lidar.size(), 0);
     search_neighbors = true;
   }
   x_ = &x;
@@ -129,15 +154,24 @@ void PointToPlaneModel::process_chunk(int chunk) {
   const std::size_t begin = n * static_cast<std::size_t>(chunk) / n_chunks;
   const std::size_t end = n * (static_cast<std::size_t>(chunk) + 1) / n_chunks;
   const double max_sq_dist = config_.max_neighbor_distance * config_.max_neighbor_distance;
+  const ModelFrame frame(*x_, *motion_);
   Vec13 h;
   for (std::size_t i = begin; i < end; ++i) {
     const Vec3 p_lidar = points_[i].cast<double>();
     if (search_neighbors_) {
       plane_valid_[i] = 0;
-      const Vec3 p_world = point_to_world(*x_, *motion_, p_lidar);
+      const Vec3 p_world = frame.world(p_lidar);
       buf.neighbors.clear();
       buf.sq_dist.clear();
-      (*search_)(p_world.cast<float>(), config_.knn, buf.neighbors, buf.sq_dist);
+      const Eigen::Vector3f q = p_world.cast<float>();
+      (*search_)(q, config_.knn, buf.neighbors, buf.sq_dist);
+      const std::size_t found =
+          std::min(buf.neighbors.size(), static_cast<std::size_t>(config_.knn));
+      search_points_[i] = q;
+      neighbor_counts_[i] = static_cast<std::uint8_t>(found);
+      std::copy_n(buf.neighbors.begin(), found,
+                  neighbors_.begin() +
+                      static_cast<std::ptrdiff_t>(i * static_cast<std::size_t>(config_.knn)));
       if (static_cast<int>(buf.neighbors.size()) < config_.knn ||
           buf.sq_dist.size() != buf.neighbors.size()) {
         continue;
@@ -150,7 +184,7 @@ void PointToPlaneModel::process_chunk(int chunk) {
       plane_valid_[i] = 1;
     }
     if (plane_valid_[i] == 0) continue;
-    const double r = point_to_plane_residual(*x_, *motion_, planes_[i], p_lidar, &h);
+    const double r = frame.residual(planes_[i], p_lidar, &h);
     if (!std::isfinite(r) || std::abs(r) > residual_range_factor_ * std::sqrt(p_lidar.norm())) {
       continue;
     }

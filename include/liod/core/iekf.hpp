@@ -15,9 +15,15 @@
 /// (S + P^-1)^-1 = (I + P S)^-1 P needs no inverse of P, so a singular prior (e.g. a zero
 /// initial position variance) is fine, and the cost is O(points) for S, g plus 24x24 algebra.
 /// S is accumulated as the dense 13x13 block of the only nonzero H columns (rotation, position,
-/// extrinsic rotation and translation, time offset). Neighbours are searched and planes refitted
-/// at every iteration (not only at the first and after convergence as in FAST-LIO2): it costs a
-/// k-NN query per point and iteration but keeps correspondences right when the prior is far off.
+/// extrinsic rotation and translation, time offset).
+/// Correspondences: neighbours are searched and planes fitted at the first iteration, and again
+/// at an iteration only when the iterate has moved the scan's world points by more than
+/// research_displacement_m (an upper bound on their mean displacement, see
+/// mean_point_displacement_bound) since the last search; otherwise the planes of the last search
+/// are reused (the point-to-plane residual is re-linearised at the new iterate). A step that
+/// meets the convergence test while the planes are stale by more than that bound does not end the
+/// iteration: the next one re-searches (FAST-LIO2 re-searches after convergence too, Sec. IV-C).
+/// research_displacement_m = 0 searches at every iteration.
 /// Iteration stops when |dx_rot| < convergence_rot and |dx_pos| < convergence_pos (and, when
 /// estimated, the extrinsic rotation/translation steps below the same thresholds and the time
 /// offset step below 1 us) or after max_iteration iterations; then
@@ -39,6 +45,7 @@ namespace liod {
 /// Outcome of one update.
 struct IekfResult {
   int iterations = 0;             ///< iterations run (measurement evaluations)
+  int searches = 0;               ///< of them, those that searched neighbours and fitted planes
   bool converged = false;         ///< the last step was below the convergence thresholds
   int valid_correspondences = 0;  ///< of the last evaluation
   double residual_rms_m = 0.0;    ///< RMS point-to-plane residual of the last evaluation [m]
@@ -54,8 +61,23 @@ struct IekfResult {
 /// The update step. Not thread-safe (holds the measurement model's buffers and worker pool).
 class Iekf {
  public:
+  /// Default re-search threshold [m] on the bound of the mean world-point displacement since the
+  /// last neighbour search: a tenth of FAST-LIO2's default map resolution (0.5 m), so reused
+  /// planes (fitted over ~0.5-1 m patches) stay the ones a new search would find.
+  static constexpr double kDefaultResearchDisplacement_m = 0.05;
+
   Iekf(const UpdateConfig& update, const ExtrinsicConfig& extrinsic,
-       double residual_range_factor = PointToPlaneModel::kDefaultResidualRangeFactor);
+       double residual_range_factor = PointToPlaneModel::kDefaultResidualRangeFactor,
+       double research_displacement_m = kDefaultResearchDisplacement_m);
+
+  /// Upper bound [m] on the mean over points_lidar of |p_w(a) - p_w(b)|, the world point under
+  /// states a and b (point_to_world with `motion`; first order in the time-offset change):
+  ///   |dp| + |dtheta| (rbar + |t_il|) + |dt_il| + |dtheta_il| rbar
+  ///        + |dD| (|v| + |omega| (rbar + |t_il|)),
+  /// rbar the mean range |p| [m] of the points, dtheta = log(R_a^T R_b) [rad], dD the time-offset
+  /// change [s], t_il the larger of the two extrinsic translations.
+  static double mean_point_displacement_bound(const NavState& a, const NavState& b,
+                                              const ScanMotion& motion, double mean_range_m);
 
   /// Updates x and P (the propagated state at the scan end and its covariance) with the scan's
   /// points (LiDAR frame at the scan end, deskewed). When no valid correspondence is found x and
@@ -70,6 +92,7 @@ class Iekf {
   UpdateConfig config_;
   bool estimate_extrinsic_;
   bool estimate_time_offset_;
+  double research_displacement_m_;
   PointToPlaneModel model_;
   NormalEquations normal_equations_;
 };

@@ -77,6 +77,19 @@ struct IkdTreeStats {
   bool rebuild_in_progress = false;     ///< a background rebuild is pending or running
 };
 
+/// Result of an earlier knn() on the same tree, per point of a batch to insert (see
+/// IkdTree::add_points_downsampled). All spans are indexed like the batch; neighbors holds k
+/// slots per point of which counts[i] are filled, nearest first, exactly as knn() returned them.
+struct KnnHints {
+  std::span<const Eigen::Vector3f> queries;  ///< where point i's query was made [m]
+  std::span<const Eigen::Vector3f> neighbors;
+  std::span<const std::uint8_t> counts;
+  std::size_t k = 0;        ///< the queries' k (slots per point)
+  float max_dist_m = 0.0F;  ///< the queries' distance limit [m]
+  /// IkdTree::version() when the queries were made; hints of another version are ignored.
+  std::uint64_t tree_version = 0;
+};
+
 /// Incremental k-d tree of 3-D points with lazy deletion, on-tree downsampling and partial
 /// rebuilds ([ikd] Alg. 1-4). See the file comment for thread-safety.
 ///
@@ -112,6 +125,21 @@ class IkdTree {
   /// go to an existing point, the lexicographically smallest (x, y, z) among equals).
   /// Non-finite points are skipped. Returns the number of input points added to the tree.
   std::size_t add_points(std::span<const Point> points, bool downsample);
+
+  /// add_points(points, true), with the voxel search saved where earlier k-NN results decide it
+  /// (FAST-LIO2's map incremental step): for point p (voxel V, centre c) whose hint holds a
+  /// neighbour in V nearer c (ties as above), p is not added; when the hint proves V held no
+  /// point (its k-th neighbour, or its distance limit if fewer were found, lies beyond the
+  /// farthest corner of V as seen from the query) p is inserted without a search, after the
+  /// batch's own points of such voxels are reduced to the one nearest the centre; every other
+  /// point takes the full path. The map ends up exactly as add_points(points, true) leaves it
+  /// (one point per voxel, the one nearest its centre), provided the tree was only ever filled
+  /// by downsampled inserts. Hints whose tree_version differs from version(), or whose spans do
+  /// not match points, are ignored (full path for every point). Returns the points added.
+  std::size_t add_points_downsampled(std::span<const Point> points, const KnnHints& hints);
+
+  /// Changes whenever the set of valid points changes (insert, delete, build); rebuilds keep it.
+  std::uint64_t version() const;
 
   /// Lazily deletes every valid point inside the closed box ([ikd] Alg. 3, box-wise delete).
   /// Returns the number of points deleted.

@@ -137,6 +137,15 @@ class PointToPlaneModel {
   std::span<const Plane> planes() const { return planes_; }
   std::span<const std::uint8_t> plane_valid() const { return plane_valid_; }
 
+  /// Neighbour slots per point (UpdateConfig::knn, at least 3).
+  int knn() const { return config_.knn; }
+  /// Per point of the last search, the world point [m] (float) the neighbours were searched from.
+  std::span<const Eigen::Vector3f> search_points_world() const { return search_points_; }
+  /// Per point of the last search, knn() slots holding the neighbours found, nearest first
+  /// (world [m]); neighbor_counts()[i] of point i's slots are filled.
+  std::span<const Eigen::Vector3f> neighbors() const { return neighbors_; }
+  std::span<const std::uint8_t> neighbor_counts() const { return neighbor_counts_; }
+
  private:
   struct ChunkBuffers {
     std::vector<Eigen::Vector3f> neighbors;
@@ -152,6 +161,9 @@ class PointToPlaneModel {
   double residual_range_factor_;
   std::vector<Plane> planes_;
   std::vector<std::uint8_t> plane_valid_;
+  std::vector<Eigen::Vector3f> search_points_;
+  std::vector<Eigen::Vector3f> neighbors_;
+  std::vector<std::uint8_t> neighbor_counts_;
   std::vector<ChunkBuffers> chunks_;
 
   // Inputs of the evaluation in progress (valid only inside evaluate()).

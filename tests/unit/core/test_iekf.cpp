@@ -392,6 +392,78 @@ TEST(Iekf, TwoThreadsGiveTheSameUpdate) {
   EXPECT_EQ(boxminus(x3, x2).norm(), 0.0);
 }
 
+TEST(Iekf, ReusesPlanesUnlessTheIterateMovesFar) {
+  const NavState truth = base_state();
+  ScanMotion motion;
+  motion.v_world = truth.v_world;
+  auto s = std::make_unique<Scenario>(make_scenario(room_patches(), truth, motion, 1000, 47));
+  int calls = 0;
+  s->search = [map = &s->map, &calls](const Eigen::Vector3f& q, int k,
+                                      std::vector<Eigen::Vector3f>& out, std::vector<float>& d2) {
+    ++calls;
+    map->search(q, k, out, d2);
+  };
+  const int n = static_cast<int>(s->body.size());
+  const Mat24 P0 = diag_cov(0.05, 0.5, 0.0, 0.0, 0.0);
+  for (const double offset_m : {0.01, 0.3}) {
+    Vec24 delta = Vec24::Zero();
+    delta.segment<3>(ErrIdx::kPos) = Vec3(1.0, -0.5, 0.7).normalized() * offset_m;
+    NavState x_reuse = boxplus(truth, delta);
+    NavState x_every = x_reuse;
+    Mat24 P_reuse = P0;
+    Mat24 P_every = P0;
+    Iekf reuse(test_update_config(), ExtrinsicConfig{});
+    Iekf every(test_update_config(), ExtrinsicConfig{},
+               PointToPlaneModel::kDefaultResidualRangeFactor, 0.0);
+    calls = 0;
+    const IekfResult r_reuse = reuse.update(x_reuse, P_reuse, motion, s->body, s->search);
+    EXPECT_EQ(calls, r_reuse.searches * n);
+    calls = 0;
+    const IekfResult r_every = every.update(x_every, P_every, motion, s->body, s->search);
+    EXPECT_EQ(calls, r_every.iterations * n);
+    EXPECT_EQ(r_every.searches, r_every.iterations);
+    EXPECT_TRUE(r_reuse.converged);
+    EXPECT_TRUE(r_every.converged);
+    EXPECT_LT(r_reuse.searches, r_reuse.iterations) << "offset " << offset_m;
+    if (offset_m > Iekf::kDefaultResearchDisplacement_m) {
+      EXPECT_GE(r_reuse.searches, 2) << "a 0.3 m correction must refresh the planes";
+    } else {
+      EXPECT_EQ(r_reuse.searches, 1);
+    }
+    // Both reach the truth and agree with each other.
+    EXPECT_LT((x_reuse.p_world_imu - truth.p_world_imu).norm(), 1e-3);
+    EXPECT_LT(boxminus(x_reuse, x_every).norm(), 1e-4);
+    EXPECT_LT((P_reuse - P_every).norm(), 1e-3 * P_every.norm());
+  }
+}
+
+TEST(Iekf, DisplacementBoundCoversEveryPoint) {
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> g(0.0, 1.0);
+  ScanMotion motion;
+  motion.v_world = Vec3(3.0, -1.0, 0.2);
+  motion.omega_imu_radps = Vec3(0.3, -0.2, 0.5);
+  const NavState a = base_state();
+  Vec24 delta = Vec24::Zero();
+  delta.segment<3>(ErrIdx::kRot) = Vec3(0.01, -0.02, 0.015);
+  delta.segment<3>(ErrIdx::kPos) = Vec3(0.05, 0.02, -0.03);
+  delta.segment<3>(ErrIdx::kRotExt) = Vec3(-0.004, 0.003, 0.002);
+  delta.segment<3>(ErrIdx::kPosExt) = Vec3(0.01, -0.02, 0.005);
+  delta(ErrIdx::kTimeOffset) = 0.002;
+  const NavState b = boxplus(a, delta);
+  double sum_range = 0.0;
+  double sum_disp = 0.0;
+  const int n = 500;
+  for (int i = 0; i < n; ++i) {
+    const Vec3 p = 20.0 * Vec3(g(rng), g(rng), g(rng));
+    sum_range += p.norm();
+    sum_disp += (point_to_world(b, motion, p) - point_to_world(a, motion, p)).norm();
+  }
+  const double bound = Iekf::mean_point_displacement_bound(a, b, motion, sum_range / n);
+  EXPECT_GE(bound, sum_disp / n);
+  EXPECT_LT(bound, 3.0 * sum_disp / n);  // not uselessly loose
+}
+
 TEST(Iekf, NoCorrespondencesLeavesTheStateUnchanged) {
   GridMap empty(0.5F);
   const NeighborSearch search = [&](const Eigen::Vector3f& q, int k,

@@ -356,6 +356,91 @@ TEST(IkdTreeTest, DownsampledInsertKeepsOnePointPerVoxelNearestTheCentre) {
   EXPECT_LE(tree.valid_size(), 9U * 9U * 9U);  // voxels of [0, 8]^3
 }
 
+/// k-NN hints for `batch` from queries made near each point (as an IEKF iteration leaves them).
+struct Hints {
+  std::vector<Point> queries;
+  std::vector<Point> neighbors;
+  std::vector<std::uint8_t> counts;
+};
+
+Hints make_hints(const IkdTree& tree, const std::vector<Point>& batch, std::size_t k,
+                 float max_dist_m, float jitter_m, std::mt19937& rng) {
+  std::normal_distribution<float> n(0.0F, jitter_m);
+  Hints h;
+  std::vector<Point> out;
+  std::vector<float> sq;
+  for (const Point& p : batch) {
+    const Point q = p + Point(n(rng), n(rng), n(rng));
+    tree.knn(q, k, max_dist_m, out, sq);
+    h.queries.push_back(q);
+    h.counts.push_back(static_cast<std::uint8_t>(out.size()));
+    for (std::size_t j = 0; j < k; ++j) h.neighbors.push_back(j < out.size() ? out[j] : q);
+  }
+  return h;
+}
+
+TEST(IkdTreeTest, HintedDownsampledInsertMatchesTheOracle) {
+  for (const bool background : {false, true}) {
+    IkdTreeConfig cfg;
+    cfg.downsample_side_m = 0.5F;
+    cfg.background_rebuild = background;
+    cfg.background_rebuild_min_size = 200;
+    IkdTree tree = make_tree(cfg);
+    Oracle oracle;
+    std::mt19937 rng(11);
+    std::vector<Point> batch;
+    for (int b = 0; b < 40; ++b) {
+      batch.clear();
+      for (int i = 0; i < 150; ++i) {
+        // A drifting cloud: part of each batch lands in voxels the map already holds.
+        Point p = random_point(rng, 6.0F) + Point(0.1F * static_cast<float>(b), 0.0F, 0.0F);
+        if (i % 7 == 0) p = (2.0F * p).array().round().matrix() / 2.0F;  // on voxel borders
+        batch.push_back(p);
+      }
+      // Small k and a short limit exercise both proofs of an empty voxel and the full path.
+      const std::size_t k = b % 2 == 0 ? 5U : 2U;
+      const float max_dist = b % 3 == 0 ? 0.6F : 3.0F;
+      const Hints h = make_hints(tree, batch, k, max_dist, 0.03F, rng);
+      KnnHints hints;
+      hints.queries = h.queries;
+      hints.neighbors = h.neighbors;
+      hints.counts = h.counts;
+      hints.k = k;
+      hints.max_dist_m = max_dist;
+      hints.tree_version = b % 10 == 9 ? tree.version() + 1 : tree.version();  // stale: ignored
+      for (const Point& p : batch) oracle.insert_downsampled(p, cfg.downsample_side_m);
+      const std::uint64_t before = tree.version();
+      const std::size_t added = tree.add_points_downsampled(batch, hints);
+      EXPECT_LE(added, batch.size());
+      EXPECT_NE(tree.version(), before);
+      expect_same_content(tree, oracle, "batch " + std::to_string(b));
+    }
+    tree.sync_rebuild();
+    expect_same_content(tree, oracle, "end");
+    expect_invariants(tree, "end");
+  }
+}
+
+TEST(IkdTreeTest, VersionChangesOnlyWithTheContent) {
+  IkdTree tree;
+  const std::uint64_t v0 = tree.version();
+  const std::vector<Point> pts = {{0.0F, 0.0F, 0.0F}, {1.0F, 1.0F, 1.0F}};
+  tree.add_points(pts, false);
+  const std::uint64_t v1 = tree.version();
+  EXPECT_NE(v1, v0);
+  Aabb3f far;
+  far.min = Point::Constant(10.0F);
+  far.max = Point::Constant(11.0F);
+  EXPECT_EQ(tree.delete_box(far), 0U);
+  EXPECT_EQ(tree.version(), v1);
+  std::vector<Point> out;
+  std::vector<float> sq;
+  tree.knn(pts[0], 2, 5.0F, out, sq);
+  EXPECT_EQ(tree.version(), v1);
+  EXPECT_EQ(tree.delete_points(std::span<const Point>(pts.data(), 1)), 1U);
+  EXPECT_NE(tree.version(), v1);
+}
+
 struct SequenceParams {
   bool background = false;
   std::size_t n_max = 1500;

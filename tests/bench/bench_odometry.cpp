@@ -1,0 +1,148 @@
+// Per-scan cost of liod::Odometry::process end to end on one core: a short OS1-64 1024x10 street
+// drive simulated in-process once (liod::sim::Simulation), the first kWarmupScans bundles build
+// the map, then every benchmark iteration processes the next bundle. When the sequence runs out
+// the estimator is rebuilt and warmed up again with the timer paused. Counters give the mean
+// stage breakdown (OdometryResult::timing) per timed scan [ms].
+
+#include <benchmark/benchmark.h>
+
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "liod/core/odometry.hpp"
+#include "liod/core/scan_imu_sync.hpp"
+#include "liod/sim/simulation.hpp"
+
+namespace {
+
+using liod::Odometry;
+using liod::OdometryResult;
+using liod::ScanBundle;
+
+/// Motion simulated after the rest period [s]; 10 Hz sweeps.
+constexpr double kDriveDuration_s = 5.0;
+/// At rest before driving [s] (the IMU initialiser's window is 1 s).
+constexpr double kRest_s = 1.5;
+/// Bundles processed before timing starts (initialisation, map seeding, map growth).
+constexpr std::size_t kWarmupScans = 25;
+
+liod::StampNs steady_now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+/// The simulated bundles, fed through the synchronizer as liod-replay does.
+std::vector<ScanBundle> simulate_bundles() {
+  liod::sim::SimulationConfig c;
+  c.seed = 3;
+  c.scene = liod::sim::SceneKind::kStreet;
+  c.motion.kind = liod::sim::MotionKind::kDrive;
+  c.motion.seed = 3;
+  c.motion.duration_s = kDriveDuration_s;
+  c.rest_s = kRest_s;
+  c.lidar = "OS1-64";
+  c.lidar_mode = "1024x10";
+  c.noise.dropout_probability = 0.005;
+  c.T_imu_lidar = Eigen::Isometry3d::Identity();
+  c.T_imu_lidar.translation() = Eigen::Vector3d(0.0, 0.0, 0.1);
+  auto sim = liod::sim::Simulation::create(c);
+  std::vector<ScanBundle> out;
+  if (!sim) {
+    std::fprintf(stderr, "bench_odometry: simulation failed: %s\n", sim.error().c_str());
+    return out;
+  }
+  const std::vector<liod::ImuSample>& imu = sim->imu().samples;
+  liod::ScanImuSynchronizer sync;
+  ScanBundle bundle;
+  std::size_t next_imu = 0;
+  for (std::size_t k = 0; k < sim->lidar().num_sweeps(); ++k) {
+    liod::LidarScan scan = sim->lidar().sweep(k);
+    while (next_imu < imu.size() && imu[next_imu].stamp_ns <= scan.end_ns) {
+      sync.push_imu(imu[next_imu++]);
+    }
+    if (next_imu < imu.size()) sync.push_imu(imu[next_imu++]);
+    sync.push_scan(std::move(scan));
+    while (sync.pop(bundle)) out.push_back(bundle);
+  }
+  while (next_imu < imu.size()) sync.push_imu(imu[next_imu++]);
+  while (sync.pop(bundle)) out.push_back(bundle);
+  return out;
+}
+
+const std::vector<ScanBundle>& bundles() {
+  static const std::vector<ScanBundle> b = simulate_bundles();
+  return b;
+}
+
+/// A fresh estimator (single-threaded update, liod-sim's extrinsic) after the warm-up bundles.
+std::optional<Odometry> warmed_up_odometry() {
+  liod::OdometryConfig c;
+  c.extrinsic.extrinsic_T = Eigen::Vector3d(0.0, 0.0, 0.1);
+  c.update.num_threads = 1;
+  auto odo = Odometry::create(c, &steady_now_ns);
+  if (!odo) return std::nullopt;
+  for (std::size_t i = 0; i < kWarmupScans && i < bundles().size(); ++i) odo->process(bundles()[i]);
+  return std::move(*odo);
+}
+
+void BM_OdometryProcessScan(benchmark::State& state) {
+  const std::vector<ScanBundle>& b = bundles();
+  if (b.size() <= kWarmupScans) {
+    state.SkipWithError("simulation gave too few scans");
+    return;
+  }
+  std::optional<Odometry> odo = warmed_up_odometry();
+  if (!odo) {
+    state.SkipWithError("default odometry config rejected");
+    return;
+  }
+  std::size_t next = kWarmupScans;
+  liod::StageTiming sum;
+  double points = 0.0;
+  double iterations = 0.0;
+  double updated = 0.0;
+  for (auto _ : state) {
+    if (next == b.size()) {
+      state.PauseTiming();
+      odo = warmed_up_odometry();
+      next = kWarmupScans;
+      state.ResumeTiming();
+    }
+    const OdometryResult r = odo->process(b[next++]);
+    benchmark::DoNotOptimize(r.state.p_world_imu);
+    sum.propagate_ms += r.timing.propagate_ms;
+    sum.preprocess_ms += r.timing.preprocess_ms;
+    sum.deskew_ms += r.timing.deskew_ms;
+    sum.downsample_ms += r.timing.downsample_ms;
+    sum.update_ms += r.timing.update_ms;
+    sum.map_ms += r.timing.map_ms;
+    sum.total_ms += r.timing.total_ms;
+    points += static_cast<double>(r.health.points_downsampled);
+    iterations += r.health.iterations;
+    updated += r.health.status == liod::OdometryStatus::kTracking ||
+                       r.health.status == liod::OdometryStatus::kDegenerate
+                   ? 1.0
+                   : 0.0;
+  }
+  const auto avg = [](double v) {
+    return benchmark::Counter(v, benchmark::Counter::kAvgIterations);
+  };
+  state.counters["propagate_ms"] = avg(sum.propagate_ms);
+  state.counters["preprocess_ms"] = avg(sum.preprocess_ms);
+  state.counters["deskew_ms"] = avg(sum.deskew_ms);
+  state.counters["downsample_ms"] = avg(sum.downsample_ms);
+  state.counters["update_ms"] = avg(sum.update_ms);
+  state.counters["map_ms"] = avg(sum.map_ms);
+  state.counters["total_ms"] = avg(sum.total_ms);
+  state.counters["points"] = avg(points);
+  state.counters["iterations"] = avg(iterations);
+  state.counters["updated"] = avg(updated);
+  state.counters["map_points"] = static_cast<double>(odo->map_size());
+}
+BENCHMARK(BM_OdometryProcessScan)->Unit(benchmark::kMillisecond);
+
+}  // namespace
