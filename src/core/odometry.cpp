@@ -166,7 +166,7 @@ struct Odometry::Impl {
     // 1. Propagate to the scan's end, recording the trace for deskew.
     const StampNs t0 = now();
     if (auto ok = propagator.propagate(x, P, bundle.imu, t_end_imu); !ok) {
-      return skip("IMU data does not cover the scan");
+      return skip("IMU data unusable for the scan (missing, unsorted or non-finite)");
     }
     const StampNs t1 = now();
 
