@@ -1,6 +1,7 @@
 #include "liod/core/deskew.hpp"
 
 #include <algorithm>
+#include <cstdint>
 
 namespace liod {
 
@@ -57,13 +58,24 @@ std::expected<void, std::string> deskew_scan(std::span<const ImuTracePoint> trac
   hint = 0;
   Mat3 R_world_t;
   Vec3 p_world_t;
+  // Points fired together (a spinning LiDAR's column) share one transform x_end = A x + b,
+  // A = R_li_end R_t R_il, b = R_li_end (R_t t_il + p_t - p_end) - R_il^T t_il.
+  Mat3 A = Mat3::Identity();
+  Vec3 b = Vec3::Zero();
+  bool have_transform = false;
+  std::int64_t transform_offset_ns = 0;
+  const Vec3 t_end_lidar = R_imu_lidar.transpose() * t_imu_lidar;
   for (std::size_t k = 0; k < scan.points.size(); ++k) {
     const LidarPoint& in = scan.points[k];
-    const double t_ns = start_rel_ns + static_cast<double>(in.offset_ns);
-    trace_pose_at(trace, t_ns, hint, R_world_t, p_world_t);
-    const Vec3 x_lidar(in.x, in.y, in.z);
-    const Vec3 x_world = R_world_t * (R_imu_lidar * x_lidar + t_imu_lidar) + p_world_t;
-    const Vec3 x_end = R_li_end * (x_world - p_world_end) - R_imu_lidar.transpose() * t_imu_lidar;
+    if (!have_transform || static_cast<std::int64_t>(in.offset_ns) != transform_offset_ns) {
+      const double t_ns = start_rel_ns + static_cast<double>(in.offset_ns);
+      trace_pose_at(trace, t_ns, hint, R_world_t, p_world_t);
+      A = R_li_end * R_world_t * R_imu_lidar;
+      b = R_li_end * (R_world_t * t_imu_lidar + p_world_t - p_world_end) - t_end_lidar;
+      transform_offset_ns = static_cast<std::int64_t>(in.offset_ns);
+      have_transform = true;
+    }
+    const Vec3 x_end = A * Vec3(in.x, in.y, in.z) + b;
     LidarPoint& o = out[k];
     o = in;
     o.x = static_cast<float>(x_end.x());
