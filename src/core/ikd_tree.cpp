@@ -477,11 +477,14 @@ struct IkdTree::Impl {
   std::vector<Node*> path;  ///< ancestors of the node the current recursion is at, root first
   bool replaying = false;
   std::uint64_t version = 0;  ///< see IkdTree::version()
-  /// Points of a hinted batch whose voxel the hints proved empty (add_points_downsampled).
+  /// Points of a hinted batch whose voxel the hints proved empty, or proved to hold one point
+  /// farther from the centre (add_points_downsampled).
   struct PlainCandidate {
     VoxelKey key;
     double centre_sq_dist;
     std::size_t index;
+    bool replaces;  ///< the voxel holds `replaced`, which the winner replaces
+    Point replaced;
   };
   std::vector<PlainCandidate> plain_buf;
   std::vector<std::size_t> full_buf;
@@ -1085,17 +1088,25 @@ std::size_t IkdTree::add_points_downsampled(std::span<const Point> points, const
     const double d_new = voxel_centre_sq_dist(p.data(), key, side);
     const std::size_t found = std::min<std::size_t>(hints.counts[i], hints.k);
     const Point* nb = hints.neighbors.data() + i * hints.k;
-    bool existing_in_voxel = false;
+    std::size_t in_voxel = 0;
+    std::size_t existing = 0;
     bool existing_wins = false;
     for (std::size_t j = 0; j < found; ++j) {
       if (voxel_key(nb[j].data(), side) == key) {
-        existing_in_voxel = true;
+        ++in_voxel;
+        existing = j;
         existing_wins = existing_wins || voxel_centre_sq_dist(nb[j].data(), key, side) <= d_new;
       }
     }
     if (existing_wins) {
       continue;  // the voxel keeps its (single) point, as downsample_insert would
     }
+    if (in_voxel == 1) {
+      // A downsampled map holds at most one point per voxel: this one, which p beats.
+      m.plain_buf.push_back({key, d_new, i, true, nb[existing]});
+      continue;
+    }
+    const bool existing_in_voxel = in_voxel > 0;
     bool proven_empty = false;
     const Point& q = hints.queries[i];
     if (!existing_in_voxel && finite(q)) {
@@ -1116,7 +1127,7 @@ std::size_t IkdTree::add_points_downsampled(std::span<const Point> points, const
       }
     }
     if (proven_empty) {
-      m.plain_buf.push_back({key, d_new, i});
+      m.plain_buf.push_back({key, d_new, i, false, Point::Zero()});
     } else {
       m.full_buf.push_back(i);
     }
@@ -1131,7 +1142,13 @@ std::size_t IkdTree::add_points_downsampled(std::span<const Point> points, const
     if (j > 0 && m.plain_buf[j].key == m.plain_buf[j - 1].key) {
       continue;
     }
-    m.insert_point(points[m.plain_buf[j].index].data());
+    const Impl::PlainCandidate& c = m.plain_buf[j];
+    if (c.replaces) {
+      m.log_delete(Impl::OpKind::kDeletePoint, c.replaced, point_box(c.replaced.data()),
+                   VoxelKey{});
+      m.delete_point_at(m.root, c.replaced.data());
+    }
+    m.insert_point(points[c.index].data());
     ++added;
   }
   for (const std::size_t i : m.full_buf) {

@@ -130,9 +130,11 @@ class IkdTree {
   /// (FAST-LIO2's map incremental step): for point p (voxel V, centre c) whose hint holds a
   /// neighbour in V nearer c (ties as above), p is not added; when the hint proves V held no
   /// point (its k-th neighbour, or its distance limit if fewer were found, lies beyond the
-  /// farthest corner of V as seen from the query) p is inserted without a search, after the
-  /// batch's own points of such voxels are reduced to the one nearest the centre; every other
-  /// point takes the full path. The map ends up exactly as add_points(points, true) leaves it
+  /// farthest corner of V as seen from the query) p is inserted without a search; when the hint
+  /// holds exactly one neighbour in V and p is nearer the centre, that point is deleted exactly
+  /// and p inserted without a voxel search (in both cases the batch's own points of such a voxel
+  /// are first reduced to the one nearest the centre, the earliest of equals); every other point
+  /// takes the full path. The map ends up exactly as add_points(points, true) leaves it
   /// (one point per voxel, the one nearest its centre), provided the tree was only ever filled
   /// by downsampled inserts. Hints whose tree_version differs from version(), or whose spans do
   /// not match points, are ignored (full path for every point). Returns the points added.
