@@ -219,6 +219,47 @@ void BM_IkdInsertDownsampled(benchmark::State& state) {
 }
 BENCHMARK(BM_IkdInsertDownsampled)->Unit(benchmark::kMillisecond);
 
+/// The same inserts with the 5-NN results of each scan's points as hints (what the odometry
+/// passes from its last filter iteration); the k-NN queries themselves are not timed.
+void BM_IkdInsertDownsampledHinted(benchmark::State& state) {
+  const Data& d = data();
+  IkdTree tree = make_tree();
+  tree.build(d.map);
+  constexpr std::size_t kK = 5;
+  constexpr float kMaxDistM = 5.0F;
+  std::vector<Point> neighbors;
+  std::vector<std::uint8_t> counts;
+  std::vector<Point> out;
+  std::vector<float> sq;
+  std::size_t s = 0;
+  std::size_t added = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    const std::vector<Point>& scan = d.scans[s];
+    neighbors.assign(scan.size() * kK, Point::Zero());
+    counts.assign(scan.size(), 0);
+    for (std::size_t i = 0; i < scan.size(); ++i) {
+      tree.knn(scan[i], kK, kMaxDistM, out, sq);
+      counts[i] = static_cast<std::uint8_t>(out.size());
+      std::copy(out.begin(), out.end(), neighbors.begin() + static_cast<std::ptrdiff_t>(i * kK));
+    }
+    liod::KnnHints hints;
+    hints.queries = scan;
+    hints.neighbors = neighbors;
+    hints.counts = counts;
+    hints.k = kK;
+    hints.max_dist_m = kMaxDistM;
+    hints.tree_version = tree.version();
+    state.ResumeTiming();
+    added += tree.add_points_downsampled(scan, hints);
+    s = (s + 1) % kScans;
+  }
+  state.counters["added_per_scan"] =
+      static_cast<double>(added) / static_cast<double>(state.iterations());
+  state.counters["map_points"] = static_cast<double>(tree.valid_size());
+}
+BENCHMARK(BM_IkdInsertDownsampledHinted)->Unit(benchmark::kMillisecond);
+
 void BM_IkdInsertPlain(benchmark::State& state) {
   const Data& d = data();
   IkdTree tree = make_tree();
