@@ -7,6 +7,12 @@
 
 namespace liod {
 namespace {
+/// A position direction is left to the prior only when its information is also this small a
+/// fraction of the best-constrained direction's: a small room at rest has little information
+/// everywhere (and it is real), a corridor has plenty across and almost none along.
+constexpr double kDegenerateRatio = 0.01;
+}  // namespace
+namespace {
 
 using math::Mat3;
 using math::Vec3;
@@ -111,6 +117,28 @@ IekfResult Iekf::update(NavState& x, Mat24& P, const ScanMotion& motion,
       }
     }
 
+    // Degenerate directions (solution remapping, Zhang, Kaess, Singh, ICRA 2016): position
+    // directions whose scan information is below degenerate_min_info are not trusted — in a
+    // featureless corridor that information is mostly noise in the fitted plane normals — so the
+    // update leaves them to the prior (the IMU): S and g are projected onto the complement.
+    const Mat3 S_pos = S.block<3, 3>(ErrIdx::kPos, ErrIdx::kPos);  // before projection
+    {
+      const Eigen::SelfAdjointEigenSolver<Mat3> es(S_pos);
+      Mat3 keep = Mat3::Identity();
+      for (int k = 0; k < 3; ++k) {
+        if (es.eigenvalues()(k) < config_.degenerate_min_info &&
+            es.eigenvalues()(k) < kDegenerateRatio * es.eigenvalues()(2)) {
+          const math::Vec3 u = es.eigenvectors().col(k);
+          keep -= u * u.transpose();
+        }
+      }
+      if (!keep.isIdentity(0.0)) {
+        Mat24 Pi = Mat24::Identity();
+        Pi.block<3, 3>(ErrIdx::kPos, ErrIdx::kPos) = keep;
+        S = Pi.transpose() * S * Pi;
+        g = Pi.transpose() * g;
+      }
+    }
     const Mat24 J_inv = inverse_block_diagonal(boxminus_jacobian(x_j, x_prior));
     const Mat24 P_j = J_inv * P_prior * J_inv.transpose();
     const Vec24 mu = -J_inv * boxminus(x_j, x_prior);
@@ -137,8 +165,7 @@ IekfResult Iekf::update(NavState& x, Mat24& P, const ScanMotion& motion,
       P = 0.5 * (P_new + P_new.transpose());
       x = x_next;
       result.converged = converged;
-      smallest_eigen(S.block<3, 3>(ErrIdx::kPos, ErrIdx::kPos), result.min_info_pos,
-                     result.min_info_pos_dir);
+      smallest_eigen(S_pos, result.min_info_pos, result.min_info_pos_dir);
       smallest_eigen(S.block<3, 3>(ErrIdx::kRot, ErrIdx::kRot), result.min_info_rot,
                      result.min_info_rot_dir);
       break;
