@@ -564,7 +564,11 @@ TEST(SceneGenerator, CorridorFollowsThePrincipalAxisAndIsNearlyFeatureless) {
     }
   }
   EXPECT_EQ(small + 4U, scene.boxes().size());
-  EXPECT_LE(small, 4U * (60U / 6U + 2U));
+  // The corridor runs far past the path (its end walls are out of LiDAR range): count doors
+  // over its whole length, the longest wall.
+  const double length_m = 2.0 * boxes[0].half_extents.x();
+  EXPECT_GE(length_m, 60.0 + 2.0 * 200.0);
+  EXPECT_LE(static_cast<double>(small), 4.0 * (length_m / 6.0 + 2.0));
   EXPECT_TRUE(scene.cylinders().empty());
 }
 
