@@ -71,6 +71,7 @@ function(liod_add_tool name)
 endfunction()
 
 add_subdirectory(src)
+add_subdirectory(drivers)
 add_subdirectory(tools)
 
 if(LIOD_BUILD_TESTS)
