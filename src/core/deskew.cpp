@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cstdint>
 
+#include "liod/core/buffer.hpp"
+
 namespace liod {
 
 using math::Mat3;
@@ -54,6 +56,7 @@ std::expected<void, std::string> deskew_scan(std::span<const ImuTracePoint> trac
                 p_world_end);
   // x_end_lidar = R_il^T (R_end^T (R_t (R_il x + t_il) + p_t - p_end) - t_il)
   const Mat3 R_li_end = R_imu_lidar.transpose() * R_world_end.transpose();
+  reserve_scratch(out, scan.points.size());
   out.resize(scan.points.size());
   hint = 0;
   Mat3 R_world_t;

@@ -5,6 +5,7 @@
 #include <utility>
 #include <vector>
 
+#include "liod/core/buffer.hpp"
 #include "liod/core/deskew.hpp"
 #include "liod/core/iekf.hpp"
 #include "liod/core/ikd_tree.hpp"
@@ -187,6 +188,8 @@ struct Odometry::Impl {
 
     // 4. Downsample.
     voxel.filter(deskewed, config.preprocess.filter_size_surf, downsampled);
+    reserve_scratch(body, downsampled.size());
+    reserve_scratch(world, downsampled.size());
     body.resize(downsampled.size());
     for (std::size_t i = 0; i < downsampled.size(); ++i) {
       body[i] = Eigen::Vector3f(downsampled[i].x, downsampled[i].y, downsampled[i].z);

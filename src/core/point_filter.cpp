@@ -1,13 +1,18 @@
 #include "liod/core/point_filter.hpp"
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
+
+#include "liod/core/buffer.hpp"
 
 namespace liod {
 
 std::size_t range_filter(std::span<const LidarPoint> in, const PreprocessConfig& config,
                          std::vector<LidarPoint>& out) {
   out.clear();
+  reserve_scratch(out,
+                  in.size() / static_cast<std::size_t>(std::max(config.point_filter_num, 1)) + 1);
   const double blind2 = config.blind * config.blind;
   const double max2 = config.max_range * config.max_range;
   const int step = config.point_filter_num < 1 ? 1 : config.point_filter_num;
@@ -63,7 +68,7 @@ void VoxelFilter::filter(std::span<const LidarPoint> in, double voxel_m,
   const std::size_t size = table_.size();  // a power of two
   for (Cell& c : table_) c.key = 0;
   sums_.clear();
-  if (sums_.capacity() < in.size()) sums_.reserve(in.size());
+  reserve_scratch(sums_, in.size());
   const std::size_t mask = size - 1;
   for (std::size_t i = 0; i < in.size(); ++i) {
     const LidarPoint& p = in[i];
@@ -81,7 +86,7 @@ void VoxelFilter::filter(std::span<const LidarPoint> in, double voxel_m,
     s.intensity += p.intensity;
     ++s.count;
   }
-  out.reserve(sums_.size());
+  reserve_scratch(out, sums_.size());
   for (const Sum& s : sums_) {
     const double n = static_cast<double>(s.count);
     LidarPoint q = in[s.first];

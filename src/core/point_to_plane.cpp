@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "liod/core/buffer.hpp"
+
 namespace liod {
 
 using math::Mat3;
@@ -119,6 +121,12 @@ void PointToPlaneModel::evaluate(const NavState& x, const ScanMotion& motion,
                                  NormalEquations& out) {
   out.clear();
   if (search_neighbors || planes_.size() != points_lidar.size()) {
+    const std::size_t n = points_lidar.size();
+    reserve_scratch(planes_, n);
+    reserve_scratch(plane_valid_, n);
+    reserve_scratch(search_points_, n);
+    reserve_scratch(neighbors_, n * static_cast<std::size_t>(config_.knn));
+    reserve_scratch(neighbor_counts_, n);
     planes_.resize(points_lidar.size());
     plane_valid_.assign(points_lidar.size(), 0);
     search_points_.resize(points_lidar.size());
