@@ -10,7 +10,7 @@ namespace {
 /// A position direction is left to the prior only when its information is also this small a
 /// fraction of the best-constrained direction's: a small room at rest has little information
 /// everywhere (and it is real), a corridor has plenty across and almost none along.
-constexpr double kDegenerateRatio = 0.01;
+constexpr double kDegenerateRatio = 0.02;
 }  // namespace
 namespace {
 

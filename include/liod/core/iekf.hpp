@@ -30,7 +30,7 @@
 ///   P = L (I - K H) P_j L^T = L (I + P_j S)^-1 P_j L^T,  L = reset_jacobian(x_j, dx),
 /// the covariance moved to the tangent space of the final estimate (IKFoM's reset).
 /// Degenerate directions (solution remapping, Zhang, Kaess and Singh, ICRA 2016): a position
-/// direction whose information in S is below update.degenerate_min_info and below 1 % of the
+/// direction whose information in S is below update.degenerate_min_info and below 2 % of the
 /// best-constrained direction's is projected out of S and g, so the update leaves it to the prior
 /// (the IMU). IekfResult still reports the information before the projection.
 /// The extrinsic and time-offset columns are used only when their estimation is enabled;
