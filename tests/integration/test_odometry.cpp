@@ -471,6 +471,29 @@ TEST(Odometry, SameInputGivesBitIdenticalPoses) {
   }
 }
 
+// Parallel residual evaluation: the worker threads query the map concurrently (the ikd-Tree's
+// k-NN is read-only); tools/test runs this test under ThreadSanitizer too. Chunked sums round
+// differently from one thread's, so poses agree closely, not bit for bit; two runs with the same
+// thread count agree bit for bit.
+TEST(Odometry, TwoResidualThreadsTrackLikeOne) {
+  const auto& seq = short_street();
+  ASSERT_TRUE(seq.has_value()) << seq.error();
+  OdometryConfig two = odometry_config();
+  two.update.num_threads = 2;
+  const OdoRun one = run_odometry(seq->bundles);
+  const OdoRun a = run_odometry(seq->bundles, two);
+  const OdoRun b = run_odometry(seq->bundles, two);
+  ASSERT_EQ(a.poses.size(), one.poses.size());
+  ASSERT_EQ(a.poses.size(), b.poses.size());
+  ASSERT_GT(a.poses.size(), 30U);
+  double worst_m = 0.0;
+  for (std::size_t i = 0; i < a.poses.size(); ++i) {
+    worst_m = std::max(worst_m, (a.poses[i].p - one.poses[i].p).norm());
+    EXPECT_EQ(a.poses[i].p, b.poses[i].p) << "pose " << i;
+  }
+  EXPECT_LT(worst_m, 1e-3);
+}
+
 // 6. Bad input: counted as skipped with a reason, no crash, the next scans are processed.
 
 bool finite(const NavState& x) {
