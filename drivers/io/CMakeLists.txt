@@ -1,0 +1,7 @@
+# Transports: recordings (pcap/pcapng through libpcap).
+pkg_check_modules(LIBPCAP REQUIRED IMPORTED_TARGET libpcap)
+
+liod_add_library(liod_drivers_io
+  SOURCES pcap_reader.cpp
+  DEPS liod_core
+  PRIVATE_DEPS PkgConfig::LIBPCAP)

@@ -1,0 +1,6 @@
+pkg_check_modules(LIBPCAP_TEST REQUIRED IMPORTED_TARGET libpcap)
+
+liod_add_test(test_pcap_reader
+  SOURCES test_pcap_reader.cpp
+  DEPS liod_drivers_io PkgConfig::LIBPCAP_TEST
+  LABELS unit drivers)
