@@ -1,0 +1,4 @@
+liod_add_library(liod_drivers_ouster
+  SOURCES metadata.cpp packet.cpp xyz_lut.cpp imu.cpp
+  DEPS liod_core
+  PRIVATE_DEPS nlohmann_json::nlohmann_json)

@@ -1,0 +1,87 @@
+#include "liod/drivers/ouster/imu.hpp"
+
+#include <numbers>
+
+#include "liod/drivers/ouster/packet.hpp"
+
+namespace liod::drivers::ouster {
+namespace {
+
+constexpr double kStandardGravity_mps2 = 9.80665;
+constexpr double kDegToRad = std::numbers::pi / 180.0;
+
+// LEGACY IMU offsets (SENSOR_FORMATS.md 2.6).
+constexpr std::size_t kLegacyAccelTime = 8;
+constexpr std::size_t kLegacyGyroTime = 16;
+constexpr std::size_t kLegacyAccel = 24;
+constexpr std::size_t kLegacyGyro = 36;
+constexpr std::size_t kFloatBytes = 4;
+
+// ACCEL32_GYRO32_NMEA offsets.
+constexpr std::size_t kNmeaFirstMeasurement = 132;
+constexpr std::size_t kNmeaMeasurementBytes = 36;
+constexpr std::size_t kMeasTimestamp = 0;
+constexpr std::size_t kMeasStatus = 10;
+constexpr std::size_t kMeasAccel = 12;
+constexpr std::size_t kMeasGyro = 24;
+constexpr std::uint16_t kMeasValid = 0x1;
+constexpr std::size_t kCrcBytes = 8;
+
+Eigen::Vector3d load_vec3f(const std::uint8_t* p) {
+  return {load_le<float>(p), load_le<float>(p + kFloatBytes), load_le<float>(p + 2 * kFloatBytes)};
+}
+
+}  // namespace
+
+std::string_view to_string(ImuStatus s) {
+  switch (s) {
+    case ImuStatus::kOk:
+      return "ok";
+    case ImuStatus::kWrongSize:
+      return "wrong size";
+    case ImuStatus::kBadCrc:
+      return "CRC-64 mismatch";
+    case ImuStatus::kNoValid:
+      return "no valid measurement";
+  }
+  return "unknown";
+}
+
+ImuStatus decode_legacy_imu(Bytes data, ImuSample& out) {
+  if (data.size() != kLegacyImuPacketBytes) return ImuStatus::kWrongSize;
+  const std::uint8_t* p = data.data();
+  const std::uint64_t accel_t = load_le<std::uint64_t>(p + kLegacyAccelTime);
+  const std::uint64_t gyro_t = load_le<std::uint64_t>(p + kLegacyGyroTime);
+  out.stamp_ns = static_cast<StampNs>(accel_t / 2 + gyro_t / 2 + (accel_t % 2 + gyro_t % 2) / 2);
+  out.accel_mps2 = load_vec3f(p + kLegacyAccel) * kStandardGravity_mps2;
+  out.gyro_radps = load_vec3f(p + kLegacyGyro) * kDegToRad;
+  out.saturated = false;
+  return ImuStatus::kOk;
+}
+
+ImuStatus decode_nmea_imu(Bytes data, int measurements, bool check_crc, std::span<ImuSample> out,
+                          std::size_t& count) {
+  count = 0;
+  if (measurements <= 0 || data.size() != nmea_imu_packet_bytes(measurements) ||
+      out.size() < static_cast<std::size_t>(measurements)) {
+    return ImuStatus::kWrongSize;
+  }
+  const std::uint8_t* p = data.data();
+  if (check_crc) {
+    const std::size_t body = data.size() - kCrcBytes;
+    if (crc64_xz(data.first(body)) != load_le<std::uint64_t>(p + body)) return ImuStatus::kBadCrc;
+  }
+  for (int i = 0; i < measurements; ++i) {
+    const std::uint8_t* m =
+        p + kNmeaFirstMeasurement + static_cast<std::size_t>(i) * kNmeaMeasurementBytes;
+    if ((load_le<std::uint16_t>(m + kMeasStatus) & kMeasValid) == 0) continue;
+    ImuSample& s = out[count++];
+    s.stamp_ns = static_cast<StampNs>(load_le<std::uint64_t>(m + kMeasTimestamp));
+    s.accel_mps2 = load_vec3f(m + kMeasAccel);
+    s.gyro_radps = load_vec3f(m + kMeasGyro);
+    s.saturated = false;
+  }
+  return count == 0 ? ImuStatus::kNoValid : ImuStatus::kOk;
+}
+
+}  // namespace liod::drivers::ouster

@@ -1,0 +1,313 @@
+#include "liod/drivers/ouster/packet.hpp"
+
+#include <array>
+#include <cstring>
+
+namespace liod::drivers::ouster {
+namespace {
+
+constexpr int kBitsPerByte = 8;
+
+// Legacy column layout (SENSOR_FORMATS.md 2.3).
+constexpr int kLegacyColumnHeader = 16;
+constexpr int kLegacyColumnFooter = 4;
+constexpr std::size_t kLegacyTimestamp = 0;
+constexpr std::size_t kLegacyMeasurementId = 8;
+constexpr std::size_t kLegacyFrameId = 10;
+constexpr std::uint32_t kLegacyColumnValid = 0xFFFFFFFFU;
+
+// Non-legacy layout (SENSOR_FORMATS.md 2.4).
+constexpr int kPacketHeader = 32;
+constexpr int kColumnHeader = 12;
+constexpr int kPacketFooter = 32;
+constexpr int kCrcBytes = 8;
+constexpr std::size_t kColTimestamp = 0;
+constexpr std::size_t kColMeasurementId = 8;
+constexpr std::size_t kColStatus = 10;
+constexpr std::uint16_t kColStatusValid = 0x1;
+// STANDARD header.
+constexpr std::size_t kStdPacketType = 0;
+constexpr std::size_t kStdFrameId = 2;
+constexpr std::size_t kStdInitId = 4;
+constexpr std::size_t kStdSerial = 7;
+constexpr std::size_t kStdAlertFlags = 12;
+// FUSA header.
+constexpr std::size_t kFusaPacketType = 0;
+constexpr std::size_t kFusaInitId = 1;
+constexpr std::size_t kFusaFrameId = 4;
+constexpr std::size_t kFusaAlertFlags = 8;
+constexpr std::size_t kFusaSerial = 11;
+constexpr int kInitIdBytes = 3;
+constexpr int kSerialBytes = 5;
+
+constexpr int kFirstCrcFirmware = 3;
+constexpr std::uint64_t kCrc64Poly = 0xC96C5795D7870F42ULL;  // ECMA-182, reflected
+
+constexpr std::array<std::uint64_t, 256> make_crc_table() {
+  std::array<std::uint64_t, 256> t{};
+  for (std::uint64_t i = 0; i < 256; ++i) {
+    std::uint64_t c = i;
+    for (int k = 0; k < kBitsPerByte; ++k) c = (c & 1U) != 0 ? (c >> 1) ^ kCrc64Poly : c >> 1;
+    t[i] = c;
+  }
+  return t;
+}
+constexpr auto kCrcTable = make_crc_table();
+
+// Profile tables: SENSOR_FORMATS.md 2.3 and 2.5 ([OUS-SDK] parsing.cpp L170-315).
+constexpr ProfileLayout kLegacy{"LEGACY",    true,        12,          {0, 20, 0},
+                                {32, 16, 0}, {48, 16, 0}, {64, 16, 0}, {}};
+constexpr ProfileLayout kSingle{
+    "RNG19_RFL8_SIG16_NIR16", false, 12, {0, 19, 0}, {32, 8, 0}, {48, 16, 0}, {64, 16, 0}, {}};
+constexpr ProfileLayout kDual{"RNG19_RFL8_SIG16_NIR16_DUAL",
+                              false,
+                              16,
+                              {0, 19, 0},
+                              {24, 8, 0},
+                              {64, 16, 0},
+                              {96, 16, 0},
+                              {32, 19, 0}};
+constexpr ProfileLayout kLowRate{"RNG15_RFL8_NIR8", false, 4,          {0, 15, 3},
+                                 {16, 8, 0},        {},    {24, 8, 4}, {}};
+constexpr ProfileLayout kLowRateDual{
+    "RNG15_RFL8_NIR8_DUAL", false, 8, {0, 15, 3}, {16, 8, 0}, {}, {24, 8, 4}, {32, 15, 3}};
+constexpr std::array<ProfileLayout, 5> kProfiles{kLegacy, kSingle, kDual, kLowRate, kLowRateDual};
+constexpr std::string_view kFusaPrefix = "FUSA_";
+
+std::uint64_t load_uint(const std::uint8_t* p, int bytes) {
+  std::uint64_t v = 0;
+  for (int i = bytes - 1; i >= 0; --i) v = (v << kBitsPerByte) | p[i];
+  return v;
+}
+
+void store_uint(std::uint8_t* p, int bytes, std::uint64_t v) {
+  for (int i = 0; i < bytes; ++i) {
+    p[i] = static_cast<std::uint8_t>(v & 0xFFU);
+    v >>= kBitsPerByte;
+  }
+}
+
+std::uint32_t get_field(const std::uint8_t* px, const PixelField& f) {
+  if (f.width == 0) return 0;
+  const int byte = f.bit / kBitsPerByte;
+  const int shift = f.bit % kBitsPerByte;
+  const int bytes = (shift + f.width + kBitsPerByte - 1) / kBitsPerByte;
+  return load_bits_le(px + byte, bytes, shift, f.width) << f.upshift;
+}
+
+void put_field(std::uint8_t* px, const PixelField& f, std::uint32_t value) {
+  if (f.width == 0) return;
+  const int byte = f.bit / kBitsPerByte;
+  const int shift = f.bit % kBitsPerByte;
+  const int bytes = (shift + f.width + kBitsPerByte - 1) / kBitsPerByte;
+  const std::uint64_t mask = ((1ULL << f.width) - 1ULL) << shift;
+  std::uint64_t w = load_uint(px + byte, bytes);
+  w = (w & ~mask) | ((static_cast<std::uint64_t>(value >> f.upshift) << shift) & mask);
+  store_uint(px + byte, bytes, w);
+}
+
+}  // namespace
+
+std::optional<ProfileLayout> find_profile(std::string_view name) {
+  if (name.starts_with(kFusaPrefix)) name.remove_prefix(kFusaPrefix.size());
+  for (const ProfileLayout& p : kProfiles) {
+    if (p.name == name) return p;
+  }
+  return std::nullopt;
+}
+
+PacketSizes packet_sizes(const ProfileLayout& layout, int pixels_per_column,
+                         int columns_per_packet) {
+  PacketSizes s;
+  s.header = layout.legacy ? 0 : kPacketHeader;
+  s.column_header = layout.legacy ? kLegacyColumnHeader : kColumnHeader;
+  s.column_footer = layout.legacy ? kLegacyColumnFooter : 0;
+  s.footer = layout.legacy ? 0 : kPacketFooter;
+  s.column = s.column_header + pixels_per_column * layout.bytes_per_pixel + s.column_footer;
+  s.packet = s.header + columns_per_packet * s.column + s.footer;
+  return s;
+}
+
+std::uint64_t crc64_xz(Bytes data) {
+  std::uint64_t crc = ~0ULL;
+  for (std::uint8_t b : data) crc = kCrcTable[(crc ^ b) & 0xFFU] ^ (crc >> kBitsPerByte);
+  return ~crc;
+}
+
+std::string_view to_string(PacketStatus s) {
+  switch (s) {
+    case PacketStatus::kOk:
+      return "ok";
+    case PacketStatus::kWrongSize:
+      return "wrong size";
+    case PacketStatus::kBadInitId:
+      return "init_id differs from metadata";
+    case PacketStatus::kBadSerial:
+      return "prod_sn differs from metadata";
+    case PacketStatus::kBadCrc:
+      return "CRC-64 mismatch";
+    case PacketStatus::kFrameIdMismatch:
+      return "columns disagree on frame id";
+  }
+  return "unknown";
+}
+
+std::expected<LidarPacketCodec, std::string> LidarPacketCodec::create(const Metadata& meta) {
+  const auto layout = find_profile(meta.udp_profile_lidar);
+  if (!layout) return std::unexpected("unknown udp_profile_lidar '" + meta.udp_profile_lidar + "'");
+  if (meta.header_type != "STANDARD" && meta.header_type != "FUSA") {
+    return std::unexpected("unknown header_type '" + meta.header_type + "'");
+  }
+  if (meta.pixels_per_column <= 0 || meta.columns_per_packet <= 0 || meta.columns_per_frame <= 0) {
+    return std::unexpected(std::string("metadata has no data format"));
+  }
+  LidarPacketCodec c;
+  c.layout_ = *layout;
+  c.pixels_ = meta.pixels_per_column;
+  c.columns_ = meta.columns_per_packet;
+  c.columns_per_frame_ = meta.columns_per_frame;
+  c.sizes_ = packet_sizes(c.layout_, c.pixels_, c.columns_);
+  c.fusa_header_ = !layout->legacy && meta.header_type == "FUSA";
+  // Firmware 2.x fills the CRC slot with a 0xDEADBEEF/0xC0DE placeholder; FUSA has none.
+  c.has_crc_ = !layout->legacy && !c.fusa_header_ && meta.firmware_major >= kFirstCrcFirmware;
+  c.expected_init_id_ = meta.init_id;
+  c.expected_serial_ = meta.serial;
+  return c;
+}
+
+LidarPacket LidarPacketCodec::make_packet() const {
+  LidarPacket p;
+  const auto n = static_cast<std::size_t>(pixels_ * columns_);
+  p.columns.resize(static_cast<std::size_t>(columns_));
+  p.range_mm.resize(n);
+  p.range2_mm.resize(n);
+  p.reflectivity.resize(n);
+  p.signal.resize(n);
+  p.near_ir.resize(n);
+  return p;
+}
+
+PacketStatus LidarPacketCodec::decode(Bytes data, LidarPacket& out) const {
+  const auto n = static_cast<std::size_t>(pixels_ * columns_);
+  if (data.size() != static_cast<std::size_t>(sizes_.packet) || out.range_mm.size() != n ||
+      out.range2_mm.size() != n || out.reflectivity.size() != n || out.signal.size() != n ||
+      out.near_ir.size() != n || out.columns.size() != static_cast<std::size_t>(columns_)) {
+    return PacketStatus::kWrongSize;
+  }
+  const std::uint8_t* base = data.data();
+  if (!layout_.legacy) {
+    if (fusa_header_) {
+      out.packet_type = base[kFusaPacketType];
+      out.init_id = static_cast<std::uint32_t>(load_uint(base + kFusaInitId, kInitIdBytes));
+      out.frame_id = load_le<std::uint32_t>(base + kFusaFrameId);
+      out.alert_flags = base[kFusaAlertFlags];
+      out.serial = load_uint(base + kFusaSerial, kSerialBytes);
+    } else {
+      out.packet_type = load_le<std::uint16_t>(base + kStdPacketType);
+      out.frame_id = load_le<std::uint16_t>(base + kStdFrameId);
+      out.init_id = static_cast<std::uint32_t>(load_uint(base + kStdInitId, kInitIdBytes));
+      out.serial = load_uint(base + kStdSerial, kSerialBytes);
+      out.alert_flags = base[kStdAlertFlags];
+    }
+    if (expected_init_id_ != 0 && out.init_id != expected_init_id_) return PacketStatus::kBadInitId;
+    if (expected_serial_ != 0 && out.serial != expected_serial_) return PacketStatus::kBadSerial;
+    if (has_crc_) {
+      const std::size_t body = data.size() - kCrcBytes;
+      if (crc64_xz(data.first(body)) != load_le<std::uint64_t>(base + body)) {
+        return PacketStatus::kBadCrc;
+      }
+    }
+  } else {
+    out.packet_type = 0;
+    out.init_id = 0;
+    out.serial = 0;
+    out.alert_flags = 0;
+    out.frame_id = load_le<std::uint16_t>(base + kLegacyFrameId);
+  }
+  for (int c = 0; c < columns_; ++c) {
+    const std::uint8_t* col = base + sizes_.header + c * sizes_.column;
+    ColumnHeader& h = out.columns[static_cast<std::size_t>(c)];
+    bool valid = false;
+    if (layout_.legacy) {
+      h.timestamp_ns = load_le<std::uint64_t>(col + kLegacyTimestamp);
+      h.measurement_id = load_le<std::uint16_t>(col + kLegacyMeasurementId);
+      if (load_le<std::uint16_t>(col + kLegacyFrameId) != out.frame_id) {
+        return PacketStatus::kFrameIdMismatch;
+      }
+      valid =
+          load_le<std::uint32_t>(col + sizes_.column - kLegacyColumnFooter) == kLegacyColumnValid;
+    } else {
+      h.timestamp_ns = load_le<std::uint64_t>(col + kColTimestamp);
+      h.measurement_id = load_le<std::uint16_t>(col + kColMeasurementId);
+      valid = (load_le<std::uint16_t>(col + kColStatus) & kColStatusValid) != 0;
+    }
+    h.valid = valid && h.measurement_id < columns_per_frame_;
+    const std::uint8_t* px = col + sizes_.column_header;
+    for (int r = 0; r < pixels_; ++r, px += layout_.bytes_per_pixel) {
+      const auto i = static_cast<std::size_t>(c * pixels_ + r);
+      out.range_mm[i] = get_field(px, layout_.range);
+      out.range2_mm[i] = get_field(px, layout_.range2);
+      out.reflectivity[i] = static_cast<std::uint16_t>(get_field(px, layout_.reflectivity));
+      out.signal[i] = static_cast<std::uint16_t>(get_field(px, layout_.signal));
+      out.near_ir[i] = static_cast<std::uint16_t>(get_field(px, layout_.near_ir));
+    }
+  }
+  return PacketStatus::kOk;
+}
+
+bool LidarPacketCodec::encode(const LidarPacket& in, std::span<std::uint8_t> out) const {
+  const auto n = static_cast<std::size_t>(pixels_ * columns_);
+  if (out.size() != static_cast<std::size_t>(sizes_.packet) || in.range_mm.size() != n ||
+      in.range2_mm.size() != n || in.reflectivity.size() != n || in.signal.size() != n ||
+      in.near_ir.size() != n || in.columns.size() != static_cast<std::size_t>(columns_)) {
+    return false;
+  }
+  std::memset(out.data(), 0, out.size());
+  std::uint8_t* base = out.data();
+  if (!layout_.legacy) {
+    if (fusa_header_) {
+      base[kFusaPacketType] = static_cast<std::uint8_t>(in.packet_type);
+      store_uint(base + kFusaInitId, kInitIdBytes, in.init_id);
+      store_uint(base + kFusaFrameId, sizeof(std::uint32_t), in.frame_id);
+      base[kFusaAlertFlags] = in.alert_flags;
+      store_uint(base + kFusaSerial, kSerialBytes, in.serial);
+    } else {
+      store_uint(base + kStdPacketType, sizeof(std::uint16_t), in.packet_type);
+      store_uint(base + kStdFrameId, sizeof(std::uint16_t), in.frame_id);
+      store_uint(base + kStdInitId, kInitIdBytes, in.init_id);
+      store_uint(base + kStdSerial, kSerialBytes, in.serial);
+      base[kStdAlertFlags] = in.alert_flags;
+    }
+  }
+  for (int c = 0; c < columns_; ++c) {
+    std::uint8_t* col = base + sizes_.header + c * sizes_.column;
+    const ColumnHeader& h = in.columns[static_cast<std::size_t>(c)];
+    if (layout_.legacy) {
+      store_uint(col + kLegacyTimestamp, sizeof(std::uint64_t), h.timestamp_ns);
+      store_uint(col + kLegacyMeasurementId, sizeof(std::uint16_t), h.measurement_id);
+      store_uint(col + kLegacyFrameId, sizeof(std::uint16_t), in.frame_id);
+      store_uint(col + sizes_.column - kLegacyColumnFooter, sizeof(std::uint32_t),
+                 h.valid ? kLegacyColumnValid : 0U);
+    } else {
+      store_uint(col + kColTimestamp, sizeof(std::uint64_t), h.timestamp_ns);
+      store_uint(col + kColMeasurementId, sizeof(std::uint16_t), h.measurement_id);
+      store_uint(col + kColStatus, sizeof(std::uint16_t), h.valid ? kColStatusValid : 0U);
+    }
+    std::uint8_t* px = col + sizes_.column_header;
+    for (int r = 0; r < pixels_; ++r, px += layout_.bytes_per_pixel) {
+      const auto i = static_cast<std::size_t>(c * pixels_ + r);
+      put_field(px, layout_.range, in.range_mm[i]);
+      put_field(px, layout_.range2, in.range2_mm[i]);
+      put_field(px, layout_.reflectivity, in.reflectivity[i]);
+      put_field(px, layout_.signal, in.signal[i]);
+      put_field(px, layout_.near_ir, in.near_ir[i]);
+    }
+  }
+  if (has_crc_) {
+    const std::size_t body = out.size() - kCrcBytes;
+    store_uint(base + body, kCrcBytes, crc64_xz(Bytes(out.data(), body)));
+  }
+  return true;
+}
+
+}  // namespace liod::drivers::ouster

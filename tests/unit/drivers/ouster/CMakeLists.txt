@@ -1,0 +1,4 @@
+liod_add_test(test_ouster_metadata SOURCES test_ouster_metadata.cpp DEPS liod_drivers_ouster
+              LABELS unit drivers)
+liod_add_test(test_ouster_packet SOURCES test_ouster_packet.cpp DEPS liod_drivers_ouster
+              LABELS unit drivers)
