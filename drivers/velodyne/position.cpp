@@ -13,6 +13,7 @@ constexpr std::size_t kTimestampOffset = 198;
 constexpr std::size_t kPpsOffset = 202;
 constexpr std::size_t kNmeaOffset = 206;
 constexpr std::uint8_t kMaxPps = 3;
+constexpr int kCenturyPivot = 80;  ///< yy >= 80 -> 19yy, else 20yy
 
 int hex_digit(char c) {
   if (c >= '0' && c <= '9') return c - '0';
@@ -94,7 +95,8 @@ std::expected<StampNs, std::string> gprmc_time_ns(std::string_view sentence) {
       !parse_int(dmy.substr(4, 2), yy)) {
     return std::unexpected("GPRMC: bad date field '" + std::string(dmy) + "'");
   }
-  const std::chrono::year_month_day date{std::chrono::year{2000 + yy},
+  const int year = yy >= kCenturyPivot ? 1900 + yy : 2000 + yy;  // NMEA two-digit year
+  const std::chrono::year_month_day date{std::chrono::year{year},
                                          std::chrono::month{static_cast<unsigned>(month)},
                                          std::chrono::day{static_cast<unsigned>(day)}};
   if (!date.ok()) return std::unexpected("GPRMC: bad date field '" + std::string(dmy) + "'");

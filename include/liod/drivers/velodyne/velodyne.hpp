@@ -219,8 +219,8 @@ enum class PositionStatus : std::uint8_t { kOk, kWrongSize, kBadPps };
 /// Parses a 512-byte position packet into `out` (its string keeps its capacity).
 PositionStatus parse_position_packet(Bytes payload, PositionPacket& out);
 
-/// UTC time [ns since epoch] from a GPRMC sentence (fields 1 hhmmss.ss and 9 ddmmyy); error
-/// names the bad field.
+/// UTC time [ns since epoch] from a GPRMC sentence (fields 1 hhmmss.ss and 9 ddmmyy; yy >= 80 is
+/// 19yy, else 20yy); the error names the bad field.
 std::expected<StampNs, std::string> gprmc_time_ns(std::string_view sentence);
 
 }  // namespace liod::drivers::velodyne

@@ -513,3 +513,168 @@ TEST(VelodyneNebula, Vlp32cStrongestMatchesReferenceCloud) {
   EXPECT_EQ(r.exact, r.reference) << "max error " << r.max_err_m << " m";
   EXPECT_LT(r.max_err_m, 1e-5);
 }
+
+TEST(VelodyneNebula, FiringTimeInterpolationStaysCloseToNebula) {
+  // The default interpolation differs from nebula's (per pair, not per slot, on VLP-32C; the last
+  // block reuses the previous step instead of zero): same points, azimuth within ~0.3 deg.
+  const std::string dir = kNebulaTruth + "vlp32/";
+  const std::string pcap = dir + "1713492677464078412/1713492677464078412_extracted.pcap";
+  if (!exists(pcap)) GTEST_SKIP() << "no nebula VLP-32C capture";
+  const auto cal = vel::load_calibration_yaml(kNebulaCalib + "VLP32.yaml");
+  ASSERT_TRUE(cal.has_value()) << cal.error();
+  vel::DecoderConfig cfg{.model = vel::Model::kVlp32c, .min_range_m = 0.4, .max_range_m = 50.0};
+  const auto r = compare_with_nebula(pcap, dir + "1713492677464078412.pcd", 1713492677464078412LL,
+                                     cfg, *cal, 180.0, 270, 90);
+  EXPECT_EQ(r.decoded, r.reference);
+  EXPECT_GT(r.max_err_m, 1e-4);  // the two conventions do differ
+  EXPECT_LT(r.max_err_m, 50.0 * 0.3 * std::numbers::pi / 180.0);
+}
+
+namespace {
+
+struct MrptRun {
+  std::size_t sweeps = 0;
+  std::size_t points = 0;
+  vel::StreamStats stats;
+  std::vector<vel::PositionPacket> positions;
+  std::vector<StampNs> position_host_ns;
+};
+
+MrptRun run_mrpt(const std::string& file, vel::Model model) {
+  MrptRun run;
+  vel::ScanAssembler assembler(vel::Decoder({.model = model}, vel::default_calibration(model)));
+  liod::LidarScan scan;
+  for (const auto& pkt : liod::test::read_udp_payloads(file)) {
+    if (pkt.dst_port == kDataPort) {
+      if (assembler.push(pkt.data, pkt.pcap_ns)) {
+        assembler.take_sweep(scan);
+        ++run.sweeps;
+        run.points += scan.points.size();
+        for (const auto& p : scan.points) {
+          EXPECT_LT(p.offset_ns, 200'000'000U);  // a sweep lasts ~100 ms at 600 rpm
+          EXPECT_TRUE(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z));
+        }
+      }
+    } else if (pkt.dst_port == kPositionPort) {
+      vel::PositionPacket pos;
+      EXPECT_EQ(vel::parse_position_packet(pkt.data, pos), vel::PositionStatus::kOk);
+      run.positions.push_back(pos);
+      run.position_host_ns.push_back(pkt.pcap_ns);
+    }
+  }
+  run.stats = assembler.stats();
+  return run;
+}
+
+}  // namespace
+
+TEST(VelodyneMrpt, Hdl32eCaptureHasThreeSweeps) {
+  const std::string file = kMrpt + "sample_velodyne_hdl32.pcap";
+  if (!exists(file)) GTEST_SKIP() << "no mrpt HDL-32E capture";
+  const MrptRun run = run_mrpt(file, vel::Model::kHdl32e);
+  EXPECT_EQ(run.sweeps, 3U);  // mrpt CVelodyneScanner_unittest: 3 scans
+  EXPECT_EQ(run.stats.packets, 500U);
+  EXPECT_EQ(run.stats.malformed, 0U);
+  EXPECT_EQ(run.stats.duplicates + run.stats.reordered, 0U);
+  EXPECT_GT(run.points, 3U * 30000U);
+}
+
+TEST(VelodyneMrpt, Vlp16GpsCaptureHasFourSweepsAndGprmc) {
+  const std::string file = kMrpt + "sample_velodyne_vlp16_gps.pcap";
+  if (!exists(file)) GTEST_SKIP() << "no mrpt VLP-16 capture";
+  const MrptRun run = run_mrpt(file, vel::Model::kVlp16);
+  EXPECT_EQ(run.sweeps, 4U);  // mrpt CVelodyneScanner_unittest: 4 scans
+  EXPECT_EQ(run.stats.packets, 293U);
+  EXPECT_EQ(run.stats.malformed, 0U);
+  ASSERT_EQ(run.positions.size(), 57U);
+  // PROVENANCE: GPRMC 2016-01-21 08:18:02 UTC = 1453334400 s (2016-01-21) + 29882 s.
+  const StampNs first_fix_ns = (1453334400LL + 8 * 3600 + 18 * 60 + 2) * liod::kNsPerSecond;
+  for (const auto& pos : run.positions) {
+    EXPECT_TRUE(pos.is_gprmc) << pos.nmea;
+    EXPECT_TRUE(pos.checksum_ok) << pos.nmea;
+    EXPECT_EQ(pos.pps, vel::PpsStatus::kLocked);
+    const auto t = vel::gprmc_time_ns(pos.nmea);
+    ASSERT_TRUE(t.has_value()) << t.error();
+    EXPECT_GE(*t, first_fix_ns);
+    EXPECT_LT(*t - first_fix_ns, 2 * liod::kNsPerSecond);
+    // PPS-locked: the us-past-hour counter follows GPRMC's minutes and seconds.
+    const StampNs stamp = vel::resolve_hour(pos.us_past_hour, *t);
+    EXPECT_LT(std::abs(stamp - *t), liod::kNsPerSecond) << pos.nmea;
+  }
+}
+
+TEST(VelodynePosition, RejectsBadPacketsAndChecksums) {
+  std::vector<std::uint8_t> pkt(vel::kPositionPacketSize, 0);
+  const std::string s = "$GPRMC,123519,A,4807.038,N,01131.000,E,022.4,084.4,230394,003.1,W*6A\r\n";
+  std::memcpy(pkt.data() + 206, s.data(), s.size());
+  pkt[202] = 1;
+  vel::PositionPacket pos;
+  ASSERT_EQ(vel::parse_position_packet(pkt, pos), vel::PositionStatus::kOk);
+  EXPECT_EQ(pos.nmea, s.substr(0, s.size() - 2));
+  EXPECT_TRUE(pos.checksum_ok);
+  EXPECT_EQ(pos.pps, vel::PpsStatus::kSynchronizing);
+  const auto t = vel::gprmc_time_ns(pos.nmea);
+  ASSERT_TRUE(t.has_value()) << t.error();
+  // 1994-03-23 12:35:19 UTC = 764426119 s.
+  EXPECT_EQ(*t, 764426119LL * liod::kNsPerSecond);
+  pkt[210] ^= 0x01;  // corrupt one character
+  ASSERT_EQ(vel::parse_position_packet(pkt, pos), vel::PositionStatus::kOk);
+  EXPECT_FALSE(pos.checksum_ok);
+  pkt[202] = 7;
+  EXPECT_EQ(vel::parse_position_packet(pkt, pos), vel::PositionStatus::kBadPps);
+  EXPECT_EQ(vel::parse_position_packet(liod::drivers::Bytes(pkt).first(511), pos),
+            vel::PositionStatus::kWrongSize);
+  EXPECT_FALSE(vel::gprmc_time_ns("$GPRMC,12x519,A,,,,,,,230394").has_value());
+  EXPECT_FALSE(vel::gprmc_time_ns("$GPRMC,123519,A,,,,,,,231394").has_value());
+}
+
+TEST(VelodyneFuzz, TruncatedAndBitFlippedRealPacketsNeverCrash) {
+  const std::string pcap =
+      kNebulaTruth + "vlp16/1673400471837873222/1673400471837873222_extracted.pcap";
+  if (!exists(pcap)) GTEST_SKIP() << "no nebula VLP-16 capture";
+  auto packets = liod::test::read_udp_payloads(pcap);
+  ASSERT_GT(packets.size(), 100U);
+  packets.resize(100);
+  std::mt19937 rng(42);
+  const vel::Decoder decoder({.model = vel::Model::kVlp16},
+                             vel::default_calibration(vel::Model::kVlp16));
+  vel::ScanAssembler assembler(decoder);
+  std::vector<vel::DecodedPoint> out;
+  std::size_t rejected = 0, fed = 0;
+  for (int iter = 0; iter < 3000; ++iter) {
+    std::vector<std::uint8_t> data = packets[rng() % packets.size()].data;
+    const StampNs ref = packets.front().pcap_ns;
+    if (iter % 2 == 0) {
+      data.resize(rng() % (data.size() + 1));
+    } else {
+      const int flips = 1 + static_cast<int>(rng() % 8);
+      for (int f = 0; f < flips; ++f)
+        data[rng() % data.size()] ^= static_cast<std::uint8_t>(1U << (rng() % 8));
+    }
+    out.clear();
+    vel::PacketInfo info;
+    const vel::PacketStatus st = decoder.decode(data, ref, out, &info);
+    if (data.size() != vel::kDataPacketSize) {
+      EXPECT_EQ(st, vel::PacketStatus::kWrongSize);
+    }
+    if (st != vel::PacketStatus::kOk) {
+      ++rejected;
+      EXPECT_TRUE(out.empty());
+    } else {
+      for (const auto& p : out) {
+        ASSERT_TRUE(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z));
+        ASSERT_LT(p.azimuth_cdeg, 36000);
+        ASSERT_GE(p.stamp_ns, info.stamp_ns);
+        ASSERT_LT(p.stamp_ns - info.stamp_ns, 1'400'000);  // within one packet's firings
+      }
+    }
+    (void)assembler.push(data, ref);
+    ++fed;
+    vel::PositionPacket pos;
+    (void)vel::parse_position_packet(data, pos);
+  }
+  EXPECT_GT(rejected, 1000U);
+  const auto& s = assembler.stats();
+  EXPECT_EQ(s.malformed, rejected);
+  EXPECT_EQ(s.packets + s.malformed + s.duplicates + s.reordered, fed);
+}
