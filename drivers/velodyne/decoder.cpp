@@ -174,7 +174,7 @@ PacketStatus Decoder::decode(Bytes payload, StampNs reference_ns, std::vector<De
   const int stride = dual ? 2 : 1;
   if (config_.interpolation == AzimuthInterpolation::kFiringTime) {
     float previous = 0.0F;
-    for (int b = kBlocksPerPacket - 1; b >= 0; --b) base[b] = raw_az[b];
+    base = raw_az;
     const int groups = kBlocksPerPacket / stride;
     std::array<float, kBlocksPerPacket> group_step{};
     for (int g = 0; g < groups; ++g) {

@@ -171,8 +171,12 @@ struct ScanAssemblerConfig {
   std::int64_t packet_period_ns = 0;
 };
 
-/// Cuts decoded packets into sweeps at the cut azimuth; each point's offset_ns is measured from
-/// the sweep's first firing. Duplicates and reordered packets are dropped and counted.
+/// Cuts decoded packets into sweeps where the block (firing) azimuth, not the per-laser corrected
+/// one, crosses the cut angle, so all lasers of a firing stay in one sweep; each point's offset_ns
+/// is measured from the sweep's first point. Packets with the timestamp of the previous packet
+/// (duplicates) or an earlier one (reordered) are dropped and counted; timestamp gaps above 1.5
+/// packet periods count the missing packets as lost. Only push() allocates, and only while the
+/// sweep buffers grow.
 class ScanAssembler {
  public:
   ScanAssembler(Decoder decoder, ScanAssemblerConfig config = {});

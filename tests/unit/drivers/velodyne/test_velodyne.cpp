@@ -576,6 +576,7 @@ TEST(VelodyneMrpt, Hdl32eCaptureHasThreeSweeps) {
   EXPECT_EQ(run.stats.packets, 500U);
   EXPECT_EQ(run.stats.malformed, 0U);
   EXPECT_EQ(run.stats.duplicates + run.stats.reordered, 0U);
+  EXPECT_EQ(run.stats.lost, 0U);  // packets 552.96 us apart (12 x 46.08 us)
   EXPECT_GT(run.points, 3U * 30000U);
 }
 
@@ -586,6 +587,7 @@ TEST(VelodyneMrpt, Vlp16GpsCaptureHasFourSweepsAndGprmc) {
   EXPECT_EQ(run.sweeps, 4U);  // mrpt CVelodyneScanner_unittest: 4 scans
   EXPECT_EQ(run.stats.packets, 293U);
   EXPECT_EQ(run.stats.malformed, 0U);
+  EXPECT_EQ(run.stats.lost, 0U);  // packets 1327.104 us apart (24 x 55.296 us)
   ASSERT_EQ(run.positions.size(), 57U);
   // PROVENANCE: GPRMC 2016-01-21 08:18:02 UTC = 1453334400 s (2016-01-21) + 29882 s.
   const StampNs first_fix_ns = (1453334400LL + 8 * 3600 + 18 * 60 + 2) * liod::kNsPerSecond;
@@ -677,4 +679,47 @@ TEST(VelodyneFuzz, TruncatedAndBitFlippedRealPacketsNeverCrash) {
   const auto& s = assembler.stats();
   EXPECT_EQ(s.malformed, rejected);
   EXPECT_EQ(s.packets + s.malformed + s.duplicates + s.reordered, fed);
+}
+
+TEST(VelodyneTiming, RealPacketSpacingMatchesTheFiringTables) {
+  struct Case {
+    std::string file;
+    vel::Model model;
+    bool dual;
+  };
+  const Case cases[] = {
+      {kMrpt + "sample_velodyne_hdl32.pcap", vel::Model::kHdl32e, false},
+      {kMrpt + "sample_velodyne_vlp16_gps.pcap", vel::Model::kVlp16, false},
+      {kNebulaTruth + "vlp16/1673400471837873222/1673400471837873222_extracted.pcap",
+       vel::Model::kVlp16, true},
+      {kNebulaTruth + "vlp32/1713492677464078412/1713492677464078412_extracted.pcap",
+       vel::Model::kVlp32c, false},
+  };
+  int checked = 0;
+  for (const Case& c : cases) {
+    if (!exists(c.file)) continue;
+    const vel::Decoder decoder({.model = c.model}, vel::default_calibration(c.model));
+    std::vector<vel::DecodedPoint> out;
+    std::vector<std::int64_t> deltas;
+    std::int64_t previous = -1;
+    for (const auto& pkt : liod::test::read_udp_payloads(c.file)) {
+      if (pkt.dst_port != kDataPort) continue;
+      out.clear();
+      vel::PacketInfo info;
+      ASSERT_EQ(decoder.decode(pkt.data, pkt.pcap_ns, out, &info), vel::PacketStatus::kOk);
+      EXPECT_EQ(info.return_mode == vel::ReturnMode::kDual, c.dual) << c.file;
+      if (previous >= 0) deltas.push_back(info.stamp_ns - previous);
+      previous = info.stamp_ns;
+    }
+    ASSERT_GT(deltas.size(), 10U);
+    std::nth_element(deltas.begin(),
+                     deltas.begin() + static_cast<std::ptrdiff_t>(deltas.size() / 2), deltas.end());
+    const auto median = static_cast<double>(deltas[deltas.size() / 2]);
+    // One packet spans 12 blocks (6 block pairs in dual mode) of the model's firing table.
+    const auto period =
+        static_cast<double>(vel::firing_offset_ns(c.model, c.dual, vel::kBlocksPerPacket, 0));
+    EXPECT_NEAR(median, period, 2000.0) << c.file;  // stamps are whole microseconds
+    ++checked;
+  }
+  if (checked == 0) GTEST_SKIP() << "no captures";
 }
