@@ -43,13 +43,6 @@ class Parser {
     return c;
   }
 
-  std::expected<double, std::string> number(const Json& obj, std::string_view key) const {
-    const Json* c = child(obj, key);
-    if (c == nullptr) return fail(key, "missing");
-    if (!c->is_number()) return fail(key, "not a number");
-    return c->get<double>();
-  }
-
   std::expected<int, std::string> integer(const Json& obj, std::string_view key, int lo,
                                           int hi) const {
     const Json* c = child(obj, key);
@@ -248,12 +241,12 @@ std::expected<void, std::string> finish(const Parser& p, const Json& angles_obj,
                   std::to_string(beams) + " beams but pixels_per_column is " +
                       std::to_string(m.pixels_per_column));
   }
-  double cols = 0;
+  double mode_fps = 0;
   int mode_cols = 0;
-  if (!parse_lidar_mode(m.lidar_mode, mode_cols, cols)) {
+  if (!parse_lidar_mode(m.lidar_mode, mode_cols, mode_fps)) {
     return p.fail("lidar_mode", "unparsable value '" + m.lidar_mode + "'");
   }
-  if (m.fps == 0.0) m.fps = cols;
+  if (m.fps == 0.0) m.fps = mode_fps;
   if (m.columns_per_frame == 0) {
     m.columns_per_frame = mode_cols;
     m.columns_per_packet = kDefaultColumnsPerPacket;
@@ -299,7 +292,8 @@ std::expected<Metadata, std::string> parse_nested(const Parser& p, const Json& r
   auto bi = p.object(root, "beam_intrinsics");
   if (!bi) return std::unexpected(bi.error());
   if (const Json* c = Parser::child(**bi, "lidar_origin_to_beam_origin_mm"); c != nullptr) {
-    if (!c->is_number()) return p.fail("beam_intrinsics.lidar_origin_to_beam_origin_mm", "NaN");
+    if (!c->is_number())
+      return p.fail("beam_intrinsics.lidar_origin_to_beam_origin_mm", "not a number");
     m.lidar_origin_to_beam_origin_mm = c->get<double>();
   }
   if (Parser::child(**bi, "beam_to_lidar_transform") != nullptr) {

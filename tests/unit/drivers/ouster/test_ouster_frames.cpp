@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -172,16 +173,25 @@ TEST(OusterFrames, WrappingColumnWindowSynthetic) {
 struct RealCase {
   const char* pcap;
   const char* json;
-  std::uint32_t frame_id;
-  int columns;  ///< valid columns, counted in the capture with an independent script
+  std::uint32_t frame_id;  ///< of the first sweep; later ones count up
+  int columns;  ///< valid columns per sweep, counted in the capture with an independent script
+  std::size_t sweeps;
+  std::int64_t max_duration_ns;  ///< one revolution at the lidar_mode's rate
 };
 
 TEST(OusterFrames, RealCapturesAssembleIntoCompleteSweeps) {
   const RealCase cases[] = {
-      {"OS-0-128-U1_v2.3.0_1024x10.pcap", "OS-0-128-U1_v2.3.0_1024x10.json", 1491, 1024},
-      {"windowed_frame1.pcap", "windowed_frame1_0.json", 1553, 256},
-      {"windowed_frame2.pcap", "windowed_frame2_0.json", 1314, 228},
-      {"OS-1-64_1024x10_fw20.pcap", "OS-1-64_sensor_config_reduced.json", 189, 1024},
+      {"OS-0-128-U1_v2.3.0_1024x10.pcap", "OS-0-128-U1_v2.3.0_1024x10.json", 1491, 1024, 1,
+       100'000'000},
+      {"windowed_frame1.pcap", "windowed_frame1_0.json", 1553, 256, 1, 100'000'000},
+      {"windowed_frame2.pcap", "windowed_frame2_0.json", 1314, 228, 1, 100'000'000},
+      {"OS-1-64_1024x10_fw20.pcap", "OS-1-64_sensor_config_reduced.json", 189, 1024, 1,
+       100'000'000},
+      {"OS-1-128_v2.3.0_1024x10_lb_n3.pcap", "OS-1-128_v2.3.0_1024x10.json", 1795, 1024, 3,
+       100'000'000},
+      {"OS-2-32-U0_v2.0.0_1024x10.pcap", "OS-2-32-U0_v2.0.0_1024x10.json", 5424, 1024, 1,
+       50'000'000},  // metadata lidar_mode 1024x20
+      {"OS-1-32-G_v2.1.1_1024x10.pcap", "OS-1-32-G_v2.1.1_1024x10.json", 638, 1024, 1, 100'000'000},
   };
   for (const RealCase& c : cases) {
     SCOPED_TRACE(c.pcap);
@@ -197,13 +207,18 @@ TEST(OusterFrames, RealCapturesAssembleIntoCompleteSweeps) {
       if (fa->add_packet(Bytes(p.bytes), s)) sweeps.push_back(s);
     }
     if (fa->flush(s)) sweeps.push_back(s);
-    ASSERT_EQ(sweeps.size(), 1U);
-    EXPECT_EQ(sweeps[0].frame_id, c.frame_id);
-    EXPECT_TRUE(sweeps[0].complete);
-    EXPECT_EQ(sweeps[0].columns_received, c.columns);
+    ASSERT_EQ(sweeps.size(), c.sweeps);
+    for (std::size_t i = 0; i < sweeps.size(); ++i) {
+      EXPECT_EQ(sweeps[i].frame_id, c.frame_id + i);
+      EXPECT_TRUE(sweeps[i].complete);
+      EXPECT_EQ(sweeps[i].columns_received, c.columns);
+      EXPECT_FALSE(sweeps[i].points.empty());
+      EXPECT_LT(sweeps[i].end_ns - sweeps[i].start_ns, c.max_duration_ns);
+      EXPECT_GT(sweeps[i].end_ns - sweeps[i].start_ns,
+                c.max_duration_ns * 9 / 10 * c.columns / 1024);
+    }
     EXPECT_EQ(fa->stats().bad_packets, 0U);
-    EXPECT_FALSE(sweeps[0].points.empty());
-    EXPECT_LT(sweeps[0].end_ns - sweeps[0].start_ns, 100'000'000);
+    EXPECT_EQ(fa->stats().lost_columns, 0U);
   }
 }
 
@@ -227,6 +242,43 @@ TEST(OusterFrames, CrcTestFrameThenPartialFrame) {
   EXPECT_FALSE(sweeps[1].complete);
   EXPECT_EQ(sweeps[1].columns_received, 2 * 16);
   EXPECT_EQ(fa->stats().lost_columns, static_cast<std::uint64_t>(512 - 32));
+}
+
+}  // namespace
+
+namespace {
+
+TEST(OusterFrames, BitFlippedLegacyStreamNeverCrashesAndStaysBounded) {
+  // LEGACY packets carry no CRC: flipped frame ids, measurement ids and ranges reach the assembler.
+  if (!std::filesystem::exists(kPcapDir + "OS-1-64_1024x10_fw20.pcap")) GTEST_SKIP();
+  const auto m = load_metadata(kPcapDir + "OS-1-64_sensor_config_reduced.json");
+  ASSERT_TRUE(m.has_value()) << m.error();
+  auto fa = FrameAssembler::create(*m);
+  ASSERT_TRUE(fa.has_value());
+  std::vector<std::vector<std::uint8_t>> pkts;
+  for (auto& p : liod::test::read_udp_payloads(kPcapDir + "OS-1-64_1024x10_fw20.pcap")) {
+    if (p.bytes.size() == 12608) pkts.push_back(std::move(p.bytes));
+  }
+  ASSERT_EQ(pkts.size(), 64U);
+  std::mt19937 rng(99);
+  Sweep s;
+  std::uint64_t points = 0;
+  constexpr int kRounds = 4;
+  for (int round = 0; round < kRounds; ++round) {
+    for (auto p : pkts) {
+      for (int f = 0; f < 8; ++f) {
+        p[std::uniform_int_distribution<std::size_t>(0, p.size() - 1)(rng)] ^=
+            static_cast<std::uint8_t>(1U << std::uniform_int_distribution<int>(0, 7)(rng));
+      }
+      if (fa->add_packet(Bytes(p), s)) {
+        EXPECT_LE(s.points.size(), static_cast<std::size_t>(1024 * 64));
+        EXPECT_LE(s.columns_received, s.columns_expected);
+        points += s.points.size();
+      }
+    }
+  }
+  EXPECT_EQ(fa->stats().packets, static_cast<std::uint64_t>(kRounds * 64));
+  EXPECT_GT(points, 0U);  // sparse flips leave most packets decodable
 }
 
 }  // namespace
