@@ -334,13 +334,41 @@ TEST(OusterXyz, HandComputedRaysAndRings) {
   const Eigen::Vector3f p1 = lut->point_sensor_m(10, 256, 5000);
   EXPECT_NEAR(p1.x(), 0.0, 1e-5);
   EXPECT_NEAR(p1.y(), 5.0, 1e-5);
-  // Range 0 lands on the beam origin, n from the lidar axis.
+  // Range counts from the lidar axis: for this ray through the axis, range 0 is the origin.
   const Eigen::Vector3f o = lut->point_sensor_m(10, 0, 0);
   EXPECT_NEAR(o.x(), 0.0, 1e-6);
+  // Every ray starts at its beam origin: point(r) - point(0) has length r, for any pixel.
+  for (int row : {0, 4, 10}) {
+    for (int col : {0, 100, 700, 1023}) {
+      const Eigen::Vector3f d =
+          lut->point_sensor_m(row, col, 12345) - lut->point_sensor_m(row, col, 0);
+      EXPECT_NEAR(d.norm(), 12.345, 1e-4) << row << " " << col;
+    }
+  }
   // Rings: row 0 is highest (10 deg), rows 1..9 descend to 1 deg, row 10 is 0 deg.
   EXPECT_EQ(lut->ring(10), 0);
   EXPECT_EQ(lut->ring(9), 1);
   EXPECT_EQ(lut->ring(0), 10);
+}
+
+TEST(OusterXyz, RealMetadataRingsAndBeamOrigin) {
+  const auto m = load_metadata(kPcapDir + "OS-2-128-U1_v2.3.0_1024x10.json");
+  if (!m) GTEST_SKIP() << m.error();
+  auto lut = XyzLut::create(*m);
+  ASSERT_TRUE(lut.has_value()) << lut.error();
+  // Ouster lists beams from the top: row 0 is the highest, the last row the lowest.
+  EXPECT_EQ(lut->ring(0), 127);
+  EXPECT_EQ(lut->ring(127), 0);
+  std::set<std::uint16_t> rings;
+  for (int r = 0; r < 128; ++r) rings.insert(lut->ring(r));
+  EXPECT_EQ(rings.size(), 128U);
+  // SENSOR_FORMATS.md 2.8: point = beam origin + (range - L) * d, so the point at range L (= n,
+  // z0 = 0) is the beam origin, lidar_origin_to_beam_origin_mm from the lidar axis.
+  const double n_mm = m->beam_to_lidar_transform(0, 3);
+  ASSERT_EQ(m->beam_to_lidar_transform(2, 3), 0.0);
+  const Eigen::Vector3f o =
+      lut->point_sensor_m(64, 300, static_cast<std::uint32_t>(std::lround(n_mm)));
+  EXPECT_NEAR(std::hypot(o.x(), o.y()), n_mm * 1e-3, 1e-3);
 }
 
 class OusterRoundTrip : public ::testing::TestWithParam<std::string> {};
