@@ -92,7 +92,8 @@ enum class ReadStatus : std::uint8_t {
   kError,     ///< the file is damaged (e.g. truncated record); see error()
 };
 
-/// Sequential reader of UDP datagrams in a pcap or pcapng file.
+/// Sequential reader of UDP datagrams in a pcap or pcapng file. A moved-from reader may only be
+/// destroyed or assigned to.
 class PcapReader {
  public:
   /// Opens `path`; the error names the file and libpcap's reason.

@@ -2,17 +2,42 @@
 #include <pcap/pcap.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <map>
+#include <memory>
+#include <new>
 #include <random>
 #include <set>
 #include <string>
 #include <vector>
 
 #include "liod/drivers/io/pcap_reader.hpp"
+
+/// Counts C++ heap allocations of this test binary (for the no-allocation-per-packet check).
+namespace {
+std::atomic<std::uint64_t> g_allocations{0};
+}  // namespace
+// The replacements pair malloc with free; kept out of line so GCC does not flag the pair at
+// inlined call sites as a new/free mismatch.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+[[gnu::noinline]] void* operator new(std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+[[gnu::noinline]] void operator delete(void* p) noexcept {
+  std::free(p);
+}
+[[gnu::noinline]] void operator delete(void* p, std::size_t) noexcept {
+  std::free(p);
+}
+#pragma GCC diagnostic pop
 
 namespace {
 
@@ -617,7 +642,7 @@ TEST(PcapReaderSynthetic, RandomTruncationsAndBitFlipsNeverCrash) {
   ASSERT_EQ(originals.size(), 7u);
   std::mt19937 rng(12345);
   std::vector<ByteVec> frames;
-  for (int round = 0; round < 300; ++round) {
+  for (int round = 0; round < 3000; ++round) {
     ByteVec f = originals[rng() % originals.size()];
     if (rng() % 2 == 0) f.resize(rng() % (f.size() + 1));
     const int flips = static_cast<int>(rng() % 4);
@@ -633,6 +658,25 @@ TEST(PcapReaderSynthetic, RandomTruncationsAndBitFlipsNeverCrash) {
   EXPECT_EQ(d.counters.packets_read, frames.size());
   for (const ByteVec& p : d.payloads) EXPECT_LE(p.size(), 65535u);
   expect_balanced(d.counters);
+}
+
+TEST(PcapReaderReal, NoAllocationPerPacket) {
+  const std::uint64_t probe_before = g_allocations.load();
+  const auto probe = std::make_unique<int>(1);
+  ASSERT_GT(g_allocations.load(), probe_before) << "the allocation counter does not count";
+  // same_ports.pcap exercises reassembly as well as plain datagrams.
+  for (const char* name : {"same_ports.pcap", "OS-0-128-U1_v2.3.0_1024x10.pcap"}) {
+    const std::string path = kOusterDir + name;
+    if (!fs::exists(path)) GTEST_SKIP() << path;
+    auto reader = PcapReader::open(path);
+    ASSERT_TRUE(reader.has_value());
+    UdpDatagram d;
+    std::size_t bytes = 0;
+    const std::uint64_t before = g_allocations.load();
+    while (reader->next(d) == ReadStatus::kDatagram) bytes += d.payload.size();
+    EXPECT_EQ(g_allocations.load(), before) << name;
+    EXPECT_GT(bytes, 0u);
+  }
 }
 
 TEST(PcapIpAddress, ParseAndPrint) {
