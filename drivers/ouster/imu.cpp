@@ -1,5 +1,6 @@
 #include "liod/drivers/ouster/imu.hpp"
 
+#include <bit>
 #include <numbers>
 
 #include "liod/drivers/ouster/packet.hpp"
@@ -11,6 +12,7 @@ constexpr double kStandardGravity_mps2 = 9.80665;
 constexpr double kDegToRad = std::numbers::pi / 180.0;
 
 // LEGACY IMU offsets (SENSOR_FORMATS.md 2.6).
+constexpr std::size_t kLegacySystemTime = 0;
 constexpr std::size_t kLegacyAccelTime = 8;
 constexpr std::size_t kLegacyGyroTime = 16;
 constexpr std::size_t kLegacyAccel = 24;
@@ -31,7 +33,38 @@ Eigen::Vector3d load_vec3f(const std::uint8_t* p) {
   return {load_le<float>(p), load_le<float>(p + kFloatBytes), load_le<float>(p + 2 * kFloatBytes)};
 }
 
+/// Little-endian store of `bytes` bytes of v, independent of the host byte order.
+void store_le(std::uint8_t* p, std::uint64_t v, std::size_t bytes) {
+  for (std::size_t i = 0; i < bytes; ++i) {
+    p[i] = static_cast<std::uint8_t>(v & 0xFFU);
+    v >>= 8U;
+  }
+}
+
+void store_u64(std::uint8_t* p, std::uint64_t v) {
+  store_le(p, v, sizeof(v));
+}
+
+void store_vec3f(std::uint8_t* p, const Eigen::Vector3d& v) {
+  for (int i = 0; i < 3; ++i) {
+    const auto bits = std::bit_cast<std::uint32_t>(static_cast<float>(v[i]));
+    store_le(p + static_cast<std::size_t>(i) * kFloatBytes, bits, kFloatBytes);
+  }
+}
+
 }  // namespace
+
+bool encode_legacy_imu(const ImuSample& in, std::span<std::uint8_t> out) {
+  if (out.size() != kLegacyImuPacketBytes) return false;
+  std::uint8_t* p = out.data();
+  const auto t = static_cast<std::uint64_t>(in.stamp_ns);
+  store_u64(p + kLegacySystemTime, t);
+  store_u64(p + kLegacyAccelTime, t);
+  store_u64(p + kLegacyGyroTime, t);
+  store_vec3f(p + kLegacyAccel, in.accel_mps2 / kStandardGravity_mps2);
+  store_vec3f(p + kLegacyGyro, in.gyro_radps / kDegToRad);
+  return true;
+}
 
 std::string_view to_string(ImuStatus s) {
   switch (s) {

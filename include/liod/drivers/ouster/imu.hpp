@@ -35,6 +35,10 @@ enum class ImuStatus : std::uint8_t {
 /// packet.cpp L102-148); stamp = mean of the accelerometer and gyroscope read times [ns].
 [[nodiscard]] ImuStatus decode_legacy_imu(Bytes data, ImuSample& out);
 
+/// Writes `in` as a LEGACY 48-byte packet (accel in g, gyro in deg/s, both read times and the
+/// system time = in.stamp_ns), e.g. for a simulator. False when `out` is not 48 bytes.
+[[nodiscard]] bool encode_legacy_imu(const ImuSample& in, std::span<std::uint8_t> out);
+
 /// ACCEL32_GYRO32_NMEA packet with `measurements` samples (imu_measurements_per_packet): writes
 /// the valid ones to out[0 .. count) (stamp = the measurement's timestamp [ns]). `check_crc`
 /// verifies the CRC-64 footer (STANDARD header). `out` must hold `measurements` samples.

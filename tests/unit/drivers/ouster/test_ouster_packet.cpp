@@ -298,6 +298,27 @@ TEST(OusterImu, Accel32Gyro32NmeaPackets) {
   EXPECT_EQ(count, 0U);
 }
 
+TEST(OusterImu, LegacyEncodeDecodeRoundTrip) {
+  liod::ImuSample in;
+  in.stamp_ns = 123'456'789'012LL;
+  in.accel_mps2 = {0.1, -0.2, 9.81};
+  in.gyro_radps = {0.01, -0.02, 0.5};
+  std::array<std::uint8_t, kLegacyImuPacketBytes> buf{};
+  ASSERT_TRUE(encode_legacy_imu(in, buf));
+  // The accelerometer word is in g: 9.81 m/s^2 is about 1.0003 g.
+  float az_g = 0.0F;
+  ASSERT_TRUE(liod::drivers::read_le(Bytes(buf), 32, az_g));
+  EXPECT_NEAR(az_g, 9.81 / 9.80665, 1e-6);
+  liod::ImuSample out;
+  ASSERT_EQ(decode_legacy_imu(Bytes(buf), out), ImuStatus::kOk);
+  EXPECT_EQ(out.stamp_ns, in.stamp_ns);
+  EXPECT_TRUE(out.accel_mps2.isApprox(in.accel_mps2, 1e-6));
+  EXPECT_TRUE(out.gyro_radps.isApprox(in.gyro_radps, 1e-6));
+  std::array<std::uint8_t, 47> small{};
+  EXPECT_FALSE(encode_legacy_imu(in, small));
+  EXPECT_EQ(decode_legacy_imu(Bytes(small), out), ImuStatus::kWrongSize);
+}
+
 /// A small metadata for synthetic geometry tests: one column step of 90 degrees.
 Metadata synthetic_meta(const std::string& profile, int rows, int cols) {
   Metadata m;
