@@ -623,23 +623,23 @@ TEST(PcapReaderSynthetic, TruncatedFileIsAnErrorNamingTheFile) {
 
 TEST(PcapReaderSynthetic, RandomTruncationsAndBitFlipsNeverCrash) {
   const std::string path = kOusterDir + "duplicate_id.pcap";
+  const std::string two_sensors = kOusterDir + "same_ports.pcap";
   REQUIRE_REAL(path);
-  // Frames of the real file (fragments) plus a synthetic datagram, mutated at random.
+  REQUIRE_REAL(two_sensors);
+  // Frames of two real fragment-heavy files, mutated at random.
   std::vector<ByteVec> originals;
-  {
-    auto reader_bytes = [&] {
-      std::ifstream in(path, std::ios::binary);
-      return ByteVec((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    }();
-    for (std::size_t at = 24; at + 16 <= reader_bytes.size();) {
-      const std::uint32_t caplen = le32(&reader_bytes[at + 8]);
-      if (at + 16 + caplen > reader_bytes.size()) break;
-      originals.emplace_back(reader_bytes.begin() + static_cast<std::ptrdiff_t>(at + 16),
-                             reader_bytes.begin() + static_cast<std::ptrdiff_t>(at + 16 + caplen));
+  for (const std::string& file : {path, two_sensors}) {
+    std::ifstream in(file, std::ios::binary);
+    const ByteVec bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    for (std::size_t at = 24; at + 16 <= bytes.size();) {
+      const std::uint32_t caplen = le32(&bytes[at + 8]);
+      if (at + 16 + caplen > bytes.size()) break;
+      originals.emplace_back(bytes.begin() + static_cast<std::ptrdiff_t>(at + 16),
+                             bytes.begin() + static_cast<std::ptrdiff_t>(at + 16 + caplen));
       at += 16 + caplen;
     }
   }
-  ASSERT_EQ(originals.size(), 7u);
+  ASSERT_EQ(originals.size(), 7u + 23u);  // record counts of the two files
   std::mt19937 rng(12345);
   std::vector<ByteVec> frames;
   for (int round = 0; round < 3000; ++round) {
