@@ -461,59 +461,69 @@ TEST(PcapReaderSynthetic, HandBuiltPcapng) {
     b.push_back(static_cast<std::uint8_t>(v & 0xFF));
     b.push_back(static_cast<std::uint8_t>(v >> 8));
   };
-  ByteVec file;
-  // Section Header Block: type, length, byte-order magic, version 1.0, section length -1.
-  put32(file, 0x0A0D0D0A);
-  put32(file, 28);
-  put32(file, 0x1A2B3C4D);
-  put16(file, 1);
-  put16(file, 0);
-  put32(file, 0xFFFFFFFF);
-  put32(file, 0xFFFFFFFF);
-  put32(file, 28);
-  // Interface Description Block: Ethernet, snaplen 0, if_tsresol = 9 (ns), end of options.
-  put32(file, 1);
-  put32(file, 32);
-  put16(file, 1);
-  put16(file, 0);
-  put32(file, 0);
-  put16(file, 9);  // if_tsresol
-  put16(file, 1);
-  file.insert(file.end(), {9, 0, 0, 0});
-  put32(file, 0);  // opt_endofopt
-  put32(file, 32);
   const ByteVec payload = payload_pattern(1206, 4);
   const std::int64_t stamp_ns = 1'700'000'000'123'456'789LL;
-  for (int i = 0; i < 2; ++i) {
-    const ByteVec frame = ethernet(
-        ipv4_packet(kSrcA, kDst, static_cast<std::uint16_t>(i), 17, 0,
-                    udp_segment(2368, static_cast<std::uint16_t>(2368 + 5940 * i), payload)),
-        0x0800);
-    const std::size_t padded = (frame.size() + 3) / 4 * 4;
-    const auto length = static_cast<std::uint32_t>(32 + padded);
-    const auto t = static_cast<std::uint64_t>(stamp_ns + i);
-    put32(file, 6);  // Enhanced Packet Block
-    put32(file, length);
-    put32(file, 0);  // interface 0
-    put32(file, static_cast<std::uint32_t>(t >> 32));
-    put32(file, static_cast<std::uint32_t>(t & 0xFFFFFFFFu));
-    put32(file, static_cast<std::uint32_t>(frame.size()));
-    put32(file, static_cast<std::uint32_t>(frame.size()));
-    append(file, frame);
-    file.resize(file.size() + padded - frame.size(), 0);
-    put32(file, length);
+  // Nanosecond interface (if_tsresol = 9), then the default microsecond one (no option).
+  for (const bool nanoseconds : {true, false}) {
+    ByteVec file;
+    // Section Header Block: type, length, byte-order magic, version 1.0, section length -1.
+    put32(file, 0x0A0D0D0A);
+    put32(file, 28);
+    put32(file, 0x1A2B3C4D);
+    put16(file, 1);
+    put16(file, 0);
+    put32(file, 0xFFFFFFFF);
+    put32(file, 0xFFFFFFFF);
+    put32(file, 28);
+    // Interface Description Block: Ethernet, snaplen 0, options.
+    const std::uint32_t idb_length = nanoseconds ? 32 : 20;
+    put32(file, 1);
+    put32(file, idb_length);
+    put16(file, 1);
+    put16(file, 0);
+    put32(file, 0);
+    if (nanoseconds) {
+      put16(file, 9);  // if_tsresol
+      put16(file, 1);
+      put32(file, 9);  // value 9 and 3 bytes of padding
+      put32(file, 0);  // opt_endofopt
+    }
+    put32(file, idb_length);
+    const std::int64_t units_per_s = nanoseconds ? 1'000'000'000 : 1'000'000;
+    const std::int64_t expected_ns =
+        nanoseconds ? stamp_ns : stamp_ns / 1000 * 1000;  // microsecond files lose the ns digits
+    for (int i = 0; i < 2; ++i) {
+      const ByteVec frame = ethernet(
+          ipv4_packet(kSrcA, kDst, static_cast<std::uint16_t>(i), 17, 0,
+                      udp_segment(2368, static_cast<std::uint16_t>(2368 + 5940 * i), payload)),
+          0x0800);
+      const std::size_t padded = (frame.size() + 3) / 4 * 4;
+      const auto length = static_cast<std::uint32_t>(32 + padded);
+      const auto t = static_cast<std::uint64_t>(expected_ns / (1'000'000'000 / units_per_s) + i);
+      put32(file, 6);  // Enhanced Packet Block
+      put32(file, length);
+      put32(file, 0);  // interface 0
+      put32(file, static_cast<std::uint32_t>(t >> 32));
+      put32(file, static_cast<std::uint32_t>(t & 0xFFFFFFFFu));
+      put32(file, static_cast<std::uint32_t>(frame.size()));
+      put32(file, static_cast<std::uint32_t>(frame.size()));
+      append(file, frame);
+      file.resize(file.size() + padded - frame.size(), 0);
+      put32(file, length);
+    }
+    const std::string path =
+        testing::TempDir() + (nanoseconds ? "/hand_ns.pcapng" : "/hand_us.pcapng");
+    write_bytes(path, file);
+    PcapFilter filter;
+    filter.destination_ports = {2368};
+    const Drained d = drain(path, filter);
+    EXPECT_EQ(d.last, ReadStatus::kEnd) << d.error;
+    ASSERT_EQ(d.payloads.size(), 1u);
+    EXPECT_EQ(d.payloads[0], payload);
+    EXPECT_EQ(d.datagrams[0].capture_ns, expected_ns) << (nanoseconds ? "ns" : "us");
+    EXPECT_EQ(d.counters.filtered_out, 1u);
+    EXPECT_EQ(d.counters.packets_read, 2u);
   }
-  const std::string path = testing::TempDir() + "/hand.pcapng";
-  write_bytes(path, file);
-  PcapFilter filter;
-  filter.destination_ports = {2368};
-  const Drained d = drain(path, filter);
-  EXPECT_EQ(d.last, ReadStatus::kEnd) << d.error;
-  ASSERT_EQ(d.payloads.size(), 1u);
-  EXPECT_EQ(d.payloads[0], payload);
-  EXPECT_EQ(d.datagrams[0].capture_ns, stamp_ns);
-  EXPECT_EQ(d.counters.filtered_out, 1u);
-  EXPECT_EQ(d.counters.packets_read, 2u);
 }
 
 TEST(PcapReaderSynthetic, MalformedPacketsAreCountedNotReturned) {
