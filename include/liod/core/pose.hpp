@@ -1,10 +1,9 @@
 #pragma once
 /// @file pose.hpp
 
-#include <span>
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <span>
 
 #include "liod/core/stamp.hpp"
 

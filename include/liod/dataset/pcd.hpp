@@ -2,8 +2,8 @@
 /// @file pcd.hpp
 /// Binary PCD (Point Cloud Library format, version 0.7) for LiDAR scans, with the fields
 /// `x y z intensity t ring`: x, y, z, intensity as float32, t as float64 seconds since the scan's
-/// start (exact to the nanosecond), ring as uint16. The scan's absolute start time is not part of the PCD; recordings keep it
-/// in their index (see recording.hpp).
+/// start (exact to the nanosecond), ring as uint16. The scan's absolute start time is not part of
+/// the PCD; recordings keep it in their index (see recording.hpp).
 
 #include <expected>
 #include <filesystem>

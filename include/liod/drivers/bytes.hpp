@@ -15,7 +15,7 @@ using Bytes = std::span<const std::uint8_t>;
 
 /// The little-endian value of type T at `offset`; false (out untouched) when it does not fit.
 template <typename T>
-  requires std::is_arithmetic_v<T>
+requires std::is_arithmetic_v<T>
 [[nodiscard]] inline bool read_le(Bytes data, std::size_t offset, T& out) {
   if (offset > data.size() || data.size() - offset < sizeof(T)) return false;
   T v;
@@ -34,7 +34,7 @@ template <typename T>
 
 /// The little-endian value at `offset` when the caller has already checked the bounds.
 template <typename T>
-  requires std::is_arithmetic_v<T>
+requires std::is_arithmetic_v<T>
 inline T load_le(const std::uint8_t* p) {
   T v;
   std::memcpy(&v, p, sizeof(T));
