@@ -27,6 +27,13 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
+find_package(yaml-cpp REQUIRED)
+# Debian 12's yaml-cpp 0.7 exports the target `yaml-cpp`; 0.8 and later `yaml-cpp::yaml-cpp`.
+if(TARGET yaml-cpp::yaml-cpp)
+  set(LIOD_YAML_CPP_TARGET yaml-cpp::yaml-cpp)
+else()
+  set(LIOD_YAML_CPP_TARGET yaml-cpp)
+endif()
 
 # Per-target settings: warnings, sanitizers, architecture. Every liod target calls this.
 function(liod_configure_target target)

@@ -1,12 +1,5 @@
 # Configuration: the key registry (schema), YAML loading with validation, --set overrides,
 # printing the effective configuration. yaml-cpp stays private to this module.
-find_package(yaml-cpp REQUIRED)
-# Debian 12's yaml-cpp 0.7 exports the target `yaml-cpp`; 0.8 and later `yaml-cpp::yaml-cpp`.
-if(TARGET yaml-cpp::yaml-cpp)
-  set(LIOD_YAML_CPP_TARGET yaml-cpp::yaml-cpp)
-else()
-  set(LIOD_YAML_CPP_TARGET yaml-cpp)
-endif()
 liod_add_library(liod_config
   SOURCES
     registry.cpp        # ConfigRegistry, value formatting and validation
