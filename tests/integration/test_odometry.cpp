@@ -19,6 +19,7 @@
 #include "liod/core/scan_imu_sync.hpp"
 #include "liod/eval/metrics.hpp"
 #include "liod/sim/simulation.hpp"
+#include "sim_bundles.hpp"
 
 namespace liod {
 namespace {
@@ -62,41 +63,18 @@ sim::SimulationConfig base_config(sim::SceneKind scene, sim::MotionKind motion, 
   return c;
 }
 
-/// Simulates every sweep (two threads: sweeps are independent and deterministic) and feeds
-/// scans and IMU to the synchronizer in arrival order, as liod-replay does.
+/// The whole sequence, bundled as liod-replay would feed it.
 std::expected<Sequence, std::string> simulate(const sim::SimulationConfig& config) {
   auto sim_or = sim::Simulation::create(config);
   if (!sim_or) return std::unexpected(sim_or.error());
   const sim::Simulation& s = *sim_or;
-  const std::size_t n = s.lidar().num_sweeps();
-  std::vector<LidarScan> scans(n);
-  std::atomic<std::size_t> next{0};
-  auto worker = [&] {
-    for (std::size_t k = next++; k < n; k = next++) scans[k] = s.lidar().sweep(k);
-  };
-  std::thread helper(worker);
-  worker();
-  helper.join();
-
   Sequence out;
   out.ground_truth = s.ground_truth();
   out.motion = s.motion_summary();
   out.applied_rest_s = s.applied_rest_s();
-  const std::vector<ImuSample>& imu = s.imu().samples;
-  ScanImuSynchronizer sync;
-  ScanBundle bundle;
-  std::size_t next_imu = 0;
-  for (LidarScan& scan : scans) {
-    while (next_imu < imu.size() && imu[next_imu].stamp_ns <= scan.end_ns) {
-      sync.push_imu(imu[next_imu++]);
-    }
-    if (next_imu < imu.size()) sync.push_imu(imu[next_imu++]);
-    sync.push_scan(std::move(scan));
-    while (sync.pop(bundle)) out.bundles.push_back(bundle);
-  }
-  while (next_imu < imu.size()) sync.push_imu(imu[next_imu++]);
-  while (sync.pop(bundle)) out.bundles.push_back(bundle);
-  out.sync = sync.counters();
+  test_support::SimulatedBundles b = test_support::simulate_bundles(s, /*flush_tail=*/true);
+  out.bundles = std::move(b.bundles);
+  out.sync = b.sync;
   return out;
 }
 

@@ -24,6 +24,7 @@
 #include "liod/core/odometry.hpp"
 #include "liod/core/scan_imu_sync.hpp"
 #include "liod/sim/simulation.hpp"
+#include "sim_bundles.hpp"
 
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
 #define LIOD_ALLOC_COUNTING 0
@@ -202,30 +203,7 @@ std::expected<std::vector<ScanBundle>, std::string> simulate_bundles(
     const sim::SimulationConfig& config) {
   auto sim_or = sim::Simulation::create(config);
   if (!sim_or) return std::unexpected(sim_or.error());
-  const sim::Simulation& s = *sim_or;
-  const std::size_t n = s.lidar().num_sweeps();
-  std::vector<LidarScan> scans(n);
-  std::atomic<std::size_t> next{0};
-  auto worker = [&] {
-    for (std::size_t k = next++; k < n; k = next++) scans[k] = s.lidar().sweep(k);
-  };
-  std::thread helper(worker);
-  worker();
-  helper.join();
-  const std::vector<ImuSample>& imu = s.imu().samples;
-  ScanImuSynchronizer sync;
-  ScanBundle bundle;
-  std::vector<ScanBundle> out;
-  std::size_t next_imu = 0;
-  for (LidarScan& scan : scans) {
-    while (next_imu < imu.size() && imu[next_imu].stamp_ns <= scan.end_ns) {
-      sync.push_imu(imu[next_imu++]);
-    }
-    if (next_imu < imu.size()) sync.push_imu(imu[next_imu++]);
-    sync.push_scan(std::move(scan));
-    while (sync.pop(bundle)) out.push_back(bundle);
-  }
-  return out;
+  return test_support::simulate_bundles(*sim_or, /*flush_tail=*/false).bundles;
 }
 
 /// Allocations during the process() calls of one sequence after warm-up.
