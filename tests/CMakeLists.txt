@@ -27,6 +27,10 @@ endfunction()
 
 add_subdirectory(unit)
 add_subdirectory(integration)
+# Tests against real peers (Fast DDS reader, QEMU guest with vcan, ...), added as they appear.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/interop/CMakeLists.txt)
+  add_subdirectory(interop)
+endif()
 if(LIOD_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()

@@ -2,3 +2,8 @@
 add_subdirectory(liod-sim)
 add_subdirectory(liod-eval)
 add_subdirectory(liod-replay)
+foreach(tool liod-decode liod-echo)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${tool}/CMakeLists.txt)
+    add_subdirectory(${tool})
+  endif()
+endforeach()

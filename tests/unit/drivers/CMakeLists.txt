@@ -1,4 +1,4 @@
-foreach(part io ouster velodyne hesai livox xsens can)
+foreach(part io ouster velodyne hesai livox xsens can sensor)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()
