@@ -14,3 +14,8 @@ liod_add_test(test_pcap_writer
   SOURCES test_pcap_writer.cpp
   DEPS liod_drivers_io PkgConfig::LIBPCAP_TEST
   LABELS unit drivers)
+
+liod_add_test(test_udp_receiver
+  SOURCES test_udp_receiver.cpp
+  DEPS liod_drivers_io Threads::Threads
+  LABELS unit drivers)
