@@ -19,3 +19,9 @@ liod_add_test(test_udp_receiver
   SOURCES test_udp_receiver.cpp
   DEPS liod_drivers_io Threads::Threads
   LABELS unit drivers)
+
+# Multicast over a veth pair into a network namespace (skips when namespaces are not permitted).
+liod_add_test(test_udp_multicast
+  SOURCES test_udp_multicast.cpp
+  DEPS liod_drivers_io Threads::Threads
+  LABELS unit drivers net)
