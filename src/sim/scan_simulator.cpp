@@ -78,6 +78,11 @@ StampNs ScanSimulator::sweep_start_ns(std::size_t k) const {
 }
 
 LidarScan ScanSimulator::sweep(std::size_t k, SweepStats* stats_out) const {
+  return sweep(k, stats_out, nullptr);
+}
+
+LidarScan ScanSimulator::sweep(std::size_t k, SweepStats* stats_out,
+                               std::vector<RayReturn>* returns) const {
   const LidarModel& m = config_.model;
   LidarScan scan;
   SweepStats stats;
@@ -106,7 +111,8 @@ LidarScan ScanSimulator::sweep(std::size_t k, SweepStats* stats_out) const {
   // Casts one ray defined in the model's internal frame; origin_offset_m is added to the
   // reported range (Ouster beam origin).
   auto cast = [&](StampNs t, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
-                  double range_offset_m, std::uint16_t ring, std::uint64_t ray_index) {
+                  double range_offset_m, std::uint16_t ring, std::uint64_t ray_index,
+                  std::uint64_t group, std::uint32_t beam) {
     ++stats.rays;
     if (first_t < 0) first_t = t;
     last_t = t;
@@ -140,6 +146,7 @@ LidarScan ScanSimulator::sweep(std::size_t k, SweepStats* stats_out) const {
     pt.offset_ns = static_cast<std::uint32_t>(t - start);
     pt.ring = ring;
     scan.points.push_back(pt);
+    if (returns != nullptr) returns->push_back(RayReturn{group, beam, t, range, pt.intensity});
     ++stats.returns;
   };
 
@@ -184,7 +191,7 @@ LidarScan ScanSimulator::sweep(std::size_t k, SweepStats* stats_out) const {
                                   std::sin(beam.elevation_rad));
         const double n = m.beam_origin_offset_m;
         const Eigen::Vector3d origin(n * std::cos(theta_e), n * std::sin(theta_e), 0.0);
-        cast(t, origin, dir, n, m.ring_of_beam[b], g * nb + b);
+        cast(t, origin, dir, n, m.ring_of_beam[b], g * nb + b, g, static_cast<std::uint32_t>(b));
       }
     }
   } else {
@@ -198,7 +205,8 @@ LidarScan ScanSimulator::sweep(std::size_t k, SweepStats* stats_out) const {
       const StampNs t = config_.first_sweep_ns + static_cast<StampNs>(std::llround(rel_ns));
       const Eigen::Vector3d dir = livox_direction(m, n, rel_ns * 1e-9);
       cast(t, Eigen::Vector3d::Zero(), dir, 0.0,
-           static_cast<std::uint16_t>(n % static_cast<std::uint64_t>(m.lines)), n);
+           static_cast<std::uint16_t>(n % static_cast<std::uint64_t>(m.lines)), n, n,
+           static_cast<std::uint32_t>(n % static_cast<std::uint64_t>(m.lines)));
     }
   }
 

@@ -17,3 +17,9 @@ liod_add_test(test_odometry SOURCES test_odometry.cpp DEPS liod_core liod_sim li
 # Steady-state heap use of Odometry::process() (replaces the global allocation functions).
 liod_add_test(test_odometry_alloc SOURCES test_odometry_alloc.cpp DEPS liod_core liod_sim
               LABELS integration core TIMEOUT 120)
+# liod-sim's wire-format output decoded by liod's own drivers.
+liod_add_test(test_sim_wire SOURCES test_sim_wire.cpp
+              DEPS liod_dataset liod_drivers_io liod_drivers_ouster LABELS integration sim drivers
+              TIMEOUT 300)
+target_compile_definitions(test_sim_wire PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>")
+add_dependencies(test_sim_wire liod-sim)

@@ -8,16 +8,20 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <numbers>
+#include <optional>
 #include <random>
 #include <thread>
 
 #include "common/cli.hpp"
+#include "liod-sim/ouster_wire.hpp"
 #include "liod/dataset/imu_csv.hpp"
 #include "liod/dataset/recording.hpp"
 #include "liod/dataset/trajectory_io.hpp"
+#include "liod/drivers/io/pcap_writer.hpp"
 #include "liod/sim/simulation.hpp"
 
 namespace {
@@ -67,6 +71,10 @@ IMU
   --clock-offset S        IMU clock minus LiDAR clock [s]                   [0]
 
 Output
+  --wire FORMAT           also write the sensor's own wire format: ouster (OS1-* only):
+                          DIR/ouster.pcap (lidar packets RNG19_RFL8_SIG16_NIR16 on UDP 7502,
+                          LEGACY IMU packets on 7503, IPv4-fragmented at MTU 1500) and
+                          DIR/ouster_metadata.json (the simulated unit's calibration)
   --threads N             sweeps simulated in parallel                      [cores]
   --perturbed             also write perturbed.tum: the ground truth at 10 Hz with a known
                           drift and noise (a stand-in estimate to exercise liod-eval)
@@ -143,7 +151,8 @@ int run(int argc, char** argv) {
                              "extrinsic",   "imu-rate",     "gyro-noise",
                              "accel-noise", "gyro-bias-rw", "accel-bias-rw",
                              "gyro-bias",   "accel-bias",   "gyro-range",
-                             "accel-range", "clock-offset", "threads"},
+                             "accel-range", "clock-offset", "threads",
+                             "wire"},
                 {"help", "perturbed", "quiet"});
   if (cli.flag("help")) {
     std::fputs(kHelp, stdout);
@@ -234,6 +243,57 @@ int run(int argc, char** argv) {
     return 1;
   }
   liod::dataset::ScanIndexWriter& writer = *writer_or;
+
+  // Wire format: packets must leave in time order while sweeps finish in any order, so finished
+  // sweeps wait in `pending` until their predecessors are written.
+  const std::string wire = cli.str("wire", "none");
+  if (wire != "none" && wire != "ouster") {
+    throw CliError("--wire '" + wire + "': allowed none, ouster");
+  }
+  std::optional<liod::drivers::io::PcapWriter> pcap;
+  std::optional<liod::tools::OusterWireWriter> ouster;
+  std::map<std::size_t, std::vector<liod::sim::RayReturn>> pending;
+  std::size_t next_wire = 0;
+  if (wire == "ouster") {
+    auto meta = liod::tools::ouster_metadata_for(sim.lidar_model(), cfg.T_imu_lidar);
+    if (!meta) throw CliError(meta.error());
+    {
+      std::ofstream f(out_dir / "ouster_metadata.json");
+      f << liod::tools::ouster_metadata_json(*meta);
+      if (!f) {
+        std::fprintf(stderr, "liod-sim: %s: write failed\n",
+                     (out_dir / "ouster_metadata.json").c_str());
+        return 1;
+      }
+    }
+    auto p = liod::drivers::io::PcapWriter::create((out_dir / "ouster.pcap").string());
+    if (!p) {
+      std::fprintf(stderr, "liod-sim: %s\n", p.error().c_str());
+      return 1;
+    }
+    pcap.emplace(std::move(*p));
+    const auto sensor_ip = liod::drivers::io::IpAddress::v4(192, 168, 1, 10);
+    const auto host_ip = liod::drivers::io::IpAddress::v4(192, 168, 1, 1);
+    liod::tools::PacketSink sink =
+        [&pcap, sensor_ip, host_ip](
+            liod::StampNs capture_ns, std::uint16_t port,
+            std::span<const std::uint8_t> bytes) -> std::expected<void, std::string> {
+      liod::drivers::io::UdpDatagram d;
+      d.capture_ns = capture_ns;
+      d.source = sensor_ip;
+      d.source_port = port;
+      d.destination = host_ip;
+      d.destination_port = port;
+      d.payload = bytes;
+      return pcap->write(d);
+    };
+    auto w = liod::tools::OusterWireWriter::create(*meta, sim.imu().samples, std::move(sink));
+    if (!w) {
+      std::fprintf(stderr, "liod-sim: %s\n", w.error().c_str());
+      return 1;
+    }
+    ouster.emplace(std::move(*w));
+  }
   const std::size_t n_sweeps = sim.lidar().num_sweeps();
   std::atomic<std::size_t> next{0};
   std::mutex mu;
@@ -243,9 +303,21 @@ int run(int argc, char** argv) {
   auto worker = [&] {
     for (std::size_t k = next++; k < n_sweeps; k = next++) {
       liod::sim::SweepStats st;
-      const liod::LidarScan scan = sim.lidar().sweep(k, &st);
+      std::vector<liod::sim::RayReturn> rays;
+      const liod::LidarScan scan = sim.lidar().sweep(k, &st, ouster ? &rays : nullptr);
       std::lock_guard lock(mu);
       if (auto r = writer.write(k, scan); !r && first_error.empty()) first_error = r.error();
+      if (ouster) {
+        pending.emplace(k, std::move(rays));
+        for (auto it = pending.find(next_wire); it != pending.end(); it = pending.find(next_wire)) {
+          if (auto r = ouster->add_sweep(sim.lidar(), next_wire, it->second);
+              !r && first_error.empty()) {
+            first_error = r.error();
+          }
+          pending.erase(it);
+          ++next_wire;
+        }
+      }
       total.rays += st.rays;
       total.returns += st.returns;
       total.dropped_noise += st.dropped_noise;
@@ -267,6 +339,14 @@ int run(int argc, char** argv) {
   if (auto r = writer.close(); !r) {
     std::fprintf(stderr, "liod-sim: %s\n", r.error().c_str());
     return 1;
+  }
+  if (ouster) {
+    auto r = ouster->finish();
+    if (r) r = pcap->close();
+    if (!r) {
+      std::fprintf(stderr, "liod-sim: %s\n", r.error().c_str());
+      return 1;
+    }
   }
 
   const std::vector<liod::StampedPose> gt = sim.ground_truth();
@@ -375,6 +455,14 @@ int run(int argc, char** argv) {
                 {"imu", "imu.csv"},
                 {"groundtruth", "groundtruth.tum"},
                 {"imu_bias", "imu_bias.csv"}};
+  if (ouster) {
+    j["files"]["wire_pcap"] = "ouster.pcap";
+    j["files"]["wire_metadata"] = "ouster_metadata.json";
+    j["wire"] = {{"format", "ouster"},
+                 {"lidar_packets", ouster->lidar_packets()},
+                 {"imu_packets", ouster->imu_packets()},
+                 {"capture_latency_ns", liod::tools::OusterWireWriter::kCaptureLatencyNs}};
+  }
   {
     std::ofstream f(out_dir / "sim.json");
     f << j.dump(2) << '\n';

@@ -6,6 +6,7 @@
 
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <vector>
 
 #include "liod/core/scan.hpp"
 #include "liod/core/stamp.hpp"
@@ -41,6 +42,16 @@ struct SweepStats {
   std::size_t out_of_range = 0;   ///< no surface within range
 };
 
+/// One return as the sensor measured it, before conversion to a point: what a wire-format
+/// encoder needs (an Ouster packet carries ranges per column and beam, not points).
+struct RayReturn {
+  std::uint64_t group = 0;  ///< firing group (Ouster column) on the global grid since sweep 0
+  std::uint32_t beam = 0;   ///< index into LidarModel::beams (Ouster: metadata row)
+  StampNs stamp_ns = 0;     ///< firing time [ns, true clock]
+  double range_m = 0.0;     ///< reported range (quantised; Ouster: from the lidar origin)
+  float intensity = 0.0F;   ///< as LidarPoint::intensity
+};
+
 class ScanSimulator {
  public:
   /// The scene and trajectory must outlive the simulator.
@@ -55,6 +66,9 @@ class ScanSimulator {
   /// call order (each ray has its own random stream derived from seed, sweep and ray index).
   /// Thread-safe (const, no shared mutable state).
   LidarScan sweep(std::size_t k, SweepStats* stats = nullptr) const;
+  /// As above, and also appends every return of the sweep to `returns` (in firing order, the
+  /// same order as the scan's points; returns->size() grows by the scan's point count).
+  LidarScan sweep(std::size_t k, SweepStats* stats, std::vector<RayReturn>* returns) const;
 
   const ScanSimConfig& config() const { return config_; }
 
