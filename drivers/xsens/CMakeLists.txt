@@ -1,0 +1,10 @@
+# Xsens MTi driver: Xbus protocol, MTData2, device-time bookkeeping, start-up session, serial
+# transport and the device loop (liod_drivers_xsens, no libusb); the libusb transport is its own
+# library (liod_drivers_xsens_usb) so that users of the protocol do not link libusb.
+liod_add_library(liod_drivers_xsens
+  SOURCES
+    xbus.cpp           # framing, checksum, streaming parser, builders, ack/error parsing
+    mtdata2.cpp        # MTData2 items in every precision, encoder
+    sample_stream.cpp  # SampleTimeFine unwrap, gaps, duplicates, clock jumps -> samples
+    session.cpp        # GoToConfig -> SetOutputConfiguration -> GoToMeasurement state machine
+  DEPS liod_core)
