@@ -1,0 +1,121 @@
+#pragma once
+/// @file dds_publisher.hpp
+/// liod's ROS 2 compatible DDS output over Cyclone DDS (C API). A ROS 2 node on either Cyclone or
+/// Fast DDS subscribes with no bridge: DDS topic "rt/<ros topic>", type names
+/// `<pkg>::msg::dds_::<Msg>_` from our own IDL (src/publish/idl), final types in XCDR1.
+///
+/// Streams and their QoS (a ROS 2 subscription with the default QoS profile - reliable, volatile,
+/// keep last - matches every stream except the cloud when it is best-effort, which needs the
+/// SensorDataQoS profile on the ROS side):
+///   odometry            nav_msgs/Odometry            reliable, volatile, keep last qos_depth
+///   IMU-rate odometry   nav_msgs/Odometry            reliable, volatile, keep last qos_depth
+///   tf                  tf2_msgs/TFMessage           reliable, volatile, keep last qos_depth
+///   cloud               sensor_msgs/PointCloud2      best effort (or reliable), volatile, last 1..
+///   diagnostics         diagnostic_msgs/DiagnosticArray  reliable, volatile, keep last qos_depth
+///
+/// Allocation: every message struct and the cloud byte buffer live in the publisher and are
+/// reused; strings point at the config's and the caller's std::string storage (no copies). After
+/// the first message of each kind (and once the cloud/diagnostics buffers reached their largest
+/// size) publishing performs no C++ heap allocation. Cyclone itself allocates the serialised
+/// sample (serdata) of each write with malloc; that is inside the DDS library.
+///
+/// Thread-safety: not thread-safe; one publisher thread owns the object (it may be moved to that
+/// thread). Different DdsPublisher objects are independent.
+
+#include <Eigen/Core>
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
+#include <expected>
+#include <memory>
+#include <span>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "liod/core/stamp.hpp"
+#include "liod/publish/odometry_message.hpp"
+
+namespace liod::publish {
+
+/// Plain settings of the DDS output (the daemon fills them from its config file).
+struct PublisherConfig {
+  std::uint32_t domain_id = 0;                         ///< DDS domain (ROS_DOMAIN_ID), 0..232
+  std::string odometry_topic = "/liod/odometry";       ///< ROS topic, scan-rate nav_msgs/Odometry
+  std::string imu_rate_topic = "/liod/odometry_imu";   ///< ROS topic, IMU-rate nav_msgs/Odometry
+  std::string tf_topic = "/tf";                        ///< ROS topic, tf2_msgs/TFMessage
+  std::string cloud_topic = "/liod/cloud_registered";  ///< ROS topic, sensor_msgs/PointCloud2
+  std::string diagnostics_topic = "/diagnostics";  ///< ROS topic, diagnostic_msgs/DiagnosticArray
+  std::string odom_frame = "odom";                 ///< header.frame_id of odometry, tf parent
+  std::string base_frame = "base_link";            ///< child_frame_id of odometry and tf
+  std::int32_t qos_depth = 10;  ///< keep-last history depth of the reliable streams, >= 1
+  bool publish_imu_rate = true;
+  bool publish_tf = true;
+  bool publish_cloud = false;
+  bool publish_diagnostics = true;
+  bool cloud_reliable = false;       ///< false: best effort (SensorDataQoS on the ROS side)
+  std::int32_t cloud_qos_depth = 1;  ///< keep-last depth of the cloud stream, >= 1
+};
+
+/// The streams, for match queries.
+enum class Stream : std::uint8_t { kOdometry, kImuRateOdometry, kTf, kCloud, kDiagnostics };
+
+/// One diagnostic_msgs/DiagnosticStatus.
+struct DiagnosticEntry {
+  enum class Level : std::uint8_t { kOk = 0, kWarn = 1, kError = 2, kStale = 3 };
+  Level level = Level::kOk;
+  std::string name;         ///< e.g. "liod: estimator"
+  std::string message;      ///< one human-readable line
+  std::string hardware_id;  ///< e.g. the sensor's serial number, may be empty
+  std::vector<std::pair<std::string, std::string>> values;  ///< key, value
+};
+
+class DdsPublisher {
+ public:
+  /// Creates the participant, topics and writers of the enabled streams. Errors name the config
+  /// field and value (bad topic name, depth, domain) or the DDS call that failed. Cyclone reads its
+  /// own settings (interfaces, discovery) from CYCLONEDDS_URI as usual.
+  static std::expected<DdsPublisher, std::string> create(const PublisherConfig& config);
+
+  DdsPublisher(DdsPublisher&&) noexcept;
+  DdsPublisher& operator=(DdsPublisher&&) noexcept;
+  ~DdsPublisher();  ///< deletes the participant (and with it every writer)
+
+  /// nav_msgs/Odometry on odometry_topic: header (stamp, odom_frame), child_frame_id = base_frame.
+  std::expected<void, std::string> publish_odometry(const OdometryMessage& msg);
+  /// The same message type on imu_rate_topic (no-op when publish_imu_rate is false).
+  std::expected<void, std::string> publish_imu_rate_odometry(const OdometryMessage& msg);
+  /// tf2_msgs/TFMessage with one transform odom_frame -> base_frame (the pose of msg; no-op when
+  /// publish_tf is false).
+  std::expected<void, std::string> publish_tf(const OdometryMessage& msg);
+  /// sensor_msgs/PointCloud2, frame odom_frame, height 1, fields x y z intensity (float32,
+  /// little endian, point_step 16). `intensity` is empty (published as 0) or one per point.
+  /// No-op when publish_cloud is false.
+  std::expected<void, std::string> publish_cloud(StampNs stamp_ns,
+                                                 std::span<const Eigen::Vector3f> points_odom_m,
+                                                 std::span<const float> intensity = {});
+  /// diagnostic_msgs/DiagnosticArray with one status per entry (no-op when publish_diagnostics is
+  /// false). The entries' strings are referenced, not copied, during the call.
+  std::expected<void, std::string> publish_diagnostics(StampNs stamp_ns,
+                                                       std::span<const DiagnosticEntry> entries);
+
+  /// Subscriptions currently matched on a stream (0 for a disabled stream).
+  std::size_t matched_subscribers(Stream stream) const;
+  /// Blocks until at least `count` subscriptions matched `stream` or the timeout passed (a DDS
+  /// waitset on the publication-matched status, no polling). True when matched.
+  bool wait_for_subscribers(Stream stream, std::size_t count,
+                            std::chrono::nanoseconds timeout) const;
+  /// Blocks until every reliable subscriber acknowledged all samples written so far, or the
+  /// timeout passed (e.g. before shutdown, so the last pose is delivered). True when all acked.
+  bool flush(std::chrono::nanoseconds timeout) const;
+
+  /// The DDS topic name of a stream ("rt/liod/odometry"), empty for a disabled stream.
+  const std::string& dds_topic(Stream stream) const;
+
+ private:
+  struct Impl;
+  explicit DdsPublisher(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace liod::publish

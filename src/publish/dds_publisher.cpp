@@ -1,0 +1,378 @@
+#include "liod/publish/dds_publisher.hpp"
+
+#include <dds/dds.h>
+
+#include <algorithm>
+#include <array>
+#include <cstring>
+#include <limits>
+
+#include "diagnostic_msgs.h"
+#include "nav_msgs.h"
+#include "sensor_msgs.h"
+#include "tf2_msgs.h"
+
+namespace liod::publish {
+
+namespace {
+
+constexpr std::size_t kStreamCount = 5;
+constexpr std::uint32_t kMaxDomainId = 232;             ///< largest id whose RTPS ports fit 16 bits
+constexpr dds_duration_t kMaxBlockingNs = 100'000'000;  ///< reliable write blocking bound
+
+/// sensor_msgs/PointField datatype FLOAT32.
+constexpr std::uint8_t kPointFieldFloat32 = 7;
+/// Cloud layout: x y z intensity, float32 each.
+constexpr std::uint32_t kCloudFieldCount = 4;
+constexpr std::uint32_t kCloudPointStep = kCloudFieldCount * sizeof(float);
+
+std::size_t index(Stream s) {
+  return static_cast<std::size_t>(s);
+}
+
+std::string dds_error(const char* what, dds_return_t rc) {
+  return std::string(what) + " failed: " + dds_strretcode(rc);
+}
+
+/// RAII for a dds_qos_t.
+struct Qos {
+  dds_qos_t* qos = dds_create_qos();
+  Qos(bool reliable, std::int32_t depth) {
+    dds_qset_reliability(qos, reliable ? DDS_RELIABILITY_RELIABLE : DDS_RELIABILITY_BEST_EFFORT,
+                         kMaxBlockingNs);
+    dds_qset_durability(qos, DDS_DURABILITY_VOLATILE);
+    dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, depth);
+    // Explicitly XCDR1: a Fast DDS (ROS 2 default) reader silently drops XCDR2 data.
+    const dds_data_representation_id_t rep = DDS_DATA_REPRESENTATION_XCDR1;
+    dds_qset_data_representation(qos, 1, &rep);
+  }
+  Qos(const Qos&) = delete;
+  Qos& operator=(const Qos&) = delete;
+  ~Qos() { dds_delete_qos(qos); }
+};
+
+void set_time(builtin_interfaces_msg_dds__Time_& out, const RosTime& t) {
+  out.sec = t.sec;
+  out.nanosec = t.nanosec;
+}
+
+/// Row-major copy of a 6x6 (ROS order) into a ROS covariance array.
+void set_covariance(double (&out)[36], const Mat6& m) {
+  for (int r = 0; r < RosCovIdx::kDim; ++r) {
+    for (int c = 0; c < RosCovIdx::kDim; ++c) {
+      out[r * RosCovIdx::kDim + c] = m(r, c);
+    }
+  }
+}
+
+char* c_str(const std::string& s) {
+  // Cyclone's generated types use char*; dds_write only reads through it.
+  return const_cast<char*>(s.c_str());
+}
+
+}  // namespace
+
+struct DdsPublisher::Impl {
+  PublisherConfig config;
+  dds_entity_t participant = 0;
+  std::array<dds_entity_t, kStreamCount> writers{};  ///< 0: stream disabled
+  std::array<std::string, kStreamCount> dds_topics;
+
+  nav_msgs_msg_dds__Odometry_ odometry{};
+  tf2_msgs_msg_dds__TFMessage_ tf{};
+  geometry_msgs_msg_dds__TransformStamped_ tf_transform{};
+  sensor_msgs_msg_dds__PointCloud2_ cloud{};
+  std::array<std::string, kCloudFieldCount> cloud_field_names{"x", "y", "z", "intensity"};
+  std::array<sensor_msgs_msg_dds__PointField_, kCloudFieldCount> cloud_fields{};
+  std::vector<std::uint8_t> cloud_data;
+  diagnostic_msgs_msg_dds__DiagnosticArray_ diagnostics{};
+  std::vector<diagnostic_msgs_msg_dds__DiagnosticStatus_> diagnostic_status;
+  std::vector<diagnostic_msgs_msg_dds__KeyValue_> diagnostic_values;
+  std::string empty_frame;
+
+  ~Impl() {
+    if (participant > 0) dds_delete(participant);
+  }
+
+  std::expected<void, std::string> add_stream(Stream s, const std::string& ros_topic,
+                                              const char* key, const dds_topic_descriptor_t* desc,
+                                              bool reliable, std::int32_t depth) {
+    auto name = to_dds_topic_name(ros_topic);
+    if (!name) return std::unexpected(std::string(key) + ": " + name.error());
+    const Qos qos(reliable, depth);
+    const dds_entity_t topic = dds_create_topic(participant, desc, name->c_str(), qos.qos, nullptr);
+    if (topic < 0) return std::unexpected(dds_error(("creating topic " + *name).c_str(), topic));
+    const dds_entity_t writer = dds_create_writer(participant, topic, qos.qos, nullptr);
+    if (writer < 0) return std::unexpected(dds_error(("creating writer " + *name).c_str(), writer));
+    writers[index(s)] = writer;
+    dds_topics[index(s)] = std::move(*name);
+    return {};
+  }
+
+  std::expected<void, std::string> write(Stream s, const void* sample) const {
+    const dds_return_t rc = dds_write(writers[index(s)], sample);
+    if (rc < 0)
+      return std::unexpected(dds_error(("dds_write " + dds_topics[index(s)]).c_str(), rc));
+    return {};
+  }
+
+  std::expected<void, std::string> publish_odometry(Stream s, const OdometryMessage& msg) {
+    const auto t = to_ros_time(msg.stamp_ns);
+    if (!t) return std::unexpected(t.error());
+    nav_msgs_msg_dds__Odometry_& o = odometry;
+    set_time(o.header.stamp, *t);
+    o.header.frame_id = c_str(config.odom_frame);
+    o.child_frame_id = c_str(config.base_frame);
+    auto& pose = o.pose.pose;
+    pose.position = {msg.p_odom_base_m.x(), msg.p_odom_base_m.y(), msg.p_odom_base_m.z()};
+    pose.orientation = {msg.q_odom_base.x(), msg.q_odom_base.y(), msg.q_odom_base.z(),
+                        msg.q_odom_base.w()};
+    set_covariance(o.pose.covariance, msg.pose_covariance);
+    auto& twist = o.twist.twist;
+    twist.linear = {msg.v_base_mps.x(), msg.v_base_mps.y(), msg.v_base_mps.z()};
+    twist.angular = {msg.w_base_radps.x(), msg.w_base_radps.y(), msg.w_base_radps.z()};
+    set_covariance(o.twist.covariance, msg.twist_covariance);
+    return write(s, &o);
+  }
+};
+
+DdsPublisher::DdsPublisher(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+DdsPublisher::DdsPublisher(DdsPublisher&&) noexcept = default;
+DdsPublisher& DdsPublisher::operator=(DdsPublisher&&) noexcept = default;
+DdsPublisher::~DdsPublisher() = default;
+
+std::expected<DdsPublisher, std::string> DdsPublisher::create(const PublisherConfig& config) {
+  if (config.domain_id > kMaxDomainId) {
+    return std::unexpected("domain_id " + std::to_string(config.domain_id) +
+                           " is out of range: allowed 0 to " + std::to_string(kMaxDomainId));
+  }
+  if (config.qos_depth < 1) {
+    return std::unexpected("qos_depth " + std::to_string(config.qos_depth) + " must be >= 1");
+  }
+  if (config.cloud_qos_depth < 1) {
+    return std::unexpected("cloud_qos_depth " + std::to_string(config.cloud_qos_depth) +
+                           " must be >= 1");
+  }
+  if (config.odom_frame.empty() || config.base_frame.empty()) {
+    return std::unexpected("odom_frame and base_frame must not be empty (odom_frame '" +
+                           config.odom_frame + "', base_frame '" + config.base_frame + "')");
+  }
+  auto impl = std::make_unique<Impl>();
+  impl->config = config;
+  impl->participant = dds_create_participant(config.domain_id, nullptr, nullptr);
+  if (impl->participant < 0) {
+    const dds_return_t rc = impl->participant;
+    impl->participant = 0;
+    return std::unexpected(dds_error(
+        ("creating a DDS participant in domain " + std::to_string(config.domain_id)).c_str(), rc));
+  }
+  const std::int32_t depth = config.qos_depth;
+  if (auto r = impl->add_stream(Stream::kOdometry, config.odometry_topic, "odometry_topic",
+                                &nav_msgs_msg_dds__Odometry__desc, true, depth);
+      !r) {
+    return std::unexpected(r.error());
+  }
+  if (config.publish_imu_rate) {
+    if (auto r = impl->add_stream(Stream::kImuRateOdometry, config.imu_rate_topic, "imu_rate_topic",
+                                  &nav_msgs_msg_dds__Odometry__desc, true, depth);
+        !r) {
+      return std::unexpected(r.error());
+    }
+  }
+  if (config.publish_tf) {
+    if (auto r = impl->add_stream(Stream::kTf, config.tf_topic, "tf_topic",
+                                  &tf2_msgs_msg_dds__TFMessage__desc, true, depth);
+        !r) {
+      return std::unexpected(r.error());
+    }
+  }
+  if (config.publish_cloud) {
+    if (auto r = impl->add_stream(Stream::kCloud, config.cloud_topic, "cloud_topic",
+                                  &sensor_msgs_msg_dds__PointCloud2__desc, config.cloud_reliable,
+                                  config.cloud_qos_depth);
+        !r) {
+      return std::unexpected(r.error());
+    }
+  }
+  if (config.publish_diagnostics) {
+    if (auto r =
+            impl->add_stream(Stream::kDiagnostics, config.diagnostics_topic, "diagnostics_topic",
+                             &diagnostic_msgs_msg_dds__DiagnosticArray__desc, true, depth);
+        !r) {
+      return std::unexpected(r.error());
+    }
+  }
+
+  // Fixed parts of the reused samples.
+  Impl& m = *impl;
+  m.tf.transforms._buffer = &m.tf_transform;
+  m.tf.transforms._length = 1;
+  m.tf.transforms._maximum = 1;
+  m.tf.transforms._release = false;
+  m.tf_transform.header.frame_id = c_str(m.config.odom_frame);
+  m.tf_transform.child_frame_id = c_str(m.config.base_frame);
+  for (std::uint32_t i = 0; i < kCloudFieldCount; ++i) {
+    m.cloud_fields[i] = {c_str(m.cloud_field_names[i]), i * std::uint32_t{sizeof(float)},
+                         kPointFieldFloat32, 1};
+  }
+  m.cloud.header.frame_id = c_str(m.config.odom_frame);
+  m.cloud.height = 1;
+  m.cloud.fields._buffer = m.cloud_fields.data();
+  m.cloud.fields._length = kCloudFieldCount;
+  m.cloud.fields._maximum = kCloudFieldCount;
+  m.cloud.fields._release = false;
+  m.cloud.is_bigendian = false;
+  m.cloud.point_step = kCloudPointStep;
+  m.cloud.is_dense = true;
+  m.diagnostics.header.frame_id = c_str(m.empty_frame);  // as ROS diagnostic publishers do
+  return DdsPublisher(std::move(impl));
+}
+
+std::expected<void, std::string> DdsPublisher::publish_odometry(const OdometryMessage& msg) {
+  return impl_->publish_odometry(Stream::kOdometry, msg);
+}
+
+std::expected<void, std::string> DdsPublisher::publish_imu_rate_odometry(
+    const OdometryMessage& msg) {
+  if (impl_->writers[index(Stream::kImuRateOdometry)] == 0) return {};
+  return impl_->publish_odometry(Stream::kImuRateOdometry, msg);
+}
+
+std::expected<void, std::string> DdsPublisher::publish_tf(const OdometryMessage& msg) {
+  if (impl_->writers[index(Stream::kTf)] == 0) return {};
+  const auto t = to_ros_time(msg.stamp_ns);
+  if (!t) return std::unexpected(t.error());
+  auto& ts = impl_->tf_transform;
+  set_time(ts.header.stamp, *t);
+  ts.transform.translation = {msg.p_odom_base_m.x(), msg.p_odom_base_m.y(), msg.p_odom_base_m.z()};
+  ts.transform.rotation = {msg.q_odom_base.x(), msg.q_odom_base.y(), msg.q_odom_base.z(),
+                           msg.q_odom_base.w()};
+  return impl_->write(Stream::kTf, &impl_->tf);
+}
+
+std::expected<void, std::string> DdsPublisher::publish_cloud(
+    StampNs stamp_ns, std::span<const Eigen::Vector3f> points_odom_m,
+    std::span<const float> intensity) {
+  if (impl_->writers[index(Stream::kCloud)] == 0) return {};
+  if (!intensity.empty() && intensity.size() != points_odom_m.size()) {
+    return std::unexpected("publish_cloud: " + std::to_string(intensity.size()) +
+                           " intensities for " + std::to_string(points_odom_m.size()) +
+                           " points (give none or one per point)");
+  }
+  constexpr std::size_t kMaxPoints = std::numeric_limits<std::uint32_t>::max() / kCloudPointStep;
+  if (points_odom_m.size() > kMaxPoints) {
+    return std::unexpected("publish_cloud: " + std::to_string(points_odom_m.size()) +
+                           " points exceed the PointCloud2 size limit " +
+                           std::to_string(kMaxPoints));
+  }
+  const auto t = to_ros_time(stamp_ns);
+  if (!t) return std::unexpected(t.error());
+  Impl& m = *impl_;
+  const std::size_t n = points_odom_m.size();
+  m.cloud_data.resize(n * kCloudPointStep);  // keeps its capacity: no allocation once grown
+  std::uint8_t* out = m.cloud_data.data();
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::array<float, kCloudFieldCount> v{points_odom_m[i].x(), points_odom_m[i].y(),
+                                                points_odom_m[i].z(),
+                                                intensity.empty() ? 0.0f : intensity[i]};
+    std::memcpy(out + i * kCloudPointStep, v.data(), kCloudPointStep);  // little-endian host
+  }
+  set_time(m.cloud.header.stamp, *t);
+  m.cloud.width = static_cast<std::uint32_t>(n);
+  m.cloud.row_step = static_cast<std::uint32_t>(n) * kCloudPointStep;
+  m.cloud.data._buffer = m.cloud_data.data();
+  m.cloud.data._length = static_cast<std::uint32_t>(m.cloud_data.size());
+  m.cloud.data._maximum = static_cast<std::uint32_t>(m.cloud_data.size());
+  m.cloud.data._release = false;
+  return m.write(Stream::kCloud, &m.cloud);
+}
+
+std::expected<void, std::string> DdsPublisher::publish_diagnostics(
+    StampNs stamp_ns, std::span<const DiagnosticEntry> entries) {
+  if (impl_->writers[index(Stream::kDiagnostics)] == 0) return {};
+  const auto t = to_ros_time(stamp_ns);
+  if (!t) return std::unexpected(t.error());
+  Impl& m = *impl_;
+  std::size_t value_count = 0;
+  for (const auto& e : entries) value_count += e.values.size();
+  // Sized first so that the pointers taken below stay valid; capacity is kept between calls.
+  m.diagnostic_status.resize(entries.size());
+  m.diagnostic_values.resize(value_count);
+  std::size_t v = 0;
+  for (std::size_t i = 0; i < entries.size(); ++i) {
+    const DiagnosticEntry& e = entries[i];
+    auto& s = m.diagnostic_status[i];
+    s.level = static_cast<std::uint8_t>(e.level);
+    s.name = c_str(e.name);
+    s.message = c_str(e.message);
+    s.hardware_id = c_str(e.hardware_id);
+    s.values._buffer = m.diagnostic_values.data() + v;
+    s.values._length = static_cast<std::uint32_t>(e.values.size());
+    s.values._maximum = s.values._length;
+    s.values._release = false;
+    for (const auto& [key, value] : e.values) {
+      m.diagnostic_values[v++] = {c_str(key), c_str(value)};
+    }
+  }
+  set_time(m.diagnostics.header.stamp, *t);
+  m.diagnostics.status._buffer = m.diagnostic_status.data();
+  m.diagnostics.status._length = static_cast<std::uint32_t>(entries.size());
+  m.diagnostics.status._maximum = m.diagnostics.status._length;
+  m.diagnostics.status._release = false;
+  return m.write(Stream::kDiagnostics, &m.diagnostics);
+}
+
+std::size_t DdsPublisher::matched_subscribers(Stream stream) const {
+  const dds_entity_t w = impl_->writers[index(stream)];
+  if (w == 0) return 0;
+  dds_publication_matched_status_t st{};
+  if (dds_get_publication_matched_status(w, &st) < 0) return 0;
+  return st.current_count;
+}
+
+bool DdsPublisher::wait_for_subscribers(Stream stream, std::size_t count,
+                                        std::chrono::nanoseconds timeout) const {
+  const dds_entity_t w = impl_->writers[index(stream)];
+  if (w == 0) return count == 0;
+  const dds_entity_t ws = dds_create_waitset(impl_->participant);
+  if (ws < 0) return false;
+  dds_set_status_mask(w, DDS_PUBLICATION_MATCHED_STATUS);
+  dds_waitset_attach(ws, w, w);
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  bool matched = false;
+  for (;;) {
+    dds_publication_matched_status_t st{};
+    if (dds_get_publication_matched_status(w, &st) < 0) break;  // also resets the trigger
+    if (st.current_count >= count) {
+      matched = true;
+      break;
+    }
+    const auto left = deadline - std::chrono::steady_clock::now();
+    if (left <= std::chrono::nanoseconds::zero()) break;
+    dds_waitset_wait(ws, nullptr, 0,
+                     std::chrono::duration_cast<std::chrono::nanoseconds>(left).count());
+  }
+  dds_delete(ws);
+  return matched;
+}
+
+bool DdsPublisher::flush(std::chrono::nanoseconds timeout) const {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  bool ok = true;
+  for (std::size_t i = 0; i < kStreamCount; ++i) {
+    if (impl_->writers[i] == 0) continue;
+    if (static_cast<Stream>(i) == Stream::kCloud && !impl_->config.cloud_reliable) continue;
+    const auto left = std::chrono::duration_cast<std::chrono::nanoseconds>(
+        deadline - std::chrono::steady_clock::now());
+    const dds_return_t rc =
+        dds_wait_for_acks(impl_->writers[i], std::max<std::int64_t>(left.count(), 0));
+    ok = ok && rc == DDS_RETCODE_OK;
+  }
+  return ok;
+}
+
+const std::string& DdsPublisher::dds_topic(Stream stream) const {
+  return impl_->dds_topics[index(stream)];
+}
+
+}  // namespace liod::publish

@@ -1,0 +1,108 @@
+#include "liod/publish/odometry_message.hpp"
+
+#include <cctype>
+#include <limits>
+
+#include "liod/math/so3.hpp"
+
+namespace liod::publish {
+
+namespace {
+
+/// Rows of the Jacobian of odometry_jacobian().
+struct OdomRow {
+  static constexpr int kPos = 0;
+  static constexpr int kRot = 3;
+  static constexpr int kVel = 6;
+  static constexpr int kAngVel = 9;
+  static constexpr int kDim = 12;
+};
+
+bool is_token_char(char c) {
+  return std::isalnum(static_cast<unsigned char>(c)) != 0 || c == '_';
+}
+
+}  // namespace
+
+Eigen::Matrix<double, 12, ErrIdx::kDim> odometry_jacobian(const NavState& state,
+                                                          const BaseExtrinsic& extrinsic) {
+  const Eigen::Matrix3d& R = state.R_world_imu;
+  const Eigen::Matrix3d R_base_imu = extrinsic.R_imu_base.transpose();
+  const Eigen::Vector3d& t = extrinsic.t_imu_base_m;
+  const Eigen::Vector3d v_imu = R.transpose() * state.v_world;
+
+  Eigen::Matrix<double, OdomRow::kDim, ErrIdx::kDim> J;
+  J.setZero();
+  J.block<3, 3>(OdomRow::kPos, ErrIdx::kPos) = Eigen::Matrix3d::Identity();
+  J.block<3, 3>(OdomRow::kPos, ErrIdx::kRot) = -R * math::hat(t);
+  J.block<3, 3>(OdomRow::kRot, ErrIdx::kRot) = R;
+  J.block<3, 3>(OdomRow::kVel, ErrIdx::kRot) = R_base_imu * math::hat(v_imu);
+  J.block<3, 3>(OdomRow::kVel, ErrIdx::kVel) = R_base_imu * R.transpose();
+  J.block<3, 3>(OdomRow::kVel, ErrIdx::kBg) = R_base_imu * math::hat(t);
+  J.block<3, 3>(OdomRow::kAngVel, ErrIdx::kBg) = -R_base_imu;
+  return J;
+}
+
+OdometryMessage make_odometry_message(StampNs stamp_ns, const NavState& state,
+                                      const Mat24& covariance,
+                                      const Eigen::Vector3d& gyro_imu_radps,
+                                      const BaseExtrinsic& extrinsic) {
+  const Eigen::Matrix3d& R = state.R_world_imu;
+  const Eigen::Matrix3d R_base_imu = extrinsic.R_imu_base.transpose();
+  const Eigen::Vector3d w_imu = gyro_imu_radps - state.bg;
+
+  OdometryMessage msg;
+  msg.stamp_ns = stamp_ns;
+  msg.p_odom_base_m = state.p_world_imu + R * extrinsic.t_imu_base_m;
+  msg.q_odom_base = Eigen::Quaterniond(R * extrinsic.R_imu_base).normalized();
+  msg.v_base_mps =
+      R_base_imu * (R.transpose() * state.v_world + w_imu.cross(extrinsic.t_imu_base_m));
+  msg.w_base_radps = R_base_imu * w_imu;
+
+  const auto J = odometry_jacobian(state, extrinsic);
+  const Eigen::Matrix<double, 12, 12> C = J * covariance * J.transpose();
+  msg.pose_covariance = C.block<6, 6>(OdomRow::kPos, OdomRow::kPos);
+  msg.twist_covariance = C.block<6, 6>(OdomRow::kVel, OdomRow::kVel);
+  return msg;
+}
+
+std::expected<RosTime, std::string> to_ros_time(StampNs stamp_ns) {
+  StampNs sec = stamp_ns / kNsPerSecond;
+  StampNs rem = stamp_ns % kNsPerSecond;
+  if (rem < 0) {
+    rem += kNsPerSecond;
+    --sec;
+  }
+  if (sec < std::numeric_limits<std::int32_t>::min() ||
+      sec > std::numeric_limits<std::int32_t>::max()) {
+    return std::unexpected("stamp " + std::to_string(stamp_ns) +
+                           " ns does not fit builtin_interfaces/Time (int32 seconds)");
+  }
+  return RosTime{static_cast<std::int32_t>(sec), static_cast<std::uint32_t>(rem)};
+}
+
+std::expected<std::string, std::string> to_dds_topic_name(std::string_view ros_topic) {
+  const auto fail = [&](const char* why) {
+    return std::unexpected("ROS topic name '" + std::string(ros_topic) + "' is invalid: " + why);
+  };
+  std::string_view name = ros_topic;
+  if (!name.empty() && name.front() == '/') name.remove_prefix(1);
+  if (name.empty()) return fail("empty");
+  if (name.back() == '/') return fail("ends with '/'");
+  bool token_start = true;
+  for (const char c : name) {
+    if (c == '/') {
+      if (token_start) return fail("empty token ('//')");
+      token_start = true;
+      continue;
+    }
+    if (!is_token_char(c)) return fail("only letters, digits, '_' and '/' are allowed");
+    if (token_start && std::isdigit(static_cast<unsigned char>(c)) != 0) {
+      return fail("a token starts with a digit");
+    }
+    token_start = false;
+  }
+  return "rt/" + std::string(name);
+}
+
+}  // namespace liod::publish

@@ -1,0 +1,12 @@
+liod_add_test(test_odometry_message SOURCES test_odometry_message.cpp DEPS liod_publish
+              LABELS unit publish)
+liod_add_test(test_dds_publisher SOURCES test_dds_publisher.cpp DEPS liod_publish
+              LABELS unit publish)
+# liod-echo run as a separate process against DdsPublisher over loopback.
+liod_add_test(test_liod_echo SOURCES test_liod_echo.cpp DEPS liod_publish liod_dataset
+              LABELS integration publish)
+target_compile_definitions(test_liod_echo PRIVATE LIOD_ECHO_BIN="$<TARGET_FILE:liod-echo>")
+add_dependencies(test_liod_echo liod-echo)
+# Replaces the global allocation functions: its own executable.
+liod_add_test(test_dds_publisher_alloc SOURCES test_dds_publisher_alloc.cpp DEPS liod_publish
+              LABELS unit publish)
