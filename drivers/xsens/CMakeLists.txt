@@ -7,4 +7,7 @@ liod_add_library(liod_drivers_xsens
     mtdata2.cpp        # MTData2 items in every precision, encoder
     sample_stream.cpp  # SampleTimeFine unwrap, gaps, duplicates, clock jumps -> samples
     session.cpp        # GoToConfig -> SetOutputConfiguration -> GoToMeasurement state machine
+    xbus_log.cpp       # ImuSample -> MTData2 byte log (simulator)
+    serial_transport.cpp  # termios
+    device.cpp         # transport + parser + session + stream, re-open after errors
   DEPS liod_core)
