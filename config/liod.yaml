@@ -18,6 +18,10 @@
 #   mapping     IMU noise and gravity, LiDAR-IMU extrinsic and time offset, the local map
 #   update      the iterated Kalman filter update and its point-to-plane residuals
 #   init        static initialisation from the first IMU samples
+#   lidar       the LiDAR model, its calibration / metadata file, UDP ports and addresses
+#   imu         the IMU source (the LiDAR's built-in IMU, Xsens over USB or serial, CAN)
+#   publish     DDS topics, frame ids, QoS and the stamp source of the ROS 2 messages
+#   runtime     ring sizes, CPU pinning, real-time priority, watchdog and input time-outs
 
 # Point preprocessing before the filter (FAST-LIO2 preprocess.* and point_filter_num /
 # filter_size_surf).
@@ -212,3 +216,215 @@ init:
   # unit: m/s^2 | default: 0.1
   # allowed: 0 <= value <= 10 [m/s^2]
   init_bias_acc_std: 0.1
+
+# The LiDAR: model, calibration and UDP reception.
+lidar:
+  # Sensor model as the vendor writes it (OS1-64, OS0-128, VLP-16, VLP-32C, HDL-32E, PandarXT32,
+  # Pandar64, Mid-360, ...; liod-decode --help lists them).
+  # unit: - | default: OS1-64
+  # allowed: a string
+  model: OS1-64
+
+  # Ouster: the sensor metadata JSON (from the sensor or ouster-cli); a path, relative paths from
+  # the working directory.
+  # unit: - | default: ""
+  # allowed: a string
+  metadata: ""
+
+  # Velodyne / Hesai: calibration file (ros-drivers YAML / angle correction CSV); empty = the
+  # model's built-in table.
+  # unit: - | default: ""
+  # allowed: a string
+  calibration: ""
+
+  # UDP port of the lidar data (0 = the vendor default: Ouster 7502, Velodyne / Hesai 2368,
+  # Mid-360 56301).
+  # unit: - | default: 0
+  # allowed: an integer 0 <= value <= 65535
+  port: 0
+
+  # UDP port of the built-in IMU (0 = the vendor default: Ouster 7503, Mid-360 56401).
+  # unit: - | default: 0
+  # allowed: an integer 0 <= value <= 65535
+  imu_port: 0
+
+  # Local IPv4 address the UDP sockets bind to (0.0.0.0 = all interfaces).
+  # unit: - | default: 0.0.0.0
+  # allowed: a string
+  bind_address: 0.0.0.0
+
+  # Accept only datagrams sent from this IPv4 address, the sensor's (empty = any sender).
+  # unit: - | default: ""
+  # allowed: a string
+  source_address: ""
+
+  # Join this IPv4 multicast group (empty = unicast / broadcast).
+  # unit: - | default: ""
+  # allowed: a string
+  multicast_group: ""
+
+  # Socket receive buffer requested per socket (SO_RCVBUF).
+  # unit: bytes | default: 8388608
+  # allowed: an integer 65536 <= value <= 1073741824 [bytes]
+  receive_buffer_bytes: 8388608
+
+  # Ouster: take the LiDAR-IMU extrinsic from the metadata's imu_to_sensor_transform instead of
+  # mapping.extrinsic_T / extrinsic_R.
+  # unit: - | default: true
+  # allowed: true or false
+  extrinsic_from_metadata: true
+
+# The IMU source.
+imu:
+  # Where IMU samples come from: the LiDAR's built-in IMU, an Xsens MTi over USB or a serial port,
+  # or a CAN IMU through SocketCAN.
+  # unit: - | default: lidar
+  # allowed: one of: lidar, xsens_usb, xsens_serial, can
+  source: lidar
+
+  # xsens_serial: the serial device.
+  # unit: - | default: /dev/ttyUSB0
+  # allowed: a string
+  device: /dev/ttyUSB0
+
+  # xsens_serial: baud rate.
+  # unit: baud | default: 921600
+  # allowed: an integer -2147483648 <= value <= 2147483647 [baud]
+  baud: 921600
+
+  # Output rate requested from the device (Xsens: acceleration and rate of turn).
+  # unit: Hz | default: 400
+  # allowed: an integer 1 <= value <= 2000 [Hz]
+  rate_hz: 400
+
+  # can: the SocketCAN interface.
+  # unit: - | default: can0
+  # allowed: a string
+  can_interface: can0
+
+  # can: message set, SAE J1939 (PGN 61482 / 61485) or Xsens MTi-600 CAN.
+  # unit: - | default: j1939
+  # allowed: one of: j1939, xsens
+  can_protocol: j1939
+
+  # can, j1939: the IMU's J1939 source address.
+  # unit: - | default: 128
+  # allowed: an integer 0 <= value <= 253
+  can_source_address: 128
+
+# DDS output as ROS 2 messages (a ROS 2 node subscribes with no bridge).
+publish:
+  # DDS domain (ROS_DOMAIN_ID).
+  # unit: - | default: 0
+  # allowed: an integer 0 <= value <= 232
+  domain_id: 0
+
+  # nav_msgs/Odometry at scan rate (DDS topic rt/<name>).
+  # unit: - | default: /liod/odometry
+  # allowed: a string
+  odometry_topic: /liod/odometry
+
+  # nav_msgs/Odometry propagated at every IMU sample.
+  # unit: - | default: /liod/odometry_imu
+  # allowed: a string
+  imu_rate_topic: /liod/odometry_imu
+
+  # tf2_msgs/TFMessage with odom_frame -> base_frame.
+  # unit: - | default: /tf
+  # allowed: a string
+  tf_topic: /tf
+
+  # sensor_msgs/PointCloud2 of the deskewed scan in odom_frame.
+  # unit: - | default: /liod/cloud_registered
+  # allowed: a string
+  cloud_topic: /liod/cloud_registered
+
+  # diagnostic_msgs/DiagnosticArray with liod's health.
+  # unit: - | default: /diagnostics
+  # allowed: a string
+  diagnostics_topic: /diagnostics
+
+  # Frame id of the odometry frame (header.frame_id).
+  # unit: - | default: odom
+  # allowed: a string
+  odom_frame: odom
+
+  # Frame id of the body (IMU) frame (child_frame_id).
+  # unit: - | default: base_link
+  # allowed: a string
+  base_frame: base_link
+
+  # History depth of the reliable topics (KEEP_LAST).
+  # unit: - | default: 10
+  # allowed: an integer 1 <= value <= 1000
+  qos_depth: 10
+
+  # Publish the IMU-rate odometry.
+  # unit: - | default: true
+  # allowed: true or false
+  imu_rate: true
+
+  # Publish the transform on tf_topic.
+  # unit: - | default: true
+  # allowed: true or false
+  tf: true
+
+  # Publish the registered (deskewed, odom-frame) scan, best effort.
+  # unit: - | default: false
+  # allowed: true or false
+  cloud: false
+
+  # Period of the diagnostics messages.
+  # unit: s | default: 1
+  # allowed: 0.1 <= value <= 60 [s]
+  diagnostics_period: 1
+
+  # Message stamps: host = the sensor clock mapped to the host clock (what other ROS nodes compare
+  # against), sensor = the sensor's own clock.
+  # unit: - | default: host
+  # allowed: one of: host, sensor
+  stamp_source: host
+
+# Threads, buffers and real-time settings of the daemon.
+runtime:
+  # Sweeps buffered between the LiDAR thread and the estimator (oldest dropped and counted when
+  # full).
+  # unit: - | default: 4
+  # allowed: an integer 2 <= value <= 64
+  lidar_ring_capacity: 4
+
+  # IMU samples buffered between the IMU source and the estimator.
+  # unit: - | default: 4096
+  # allowed: an integer 64 <= value <= 1048576
+  imu_ring_capacity: 4096
+
+  # Estimator results buffered for the publisher.
+  # unit: - | default: 64
+  # allowed: an integer 4 <= value <= 65536
+  result_ring_capacity: 64
+
+  # Pin the estimator thread to this CPU (-1 = no pinning).
+  # unit: - | default: -1
+  # allowed: an integer -1 <= value <= 1023
+  estimator_cpu: -1
+
+  # SCHED_FIFO priority of the estimator thread (0 = normal scheduling; needs CAP_SYS_NICE).
+  # unit: - | default: 0
+  # allowed: an integer 0 <= value <= 99
+  realtime_priority: 0
+
+  # Lock all current and future memory (mlockall; needs CAP_IPC_LOCK or a large enough
+  # LimitMEMLOCK).
+  # unit: - | default: false
+  # allowed: true or false
+  mlockall: false
+
+  # No estimator progress for this long withholds the systemd watchdog ping.
+  # unit: s | default: 2
+  # allowed: 0 < value <= 600 [s]
+  watchdog_stall: 2
+
+  # No data from a device for this long is reported as an input failure.
+  # unit: s | default: 5
+  # allowed: 0 < value <= 600 [s]
+  input_timeout: 5

@@ -4,6 +4,7 @@ liod_add_library(liod_config
   SOURCES
     registry.cpp        # ConfigRegistry, value formatting and validation
     odometry_keys.cpp   # the estimator's keys (OdometryConfig)
+    app_keys.cpp        # lidar, imu, publish and runtime keys (app_config.hpp)
     loader.cpp          # YAML -> LiodConfig, --set overrides, constraints
     printer.cpp         # LiodConfig -> commented YAML, documentation check
   DEPS liod_core

@@ -355,6 +355,7 @@ const ConfigRegistry& default_registry() {
   static const ConfigRegistry registry = [] {
     ConfigRegistry r;
     register_odometry_keys(r);
+    register_app_keys(r);
     return r;
   }();
   return registry;

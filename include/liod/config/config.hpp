@@ -21,6 +21,7 @@
 #include <string_view>
 #include <vector>
 
+#include "liod/config/app_config.hpp"
 #include "liod/core/odometry_config.hpp"
 
 namespace liod::config {
@@ -29,6 +30,10 @@ namespace liod::config {
 /// adds its sections here (sensors, publish, runtime) and registers their keys in the registry.
 struct LiodConfig {
   OdometryConfig odometry;  ///< estimator tunables: sections preprocess, mapping, update, init
+  LidarInputConfig lidar;   ///< section lidar
+  ImuInputConfig imu;       ///< section imu
+  PublishConfig publish;    ///< section publish
+  RuntimeConfig runtime;    ///< section runtime
 };
 
 /// All problems found while loading or overriding, one human-readable line each.

@@ -211,6 +211,9 @@ make_enum_key(KeySpec spec, Access access, std::vector<std::pair<std::string, En
 /// LiodConfig::odometry.
 void register_odometry_keys(ConfigRegistry& registry);
 
+/// Registers the daemon's keys (sections lidar, imu, publish, runtime).
+void register_app_keys(ConfigRegistry& registry);
+
 /// Formats a value the way print_config writes it (valid YAML; doubles round-trip exactly).
 std::string format_value(const ConfigValue& value);
 

@@ -68,9 +68,13 @@ ConfigValue nudged_value(const KeySpec& spec) {
     case ValueType::kBool:
       return ConfigValue{!std::get<bool>(value)};
     case ValueType::kInt: {
+      // v + 1 or v - 1, else the first value the key's own check accepts (e.g. a baud rate).
       const auto v = std::get<std::int64_t>(value);
-      return ConfigValue{spec.upper && static_cast<double>(v + 1) <= spec.upper->value ? v + 1
-                                                                                       : v - 1};
+      for (const std::int64_t candidate : {v + 1, v - 1, std::int64_t{115200}, std::int64_t{0}}) {
+        ConfigValue c{candidate};
+        if (candidate != v && !validate_value(spec, c)) return c;
+      }
+      return ConfigValue{v + 1};
     }
     case ValueType::kDouble:
       return ConfigValue{nudge(std::get<double>(value), 0.0123456789)};
@@ -86,6 +90,13 @@ ConfigValue nudged_value(const KeySpec& spec) {
       return ConfigValue{Eigen::Matrix3d{r * std::get<Eigen::Matrix3d>(value)}};
     }
     case ValueType::kString:
+      // The first variant the key's own check accepts (addresses and topic names have rules).
+      for (const std::string& candidate :
+           {std::get<std::string>(value) + "_x", std::string{"10.1.2.3"},
+            std::get<std::string>(value) + "/x"}) {
+        ConfigValue v{candidate};
+        if (!validate_value(spec, v)) return v;
+      }
       return ConfigValue{std::get<std::string>(value) + "_x"};
     case ValueType::kEnum:
       for (const auto& allowed : spec.allowed) {
@@ -106,15 +117,17 @@ std::string set_item(const KeySpec& spec, const ConfigValue& value) {
 TEST(ConfigRegistry, DefaultRegistryIsSound) {
   const auto& registry = default_registry();
   EXPECT_THAT(registry.problems(), IsEmpty());
-  // OdometryConfig has 36 fields (4 preprocess, 6 imu, 5 extrinsic, 6 map, 9 update, 6 init).
-  EXPECT_EQ(registry.keys().size(), 36U);
+  // OdometryConfig has 36 fields (4 preprocess, 6 imu, 5 extrinsic, 6 map, 9 update, 6 init);
+  // the daemon's sections 39 (10 lidar, 7 imu, 14 publish, 8 runtime).
+  EXPECT_EQ(registry.keys().size(), 36U + 39U);
   std::set<std::string> paths;
   for (const auto& spec : registry.keys()) {
     EXPECT_TRUE(paths.insert(spec.path).second) << spec.path;
     EXPECT_FALSE(spec.description.empty()) << spec.path;
     EXPECT_NE(spec.path.find('.'), std::string::npos) << spec.path << " is not in a section";
   }
-  for (const char* section : {"preprocess", "mapping", "update", "init"}) {
+  for (const char* section :
+       {"preprocess", "mapping", "update", "init", "lidar", "imu", "publish", "runtime"}) {
     EXPECT_TRUE(registry.is_section(section)) << section;
     EXPECT_FALSE(registry.section_description(section).empty()) << section;
   }

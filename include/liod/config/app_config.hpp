@@ -1,0 +1,69 @@
+#pragma once
+/// @file app_config.hpp
+/// The daemon's and the tools' non-estimator settings: which sensors to read and how, where to
+/// publish, and how the process runs. Plain structs (no DDS, sockets or YAML here); liod_config
+/// fills and validates them, the daemon turns them into driver / publisher / runtime options.
+
+#include <cstdint>
+#include <string>
+
+namespace liod::config {
+
+/// The LiDAR: model, calibration and UDP reception (section `lidar`).
+struct LidarInputConfig {
+  std::string model = "OS1-64";  ///< as the vendor writes it: OS1-64, VLP-16, PandarXT32, Mid-360
+  std::string metadata;          ///< Ouster sensor metadata JSON (path)
+  std::string calibration;       ///< Velodyne / Hesai calibration file (path; "" = built-in)
+  int port = 0;                  ///< lidar data UDP port (0 = the vendor's default)
+  int imu_port = 0;              ///< built-in IMU UDP port (0 = the vendor's default)
+  std::string bind_address = "0.0.0.0";  ///< local address the sockets bind to
+  std::string source_address;            ///< accept only datagrams from this address ("" = any)
+  std::string multicast_group;           ///< join this IPv4 group ("" = unicast / broadcast)
+  int receive_buffer_bytes = 8 * 1024 * 1024;  ///< SO_RCVBUF requested per socket [bytes]
+  /// Ouster: take the LiDAR-IMU extrinsic from the metadata (imu_to_sensor_transform) instead of
+  /// mapping.extrinsic_T / extrinsic_R.
+  bool extrinsic_from_metadata = true;
+};
+
+/// The IMU source (section `imu`).
+struct ImuInputConfig {
+  std::string source = "lidar";         ///< lidar (built-in) | xsens_usb | xsens_serial | can
+  std::string device = "/dev/ttyUSB0";  ///< serial device (xsens_serial)
+  int baud = 921600;                    ///< serial baud rate (xsens_serial)
+  int rate_hz = 400;                    ///< output rate requested from the device [Hz]
+  std::string can_interface = "can0";   ///< SocketCAN interface (can)
+  std::string can_protocol = "j1939";   ///< j1939 | xsens (can)
+  int can_source_address = 0x80;        ///< J1939 source address of the IMU (can)
+};
+
+/// DDS output (section `publish`).
+struct PublishConfig {
+  int domain_id = 0;
+  std::string odometry_topic = "/liod/odometry";       ///< nav_msgs/Odometry at scan rate
+  std::string imu_rate_topic = "/liod/odometry_imu";   ///< propagated odometry per IMU sample
+  std::string tf_topic = "/tf";                        ///< tf2_msgs/TFMessage odom -> base
+  std::string cloud_topic = "/liod/cloud_registered";  ///< sensor_msgs/PointCloud2
+  std::string diagnostics_topic = "/diagnostics";      ///< diagnostic_msgs/DiagnosticArray
+  std::string odom_frame = "odom";
+  std::string base_frame = "base_link";
+  int qos_depth = 10;
+  bool imu_rate = true;               ///< publish the IMU-rate odometry
+  bool tf = true;                     ///< publish /tf
+  bool cloud = false;                 ///< publish the registered scan (best effort)
+  double diagnostics_period = 1.0;    ///< [s]
+  std::string stamp_source = "host";  ///< host (sensor clock mapped to host time) | sensor
+};
+
+/// Process settings (section `runtime`).
+struct RuntimeConfig {
+  int lidar_ring_capacity = 4;    ///< sweeps buffered between the LiDAR thread and the estimator
+  int imu_ring_capacity = 4096;   ///< IMU samples buffered
+  int result_ring_capacity = 64;  ///< results buffered for the publisher
+  int estimator_cpu = -1;         ///< pin the estimator thread to this CPU (-1 = no pinning)
+  int realtime_priority = 0;      ///< SCHED_FIFO priority of the estimator (0 = normal)
+  bool mlockall = false;          ///< lock the process's memory (mlockall)
+  double watchdog_stall = 2.0;    ///< no estimator progress for this long withholds WATCHDOG=1 [s]
+  double input_timeout = 5.0;     ///< no data from a device for this long is an error [s]
+};
+
+}  // namespace liod::config

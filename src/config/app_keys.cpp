@@ -1,0 +1,328 @@
+/// @file app_keys.cpp
+/// Keys of the sections lidar, imu, publish and runtime (LiodConfig's non-estimator parts).
+
+#include <optional>
+#include <string>
+
+#include "liod/config/registry.hpp"
+
+namespace liod::config {
+namespace {
+
+// A ROS topic name: absolute, of [A-Za-z0-9_/] with no empty or leading-digit tokens.
+std::optional<std::string> check_topic(const ConfigValue& v) {
+  const auto& s = std::get<std::string>(v);
+  if (s.size() < 2 || s[0] != '/')
+    return "not an absolute ROS topic name, allowed e.g. /liod/odometry";
+  char prev = '/';
+  for (char c : s.substr(1)) {
+    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+                    c == '_' || c == '/';
+    if (!ok) return "contains '" + std::string(1, c) + "', allowed letters, digits, '_' and '/'";
+    if (c == '/' && prev == '/') return "has an empty token ('//')";
+    if (prev == '/' && c >= '0' && c <= '9') return "a token starts with a digit";
+    prev = c;
+  }
+  if (prev == '/') return "ends with '/'";
+  return std::nullopt;
+}
+
+std::optional<std::string> check_frame(const ConfigValue& v) {
+  const auto& s = std::get<std::string>(v);
+  if (s.empty()) return "empty, allowed a frame id such as odom or base_link";
+  for (char c : s) {
+    if (c == ' ' || c == '\t') return "contains white space";
+  }
+  return std::nullopt;
+}
+
+std::optional<std::string> check_ipv4(const ConfigValue& v, bool allow_empty) {
+  const auto& s = std::get<std::string>(v);
+  if (s.empty()) {
+    if (allow_empty) return std::nullopt;
+    return "empty, allowed a dotted IPv4 address";
+  }
+  int parts = 0;
+  int value = -1;
+  for (std::size_t i = 0; i <= s.size(); ++i) {
+    if (i == s.size() || s[i] == '.') {
+      if (value < 0 || value > 255) return "not a dotted IPv4 address (a.b.c.d, each 0-255)";
+      ++parts;
+      value = -1;
+    } else if (s[i] >= '0' && s[i] <= '9') {
+      value = (value < 0 ? 0 : value * 10) + (s[i] - '0');
+      if (value > 255) return "not a dotted IPv4 address (a.b.c.d, each 0-255)";
+    } else {
+      return "not a dotted IPv4 address (a.b.c.d, each 0-255)";
+    }
+  }
+  if (parts != 4) return "not a dotted IPv4 address (a.b.c.d, each 0-255)";
+  return std::nullopt;
+}
+
+}  // namespace
+
+void register_app_keys(ConfigRegistry& registry) {
+  auto add = [&registry](KeySpec spec, auto access) {
+    registry.add(make_key(std::move(spec), access));
+  };
+
+  // ---- lidar
+  registry.add_section("lidar", "The LiDAR: model, calibration and UDP reception.");
+  add(
+      {.path = "lidar.model",
+       .description =
+           "Sensor model as the vendor writes it (OS1-64, OS0-128, VLP-16, VLP-32C, "
+           "HDL-32E, PandarXT32, Pandar64, Mid-360, ...; liod-decode --help lists them)."},
+      [](auto& c) -> auto& { return c.lidar.model; });
+  add(
+      {.path = "lidar.metadata",
+       .description = "Ouster: the sensor metadata JSON (from the sensor or ouster-cli); "
+                      "a path, relative paths from the working directory."},
+      [](auto& c) -> auto& { return c.lidar.metadata; });
+  add(
+      {.path = "lidar.calibration",
+       .description = "Velodyne / Hesai: calibration file (ros-drivers YAML / angle correction "
+                      "CSV); empty = the model's built-in table."},
+      [](auto& c) -> auto& { return c.lidar.calibration; });
+  add(
+      {.path = "lidar.port",
+       .description = "UDP port of the lidar data (0 = the vendor default: Ouster 7502, "
+                      "Velodyne / Hesai 2368, Mid-360 56301).",
+       .lower = ge(0),
+       .upper = le(65535)},
+      [](auto& c) -> auto& { return c.lidar.port; });
+  add(
+      {.path = "lidar.imu_port",
+       .description = "UDP port of the built-in IMU (0 = the vendor default: Ouster 7503, "
+                      "Mid-360 56401).",
+       .lower = ge(0),
+       .upper = le(65535)},
+      [](auto& c) -> auto& { return c.lidar.imu_port; });
+  add(
+      {.path = "lidar.bind_address",
+       .description = "Local IPv4 address the UDP sockets bind to (0.0.0.0 = all interfaces).",
+       .check = [](const ConfigValue& v) { return check_ipv4(v, false); }},
+      [](auto& c) -> auto& { return c.lidar.bind_address; });
+  add(
+      {.path = "lidar.source_address",
+       .description = "Accept only datagrams sent from this IPv4 address, the sensor's "
+                      "(empty = any sender).",
+       .check = [](const ConfigValue& v) { return check_ipv4(v, true); }},
+      [](auto& c) -> auto& { return c.lidar.source_address; });
+  add(
+      {.path = "lidar.multicast_group",
+       .description = "Join this IPv4 multicast group (empty = unicast / broadcast).",
+       .check = [](const ConfigValue& v) { return check_ipv4(v, true); }},
+      [](auto& c) -> auto& { return c.lidar.multicast_group; });
+  add(
+      {.path = "lidar.receive_buffer_bytes",
+       .unit = "bytes",
+       .description = "Socket receive buffer requested per socket (SO_RCVBUF).",
+       .lower = ge(65536),
+       .upper = le(1 << 30)},
+      [](auto& c) -> auto& { return c.lidar.receive_buffer_bytes; });
+  add(
+      {.path = "lidar.extrinsic_from_metadata",
+       .description = "Ouster: take the LiDAR-IMU extrinsic from the metadata's "
+                      "imu_to_sensor_transform instead of mapping.extrinsic_T / extrinsic_R."},
+      [](auto& c) -> auto& { return c.lidar.extrinsic_from_metadata; });
+
+  // ---- imu
+  registry.add_section("imu", "The IMU source.");
+  add(
+      {.path = "imu.source",
+       .description = "Where IMU samples come from: the LiDAR's built-in IMU, an Xsens MTi over "
+                      "USB or a serial port, or a CAN IMU through SocketCAN.",
+       .allowed = {"lidar", "xsens_usb", "xsens_serial", "can"}},
+      [](auto& c) -> auto& { return c.imu.source; });
+  add(
+      {.path = "imu.device",
+       .description = "xsens_serial: the serial device.",
+       .check = [](const ConfigValue& v) -> std::optional<std::string> {
+         if (std::get<std::string>(v).empty()) return "empty, allowed a device path";
+         return std::nullopt;
+       }},
+      [](auto& c) -> auto& { return c.imu.device; });
+  add(
+      {.path = "imu.baud",
+       .unit = "baud",
+       .description = "xsens_serial: baud rate.",
+       .check = [](const ConfigValue& v) -> std::optional<std::string> {
+         switch (std::get<std::int64_t>(v)) {
+           case 9600:
+           case 19200:
+           case 38400:
+           case 57600:
+           case 115200:
+           case 230400:
+           case 460800:
+           case 921600:
+           case 2000000:
+           case 4000000:
+             return std::nullopt;
+           default:
+             return "not a supported baud rate, allowed 9600, 19200, 38400, 57600, 115200, "
+                    "230400, 460800, 921600, 2000000, 4000000";
+         }
+       }},
+      [](auto& c) -> auto& { return c.imu.baud; });
+  add(
+      {.path = "imu.rate_hz",
+       .unit = "Hz",
+       .description = "Output rate requested from the device (Xsens: acceleration and rate of "
+                      "turn).",
+       .lower = ge(1),
+       .upper = le(2000)},
+      [](auto& c) -> auto& { return c.imu.rate_hz; });
+  add(
+      {.path = "imu.can_interface",
+       .description = "can: the SocketCAN interface.",
+       .check = [](const ConfigValue& v) -> std::optional<std::string> {
+         const auto& s = std::get<std::string>(v);
+         if (s.empty() || s.size() > 15) return "not an interface name (1-15 characters)";
+         return std::nullopt;
+       }},
+      [](auto& c) -> auto& { return c.imu.can_interface; });
+  add(
+      {.path = "imu.can_protocol",
+       .description = "can: message set, SAE J1939 (PGN 61482 / 61485) or Xsens MTi-600 CAN.",
+       .allowed = {"j1939", "xsens"}},
+      [](auto& c) -> auto& { return c.imu.can_protocol; });
+  add(
+      {.path = "imu.can_source_address",
+       .description = "can, j1939: the IMU's J1939 source address.",
+       .lower = ge(0),
+       .upper = le(253)},
+      [](auto& c) -> auto& { return c.imu.can_source_address; });
+
+  // ---- publish
+  registry.add_section("publish",
+                       "DDS output as ROS 2 messages (a ROS 2 node subscribes with no bridge).");
+  add(
+      {.path = "publish.domain_id",
+       .description = "DDS domain (ROS_DOMAIN_ID).",
+       .lower = ge(0),
+       .upper = le(232)},
+      [](auto& c) -> auto& { return c.publish.domain_id; });
+  add(
+      {.path = "publish.odometry_topic",
+       .description = "nav_msgs/Odometry at scan rate (DDS topic rt/<name>).",
+       .check = check_topic},
+      [](auto& c) -> auto& { return c.publish.odometry_topic; });
+  add(
+      {.path = "publish.imu_rate_topic",
+       .description = "nav_msgs/Odometry propagated at every IMU sample.",
+       .check = check_topic},
+      [](auto& c) -> auto& { return c.publish.imu_rate_topic; });
+  add(
+      {.path = "publish.tf_topic",
+       .description = "tf2_msgs/TFMessage with odom_frame -> base_frame.",
+       .check = check_topic},
+      [](auto& c) -> auto& { return c.publish.tf_topic; });
+  add(
+      {.path = "publish.cloud_topic",
+       .description = "sensor_msgs/PointCloud2 of the deskewed scan in odom_frame.",
+       .check = check_topic},
+      [](auto& c) -> auto& { return c.publish.cloud_topic; });
+  add(
+      {.path = "publish.diagnostics_topic",
+       .description = "diagnostic_msgs/DiagnosticArray with liod's health.",
+       .check = check_topic},
+      [](auto& c) -> auto& { return c.publish.diagnostics_topic; });
+  add(
+      {.path = "publish.odom_frame",
+       .description = "Frame id of the odometry frame (header.frame_id).",
+       .check = check_frame},
+      [](auto& c) -> auto& { return c.publish.odom_frame; });
+  add(
+      {.path = "publish.base_frame",
+       .description = "Frame id of the body (IMU) frame (child_frame_id).",
+       .check = check_frame},
+      [](auto& c) -> auto& { return c.publish.base_frame; });
+  add(
+      {.path = "publish.qos_depth",
+       .description = "History depth of the reliable topics (KEEP_LAST).",
+       .lower = ge(1),
+       .upper = le(1000)},
+      [](auto& c) -> auto& { return c.publish.qos_depth; });
+  add(
+      {.path = "publish.imu_rate", .description = "Publish the IMU-rate odometry."},
+      [](auto& c) -> auto& { return c.publish.imu_rate; });
+  add(
+      {.path = "publish.tf", .description = "Publish the transform on tf_topic."},
+      [](auto& c) -> auto& { return c.publish.tf; });
+  add(
+      {.path = "publish.cloud",
+       .description = "Publish the registered (deskewed, odom-frame) scan, best effort."},
+      [](auto& c) -> auto& { return c.publish.cloud; });
+  add(
+      {.path = "publish.diagnostics_period",
+       .unit = "s",
+       .description = "Period of the diagnostics messages.",
+       .lower = ge(0.1),
+       .upper = le(60.0)},
+      [](auto& c) -> auto& { return c.publish.diagnostics_period; });
+  add(
+      {.path = "publish.stamp_source",
+       .description = "Message stamps: host = the sensor clock mapped to the host clock (what "
+                      "other ROS nodes compare against), sensor = the sensor's own clock.",
+       .allowed = {"host", "sensor"}},
+      [](auto& c) -> auto& { return c.publish.stamp_source; });
+
+  // ---- runtime
+  registry.add_section("runtime", "Threads, buffers and real-time settings of the daemon.");
+  add(
+      {.path = "runtime.lidar_ring_capacity",
+       .description = "Sweeps buffered between the LiDAR thread and the estimator (oldest dropped "
+                      "and counted when full).",
+       .lower = ge(2),
+       .upper = le(64)},
+      [](auto& c) -> auto& { return c.runtime.lidar_ring_capacity; });
+  add(
+      {.path = "runtime.imu_ring_capacity",
+       .description = "IMU samples buffered between the IMU source and the estimator.",
+       .lower = ge(64),
+       .upper = le(1 << 20)},
+      [](auto& c) -> auto& { return c.runtime.imu_ring_capacity; });
+  add(
+      {.path = "runtime.result_ring_capacity",
+       .description = "Estimator results buffered for the publisher.",
+       .lower = ge(4),
+       .upper = le(1 << 16)},
+      [](auto& c) -> auto& { return c.runtime.result_ring_capacity; });
+  add(
+      {.path = "runtime.estimator_cpu",
+       .description = "Pin the estimator thread to this CPU (-1 = no pinning).",
+       .lower = ge(-1),
+       .upper = le(1023)},
+      [](auto& c) -> auto& { return c.runtime.estimator_cpu; });
+  add(
+      {.path = "runtime.realtime_priority",
+       .description = "SCHED_FIFO priority of the estimator thread (0 = normal scheduling; "
+                      "needs CAP_SYS_NICE).",
+       .lower = ge(0),
+       .upper = le(99)},
+      [](auto& c) -> auto& { return c.runtime.realtime_priority; });
+  add(
+      {.path = "runtime.mlockall",
+       .description = "Lock all current and future memory (mlockall; needs CAP_IPC_LOCK or a "
+                      "large enough LimitMEMLOCK)."},
+      [](auto& c) -> auto& { return c.runtime.mlockall; });
+  add(
+      {.path = "runtime.watchdog_stall",
+       .unit = "s",
+       .description = "No estimator progress for this long withholds the systemd watchdog ping.",
+       .lower = gt(0.0),
+       .upper = le(600.0)},
+      [](auto& c) -> auto& { return c.runtime.watchdog_stall; });
+  add(
+      {.path = "runtime.input_timeout",
+       .unit = "s",
+       .description = "No data from a device for this long is reported as an input failure.",
+       .lower = gt(0.0),
+       .upper = le(600.0)},
+      [](auto& c) -> auto& { return c.runtime.input_timeout; });
+}
+
+}  // namespace liod::config
