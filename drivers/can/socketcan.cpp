@@ -101,7 +101,9 @@ std::expected<CanSocket, std::string> CanSocket::open(const CanSocketOptions& op
     return std::unexpected(text::fmt("CAN interface '{}': SO_RXQ_OVFL refused: {}",
                                      options.interface, errno_text(errno)));
   }
+  // SO_RCVBUFFORCE (privileged) may exceed net.core.rmem_max; otherwise SO_RCVBUF, capped by it.
   if (options.receive_buffer_bytes > 0 &&
+      !set_option(fd, SOL_SOCKET, SO_RCVBUFFORCE, options.receive_buffer_bytes) &&
       !set_option(fd, SOL_SOCKET, SO_RCVBUF, options.receive_buffer_bytes)) {
     return std::unexpected(text::fmt("CAN interface '{}': SO_RCVBUF {} refused: {}",
                                      options.interface, options.receive_buffer_bytes,

@@ -37,7 +37,9 @@ struct CanSocketOptions {
   std::string interface;           ///< e.g. "can0", "vcan0"
   std::vector<CanFilter> filters;  ///< empty: receive every data frame
   bool error_frames = true;        ///< receive error frames (all classes) and track the bus state
-  int receive_buffer_bytes = 0;    ///< SO_RCVBUF; 0 keeps the system default
+  /// Receive queue size [bytes] (SO_RCVBUFFORCE when privileged, else SO_RCVBUF capped by
+  /// net.core.rmem_max); 0 keeps the system default.
+  int receive_buffer_bytes = 0;
 };
 
 /// Counters since open().

@@ -1,0 +1,2 @@
+add_subdirectory(can)
+add_subdirectory(dds)
