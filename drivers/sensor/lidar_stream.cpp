@@ -1,0 +1,194 @@
+#include "liod/drivers/sensor/lidar_stream.hpp"
+
+#include <array>
+#include <cctype>
+#include <filesystem>
+#include <system_error>
+
+#include "streams.hpp"
+
+namespace liod::drivers::sensor {
+namespace {
+
+constexpr std::string_view kMetadata = "metadata";
+constexpr std::string_view kCalibration = "calibration";
+
+constexpr std::array kModels = {
+    KnownModel{"OS0-32", Vendor::kOuster, 32, kMetadata},
+    KnownModel{"OS0-64", Vendor::kOuster, 64, kMetadata},
+    KnownModel{"OS0-128", Vendor::kOuster, 128, kMetadata},
+    KnownModel{"OS1-16", Vendor::kOuster, 16, kMetadata},
+    KnownModel{"OS1-32", Vendor::kOuster, 32, kMetadata},
+    KnownModel{"OS1-64", Vendor::kOuster, 64, kMetadata},
+    KnownModel{"OS1-128", Vendor::kOuster, 128, kMetadata},
+    KnownModel{"OS2-32", Vendor::kOuster, 32, kMetadata},
+    KnownModel{"OS2-64", Vendor::kOuster, 64, kMetadata},
+    KnownModel{"OS2-128", Vendor::kOuster, 128, kMetadata},
+    KnownModel{"VLP-16", Vendor::kVelodyne, 16, kCalibration},
+    KnownModel{"VLP-32C", Vendor::kVelodyne, 32, kCalibration},
+    KnownModel{"HDL-32E", Vendor::kVelodyne, 32, kCalibration},
+};
+
+}  // namespace
+
+std::string_view to_string(Vendor vendor) {
+  switch (vendor) {
+    case Vendor::kOuster:
+      return "Ouster";
+    case Vendor::kVelodyne:
+      return "Velodyne";
+    case Vendor::kHesai:
+      return "Hesai";
+    case Vendor::kLivox:
+      return "Livox";
+  }
+  return "unknown";
+}
+
+std::string_view to_string(PushResult r) {
+  switch (r) {
+    case PushResult::kLidar:
+      return "lidar";
+    case PushResult::kImu:
+      return "imu";
+    case PushResult::kAuxiliary:
+      return "auxiliary";
+    case PushResult::kMalformed:
+      return "malformed";
+    case PushResult::kDropped:
+      return "dropped";
+    case PushResult::kOtherPort:
+      return "other_port";
+  }
+  return "unknown";
+}
+
+std::span<const KnownModel> known_models() {
+  return kModels;
+}
+
+std::string known_model_list() {
+  std::string out;
+  for (const KnownModel& m : known_models()) {
+    if (!out.empty()) out += ", ";
+    out += m.name;
+  }
+  return out;
+}
+
+const KnownModel* find_model(std::string_view name) {
+  const std::string wanted = detail::normalize_model_name(name);
+  for (const KnownModel& m : known_models()) {
+    if (detail::normalize_model_name(m.name) == wanted) return &m;
+  }
+  return nullptr;
+}
+
+std::vector<std::uint16_t> StreamPorts::all() const {
+  std::vector<std::uint16_t> out{lidar};
+  if (imu && *imu != lidar) out.push_back(*imu);
+  if (position && *position != lidar) out.push_back(*position);
+  return out;
+}
+
+std::expected<std::unique_ptr<LidarStream>, std::string> make_lidar_stream(const SensorSpec& spec) {
+  const KnownModel* found = find_model(spec.model);
+  if (found != nullptr) {
+    const KnownModel& m = *found;
+    switch (m.vendor) {
+      case Vendor::kOuster:
+        return detail::make_ouster_stream(m, spec);
+      case Vendor::kVelodyne:
+        return detail::make_velodyne_stream(m, spec);
+      case Vendor::kHesai:
+#ifdef LIOD_HAVE_HESAI
+        return detail::make_hesai_stream(m, spec);
+#else
+        break;
+#endif
+      case Vendor::kLivox:
+#ifdef LIOD_HAVE_LIVOX
+        return detail::make_livox_stream(m, spec);
+#else
+        break;
+#endif
+    }
+    return std::unexpected("sensor '" + spec.model + "': its decoder is not in this build");
+  }
+  return std::unexpected("unknown sensor model '" + spec.model +
+                         "'; known models: " + known_model_list());
+}
+
+namespace detail {
+
+std::string normalize_model_name(std::string_view name) {
+  std::string out;
+  out.reserve(name.size());
+  for (const char c : name) {
+    if (c == '-' || c == '_' || c == ' ') continue;
+    out.push_back(static_cast<char>(std::toupper(static_cast<unsigned char>(c))));
+  }
+  return out;
+}
+
+void append_common(const CommonCounters& c, std::vector<Counter>& out) {
+  out.push_back({"datagrams", c.datagrams});
+  out.push_back({"lidar_packets", c.lidar_packets});
+  out.push_back({"imu_packets", c.imu_packets});
+  out.push_back({"auxiliary_packets", c.auxiliary_packets});
+  out.push_back({"malformed", c.malformed});
+  out.push_back({"dropped", c.dropped});
+  out.push_back({"other_port", c.other_port});
+  out.push_back({"sweeps", c.sweeps});
+  out.push_back({"complete_sweeps", c.complete_sweeps});
+  out.push_back({"points", c.points});
+  out.push_back({"imu_samples", c.imu_samples});
+}
+
+void count_sweep(CommonCounters& c, const LidarScan& scan, const SweepInfo& info) {
+  ++c.sweeps;
+  if (info.complete) ++c.complete_sweeps;
+  c.points += scan.points.size();
+}
+
+PushResult count_push(CommonCounters& c, PushResult r) {
+  ++c.datagrams;
+  switch (r) {
+    case PushResult::kLidar:
+      ++c.lidar_packets;
+      break;
+    case PushResult::kImu:
+      ++c.imu_packets;
+      break;
+    case PushResult::kAuxiliary:
+      ++c.auxiliary_packets;
+      break;
+    case PushResult::kMalformed:
+      ++c.malformed;
+      break;
+    case PushResult::kDropped:
+      ++c.dropped;
+      break;
+    case PushResult::kOtherPort:
+      ++c.other_port;
+      break;
+  }
+  return r;
+}
+
+std::expected<void, std::string> require_file(const std::string& path, std::string_view what,
+                                              std::string_view model) {
+  if (path.empty()) {
+    return std::unexpected("sensor " + std::string(model) + " needs a " + std::string(what) +
+                           " file");
+  }
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    return std::unexpected(std::string(what) + " file '" + path +
+                           "' does not exist or is not a file");
+  }
+  return {};
+}
+
+}  // namespace detail
+}  // namespace liod::drivers::sensor

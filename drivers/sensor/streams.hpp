@@ -1,0 +1,41 @@
+#pragma once
+/// @file streams.hpp
+/// Private: the per-vendor LidarStream constructors behind make_lidar_stream(), and helpers they
+/// share. Not installed.
+
+#include <expected>
+#include <memory>
+#include <string>
+
+#include "liod/drivers/sensor/lidar_stream.hpp"
+
+namespace liod::drivers::sensor::detail {
+
+using StreamResult = std::expected<std::unique_ptr<LidarStream>, std::string>;
+
+StreamResult make_ouster_stream(const KnownModel& model, const SensorSpec& spec);
+StreamResult make_velodyne_stream(const KnownModel& model, const SensorSpec& spec);
+#ifdef LIOD_HAVE_HESAI
+StreamResult make_hesai_stream(const KnownModel& model, const SensorSpec& spec);
+#endif
+#ifdef LIOD_HAVE_LIVOX
+StreamResult make_livox_stream(const KnownModel& model, const SensorSpec& spec);
+#endif
+
+/// Upper case without '-', '_' and spaces ("OS-1-64" and "os1_64" both give "OS164").
+std::string normalize_model_name(std::string_view name);
+
+/// The common counters as the first entries of a stats() list.
+void append_common(const CommonCounters& c, std::vector<Counter>& out);
+
+/// Counts one emitted sweep into `c`.
+void count_sweep(CommonCounters& c, const LidarScan& scan, const SweepInfo& info);
+
+/// Counts one push() result into `c` and returns it.
+PushResult count_push(CommonCounters& c, PushResult r);
+
+/// An error when `path` is empty or not a readable regular file, naming `what` and the model.
+std::expected<void, std::string> require_file(const std::string& path, std::string_view what,
+                                              std::string_view model);
+
+}  // namespace liod::drivers::sensor::detail

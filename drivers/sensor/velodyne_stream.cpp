@@ -1,0 +1,148 @@
+// Velodyne VLP-16 / VLP-32C / HDL-32E: data packets through velodyne::ScanAssembler (sweeps cut
+// at the azimuth wrap), position packets for the GPRMC time. Stamps: the packets' "microseconds
+// past the hour" with the hour from the capture time, or from the last valid GPRMC sentence once
+// one was seen (velodyne::resolve_hour).
+#include <optional>
+#include <utility>
+
+#include "liod/drivers/velodyne/velodyne.hpp"
+#include "streams.hpp"
+
+namespace liod::drivers::sensor::detail {
+namespace {
+
+namespace vel = liod::drivers::velodyne;
+
+constexpr std::uint16_t kDataPort = 2368;
+constexpr std::uint16_t kPositionPort = 8308;
+
+class VelodyneStream final : public LidarStream {
+ public:
+  VelodyneStream(const KnownModel& model, vel::ScanAssembler assembler, StreamPorts ports)
+      : model_(model), assembler_(std::move(assembler)), ports_(ports) {}
+
+  [[nodiscard]] const KnownModel& model() const override { return model_; }
+  [[nodiscard]] const StreamPorts& ports() const override { return ports_; }
+  [[nodiscard]] const CommonCounters& counters() const override { return counters_; }
+
+  PushResult push(const io::UdpDatagram& datagram, Sink& sink) override {
+    if (datagram.destination_port == ports_.lidar) {
+      return count_push(counters_, push_data(datagram, sink));
+    }
+    if (ports_.position && datagram.destination_port == *ports_.position) {
+      return count_push(counters_, push_position(datagram));
+    }
+    return count_push(counters_, PushResult::kOtherPort);
+  }
+
+  void flush(Sink& sink) override {
+    if (assembler_.flush(scan_)) emit(sink, /*complete=*/false);
+  }
+
+  [[nodiscard]] std::vector<Counter> stats() const override {
+    std::vector<Counter> out;
+    append_common(counters_, out);
+    const vel::StreamStats& s = assembler_.stats();
+    out.push_back({"velodyne.packets", s.packets});
+    out.push_back({"velodyne.malformed", s.malformed});
+    out.push_back({"velodyne.duplicates", s.duplicates});
+    out.push_back({"velodyne.reordered", s.reordered});
+    out.push_back({"velodyne.lost", s.lost});
+    out.push_back({"velodyne.sweeps", s.sweeps});
+    out.push_back({"velodyne.position_packets", position_packets_});
+    out.push_back({"velodyne.gprmc_fixes", gprmc_fixes_});
+    out.push_back({"velodyne.bad_position_packets", bad_position_packets_});
+    return out;
+  }
+
+ private:
+  PushResult push_data(const io::UdpDatagram& d, Sink& sink) {
+    const vel::StreamStats before = assembler_.stats();
+    const StampNs reference_ns =
+        gprmc_minus_capture_ns_ ? d.capture_ns + *gprmc_minus_capture_ns_ : d.capture_ns;
+    const bool finished = assembler_.push(d.payload, reference_ns);
+    const vel::StreamStats& after = assembler_.stats();
+    if (finished) {
+      assembler_.take_sweep(scan_);
+      // The first sweep starts wherever the stream started, so it is a partial revolution.
+      emit(sink, /*complete=*/counters_.sweeps > 0);
+    }
+    if (after.malformed != before.malformed) return PushResult::kMalformed;
+    if (after.duplicates != before.duplicates || after.reordered != before.reordered) {
+      return PushResult::kDropped;
+    }
+    return PushResult::kLidar;
+  }
+
+  PushResult push_position(const io::UdpDatagram& d) {
+    if (vel::parse_position_packet(d.payload, position_) != vel::PositionStatus::kOk) {
+      ++bad_position_packets_;
+      return PushResult::kMalformed;
+    }
+    ++position_packets_;
+    if (position_.is_gprmc && position_.checksum_ok) {
+      if (auto t = vel::gprmc_time_ns(position_.nmea)) {
+        ++gprmc_fixes_;
+        gprmc_minus_capture_ns_ = *t - d.capture_ns;
+      }
+    }
+    return PushResult::kAuxiliary;
+  }
+
+  void emit(Sink& sink, bool complete) {
+    SweepInfo info;
+    info.index = counters_.sweeps;
+    info.complete = complete;
+    count_sweep(counters_, scan_, info);
+    sink.on_scan(scan_, info);
+  }
+
+  const KnownModel& model_;
+  vel::ScanAssembler assembler_;
+  StreamPorts ports_;
+  LidarScan scan_;
+  vel::PositionPacket position_;
+  std::optional<StampNs> gprmc_minus_capture_ns_;
+  std::uint64_t position_packets_ = 0;
+  std::uint64_t gprmc_fixes_ = 0;
+  std::uint64_t bad_position_packets_ = 0;
+  CommonCounters counters_;
+};
+
+std::optional<vel::Model> velodyne_model(std::string_view name) {
+  if (name == "VLP-16") return vel::Model::kVlp16;
+  if (name == "VLP-32C") return vel::Model::kVlp32c;
+  if (name == "HDL-32E") return vel::Model::kHdl32e;
+  return std::nullopt;
+}
+
+}  // namespace
+
+StreamResult make_velodyne_stream(const KnownModel& model, const SensorSpec& spec) {
+  const std::optional<vel::Model> m = velodyne_model(model.name);
+  if (!m) return std::unexpected("sensor " + std::string(model.name) + ": no Velodyne decoder");
+  vel::Calibration calibration = vel::default_calibration(*m);
+  if (!spec.calibration_path.empty()) {
+    if (auto ok = require_file(spec.calibration_path, "calibration", model.name); !ok) {
+      return std::unexpected(ok.error());
+    }
+    auto loaded = vel::load_calibration_yaml(spec.calibration_path);
+    if (!loaded) return std::unexpected(loaded.error());
+    if (loaded->lasers.size() != static_cast<std::size_t>(model.beams)) {
+      return std::unexpected(
+          "calibration '" + spec.calibration_path + "': " + std::to_string(loaded->lasers.size()) +
+          " lasers, but sensor " + std::string(model.name) + " has " + std::to_string(model.beams));
+    }
+    calibration = std::move(*loaded);
+  }
+  StreamPorts ports;
+  ports.lidar = spec.lidar_port.value_or(kDataPort);
+  // The position packets' port is fixed by the sensor; --imu-port has no meaning here.
+  if (ports.lidar != kPositionPort) ports.position = kPositionPort;
+  vel::DecoderConfig config;
+  config.model = *m;
+  return std::make_unique<VelodyneStream>(
+      model, vel::ScanAssembler(vel::Decoder(config, std::move(calibration))), ports);
+}
+
+}  // namespace liod::drivers::sensor::detail

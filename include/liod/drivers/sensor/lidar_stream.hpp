@@ -1,0 +1,150 @@
+#pragma once
+/// @file lidar_stream.hpp
+/// One interface for every supported LiDAR: UDP datagrams in (live from io::UdpReceiver or
+/// recorded from io::PcapReader), finished sweeps (liod::LidarScan) and IMU samples
+/// (liod::ImuSample) out, both stamped on the sensor's own clock (the time stamps inside the
+/// packets, never the capture time, except where the packet only carries part of the time: the
+/// Velodyne hour comes from the capture time or, once seen, a GPRMC sentence). Points are in the
+/// sensor frame [m]; IMU samples in the IMU frame (m/s^2, rad/s).
+///
+/// make_lidar_stream() picks the vendor decoder from the model name as the vendor writes it
+/// ("OS1-64", "OS-0-128", "VLP-16", "HDL-32E", ...) and loads its metadata / calibration.
+///
+/// Thread-safety: a LidarStream is a single-threaded object (one per sensor and thread);
+/// known_models() and make_lidar_stream() are thread-safe.
+
+#include <cstdint>
+#include <expected>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "liod/core/imu_sample.hpp"
+#include "liod/core/scan.hpp"
+#include "liod/drivers/io/pcap_reader.hpp"
+
+namespace liod::drivers::sensor {
+
+enum class Vendor : std::uint8_t { kOuster, kVelodyne, kHesai, kLivox };
+[[nodiscard]] std::string_view to_string(Vendor vendor);
+
+/// A model make_lidar_stream() accepts.
+struct KnownModel {
+  std::string_view name;  ///< as the vendor writes it, e.g. "OS1-64", "VLP-16"
+  Vendor vendor;
+  int beams;  ///< vertical channels
+  /// What the model needs: "metadata" (Ouster JSON), "calibration" (YAML/CSV; optional where a
+  /// built-in default exists).
+  std::string_view needs;
+};
+
+/// Every model of the decoders compiled into this build.
+[[nodiscard]] std::span<const KnownModel> known_models();
+/// The known model names joined by ", " (for error messages and --help).
+[[nodiscard]] std::string known_model_list();
+/// The known model called `name` (case, '-', '_' and spaces ignored: "os1_64" finds "OS1-64",
+/// "OS-1-64" too), or nullptr.
+[[nodiscard]] const KnownModel* find_model(std::string_view name);
+
+/// What to decode. Ports left unset take the metadata's (Ouster) or the vendor's defaults:
+/// Ouster 7502/7503, Velodyne 2368 (+ position packets 8308), Hesai 2368, Livox Mid-360
+/// 56301 (points) / 56401 (IMU).
+struct SensorSpec {
+  std::string model;             ///< e.g. "OS1-64", "VLP-16"; matching ignores case and '-'/'_'
+  std::string metadata_path;     ///< Ouster metadata JSON
+  std::string calibration_path;  ///< Velodyne ros-drivers YAML (empty: built-in table)
+  std::optional<std::uint16_t> lidar_port;
+  std::optional<std::uint16_t> imu_port;
+};
+
+/// Destination ports a stream consumes.
+struct StreamPorts {
+  std::uint16_t lidar = 0;
+  std::optional<std::uint16_t> imu;       ///< built-in IMU (Ouster, Livox)
+  std::optional<std::uint16_t> position;  ///< Velodyne position (GPRMC/PPS) packets
+  /// All of the above, e.g. for io::PcapFilter::destination_ports.
+  [[nodiscard]] std::vector<std::uint16_t> all() const;
+};
+
+/// Facts about one emitted sweep.
+struct SweepInfo {
+  std::uint64_t index = 0;  ///< 0, 1, 2, ... in emission order
+  /// False when the sweep is known to miss part of a revolution: lost packets/columns, the first
+  /// sweep of a Velodyne stream (it starts wherever the recording started) and any sweep emitted
+  /// by flush().
+  bool complete = true;
+  std::optional<std::uint32_t> frame_id;  ///< Ouster frame id
+};
+
+/// Receives a stream's output. Scans and samples are only valid during the call.
+class Sink {
+ public:
+  virtual ~Sink() = default;
+  virtual void on_scan(const LidarScan& scan, const SweepInfo& info) = 0;
+  virtual void on_imu(const ImuSample& sample) = 0;
+};
+
+/// What push() did with a datagram.
+enum class PushResult : std::uint8_t {
+  kLidar,      ///< a lidar packet was accepted (a sweep may have been emitted)
+  kImu,        ///< an IMU packet was decoded (samples emitted)
+  kAuxiliary,  ///< another packet of the sensor (e.g. Velodyne position)
+  kMalformed,  ///< on one of the stream's ports but rejected by the decoder (counted)
+  kDropped,    ///< valid but not used: late, duplicate or reordered (counted)
+  kOtherPort,  ///< not addressed to any of the stream's ports (counted, ignored)
+};
+[[nodiscard]] std::string_view to_string(PushResult r);
+
+/// A named counter of stats(); names are snake_case, vendor counters prefixed "ouster.",
+/// "velodyne.", ...
+struct Counter {
+  std::string name;
+  std::uint64_t value = 0;
+};
+
+/// Counters every stream keeps. Every datagram pushed lands in exactly one PushResult; hence
+/// datagrams == lidar_packets + imu_packets + auxiliary_packets + malformed + dropped + other_port.
+struct CommonCounters {
+  std::uint64_t datagrams = 0;
+  std::uint64_t lidar_packets = 0;      ///< accepted lidar packets
+  std::uint64_t imu_packets = 0;        ///< decoded IMU packets
+  std::uint64_t auxiliary_packets = 0;  ///< e.g. Velodyne position packets
+  std::uint64_t malformed = 0;
+  std::uint64_t dropped = 0;
+  std::uint64_t other_port = 0;
+  std::uint64_t sweeps = 0;
+  std::uint64_t complete_sweeps = 0;
+  std::uint64_t points = 0;  ///< points of all emitted sweeps
+  std::uint64_t imu_samples = 0;
+};
+
+/// Datagrams -> sweeps and IMU samples for one sensor.
+class LidarStream {
+ public:
+  virtual ~LidarStream() = default;
+  LidarStream() = default;
+  LidarStream(const LidarStream&) = delete;
+  LidarStream& operator=(const LidarStream&) = delete;
+
+  [[nodiscard]] virtual const KnownModel& model() const = 0;
+  [[nodiscard]] virtual const StreamPorts& ports() const = 0;
+  /// Decodes one datagram, dispatching on its destination port; finished sweeps and IMU samples
+  /// go to `sink` before push() returns. Never throws on bad input.
+  virtual PushResult push(const io::UdpDatagram& datagram, Sink& sink) = 0;
+  /// Emits the sweep in progress, if any (end of a recording, shutdown).
+  virtual void flush(Sink& sink) = 0;
+  [[nodiscard]] virtual const CommonCounters& counters() const = 0;
+  /// The common counters followed by the vendor's own, as one flat list.
+  [[nodiscard]] virtual std::vector<Counter> stats() const = 0;
+};
+
+/// The stream for `spec.model`, with its metadata/calibration loaded. Errors name the unknown
+/// model (listing the known ones), the missing or bad file, or the mismatch between the model and
+/// the metadata (e.g. beam count).
+[[nodiscard]] std::expected<std::unique_ptr<LidarStream>, std::string> make_lidar_stream(
+    const SensorSpec& spec);
+
+}  // namespace liod::drivers::sensor

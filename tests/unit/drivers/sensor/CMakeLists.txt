@@ -1,0 +1,12 @@
+liod_add_test(test_lidar_stream
+  SOURCES test_lidar_stream.cpp
+  DEPS liod_drivers_sensor
+  LABELS unit drivers)
+
+# liod-decode as a process on the real captures.
+liod_add_test(test_liod_decode
+  SOURCES test_liod_decode.cpp
+  DEPS liod_dataset nlohmann_json::nlohmann_json
+  LABELS unit drivers tools)
+target_compile_definitions(test_liod_decode PRIVATE LIOD_DECODE_EXE="$<TARGET_FILE:liod-decode>")
+add_dependencies(test_liod_decode liod-decode)

@@ -1,0 +1,282 @@
+// liod-decode: decodes a LiDAR's pcap recording into one PCD per sweep and a summary, so users can
+// look at what their sensor sends.
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <system_error>
+#include <vector>
+
+#include "common/cli.hpp"
+#include "liod/dataset/imu_csv.hpp"
+#include "liod/dataset/pcd.hpp"
+#include "liod/drivers/io/pcap_reader.hpp"
+#include "liod/drivers/sensor/lidar_stream.hpp"
+
+namespace {
+
+using liod::tools::Cli;
+using liod::tools::CliError;
+using nlohmann::json;
+namespace io = liod::drivers::io;
+namespace sensor = liod::drivers::sensor;
+
+constexpr const char* kHelp =
+    R"(liod-decode: decode a LiDAR recording (pcap / pcapng) into PCD sweeps
+
+Usage: liod-decode --input REC.pcap --sensor MODEL (--metadata META.json | --calibration CAL.yaml)
+                   --out DIR [--port N] [--imu-port N] [--source IP] [--complete-only] [--quiet]
+
+  --input FILE        the recording (tcpdump / ouster-cli / Wireshark pcap or pcapng)
+  --sensor MODEL      the model as the vendor writes it (see the list below)
+  --metadata FILE     Ouster: the sensor's metadata JSON
+  --calibration FILE  Velodyne: ros-drivers calibration YAML (default: the built-in table)
+  --out DIR           output folder (created): sweep_NNNNNN.pcd (binary, fields x y z intensity t
+                      ring; t = float64 seconds since the sweep's start; sensor frame, metres),
+                      imu.csv when the sensor has an IMU, summary.json
+  --port N            lidar destination port (default: the metadata's or the vendor's)
+  --imu-port N        IMU destination port (Ouster; default: the metadata's)
+  --source IP         only datagrams from this address (several sensors in one recording)
+  --complete-only     write only complete sweeps (the first and last of a recording are usually
+                      partial revolutions)
+  --quiet             no progress output
+
+Stamps are the sensor's own clock (summary.json: start_ns / end_ns per sweep).
+Exit status: 0 decoded, 1 failed (file, metadata, recording), 2 bad command line.
+)";
+
+/// Writes sweeps as PCD files and keeps what summary.json reports.
+class DecodeSink final : public sensor::Sink {
+ public:
+  DecodeSink(std::filesystem::path dir, bool complete_only)
+      : dir_(std::move(dir)), complete_only_(complete_only) {}
+
+  void on_scan(const liod::LidarScan& scan, const sensor::SweepInfo& info) override {
+    if (!error_.empty()) return;
+    if (complete_only_ && !info.complete) {
+      ++skipped_partial_;
+      return;
+    }
+    char name[32];
+    std::snprintf(name, sizeof(name), "sweep_%06zu.pcd", sweeps_.size());
+    const auto written = liod::dataset::write_pcd(dir_ / name, scan);
+    if (!written) {
+      error_ = written.error();
+      return;
+    }
+    json s = {{"file", name},
+              {"index", info.index},
+              {"complete", info.complete},
+              {"points", scan.points.size()},
+              {"start_ns", scan.start_ns},
+              {"end_ns", scan.end_ns}};
+    if (info.frame_id) s["frame_id"] = *info.frame_id;
+    sweeps_.push_back(std::move(s));
+    points_.push_back(scan.points.size());
+    if (info.complete) ++complete_;
+  }
+
+  void on_imu(const liod::ImuSample& sample) override { imu_.push_back(sample); }
+
+  [[nodiscard]] const std::string& error() const { return error_; }
+  [[nodiscard]] const json& sweeps() const { return sweeps_; }
+  [[nodiscard]] const std::vector<std::size_t>& points() const { return points_; }
+  [[nodiscard]] std::size_t complete() const { return complete_; }
+  [[nodiscard]] std::size_t skipped_partial() const { return skipped_partial_; }
+  [[nodiscard]] const std::vector<liod::ImuSample>& imu() const { return imu_; }
+
+ private:
+  std::filesystem::path dir_;
+  bool complete_only_;
+  std::string error_;
+  json sweeps_ = json::array();
+  std::vector<std::size_t> points_;
+  std::size_t complete_ = 0;
+  std::size_t skipped_partial_ = 0;
+  std::vector<liod::ImuSample> imu_;
+};
+
+int run(int argc, char** argv) {
+  const Cli cli(argc, argv,
+                {"input", "sensor", "metadata", "calibration", "out", "port", "imu-port", "source"},
+                {"help", "complete-only", "quiet"});
+  if (cli.flag("help")) {
+    std::fputs(kHelp, stdout);
+    std::printf("\nKnown models: %s\n", sensor::known_model_list().c_str());
+    return 0;
+  }
+  const std::string input = cli.required("input");
+  const std::string model = cli.required("sensor");
+  const std::filesystem::path out_dir = cli.required("out");
+  const bool quiet = cli.flag("quiet");
+  if (cli.has("metadata") && cli.has("calibration")) {
+    throw CliError("give --metadata (Ouster) or --calibration (Velodyne), not both");
+  }
+  sensor::SensorSpec spec;
+  spec.model = model;
+  spec.metadata_path = cli.str("metadata", "");
+  spec.calibration_path = cli.str("calibration", "");
+  if (cli.has("port"))
+    spec.lidar_port = static_cast<std::uint16_t>(cli.integer("port", 0, 1, 65535));
+  if (cli.has("imu-port")) {
+    spec.imu_port = static_cast<std::uint16_t>(cli.integer("imu-port", 0, 1, 65535));
+  }
+  io::PcapFilter filter;
+  if (cli.has("source")) {
+    auto source = io::IpAddress::parse(cli.str("source", ""));
+    if (!source) throw CliError("--source: " + source.error());
+    filter.source = *source;
+  }
+
+  // Which vendor: the file options must fit it, so a wrong pairing is named, not guessed at.
+  const sensor::KnownModel* known = sensor::find_model(model);
+  if (known == nullptr) {
+    std::fprintf(stderr, "liod-decode: unknown sensor model '%s'; known models: %s\n",
+                 model.c_str(), sensor::known_model_list().c_str());
+    return 2;
+  }
+  if (known->vendor == sensor::Vendor::kOuster && cli.has("calibration")) {
+    throw CliError("--calibration is not used by Ouster sensors; give --metadata META.json");
+  }
+  if (known->vendor != sensor::Vendor::kOuster && cli.has("metadata")) {
+    throw CliError("--metadata is for Ouster sensors; " + model + " takes --calibration");
+  }
+
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(input, ec)) {
+    std::fprintf(stderr, "liod-decode: input '%s' does not exist or is not a file\n",
+                 input.c_str());
+    return 1;
+  }
+  auto stream = sensor::make_lidar_stream(spec);
+  if (!stream) {
+    std::fprintf(stderr, "liod-decode: %s\n", stream.error().c_str());
+    return 1;
+  }
+  auto reader = io::PcapReader::open(input, filter);
+  if (!reader) {
+    std::fprintf(stderr, "liod-decode: %s\n", reader.error().c_str());
+    return 1;
+  }
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec) {
+    std::fprintf(stderr, "liod-decode: cannot create output folder '%s': %s\n", out_dir.c_str(),
+                 ec.message().c_str());
+    return 1;
+  }
+
+  DecodeSink sink(out_dir, cli.flag("complete-only"));
+  std::map<std::uint16_t, std::uint64_t> other_ports;
+  io::UdpDatagram datagram;
+  std::string input_error;
+  while (sink.error().empty()) {
+    const io::ReadStatus status = reader->next(datagram);
+    if (status == io::ReadStatus::kEnd) break;
+    if (status == io::ReadStatus::kError) {
+      input_error = reader->error();
+      break;
+    }
+    if ((*stream)->push(datagram, sink) == sensor::PushResult::kOtherPort) {
+      ++other_ports[datagram.destination_port];
+    }
+  }
+  if (sink.error().empty()) (*stream)->flush(sink);
+  if (!sink.error().empty()) {
+    std::fprintf(stderr, "liod-decode: %s\n", sink.error().c_str());
+    return 1;
+  }
+  if (!sink.imu().empty()) {
+    const auto written = liod::dataset::write_imu_csv(out_dir / "imu.csv", sink.imu());
+    if (!written) {
+      std::fprintf(stderr, "liod-decode: %s\n", written.error().c_str());
+      return 1;
+    }
+  }
+
+  const sensor::CommonCounters& c = (*stream)->counters();
+  const sensor::StreamPorts& ports = (*stream)->ports();
+  json counters = json::object();
+  for (const sensor::Counter& k : (*stream)->stats()) counters[k.name] = k.value;
+  const io::PcapCounters& pc = reader->counters();
+  json other = json::object();
+  for (const auto& [port, n] : other_ports) other[std::to_string(port)] = n;
+  json port_json = {{"lidar", ports.lidar}};
+  if (ports.imu) port_json["imu"] = *ports.imu;
+  if (ports.position) port_json["position"] = *ports.position;
+  const json summary = {
+      {"input", input},
+      {"sensor", (*stream)->model().name},
+      {"vendor", sensor::to_string((*stream)->model().vendor)},
+      {"metadata", spec.metadata_path},
+      {"calibration", spec.calibration_path},
+      {"ports", port_json},
+      {"sweeps", sink.points().size()},
+      {"complete_sweeps", sink.complete()},
+      {"partial_sweeps_skipped", sink.skipped_partial()},
+      {"points_per_sweep", sink.points()},
+      {"packets_used", c.lidar_packets + c.imu_packets + c.auxiliary_packets},
+      {"lidar_packets", c.lidar_packets},
+      {"imu_packets", c.imu_packets},
+      {"imu_samples", c.imu_samples},
+      {"dropped", c.dropped},
+      {"malformed", c.malformed + pc.malformed},
+      {"other_port", c.other_port},
+      {"other_ports", other},
+      {"pcap",
+       {{"packets_read", pc.packets_read},
+        {"datagrams", pc.datagrams_returned},
+        {"non_udp", pc.non_udp},
+        {"filtered_out", pc.filtered_out},
+        {"malformed", pc.malformed},
+        {"fragments", pc.fragments_received},
+        {"reassembled", pc.datagrams_reassembled},
+        {"incomplete_reassemblies", pc.incomplete_reassemblies}}},
+      {"stream", counters},
+      {"sweep_list", sink.sweeps()},
+      {"input_error", input_error},
+  };
+  std::ofstream out(out_dir / "summary.json");
+  out << summary.dump(2) << "\n";
+  if (!out) {
+    std::fprintf(stderr, "liod-decode: cannot write '%s'\n", (out_dir / "summary.json").c_str());
+    return 1;
+  }
+  if (!quiet) {
+    std::printf(
+        "%s: %zu sweeps (%zu complete), %llu lidar packets, %llu IMU samples, %llu "
+        "malformed, %llu dropped -> %s\n",
+        (*stream)->model().name.data(), sink.points().size(), sink.complete(),
+        static_cast<unsigned long long>(c.lidar_packets),
+        static_cast<unsigned long long>(c.imu_samples),
+        static_cast<unsigned long long>(c.malformed + pc.malformed),
+        static_cast<unsigned long long>(c.dropped), out_dir.c_str());
+    if (c.lidar_packets == 0) {
+      std::fprintf(stderr,
+                   "liod-decode: warning: no lidar packets on port %u; check --port / --sensor "
+                   "(summary.json lists the other ports seen)\n",
+                   static_cast<unsigned>(ports.lidar));
+    }
+  }
+  if (!input_error.empty()) {
+    std::fprintf(stderr, "liod-decode: %s (the sweeps before it were written)\n",
+                 input_error.c_str());
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const CliError& e) {
+    std::fprintf(stderr, "liod-decode: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "liod-decode: %s\n", e.what());
+    return 1;
+  }
+}
