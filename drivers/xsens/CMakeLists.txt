@@ -11,3 +11,9 @@ liod_add_library(liod_drivers_xsens
     serial_transport.cpp  # termios
     device.cpp         # transport + parser + session + stream, re-open after errors
   DEPS liod_core)
+
+pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
+liod_add_library(liod_drivers_xsens_usb
+  SOURCES usb_transport.cpp  # libusb: vendor 0x2639, bulk endpoints from the descriptors
+  DEPS liod_drivers_xsens
+  PRIVATE_DEPS PkgConfig::LIBUSB)

@@ -8,3 +8,21 @@ liod_add_test(test_drivers_xsens_serial
   SOURCES test_serial_pty.cpp
   DEPS liod_drivers_xsens util Threads::Threads
   LABELS unit drivers serial)
+
+# The libusb path under umockdev: one executable, run by ctest through umockdev-run (gtest
+# discovery would run it outside the mock environment, where it skips).
+find_program(LIOD_UMOCKDEV_RUN umockdev-run)
+add_executable(test_drivers_xsens_usb test_usb_umockdev.cpp)
+target_link_libraries(test_drivers_xsens_usb PRIVATE liod_drivers_xsens_usb GTest::gtest
+                                                     GTest::gtest_main)
+liod_configure_target(test_drivers_xsens_usb)
+if(LIOD_UMOCKDEV_RUN)
+  set(xsens_umockdev_dir ${CMAKE_CURRENT_SOURCE_DIR}/umockdev)
+  add_test(NAME xsens_usb_umockdev
+           COMMAND ${LIOD_UMOCKDEV_RUN} -d ${xsens_umockdev_dir}/mti.umockdev
+                   -i /dev/bus/usb/001/002=${xsens_umockdev_dir}/mti.ioctl --
+                   $<TARGET_FILE:test_drivers_xsens_usb>)
+  set_tests_properties(xsens_usb_umockdev PROPERTIES LABELS "unit+drivers+usb" TIMEOUT 60)
+else()
+  message(STATUS "umockdev-run not found: the Xsens libusb test is not registered")
+endif()
