@@ -1,2 +1,1 @@
-add_subdirectory(can)
 add_subdirectory(dds)

@@ -1,0 +1,30 @@
+# Fast DDS (the default middleware of ROS 2) as the peer of liod's Cyclone DDS output: the Fast DDS
+# types are generated at build time by fastddsgen from the SAME IDL files as liod's (src/publish/idl).
+find_package(fastcdr REQUIRED)
+find_package(fastrtps REQUIRED)
+find_program(LIOD_FASTDDSGEN fastddsgen REQUIRED)
+
+set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/fastdds_types)
+set(gen_sources "")
+set(gen_outputs "")
+foreach(idl ${LIOD_ROS_IDL_FILES})
+  get_filename_component(name ${idl} NAME_WE)
+  list(APPEND gen_sources ${gen_dir}/${name}.cxx ${gen_dir}/${name}PubSubTypes.cxx)
+  list(APPEND gen_outputs ${gen_dir}/${name}.h ${gen_dir}/${name}PubSubTypes.h)
+endforeach()
+add_custom_command(
+  OUTPUT ${gen_sources} ${gen_outputs}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${gen_dir}
+  COMMAND ${LIOD_FASTDDSGEN} -replace -d ${gen_dir} -I ${LIOD_ROS_IDL_DIR} ${LIOD_ROS_IDL_FILES}
+  DEPENDS ${LIOD_ROS_IDL_FILES}
+  COMMENT "fastddsgen: Fast DDS types from liod's ROS 2 message IDL"
+  VERBATIM)
+# Generated code: compiled without the project's warning flags, included as SYSTEM headers
+# ("fastdds_types/nav_msgsPubSubTypes.h").
+add_library(liod_fastdds_types STATIC ${gen_sources})
+target_include_directories(liod_fastdds_types SYSTEM PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
+target_link_libraries(liod_fastdds_types PUBLIC fastrtps fastcdr)
+
+# Domain 74 is this executable's own.
+liod_add_test(test_fastdds_interop SOURCES test_fastdds_interop.cpp
+              DEPS liod_publish liod_fastdds_types LABELS interop dds TIMEOUT 120)

@@ -1,0 +1,250 @@
+// Interop with Fast DDS, the default middleware of ROS 2: a Fast DDS subscriber with types that
+// fastddsgen generated from the same IDL (as a ROS 2 node on rmw_fastrtps would see liod) receives
+// nav_msgs/Odometry and tf2_msgs/TFMessage from DdsPublisher (Cyclone) over UDP on 127.0.0.1,
+// every sample and with equal values. Matching and data waits use DDS wait sets / conditions with
+// timeouts. Domain 74 is this executable's own.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fastdds/dds/core/condition/StatusCondition.hpp>
+#include <fastdds/dds/core/condition/WaitSet.hpp>
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+#include <string>
+#include <vector>
+
+#include "fastdds_types/nav_msgsPubSubTypes.h"
+#include "fastdds_types/tf2_msgsPubSubTypes.h"
+#include "liod/publish/dds_publisher.hpp"
+#include "unit/publish/cyclone_reader.hpp"
+
+namespace liod::publish {
+namespace {
+
+namespace fdds = eprosima::fastdds::dds;
+using namespace std::chrono_literals;
+
+constexpr std::uint32_t kDomain = 74;
+constexpr const char* kProfilesFile = LIOD_SOURCE_DIR "/tests/interop/dds/fastdds_loopback.xml";
+
+eprosima::fastrtps::Duration_t to_fastdds(std::chrono::milliseconds d) {
+  return eprosima::fastrtps::Duration_t(static_cast<std::int32_t>(d.count() / 1000),
+                                        static_cast<std::uint32_t>((d.count() % 1000) * 1'000'000));
+}
+
+/// A Fast DDS participant (UDP loopback profile) with one reliable, volatile reader of type T.
+template <typename PubSubType>
+class FastDdsReader {
+ public:
+  using Sample = typename PubSubType::type;
+
+  explicit FastDdsReader(const std::string& dds_topic) {
+    auto* factory = fdds::DomainParticipantFactory::get_instance();
+    if (factory->load_XML_profiles_file(kProfilesFile) != ReturnCode_t::RETCODE_OK) return;
+    participant_ = factory->create_participant_with_profile(kDomain, "liod_loopback");
+    if (participant_ == nullptr) return;
+    fdds::TypeSupport type(new PubSubType());
+    type.register_type(participant_);
+    topic_ = participant_->create_topic(dds_topic, type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+    subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+    if (topic_ == nullptr || subscriber_ == nullptr) return;
+    fdds::DataReaderQos qos = fdds::DATAREADER_QOS_DEFAULT;
+    qos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+    qos.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
+    qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
+    qos.history().depth = 1000;
+    reader_ = subscriber_->create_datareader(topic_, qos);
+  }
+  FastDdsReader(const FastDdsReader&) = delete;
+  FastDdsReader& operator=(const FastDdsReader&) = delete;
+  ~FastDdsReader() {
+    if (participant_ != nullptr) {
+      participant_->delete_contained_entities();
+      fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+    }
+  }
+
+  bool ok() const { return reader_ != nullptr; }
+
+  /// Waits (a Fast DDS wait set on the subscription-matched status) until a writer matched.
+  bool wait_for_writer(std::chrono::milliseconds timeout) {
+    fdds::StatusCondition& condition = reader_->get_statuscondition();
+    condition.set_enabled_statuses(fdds::StatusMask::subscription_matched());
+    fdds::WaitSet waitset;
+    waitset.attach_condition(condition);
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    for (;;) {
+      fdds::SubscriptionMatchedStatus status;
+      reader_->get_subscription_matched_status(status);
+      if (status.current_count > 0) return true;
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+          deadline - std::chrono::steady_clock::now());
+      if (left <= 0ms) return false;
+      fdds::ConditionSeq active;
+      waitset.wait(active, to_fastdds(left));
+    }
+  }
+
+  /// The next valid sample, waiting up to `timeout` for data.
+  bool take(Sample& out, std::chrono::milliseconds timeout) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    for (;;) {
+      fdds::SampleInfo info;
+      while (reader_->take_next_sample(&out, &info) == ReturnCode_t::RETCODE_OK) {
+        if (info.valid_data) return true;
+      }
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+          deadline - std::chrono::steady_clock::now());
+      if (left <= 0ms) return false;
+      reader_->wait_for_unread_message(to_fastdds(left));
+    }
+  }
+
+ private:
+  fdds::DomainParticipant* participant_ = nullptr;
+  fdds::Topic* topic_ = nullptr;
+  fdds::Subscriber* subscriber_ = nullptr;
+  fdds::DataReader* reader_ = nullptr;
+};
+
+OdometryMessage make_message(int i) {
+  OdometryMessage m;
+  m.stamp_ns = StampNs{1'765'000'000} * kNsPerSecond + StampNs{i} * 10'000'000 + 3;
+  m.p_odom_base_m = Eigen::Vector3d(0.01 * i, -0.02 * i, 0.5 + 1e-4 * i);
+  m.q_odom_base =
+      Eigen::Quaterniond(Eigen::AngleAxisd(0.01 * i, Eigen::Vector3d(0.1, 0.2, 1.0).normalized()));
+  m.v_base_mps = Eigen::Vector3d(1.0 + i, 0.25, -0.125);
+  m.w_base_radps = Eigen::Vector3d(0.001 * i, -0.002, 0.003);
+  for (int r = 0; r < 6; ++r) {
+    for (int c = 0; c < 6; ++c) {
+      m.pose_covariance(r, c) = 1e-3 * (10 * r + c) + i;
+      m.twist_covariance(r, c) = -1e-3 * (10 * r + c) - i;
+    }
+  }
+  return m;
+}
+
+class FastDdsInterop : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { testing::use_loopback_config(); }
+};
+
+TEST_F(FastDdsInterop, EveryOdometrySampleArrivesWithEqualValues) {
+  constexpr int kSamples = 100;
+  PublisherConfig c;
+  c.domain_id = kDomain;
+  c.qos_depth = 2 * kSamples;  // keeps every unacknowledged sample of the burst
+  auto pub = DdsPublisher::create(c);
+  ASSERT_TRUE(pub.has_value()) << pub.error();
+  FastDdsReader<nav_msgs::msg::dds_::Odometry_PubSubType> reader("rt/liod/odometry");
+  ASSERT_TRUE(reader.ok());
+  ASSERT_TRUE(reader.wait_for_writer(20s)) << "the Fast DDS reader did not match liod's writer";
+  ASSERT_TRUE(pub->wait_for_subscribers(Stream::kOdometry, 1, 20s));
+
+  for (int i = 0; i < kSamples; ++i) ASSERT_TRUE(pub->publish_odometry(make_message(i)));
+  for (int i = 0; i < kSamples; ++i) {
+    nav_msgs::msg::dds_::Odometry_ o;
+    ASSERT_TRUE(reader.take(o, 10s)) << "sample " << i << " of " << kSamples << " did not arrive";
+    const OdometryMessage m = make_message(i);
+    EXPECT_EQ(from_ros_time(o.header().stamp().sec(), o.header().stamp().nanosec()), m.stamp_ns);
+    EXPECT_EQ(o.header().frame_id(), "odom");
+    EXPECT_EQ(o.child_frame_id(), "base_link");
+    const auto& pose = o.pose().pose();
+    EXPECT_EQ(pose.position().x(), m.p_odom_base_m.x());
+    EXPECT_EQ(pose.position().y(), m.p_odom_base_m.y());
+    EXPECT_EQ(pose.position().z(), m.p_odom_base_m.z());
+    EXPECT_EQ(pose.orientation().x(), m.q_odom_base.x());
+    EXPECT_EQ(pose.orientation().y(), m.q_odom_base.y());
+    EXPECT_EQ(pose.orientation().z(), m.q_odom_base.z());
+    EXPECT_EQ(pose.orientation().w(), m.q_odom_base.w());
+    const auto& twist = o.twist().twist();
+    EXPECT_EQ(twist.linear().x(), m.v_base_mps.x());
+    EXPECT_EQ(twist.linear().z(), m.v_base_mps.z());
+    EXPECT_EQ(twist.angular().x(), m.w_base_radps.x());
+    EXPECT_EQ(twist.angular().z(), m.w_base_radps.z());
+    for (int r = 0; r < 6; ++r) {
+      for (int col = 0; col < 6; ++col) {
+        EXPECT_EQ(o.pose().covariance()[r * 6 + col], m.pose_covariance(r, col));
+        EXPECT_EQ(o.twist().covariance()[r * 6 + col], m.twist_covariance(r, col));
+      }
+    }
+  }
+}
+
+TEST_F(FastDdsInterop, EveryTfMessageArrivesWithEqualValues) {
+  constexpr int kSamples = 50;
+  PublisherConfig c;
+  c.domain_id = kDomain;
+  c.qos_depth = 2 * kSamples;
+  c.odom_frame = "odom_liod";
+  c.base_frame = "imu_link";
+  auto pub = DdsPublisher::create(c);
+  ASSERT_TRUE(pub.has_value()) << pub.error();
+  FastDdsReader<tf2_msgs::msg::dds_::TFMessage_PubSubType> reader("rt/tf");
+  ASSERT_TRUE(reader.ok());
+  ASSERT_TRUE(reader.wait_for_writer(20s));
+  ASSERT_TRUE(pub->wait_for_subscribers(Stream::kTf, 1, 20s));
+
+  for (int i = 0; i < kSamples; ++i) ASSERT_TRUE(pub->publish_tf(make_message(i)));
+  for (int i = 0; i < kSamples; ++i) {
+    tf2_msgs::msg::dds_::TFMessage_ tf;
+    ASSERT_TRUE(reader.take(tf, 10s)) << "sample " << i << " of " << kSamples << " did not arrive";
+    ASSERT_EQ(tf.transforms().size(), 1u);
+    const auto& ts = tf.transforms()[0];
+    const OdometryMessage m = make_message(i);
+    EXPECT_EQ(from_ros_time(ts.header().stamp().sec(), ts.header().stamp().nanosec()), m.stamp_ns);
+    EXPECT_EQ(ts.header().frame_id(), "odom_liod");
+    EXPECT_EQ(ts.child_frame_id(), "imu_link");
+    EXPECT_EQ(ts.transform().translation().x(), m.p_odom_base_m.x());
+    EXPECT_EQ(ts.transform().translation().y(), m.p_odom_base_m.y());
+    EXPECT_EQ(ts.transform().translation().z(), m.p_odom_base_m.z());
+    EXPECT_EQ(ts.transform().rotation().x(), m.q_odom_base.x());
+    EXPECT_EQ(ts.transform().rotation().y(), m.q_odom_base.y());
+    EXPECT_EQ(ts.transform().rotation().z(), m.q_odom_base.z());
+    EXPECT_EQ(ts.transform().rotation().w(), m.q_odom_base.w());
+  }
+}
+
+TEST_F(FastDdsInterop, PublishToFastDdsReceiveLatency) {
+  // One sample in flight at a time: publish, wait for its arrival, record the latency. Printed
+  // (not asserted: the machine is shared); every sample must arrive.
+  constexpr int kSamples = 300;
+  PublisherConfig c;
+  c.domain_id = kDomain;
+  auto pub = DdsPublisher::create(c);
+  ASSERT_TRUE(pub.has_value()) << pub.error();
+  FastDdsReader<nav_msgs::msg::dds_::Odometry_PubSubType> reader("rt/liod/odometry");
+  ASSERT_TRUE(reader.ok());
+  ASSERT_TRUE(reader.wait_for_writer(20s));
+  ASSERT_TRUE(pub->wait_for_subscribers(Stream::kOdometry, 1, 20s));
+  std::vector<double> latency_ms;
+  for (int i = 0; i < kSamples; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    ASSERT_TRUE(pub->publish_odometry(make_message(i)));
+    nav_msgs::msg::dds_::Odometry_ o;
+    ASSERT_TRUE(reader.take(o, 10s)) << "sample " << i;
+    latency_ms.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    EXPECT_EQ(from_ros_time(o.header().stamp().sec(), o.header().stamp().nanosec()),
+              make_message(i).stamp_ns);
+  }
+  std::sort(latency_ms.begin(), latency_ms.end());
+  const auto pct = [&](double p) {
+    return latency_ms[static_cast<std::size_t>(p * static_cast<double>(latency_ms.size() - 1))];
+  };
+  std::printf(
+      "Cyclone -> Fast DDS nav_msgs/Odometry latency over %d samples: p50 %.3f ms, "
+      "p99 %.3f ms, max %.3f ms\n",
+      kSamples, pct(0.5), pct(0.99), latency_ms.back());
+}
+
+}  // namespace
+}  // namespace liod::publish
