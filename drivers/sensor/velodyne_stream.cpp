@@ -1,7 +1,9 @@
 // Velodyne VLP-16 / VLP-32C / HDL-32E: data packets through velodyne::ScanAssembler (sweeps cut
-// at the azimuth wrap), position packets for the GPRMC time. Stamps: the packets' "microseconds
-// past the hour" with the hour from the capture time, or from the last valid GPRMC sentence once
-// one was seen (velodyne::resolve_hour).
+// at the azimuth wrap); position packets are parsed and counted. Stamps: the packets'
+// "microseconds past the hour" with the hour taken from the capture / kernel receive time
+// (velodyne::resolve_hour). The GPRMC time is deliberately not used for the hour: switching the
+// reference when the first fix arrives would make the stamps jump whenever the host clock and
+// GPS disagree by more than half an hour, and a jump backwards drops packets as reordered.
 #include <optional>
 #include <utility>
 
@@ -58,9 +60,7 @@ class VelodyneStream final : public LidarStream {
  private:
   PushResult push_data(const io::UdpDatagram& d, Sink& sink) {
     const vel::StreamStats before = assembler_.stats();
-    const StampNs reference_ns =
-        gprmc_minus_capture_ns_ ? d.capture_ns + *gprmc_minus_capture_ns_ : d.capture_ns;
-    const bool finished = assembler_.push(d.payload, reference_ns);
+    const bool finished = assembler_.push(d.payload, d.capture_ns);
     const vel::StreamStats& after = assembler_.stats();
     if (finished) {
       assembler_.take_sweep(scan_);
@@ -80,11 +80,8 @@ class VelodyneStream final : public LidarStream {
       return PushResult::kMalformed;
     }
     ++position_packets_;
-    if (position_.is_gprmc && position_.checksum_ok) {
-      if (auto t = vel::gprmc_time_ns(position_.nmea)) {
-        ++gprmc_fixes_;
-        gprmc_minus_capture_ns_ = *t - d.capture_ns;
-      }
+    if (position_.is_gprmc && position_.checksum_ok && vel::gprmc_time_ns(position_.nmea)) {
+      ++gprmc_fixes_;
     }
     return PushResult::kAuxiliary;
   }
@@ -102,7 +99,6 @@ class VelodyneStream final : public LidarStream {
   StreamPorts ports_;
   LidarScan scan_;
   vel::PositionPacket position_;
-  std::optional<StampNs> gprmc_minus_capture_ns_;
   std::uint64_t position_packets_ = 0;
   std::uint64_t gprmc_fixes_ = 0;
   std::uint64_t bad_position_packets_ = 0;

@@ -4,8 +4,8 @@
 /// recorded from io::PcapReader), finished sweeps (liod::LidarScan) and IMU samples
 /// (liod::ImuSample) out, both stamped on the sensor's own clock (the time stamps inside the
 /// packets, never the capture time, except where the packet only carries part of the time: the
-/// Velodyne hour comes from the capture time or, once seen, a GPRMC sentence). Points are in the
-/// sensor frame [m]; IMU samples in the IMU frame (m/s^2, rad/s).
+/// Velodyne hour comes from the capture / receive time). Points are in the sensor frame [m]; IMU
+/// samples in the IMU frame (m/s^2, rad/s).
 ///
 /// make_lidar_stream() picks the vendor decoder from the model name as the vendor writes it
 /// ("OS1-64", "OS-0-128", "VLP-16", "HDL-32E", ...) and loads its metadata / calibration.

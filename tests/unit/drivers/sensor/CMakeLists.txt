@@ -10,3 +10,9 @@ liod_add_test(test_liod_decode
   LABELS unit drivers tools)
 target_compile_definitions(test_liod_decode PRIVATE LIOD_DECODE_EXE="$<TARGET_FILE:liod-decode>")
 add_dependencies(test_liod_decode liod-decode)
+
+# The live path on loopback: replay_udp -> UdpReceiver -> LidarStream versus the pcap directly.
+liod_add_test(test_live_stream
+  SOURCES test_live_stream.cpp
+  DEPS liod_drivers_sensor liod_drivers_io
+  LABELS unit drivers)
