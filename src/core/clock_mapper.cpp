@@ -215,6 +215,31 @@ bool ClockMapper::note_suspect(std::int64_t ext_ticks, StampNs host_ns) {
          host_ns - suspect_first_host_ns_ >= config_.jump_confirm_ns;
 }
 
+std::int64_t ClockMapper::unwrap(std::uint64_t device_ticks) const {
+  std::int64_t delta = 0;
+  if (config_.wrap_ticks != 0) {
+    const std::uint64_t w = config_.wrap_ticks;
+    const std::uint64_t fwd = (device_ticks % w + w - last_raw_ % w) % w;
+    delta = fwd > w / 2 ? -static_cast<std::int64_t>(w - fwd) : static_cast<std::int64_t>(fwd);
+  } else {
+    delta = static_cast<std::int64_t>(device_ticks - last_raw_);
+  }
+  return last_ext_ + delta;
+}
+
+std::optional<StampNs> ClockMapper::to_host(std::uint64_t device_ticks) const {
+  if (!have_last_ || !line_) return std::nullopt;
+  const std::int64_t ext = unwrap(device_ticks);
+  const double window_ns =
+      static_cast<double>(config_.bucket_ns) * static_cast<double>(config_.window_buckets);
+  if (std::abs(static_cast<double>(ext - last_ext_) * config_.tick_ns) > window_ns) {
+    return std::nullopt;  // too far from the data: the model would be extrapolated too far
+  }
+  const double x = device_ns_since_epoch(ext);
+  return epoch_host_ns_ + static_cast<StampNs>(std::llround(x + line_->at(x))) -
+         config_.fixed_latency_ns;
+}
+
 ClockMapResult ClockMapper::map(std::uint64_t device_ticks, StampNs host_receive_ns) {
   ClockMapResult result;
   ++counters_.samples;
@@ -227,15 +252,8 @@ ClockMapResult ClockMapper::map(std::uint64_t device_ticks, StampNs host_receive
     return result;
   }
   // Unwrap: the signed step from the last accepted raw stamp.
-  std::int64_t delta = 0;
-  if (config_.wrap_ticks != 0) {
-    const std::uint64_t w = config_.wrap_ticks;
-    const std::uint64_t fwd = (device_ticks % w + w - last_raw_ % w) % w;
-    delta = fwd > w / 2 ? -static_cast<std::int64_t>(w - fwd) : static_cast<std::int64_t>(fwd);
-  } else {
-    delta = static_cast<std::int64_t>(device_ticks - last_raw_);
-  }
-  const std::int64_t ext = last_ext_ + delta;
+  const std::int64_t ext = unwrap(device_ticks);
+  const std::int64_t delta = ext - last_ext_;
   if (delta == 0) {
     ++counters_.duplicates;
     result.status = ClockMapStatus::kDuplicate;
@@ -250,8 +268,8 @@ ClockMapResult ClockMapper::map(std::uint64_t device_ticks, StampNs host_receive
     return result;
   };
   if (delta < 0) {
-    ++counters_.non_monotonic;
     if (note_suspect(ext, host_receive_ns)) return confirm_jump();
+    ++counters_.non_monotonic;
     result.status = ClockMapStatus::kNonMonotonic;
     return result;
   }
@@ -286,8 +304,8 @@ ClockMapResult ClockMapper::map(std::uint64_t device_ticks, StampNs host_receive
               static_cast<double>(config_.max_delay_ns) + config_.max_skew_ppm * 1e-6 * x;
   }
   if (suspect) {
-    ++counters_.suspect;
     if (note_suspect(ext, host_receive_ns)) return confirm_jump();
+    ++counters_.suspect;
     result.status = ClockMapStatus::kSuspect;
     return result;
   }

@@ -86,6 +86,7 @@ struct ClockMapResult {
   bool placed() const { return status == ClockMapStatus::kPlaced; }
 };
 
+/// samples = placed + warming_up + duplicates + non_monotonic + suspect (one status each).
 struct ClockMapperCounters {
   std::uint64_t samples = 0;
   std::uint64_t placed = 0;
@@ -129,6 +130,11 @@ class ClockMapper {
   /// `host_receive_ns` the host time the sample was received [ns].
   ClockMapResult map(std::uint64_t device_ticks, StampNs host_receive_ns);
 
+  /// Maps a device stamp with the current model without feeding it (e.g. a scan's end, which
+  /// has no receive time of its own). nullopt while warming up, or when the stamp is farther
+  /// than the fit window (bucket_ns x window_buckets) from the last accepted sample.
+  std::optional<StampNs> to_host(std::uint64_t device_ticks) const;
+
   /// Forgets the model (the next sample starts a new epoch); counters are kept.
   void reset();
 
@@ -141,6 +147,8 @@ class ClockMapper {
  private:
   explicit ClockMapper(const ClockMapperConfig& config);
 
+  /// Unwrapped ticks of a raw stamp: the last accepted one plus the signed (shortest) step.
+  std::int64_t unwrap(std::uint64_t device_ticks) const;
   void start_epoch(std::int64_t ext_ticks, StampNs host_ns);
   double device_ns_since_epoch(std::int64_t ext_ticks) const;
   void add_to_bucket(double x, double y);

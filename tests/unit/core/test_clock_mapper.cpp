@@ -159,6 +159,14 @@ TEST(ClockMapper, KnownOffsetDriftAndJitter) {
     const ClockMapperCounters& c = m.counters();
     EXPECT_EQ(c.samples, samples.size());
     EXPECT_EQ(c.placed + c.warming_up, c.samples);
+    // to_host() of a device stamp 0.1 s past the last sample (no receive time of its own).
+    SimSpec ahead = spec;
+    ahead.duration_s = spec.duration_s + 0.2;
+    const auto more = simulate(ahead);
+    const Sample& future = more[samples.size() + 40];
+    const auto mapped = m.to_host(future.ticks);
+    ASSERT_TRUE(mapped.has_value());
+    EXPECT_LE(std::abs(static_cast<double>(*mapped - future.truth_ns)), bound);
     EXPECT_EQ(c.clock_jumps + c.duplicates + c.non_monotonic + c.suspect + c.gaps, 0U);
   }
 }
@@ -336,6 +344,70 @@ TEST(ClockMapper, GapsAreCountedAndLongGapsRestart) {
   EXPECT_EQ(m.counters().clock_jumps, 0U);
   EXPECT_EQ(r.placed, samples.size() - 2 * 200);  // warm-up at the start and after the long gap
   EXPECT_LE(r.max_abs_err_ns, bound_ns(spec, cfg));
+}
+
+TEST(ClockMapper, ToHostNeedsAModelAndNearbyStamps) {
+  SimSpec spec;
+  spec.duration_s = 5.0;
+  const auto samples = simulate(spec);
+  const ClockMapperConfig cfg = config_for(spec);
+  ClockMapper m = make(cfg);
+  EXPECT_FALSE(m.to_host(samples[0].ticks).has_value());
+  for (std::size_t k = 0; k < 100; ++k) (void)m.map(samples[k].ticks, samples[k].host_rx_ns);
+  EXPECT_FALSE(m.to_host(samples[99].ticks).has_value());  // still warming up
+  for (std::size_t k = 100; k < samples.size(); ++k) {
+    (void)m.map(samples[k].ticks, samples[k].host_rx_ns);
+  }
+  const auto near = m.to_host(samples[1'000].ticks);
+  ASSERT_TRUE(near.has_value());
+  EXPECT_LE(std::abs(static_cast<double>(*near - samples[1'000].truth_ns)), bound_ns(spec, cfg));
+  // 60 s beyond the last sample: farther than the 16 s window.
+  EXPECT_FALSE(m.to_host(samples.back().ticks + 600'000).has_value());
+}
+
+// Random garbage (any ticks, any receive times): never a crash, every sample gets exactly one
+// status, and no placed stamp is later than its arrival.
+TEST(ClockMapper, GarbageInputIsCountedNeverPlacedAfterArrival) {
+  std::mt19937_64 rng(11);
+  ClockMapperConfig cfg;
+  cfg.tick_ns = 100'000.0;
+  cfg.wrap_ticks = 1ULL << 32;
+  cfg.fixed_latency_ns = 100'000;
+  ClockMapper m = make(cfg);
+  std::uniform_int_distribution<int> kind(0, 999);  // rare garbage, so that epochs form
+  std::uint64_t ticks = 1'000;
+  StampNs host = 1'000'000'000;
+  std::size_t after_arrival = 0;
+  std::size_t placed = 0;
+  for (int i = 0; i < 200'000; ++i) {
+    const int k = kind(rng);
+    if (k == 0) {
+      ticks = rng();  // anything
+    } else if (k == 1) {
+      host += static_cast<StampNs>(rng() % 4'000'000'000ULL) - 2'000'000'000;  // host steps
+    } else if (k < 12) {
+      // duplicate: the same ticks again
+    } else if (k < 20) {
+      ticks -= rng() % 50;  // steps back
+    } else {
+      ticks += 25;
+    }
+    host += 2'500'000;
+    const StampNs rx = host + static_cast<StampNs>(rng() % 3'000'000);  // delay jitter
+    const ClockMapResult r = m.map(ticks, rx);
+    if (r.placed()) ++placed;
+    if (r.placed() && r.host_ns > rx - cfg.fixed_latency_ns) ++after_arrival;
+  }
+  EXPECT_EQ(after_arrival, 0U);
+  const ClockMapperCounters& c = m.counters();
+  EXPECT_EQ(c.samples, 200'000U);
+  EXPECT_EQ(c.placed + c.warming_up + c.duplicates + c.non_monotonic + c.suspect, c.samples);
+  EXPECT_EQ(c.placed, placed);
+  EXPECT_GT(c.placed, 0U);
+  EXPECT_GT(c.duplicates, 0U);
+  EXPECT_GT(c.non_monotonic, 0U);
+  EXPECT_GT(c.suspect, 0U);
+  EXPECT_GT(c.clock_jumps, 0U);
 }
 
 TEST(ClockMapper, RejectsBadConfigNamingTheKey) {

@@ -3,5 +3,5 @@ liod_add_test(test_spsc_ring SOURCES test_spsc_ring.cpp DEPS liod_runtime LABELS
 liod_add_test(test_notifier SOURCES test_notifier.cpp DEPS liod_runtime LABELS unit runtime)
 liod_add_test(test_recycling_channel SOURCES test_recycling_channel.cpp DEPS liod_runtime
               LABELS unit runtime)
-liod_add_test(test_runtime_alloc SOURCES test_runtime_alloc.cpp DEPS liod_runtime
+liod_add_test(test_runtime_alloc SOURCES test_runtime_alloc.cpp DEPS liod_runtime liod_core
               LABELS unit runtime)

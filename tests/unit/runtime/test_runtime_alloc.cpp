@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
+#include "liod/core/clock_mapper.hpp"
 #include "liod/core/scan.hpp"
 #include "liod/runtime/notifier.hpp"
 #include "liod/runtime/recycling_channel.hpp"
@@ -172,6 +173,32 @@ TEST(RuntimeAlloc, ChannelSteadyStateTwoThreads) {
   EXPECT_GT(received, 100);  // the consumer took part (most scans are dropped: it is slower)
   const RingCounters rc = ch.counters();
   EXPECT_EQ(rc.popped + rc.dropped, rc.pushed);
+}
+
+// The device thread maps every sample's stamp: ClockMapper::map() allocates nothing after
+// construction (bucket closes and refits included).
+TEST(RuntimeAlloc, ClockMapperMapsWithoutAllocating) {
+  if (!kAllocCountingEnabled) GTEST_SKIP() << "allocation counting is off under sanitizers";
+  ClockMapperConfig cfg;
+  cfg.tick_ns = 100'000.0;
+  cfg.wrap_ticks = 1ULL << 32;
+  auto mapper = ClockMapper::create(cfg);
+  ASSERT_TRUE(mapper.has_value());
+  std::uint64_t ticks = 0;
+  StampNs host = 1'000'000'000;
+  std::size_t placed = 0;
+  AllocCountScope scope;
+  for (int i = 0; i < 40'000; ++i) {  // 100 s at 400 Hz: the 64-bucket window fills and slides
+    ticks += 25;
+    if (i == 20'000) host += 3'000'000'000;  // a host clock step: jump and re-initialisation
+    const StampNs rx = host + static_cast<StampNs>(i) * 2'500'000 + (i % 7) * 10'000;
+    if (mapper->map(ticks, rx).placed()) ++placed;
+  }
+  const AllocCounts c = scope.stop();
+  EXPECT_EQ(c.allocations, 0U);
+  EXPECT_EQ(c.releases, 0U);
+  EXPECT_GT(placed, 30'000U);
+  EXPECT_EQ(mapper->counters().clock_jumps, 1U);
 }
 
 }  // namespace
