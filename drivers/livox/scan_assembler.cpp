@@ -125,6 +125,10 @@ bool ScanAssembler::push(Bytes payload, StampNs reference_ns) {
   for (std::uint32_t i = 0; i < h.dot_num; ++i) {
     const StampNs t = record_time_ns(h, i);
     const std::int64_t w = window_of(t);
+    if (has_current_ && w < current_info_.window) {
+      for (; j < packet_points_.size() && packet_points_[j].index == i; ++j) ++stats_.out_of_window;
+      continue;
+    }
     if (!has_current_ || w > current_info_.window) {
       if (has_current_) {
         emit_current();

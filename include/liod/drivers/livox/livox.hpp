@@ -184,7 +184,10 @@ struct StreamStats {
   std::uint64_t points = 0;      ///< points put into sweeps
   std::uint64_t zero_points = 0;   ///< no-return records dropped
   std::uint64_t tag_rejected = 0;  ///< dropped by the tag filter
-  std::uint64_t sweeps = 0;        ///< emitted sweeps (complete and partial)
+  /// Points of a packet that overlaps the previous one and reaches back into an already emitted
+  /// window (dropped: they would get a negative offset).
+  std::uint64_t out_of_window = 0;
+  std::uint64_t sweeps = 0;  ///< emitted sweeps (complete and partial)
   std::uint64_t partial_sweeps = 0;
   std::uint64_t sweeps_overwritten = 0;  ///< completed sweeps replaced before take_sweep
 };

@@ -533,6 +533,35 @@ TEST(LivoxAssembler, CountsLossDuplicatesReorderingAndTimeJumps) {
   EXPECT_EQ(r.stats().partial_sweeps, 1U);  // only the last, truncated one
 }
 
+TEST(LivoxAssembler, OverlappingPacketNeverReachesBackIntoAnEmittedWindow) {
+  // Packet A starts 1 ms before the end of window 0 and spans 6 ms (time_interval 60000), so its
+  // last records open window 1. Packet B starts 0.5 ms after A: its first records lie in window
+  // 0, which is already emitted; they are dropped and counted, the rest go to window 1.
+  const StampNs w1 = 2'000'000'000LL;
+  auto make = [](StampNs stamp, std::uint16_t udp_cnt, std::uint16_t interval) {
+    Packet p = make_header(0x01, 6, 14, interval, udp_cnt, static_cast<std::uint64_t>(stamp));
+    for (std::size_t i = 0; i < 6; ++i) put_i32(p, 36 + 14 * i, 1000);
+    reseal(p);
+    return p;
+  };
+  const Packet a = make(w1 - 1'000'000, 0, 60'000);  // records 1 ms apart: 1 in w0, 5 in w1
+  const Packet b = make(w1 - 500'000, 1, 600);       // records 10 us apart: all 6 in w0
+  const Packet c = make(w1 + 200'000, 2, 600);       // all in w1
+  ScanAssembler assembler;
+  EXPECT_TRUE(assembler.push(a, 0));  // window 0 completed by A's own records
+  LidarScan s;
+  SweepInfo info;
+  assembler.take_sweep(s, &info);
+  EXPECT_EQ(s.points.size(), 1U);  // w0 had only A's record 0 (w1 - 1 ms); record 1 is at w1
+  EXPECT_FALSE(assembler.push(b, 0));
+  EXPECT_EQ(assembler.stats().out_of_window, 6U);
+  EXPECT_FALSE(assembler.push(c, 0));
+  ASSERT_TRUE(assembler.flush(s, &info));
+  EXPECT_EQ(s.start_ns, w1);
+  EXPECT_EQ(s.points.size(), 5U + 6U);
+  for (const LidarPoint& p : s.points) EXPECT_LT(p.offset_ns, 100'000'000U);
+}
+
 TEST(LivoxAssembler, UdpCounterWrapsWithoutLoss) {
   const StampNs t0 = 5'000'000'000LL;
   std::vector<Packet> packets = synthetic_stream(t0, 96 * 40);
@@ -712,6 +741,29 @@ TEST(LivoxRoundTrip, SimulatedMid360SweepsSurviveEncodeDecode) {
   }
   // The points after the last simulated sweep are only the zero records of the last packet.
   for (std::size_t k = sweeps; k < c.scans.size(); ++k) EXPECT_TRUE(c.scans[k].points.empty());
+}
+
+TEST(LivoxRoundTrip, SimulatedImuStreamSurvivesEncodeDecode) {
+  const sim::Simulation s = make_mid360();
+  const std::vector<ImuSample>& samples = s.imu().samples;
+  ASSERT_GT(samples.size(), 150U);
+  DecoderConfig config;
+  config.crc = CrcPolicy::kEnforce;
+  std::array<std::uint8_t, 60> buf{};
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const ImuSample& in = samples[i];
+    ASSERT_EQ(encode_imu_packet(in, static_cast<std::uint16_t>(i), TimeType::kPtp, buf), 60U);
+    ImuSample out;
+    PacketHeader h;
+    ASSERT_EQ(decode_imu(buf, config, out, &h), PacketStatus::kOk);
+    EXPECT_EQ(h.udp_cnt, static_cast<std::uint16_t>(i));
+    ASSERT_EQ(out.stamp_ns, in.stamp_ns);
+    for (int k = 0; k < 3; ++k) {
+      // f32 on the wire: relative error below 2^-24 (plus the g round trip).
+      ASSERT_NEAR(out.gyro_radps[k], in.gyro_radps[k], 1e-7 * std::abs(in.gyro_radps[k]) + 1e-12);
+      ASSERT_NEAR(out.accel_mps2[k], in.accel_mps2[k], 1e-7 * std::abs(in.accel_mps2[k]) + 1e-12);
+    }
+  }
 }
 
 TEST(LivoxRobustness, TruncatedAndBitFlippedPacketsAreCountedNotCrashing) {
