@@ -2,7 +2,8 @@
 // fastddsgen generated from the same IDL (as a ROS 2 node on rmw_fastrtps would see liod) receives
 // nav_msgs/Odometry and tf2_msgs/TFMessage from DdsPublisher (Cyclone) over UDP on 127.0.0.1,
 // every sample and with equal values. Matching and data waits use DDS wait sets / conditions with
-// timeouts. Domain 74 is this executable's own.
+// timeouts. Domain 74 is this executable's own; its tests use distinct topics, so that ctest can
+// run them in parallel.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -219,9 +220,10 @@ TEST_F(FastDdsInterop, PublishToFastDdsReceiveLatency) {
   constexpr int kSamples = 300;
   PublisherConfig c;
   c.domain_id = kDomain;
+  c.odometry_topic = "/interop/latency_odometry";  // ctest may run the other tests in parallel
   auto pub = DdsPublisher::create(c);
   ASSERT_TRUE(pub.has_value()) << pub.error();
-  FastDdsReader<nav_msgs::msg::dds_::Odometry_PubSubType> reader("rt/liod/odometry");
+  FastDdsReader<nav_msgs::msg::dds_::Odometry_PubSubType> reader("rt/interop/latency_odometry");
   ASSERT_TRUE(reader.ok());
   ASSERT_TRUE(reader.wait_for_writer(20s));
   ASSERT_TRUE(pub->wait_for_subscribers(Stream::kOdometry, 1, 20s));
