@@ -6,6 +6,7 @@ liod_add_library(liod_drivers_can
     j1939.cpp          # 29-bit identifiers, ARI (PGN 61482) and ACCS (PGN 61485)
     xsens_can.cpp      # Xsens CAN output messages
     imu_assembler.cpp  # rate + acceleration -> ImuSample
+    imu_encoder.cpp    # ImuSample -> the frames an IMU sends (simulator, tests)
     candump.cpp        # candump -l log reader and writer
     socketcan.cpp      # raw CAN socket: filters, kernel stamps, error frames
   DEPS liod_core)

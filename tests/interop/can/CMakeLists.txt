@@ -6,6 +6,7 @@ set(can_sources
   ${PROJECT_SOURCE_DIR}/drivers/can/j1939.cpp
   ${PROJECT_SOURCE_DIR}/drivers/can/xsens_can.cpp
   ${PROJECT_SOURCE_DIR}/drivers/can/imu_assembler.cpp
+  ${PROJECT_SOURCE_DIR}/drivers/can/imu_encoder.cpp
   ${PROJECT_SOURCE_DIR}/drivers/can/candump.cpp
   ${PROJECT_SOURCE_DIR}/drivers/can/socketcan.cpp)
 
