@@ -41,6 +41,11 @@ PacketStatus check_packet(Bytes payload, const DecoderConfig& config, bool want_
   if (want_points && header.time_interval_0p1us == 0 && header.dot_num > 1) {
     return PacketStatus::kBadTimeInterval;
   }
+  if (want_points && config.max_point_period_ns > 0 && header.dot_num > 0 &&
+      static_cast<std::int64_t>(header.time_interval_0p1us) * 100 >
+          config.max_point_period_ns * header.dot_num) {
+    return PacketStatus::kBadTimeInterval;
+  }
   if (config.crc != CrcPolicy::kIgnore) {
     crc_mismatch = packet_crc32(payload) != header.crc32;
     if (crc_mismatch && config.crc == CrcPolicy::kEnforce) return PacketStatus::kBadCrc;

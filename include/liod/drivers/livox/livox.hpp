@@ -145,6 +145,11 @@ struct DecoderConfig {
   /// Keep only points whose return-number bits (tag & 0x30) are 0x00 or 0x10, as FAST-LIO does
   /// (SENSOR_FORMATS 3.6). Off by default.
   bool fast_lio_tag_filter = false;
+  /// Plausibility bound on the point spacing time_interval * 100 / dot_num [ns]; a packet above
+  /// it is rejected with kBadTimeInterval. time_interval lies outside the bytes the CRC is assumed
+  /// to cover, so this is the only guard against a corrupted one. 0 = no bound (the default: the
+  /// Mid-360 spaces points 5 us apart, but no real capture confirms the field's typical values).
+  std::int64_t max_point_period_ns = 0;
 };
 
 /// Per-packet counts of what decode_points dropped.

@@ -351,6 +351,13 @@ TEST(LivoxStatus, MalformedPacketsAreRejectedWithTheirReason) {
   put_u16(no_interval, 3, 0);
   reseal(no_interval);
   EXPECT_EQ(decode_points(no_interval, enforce, pts), PacketStatus::kBadTimeInterval);
+  // A point-spacing bound: 100 x 0.1 us over 2 points = 5 us apart.
+  DecoderConfig bounded = enforce;
+  bounded.max_point_period_ns = 5000;
+  EXPECT_EQ(decode_points(good, bounded, pts), PacketStatus::kOk);
+  pts.clear();
+  bounded.max_point_period_ns = 4999;
+  EXPECT_EQ(decode_points(good, bounded, pts), PacketStatus::kBadTimeInterval);
   Packet huge_stamp = good;
   put_u64(huge_stamp, 28, 0x8000'0000'0000'0000ULL);
   reseal(huge_stamp);
