@@ -492,6 +492,14 @@ TEST(HesaiReference, AssemblerMatchesNebulaAllModels) {
     EXPECT_EQ(asm_.stats().duplicates, 0U);
     EXPECT_EQ(asm_.stats().reordered, 0U);
     EXPECT_EQ(asm_.stats().partial_sweeps, 1U);  // the first one
+    // One turn at 600 rpm (100 ms) plus the time the rotor needs to cover the spread of the
+    // channels' azimuth offsets (each channel is cut at its own spatial azimuth).
+    const auto& off = nebula_calibration(rc).angles.azimuth_offset_deg;
+    const double spread_deg =
+        *std::max_element(off.begin(), off.end()) - *std::min_element(off.begin(), off.end());
+    EXPECT_NEAR(static_cast<double>(chosen.end_ns - chosen.start_ns) * 1e-9,
+                0.1 * (1.0 + spread_deg / 360.0), 0.0015)
+        << rc.dir;
     const Comparison c = compare_in_order(chosen.points, ref);
     EXPECT_EQ(c.ours, c.ref) << rc.dir;
     EXPECT_LT(c.max_err_m, 1e-3) << rc.dir;
@@ -605,6 +613,55 @@ TEST(HesaiEncoder, Xt32RoundTrip) {
       }
     }
   }
+}
+
+TEST(HesaiEncoder, DualReturnKindsFollowTheBlockOrder) {
+  const auto cal = hs::default_calibration(hs::Model::kPandarXT32);
+  ASSERT_TRUE(cal.has_value());
+  const hs::Decoder dec({}, *cal);
+  std::vector<std::uint8_t> buf(hs::kXt32PacketSize);
+  hs::Xt32EncodePacket pkt;
+  pkt.stamp_ns = 1'700'000'000LL * liod::kNsPerSecond;
+  for (int b = 0; b < 8; ++b) {
+    auto& blk = pkt.blocks[static_cast<std::size_t>(b)];
+    blk.azimuth_cdeg = static_cast<std::uint16_t>(b / 2 * 18);
+    // Even blocks: 10 m, weak; odd blocks: 20 m, strong. Channel 1: both returns 5 cm apart
+    // (below the 0.1 m dual threshold: only the second is kept). Channel 2: identical.
+    blk.range_m[0] = b % 2 == 0 ? 10.0F : 20.0F;
+    blk.intensity[0] = b % 2 == 0 ? 10 : 200;
+    blk.range_m[1] = b % 2 == 0 ? 10.0F : 10.05F;
+    blk.range_m[2] = 30.0F;
+    blk.intensity[2] = 7;
+  }
+  std::vector<hs::DecodedPoint> pts;
+  const auto kinds = [&](hs::ReturnMode mode, int channel) {
+    pkt.return_mode = mode;
+    EXPECT_TRUE(hs::encode_xt32_packet(pkt, buf));
+    pts.clear();
+    EXPECT_EQ(dec.decode(buf, pts), hs::PacketStatus::kOk);
+    std::vector<std::pair<int, hs::ReturnKind>> out;
+    for (const auto& p : pts) {
+      if (p.channel == channel) out.emplace_back(p.block, p.kind);
+    }
+    return out;
+  };
+  using K = hs::ReturnKind;
+  auto lsk = kinds(hs::ReturnMode::kLastStrongest, 0);
+  ASSERT_EQ(lsk.size(), 8U);
+  EXPECT_EQ(lsk[0], std::make_pair(0, K::kLast));
+  EXPECT_EQ(lsk[1], std::make_pair(1, K::kStrongest));
+  // XT sends the last return first in first+last mode (nebula flips the labels likewise).
+  auto fl = kinds(hs::ReturnMode::kFirstLast, 0);
+  EXPECT_EQ(fl[0], std::make_pair(0, K::kLast));
+  EXPECT_EQ(fl[1], std::make_pair(1, K::kFirst));
+  auto close = kinds(hs::ReturnMode::kLastStrongest, 1);
+  ASSERT_EQ(close.size(), 4U);
+  for (const auto& [block, kind] : close) EXPECT_EQ(block % 2, 1);
+  auto same = kinds(hs::ReturnMode::kLastStrongest, 2);
+  ASSERT_EQ(same.size(), 4U);
+  auto single = kinds(hs::ReturnMode::kStrongest, 0);
+  ASSERT_EQ(single.size(), 8U);
+  EXPECT_EQ(single[0].second, K::kStrongest);
 }
 
 TEST(HesaiEncoder, RejectsInvalidInput) {
