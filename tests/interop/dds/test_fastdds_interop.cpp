@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <fastdds/dds/core/condition/StatusCondition.hpp>
 #include <fastdds/dds/core/condition/WaitSet.hpp>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
@@ -22,7 +23,9 @@
 #include <string>
 #include <vector>
 
+#include "fastdds_types/diagnostic_msgsPubSubTypes.h"
 #include "fastdds_types/nav_msgsPubSubTypes.h"
+#include "fastdds_types/sensor_msgsPubSubTypes.h"
 #include "fastdds_types/tf2_msgsPubSubTypes.h"
 #include "liod/publish/dds_publisher.hpp"
 #include "unit/publish/cyclone_reader.hpp"
@@ -47,7 +50,7 @@ class FastDdsReader {
  public:
   using Sample = typename PubSubType::type;
 
-  explicit FastDdsReader(const std::string& dds_topic) {
+  explicit FastDdsReader(const std::string& dds_topic, bool reliable = true) {
     auto* factory = fdds::DomainParticipantFactory::get_instance();
     if (factory->load_XML_profiles_file(kProfilesFile) != ReturnCode_t::RETCODE_OK) return;
     participant_ = factory->create_participant_with_profile(kDomain, "liod_loopback");
@@ -58,7 +61,8 @@ class FastDdsReader {
     subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
     if (topic_ == nullptr || subscriber_ == nullptr) return;
     fdds::DataReaderQos qos = fdds::DATAREADER_QOS_DEFAULT;
-    qos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+    qos.reliability().kind =
+        reliable ? fdds::RELIABLE_RELIABILITY_QOS : fdds::BEST_EFFORT_RELIABILITY_QOS;
     qos.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
     qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
     qos.history().depth = 1000;
@@ -211,6 +215,100 @@ TEST_F(FastDdsInterop, EveryTfMessageArrivesWithEqualValues) {
     EXPECT_EQ(ts.transform().rotation().y(), m.q_odom_base.y());
     EXPECT_EQ(ts.transform().rotation().z(), m.q_odom_base.z());
     EXPECT_EQ(ts.transform().rotation().w(), m.q_odom_base.w());
+  }
+}
+
+TEST_F(FastDdsInterop, BestEffortPointCloud2ArrivesWithEqualFieldsAndData) {
+  // A ROS 2 subscriber needs best-effort (SensorDataQoS) for the cloud, as this reader has. Best
+  // effort may drop a sample, so an unanswered cloud is sent again (at most 5 times).
+  PublisherConfig c;
+  c.domain_id = kDomain;
+  c.publish_cloud = true;
+  c.cloud_topic = "/interop/cloud";
+  auto pub = DdsPublisher::create(c);
+  ASSERT_TRUE(pub.has_value()) << pub.error();
+  FastDdsReader<sensor_msgs::msg::dds_::PointCloud2_PubSubType> reader("rt/interop/cloud", false);
+  ASSERT_TRUE(reader.ok());
+  ASSERT_TRUE(reader.wait_for_writer(20s));
+  ASSERT_TRUE(pub->wait_for_subscribers(Stream::kCloud, 1, 20s));
+  std::vector<Eigen::Vector3f> points;
+  std::vector<float> intensity;
+  for (int i = 0; i < 2000; ++i) {  // 32 kB: several RTPS fragments
+    points.emplace_back(0.01f * static_cast<float>(i), -1.0f, static_cast<float>(i % 7));
+    intensity.push_back(static_cast<float>(i % 256));
+  }
+  sensor_msgs::msg::dds_::PointCloud2_ cloud;
+  bool received = false;
+  int sends = 0;
+  while (sends < 5 && !received) {
+    ASSERT_TRUE(pub->publish_cloud(kNsPerSecond * 12 + 34, points, intensity));
+    ++sends;
+    received = reader.take(cloud, 2s);
+  }
+  ASSERT_TRUE(received);
+  std::printf("PointCloud2 of %zu points received after %d send(s)\n", points.size(), sends);
+  EXPECT_EQ(cloud.header().frame_id(), "odom");
+  EXPECT_EQ(from_ros_time(cloud.header().stamp().sec(), cloud.header().stamp().nanosec()),
+            kNsPerSecond * 12 + 34);
+  EXPECT_EQ(cloud.height(), 1u);
+  EXPECT_EQ(cloud.width(), points.size());
+  EXPECT_EQ(cloud.point_step(), 16u);
+  EXPECT_EQ(cloud.row_step(), 16u * points.size());
+  EXPECT_FALSE(cloud.is_bigendian());
+  ASSERT_EQ(cloud.fields().size(), 4u);
+  const char* names[] = {"x", "y", "z", "intensity"};
+  for (std::size_t f = 0; f < 4; ++f) {
+    EXPECT_EQ(cloud.fields()[f].name(), names[f]);
+    EXPECT_EQ(cloud.fields()[f].offset(), 4u * f);
+    EXPECT_EQ(cloud.fields()[f].datatype(), 7);  // FLOAT32
+    EXPECT_EQ(cloud.fields()[f].count(), 1u);
+  }
+  ASSERT_EQ(cloud.data().size(), 16u * points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    float v[4];
+    std::memcpy(v, cloud.data().data() + 16 * i, sizeof(v));
+    EXPECT_EQ(v[0], points[i].x());
+    EXPECT_EQ(v[1], points[i].y());
+    EXPECT_EQ(v[2], points[i].z());
+    EXPECT_EQ(v[3], intensity[i]);
+  }
+}
+
+TEST_F(FastDdsInterop, DiagnosticArrayArrivesWithEqualValues) {
+  PublisherConfig c;
+  c.domain_id = kDomain;
+  c.diagnostics_topic = "/interop/diagnostics";
+  auto pub = DdsPublisher::create(c);
+  ASSERT_TRUE(pub.has_value()) << pub.error();
+  FastDdsReader<diagnostic_msgs::msg::dds_::DiagnosticArray_PubSubType> reader(
+      "rt/interop/diagnostics");
+  ASSERT_TRUE(reader.ok());
+  ASSERT_TRUE(reader.wait_for_writer(20s));
+  ASSERT_TRUE(pub->wait_for_subscribers(Stream::kDiagnostics, 1, 20s));
+  const std::vector<DiagnosticEntry> entries{
+      {DiagnosticEntry::Level::kError,
+       "liod: imu",
+       "no data for 2.0 s",
+       "MTi-300 03880001",
+       {{"rate_hz", "0.0"}, {"gaps", "1"}}},
+      {DiagnosticEntry::Level::kOk, "liod: estimator", "tracking", "", {}}};
+  ASSERT_TRUE(pub->publish_diagnostics(kNsPerSecond * 5, entries));
+  diagnostic_msgs::msg::dds_::DiagnosticArray_ a;
+  ASSERT_TRUE(reader.take(a, 10s));
+  EXPECT_EQ(from_ros_time(a.header().stamp().sec(), a.header().stamp().nanosec()),
+            kNsPerSecond * 5);
+  ASSERT_EQ(a.status().size(), entries.size());
+  for (std::size_t i = 0; i < entries.size(); ++i) {
+    const auto& s = a.status()[i];
+    EXPECT_EQ(s.level(), static_cast<std::uint8_t>(entries[i].level));
+    EXPECT_EQ(s.name(), entries[i].name);
+    EXPECT_EQ(s.message(), entries[i].message);
+    EXPECT_EQ(s.hardware_id(), entries[i].hardware_id);
+    ASSERT_EQ(s.values().size(), entries[i].values.size());
+    for (std::size_t k = 0; k < s.values().size(); ++k) {
+      EXPECT_EQ(s.values()[k].key(), entries[i].values[k].first);
+      EXPECT_EQ(s.values()[k].value(), entries[i].values[k].second);
+    }
   }
 }
 
