@@ -115,6 +115,11 @@ TEST_F(LiodEchoTest, RecordsEveryPublishedPoseAsTum) {
   }
   EXPECT_TRUE(pub->flush(10s));
   ASSERT_EQ(echo.wait(), 0) << read_file(log);
+  // The printed line of sample 5: stamp, position, yaw 0.5 rad, frames.
+  const std::string printed = read_file(log);
+  EXPECT_NE(printed.find("1700000000.500000017  x 0.500  y -1.250  z "), std::string::npos)
+      << printed;
+  EXPECT_NE(printed.find("yaw 28.65 deg  (odom -> base_link)"), std::string::npos) << printed;
 
   dataset::TrajectoryReadOptions options;
   options.duplicate_stamps = dataset::DuplicateStamps::kReject;
