@@ -23,6 +23,7 @@
 /// Thread-safety: notify() and request_stop() from any thread; wait_for() from one thread at a
 /// time (a single waiter). No allocation after create().
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -40,6 +41,9 @@ enum class WaitResult {
 
 class Notifier {
  public:
+  /// Longest wait_for() time-out (keeps the deadline arithmetic far from overflow).
+  static constexpr std::chrono::nanoseconds kMaxTimeout = std::chrono::hours(24 * 365);
+
   /// Opens the eventfd; the error names the failing call and errno's text.
   static std::expected<std::unique_ptr<Notifier>, std::string> create();
 
@@ -56,10 +60,10 @@ class Notifier {
 
   /// Waiter thread. Returns kStopped once stop is requested, kReady as soon as ready() is true,
   /// kTimeout when `timeout` (steady clock) elapsed first. ready() is called on this thread,
-  /// at least once, and must not block.
+  /// at least once, and must not block. Time-outs beyond kMaxTimeout are shortened to it.
   template <typename Ready>
   WaitResult wait_for(Ready&& ready, std::chrono::nanoseconds timeout) {
-    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    const auto deadline = std::chrono::steady_clock::now() + std::min(timeout, kMaxTimeout);
     for (;;) {
       signaled_.exchange(false, std::memory_order_acq_rel);
       if (stop_requested()) return WaitResult::kStopped;

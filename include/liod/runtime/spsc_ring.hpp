@@ -100,7 +100,7 @@ class SpscRing {
     const std::uint64_t p = tail_.load(std::memory_order_relaxed);
     Slot& slot = slots_[p & mask_];
     bool did_evict = false;
-    for (int spins = 0; slot.seq.load(std::memory_order_acquire) != p; ++spins) {
+    for (int spins = 0; slot.seq.load(std::memory_order_acquire) != p;) {
       // Full: the slot still holds position p - N. If the consumer has not claimed it, claim it
       // with the same CAS the consumer uses (only position p - N: taking any other would drop
       // an element whose slot we do not need).
@@ -114,7 +114,11 @@ class SpscRing {
         break;
       }
       // The consumer won position p - N and is moving it out: wait for that one move.
-      if (spins > kSpinsBeforeYield) std::this_thread::yield();
+      if (spins < kSpinsBeforeYield) {
+        ++spins;
+      } else {
+        std::this_thread::yield();
+      }
     }
     publish(slot, p, std::move(value));
     return did_evict;

@@ -134,5 +134,63 @@ TEST(Notifier, PingPongLosesNoWakeUp) {
   EXPECT_EQ(value, kRounds);
 }
 
+// The estimator's case: two device threads, each with its own ring, notify one Notifier; the
+// waiter waits for "either ring has data" and must receive every item without a time-out.
+TEST(Notifier, TwoProducersOneWaiter) {
+#if defined(__SANITIZE_THREAD__)
+  constexpr int kItems = 5'000;
+#else
+  constexpr int kItems = 30'000;  // mostly one kernel wake-up per item: ~10 us each
+#endif
+  auto n = make_notifier();
+  ASSERT_NE(n, nullptr);
+  SpscRing<int> imu(64);
+  SpscRing<int> lidar(8);
+  auto produce = [&](SpscRing<int>& ring) {
+    for (int i = 0; i < kItems; ++i) {
+      while (!ring.try_push(int{i})) std::this_thread::yield();
+      n->notify();
+    }
+  };
+  std::thread a([&] { produce(imu); });
+  std::thread b([&] { produce(lidar); });
+  int got_imu = 0;
+  int got_lidar = 0;
+  int order_errors = 0;
+  int timeouts = 0;
+  while (got_imu < kItems || got_lidar < kItems) {
+    int v = 0;
+    bool any = false;
+    while (imu.try_pop(v)) {
+      order_errors += v != got_imu ? 1 : 0;
+      ++got_imu;
+      any = true;
+    }
+    while (lidar.try_pop(v)) {
+      order_errors += v != got_lidar ? 1 : 0;
+      ++got_lidar;
+      any = true;
+    }
+    if (any) continue;
+    if (n->wait_for([&] { return imu.has_data() || lidar.has_data(); }, seconds(5)) ==
+        WaitResult::kTimeout) {
+      ++timeouts;
+      break;
+    }
+  }
+  a.join();
+  b.join();
+  EXPECT_EQ(timeouts, 0);
+  EXPECT_EQ(order_errors, 0);
+  EXPECT_EQ(got_imu, kItems);
+  EXPECT_EQ(got_lidar, kItems);
+}
+
+TEST(Notifier, HugeTimeOutIsSafe) {
+  auto n = make_notifier();
+  ASSERT_NE(n, nullptr);
+  EXPECT_EQ(n->wait_for([] { return true; }, std::chrono::nanoseconds::max()), WaitResult::kReady);
+}
+
 }  // namespace
 }  // namespace liod::runtime
