@@ -1,5 +1,6 @@
 #include "liod/drivers/can/imu_assembler.hpp"
 
+#include <algorithm>
 #include <numbers>
 
 namespace liod::drivers::can {

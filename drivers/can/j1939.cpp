@@ -34,7 +34,8 @@ J1939Status classify(std::uint16_t raw) {
   return J1939Status::kNotAvailable;
 }
 
-// Ranks the statuses so a message reports its most telling invalid axis.
+// Ranks the statuses so a message reports its most telling invalid axis: the enumerators of the
+// value checks are declared in increasing severity (ok, reserved, error, not available).
 int severity(J1939Status s) {
   return static_cast<int>(s);
 }

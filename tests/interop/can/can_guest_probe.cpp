@@ -14,6 +14,7 @@
 #include <thread>
 #include <vector>
 
+#include "liod/drivers/can/candump.hpp"
 #include "liod/drivers/can/imu_assembler.hpp"
 #include "liod/drivers/can/socketcan.hpp"
 
@@ -134,6 +135,13 @@ std::string run_peer(const std::vector<Sent>& plan) {
         can::CanBusState::kErrorActive}) {
     send(can::make_error_frame(st, st == can::CanBusState::kBusOff ? 255 : 100, 7));
   }
+  // A remote request on a filtered identifier: CAN_RAW_FILTER as set up by CanSocket admits data
+  // frames only.
+  can::CanFrame rtr;
+  rtr.id = can::XsensCanIds{}.id_of(can::XsensCanKind::kRateOfTurn);
+  rtr.remote = true;
+  rtr.dlc = 6;
+  send(rtr);
   can::CanFrame end;
   end.id = kEndId;
   end.dlc = 1;
@@ -150,6 +158,12 @@ int fail(const std::string& why) {
   std::printf("LIOD-CAN-GUEST: FAIL %s\n", why.c_str());
   std::fflush(stdout);
   return 1;
+}
+
+liod::StampNs realtime_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return ts.tv_sec * liod::kNsPerSecond + ts.tv_nsec;
 }
 
 double uptime_s() {
@@ -187,9 +201,7 @@ int main() {
   auto all = can::CanSocket::open(all_opt);
   if (!all) return fail(all.error());
 
-  timespec t_start{};
-  clock_gettime(CLOCK_REALTIME, &t_start);
-  const liod::StampNs start_ns = t_start.tv_sec * liod::kNsPerSecond + t_start.tv_nsec;
+  const liod::StampNs start_ns = realtime_ns();
   const double t0 = uptime_s();
   std::string peer_failure;
   std::thread peer([&] { peer_failure = run_peer(plan); });
@@ -214,6 +226,8 @@ int main() {
   std::uint64_t frames = 0;
   std::uint64_t rejected_seen = 0;
   std::vector<can::CanBusState> states;
+  std::vector<can::CanFrame> received;
+  received.reserve(static_cast<std::size_t>(kSamples) * 8);
   constexpr double kRateTol = 0.5 / 128.0 * kRadPerDeg + 1e-12;
   constexpr double kAccTol = 0.005 + 1e-9;
   bool ended = false;
@@ -233,15 +247,20 @@ int main() {
       problem = "frame without kernel time stamp";
       break;
     }
-    if (f.stamp_ns < last_ns || f.stamp_ns < start_ns) {
+    if (f.stamp_ns < last_ns || f.stamp_ns < start_ns || f.stamp_ns > realtime_ns()) {
       problem = "kernel time stamps not monotonic";
       break;
     }
     if (first_ns == 0) first_ns = f.stamp_ns;
     last_ns = f.stamp_ns;
+    received.push_back(f);
     if (f.error) {
       states.push_back(rx->bus_state());
       continue;
+    }
+    if (f.remote) {
+      problem = "kernel filter let a remote frame through";
+      break;
     }
     if (!f.extended && f.id == kEndId) {
       ended = true;
@@ -300,7 +319,7 @@ int main() {
     if (!*r) break;
     ++all_frames;
   }
-  const std::uint64_t expected_all = static_cast<std::uint64_t>(kSamples) * 10 + 1;
+  const std::uint64_t expected_all = static_cast<std::uint64_t>(kSamples) * 10 + 2;
   const std::uint64_t expected_rx = static_cast<std::uint64_t>(kSamples) * 7 + 4 + 1;
   const can::CanSocketCounters& c = rx->counters();
   if (all_frames != expected_all) {
@@ -329,6 +348,32 @@ int main() {
       c.restarts != 1 || c.error_frames != 4) {
     return fail("error frames: got " + std::to_string(states.size()) +
                 " states / counters differ from warning, passive, bus-off, restart");
+  }
+  // The kernel-stamped capture written as a candump log and replayed gives the same samples.
+  const std::string log_path = "/tmp/capture.log";
+  {
+    auto w = can::CandumpWriter::create(log_path);
+    if (!w) return fail(w.error());
+    for (const can::CanFrame& f : received) {
+      if (auto r = w->write(f, kInterface); !r) return fail(r.error());
+    }
+    if (auto r = w->close(); !r) return fail(r.error());
+  }
+  auto reader = can::CandumpReader::open(log_path);
+  if (!reader) return fail(reader.error());
+  can::CanImuAssembler replay_j1939(jcfg);
+  can::CanImuAssembler replay_xsens(xcfg);
+  std::size_t replay_samples = 0;
+  can::CandumpRecord rec;
+  while (true) {
+    const auto r = reader->next(rec);
+    if (!r) return fail(r.error());
+    if (!*r) break;
+    if (replay_j1939.push(rec.frame)) ++replay_samples;
+    if (replay_xsens.push(rec.frame)) ++replay_samples;
+  }
+  if (reader->counters().frames != received.size() || replay_samples != 2 * plan.size()) {
+    return fail("candump replay of the capture: " + std::to_string(replay_samples) + " samples");
   }
   std::printf(
       "LIOD-CAN-GUEST: PASS frames=%llu unfiltered=%llu j1939_samples=%zu xsens_samples=%zu "
