@@ -98,6 +98,24 @@ void expect_equal(const ReceivedOdometry& r, const OdometryMessage& m, const Pub
   }
 }
 
+TEST(RosTypeNames, GeneratedTypesCarryTheRos2DdsNames) {
+  // What a ROS 2 node's reader asks for: <pkg>::msg::dds_::<Msg>_ (rosidl's DDS naming).
+  EXPECT_STREQ(nav_msgs_msg_dds__Odometry__desc.m_typename, "nav_msgs::msg::dds_::Odometry_");
+  EXPECT_STREQ(tf2_msgs_msg_dds__TFMessage__desc.m_typename, "tf2_msgs::msg::dds_::TFMessage_");
+  EXPECT_STREQ(sensor_msgs_msg_dds__PointCloud2__desc.m_typename,
+               "sensor_msgs::msg::dds_::PointCloud2_");
+  EXPECT_STREQ(diagnostic_msgs_msg_dds__DiagnosticArray__desc.m_typename,
+               "diagnostic_msgs::msg::dds_::DiagnosticArray_");
+  EXPECT_STREQ(geometry_msgs_msg_dds__TransformStamped__desc.m_typename,
+               "geometry_msgs::msg::dds_::TransformStamped_");
+  EXPECT_STREQ(std_msgs_msg_dds__Header__desc.m_typename, "std_msgs::msg::dds_::Header_");
+  EXPECT_STREQ(builtin_interfaces_msg_dds__Time__desc.m_typename,
+               "builtin_interfaces::msg::dds_::Time_");
+  // Keyless, as every ROS 2 message type.
+  EXPECT_EQ(nav_msgs_msg_dds__Odometry__desc.m_nkeys, 0u);
+  EXPECT_EQ(tf2_msgs_msg_dds__TFMessage__desc.m_nkeys, 0u);
+}
+
 class DdsPublisherTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() { testing::use_loopback_config(); }
