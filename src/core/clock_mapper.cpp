@@ -29,6 +29,14 @@ double cross(const EnvelopePoint& o, const EnvelopePoint& a, const EnvelopePoint
   return (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x);
 }
 
+/// a - b and a + b with two's-complement wrap-around instead of overflow (garbage stamps).
+std::int64_t wrapping_sub(std::int64_t a, std::int64_t b) {
+  return static_cast<std::int64_t>(static_cast<std::uint64_t>(a) - static_cast<std::uint64_t>(b));
+}
+std::int64_t wrapping_add(std::int64_t a, std::int64_t b) {
+  return static_cast<std::int64_t>(static_cast<std::uint64_t>(a) + static_cast<std::uint64_t>(b));
+}
+
 std::string bad(const char* key, const std::string& value, const char* allowed) {
   return std::string("clock_mapper.") + key + " = " + value + ": " + allowed;
 }
@@ -135,7 +143,7 @@ std::optional<double> ClockMapper::skew_ppm() const {
 }
 
 double ClockMapper::device_ns_since_epoch(std::int64_t ext_ticks) const {
-  return static_cast<double>(ext_ticks - epoch_ticks_) * config_.tick_ns;
+  return static_cast<double>(wrapping_sub(ext_ticks, epoch_ticks_)) * config_.tick_ns;
 }
 
 void ClockMapper::start_epoch(std::int64_t ext_ticks, StampNs host_ns) {
@@ -199,8 +207,8 @@ void ClockMapper::refit() {
 bool ClockMapper::note_suspect(std::int64_t ext_ticks, StampNs host_ns) {
   bool consistent = false;
   if (suspect_run_ > 0) {
-    const double dd = static_cast<double>(ext_ticks - suspect_ext_) * config_.tick_ns;
-    const double dh = static_cast<double>(host_ns - suspect_host_ns_);
+    const double dd = static_cast<double>(wrapping_sub(ext_ticks, suspect_ext_)) * config_.tick_ns;
+    const double dh = static_cast<double>(wrapping_sub(host_ns, suspect_host_ns_));
     consistent = dd > 0.0 && std::abs(dh - dd) <= static_cast<double>(config_.max_delay_ns);
   }
   if (consistent) {
@@ -212,7 +220,7 @@ bool ClockMapper::note_suspect(std::int64_t ext_ticks, StampNs host_ns) {
   suspect_ext_ = ext_ticks;
   suspect_host_ns_ = host_ns;
   return suspect_run_ >= config_.jump_confirm_samples &&
-         host_ns - suspect_first_host_ns_ >= config_.jump_confirm_ns;
+         wrapping_sub(host_ns, suspect_first_host_ns_) >= config_.jump_confirm_ns;
 }
 
 std::int64_t ClockMapper::unwrap(std::uint64_t device_ticks) const {
@@ -224,7 +232,7 @@ std::int64_t ClockMapper::unwrap(std::uint64_t device_ticks) const {
   } else {
     delta = static_cast<std::int64_t>(device_ticks - last_raw_);
   }
-  return last_ext_ + delta;
+  return wrapping_add(last_ext_, delta);
 }
 
 std::optional<StampNs> ClockMapper::to_host(std::uint64_t device_ticks) const {
@@ -232,12 +240,12 @@ std::optional<StampNs> ClockMapper::to_host(std::uint64_t device_ticks) const {
   const std::int64_t ext = unwrap(device_ticks);
   const double window_ns =
       static_cast<double>(config_.bucket_ns) * static_cast<double>(config_.window_buckets);
-  if (std::abs(static_cast<double>(ext - last_ext_) * config_.tick_ns) > window_ns) {
+  if (std::abs(static_cast<double>(wrapping_sub(ext, last_ext_)) * config_.tick_ns) > window_ns) {
     return std::nullopt;  // too far from the data: the model would be extrapolated too far
   }
   const double x = device_ns_since_epoch(ext);
-  return epoch_host_ns_ + static_cast<StampNs>(std::llround(x + line_->at(x))) -
-         config_.fixed_latency_ns;
+  return wrapping_sub(wrapping_add(epoch_host_ns_, std::llround(x + line_->at(x))),
+                      config_.fixed_latency_ns);
 }
 
 ClockMapResult ClockMapper::map(std::uint64_t device_ticks, StampNs host_receive_ns) {
@@ -253,7 +261,7 @@ ClockMapResult ClockMapper::map(std::uint64_t device_ticks, StampNs host_receive
   }
   // Unwrap: the signed step from the last accepted raw stamp.
   const std::int64_t ext = unwrap(device_ticks);
-  const std::int64_t delta = ext - last_ext_;
+  const std::int64_t delta = wrapping_sub(ext, last_ext_);
   if (delta == 0) {
     ++counters_.duplicates;
     result.status = ClockMapStatus::kDuplicate;
@@ -292,7 +300,7 @@ ClockMapResult ClockMapper::map(std::uint64_t device_ticks, StampNs host_receive
     return result;
   }
   const double x = device_ns_since_epoch(ext);
-  const double y = static_cast<double>(host_receive_ns - epoch_host_ns_) - x;
+  const double y = static_cast<double>(wrapping_sub(host_receive_ns, epoch_host_ns_)) - x;
   bool suspect = false;
   if (line_) {
     const double r = y - line_->at(x);
@@ -320,8 +328,8 @@ ClockMapResult ClockMapper::map(std::uint64_t device_ticks, StampNs host_receive
   }
   // Never later than the arrival: a sample below the envelope is its own better bound.
   const double offset = std::min(line_->at(x), y);
-  result.host_ns =
-      epoch_host_ns_ + static_cast<StampNs>(std::llround(x + offset)) - config_.fixed_latency_ns;
+  result.host_ns = wrapping_sub(wrapping_add(epoch_host_ns_, std::llround(x + offset)),
+                                config_.fixed_latency_ns);
   result.status = ClockMapStatus::kPlaced;
   ++counters_.placed;
   return result;

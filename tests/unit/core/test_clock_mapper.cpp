@@ -368,46 +368,55 @@ TEST(ClockMapper, ToHostNeedsAModelAndNearbyStamps) {
 // Random garbage (any ticks, any receive times): never a crash, every sample gets exactly one
 // status, and no placed stamp is later than its arrival.
 TEST(ClockMapper, GarbageInputIsCountedNeverPlacedAfterArrival) {
-  std::mt19937_64 rng(11);
-  ClockMapperConfig cfg;
-  cfg.tick_ns = 100'000.0;
-  cfg.wrap_ticks = 1ULL << 32;
-  cfg.fixed_latency_ns = 100'000;
-  ClockMapper m = make(cfg);
-  std::uniform_int_distribution<int> kind(0, 999);  // rare garbage, so that epochs form
-  std::uint64_t ticks = 1'000;
-  StampNs host = 1'000'000'000;
-  std::size_t after_arrival = 0;
-  std::size_t placed = 0;
-  for (int i = 0; i < 200'000; ++i) {
-    const int k = kind(rng);
-    if (k == 0) {
-      ticks = rng();  // anything
-    } else if (k == 1) {
-      host += static_cast<StampNs>(rng() % 4'000'000'000ULL) - 2'000'000'000;  // host steps
-    } else if (k < 12) {
-      // duplicate: the same ticks again
-    } else if (k < 20) {
-      ticks -= rng() % 50;  // steps back
-    } else {
-      ticks += 25;
+  for (const std::uint64_t wrap : {std::uint64_t{1} << 32, std::uint64_t{0}}) {
+    std::mt19937_64 rng(11 + wrap);
+    ClockMapperConfig cfg;
+    cfg.tick_ns = 100'000.0;
+    cfg.wrap_ticks = wrap;
+    cfg.fixed_latency_ns = 100'000;
+    ClockMapper m = make(cfg);
+    std::uniform_int_distribution<int> kind(0, 999);  // rare garbage, so that epochs form
+    std::uint64_t ticks = 1'000;
+    StampNs host = 1'000'000'000;
+    std::size_t after_arrival = 0;
+    std::size_t placed = 0;
+    std::size_t extreme = 0;
+    for (int i = 0; i < 200'000; ++i) {
+      const int k = kind(rng);
+      if (k == 0) {
+        ticks = rng();  // anything, the full 64-bit range without a wrap
+      } else if (k == 1) {
+        host += static_cast<StampNs>(rng() % 4'000'000'000ULL) - 2'000'000'000;  // host steps
+      } else if (k == 2 && wrap == 0) {
+        // An absurd receive time near the int64 limits (must not overflow anything).
+        (void)m.map(rng(), static_cast<StampNs>(rng()));
+        ++extreme;
+      } else if (k < 12) {
+        // duplicate: the same ticks again
+      } else if (k < 20) {
+        ticks -= rng() % 50;  // steps back
+      } else {
+        ticks += 25;
+      }
+      host += 2'500'000;
+      const StampNs rx = host + static_cast<StampNs>(rng() % 3'000'000);  // delay jitter
+      const ClockMapResult r = m.map(ticks, rx);
+      if (r.placed()) ++placed;
+      if (r.placed() && r.host_ns > rx - cfg.fixed_latency_ns) ++after_arrival;
     }
-    host += 2'500'000;
-    const StampNs rx = host + static_cast<StampNs>(rng() % 3'000'000);  // delay jitter
-    const ClockMapResult r = m.map(ticks, rx);
-    if (r.placed()) ++placed;
-    if (r.placed() && r.host_ns > rx - cfg.fixed_latency_ns) ++after_arrival;
+    EXPECT_EQ(after_arrival, 0U) << "wrap " << wrap;
+    const ClockMapperCounters& c = m.counters();
+    EXPECT_EQ(c.samples, 200'000U + extreme);
+    EXPECT_EQ(c.placed + c.warming_up + c.duplicates + c.non_monotonic + c.suspect, c.samples);
+    EXPECT_GE(c.placed, placed);
+    // A garbage stamp or host step every ~500 samples costs a jump confirmation and a warm-up
+    // (0.7 s = 280 samples): still a good part of the stream must be placed.
+    EXPECT_GT(placed, 50'000U) << "wrap " << wrap;
+    EXPECT_GT(c.duplicates, 0U);
+    EXPECT_GT(c.non_monotonic, 0U);
+    EXPECT_GT(c.suspect, 0U);
+    EXPECT_GT(c.clock_jumps, 0U);
   }
-  EXPECT_EQ(after_arrival, 0U);
-  const ClockMapperCounters& c = m.counters();
-  EXPECT_EQ(c.samples, 200'000U);
-  EXPECT_EQ(c.placed + c.warming_up + c.duplicates + c.non_monotonic + c.suspect, c.samples);
-  EXPECT_EQ(c.placed, placed);
-  EXPECT_GT(c.placed, 0U);
-  EXPECT_GT(c.duplicates, 0U);
-  EXPECT_GT(c.non_monotonic, 0U);
-  EXPECT_GT(c.suspect, 0U);
-  EXPECT_GT(c.clock_jumps, 0U);
 }
 
 TEST(ClockMapper, RejectsBadConfigNamingTheKey) {
