@@ -26,3 +26,19 @@ if(LIOD_UMOCKDEV_RUN)
 else()
   message(STATUS "umockdev-run not found: the Xsens libusb test is not registered")
 endif()
+
+# Real removal and re-appearance of the device: the test drives a umockdev testbed itself
+# (libumockdev) and runs under umockdev-wrapper.
+pkg_check_modules(UMOCKDEV IMPORTED_TARGET umockdev-1.0)
+find_program(LIOD_UMOCKDEV_WRAPPER umockdev-wrapper)
+if(UMOCKDEV_FOUND AND LIOD_UMOCKDEV_WRAPPER)
+  add_executable(test_drivers_xsens_usb_replug test_usb_replug.cpp)
+  target_link_libraries(test_drivers_xsens_usb_replug PRIVATE liod_drivers_xsens_usb
+                        PkgConfig::UMOCKDEV GTest::gtest GTest::gtest_main)
+  target_compile_definitions(test_drivers_xsens_usb_replug PRIVATE
+                             XSENS_UMOCKDEV_DIR="${CMAKE_CURRENT_SOURCE_DIR}/umockdev")
+  liod_configure_target(test_drivers_xsens_usb_replug)
+  add_test(NAME xsens_usb_replug_umockdev
+           COMMAND ${LIOD_UMOCKDEV_WRAPPER} $<TARGET_FILE:test_drivers_xsens_usb_replug>)
+  set_tests_properties(xsens_usb_replug_umockdev PROPERTIES LABELS "unit+drivers+usb" TIMEOUT 60)
+endif()
