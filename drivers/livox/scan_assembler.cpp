@@ -48,10 +48,15 @@ void ScanAssembler::emit_current() {
   info.partial = info.lost_packets > 0 || info.first_record_ns - info.window_start_ns >= period ||
                  info.window_end_ns - info.last_record_ns > period;
   current_.end_ns = info.last_record_ns;
-  if (has_ready_) ++stats_.sweeps_overwritten;
-  std::swap(ready_, current_);
-  ready_info_ = info;
-  has_ready_ = true;
+  if (ready_count_ == kReadySlots) {  // drop the oldest
+    ++stats_.sweeps_overwritten;
+    std::swap(ready_[0], ready_[1]);
+    ready_info_[0] = ready_info_[1];
+    --ready_count_;
+  }
+  std::swap(ready_[ready_count_], current_);
+  ready_info_[ready_count_] = info;
+  ++ready_count_;
   has_current_ = false;
   current_.points.clear();
   ++stats_.sweeps;
@@ -64,25 +69,24 @@ bool ScanAssembler::push(Bytes payload, StampNs reference_ns) {
   DecodeCounts counts;
   const PacketStatus status = decode_points(payload, config_.decoder, packet_points_, &h, &counts);
   if (counts.crc_mismatch) ++stats_.bad_crc;
-  if (status == PacketStatus::kBadCrc) return false;
+  if (status == PacketStatus::kBadCrc) return has_sweep();
   if (status != PacketStatus::kOk) {
     ++stats_.malformed;
-    return false;
+    return has_sweep();
   }
 
-  bool completed = false;
   std::uint32_t lost = 0;
   if (has_last_) {
     const std::int64_t dt = h.timestamp_ns - last_.timestamp_ns;
     bool jump = h.time_type != last_.time_type;
     if (!jump && dt == 0) {
       ++stats_.duplicates;
-      return false;
+      return has_sweep();
     }
     if (!jump && dt < 0) {
       if (-dt <= config_.max_gap_ns) {
         ++stats_.reordered;
-        return false;
+        return has_sweep();
       }
       jump = true;
     }
@@ -91,7 +95,6 @@ bool ScanAssembler::push(Bytes payload, StampNs reference_ns) {
       ++stats_.time_jumps;
       if (has_current_) {
         emit_current();
-        completed = true;
       }
     } else {
       const std::uint32_t gap = (kUdpCntModulo + h.udp_cnt - last_.udp_cnt - 1U) % kUdpCntModulo;
@@ -114,7 +117,7 @@ bool ScanAssembler::push(Bytes payload, StampNs reference_ns) {
   ++stats_.packets;
   stats_.zero_points += counts.zero_points;
   stats_.tag_rejected += counts.tag_rejected;
-  if (h.dot_num == 0) return completed;
+  if (h.dot_num == 0) return has_sweep();
 
   // The gap of lost packets lies before this packet: it belongs to the sweep in progress and,
   // when this packet starts a later window, to that one too.
@@ -132,7 +135,6 @@ bool ScanAssembler::push(Bytes payload, StampNs reference_ns) {
     if (!has_current_ || w > current_info_.window) {
       if (has_current_) {
         emit_current();
-        completed = true;
       }
       start_window(w);
       if (first_of_packet) current_info_.lost_packets += lost;
@@ -160,18 +162,28 @@ bool ScanAssembler::push(Bytes payload, StampNs reference_ns) {
       ++stats_.points;
     }
   }
-  return completed;
+  return has_sweep();
 }
 
 void ScanAssembler::take_sweep(LidarScan& scan, SweepInfo* info) {
-  std::swap(scan, ready_);
-  ready_.points.clear();
-  if (info != nullptr) *info = ready_info_;
-  has_ready_ = false;
+  if (ready_count_ == 0) {
+    scan.points.clear();
+    scan.start_ns = 0;
+    scan.end_ns = 0;
+    return;
+  }
+  std::swap(scan, ready_[0]);
+  ready_[0].points.clear();
+  if (info != nullptr) *info = ready_info_[0];
+  for (std::size_t i = 1; i < ready_count_; ++i) {
+    std::swap(ready_[i - 1], ready_[i]);
+    ready_info_[i - 1] = ready_info_[i];
+  }
+  --ready_count_;
 }
 
 bool ScanAssembler::flush(LidarScan& scan, SweepInfo* info) {
-  if (!has_current_) return false;
+  if (!has_current_ && ready_count_ == 0) return false;
   emit_current();
   take_sweep(scan, info);
   return true;

@@ -200,27 +200,29 @@ struct StreamStats {
 struct ScanAssemblerConfig {
   DecoderConfig decoder;
   /// Sweep length [ns]; sweeps are the windows [phase + k * period, phase + (k + 1) * period) of
-  /// the sensor clock. Mid-360 default 10 Hz.
+  /// the sensor clock. Mid-360 default 10 Hz. Outside (0, 4 s] (offset_ns is a uint32) the
+  /// default is used.
   std::int64_t frame_period_ns = 100'000'000;
   std::int64_t frame_phase_ns = 0;  ///< window origin on the sensor clock [ns]
   /// A forward timestamp gap above this, or a backward one above it, restarts the stream (time
-  /// jump) instead of counting lost or reordered packets [ns].
+  /// jump) instead of counting lost or reordered packets [ns]. <= 0: one frame period.
   std::int64_t max_gap_ns = 1'000'000'000;
 };
 
 /// Facts of an emitted sweep.
 struct SweepInfo {
-  std::int64_t window = 0;         ///< k of the window [phase + k * period, ...)
-  StampNs window_start_ns = 0;     ///< = LidarScan::start_ns
-  StampNs window_end_ns = 0;       ///< exclusive
-  StampNs first_record_ns = 0;     ///< first record (returned or not) in the window
-  StampNs last_record_ns = 0;      ///< last record in the window (= LidarScan::end_ns)
-  std::uint32_t packets = 0;       ///< packets that contributed records
-  std::uint32_t lost_packets = 0;  ///< udp_cnt gaps inside the sweep
-  std::uint32_t zero_points = 0;
+  std::int64_t window = 0;      ///< k of the window [phase + k * period, ...)
+  StampNs window_start_ns = 0;  ///< = LidarScan::start_ns
+  StampNs window_end_ns = 0;    ///< exclusive
+  StampNs first_record_ns = 0;  ///< first record (returned or not) in the window
+  StampNs last_record_ns = 0;   ///< last record in the window (= LidarScan::end_ns)
+  std::uint32_t packets = 0;    ///< packets that contributed records
+  /// Packets missing before a packet of this sweep (a gap at a window boundary counts in both).
+  std::uint32_t lost_packets = 0;
+  std::uint32_t zero_points = 0;  ///< no-return records of the packets starting in this window
   std::uint8_t time_type = 0;
   /// The window is not fully covered: records missing at its start or end (more than one point
-  /// period, or a truncated stream at flush), or packets lost inside it.
+  /// period: the stream started late, or was cut by a time jump or flush), or packets lost.
   bool partial = false;
 };
 
@@ -228,22 +230,31 @@ struct SweepInfo {
 /// containing its time; a sweep is emitted when a record of a later window arrives (or at a time
 /// jump, or by flush). LidarScan::start_ns is the window start, point offset_ns are measured from
 /// it, end_ns is the last record's time, ring is the record's line (index mod 4). Packets are
-/// checked against the previous accepted one: equal timestamp and udp_cnt = duplicate (dropped),
-/// earlier timestamp = reordered (dropped), a udp_cnt gap counts lost packets (a reset to 0 with a
-/// continuous timestamp does not), a gap or step beyond max_gap_ns or a time_type change is a time
-/// jump (the sweep in progress is emitted, flagged partial). Allocates only while the sweep
+/// checked against the previous accepted one: an equal timestamp = duplicate (dropped), an earlier
+/// one = reordered (dropped; its udp_cnt gap was already counted lost), a udp_cnt gap counts lost
+/// packets (a reset to 0 with a continuous timestamp, as a per-frame counter would do, does not),
+/// a gap or step beyond max_gap_ns or a time_type change is a time jump (the sweep in progress is
+/// emitted; partial unless it already covered its window). Allocates only while the sweep
 /// buffers grow.
 class ScanAssembler {
  public:
   explicit ScanAssembler(ScanAssemblerConfig config = {});
 
   /// Feeds one point-packet payload. `reference_ns` (host receive time) is kept for the caller's
-  /// latency checks only; stamps come from the sensor. Returns true when a sweep was completed;
-  /// take it with take_sweep().
+  /// latency checks only; stamps come from the sensor. Returns true when a completed sweep is
+  /// waiting (has_sweep()); take it with take_sweep(). One packet can complete two sweeps (a time
+  /// jump right before a window boundary): loop `while (has_sweep()) take_sweep(...)` to get both
+  /// at once (a caller taking one per true return gets the second at the next packet). Up to
+  /// three completed sweeps are kept; a fourth replaces the oldest (sweeps_overwritten).
   bool push(Bytes payload, StampNs reference_ns);
-  /// Moves the completed sweep into `scan` (its vector storage is swapped, not reallocated).
+  /// True while a completed sweep waits for take_sweep().
+  bool has_sweep() const { return ready_count_ > 0; }
+  /// Moves the oldest completed sweep into `scan` (vector storage swapped, not reallocated);
+  /// leaves `scan` empty (and `info` untouched) when there is none.
   void take_sweep(LidarScan& scan, SweepInfo* info = nullptr);
-  /// Emits the sweep in progress (end of stream) into `scan`; false when there is none.
+  /// Emits the sweep in progress (end of stream) and moves the oldest completed sweep into
+  /// `scan` (the in-progress one when none was waiting; loop with has_sweep() for the rest);
+  /// false when there was nothing.
   bool flush(LidarScan& scan, SweepInfo* info = nullptr);
 
   const StreamStats& stats() const { return stats_; }
@@ -262,9 +273,10 @@ class ScanAssembler {
   SweepInfo current_info_;
   bool has_current_ = false;
   std::int64_t current_point_period_ns_ = 0;
-  LidarScan ready_;
-  SweepInfo ready_info_;
-  bool has_ready_ = false;
+  static constexpr std::size_t kReadySlots = 3;  ///< two from one push, one from flush
+  std::array<LidarScan, kReadySlots> ready_;     ///< completed sweeps, oldest first
+  std::array<SweepInfo, kReadySlots> ready_info_;
+  std::size_t ready_count_ = 0;
   bool has_last_ = false;
   PacketHeader last_;
   StampNs last_end_ns_ = 0;  ///< timestamp + time span of the previous packet

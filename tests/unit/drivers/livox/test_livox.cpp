@@ -399,7 +399,9 @@ struct Collected {
 Collected run(ScanAssembler& a, const std::vector<Packet>& packets) {
   Collected c;
   for (const Packet& p : packets) {
-    if (a.push(p, 0)) {
+    const bool waiting = a.push(p, 0);
+    EXPECT_EQ(waiting, a.has_sweep());
+    while (a.has_sweep()) {
       c.scans.emplace_back();
       c.infos.emplace_back();
       a.take_sweep(c.scans.back(), &c.infos.back());
@@ -411,6 +413,8 @@ Collected run(ScanAssembler& a, const std::vector<Packet>& packets) {
     c.scans.push_back(std::move(s));
     c.infos.push_back(info);
   }
+  EXPECT_FALSE(a.has_sweep());
+  EXPECT_EQ(a.stats().sweeps_overwritten, 0U);
   return c;
 }
 
@@ -567,6 +571,55 @@ TEST(LivoxAssembler, OverlappingPacketNeverReachesBackIntoAnEmittedWindow) {
   EXPECT_EQ(s.start_ns, w1);
   EXPECT_EQ(s.points.size(), 5U + 6U);
   for (const LidarPoint& p : s.points) EXPECT_LT(p.offset_ns, 100'000'000U);
+}
+
+TEST(LivoxAssembler, TimeJumpRightBeforeABoundaryCompletesTwoSweepsInOnePush) {
+  const StampNs t0 = 3'000'000'000LL;
+  std::vector<Packet> packets = synthetic_stream(t0, 96 * 200);
+  // From packet 50 (24 ms) on, +10 s and placed so that packet 50 starts 100 us before a window
+  // boundary: its first 20 records close that window, the rest open the next.
+  const StampNs boundary = t0 + 10'000'000'000LL + 100'000'000LL;
+  const std::uint64_t shift =
+      static_cast<std::uint64_t>(boundary - 100'000) - get_u64(packets[50], 28);
+  for (std::size_t i = 50; i < packets.size(); ++i) {
+    put_u64(packets[i], 28, get_u64(packets[i], 28) + shift);
+    reseal(packets[i]);
+  }
+  ScanAssembler a;
+  for (std::size_t i = 0; i < 50; ++i) EXPECT_FALSE(a.push(packets[i], 0));
+  ASSERT_TRUE(a.push(packets[50], 0));
+  LidarScan s;
+  SweepInfo info;
+  ASSERT_TRUE(a.has_sweep());
+  a.take_sweep(s, &info);
+  EXPECT_EQ(s.start_ns, t0);  // cut by the jump: 50 packets of window 0
+  EXPECT_EQ(s.points.size(), 50U * 96U);
+  EXPECT_TRUE(info.partial);
+  ASSERT_TRUE(a.has_sweep());
+  a.take_sweep(s, &info);
+  EXPECT_EQ(s.start_ns, boundary - 100'000'000LL);
+  EXPECT_EQ(s.points.size(), 20U);
+  EXPECT_TRUE(info.partial);
+  EXPECT_FALSE(a.has_sweep());
+  a.take_sweep(s, &info);  // nothing waiting: empty
+  EXPECT_TRUE(s.points.empty());
+  EXPECT_EQ(a.stats().time_jumps, 1U);
+  EXPECT_EQ(a.stats().sweeps_overwritten, 0U);
+
+  // A caller taking one sweep per true return gets the second at the next packet.
+  ScanAssembler b;
+  std::vector<StampNs> starts;
+  for (const Packet& p : packets) {
+    if (b.push(p, 0)) {
+      b.take_sweep(s);
+      starts.push_back(s.start_ns);
+    }
+  }
+  ASSERT_GE(starts.size(), 2U);
+  EXPECT_EQ(starts[0], t0);
+  EXPECT_EQ(starts[1], boundary - 100'000'000LL);
+  EXPECT_FALSE(b.has_sweep());
+  EXPECT_EQ(b.stats().sweeps_overwritten, 0U);
 }
 
 TEST(LivoxAssembler, UdpCounterWrapsWithoutLoss) {
