@@ -28,6 +28,7 @@ constexpr const char* kUsage =
     "             when fewer than N samples arrived in time\n"
     "  --tum      also write the poses as TUM lines (t tx ty tz qx qy qz qw) to this file\n"
     "  --quiet    do not print samples\n"
+    "SIGINT/SIGTERM: the samples that already arrived are still printed/recorded, then it exits.\n"
     "Exit status: 0 when --count samples arrived (or without --count at timeout/SIGINT), 1 on\n"
     "timeout before --count samples, 2 on bad usage, 3 on DDS or file errors.\n";
 
@@ -113,7 +114,12 @@ int run(int argc, char** argv) {
                                     std::chrono::duration<double>(timeout_s));
   std::int64_t received = 0;
   bool timed_out = false;
-  while (g_stop == 0 && (count == 0 || received < count)) {
+  // On SIGINT/SIGTERM the samples that already arrived are still taken, then the loop ends.
+  while (count == 0 || received < count) {
+    if (timeout_s > 0.0 && std::chrono::steady_clock::now() >= deadline) {
+      timed_out = true;
+      break;
+    }
     void* samples[1] = {nullptr};
     dds_sample_info_t info[1];
     const dds_return_t n = dds_take(reader, samples, info, 1, 1);
@@ -140,6 +146,9 @@ int run(int argc, char** argv) {
       }
       dds_return_loan(reader, samples, n);
       continue;
+    }
+    if (g_stop != 0) {
+      break;
     }
     auto wait = std::chrono::duration_cast<std::chrono::nanoseconds>(kSignalPoll);
     if (timeout_s > 0.0) {

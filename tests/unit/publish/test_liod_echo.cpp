@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
@@ -52,6 +53,7 @@ class EchoProcess {
     }
   }
   bool spawned() const { return spawned_; }
+  void signal(int sig) const { kill(pid_, sig); }
   /// Exit status, or -1 when it did not exit normally.
   int wait() {
     int status = 0;
@@ -131,6 +133,76 @@ TEST_F(LiodEchoTest, RecordsEveryPublishedPoseAsTum) {
     EXPECT_LT(((*got)[i].p - sent[i].p_odom_base_m).norm(), 2e-9) << i;
     EXPECT_LT((*got)[i].q.angularDistance(sent[i].q_odom_base), 2e-8) << i;
   }
+}
+
+TEST_F(LiodEchoTest, StalledOrKilledSubscriberNeverBlocksThePublisher) {
+  // The subscriber stops (SIGSTOP) while 2000 poses are written, resumes and gets the latest pose;
+  // then it is killed and a new one subscribes. Every write succeeds without blocking (a blocked
+  // reliable write would take the 100 ms max_blocking_time each).
+  PublisherConfig c;
+  c.domain_id = kDomain;
+  c.odometry_topic = "/echo_test/stall";
+  auto pub = DdsPublisher::create(c);
+  ASSERT_TRUE(pub.has_value()) << pub.error();
+  const auto tum = dir_ / "stall.tum";
+  const auto log = dir_ / "echo.log";
+  OdometryMessage m;
+  m.stamp_ns = kNsPerSecond;
+  {
+    EchoProcess echo({"--topic", "/echo_test/stall", "--domain", std::to_string(kDomain),
+                      "--timeout", "60", "--quiet", "--tum", tum.string()},
+                     log);
+    ASSERT_TRUE(echo.spawned());
+    ASSERT_TRUE(pub->wait_for_subscribers(Stream::kOdometry, 1, 20s)) << read_file(log);
+    ASSERT_TRUE(pub->publish_odometry(m).has_value());
+    ASSERT_TRUE(pub->flush(10s));  // acknowledged: the subscriber is up
+    echo.signal(SIGSTOP);
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int i = 0; i < 2000; ++i) {
+      m.stamp_ns += 1'000'000;
+      ASSERT_TRUE(pub->publish_odometry(m).has_value()) << i;
+    }
+    const double burst_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    EXPECT_LT(burst_s, 2.0) << "writes blocked on the stopped subscriber";
+    echo.signal(SIGCONT);
+    EXPECT_TRUE(pub->flush(10s)) << "the resumed subscriber did not acknowledge";
+    echo.signal(SIGINT);  // without --count, an interrupt is a normal end
+    EXPECT_EQ(echo.wait(), 0) << read_file(log);
+  }
+  const auto got = dataset::read_tum(tum);
+  ASSERT_TRUE(got.has_value()) << got.error();
+  ASSERT_FALSE(got->empty());
+  EXPECT_EQ(got->back().stamp_ns, m.stamp_ns);  // the latest pose reached it
+
+  EchoProcess dead({"--topic", "/echo_test/stall", "--domain", std::to_string(kDomain), "--timeout",
+                    "60", "--quiet"},
+                   log);
+  ASSERT_TRUE(pub->wait_for_subscribers(Stream::kOdometry, 1, 20s));
+  dead.signal(SIGKILL);
+  EXPECT_EQ(dead.wait(), -1);
+  const auto t1 = std::chrono::steady_clock::now();
+  for (int i = 0; i < 100; ++i) {
+    m.stamp_ns += 1'000'000;
+    ASSERT_TRUE(pub->publish_odometry(m).has_value()) << i;
+  }
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count(), 1.0);
+  // The killed reader counts as matched until its lease expires (10 s by default): wait for one
+  // more than are matched now.
+  const std::size_t matched_before = pub->matched_subscribers(Stream::kOdometry);
+  const auto tum2 = dir_ / "again.tum";
+  EchoProcess again({"--topic", "/echo_test/stall", "--domain", std::to_string(kDomain), "--count",
+                     "1", "--timeout", "30", "--quiet", "--tum", tum2.string()},
+                    log);
+  ASSERT_TRUE(pub->wait_for_subscribers(Stream::kOdometry, matched_before + 1, 20s))
+      << read_file(log);
+  m.stamp_ns += 1'000'000;
+  ASSERT_TRUE(pub->publish_odometry(m).has_value());
+  EXPECT_EQ(again.wait(), 0) << read_file(log);
+  const auto got2 = dataset::read_tum(tum2);
+  ASSERT_TRUE(got2.has_value()) << got2.error();
+  ASSERT_EQ(got2->size(), 1u);
+  EXPECT_EQ(got2->front().stamp_ns, m.stamp_ns);
 }
 
 TEST_F(LiodEchoTest, TimeoutBeforeCountIsAnErrorWithAMessage) {
