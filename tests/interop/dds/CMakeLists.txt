@@ -1,8 +1,15 @@
 # Fast DDS (the default middleware of ROS 2) as the peer of liod's Cyclone DDS output: the Fast DDS
 # types are generated at build time by fastddsgen from the SAME IDL files as liod's (src/publish/idl).
-find_package(fastcdr REQUIRED)
-find_package(fastrtps REQUIRED)
-find_program(LIOD_FASTDDSGEN fastddsgen REQUIRED)
+# tools/install-deps installs libfastrtps-dev, libfastcdr-dev and fastddsgen (which brings a JRE);
+# without them this test is left out with a notice instead of failing the whole configuration.
+find_package(fastcdr QUIET)
+find_package(fastrtps QUIET)
+find_program(LIOD_FASTDDSGEN fastddsgen)
+if(NOT fastcdr_FOUND OR NOT fastrtps_FOUND OR NOT LIOD_FASTDDSGEN)
+  message(WARNING "Fast DDS (libfastrtps-dev, libfastcdr-dev, fastddsgen) not found: the Fast DDS "
+                  "interop test is not built (run tools/install-deps)")
+  return()
+endif()
 
 set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/fastdds_types)
 set(gen_sources "")
