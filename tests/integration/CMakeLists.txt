@@ -23,3 +23,11 @@ liod_add_test(test_sim_wire SOURCES test_sim_wire.cpp
               TIMEOUT 300)
 target_compile_definitions(test_sim_wire PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>")
 add_dependencies(test_sim_wire liod-sim)
+# liod-replay on an Ouster pcap written by liod-sim: the wire path against the direct path.
+liod_add_test(test_pcap_replay SOURCES test_pcap_replay.cpp
+              DEPS liod_dataset liod_eval nlohmann_json::nlohmann_json
+              LABELS integration drivers TIMEOUT 300)
+target_compile_definitions(test_pcap_replay PRIVATE
+                           LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
+                           LIOD_REPLAY_BIN="$<TARGET_FILE:liod-replay>")
+add_dependencies(test_pcap_replay liod-sim liod-replay)

@@ -1,3 +1,4 @@
-liod_add_tool(liod-replay SOURCES main.cpp
-              DEPS liod_core liod_config liod_dataset nlohmann_json::nlohmann_json)
+liod_add_tool(liod-replay SOURCES main.cpp inputs.cpp
+              DEPS liod_core liod_config liod_dataset liod_drivers_io liod_drivers_ouster
+                   liod_drivers_sensor nlohmann_json::nlohmann_json)
 target_include_directories(liod-replay PRIVATE ${PROJECT_SOURCE_DIR}/tools)

@@ -13,11 +13,10 @@
 #include <vector>
 
 #include "common/cli.hpp"
+#include "liod-replay/inputs.hpp"
 #include "liod/config/config.hpp"
 #include "liod/core/odometry.hpp"
 #include "liod/core/scan_imu_sync.hpp"
-#include "liod/dataset/imu_csv.hpp"
-#include "liod/dataset/recording.hpp"
 #include "liod/dataset/trajectory_io.hpp"
 
 namespace {
@@ -28,13 +27,16 @@ using nlohmann::json;
 
 constexpr const char* kHelp = R"(liod-replay: run liod's estimator on a recording
 
-Usage: liod-replay --config FILE [--set key.path=value ...] --input DIR --trajectory OUT.tum
+Usage: liod-replay --config FILE [--set key.path=value ...] --input PATH --trajectory OUT.tum
                    [--stats OUT.json] [--quiet]
 
   --config FILE      the YAML configuration (e.g. config/liod.yaml)
   --set K=V          override a key after the file (repeatable), e.g.
                      --set mapping.extrinsic_T=[0,0,0.1] --set update.max_iteration=3
-  --input DIR        a liod-sim recording directory (scans.csv, scans/*.pcd, imu.csv)
+  --input PATH       a liod-sim recording directory (scans.csv, scans/*.pcd, imu.csv), or a
+                     .pcap / .pcapng recording of the sensor's UDP packets, decoded with the
+                     sensor of the config's lidar section (lidar.model, lidar.metadata or
+                     lidar.calibration, lidar.port / imu_port); stamps are the sensor's clock
   --trajectory FILE  output: pose of the IMU frame in the odometry frame at each scan's end,
                      TUM format, on the input's LiDAR clock
   --stats FILE       output: per-scan timing (mean, p50, p95, p99, max, per stage), scans
@@ -81,18 +83,16 @@ int run(int argc, char** argv) {
     std::fprintf(stderr, "liod-replay: %s\n", cfg.error().to_string().c_str());
     return 2;
   }
+  std::string input_note;
+  auto source_or = liod::tools::open_input(input, *cfg, input_note);
+  if (!source_or) {
+    std::fprintf(stderr, "liod-replay: %s\n", source_or.error().c_str());
+    return 1;
+  }
+  liod::tools::InputSource& source = **source_or;
+  if (!input_note.empty() && !quiet) std::fprintf(stderr, "liod-replay: %s\n", input_note.c_str());
   const liod::OdometryConfig& oc = cfg->odometry;
 
-  auto index = liod::dataset::read_scan_index(input);
-  if (!index) {
-    std::fprintf(stderr, "liod-replay: %s\n", index.error().c_str());
-    return 1;
-  }
-  auto imu = liod::dataset::read_imu_csv(input / "imu.csv");
-  if (!imu) {
-    std::fprintf(stderr, "liod-replay: %s\n", imu.error().c_str());
-    return 1;
-  }
   auto odo_or = liod::Odometry::create(oc, &steady_now_ns);
   if (!odo_or) {
     std::fprintf(stderr, "liod-replay: %s\n", odo_or.error().c_str());
@@ -115,8 +115,6 @@ int run(int argc, char** argv) {
   double sum_iter = 0.0;
   double sum_corr = 0.0;
   std::size_t n_updates = 0;
-  std::size_t next_imu = 0;
-  const liod::StampNs offset_ns = liod::from_seconds(sc.time_offset_s);
   liod::ScanBundle bundle;
 
   // Peak RSS after every minute of input (LiDAR clock): shows whether memory stays bounded.
@@ -162,25 +160,20 @@ int run(int argc, char** argv) {
     }
   };
 
-  for (std::size_t k = 0; k < index->size(); ++k) {
-    const liod::dataset::ScanIndexEntry& e = (*index)[k];
-    auto scan = liod::dataset::read_scan(input, e);
-    if (!scan) {
-      std::fprintf(stderr, "liod-replay: %s (scan skipped)\n", scan.error().c_str());
+  liod::tools::InputEvent event;
+  std::size_t scans_seen = 0;
+  while (source.next(event)) {
+    if (event.kind == liod::tools::InputEvent::Kind::kImu) {
+      sync.push_imu(event.imu);
       continue;
     }
-    // The IMU samples that arrive by the time the sweep is complete (a sample period later).
-    while (next_imu < imu->size() && (*imu)[next_imu].stamp_ns + offset_ns <= e.end_ns) {
-      sync.push_imu((*imu)[next_imu++]);
-    }
-    if (next_imu < imu->size()) sync.push_imu((*imu)[next_imu++]);
-    sync.push_scan(std::move(*scan));
+    sync.push_scan(std::move(event.scan));
     while (sync.pop(bundle)) consume(odometry.process(bundle));
-    if (!quiet && ::isatty(STDERR_FILENO) == 1 && (k % 50 == 0 || k + 1 == index->size())) {
-      std::fprintf(stderr, "\rliod-replay: %zu / %zu scans", k + 1, index->size());
+    ++scans_seen;
+    if (!quiet && ::isatty(STDERR_FILENO) == 1 && scans_seen % 50 == 0) {
+      std::fprintf(stderr, "\rliod-replay: %zu scans", scans_seen);
     }
   }
-  while (next_imu < imu->size()) sync.push_imu((*imu)[next_imu++]);
   while (sync.pop(bundle)) consume(odometry.process(bundle));
   if (!quiet && ::isatty(STDERR_FILENO) == 1) std::fputs("\n", stderr);
   const double wall_s =
@@ -194,7 +187,8 @@ int run(int argc, char** argv) {
 
   json stats;
   stats["input"] = input.string();
-  stats["scans_in_input"] = index->size();
+  stats["scans_in_input"] = source.scans();
+  stats["input_reader"] = source.stats();
   stats["scans_processed"] = n_updates;
   stats["status"] = status_count;
   stats["skipped"] = skip_count;
@@ -236,11 +230,11 @@ int run(int argc, char** argv) {
     std::printf(
         "%zu scans: %zu updated (%zu degenerate), %zu poses; per scan %.2f ms mean, "
         "%.2f p50, %.2f p99, %.2f max; map %zu points; peak RSS %.0f MB; %.1f s\n",
-        index->size(), n_updates, degenerate, trajectory.size(), st.value("mean", 0.0),
+        source.scans(), n_updates, degenerate, trajectory.size(), st.value("mean", 0.0),
         st.value("p50", 0.0), st.value("p99", 0.0), st.value("max", 0.0), odometry.map_size(),
         peak_rss_mb, wall_s);
   }
-  json line = {{"scans", index->size()},
+  json line = {{"scans", source.scans()},
                {"updated", n_updates},
                {"poses", trajectory.size()},
                {"scan_ms_mean", stats["scan_time_ms"].value("mean", 0.0)},

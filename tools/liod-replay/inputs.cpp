@@ -1,0 +1,192 @@
+#include "liod-replay/inputs.hpp"
+
+#include <cstdio>
+
+#include "common/sensor_setup.hpp"
+#include "liod/dataset/imu_csv.hpp"
+#include "liod/dataset/recording.hpp"
+#include "liod/drivers/io/pcap_reader.hpp"
+#include "liod/drivers/sensor/lidar_stream.hpp"
+
+namespace liod::tools {
+namespace {
+
+/// A liod-sim directory: every sweep, preceded by the IMU samples that arrive by the time the
+/// sweep is complete (those up to its end, and one sample period more).
+class RecordingSource final : public InputSource {
+ public:
+  RecordingSource(std::filesystem::path dir, std::vector<dataset::ScanIndexEntry> index,
+                  std::vector<ImuSample> imu, StampNs offset_ns)
+      : dir_(std::move(dir)),
+        index_(std::move(index)),
+        imu_(std::move(imu)),
+        offset_ns_(offset_ns) {}
+
+  bool next(InputEvent& out) override {
+    while (true) {
+      if (next_scan_ < index_.size()) {
+        const dataset::ScanIndexEntry& e = index_[next_scan_];
+        if (next_imu_ < imu_.size() &&
+            (imu_[next_imu_].stamp_ns + offset_ns_ <= e.end_ns || !extra_sent_)) {
+          if (imu_[next_imu_].stamp_ns + offset_ns_ > e.end_ns) extra_sent_ = true;
+          out.kind = InputEvent::Kind::kImu;
+          out.imu = imu_[next_imu_++];
+          return true;
+        }
+        extra_sent_ = false;
+        ++next_scan_;
+        auto scan = dataset::read_scan(dir_, e);
+        if (!scan) {
+          std::fprintf(stderr, "liod-replay: %s (scan skipped)\n", scan.error().c_str());
+          ++unreadable_;
+          continue;
+        }
+        out.kind = InputEvent::Kind::kScan;
+        out.scan = std::move(*scan);
+        return true;
+      }
+      if (next_imu_ < imu_.size()) {
+        out.kind = InputEvent::Kind::kImu;
+        out.imu = imu_[next_imu_++];
+        return true;
+      }
+      return false;
+    }
+  }
+  [[nodiscard]] std::size_t scans() const override { return index_.size(); }
+  [[nodiscard]] nlohmann::json stats() const override {
+    return {{"kind", "liod-sim recording"}, {"unreadable_scans", unreadable_}};
+  }
+
+ private:
+  std::filesystem::path dir_;
+  std::vector<dataset::ScanIndexEntry> index_;
+  std::vector<ImuSample> imu_;
+  StampNs offset_ns_ = 0;
+  std::size_t next_scan_ = 0;
+  std::size_t next_imu_ = 0;
+  bool extra_sent_ = false;
+  std::size_t unreadable_ = 0;
+};
+
+/// A pcap recording through the sensor factory: datagrams in capture order, decoded into sweeps
+/// and IMU samples stamped by the sensor's own clock.
+class PcapSource final : public InputSource, private drivers::sensor::Sink {
+ public:
+  PcapSource(drivers::io::PcapReader reader, std::unique_ptr<drivers::sensor::LidarStream> stream)
+      : reader_(std::move(reader)), stream_(std::move(stream)) {}
+
+  bool next(InputEvent& out) override {
+    while (queue_.empty()) {
+      if (ended_) return false;
+      const drivers::io::ReadStatus s = reader_.next(datagram_);
+      if (s == drivers::io::ReadStatus::kDatagram) {
+        (void)stream_->push(datagram_, *this);
+        continue;
+      }
+      if (s == drivers::io::ReadStatus::kError) {
+        std::fprintf(stderr, "liod-replay: %s (reading stops; what was read is used)\n",
+                     reader_.error().c_str());
+        file_error_ = reader_.error();
+      }
+      stream_->flush(*this);
+      ended_ = true;
+    }
+    out = std::move(queue_.front());
+    queue_.pop_front();
+    return true;
+  }
+  [[nodiscard]] std::size_t scans() const override { return scans_; }
+  [[nodiscard]] nlohmann::json stats() const override {
+    nlohmann::json j;
+    j["kind"] = "pcap";
+    j["sensor"] = std::string(stream_->model().name);
+    const drivers::io::PcapCounters& c = reader_.counters();
+    j["pcap"] = {{"packets_read", c.packets_read},
+                 {"datagrams", c.datagrams_returned},
+                 {"non_udp", c.non_udp},
+                 {"filtered_out", c.filtered_out},
+                 {"malformed", c.malformed},
+                 {"datagrams_reassembled", c.datagrams_reassembled},
+                 {"incomplete_reassemblies", c.incomplete_reassemblies}};
+    nlohmann::json d;
+    for (const drivers::sensor::Counter& k : stream_->stats()) d[k.name] = k.value;
+    j["decoder"] = d;
+    if (!file_error_.empty()) j["file_error"] = file_error_;
+    return j;
+  }
+
+ private:
+  void on_scan(const LidarScan& scan, const drivers::sensor::SweepInfo& /*info*/) override {
+    InputEvent e;
+    e.kind = InputEvent::Kind::kScan;
+    e.scan = scan;
+    queue_.push_back(std::move(e));
+    ++scans_;
+  }
+  void on_imu(const ImuSample& sample) override {
+    InputEvent e;
+    e.kind = InputEvent::Kind::kImu;
+    e.imu = sample;
+    queue_.push_back(std::move(e));
+  }
+
+  drivers::io::PcapReader reader_;
+  std::unique_ptr<drivers::sensor::LidarStream> stream_;
+  drivers::io::UdpDatagram datagram_;
+  std::deque<InputEvent> queue_;
+  bool ended_ = false;
+  std::size_t scans_ = 0;
+  std::string file_error_;
+};
+
+bool is_pcap(const std::filesystem::path& p) {
+  const std::string ext = p.extension().string();
+  return ext == ".pcap" || ext == ".pcapng" || ext == ".cap";
+}
+
+}  // namespace
+
+std::expected<std::unique_ptr<InputSource>, std::string> open_input(
+    const std::filesystem::path& path, config::LiodConfig& cfg, std::string& note) {
+  std::error_code ec;
+  if (std::filesystem::is_regular_file(path, ec) && is_pcap(path)) {
+    auto stream = drivers::sensor::make_lidar_stream(sensor_spec_from(cfg.lidar));
+    if (!stream) return std::unexpected("lidar.model / lidar.metadata: " + stream.error());
+    if (cfg.imu.source != "lidar") {
+      return std::unexpected("imu.source is '" + cfg.imu.source +
+                             "': a pcap input carries only the LiDAR's built-in IMU (imu.source: "
+                             "lidar)");
+    }
+    if (!(*stream)->ports().imu) {
+      return std::unexpected("lidar.model " + cfg.lidar.model +
+                             " has no built-in IMU, and external IMU logs are not a replay input "
+                             "yet");
+    }
+    auto ext = apply_metadata_extrinsic(cfg, **stream);
+    if (!ext) return std::unexpected(ext.error());
+    note = *ext;
+    drivers::io::PcapFilter filter;
+    filter.destination_ports = (*stream)->ports().all();
+    if (!cfg.lidar.source_address.empty()) {
+      auto ip = drivers::io::IpAddress::parse(cfg.lidar.source_address);
+      if (!ip) return std::unexpected("lidar.source_address: " + ip.error());
+      filter.source = *ip;
+    }
+    auto reader = drivers::io::PcapReader::open(path.string(), filter);
+    if (!reader) return std::unexpected(reader.error());
+    return std::make_unique<PcapSource>(std::move(*reader), std::move(*stream));
+  }
+  if (!std::filesystem::is_directory(path, ec)) {
+    return std::unexpected(path.string() +
+                           ": neither a liod-sim recording directory nor a .pcap / .pcapng file");
+  }
+  auto index = dataset::read_scan_index(path);
+  if (!index) return std::unexpected(index.error());
+  auto imu = dataset::read_imu_csv(path / "imu.csv");
+  if (!imu) return std::unexpected(imu.error());
+  return std::make_unique<RecordingSource>(path, std::move(*index), std::move(*imu),
+                                           from_seconds(cfg.odometry.extrinsic.time_offset));
+}
+
+}  // namespace liod::tools

@@ -1,0 +1,45 @@
+#pragma once
+/// @file inputs.hpp
+/// liod-replay's inputs as one stream of events in arrival order: a liod-sim recording directory
+/// (PCD sweeps + imu.csv), or a pcap recording decoded by liod's own drivers with the sensor's
+/// clock as every stamp.
+
+#include <deque>
+#include <expected>
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "liod/config/config.hpp"
+#include "liod/core/imu_sample.hpp"
+#include "liod/core/scan.hpp"
+
+namespace liod::tools {
+
+struct InputEvent {
+  enum class Kind { kScan, kImu };
+  Kind kind = Kind::kImu;
+  LidarScan scan;
+  ImuSample imu;
+};
+
+class InputSource {
+ public:
+  virtual ~InputSource() = default;
+  /// The next event; false at the end of the input.
+  virtual bool next(InputEvent& out) = 0;
+  /// Sweeps the input holds (a recording directory) or produced so far (pcap).
+  [[nodiscard]] virtual std::size_t scans() const = 0;
+  /// What the input's reader counted (decoder and file counters), for the stats file.
+  [[nodiscard]] virtual nlohmann::json stats() const = 0;
+};
+
+/// Opens a recording directory or a .pcap / .pcapng file. For pcap input the sensor comes from
+/// the config's lidar section, and an Ouster's extrinsic may be taken from its metadata (cfg is
+/// updated; `note` receives a line for the log).
+std::expected<std::unique_ptr<InputSource>, std::string> open_input(
+    const std::filesystem::path& path, config::LiodConfig& cfg, std::string& note);
+
+}  // namespace liod::tools
