@@ -1,6 +1,5 @@
 #include "liod/drivers/sensor/lidar_stream.hpp"
 
-#include <array>
 #include <cctype>
 #include <filesystem>
 #include <system_error>
@@ -12,21 +11,33 @@ namespace {
 
 constexpr std::string_view kMetadata = "metadata";
 constexpr std::string_view kCalibration = "calibration";
+[[maybe_unused]] constexpr std::string_view kNone = "none";
 
-constexpr std::array kModels = {
-    KnownModel{"OS0-32", Vendor::kOuster, 32, kMetadata},
-    KnownModel{"OS0-64", Vendor::kOuster, 64, kMetadata},
-    KnownModel{"OS0-128", Vendor::kOuster, 128, kMetadata},
-    KnownModel{"OS1-16", Vendor::kOuster, 16, kMetadata},
-    KnownModel{"OS1-32", Vendor::kOuster, 32, kMetadata},
-    KnownModel{"OS1-64", Vendor::kOuster, 64, kMetadata},
-    KnownModel{"OS1-128", Vendor::kOuster, 128, kMetadata},
-    KnownModel{"OS2-32", Vendor::kOuster, 32, kMetadata},
-    KnownModel{"OS2-64", Vendor::kOuster, 64, kMetadata},
-    KnownModel{"OS2-128", Vendor::kOuster, 128, kMetadata},
-    KnownModel{"VLP-16", Vendor::kVelodyne, 16, kCalibration},
-    KnownModel{"VLP-32C", Vendor::kVelodyne, 32, kCalibration},
-    KnownModel{"HDL-32E", Vendor::kVelodyne, 32, kCalibration},
+// Vendor decoders built without the optional ones (Hesai, Livox) still list the others.
+constexpr KnownModel kModels[] = {
+    {"OS0-32", Vendor::kOuster, 32, kMetadata},
+    {"OS0-64", Vendor::kOuster, 64, kMetadata},
+    {"OS0-128", Vendor::kOuster, 128, kMetadata},
+    {"OS1-16", Vendor::kOuster, 16, kMetadata},
+    {"OS1-32", Vendor::kOuster, 32, kMetadata},
+    {"OS1-64", Vendor::kOuster, 64, kMetadata},
+    {"OS1-128", Vendor::kOuster, 128, kMetadata},
+    {"OS2-32", Vendor::kOuster, 32, kMetadata},
+    {"OS2-64", Vendor::kOuster, 64, kMetadata},
+    {"OS2-128", Vendor::kOuster, 128, kMetadata},
+    {"VLP-16", Vendor::kVelodyne, 16, kCalibration},
+    {"VLP-32C", Vendor::kVelodyne, 32, kCalibration},
+    {"HDL-32E", Vendor::kVelodyne, 32, kCalibration},
+#ifdef LIOD_HAVE_HESAI
+    {"PandarXT32", Vendor::kHesai, 32, kCalibration},
+    {"PandarXT16", Vendor::kHesai, 16, kCalibration},
+    {"Pandar64", Vendor::kHesai, 64, kCalibration},
+    {"Pandar40P", Vendor::kHesai, 40, kCalibration},
+    {"PandarQT64", Vendor::kHesai, 64, kCalibration},
+#endif
+#ifdef LIOD_HAVE_LIVOX
+    {"Mid-360", Vendor::kLivox, 4, kNone},
+#endif
 };
 
 }  // namespace

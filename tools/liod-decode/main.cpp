@@ -26,18 +26,21 @@ namespace sensor = liod::drivers::sensor;
 constexpr const char* kHelp =
     R"(liod-decode: decode a LiDAR recording (pcap / pcapng) into PCD sweeps
 
-Usage: liod-decode --input REC.pcap --sensor MODEL (--metadata META.json | --calibration CAL.yaml)
-                   --out DIR [--port N] [--imu-port N] [--source IP] [--complete-only] [--quiet]
+Usage: liod-decode --input REC.pcap --sensor MODEL (--metadata META.json | --calibration CAL)
+                   --out DIR [--firetime FT.csv] [--port N] [--imu-port N] [--source IP]
+                   [--complete-only] [--quiet]
 
   --input FILE        the recording (tcpdump / ouster-cli / Wireshark pcap or pcapng)
   --sensor MODEL      the model as the vendor writes it (see the list below)
   --metadata FILE     Ouster: the sensor's metadata JSON
-  --calibration FILE  Velodyne: ros-drivers calibration YAML (default: the built-in table)
+  --calibration FILE  Velodyne: ros-drivers calibration YAML (default: the built-in table);
+                      Hesai: the unit's angle correction CSV (built-in for PandarXT32 / XT16)
+  --firetime FILE     Hesai: firetime correction CSV (default: the built-in firetimes)
   --out DIR           output folder (created): sweep_NNNNNN.pcd (binary, fields x y z intensity t
                       ring; t = float64 seconds since the sweep's start; sensor frame, metres),
                       imu.csv when the sensor has an IMU, summary.json
   --port N            lidar destination port (default: the metadata's or the vendor's)
-  --imu-port N        IMU destination port (Ouster; default: the metadata's)
+  --imu-port N        IMU destination port (Ouster: default the metadata's; Livox: 56401)
   --source IP         only datagrams from this address (several sensors in one recording)
   --complete-only     write only complete sweeps (the first and last of a recording are usually
                       partial revolutions)
@@ -100,7 +103,8 @@ class DecodeSink final : public sensor::Sink {
 
 int run(int argc, char** argv) {
   const Cli cli(argc, argv,
-                {"input", "sensor", "metadata", "calibration", "out", "port", "imu-port", "source"},
+                {"input", "sensor", "metadata", "calibration", "firetime", "out", "port",
+                 "imu-port", "source"},
                 {"help", "complete-only", "quiet"});
   if (cli.flag("help")) {
     std::fputs(kHelp, stdout);
@@ -118,6 +122,7 @@ int run(int argc, char** argv) {
   spec.model = model;
   spec.metadata_path = cli.str("metadata", "");
   spec.calibration_path = cli.str("calibration", "");
+  spec.firetime_path = cli.str("firetime", "");
   if (cli.has("port"))
     spec.lidar_port = static_cast<std::uint16_t>(cli.integer("port", 0, 1, 65535));
   if (cli.has("imu-port")) {
@@ -141,7 +146,15 @@ int run(int argc, char** argv) {
     throw CliError("--calibration is not used by Ouster sensors; give --metadata META.json");
   }
   if (known->vendor != sensor::Vendor::kOuster && cli.has("metadata")) {
-    throw CliError("--metadata is for Ouster sensors; " + model + " takes --calibration");
+    throw CliError(
+        "--metadata is for Ouster sensors; " + model +
+        (known->vendor == sensor::Vendor::kLivox ? " takes no file" : " takes --calibration"));
+  }
+  if (known->vendor == sensor::Vendor::kLivox && cli.has("calibration")) {
+    throw CliError("--calibration is not used by " + model);
+  }
+  if (known->vendor != sensor::Vendor::kHesai && cli.has("firetime")) {
+    throw CliError("--firetime is for Hesai sensors");
   }
 
   std::error_code ec;

@@ -36,8 +36,8 @@ struct KnownModel {
   std::string_view name;  ///< as the vendor writes it, e.g. "OS1-64", "VLP-16"
   Vendor vendor;
   int beams;  ///< vertical channels
-  /// What the model needs: "metadata" (Ouster JSON), "calibration" (YAML/CSV; optional where a
-  /// built-in default exists).
+  /// What the model needs: "metadata" (Ouster JSON), "calibration" (Velodyne YAML, Hesai angle
+  /// CSV; optional where a built-in default exists) or "none" (Livox).
   std::string_view needs;
 };
 
@@ -53,9 +53,12 @@ struct KnownModel {
 /// Ouster 7502/7503, Velodyne 2368 (+ position packets 8308), Hesai 2368, Livox Mid-360
 /// 56301 (points) / 56401 (IMU).
 struct SensorSpec {
-  std::string model;             ///< e.g. "OS1-64", "VLP-16"; matching ignores case and '-'/'_'
-  std::string metadata_path;     ///< Ouster metadata JSON
-  std::string calibration_path;  ///< Velodyne ros-drivers YAML (empty: built-in table)
+  std::string model;          ///< e.g. "OS1-64", "VLP-16"; matching ignores case and '-'/'_'
+  std::string metadata_path;  ///< Ouster metadata JSON
+  /// Velodyne ros-drivers YAML / Hesai angle correction CSV (empty: the built-in table, where
+  /// the model has one).
+  std::string calibration_path;
+  std::string firetime_path;  ///< Hesai firetime correction CSV (empty: built-in firetimes)
   std::optional<std::uint16_t> lidar_port;
   std::optional<std::uint16_t> imu_port;
 };

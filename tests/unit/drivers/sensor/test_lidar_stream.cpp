@@ -8,10 +8,14 @@
 #include <string>
 #include <vector>
 
+#include "liod/dataset/pcd.hpp"
 #include "liod/drivers/io/pcap_reader.hpp"
 #include "liod/drivers/ouster/frame_assembler.hpp"
 #include "liod/drivers/ouster/metadata.hpp"
 #include "liod/drivers/sensor/lidar_stream.hpp"
+#ifdef LIOD_HAVE_LIVOX
+#include "liod/drivers/livox/livox.hpp"
+#endif
 
 namespace {
 
@@ -415,6 +419,191 @@ TEST(SensorRobustness, MutatedVelodynePackets) {
   auto stream = make(spec_of("VLP-16"));
   ASSERT_NE(stream, nullptr);
   fuzz_stream(*stream, pcap, 16);
+}
+
+// ---------------- Hesai (when its library is in the build) ----------------
+
+#ifdef LIOD_HAVE_HESAI
+const std::string kNebulaHesai = std::string(LIOD_REAL_DATA_DIR) + "/nebula/src/nebula_hesai/";
+
+struct HesaiCase {
+  const char* model;
+  const char* dir;
+  const char* bag;  ///< first message stamp of the bag [ns]
+  const char* pcd;  ///< stamp of the message nebula's reference cloud was decoded from [ns]
+  const char* calibration;
+};
+
+TEST(SensorHesai, NebulaReferenceCloudsThroughTheStream) {
+  const HesaiCase cases[] = {
+      {"PandarXT32", "xt32", "1673400677802009732", "1673400678101968885", "PandarXT32.csv"},
+      {"PandarXT16", "xt16", "1732848127890747768", "1732848128093928016", "PandarXT16.csv"},
+      {"Pandar64", "64", "1673403880599376836", "1673403880898440686", "Pandar64.csv"},
+      {"Pandar40P", "40p", "1673400149412331409", "1673400149711850138", "Pandar40P.csv"},
+      {"PandarQT64", "qt64", "1673401195788312575", "1673401196087570870", "PandarQT64.csv"},
+  };
+  for (const HesaiCase& c : cases) {
+    SCOPED_TRACE(c.model);
+    const std::string truth =
+        kNebulaHesai + "nebula_hesai/test_resources/decoder_ground_truth/" + c.dir + "/";
+    const std::string pcap = truth + c.bag + "/" + c.bag + "_0_extracted.pcap";
+    REQUIRE_REAL(pcap);
+    auto stream = make(
+        spec_of(c.model, "", kNebulaHesai + "nebula_hesai_decoders/calibration/" + c.calibration));
+    ASSERT_NE(stream, nullptr);
+    EXPECT_EQ(stream->ports().lidar, 2368);
+    const StreamRun run = run_pcap(*stream, pcap);
+    EXPECT_EQ(stream->counters().malformed, 0u);
+    expect_balanced(stream->counters());
+    // One scan message per 10 Hz turn from the bag's start: the reference is scan k.
+    const auto k = static_cast<std::size_t>(
+        std::llround(static_cast<double>(std::stoll(c.pcd) - std::stoll(c.bag)) / 1e8));
+    ASSERT_GT(run.sink.sweeps.size(), k);
+    const SweepCopy& s = run.sink.sweeps[k];
+    EXPECT_TRUE(s.info.complete);
+    auto ref = liod::dataset::read_pcd(truth + c.pcd + ".pcd");
+    ASSERT_TRUE(ref.has_value()) << ref.error();
+    ASSERT_EQ(s.scan.points.size(), ref->points.size());
+    float max_err_m = 0.0F;
+    for (std::size_t i = 0; i < ref->points.size(); ++i) {
+      const liod::LidarPoint& a = s.scan.points[i];
+      const liod::LidarPoint& b = ref->points[i];
+      max_err_m =
+          std::max({max_err_m, std::abs(a.x - b.x), std::abs(a.y - b.y), std::abs(a.z - b.z)});
+    }
+    EXPECT_LT(max_err_m, 1e-3F);
+    // The first sweep starts mid-turn; the stream is stamped on the sensor's UTC clock.
+    EXPECT_FALSE(run.sink.sweeps.front().info.complete);
+    EXPECT_NE(s.scan.start_ns / liod::kNsPerSecond, run.capture_ns.front() / liod::kNsPerSecond);
+  }
+}
+
+TEST(SensorRobustness, MutatedHesaiPackets) {
+  const std::string pcap = kNebulaHesai +
+                           "nebula_hesai/test_resources/decoder_ground_truth/xt32/"
+                           "1673400677802009732/1673400677802009732_0_extracted.pcap";
+  REQUIRE_REAL(pcap);
+  auto stream = make(spec_of("PandarXT32"));
+  ASSERT_NE(stream, nullptr);
+  fuzz_stream(*stream, pcap, 32);
+}
+
+TEST(SensorHesai, CalibrationErrors) {
+  // Pandar64 is calibrated per unit: without the unit's file the error says so.
+  auto no_file = sensor::make_lidar_stream(spec_of("Pandar64"));
+  ASSERT_FALSE(no_file.has_value());
+  EXPECT_NE(no_file.error().find("Pandar64"), std::string::npos) << no_file.error();
+  auto missing = sensor::make_lidar_stream(spec_of("PandarXT32", "", "/no/xt32.csv"));
+  ASSERT_FALSE(missing.has_value());
+  EXPECT_NE(missing.error().find("/no/xt32.csv"), std::string::npos);
+  // A 64-channel sheet for a 32-channel sensor.
+  const std::string p64 = kNebulaHesai + "nebula_hesai_decoders/calibration/Pandar64.csv";
+  REQUIRE_REAL(p64);
+  auto wrong = sensor::make_lidar_stream(spec_of("PandarXT32", "", p64));
+  ASSERT_FALSE(wrong.has_value());
+  EXPECT_NE(wrong.error().find("Pandar64.csv"), std::string::npos) << wrong.error();
+  EXPECT_TRUE(sensor::make_lidar_stream(spec_of("PandarXT32")).has_value());
+}
+#endif
+
+// ---------------- Livox (when its library is in the build) ----------------
+
+#ifdef LIOD_HAVE_LIVOX
+TEST(SensorLivox, SimulatedMid360PointsAndImu) {
+  namespace lx = liod::drivers::livox;
+  auto stream = make(spec_of("Mid-360"));
+  ASSERT_NE(stream, nullptr);
+  EXPECT_EQ(stream->ports().lidar, 56301);
+  EXPECT_EQ(stream->ports().imu, std::optional<std::uint16_t>(56401));
+  EXPECT_FALSE(sensor::make_lidar_stream(spec_of("Mid-360", "meta.json")).has_value());
+
+  // 0.25 s of points from 30 ms into a 10 Hz window of the sensor clock, and a 200 Hz IMU.
+  const liod::StampNs window0_ns = 1'700'000'000'000'000'000LL;
+  const liod::StampNs t0_ns = window0_ns + 30'000'000;
+  constexpr std::int64_t kPoints = 50'000;
+  std::vector<std::vector<std::uint8_t>> packets;
+  lx::PointEncoderConfig config;
+  config.has_grid_origin = true;
+  config.grid_origin_ns = t0_ns;
+  auto encoder = lx::PointEncoder::create(config, [&](liod::drivers::Bytes b, liod::StampNs) {
+    packets.emplace_back(b.begin(), b.end());
+  });
+  ASSERT_TRUE(encoder.has_value()) << encoder.error();
+  for (std::int64_t n = 0; n < kPoints; ++n) {
+    liod::LidarPoint p;
+    p.x = 5.0F;
+    p.y = static_cast<float>(n % 100) * 0.01F;
+    p.intensity = 20.0F;
+    encoder->push(p, t0_ns + n * lx::kMid360PointPeriodNs);
+  }
+  encoder->flush();
+  CollectSink sink;
+  io::UdpDatagram d;
+  d.destination_port = 56301;
+  for (const auto& p : packets) {
+    d.payload = p;
+    EXPECT_EQ(stream->push(d, sink), PushResult::kLidar);
+  }
+  std::vector<std::uint8_t> imu_packet(64);
+  constexpr int kImuSamples = 50;
+  for (int i = 0; i < kImuSamples; ++i) {
+    liod::ImuSample m;
+    m.stamp_ns = t0_ns + i * 5'000'000LL;
+    m.accel_mps2 = Eigen::Vector3d(0.0, 0.0, 9.80665);
+    m.gyro_radps = Eigen::Vector3d(0.01 * i, 0.0, 0.0);
+    const std::size_t n =
+        lx::encode_imu_packet(m, static_cast<std::uint16_t>(i), lx::TimeType::kPtp, imu_packet);
+    ASSERT_GT(n, 0u);
+    d.destination_port = 56401;
+    d.payload = liod::drivers::Bytes(imu_packet.data(), n);
+    EXPECT_EQ(stream->push(d, sink), PushResult::kImu);
+  }
+  stream->flush(sink);
+  // Windows: the last 70 ms of the first (partial), one full, the first 80 ms of the third.
+  ASSERT_EQ(sink.sweeps.size(), 3u);
+  EXPECT_FALSE(sink.sweeps[0].info.complete);
+  EXPECT_TRUE(sink.sweeps[1].info.complete);
+  EXPECT_FALSE(sink.sweeps[2].info.complete);
+  std::size_t total = 0;
+  for (std::size_t k = 0; k < 3; ++k) {
+    EXPECT_EQ(sink.sweeps[k].scan.start_ns,
+              window0_ns + static_cast<liod::StampNs>(k) * 100'000'000);
+    total += sink.sweeps[k].scan.points.size();
+    for (const liod::LidarPoint& p : sink.sweeps[k].scan.points) ASSERT_LT(p.ring, 4);
+  }
+  EXPECT_EQ(total, static_cast<std::size_t>(kPoints));
+  EXPECT_EQ(sink.sweeps[1].scan.points.size(), 20'000u);  // 100 ms at 200 000 points/s
+  ASSERT_EQ(sink.imu.size(), static_cast<std::size_t>(kImuSamples));
+  for (int i = 0; i < kImuSamples; ++i) {
+    EXPECT_EQ(sink.imu[i].stamp_ns, t0_ns + i * 5'000'000LL);
+    EXPECT_NEAR(sink.imu[i].accel_mps2.z(), 9.80665, 1e-4);
+  }
+  EXPECT_EQ(stream->counters().points, static_cast<std::uint64_t>(kPoints));
+  expect_balanced(stream->counters());
+  // Garbage on both ports is counted, not decoded.
+  std::vector<std::uint8_t> junk(30, 0x11);
+  d.payload = junk;
+  EXPECT_EQ(stream->push(d, sink), PushResult::kMalformed);
+  d.destination_port = 56301;
+  EXPECT_EQ(stream->push(d, sink), PushResult::kMalformed);
+  EXPECT_EQ(stat(*stream, "livox.bad_imu_packets"), 1u);
+}
+#endif
+
+TEST(SensorFactory, OptionalVendorsFollowTheBuild) {
+#ifdef LIOD_HAVE_HESAI
+  ASSERT_NE(sensor::find_model("PandarXT32"), nullptr);
+  EXPECT_EQ(sensor::find_model("pandar-xt32")->vendor, sensor::Vendor::kHesai);
+  EXPECT_EQ(sensor::find_model("Pandar40P")->beams, 40);
+#else
+  EXPECT_EQ(sensor::find_model("PandarXT32"), nullptr);
+#endif
+#ifdef LIOD_HAVE_LIVOX
+  ASSERT_NE(sensor::find_model("Mid-360"), nullptr);
+  EXPECT_EQ(sensor::find_model("MID360")->vendor, sensor::Vendor::kLivox);
+#else
+  EXPECT_EQ(sensor::find_model("Mid-360"), nullptr);
+#endif
 }
 
 }  // namespace

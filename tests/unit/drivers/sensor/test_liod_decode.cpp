@@ -150,6 +150,36 @@ TEST(LiodDecode, Vlp16CaptureSweepsAndCompleteOnly) {
   EXPECT_EQ(sc["points_per_sweep"][0], s["points_per_sweep"][1]);
 }
 
+#ifdef LIOD_HAVE_HESAI
+TEST(LiodDecode, PandarXT32MatchesNebulasReferenceCount) {
+  const std::string hesai = std::string(LIOD_REAL_DATA_DIR) + "/nebula/src/nebula_hesai/";
+  const std::string truth = hesai + "nebula_hesai/test_resources/decoder_ground_truth/xt32/";
+  const std::string pcap = truth + "1673400677802009732/1673400677802009732_0_extracted.pcap";
+  REQUIRE_REAL(pcap);
+  const fs::path out = fresh_dir("xt32");
+  const Result r = decode("--input " + quoted(pcap) + " --sensor PandarXT32 --calibration " +
+                          quoted(hesai + "nebula_hesai_decoders/calibration/PandarXT32.csv") +
+                          " --quiet --out " + quoted(out.string()));
+  ASSERT_EQ(r.status, 0) << r.output;
+  const json s = summary(out);
+  EXPECT_EQ(s["malformed"], 0);
+  EXPECT_EQ(s["vendor"], "Hesai");
+  // nebula's reference cloud is the message 0.3 s after the bag's start: sweep 3 at 10 Hz.
+  auto ref = liod::dataset::read_pcd(truth + "1673400678101968885.pcd");
+  ASSERT_TRUE(ref.has_value()) << ref.error();
+  ASSERT_GT(s["sweeps"].get<int>(), 3);
+  EXPECT_EQ(s["points_per_sweep"][3].get<std::size_t>(), ref->points.size());
+  auto ours = liod::dataset::read_pcd(out / "sweep_000003.pcd");
+  ASSERT_TRUE(ours.has_value()) << ours.error();
+  ASSERT_EQ(ours->points.size(), ref->points.size());
+  for (std::size_t i = 0; i < ours->points.size(); ++i) {
+    ASSERT_NEAR(ours->points[i].x, ref->points[i].x, 1e-3);
+    ASSERT_NEAR(ours->points[i].z, ref->points[i].z, 1e-3);
+    ASSERT_LT(ours->points[i].ring, 32);
+  }
+}
+#endif
+
 TEST(LiodDecode, WrongPortWarnsAndListsWhatWasSeen) {
   const std::string pcap = kMrpt + "sample_velodyne_vlp16_gps.pcap";
   REQUIRE_REAL(pcap);
