@@ -21,11 +21,12 @@
 ///    out happens-before the producer's next write into the same slot, and the producer's write
 ///    happens-before the consumer's read (seq = p + 1 release / acquire).
 ///
-/// Progress: try_push, try_pop and evict_oldest never wait. push_drop_oldest on a full ring may
-/// find the consumer in the middle of taking the very slot it needs (the consumer won the CAS
-/// but has not finished moving the value out); it then spins until that one move finishes (a
-/// bounded amount of work on the other thread, yielding the CPU while it waits). The consumer
-/// never waits for the producer.
+/// Progress: try_push never loops; try_pop and evict_oldest retry only when the other side
+/// took the element they were after (each retry means the other side made progress: lock-free).
+/// push_drop_oldest on a full ring may find the consumer in the middle of taking the very slot it
+/// needs (the consumer won the CAS but has not finished moving the value out); it then spins until
+/// that one move finishes (a bounded amount of work on the other thread, yielding the CPU while it
+/// waits). The consumer never waits for the producer.
 ///
 /// Storage: capacity rounded up to a power of two, at least 2 (with one slot, "published for p"
 /// and "free for p + N" would be the same sequence number), allocated once in the constructor; no
@@ -35,8 +36,9 @@
 /// empty object if its old buffer should not be freed.
 ///
 /// Thread-safety: one producer thread calls try_push / push_drop_oldest / evict_oldest, one
-/// consumer thread calls try_pop; counters(), size() and capacity() may be called from any
-/// thread (relaxed snapshots).
+/// consumer thread calls try_pop; counters(), size(), has_data() and capacity() may be called
+/// from any thread (snapshots). Checked by tests/unit/runtime/test_spsc_ring.cpp under TSan
+/// (weakening the publishing store to relaxed makes TSan report the race there).
 
 #include <atomic>
 #include <bit>
