@@ -16,8 +16,17 @@
 /// Allocation: every message struct and the cloud byte buffer live in the publisher and are
 /// reused; strings point at the config's and the caller's std::string storage (no copies). After
 /// the first message of each kind (and once the cloud/diagnostics buffers reached their largest
-/// size) publishing performs no C++ heap allocation. Cyclone itself allocates the serialised
-/// sample (serdata) of each write with malloc; that is inside the DDS library.
+/// size) publishing performs no C++ heap allocation (test_dds_publisher_alloc). Cyclone itself
+/// mallocs the serialised sample (serdata) of each write: 2 malloc calls per write measured on the
+/// publishing thread; that is inside the DDS library.
+///
+/// Blocking: a reliable write blocks (at most 100 ms, then an error) only when Cyclone's writer
+/// history holds more unacknowledged data than its WhcHigh limit (500 kB by default); with
+/// keep-last depths that is bounded by depth x message size, so a stalled or vanished subscriber
+/// does not block the publisher (test_liod_echo: 2000 writes to a SIGSTOPped subscriber).
+///
+/// ROS graph: the topics are visible to `ros2 topic list/echo` through DDS discovery; liod does not
+/// publish the `ros_discovery_info` topic, so it does not appear in `ros2 node list`.
 ///
 /// Thread-safety: not thread-safe; one publisher thread owns the object (it may be moved to that
 /// thread). Different DdsPublisher objects are independent.
@@ -80,6 +89,7 @@ class DdsPublisher {
   DdsPublisher(DdsPublisher&&) noexcept;
   DdsPublisher& operator=(DdsPublisher&&) noexcept;
   ~DdsPublisher();  ///< deletes the participant (and with it every writer)
+  // A moved-from DdsPublisher may only be destroyed or assigned to.
 
   /// nav_msgs/Odometry on odometry_topic: header (stamp, odom_frame), child_frame_id = base_frame.
   std::expected<void, std::string> publish_odometry(const OdometryMessage& msg);
