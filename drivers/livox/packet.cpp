@@ -254,10 +254,11 @@ PacketStatus decode_points(Bytes payload, const DecoderConfig& config, std::vect
 }
 
 PacketStatus decode_imu(Bytes payload, const DecoderConfig& config, ImuSample& out,
-                        PacketHeader* header_out) {
+                        PacketHeader* header_out, bool* crc_mismatch_out) {
   PacketHeader h;
   bool crc_mismatch = false;
   const PacketStatus status = check_packet(payload, config, false, h, crc_mismatch);
+  if (crc_mismatch_out != nullptr) *crc_mismatch_out = crc_mismatch;
   if (status != PacketStatus::kOk) return status;
   if (h.dot_num < 1) return PacketStatus::kBadLength;
   const std::uint8_t* r = payload.data() + offset::kData;

@@ -172,9 +172,10 @@ PacketStatus decode_points(Bytes payload, const DecoderConfig& config, std::vect
 
 /// Decodes an IMU packet (data_type 0): gyro [rad/s] unchanged, accel [g] times
 /// kStandardGravityMps2 -> [m/s^2], stamp = the packet timestamp. `out` is untouched on error.
-/// saturated stays false (the packet carries no range information).
+/// saturated stays false (the packet carries no range information). `crc_mismatch` (optional)
+/// reports a crc32 mismatch under CrcPolicy::kCount (kEnforce rejects the packet instead).
 PacketStatus decode_imu(Bytes payload, const DecoderConfig& config, ImuSample& out,
-                        PacketHeader* header = nullptr);
+                        PacketHeader* header = nullptr, bool* crc_mismatch = nullptr);
 
 /// Counters of a stream of point packets.
 struct StreamStats {
@@ -321,8 +322,11 @@ struct EncoderStats {
 /// Packs points with absolute times into point packets on a fixed time grid, as the sensor sends
 /// them: every slot of the grid is a record, slots without a point are zero points, consecutive
 /// packets carry consecutive udp_cnt (wrapping at 65536). A point goes to the slot nearest its
-/// time, or the next free one; points must come in non-decreasing time. Coordinates are rounded to
-/// the format's unit (mm or cm), reflectivity = round(clamp(intensity, 0, 255)), tag as given.
+/// time, or the next free one; points must come in non-decreasing time (an earlier one takes the
+/// next free slot and counts as retimed) and stamps must be >= 0 (the field is a u64). Coordinates
+/// are rounded to the format's unit (mm or cm), reflectivity = round(clamp(intensity, 0, 255)),
+/// tag as given. Allocation-free after create(); the sink sees each packet's bytes only during
+/// the call.
 class PointEncoder {
  public:
   /// Receives each finished packet and the time of its first record.

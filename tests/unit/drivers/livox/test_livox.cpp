@@ -282,6 +282,17 @@ TEST(LivoxImu, HandBuiltRecordInGBecomesMetresPerSecondSquared) {
   Packet points = make_header(0x01, 1, 14, 10, 0, 5);
   reseal(points);
   EXPECT_EQ(decode_imu(points, config, s), PacketStatus::kWrongDataType);
+  // A CRC mismatch: reported under kCount, rejected under kEnforce.
+  Packet flipped = p;
+  flipped[40] ^= 0x04;
+  bool mismatch = false;
+  DecoderConfig count;
+  count.crc = CrcPolicy::kCount;
+  EXPECT_EQ(decode_imu(flipped, count, s, nullptr, &mismatch), PacketStatus::kOk);
+  EXPECT_TRUE(mismatch);
+  EXPECT_EQ(decode_imu(flipped, config, s, nullptr, &mismatch), PacketStatus::kBadCrc);
+  EXPECT_EQ(decode_imu(p, count, s, nullptr, &mismatch), PacketStatus::kOk);
+  EXPECT_FALSE(mismatch);
   // NaN is refused.
   put_f32(p, 36, std::numeric_limits<float>::quiet_NaN());
   reseal(p);
