@@ -157,6 +157,15 @@ std::expected<DdsPublisher, std::string> DdsPublisher::create(const PublisherCon
     return std::unexpected("odom_frame and base_frame must not be empty (odom_frame '" +
                            config.odom_frame + "', base_frame '" + config.base_frame + "')");
   }
+  if (config.publish_imu_rate) {
+    const auto a = to_dds_topic_name(config.odometry_topic);
+    const auto b = to_dds_topic_name(config.imu_rate_topic);
+    if (a && b && *a == *b) {
+      return std::unexpected("imu_rate_topic '" + config.imu_rate_topic +
+                             "' is the same topic as odometry_topic '" + config.odometry_topic +
+                             "': the two streams need distinct topics");
+    }
+  }
   auto impl = std::make_unique<Impl>();
   impl->config = config;
   impl->participant = dds_create_participant(config.domain_id, nullptr, nullptr);

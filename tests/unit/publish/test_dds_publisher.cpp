@@ -343,6 +343,11 @@ TEST_F(DdsPublisherTest, BadConfigIsAnErrorNamingTheFieldAndValue) {
   ASSERT_FALSE(b.has_value());
   EXPECT_NE(b.error().find("qos_depth 0"), std::string::npos) << b.error();
   c = config();
+  c.imu_rate_topic = "liod/odometry";  // the same as odometry_topic "/liod/odometry"
+  auto e = DdsPublisher::create(c);
+  ASSERT_FALSE(e.has_value());
+  EXPECT_NE(e.error().find("imu_rate_topic 'liod/odometry'"), std::string::npos) << e.error();
+  c = config();
   c.domain_id = 300;
   auto d = DdsPublisher::create(c);
   ASSERT_FALSE(d.has_value());
