@@ -19,16 +19,23 @@ constexpr double kCdegToRad = 3.14159265358979323846 / 18000.0;
 constexpr std::uint32_t kCrc32Polynomial = 0xEDB88320U;  // 0x04C11DB7 bit-reversed
 constexpr std::uint16_t kCrc16Polynomial = 0x1021U;
 
-constexpr std::array<std::uint32_t, 256> make_crc32_table() {
-  std::array<std::uint32_t, 256> table{};
+// Slicing-by-8 tables: table[0] is the classic byte table, table[k][b] the CRC of byte b followed
+// by k zero bytes, so eight input bytes are folded per step.
+constexpr std::size_t kCrcSlices = 8;
+using Crc32Tables = std::array<std::array<std::uint32_t, 256>, kCrcSlices>;
+constexpr Crc32Tables make_crc32_tables() {
+  Crc32Tables t{};
   for (std::uint32_t i = 0; i < 256; ++i) {
     std::uint32_t c = i;
     for (int bit = 0; bit < 8; ++bit) c = (c & 1U) != 0 ? (c >> 1) ^ kCrc32Polynomial : c >> 1;
-    table[i] = c;
+    t[0][i] = c;
   }
-  return table;
+  for (std::size_t k = 1; k < kCrcSlices; ++k) {
+    for (std::size_t i = 0; i < 256; ++i) t[k][i] = (t[k - 1][i] >> 8) ^ t[0][t[k - 1][i] & 0xFFU];
+  }
+  return t;
 }
-constexpr std::array<std::uint32_t, 256> kCrc32Table = make_crc32_table();
+constexpr Crc32Tables kCrc32Tables = make_crc32_tables();
 
 // Common checks of a packet: header, data type, CRC. Reports a mismatch through crc_mismatch.
 PacketStatus check_packet(Bytes payload, const DecoderConfig& config, bool want_points,
@@ -90,8 +97,17 @@ std::uint16_t crc16_ccitt_false(Bytes data) {
 }
 
 std::uint32_t crc32_iso_hdlc(Bytes data) {
+  const auto& t = kCrc32Tables;
   std::uint32_t crc = 0xFFFFFFFFU;
-  for (const std::uint8_t byte : data) crc = (crc >> 8) ^ kCrc32Table[(crc ^ byte) & 0xFFU];
+  const std::uint8_t* p = data.data();
+  std::size_t n = data.size();
+  for (; n >= kCrcSlices; n -= kCrcSlices, p += kCrcSlices) {
+    const std::uint32_t lo = crc ^ load_le<std::uint32_t>(p);
+    const std::uint32_t hi = load_le<std::uint32_t>(p + 4);
+    crc = t[7][lo & 0xFFU] ^ t[6][(lo >> 8) & 0xFFU] ^ t[5][(lo >> 16) & 0xFFU] ^ t[4][lo >> 24] ^
+          t[3][hi & 0xFFU] ^ t[2][(hi >> 8) & 0xFFU] ^ t[1][(hi >> 16) & 0xFFU] ^ t[0][hi >> 24];
+  }
+  for (; n > 0; --n, ++p) crc = (crc >> 8) ^ t[0][(crc ^ *p) & 0xFFU];
   return crc ^ 0xFFFFFFFFU;
 }
 

@@ -85,6 +85,24 @@ TEST(LivoxCrc, StandardCheckValues) {
   EXPECT_EQ(crc16_ccitt_false({}), 0xFFFFU);
   // zlib's well-known CRC-32 of "The quick brown fox jumps over the lazy dog".
   EXPECT_EQ(crc32_iso_hdlc(ascii("The quick brown fox jumps over the lazy dog")), 0x414FA339U);
+  // The 8-byte-at-a-time path against a bitwise reference at every length and alignment.
+  std::mt19937 rng(5);
+  std::vector<std::uint8_t> data(300);
+  for (auto& b : data) b = static_cast<std::uint8_t>(rng());
+  auto bitwise = [](Bytes d) {
+    std::uint32_t crc = 0xFFFFFFFFU;
+    for (const std::uint8_t byte : d) {
+      crc ^= byte;
+      for (int k = 0; k < 8; ++k) crc = (crc & 1U) != 0 ? (crc >> 1) ^ 0xEDB88320U : crc >> 1;
+    }
+    return crc ^ 0xFFFFFFFFU;
+  };
+  for (std::size_t start = 0; start < 9; ++start) {
+    for (std::size_t len = 0; start + len <= data.size(); len += 7) {
+      const Bytes d = Bytes(data).subspan(start, len);
+      ASSERT_EQ(crc32_iso_hdlc(d), bitwise(d)) << start << " " << len;
+    }
+  }
 }
 
 TEST(LivoxHeader, EveryFieldOfAHandBuiltCartesianHighPacket) {
