@@ -57,7 +57,11 @@ void set_time(builtin_interfaces_msg_dds__Time_& out, const RosTime& t) {
 }
 
 /// Row-major copy of a 6x6 (ROS order) into a ROS covariance array.
-void set_covariance(double (&out)[36], const Mat6& m) {
+constexpr int kCovarianceSize = RosCovIdx::kDim * RosCovIdx::kDim;
+static_assert(sizeof(geometry_msgs_msg_dds__PoseWithCovariance_::covariance) ==
+              kCovarianceSize * sizeof(double));
+
+void set_covariance(double (&out)[kCovarianceSize], const Mat6& m) {
   for (int r = 0; r < RosCovIdx::kDim; ++r) {
     for (int c = 0; c < RosCovIdx::kDim; ++c) {
       out[r * RosCovIdx::kDim + c] = m(r, c);

@@ -67,7 +67,9 @@ Eigen::Matrix<double, 12, ErrIdx::kDim> odometry_jacobian(const NavState& state,
 /// pose T_odom_base = T_world_imu T_imu_base, velocity in the base frame, covariances
 /// J P J^T (odometry_jacobian()) split into the pose and twist blocks. `gyro_imu_radps` is the
 /// latest raw gyro reading (the bias is subtracted here); `stamp_ns` is the stamp to publish
-/// (the caller decides sensor or host time).
+/// (the caller decides sensor or host time). For the IMU-rate output (Odometry::predict(), mean
+/// only) pass the covariance of the last update: the published covariance then lags by up to one
+/// scan period.
 OdometryMessage make_odometry_message(StampNs stamp_ns, const NavState& state,
                                       const Mat24& covariance,
                                       const Eigen::Vector3d& gyro_imu_radps,
