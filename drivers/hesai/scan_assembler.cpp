@@ -12,6 +12,8 @@ namespace {
 constexpr double kFullCircleCdeg = 36000.0;
 constexpr double kHalfCircleCdeg = 18000.0;
 constexpr double kCdegPerDeg = 100.0;
+/// A larger gap between packet timestamps ends the sweep in progress [ns].
+constexpr StampNs kMaxPacketGapNs = kNsPerSecond;
 
 }  // namespace
 
@@ -99,6 +101,22 @@ bool ScanAssembler::push(Bytes payload, StampNs /*reference_ns*/) {
       }
     }
   }
+  bool completed = false;
+  if (has_last_ && info.stamp_ns - last_packet_ns_ > kMaxPacketGapNs) {
+    // The stream stalled (sensor restart, long outage): close the sweep in progress as partial
+    // and start over, so no sweep spans the gap.
+    current_.insert(current_.end(), next_.begin(), next_.end());
+    next_.clear();
+    if (!current_.empty()) {
+      current_partial_ = true;
+      emit_current();
+      completed = true;
+    }
+    current_partial_ = true;
+    next_partial_ = false;
+    have_phase_ = false;
+    wrapped_.fill(false);
+  }
   has_last_ = true;
   last_had_sequence_ = info.has_sequence;
   last_sequence_ = info.sequence;
@@ -106,7 +124,6 @@ bool ScanAssembler::push(Bytes payload, StampNs /*reference_ns*/) {
   ++stats_.packets;
 
   const AngleCorrection& angles = decoder_.calibration().angles;
-  bool completed = false;
   std::size_t next_point = 0;
   for (int g = 0; g < info.blocks; g += info.returns) {
     const double az = info.block_azimuth_cdeg[static_cast<std::size_t>(g)];

@@ -231,8 +231,9 @@ struct ScanAssemblerConfig {
 /// by point); each point's offset_ns is measured from the earliest point of its sweep. A stream
 /// starting at the cut puts the channels already past it into the next sweep.
 /// Packets with a UDP sequence are checked for duplicates (same number), reordering (older
-/// number, dropped) and losses (gaps); without a sequence the packet timestamp is used. The first
-/// sweep of a stream, a flushed one, and any sweep with lost packets count as partial.
+/// number, dropped) and losses (gaps); without a sequence the packet timestamp is used. A gap of
+/// more than 1 s between packet timestamps ends the sweep in progress. The first sweep of a
+/// stream, a flushed one, one ended by a gap, and any sweep with lost packets count as partial.
 class ScanAssembler {
  public:
   ScanAssembler(Decoder decoder, ScanAssemblerConfig config = {});

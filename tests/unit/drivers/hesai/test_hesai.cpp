@@ -685,7 +685,8 @@ TEST(HesaiEncoder, RejectsInvalidInput) {
 namespace {
 
 /// `turns` turns of single-return XT32 packets (1.44 deg per packet, 250 packets per turn).
-std::vector<std::vector<std::uint8_t>> synthetic_turns(int turns, std::uint32_t first_seq = 0) {
+std::vector<std::vector<std::uint8_t>> synthetic_turns(int turns, std::uint32_t first_seq = 0,
+                                                       int gap_before = -1, StampNs gap_ns = 0) {
   std::mt19937 rng(11);
   std::vector<std::vector<std::uint8_t>> out;
   const StampNs t0 = 1'700'000'000LL * liod::kNsPerSecond;
@@ -693,8 +694,10 @@ std::vector<std::vector<std::uint8_t>> synthetic_turns(int turns, std::uint32_t 
   constexpr StampNs kPacketNs = 400'000;  // 8 columns x 50 us
   for (int i = 0; i < turns * kPacketsPerTurn; ++i) {
     const auto az = static_cast<std::uint16_t>((i % kPacketsPerTurn) * 144 + 10);
-    const auto pkt = random_xt32_packet(rng, az, hs::ReturnMode::kStrongest, t0 + i * kPacketNs,
-                                        first_seq + static_cast<std::uint32_t>(i));
+    const StampNs gap = gap_before >= 0 && i >= gap_before ? gap_ns : 0;
+    const auto pkt =
+        random_xt32_packet(rng, az, hs::ReturnMode::kStrongest, t0 + i * kPacketNs + gap,
+                           first_seq + static_cast<std::uint32_t>(i));
     std::vector<std::uint8_t> buf(hs::kXt32PacketSize);
     EXPECT_TRUE(hs::encode_xt32_packet(pkt, buf));
     out.push_back(std::move(buf));
@@ -784,6 +787,34 @@ TEST(HesaiAssembler, CountsLostDuplicatedReorderedAndMalformed) {
   EXPECT_EQ(sweeps, 2);
   EXPECT_EQ(partial, 2);  // the first, and the second with the lost packet
   EXPECT_EQ(st.partial_sweeps, 2U);
+}
+
+TEST(HesaiAssembler, StalledStreamEndsTheSweep) {
+  // 5 s pause in the middle of the second turn (sequence continuous).
+  const auto pkts = synthetic_turns(4, 0, 375, 5 * liod::kNsPerSecond);
+  auto a = xt32_assembler();
+  liod::LidarScan scan;
+  std::vector<std::pair<std::size_t, bool>> sweeps;  // points, partial
+  for (const auto& p : pkts) {
+    if (a.push(p, 0)) {
+      a.take_sweep(scan);
+      EXPECT_LT(scan.end_ns - scan.start_ns, 110'000'000) << sweeps.size();
+      sweeps.emplace_back(scan.points.size(), a.sweep_partial());
+    }
+  }
+  // Sweeps: the first turn (partial: the stream's first), packets 250..374 ended by the gap,
+  // 375..499 (partial: the stream restarted mid-turn), then the full turn 500..749.
+  ASSERT_EQ(sweeps.size(), 4U);
+  EXPECT_TRUE(sweeps[0].second);
+  EXPECT_TRUE(sweeps[1].second);
+  EXPECT_TRUE(sweeps[2].second);
+  EXPECT_FALSE(sweeps[3].second);
+  for (std::size_t k : {1U, 2U}) {
+    EXPECT_NEAR(static_cast<double>(sweeps[k].first), 125 * 8 * 32 * 0.9, 125 * 8 * 32 * 0.03);
+  }
+  EXPECT_NEAR(static_cast<double>(sweeps[3].first), 250 * 8 * 32 * 0.9, 250 * 8 * 32 * 0.03);
+  EXPECT_EQ(a.stats().lost, 0U);
+  EXPECT_EQ(a.stats().partial_sweeps, 3U);
 }
 
 TEST(HesaiAssembler, TimestampChecksWithoutSequence) {
