@@ -10,6 +10,7 @@
 
 #include "liod/dataset/pcd.hpp"
 #include "liod/drivers/io/pcap_reader.hpp"
+#include "liod/drivers/io/pcap_writer.hpp"
 #include "liod/drivers/ouster/frame_assembler.hpp"
 #include "liod/drivers/ouster/metadata.hpp"
 #include "liod/drivers/sensor/lidar_stream.hpp"
@@ -272,6 +273,41 @@ TEST(SensorOuster, ThreeFramesOfTheMovingCapture) {
     EXPECT_GT(m.stamp_ns, first - 20'000'000);
     EXPECT_LT(m.stamp_ns, last + 20'000'000);
   }
+}
+
+TEST(SensorOuster, Os2128RewrittenWithFragmentsDecodesTheSame) {
+  // OS-2-128 RNG19 packets (24832 B) exceed a 1500-byte MTU: PcapWriter fragments them, the
+  // reader reassembles them, and the stream sees the same frame as from the original capture.
+  const std::string pcap = kOuster + "pcaps/OS-2-128-U1_v2.3.0_1024x10.pcap";
+  REQUIRE_REAL(pcap);
+  const std::string meta = kOuster + "pcaps/OS-2-128-U1_v2.3.0_1024x10.json";
+  const std::string rewritten = testing::TempDir() + "/os2_128_fragmented.pcap";
+  {
+    auto reader = io::PcapReader::open(pcap);
+    ASSERT_TRUE(reader.has_value());
+    auto writer = io::PcapWriter::create(rewritten);
+    ASSERT_TRUE(writer.has_value()) << writer.error();
+    io::UdpDatagram d;
+    while (reader->next(d) == io::ReadStatus::kDatagram) ASSERT_TRUE(writer->write(d).has_value());
+    EXPECT_EQ(writer->counters().datagrams_fragmented, 64u);  // PROVENANCE: 64 x 24832 B
+    ASSERT_TRUE(writer->close().has_value());
+  }
+  auto original = make(spec_of("OS2-128", meta));
+  auto fragmented = make(spec_of("OS2-128", meta));
+  ASSERT_TRUE(original && fragmented);
+  const StreamRun a = run_pcap(*original, pcap);
+  const StreamRun b = run_pcap(*fragmented, rewritten);
+  ASSERT_EQ(a.sink.sweeps.size(), 1u);
+  ASSERT_EQ(b.sink.sweeps.size(), 1u);
+  EXPECT_EQ(b.sink.sweeps[0].info.frame_id, std::optional<std::uint32_t>(1259));  // PROVENANCE
+  EXPECT_TRUE(b.sink.sweeps[0].info.complete);
+  EXPECT_EQ(b.sink.sweeps[0].scan.start_ns, a.sink.sweeps[0].scan.start_ns);
+  ASSERT_EQ(b.sink.sweeps[0].scan.points.size(), a.sink.sweeps[0].scan.points.size());
+  for (std::size_t i = 0; i < a.sink.sweeps[0].scan.points.size(); ++i) {
+    ASSERT_EQ(b.sink.sweeps[0].scan.points[i].x, a.sink.sweeps[0].scan.points[i].x);
+  }
+  EXPECT_EQ(b.sink.imu.size(), a.sink.imu.size());
+  EXPECT_EQ(fragmented->counters().malformed, 0u);
 }
 
 TEST(SensorOuster, WrongPortsAndGarbageAreCounted) {
