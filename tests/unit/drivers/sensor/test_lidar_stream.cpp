@@ -368,6 +368,24 @@ TEST(SensorVelodyne, MrptVlp16FourWrapsAndGps) {
   expect_balanced(stream->counters());
 }
 
+TEST(SensorVelodyne, CalibrationFileMustFitTheModel) {
+  const std::string dir = std::string(LIOD_REAL_DATA_DIR) +
+                          "/nebula/src/nebula_velodyne/nebula_velodyne_decoders/calibration/";
+  REQUIRE_REAL(dir + "VLP16.yaml");
+  auto wrong = sensor::make_lidar_stream(spec_of("VLP-16", "", dir + "VLP32.yaml"));
+  ASSERT_FALSE(wrong.has_value());
+  EXPECT_NE(wrong.error().find("VLP32.yaml"), std::string::npos) << wrong.error();
+  EXPECT_NE(wrong.error().find("32 lasers"), std::string::npos) << wrong.error();
+  // With the unit's file the mrpt capture decodes as with the built-in table: same sweep cuts.
+  auto with_file = make(spec_of("VLP-16", "", dir + "VLP16.yaml"));
+  ASSERT_NE(with_file, nullptr);
+  const std::string pcap = kMrpt + "sample_velodyne_vlp16_gps.pcap";
+  REQUIRE_REAL(pcap);
+  const StreamRun run = run_pcap(*with_file, pcap, /*flush=*/false);
+  EXPECT_EQ(run.sink.sweeps.size(), 4u);
+  EXPECT_EQ(with_file->counters().malformed, 0u);
+}
+
 TEST(SensorVelodyne, MrptHdl32eThreeWrapsAndWrongModelIsMalformed) {
   const std::string pcap = kMrpt + "sample_velodyne_hdl32.pcap";
   REQUIRE_REAL(pcap);
