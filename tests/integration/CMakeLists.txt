@@ -31,3 +31,13 @@ target_compile_definitions(test_pcap_replay PRIVATE
                            LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
                            LIOD_REPLAY_BIN="$<TARGET_FILE:liod-replay>")
 add_dependencies(test_pcap_replay liod-sim liod-replay)
+# The daemon end to end on loopback: replayed Ouster UDP in, DDS odometry out, sd_notify.
+if(TARGET liod AND TARGET liod-echo)
+  liod_add_test(test_daemon SOURCES test_daemon.cpp
+                DEPS liod_dataset liod_eval liod_drivers_io LABELS integration daemon TIMEOUT 300)
+  target_compile_definitions(test_daemon PRIVATE
+                             LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
+                             LIOD_BIN="$<TARGET_FILE:liod>"
+                             LIOD_ECHO_BIN="$<TARGET_FILE:liod-echo>")
+  add_dependencies(test_daemon liod-sim liod liod-echo)
+endif()

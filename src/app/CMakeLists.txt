@@ -1,0 +1,13 @@
+# The daemon `liod`: the live pipeline (device threads -> rings -> estimator -> publisher) as a
+# library, and its main (arguments, signals, sd_notify, journald log priorities).
+pkg_check_modules(LIBSYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+find_package(Threads REQUIRED)
+
+liod_add_library(liod_app
+  SOURCES pipeline.cpp
+  DEPS liod_core liod_config liod_runtime liod_publish liod_drivers_io liod_drivers_ouster
+       liod_drivers_sensor Threads::Threads)
+
+liod_add_tool(liod SOURCES main.cpp DEPS liod_app liod_config liod_drivers_sensor PkgConfig::LIBSYSTEMD)
+target_include_directories(liod PRIVATE ${PROJECT_SOURCE_DIR}/tools ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(liod PRIVATE LIOD_VERSION="${PROJECT_VERSION}")

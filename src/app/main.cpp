@@ -1,0 +1,182 @@
+// liod: the LiDAR-inertial odometry daemon. Reads the sensors, estimates, publishes over DDS.
+#include <signal.h>
+#include <systemd/sd-daemon.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstring>
+#include <ctime>
+#include <filesystem>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "common/cli.hpp"
+#include "liod/config/config.hpp"
+#include "liod/drivers/sensor/lidar_stream.hpp"
+#include "pipeline.hpp"
+
+namespace {
+
+using liod::app::LogLevel;
+using liod::tools::Cli;
+using liod::tools::CliError;
+
+constexpr const char* kDefaultConfig = "/etc/liod/liod.yaml";
+
+constexpr const char* kHelp = R"(liod: LiDAR-inertial odometry daemon
+
+Usage: liod [--config FILE] [--set key.path=value ...]
+       liod --check-config FILE [--set ...]   validate FILE (and the sensor files it names), exit 0 / 2
+       liod --print-config [--config FILE] [--set ...]   print the effective configuration
+       liod --version | --help
+
+  --config FILE   the YAML configuration                         [/etc/liod/liod.yaml]
+  --set K=V       override a key after the file (repeatable), e.g. --set lidar.port=7502
+
+Reads the LiDAR (and its built-in IMU) over UDP, runs the estimator, publishes nav_msgs/Odometry,
+tf2_msgs/TFMessage and diagnostic_msgs/DiagnosticArray over DDS (ROS 2 compatible). Under
+systemd (Type=notify) it reports READY=1 once the devices deliver data, WATCHDOG=1 while the
+estimator makes progress and readable STATUS= lines; log lines carry journald priorities.
+SIGINT / SIGTERM stop it cleanly.
+)";
+
+bool g_journal = false;  // stderr goes to the journal: prefix priorities, no time stamps
+std::mutex g_log_mutex;
+
+void log_line(LogLevel level, const std::string& text) {
+  const std::lock_guard lock(g_log_mutex);
+  if (g_journal) {
+    std::fprintf(stderr, "<%d>%s\n", static_cast<int>(level), text.c_str());
+  } else {
+    const char* tag = level == LogLevel::kError     ? "error: "
+                      : level == LogLevel::kWarning ? "warning: "
+                                                    : "";
+    std::fprintf(stderr, "liod: %s%s\n", tag, text.c_str());
+  }
+  std::fflush(stderr);
+}
+
+std::expected<liod::config::LiodConfig, std::string> load(const std::string& path,
+                                                          const std::vector<std::string>& sets) {
+  auto cfg = liod::config::load_config_file(path, sets);
+  if (!cfg) return std::unexpected(cfg.error().to_string());
+  return *cfg;
+}
+
+int run(int argc, char** argv) {
+  const Cli cli(argc, argv, {"config", "set", "check-config"}, {"help", "version", "print-config"});
+  if (cli.flag("help")) {
+    std::fputs(kHelp, stdout);
+    return 0;
+  }
+  if (cli.flag("version")) {
+    std::printf("liod %s\n", LIOD_VERSION);
+    return 0;
+  }
+  const std::vector<std::string> sets = cli.all("set");
+  if (cli.has("check-config")) {
+    const std::string path = cli.str("check-config", "");
+    auto cfg = load(path, sets);
+    if (!cfg) {
+      std::fprintf(stderr, "liod: %s\n", cfg.error().c_str());
+      return 2;
+    }
+    // The sensor files the config names must load too.
+    liod::drivers::sensor::SensorSpec spec;
+    spec.model = cfg->lidar.model;
+    spec.metadata_path = cfg->lidar.metadata;
+    spec.calibration_path = cfg->lidar.calibration;
+    if (auto s = liod::drivers::sensor::make_lidar_stream(spec); !s) {
+      std::fprintf(stderr, "liod: %s: lidar.model / lidar.metadata / lidar.calibration: %s\n",
+                   path.c_str(), s.error().c_str());
+      return 2;
+    }
+    std::printf("%s: ok\n", path.c_str());
+    return 0;
+  }
+  const std::string path = cli.str("config", kDefaultConfig);
+  auto cfg = load(path, sets);
+  if (!cfg) {
+    std::fprintf(stderr, "liod: %s\n", cfg.error().c_str());
+    return 2;
+  }
+  if (cli.flag("print-config")) {
+    std::fputs(liod::config::print_config(*cfg).c_str(), stdout);
+    return 0;
+  }
+
+  g_journal = std::getenv("JOURNAL_STREAM") != nullptr;
+  // Signals are taken synchronously by this thread; every other thread inherits the mask.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGHUP);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  liod::app::PipelineHooks hooks;
+  hooks.log = log_line;
+  hooks.notify = [](const std::string& s) { (void)sd_notify(0, s.c_str()); };
+  if (std::uint64_t usec = 0; sd_watchdog_enabled(0, &usec) > 0) {
+    hooks.watchdog_interval_ns = static_cast<std::int64_t>(usec) * 1000 / 2;
+  }
+  log_line(LogLevel::kInfo, std::string("liod ") + LIOD_VERSION + " starting with " + path);
+  auto pipeline = liod::app::Pipeline::create(*cfg, hooks);
+  if (!pipeline) {
+    log_line(LogLevel::kError, pipeline.error());
+    (void)sd_notifyf(0, "STATUS=failed: %s", pipeline.error().c_str());
+    return 1;
+  }
+  if (auto r = (*pipeline)->start(); !r) {
+    log_line(LogLevel::kError, r.error());
+    return 1;
+  }
+  (void)sd_notify(0, "STATUS=waiting for LiDAR and IMU data");
+  while (true) {
+    timespec timeout{1, 0};
+    const int sig = sigtimedwait(&signals, nullptr, &timeout);
+    if (sig == SIGINT || sig == SIGTERM) {
+      log_line(LogLevel::kNotice,
+               std::string("stopping on ") + (sig == SIGINT ? "SIGINT" : "SIGTERM"));
+      break;
+    }
+    if (sig == SIGHUP) {
+      log_line(LogLevel::kNotice,
+               "SIGHUP: configuration reload is not supported; restart the "
+               "service to apply a new configuration");
+    }
+  }
+  (void)sd_notify(0, "STOPPING=1");
+  (*pipeline)->stop();
+  const liod::app::PipelineSnapshot s = (*pipeline)->snapshot();
+  log_line(LogLevel::kInfo,
+           "stopped: " + std::to_string(s.scans_processed) + " scans processed, " +
+               std::to_string(s.odometry_published) + " odometry published, " +
+               std::to_string(s.scans_dropped) + " scans dropped; IMU samples " +
+               std::to_string(s.imu_samples) + " (" + std::to_string(s.clock_placed) +
+               " placed on the host clock, " + std::to_string(s.clock_unplaced) + " not), " +
+               std::to_string(s.stamps_unmapped) +
+               " outputs without a host stamp withheld; scans initializing " +
+               std::to_string(s.status_counts[0]) + ", tracking " +
+               std::to_string(s.status_counts[2]) + ", degenerate " +
+               std::to_string(s.status_counts[3]) + ", skipped " +
+               std::to_string(s.status_counts[4]) +
+               (s.status_counts[4] > 0 ? std::string(" (last: ") + s.last_skip_reason + ")"
+                                       : std::string()));
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const CliError& e) {
+    std::fprintf(stderr, "liod: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "liod: %s\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,68 @@
+#pragma once
+/// @file pipeline.hpp
+/// The daemon's live pipeline: one thread per device source (the LiDAR's data port, its built-in
+/// IMU port), one estimator thread, one publisher thread, joined by bounded lock-free rings
+/// (liod::runtime). Data flows one way: driver -> ring -> estimator -> ring -> publisher. The
+/// estimator runs the same Odometry core as liod-replay; time enters it only as the sensor's
+/// stamps.
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <expected>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "liod/config/config.hpp"
+
+namespace liod::app {
+
+/// Severity of a log line (syslog / journald priorities).
+enum class LogLevel : int { kError = 3, kWarning = 4, kNotice = 5, kInfo = 6, kDebug = 7 };
+
+/// Where the pipeline reports: log lines and systemd notifications (READY=1, STATUS=...,
+/// WATCHDOG=1, STOPPING=1). Called from the publisher thread only (and from start()/stop()).
+struct PipelineHooks {
+  std::function<void(LogLevel, const std::string&)> log;
+  std::function<void(const std::string&)> notify;
+  /// How often to send WATCHDOG=1 while the estimator progresses [ns]; 0 = never (no watchdog
+  /// configured). systemd asks for half of WATCHDOG_USEC.
+  std::int64_t watchdog_interval_ns = 0;
+};
+
+/// Counters of a running pipeline, readable from any thread.
+struct PipelineSnapshot {
+  std::uint64_t lidar_datagrams = 0;
+  std::uint64_t imu_datagrams = 0;
+  std::uint64_t scans_received = 0;
+  std::uint64_t scans_dropped = 0;  ///< ring full (estimator too slow): oldest dropped
+  std::uint64_t imu_samples = 0;
+  std::uint64_t imu_dropped = 0;
+  std::uint64_t scans_processed = 0;
+  std::uint64_t odometry_published = 0;
+  std::uint64_t imu_rate_published = 0;
+  std::uint64_t resets = 0;
+  std::uint64_t clock_placed = 0;     ///< IMU samples placed on the host clock
+  std::uint64_t clock_unplaced = 0;   ///< IMU samples the clock mapper could not place (yet)
+  std::uint64_t stamps_unmapped = 0;  ///< outputs not published: no host stamp for them
+  /// Processed scans per OdometryStatus (initializing, map initialized, tracking, degenerate,
+  /// skipped) and the last skip reason.
+  std::array<std::uint64_t, 5> status_counts{};
+  const char* last_skip_reason = "";
+};
+
+class Pipeline {
+ public:
+  /// Opens the sockets, the decoders and the DDS participant; errors name the config key.
+  static std::expected<std::unique_ptr<Pipeline>, std::string> create(const config::LiodConfig& cfg,
+                                                                      PipelineHooks hooks);
+  virtual ~Pipeline() = default;
+  /// Starts the threads.
+  virtual std::expected<void, std::string> start() = 0;
+  /// Asks every thread to stop and joins them (idempotent).
+  virtual void stop() = 0;
+  [[nodiscard]] virtual PipelineSnapshot snapshot() const = 0;
+};
+
+}  // namespace liod::app
