@@ -41,3 +41,15 @@ if(TARGET liod AND TARGET liod-echo)
                              LIOD_ECHO_BIN="$<TARGET_FILE:liod-echo>")
   add_dependencies(test_daemon liod-sim liod liod-echo)
 endif()
+# systemd unit and cmake --install.
+if(TARGET liod)
+  liod_add_test(test_install SOURCES test_install.cpp LABELS integration daemon TIMEOUT 300)
+  target_compile_definitions(test_install PRIVATE
+                             LIOD_BIN="$<TARGET_FILE:liod>"
+                             LIOD_UNIT_FILE="${PROJECT_BINARY_DIR}/systemd/liod.service"
+                             LIOD_BUILD_DIR="${PROJECT_BINARY_DIR}"
+                             LIOD_INSTALL_PREFIX="${CMAKE_INSTALL_PREFIX}"
+                             LIOD_INSTALL_BINDIR="${LIOD_INSTALL_BINDIR}"
+                             LIOD_INSTALL_CONFDIR="${LIOD_INSTALL_CONFDIR}")
+  add_dependencies(test_install liod liod-replay liod-sim liod-echo liod-decode)
+endif()

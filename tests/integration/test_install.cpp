@@ -1,0 +1,90 @@
+// Installation as a package does it: the unit file passes `systemd-analyze verify` (and a broken
+// one does not), `cmake --install` places the binaries, /etc/liod/liod.yaml and the unit, and the
+// installed daemon validates the installed example configuration.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+int sh(const std::string& cmd, const fs::path& log) {
+  return std::system((cmd + " > " + log.string() + " 2>&1").c_str());
+}
+
+class Install : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("liod_install_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path dir_;
+};
+
+TEST_F(Install, UnitFileVerifiesAndABrokenOneDoesNot) {
+  // The generated unit names the install paths; point ExecStart at the built daemon so that
+  // verify can check the executable too.
+  std::string unit = slurp(LIOD_UNIT_FILE);
+  ASSERT_FALSE(unit.empty());
+  for (const char* key :
+       {"Type=notify", "WatchdogSec=", "Restart=on-failure", "DynamicUser=yes",
+        "ProtectSystem=strict", "ConfigurationDirectory=liod", "StateDirectory=liod"}) {
+    EXPECT_NE(unit.find(key), std::string::npos) << key;
+  }
+  const std::string installed = std::string(LIOD_INSTALL_BINDIR) + "/liod";
+  for (auto p = unit.find(installed); p != std::string::npos; p = unit.find(installed)) {
+    unit.replace(p, installed.size(), LIOD_BIN);
+  }
+  const fs::path good = dir_ / "liod.service";
+  std::ofstream(good) << unit;
+  EXPECT_EQ(sh("systemd-analyze verify " + good.string(), dir_ / "verify.log"), 0)
+      << slurp(dir_ / "verify.log");
+  std::string broken = unit;
+  broken.replace(broken.find("Type=notify"), 11, "Type=notifyy");
+  broken.replace(broken.find("Restart=on-failure"), 18, "Restart=sometimes");
+  const fs::path bad = dir_ / "liod-broken.service";
+  std::ofstream(bad) << broken;
+  sh("systemd-analyze verify " + bad.string(), dir_ / "verify_bad.log");
+  const std::string log = slurp(dir_ / "verify_bad.log");
+  EXPECT_NE(log.find("notifyy"), std::string::npos) << log;
+}
+
+TEST_F(Install, CmakeInstallPlacesEverything) {
+  ASSERT_EQ(sh("DESTDIR=" + dir_.string() + " cmake --install " + LIOD_BUILD_DIR, dir_ / "i.log"),
+            0)
+      << slurp(dir_ / "i.log");
+  const fs::path root = dir_.string() + LIOD_INSTALL_PREFIX;
+  for (const char* f :
+       {"bin/liod", "bin/liod-replay", "bin/liod-sim", "bin/liod-echo", "bin/liod-decode",
+        "lib/systemd/system/liod.service", "share/liod/config/ouster.yaml"}) {
+    EXPECT_TRUE(fs::exists(root / f)) << f;
+  }
+  const fs::path conf = dir_.string() + LIOD_INSTALL_CONFDIR + "/liod.yaml";
+  ASSERT_TRUE(fs::exists(conf)) << conf;
+  // The installed daemon runs and rejects a config whose sensor file is missing, naming it.
+  EXPECT_EQ(sh((root / "bin/liod").string() + " --version", dir_ / "v.log"), 0);
+  EXPECT_NE(slurp(dir_ / "v.log").find("liod 0."), std::string::npos);
+  const int rc = sh((root / "bin/liod").string() + " --check-config " +
+                        (root / "share/liod/config/ouster.yaml").string() +
+                        " --set lidar.metadata=/nonexistent/meta.json",
+                    dir_ / "c.log");
+  EXPECT_EQ(WEXITSTATUS(rc), 2) << slurp(dir_ / "c.log");
+  EXPECT_NE(slurp(dir_ / "c.log").find("/nonexistent/meta.json"), std::string::npos)
+      << slurp(dir_ / "c.log");
+}
+
+}  // namespace
