@@ -54,6 +54,21 @@ constexpr std::array<std::uint64_t, 256> make_crc_table() {
 }
 constexpr auto kCrcTable = make_crc_table();
 
+// Slicing-by-8 (Kounavis & Berry, "A Systematic Approach to Building High Performance
+// Software-based CRC Generators", 2005) for the reflected CRC: table k advances a byte through
+// k further zero bytes, so eight input bytes fold into the register with eight look-ups.
+constexpr std::array<std::array<std::uint64_t, 256>, 8> make_crc_slices() {
+  std::array<std::array<std::uint64_t, 256>, 8> t{};
+  t[0] = kCrcTable;
+  for (std::size_t k = 1; k < 8; ++k) {
+    for (std::size_t i = 0; i < 256; ++i) {
+      t[k][i] = (t[k - 1][i] >> kBitsPerByte) ^ kCrcTable[t[k - 1][i] & 0xFFU];
+    }
+  }
+  return t;
+}
+constexpr auto kCrcSlices = make_crc_slices();
+
 // Profile tables: SENSOR_FORMATS.md 2.3 and 2.5 ([OUS-SDK] parsing.cpp L170-315).
 constexpr ProfileLayout kLegacy{"LEGACY",    true,        12,          {0, 20, 0},
                                 {32, 16, 0}, {48, 16, 0}, {64, 16, 0}, {}};
@@ -130,7 +145,16 @@ PacketSizes packet_sizes(const ProfileLayout& layout, int pixels_per_column,
 
 std::uint64_t crc64_xz(Bytes data) {
   std::uint64_t crc = ~0ULL;
-  for (std::uint8_t b : data) crc = kCrcTable[(crc ^ b) & 0xFFU] ^ (crc >> kBitsPerByte);
+  const std::uint8_t* p = data.data();
+  std::size_t n = data.size();
+  for (; n >= 8; n -= 8, p += 8) {
+    crc ^= load_le<std::uint64_t>(p);
+    crc = kCrcSlices[7][crc & 0xFFU] ^ kCrcSlices[6][(crc >> 8U) & 0xFFU] ^
+          kCrcSlices[5][(crc >> 16U) & 0xFFU] ^ kCrcSlices[4][(crc >> 24U) & 0xFFU] ^
+          kCrcSlices[3][(crc >> 32U) & 0xFFU] ^ kCrcSlices[2][(crc >> 40U) & 0xFFU] ^
+          kCrcSlices[1][(crc >> 48U) & 0xFFU] ^ kCrcSlices[0][crc >> 56U];
+  }
+  for (; n > 0; --n, ++p) crc = kCrcTable[(crc ^ *p) & 0xFFU] ^ (crc >> kBitsPerByte);
   return ~crc;
 }
 

@@ -18,3 +18,6 @@ liod_add_benchmark(bench_hesai SOURCES ${PROJECT_SOURCE_DIR}/tests/unit/drivers/
                    DEPS liod_drivers_hesai)
 liod_add_benchmark(bench_livox SOURCES ${PROJECT_SOURCE_DIR}/tests/unit/drivers/livox/bench_livox.cpp
                    DEPS liod_drivers_livox)
+liod_add_benchmark(bench_drivers SOURCES bench_drivers.cpp
+                   DEPS liod_drivers_io liod_drivers_ouster liod_drivers_velodyne)
+target_compile_definitions(bench_drivers PRIVATE LIOD_REAL_DATA_DIR="${LIOD_REAL_DATA_DIR}")

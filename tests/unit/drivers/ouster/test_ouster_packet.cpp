@@ -147,6 +147,31 @@ TEST(OusterPacket, Crc64XzCheckValue) {
   EXPECT_EQ(crc64_xz(b), 0x995DC9BBDF1939FAULL);  // CRC-64/XZ catalogue check value
 }
 
+TEST(OusterPacket, Crc64SlicedEqualsBitwiseAtEveryLengthAndAlignment) {
+  // Bit-at-a-time reference: reflected polynomial 0xC96C5795D7870F42, init and xorout all ones.
+  auto bitwise = [](const std::uint8_t* p, std::size_t n) {
+    std::uint64_t crc = ~0ULL;
+    for (std::size_t i = 0; i < n; ++i) {
+      crc ^= p[i];
+      for (int k = 0; k < 8; ++k)
+        crc = (crc & 1U) != 0U ? (crc >> 1U) ^ 0xC96C5795D7870F42ULL : crc >> 1U;
+    }
+    return ~crc;
+  };
+  std::vector<std::uint8_t> buf(300);
+  std::uint32_t x = 12345;
+  for (auto& v : buf) {
+    x = x * 1664525U + 1013904223U;
+    v = static_cast<std::uint8_t>(x >> 24U);
+  }
+  for (std::size_t offset = 0; offset < 8; ++offset) {
+    for (std::size_t n = 0; n + offset <= buf.size(); n += 7) {
+      ASSERT_EQ(crc64_xz(Bytes(buf.data() + offset, n)), bitwise(buf.data() + offset, n))
+          << "offset " << offset << " length " << n;
+    }
+  }
+}
+
 TEST(OusterPacket, CrcTestPcapEveryPacketValid) {
   const auto c = load_capture("crc_test.pcap", "crc_test.json");
   if (!c) GTEST_SKIP();
