@@ -1,5 +1,6 @@
-// liod-sim --wire ouster: the pcap and metadata it writes decode, through liod's own Ouster
-// driver, back to the very points and IMU samples of the simulator's direct output.
+// liod-sim's wire formats (--wire ouster / velodyne / livox) and external IMU logs (--imu-log
+// candump,xbus) decode, through liod's own drivers, back to the points and IMU samples of the
+// simulator's direct output, within each format's resolution.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -9,14 +10,29 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
+#include <numbers>
+#include <sstream>
 #include <string>
+#include <vector>
 
+#include "liod-sim/velodyne_wire.hpp"
 #include "liod/dataset/imu_csv.hpp"
 #include "liod/dataset/recording.hpp"
+#include "liod/drivers/can/candump.hpp"
+#include "liod/drivers/can/imu_assembler.hpp"
+#include "liod/drivers/can/j1939.hpp"
 #include "liod/drivers/io/pcap_reader.hpp"
+#include "liod/drivers/livox/livox.hpp"
 #include "liod/drivers/ouster/frame_assembler.hpp"
 #include "liod/drivers/ouster/imu.hpp"
 #include "liod/drivers/ouster/metadata.hpp"
+#include "liod/drivers/sensor/lidar_stream.hpp"
+#include "liod/drivers/velodyne/velodyne.hpp"
+#include "liod/drivers/xsens/mtdata2.hpp"
+#include "liod/drivers/xsens/sample_stream.hpp"
+#include "liod/drivers/xsens/xbus.hpp"
+#include "liod/sim/lidar_model.hpp"
 
 namespace fs = std::filesystem;
 
@@ -129,6 +145,454 @@ TEST_F(SimWireOuster, ImuPacketsCarryTheSimulatedSamples) {
     ++n;
   }
   EXPECT_EQ(n, imu->size());
+}
+
+}  // namespace
+
+namespace {
+
+namespace sensor = liod::drivers::sensor;
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+/// Recordings written once per test program (liod-sim runs of 1.5 s after 0.5 s at rest), removed
+/// at exit.
+class Recordings : public ::testing::Environment {
+ public:
+  static const fs::path& get(const std::string& name, const std::string& args) {
+    auto it = dirs_.find(name);
+    if (it != dirs_.end()) return it->second;
+    const fs::path dir =
+        fs::temp_directory_path() / ("liod_sim_wire_" + name + "_" + std::to_string(::getpid()));
+    fs::remove_all(dir);
+    const std::string log = dir.string() + ".log";
+    const std::string cmd = std::string(LIOD_SIM_BIN) + " --out " + dir.string() +
+                            " --scene street --duration 1.5 --rest 0.5 --seed 11 " + args +
+                            " --quiet > " + log + " 2>&1";
+    const int rc = std::system(cmd.c_str());
+    EXPECT_EQ(rc, 0) << cmd << "\n" << slurp(log);
+    fs::remove(log);
+    return dirs_.emplace(name, dir).first->second;
+  }
+  void TearDown() override {
+    for (const auto& [name, dir] : dirs_) fs::remove_all(dir);
+  }
+
+ private:
+  static std::map<std::string, fs::path> dirs_;
+};
+std::map<std::string, fs::path> Recordings::dirs_;
+const auto* const kRecordings = ::testing::AddGlobalTestEnvironment(new Recordings);
+
+/// A point with its absolute stamp.
+struct StampedPoint {
+  liod::LidarPoint p;
+  liod::StampNs stamp_ns = 0;
+};
+
+/// Collects a stream's sweeps and IMU samples.
+class Collector final : public sensor::Sink {
+ public:
+  void on_scan(const liod::LidarScan& scan, const sensor::SweepInfo& info) override {
+    sweeps.push_back(scan);
+    complete.push_back(info.complete);
+  }
+  void on_imu(const liod::ImuSample& sample) override { imu.push_back(sample); }
+  std::vector<liod::LidarScan> sweeps;
+  std::vector<bool> complete;
+  std::vector<liod::ImuSample> imu;
+};
+
+/// Decodes `pcap` through the sensor factory, as liod-replay does.
+void decode_recording(const fs::path& pcap, const sensor::SensorSpec& spec, Collector& out,
+                      std::vector<liod::drivers::sensor::Counter>* stats = nullptr) {
+  auto stream = sensor::make_lidar_stream(spec);
+  ASSERT_TRUE(stream) << stream.error();
+  liod::drivers::io::PcapFilter filter;
+  filter.destination_ports = (*stream)->ports().all();
+  auto reader = liod::drivers::io::PcapReader::open(pcap.string(), filter);
+  ASSERT_TRUE(reader) << reader.error();
+  liod::drivers::io::UdpDatagram d;
+  while (reader->next(d) == liod::drivers::io::ReadStatus::kDatagram) {
+    const sensor::PushResult r = (*stream)->push(d, out);
+    ASSERT_NE(r, sensor::PushResult::kMalformed);
+    ASSERT_NE(r, sensor::PushResult::kDropped);
+  }
+  (*stream)->flush(out);
+  EXPECT_EQ((*stream)->counters().malformed, 0U);
+  EXPECT_EQ((*stream)->counters().dropped, 0U);
+  if (stats != nullptr) *stats = (*stream)->stats();
+}
+
+std::uint64_t counter(const std::vector<sensor::Counter>& stats, const std::string& name) {
+  for (const auto& c : stats) {
+    if (c.name == name) return c.value;
+  }
+  ADD_FAILURE() << "no counter " << name;
+  return 0;
+}
+
+std::vector<liod::LidarScan> simulated_scans(const fs::path& dir) {
+  std::vector<liod::LidarScan> out;
+  auto index = liod::dataset::read_scan_index(dir);
+  EXPECT_TRUE(index) << index.error();
+  if (!index) return out;
+  for (const auto& e : *index) {
+    auto scan = liod::dataset::read_scan(dir, e);
+    EXPECT_TRUE(scan) << scan.error();
+    if (scan) out.push_back(std::move(*scan));
+  }
+  return out;
+}
+
+std::vector<StampedPoint> flatten(const std::vector<liod::LidarScan>& scans) {
+  std::vector<StampedPoint> out;
+  for (const liod::LidarScan& s : scans) {
+    for (const liod::LidarPoint& p : s.points) out.push_back({p, s.start_ns + p.offset_ns});
+  }
+  return out;
+}
+
+double norm3(const liod::LidarPoint& p) {
+  return std::sqrt(double(p.x) * p.x + double(p.y) * p.y + double(p.z) * p.z);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Velodyne
+
+struct VelodyneCase {
+  const char* model;
+  double distance_unit_m;  ///< the model's data-packet distance unit
+};
+
+class SimWireVelodyne : public ::testing::TestWithParam<VelodyneCase> {
+ protected:
+  const fs::path& dir() const {
+    const std::string model = GetParam().model;
+    const std::string extra =
+        model == "VLP-16" ? " --imu-log candump,xbus --clock-offset 0.002" : "";
+    return Recordings::get(model, "--lidar " + model + " --wire velodyne" + extra);
+  }
+};
+
+TEST_P(SimWireVelodyne, DataPacketsDecodeToTheSimulatedPoints) {
+  const VelodyneCase c = GetParam();
+  ASSERT_TRUE(fs::exists(dir() / "velodyne.pcap"));
+  // The simulated units match the decoder's built-in tables, so no calibration file is needed.
+  EXPECT_FALSE(fs::exists(dir() / "velodyne_calibration.yaml"));
+  Collector got;
+  std::vector<sensor::Counter> stats;
+  sensor::SensorSpec spec;
+  spec.model = c.model;
+  decode_recording(dir() / "velodyne.pcap", spec, got, &stats);
+  if (HasFatalFailure()) return;
+  const std::vector<liod::LidarScan> sim = simulated_scans(dir());
+  ASSERT_FALSE(sim.empty());
+  EXPECT_EQ(got.sweeps.size(), sim.size());
+  EXPECT_EQ(counter(stats, "velodyne.lost"), 0U);
+
+  // Sweeps are cut at the block azimuth: a VLP-16 block (two firing sequences) or one rounded to
+  // 0.00 deg may fall on the other side of the simulator's cut, so per-sweep counts agree within
+  // one block of returns.
+  for (std::size_t k = 0; k < std::min(got.sweeps.size(), sim.size()); ++k) {
+    const auto a = static_cast<long>(got.sweeps[k].points.size());
+    const auto b = static_cast<long>(sim[k].points.size());
+    EXPECT_LE(std::abs(a - b), liod::drivers::velodyne::kSlotsPerBlock) << "sweep " << k;
+  }
+  const std::vector<StampedPoint> d = flatten(got.sweeps);
+  const std::vector<StampedPoint> e = flatten(sim);
+  ASSERT_EQ(d.size(), e.size());
+  double max_range_err = 0.0;
+  double max_azimuth_err_rad = 0.0;
+  double max_xyz_err = 0.0;
+  double max_xyz_err_near = 0.0;  // within 5 m
+  liod::StampNs max_stamp_err = 0;
+  for (std::size_t i = 0; i < d.size(); ++i) {
+    const liod::LidarPoint& a = d[i].p;
+    const liod::LidarPoint& b = e[i].p;
+    ASSERT_EQ(a.ring, b.ring) << "point " << i;
+    ASSERT_EQ(a.intensity, b.intensity) << "point " << i;
+    max_stamp_err = std::max(max_stamp_err, std::abs(d[i].stamp_ns - e[i].stamp_ns));
+    const double ra = norm3(a);
+    const double rb = norm3(b);
+    max_range_err = std::max(max_range_err, std::abs(ra - rb));
+    const double az =
+        std::remainder(std::atan2(double(a.y), double(a.x)) - std::atan2(double(b.y), double(b.x)),
+                       2.0 * std::numbers::pi);
+    const double horizontal = std::hypot(double(b.x), double(b.y));
+    if (horizontal > 0.5) max_azimuth_err_rad = std::max(max_azimuth_err_rad, std::abs(az));
+    const double err = std::sqrt(std::pow(double(a.x) - b.x, 2) + std::pow(double(a.y) - b.y, 2) +
+                                 std::pow(double(a.z) - b.z, 2));
+    max_xyz_err = std::max(max_xyz_err, err);
+    if (rb < 5.0) max_xyz_err_near = std::max(max_xyz_err_near, err);
+    // Range quantisation plus the 0.01 deg azimuth unit (block azimuths rounded, interpolated by
+    // firing time, the result rounded again: at most 0.018 deg).
+    ASSERT_LE(err, c.distance_unit_m / 2 + 1e-4 + rb * 0.02 * kDeg) << "point " << i;
+  }
+  RecordProperty("points", std::to_string(d.size()));
+  RecordProperty("max_range_err_m", std::to_string(max_range_err));
+  RecordProperty("max_azimuth_err_deg", std::to_string(max_azimuth_err_rad / kDeg));
+  RecordProperty("max_xyz_err_m", std::to_string(max_xyz_err));
+  std::printf(
+      "%s: %zu points, max |range| err %.2e m, max azimuth err %.4f deg, max xyz err "
+      "%.2e m (%.2e m within 5 m), max stamp err %lld ns\n",
+      c.model, d.size(), max_range_err, max_azimuth_err_rad / kDeg, max_xyz_err, max_xyz_err_near,
+      static_cast<long long>(max_stamp_err));
+  EXPECT_LE(max_range_err, c.distance_unit_m / 2 + 1e-4);
+  EXPECT_LE(max_azimuth_err_rad, 0.02 * kDeg);
+  EXPECT_LE(max_xyz_err_near, c.distance_unit_m / 2 + 1e-4 + 5.0 * 0.02 * kDeg);
+  EXPECT_LE(max_stamp_err, 500);  // the packet stamp is in whole microseconds
+}
+
+TEST_P(SimWireVelodyne, PositionPacketsCarryPpsLockAndGprmc) {
+  liod::drivers::io::PcapFilter filter;
+  filter.destination_ports = {liod::tools::VelodyneWireWriter::kPositionPort};
+  auto reader = liod::drivers::io::PcapReader::open((dir() / "velodyne.pcap").string(), filter);
+  ASSERT_TRUE(reader) << reader.error();
+  liod::drivers::io::UdpDatagram d;
+  liod::drivers::velodyne::PositionPacket pos;
+  std::size_t n = 0;
+  while (reader->next(d) == liod::drivers::io::ReadStatus::kDatagram) {
+    ASSERT_EQ(liod::drivers::velodyne::parse_position_packet(d.payload, pos),
+              liod::drivers::velodyne::PositionStatus::kOk);
+    EXPECT_EQ(pos.pps, liod::drivers::velodyne::PpsStatus::kLocked);
+    EXPECT_TRUE(pos.is_gprmc) << pos.nmea;
+    EXPECT_TRUE(pos.checksum_ok) << pos.nmea;
+    auto utc = liod::drivers::velodyne::gprmc_time_ns(pos.nmea);
+    ASSERT_TRUE(utc) << utc.error();
+    // The packet's own stamp (hour from the capture time) lies in the GPRMC's second.
+    const liod::StampNs t = liod::drivers::velodyne::resolve_hour(pos.us_past_hour, d.capture_ns);
+    EXPECT_LE(*utc, t);
+    EXPECT_LT(t - *utc, liod::kNsPerSecond);
+    EXPECT_LT(d.capture_ns - t, liod::kNsPerSecond / 100);
+    ++n;
+  }
+  EXPECT_GT(n, 0U);
+  std::ifstream f(dir() / "sim.json");
+  std::stringstream ss;
+  ss << f.rdbuf();
+  EXPECT_NE(ss.str().find("\"position_packets\": " + std::to_string(n)), std::string::npos);
+}
+
+INSTANTIATE_TEST_SUITE_P(Models, SimWireVelodyne,
+                         ::testing::Values(VelodyneCase{"VLP-16", 0.002},
+                                           VelodyneCase{"VLP-32C", 0.004},
+                                           VelodyneCase{"HDL-32E", 0.002}),
+                         [](const auto& test_info) {
+                           std::string n = test_info.param.model;
+                           n.erase(std::remove(n.begin(), n.end(), '-'), n.end());
+                           return n;
+                         });
+
+TEST(SimWireVelodyneCalibration, AnOwnUnitGetsAFileTheDecoderReadsBack) {
+  liod::sim::LidarModel m;
+  std::string error;
+  ASSERT_TRUE(liod::sim::make_lidar_model("VLP-16", "", m, error)) << error;
+  const auto model = liod::tools::velodyne_model_for(m);
+  ASSERT_TRUE(model) << model.error();
+  const auto builtin = liod::drivers::velodyne::default_calibration(*model);
+  EXPECT_FALSE(
+      liod::tools::calibration_differs(liod::tools::velodyne_calibration_for(m, *model), builtin));
+  // A unit whose beams deviate from the data sheet: the file describes it exactly.
+  m.beams[3].elevation_rad += 0.1 * kDeg;
+  m.beams[7].azimuth_offset_rad = -0.25 * kDeg;
+  const auto own = liod::tools::velodyne_calibration_for(m, *model);
+  ASSERT_TRUE(liod::tools::calibration_differs(own, builtin));
+  auto parsed = liod::drivers::velodyne::parse_calibration_yaml(
+      liod::tools::velodyne_calibration_yaml(own), "generated");
+  ASSERT_TRUE(parsed) << parsed.error();
+  EXPECT_FALSE(liod::tools::calibration_differs(*parsed, own));
+  EXPECT_DOUBLE_EQ(parsed->distance_resolution_m, 0.002);
+  for (std::size_t i = 0; i < own.lasers.size(); ++i) {
+    EXPECT_EQ(parsed->lasers[i].ring, m.ring_of_beam[i]) << "laser " << i;
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Livox
+
+class SimWireLivox : public ::testing::Test {
+ protected:
+  static const fs::path& dir() {
+    return Recordings::get("Mid-360", "--lidar Mid-360 --wire livox");
+  }
+};
+
+TEST_F(SimWireLivox, PointPacketsDecodeToTheSimulatedPoints) {
+  Collector got;
+  std::vector<sensor::Counter> stats;
+  sensor::SensorSpec spec;
+  spec.model = "Mid-360";
+  decode_recording(dir() / "livox.pcap", spec, got, &stats);
+  if (HasFatalFailure()) return;
+  EXPECT_EQ(counter(stats, "livox.lost"), 0U);
+  EXPECT_EQ(counter(stats, "livox.bad_crc"), 0U);
+  const std::vector<liod::LidarScan> sim = simulated_scans(dir());
+  ASSERT_FALSE(sim.empty());
+  ASSERT_EQ(got.sweeps.size(), sim.size());
+  double max_err = 0.0;
+  std::size_t points = 0;
+  for (std::size_t k = 0; k < sim.size(); ++k) {
+    const liod::LidarScan& a = got.sweeps[k];
+    const liod::LidarScan& b = sim[k];
+    EXPECT_EQ(a.start_ns, b.start_ns) << "sweep " << k;
+    ASSERT_EQ(a.points.size(), b.points.size()) << "sweep " << k;
+    for (std::size_t i = 0; i < a.points.size(); ++i) {
+      const liod::LidarPoint& p = a.points[i];
+      const liod::LidarPoint& q = b.points[i];
+      ASSERT_EQ(p.offset_ns, q.offset_ns) << "sweep " << k << " point " << i;
+      ASSERT_EQ(p.ring, q.ring) << "sweep " << k << " point " << i;
+      ASSERT_EQ(p.intensity, q.intensity) << "sweep " << k << " point " << i;
+      max_err = std::max({max_err, std::abs(double(p.x) - q.x), std::abs(double(p.y) - q.y),
+                          std::abs(double(p.z) - q.z)});
+    }
+    points += a.points.size();
+  }
+  std::printf("Mid-360: %zu sweeps, %zu points, max |xyz| err %.2e m\n", sim.size(), points,
+              max_err);
+  EXPECT_LE(max_err, 0.5e-3 + 1e-5);  // coordinates in whole millimetres
+}
+
+TEST_F(SimWireLivox, ImuPacketsCarryTheSimulatedSamples) {
+  Collector got;
+  sensor::SensorSpec spec;
+  spec.model = "Mid-360";
+  decode_recording(dir() / "livox.pcap", spec, got);
+  if (HasFatalFailure()) return;
+  auto imu = liod::dataset::read_imu_csv(dir() / "imu.csv");
+  ASSERT_TRUE(imu) << imu.error();
+  ASSERT_EQ(got.imu.size(), imu->size());
+  for (std::size_t i = 0; i < imu->size(); ++i) {
+    ASSERT_EQ(got.imu[i].stamp_ns, (*imu)[i].stamp_ns) << "sample " << i;
+    // float32 on the wire, accelerations in g.
+    ASSERT_LT((got.imu[i].gyro_radps - (*imu)[i].gyro_radps).norm(), 1e-6) << "sample " << i;
+    ASSERT_LT((got.imu[i].accel_mps2 - (*imu)[i].accel_mps2).norm(), 1e-5) << "sample " << i;
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// External IMU logs (written with the VLP-16 recording, IMU clock 2 ms ahead of the LiDAR's)
+
+constexpr liod::StampNs kClockOffsetNs = 2'000'000;
+constexpr liod::StampNs kCandumpLatencyNs = 500'000;
+constexpr liod::StampNs kXbusLatencyNs = 1'000'000;
+
+class SimImuLogs : public ::testing::Test {
+ protected:
+  static const fs::path& dir() {
+    return Recordings::get("VLP-16",
+                           "--lidar VLP-16 --wire velodyne --imu-log candump,xbus --clock-offset "
+                           "0.002");
+  }
+};
+
+TEST_F(SimImuLogs, CandumpDecodesToTheSimulatedSamples) {
+  auto imu = liod::dataset::read_imu_csv(dir() / "imu.csv");
+  ASSERT_TRUE(imu) << imu.error();
+  auto reader = liod::drivers::can::CandumpReader::open((dir() / "imu.candump").string());
+  ASSERT_TRUE(reader) << reader.error();
+  liod::drivers::can::CanImuAssemblerConfig config;
+  config.protocol = liod::drivers::can::CanImuProtocol::kJ1939;
+  config.j1939_source_address = 0x80;
+  liod::drivers::can::CanImuAssembler assembler(config);
+  liod::drivers::can::CandumpRecord rec;
+  std::vector<liod::drivers::can::CanImuSample> got;
+  while (true) {
+    auto r = reader->next(rec);
+    ASSERT_TRUE(r) << r.error();
+    if (!*r) break;
+    EXPECT_EQ(rec.interface, "can0");
+    if (auto s = assembler.push(rec.frame)) got.push_back(*s);
+  }
+  assembler.flush();
+  EXPECT_EQ(assembler.counters().ignored, 0U);
+  EXPECT_EQ(assembler.counters().unpaired_rate + assembler.counters().unpaired_accel, 0U);
+  ASSERT_EQ(got.size(), imu->size());
+  const double rate_step_radps = liod::drivers::can::kAriScaleDps * kDeg;
+  const double accel_step_mps2 = liod::drivers::can::kAccsScaleMps2;
+  double max_gyro = 0.0;
+  double max_accel = 0.0;
+  for (std::size_t i = 0; i < got.size(); ++i) {
+    const liod::ImuSample& e = (*imu)[i];
+    EXPECT_EQ(got[i].source_address, 0x80);
+    // Receive time on the LiDAR clock (candump keeps microseconds).
+    const liod::StampNs expected = e.stamp_ns - kClockOffsetNs + kCandumpLatencyNs;
+    ASSERT_LE(std::abs(got[i].imu.stamp_ns - expected), 1000) << "sample " << i;
+    max_gyro = std::max(max_gyro, (got[i].imu.gyro_radps - e.gyro_radps).cwiseAbs().maxCoeff());
+    max_accel = std::max(max_accel, (got[i].imu.accel_mps2 - e.accel_mps2).cwiseAbs().maxCoeff());
+  }
+  std::printf(
+      "candump: %zu samples, max gyro err %.2e rad/s (step %.2e), max accel err %.2e "
+      "m/s^2 (step %.2e)\n",
+      got.size(), max_gyro, rate_step_radps, max_accel, accel_step_mps2);
+  EXPECT_LE(max_gyro, rate_step_radps / 2 + 1e-9);
+  EXPECT_LE(max_accel, accel_step_mps2 / 2 + 1e-9);
+}
+
+TEST_F(SimImuLogs, XbusLogDecodesToTheSimulatedSamples) {
+  auto imu = liod::dataset::read_imu_csv(dir() / "imu.csv");
+  ASSERT_TRUE(imu) << imu.error();
+  const std::string bytes = slurp(dir() / "imu.xbus");
+  ASSERT_FALSE(bytes.empty());
+  // Receive times: message,packet_counter,sample_time_fine,host_receive_ns.
+  std::vector<std::array<long long, 4>> times;
+  {
+    std::ifstream f(dir() / "imu_xbus_times.csv");
+    std::string line;
+    ASSERT_TRUE(std::getline(f, line));
+    EXPECT_EQ(line, "message,packet_counter,sample_time_fine,host_receive_ns");
+    while (std::getline(f, line)) {
+      std::array<long long, 4> row{};
+      ASSERT_EQ(
+          std::sscanf(line.c_str(), "%lld,%lld,%lld,%lld", &row[0], &row[1], &row[2], &row[3]), 4)
+          << line;
+      times.push_back(row);
+    }
+  }
+  liod::drivers::xsens::XbusParser parser;
+  liod::drivers::xsens::SampleStreamOptions options;
+  options.nominal_rate_hz = 200.0;
+  liod::drivers::xsens::SampleStream stream(options);
+  liod::drivers::xsens::MtData2 packet;
+  liod::drivers::xsens::XsensImuSample sample;
+  std::vector<liod::drivers::xsens::XsensImuSample> got;
+  std::vector<std::uint32_t> fine;
+  parser.parse(
+      liod::drivers::Bytes(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size()),
+      [&](const liod::drivers::xsens::Frame& frame) {
+        ASSERT_EQ(frame.message_id,
+                  static_cast<std::uint8_t>(liod::drivers::xsens::MessageId::kMtData2));
+        ASSERT_EQ(liod::drivers::xsens::decode_mtdata2(frame.payload, packet),
+                  liod::drivers::xsens::MtData2Status::kOk);
+        const std::size_t i = got.size();
+        const liod::StampNs host = i < times.size() ? times[i][3] : 0;
+        ASSERT_EQ(stream.push(packet, host, sample),
+                  liod::drivers::xsens::SampleVerdict::kAccepted);
+        fine.push_back(*packet.sample_time_fine);
+        got.push_back(sample);
+      });
+  EXPECT_EQ(parser.counters().garbage_bytes, 0U);
+  EXPECT_EQ(parser.counters().bad_checksums, 0U);
+  ASSERT_EQ(got.size(), imu->size());
+  ASSERT_EQ(times.size(), imu->size());
+  EXPECT_EQ(stream.counters().lost_packets, 0U);
+  const liod::StampNs start_ns = (*imu)[0].stamp_ns - kClockOffsetNs;  // rest starts at start_ns
+  for (std::size_t i = 0; i < got.size(); ++i) {
+    const liod::ImuSample& e = (*imu)[i];
+    EXPECT_EQ(times[i][0], static_cast<long long>(i));
+    EXPECT_EQ(times[i][1], static_cast<long long>(got[i].packet_counter));
+    EXPECT_EQ(times[i][2], static_cast<long long>(fine[i]));
+    // Device clock: 60 s of uptime at the recording's start, 100 us ticks.
+    const liod::StampNs device_ns = e.stamp_ns - start_ns + 60 * liod::kNsPerSecond;
+    ASSERT_EQ(fine[i], static_cast<std::uint32_t>(device_ns / 100'000)) << "sample " << i;
+    // Host receive time on the LiDAR clock.
+    ASSERT_EQ(times[i][3], e.stamp_ns - kClockOffsetNs + kXbusLatencyNs) << "sample " << i;
+    ASSERT_LT((got[i].imu.gyro_radps - e.gyro_radps).norm(), 1e-6) << "sample " << i;
+    ASSERT_LT((got[i].imu.accel_mps2 - e.accel_mps2).norm(), 1e-5) << "sample " << i;
+    if (i > 0) {
+      ASSERT_EQ(got[i].device_ticks - got[i - 1].device_ticks, 50) << "sample " << i;
+    }
+  }
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <numbers>
@@ -17,7 +18,10 @@
 #include <thread>
 
 #include "common/cli.hpp"
+#include "liod-sim/imu_logs.hpp"
+#include "liod-sim/livox_wire.hpp"
 #include "liod-sim/ouster_wire.hpp"
+#include "liod-sim/velodyne_wire.hpp"
 #include "liod/dataset/imu_csv.hpp"
 #include "liod/dataset/recording.hpp"
 #include "liod/dataset/trajectory_io.hpp"
@@ -74,7 +78,18 @@ Output
   --wire FORMAT           also write the sensor's own wire format: ouster (OS1-* only):
                           DIR/ouster.pcap (lidar packets RNG19_RFL8_SIG16_NIR16 on UDP 7502,
                           LEGACY IMU packets on 7503, IPv4-fragmented at MTU 1500) and
-                          DIR/ouster_metadata.json (the simulated unit's calibration)
+                          DIR/ouster_metadata.json (the simulated unit's calibration);
+                          velodyne (VLP-16, VLP-32C, HDL-32E): DIR/velodyne.pcap (1206-byte data
+                          packets, strongest return, on UDP 2368; position packets with PPS
+                          locked and GPRMC on 8308) and DIR/velodyne_calibration.yaml when the
+                          simulated unit differs from the decoder's built-in table;
+                          livox (Mid-360): DIR/livox.pcap (SDK2 cartesian point packets on 56301,
+                          IMU packets of the simulated IMU on 56401). No Hesai model is simulated.
+  --imu-log LIST          external IMU logs of the simulated IMU, comma-separated:
+                          candump: DIR/imu.candump (candump -l, J1939 ARI + ACCS from source
+                          address 0x80 on can0, stamped on the LiDAR clock + 0.5 ms);
+                          xbus: DIR/imu.xbus (Xsens MTData2 byte stream) and
+                          DIR/imu_xbus_times.csv (each message's host receive time)
   --threads N             sweeps simulated in parallel                      [cores]
   --perturbed             also write perturbed.tum: the ground truth at 10 Hz with a known
                           drift and noise (a stand-in estimate to exercise liod-eval)
@@ -152,7 +167,7 @@ int run(int argc, char** argv) {
                              "accel-noise", "gyro-bias-rw", "accel-bias-rw",
                              "gyro-bias",   "accel-bias",   "gyro-range",
                              "accel-range", "clock-offset", "threads",
-                             "wire"},
+                             "wire",        "imu-log"},
                 {"help", "perturbed", "quiet"});
   if (cli.flag("help")) {
     std::fputs(kHelp, stdout);
@@ -247,13 +262,89 @@ int run(int argc, char** argv) {
   // Wire format: packets must leave in time order while sweeps finish in any order, so finished
   // sweeps wait in `pending` until their predecessors are written.
   const std::string wire = cli.str("wire", "none");
-  if (wire != "none" && wire != "ouster") {
-    throw CliError("--wire '" + wire + "': allowed none, ouster");
+  if (wire == "hesai") {
+    throw CliError("--wire hesai: the simulator has no Hesai model (--lidar allows " +
+                   std::string("OS1-64, OS1-128, VLP-16, VLP-32C, HDL-32E, Mid-360)"));
+  }
+  if (wire != "none" && wire != "ouster" && wire != "velodyne" && wire != "livox") {
+    throw CliError("--wire '" + wire + "': allowed none, ouster, velodyne, livox");
+  }
+  bool imu_log_candump = false;
+  bool imu_log_xbus = false;
+  {
+    const std::string list = cli.str("imu-log", "");
+    std::size_t begin = 0;
+    while (begin <= list.size() && !list.empty()) {
+      const std::size_t comma = std::min(list.find(',', begin), list.size());
+      const std::string item = list.substr(begin, comma - begin);
+      if (item == "candump") {
+        imu_log_candump = true;
+      } else if (item == "xbus") {
+        imu_log_xbus = true;
+      } else {
+        throw CliError("--imu-log '" + list + "': item '" + item + "': allowed candump, xbus");
+      }
+      begin = comma + 1;
+    }
   }
   std::optional<liod::drivers::io::PcapWriter> pcap;
   std::optional<liod::tools::OusterWireWriter> ouster;
-  std::map<std::size_t, std::vector<liod::sim::RayReturn>> pending;
+  std::optional<liod::tools::VelodyneWireWriter> velodyne;
+  std::unique_ptr<liod::tools::LivoxWireWriter> livox;
+  std::string velodyne_calibration_file;
+  struct PendingSweep {
+    liod::LidarScan scan;
+    std::vector<liod::sim::RayReturn> rays;
+  };
+  std::map<std::size_t, PendingSweep> pending;
   std::size_t next_wire = 0;
+  const auto sensor_ip = liod::drivers::io::IpAddress::v4(192, 168, 1, 10);
+  const auto host_ip = liod::drivers::io::IpAddress::v4(192, 168, 1, 1);
+  auto open_pcap = [&](const std::string& name) -> bool {
+    auto p = liod::drivers::io::PcapWriter::create((out_dir / name).string());
+    if (!p) {
+      std::fprintf(stderr, "liod-sim: %s\n", p.error().c_str());
+      return false;
+    }
+    pcap.emplace(std::move(*p));
+    return true;
+  };
+  const liod::tools::UdpSink udp_sink =
+      [&pcap, sensor_ip, host_ip](
+          liod::StampNs capture_ns, std::uint16_t source_port, std::uint16_t destination_port,
+          std::span<const std::uint8_t> bytes) -> std::expected<void, std::string> {
+    liod::drivers::io::UdpDatagram d;
+    d.capture_ns = capture_ns;
+    d.source = sensor_ip;
+    d.source_port = source_port;
+    d.destination = host_ip;
+    d.destination_port = destination_port;
+    d.payload = bytes;
+    return pcap->write(d);
+  };
+  if (wire == "velodyne") {
+    auto w = liod::tools::VelodyneWireWriter::create(sim.lidar(), udp_sink);
+    if (!w) throw CliError(w.error());
+    if (liod::tools::calibration_differs(
+            w->calibration(), liod::drivers::velodyne::default_calibration(w->model()))) {
+      velodyne_calibration_file = "velodyne_calibration.yaml";
+      std::ofstream f(out_dir / velodyne_calibration_file);
+      f << liod::tools::velodyne_calibration_yaml(w->calibration());
+      if (!f) {
+        std::fprintf(stderr, "liod-sim: %s: write failed\n",
+                     (out_dir / velodyne_calibration_file).c_str());
+        return 1;
+      }
+    }
+    if (!open_pcap("velodyne.pcap")) return 1;
+    velodyne.emplace(std::move(*w));
+  }
+  if (wire == "livox") {
+    auto w = liod::tools::LivoxWireWriter::create(sim.lidar(), sim.imu().samples, udp_sink);
+    if (!w) throw CliError(w.error());
+    if (!open_pcap("livox.pcap")) return 1;
+    livox = std::move(*w);
+  }
   if (wire == "ouster") {
     auto meta = liod::tools::ouster_metadata_for(sim.lidar_model(), cfg.T_imu_lidar);
     if (!meta) throw CliError(meta.error());
@@ -266,14 +357,7 @@ int run(int argc, char** argv) {
         return 1;
       }
     }
-    auto p = liod::drivers::io::PcapWriter::create((out_dir / "ouster.pcap").string());
-    if (!p) {
-      std::fprintf(stderr, "liod-sim: %s\n", p.error().c_str());
-      return 1;
-    }
-    pcap.emplace(std::move(*p));
-    const auto sensor_ip = liod::drivers::io::IpAddress::v4(192, 168, 1, 10);
-    const auto host_ip = liod::drivers::io::IpAddress::v4(192, 168, 1, 1);
+    if (!open_pcap("ouster.pcap")) return 1;
     liod::tools::PacketSink sink =
         [&pcap, sensor_ip, host_ip](
             liod::StampNs capture_ns, std::uint16_t port,
@@ -304,16 +388,20 @@ int run(int argc, char** argv) {
     for (std::size_t k = next++; k < n_sweeps; k = next++) {
       liod::sim::SweepStats st;
       std::vector<liod::sim::RayReturn> rays;
-      const liod::LidarScan scan = sim.lidar().sweep(k, &st, ouster ? &rays : nullptr);
+      const bool need_rays = ouster || velodyne;
+      liod::LidarScan scan = sim.lidar().sweep(k, &st, need_rays ? &rays : nullptr);
       std::lock_guard lock(mu);
       if (auto r = writer.write(k, scan); !r && first_error.empty()) first_error = r.error();
-      if (ouster) {
-        pending.emplace(k, std::move(rays));
+      if (ouster || velodyne || livox) {
+        PendingSweep& p = pending[k];
+        p.rays = std::move(rays);
+        if (livox) p.scan = std::move(scan);
         for (auto it = pending.find(next_wire); it != pending.end(); it = pending.find(next_wire)) {
-          if (auto r = ouster->add_sweep(sim.lidar(), next_wire, it->second);
-              !r && first_error.empty()) {
-            first_error = r.error();
-          }
+          std::expected<void, std::string> r;
+          if (ouster) r = ouster->add_sweep(sim.lidar(), next_wire, it->second.rays);
+          if (velodyne) r = velodyne->add_sweep(next_wire, it->second.rays);
+          if (livox) r = livox->add_sweep(it->second.scan);
+          if (!r && first_error.empty()) first_error = r.error();
           pending.erase(it);
           ++next_wire;
         }
@@ -340,8 +428,11 @@ int run(int argc, char** argv) {
     std::fprintf(stderr, "liod-sim: %s\n", r.error().c_str());
     return 1;
   }
-  if (ouster) {
-    auto r = ouster->finish();
+  if (pcap) {
+    std::expected<void, std::string> r;
+    if (ouster) r = ouster->finish();
+    if (velodyne) r = velodyne->finish();
+    if (livox) r = livox->finish();
     if (r) r = pcap->close();
     if (!r) {
       std::fprintf(stderr, "liod-sim: %s\n", r.error().c_str());
@@ -376,6 +467,30 @@ int run(int argc, char** argv) {
       ok = std::fclose(f) == 0;
     }
     if (!ok) results.emplace_back(p, std::unexpected(p.string() + ": write failed"));
+  }
+  const auto clock_offset_ns = liod::from_seconds(imu.clock_offset_s);
+  std::optional<liod::tools::CandumpLogSummary> candump_summary;
+  std::optional<liod::tools::XbusLogSummary> xbus_summary;
+  const liod::tools::CandumpLogOptions candump_options;
+  const liod::tools::XbusLogFileOptions xbus_options;
+  if (imu_log_candump) {
+    auto r = liod::tools::write_imu_candump(out_dir / "imu.candump", sim.imu().samples,
+                                            clock_offset_ns, candump_options);
+    if (r) {
+      candump_summary = *r;
+    } else {
+      results.emplace_back(out_dir / "imu.candump", std::unexpected(r.error()));
+    }
+  }
+  if (imu_log_xbus) {
+    auto r =
+        liod::tools::write_imu_xbus(out_dir / "imu.xbus", out_dir / "imu_xbus_times.csv",
+                                    sim.imu().samples, cfg.start_ns, clock_offset_ns, xbus_options);
+    if (r) {
+      xbus_summary = *r;
+    } else {
+      results.emplace_back(out_dir / "imu.xbus", std::unexpected(r.error()));
+    }
   }
   for (const auto& [path, r] : results) {
     if (!r) {
@@ -462,6 +577,64 @@ int run(int argc, char** argv) {
                  {"lidar_packets", ouster->lidar_packets()},
                  {"imu_packets", ouster->imu_packets()},
                  {"capture_latency_ns", liod::tools::OusterWireWriter::kCaptureLatencyNs}};
+  }
+  if (velodyne) {
+    j["files"]["wire_pcap"] = "velodyne.pcap";
+    if (!velodyne_calibration_file.empty()) {
+      j["files"]["wire_calibration"] = velodyne_calibration_file;
+    }
+    j["wire"] = {{"format", "velodyne"},
+                 {"return_mode", "strongest"},
+                 {"data_port", liod::tools::VelodyneWireWriter::kDataPort},
+                 {"position_port", liod::tools::VelodyneWireWriter::kPositionPort},
+                 {"data_packets", velodyne->data_packets()},
+                 {"position_packets", velodyne->position_packets()},
+                 {"unencodable_returns", velodyne->clamped_returns()},
+                 {"distance_resolution_m", velodyne->calibration().distance_resolution_m},
+                 {"calibration", velodyne_calibration_file.empty() ? std::string("built-in")
+                                                                   : velodyne_calibration_file},
+                 {"capture_latency_ns", liod::tools::VelodyneWireWriter::kCaptureLatencyNs}};
+  }
+  if (livox) {
+    j["files"]["wire_pcap"] = "livox.pcap";
+    j["wire"] = {{"format", "livox"},
+                 {"data_type", "cartesian_high"},
+                 {"time_type", "ptp"},
+                 {"point_port", liod::drivers::livox::kHostPointPort},
+                 {"imu_port", liod::drivers::livox::kHostImuPort},
+                 {"point_packets", livox->point_packets()},
+                 {"imu_packets", livox->imu_packets()},
+                 {"retimed_points", livox->encoder_stats().retimed},
+                 {"clamped_points", livox->encoder_stats().clamped},
+                 {"capture_latency_ns", liod::tools::LivoxWireWriter::kCaptureLatencyNs}};
+  }
+  if (candump_summary) {
+    j["files"]["imu_candump"] = "imu.candump";
+    j["imu_logs"]["candump"] = {{"protocol", "j1939"},
+                                {"interface", candump_options.interface},
+                                {"source_address", candump_options.source_address},
+                                {"axis_order", "payload_slots"},
+                                {"frames", candump_summary->frames},
+                                {"clamped_axes", candump_summary->clamped_axes},
+                                {"stamps", "host receive time on the LiDAR clock"},
+                                {"latency_ns", candump_options.latency_ns},
+                                {"frame_spacing_ns", candump_options.frame_spacing_ns}};
+  }
+  if (xbus_summary) {
+    j["files"]["imu_xbus"] = "imu.xbus";
+    j["files"]["imu_xbus_times"] = "imu_xbus_times.csv";
+    j["imu_logs"]["xbus"] = {
+        {"messages", xbus_summary->messages},
+        {"bytes", xbus_summary->bytes},
+        {"content",
+         "MTData2: PacketCounter, SampleTimeFine, Acceleration and RateOfTurn "
+         "(float32), StatusWord"},
+        {"device_clock",
+         "SampleTimeFine = (imu stamp - clock.start_ns + "
+         "device_uptime_at_start_ns) / 100 us"},
+        {"device_uptime_at_start_ns", xbus_options.device_uptime_at_start_ns},
+        {"receive_time", "host_receive_ns = LiDAR-clock sample time + latency_ns"},
+        {"latency_ns", xbus_options.latency_ns}};
   }
   {
     std::ofstream f(out_dir / "sim.json");
