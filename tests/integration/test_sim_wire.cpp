@@ -429,6 +429,13 @@ TEST_F(SimWireLivox, PointPacketsDecodeToTheSimulatedPoints) {
   EXPECT_EQ(counter(stats, "livox.bad_crc"), 0U);
   const std::vector<liod::LidarScan> sim = simulated_scans(dir());
   ASSERT_FALSE(sim.empty());
+  // The last packet is padded with no-return records; those past the last simulated sweep can
+  // open one more window, emitted empty and partial at the end of the stream.
+  if (got.sweeps.size() == sim.size() + 1) {
+    EXPECT_TRUE(got.sweeps.back().points.empty());
+    EXPECT_FALSE(got.complete.back());
+    got.sweeps.pop_back();
+  }
   ASSERT_EQ(got.sweeps.size(), sim.size());
   double max_err = 0.0;
   std::size_t points = 0;
