@@ -56,3 +56,12 @@ if(TARGET liod)
                              LIOD_INSTALL_CONFDIR="${LIOD_INSTALL_CONFDIR}")
   add_dependencies(test_install liod liod-replay liod-sim liod-echo liod-decode)
 endif()
+# External IMUs (candump / Xbus logs) through liod-replay, and the daemon with an Xsens on a pty.
+liod_add_test(test_external_imu SOURCES test_external_imu.cpp
+              DEPS liod_dataset liod_eval liod_drivers_can liod_drivers_xsens
+                   nlohmann_json::nlohmann_json
+              LABELS integration drivers TIMEOUT 300)
+target_compile_definitions(test_external_imu PRIVATE
+                           LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
+                           LIOD_REPLAY_BIN="$<TARGET_FILE:liod-replay>")
+add_dependencies(test_external_imu liod-sim liod-replay)

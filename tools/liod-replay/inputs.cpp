@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "common/sensor_setup.hpp"
+#include "liod-replay/external_imu.hpp"
 #include "liod/dataset/imu_csv.hpp"
 #include "liod/dataset/recording.hpp"
 #include "liod/drivers/io/pcap_reader.hpp"
@@ -140,28 +141,83 @@ class PcapSource final : public InputSource, private drivers::sensor::Sink {
   std::string file_error_;
 };
 
+/// Another input with its IMU replaced by an external log: the input's own IMU events are
+/// dropped, and before each sweep the external samples that arrive by the time it is complete
+/// (those up to its end, and one sample more) are emitted, as RecordingSource does.
+class ExternalImuSource final : public InputSource {
+ public:
+  ExternalImuSource(std::unique_ptr<InputSource> inner, ExternalImu imu, StampNs offset_ns)
+      : inner_(std::move(inner)), imu_(std::move(imu)), offset_ns_(offset_ns) {}
+
+  bool next(InputEvent& out) override {
+    while (true) {
+      if (have_scan_) {
+        const std::vector<ImuSample>& s = imu_.samples;
+        if (next_imu_ < s.size() &&
+            (s[next_imu_].stamp_ns + offset_ns_ <= scan_.scan.end_ns || !extra_sent_)) {
+          if (s[next_imu_].stamp_ns + offset_ns_ > scan_.scan.end_ns) extra_sent_ = true;
+          out.kind = InputEvent::Kind::kImu;
+          out.imu = s[next_imu_++];
+          return true;
+        }
+        extra_sent_ = false;
+        have_scan_ = false;
+        out = std::move(scan_);
+        return true;
+      }
+      if (!ended_ && inner_->next(scan_)) {
+        if (scan_.kind == InputEvent::Kind::kScan) have_scan_ = true;
+        continue;  // the input's own IMU samples are not used
+      }
+      ended_ = true;
+      if (next_imu_ < imu_.samples.size()) {
+        out.kind = InputEvent::Kind::kImu;
+        out.imu = imu_.samples[next_imu_++];
+        return true;
+      }
+      return false;
+    }
+  }
+  [[nodiscard]] std::size_t scans() const override { return inner_->scans(); }
+  [[nodiscard]] nlohmann::json stats() const override {
+    nlohmann::json j = inner_->stats();
+    j["external_imu"] = imu_.stats;
+    return j;
+  }
+
+ private:
+  std::unique_ptr<InputSource> inner_;
+  ExternalImu imu_;
+  StampNs offset_ns_ = 0;
+  InputEvent scan_;
+  bool have_scan_ = false;
+  bool extra_sent_ = false;
+  bool ended_ = false;
+  std::size_t next_imu_ = 0;
+};
+
 bool is_pcap(const std::filesystem::path& p) {
   const std::string ext = p.extension().string();
   return ext == ".pcap" || ext == ".pcapng" || ext == ".cap";
 }
 
-}  // namespace
-
-std::expected<std::unique_ptr<InputSource>, std::string> open_input(
-    const std::filesystem::path& path, config::LiodConfig& cfg, std::string& note) {
+std::expected<std::unique_ptr<InputSource>, std::string> open_own_input(
+    const std::filesystem::path& path, config::LiodConfig& cfg, std::string& note,
+    bool external_imu) {
   std::error_code ec;
   if (std::filesystem::is_regular_file(path, ec) && is_pcap(path)) {
     auto stream = drivers::sensor::make_lidar_stream(sensor_spec_from(cfg.lidar));
     if (!stream) return std::unexpected("lidar.model / lidar.metadata: " + stream.error());
-    if (cfg.imu.source != "lidar") {
+    if (!external_imu && cfg.imu.source != "lidar") {
       return std::unexpected("imu.source is '" + cfg.imu.source +
-                             "': a pcap input carries only the LiDAR's built-in IMU (imu.source: "
-                             "lidar)");
+                             "': a pcap carries only the LiDAR's packets; give the external "
+                             "IMU's log with --imu-input FILE (a candump log for can, an Xbus "
+                             "log for xsens_serial / xsens_usb)");
     }
-    if (!(*stream)->ports().imu) {
+    if (!external_imu && !(*stream)->ports().imu) {
       return std::unexpected("lidar.model " + cfg.lidar.model +
-                             " has no built-in IMU, and external IMU logs are not a replay input "
-                             "yet");
+                             " has no built-in IMU: give the external IMU's log with --imu-input "
+                             "FILE and imu.source can / xsens_serial / xsens_usb");
     }
     auto ext = apply_metadata_extrinsic(cfg, **stream);
     if (!ext) return std::unexpected(ext.error());
@@ -183,10 +239,27 @@ std::expected<std::unique_ptr<InputSource>, std::string> open_input(
   }
   auto index = dataset::read_scan_index(path);
   if (!index) return std::unexpected(index.error());
-  auto imu = dataset::read_imu_csv(path / "imu.csv");
-  if (!imu) return std::unexpected(imu.error());
-  return std::make_unique<RecordingSource>(path, std::move(*index), std::move(*imu),
+  std::vector<ImuSample> own_imu;
+  if (!external_imu) {
+    auto imu = dataset::read_imu_csv(path / "imu.csv");
+    if (!imu) return std::unexpected(imu.error());
+    own_imu = std::move(*imu);
+  }
+  return std::make_unique<RecordingSource>(path, std::move(*index), std::move(own_imu),
                                            from_seconds(cfg.odometry.extrinsic.time_offset));
+}
+
+}  // namespace
+
+std::expected<std::unique_ptr<InputSource>, std::string> open_input(
+    const std::filesystem::path& path, config::LiodConfig& cfg, std::string& note,
+    const std::filesystem::path& imu_input) {
+  auto inner = open_own_input(path, cfg, note, !imu_input.empty());
+  if (!inner || imu_input.empty()) return inner;
+  auto imu = read_external_imu(imu_input, cfg);
+  if (!imu) return std::unexpected(imu.error());
+  return std::make_unique<ExternalImuSource>(std::move(*inner), std::move(*imu),
+                                             from_seconds(cfg.odometry.extrinsic.time_offset));
 }
 
 }  // namespace liod::tools

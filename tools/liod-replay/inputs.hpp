@@ -38,8 +38,11 @@ class InputSource {
 
 /// Opens a recording directory or a .pcap / .pcapng file. For pcap input the sensor comes from
 /// the config's lidar section, and an Ouster's extrinsic may be taken from its metadata (cfg is
-/// updated; `note` receives a line for the log).
+/// updated; `note` receives a line for the log). With `imu_input` (an external IMU log, see
+/// external_imu.hpp) its samples replace the input's own IMU (imu.csv, or the LiDAR's built-in
+/// IMU packets), merged in arrival order before each sweep.
 std::expected<std::unique_ptr<InputSource>, std::string> open_input(
-    const std::filesystem::path& path, config::LiodConfig& cfg, std::string& note);
+    const std::filesystem::path& path, config::LiodConfig& cfg, std::string& note,
+    const std::filesystem::path& imu_input = {});
 
 }  // namespace liod::tools

@@ -28,7 +28,7 @@ using nlohmann::json;
 constexpr const char* kHelp = R"(liod-replay: run liod's estimator on a recording
 
 Usage: liod-replay --config FILE [--set key.path=value ...] --input PATH --trajectory OUT.tum
-                   [--stats OUT.json] [--quiet]
+                   [--imu-input FILE] [--stats OUT.json] [--quiet]
 
   --config FILE      the YAML configuration (e.g. config/liod.yaml)
   --set K=V          override a key after the file (repeatable), e.g.
@@ -37,6 +37,12 @@ Usage: liod-replay --config FILE [--set key.path=value ...] --input PATH --traje
                      .pcap / .pcapng recording of the sensor's UDP packets, decoded with the
                      sensor of the config's lidar section (lidar.model, lidar.metadata or
                      lidar.calibration, lidar.port / imu_port); stamps are the sensor's clock
+  --imu-input FILE   an external IMU's log used instead of the input's IMU (imu.csv or the
+                     LiDAR's built-in IMU), read as imu.source says: can = a candump -l log
+                     (imu.can_protocol j1939 | xsens, imu.can_source_address), xsens_serial /
+                     xsens_usb = an Xbus byte log FILE.xbus with its receive times in
+                     <stem>_xbus_times.csv beside it; device time is placed on the LiDAR's clock
+                     (samples that cannot be placed are dropped and counted in the stats)
   --trajectory FILE  output: pose of the IMU frame in the odometry frame at each scan's end,
                      TUM format, on the input's LiDAR clock
   --stats FILE       output: per-scan timing (mean, p50, p95, p99, max, per stage), scans
@@ -69,7 +75,8 @@ json percentiles(std::vector<double> v) {
 }
 
 int run(int argc, char** argv) {
-  const Cli cli(argc, argv, {"config", "set", "input", "trajectory", "stats"}, {"help", "quiet"});
+  const Cli cli(argc, argv, {"config", "set", "input", "trajectory", "stats", "imu-input"},
+                {"help", "quiet"});
   if (cli.flag("help")) {
     std::fputs(kHelp, stdout);
     return 0;
@@ -84,7 +91,8 @@ int run(int argc, char** argv) {
     return 2;
   }
   std::string input_note;
-  auto source_or = liod::tools::open_input(input, *cfg, input_note);
+  const std::filesystem::path imu_input = cli.str("imu-input", "");
+  auto source_or = liod::tools::open_input(input, *cfg, input_note, imu_input);
   if (!source_or) {
     std::fprintf(stderr, "liod-replay: %s\n", source_or.error().c_str());
     return 1;
