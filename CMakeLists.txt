@@ -20,6 +20,9 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
+if(CMAKE_INSTALL_PREFIX_INITIALIZED_TO_DEFAULT)
+  set(CMAKE_INSTALL_PREFIX /usr CACHE PATH "Install prefix" FORCE)
+endif()
 include(GNUInstallDirs)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -83,6 +86,9 @@ add_subdirectory(tools)
 
 # Installation: binaries (liod_add_tool), the systemd unit, the configuration in /etc/liod (the
 # daemon's default path) and the example configurations; `cpack -G DEB` builds a Debian package.
+# The daemon's default configuration is /etc/liod/liod.yaml and the unit names the binary's
+# installed path, so the default prefix is /usr (as a Debian package installs it), the same for
+# `cmake --install` and `cpack -G DEB`; -DCMAKE_INSTALL_PREFIX=... still overrides.
 set(LIOD_INSTALL_BINDIR ${CMAKE_INSTALL_FULL_BINDIR})
 if(CMAKE_INSTALL_PREFIX STREQUAL "/usr")
   set(LIOD_INSTALL_CONFDIR /etc/liod)
@@ -101,7 +107,10 @@ set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "LiDAR-inertial odometry daemon (ROS 2 com
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
 set(CPACK_DEBIAN_PACKAGE_SECTION science)
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
-set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+set(CPACK_PACKAGING_INSTALL_PREFIX ${CMAKE_INSTALL_PREFIX})
+# The configuration is a conffile: upgrades keep the user's edits.
+file(WRITE ${PROJECT_BINARY_DIR}/debian/conffiles "${LIOD_INSTALL_CONFDIR}/liod.yaml\n")
+set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA ${PROJECT_BINARY_DIR}/debian/conffiles)
 include(CPack)
 
 if(LIOD_BUILD_TESTS)
