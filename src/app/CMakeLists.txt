@@ -1,12 +1,14 @@
-# The daemon `liod`: the live pipeline (device threads -> rings -> estimator -> publisher) as a
-# library, and its main (arguments, signals, sd_notify, journald log priorities).
+# The daemon `liod`: the live pipeline (device threads -> rings -> estimator -> publisher; IMU
+# sources: LiDAR built-in, Xsens serial/USB, SocketCAN) as a library, and its main (arguments,
+# signals, sd_notify, journald log priorities).
 pkg_check_modules(LIBSYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 find_package(Threads REQUIRED)
 
 liod_add_library(liod_app
-  SOURCES pipeline.cpp
+  SOURCES pipeline.cpp imu_source.cpp
   DEPS liod_core liod_config liod_runtime liod_publish liod_drivers_io liod_drivers_ouster
-       liod_drivers_sensor Threads::Threads)
+       liod_drivers_sensor liod_drivers_xsens liod_drivers_xsens_usb liod_drivers_can
+       Threads::Threads)
 
 liod_add_tool(liod SOURCES main.cpp DEPS liod_app liod_config liod_drivers_sensor PkgConfig::LIBSYSTEMD)
 target_include_directories(liod PRIVATE ${PROJECT_SOURCE_DIR}/tools ${CMAKE_CURRENT_SOURCE_DIR})

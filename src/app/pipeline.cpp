@@ -13,6 +13,7 @@
 #include <thread>
 #include <vector>
 
+#include "imu_source.hpp"
 #include "liod/core/clock_mapper.hpp"
 #include "liod/core/odometry.hpp"
 #include "liod/core/scan_imu_sync.hpp"
@@ -34,13 +35,6 @@ StampNs steady_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch())
       .count();
 }
-
-/// An IMU sample with its host-clock offset (host minus sensor) when the clock mapper placed it.
-struct ImuRecord {
-  ImuSample sample;
-  bool mapped = false;
-  StampNs host_minus_sensor_ns = 0;
-};
 
 /// What the estimator hands to the publisher.
 struct Output {
@@ -82,18 +76,6 @@ class LivePipeline final : public Pipeline {
     if (!lidar_stream)
       return std::unexpected("lidar.model / lidar.metadata: " + lidar_stream.error());
     lidar_stream_ = std::move(*lidar_stream);
-    if (cfg_.imu.source != "lidar") {
-      return std::unexpected("imu.source '" + cfg_.imu.source +
-                             "': this build of the daemon reads the LiDAR's built-in IMU only "
-                             "(imu.source: lidar)");
-    }
-    if (!lidar_stream_->ports().imu) {
-      return std::unexpected("imu.source is 'lidar' but lidar.model " + cfg_.lidar.model +
-                             " has no built-in IMU");
-    }
-    auto imu_stream = drivers::sensor::make_lidar_stream(spec);
-    if (!imu_stream) return std::unexpected(imu_stream.error());
-    imu_stream_ = std::move(*imu_stream);
 
     if (lidar_stream_->model().vendor == drivers::sensor::Vendor::kOuster &&
         cfg_.lidar.extrinsic_from_metadata) {
@@ -135,14 +117,9 @@ class LivePipeline final : public Pipeline {
     auto lidar_rx = open(lidar_stream_->ports().lidar);
     if (!lidar_rx) return std::unexpected(lidar_rx.error());
     lidar_rx_.emplace(std::move(*lidar_rx));
-    auto imu_rx = open(*lidar_stream_->ports().imu);
-    if (!imu_rx) return std::unexpected(imu_rx.error());
-    imu_rx_.emplace(std::move(*imu_rx));
-
-    ClockMapperConfig cc;
-    auto mapper = ClockMapper::create(cc);
-    if (!mapper) return std::unexpected("clock mapper: " + mapper.error());
-    clock_.emplace(std::move(*mapper));
+    auto imu_source = make_imu_source(cfg_, spec, *lidar_stream_, open);
+    if (!imu_source) return std::unexpected(imu_source.error());
+    imu_source_ = std::move(*imu_source);
 
     publish::PublisherConfig pc;
     pc.domain_id = static_cast<std::uint32_t>(cfg_.publish.domain_id);
@@ -175,8 +152,8 @@ class LivePipeline final : public Pipeline {
         static_cast<std::size_t>(cfg_.runtime.result_ring_capacity));
     pending_imu_.reserve(4096);
     log(LogLevel::kInfo, "lidar " + std::string(lidar_stream_->model().name) + " on UDP " +
-                             std::to_string(lidar_stream_->ports().lidar) + ", IMU on UDP " +
-                             std::to_string(*lidar_stream_->ports().imu) + ", publishing " +
+                             std::to_string(lidar_stream_->ports().lidar) + ", IMU " +
+                             cfg_.imu.source + " on " + imu_source_->describe() + ", publishing " +
                              publisher_->dds_topic(publish::Stream::kOdometry) + " on domain " +
                              std::to_string(cfg_.publish.domain_id));
     return {};
@@ -205,7 +182,7 @@ class LivePipeline final : public Pipeline {
   [[nodiscard]] PipelineSnapshot snapshot() const override {
     PipelineSnapshot s;
     s.lidar_datagrams = lidar_datagrams_.load(std::memory_order_relaxed);
-    s.imu_datagrams = imu_datagrams_.load(std::memory_order_relaxed);
+    s.imu_datagrams = imu_source_->counters().packets.load(std::memory_order_relaxed);
     s.scans_received = scans_received_.load(std::memory_order_relaxed);
     s.scans_dropped = scans_dropped_.load(std::memory_order_relaxed);
     s.imu_samples = imu_samples_.load(std::memory_order_relaxed);
@@ -214,12 +191,12 @@ class LivePipeline final : public Pipeline {
     s.odometry_published = odometry_published_.load(std::memory_order_relaxed);
     s.imu_rate_published = imu_rate_published_.load(std::memory_order_relaxed);
     s.resets = resets_.load(std::memory_order_relaxed);
-    s.clock_placed = clock_placed_.load(std::memory_order_relaxed);
+    s.clock_placed = imu_source_->counters().placed.load(std::memory_order_relaxed);
     for (std::size_t i = 0; i < status_counts_.size(); ++i) {
       s.status_counts[i] = status_counts_[i].load(std::memory_order_relaxed);
     }
     s.last_skip_reason = last_skip_reason_.load();
-    s.clock_unplaced = clock_unplaced_.load(std::memory_order_relaxed);
+    s.clock_unplaced = imu_source_->counters().unplaced.load(std::memory_order_relaxed);
     s.stamps_unmapped = unmapped_published_.load(std::memory_order_relaxed);
     return s;
   }
@@ -266,24 +243,11 @@ class LivePipeline final : public Pipeline {
     }
   }
 
-  // ---- IMU thread: datagrams -> samples (sensor clock) + host offset -> IMU ring.
-  struct ImuSink final : drivers::sensor::Sink {
+  // ---- IMU thread: the configured source -> IMU ring (records on the estimator's clock).
+  struct RingSink final : ImuRecordSink {
     LivePipeline* self = nullptr;
-    StampNs receive_ns = 0;
-    void on_scan(const LidarScan& /*scan*/, const drivers::sensor::SweepInfo& /*info*/) override {}
-    void on_imu(const ImuSample& sample) override {
-      ImuRecord r;
-      r.sample = sample;
-      const ClockMapResult m =
-          self->clock_->map(static_cast<std::uint64_t>(sample.stamp_ns), receive_ns);
-      if (m.placed()) {
-        r.mapped = true;
-        r.host_minus_sensor_ns = m.host_ns - sample.stamp_ns;
-        self->clock_placed_.fetch_add(1, std::memory_order_relaxed);
-      } else {
-        self->clock_unplaced_.fetch_add(1, std::memory_order_relaxed);
-      }
-      if (self->imu_->push_drop_oldest(std::move(r))) {
+    void on_record(const ImuRecord& record) override {
+      if (self->imu_->push_drop_oldest(ImuRecord(record))) {
         self->imu_dropped_.fetch_add(1, std::memory_order_relaxed);
       }
       self->imu_samples_.fetch_add(1, std::memory_order_relaxed);
@@ -292,18 +256,10 @@ class LivePipeline final : public Pipeline {
   };
 
   void imu_loop() {
-    ImuSink sink;
+    RingSink sink;
     sink.self = this;
-    while (!stop_.load(std::memory_order_acquire)) {
-      auto batch = imu_rx_->receive(100);
-      if (!batch) continue;
-      for (const drivers::io::UdpDatagram& d : *batch) {
-        imu_datagrams_.fetch_add(1, std::memory_order_relaxed);
-        last_imu_packet_ns_.store(steady_ns(), std::memory_order_relaxed);
-        sink.receive_ns = d.capture_ns;
-        (void)imu_stream_->push(d, sink);
-      }
-    }
+    while (!stop_.load(std::memory_order_acquire)) imu_source_->poll(sink);
+    imu_source_->close();
   }
 
   // ---- Estimator thread.
@@ -441,7 +397,15 @@ class LivePipeline final : public Pipeline {
       while (outputs_->try_pop(o)) publish(o);
       const StampNs now = steady_ns();
       const StampNs last_lidar = last_lidar_packet_ns_.load(std::memory_order_relaxed);
-      const StampNs last_imu = last_imu_packet_ns_.load(std::memory_order_relaxed);
+      const StampNs last_imu =
+          imu_source_->counters().last_packet_ns.load(std::memory_order_relaxed);
+      if (const std::uint64_t e = imu_source_->counters().errors.load(std::memory_order_relaxed);
+          e != imu_errors_seen_) {
+        imu_errors_seen_ = e;
+        log(LogLevel::kWarning, "IMU " + imu_source_->describe() + ": " +
+                                    imu_source_->last_error() + " (" + std::to_string(e) +
+                                    " device errors so far)");
+      }
       if (!ready && scans_received_.load() > 0 && imu_samples_.load() > 0) {
         ready = true;
         notify("READY=1\nSTATUS=receiving LiDAR and IMU data; initialising");
@@ -460,9 +424,9 @@ class LivePipeline final : public Pipeline {
       if (imu_stale != warned_imu) {
         warned_imu = imu_stale;
         log(imu_stale ? LogLevel::kWarning : LogLevel::kNotice,
-            imu_stale ? "no IMU packets on UDP " + std::to_string(*lidar_stream_->ports().imu) +
-                            " for " + std::to_string(cfg_.runtime.input_timeout) + " s"
-                      : "IMU packets arrive again");
+            imu_stale ? "no IMU data from " + imu_source_->describe() + " for " +
+                            std::to_string(cfg_.runtime.input_timeout) + " s"
+                      : "IMU data arrives again");
       }
       // The watchdog is fed only while the estimator makes progress (or is legitimately idle
       // because no data arrives yet, which STATUS says).
@@ -481,7 +445,9 @@ class LivePipeline final : public Pipeline {
                                                         : "tracking";
         notify("STATUS=" + std::string(state) + "; scans " + std::to_string(s.scans_processed) +
                ", published " + std::to_string(s.odometry_published) + ", dropped scans " +
-               std::to_string(s.scans_dropped) + ", imu " + std::to_string(s.imu_samples));
+               std::to_string(s.scans_dropped) + ", imu " + std::to_string(s.imu_samples) +
+               " (placed on the host clock " + std::to_string(s.clock_placed) + ", not " +
+               std::to_string(s.clock_unplaced) + ")");
       }
       if (now >= next_diag_ns) {
         next_diag_ns = now + period_ns;
@@ -533,17 +499,19 @@ class LivePipeline final : public Pipeline {
     in.level = (lidar_stale || imu_stale) ? Level::kError : Level::kOk;
     in.message = !ready ? "waiting for data" : (lidar_stale || imu_stale) ? "input stalled" : "ok";
     const auto& lc = lidar_rx_->counters();
-    const auto& ic = imu_rx_->counters();
     in.values = {{"lidar_datagrams", std::to_string(s.lidar_datagrams)},
                  {"imu_datagrams", std::to_string(s.imu_datagrams)},
                  {"lidar_kernel_drops", std::to_string(lc.kernel_drops)},
-                 {"imu_kernel_drops", std::to_string(ic.kernel_drops)},
                  {"lidar_filtered_source", std::to_string(lc.filtered_source)},
                  {"scans_received", std::to_string(s.scans_received)},
                  {"scans_dropped", std::to_string(s.scans_dropped)},
                  {"imu_samples", std::to_string(s.imu_samples)},
                  {"imu_dropped", std::to_string(s.imu_dropped)},
-                 {"stamps_unmapped", std::to_string(unmapped_)}};
+                 {"stamps_unmapped", std::to_string(unmapped_)},
+                 {"imu_source", cfg_.imu.source + " " + imu_source_->describe()},
+                 {"imu_clock_placed", std::to_string(s.clock_placed)},
+                 {"imu_clock_unplaced", std::to_string(s.clock_unplaced)}};
+    for (auto& kv : imu_source_->diagnostics()) in.values.push_back(std::move(kv));
     for (const drivers::sensor::Counter& c : lidar_stream_->stats()) {
       if (c.name == "malformed" || c.name == "dropped")
         in.values.emplace_back("lidar_" + c.name, std::to_string(c.value));
@@ -579,10 +547,8 @@ class LivePipeline final : public Pipeline {
   std::atomic<bool> stop_{false};
   std::unique_ptr<runtime::Notifier> notifier_;
   std::unique_ptr<drivers::sensor::LidarStream> lidar_stream_;
-  std::unique_ptr<drivers::sensor::LidarStream> imu_stream_;
   std::optional<drivers::io::UdpReceiver> lidar_rx_;
-  std::optional<drivers::io::UdpReceiver> imu_rx_;
-  std::optional<ClockMapper> clock_;  // IMU thread only
+  std::unique_ptr<ImuSource> imu_source_;  // polled by the IMU thread only
   std::optional<Odometry> odometry_;  // estimator thread only (initialized() read by publisher)
   std::optional<ScanImuSynchronizer> sync_;
   std::optional<publish::DdsPublisher> publisher_;  // publisher thread only
@@ -600,9 +566,9 @@ class LivePipeline final : public Pipeline {
   Output last_out_;
   bool have_out_ = false;
   std::uint64_t unmapped_ = 0;
+  std::uint64_t imu_errors_seen_ = 0;
   // Shared counters.
   std::atomic<std::uint64_t> lidar_datagrams_{0};
-  std::atomic<std::uint64_t> imu_datagrams_{0};
   std::atomic<std::uint64_t> scans_received_{0};
   std::atomic<std::uint64_t> scans_dropped_{0};
   std::atomic<std::uint64_t> imu_samples_{0};
@@ -611,13 +577,10 @@ class LivePipeline final : public Pipeline {
   std::atomic<std::uint64_t> odometry_published_{0};
   std::atomic<std::uint64_t> imu_rate_published_{0};
   std::atomic<std::uint64_t> resets_{0};
-  std::atomic<std::uint64_t> clock_placed_{0};
   std::array<std::atomic<std::uint64_t>, 5> status_counts_{};
   std::atomic<const char*> last_skip_reason_{""};
   std::atomic<std::uint64_t> unmapped_published_{0};
-  std::atomic<std::uint64_t> clock_unplaced_{0};
   std::atomic<StampNs> last_lidar_packet_ns_{0};
-  std::atomic<StampNs> last_imu_packet_ns_{0};
   std::atomic<StampNs> last_scan_arrival_ns_{0};
   std::atomic<StampNs> last_progress_ns_{0};
   std::atomic<int> status_{0};

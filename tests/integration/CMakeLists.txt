@@ -65,3 +65,7 @@ target_compile_definitions(test_external_imu PRIVATE
                            LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
                            LIOD_REPLAY_BIN="$<TARGET_FILE:liod-replay>")
 add_dependencies(test_external_imu liod-sim liod-replay)
+if(TARGET liod)
+  target_compile_definitions(test_external_imu PRIVATE LIOD_BIN="$<TARGET_FILE:liod>")
+  add_dependencies(test_external_imu liod)
+endif()

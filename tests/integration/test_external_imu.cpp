@@ -5,12 +5,16 @@
 // plays an MTi: it configures the device, places the samples on the host clock and stops on
 // SIGTERM. Clear errors for a CAN source without AF_CAN / an unknown interface and for a bad
 // serial device path.
+#include <arpa/inet.h>
 #include <fcntl.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
 #include <poll.h>
 #include <pty.h>
 #include <signal.h>
+#include <spawn.h>
 #include <sys/socket.h>
+#include <sys/un.h>
 #include <sys/wait.h>
 #include <termios.h>
 #include <unistd.h>
@@ -18,12 +22,17 @@
 #include <array>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <list>
+#include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <random>
 #include <regex>
 #include <string>
@@ -39,6 +48,8 @@
 #include "liod/drivers/xsens/xbus.hpp"
 #include "liod/drivers/xsens/xbus_log.hpp"
 #include "liod/eval/metrics.hpp"
+
+extern char** environ;
 
 namespace fs = std::filesystem;
 
@@ -200,3 +211,371 @@ TEST_F(ExternalImuReplay, XbusLogReachesTheImuCsvAccuracy) {
 }
 
 }  // namespace
+
+// ---- The daemon with an external IMU (built when the daemon is).
+#ifdef LIOD_BIN
+
+namespace {
+
+std::uint16_t free_udp_port() {
+  const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a));
+  socklen_t len = sizeof(a);
+  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+  ::close(fd);
+  return ntohs(a.sin_port);
+}
+
+pid_t spawn(const std::vector<std::string>& args, const fs::path& log,
+            const std::vector<std::string>& extra_env) {
+  std::vector<std::string> env_store;
+  for (char** e = environ; *e != nullptr; ++e) env_store.emplace_back(*e);
+  for (const auto& e : extra_env) env_store.push_back(e);
+  std::vector<char*> envp;
+  for (auto& e : env_store) envp.push_back(e.data());
+  envp.push_back(nullptr);
+  std::vector<std::string> a = args;
+  std::vector<char*> argv;
+  for (auto& x : a) argv.push_back(x.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&fa, 1, 2);
+  pid_t pid = -1;
+  if (posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), envp.data()) != 0) pid = -1;
+  posix_spawn_file_actions_destroy(&fa);
+  return pid;
+}
+
+/// Waits for a child with a deadline; returns its wait status, or -1 on time-out.
+int wait_child(pid_t pid, std::chrono::seconds limit) {
+  const auto deadline = std::chrono::steady_clock::now() + limit;
+  int status = 0;
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (::waitpid(pid, &status, WNOHANG) == pid) return status;
+    // No event to wait on for a child's exit without a SIGCHLD handler: re-check every 20 ms
+    // (this bounds the polling, it does not order anything).
+    ::poll(nullptr, 0, 20);
+  }
+  return -1;
+}
+
+/// The systemd side of sd_notify: an AF_UNIX datagram socket read by its own thread.
+class NotifySocket {
+ public:
+  explicit NotifySocket(const fs::path& path) : path_(path) {
+    fd_ = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+    sockaddr_un a{};
+    a.sun_family = AF_UNIX;
+    std::strncpy(a.sun_path, path.c_str(), sizeof(a.sun_path) - 1);
+    fs::remove(path);
+    ok_ = ::bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof(a)) == 0;
+    reader_ = std::thread([this] {
+      while (!stop_.load()) {
+        pollfd p{fd_, POLLIN, 0};
+        if (::poll(&p, 1, 50) <= 0) continue;
+        char buf[4096];
+        const ssize_t n = ::recv(fd_, buf, sizeof(buf), 0);
+        if (n <= 0) continue;
+        const std::lock_guard lock(mu_);
+        messages_.emplace_back(buf, static_cast<std::size_t>(n));
+        cv_.notify_all();
+      }
+    });
+  }
+  ~NotifySocket() {
+    stop_ = true;
+    reader_.join();
+    ::close(fd_);
+    fs::remove(path_);
+  }
+  [[nodiscard]] bool ok() const { return ok_; }
+  /// Waits until a message matches `re` (or the time runs out); returns the match.
+  std::optional<std::smatch> wait_for(const std::regex& re, std::chrono::milliseconds limit) {
+    std::unique_lock lock(mu_);
+    std::optional<std::smatch> found;
+    cv_.wait_for(lock, limit, [&] {
+      for (const std::string& m : messages_) {
+        std::smatch match;
+        if (std::regex_search(m, match, re)) {
+          found = match;
+          return true;
+        }
+      }
+      return false;
+    });
+    return found;
+  }
+  std::string all() const {
+    const std::lock_guard lock(mu_);
+    std::string s;
+    for (const auto& m : messages_) s += m + " | ";
+    return s;
+  }
+
+ private:
+  fs::path path_;
+  int fd_ = -1;
+  bool ok_ = false;
+  std::atomic<bool> stop_{false};
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  std::list<std::string> messages_;  // stable: matches refer into it
+  std::thread reader_;
+};
+
+/// An MTi on the master side of a pty: acknowledges the start-up commands and then streams
+/// MTData2 at 200 Hz in real time (SampleTimeFine advancing with the host clock), as a device
+/// does, until stopped.
+class PtyMti {
+ public:
+  PtyMti() {
+    int slave = -1;
+    char name[128] = {};
+    if (::openpty(&master_, &slave, name, nullptr, nullptr) != 0) return;
+    slave_path_ = name;
+    termios tio{};
+    ::tcgetattr(slave, &tio);
+    ::cfmakeraw(&tio);
+    ::tcsetattr(slave, TCSANOW, &tio);
+    slave_keepalive_ = slave;
+    ::fcntl(master_, F_SETFL, ::fcntl(master_, F_GETFL) | O_NONBLOCK);
+    thread_ = std::thread([this] { run(); });
+  }
+  ~PtyMti() {
+    stop_ = true;
+    if (thread_.joinable()) thread_.join();
+    if (master_ >= 0) ::close(master_);
+    if (slave_keepalive_ >= 0) ::close(slave_keepalive_);
+  }
+  [[nodiscard]] bool ok() const { return master_ >= 0; }
+  [[nodiscard]] const std::string& slave_path() const { return slave_path_; }
+  /// Message ids of the commands received, in order.
+  std::vector<std::uint8_t> commands() const {
+    const std::lock_guard lock(mu_);
+    return commands_;
+  }
+  std::atomic<int> sent{0};
+
+ private:
+  using MessageId = liod::drivers::xsens::MessageId;
+  static constexpr int kPeriodTicks = 50;  // 200 Hz
+
+  void write_all(const std::vector<std::uint8_t>& bytes) {
+    std::size_t off = 0;
+    while (off < bytes.size() && !stop_) {
+      const ssize_t n = ::write(master_, bytes.data() + off, bytes.size() - off);
+      if (n > 0) {
+        off += static_cast<std::size_t>(n);
+        continue;
+      }
+      pollfd p{master_, POLLOUT, 0};
+      ::poll(&p, 1, 50);
+    }
+  }
+  std::vector<std::uint8_t> reply(MessageId id, liod::drivers::Bytes payload = {}) {
+    std::vector<std::uint8_t> out(payload.size() + liod::drivers::xsens::kExtendedOverheadBytes);
+    out.resize(liod::drivers::xsens::build_message(id, payload, out));
+    return out;
+  }
+
+  void run() {
+    liod::drivers::xsens::XbusParser parser;
+    std::vector<std::uint8_t> in(256);
+    std::vector<std::uint8_t> msg(256);
+    bool streaming = false;
+    auto next_due = std::chrono::steady_clock::now();
+    int i = 0;
+    while (!stop_) {
+      int wait_ms = 20;
+      if (streaming) {
+        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+            next_due - std::chrono::steady_clock::now());
+        wait_ms = static_cast<int>(std::max<std::int64_t>(0, left.count()));
+      }
+      pollfd p{master_, POLLIN, 0};
+      if (::poll(&p, 1, wait_ms) > 0 && (p.revents & POLLIN) != 0) {
+        const ssize_t n = ::read(master_, in.data(), in.size());
+        if (n > 0) {
+          parser.parse(liod::drivers::Bytes{in.data(), static_cast<std::size_t>(n)},
+                       [&](const liod::drivers::xsens::Frame& f) {
+                         {
+                           const std::lock_guard lock(mu_);
+                           commands_.push_back(f.message_id);
+                         }
+                         switch (static_cast<MessageId>(f.message_id)) {
+                           case MessageId::kGoToConfig:
+                             streaming = false;
+                             write_all(reply(MessageId::kGoToConfigAck));
+                             break;
+                           case MessageId::kSetOutputConfiguration:
+                             write_all(reply(MessageId::kOutputConfiguration, f.payload));
+                             break;
+                           case MessageId::kGoToMeasurement:
+                             write_all(reply(MessageId::kGoToMeasurementAck));
+                             streaming = true;
+                             next_due = std::chrono::steady_clock::now();
+                             break;
+                           default:
+                             break;
+                         }
+                       });
+        }
+      }
+      // Every message that is due (the device clock advances with real time).
+      while (streaming && std::chrono::steady_clock::now() >= next_due && !stop_) {
+        liod::drivers::xsens::MtData2 d;
+        d.packet_counter = static_cast<std::uint16_t>(i);
+        d.sample_time_fine = 5000 + static_cast<std::uint32_t>(kPeriodTicks * i);
+        d.acceleration_mps2.present = true;
+        d.acceleration_mps2.value = Eigen::Vector3d(0.0, 0.0, 9.81);
+        d.rate_of_turn_radps.present = true;
+        d.rate_of_turn_radps.value = Eigen::Vector3d(0.0, 0.0, 0.01);
+        const std::size_t n = liod::drivers::xsens::encode_mtdata2_message(d, msg);
+        write_all(
+            std::vector<std::uint8_t>(msg.begin(), msg.begin() + static_cast<std::ptrdiff_t>(n)));
+        ++i;
+        ++sent;
+        next_due += std::chrono::microseconds(kPeriodTicks * 100);
+      }
+    }
+  }
+
+  int master_ = -1;
+  int slave_keepalive_ = -1;
+  std::string slave_path_;
+  std::atomic<bool> stop_{false};
+  mutable std::mutex mu_;
+  std::vector<std::uint8_t> commands_;
+  std::thread thread_;
+};
+
+struct DaemonDir {
+  DaemonDir() {
+    path = fs::temp_directory_path() / ("liod_extimu_daemon_" + std::to_string(::getpid()));
+    fs::remove_all(path);
+    fs::create_directories(path);
+  }
+  ~DaemonDir() { fs::remove_all(path); }
+  fs::path path;
+};
+
+const std::string kCyclone =
+    "CYCLONEDDS_URI=file://" LIOD_SOURCE_DIR "/tests/unit/publish/cyclonedds_loopback.xml";
+
+std::vector<std::string> daemon_args(const std::string& config, std::vector<std::string> sets) {
+  std::vector<std::string> a = {LIOD_BIN, "--config",
+                                std::string(LIOD_SOURCE_DIR) + "/config/" + config};
+  sets.push_back("lidar.port=" + std::to_string(free_udp_port()));
+  sets.push_back("lidar.bind_address=127.0.0.1");
+  sets.push_back("publish.domain_id=" + std::to_string(40 + (::getpid() + 77) % 150));
+  for (const std::string& s : sets) {
+    a.emplace_back("--set");
+    a.push_back(s);
+  }
+  return a;
+}
+
+TEST(ExternalImuDaemon, XsensSerialIsConfiguredAndItsSamplesArePlacedOnTheHostClock) {
+  const DaemonDir dir;
+  PtyMti mti;
+  ASSERT_TRUE(mti.ok());
+  NotifySocket notify(dir.path / "notify.sock");
+  ASSERT_TRUE(notify.ok());
+  const fs::path log = dir.path / "liod.log";
+  const pid_t pid =
+      spawn(daemon_args("vlp16-xsens.yaml", {"imu.device=" + mti.slave_path(), "imu.rate_hz=200"}),
+            log, {"NOTIFY_SOCKET=" + (dir.path / "notify.sock").string(), kCyclone});
+  ASSERT_GT(pid, 0);
+  // STATUS lines report the samples placed on the host clock; the mapper needs 0.5 s of device
+  // time to warm up, so placed samples appear within a few seconds of streaming.
+  const std::regex placed(R"(placed on the host clock ([1-9][0-9]*))");
+  const auto m = notify.wait_for(placed, std::chrono::seconds(20));
+  ::kill(pid, SIGTERM);
+  const int status = wait_child(pid, std::chrono::seconds(10));
+  if (status == -1) ::kill(pid, SIGKILL), (void)wait_child(pid, std::chrono::seconds(5));
+  const std::string out = slurp(log);
+  ASSERT_TRUE(m.has_value()) << notify.all() << "\n" << out;
+  ASSERT_NE(status, -1) << "no exit within 10 s of SIGTERM\n" << out;
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << out;
+  // The start-up the daemon ran on the device: GoToConfig, SetOutputConfiguration,
+  // GoToMeasurement, in this order.
+  const std::vector<std::uint8_t> cmds = mti.commands();
+  using liod::drivers::xsens::MessageId;
+  const std::vector<std::uint8_t> expected = {
+      static_cast<std::uint8_t>(MessageId::kGoToConfig),
+      static_cast<std::uint8_t>(MessageId::kSetOutputConfiguration),
+      static_cast<std::uint8_t>(MessageId::kGoToMeasurement)};
+  ASSERT_GE(cmds.size(), 3U);
+  EXPECT_EQ(std::vector<std::uint8_t>(cmds.begin(), cmds.begin() + 3), expected);
+  // The stop line counts the placed samples: at least what STATUS showed, never more than sent.
+  std::smatch s;
+  const std::regex stop_re(
+      R"(IMU samples ([0-9]+) \(([0-9]+) placed on the host clock, ([0-9]+) not\))");
+  ASSERT_TRUE(std::regex_search(out, s, stop_re)) << out;
+  const auto forwarded = std::stoull(s[1].str());
+  const auto placed_n = std::stoull(s[2].str());
+  EXPECT_GE(placed_n, std::stoull((*m)[1].str()));
+  EXPECT_LE(placed_n, static_cast<unsigned long long>(mti.sent.load()));
+  EXPECT_EQ(forwarded, placed_n);          // only placed samples reach the estimator
+  EXPECT_GT(std::stoull(s[3].str()), 0U);  // the warm-up's samples were dropped, not passed
+  EXPECT_NE(out.find("IMU xsens_serial on serial " + mti.slave_path()), std::string::npos) << out;
+}
+
+TEST(ExternalImuDaemon, BadSerialDeviceNamesTheKey) {
+  const DaemonDir dir;
+  const fs::path log = dir.path / "liod.log";
+  const pid_t pid =
+      spawn(daemon_args("vlp16-xsens.yaml", {"imu.device=" + (dir.path / "no-such-tty").string()}),
+            log, {kCyclone});
+  ASSERT_GT(pid, 0);
+  const int status = wait_child(pid, std::chrono::seconds(20));
+  ASSERT_NE(status, -1);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) != 0);
+  const std::string out = slurp(log);
+  EXPECT_NE(out.find("imu.device"), std::string::npos) << out;
+  EXPECT_NE(out.find("no-such-tty"), std::string::npos) << out;
+}
+
+TEST(ExternalImuDaemon, CanWithoutTheInterfaceNamesTheProblem) {
+  const DaemonDir dir;
+  const fs::path log = dir.path / "liod.log";
+  // An interface name that exists nowhere: on a kernel without AF_CAN the driver says so, on one
+  // with it the interface is unknown; either way the key and the interface are named.
+  const pid_t pid =
+      spawn(daemon_args("vlp16-can.yaml", {"imu.can_interface=liodnocan9"}), log, {kCyclone});
+  ASSERT_GT(pid, 0);
+  const int status = wait_child(pid, std::chrono::seconds(20));
+  ASSERT_NE(status, -1);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) != 0);
+  const std::string out = slurp(log);
+  EXPECT_NE(out.find("imu.can_interface 'liodnocan9'"), std::string::npos) << out;
+  const int probe = ::socket(AF_CAN, SOCK_RAW, 1 /* CAN_RAW */);
+  if (probe < 0) {
+    EXPECT_NE(out.find("AF_CAN"), std::string::npos) << out;
+  } else {
+    ::close(probe);
+    EXPECT_NE(out.find("liodnocan9"), std::string::npos) << out;
+  }
+}
+
+TEST(ExternalImuDaemon, ExternalImuWithALivoxIsRefused) {
+  const DaemonDir dir;
+  const fs::path log = dir.path / "liod.log";
+  const pid_t pid =
+      spawn(daemon_args("vlp16-xsens.yaml", {"lidar.model=Mid-360"}), log, {kCyclone});
+  ASSERT_GT(pid, 0);
+  const int status = wait_child(pid, std::chrono::seconds(20));
+  ASSERT_NE(status, -1);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) != 0);
+  const std::string out = slurp(log);
+  EXPECT_NE(out.find("imu.source 'xsens_serial' with lidar.model Mid-360"), std::string::npos)
+      << out;
+}
+
+}  // namespace
+#endif  // LIOD_BIN

@@ -1,0 +1,350 @@
+#include "imu_source.hpp"
+
+#include <sys/stat.h>
+
+#include <chrono>
+#include <ctime>
+#include <optional>
+
+#include "liod/core/clock_mapper.hpp"
+#include "liod/drivers/can/imu_assembler.hpp"
+#include "liod/drivers/can/j1939.hpp"
+#include "liod/drivers/can/socketcan.hpp"
+#include "liod/drivers/xsens/device.hpp"
+#include "liod/drivers/xsens/serial_transport.hpp"
+#include "liod/drivers/xsens/usb_transport.hpp"
+
+namespace liod::app {
+namespace {
+
+StampNs steady_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+/// The host clock external IMUs are placed on: CLOCK_REALTIME, the clock of the kernel's socket
+/// receive stamps and hence of the Velodyne / Hesai sweeps.
+StampNs realtime_ns() {
+  timespec ts{};
+  ::clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<StampNs>(ts.tv_sec) * kNsPerSecond + ts.tv_nsec;
+}
+
+std::string u64(const std::atomic<std::uint64_t>& a) {
+  return std::to_string(a.load(std::memory_order_relaxed));
+}
+
+/// Mapper of a 10 kHz device clock (Xsens SampleTimeFine / CAN SampleTime); wrap_ticks 0 when
+/// the caller unwraps.
+std::expected<ClockMapper, std::string> device_clock(int rate_hz, std::uint64_t wrap_ticks) {
+  ClockMapperConfig c;
+  c.tick_ns = 100'000.0;
+  c.wrap_ticks = wrap_ticks;
+  if (rate_hz > 0) c.expected_period_ns = kNsPerSecond / rate_hz;
+  auto m = ClockMapper::create(c);
+  if (!m) return std::unexpected("clock mapper: " + m.error());
+  return m;
+}
+
+// ---- The LiDAR's built-in IMU over UDP.
+class LidarImuSource final : public ImuSource, private drivers::sensor::Sink {
+ public:
+  LidarImuSource(std::unique_ptr<drivers::sensor::LidarStream> stream, drivers::io::UdpReceiver rx,
+                 ClockMapper clock, std::uint16_t port)
+      : stream_(std::move(stream)), rx_(std::move(rx)), clock_(std::move(clock)), port_(port) {}
+
+  [[nodiscard]] std::string describe() const override { return "UDP " + std::to_string(port_); }
+  void poll(ImuRecordSink& sink) override {
+    sink_ = &sink;
+    auto batch = rx_.receive(100);
+    if (!batch) return;
+    for (const drivers::io::UdpDatagram& d : *batch) {
+      counters_.packets.fetch_add(1, std::memory_order_relaxed);
+      counters_.last_packet_ns.store(steady_ns(), std::memory_order_relaxed);
+      receive_ns_ = d.capture_ns;
+      (void)stream_->push(d, *this);
+    }
+  }
+  [[nodiscard]] std::vector<std::pair<std::string, std::string>> diagnostics() const override {
+    return {{"imu_kernel_drops", std::to_string(rx_.counters().kernel_drops)}};
+  }
+
+ private:
+  void on_scan(const LidarScan& /*scan*/, const drivers::sensor::SweepInfo& /*info*/) override {}
+  void on_imu(const ImuSample& sample) override {
+    ImuRecord r;
+    r.sample = sample;
+    const ClockMapResult m = clock_.map(static_cast<std::uint64_t>(sample.stamp_ns), receive_ns_);
+    if (m.placed()) {
+      r.mapped = true;
+      r.host_minus_sensor_ns = m.host_ns - sample.stamp_ns;
+      counters_.placed.fetch_add(1, std::memory_order_relaxed);
+    } else {
+      // On the sensor's clock the sample is still right for the estimator; only its host stamp
+      // is unknown (the publisher withholds host-stamped outputs for it).
+      counters_.unplaced.fetch_add(1, std::memory_order_relaxed);
+    }
+    sink_->on_record(r);
+  }
+
+  std::unique_ptr<drivers::sensor::LidarStream> stream_;
+  drivers::io::UdpReceiver rx_;
+  ClockMapper clock_;
+  std::uint16_t port_;
+  ImuRecordSink* sink_ = nullptr;
+  StampNs receive_ns_ = 0;
+};
+
+// ---- An Xsens MTi (serial or USB).
+class XsensImuSource final : public ImuSource {
+ public:
+  XsensImuSource(std::unique_ptr<drivers::xsens::Transport> transport,
+                 drivers::xsens::DeviceOptions options, ClockMapper clock)
+      : transport_(std::move(transport)),
+        clock_(std::move(clock)),
+        device_(*transport_, options, &realtime_ns,
+                [this](const drivers::xsens::XsensImuSample& s) { on_sample(s); }) {}
+
+  [[nodiscard]] std::string describe() const override { return transport_->describe(); }
+  void poll(ImuRecordSink& sink) override {
+    sink_ = &sink;
+    const std::uint64_t bytes_before = device_.counters().bytes_read;
+    const std::uint64_t errors_before = errors();
+    device_.step();
+    if (device_.counters().bytes_read != bytes_before) {
+      counters_.packets.fetch_add(1, std::memory_order_relaxed);
+      counters_.last_packet_ns.store(steady_ns(), std::memory_order_relaxed);
+    }
+    if (const std::uint64_t e = errors(); e != errors_before) {
+      counters_.errors.store(e, std::memory_order_relaxed);
+      set_error(device_.last_error());
+    }
+    const drivers::xsens::SampleStreamCounters& sc = device_.stream_counters();
+    counters_.rejected.store(sc.duplicates + sc.non_monotonic + sc.clock_jumps + sc.no_time +
+                                 sc.no_inertial + device_.counters().mtdata2_bad,
+                             std::memory_order_relaxed);
+    state_.store(static_cast<int>(device_.state()), std::memory_order_relaxed);
+    configured_.store(device_.session().measuring(), std::memory_order_relaxed);
+  }
+  void close() override { device_.close(); }
+  [[nodiscard]] std::vector<std::pair<std::string, std::string>> diagnostics() const override {
+    const auto state = static_cast<drivers::xsens::DeviceState>(state_.load());
+    return {{"imu_device_state", std::string(drivers::xsens::to_string(state))},
+            {"imu_configured", configured_.load() ? "true" : "false"},
+            {"imu_device_errors", u64(counters_.errors)},
+            {"imu_placed", u64(counters_.placed)},
+            {"imu_unplaced", u64(counters_.unplaced)},
+            {"imu_rejected", u64(counters_.rejected)}};
+  }
+
+ private:
+  [[nodiscard]] std::uint64_t errors() const {
+    const drivers::xsens::DeviceCounters& c = device_.counters();
+    return c.open_failures + c.disconnects + c.startup_failures;
+  }
+  void on_sample(const drivers::xsens::XsensImuSample& s) {
+    // The stream unwraps SampleTimeFine within an epoch; a new epoch is a new device clock.
+    if (s.clock_epoch != epoch_) {
+      epoch_ = s.clock_epoch;
+      clock_.reset();
+    }
+    const ClockMapResult m =
+        clock_.map(static_cast<std::uint64_t>(s.device_ticks), s.host_receive_ns);
+    if (!m.placed()) {
+      counters_.unplaced.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
+    ImuRecord r;
+    r.sample = s.imu;
+    r.sample.stamp_ns = m.host_ns;
+    r.mapped = true;
+    r.host_minus_sensor_ns = 0;  // the sample is on the host clock already
+    counters_.placed.fetch_add(1, std::memory_order_relaxed);
+    sink_->on_record(r);
+  }
+
+  std::unique_ptr<drivers::xsens::Transport> transport_;
+  ClockMapper clock_;
+  drivers::xsens::XsensDevice device_;
+  ImuRecordSink* sink_ = nullptr;
+  std::uint32_t epoch_ = 0;
+  std::atomic<int> state_{0};
+  std::atomic<bool> configured_{false};
+};
+
+// ---- A CAN IMU on SocketCAN.
+class CanImuSource final : public ImuSource {
+ public:
+  CanImuSource(drivers::can::CanSocket socket, const drivers::can::CanImuAssemblerConfig& ac,
+               ClockMapper clock, std::string what)
+      : socket_(std::move(socket)),
+        assembler_(ac),
+        clock_(std::move(clock)),
+        what_(std::move(what)) {}
+
+  [[nodiscard]] std::string describe() const override { return what_; }
+  void poll(ImuRecordSink& sink) override {
+    auto r = socket_.receive(frame_, std::chrono::milliseconds(100));
+    if (!r) {
+      counters_.errors.fetch_add(1, std::memory_order_relaxed);
+      set_error(r.error());
+      return;
+    }
+    // Drain what is queued without waiting again.
+    for (bool got = *r; got;) {
+      counters_.packets.fetch_add(1, std::memory_order_relaxed);
+      counters_.last_packet_ns.store(steady_ns(), std::memory_order_relaxed);
+      handle(sink);
+      auto more = socket_.receive(frame_, std::chrono::milliseconds(0));
+      got = more && *more;
+    }
+    const drivers::can::CanImuCounters& c = assembler_.counters();
+    counters_.rejected.store(c.malformed + c.invalid_value + c.unstamped + c.non_monotonic,
+                             std::memory_order_relaxed);
+    bus_off_.store(socket_.counters().bus_off_events, std::memory_order_relaxed);
+    bus_state_.store(static_cast<int>(socket_.bus_state()), std::memory_order_relaxed);
+    kernel_drops_.store(socket_.counters().kernel_drops, std::memory_order_relaxed);
+  }
+  [[nodiscard]] std::vector<std::pair<std::string, std::string>> diagnostics() const override {
+    const auto state = static_cast<drivers::can::CanBusState>(bus_state_.load());
+    return {{"imu_can_bus_state", drivers::can::to_string(state)},
+            {"imu_can_bus_off_events", u64(bus_off_)},
+            {"imu_can_kernel_drops", u64(kernel_drops_)},
+            {"imu_placed", u64(counters_.placed)},
+            {"imu_unplaced", u64(counters_.unplaced)},
+            {"imu_rejected", u64(counters_.rejected)}};
+  }
+
+ private:
+  void handle(ImuRecordSink& sink) {
+    if (frame_.error) return;  // the socket tracks the bus state
+    const std::optional<drivers::can::CanImuSample> s = assembler_.push(frame_);
+    if (!s) return;
+    ImuRecord r;
+    r.sample = s->imu;  // stamp: kernel receive time (CLOCK_REALTIME)
+    if (s->device_ticks_10khz) {
+      const ClockMapResult m = clock_.map(*s->device_ticks_10khz, s->imu.stamp_ns);
+      if (!m.placed()) {
+        counters_.unplaced.fetch_add(1, std::memory_order_relaxed);
+        return;
+      }
+      r.sample.stamp_ns = m.host_ns;
+    }
+    r.mapped = true;
+    counters_.placed.fetch_add(1, std::memory_order_relaxed);
+    sink.on_record(r);
+  }
+
+  drivers::can::CanSocket socket_;
+  drivers::can::CanImuAssembler assembler_;
+  ClockMapper clock_;
+  std::string what_;
+  drivers::can::CanFrame frame_;
+  std::atomic<std::uint64_t> bus_off_{0};
+  std::atomic<std::uint64_t> kernel_drops_{0};
+  std::atomic<int> bus_state_{0};
+};
+
+std::expected<std::unique_ptr<ImuSource>, std::string> make_xsens(const config::LiodConfig& cfg) {
+  const config::ImuInputConfig& imu = cfg.imu;
+  std::unique_ptr<drivers::xsens::Transport> transport;
+  if (imu.source == "xsens_serial") {
+    struct stat st {};
+    if (::stat(imu.device.c_str(), &st) != 0) {
+      return std::unexpected("imu.device '" + imu.device + "': " + std::strerror(errno) +
+                             " (the serial port of the Xsens MTi, imu.source xsens_serial)");
+    }
+    transport = std::make_unique<drivers::xsens::SerialTransport>(
+        drivers::xsens::SerialOptions{imu.device, imu.baud, 2});
+  } else {
+    transport = std::make_unique<drivers::xsens::UsbTransport>();
+  }
+  if (auto o = transport->open(); !o) {
+    return std::unexpected(std::string(imu.source == "xsens_serial" ? "imu.device" : "imu.source") +
+                           " (" + imu.source + "): " + o.error().message);
+  }
+  transport->close();  // the device loop opens it again and configures it
+  if (imu.rate_hz <= 0 || imu.rate_hz > 2000) {
+    return std::unexpected("imu.rate_hz " + std::to_string(imu.rate_hz) +
+                           ": an Xsens output rate is 1 ... 2000 Hz");
+  }
+  drivers::xsens::DeviceOptions o;
+  o.session.output =
+      drivers::xsens::imu_output_configuration(static_cast<std::uint16_t>(imu.rate_hz));
+  auto clock = device_clock(imu.rate_hz, 0);  // the sample stream unwraps SampleTimeFine
+  if (!clock) return std::unexpected(clock.error());
+  return std::make_unique<XsensImuSource>(std::move(transport), o, std::move(*clock));
+}
+
+std::expected<std::unique_ptr<ImuSource>, std::string> make_can(const config::LiodConfig& cfg) {
+  const config::ImuInputConfig& imu = cfg.imu;
+  drivers::can::CanImuAssemblerConfig ac;
+  drivers::can::CanSocketOptions so;
+  so.interface = imu.can_interface;
+  std::string what = imu.can_interface + " (" + imu.can_protocol;
+  if (imu.can_protocol == "j1939") {
+    if (imu.can_source_address < 0 || imu.can_source_address > 253) {
+      return std::unexpected("imu.can_source_address " + std::to_string(imu.can_source_address) +
+                             ": a J1939 source address is 0 ... 253");
+    }
+    const auto sa = static_cast<std::uint8_t>(imu.can_source_address);
+    ac.protocol = drivers::can::CanImuProtocol::kJ1939;
+    ac.j1939_source_address = sa;
+    so.filters = {drivers::can::j1939_pgn_filter(drivers::can::kPgnAngularRate, sa),
+                  drivers::can::j1939_pgn_filter(drivers::can::kPgnAcceleration, sa)};
+    what += ", source address " + std::to_string(imu.can_source_address);
+  } else if (imu.can_protocol == "xsens") {
+    ac.protocol = drivers::can::CanImuProtocol::kXsens;
+    for (const std::uint32_t id : ac.xsens_ids.ids) {
+      so.filters.push_back(drivers::can::exact_filter(id, ac.xsens_ids.extended));
+    }
+  } else {
+    return std::unexpected("imu.can_protocol '" + imu.can_protocol + "': expected j1939 or xsens");
+  }
+  what += ")";
+  auto socket = drivers::can::CanSocket::open(so);
+  if (!socket) {
+    return std::unexpected("imu.can_interface '" + imu.can_interface +
+                           "' (imu.source can): " + socket.error());
+  }
+  auto clock = device_clock(imu.rate_hz, 1ULL << 32U);
+  if (!clock) return std::unexpected(clock.error());
+  return std::make_unique<CanImuSource>(std::move(*socket), ac, std::move(*clock), what);
+}
+
+}  // namespace
+
+std::expected<std::unique_ptr<ImuSource>, std::string> make_imu_source(
+    const config::LiodConfig& cfg, const drivers::sensor::SensorSpec& spec,
+    const drivers::sensor::LidarStream& lidar, const UdpOpener& open_udp) {
+  const std::string& source = cfg.imu.source;
+  if (source == "lidar") {
+    if (!lidar.ports().imu) {
+      return std::unexpected("imu.source is 'lidar' but lidar.model " + cfg.lidar.model +
+                             " has no built-in IMU (use xsens_serial, xsens_usb or can)");
+    }
+    auto stream = drivers::sensor::make_lidar_stream(spec);
+    if (!stream) return std::unexpected(stream.error());
+    auto rx = open_udp(*lidar.ports().imu);
+    if (!rx) return std::unexpected(rx.error());
+    auto clock = ClockMapper::create(ClockMapperConfig{});
+    if (!clock) return std::unexpected("clock mapper: " + clock.error());
+    return std::make_unique<LidarImuSource>(std::move(*stream), std::move(*rx), std::move(*clock),
+                                            *lidar.ports().imu);
+  }
+  if (source != "xsens_serial" && source != "xsens_usb" && source != "can") {
+    return std::unexpected("imu.source '" + source +
+                           "': expected lidar, xsens_serial, xsens_usb or can");
+  }
+  const drivers::sensor::Vendor v = lidar.model().vendor;
+  if (v != drivers::sensor::Vendor::kVelodyne && v != drivers::sensor::Vendor::kHesai) {
+    return std::unexpected("imu.source '" + source + "' with lidar.model " + cfg.lidar.model +
+                           ": an external IMU is placed on the host clock, which only Velodyne "
+                           "and Hesai sweeps are stamped on; use imu.source lidar");
+  }
+  if (source == "can") return make_can(cfg);
+  return make_xsens(cfg);
+}
+
+}  // namespace liod::app

@@ -1,0 +1,102 @@
+#pragma once
+/// @file imu_source.hpp
+/// The daemon's IMU device sources, one thread each (the pipeline's IMU thread calls poll() in a
+/// loop): the LiDAR's built-in IMU over UDP, an Xsens MTi on a serial port or native USB (device
+/// set-up and re-plug by drivers/xsens XsensDevice), a CAN IMU on SocketCAN (kernel filters and
+/// receive stamps, drivers/can). Every sample leaves with its time on the estimator's clock:
+///   - built-in IMU: the sensor's own clock, with the host offset from the ClockMapper when it
+///     could place the sample (mapped), else unmapped (the estimator still uses it; the publisher
+///     withholds host stamps for it);
+///   - external IMUs: the host clock (CLOCK_REALTIME), which is the LiDAR's clock for Velodyne and
+///     Hesai. Device time (Xsens SampleTimeFine, Xsens CAN SampleTime) goes through the ClockMapper
+///     with the host receive time; J1939 samples take the kernel receive stamp. A sample the mapper
+///     cannot place is dropped and counted, never passed on with a wrong stamp.
+/// Thread-safety: poll() and the sink run on the source's thread; counters() and last_error()
+/// may be read from any thread.
+
+#include <atomic>
+#include <cstdint>
+#include <expected>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "liod/config/config.hpp"
+#include "liod/core/imu_sample.hpp"
+#include "liod/core/stamp.hpp"
+#include "liod/drivers/io/udp_receiver.hpp"
+#include "liod/drivers/sensor/lidar_stream.hpp"
+
+namespace liod::app {
+
+/// An IMU sample on the estimator's clock, with its host-clock offset (host minus sample stamp)
+/// when known.
+struct ImuRecord {
+  ImuSample sample;
+  bool mapped = false;
+  StampNs host_minus_sensor_ns = 0;
+};
+
+/// Where a source delivers its samples (on the source's thread; must not block).
+class ImuRecordSink {
+ public:
+  virtual ~ImuRecordSink() = default;
+  virtual void on_record(const ImuRecord& record) = 0;
+};
+
+/// Counters of a source, written by its thread, readable from any thread.
+struct ImuSourceCounters {
+  std::atomic<std::uint64_t> packets{0};   ///< datagrams / reads with bytes / CAN frames
+  std::atomic<std::uint64_t> placed{0};    ///< samples placed on the host clock
+  std::atomic<std::uint64_t> unplaced{0};  ///< samples the clock mapper could not place
+  std::atomic<std::uint64_t> rejected{0};  ///< decoder / stream / assembler rejects
+  std::atomic<std::uint64_t> errors{0};    ///< device errors (open failures, unplug, bus-off)
+  std::atomic<StampNs> last_packet_ns{0};  ///< steady clock of the last packet [ns]
+};
+
+class ImuSource {
+ public:
+  virtual ~ImuSource() = default;
+  /// "UDP 7503", "serial /dev/ttyUSB0 @ 921600", "can0 (j1939, source address 128)".
+  [[nodiscard]] virtual std::string describe() const = 0;
+  /// One bounded iteration (waits at most ~100 ms for data); samples go to `sink`.
+  virtual void poll(ImuRecordSink& sink) = 0;
+  /// Closes the device (shutdown).
+  virtual void close() {}
+  /// Name/value pairs for /diagnostics (any thread; takes a lock, not for the hot path).
+  [[nodiscard]] virtual std::vector<std::pair<std::string, std::string>> diagnostics() const = 0;
+
+  [[nodiscard]] const ImuSourceCounters& counters() const { return counters_; }
+  /// The last device error ("" when none), any thread.
+  [[nodiscard]] std::string last_error() const {
+    const std::lock_guard lock(error_mutex_);
+    return last_error_;
+  }
+
+ protected:
+  void set_error(const std::string& e) {
+    const std::lock_guard lock(error_mutex_);
+    last_error_ = e;
+  }
+  ImuSourceCounters counters_;
+
+ private:
+  mutable std::mutex error_mutex_;
+  std::string last_error_;
+};
+
+/// Opens the UDP receiver of a port (the pipeline's socket options); errors name the keys.
+using UdpOpener =
+    std::function<std::expected<drivers::io::UdpReceiver, std::string>(std::uint16_t port)>;
+
+/// The source imu.source names: lidar | xsens_serial | xsens_usb | can. Opens the device once to
+/// check it is there (errors name the key: imu.device, imu.can_interface, ...); an external IMU
+/// needs a LiDAR whose stamps are on the host clock (Velodyne, Hesai).
+std::expected<std::unique_ptr<ImuSource>, std::string> make_imu_source(
+    const config::LiodConfig& cfg, const drivers::sensor::SensorSpec& spec,
+    const drivers::sensor::LidarStream& lidar, const UdpOpener& open_udp);
+
+}  // namespace liod::app
