@@ -212,6 +212,74 @@ TEST_F(ExternalImuReplay, XbusLogReachesTheImuCsvAccuracy) {
 
 }  // namespace
 
+// liod-sim's own wire output: a VLP-16 pcap (no IMU in it) with the simulator's candump and Xbus
+// logs of the IMU; liod-replay decodes the pcap with the Velodyne driver and takes the IMU from
+// either log.
+class ExternalImuPcapReplay : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = fs::temp_directory_path() / ("liod_extimu_pcap_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    const int rc = sh(std::string(LIOD_SIM_BIN) + " --out " + (dir_ / "rec").string() +
+                          " --scene street --motion drive --duration 6 --lidar VLP-16 --seed 5"
+                          " --wire velodyne --imu-log candump,xbus --quiet",
+                      dir_.string() + ".simlog");
+    ASSERT_EQ(rc, 0) << slurp(dir_.string() + ".simlog");
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(dir_);
+    fs::remove(dir_.string() + ".simlog");
+  }
+  static double ate(const std::string& name, const std::string& input, const std::string& args) {
+    const fs::path est = dir_ / (name + ".tum");
+    const fs::path log = dir_ / (name + ".log");
+    const int rc = sh(std::string(LIOD_REPLAY_BIN) + " --config " + LIOD_SOURCE_DIR +
+                          "/config/sim-os1-64.yaml --input " + input + " --trajectory " +
+                          est.string() + " " + args,
+                      log);
+    EXPECT_EQ(rc, 0) << slurp(log);
+    const auto gt = liod::dataset::read_tum(dir_ / "rec" / "groundtruth.tum");
+    const auto e = liod::dataset::read_tum(est);
+    if (!gt || !e) {
+      ADD_FAILURE() << name << ": no trajectory\n" << slurp(log);
+      return 1e9;
+    }
+    EXPECT_GE(e->size(), 50U) << name;
+    const auto r = liod::eval::evaluate(*gt, *e);
+    if (!r) {
+      ADD_FAILURE() << r.error();
+      return 1e9;
+    }
+    return r->ate_m.rmse;
+  }
+  static fs::path dir_;
+};
+fs::path ExternalImuPcapReplay::dir_;
+
+TEST_F(ExternalImuPcapReplay, VelodynePcapWithTheSimulatorsCandumpAndXbusLogs) {
+  const fs::path rec = dir_ / "rec";
+  const double base = ate("dir", rec.string(), "");
+  const std::string pcap = (rec / "velodyne.pcap").string() + " --set lidar.model=VLP-16";
+  const double can =
+      ate("pcap_can", pcap, "--set imu.source=can --imu-input " + (rec / "imu.candump").string());
+  const double xbus = ate("pcap_xbus", pcap,
+                          "--set imu.source=xsens_usb --imu-input " + (rec / "imu.xbus").string());
+  std::printf("ATE RMSE: directory + imu.csv %.4f m, pcap + candump %.4f m, pcap + Xbus %.4f m\n",
+              base, can, xbus);
+  EXPECT_LT(base, 0.10);
+  EXPECT_LT(can, 0.10);
+  EXPECT_LT(xbus, 0.10);
+  EXPECT_LT(std::abs(can - base), 0.03);
+  EXPECT_LT(std::abs(xbus - base), 0.03);
+  // Without --imu-input a VLP-16 pcap has no IMU, and the error says what to give.
+  const fs::path log = dir_ / "no_imu.log";
+  EXPECT_NE(0, sh(std::string(LIOD_REPLAY_BIN) + " --config " + LIOD_SOURCE_DIR +
+                      "/config/sim-os1-64.yaml --input " + pcap + " --trajectory " +
+                      (dir_ / "z.tum").string(),
+                  log));
+  EXPECT_NE(slurp(log).find("--imu-input"), std::string::npos) << slurp(log);
+}
+
 // ---- The daemon with an external IMU (built when the daemon is).
 #ifdef LIOD_BIN
 
