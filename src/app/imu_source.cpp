@@ -2,7 +2,9 @@
 
 #include <sys/stat.h>
 
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <ctime>
 #include <optional>
 
@@ -265,10 +267,6 @@ std::expected<std::unique_ptr<ImuSource>, std::string> make_xsens(const config::
                            " (" + imu.source + "): " + o.error().message);
   }
   transport->close();  // the device loop opens it again and configures it
-  if (imu.rate_hz <= 0 || imu.rate_hz > 2000) {
-    return std::unexpected("imu.rate_hz " + std::to_string(imu.rate_hz) +
-                           ": an Xsens output rate is 1 ... 2000 Hz");
-  }
   drivers::xsens::DeviceOptions o;
   o.session.output =
       drivers::xsens::imu_output_configuration(static_cast<std::uint16_t>(imu.rate_hz));
@@ -284,10 +282,6 @@ std::expected<std::unique_ptr<ImuSource>, std::string> make_can(const config::Li
   so.interface = imu.can_interface;
   std::string what = imu.can_interface + " (" + imu.can_protocol;
   if (imu.can_protocol == "j1939") {
-    if (imu.can_source_address < 0 || imu.can_source_address > 253) {
-      return std::unexpected("imu.can_source_address " + std::to_string(imu.can_source_address) +
-                             ": a J1939 source address is 0 ... 253");
-    }
     const auto sa = static_cast<std::uint8_t>(imu.can_source_address);
     ac.protocol = drivers::can::CanImuProtocol::kJ1939;
     ac.j1939_source_address = sa;
@@ -315,15 +309,49 @@ std::expected<std::unique_ptr<ImuSource>, std::string> make_can(const config::Li
 
 }  // namespace
 
-std::expected<std::unique_ptr<ImuSource>, std::string> make_imu_source(
-    const config::LiodConfig& cfg, const drivers::sensor::SensorSpec& spec,
-    const drivers::sensor::LidarStream& lidar, const UdpOpener& open_udp) {
-  const std::string& source = cfg.imu.source;
-  if (source == "lidar") {
+std::expected<void, std::string> check_imu_config(const config::LiodConfig& cfg,
+                                                  const drivers::sensor::LidarStream& lidar) {
+  const config::ImuInputConfig& imu = cfg.imu;
+  if (imu.source == "lidar") {
     if (!lidar.ports().imu) {
       return std::unexpected("imu.source is 'lidar' but lidar.model " + cfg.lidar.model +
                              " has no built-in IMU (use xsens_serial, xsens_usb or can)");
     }
+    return {};
+  }
+  if (imu.source != "xsens_serial" && imu.source != "xsens_usb" && imu.source != "can") {
+    return std::unexpected("imu.source '" + imu.source +
+                           "': expected lidar, xsens_serial, xsens_usb or can");
+  }
+  const drivers::sensor::Vendor v = lidar.model().vendor;
+  if (v != drivers::sensor::Vendor::kVelodyne && v != drivers::sensor::Vendor::kHesai) {
+    return std::unexpected("imu.source '" + imu.source + "' with lidar.model " + cfg.lidar.model +
+                           ": an external IMU is placed on the host clock, which only Velodyne "
+                           "and Hesai sweeps are stamped on; use imu.source lidar");
+  }
+  if (imu.rate_hz <= 0 || imu.rate_hz > 2000) {
+    return std::unexpected("imu.rate_hz " + std::to_string(imu.rate_hz) +
+                           ": an IMU output rate is 1 ... 2000 Hz");
+  }
+  if (imu.source == "can") {
+    if (imu.can_protocol != "j1939" && imu.can_protocol != "xsens") {
+      return std::unexpected("imu.can_protocol '" + imu.can_protocol +
+                             "': expected j1939 or xsens");
+    }
+    if (imu.can_protocol == "j1939" &&
+        (imu.can_source_address < 0 || imu.can_source_address > 253)) {
+      return std::unexpected("imu.can_source_address " + std::to_string(imu.can_source_address) +
+                             ": a J1939 source address is 0 ... 253");
+    }
+  }
+  return {};
+}
+
+std::expected<std::unique_ptr<ImuSource>, std::string> make_imu_source(
+    const config::LiodConfig& cfg, const drivers::sensor::SensorSpec& spec,
+    const drivers::sensor::LidarStream& lidar, const UdpOpener& open_udp) {
+  if (auto c = check_imu_config(cfg, lidar); !c) return std::unexpected(c.error());
+  if (cfg.imu.source == "lidar") {
     auto stream = drivers::sensor::make_lidar_stream(spec);
     if (!stream) return std::unexpected(stream.error());
     auto rx = open_udp(*lidar.ports().imu);
@@ -333,17 +361,7 @@ std::expected<std::unique_ptr<ImuSource>, std::string> make_imu_source(
     return std::make_unique<LidarImuSource>(std::move(*stream), std::move(*rx), std::move(*clock),
                                             *lidar.ports().imu);
   }
-  if (source != "xsens_serial" && source != "xsens_usb" && source != "can") {
-    return std::unexpected("imu.source '" + source +
-                           "': expected lidar, xsens_serial, xsens_usb or can");
-  }
-  const drivers::sensor::Vendor v = lidar.model().vendor;
-  if (v != drivers::sensor::Vendor::kVelodyne && v != drivers::sensor::Vendor::kHesai) {
-    return std::unexpected("imu.source '" + source + "' with lidar.model " + cfg.lidar.model +
-                           ": an external IMU is placed on the host clock, which only Velodyne "
-                           "and Hesai sweeps are stamped on; use imu.source lidar");
-  }
-  if (source == "can") return make_can(cfg);
+  if (cfg.imu.source == "can") return make_can(cfg);
   return make_xsens(cfg);
 }
 

@@ -92,6 +92,12 @@ class ImuSource {
 using UdpOpener =
     std::function<std::expected<drivers::io::UdpReceiver, std::string>(std::uint16_t port)>;
 
+/// Checks the imu section against the LiDAR without touching a device (liod --check-config and
+/// make_imu_source): the source name, the protocol / address / rate values, and that an external
+/// IMU comes with a LiDAR stamped on the host clock. Errors name the key and its value.
+std::expected<void, std::string> check_imu_config(const config::LiodConfig& cfg,
+                                                  const drivers::sensor::LidarStream& lidar);
+
 /// The source imu.source names: lidar | xsens_serial | xsens_usb | can. Opens the device once to
 /// check it is there (errors name the key: imu.device, imu.can_interface, ...); an external IMU
 /// needs a LiDAR whose stamps are on the host clock (Velodyne, Hesai).

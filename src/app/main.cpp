@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "common/cli.hpp"
+#include "imu_source.hpp"
 #include "liod/config/config.hpp"
 #include "liod/drivers/sensor/lidar_stream.hpp"
 #include "pipeline.hpp"
@@ -34,7 +35,9 @@ Usage: liod [--config FILE] [--set key.path=value ...]
   --config FILE   the YAML configuration                         [/etc/liod/liod.yaml]
   --set K=V       override a key after the file (repeatable), e.g. --set lidar.port=7502
 
-Reads the LiDAR (and its built-in IMU) over UDP, runs the estimator, publishes nav_msgs/Odometry,
+Reads the LiDAR over UDP and the IMU imu.source names (the LiDAR's built-in IMU over UDP, an
+Xsens MTi on a serial port or USB, or a CAN IMU on SocketCAN; an external IMU's device time is
+mapped to the host clock), runs the estimator, publishes nav_msgs/Odometry,
 tf2_msgs/TFMessage and diagnostic_msgs/DiagnosticArray over DDS (ROS 2 compatible). Under
 systemd (Type=notify) it reports READY=1 once the devices deliver data, WATCHDOG=1 while the
 estimator makes progress and readable STATUS= lines; log lines carry journald priorities.
@@ -87,9 +90,14 @@ int run(int argc, char** argv) {
     spec.model = cfg->lidar.model;
     spec.metadata_path = cfg->lidar.metadata;
     spec.calibration_path = cfg->lidar.calibration;
-    if (auto s = liod::drivers::sensor::make_lidar_stream(spec); !s) {
+    auto stream = liod::drivers::sensor::make_lidar_stream(spec);
+    if (!stream) {
       std::fprintf(stderr, "liod: %s: lidar.model / lidar.metadata / lidar.calibration: %s\n",
-                   path.c_str(), s.error().c_str());
+                   path.c_str(), stream.error().c_str());
+      return 2;
+    }
+    if (auto imu = liod::app::check_imu_config(*cfg, **stream); !imu) {
+      std::fprintf(stderr, "liod: %s: %s\n", path.c_str(), imu.error().c_str());
       return 2;
     }
     std::printf("%s: ok\n", path.c_str());

@@ -643,6 +643,20 @@ TEST(ExternalImuDaemon, ExternalImuWithALivoxIsRefused) {
   const std::string out = slurp(log);
   EXPECT_NE(out.find("imu.source 'xsens_serial' with lidar.model Mid-360"), std::string::npos)
       << out;
+  // --check-config finds the same without opening anything.
+  const fs::path check_log = dir.path / "check.log";
+  EXPECT_NE(0, sh(std::string(LIOD_BIN) + " --check-config " + LIOD_SOURCE_DIR +
+                      "/config/vlp16-xsens.yaml --set lidar.model=Mid-360",
+                  check_log));
+  EXPECT_NE(slurp(check_log).find("imu.source 'xsens_serial' with lidar.model Mid-360"),
+            std::string::npos)
+      << slurp(check_log);
+  for (const char* config : {"vlp16-xsens.yaml", "vlp16-can.yaml", "mid360.yaml"}) {
+    EXPECT_EQ(0,
+              sh(std::string(LIOD_BIN) + " --check-config " + LIOD_SOURCE_DIR + "/config/" + config,
+                 check_log))
+        << config << ": " << slurp(check_log);
+  }
 }
 
 }  // namespace
