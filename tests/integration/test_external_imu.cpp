@@ -587,6 +587,8 @@ TEST(ExternalImuDaemon, XsensSerialIsConfiguredAndItsSamplesArePlacedOnTheHostCl
   ASSERT_TRUE(std::regex_search(out, s, stop_re)) << out;
   const auto forwarded = std::stoull(s[1].str());
   const auto placed_n = std::stoull(s[2].str());
+  std::printf("daemon: MTi sent %d samples; %llu placed on the host clock, %s not placed\n",
+              mti.sent.load(), placed_n, s[3].str().c_str());
   EXPECT_GE(placed_n, std::stoull((*m)[1].str()));
   EXPECT_LE(placed_n, static_cast<unsigned long long>(mti.sent.load()));
   EXPECT_EQ(forwarded, placed_n);          // only placed samples reach the estimator
