@@ -48,8 +48,45 @@
 #include "liod/drivers/xsens/xbus.hpp"
 #include "liod/drivers/xsens/xbus_log.hpp"
 #include "liod/eval/metrics.hpp"
+#ifdef LIOD_HAVE_APP
+#include "imu_source.hpp"
+#include "liod/config/config.hpp"
+#include "liod/drivers/sensor/lidar_stream.hpp"
+#endif
 
 extern char** environ;
+
+#ifdef LIOD_HAVE_APP
+// Heap calls of the thread that sets t_counting (operator new, every non-aligned form), for the
+// allocation check of the IMU source's steady state.
+namespace {
+thread_local bool t_counting = false;
+thread_local std::size_t t_news = 0;
+void* counted_new(std::size_t size) {
+  if (t_counting) ++t_news;
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+}  // namespace
+void* operator new(std::size_t size) {
+  return counted_new(size);
+}
+void* operator new[](std::size_t size) {
+  return counted_new(size);
+}
+void operator delete(void* p) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p, std::size_t) noexcept {
+  std::free(p);
+}
+#endif
 
 namespace fs = std::filesystem;
 
@@ -595,6 +632,64 @@ TEST(ExternalImuDaemon, XsensSerialIsConfiguredAndItsSamplesArePlacedOnTheHostCl
   EXPECT_GT(std::stoull(s[3].str()), 0U);  // the warm-up's samples were dropped, not passed
   EXPECT_NE(out.find("IMU xsens_serial on serial " + mti.slave_path()), std::string::npos) << out;
 }
+
+#ifdef LIOD_HAVE_APP
+/// Counts what the source delivers; no allocation.
+struct CountingSink final : liod::app::ImuRecordSink {
+  std::size_t records = 0;
+  liod::StampNs last_ns = 0;
+  bool increasing = true;
+  void on_record(const liod::app::ImuRecord& r) override {
+    increasing = increasing && r.mapped && r.sample.stamp_ns > last_ns;
+    last_ns = r.sample.stamp_ns;
+    ++records;
+  }
+};
+
+TEST(ExternalImuDaemon, XsensSourceSteadyStateAllocatesNothing) {
+  PtyMti mti;
+  ASSERT_TRUE(mti.ok());
+  const std::vector<std::string> sets = {"imu.device=" + mti.slave_path(), "imu.rate_hz=200"};
+  auto cfg = liod::config::load_config_file(LIOD_SOURCE_DIR "/config/vlp16-xsens.yaml", sets);
+  ASSERT_TRUE(cfg.has_value()) << cfg.error().to_string();
+  liod::drivers::sensor::SensorSpec spec;
+  spec.model = "VLP-16";
+  auto lidar = liod::drivers::sensor::make_lidar_stream(spec);
+  ASSERT_TRUE(lidar.has_value()) << lidar.error();
+  auto source = liod::app::make_imu_source(
+      *cfg, spec, **lidar,
+      [](std::uint16_t) -> std::expected<liod::drivers::io::UdpReceiver, std::string> {
+        return std::unexpected("no UDP for an external IMU");
+      });
+  ASSERT_TRUE(source.has_value()) << source.error();
+  CountingSink sink;
+  // Warm up: configured, the clock mapper placing samples.
+  for (int i = 0; i < 2000 && sink.records < 20; ++i) (*source)->poll(sink);
+  ASSERT_GE(sink.records, 20U) << (*source)->last_error();
+  // The counter sees this thread's allocations.
+  t_news = 0;
+  t_counting = true;
+  delete new int(1);
+  t_counting = false;
+  ASSERT_EQ(t_news, 1U);
+  const std::size_t before = sink.records;
+  t_news = 0;
+  t_counting = true;
+  for (int i = 0; i < 2000 && sink.records < before + 100; ++i) (*source)->poll(sink);
+  t_counting = false;
+  EXPECT_GE(sink.records, before + 100);
+  EXPECT_EQ(t_news, 0U) << "operator new calls while streaming";
+  EXPECT_TRUE(sink.increasing);  // every record mapped, stamps increasing
+  EXPECT_EQ((*source)->counters().placed.load(), sink.records);
+  // The host-clock stamps are CLOCK_REALTIME: within a second of now.
+  timespec ts{};
+  ::clock_gettime(CLOCK_REALTIME, &ts);
+  const liod::StampNs now_ns =
+      static_cast<liod::StampNs>(ts.tv_sec) * liod::kNsPerSecond + ts.tv_nsec;
+  EXPECT_LT(std::abs(now_ns - sink.last_ns), liod::kNsPerSecond);
+  (*source)->close();
+}
+#endif
 
 TEST(ExternalImuDaemon, BadSerialDeviceNamesTheKey) {
   const DaemonDir dir;
