@@ -1,7 +1,8 @@
 #pragma once
 /// @file pipeline.hpp
-/// The daemon's live pipeline: one thread per device source (the LiDAR's data port, its built-in
-/// IMU port), one estimator thread, one publisher thread, joined by bounded lock-free rings
+/// The daemon's live pipeline: one thread per device source (the LiDAR's data port; the IMU source
+/// imu.source names, imu_source.hpp: built-in IMU port, Xsens serial/USB, SocketCAN), one estimator
+/// thread, one publisher thread, joined by bounded lock-free rings
 /// (liod::runtime). Data flows one way: driver -> ring -> estimator -> ring -> publisher. The
 /// estimator runs the same Odometry core as liod-replay; time enters it only as the sensor's
 /// stamps.
