@@ -312,6 +312,15 @@ imu:
   # allowed: an integer 0 <= value <= 253
   can_source_address: 128
 
+  # R_imu_device, row-major: maps the IMU device's axes into liod's IMU frame (axis remapping for
+  # a rotated mounting; applied to every sample, before the estimator; mapping.extrinsic_* and an
+  # Ouster's metadata extrinsic are composed with it).
+  # unit: - | default: [1, 0, 0, 0, 1, 0, 0, 0, 1]
+  # allowed: 9 numbers (3x3 row-major) forming a rotation: orthonormal, det +1 (tolerance 1e-06)
+  rotation: [1, 0, 0,
+             0, 1, 0,
+             0, 0, 1]
+
 # DDS output as ROS 2 messages (a ROS 2 node subscribes with no bridge).
 publish:
   # DDS domain (ROS_DOMAIN_ID).

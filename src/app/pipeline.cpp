@@ -83,10 +83,14 @@ class LivePipeline final : public Pipeline {
       if (!meta) return std::unexpected("lidar.metadata: " + meta.error());
       Eigen::Matrix4d T_sensor_imu = meta->imu_to_sensor_transform;
       T_sensor_imu.topRightCorner<3, 1>() *= 1e-3;
-      const Eigen::Matrix4d T_imu_sensor = T_sensor_imu.inverse();
-      cfg_.odometry.extrinsic.extrinsic_R = T_imu_sensor.topLeftCorner<3, 3>();
-      cfg_.odometry.extrinsic.extrinsic_T = T_imu_sensor.topRightCorner<3, 1>();
+      const Eigen::Matrix4d T_device_sensor = T_sensor_imu.inverse();
+      // The metadata's IMU frame is the device's; imu.rotation maps it into liod's IMU frame.
+      cfg_.odometry.extrinsic.extrinsic_R =
+          cfg_.imu.rotation * T_device_sensor.topLeftCorner<3, 3>();
+      cfg_.odometry.extrinsic.extrinsic_T =
+          cfg_.imu.rotation * T_device_sensor.topRightCorner<3, 1>();
     }
+    remap_axes_ = !cfg_.imu.rotation.isIdentity(0.0);
     auto odo = Odometry::create(cfg_.odometry, &steady_ns);
     if (!odo) return std::unexpected(odo.error());
     odometry_.emplace(std::move(*odo));
@@ -296,6 +300,11 @@ class LivePipeline final : public Pipeline {
       (void)notifier_->wait_for([this] { return imu_->has_data() || scans_->has_data(); },
                                 std::chrono::milliseconds(100));
       while (imu_->try_pop(rec)) {
+        // imu.rotation: the device's axes into liod's IMU frame (identity: nothing to do).
+        if (remap_axes_) {
+          rec.sample.accel_mps2 = cfg_.imu.rotation * rec.sample.accel_mps2;
+          rec.sample.gyro_radps = cfg_.imu.rotation * rec.sample.gyro_radps;
+        }
         last_imu_ = rec;
         have_imu_ = true;
         sync_->push_imu(rec.sample);
@@ -557,6 +566,7 @@ class LivePipeline final : public Pipeline {
   std::unique_ptr<runtime::SpscRing<Output>> outputs_;
   // Estimator-thread state.
   std::vector<ImuSample> pending_imu_;
+  bool remap_axes_ = false;
   ImuRecord last_imu_;
   bool have_imu_ = false;
   Mat24 last_covariance_ = Mat24::Zero();

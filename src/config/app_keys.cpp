@@ -195,6 +195,14 @@ void register_app_keys(ConfigRegistry& registry) {
        .lower = ge(0),
        .upper = le(253)},
       [](auto& c) -> auto& { return c.imu.can_source_address; });
+  add(
+      {.path = "imu.rotation",
+       .description = "R_imu_device, row-major: maps the IMU device's axes into liod's IMU frame "
+                      "(axis remapping for a rotated mounting; applied to every sample, before the "
+                      "estimator; mapping.extrinsic_* and an Ouster's metadata extrinsic are "
+                      "composed with it).",
+       .rotation = true},
+      [](auto& c) -> auto& { return c.imu.rotation; });
 
   // ---- publish
   registry.add_section("publish",

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "liod/dataset/imu_csv.hpp"
 #include "liod/dataset/trajectory_io.hpp"
 #include "liod/eval/metrics.hpp"
 
@@ -88,6 +89,58 @@ TEST_F(LiodReplayTool, SameInputSameOutput) {
   const std::string ta = slurp(a);
   EXPECT_GT(ta.size(), 1000U);
   EXPECT_EQ(ta, slurp(b));
+}
+
+TEST_F(LiodReplayTool, ImuRotationRemapsARotatedDevice) {
+  // The same drive with the IMU device mounted upside down (rotated 180 deg about x): its samples
+  // are R_device_imu * (the IMU frame's). With imu.rotation = R_imu_device the replay recovers
+  // the original accuracy; without it the LiDAR extrinsic no longer fits and tracking degrades.
+  const fs::path rot = dir_ / "rec_rot";
+  fs::remove_all(rot);
+  fs::copy(dir_ / "rec", rot, fs::copy_options::recursive);
+  auto imu = liod::dataset::read_imu_csv(rot / "imu.csv");
+  ASSERT_TRUE(imu) << imu.error();
+  const Eigen::Matrix3d R_imu_device = Eigen::Vector3d(1.0, -1.0, -1.0).asDiagonal();
+  for (auto& s : *imu) {
+    s.accel_mps2 = R_imu_device.transpose() * s.accel_mps2;
+    s.gyro_radps = R_imu_device.transpose() * s.gyro_radps;
+  }
+  ASSERT_TRUE(liod::dataset::write_imu_csv(rot / "imu.csv", *imu));
+  auto run = [&](const std::string& extra, const fs::path& out) {
+    return sh(std::string(LIOD_REPLAY_BIN) + " --config " + LIOD_SOURCE_DIR +
+                  "/config/sim-os1-64.yaml --input " + rot.string() + " --quiet --trajectory " +
+                  out.string() + " " + extra,
+              dir_ / "logrot");
+  };
+  ASSERT_EQ(0, sh(replay("--quiet --trajectory " + (dir_ / "orig.tum").string()), dir_ / "logo"));
+  ASSERT_EQ(0, run("--set imu.rotation=[1,0,0,0,-1,0,0,0,-1]", dir_ / "remapped.tum"))
+      << slurp(dir_ / "logrot");
+  const int rc_plain = run("", dir_ / "plain.tum");
+  const auto gt = liod::dataset::read_tum(dir_ / "rec" / "groundtruth.tum");
+  const auto orig = liod::dataset::read_tum(dir_ / "orig.tum");
+  const auto remapped = liod::dataset::read_tum(dir_ / "remapped.tum");
+  ASSERT_TRUE(gt && orig && remapped);
+  const auto r_orig = liod::eval::evaluate(*gt, *orig);
+  const auto r_remapped = liod::eval::evaluate(*gt, *remapped);
+  ASSERT_TRUE(r_orig && r_remapped);
+  EXPECT_NEAR(r_remapped->ate_m.rmse, r_orig->ate_m.rmse, 0.01);
+  EXPECT_EQ(remapped->size(), orig->size());
+  // Without the remapping the position still tracks (ATE aligns positions only), but the
+  // reported body orientation is the device's: upside down against the ground truth's. With it,
+  // the body's z axis agrees with the ground truth's.
+  auto body_z_agreement = [&](const std::vector<liod::StampedPose>& est) {
+    const liod::StampedPose& e = est[est.size() / 2];
+    const liod::StampedPose* best = &gt->front();
+    for (const auto& g : *gt) {
+      if (std::llabs(g.stamp_ns - e.stamp_ns) < std::llabs(best->stamp_ns - e.stamp_ns)) best = &g;
+    }
+    return (e.q * Eigen::Vector3d::UnitZ()).dot(best->q * Eigen::Vector3d::UnitZ());
+  };
+  EXPECT_GT(body_z_agreement(*remapped), 0.99);
+  ASSERT_EQ(rc_plain, 0) << slurp(dir_ / "logrot");
+  const auto plain = liod::dataset::read_tum(dir_ / "plain.tum");
+  ASSERT_TRUE(plain && !plain->empty());
+  EXPECT_LT(body_z_agreement(*plain), -0.99);
 }
 
 TEST_F(LiodReplayTool, BadConfigAndInputGiveClearErrors) {

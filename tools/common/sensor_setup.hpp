@@ -9,6 +9,7 @@
 #include <string>
 
 #include "liod/config/config.hpp"
+#include "liod/core/imu_sample.hpp"
 #include "liod/drivers/ouster/metadata.hpp"
 #include "liod/drivers/sensor/lidar_stream.hpp"
 
@@ -38,13 +39,21 @@ inline std::expected<std::string, std::string> apply_metadata_extrinsic(
   if (!meta) return std::unexpected("lidar.metadata: " + meta.error());
   Eigen::Matrix4d T_sensor_imu = meta->imu_to_sensor_transform;
   T_sensor_imu.topRightCorner<3, 1>() *= 1e-3;
-  const Eigen::Matrix4d T_imu_sensor = T_sensor_imu.inverse();
-  cfg.odometry.extrinsic.extrinsic_R = T_imu_sensor.topLeftCorner<3, 3>();
-  cfg.odometry.extrinsic.extrinsic_T = T_imu_sensor.topRightCorner<3, 1>();
+  const Eigen::Matrix4d T_device_sensor = T_sensor_imu.inverse();
+  // The metadata's IMU frame is the device's; imu.rotation maps it into liod's IMU frame.
+  cfg.odometry.extrinsic.extrinsic_R = cfg.imu.rotation * T_device_sensor.topLeftCorner<3, 3>();
+  cfg.odometry.extrinsic.extrinsic_T = cfg.imu.rotation * T_device_sensor.topRightCorner<3, 1>();
   const Eigen::Vector3d& t = cfg.odometry.extrinsic.extrinsic_T;
   return "extrinsic from " + cfg.lidar.metadata + " (imu_to_sensor_transform^-1): t_imu_lidar = [" +
          std::to_string(t.x()) + ", " + std::to_string(t.y()) + ", " + std::to_string(t.z()) +
          "] m";
+}
+
+/// Applies imu.rotation (R_imu_device) to one sample: device axes -> liod's IMU frame.
+inline void remap_imu_axes(const config::ImuInputConfig& imu, ImuSample& s) {
+  if (imu.rotation.isIdentity(0.0)) return;
+  s.accel_mps2 = imu.rotation * s.accel_mps2;
+  s.gyro_radps = imu.rotation * s.gyro_radps;
 }
 
 }  // namespace liod::tools

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "common/cli.hpp"
+#include "common/sensor_setup.hpp"
 #include "liod-replay/inputs.hpp"
 #include "liod/config/config.hpp"
 #include "liod/core/odometry.hpp"
@@ -172,6 +173,7 @@ int run(int argc, char** argv) {
   std::size_t scans_seen = 0;
   while (source.next(event)) {
     if (event.kind == liod::tools::InputEvent::Kind::kImu) {
+      liod::tools::remap_imu_axes(cfg->imu, event.imu);
       sync.push_imu(event.imu);
       continue;
     }

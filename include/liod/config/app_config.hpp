@@ -4,6 +4,7 @@
 /// publish, and how the process runs. Plain structs (no DDS, sockets or YAML here); liod_config
 /// fills and validates them, the daemon turns them into driver / publisher / runtime options.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <string>
 
@@ -34,6 +35,10 @@ struct ImuInputConfig {
   std::string can_interface = "can0";   ///< SocketCAN interface (can)
   std::string can_protocol = "j1939";   ///< j1939 | xsens (can)
   int can_source_address = 0x80;        ///< J1939 source address of the IMU (can)
+  /// R_imu_device: maps the device's measurement axes into liod's IMU frame (axis remapping of a
+  /// device mounted rotated, e.g. upside down). Applied to every sample of every source, before
+  /// the estimator; mapping.extrinsic_* are then relative to the remapped IMU frame.
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
 };
 
 /// DDS output (section `publish`).
