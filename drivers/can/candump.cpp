@@ -4,6 +4,7 @@
 
 #include <array>
 #include <charconv>
+#include <limits>
 
 #include "text.hpp"
 
@@ -55,9 +56,13 @@ std::expected<StampNs, std::string> parse_stamp(std::string_view token) {
     return std::unexpected(text::fmt("bad time stamp '{}'", token));
   }
   StampNs s = 0;
+  // Seconds beyond what int64 nanoseconds hold (year 2262) are not a time stamp.
+  constexpr StampNs kMaxSeconds = std::numeric_limits<StampNs>::max() / kNsPerSecond - 1;
   for (char c : sec) {
     if (c < '0' || c > '9') return std::unexpected(text::fmt("bad time stamp '{}'", token));
     s = s * 10 + (c - '0');
+    if (s > kMaxSeconds)
+      return std::unexpected(text::fmt("bad time stamp '{}' (out of range)", token));
   }
   StampNs f = 0;
   for (char c : frac) {

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "liod/drivers/hesai/hesai.hpp"
@@ -127,6 +128,9 @@ bool packet_time_ns(const std::uint8_t* date6, std::uint32_t microseconds, Stamp
       return false;
     }
   }
+  // 40-bit seconds can exceed what int64 nanoseconds hold (year 2262): not a valid stamp.
+  constexpr std::int64_t kMaxSeconds = std::numeric_limits<StampNs>::max() / kNsPerSecond - 1;
+  if (seconds < 0 || seconds > kMaxSeconds) return false;
   out = seconds * kNsPerSecond + static_cast<StampNs>(microseconds) * 1000;
   return true;
 }

@@ -102,9 +102,13 @@ bool ScanAssembler::push(Bytes payload, StampNs /*reference_ns*/) {
     }
   }
   bool completed = false;
-  if (has_last_ && info.stamp_ns - last_packet_ns_ > kMaxPacketGapNs) {
-    // The stream stalled (sensor restart, long outage): close the sweep in progress as partial
-    // and start over, so no sweep spans the gap.
+  // The stream stalled or its clock jumped (sensor restart, long outage, time step in either
+  // direction), or the sweep in progress already spans more than the gap limit: close it as
+  // partial and start over, so no sweep spans the gap (point offsets are 32-bit nanoseconds).
+  const bool stalled = has_last_ && std::llabs(info.stamp_ns - last_packet_ns_) > kMaxPacketGapNs;
+  const bool too_long =
+      !current_.empty() && std::llabs(info.stamp_ns - current_.front().stamp_ns) > kMaxPacketGapNs;
+  if (stalled || too_long) {
     current_.insert(current_.end(), next_.begin(), next_.end());
     next_.clear();
     if (!current_.empty()) {

@@ -1,6 +1,8 @@
 /// @file scan_assembler.cpp
 /// Livox point packets -> sweeps cut at fixed windows of the sensor clock.
 
+#include <algorithm>
+
 #include "liod/drivers/livox/livox.hpp"
 
 namespace liod::drivers::livox {
@@ -48,6 +50,11 @@ void ScanAssembler::emit_current() {
   info.partial = info.lost_packets > 0 || info.first_record_ns - info.window_start_ns >= period ||
                  info.window_end_ns - info.last_record_ns > period;
   current_.end_ns = info.last_record_ns;
+  // end_ns is the latest point time: an overlapping packet can put points after the last record.
+  for (const LidarPoint& p : current_.points) {
+    current_.end_ns =
+        std::max(current_.end_ns, current_.start_ns + static_cast<StampNs>(p.offset_ns));
+  }
   if (ready_count_ == kReadySlots) {  // drop the oldest
     ++stats_.sweeps_overwritten;
     std::swap(ready_[0], ready_[1]);

@@ -141,7 +141,15 @@ std::expected<void, std::string> parse_data_format(const Parser& p, const Json& 
   auto shifts = p.numbers(df, "pixel_shift_by_row", static_cast<std::size_t>(*ppc));
   if (!shifts) return p.fail(prefix + "pixel_shift_by_row", shifts.error());
   m.pixel_shift_by_row.clear();
-  for (double s : *shifts) m.pixel_shift_by_row.push_back(static_cast<int>(s));
+  for (double s : *shifts) {
+    // A shift is a column count: anything outside +-columns_per_frame is not a calibration.
+    if (!std::isfinite(s) || std::abs(s) > static_cast<double>(*cpf)) {
+      return p.fail(
+          prefix + "pixel_shift_by_row",
+          "entry " + std::to_string(s) + " outside [-columns_per_frame, columns_per_frame]");
+    }
+    m.pixel_shift_by_row.push_back(static_cast<int>(s));
+  }
   m.column_window = {0, *cpf - 1};
   if (Parser::child(df, "column_window") != nullptr) {
     auto w = p.numbers(df, "column_window", 2);

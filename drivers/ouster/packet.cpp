@@ -2,6 +2,7 @@
 
 #include <array>
 #include <cstring>
+#include <limits>
 
 namespace liod::drivers::ouster {
 namespace {
@@ -265,7 +266,10 @@ PacketStatus LidarPacketCodec::decode(Bytes data, LidarPacket& out) const {
       h.measurement_id = load_le<std::uint16_t>(col + kColMeasurementId);
       valid = (load_le<std::uint16_t>(col + kColStatus) & kColStatusValid) != 0;
     }
-    h.valid = valid && h.measurement_id < columns_per_frame_;
+    // A column stamp must fit StampNs (int64 ns): a larger one is not a time.
+    h.valid =
+        valid && h.measurement_id < columns_per_frame_ &&
+        h.timestamp_ns <= static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max());
     const std::uint8_t* px = col + sizes_.column_header;
     for (int r = 0; r < pixels_; ++r, px += layout_.bytes_per_pixel) {
       const auto i = static_cast<std::size_t>(c * pixels_ + r);

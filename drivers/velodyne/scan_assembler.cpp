@@ -79,6 +79,15 @@ bool ScanAssembler::push(Bytes payload, StampNs reference_ns) {
   ++stats_.packets;
 
   bool completed = false;
+  // A sweep never spans more than a second (10 Hz sweeps take 0.1 s): after a time jump or a
+  // stall without an azimuth wrap, the sweep in progress ends here (point offsets are 32-bit ns).
+  constexpr StampNs kMaxSweepSpanNs = 1'000'000'000;
+  if (!current_.empty() &&
+      std::llabs(info.stamp_ns - current_.front().stamp_ns) > kMaxSweepSpanNs) {
+    emit_current();
+    ++stats_.partial_sweeps;
+    completed = true;
+  }
   for (const DecodedPoint& point : packet_points_) {
     const std::int32_t phased =
         (kFullCircleCdeg + point.block_azimuth_cdeg - cut_cdeg_) % kFullCircleCdeg;

@@ -157,12 +157,13 @@ class Decoder {
 
 /// Counters of a stream of data packets.
 struct StreamStats {
-  std::uint64_t packets = 0;     ///< accepted packets
-  std::uint64_t malformed = 0;   ///< rejected by the decoder
-  std::uint64_t duplicates = 0;  ///< same timestamp as an earlier packet of the sweep
-  std::uint64_t reordered = 0;   ///< timestamp earlier than the previous packet (dropped)
-  std::uint64_t lost = 0;        ///< estimated missing packets from timestamp gaps
-  std::uint64_t sweeps = 0;      ///< completed sweeps
+  std::uint64_t packets = 0;         ///< accepted packets
+  std::uint64_t malformed = 0;       ///< rejected by the decoder
+  std::uint64_t duplicates = 0;      ///< same timestamp as an earlier packet of the sweep
+  std::uint64_t reordered = 0;       ///< timestamp earlier than the previous packet (dropped)
+  std::uint64_t lost = 0;            ///< estimated missing packets from timestamp gaps
+  std::uint64_t sweeps = 0;          ///< completed sweeps
+  std::uint64_t partial_sweeps = 0;  ///< ended early: a time jump / stall longer than 1 s
 };
 
 struct ScanAssemblerConfig {

@@ -2,6 +2,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
 #include <string>
@@ -100,6 +101,18 @@ TEST(OusterMetadata, EveryMalformedFileGivesAnErrorNamingFileAndKey) {
     EXPECT_NE(m.error().find(c.file), std::string::npos) << m.error();
     EXPECT_NE(m.error().find(c.key), std::string::npos) << m.error();
   }
+}
+
+TEST(OusterMetadata, AbsurdPixelShiftIsAnErrorNamingTheKey) {
+  // Found by fuzz_ouster_metadata: a shift of 8.9e76 was cast to int (undefined behaviour).
+  if (!have_data()) GTEST_SKIP() << "no " << kMetaDir;
+  std::ifstream in(kMetaDir + "3_0_1_os-122246000293-128.json");
+  nlohmann::json j = nlohmann::json::parse(in);
+  j["lidar_data_format"]["pixel_shift_by_row"][3] = 8.9e76;
+  const auto m = parse_metadata(j.dump(), "mutated.json");
+  ASSERT_FALSE(m.has_value());
+  EXPECT_NE(m.error().find("pixel_shift_by_row"), std::string::npos) << m.error();
+  EXPECT_NE(m.error().find("mutated.json"), std::string::npos) << m.error();
 }
 
 TEST(OusterMetadata, NestedFieldsOfFw3) {

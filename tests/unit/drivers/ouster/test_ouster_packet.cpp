@@ -147,6 +147,31 @@ TEST(OusterPacket, Crc64XzCheckValue) {
   EXPECT_EQ(crc64_xz(b), 0x995DC9BBDF1939FAULL);  // CRC-64/XZ catalogue check value
 }
 
+TEST(OusterPacket, ColumnStampBeyondInt64IsInvalid) {
+  // Found by fuzz_ouster_lidar: a column stamp >= 2^63 ns became a negative StampNs.
+  Metadata meta;
+  meta.udp_profile_lidar = "RNG19_RFL8_SIG16_NIR16";
+  meta.lidar_mode = "512x10";
+  meta.columns_per_frame = 512;
+  meta.columns_per_packet = 16;
+  meta.pixels_per_column = 16;
+  meta.column_window = {0, 511};
+  auto codec = LidarPacketCodec::create(meta);
+  ASSERT_TRUE(codec) << codec.error();
+  LidarPacket p = codec->make_packet();
+  for (int c = 0; c < 16; ++c) {
+    p.columns[static_cast<std::size_t>(c)] = {1000ULL + static_cast<std::uint64_t>(c),
+                                              static_cast<std::uint16_t>(c), true};
+  }
+  p.columns[5].timestamp_ns = (1ULL << 63U) + 5U;
+  std::vector<std::uint8_t> bytes(static_cast<std::size_t>(codec->sizes().packet));
+  ASSERT_TRUE(codec->encode(p, bytes));
+  LidarPacket out = codec->make_packet();
+  ASSERT_EQ(codec->decode(Bytes(bytes.data(), bytes.size()), out), PacketStatus::kOk);
+  EXPECT_TRUE(out.columns[4].valid);
+  EXPECT_FALSE(out.columns[5].valid);
+}
+
 TEST(OusterPacket, Crc64SlicedEqualsBitwiseAtEveryLengthAndAlignment) {
   // Bit-at-a-time reference: reflected polynomial 0xC96C5795D7870F42, init and xorout all ones.
   auto bitwise = [](const std::uint8_t* p, std::size_t n) {

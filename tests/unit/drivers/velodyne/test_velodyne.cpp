@@ -424,6 +424,29 @@ TEST(VelodyneDecoder, MalformedPacketsRejected) {
   EXPECT_EQ(out.size(), 1U);
 }
 
+TEST(VelodyneScanAssembler, ATimeJumpWithoutAWrapEndsTheSweep) {
+  // Found by fuzz_velodyne: stamps that advance by seconds while the azimuth never crosses the
+  // cut made one sweep span > 2^32 ns, wrapping the 32-bit point offsets.
+  vel::ScanAssembler assembler(
+      vel::Decoder({.model = vel::Model::kVlp16}, vel::default_calibration(vel::Model::kVlp16)));
+  liod::LidarScan scan;
+  std::uint32_t us = 1000;
+  int emitted = 0;
+  for (int i = 0; i < 20; ++i) {
+    auto pkt = synthetic_packet(static_cast<std::uint16_t>(1000 + 10 * i), 20, us, 0x37, 0x22);
+    for (int b = 0; b < 12; ++b) set_slot(pkt, b, 0, 5000, 1);
+    if (assembler.push(pkt, kRef)) {
+      assembler.take_sweep(scan);
+      ++emitted;
+      // Every point of an emitted sweep lies within a second of its start.
+      for (const auto& p : scan.points) ASSERT_LT(p.offset_ns, 1'000'000'000U);
+    }
+    us += 1'700'000;  // 1.7 s per packet, azimuth creeping forward: no wrap
+  }
+  EXPECT_GE(emitted, 18);
+  EXPECT_EQ(assembler.stats().partial_sweeps, static_cast<std::uint64_t>(emitted));
+}
+
 TEST(VelodyneScanAssembler, CutsAtTheCutAngleAndCountsStreamFaults) {
   vel::ScanAssembler assembler(
       vel::Decoder({.model = vel::Model::kVlp16}, vel::default_calibration(vel::Model::kVlp16)),
