@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "common/cli.hpp"
+#include "common/sensor_setup.hpp"
 #include "imu_source.hpp"
 #include "liod/config/config.hpp"
 #include "liod/drivers/sensor/lidar_stream.hpp"
@@ -86,11 +87,8 @@ int run(int argc, char** argv) {
       return 2;
     }
     // The sensor files the config names must load too.
-    liod::drivers::sensor::SensorSpec spec;
-    spec.model = cfg->lidar.model;
-    spec.metadata_path = cfg->lidar.metadata;
-    spec.calibration_path = cfg->lidar.calibration;
-    auto stream = liod::drivers::sensor::make_lidar_stream(spec);
+    auto stream =
+        liod::drivers::sensor::make_lidar_stream(liod::tools::sensor_spec_from(cfg->lidar));
     if (!stream) {
       std::fprintf(stderr, "liod: %s: lidar.model / lidar.metadata / lidar.calibration: %s\n",
                    path.c_str(), stream.error().c_str());

@@ -5,7 +5,6 @@
 #include <sys/mman.h>
 
 #include <Eigen/Geometry>
-#include <Eigen/LU>
 #include <array>
 #include <chrono>
 #include <cstring>
@@ -13,12 +12,12 @@
 #include <thread>
 #include <vector>
 
+#include "common/sensor_setup.hpp"
 #include "imu_source.hpp"
 #include "liod/core/clock_mapper.hpp"
 #include "liod/core/odometry.hpp"
 #include "liod/core/scan_imu_sync.hpp"
 #include "liod/drivers/io/udp_receiver.hpp"
-#include "liod/drivers/ouster/metadata.hpp"
 #include "liod/drivers/sensor/lidar_stream.hpp"
 #include "liod/publish/dds_publisher.hpp"
 #include "liod/publish/odometry_message.hpp"
@@ -66,29 +65,15 @@ class LivePipeline final : public Pipeline {
     if (!notifier) return std::unexpected("runtime: " + notifier.error());
     notifier_ = std::move(*notifier);
 
-    drivers::sensor::SensorSpec spec;
-    spec.model = cfg_.lidar.model;
-    spec.metadata_path = cfg_.lidar.metadata;
-    spec.calibration_path = cfg_.lidar.calibration;
-    if (cfg_.lidar.port > 0) spec.lidar_port = static_cast<std::uint16_t>(cfg_.lidar.port);
-    if (cfg_.lidar.imu_port > 0) spec.imu_port = static_cast<std::uint16_t>(cfg_.lidar.imu_port);
+    const drivers::sensor::SensorSpec spec = tools::sensor_spec_from(cfg_.lidar);
     auto lidar_stream = drivers::sensor::make_lidar_stream(spec);
     if (!lidar_stream)
       return std::unexpected("lidar.model / lidar.metadata: " + lidar_stream.error());
     lidar_stream_ = std::move(*lidar_stream);
 
-    if (lidar_stream_->model().vendor == drivers::sensor::Vendor::kOuster &&
-        cfg_.lidar.extrinsic_from_metadata) {
-      auto meta = drivers::ouster::load_metadata(cfg_.lidar.metadata);
-      if (!meta) return std::unexpected("lidar.metadata: " + meta.error());
-      Eigen::Matrix4d T_sensor_imu = meta->imu_to_sensor_transform;
-      T_sensor_imu.topRightCorner<3, 1>() *= 1e-3;
-      const Eigen::Matrix4d T_device_sensor = T_sensor_imu.inverse();
-      // The metadata's IMU frame is the device's; imu.rotation maps it into liod's IMU frame.
-      cfg_.odometry.extrinsic.extrinsic_R =
-          cfg_.imu.rotation * T_device_sensor.topLeftCorner<3, 3>();
-      cfg_.odometry.extrinsic.extrinsic_T =
-          cfg_.imu.rotation * T_device_sensor.topRightCorner<3, 1>();
+    // The same extrinsic rule as liod-replay: an Ouster's from its metadata (with imu.rotation).
+    if (auto ext = tools::apply_metadata_extrinsic(cfg_, *lidar_stream_); !ext) {
+      return std::unexpected(ext.error());
     }
     remap_axes_ = !cfg_.imu.rotation.isIdentity(0.0);
     auto odo = Odometry::create(cfg_.odometry, &steady_ns);
@@ -301,10 +286,7 @@ class LivePipeline final : public Pipeline {
                                 std::chrono::milliseconds(100));
       while (imu_->try_pop(rec)) {
         // imu.rotation: the device's axes into liod's IMU frame (identity: nothing to do).
-        if (remap_axes_) {
-          rec.sample.accel_mps2 = cfg_.imu.rotation * rec.sample.accel_mps2;
-          rec.sample.gyro_radps = cfg_.imu.rotation * rec.sample.gyro_radps;
-        }
+        if (remap_axes_) tools::remap_imu_axes(cfg_.imu, rec.sample);
         last_imu_ = rec;
         have_imu_ = true;
         sync_->push_imu(rec.sample);
