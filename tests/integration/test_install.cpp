@@ -11,18 +11,14 @@
 #include <iterator>
 #include <string>
 
+#include "integration/process_helpers.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-int sh(const std::string& cmd, const fs::path& log) {
-  return std::system((cmd + " > " + log.string() + " 2>&1").c_str());
-}
+using liod::test_support::sh;
+using liod::test_support::slurp;
 
 class Install : public ::testing::Test {
  protected:

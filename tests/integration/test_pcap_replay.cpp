@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "integration/process_helpers.hpp"
 #include "liod/dataset/trajectory_io.hpp"
 #include "liod/eval/metrics.hpp"
 
@@ -20,14 +21,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-int sh(const std::string& cmd, const fs::path& log) {
-  return std::system((cmd + " > " + log.string() + " 2>&1").c_str());
-}
+using liod::test_support::sh;
+using liod::test_support::slurp;
 
 class PcapReplay : public ::testing::Test {
  protected:

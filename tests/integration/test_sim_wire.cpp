@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "integration/process_helpers.hpp"
 #include "liod-sim/velodyne_wire.hpp"
 #include "liod/dataset/imu_csv.hpp"
 #include "liod/dataset/recording.hpp"
@@ -38,10 +39,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
+using liod::test_support::slurp;
 
 class SimWireOuster : public ::testing::Test {
  protected:
