@@ -314,11 +314,15 @@ class LivePipeline final : public Pipeline {
           resets_.fetch_add(1, std::memory_order_relaxed);
         }
         last_scan_end_ns = scan.end_ns;
-        LidarScan spare;
-        spare.points.swap(scan.points);
-        spare.start_ns = scan.start_ns;
-        spare.end_ns = scan.end_ns;
-        sync_->push_scan(std::move(spare));
+        // The filled points go to the synchronizer; the channel object goes back to the LiDAR
+        // thread with a buffer the synchronizer no longer needs (capacity kept), so the LiDAR
+        // thread fills the next sweep without allocating.
+        LidarScan filled;
+        filled.points.swap(scan.points);
+        filled.start_ns = scan.start_ns;
+        filled.end_ns = scan.end_ns;
+        sync_->push_scan(std::move(filled));
+        (void)sync_->recycle(scan.points);
         scans_->release(std::move(scan));
         scan = LidarScan{};
         while (sync_->pop(bundle)) process(bundle);
