@@ -35,3 +35,15 @@ target_link_libraries(liod_fastdds_types PUBLIC fastrtps fastcdr)
 # Domain 74 is this executable's own.
 liod_add_test(test_fastdds_interop SOURCES test_fastdds_interop.cpp
               DEPS liod_publish liod_fastdds_types LABELS interop dds TIMEOUT 120)
+# The real liod daemon (config/ouster.yaml, liod-sim's Ouster pcap replayed to its UDP ports) to
+# Fast DDS readers of every stream it publishes; domain 230 is this executable's own.
+if(TARGET liod)
+  liod_add_test(test_daemon_fastdds SOURCES test_daemon_fastdds.cpp
+                DEPS liod_fastdds_types liod_publish liod_config liod_dataset liod_eval
+                     liod_drivers_io
+                LABELS interop dds daemon TIMEOUT 120)
+  target_compile_definitions(test_daemon_fastdds PRIVATE
+                             LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
+                             LIOD_BIN="$<TARGET_FILE:liod>")
+  add_dependencies(test_daemon_fastdds liod liod-sim)
+endif()
