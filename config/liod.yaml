@@ -21,7 +21,7 @@
 #   lidar       the LiDAR model, its calibration / metadata file, UDP ports and addresses
 #   imu         the IMU source (the LiDAR's built-in IMU, Xsens over USB or serial, CAN)
 #   publish     DDS topics, frame ids, QoS and the stamp source of the ROS 2 messages
-#   runtime     ring sizes, CPU pinning, real-time priority, watchdog and input time-outs
+#   runtime     ring sizes, CPU pinning, real-time priority, watchdog, input time-outs and gaps
 
 # Point preprocessing before the filter (FAST-LIO2 preprocess.* and point_filter_num /
 # filter_size_surf).
@@ -437,3 +437,15 @@ runtime:
   # unit: s | default: 5
   # allowed: 0 < value <= 600 [s]
   input_timeout: 5
+
+  # A longer step between consecutive IMU samples (sensor time) re-initialises the estimator: the
+  # state cannot be propagated across it (counted and named on /diagnostics).
+  # unit: s | default: 0.5
+  # allowed: 0 < value <= 60 [s]
+  imu_gap: 0.5
+
+  # A LiDAR gap (sensor time between consecutive sweeps) up to this long is bridged by IMU
+  # propagation; a longer one re-initialises the estimator.
+  # unit: s | default: 3
+  # allowed: 0 < value <= 60 [s]
+  lidar_gap: 3

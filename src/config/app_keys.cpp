@@ -331,6 +331,23 @@ void register_app_keys(ConfigRegistry& registry) {
        .lower = gt(0.0),
        .upper = le(600.0)},
       [](auto& c) -> auto& { return c.runtime.input_timeout; });
+  add(
+      {.path = "runtime.imu_gap",
+       .unit = "s",
+       .description = "A longer step between consecutive IMU samples (sensor time) re-initialises "
+                      "the estimator: the state cannot be propagated across it (counted and "
+                      "named on /diagnostics).",
+       .lower = gt(0.0),
+       .upper = le(60.0)},
+      [](auto& c) -> auto& { return c.runtime.imu_gap; });
+  add(
+      {.path = "runtime.lidar_gap",
+       .unit = "s",
+       .description = "A LiDAR gap (sensor time between consecutive sweeps) up to this long is "
+                      "bridged by IMU propagation; a longer one re-initialises the estimator.",
+       .lower = gt(0.0),
+       .upper = le(60.0)},
+      [](auto& c) -> auto& { return c.runtime.lidar_gap; });
 }
 
 }  // namespace liod::config

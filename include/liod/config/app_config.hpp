@@ -69,6 +69,12 @@ struct RuntimeConfig {
   bool mlockall = false;          ///< lock the process's memory (mlockall)
   double watchdog_stall = 2.0;    ///< no estimator progress for this long withholds WATCHDOG=1 [s]
   double input_timeout = 5.0;     ///< no data from a device for this long is an error [s]
+  /// A longer step between consecutive IMU samples (sensor time) re-initialises the estimator:
+  /// the state cannot be propagated across it [s].
+  double imu_gap = 0.5;
+  /// A LiDAR gap (sensor time between consecutive sweeps) up to this long is bridged by IMU
+  /// propagation; a longer one re-initialises the estimator [s].
+  double lidar_gap = 3.0;
 };
 
 }  // namespace liod::config
