@@ -77,6 +77,7 @@ class LidarImuSource final : public ImuSource, private drivers::sensor::Sink {
   void on_imu(const ImuSample& sample) override {
     ImuRecord r;
     r.sample = sample;
+    r.received_ns = receive_ns_;
     const ClockMapResult m = clock_.map(static_cast<std::uint64_t>(sample.stamp_ns), receive_ns_);
     if (m.placed()) {
       r.mapped = true;
@@ -160,6 +161,7 @@ class XsensImuSource final : public ImuSource {
     ImuRecord r;
     r.sample = s.imu;
     r.sample.stamp_ns = m.host_ns;
+    r.received_ns = s.host_receive_ns;
     r.mapped = true;
     r.host_minus_sensor_ns = 0;  // the sample is on the host clock already
     counters_.placed.fetch_add(1, std::memory_order_relaxed);
@@ -225,6 +227,7 @@ class CanImuSource final : public ImuSource {
     if (!s) return;
     ImuRecord r;
     r.sample = s->imu;  // stamp: kernel receive time (CLOCK_REALTIME)
+    r.received_ns = s->imu.stamp_ns;
     if (s->device_ticks_10khz) {
       const ClockMapResult m = clock_.map(*s->device_ticks_10khz, s->imu.stamp_ns);
       if (!m.placed()) {

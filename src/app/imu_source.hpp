@@ -38,6 +38,9 @@ struct ImuRecord {
   ImuSample sample;
   bool mapped = false;
   StampNs host_minus_sensor_ns = 0;
+  /// When the host received the data that completed the sample (CLOCK_REALTIME [ns]; the kernel
+  /// receive stamp where the transport has one), for the IMU-to-pose latency statistics.
+  StampNs received_ns = 0;
 };
 
 /// Where a source delivers its samples (on the source's thread; must not block).

@@ -170,6 +170,21 @@ int run(int argc, char** argv) {
                std::to_string(s.status_counts[4]) +
                (s.status_counts[4] > 0 ? std::string(" (last: ") + s.last_skip_reason + ")"
                                        : std::string()));
+  const auto ms = [](double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.3f", v);
+    return std::string(buf);
+  };
+  log_line(LogLevel::kInfo,
+           "latency (received -> published): scan p50 " + ms(s.scan_latency.p50_ms) + " ms, p99 " +
+               ms(s.scan_latency.p99_ms) + " ms, max " + ms(s.scan_latency.max_ms) + " ms over " +
+               std::to_string(s.scan_latency.count) + " scans; IMU-rate pose p50 " +
+               ms(s.imu_latency.p50_ms) + " ms, p99 " + ms(s.imu_latency.p99_ms) + " ms, max " +
+               ms(s.imu_latency.max_ms) + " ms over " + std::to_string(s.imu_latency.count) +
+               " samples; " + std::to_string(s.imu_rate_published) + " IMU-rate poses, " +
+               std::to_string(s.clouds_published) + " clouds published (" +
+               std::to_string(s.clouds_dropped) + " dropped), " +
+               std::to_string(s.outputs_dropped) + " outputs dropped");
   return 0;
 }
 

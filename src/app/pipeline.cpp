@@ -3,24 +3,30 @@
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
+#include <time.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cstring>
 #include <optional>
+#include <span>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "common/sensor_setup.hpp"
 #include "imu_source.hpp"
 #include "liod/core/clock_mapper.hpp"
+#include "liod/core/imu_propagator.hpp"
 #include "liod/core/odometry.hpp"
 #include "liod/core/scan_imu_sync.hpp"
 #include "liod/drivers/io/udp_receiver.hpp"
 #include "liod/drivers/sensor/lidar_stream.hpp"
 #include "liod/publish/dds_publisher.hpp"
 #include "liod/publish/odometry_message.hpp"
+#include "liod/runtime/latency_histogram.hpp"
 #include "liod/runtime/notifier.hpp"
 #include "liod/runtime/recycling_channel.hpp"
 #include "liod/runtime/spsc_ring.hpp"
@@ -35,9 +41,52 @@ StampNs steady_ns() {
       .count();
 }
 
+/// CLOCK_REALTIME, the clock of the kernel's receive stamps (SO_TIMESTAMPNS).
+StampNs realtime_ns() {
+  timespec ts{};
+  ::clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<StampNs>(ts.tv_sec) * kNsPerSecond + ts.tv_nsec;
+}
+
+/// A sweep in the LiDAR channel with the receive time of the datagram that completed it.
+struct ScanSlot {
+  LidarScan scan;
+  StampNs received_ns = 0;  ///< CLOCK_REALTIME (kernel receive stamp) [ns]
+};
+
+/// The registered scan on its way to the publisher (odom frame).
+struct CloudSlot {
+  std::vector<Eigen::Vector3f> points_odom_m;
+  StampNs sensor_ns = 0;
+  bool mapped = false;
+  StampNs host_minus_sensor_ns = 0;
+};
+
+/// Largest registered cloud published [points]; the buffers are reserved for it once, so that
+/// publishing never allocates. Larger (unusually dense) scans are published truncated, counted.
+constexpr std::size_t kMaxCloudPoints = 262144;
+
+/// IMU samples the high-rate pose propagates through at most (seconds without a scan update at
+/// any IMU rate liod supports); beyond, high-rate poses pause, counted.
+constexpr std::size_t kMaxFastSamples = 4096;
+
+/// Scans whose receive time the estimator remembers until their update is done.
+constexpr std::size_t kArrivalSlots = 16;
+
+LatencySummary summarize(const runtime::LatencyHistogram& h) {
+  LatencySummary s;
+  s.count = h.count();
+  s.p50_ms = static_cast<double>(h.percentile_ns(0.50)) * 1e-6;
+  s.p99_ms = static_cast<double>(h.percentile_ns(0.99)) * 1e-6;
+  s.max_ms = static_cast<double>(h.max_ns()) * 1e-6;
+  return s;
+}
+
 /// What the estimator hands to the publisher.
 struct Output {
-  enum class Kind : std::uint8_t { kScan, kImuRate };
+  /// kScan: a scan's update (also the new base of the high-rate poses); kReset: the estimator
+  /// started again, the high-rate poses stop until the next kScan.
+  enum class Kind : std::uint8_t { kScan, kReset };
   Kind kind = Kind::kScan;
   StampNs sensor_ns = 0;
   bool mapped = false;
@@ -51,7 +100,8 @@ struct Output {
   std::size_t map_points = 0;
   int valid_correspondences = 0;
   double total_ms = 0.0;
-  StampNs latency_ns = 0;  ///< last packet's arrival (steady clock) to the end of the update
+  /// Receive time (CLOCK_REALTIME) of the last datagram of the scan, or of the IMU sample.
+  StampNs received_ns = 0;
 };
 
 class LivePipeline final : public Pipeline {
@@ -61,9 +111,13 @@ class LivePipeline final : public Pipeline {
   ~LivePipeline() override { stop(); }
 
   std::expected<void, std::string> init() {
-    auto notifier = runtime::Notifier::create();
-    if (!notifier) return std::unexpected("runtime: " + notifier.error());
-    notifier_ = std::move(*notifier);
+    // One notifier per waiting thread (a Notifier has a single waiter): the estimator waits for
+    // input, the publisher for outputs.
+    for (std::unique_ptr<runtime::Notifier>* n : {&notifier_, &output_notifier_}) {
+      auto notifier = runtime::Notifier::create();
+      if (!notifier) return std::unexpected("runtime: " + notifier.error());
+      *n = std::move(*notifier);
+    }
 
     const drivers::sensor::SensorSpec spec = tools::sensor_spec_from(cfg_.lidar);
     auto lidar_stream = drivers::sensor::make_lidar_stream(spec);
@@ -76,6 +130,7 @@ class LivePipeline final : public Pipeline {
       return std::unexpected(ext.error());
     }
     remap_axes_ = !cfg_.imu.rotation.isIdentity(0.0);
+    time_offset_ns_ = from_seconds(cfg_.odometry.extrinsic.time_offset);
     auto odo = Odometry::create(cfg_.odometry, &steady_ns);
     if (!odo) return std::unexpected(odo.error());
     odometry_.emplace(std::move(*odo));
@@ -122,24 +177,33 @@ class LivePipeline final : public Pipeline {
     pc.qos_depth = cfg_.publish.qos_depth;
     pc.publish_imu_rate = cfg_.publish.imu_rate;
     pc.publish_tf = cfg_.publish.tf;
-    pc.publish_cloud = false;
+    pc.publish_cloud = cfg_.publish.cloud;
     pc.publish_diagnostics = true;
     auto pub = publish::DdsPublisher::create(pc);
     if (!pub) return std::unexpected("publish (DDS): " + pub.error());
     publisher_.emplace(std::move(*pub));
 
-    scans_ = std::make_unique<runtime::RecyclingChannel<LidarScan>>(
+    scans_ = std::make_unique<runtime::RecyclingChannel<ScanSlot>>(
         static_cast<std::size_t>(cfg_.runtime.lidar_ring_capacity),
         static_cast<std::size_t>(cfg_.runtime.lidar_ring_capacity) + 2, [] {
-          LidarScan s;
-          s.points.reserve(131072);
+          ScanSlot s;
+          s.scan.points.reserve(131072);
           return s;
         });
+    if (cfg_.publish.cloud) {
+      clouds_ = std::make_unique<runtime::RecyclingChannel<CloudSlot>>(2, 4, [] {
+        CloudSlot c;
+        c.points_odom_m.reserve(kMaxCloudPoints);
+        return c;
+      });
+    }
     imu_ = std::make_unique<runtime::SpscRing<ImuRecord>>(
         static_cast<std::size_t>(cfg_.runtime.imu_ring_capacity));
     outputs_ = std::make_unique<runtime::SpscRing<Output>>(
         static_cast<std::size_t>(cfg_.runtime.result_ring_capacity));
-    pending_imu_.reserve(4096);
+    fast_imu_ = std::make_unique<runtime::SpscRing<ImuRecord>>(
+        static_cast<std::size_t>(cfg_.runtime.imu_ring_capacity));
+    fast_samples_.reserve(kMaxFastSamples);
     log(LogLevel::kInfo, "lidar " + std::string(lidar_stream_->model().name) + " on UDP " +
                              std::to_string(lidar_stream_->ports().lidar) + ", IMU " +
                              cfg_.imu.source + " on " + imu_source_->describe() + ", publishing " +
@@ -160,12 +224,21 @@ class LivePipeline final : public Pipeline {
     return {};
   }
 
+  /// Stops in the direction of the data flow, so that what was received is estimated and what
+  /// was estimated is published: the device threads end first (within their 100 ms receive
+  /// time-out), then the estimator after draining the rings, then the publisher after draining
+  /// the outputs.
   void stop() override {
-    stop_.store(true, std::memory_order_release);
-    if (notifier_) notifier_->request_stop();
-    for (std::thread* t : {&lidar_thread_, &imu_thread_, &estimator_thread_, &publisher_thread_}) {
+    stop_inputs_.store(true, std::memory_order_release);
+    for (std::thread* t : {&lidar_thread_, &imu_thread_}) {
       if (t->joinable()) t->join();
     }
+    stop_estimator_.store(true, std::memory_order_release);
+    if (notifier_) notifier_->request_stop();
+    if (estimator_thread_.joinable()) estimator_thread_.join();
+    stop_publisher_.store(true, std::memory_order_release);
+    if (output_notifier_) output_notifier_->request_stop();
+    if (publisher_thread_.joinable()) publisher_thread_.join();
   }
 
   [[nodiscard]] PipelineSnapshot snapshot() const override {
@@ -187,6 +260,11 @@ class LivePipeline final : public Pipeline {
     s.last_skip_reason = last_skip_reason_.load();
     s.clock_unplaced = imu_source_->counters().unplaced.load(std::memory_order_relaxed);
     s.stamps_unmapped = unmapped_published_.load(std::memory_order_relaxed);
+    s.outputs_dropped = outputs_dropped_.load(std::memory_order_relaxed);
+    s.clouds_published = clouds_published_.load(std::memory_order_relaxed);
+    s.clouds_dropped = clouds_dropped_.load(std::memory_order_relaxed);
+    s.scan_latency = summarize(scan_latency_);
+    s.imu_latency = summarize(imu_latency_);
     return s;
   }
 
@@ -199,26 +277,27 @@ class LivePipeline final : public Pipeline {
   struct ScanSink final : drivers::sensor::Sink {
     LivePipeline* self = nullptr;
     void on_scan(const LidarScan& scan, const drivers::sensor::SweepInfo& /*info*/) override {
-      LidarScan slot;
+      ScanSlot slot;
       if (!self->scans_->acquire(slot)) {
         self->scans_dropped_.fetch_add(1, std::memory_order_relaxed);
         return;
       }
-      slot.start_ns = scan.start_ns;
-      slot.end_ns = scan.end_ns;
-      slot.points.assign(scan.points.begin(), scan.points.end());
+      slot.scan.start_ns = scan.start_ns;
+      slot.scan.end_ns = scan.end_ns;
+      slot.scan.points.assign(scan.points.begin(), scan.points.end());
+      slot.received_ns = received_ns;
       self->scans_->publish(std::move(slot));
       self->scans_received_.fetch_add(1, std::memory_order_relaxed);
-      self->last_scan_arrival_ns_.store(steady_ns(), std::memory_order_relaxed);
       self->notifier_->notify();
     }
     void on_imu(const ImuSample& /*sample*/) override {}
+    StampNs received_ns = 0;  ///< the datagram being pushed (CLOCK_REALTIME kernel stamp)
   };
 
   void lidar_loop() {
     ScanSink sink;
     sink.self = this;
-    while (!stop_.load(std::memory_order_acquire)) {
+    while (!stop_inputs_.load(std::memory_order_acquire)) {
       auto batch = lidar_rx_->receive(100);
       if (!batch) {
         lidar_error_.store(true, std::memory_order_relaxed);
@@ -227,16 +306,26 @@ class LivePipeline final : public Pipeline {
       for (const drivers::io::UdpDatagram& d : *batch) {
         lidar_datagrams_.fetch_add(1, std::memory_order_relaxed);
         last_lidar_packet_ns_.store(steady_ns(), std::memory_order_relaxed);
+        sink.received_ns = d.capture_ns;
         (void)lidar_stream_->push(d, sink);
       }
     }
   }
 
   // ---- IMU thread: the configured source -> IMU ring (records on the estimator's clock).
+  // Each sample goes to the estimator (scan updates) and to the publisher, which propagates the
+  // last scan's state with it at once (the high-rate pose never waits for a scan update).
   struct RingSink final : ImuRecordSink {
     LivePipeline* self = nullptr;
     void on_record(const ImuRecord& record) override {
-      if (self->imu_->push_drop_oldest(ImuRecord(record))) {
+      ImuRecord r = record;
+      // imu.rotation: the device's axes into liod's IMU frame (identity: nothing to do).
+      if (self->remap_axes_) tools::remap_imu_axes(self->cfg_.imu, r.sample);
+      if (self->cfg_.publish.imu_rate) {
+        (void)self->fast_imu_->push_drop_oldest(ImuRecord(r));
+        self->output_notifier_->notify();
+      }
+      if (self->imu_->push_drop_oldest(std::move(r))) {
         self->imu_dropped_.fetch_add(1, std::memory_order_relaxed);
       }
       self->imu_samples_.fetch_add(1, std::memory_order_relaxed);
@@ -247,7 +336,7 @@ class LivePipeline final : public Pipeline {
   void imu_loop() {
     RingSink sink;
     sink.self = this;
-    while (!stop_.load(std::memory_order_acquire)) imu_source_->poll(sink);
+    while (!stop_inputs_.load(std::memory_order_acquire)) imu_source_->poll(sink);
     imu_source_->close();
   }
 
@@ -271,49 +360,45 @@ class LivePipeline final : public Pipeline {
   }
 
   void push_output(Output&& o) {
-    (void)outputs_->push_drop_oldest(std::move(o));
-    notifier_->notify();
+    if (outputs_->push_drop_oldest(std::move(o))) {
+      outputs_dropped_.fetch_add(1, std::memory_order_relaxed);
+    }
+    output_notifier_->notify();
   }
 
   void estimator_loop() {
     configure_estimator_thread();
     ScanBundle bundle;
     ImuRecord rec;
-    LidarScan scan;
+    ScanSlot slot;
     StampNs last_scan_end_ns = 0;
-    while (!stop_.load(std::memory_order_acquire)) {
-      (void)notifier_->wait_for([this] { return imu_->has_data() || scans_->has_data(); },
-                                std::chrono::milliseconds(100));
+    // After stop_estimator_ the loop runs once more: the device threads have ended, so that pass
+    // drains everything they delivered.
+    for (bool last_pass = false; !last_pass;) {
+      last_pass = stop_estimator_.load(std::memory_order_acquire);
+      if (!last_pass) {
+        (void)notifier_->wait_for([this] { return imu_->has_data() || scans_->has_data(); },
+                                  std::chrono::milliseconds(100));
+      }
       while (imu_->try_pop(rec)) {
-        // imu.rotation: the device's axes into liod's IMU frame (identity: nothing to do).
-        if (remap_axes_) tools::remap_imu_axes(cfg_.imu, rec.sample);
         last_imu_ = rec;
         have_imu_ = true;
         sync_->push_imu(rec.sample);
-        if (pending_imu_.size() < pending_imu_.capacity()) pending_imu_.push_back(rec.sample);
-        if (odometry_->initialized() && cfg_.publish.imu_rate) {
-          Output o;
-          if (odometry_->predict(pending_imu_, rec.sample.stamp_ns, o.state)) {
-            o.kind = Output::Kind::kImuRate;
-            o.sensor_ns = rec.sample.stamp_ns + from_seconds(cfg_.odometry.extrinsic.time_offset);
-            o.mapped = rec.mapped;
-            o.host_minus_sensor_ns = rec.host_minus_sensor_ns;
-            o.covariance = last_covariance_;
-            o.gyro_radps = rec.sample.gyro_radps - o.state.bg;
-            push_output(std::move(o));
-          }
-        }
       }
-      while (scans_->receive(scan)) {
+      while (scans_->receive(slot)) {
+        LidarScan& scan = slot.scan;
         // A sensor clock that runs backwards by more than a second (reboot, PTP step): the
         // state cannot be trusted across it; start again.
         if (last_scan_end_ns != 0 && scan.end_ns + kNsPerSecond < last_scan_end_ns) {
           odometry_->reset();
           sync_->reset();
-          pending_imu_.clear();
           resets_.fetch_add(1, std::memory_order_relaxed);
+          Output o;
+          o.kind = Output::Kind::kReset;
+          push_output(std::move(o));
         }
         last_scan_end_ns = scan.end_ns;
+        arrivals_[arrival_next_++ % kArrivalSlots] = {scan.end_ns, slot.received_ns};
         // The filled points go to the synchronizer; the channel object goes back to the LiDAR
         // thread with a buffer the synchronizer no longer needs (capacity kept), so the LiDAR
         // thread fills the next sweep without allocating.
@@ -323,10 +408,13 @@ class LivePipeline final : public Pipeline {
         filled.end_ns = scan.end_ns;
         sync_->push_scan(std::move(filled));
         (void)sync_->recycle(scan.points);
-        scans_->release(std::move(scan));
-        scan = LidarScan{};
+        scans_->release(std::move(slot));
+        slot = ScanSlot{};
         while (sync_->pop(bundle)) process(bundle);
       }
+      // A scan waits in the synchronizer until IMU data covers its end, which usually comes
+      // after the scan: the IMU samples just drained may release it.
+      while (sync_->pop(bundle)) process(bundle);
     }
   }
 
@@ -337,18 +425,10 @@ class LivePipeline final : public Pipeline {
         1, std::memory_order_relaxed);
     if (r.health.status == OdometryStatus::kSkipped) last_skip_reason_.store(r.health.skip_reason);
     last_progress_ns_.store(steady_ns(), std::memory_order_relaxed);
-    // IMU samples after the scan's end are what the next high-rate predictions start from.
-    const StampNs end_imu = r.state.stamp_ns;
-    std::size_t keep = 0;
-    for (const ImuSample& s : pending_imu_) {
-      if (s.stamp_ns > end_imu) pending_imu_[keep++] = s;
-    }
-    pending_imu_.resize(keep);
     if (!r.has_pose || r.health.status == OdometryStatus::kSkipped) {
       status_.store(static_cast<int>(r.health.status), std::memory_order_relaxed);
       return;
     }
-    last_covariance_ = r.covariance;
     Output o;
     o.kind = Output::Kind::kScan;
     o.sensor_ns = r.stamp_ns;
@@ -363,9 +443,31 @@ class LivePipeline final : public Pipeline {
     o.map_points = r.health.map_points;
     o.valid_correspondences = r.health.valid_correspondences;
     o.total_ms = r.timing.total_ms;
-    o.latency_ns = steady_ns() - last_scan_arrival_ns_.load(std::memory_order_relaxed);
+    o.received_ns = 0;
+    for (const auto& [end_ns, received_ns] : arrivals_) {
+      if (end_ns == bundle.scan.end_ns) o.received_ns = received_ns;
+    }
     status_.store(static_cast<int>(r.health.status), std::memory_order_relaxed);
+    if (clouds_) push_cloud(o);
     push_output(std::move(o));
+  }
+
+  /// The registered scan to the publisher: copied into a recycled, reserved buffer (no
+  /// allocation); dropped and counted when the publisher still holds both buffers.
+  void push_cloud(const Output& o) {
+    CloudSlot c;
+    if (!clouds_->acquire(c)) {
+      clouds_dropped_.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
+    const std::span<const Eigen::Vector3f> pts = odometry_->last_registered_scan();
+    const std::size_t n = std::min(pts.size(), kMaxCloudPoints);
+    if (n < pts.size()) clouds_truncated_.fetch_add(1, std::memory_order_relaxed);
+    c.points_odom_m.assign(pts.begin(), pts.begin() + static_cast<std::ptrdiff_t>(n));
+    c.sensor_ns = o.sensor_ns;
+    c.mapped = o.mapped;
+    c.host_minus_sensor_ns = o.host_minus_sensor_ns;
+    clouds_->publish(std::move(c));
   }
 
   // ---- Publisher thread: DDS, diagnostics, systemd notifications.
@@ -387,9 +489,20 @@ class LivePipeline final : public Pipeline {
       log(LogLevel::kWarning, "runtime.realtime_priority: SCHED_FIFO refused: " + priority_error_ +
                                   " (needs CAP_SYS_NICE)");
     }
-    while (!stop_.load(std::memory_order_acquire)) {
+    CloudSlot cloud;
+    ImuRecord fast;
+    for (bool last_pass = false; !last_pass;) {
+      // After stop_publisher_ one more pass publishes what the estimator produced last.
+      last_pass = stop_publisher_.load(std::memory_order_acquire);
       // Outputs are drained at their own pace; the estimator never waits for DDS.
       while (outputs_->try_pop(o)) publish(o);
+      while (fast_imu_->try_pop(fast)) publish_imu_rate(fast);
+      while (clouds_ && clouds_->receive(cloud)) {
+        publish_cloud(cloud);
+        clouds_->release(std::move(cloud));
+        cloud = CloudSlot{};
+      }
+      if (last_pass) break;
       const StampNs now = steady_ns();
       const StampNs last_lidar = last_lidar_packet_ns_.load(std::memory_order_relaxed);
       const StampNs last_imu =
@@ -448,17 +561,84 @@ class LivePipeline final : public Pipeline {
         next_diag_ns = now + period_ns;
         publish_diagnostics(ready, lidar_stale, imu_stale);
       }
-      (void)notifier_->wait_for([this] { return outputs_->has_data(); },
-                                std::chrono::milliseconds(50));
+      (void)output_notifier_->wait_for(
+          [this] {
+            return outputs_->has_data() || fast_imu_->has_data() ||
+                   (clouds_ && clouds_->has_data());
+          },
+          std::chrono::milliseconds(50));
+    }
+    // The last pose is delivered to the reliable subscribers before the participant goes (a
+    // subscriber that does not acknowledge costs at most this bound of the 1 s stop budget).
+    if (!publisher_->flush(std::chrono::milliseconds(300))) {
+      log(LogLevel::kWarning, "stopping: not every subscriber acknowledged the last samples");
     }
     notify("STOPPING=1");
+  }
+
+  void publish_cloud(const CloudSlot& c) {
+    const bool host = cfg_.publish.stamp_source == "host";
+    if (host && !c.mapped) return;  // as for the odometry: no unplaceable stamps
+    const StampNs stamp = host ? c.sensor_ns + c.host_minus_sensor_ns : c.sensor_ns;
+    if (auto r = publisher_->publish_cloud(stamp, c.points_odom_m); !r) {
+      log(LogLevel::kError, "publish cloud: " + r.error());
+      return;
+    }
+    clouds_published_.fetch_add(1, std::memory_order_relaxed);
   }
 
   void notify(const std::string& s) {
     if (hooks_.notify) hooks_.notify(s);
   }
 
+  /// The high-rate pose: the last scan's state propagated (mean only, the core's pure
+  /// ImuPropagator::propagate_mean) through the samples since that scan's end, published with the
+  /// scan's covariance.
+  void publish_imu_rate(const ImuRecord& rec) {
+    if (!have_fast_base_) return;
+    if (rec.sample.stamp_ns <= fast_base_.stamp_ns) return;  // already inside the last update
+    if (fast_samples_.size() >= fast_samples_.capacity()) {
+      fast_overflow_.fetch_add(1, std::memory_order_relaxed);  // no scan update for too long
+      return;
+    }
+    fast_samples_.push_back(rec.sample);
+    NavState x = fast_base_;
+    if (!ImuPropagator::propagate_mean(x, fast_samples_, rec.sample.stamp_ns)) return;
+    const bool host = cfg_.publish.stamp_source == "host";
+    if (host && !rec.mapped) {
+      ++unmapped_;
+      unmapped_published_.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
+    const StampNs sensor_ns = rec.sample.stamp_ns + time_offset_ns_;
+    const StampNs stamp = host ? sensor_ns + rec.host_minus_sensor_ns : sensor_ns;
+    const publish::OdometryMessage m =
+        publish::make_odometry_message(stamp, x, fast_covariance_, rec.sample.gyro_radps - x.bg);
+    if (auto r = publisher_->publish_imu_rate_odometry(m); r) {
+      if (rec.received_ns != 0) imu_latency_.add(realtime_ns() - rec.received_ns);
+      imu_rate_published_.fetch_add(1, std::memory_order_relaxed);
+    }
+  }
+
+  /// A scan update becomes the base of the high-rate poses; samples it already covers go.
+  void set_fast_base(const Output& o) {
+    fast_base_ = o.state;
+    fast_covariance_ = o.covariance;
+    have_fast_base_ = true;
+    std::size_t keep = 0;
+    for (const ImuSample& s : fast_samples_) {
+      if (s.stamp_ns > fast_base_.stamp_ns) fast_samples_[keep++] = s;
+    }
+    fast_samples_.resize(keep);
+  }
+
   void publish(const Output& o) {
+    if (o.kind == Output::Kind::kReset) {
+      have_fast_base_ = false;
+      fast_samples_.clear();
+      return;
+    }
+    if (cfg_.publish.imu_rate) set_fast_base(o);
     const bool host = cfg_.publish.stamp_source == "host";
     if (host && !o.mapped) {
       ++unmapped_;
@@ -468,20 +648,15 @@ class LivePipeline final : public Pipeline {
     const StampNs stamp = host ? o.sensor_ns + o.host_minus_sensor_ns : o.sensor_ns;
     const publish::OdometryMessage m =
         publish::make_odometry_message(stamp, o.state, o.covariance, o.gyro_radps);
-    if (o.kind == Output::Kind::kScan) {
-      if (auto r = publisher_->publish_odometry(m); !r) {
-        log(LogLevel::kError, "publish odometry: " + r.error());
-        return;
-      }
-      if (cfg_.publish.tf) (void)publisher_->publish_tf(m);
-      odometry_published_.fetch_add(1, std::memory_order_relaxed);
-      last_out_ = o;
-      have_out_ = true;
-    } else {
-      if (auto r = publisher_->publish_imu_rate_odometry(m); r) {
-        imu_rate_published_.fetch_add(1, std::memory_order_relaxed);
-      }
+    if (auto r = publisher_->publish_odometry(m); !r) {
+      log(LogLevel::kError, "publish odometry: " + r.error());
+      return;
     }
+    if (o.received_ns != 0) scan_latency_.add(realtime_ns() - o.received_ns);
+    if (cfg_.publish.tf) (void)publisher_->publish_tf(m);
+    odometry_published_.fetch_add(1, std::memory_order_relaxed);
+    last_out_ = o;
+    have_out_ = true;
   }
 
   void publish_diagnostics(bool ready, bool lidar_stale, bool imu_stale) {
@@ -527,8 +702,22 @@ class LivePipeline final : public Pipeline {
       est.values.emplace_back("min_info_rot", std::to_string(last_out_.min_info_rot));
       est.values.emplace_back("correspondences", std::to_string(last_out_.valid_correspondences));
       est.values.emplace_back("scan_time_ms", std::to_string(last_out_.total_ms));
-      est.values.emplace_back("latency_ms",
-                              std::to_string(static_cast<double>(last_out_.latency_ns) * 1e-6));
+    }
+    // Receive -> publish latency since start: the scan's last datagram to its odometry, an IMU
+    // sample to its high-rate pose.
+    est.values.emplace_back("scan_latency_p50_ms", std::to_string(s.scan_latency.p50_ms));
+    est.values.emplace_back("scan_latency_p99_ms", std::to_string(s.scan_latency.p99_ms));
+    est.values.emplace_back("scan_latency_max_ms", std::to_string(s.scan_latency.max_ms));
+    est.values.emplace_back("imu_latency_p50_ms", std::to_string(s.imu_latency.p50_ms));
+    est.values.emplace_back("imu_latency_p99_ms", std::to_string(s.imu_latency.p99_ms));
+    est.values.emplace_back("imu_latency_max_ms", std::to_string(s.imu_latency.max_ms));
+    est.values.emplace_back("outputs_dropped", std::to_string(s.outputs_dropped));
+    est.values.emplace_back("imu_rate_published", std::to_string(s.imu_rate_published));
+    est.values.emplace_back("imu_rate_paused", std::to_string(fast_overflow_.load()));
+    if (clouds_) {
+      est.values.emplace_back("clouds_published", std::to_string(s.clouds_published));
+      est.values.emplace_back("clouds_dropped", std::to_string(s.clouds_dropped));
+      est.values.emplace_back("clouds_truncated", std::to_string(clouds_truncated_.load()));
     }
     const StampNs stamp =
         have_out_ ? last_out_.sensor_ns +
@@ -539,27 +728,37 @@ class LivePipeline final : public Pipeline {
 
   config::LiodConfig cfg_;
   PipelineHooks hooks_;
-  std::atomic<bool> stop_{false};
-  std::unique_ptr<runtime::Notifier> notifier_;
+  std::atomic<bool> stop_inputs_{false};
+  std::atomic<bool> stop_estimator_{false};
+  std::atomic<bool> stop_publisher_{false};
+  std::unique_ptr<runtime::Notifier> notifier_;         // the estimator waits on it
+  std::unique_ptr<runtime::Notifier> output_notifier_;  // the publisher waits on it
   std::unique_ptr<drivers::sensor::LidarStream> lidar_stream_;
   std::optional<drivers::io::UdpReceiver> lidar_rx_;
   std::unique_ptr<ImuSource> imu_source_;  // polled by the IMU thread only
   std::optional<Odometry> odometry_;  // estimator thread only (initialized() read by publisher)
   std::optional<ScanImuSynchronizer> sync_;
   std::optional<publish::DdsPublisher> publisher_;  // publisher thread only
-  std::unique_ptr<runtime::RecyclingChannel<LidarScan>> scans_;
+  std::unique_ptr<runtime::RecyclingChannel<ScanSlot>> scans_;
+  std::unique_ptr<runtime::RecyclingChannel<CloudSlot>> clouds_;  // null unless publish.cloud
   std::unique_ptr<runtime::SpscRing<ImuRecord>> imu_;
   std::unique_ptr<runtime::SpscRing<Output>> outputs_;
   // Estimator-thread state.
-  std::vector<ImuSample> pending_imu_;
-  bool remap_axes_ = false;
+  bool remap_axes_ = false;  // read by the IMU thread
   ImuRecord last_imu_;
   bool have_imu_ = false;
-  Mat24 last_covariance_ = Mat24::Zero();
+  std::array<std::pair<StampNs, StampNs>, kArrivalSlots> arrivals_{};  // scan end -> received
+  std::size_t arrival_next_ = 0;
   std::string affinity_error_;
   std::string priority_error_;
   // Publisher-thread state.
   Output last_out_;
+  std::unique_ptr<runtime::SpscRing<ImuRecord>> fast_imu_;  // IMU thread -> publisher
+  NavState fast_base_;
+  Mat24 fast_covariance_ = Mat24::Zero();
+  bool have_fast_base_ = false;
+  std::vector<ImuSample> fast_samples_;  // since fast_base_.stamp_ns, capacity kMaxFastSamples
+  StampNs time_offset_ns_ = 0;
   bool have_out_ = false;
   std::uint64_t unmapped_ = 0;
   std::uint64_t imu_errors_seen_ = 0;
@@ -576,8 +775,14 @@ class LivePipeline final : public Pipeline {
   std::array<std::atomic<std::uint64_t>, 5> status_counts_{};
   std::atomic<const char*> last_skip_reason_{""};
   std::atomic<std::uint64_t> unmapped_published_{0};
+  std::atomic<std::uint64_t> outputs_dropped_{0};
+  std::atomic<std::uint64_t> clouds_published_{0};
+  std::atomic<std::uint64_t> clouds_dropped_{0};
+  std::atomic<std::uint64_t> clouds_truncated_{0};
+  std::atomic<std::uint64_t> fast_overflow_{0};
+  runtime::LatencyHistogram scan_latency_;  // written by the publisher thread
+  runtime::LatencyHistogram imu_latency_;   // written by the publisher thread
   std::atomic<StampNs> last_lidar_packet_ns_{0};
-  std::atomic<StampNs> last_scan_arrival_ns_{0};
   std::atomic<StampNs> last_progress_ns_{0};
   std::atomic<int> status_{0};
   std::atomic<bool> lidar_error_{false};

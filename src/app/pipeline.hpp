@@ -32,6 +32,15 @@ struct PipelineHooks {
   std::int64_t watchdog_interval_ns = 0;
 };
 
+/// Receive-to-publish latency since start, from a 10 us-bin histogram (percentiles are bin upper
+/// edges: at most 10 us above the exact value).
+struct LatencySummary {
+  std::uint64_t count = 0;
+  double p50_ms = 0.0;
+  double p99_ms = 0.0;
+  double max_ms = 0.0;
+};
+
 /// Counters of a running pipeline, readable from any thread.
 struct PipelineSnapshot {
   std::uint64_t lidar_datagrams = 0;
@@ -47,6 +56,13 @@ struct PipelineSnapshot {
   std::uint64_t clock_placed = 0;     ///< IMU samples placed on the host clock
   std::uint64_t clock_unplaced = 0;   ///< IMU samples the clock mapper could not place (yet)
   std::uint64_t stamps_unmapped = 0;  ///< outputs not published: no host stamp for them
+  std::uint64_t outputs_dropped = 0;  ///< estimator outputs the publisher fell behind on (oldest)
+  std::uint64_t clouds_published = 0;
+  std::uint64_t clouds_dropped = 0;  ///< registered scans not published: publisher busy
+  /// The kernel receive stamp of a scan's last datagram -> its odometry written to DDS.
+  LatencySummary scan_latency;
+  /// The receive stamp of an IMU sample -> its high-rate pose written to DDS.
+  LatencySummary imu_latency;
   /// Processed scans per OdometryStatus (initializing, map initialized, tracking, degenerate,
   /// skipped) and the last skip reason.
   std::array<std::uint64_t, 5> status_counts{};

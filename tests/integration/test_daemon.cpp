@@ -80,8 +80,9 @@ TEST(Daemon, OusterOnLoopbackPublishesTheTrajectory) {
   for (const auto& m : notify.messages()) EXPECT_EQ(m.find("READY=1"), std::string::npos) << m;
 
   const fs::path tum = dir / "echo.tum";
-  const pid_t echo = spawn({LIOD_ECHO_BIN, "--domain", std::to_string(domain), "--count", "60",
-                            "--timeout", "90", "--quiet", "--tum", tum.string()},
+  // No --count: liod-echo records until it is interrupted, so it sees the daemon's last pose.
+  const pid_t echo = spawn({LIOD_ECHO_BIN, "--domain", std::to_string(domain), "--timeout", "120",
+                            "--quiet", "--tum", tum.string()},
                            dir / "echo.log", {cyclone});
   ASSERT_GT(echo, 0);
 
@@ -118,16 +119,56 @@ TEST(Daemon, OusterOnLoopbackPublishesTheTrajectory) {
   imu_thread.join();
   EXPECT_TRUE(ready) << notify.all() << slurp(dir / "liod.log");
 
-  const int echo_status = wait_child(echo, 120s);
-  EXPECT_TRUE(WIFEXITED(echo_status) && WEXITSTATUS(echo_status) == 0) << slurp(dir / "echo.log");
   EXPECT_TRUE(notify.wait_for("WATCHDOG=1", 1s));
   EXPECT_TRUE(notify.wait_for("STATUS=tracking", 3s)) << notify.all();
+  // SIGTERM right after the recording's last packet: the scans still in flight must be
+  // estimated and published before the daemon exits, within 1 s.
+  const auto term_at = std::chrono::steady_clock::now();
   ::kill(daemon, SIGTERM);
   const int daemon_status = wait_child(daemon, 30s);
+  const double stop_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - term_at).count();
   EXPECT_TRUE(WIFEXITED(daemon_status) && WEXITSTATUS(daemon_status) == 0)
       << daemon_status << slurp(dir / "liod.log");
+  EXPECT_LT(stop_s, 1.0) << "SIGTERM to exit";
   EXPECT_TRUE(notify.wait_for("STOPPING=1", 2s));
   if (daemon_status == -1) ::kill(daemon, SIGKILL);
+  ::kill(echo, SIGINT);
+  const int echo_status = wait_child(echo, 30s);
+  EXPECT_TRUE(WIFEXITED(echo_status) && WEXITSTATUS(echo_status) == 0) << slurp(dir / "echo.log");
+
+  // The daemon's final summary: how many poses it published, and its latency statistics.
+  const std::string log = slurp(dir / "liod.log");
+  std::size_t published = 0;
+  {
+    const auto at = log.find(" odometry published");
+    ASSERT_NE(at, std::string::npos) << log;
+    const auto from = log.rfind(", ", at);
+    ASSERT_NE(from, std::string::npos);
+    published = std::stoul(log.substr(from + 2, at - from - 2));
+  }
+  double scan_p50 = 0, scan_p99 = 0, scan_max = 0, imu_p50 = 0, imu_p99 = 0, imu_max = 0;
+  unsigned long scan_n = 0, imu_n = 0;
+  {
+    const auto at = log.find("latency (received -> published): ");
+    ASSERT_NE(at, std::string::npos) << log;
+    ASSERT_EQ(
+        std::sscanf(log.c_str() + at,
+                    "latency (received -> published): scan p50 %lf ms, p99 %lf ms, max %lf "
+                    "ms over %lu scans; IMU-rate pose p50 %lf ms, p99 %lf ms, max %lf ms "
+                    "over %lu samples",
+                    &scan_p50, &scan_p99, &scan_max, &scan_n, &imu_p50, &imu_p99, &imu_max, &imu_n),
+        8)
+        << log.substr(at);
+  }
+  EXPECT_EQ(scan_n, published);
+  EXPECT_GT(imu_n, 10 * scan_n);  // 100 Hz IMU against a 10 Hz LiDAR, minus initialisation
+  EXPECT_TRUE(scan_p50 > 0 && scan_p50 <= scan_p99 && scan_p99 <= scan_max) << log.substr(0);
+  EXPECT_TRUE(imu_p50 > 0 && imu_p50 <= imu_p99 && imu_p99 <= imu_max);
+  std::printf(
+      "daemon latency: scan p50 %.3f ms p99 %.3f ms max %.3f ms (%lu); IMU-rate p50 %.3f "
+      "ms p99 %.3f ms max %.3f ms (%lu); SIGTERM to exit %.3f s\n",
+      scan_p50, scan_p99, scan_max, scan_n, imu_p50, imu_p99, imu_max, imu_n, stop_s);
 
   // publish.stamp_source is host: stamps are the sensor clock mapped to the host clock. The
   // replayer sent the first IMU packet at imu_start, so host = sensor + (imu_start - first
@@ -135,12 +176,16 @@ TEST(Daemon, OusterOnLoopbackPublishesTheTrajectory) {
   auto est = liod::dataset::read_tum(tum);
   auto gt = liod::dataset::read_tum(rec / "groundtruth.tum");
   ASSERT_TRUE(est && gt);
-  ASSERT_EQ(est->size(), 60U);
+  // Every pose the daemon published arrived, the last one included (reliable QoS, flushed at stop);
+  // the 10 s drive gives about 100 scans, of which initialisation takes a few.
+  ASSERT_EQ(est->size(), published) << log;
+  EXPECT_GT(published, 60U);
   const liod::StampNs shift = imu_start_realtime_ns.load() - first_imu_capture_ns + 200'000;
   for (auto& p : *est) p.stamp_ns -= shift;
   const auto r = liod::eval::evaluate(*gt, *est);
   ASSERT_TRUE(r) << r.error();
-  EXPECT_EQ(r->matched, est->size());
+  // The last pose can lie a few ms past the ground truth's end (host-stamp shift).
+  EXPECT_GE(r->matched + 1, est->size());
   EXPECT_LT(r->ate_m.rmse, 0.10) << "ATE " << r->ate_m.rmse;
   std::printf("daemon on loopback: %zu poses, ATE RMSE %.4f m, max %.4f m\n", est->size(),
               r->ate_m.rmse, r->ate_m.max);
