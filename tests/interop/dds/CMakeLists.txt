@@ -36,7 +36,7 @@ target_link_libraries(liod_fastdds_types PUBLIC fastrtps fastcdr)
 liod_add_test(test_fastdds_interop SOURCES test_fastdds_interop.cpp
               DEPS liod_publish liod_fastdds_types LABELS interop dds TIMEOUT 120)
 # The real liod daemon (config/ouster.yaml, liod-sim's Ouster pcap replayed to its UDP ports) to
-# Fast DDS readers of every stream it publishes; domain 230 is this executable's own.
+# Fast DDS readers of every stream it publishes; DDS domains 190..229 are its own.
 if(TARGET liod)
   liod_add_test(test_daemon_fastdds SOURCES test_daemon_fastdds.cpp
                 DEPS liod_fastdds_types liod_publish liod_config liod_dataset liod_eval

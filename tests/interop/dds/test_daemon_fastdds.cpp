@@ -13,8 +13,9 @@
 // checked too: the trajectory against the recording's ground truth (ATE), frames and topics from
 // the loaded config, symmetric positive semi-definite covariances, every TF equal to the odometry
 // pose of the same stamp. Waits are on conditions (sd_notify messages, DDS listeners) with
-// deadlines. Domain 230 is this executable's own (its ports lie above the ephemeral range, so
-// free_udp_port() cannot collide with them).
+// deadlines. The DDS domain is 190 + pid % 40: a range no other test uses, and two runs of the
+// suite at once (two build trees) rarely share it; if they do, the readers see a second writer and
+// the test says so.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -72,7 +73,6 @@ using Odometry = nav_msgs::msg::dds_::Odometry_;
 using TfMessage = tf2_msgs::msg::dds_::TFMessage_;
 using DiagnosticArray = diagnostic_msgs::msg::dds_::DiagnosticArray_;
 
-constexpr std::uint32_t kDomain = 230;
 constexpr const char* kProfilesFile = LIOD_SOURCE_DIR "/tests/interop/dds/fastdds_loopback.xml";
 constexpr const char* kCycloneUri =
     "CYCLONEDDS_URI=file://" LIOD_SOURCE_DIR "/tests/unit/publish/cyclonedds_loopback.xml";
@@ -100,7 +100,8 @@ struct Inbox {
   std::vector<Odometry> imu_rate;
   std::vector<TfMessage> tf;
   std::vector<DiagnosticArray> diagnostics;
-  std::map<std::string, int> matched;  ///< DDS topic -> matched writers
+  std::map<std::string, int> matched;       ///< DDS topic -> writers matched now
+  std::map<std::string, int> peak_matched;  ///< DDS topic -> most writers matched at once
 
   /// Waits until pred() (called with the mutex held) holds or the time runs out.
   bool wait(const std::function<bool()>& pred, std::chrono::milliseconds limit) {
@@ -133,6 +134,7 @@ class Collector final : public fdds::DataReaderListener {
     {
       const std::lock_guard lock(inbox_.mu);
       inbox_.matched[topic_] = status.current_count;
+      inbox_.peak_matched[topic_] = std::max(inbox_.peak_matched[topic_], status.current_count);
     }
     inbox_.cv.notify_all();
   }
@@ -154,7 +156,8 @@ class DaemonSubscriber {
         diagnostics_(inbox, inbox.diagnostics, dds(cfg.diagnostics_topic)) {
     auto* factory = fdds::DomainParticipantFactory::get_instance();
     if (factory->load_XML_profiles_file(kProfilesFile) != ReturnCode_t::RETCODE_OK) return;
-    participant_ = factory->create_participant_with_profile(kDomain, "liod_loopback");
+    participant_ = factory->create_participant_with_profile(
+        static_cast<fdds::DomainId_t>(cfg.domain_id), "liod_loopback");
     if (participant_ == nullptr) return;
     subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
     if (subscriber_ == nullptr) return;
@@ -300,10 +303,11 @@ TEST(DaemonFastDds, EveryPublishedSampleArrivesAtFastDdsReaders) {
 
   const std::uint16_t lidar_port = free_udp_port();
   const std::uint16_t imu_port = free_udp_port();
+  const int domain = 190 + ::getpid() % 40;
   const std::vector<std::string> sets{"lidar.metadata=" + (rec / "ouster_metadata.json").string(),
                                       "lidar.port=" + std::to_string(lidar_port),
                                       "lidar.imu_port=" + std::to_string(imu_port),
-                                      "publish.domain_id=" + std::to_string(kDomain)};
+                                      "publish.domain_id=" + std::to_string(domain)};
   const std::string config_path = LIOD_SOURCE_DIR "/config/ouster.yaml";
   // The daemon's effective configuration: topics and frames are taken from it, not assumed.
   const auto cfg = liod::config::load_config_file(config_path, sets);
@@ -408,6 +412,10 @@ TEST(DaemonFastDds, EveryPublishedSampleArrivesAtFastDdsReaders) {
   EXPECT_TRUE(all_arrived);
 
   const std::lock_guard lock(inbox.mu);
+  for (const std::string& t : subscriber.topics()) {
+    EXPECT_EQ(inbox.peak_matched[t], 1)
+        << t << ": another liod publishing on domain " << domain << "?";
+  }
   const std::vector<Odometry>& odo = inbox.odometry;
   EXPECT_EQ(odo.size(), *published) << "received vs the daemon's final count\n" << log;
   EXPECT_EQ(inbox.tf.size(), odo.size());
