@@ -1,6 +1,7 @@
-// liod-sim's wire formats (--wire ouster / velodyne / livox) and external IMU logs (--imu-log
-// candump,xbus) decode, through liod's own drivers, back to the points and IMU samples of the
-// simulator's direct output, within each format's resolution.
+// liod-sim's wire formats (--wire ouster / velodyne / livox / hesai) and external IMU logs
+// (--imu-log candump,xbus) decode, through liod's own drivers, back to the points and IMU samples
+// of the simulator's direct output, within each format's resolution; liod-replay on the Hesai pcap
+// with the candump IMU log reaches the accuracy of the simulator's directory.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -11,6 +12,7 @@
 #include <fstream>
 #include <iterator>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <numbers>
 #include <sstream>
 #include <string>
@@ -23,6 +25,7 @@
 #include "liod/drivers/can/candump.hpp"
 #include "liod/drivers/can/imu_assembler.hpp"
 #include "liod/drivers/can/j1939.hpp"
+#include "liod/drivers/hesai/hesai.hpp"
 #include "liod/drivers/io/pcap_reader.hpp"
 #include "liod/drivers/livox/livox.hpp"
 #include "liod/drivers/ouster/frame_assembler.hpp"
@@ -601,3 +604,272 @@ TEST_F(SimImuLogs, XbusLogDecodesToTheSimulatedSamples) {
 }
 
 }  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Hesai PandarXT32 (no IMU of its own: the recording also has the candump log of the IMU)
+
+#ifdef LIOD_HAVE_HESAI
+
+namespace {
+
+namespace hs = liod::drivers::hesai;
+
+constexpr double kXt32DistanceUnitM = 0.004;  // the XT32's dis_unit (SENSOR_FORMATS 4)
+constexpr double kAzimuthUnitDeg = 0.01;      // block azimuth unit (SENSOR_FORMATS 4)
+constexpr std::uint16_t kHesaiDataPort = 2368;
+
+/// A tool built next to liod-sim (build/tools/NAME/NAME).
+std::string sibling_tool(const std::string& name) {
+  return (fs::path(LIOD_SIM_BIN).parent_path().parent_path() / name / name).string();
+}
+
+std::string replay_bin() {
+#ifdef LIOD_REPLAY_BIN
+  return LIOD_REPLAY_BIN;
+#else
+  return sibling_tool("liod-replay");
+#endif
+}
+
+/// A 4 s street drive after 1 s at rest, XT32 at 600 rpm, with the IMU as a candump log.
+class SimWireHesai : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = fs::temp_directory_path() / ("liod_sim_wire_xt32_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    const std::string log = dir_.string() + ".log";
+    const std::string cmd = std::string(LIOD_SIM_BIN) + " --out " + dir_.string() +
+                            " --scene street --motion drive --duration 4 --rest 1 --seed 12"
+                            " --lidar PandarXT32 --wire hesai --imu-log candump --quiet > " +
+                            log + " 2>&1";
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << slurp(log);
+    fs::remove(log);
+  }
+  static void TearDownTestSuite() { fs::remove_all(dir_); }
+  static sensor::SensorSpec spec() {
+    sensor::SensorSpec s;
+    s.model = "PandarXT32";
+    s.calibration_path = (dir_ / "hesai_angle_correction.csv").string();
+    s.firetime_path = (dir_ / "hesai_firetime_correction.csv").string();
+    return s;
+  }
+  static fs::path dir_;
+};
+fs::path SimWireHesai::dir_;
+
+TEST_F(SimWireHesai, CorrectionFilesDescribeTheNominalXt32) {
+  auto angles = hs::load_angle_csv((dir_ / "hesai_angle_correction.csv").string());
+  ASSERT_TRUE(angles) << angles.error();
+  auto firetimes = hs::load_firetime_csv((dir_ / "hesai_firetime_correction.csv").string());
+  ASSERT_TRUE(firetimes) << firetimes.error();
+  ASSERT_EQ(angles->elevation_deg.size(), 32U);
+  ASSERT_EQ(firetimes->firetime_us.size(), 32U);
+  for (std::size_t c = 0; c < 32; ++c) {
+    // Channel 1 at +15 deg down to channel 32 at -16 deg, no azimuth offsets; firings 6 us +
+    // 1.512 us per channel after the column start (nebula: 5632 + 368 + 1512 c ns).
+    EXPECT_NEAR(angles->elevation_deg[c], 15.0 - static_cast<double>(c), 1e-9) << c;
+    EXPECT_NEAR(angles->azimuth_offset_deg[c], 0.0, 1e-9) << c;
+    EXPECT_NEAR(firetimes->firetime_us[c], 6.0 + 1.512 * static_cast<double>(c), 1e-9) << c;
+  }
+}
+
+TEST_F(SimWireHesai, PacketsAreXt32DataPacketsOnPort2368) {
+  auto cal = hs::default_calibration(hs::Model::kPandarXT32);
+  ASSERT_TRUE(cal) << cal.error();
+  const hs::Decoder decoder(hs::DecoderConfig{}, *cal);
+  auto reader = liod::drivers::io::PcapReader::open((dir_ / "hesai.pcap").string());
+  ASSERT_TRUE(reader) << reader.error();
+  liod::drivers::io::UdpDatagram d;
+  std::vector<hs::DecodedPoint> points;
+  std::size_t n = 0;
+  liod::StampNs last_stamp = 0;
+  while (reader->next(d) == liod::drivers::io::ReadStatus::kDatagram) {
+    EXPECT_EQ(d.source_port, kHesaiDataPort);
+    ASSERT_EQ(d.destination_port, kHesaiDataPort);
+    ASSERT_EQ(d.payload.size(), 1080U);
+    hs::PacketInfo info;
+    points.clear();
+    ASSERT_EQ(decoder.decode(d.payload, points, &info), hs::PacketStatus::kOk) << "packet " << n;
+    EXPECT_EQ(info.return_mode, static_cast<std::uint8_t>(hs::ReturnMode::kStrongest));
+    EXPECT_EQ(info.motor_rpm, 600);
+    ASSERT_TRUE(info.has_sequence);
+    EXPECT_EQ(info.sequence, n);
+    // 8 columns of 50 us per packet, 0.18 deg apart at 600 rpm.
+    for (int b = 1; b < 8; ++b) {
+      const int step = (info.block_azimuth_cdeg[static_cast<std::size_t>(b)] -
+                        info.block_azimuth_cdeg[static_cast<std::size_t>(b - 1)] + 36000) %
+                       36000;
+      ASSERT_EQ(step, 18) << "packet " << n << " block " << b;
+    }
+    if (n > 0) {
+      ASSERT_EQ(info.stamp_ns - last_stamp, 400'000) << "packet " << n;
+    }
+    // Captured after the packet's last firing (column start + 52.872 us).
+    EXPECT_GT(d.capture_ns, info.stamp_ns + 52'872);
+    last_stamp = info.stamp_ns;
+    ++n;
+  }
+  std::ifstream f(dir_ / "sim.json");
+  const nlohmann::json j = nlohmann::json::parse(f);
+  EXPECT_EQ(j["wire"]["data_packets"].get<std::size_t>(), n);
+  EXPECT_EQ(j["wire"]["unencodable_returns"].get<std::size_t>(), 0U);
+  // 2000 columns per sweep, 8 per packet.
+  EXPECT_EQ(n, 250 * j["summary"]["scans"].get<std::size_t>());
+}
+
+TEST_F(SimWireHesai, DataPacketsDecodeToTheSimulatedPoints) {
+  Collector got;
+  std::vector<sensor::Counter> stats;
+  decode_recording(dir_ / "hesai.pcap", spec(), got, &stats);
+  if (HasFatalFailure()) return;
+  EXPECT_EQ(counter(stats, "hesai.lost"), 0U);
+  EXPECT_EQ(counter(stats, "hesai.malformed"), 0U);
+  const std::vector<liod::LidarScan> sim = simulated_scans(dir_);
+  ASSERT_GE(sim.size(), 40U);
+  // No column lies on the decoder's cut at 0 deg, so the sweeps are the simulator's, one for one;
+  // the first (stream start) and the last (flushed) count as partial.
+  ASSERT_EQ(got.sweeps.size(), sim.size());
+  for (std::size_t k = 0; k < sim.size(); ++k) {
+    ASSERT_EQ(got.sweeps[k].points.size(), sim[k].points.size()) << "sweep " << k;
+    EXPECT_EQ(got.complete[k], k > 0 && k + 1 < sim.size()) << "sweep " << k;
+  }
+  const std::vector<StampedPoint> d = flatten(got.sweeps);
+  const std::vector<StampedPoint> e = flatten(sim);
+  ASSERT_EQ(d.size(), e.size());
+  // Bounds from the format: ranges in whole 4 mm units (<= 2 mm), block azimuths in 0.01 deg
+  // (<= 0.005 deg), elevations in the CSV's 1e-6 deg, stamps in whole microseconds (<= 0.5 us);
+  // plus float rounding (1e-4 m).
+  const double azimuth_bound_rad = kAzimuthUnitDeg / 2 * kDeg;
+  double max_range_err = 0.0;
+  double max_azimuth_err_rad = 0.0;
+  double max_xyz_err = 0.0;
+  liod::StampNs max_stamp_err = 0;
+  for (std::size_t i = 0; i < d.size(); ++i) {
+    const liod::LidarPoint& a = d[i].p;
+    const liod::LidarPoint& b = e[i].p;
+    ASSERT_EQ(a.ring, b.ring) << "point " << i;
+    ASSERT_EQ(a.intensity, b.intensity) << "point " << i;
+    const liod::StampNs stamp_err = std::abs(d[i].stamp_ns - e[i].stamp_ns);
+    ASSERT_LE(stamp_err, 500) << "point " << i;
+    max_stamp_err = std::max(max_stamp_err, stamp_err);
+    const double rb = norm3(b);
+    max_range_err = std::max(max_range_err, std::abs(norm3(a) - rb));
+    const double horizontal = std::hypot(double(b.x), double(b.y));
+    if (horizontal > 0.5) {
+      const double az = std::remainder(
+          std::atan2(double(a.y), double(a.x)) - std::atan2(double(b.y), double(b.x)),
+          2.0 * std::numbers::pi);
+      max_azimuth_err_rad = std::max(max_azimuth_err_rad, std::abs(az));
+    }
+    const double err = std::sqrt(std::pow(double(a.x) - b.x, 2) + std::pow(double(a.y) - b.y, 2) +
+                                 std::pow(double(a.z) - b.z, 2));
+    max_xyz_err = std::max(max_xyz_err, err);
+    ASSERT_LE(err, kXt32DistanceUnitM / 2 + rb * azimuth_bound_rad + 1e-4) << "point " << i;
+    // Ring 0 is the lowest beam (-16 deg), ring 31 the highest (+15 deg).
+    ASSERT_NEAR(std::asin(double(a.z) / norm3(a)) / kDeg, -16.0 + a.ring, 0.01) << "point " << i;
+  }
+  std::printf(
+      "PandarXT32: %zu sweeps, %zu points, max |range| err %.2e m, max azimuth err %.2e deg, "
+      "max xyz err %.2e m, max stamp err %lld ns\n",
+      sim.size(), d.size(), max_range_err, max_azimuth_err_rad / kDeg, max_xyz_err,
+      static_cast<long long>(max_stamp_err));
+  EXPECT_LE(max_range_err, kXt32DistanceUnitM / 2 + 1e-4);
+  EXPECT_LE(max_azimuth_err_rad, azimuth_bound_rad + 1e-6);
+}
+
+TEST_F(SimWireHesai, LiodDecodeReadsThePcapWithTheCorrectionFiles) {
+  const std::string decode = sibling_tool("liod-decode");
+  if (!fs::exists(decode)) GTEST_SKIP() << decode << " not built";
+  const fs::path out = dir_ / "decoded";
+  const fs::path log = dir_ / "decode.log";
+  ASSERT_EQ(0, liod::test_support::sh(decode + " --input " + (dir_ / "hesai.pcap").string() +
+                                          " --sensor PandarXT32 --calibration " +
+                                          (dir_ / "hesai_angle_correction.csv").string() +
+                                          " --firetime " +
+                                          (dir_ / "hesai_firetime_correction.csv").string() +
+                                          " --out " + out.string() + " --complete-only --quiet",
+                                      log))
+      << slurp(log);
+  std::ifstream f(out / "summary.json");
+  const nlohmann::json j = nlohmann::json::parse(f, nullptr, false);
+  ASSERT_TRUE(j.is_object()) << slurp(out / "summary.json");
+  std::ifstream g(dir_ / "sim.json");
+  const nlohmann::json sim = nlohmann::json::parse(g);
+  const auto scans = sim["summary"]["scans"].get<std::size_t>();
+  // Every sweep but the first (the stream starts at the cut) and the last (flushed) is complete.
+  EXPECT_EQ(j["complete_sweeps"].get<std::size_t>(), scans - 2);
+  EXPECT_EQ(j["malformed"].get<std::size_t>(), 0U);
+  EXPECT_EQ(j["stream"]["hesai.lost"].get<std::size_t>(), 0U);
+  EXPECT_EQ(j["lidar_packets"].get<std::size_t>(), sim["wire"]["data_packets"].get<std::size_t>());
+  std::size_t pcd = 0;
+  for (const auto& e : fs::directory_iterator(out)) pcd += e.path().extension() == ".pcd" ? 1 : 0;
+  EXPECT_EQ(pcd, scans - 2);
+  fs::remove_all(out);
+}
+
+TEST_F(SimWireHesai, ReplayOfThePcapWithTheCandumpLogMatchesTheDirectory) {
+  for (const std::string& tool : {replay_bin(), sibling_tool("liod-eval")}) {
+    if (!fs::exists(tool)) GTEST_SKIP() << tool << " not built";
+  }
+  auto ate = [](const std::string& name, const std::string& args) -> double {
+    const fs::path est = dir_ / (name + ".tum");
+    const fs::path log = dir_ / (name + ".log");
+    const int rc =
+        liod::test_support::sh(replay_bin() + " " + args + " --trajectory " + est.string() +
+                                   " --stats " + (dir_ / (name + ".json")).string(),
+                               log);
+    EXPECT_EQ(rc, 0) << slurp(log);
+    const fs::path eval_json = dir_ / (name + "_eval.json");
+    const int erc = liod::test_support::sh(sibling_tool("liod-eval") + " --gt " +
+                                               (dir_ / "groundtruth.tum").string() + " --est " +
+                                               est.string() + " --json " + eval_json.string(),
+                                           dir_ / (name + "_eval.log"));
+    EXPECT_EQ(erc, 0) << slurp(dir_ / (name + "_eval.log"));
+    std::ifstream f(eval_json);
+    if (rc != 0 || erc != 0 || !f) return 1e9;
+    const nlohmann::json j = nlohmann::json::parse(f, nullptr, false);
+    if (!j.is_object() || !j.contains("ate_rmse_m") || !j["ate_rmse_m"].is_number()) {
+      ADD_FAILURE() << name << ": no ATE in " << eval_json;
+      return 1e9;
+    }
+    return j["ate_rmse_m"].get<double>();
+  };
+  const std::string source = LIOD_SOURCE_DIR;
+  const double base =
+      ate("dir", "--config " + source + "/config/sim-os1-64.yaml --input " + dir_.string());
+  // The shipped example config as it is, with the simulated unit's files and IMU rate.
+  const double pcap =
+      ate("pcap", "--config " + source + "/config/xt32-can.yaml --input " +
+                      (dir_ / "hesai.pcap").string() + " --imu-input " +
+                      (dir_ / "imu.candump").string() +
+                      " --set lidar.calibration=" + (dir_ / "hesai_angle_correction.csv").string() +
+                      " --set imu.rate_hz=200 --set preprocess.point_filter_num=4");
+  std::printf("PandarXT32 ATE RMSE: directory + imu.csv %.4f m, pcap + candump %.4f m\n", base,
+              pcap);
+  EXPECT_LT(base, 0.10);
+  EXPECT_LT(pcap, 0.10);
+  EXPECT_LT(std::abs(pcap - base), 0.03) << "directory " << base << " m, pcap " << pcap << " m";
+}
+
+TEST(SimWireHesaiCli, TheXt32TakesItsOwnRatesAndTheWireNeedsIt) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("liod_sim_wire_bad_" + std::to_string(::getpid()));
+  const std::string log = dir.string() + ".log";
+  auto run = [&](const std::string& args) {
+    return std::system((std::string(LIOD_SIM_BIN) + " --out " + dir.string() + " --duration 0.5 " +
+                        args + " --quiet > " + log + " 2>&1")
+                           .c_str());
+  };
+  EXPECT_NE(run("--lidar PandarXT32 --lidar-mode 15 --wire hesai"), 0);
+  EXPECT_NE(slurp(log).find("lidar mode '15' for PandarXT32"), std::string::npos) << slurp(log);
+  EXPECT_NE(run("--lidar VLP-16 --wire hesai"), 0);
+  EXPECT_NE(slurp(log).find("--wire hesai needs --lidar PandarXT32"), std::string::npos)
+      << slurp(log);
+  EXPECT_FALSE(fs::exists(dir / "hesai.pcap"));
+  fs::remove_all(dir);
+  fs::remove(log);
+}
+
+}  // namespace
+
+#endif  // LIOD_HAVE_HESAI

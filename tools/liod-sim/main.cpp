@@ -18,6 +18,7 @@
 #include <thread>
 
 #include "common/cli.hpp"
+#include "liod-sim/hesai_wire.hpp"
 #include "liod-sim/imu_logs.hpp"
 #include "liod-sim/livox_wire.hpp"
 #include "liod-sim/ouster_wire.hpp"
@@ -33,6 +34,9 @@ namespace {
 using liod::tools::Cli;
 using liod::tools::CliError;
 using nlohmann::json;
+
+constexpr const char* kHesaiAngleFile = "hesai_angle_correction.csv";
+constexpr const char* kHesaiFiretimeFile = "hesai_firetime_correction.csv";
 
 constexpr const char* kHelp =
     R"(liod-sim: simulate a LiDAR-inertial recording with exact ground truth
@@ -54,8 +58,10 @@ Scene and motion
   --start-time S          the LiDAR clock at the start [s]                  [1700000000]
 
 LiDAR
-  --lidar MODEL           OS1-64 | OS1-128 | VLP-16 | VLP-32C | HDL-32E | Mid-360   [OS1-64]
-  --lidar-mode MODE       Ouster: 512x10 1024x10 2048x10 512x20 1024x20; Velodyne: 5-20 (Hz)
+  --lidar MODEL           OS1-64 | OS1-128 | VLP-16 | VLP-32C | HDL-32E | PandarXT32 |
+                          Mid-360                                           [OS1-64]
+  --lidar-mode MODE       Ouster: 512x10 1024x10 2048x10 512x20 1024x20; Velodyne: 5-20 (Hz);
+                          PandarXT32: 5, 10, 20 (Hz)
   --range-noise M         1-sigma range noise [m]                           [model's]
   --dropout P             probability that a return is lost                 [0.005]
   --min-range M, --max-range M                                              [model's]
@@ -84,7 +90,11 @@ Output
                           locked and GPRMC on 8308) and DIR/velodyne_calibration.yaml when the
                           simulated unit differs from the decoder's built-in table;
                           livox (Mid-360): DIR/livox.pcap (SDK2 cartesian point packets on 56301,
-                          IMU packets of the simulated IMU on 56401). No Hesai model is simulated.
+                          IMU packets of the simulated IMU on 56401);
+                          hesai (PandarXT32): DIR/hesai.pcap (1080-byte data packets, strongest
+                          return, 4 mm unit, UTC stamps and UDP sequence, on UDP 2368) and the
+                          unit's DIR/hesai_angle_correction.csv, DIR/hesai_firetime_correction.csv
+                          (the decoder's built-in XT32 tables). No IMU in the pcap: add --imu-log.
   --imu-log LIST          external IMU logs of the simulated IMU, comma-separated:
                           candump: DIR/imu.candump (candump -l, J1939 ARI + ACCS from source
                           address 0x80 on can0, stamped on the LiDAR clock + 0.5 ms);
@@ -240,12 +250,41 @@ int run(int argc, char** argv) {
   const auto hw = std::max(1U, std::thread::hardware_concurrency());
   const auto threads = static_cast<unsigned>(cli.integer("threads", hw, 1, 256));
 
-  auto sim_or = liod::sim::Simulation::create(cfg);
+  // The PandarXT32 is simulated here (tools/liod-sim/hesai_wire.hpp), not by liod_sim's model
+  // table: the Simulation is made with a stand-in spinning model and its LiDAR replaced.
+  std::optional<liod::sim::LidarModel> own_model;
+  liod::sim::SimulationConfig sim_cfg = cfg;
+  if (const auto names = liod::sim::lidar_model_names();
+      cfg.lidar != liod::tools::kXt32ModelName &&
+      std::find(names.begin(), names.end(), cfg.lidar) == names.end()) {
+    std::string allowed;
+    for (const std::string& n : names) allowed += n + ", ";
+    throw CliError("--lidar '" + cfg.lidar + "': allowed " + allowed +
+                   std::string(liod::tools::kXt32ModelName));
+  }
+  if (cfg.lidar == liod::tools::kXt32ModelName) {
+    auto m = liod::tools::xt32_lidar_model(cfg.lidar_mode);
+    if (!m) {
+      std::fprintf(stderr, "liod-sim: %s\n", m.error().c_str());
+      return 2;
+    }
+    own_model = std::move(*m);
+    sim_cfg.lidar = "HDL-32E";
+    sim_cfg.lidar_mode = "";
+  }
+  auto sim_or = liod::sim::Simulation::create(sim_cfg);
   if (!sim_or) {
     std::fprintf(stderr, "liod-sim: %s\n", sim_or.error().c_str());
     return 2;
   }
   const liod::sim::Simulation& sim = *sim_or;
+  std::optional<liod::sim::ScanSimulator> own_lidar;
+  if (own_model) {
+    liod::sim::ScanSimConfig lc = sim.lidar().config();
+    lc.model = std::move(*own_model);
+    own_lidar.emplace(sim.scene(), sim.trajectory(), std::move(lc));
+  }
+  const liod::sim::ScanSimulator& lidar = own_lidar ? *own_lidar : sim.lidar();
   const auto t_setup = std::chrono::steady_clock::now();
   if (!sim.rest_note().empty()) std::fprintf(stderr, "liod-sim: %s\n", sim.rest_note().c_str());
   const bool progress = !quiet && ::isatty(STDERR_FILENO) == 1;
@@ -262,12 +301,9 @@ int run(int argc, char** argv) {
   // Wire format: packets must leave in time order while sweeps finish in any order, so finished
   // sweeps wait in `pending` until their predecessors are written.
   const std::string wire = cli.str("wire", "none");
-  if (wire == "hesai") {
-    throw CliError("--wire hesai: the simulator has no Hesai model (--lidar allows " +
-                   std::string("OS1-64, OS1-128, VLP-16, VLP-32C, HDL-32E, Mid-360)"));
-  }
-  if (wire != "none" && wire != "ouster" && wire != "velodyne" && wire != "livox") {
-    throw CliError("--wire '" + wire + "': allowed none, ouster, velodyne, livox");
+  if (wire != "none" && wire != "ouster" && wire != "velodyne" && wire != "livox" &&
+      wire != "hesai") {
+    throw CliError("--wire '" + wire + "': allowed none, ouster, velodyne, livox, hesai");
   }
   bool imu_log_candump = false;
   bool imu_log_xbus = false;
@@ -291,6 +327,7 @@ int run(int argc, char** argv) {
   std::optional<liod::tools::OusterWireWriter> ouster;
   std::optional<liod::tools::VelodyneWireWriter> velodyne;
   std::unique_ptr<liod::tools::LivoxWireWriter> livox;
+  std::optional<liod::tools::HesaiWireWriter> hesai;
   std::string velodyne_calibration_file;
   struct PendingSweep {
     liod::LidarScan scan;
@@ -323,7 +360,7 @@ int run(int argc, char** argv) {
     return pcap->write(d);
   };
   if (wire == "velodyne") {
-    auto w = liod::tools::VelodyneWireWriter::create(sim.lidar(), udp_sink);
+    auto w = liod::tools::VelodyneWireWriter::create(lidar, udp_sink);
     if (!w) throw CliError(w.error());
     if (liod::tools::calibration_differs(
             w->calibration(), liod::drivers::velodyne::default_calibration(w->model()))) {
@@ -340,13 +377,30 @@ int run(int argc, char** argv) {
     velodyne.emplace(std::move(*w));
   }
   if (wire == "livox") {
-    auto w = liod::tools::LivoxWireWriter::create(sim.lidar(), sim.imu().samples, udp_sink);
+    auto w = liod::tools::LivoxWireWriter::create(lidar, sim.imu().samples, udp_sink);
     if (!w) throw CliError(w.error());
     if (!open_pcap("livox.pcap")) return 1;
     livox = std::move(*w);
   }
+  if (wire == "hesai") {
+    auto w = liod::tools::HesaiWireWriter::create(lidar, udp_sink);
+    if (!w) throw CliError(w.error());
+    const std::pair<const char*, std::string> files[] = {
+        {kHesaiAngleFile, liod::tools::hesai_angle_csv(w->calibration().angles)},
+        {kHesaiFiretimeFile, liod::tools::hesai_firetime_csv(w->calibration().firetimes)}};
+    for (const auto& [name, text] : files) {
+      std::ofstream f(out_dir / name);
+      f << text;
+      if (!f) {
+        std::fprintf(stderr, "liod-sim: %s: write failed\n", (out_dir / name).c_str());
+        return 1;
+      }
+    }
+    if (!open_pcap("hesai.pcap")) return 1;
+    hesai.emplace(std::move(*w));
+  }
   if (wire == "ouster") {
-    auto meta = liod::tools::ouster_metadata_for(sim.lidar_model(), cfg.T_imu_lidar);
+    auto meta = liod::tools::ouster_metadata_for(lidar.config().model, cfg.T_imu_lidar);
     if (!meta) throw CliError(meta.error());
     {
       std::ofstream f(out_dir / "ouster_metadata.json");
@@ -378,7 +432,7 @@ int run(int argc, char** argv) {
     }
     ouster.emplace(std::move(*w));
   }
-  const std::size_t n_sweeps = sim.lidar().num_sweeps();
+  const std::size_t n_sweeps = lidar.num_sweeps();
   std::atomic<std::size_t> next{0};
   std::mutex mu;
   std::string first_error;
@@ -388,18 +442,19 @@ int run(int argc, char** argv) {
     for (std::size_t k = next++; k < n_sweeps; k = next++) {
       liod::sim::SweepStats st;
       std::vector<liod::sim::RayReturn> rays;
-      const bool need_rays = ouster || velodyne;
-      liod::LidarScan scan = sim.lidar().sweep(k, &st, need_rays ? &rays : nullptr);
+      const bool need_rays = ouster || velodyne || hesai;
+      liod::LidarScan scan = lidar.sweep(k, &st, need_rays ? &rays : nullptr);
       std::lock_guard lock(mu);
       if (auto r = writer.write(k, scan); !r && first_error.empty()) first_error = r.error();
-      if (ouster || velodyne || livox) {
+      if (ouster || velodyne || livox || hesai) {
         PendingSweep& p = pending[k];
         p.rays = std::move(rays);
         if (livox) p.scan = std::move(scan);
         for (auto it = pending.find(next_wire); it != pending.end(); it = pending.find(next_wire)) {
           std::expected<void, std::string> r;
-          if (ouster) r = ouster->add_sweep(sim.lidar(), next_wire, it->second.rays);
+          if (ouster) r = ouster->add_sweep(lidar, next_wire, it->second.rays);
           if (velodyne) r = velodyne->add_sweep(next_wire, it->second.rays);
+          if (hesai) r = hesai->add_sweep(next_wire, it->second.rays);
           if (livox) r = livox->add_sweep(it->second.scan);
           if (!r && first_error.empty()) first_error = r.error();
           pending.erase(it);
@@ -432,6 +487,7 @@ int run(int argc, char** argv) {
     std::expected<void, std::string> r;
     if (ouster) r = ouster->finish();
     if (velodyne) r = velodyne->finish();
+    if (hesai) r = hesai->finish();
     if (livox) r = livox->finish();
     if (r) r = pcap->close();
     if (!r) {
@@ -501,7 +557,7 @@ int run(int argc, char** argv) {
 
   // Metadata: every parameter, the seed and summary figures.
   const liod::sim::MotionSummary ms = sim.motion_summary();
-  const liod::sim::LidarModel& lm = sim.lidar_model();
+  const liod::sim::LidarModel& lm = lidar.config().model;
   const Eigen::Quaterniond q_il(cfg.T_imu_lidar.linear());
   std::size_t points_total = 0;
   for (const auto& e : writer.entries()) points_total += e.points;
@@ -594,6 +650,20 @@ int run(int argc, char** argv) {
                  {"calibration", velodyne_calibration_file.empty() ? std::string("built-in")
                                                                    : velodyne_calibration_file},
                  {"capture_latency_ns", liod::tools::VelodyneWireWriter::kCaptureLatencyNs}};
+  }
+  if (hesai) {
+    j["files"]["wire_pcap"] = "hesai.pcap";
+    j["files"]["wire_calibration"] = kHesaiAngleFile;
+    j["files"]["wire_firetime"] = kHesaiFiretimeFile;
+    j["wire"] = {{"format", "hesai"},
+                 {"model", std::string(liod::tools::kXt32ModelName)},
+                 {"return_mode", "strongest"},
+                 {"data_port", liod::tools::HesaiWireWriter::kDataPort},
+                 {"data_packets", hesai->data_packets()},
+                 {"unencodable_returns", hesai->clamped_returns()},
+                 {"distance_resolution_m", hesai->distance_unit_m()},
+                 {"calibration", "built-in PandarXT32 tables (written as the two CSVs)"},
+                 {"capture_latency_ns", liod::tools::HesaiWireWriter::kCaptureLatencyNs}};
   }
   if (livox) {
     j["files"]["wire_pcap"] = "livox.pcap";

@@ -1,0 +1,37 @@
+# A Hesai PandarXT32 with a CAN IMU on SocketCAN: a J1939 IMU (Angular Rate Information PGN 61482
+# and Acceleration Sensor PGN 61485, e.g. an Aceinna OpenIMU300RI at source address 128) or an
+# Xsens MTi-600 with CAN output (imu.can_protocol: xsens). The XT32 has no IMU of its own. Its
+# data packets (UDP 2368) carry UTC stamps: synchronise the sensor (PTP or GPS/PPS) to the host
+# clock that stamps the CAN frames (CLOCK_REALTIME). The kernel filters the configured identifiers
+# and stamps each frame on receipt. Bring the interface up first, e.g.
+# `ip link set can0 up type can bitrate 250000`. lidar.calibration: the unit's angle correction CSV
+# (from the sensor or Hesai); empty = the nominal XT32 angles (+15 .. -16 deg, 1 deg apart). Set
+# mapping.extrinsic_T / extrinsic_R to where the LiDAR sits in the IMU frame. Every other key keeps
+# its default (config/liod.yaml documents them all).
+#
+#   liod --config /etc/liod/xt32-can.yaml
+#   liod-replay --config config/xt32-can.yaml --input rec.pcap --imu-input imu.candump \
+#               --trajectory out.tum
+lidar:
+  model: PandarXT32
+  calibration: ""
+  port: 2368
+  bind_address: 0.0.0.0
+  source_address: ""
+imu:
+  source: can
+  can_interface: can0
+  can_protocol: j1939
+  can_source_address: 128
+  # The IMU's configured output rate (used for gap detection).
+  rate_hz: 100
+preprocess:
+  # ~64k points per 100 ms sweep at 600 rpm: every 2nd before the voxel filter.
+  point_filter_num: 2
+  blind: 0.5
+mapping:
+  extrinsic_T: [0.0, 0.0, 0.1]
+  extrinsic_R: [1, 0, 0,
+                0, 1, 0,
+                0, 0, 1]
+  extrinsic_est_en: false
