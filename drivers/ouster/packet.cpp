@@ -15,6 +15,7 @@ constexpr int kLegacyColumnFooter = 4;
 constexpr std::size_t kLegacyTimestamp = 0;
 constexpr std::size_t kLegacyMeasurementId = 8;
 constexpr std::size_t kLegacyFrameId = 10;
+constexpr std::size_t kLegacyEncoderCount = 12;
 constexpr std::uint32_t kLegacyColumnValid = 0xFFFFFFFFU;
 
 // Non-legacy layout (SENSOR_FORMATS.md 2.4).
@@ -70,23 +71,50 @@ constexpr std::array<std::array<std::uint64_t, 256>, 8> make_crc_slices() {
 }
 constexpr auto kCrcSlices = make_crc_slices();
 
-// Profile tables: SENSOR_FORMATS.md 2.3 and 2.5 ([OUS-SDK] parsing.cpp L170-315).
-constexpr ProfileLayout kLegacy{"LEGACY",    true,        12,          {0, 20, 0},
-                                {32, 16, 0}, {48, 16, 0}, {64, 16, 0}, {}};
-constexpr ProfileLayout kSingle{
-    "RNG19_RFL8_SIG16_NIR16", false, 12, {0, 19, 0}, {32, 8, 0}, {48, 16, 0}, {64, 16, 0}, {}};
-constexpr ProfileLayout kDual{"RNG19_RFL8_SIG16_NIR16_DUAL",
-                              false,
-                              16,
-                              {0, 19, 0},
-                              {24, 8, 0},
-                              {64, 16, 0},
-                              {96, 16, 0},
-                              {32, 19, 0}};
-constexpr ProfileLayout kLowRate{"RNG15_RFL8_NIR8", false, 4,          {0, 15, 3},
-                                 {16, 8, 0},        {},    {24, 8, 4}, {}};
-constexpr ProfileLayout kLowRateDual{
-    "RNG15_RFL8_NIR8_DUAL", false, 8, {0, 15, 3}, {16, 8, 0}, {}, {24, 8, 4}, {32, 15, 3}};
+// Profile tables: SENSOR_FORMATS.md 2.3 and 2.5 ([OUS-SDK] parsing.cpp L170-315). LEGACY
+// reflectivity is the low byte of its 16-bit slot, as in the current SDK (SENSOR_FORMATS.md 2.3
+// marks the width conflict; the SDK's digests of the real LEGACY captures decide it).
+constexpr ProfileLayout kLegacy{.name = "LEGACY",
+                                .legacy = true,
+                                .bytes_per_pixel = 12,
+                                .range = {0, 20, 0},
+                                .reflectivity = {32, 8, 0},
+                                .signal = {48, 16, 0},
+                                .near_ir = {64, 16, 0},
+                                .flags = {28, 4, 0}};
+constexpr ProfileLayout kSingle{.name = "RNG19_RFL8_SIG16_NIR16",
+                                .bytes_per_pixel = 12,
+                                .range = {0, 19, 0},
+                                .reflectivity = {32, 8, 0},
+                                .signal = {48, 16, 0},
+                                .near_ir = {64, 16, 0},
+                                .flags = {19, 5, 0}};
+constexpr ProfileLayout kDual{.name = "RNG19_RFL8_SIG16_NIR16_DUAL",
+                              .bytes_per_pixel = 16,
+                              .range = {0, 19, 0},
+                              .reflectivity = {24, 8, 0},
+                              .signal = {64, 16, 0},
+                              .near_ir = {96, 16, 0},
+                              .range2 = {32, 19, 0},
+                              .flags = {19, 5, 0},
+                              .reflectivity2 = {56, 8, 0},
+                              .signal2 = {80, 16, 0},
+                              .flags2 = {51, 5, 0}};
+constexpr ProfileLayout kLowRate{.name = "RNG15_RFL8_NIR8",
+                                 .bytes_per_pixel = 4,
+                                 .range = {0, 15, 3},
+                                 .reflectivity = {16, 8, 0},
+                                 .near_ir = {24, 8, 4},
+                                 .flags = {15, 1, 0}};
+constexpr ProfileLayout kLowRateDual{.name = "RNG15_RFL8_NIR8_DUAL",
+                                     .bytes_per_pixel = 8,
+                                     .range = {0, 15, 3},
+                                     .reflectivity = {16, 8, 0},
+                                     .near_ir = {24, 8, 4},
+                                     .range2 = {32, 15, 3},
+                                     .flags = {15, 1, 0},
+                                     .reflectivity2 = {48, 8, 0},
+                                     .flags2 = {47, 1, 0}};
 constexpr std::array<ProfileLayout, 5> kProfiles{kLegacy, kSingle, kDual, kLowRate, kLowRateDual};
 constexpr std::string_view kFusaPrefix = "FUSA_";
 
@@ -120,6 +148,14 @@ void put_field(std::uint8_t* px, const PixelField& f, std::uint32_t value) {
   std::uint64_t w = load_uint(px + byte, bytes);
   w = (w & ~mask) | ((static_cast<std::uint64_t>(value >> f.upshift) << shift) & mask);
   store_uint(px + byte, bytes, w);
+}
+
+bool sized_for(const LidarPacket& p, std::size_t pixels, std::size_t columns) {
+  return p.range_mm.size() == pixels && p.range2_mm.size() == pixels &&
+         p.reflectivity.size() == pixels && p.signal.size() == pixels &&
+         p.near_ir.size() == pixels && p.flags.size() == pixels &&
+         p.reflectivity2.size() == pixels && p.signal2.size() == pixels &&
+         p.flags2.size() == pixels && p.columns.size() == columns;
 }
 
 }  // namespace
@@ -209,14 +245,17 @@ LidarPacket LidarPacketCodec::make_packet() const {
   p.reflectivity.resize(n);
   p.signal.resize(n);
   p.near_ir.resize(n);
+  p.flags.resize(n);
+  p.reflectivity2.resize(n);
+  p.signal2.resize(n);
+  p.flags2.resize(n);
   return p;
 }
 
 PacketStatus LidarPacketCodec::decode(Bytes data, LidarPacket& out) const {
   const auto n = static_cast<std::size_t>(pixels_ * columns_);
-  if (data.size() != static_cast<std::size_t>(sizes_.packet) || out.range_mm.size() != n ||
-      out.range2_mm.size() != n || out.reflectivity.size() != n || out.signal.size() != n ||
-      out.near_ir.size() != n || out.columns.size() != static_cast<std::size_t>(columns_)) {
+  if (data.size() != static_cast<std::size_t>(sizes_.packet) ||
+      !sized_for(out, n, static_cast<std::size_t>(columns_))) {
     return PacketStatus::kWrongSize;
   }
   const std::uint8_t* base = data.data();
@@ -259,12 +298,15 @@ PacketStatus LidarPacketCodec::decode(Bytes data, LidarPacket& out) const {
       if (load_le<std::uint16_t>(col + kLegacyFrameId) != out.frame_id) {
         return PacketStatus::kFrameIdMismatch;
       }
-      valid =
-          load_le<std::uint32_t>(col + sizes_.column - kLegacyColumnFooter) == kLegacyColumnValid;
+      h.encoder_count = load_le<std::uint32_t>(col + kLegacyEncoderCount);
+      h.status = load_le<std::uint32_t>(col + sizes_.column - kLegacyColumnFooter);
+      valid = h.status == kLegacyColumnValid;
     } else {
       h.timestamp_ns = load_le<std::uint64_t>(col + kColTimestamp);
       h.measurement_id = load_le<std::uint16_t>(col + kColMeasurementId);
-      valid = (load_le<std::uint16_t>(col + kColStatus) & kColStatusValid) != 0;
+      h.encoder_count = 0;
+      h.status = load_le<std::uint16_t>(col + kColStatus);
+      valid = (h.status & kColStatusValid) != 0;
     }
     // A column stamp must fit StampNs (int64 ns): a larger one is not a time.
     h.valid =
@@ -278,6 +320,10 @@ PacketStatus LidarPacketCodec::decode(Bytes data, LidarPacket& out) const {
       out.reflectivity[i] = static_cast<std::uint16_t>(get_field(px, layout_.reflectivity));
       out.signal[i] = static_cast<std::uint16_t>(get_field(px, layout_.signal));
       out.near_ir[i] = static_cast<std::uint16_t>(get_field(px, layout_.near_ir));
+      out.flags[i] = static_cast<std::uint8_t>(get_field(px, layout_.flags));
+      out.reflectivity2[i] = static_cast<std::uint16_t>(get_field(px, layout_.reflectivity2));
+      out.signal2[i] = static_cast<std::uint16_t>(get_field(px, layout_.signal2));
+      out.flags2[i] = static_cast<std::uint8_t>(get_field(px, layout_.flags2));
     }
   }
   return PacketStatus::kOk;
@@ -285,9 +331,8 @@ PacketStatus LidarPacketCodec::decode(Bytes data, LidarPacket& out) const {
 
 bool LidarPacketCodec::encode(const LidarPacket& in, std::span<std::uint8_t> out) const {
   const auto n = static_cast<std::size_t>(pixels_ * columns_);
-  if (out.size() != static_cast<std::size_t>(sizes_.packet) || in.range_mm.size() != n ||
-      in.range2_mm.size() != n || in.reflectivity.size() != n || in.signal.size() != n ||
-      in.near_ir.size() != n || in.columns.size() != static_cast<std::size_t>(columns_)) {
+  if (out.size() != static_cast<std::size_t>(sizes_.packet) ||
+      !sized_for(in, n, static_cast<std::size_t>(columns_))) {
     return false;
   }
   std::memset(out.data(), 0, out.size());
@@ -314,6 +359,7 @@ bool LidarPacketCodec::encode(const LidarPacket& in, std::span<std::uint8_t> out
       store_uint(col + kLegacyTimestamp, sizeof(std::uint64_t), h.timestamp_ns);
       store_uint(col + kLegacyMeasurementId, sizeof(std::uint16_t), h.measurement_id);
       store_uint(col + kLegacyFrameId, sizeof(std::uint16_t), in.frame_id);
+      store_uint(col + kLegacyEncoderCount, sizeof(std::uint32_t), h.encoder_count);
       store_uint(col + sizes_.column - kLegacyColumnFooter, sizeof(std::uint32_t),
                  h.valid ? kLegacyColumnValid : 0U);
     } else {
@@ -329,6 +375,10 @@ bool LidarPacketCodec::encode(const LidarPacket& in, std::span<std::uint8_t> out
       put_field(px, layout_.reflectivity, in.reflectivity[i]);
       put_field(px, layout_.signal, in.signal[i]);
       put_field(px, layout_.near_ir, in.near_ir[i]);
+      put_field(px, layout_.flags, in.flags[i]);
+      put_field(px, layout_.reflectivity2, in.reflectivity2[i]);
+      put_field(px, layout_.signal2, in.signal2[i]);
+      put_field(px, layout_.flags2, in.flags2[i]);
     }
   }
   if (has_crc_) {

@@ -26,16 +26,24 @@ struct PixelField {
   int upshift = 0;
 };
 
-/// The layout of one lidar UDP profile (SENSOR_FORMATS.md 2.3-2.5).
+/// The layout of one lidar UDP profile (SENSOR_FORMATS.md 2.3-2.5). Bit positions and widths are
+/// those of the Ouster SDK's field tables ([OUS-SDK] parsing.cpp), so decoded values equal the
+/// SDK's ChanField images (checked against its per-field digests in test_ouster_digest).
 struct ProfileLayout {
   std::string_view name;
   bool legacy = false;  ///< LEGACY: no packet header/footer, 16-B column header, 4-B column status
   int bytes_per_pixel = 0;
-  PixelField range;  ///< [mm] after upshift
-  PixelField reflectivity;
-  PixelField signal;
-  PixelField near_ir;
-  PixelField range2;  ///< second return [mm], dual profiles only
+  PixelField range{};  ///< [mm] after upshift
+  /// Calibrated reflectivity, 8 bits in every profile: LEGACY carries it in the low byte of a
+  /// 16-bit slot whose high byte is not reflectivity (firmware 2.0 fills it).
+  PixelField reflectivity{};
+  PixelField signal{};
+  PixelField near_ir{};
+  PixelField range2{};         ///< second return [mm], dual profiles only
+  PixelField flags{};          ///< per-pixel flag bits (FLAGS), as the SDK exposes them
+  PixelField reflectivity2{};  ///< dual profiles only
+  PixelField signal2{};        ///< dual RNG19 only
+  PixelField flags2{};         ///< dual profiles only
 };
 
 /// The layout for a profile name, or nullopt for an unknown profile. The FUSA variant of a profile
@@ -72,6 +80,11 @@ struct ColumnHeader {
   std::uint16_t measurement_id = 0;
   /// status bit0 (non-legacy) / status word 0xFFFFFFFF (legacy), and measurement id < W
   bool valid = false;
+  /// The raw column status as decoded: the 32-bit column footer (legacy) or the 16-bit status
+  /// word (non-legacy). encode() ignores it and writes the status implied by `valid`.
+  std::uint32_t status = 0;
+  /// Encoder count (legacy column header bytes 12-15, 90112 ticks per turn); 0 in other profiles.
+  std::uint32_t encoder_count = 0;
 };
 
 /// Decoded contents of one lidar packet; sized once by LidarPacketCodec::make_packet and reused.
@@ -87,6 +100,10 @@ struct LidarPacket {
   std::vector<std::uint16_t> reflectivity;
   std::vector<std::uint16_t> signal;
   std::vector<std::uint16_t> near_ir;
+  std::vector<std::uint8_t> flags;
+  std::vector<std::uint16_t> reflectivity2;  ///< dual profiles only, else 0
+  std::vector<std::uint16_t> signal2;        ///< dual RNG19 only, else 0
+  std::vector<std::uint8_t> flags2;          ///< dual profiles only, else 0
 };
 
 /// Decoder and encoder for the lidar packets of one sensor configuration.

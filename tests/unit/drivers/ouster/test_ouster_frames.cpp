@@ -8,7 +8,7 @@
 #include "liod/drivers/ouster/frame_assembler.hpp"
 #include "liod/drivers/ouster/metadata.hpp"
 #include "liod/drivers/ouster/packet.hpp"
-#include "unit/drivers/ouster/pcap_payloads.hpp"
+#include "unit/drivers/ouster/capture.hpp"
 
 namespace {
 

@@ -17,7 +17,7 @@
 #include "liod/drivers/ouster/metadata.hpp"
 #include "liod/drivers/ouster/packet.hpp"
 #include "liod/drivers/ouster/xyz_lut.hpp"
-#include "unit/drivers/ouster/pcap_payloads.hpp"
+#include "unit/drivers/ouster/capture.hpp"
 
 namespace {
 
@@ -468,6 +468,7 @@ TEST_P(OusterRoundTrip, RandomPixelsSurviveEncodeDecode) {
   in.packet_type = 1;
   for (std::size_t c = 0; c < in.columns.size(); ++c) {
     in.columns[c] = {1'000'000'000ULL + 97'656ULL * c, static_cast<std::uint16_t>(512 + c), c != 3};
+    in.columns[c].encoder_count = static_cast<std::uint32_t>(88 * (512 + c));
   }
   for (std::size_t i = 0; i < in.range_mm.size(); ++i) {
     in.range_mm[i] = rnd(L.range);
@@ -475,6 +476,10 @@ TEST_P(OusterRoundTrip, RandomPixelsSurviveEncodeDecode) {
     in.reflectivity[i] = static_cast<std::uint16_t>(rnd(L.reflectivity));
     in.signal[i] = static_cast<std::uint16_t>(rnd(L.signal));
     in.near_ir[i] = static_cast<std::uint16_t>(rnd(L.near_ir));
+    in.flags[i] = static_cast<std::uint8_t>(rnd(L.flags));
+    in.reflectivity2[i] = static_cast<std::uint16_t>(rnd(L.reflectivity2));
+    in.signal2[i] = static_cast<std::uint16_t>(rnd(L.signal2));
+    in.flags2[i] = static_cast<std::uint8_t>(rnd(L.flags2));
   }
   std::vector<std::uint8_t> bytes(static_cast<std::size_t>(codec->sizes().packet));
   ASSERT_TRUE(codec->encode(in, bytes));
@@ -485,12 +490,22 @@ TEST_P(OusterRoundTrip, RandomPixelsSurviveEncodeDecode) {
     EXPECT_EQ(out.columns[c].timestamp_ns, in.columns[c].timestamp_ns);
     EXPECT_EQ(out.columns[c].measurement_id, in.columns[c].measurement_id);
     EXPECT_EQ(out.columns[c].valid, in.columns[c].valid);
+    // encode() writes the status implied by `valid`; only LEGACY columns carry an encoder count.
+    const std::uint32_t valid_status = L.legacy ? 0xFFFFFFFFU : 0x1U;
+    EXPECT_EQ(out.columns[c].status, in.columns[c].valid ? valid_status : 0U);
+    EXPECT_EQ(out.columns[c].encoder_count, L.legacy ? in.columns[c].encoder_count : 0U);
   }
   EXPECT_EQ(out.range_mm, in.range_mm);
   EXPECT_EQ(out.range2_mm, in.range2_mm);
   EXPECT_EQ(out.reflectivity, in.reflectivity);
   EXPECT_EQ(out.signal, in.signal);
   EXPECT_EQ(out.near_ir, in.near_ir);
+  EXPECT_EQ(out.flags, in.flags);
+  EXPECT_EQ(out.reflectivity2, in.reflectivity2);
+  EXPECT_EQ(out.signal2, in.signal2);
+  EXPECT_EQ(out.flags2, in.flags2);
+  EXPECT_GT(L.flags.width, 0);
+  EXPECT_EQ(L.reflectivity2.width > 0, L.range2.width > 0);
   if (!L.legacy) {
     EXPECT_EQ(out.init_id, in.init_id);
     EXPECT_EQ(out.serial, in.serial);
