@@ -13,9 +13,11 @@
 #include <optional>
 #include <random>
 #include <sstream>
+#include <string>
+#include <vector>
 
+#include "liod/drivers/io/pcap_reader.hpp"
 #include "liod/drivers/velodyne/velodyne.hpp"
-#include "unit/drivers/velodyne/pcap_payloads.hpp"
 
 namespace vel = liod::drivers::velodyne;
 using liod::StampNs;
@@ -31,6 +33,26 @@ constexpr std::uint16_t kPositionPort = 8308;
 
 bool exists(const std::string& p) {
   return std::filesystem::exists(p);
+}
+
+struct UdpPayload {
+  StampNs pcap_ns = 0;  ///< capture time [ns since epoch]
+  std::uint16_t dst_port = 0;
+  std::vector<std::uint8_t> data;
+};
+
+/// Every UDP datagram of `path` in file order, read with the product pcap reader; empty when the
+/// file is missing or unreadable.
+std::vector<UdpPayload> read_udp_payloads(const std::string& path) {
+  std::vector<UdpPayload> out;
+  auto reader = liod::drivers::io::PcapReader::open(path);
+  if (!reader) return out;
+  liod::drivers::io::UdpDatagram d;
+  while (reader->next(d) == liod::drivers::io::ReadStatus::kDatagram) {
+    out.push_back({d.capture_ns, d.destination_port,
+                   std::vector<std::uint8_t>(d.payload.begin(), d.payload.end())});
+  }
+  return out;
 }
 
 struct Xyz {
@@ -176,7 +198,7 @@ struct CompareResult {
 CompareResult compare_with_nebula(const std::string& pcap, const std::string& pcd, StampNs pcd_ns,
                                   vel::DecoderConfig config, const vel::Calibration& calibration,
                                   double phase_deg, int fov_min, int fov_max) {
-  const auto packets = liod::test::read_udp_payloads(pcap);
+  const auto packets = read_udp_payloads(pcap);
   const vel::Decoder decoder(config, calibration);
   NebulaCutModel model(phase_deg, fov_min, fov_max, config.model == vel::Model::kVlp16);
   std::vector<vel::DecodedPoint> pts;
@@ -567,7 +589,7 @@ MrptRun run_mrpt(const std::string& file, vel::Model model) {
   MrptRun run;
   vel::ScanAssembler assembler(vel::Decoder({.model = model}, vel::default_calibration(model)));
   liod::LidarScan scan;
-  for (const auto& pkt : liod::test::read_udp_payloads(file)) {
+  for (const auto& pkt : read_udp_payloads(file)) {
     if (pkt.dst_port == kDataPort) {
       if (assembler.push(pkt.data, pkt.pcap_ns)) {
         assembler.take_sweep(scan);
@@ -657,7 +679,7 @@ TEST(VelodyneFuzz, TruncatedAndBitFlippedRealPacketsNeverCrash) {
   const std::string pcap =
       kNebulaTruth + "vlp16/1673400471837873222/1673400471837873222_extracted.pcap";
   if (!exists(pcap)) GTEST_SKIP() << "no nebula VLP-16 capture";
-  auto packets = liod::test::read_udp_payloads(pcap);
+  auto packets = read_udp_payloads(pcap);
   ASSERT_GT(packets.size(), 100U);
   packets.resize(100);
   std::mt19937 rng(42);
@@ -725,7 +747,7 @@ TEST(VelodyneTiming, RealPacketSpacingMatchesTheFiringTables) {
     std::vector<vel::DecodedPoint> out;
     std::vector<std::int64_t> deltas;
     std::int64_t previous = -1;
-    for (const auto& pkt : liod::test::read_udp_payloads(c.file)) {
+    for (const auto& pkt : read_udp_payloads(c.file)) {
       if (pkt.dst_port != kDataPort) continue;
       out.clear();
       vel::PacketInfo info;
