@@ -837,7 +837,8 @@ TEST_F(SimWireHesai, ReplayOfThePcapWithTheCandumpLogMatchesTheDirectory) {
   const std::string source = LIOD_SOURCE_DIR;
   const double base =
       ate("dir", "--config " + source + "/config/sim-os1-64.yaml --input " + dir_.string());
-  // The shipped example config as it is, with the simulated unit's files and IMU rate.
+  // The shipped example config, with the simulated unit's angle file, its IMU rate and the
+  // directory run's point filter.
   const double pcap =
       ate("pcap", "--config " + source + "/config/xt32-can.yaml --input " +
                       (dir_ / "hesai.pcap").string() + " --imu-input " +
