@@ -43,6 +43,8 @@ constexpr int kInitIdBytes = 3;
 constexpr int kSerialBytes = 5;
 
 constexpr int kFirstCrcFirmware = 3;
+constexpr int kFirstCalibratedReflectivityFirmware = 2;
+constexpr int kLegacyFw1ReflectivityBits = 16;
 constexpr std::uint64_t kCrc64Poly = 0xC96C5795D7870F42ULL;  // ECMA-182, reflected
 
 constexpr std::array<std::uint64_t, 256> make_crc_table() {
@@ -72,8 +74,10 @@ constexpr std::array<std::array<std::uint64_t, 256>, 8> make_crc_slices() {
 constexpr auto kCrcSlices = make_crc_slices();
 
 // Profile tables: SENSOR_FORMATS.md 2.3 and 2.5 ([OUS-SDK] parsing.cpp L170-315). LEGACY
-// reflectivity is the low byte of its 16-bit slot, as in the current SDK (SENSOR_FORMATS.md 2.3
-// marks the width conflict; the SDK's digests of the real LEGACY captures decide it).
+// reflectivity is the low byte of its 16-bit slot, as in the current SDK, except on firmware 1.x
+// (see kLegacyFw1ReflectivityBits). SENSOR_FORMATS.md 2.3 marks the width conflict; the SDK's
+// digests of the real LEGACY captures decide it: 8 bits on firmware 2.0/2.1 (tests/pcaps), 16
+// bits on firmware 1.14 (the 2021 SDK's os-992011000121 digest).
 constexpr ProfileLayout kLegacy{.name = "LEGACY",
                                 .legacy = true,
                                 .bytes_per_pixel = 12,
@@ -224,6 +228,11 @@ std::expected<LidarPacketCodec, std::string> LidarPacketCodec::create(const Meta
   }
   LidarPacketCodec c;
   c.layout_ = *layout;
+  // Firmware 1.x sends a 16-bit (uncalibrated) reflectivity. An unknown version (0) decodes as the
+  // current SDK does: flat metadata JSON does not imply firmware 1.x (2.0/2.1 write it too).
+  const bool firmware_1 =
+      meta.firmware_major > 0 && meta.firmware_major < kFirstCalibratedReflectivityFirmware;
+  if (layout->legacy && firmware_1) c.layout_.reflectivity.width = kLegacyFw1ReflectivityBits;
   c.pixels_ = meta.pixels_per_column;
   c.columns_ = meta.columns_per_packet;
   c.columns_per_frame_ = meta.columns_per_frame;

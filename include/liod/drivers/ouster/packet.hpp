@@ -34,8 +34,10 @@ struct ProfileLayout {
   bool legacy = false;  ///< LEGACY: no packet header/footer, 16-B column header, 4-B column status
   int bytes_per_pixel = 0;
   PixelField range{};  ///< [mm] after upshift
-  /// Calibrated reflectivity, 8 bits in every profile: LEGACY carries it in the low byte of a
-  /// 16-bit slot whose high byte is not reflectivity (firmware 2.0 fills it).
+  /// Calibrated reflectivity, 8 bits: LEGACY carries it in the low byte of a 16-bit slot whose
+  /// high byte is not reflectivity (firmware 2.0 fills it). Exception: on LEGACY firmware 1.x
+  /// (Metadata::firmware_major == 1) the codec's layout() reads the whole slot, a 16-bit
+  /// uncalibrated reflectivity.
   PixelField reflectivity{};
   PixelField signal{};
   PixelField near_ir{};

@@ -18,10 +18,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -130,6 +132,16 @@ std::size_t pixel_offset(const LidarPacketCodec& codec, int c, int r) {
 
 using Digest = std::map<std::string, std::string>;
 
+/// Field dtypes that changed between SDK versions. The current SDK (tests/pcaps digests) hashes
+/// each field in its own dtype; the 2021 SDK (ouster_example python 0.2, the os-992011000121
+/// digest) hashed LEGACY REFLECTIVITY packet images as u16 and every scan field image as u32.
+struct SdkEra {
+  int packet_reflectivity_bytes = 1;
+  int scan_field_bytes = 0;  ///< 0 = the field's own dtype
+};
+constexpr SdkEra kCurrentSdk{};
+constexpr SdkEra kSdk2021{.packet_reflectivity_bytes = 2, .scan_field_bytes = 4};
+
 /// Per-key hashes of one frame, assembled from decoded packets by measurement id.
 class FrameImages {
  public:
@@ -172,7 +184,7 @@ class FrameImages {
 
   [[nodiscard]] std::uint32_t frame_id() const { return frame_id_; }
 
-  [[nodiscard]] Digest digest() const {
+  [[nodiscard]] Digest digest(const SdkEra& era) const {
     Digest d;
     d["FRAME_ID"] = std::to_string(frame_id_);
     d["TIMESTAMP"] = hash(timestamp_, 8);
@@ -181,7 +193,10 @@ class FrameImages {
     d["ENCODER_COUNT"] = hash(encoder_, 8);
     for (const FieldSpec& f : kFields) {
       auto it = images_.find(std::string(f.key));
-      if (it != images_.end()) d[std::string(f.key)] = hash(it->second, f.bytes);
+      if (it != images_.end()) {
+        d[std::string(f.key)] =
+            hash(it->second, era.scan_field_bytes > 0 ? era.scan_field_bytes : f.bytes);
+      }
     }
     return d;
   }
@@ -209,21 +224,30 @@ struct Computed {
   std::string legacy_u16_reflectivity;  ///< LEGACY only: md5 of bytes 4-5 read as u16
 };
 
-/// Decodes every lidar packet of `base`.pcap (destination port and size of the metadata) with
-/// liod's codec and hashes it the way the SDK does.
-std::optional<Computed> compute(const std::string& base) {
-  const auto meta = load_metadata(kPcapDir + base + ".json");
-  EXPECT_TRUE(meta.has_value()) << (meta ? "" : meta.error());
-  if (!meta) return std::nullopt;
-  auto codec = LidarPacketCodec::create(*meta);
-  EXPECT_TRUE(codec.has_value()) << (codec ? "" : codec.error());
-  auto assembler = FrameAssembler::create(*meta);
-  EXPECT_TRUE(assembler.has_value()) << (assembler ? "" : assembler.error());
+/// Every lidar packet of `base`.pcap (destination port of the metadata) in capture order.
+std::vector<std::vector<std::uint8_t>> pcap_packets(const std::string& base, const Metadata& meta) {
+  std::vector<std::vector<std::uint8_t>> out;
   liod::drivers::io::PcapFilter filter;
-  filter.destination_ports = {static_cast<std::uint16_t>(meta->udp_port_lidar)};
+  filter.destination_ports = {static_cast<std::uint16_t>(meta.udp_port_lidar)};
   auto reader = liod::drivers::io::PcapReader::open(kPcapDir + base + ".pcap", filter);
   EXPECT_TRUE(reader.has_value()) << (reader ? "" : reader.error());
-  if (!codec || !assembler || !reader) return std::nullopt;
+  if (!reader) return out;
+  liod::drivers::io::UdpDatagram d;
+  while (reader->next(d) == liod::drivers::io::ReadStatus::kDatagram) {
+    out.emplace_back(d.payload.begin(), d.payload.end());
+  }
+  return out;
+}
+
+/// Decodes every packet of lidar-packet size with liod's codec and hashes it the way the SDK does.
+std::optional<Computed> compute(const Metadata& meta,
+                                const std::vector<std::vector<std::uint8_t>>& packets,
+                                const SdkEra& era) {
+  auto codec = LidarPacketCodec::create(meta);
+  EXPECT_TRUE(codec.has_value()) << (codec ? "" : codec.error());
+  auto assembler = FrameAssembler::create(meta);
+  EXPECT_TRUE(assembler.has_value()) << (assembler ? "" : assembler.error());
+  if (!codec || !assembler) return std::nullopt;
 
   const int rows = codec->pixels_per_column();
   const int cols = codec->columns_per_packet();
@@ -234,15 +258,15 @@ std::optional<Computed> compute(const std::string& base) {
   Computed out;
   std::optional<FrameImages> frame;
   LidarPacket p = codec->make_packet();
-  liod::drivers::io::UdpDatagram d;
   Sweep sweep;
-  while (reader->next(d) == liod::drivers::io::ReadStatus::kDatagram) {
-    if (d.payload.size() != static_cast<std::size_t>(codec->sizes().packet)) continue;
-    const PacketStatus st = codec->decode(d.payload, p);
+  for (const std::vector<std::uint8_t>& bytes : packets) {
+    const Bytes data(bytes);
+    if (data.size() != static_cast<std::size_t>(codec->sizes().packet)) continue;
+    const PacketStatus st = codec->decode(data, p);
     EXPECT_EQ(st, PacketStatus::kOk) << to_string(st);
     if (st != PacketStatus::kOk) continue;
     ++out.lidar_packets;
-    if (assembler->add_packet(d.payload, sweep)) out.sweeps.push_back(sweep);
+    if (assembler->add_packet(data, sweep)) out.sweeps.push_back(sweep);
     for (const ColumnHeader& h : p.columns) {
       packet["TIMESTAMP"].update_le(h.timestamp_ns, 8);
       packet["ENCODER_COUNT"].update_le(h.encoder_count, 4);
@@ -253,10 +277,11 @@ std::optional<Computed> compute(const std::string& base) {
     }
     for (const FieldSpec& f : kFields) {
       if (f.width(codec->layout()) == 0) continue;
+      const int bytes_per_value = f.key == "REFLECTIVITY" ? era.packet_reflectivity_bytes : f.bytes;
       Md5& m = packet[std::string(f.key)];
       for (int r = 0; r < rows; ++r) {
         for (int c = 0; c < cols; ++c) {
-          m.update_le(f.value(p, static_cast<std::size_t>(c * rows + r)), f.bytes);
+          m.update_le(f.value(p, static_cast<std::size_t>(c * rows + r)), bytes_per_value);
         }
       }
     }
@@ -265,7 +290,7 @@ std::optional<Computed> compute(const std::string& base) {
       for (int r = 0; r < rows; ++r) {
         for (int c = 0; c < cols; ++c) {
           const std::size_t at = pixel_offset(*codec, c, r) + static_cast<std::size_t>(w * 4);
-          m.update(d.payload.subspan(at, kRawWordBytes));
+          m.update(data.subspan(at, kRawWordBytes));
         }
       }
     }
@@ -273,32 +298,43 @@ std::optional<Computed> compute(const std::string& base) {
       constexpr std::size_t kReflectivitySlot = 4;
       for (int r = 0; r < rows; ++r) {
         for (int c = 0; c < cols; ++c) {
-          legacy_refl16.update(
-              d.payload.subspan(pixel_offset(*codec, c, r) + kReflectivitySlot, 2));
+          legacy_refl16.update(data.subspan(pixel_offset(*codec, c, r) + kReflectivitySlot, 2));
         }
       }
     }
     // The SDK's batcher starts a new frame when the frame id changes.
     if (frame && p.frame_id != frame->frame_id()) {
-      out.frames.push_back(frame->digest());
+      out.frames.push_back(frame->digest(era));
       frame.reset();
     }
-    if (!frame) frame.emplace(*codec, meta->columns_per_frame);
+    if (!frame) frame.emplace(*codec, meta.columns_per_frame);
     EXPECT_TRUE(frame->add(p));
   }
-  if (frame) out.frames.push_back(frame->digest());
+  if (frame) out.frames.push_back(frame->digest(era));
   if (assembler->flush(sweep)) out.sweeps.push_back(sweep);
   for (auto& [key, m] : packet) out.packet_hash[key] = m.hex_digest();
   if (legacy) out.legacy_u16_reflectivity = legacy_refl16.hex_digest();
   return out;
 }
 
-std::optional<nlohmann::json> load_digest(const std::string& base) {
-  std::ifstream in(kPcapDir + base + "_digest.json");
+/// compute() on `base`.pcap with `base`.json, as the current SDK hashes it.
+std::optional<Computed> compute(const std::string& base) {
+  const auto meta = load_metadata(kPcapDir + base + ".json");
+  EXPECT_TRUE(meta.has_value()) << (meta ? "" : meta.error());
+  if (!meta) return std::nullopt;
+  return compute(*meta, pcap_packets(base, *meta), kCurrentSdk);
+}
+
+std::optional<nlohmann::json> load_json(const std::string& path) {
+  std::ifstream in(path);
   if (!in) return std::nullopt;
   auto j = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded()) return std::nullopt;
   return j;
+}
+
+std::optional<nlohmann::json> load_digest(const std::string& base) {
+  return load_json(kPcapDir + base + "_digest.json");
 }
 
 /// Compares every key the SDK recorded; returns the number that matched.
@@ -365,10 +401,11 @@ INSTANTIATE_TEST_SUITE_P(RealCaptures, OusterSdkDigest,
                                            "OS-2-128-U1_v2.3.0_1024x10",    // single-2.3
                                            "OS-0-128-U1_v2.3.0_1024x10"));  // low-data-rate-2.3
 
-TEST(OusterSdkDigestLegacy, ReflectivityIsTheLowByteOfItsSlot) {
+TEST(OusterSdkDigestLegacy, Firmware2ReflectivityIsTheLowByteOfItsSlot) {
   // SENSOR_FORMATS.md 2.3 marks LEGACY reflectivity as u16 (manual, older SDK) or 8 bits
-  // (current SDK). The SDK's digests of the real captures are of the 8-bit reading; the 16-bit
-  // reading of the same bytes does not reproduce them.
+  // (current SDK). The SDK's digests of these firmware 2.0 / 2.1 captures are of the 8-bit
+  // reading; the 16-bit reading of the same bytes does not reproduce them (firmware 1.14: see
+  // OusterSdkDigest2021).
   for (const std::string base : {"OS-2-32-U0_v2.0.0_1024x10", "OS-1-32-G_v2.1.1_1024x10"}) {
     SCOPED_TRACE(base);
     if (!std::filesystem::exists(kPcapDir + base + ".pcap")) GTEST_SKIP() << "no real data";
@@ -381,6 +418,85 @@ TEST(OusterSdkDigestLegacy, ReflectivityIsTheLowByteOfItsSlot) {
     EXPECT_NE(got->legacy_u16_reflectivity, want);
     EXPECT_EQ(got->packet_hash.at("REFLECTIVITY"), want);
   }
+}
+
+// The 2021 SDK's digest (python/tests/data/os-992011000121_*, removed from the SDK in 16925d43):
+// an OS-1-32-U0 on firmware 1.14 (LEGACY, 512x10), recorded as an SDK "bufstream": a 4-byte
+// big-endian magic 0xBA615BAD, then records of [u16 LE length][bytes], each a lidar packet plus one
+// trailing byte (the SDK read into a buffer one byte longer than a packet). 31 packets of frame
+// 34266 (columns 0..495) and one of frame 34267 (columns 0..15). That SDK's scan iterator yielded a
+// frame when the next one began, so its digest holds one scan: the partial frame 34266.
+const std::string kHistoryDir =
+    std::string(LIOD_REAL_DATA_DIR) + "/ouster-sdk/history/python/tests/data/os-992011000121_";
+
+std::optional<std::vector<std::vector<std::uint8_t>>> read_bufstream(const std::string& path,
+                                                                     std::size_t packet_bytes) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return std::nullopt;
+  const std::vector<std::uint8_t> f((std::istreambuf_iterator<char>(in)),
+                                    std::istreambuf_iterator<char>());
+  constexpr std::array<std::uint8_t, 4> kMagic{0xBA, 0x61, 0x5B, 0xAD};
+  if (f.size() < kMagic.size() || !std::equal(kMagic.begin(), kMagic.end(), f.begin())) {
+    return std::nullopt;
+  }
+  std::vector<std::vector<std::uint8_t>> out;
+  std::size_t pos = kMagic.size();
+  while (pos + 2 <= f.size()) {
+    const std::size_t n =
+        static_cast<std::size_t>(f[pos]) | (static_cast<std::size_t>(f[pos + 1]) << 8U);
+    pos += 2;
+    if (pos + n > f.size() || n != packet_bytes + 1 || f[pos + packet_bytes] != 0)
+      return std::nullopt;
+    out.emplace_back(f.begin() + static_cast<std::ptrdiff_t>(pos),
+                     f.begin() + static_cast<std::ptrdiff_t>(pos + packet_bytes));
+    pos += n;
+  }
+  if (pos != f.size()) return std::nullopt;
+  return out;
+}
+
+TEST(OusterSdkDigest2021, Firmware114BufstreamMatchesEveryRecordedField) {
+  if (!std::filesystem::exists(kHistoryDir + "data.bin")) GTEST_SKIP() << "no real data";
+  const auto meta = load_metadata(kHistoryDir + "meta.json");
+  ASSERT_TRUE(meta.has_value()) << meta.error();
+  EXPECT_EQ(meta->firmware_major, 1);
+  auto codec = LidarPacketCodec::create(*meta);
+  ASSERT_TRUE(codec.has_value()) << codec.error();
+  EXPECT_EQ(codec->layout().reflectivity.width, 16);  // firmware 1.x: 16-bit reflectivity
+  const auto packets =
+      read_bufstream(kHistoryDir + "data.bin", static_cast<std::size_t>(codec->sizes().packet));
+  ASSERT_TRUE(packets.has_value()) << "data.bin is not a bufstream of lidar packets";
+  ASSERT_EQ(packets->size(), 32U);
+  const auto expected = load_json(kHistoryDir + "digest.json");
+  ASSERT_TRUE(expected.has_value());
+  const auto got = compute(*meta, *packets, kSdk2021);
+  ASSERT_TRUE(got.has_value());
+  EXPECT_EQ(got->lidar_packets, 32);
+
+  const nlohmann::json& packet_hash = (*expected)["packet_hash"];
+  const int packet_matched = compare(packet_hash, got->packet_hash, "2021 packet_hash");
+  EXPECT_EQ(packet_matched, static_cast<int>(packet_hash.size()));
+
+  // liod batches both frames; the 2021 SDK never yielded the trailing one.
+  const nlohmann::json& scans = (*expected)["scans"];
+  ASSERT_EQ(scans.size(), 1U);
+  ASSERT_EQ(got->frames.size(), 2U);
+  EXPECT_EQ(got->frames[0].at("FRAME_ID"), "34266");
+  EXPECT_EQ(got->frames[1].at("FRAME_ID"), "34267");
+  const int scan_matched = compare(scans[0], got->frames[0], "2021 scan 0");
+  EXPECT_EQ(scan_matched, static_cast<int>(scans[0].size()));
+  RecordProperty("packet_keys_matched",
+                 std::to_string(packet_matched) + "/" + std::to_string(packet_hash.size()));
+  RecordProperty("scan_keys_matched",
+                 std::to_string(scan_matched) + "/" + std::to_string(scans[0].size()));
+
+  // The FrameAssembler: frame 34266 partial (496 of 512 columns) when 34267 begins, then 34267.
+  ASSERT_EQ(got->sweeps.size(), 2U);
+  EXPECT_EQ(got->sweeps[0].frame_id, 34266U);
+  EXPECT_FALSE(got->sweeps[0].complete);
+  EXPECT_EQ(got->sweeps[0].columns_received, 496);
+  EXPECT_EQ(got->sweeps[1].frame_id, 34267U);
+  EXPECT_EQ(got->sweeps[1].columns_received, 16);
 }
 
 }  // namespace
