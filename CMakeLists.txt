@@ -99,7 +99,7 @@ configure_file(systemd/liod.service.in ${PROJECT_BINARY_DIR}/systemd/liod.servic
 install(FILES ${PROJECT_BINARY_DIR}/systemd/liod.service DESTINATION lib/systemd/system)
 install(FILES config/liod.yaml DESTINATION ${LIOD_INSTALL_CONFDIR})
 install(FILES config/liod.yaml config/ouster.yaml config/sim-os1-64.yaml config/vlp16-xsens.yaml
-              config/vlp16-can.yaml config/mid360.yaml
+              config/vlp16-can.yaml config/mid360.yaml config/xt32-can.yaml
         DESTINATION ${CMAKE_INSTALL_DATADIR}/liod/config)
 install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 set(CPACK_PACKAGE_NAME liod)

@@ -23,9 +23,12 @@ liod_add_test(test_sim_wire
               DEPS liod_dataset liod_sim liod_drivers_io liod_drivers_ouster liod_drivers_velodyne
                    liod_drivers_livox liod_drivers_can liod_drivers_xsens liod_drivers_sensor
               LABELS integration sim drivers TIMEOUT 300)
-target_compile_definitions(test_sim_wire PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>")
+target_compile_definitions(test_sim_wire PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
+                           LIOD_REPLAY_BIN="$<TARGET_FILE:liod-replay>"
+                           LIOD_DECODE_BIN="$<TARGET_FILE:liod-decode>"
+                           LIOD_EVAL_BIN="$<TARGET_FILE:liod-eval>")
 target_include_directories(test_sim_wire PRIVATE ${PROJECT_SOURCE_DIR}/tools)
-add_dependencies(test_sim_wire liod-sim)
+add_dependencies(test_sim_wire liod-sim liod-replay liod-decode liod-eval)
 # liod-replay on an Ouster pcap written by liod-sim: the wire path against the direct path.
 liod_add_test(test_pcap_replay SOURCES test_pcap_replay.cpp
               DEPS liod_dataset liod_eval nlohmann_json::nlohmann_json
@@ -37,7 +40,8 @@ add_dependencies(test_pcap_replay liod-sim liod-replay)
 # The daemon end to end on loopback: replayed Ouster UDP in, DDS odometry out, sd_notify.
 if(TARGET liod AND TARGET liod-echo)
   liod_add_test(test_daemon SOURCES test_daemon.cpp
-                DEPS liod_dataset liod_eval liod_drivers_io LABELS integration daemon TIMEOUT 300)
+                DEPS liod_dataset liod_eval liod_drivers_io liod_publish
+                LABELS integration daemon TIMEOUT 300)
   target_compile_definitions(test_daemon PRIVATE
                              LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
                              LIOD_BIN="$<TARGET_FILE:liod>"

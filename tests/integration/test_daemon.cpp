@@ -33,6 +33,8 @@
 #include "liod/drivers/io/pcap_reader.hpp"
 #include "liod/drivers/io/udp_replayer.hpp"
 #include "liod/eval/metrics.hpp"
+#include "sensor_msgs.h"
+#include "unit/publish/cyclone_reader.hpp"
 
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
@@ -71,7 +73,7 @@ TEST(Daemon, OusterOnLoopbackPublishesTheTrajectory) {
              "lidar.metadata=" + (rec / "ouster_metadata.json").string(), "--set",
              "lidar.port=" + std::to_string(lidar_port), "--set",
              "lidar.imu_port=" + std::to_string(imu_port), "--set",
-             "publish.domain_id=" + std::to_string(domain)},
+             "publish.domain_id=" + std::to_string(domain), "--set", "publish.cloud=true"},
             dir / "liod.log",
             {"NOTIFY_SOCKET=" + (dir / "notify.sock").string(), "WATCHDOG_USEC=2000000", cyclone});
   ASSERT_GT(daemon, 0);
@@ -85,6 +87,46 @@ TEST(Daemon, OusterOnLoopbackPublishesTheTrajectory) {
                             "--quiet", "--tum", tum.string()},
                            dir / "echo.log", {cyclone});
   ASSERT_GT(echo, 0);
+
+  // The registered scans (publish.cloud), best effort, read in this process.
+  struct Cloud {
+    liod::StampNs stamp_ns = 0;
+    std::string frame;
+    std::uint32_t width = 0;
+    std::uint32_t point_step = 0;
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+    std::vector<Eigen::Vector3f> sample;  // every 50th point
+  };
+  liod::publish::testing::use_loopback_config();
+  liod::publish::testing::CycloneReader<sensor_msgs_msg_dds__PointCloud2_> cloud_reader(
+      static_cast<std::uint32_t>(domain), &sensor_msgs_msg_dds__PointCloud2__desc,
+      "rt/liod/cloud_registered", /*reliable=*/false, 4);
+  ASSERT_TRUE(cloud_reader.ok());
+  std::vector<Cloud> clouds;
+  std::atomic<bool> stop_clouds{false};
+  std::thread cloud_thread([&] {
+    while (!stop_clouds.load()) {
+      auto c = cloud_reader.take(
+          [](const sensor_msgs_msg_dds__PointCloud2_& m) {
+            Cloud out;
+            out.stamp_ns = static_cast<liod::StampNs>(m.header.stamp.sec) * 1'000'000'000 +
+                           m.header.stamp.nanosec;
+            out.frame = m.header.frame_id;
+            out.width = m.width;
+            out.point_step = m.point_step;
+            for (std::uint32_t i = 0; i < m.width && m.point_step == 16; ++i) {
+              float xyz[3];
+              std::memcpy(xyz, m.data._buffer + std::size_t{i} * 16, sizeof xyz);
+              out.centroid += Eigen::Vector3d(xyz[0], xyz[1], xyz[2]);
+              if (i % 50 == 0) out.sample.emplace_back(xyz[0], xyz[1], xyz[2]);
+            }
+            if (m.width > 0) out.centroid /= m.width;
+            return out;
+          },
+          std::chrono::milliseconds(200));
+      if (c) clouds.push_back(std::move(*c));
+    }
+  });
 
   // First IMU capture time of the recording, to relate the replayer's pace to the host clock.
   liod::StampNs first_imu_capture_ns = 0;
@@ -133,6 +175,8 @@ TEST(Daemon, OusterOnLoopbackPublishesTheTrajectory) {
   EXPECT_LT(stop_s, 1.0) << "SIGTERM to exit";
   EXPECT_TRUE(notify.wait_for("STOPPING=1", 2s));
   if (daemon_status == -1) ::kill(daemon, SIGKILL);
+  stop_clouds = true;
+  cloud_thread.join();
   ::kill(echo, SIGINT);
   const int echo_status = wait_child(echo, 30s);
   EXPECT_TRUE(WIFEXITED(echo_status) && WEXITSTATUS(echo_status) == 0) << slurp(dir / "echo.log");
@@ -180,6 +224,30 @@ TEST(Daemon, OusterOnLoopbackPublishesTheTrajectory) {
   // the 10 s drive gives about 100 scans, of which initialisation takes a few.
   ASSERT_EQ(est->size(), published) << log;
   EXPECT_GT(published, 60U);
+  // Registered scans: in the odom frame, stamped like the odometry of the same scan, around
+  // the pose of that scan (not around the origin, as points left in the sensor frame would be).
+  ASSERT_GT(clouds.size(), published / 2) << "best effort on loopback loses few";
+  EXPECT_LE(clouds.size(), published);
+  std::size_t stamped_like_a_pose = 0;
+  double farthest_centroid_m = 0.0;
+  for (const Cloud& c : clouds) {
+    EXPECT_EQ(c.frame, "odom");
+    EXPECT_EQ(c.point_step, 16U);
+    EXPECT_GT(c.width, 500U);
+    for (const auto& p : *est) {
+      if (std::llabs(p.stamp_ns - c.stamp_ns) > 1000) continue;  // TUM keeps microseconds
+      ++stamped_like_a_pose;
+      EXPECT_LT((c.centroid - p.p).norm(), 40.0);
+      for (const Eigen::Vector3f& q : c.sample) {
+        EXPECT_LT((q.cast<double>() - p.p).norm(), 130.0);  // OS1 range 120 m
+      }
+      farthest_centroid_m = std::max(farthest_centroid_m, c.centroid.norm());
+    }
+  }
+  EXPECT_EQ(stamped_like_a_pose, clouds.size());
+  EXPECT_GT(farthest_centroid_m, 20.0) << "the drive leaves the origin; the clouds follow it";
+  std::printf("registered clouds: %zu of %zu scans\n", clouds.size(), published);
+
   const liod::StampNs shift = imu_start_realtime_ns.load() - first_imu_capture_ns + 200'000;
   for (auto& p : *est) p.stamp_ns -= shift;
   const auto r = liod::eval::evaluate(*gt, *est);

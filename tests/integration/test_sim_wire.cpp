@@ -618,17 +618,14 @@ constexpr double kXt32DistanceUnitM = 0.004;  // the XT32's dis_unit (SENSOR_FOR
 constexpr double kAzimuthUnitDeg = 0.01;      // block azimuth unit (SENSOR_FORMATS 4)
 constexpr std::uint16_t kHesaiDataPort = 2368;
 
-/// A tool built next to liod-sim (build/tools/NAME/NAME).
-std::string sibling_tool(const std::string& name) {
-  return (fs::path(LIOD_SIM_BIN).parent_path().parent_path() / name / name).string();
-}
-
 std::string replay_bin() {
-#ifdef LIOD_REPLAY_BIN
   return LIOD_REPLAY_BIN;
-#else
-  return sibling_tool("liod-replay");
-#endif
+}
+std::string decode_bin() {
+  return LIOD_DECODE_BIN;
+}
+std::string eval_bin() {
+  return LIOD_EVAL_BIN;
 }
 
 /// A 4 s street drive after 1 s at rest, XT32 at 600 rpm, with the IMU as a candump log.
@@ -778,8 +775,8 @@ TEST_F(SimWireHesai, DataPacketsDecodeToTheSimulatedPoints) {
 }
 
 TEST_F(SimWireHesai, LiodDecodeReadsThePcapWithTheCorrectionFiles) {
-  const std::string decode = sibling_tool("liod-decode");
-  if (!fs::exists(decode)) GTEST_SKIP() << decode << " not built";
+  const std::string decode = decode_bin();
+  ASSERT_TRUE(fs::exists(decode)) << decode << " not built";
   const fs::path out = dir_ / "decoded";
   const fs::path log = dir_ / "decode.log";
   ASSERT_EQ(0, liod::test_support::sh(decode + " --input " + (dir_ / "hesai.pcap").string() +
@@ -808,8 +805,8 @@ TEST_F(SimWireHesai, LiodDecodeReadsThePcapWithTheCorrectionFiles) {
 }
 
 TEST_F(SimWireHesai, ReplayOfThePcapWithTheCandumpLogMatchesTheDirectory) {
-  for (const std::string& tool : {replay_bin(), sibling_tool("liod-eval")}) {
-    if (!fs::exists(tool)) GTEST_SKIP() << tool << " not built";
+  for (const std::string& tool : {replay_bin(), eval_bin()}) {
+    ASSERT_TRUE(fs::exists(tool)) << tool << " not built";
   }
   auto ate = [](const std::string& name, const std::string& args) -> double {
     const fs::path est = dir_ / (name + ".tum");
@@ -820,10 +817,10 @@ TEST_F(SimWireHesai, ReplayOfThePcapWithTheCandumpLogMatchesTheDirectory) {
                                log);
     EXPECT_EQ(rc, 0) << slurp(log);
     const fs::path eval_json = dir_ / (name + "_eval.json");
-    const int erc = liod::test_support::sh(sibling_tool("liod-eval") + " --gt " +
-                                               (dir_ / "groundtruth.tum").string() + " --est " +
-                                               est.string() + " --json " + eval_json.string(),
-                                           dir_ / (name + "_eval.log"));
+    const int erc =
+        liod::test_support::sh(eval_bin() + " --gt " + (dir_ / "groundtruth.tum").string() +
+                                   " --est " + est.string() + " --json " + eval_json.string(),
+                               dir_ / (name + "_eval.log"));
     EXPECT_EQ(erc, 0) << slurp(dir_ / (name + "_eval.log"));
     std::ifstream f(eval_json);
     if (rc != 0 || erc != 0 || !f) return 1e9;
