@@ -4,6 +4,7 @@
 
 #include <cerrno>
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
 #include <ctime>
 #include <optional>
@@ -49,6 +50,14 @@ std::expected<ClockMapper, std::string> device_clock(int rate_hz, std::uint64_t 
   return m;
 }
 
+/// Device time running ahead of the host clock by more than this between two samples is a jump
+/// (or a corrupted stamp) that must be confirmed before the clock mapper sees it [ns].
+constexpr StampNs kJumpAheadNs = 1'000'000'000;
+/// Consecutive samples that must continue a jump ahead consistently (device and host steps
+/// within kJumpToleranceNs) before it is passed on.
+constexpr int kJumpConfirmSamples = 5;
+constexpr StampNs kJumpToleranceNs = 50'000'000;
+
 // ---- The LiDAR's built-in IMU over UDP.
 class LidarImuSource final : public ImuSource, private drivers::sensor::Sink {
  public:
@@ -67,18 +76,58 @@ class LidarImuSource final : public ImuSource, private drivers::sensor::Sink {
       receive_ns_ = d.capture_ns;
       (void)stream_->push(d, *this);
     }
+    malformed_.store(stream_->counters().malformed, std::memory_order_relaxed);
   }
   [[nodiscard]] std::vector<std::pair<std::string, std::string>> diagnostics() const override {
-    return {{"imu_kernel_drops", std::to_string(rx_.counters().kernel_drops)}};
+    return {{"imu_kernel_drops", std::to_string(rx_.counters().kernel_drops)},
+            {"imu_malformed", u64(malformed_)},
+            {"imu_rejected", u64(counters_.rejected)}};
   }
 
  private:
   void on_scan(const LidarScan& /*scan*/, const drivers::sensor::SweepInfo& /*info*/) override {}
+  /// True while `sample` continues an unconfirmed jump of the device clock ahead of the host's:
+  /// one corrupted stamp far ahead must not reach the clock mapper, which restarts its model at
+  /// a device step longer than its fit window (every later, correct sample would then be
+  /// "earlier" and refused). A real jump is passed on once kJumpConfirmSamples consecutive
+  /// samples continue it consistently.
+  bool unconfirmed_jump(StampNs device_ns, StampNs host_ns) {
+    if (!have_last_) return false;
+    if ((device_ns - last_device_ns_) - (host_ns - last_host_ns_) <= kJumpAheadNs) {
+      jump_run_ = 0;
+      return false;
+    }
+    const bool continues =
+        jump_run_ > 0 && device_ns > jump_device_ns_ &&
+        std::abs((device_ns - jump_device_ns_) - (host_ns - jump_host_ns_)) <= kJumpToleranceNs;
+    jump_run_ = continues ? jump_run_ + 1 : 1;
+    jump_device_ns_ = device_ns;
+    jump_host_ns_ = host_ns;
+    if (jump_run_ < kJumpConfirmSamples) return true;
+    jump_run_ = 0;
+    return false;
+  }
+
   void on_imu(const ImuSample& sample) override {
     ImuRecord r;
     r.sample = sample;
     r.received_ns = receive_ns_;
+    if (unconfirmed_jump(sample.stamp_ns, receive_ns_)) {
+      counters_.rejected.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
     const ClockMapResult m = clock_.map(static_cast<std::uint64_t>(sample.stamp_ns), receive_ns_);
+    // A sample the clock model refuses is not passed on: a repeated or earlier stamp, or one
+    // that disagrees with its arrival time (a corrupted packet: the legacy IMU packet has no
+    // CRC). Its stamp would reorder or stall the estimator's IMU stream.
+    if (m.status == ClockMapStatus::kDuplicate || m.status == ClockMapStatus::kNonMonotonic ||
+        m.status == ClockMapStatus::kSuspect) {
+      counters_.rejected.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
+    have_last_ = true;
+    last_device_ns_ = sample.stamp_ns;
+    last_host_ns_ = receive_ns_;
     if (m.placed()) {
       r.mapped = true;
       r.host_minus_sensor_ns = m.host_ns - sample.stamp_ns;
@@ -97,6 +146,15 @@ class LidarImuSource final : public ImuSource, private drivers::sensor::Sink {
   std::uint16_t port_;
   ImuRecordSink* sink_ = nullptr;
   StampNs receive_ns_ = 0;
+  // The last sample passed on (device and host receive time) and the run of samples that
+  // continue a jump ahead of it.
+  bool have_last_ = false;
+  StampNs last_device_ns_ = 0;
+  StampNs last_host_ns_ = 0;
+  int jump_run_ = 0;
+  StampNs jump_device_ns_ = 0;
+  StampNs jump_host_ns_ = 0;
+  std::atomic<std::uint64_t> malformed_{0};  ///< IMU datagrams the decoder rejected
 };
 
 // ---- An Xsens MTi (serial or USB).

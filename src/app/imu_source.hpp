@@ -6,7 +6,9 @@
 /// receive stamps, drivers/can). Every sample leaves with its time on the estimator's clock:
 ///   - built-in IMU: the sensor's own clock, with the host offset from the ClockMapper when it
 ///     could place the sample (mapped), else unmapped (the estimator still uses it; the publisher
-///     withholds host stamps for it);
+///     withholds host stamps for it); a sample the mapper refuses (a repeated or earlier stamp,
+///     or one inconsistent with its arrival: a corrupted packet) is dropped and counted
+///     (rejected);
 ///   - external IMUs: the host clock (CLOCK_REALTIME), which is the LiDAR's clock for Velodyne and
 ///     Hesai. Device time (Xsens SampleTimeFine, Xsens CAN SampleTime) goes through the ClockMapper
 ///     with the host receive time; J1939 samples take the kernel receive stamp. A sample the mapper
@@ -55,7 +57,7 @@ struct ImuSourceCounters {
   std::atomic<std::uint64_t> packets{0};   ///< datagrams / reads with bytes / CAN frames
   std::atomic<std::uint64_t> placed{0};    ///< samples placed on the host clock
   std::atomic<std::uint64_t> unplaced{0};  ///< samples the clock mapper could not place
-  std::atomic<std::uint64_t> rejected{0};  ///< decoder / stream / assembler rejects
+  std::atomic<std::uint64_t> rejected{0};  ///< decoder / stream / assembler / clock rejects
   std::atomic<std::uint64_t> errors{0};    ///< device errors (open failures, unplug, bus-off)
   std::atomic<StampNs> last_packet_ns{0};  ///< steady clock of the last packet [ns]
 };

@@ -9,9 +9,12 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <cstdio>
 #include <cstring>
+#include <mutex>
 #include <optional>
 #include <span>
+#include <string>
 #include <thread>
 #include <utility>
 #include <vector>
@@ -30,6 +33,7 @@
 #include "liod/runtime/notifier.hpp"
 #include "liod/runtime/recycling_channel.hpp"
 #include "liod/runtime/spsc_ring.hpp"
+#include "liod/runtime/thread_role.hpp"
 
 namespace liod::app {
 namespace {
@@ -72,6 +76,33 @@ constexpr std::size_t kMaxFastSamples = 4096;
 
 /// Scans whose receive time the estimator remembers until their update is done.
 constexpr std::size_t kArrivalSlots = 16;
+
+/// A sensor clock running backwards by more than this (reboot, PTP step) is a clock jump: the
+/// state cannot be trusted across it [ns].
+constexpr StampNs kClockJumpNs = kNsPerSecond;
+/// More sensor time than this between a sweep's end and the next one's start is a LiDAR gap
+/// (a lost sweep or two at 10-20 Hz is not; the synchronizer handles those) [ns].
+constexpr StampNs kLidarGapMinNs = 250'000'000;
+/// No bridging sweep is waiting in the synchronizer.
+constexpr StampNs kNoBridge = INT64_MIN;
+
+/// Decoded IMU readings beyond these are corrupt data, not measurements: twice the range of the
+/// MEMS IMUs liod reads (+-16 g, +-2000 deg/s).
+constexpr double kMaxAccel_mps2 = 32.0 * 9.80665;
+constexpr double kMaxGyro_radps = 4000.0 * 3.14159265358979323846 / 180.0;
+
+bool plausible(const ImuSample& s) {
+  return s.accel_mps2.allFinite() && s.gyro_radps.allFinite() &&
+         s.accel_mps2.cwiseAbs().maxCoeff() <= kMaxAccel_mps2 &&
+         s.gyro_radps.cwiseAbs().maxCoeff() <= kMaxGyro_radps;
+}
+
+/// "2.05" for 2'049'000'000 ns.
+std::string seconds_text(StampNs ns) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.2f", to_seconds(ns));
+  return buf;
+}
 
 LatencySummary summarize(const runtime::LatencyHistogram& h) {
   LatencySummary s;
@@ -131,6 +162,8 @@ class LivePipeline final : public Pipeline {
     }
     remap_axes_ = !cfg_.imu.rotation.isIdentity(0.0);
     time_offset_ns_ = from_seconds(cfg_.odometry.extrinsic.time_offset);
+    imu_gap_ns_ = from_seconds(cfg_.runtime.imu_gap);
+    lidar_gap_ns_ = from_seconds(cfg_.runtime.lidar_gap);
     auto odo = Odometry::create(cfg_.odometry, &steady_ns);
     if (!odo) return std::unexpected(odo.error());
     odometry_.emplace(std::move(*odo));
@@ -217,10 +250,23 @@ class LivePipeline final : public Pipeline {
       log(LogLevel::kWarning, std::string("runtime.mlockall: mlockall failed: ") +
                                   std::strerror(errno) + " (needs CAP_IPC_LOCK or LimitMEMLOCK)");
     }
-    lidar_thread_ = std::thread([this] { lidar_loop(); });
-    imu_thread_ = std::thread([this] { imu_loop(); });
-    estimator_thread_ = std::thread([this] { estimator_loop(); });
-    publisher_thread_ = std::thread([this] { publisher_loop(); });
+    using runtime::ThreadRole;
+    lidar_thread_ = std::thread([this] {
+      runtime::set_thread_role(ThreadRole::kLidar, "liod-lidar");
+      lidar_loop();
+    });
+    imu_thread_ = std::thread([this] {
+      runtime::set_thread_role(ThreadRole::kImu, "liod-imu");
+      imu_loop();
+    });
+    estimator_thread_ = std::thread([this] {
+      runtime::set_thread_role(ThreadRole::kEstimator, "liod-estimator");
+      estimator_loop();
+    });
+    publisher_thread_ = std::thread([this] {
+      runtime::set_thread_role(ThreadRole::kPublisher, "liod-publish");
+      publisher_loop();
+    });
     return {};
   }
 
@@ -269,6 +315,11 @@ class LivePipeline final : public Pipeline {
   }
 
  private:
+  [[nodiscard]] std::string last_reset_reason() const {
+    const std::lock_guard lock(reset_mutex_);
+    return last_reset_reason_;
+  }
+
   void log(LogLevel level, const std::string& text) {
     if (hooks_.log) hooks_.log(level, text);
   }
@@ -309,6 +360,8 @@ class LivePipeline final : public Pipeline {
         sink.received_ns = d.capture_ns;
         (void)lidar_stream_->push(d, sink);
       }
+      lidar_malformed_.store(lidar_stream_->counters().malformed, std::memory_order_relaxed);
+      lidar_late_.store(lidar_stream_->counters().dropped, std::memory_order_relaxed);
     }
   }
 
@@ -318,6 +371,10 @@ class LivePipeline final : public Pipeline {
   struct RingSink final : ImuRecordSink {
     LivePipeline* self = nullptr;
     void on_record(const ImuRecord& record) override {
+      if (!plausible(record.sample)) {
+        self->imu_implausible_.fetch_add(1, std::memory_order_relaxed);
+        return;
+      }
       ImuRecord r = record;
       // imu.rotation: the device's axes into liod's IMU frame (identity: nothing to do).
       if (self->remap_axes_) tools::remap_imu_axes(self->cfg_.imu, r.sample);
@@ -371,7 +428,6 @@ class LivePipeline final : public Pipeline {
     ScanBundle bundle;
     ImuRecord rec;
     ScanSlot slot;
-    StampNs last_scan_end_ns = 0;
     // After stop_estimator_ the loop runs once more: the device threads have ended, so that pass
     // drains everything they delivered.
     for (bool last_pass = false; !last_pass;) {
@@ -381,23 +437,15 @@ class LivePipeline final : public Pipeline {
                                   std::chrono::milliseconds(100));
       }
       while (imu_->try_pop(rec)) {
+        check_imu_continuity(rec);
         last_imu_ = rec;
         have_imu_ = true;
         sync_->push_imu(rec.sample);
       }
       while (scans_->receive(slot)) {
         LidarScan& scan = slot.scan;
-        // A sensor clock that runs backwards by more than a second (reboot, PTP step): the
-        // state cannot be trusted across it; start again.
-        if (last_scan_end_ns != 0 && scan.end_ns + kNsPerSecond < last_scan_end_ns) {
-          odometry_->reset();
-          sync_->reset();
-          resets_.fetch_add(1, std::memory_order_relaxed);
-          Output o;
-          o.kind = Output::Kind::kReset;
-          push_output(std::move(o));
-        }
-        last_scan_end_ns = scan.end_ns;
+        check_scan_continuity(scan);
+        last_scan_end_ns_ = scan.end_ns;
         arrivals_[arrival_next_++ % kArrivalSlots] = {scan.end_ns, slot.received_ns};
         // The filled points go to the synchronizer; the channel object goes back to the LiDAR
         // thread with a buffer the synchronizer no longer needs (capacity kept), so the LiDAR
@@ -418,7 +466,85 @@ class LivePipeline final : public Pipeline {
     }
   }
 
+  /// Forgets the estimator's state and map and starts initialising again from the next samples
+  /// (the state cannot be trusted across `reason`); counted, and named on /diagnostics and in
+  /// the log by the publisher. The high-rate poses stop until the next scan update.
+  void reinitialise(std::string reason) {
+    odometry_->reset();
+    sync_->reset();
+    last_scan_end_ns_ = 0;
+    bridge_end_ns_ = kNoBridge;
+    {
+      const std::lock_guard lock(reset_mutex_);
+      last_reset_reason_ = std::move(reason);
+    }
+    resets_.fetch_add(1, std::memory_order_release);
+    Output o;
+    o.kind = Output::Kind::kReset;
+    push_output(std::move(o));
+  }
+
+  /// An IMU sample after a gap longer than runtime.imu_gap (or after its clock jumped): the
+  /// state cannot be propagated across that, the estimator starts again with this sample.
+  void check_imu_continuity(const ImuRecord& rec) {
+    if (!have_imu_) return;
+    const StampNs step = rec.sample.stamp_ns - last_imu_.sample.stamp_ns;
+    if (step < -kClockJumpNs) {
+      clock_jumps_.fetch_add(1, std::memory_order_relaxed);
+      reinitialise("IMU clock jumped back by " + seconds_text(-step) + " s");
+      return;
+    }
+    if (step <= imu_gap_ns_) return;
+    // Sensor time ran on much farther than the host clock between the two arrivals: the
+    // sensor's clock jumped ahead; otherwise the samples stopped for that long.
+    const StampNs host_step = rec.received_ns - last_imu_.received_ns;
+    if (rec.received_ns != 0 && last_imu_.received_ns != 0 && host_step + kClockJumpNs < step) {
+      clock_jumps_.fetch_add(1, std::memory_order_relaxed);
+      reinitialise("IMU clock jumped ahead by " + seconds_text(step - host_step) + " s");
+      return;
+    }
+    imu_gaps_.fetch_add(1, std::memory_order_relaxed);
+    last_imu_gap_ns_.store(step, std::memory_order_relaxed);
+    reinitialise("IMU gap of " + seconds_text(step) + " s");
+  }
+
+  /// A sweep after a clock jump re-initialises; after a LiDAR gap (the IMU went on) the state is
+  /// carried across the gap by an empty bridging sweep over it, which the synchronizer pairs
+  /// with the IMU samples of the gap and the estimator only propagates through (a skipped scan
+  /// propagates the pose, odometry.hpp), instead of holding the next sweep's first sample across
+  /// the whole gap. Gaps longer than runtime.lidar_gap re-initialise: IMU-only propagation
+  /// drifts.
+  void check_scan_continuity(const LidarScan& scan) {
+    if (last_scan_end_ns_ == 0) return;
+    if (scan.end_ns + kClockJumpNs < last_scan_end_ns_) {
+      clock_jumps_.fetch_add(1, std::memory_order_relaxed);
+      reinitialise("LiDAR clock jumped back by " + seconds_text(last_scan_end_ns_ - scan.end_ns) +
+                   " s");
+      return;
+    }
+    const StampNs gap = scan.start_ns - last_scan_end_ns_;
+    if (gap <= kLidarGapMinNs) return;
+    lidar_gaps_.fetch_add(1, std::memory_order_relaxed);
+    last_lidar_gap_ns_.store(gap, std::memory_order_relaxed);
+    if (gap > lidar_gap_ns_) {
+      reinitialise("LiDAR gap of " + seconds_text(gap) + " s (runtime.lidar_gap " +
+                   seconds_text(lidar_gap_ns_) + " s)");
+      return;
+    }
+    LidarScan bridge;
+    bridge.start_ns = last_scan_end_ns_;
+    bridge.end_ns = scan.start_ns;
+    bridge_end_ns_ = bridge.end_ns;
+    sync_->push_scan(std::move(bridge));
+  }
+
   void process(const ScanBundle& bundle) {
+    if (bundle.scan.end_ns == bridge_end_ns_ && bundle.scan.points.empty()) {
+      (void)odometry_->process(bundle);  // propagates the state across the gap; no pose
+      bridge_end_ns_ = kNoBridge;
+      lidar_gaps_bridged_.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
     const OdometryResult r = odometry_->process(bundle);
     scans_processed_.fetch_add(1, std::memory_order_relaxed);
     status_counts_[static_cast<std::size_t>(r.health.status) % status_counts_.size()].fetch_add(
@@ -503,6 +629,8 @@ class LivePipeline final : public Pipeline {
         cloud = CloudSlot{};
       }
       if (last_pass) break;
+      // From here to the wait: events, STATUS, diagnostics (strings; not the hot path).
+      const runtime::HousekeepingScope housekeeping;
       const StampNs now = steady_ns();
       const StampNs last_lidar = last_lidar_packet_ns_.load(std::memory_order_relaxed);
       const StampNs last_imu =
@@ -513,6 +641,11 @@ class LivePipeline final : public Pipeline {
         log(LogLevel::kWarning, "IMU " + imu_source_->describe() + ": " +
                                     imu_source_->last_error() + " (" + std::to_string(e) +
                                     " device errors so far)");
+      }
+      if (const std::uint64_t n = resets_.load(std::memory_order_acquire); n != resets_logged_) {
+        resets_logged_ = n;
+        log(LogLevel::kWarning, "estimator re-initialised: " + last_reset_reason() + " (" +
+                                    std::to_string(n) + " so far)");
       }
       if (!ready && scans_received_.load() > 0 && imu_samples_.load() > 0) {
         ready = true;
@@ -597,6 +730,14 @@ class LivePipeline final : public Pipeline {
   void publish_imu_rate(const ImuRecord& rec) {
     if (!have_fast_base_) return;
     if (rec.sample.stamp_ns <= fast_base_.stamp_ns) return;  // already inside the last update
+    const StampNs previous_ns =
+        fast_samples_.empty() ? fast_base_.stamp_ns : fast_samples_.back().stamp_ns;
+    if (rec.sample.stamp_ns - previous_ns > imu_gap_ns_) {
+      // No high-rate pose across an IMU gap: the estimator re-initialises; wait for its update.
+      have_fast_base_ = false;
+      fast_samples_.clear();
+      return;
+    }
     if (fast_samples_.size() >= fast_samples_.capacity()) {
       fast_overflow_.fetch_add(1, std::memory_order_relaxed);  // no scan update for too long
       return;
@@ -667,7 +808,12 @@ class LivePipeline final : public Pipeline {
     in.name = "liod: inputs";
     in.hardware_id = std::string(lidar_stream_->model().name);
     in.level = (lidar_stale || imu_stale) ? Level::kError : Level::kOk;
-    in.message = !ready ? "waiting for data" : (lidar_stale || imu_stale) ? "input stalled" : "ok";
+    in.message = lidar_stale && imu_stale
+                     ? (ready ? "LiDAR and IMU inputs stalled" : "waiting for data")
+                 : lidar_stale ? "LiDAR input stalled"
+                 : imu_stale   ? "IMU input stalled"
+                 : !ready      ? "waiting for data"
+                               : "ok";
     const auto& lc = lidar_rx_->counters();
     in.values = {{"lidar_datagrams", std::to_string(s.lidar_datagrams)},
                  {"imu_datagrams", std::to_string(s.imu_datagrams)},
@@ -680,12 +826,20 @@ class LivePipeline final : public Pipeline {
                  {"stamps_unmapped", std::to_string(unmapped_)},
                  {"imu_source", cfg_.imu.source + " " + imu_source_->describe()},
                  {"imu_clock_placed", std::to_string(s.clock_placed)},
-                 {"imu_clock_unplaced", std::to_string(s.clock_unplaced)}};
+                 {"imu_clock_unplaced", std::to_string(s.clock_unplaced)},
+                 {"lidar_stalled", lidar_stale ? "true" : "false"},
+                 {"imu_stalled", imu_stale ? "true" : "false"},
+                 {"lidar_malformed", std::to_string(lidar_malformed_.load())},
+                 {"lidar_dropped", std::to_string(lidar_late_.load())},
+                 {"lidar_gaps", std::to_string(lidar_gaps_.load())},
+                 {"last_lidar_gap_s", seconds_text(last_lidar_gap_ns_.load())},
+                 {"imu_gaps", std::to_string(imu_gaps_.load())},
+                 {"last_imu_gap_s", seconds_text(last_imu_gap_ns_.load())},
+                 {"clock_jumps", std::to_string(clock_jumps_.load())},
+                 {"imu_implausible", std::to_string(imu_implausible_.load())},
+                 {"odometry_subscribers",
+                  std::to_string(publisher_->matched_subscribers(publish::Stream::kOdometry))}};
     for (auto& kv : imu_source_->diagnostics()) in.values.push_back(std::move(kv));
-    for (const drivers::sensor::Counter& c : lidar_stream_->stats()) {
-      if (c.name == "malformed" || c.name == "dropped")
-        in.values.emplace_back("lidar_" + c.name, std::to_string(c.value));
-    }
     publish::DiagnosticEntry& est = entries[1];
     est.name = "liod: estimator";
     const auto status = static_cast<OdometryStatus>(status_.load(std::memory_order_relaxed));
@@ -695,7 +849,9 @@ class LivePipeline final : public Pipeline {
     est.message = to_string(status);
     est.values = {{"scans_processed", std::to_string(s.scans_processed)},
                   {"odometry_published", std::to_string(s.odometry_published)},
-                  {"resets", std::to_string(s.resets)}};
+                  {"resets", std::to_string(s.resets)},
+                  {"last_reset", last_reset_reason()},
+                  {"lidar_gaps_bridged", std::to_string(lidar_gaps_bridged_.load())}};
     if (have_out_) {
       est.values.emplace_back("map_points", std::to_string(last_out_.map_points));
       est.values.emplace_back("min_info_pos", std::to_string(last_out_.min_info_pos));
@@ -751,6 +907,10 @@ class LivePipeline final : public Pipeline {
   std::size_t arrival_next_ = 0;
   std::string affinity_error_;
   std::string priority_error_;
+  StampNs imu_gap_ns_ = 0;    // runtime.imu_gap (also read by the publisher; set before start)
+  StampNs lidar_gap_ns_ = 0;  // runtime.lidar_gap
+  StampNs last_scan_end_ns_ = 0;
+  StampNs bridge_end_ns_ = kNoBridge;  // end of the bridging sweep in the synchronizer
   // Publisher-thread state.
   Output last_out_;
   std::unique_ptr<runtime::SpscRing<ImuRecord>> fast_imu_;  // IMU thread -> publisher
@@ -762,6 +922,7 @@ class LivePipeline final : public Pipeline {
   bool have_out_ = false;
   std::uint64_t unmapped_ = 0;
   std::uint64_t imu_errors_seen_ = 0;
+  std::uint64_t resets_logged_ = 0;
   // Shared counters.
   std::atomic<std::uint64_t> lidar_datagrams_{0};
   std::atomic<std::uint64_t> scans_received_{0};
@@ -772,6 +933,18 @@ class LivePipeline final : public Pipeline {
   std::atomic<std::uint64_t> odometry_published_{0};
   std::atomic<std::uint64_t> imu_rate_published_{0};
   std::atomic<std::uint64_t> resets_{0};
+  // Faults (written by the device / estimator threads, read by the publisher).
+  std::atomic<std::uint64_t> lidar_malformed_{0};
+  std::atomic<std::uint64_t> lidar_late_{0};
+  std::atomic<std::uint64_t> imu_implausible_{0};
+  std::atomic<std::uint64_t> imu_gaps_{0};
+  std::atomic<std::uint64_t> lidar_gaps_{0};
+  std::atomic<std::uint64_t> lidar_gaps_bridged_{0};
+  std::atomic<std::uint64_t> clock_jumps_{0};
+  std::atomic<StampNs> last_imu_gap_ns_{0};
+  std::atomic<StampNs> last_lidar_gap_ns_{0};
+  mutable std::mutex reset_mutex_;
+  std::string last_reset_reason_;  // guarded by reset_mutex_
   std::array<std::atomic<std::uint64_t>, 5> status_counts_{};
   std::atomic<const char*> last_skip_reason_{""};
   std::atomic<std::uint64_t> unmapped_published_{0};

@@ -47,6 +47,15 @@ if(TARGET liod AND TARGET liod-echo)
                              LIOD_BIN="$<TARGET_FILE:liod>"
                              LIOD_ECHO_BIN="$<TARGET_FILE:liod-echo>")
   add_dependencies(test_daemon liod-sim liod liod-echo)
+  # Faults while it runs (LiDAR / IMU outages, subscribers leaving, corrupted datagrams).
+  liod_add_test(test_daemon_faults SOURCES test_daemon_faults.cpp
+                DEPS liod_dataset liod_eval liod_drivers_io liod_publish
+                LABELS integration daemon faults TIMEOUT 300)
+  target_compile_definitions(test_daemon_faults PRIVATE
+                             LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
+                             LIOD_BIN="$<TARGET_FILE:liod>"
+                             LIOD_FAULTS_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/daemon_faults")
+  add_dependencies(test_daemon_faults liod-sim liod)
 endif()
 # systemd unit and cmake --install.
 if(TARGET liod)

@@ -1,0 +1,872 @@
+// Faults while the daemon runs (issue 6): the real liod, started from config/ouster.yaml, is fed
+// a liod-sim Ouster recording at the recording's own pace by a sender of this file (PcapReader +
+// a UDP socket) that can drop the LiDAR or the IMU datagrams of a window of capture time, or add
+// corrupted datagrams next to the good ones. An in-process Cyclone reader records the odometry
+// (rt/liod/odometry) and /diagnostics (rt/diagnostics) for the whole run; a second odometry
+// reader can leave and a third join. Each scenario checks that the daemon stays alive and exits
+// cleanly, that /diagnostics names the fault, that the odometry resumes and is accurate against
+// the ground truth (after the known host-stamp shift, as test_daemon computes it), and that every
+// pose the daemon published reached the reader that was there (nothing lost).
+//
+// Synchronisation is on conditions only: the sd_notify messages, the diagnostics contents and
+// the sample counts, each with a time-out. The sender's pacing is the recording's own.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <sys/file.h>
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <random>
+#include <regex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "diagnostic_msgs.h"
+#include "integration/process_helpers.hpp"
+#include "liod/dataset/trajectory_io.hpp"
+#include "liod/drivers/io/pcap_reader.hpp"
+#include "liod/eval/metrics.hpp"
+#include "nav_msgs.h"
+#include "unit/publish/cyclone_reader.hpp"
+
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+
+namespace {
+
+using liod::StampNs;
+using liod::test_support::free_udp_port;
+using liod::test_support::NotifySocket;
+using liod::test_support::slurp;
+using liod::test_support::spawn;
+using liod::test_support::wait_child;
+
+constexpr std::uint16_t kRecordedLidarPort = 7502;  // liod-sim's Ouster ports
+constexpr std::uint16_t kRecordedImuPort = 7503;
+constexpr StampNs kNsPerS = 1'000'000'000;
+/// The recording: 2 s at rest (initialisation), then 7 s of driving (9.1 s of data).
+constexpr const char* kSimArgs = " --scene street --duration 7 --rest 2 --seed 3 --wire ouster";
+/// The fault window, in capture time since the recording's first datagram [ns].
+constexpr StampNs kFaultBeginNs = 4 * kNsPerS;
+constexpr StampNs kFaultEndNs = 6 * kNsPerS;
+/// The recording's capture latency: capture time = sensor time + 0.2 ms (liod-sim).
+constexpr StampNs kCaptureLatencyNs = 200'000;
+constexpr StampNs kSweepPeriodNs = 100'000'000;  // 10 Hz
+
+StampNs realtime_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+/// The liod-sim recording every scenario replays, generated once per build of liod-sim and
+/// shared by the test processes (ctest runs each TEST in its own): an flock serialises the
+/// generation, a marker file newer than the liod-sim binary says it is complete.
+fs::path shared_recording() {
+  const fs::path base = fs::path(LIOD_FAULTS_WORK_DIR);
+  fs::create_directories(base);
+  const fs::path rec = base / "rec";
+  const int lock = ::open((base / "lock").c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0644);
+  if (lock < 0) return {};
+  ::flock(lock, LOCK_EX);  // blocks while another test process generates it
+  const fs::path done = rec / "complete";
+  std::error_code ec;
+  const bool fresh =
+      fs::exists(done) && fs::last_write_time(done, ec) >= fs::last_write_time(LIOD_SIM_BIN, ec);
+  bool ok = fresh;
+  if (!fresh) {
+    fs::remove_all(rec);
+    const std::string cmd = std::string(LIOD_SIM_BIN) + " --out " + rec.string() + kSimArgs +
+                            " --quiet > " + (base / "sim.log").string() + " 2>&1";
+    ok = std::system(cmd.c_str()) == 0;
+    if (ok) std::ofstream(done) << kSimArgs << "\n";
+  }
+  ::flock(lock, LOCK_UN);
+  ::close(lock);
+  return ok ? rec : fs::path{};
+}
+
+// ---- The sender: the recording's datagrams at their recorded pace, through a plan.
+
+/// One datagram to send, to a recorded port (7502 / 7503).
+struct Outgoing {
+  std::uint16_t recorded_port = 0;
+  std::vector<std::uint8_t> bytes;
+};
+
+/// Decides what goes out for one recorded datagram (`since_first_ns`: its capture time since the
+/// recording's first datagram): appends the datagram itself, nothing, or extras.
+using Plan = std::function<void(const liod::drivers::io::UdpDatagram& d, StampNs since_first_ns,
+                                std::vector<Outgoing>& out)>;
+
+void send_as_recorded(const liod::drivers::io::UdpDatagram& d, std::vector<Outgoing>& out) {
+  out.push_back({d.destination_port, {d.payload.begin(), d.payload.end()}});
+}
+
+class Sender {
+ public:
+  Sender(fs::path pcap, std::uint16_t lidar_port, std::uint16_t imu_port, Plan plan)
+      : pcap_(std::move(pcap)),
+        lidar_port_(lidar_port),
+        imu_port_(imu_port),
+        plan_(std::move(plan)) {}
+  Sender(const Sender&) = delete;
+  Sender& operator=(const Sender&) = delete;
+  ~Sender() {
+    stop_ = true;
+    if (thread_.joinable()) thread_.join();
+  }
+
+  void start() {
+    thread_ = std::thread([this] { run(); });
+  }
+  /// Waits for the end of the recording; false (with error()) when the file could not be read.
+  bool join() {
+    if (thread_.joinable()) thread_.join();
+    return error_.empty();
+  }
+  [[nodiscard]] const std::string& error() const { return error_; }
+  /// host (CLOCK_REALTIME) = capture time + shift(), for the datagrams as paced.
+  [[nodiscard]] StampNs capture_to_host_ns() const {
+    return start_realtime_ns_ - first_capture_ns_;
+  }
+  [[nodiscard]] StampNs first_capture_ns() const { return first_capture_ns_; }
+  [[nodiscard]] StampNs last_capture_ns() const { return last_capture_ns_; }
+  [[nodiscard]] std::uint64_t sent() const { return sent_; }
+  [[nodiscard]] std::uint64_t send_errors() const { return send_errors_; }
+  /// Recording time (since the first datagram) the sender has reached [ns]; any thread.
+  [[nodiscard]] StampNs progress_ns() const { return progress_ns_.load(); }
+
+ private:
+  void run() {
+    liod::drivers::io::PcapFilter filter;
+    filter.destination_ports = {kRecordedLidarPort, kRecordedImuPort};
+    auto reader = liod::drivers::io::PcapReader::open(pcap_.string(), filter);
+    if (!reader) {
+      error_ = reader.error();
+      return;
+    }
+    const int fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+    sockaddr_in to{};
+    to.sin_family = AF_INET;
+    to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    liod::drivers::io::UdpDatagram d;
+    std::vector<Outgoing> out;
+    std::chrono::steady_clock::time_point wall_start;
+    bool first = true;
+    while (!stop_) {
+      const liod::drivers::io::ReadStatus s = reader->next(d);
+      if (s == liod::drivers::io::ReadStatus::kError) {
+        error_ = reader->error();
+        break;
+      }
+      if (s == liod::drivers::io::ReadStatus::kEnd) break;
+      if (first) {
+        first = false;
+        first_capture_ns_ = d.capture_ns;
+        wall_start = std::chrono::steady_clock::now();
+        start_realtime_ns_ = realtime_ns();
+      }
+      const StampNs since_first = d.capture_ns - first_capture_ns_;
+      // The recording's pace (as replay_udp): this orders nothing, it is the input's timing.
+      std::this_thread::sleep_until(wall_start + std::chrono::nanoseconds(since_first));
+      progress_ns_ = since_first;
+      last_capture_ns_ = d.capture_ns;
+      out.clear();
+      plan_(d, since_first, out);
+      for (const Outgoing& o : out) {
+        to.sin_port = htons(o.recorded_port == kRecordedLidarPort ? lidar_port_ : imu_port_);
+        const ssize_t n = ::sendto(fd, o.bytes.data(), o.bytes.size(), 0,
+                                   reinterpret_cast<const sockaddr*>(&to), sizeof(to));
+        if (n < 0) {
+          ++send_errors_;
+        } else {
+          ++sent_;
+        }
+      }
+    }
+    ::close(fd);
+  }
+
+  fs::path pcap_;
+  std::uint16_t lidar_port_;
+  std::uint16_t imu_port_;
+  Plan plan_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+  std::string error_;
+  StampNs first_capture_ns_ = 0;
+  StampNs last_capture_ns_ = 0;
+  StampNs start_realtime_ns_ = 0;
+  std::atomic<StampNs> progress_ns_{0};
+  std::uint64_t sent_ = 0;
+  std::uint64_t send_errors_ = 0;
+};
+
+// ---- In-process DDS readers: one thread each, samples kept with a condition variable.
+
+/// A thread taking samples of one topic into a vector; wait_until() waits on its contents.
+template <typename Dds, typename Item>
+class TopicLog {
+ public:
+  using Convert = std::function<Item(const Dds&)>;
+  TopicLog(int domain, const dds_topic_descriptor_t* desc, const std::string& topic,
+           Convert convert)
+      : reader_(static_cast<std::uint32_t>(domain), desc, topic, true, 10000),
+        convert_(std::move(convert)) {
+    thread_ = std::thread([this] {
+      while (!stop_) {
+        auto item = reader_.take([this](const Dds& m) { return convert_(m); }, 100ms);
+        if (!item) continue;
+        const std::lock_guard lock(mu_);
+        items_.push_back(std::move(*item));
+        cv_.notify_all();
+      }
+    });
+  }
+  TopicLog(const TopicLog&) = delete;
+  TopicLog& operator=(const TopicLog&) = delete;
+  ~TopicLog() {
+    stop_ = true;
+    thread_.join();
+  }
+  [[nodiscard]] bool ok() const { return reader_.ok(); }
+  /// Waits until pred(items) holds or `limit` passes; returns pred's last value.
+  bool wait_until(const std::function<bool(const std::vector<Item>&)>& pred,
+                  std::chrono::milliseconds limit) {
+    std::unique_lock lock(mu_);
+    return cv_.wait_for(lock, limit, [&] { return pred(items_); });
+  }
+  [[nodiscard]] std::vector<Item> items() const {
+    const std::lock_guard lock(mu_);
+    return items_;
+  }
+  [[nodiscard]] std::size_t size() const {
+    const std::lock_guard lock(mu_);
+    return items_.size();
+  }
+
+ private:
+  liod::publish::testing::CycloneReader<Dds> reader_;
+  Convert convert_;
+  std::atomic<bool> stop_{false};
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  std::vector<Item> items_;
+  std::thread thread_;
+};
+
+struct Pose {
+  StampNs host_ns = 0;  ///< header.stamp (publish.stamp_source host)
+  liod::StampedPose pose;
+};
+
+Pose to_pose(const nav_msgs_msg_dds__Odometry_& o) {
+  Pose p;
+  p.host_ns = static_cast<StampNs>(o.header.stamp.sec) * kNsPerS + o.header.stamp.nanosec;
+  p.pose.stamp_ns = p.host_ns;
+  const auto& pose = o.pose.pose;
+  p.pose.p = {pose.position.x, pose.position.y, pose.position.z};
+  p.pose.q = Eigen::Quaterniond(pose.orientation.w, pose.orientation.x, pose.orientation.y,
+                                pose.orientation.z);
+  return p;
+}
+
+/// One diagnostic_msgs/DiagnosticStatus.
+struct Status {
+  int level = 0;
+  std::string message;
+  std::map<std::string, std::string> values;
+};
+
+/// One /diagnostics message: the statuses by name.
+struct Diagnostics {
+  std::map<std::string, Status> by_name;
+  /// The value of `key` in status `name`, or "" when absent.
+  [[nodiscard]] std::string value(const std::string& name, const std::string& key) const {
+    const auto s = by_name.find(name);
+    if (s == by_name.end()) return {};
+    const auto v = s->second.values.find(key);
+    return v == s->second.values.end() ? std::string() : v->second;
+  }
+  [[nodiscard]] long long number(const std::string& name, const std::string& key) const {
+    const std::string v = value(name, key);
+    return v.empty() ? -1 : std::atoll(v.c_str());
+  }
+  [[nodiscard]] double real(const std::string& name, const std::string& key) const {
+    const std::string v = value(name, key);
+    return v.empty() ? std::nan("") : std::atof(v.c_str());
+  }
+  [[nodiscard]] std::string message(const std::string& name) const {
+    const auto s = by_name.find(name);
+    return s == by_name.end() ? std::string() : s->second.message;
+  }
+  [[nodiscard]] std::string text() const {
+    std::string t;
+    for (const auto& [name, s] : by_name) {
+      t += name + " [" + std::to_string(s.level) + " " + s.message + "]";
+      for (const auto& [k, v] : s.values) t += " " + k + "=" + v;
+      t += "\n";
+    }
+    return t;
+  }
+};
+
+Diagnostics to_diagnostics(const diagnostic_msgs_msg_dds__DiagnosticArray_& a) {
+  Diagnostics d;
+  for (std::uint32_t i = 0; i < a.status._length; ++i) {
+    const auto& s = a.status._buffer[i];
+    Status st;
+    st.level = s.level;
+    st.message = s.message;
+    for (std::uint32_t k = 0; k < s.values._length; ++k) {
+      st.values[s.values._buffer[k].key] = s.values._buffer[k].value;
+    }
+    d.by_name[s.name] = std::move(st);
+  }
+  return d;
+}
+
+using OdometryLog = TopicLog<nav_msgs_msg_dds__Odometry_, Pose>;
+using DiagnosticsLog = TopicLog<diagnostic_msgs_msg_dds__DiagnosticArray_, Diagnostics>;
+
+constexpr const char* kInputs = "liod: inputs";
+constexpr const char* kEstimator = "liod: estimator";
+
+std::unique_ptr<OdometryLog> odometry_log(int domain) {
+  return std::make_unique<OdometryLog>(domain, &nav_msgs_msg_dds__Odometry__desc,
+                                       "rt/liod/odometry", to_pose);
+}
+
+// ---- One daemon run.
+
+class DaemonFaults : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    rec_ = shared_recording();
+    ASSERT_FALSE(rec_.empty()) << slurp(fs::path(LIOD_FAULTS_WORK_DIR) / "sim.log");
+    const std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    dir_ = fs::temp_directory_path() / ("liod_faults_" + name + "_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    lidar_port_ = free_udp_port();
+    imu_port_ = free_udp_port();
+    domain_ = 20 + ::getpid() % 200;
+    liod::publish::testing::use_loopback_config();
+    odometry_ = odometry_log(domain_);
+    diagnostics_ = std::make_unique<DiagnosticsLog>(
+        domain_, &diagnostic_msgs_msg_dds__DiagnosticArray__desc, "rt/diagnostics", to_diagnostics);
+    ASSERT_TRUE(odometry_->ok() && diagnostics_->ok());
+    auto gt = liod::dataset::read_tum(rec_ / "groundtruth.tum");
+    ASSERT_TRUE(gt) << gt.error();
+    gt_ = std::move(*gt);
+  }
+
+  void TearDown() override {
+    if (daemon_ > 0 && !exited_) {
+      ::kill(daemon_, SIGKILL);
+      (void)wait_child(daemon_, 10s);
+    }
+    if (!HasFailure()) fs::remove_all(dir_);
+  }
+
+  /// Starts liod from config/ouster.yaml (ports, domain and the fault-detection times
+  /// overridden) and waits until its sockets are bound and the readers are matched.
+  void start_daemon() {
+    notify_ = std::make_unique<NotifySocket>(dir_ / "notify.sock");
+    ASSERT_TRUE(notify_->ok());
+    daemon_ = spawn(
+        {LIOD_BIN, "--config", LIOD_SOURCE_DIR "/config/ouster.yaml", "--set",
+         "lidar.metadata=" + (rec_ / "ouster_metadata.json").string(), "--set",
+         "lidar.port=" + std::to_string(lidar_port_), "--set",
+         "lidar.imu_port=" + std::to_string(imu_port_), "--set",
+         "publish.domain_id=" + std::to_string(domain_), "--set", "runtime.input_timeout=0.5",
+         "--set", "publish.diagnostics_period=0.2"},
+        dir_ / "liod.log",
+        {"NOTIFY_SOCKET=" + (dir_ / "notify.sock").string(),
+         "CYCLONEDDS_URI=file://" LIOD_SOURCE_DIR "/tests/unit/publish/cyclonedds_loopback.xml"});
+    ASSERT_GT(daemon_, 0);
+    ASSERT_TRUE(notify_->wait_for("STATUS=waiting", 20s)) << log();
+    // The daemon's diagnostics reach us, and it sees our odometry reader.
+    ASSERT_TRUE(diagnostics_->wait_until(
+        [](const std::vector<Diagnostics>& v) {
+          return !v.empty() && v.back().number(kInputs, "odometry_subscribers") >= 1;
+        },
+        20s))
+        << log() << last_diagnostics();
+  }
+
+  /// Replays the recording through `plan` and waits for its end; then waits until the daemon
+  /// has seen no input for runtime.input_timeout and every pose it published arrived.
+  void replay(Plan plan, const std::function<void(Sender&)>& while_running = {}) {
+    sender_ =
+        std::make_unique<Sender>(rec_ / "ouster.pcap", lidar_port_, imu_port_, std::move(plan));
+    sender_->start();
+    if (while_running) while_running(*sender_);
+    ASSERT_TRUE(sender_->join()) << sender_->error();
+    EXPECT_EQ(sender_->send_errors(), 0U);
+    ASSERT_TRUE(alive()) << log();
+    // The end of the data: both inputs stalled, and the reader has every published pose.
+    const bool drained = diagnostics_->wait_until(
+        [this](const std::vector<Diagnostics>& v) {
+          if (v.empty()) return false;
+          const Diagnostics& d = v.back();
+          return d.value(kInputs, "lidar_stalled") == "true" &&
+                 d.value(kInputs, "imu_stalled") == "true" &&
+                 d.number(kEstimator, "odometry_published") ==
+                     static_cast<long long>(odometry_->size());
+        },
+        10s);
+    EXPECT_TRUE(drained) << "received " << odometry_->size() << "\n" << last_diagnostics();
+  }
+
+  /// SIGTERM, exit status 0, and the stop line's odometry count.
+  long long stop_daemon() {
+    EXPECT_TRUE(alive()) << log();
+    ::kill(daemon_, SIGTERM);
+    const int status = wait_child(daemon_, 30s);
+    exited_ = status != -1;
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status << log();
+    std::smatch m;
+    const std::string text = log();
+    static const std::regex kStopped(R"(stopped: \d+ scans processed, (\d+) odometry published)");
+    if (!std::regex_search(text, m, kStopped)) {
+      ADD_FAILURE() << "no stop line: " << text;
+      return -1;
+    }
+    return std::atoll(m[1].str().c_str());
+  }
+
+  bool alive() {
+    if (exited_) return false;
+    int status = 0;
+    if (::waitpid(daemon_, &status, WNOHANG) == daemon_) {
+      exited_ = true;
+      return false;
+    }
+    return true;
+  }
+
+  std::string log() const { return slurp(dir_ / "liod.log"); }
+  std::string last_diagnostics() const {
+    const auto v = diagnostics_->items();
+    return v.empty() ? std::string("no diagnostics") : v.back().text();
+  }
+
+  /// The poses on the recording's capture clock: host stamp - (host - capture) shift - the
+  /// capture latency, so that they compare with groundtruth.tum (sensor time).
+  std::vector<liod::StampedPose> on_sensor_clock(const std::vector<Pose>& poses) const {
+    std::vector<liod::StampedPose> out;
+    const StampNs shift = sender_->capture_to_host_ns() + kCaptureLatencyNs;
+    for (const Pose& p : poses) {
+      liod::StampedPose s = p.pose;
+      s.stamp_ns = p.host_ns - shift;
+      out.push_back(s);
+    }
+    return out;
+  }
+  /// Recording time (since the first datagram) of a sensor stamp [ns].
+  StampNs since_first(StampNs sensor_ns) const {
+    return sensor_ns + kCaptureLatencyNs - sender_->first_capture_ns();
+  }
+
+  /// The diagnostics message at which pred first held, or nullopt.
+  std::optional<Diagnostics> first_where(
+      const std::function<bool(const Diagnostics&)>& pred) const {
+    for (const Diagnostics& d : diagnostics_->items()) {
+      if (pred(d)) return d;
+    }
+    return std::nullopt;
+  }
+
+  fs::path rec_;
+  fs::path dir_;
+  std::uint16_t lidar_port_ = 0;
+  std::uint16_t imu_port_ = 0;
+  int domain_ = 0;
+  std::vector<liod::StampedPose> gt_;
+  std::unique_ptr<OdometryLog> odometry_;
+  std::unique_ptr<DiagnosticsLog> diagnostics_;
+  std::unique_ptr<NotifySocket> notify_;
+  std::unique_ptr<Sender> sender_;
+  pid_t daemon_ = -1;
+  bool exited_ = false;
+};
+
+/// Largest step between consecutive pose stamps in [from, to) of recording time [ns].
+StampNs largest_step(const std::vector<liod::StampedPose>& poses, StampNs from, StampNs to,
+                     const std::function<StampNs(StampNs)>& since_first) {
+  StampNs largest = 0;
+  for (std::size_t i = 1; i < poses.size(); ++i) {
+    const StampNs a = since_first(poses[i - 1].stamp_ns);
+    const StampNs b = since_first(poses[i].stamp_ns);
+    if (a >= from && b < to) largest = std::max(largest, b - a);
+  }
+  return largest;
+}
+
+/// Accuracy of the poses against the ground truth with one SE(3) alignment; max_after_m is the
+/// largest error of the poses after `after_ns` of recording time.
+struct Accuracy {
+  std::size_t matched = 0;
+  double rmse_m = 0.0;
+  double max_m = 0.0;
+  double max_after_m = 0.0;
+};
+
+std::optional<Accuracy> accuracy(const std::vector<liod::StampedPose>& gt,
+                                 const std::vector<liod::StampedPose>& est, StampNs after_ns,
+                                 const std::function<StampNs(StampNs)>& since_first) {
+  const auto r = liod::eval::evaluate(gt, est);
+  if (!r) return std::nullopt;
+  Accuracy a;
+  a.matched = r->matched;
+  a.rmse_m = r->ate_m.rmse;
+  a.max_m = r->ate_m.max;
+  for (std::size_t i = 0; i < r->est_aligned.size(); ++i) {
+    if (since_first(r->est_aligned[i].stamp_ns) > after_ns) {
+      a.max_after_m = std::max(a.max_after_m, r->ate_errors_m[i]);
+    }
+  }
+  return a;
+}
+
+// ---- (a) The LiDAR stops for 2 s and resumes; the IMU continues.
+TEST_F(DaemonFaults, LidarOutageIsReportedAndBridged) {
+  start_daemon();
+  if (HasFatalFailure()) return;
+  std::uint64_t dropped = 0;
+  replay([&](const liod::drivers::io::UdpDatagram& d, StampNs t, std::vector<Outgoing>& out) {
+    if (d.destination_port == kRecordedLidarPort && t >= kFaultBeginNs && t < kFaultEndNs) {
+      ++dropped;
+      return;
+    }
+    send_as_recorded(d, out);
+  });
+  if (HasFatalFailure()) return;
+  EXPECT_GT(dropped, 1000U);
+
+  // While it lasted: the LiDAR input reported stalled, the IMU not.
+  const auto stalled = first_where([](const Diagnostics& d) {
+    return d.value(kInputs, "lidar_stalled") == "true" &&
+           d.value(kInputs, "imu_stalled") == "false";
+  });
+  EXPECT_TRUE(stalled) << last_diagnostics();
+  if (stalled) {
+    EXPECT_NE(stalled->message(kInputs).find("LiDAR"), std::string::npos) << stalled->text();
+    EXPECT_EQ(stalled->by_name.at(kInputs).level, 2) << stalled->text();  // ERROR
+  }
+  // After it: one LiDAR gap of ~2 s, bridged by the IMU; the estimator kept its state.
+  const auto v = diagnostics_->items();
+  ASSERT_FALSE(v.empty());
+  const Diagnostics& last = v.back();
+  EXPECT_EQ(last.number(kInputs, "lidar_gaps"), 1) << last.text();
+  EXPECT_NEAR(last.real(kInputs, "last_lidar_gap_s"), 2.0, 0.25) << last.text();
+  EXPECT_EQ(last.number(kEstimator, "lidar_gaps_bridged"), 1) << last.text();
+  EXPECT_EQ(last.number(kEstimator, "resets"), 0) << last.text();
+  EXPECT_NE(log().find("warning: no LiDAR packets on UDP"), std::string::npos) << log();
+  EXPECT_NE(log().find("LiDAR packets arrive again"), std::string::npos) << log();
+
+  const long long published = stop_daemon();
+  const std::vector<Pose> received = odometry_->items();
+  EXPECT_EQ(published, static_cast<long long>(received.size()));
+  const auto est = on_sensor_clock(received);
+  const auto since = [this](StampNs s) { return since_first(s); };
+  // Before the fault, every sweep's pose (10 Hz, none missing); after it, the odometry resumes
+  // within two sweeps of the LiDAR's return and continues at 10 Hz.
+  const auto first_after = std::find_if(est.begin(), est.end(), [&](const liod::StampedPose& p) {
+    return since(p.stamp_ns) >= kFaultEndNs;
+  });
+  ASSERT_NE(first_after, est.end()) << "no pose after the LiDAR outage";
+  const std::size_t after = static_cast<std::size_t>(est.end() - first_after);
+  const StampNs end_ns = sender_->last_capture_ns() - sender_->first_capture_ns();
+  EXPECT_LT(since(first_after->stamp_ns) - kFaultEndNs, 3 * kSweepPeriodNs);
+  EXPECT_GE(after, static_cast<std::size_t>((end_ns - kFaultEndNs) / kSweepPeriodNs) - 3);
+  EXPECT_LE(largest_step(est, 0, kFaultBeginNs, since), 3 * kSweepPeriodNs / 2);
+  EXPECT_LE(largest_step(est, kFaultEndNs, end_ns + kNsPerS, since), 3 * kSweepPeriodNs / 2);
+  // One trajectory, no jump: accurate with one alignment, after the outage too.
+  const auto a = accuracy(gt_, est, kFaultEndNs, since);
+  ASSERT_TRUE(a);
+  EXPECT_EQ(a->matched, est.size());
+  EXPECT_LT(a->rmse_m, 0.15);
+  EXPECT_LT(a->max_after_m, 0.30);
+  std::printf(
+      "LiDAR outage: %llu lidar datagrams dropped (2 s); %zu poses (%zu after), published %lld; "
+      "gap %.3f s, ATE RMSE %.3f m, max after %.3f m\n",
+      static_cast<unsigned long long>(dropped), est.size(), after, published,
+      last.real(kInputs, "last_lidar_gap_s"), a->rmse_m, a->max_after_m);
+}
+
+// ---- (b) The IMU stops for 2 s and resumes; the LiDAR continues.
+TEST_F(DaemonFaults, ImuOutageReinitialisesTheEstimator) {
+  start_daemon();
+  if (HasFatalFailure()) return;
+  std::uint64_t dropped = 0;
+  replay([&](const liod::drivers::io::UdpDatagram& d, StampNs t, std::vector<Outgoing>& out) {
+    if (d.destination_port == kRecordedImuPort && t >= kFaultBeginNs && t < kFaultEndNs) {
+      ++dropped;
+      return;
+    }
+    send_as_recorded(d, out);
+  });
+  if (HasFatalFailure()) return;
+  EXPECT_GT(dropped, 150U);
+
+  const auto stalled = first_where([](const Diagnostics& d) {
+    return d.value(kInputs, "imu_stalled") == "true" &&
+           d.value(kInputs, "lidar_stalled") == "false";
+  });
+  EXPECT_TRUE(stalled) << last_diagnostics();
+  if (stalled) {
+    EXPECT_NE(stalled->message(kInputs).find("IMU"), std::string::npos) << stalled->text();
+    EXPECT_EQ(stalled->by_name.at(kInputs).level, 2) << stalled->text();  // ERROR
+  }
+  // The state cannot be propagated across 2 s without IMU: one re-initialisation, saying why.
+  const auto v = diagnostics_->items();
+  ASSERT_FALSE(v.empty());
+  const Diagnostics& last = v.back();
+  EXPECT_EQ(last.number(kInputs, "imu_gaps"), 1) << last.text();
+  EXPECT_NEAR(last.real(kInputs, "last_imu_gap_s"), 2.0, 0.25) << last.text();
+  EXPECT_EQ(last.number(kEstimator, "resets"), 1) << last.text();
+  EXPECT_NE(last.value(kEstimator, "last_reset").find("IMU gap"), std::string::npos) << last.text();
+  EXPECT_EQ(last.message(kEstimator).find("initializing"), std::string::npos) << last.text();
+  EXPECT_NE(log().find("warning: estimator re-initialised: IMU gap of"), std::string::npos)
+      << log();
+  EXPECT_NE(log().find("IMU data arrives again"), std::string::npos) << log();
+
+  const long long published = stop_daemon();
+  const std::vector<Pose> received = odometry_->items();
+  EXPECT_EQ(published, static_cast<long long>(received.size()));
+  const auto est = on_sensor_clock(received);
+  const auto since = [this](StampNs s) { return since_first(s); };
+  std::vector<liod::StampedPose> before;
+  std::vector<liod::StampedPose> after;
+  for (const auto& p : est) (since(p.stamp_ns) < kFaultBeginNs ? before : after).push_back(p);
+  // Every pose before the gap arrived (10 Hz, none missing) and was accurate.
+  ASSERT_GE(before.size(), 10U);
+  EXPECT_LE(largest_step(est, 0, kFaultBeginNs, since), 3 * kSweepPeriodNs / 2);
+  const auto a = accuracy(gt_, before, 0, since);
+  ASSERT_TRUE(a);
+  EXPECT_LT(a->rmse_m, 0.10);
+  // After the re-initialisation (init.window of IMU data, then a new map) the odometry resumes
+  // in a new odometry frame, consistent with the ground truth on its own alignment.
+  const StampNs end_ns = sender_->last_capture_ns() - sender_->first_capture_ns();
+  ASSERT_GE(after.size(), 8U) << "too few poses after the IMU outage";
+  EXPECT_GE(since(after.front().stamp_ns), kFaultEndNs);
+  EXPECT_LE(largest_step(after, 0, end_ns + kNsPerS, since), 3 * kSweepPeriodNs / 2);
+  const auto b = accuracy(gt_, after, 0, since);
+  ASSERT_TRUE(b);
+  EXPECT_LT(b->rmse_m, 0.30);
+  std::printf(
+      "IMU outage: %llu IMU datagrams dropped (2 s); %zu poses before (ATE RMSE %.3f m), %zu "
+      "after the re-initialisation from %.2f s (ATE RMSE %.3f m, max %.3f m), published %lld; "
+      "gap %.3f s, resets %lld (%s)\n",
+      static_cast<unsigned long long>(dropped), before.size(), a->rmse_m, after.size(),
+      static_cast<double>(since(after.front().stamp_ns)) * 1e-9, b->rmse_m, b->max_m, published,
+      last.real(kInputs, "last_imu_gap_s"), last.number(kEstimator, "resets"),
+      last.value(kEstimator, "last_reset").c_str());
+}
+
+// ---- (c) A subscriber disappears and a new one joins; the first reader stays throughout.
+TEST_F(DaemonFaults, SubscriberLeavesAndAnotherJoins) {
+  auto leaving = odometry_log(domain_);
+  ASSERT_TRUE(leaving->ok());
+  start_daemon();
+  if (HasFatalFailure()) return;
+  auto subscribers_are = [this](long long n) {
+    return diagnostics_->wait_until(
+        [n](const std::vector<Diagnostics>& v) {
+          return !v.empty() && v.back().number(kInputs, "odometry_subscribers") == n;
+        },
+        10s);
+  };
+  ASSERT_TRUE(subscribers_are(2)) << last_diagnostics();
+  std::vector<Pose> left_with;
+  std::unique_ptr<OdometryLog> joining;
+  std::size_t published_alone = 0;
+  replay([](const liod::drivers::io::UdpDatagram& d, StampNs,
+            std::vector<Outgoing>& out) { send_as_recorded(d, out); },
+         [&](Sender&) {
+           // The leaving reader takes 15 poses, then its participant goes away.
+           ASSERT_TRUE(
+               leaving->wait_until([](const std::vector<Pose>& v) { return v.size() >= 15; }, 30s))
+               << log();
+           left_with = leaving->items();
+           leaving.reset();
+           // The daemon notices, and publishes on to the staying reader ...
+           ASSERT_TRUE(subscribers_are(1)) << last_diagnostics();
+           const std::size_t at_leave = odometry_->size();
+           ASSERT_TRUE(odometry_->wait_until(
+               [&](const std::vector<Pose>& v) { return v.size() >= at_leave + 5; }, 10s));
+           // ... until a new one joins, which it notices too.
+           joining = odometry_log(domain_);
+           ASSERT_TRUE(joining->ok());
+           ASSERT_TRUE(subscribers_are(2)) << last_diagnostics();
+           published_alone = odometry_->size() - at_leave;
+         });
+  if (HasFatalFailure()) return;
+  ASSERT_TRUE(joining);
+  // The joining reader has what the staying one has, up to the last pose.
+  const Pose last = odometry_->items().back();
+  EXPECT_TRUE(joining->wait_until(
+      [&](const std::vector<Pose>& v) { return !v.empty() && v.back().host_ns == last.host_ns; },
+      5s));
+  const std::vector<Pose> joined_with = joining->items();
+  const long long published = stop_daemon();
+  const std::vector<Pose> all = odometry_->items();
+  EXPECT_EQ(published, static_cast<long long>(all.size()));
+  ASSERT_FALSE(left_with.empty());
+  ASSERT_FALSE(joined_with.empty());
+  // Each reader received every pose published while it was there: the staying reader's poses
+  // from its first sample on, in order, without a hole.
+  auto contained = [&](const std::vector<Pose>& part) {
+    const auto begin = std::find_if(
+        all.begin(), all.end(), [&](const Pose& p) { return p.host_ns == part.front().host_ns; });
+    if (begin == all.end() || static_cast<std::size_t>(all.end() - begin) < part.size()) {
+      return false;
+    }
+    for (std::size_t i = 0; i < part.size(); ++i) {
+      if (begin[static_cast<std::ptrdiff_t>(i)].host_ns != part[i].host_ns) return false;
+    }
+    return true;
+  };
+  EXPECT_TRUE(contained(left_with));
+  EXPECT_TRUE(contained(joined_with));
+  EXPECT_EQ(joined_with.back().host_ns, all.back().host_ns);
+  EXPECT_GT(joined_with.front().host_ns, left_with.back().host_ns);
+  EXPECT_GE(published_alone, 5U);
+  const auto est = on_sensor_clock(all);
+  const auto since = [this](StampNs s) { return since_first(s); };
+  EXPECT_LE(largest_step(est, 0, 20 * kNsPerS, since), 3 * kSweepPeriodNs / 2);
+  const auto a = accuracy(gt_, est, 0, since);
+  ASSERT_TRUE(a);
+  EXPECT_LT(a->rmse_m, 0.10);
+  std::printf(
+      "subscriber: the staying reader got %zu poses (published %lld), the leaving one %zu, %zu "
+      "published with one subscriber, the joining one got %zu to the end; ATE RMSE %.3f m\n",
+      all.size(), published, left_with.size(), published_alone, joined_with.size(), a->rmse_m);
+}
+
+// ---- (d) Corrupted datagrams next to the good ones on both ports.
+
+/// A corrupted copy of `good`, of kind k: truncated, oversized, garbage of the right size,
+/// garbage of another size, or the datagram with a few bits flipped.
+std::vector<std::uint8_t> corrupt(const std::vector<std::uint8_t>& good, int kind,
+                                  std::mt19937& rng) {
+  auto byte = [&] { return static_cast<std::uint8_t>(rng() & 0xFFU); };
+  auto in = [&](std::size_t lo, std::size_t hi) {
+    return std::uniform_int_distribution<std::size_t>(lo, hi)(rng);
+  };
+  std::vector<std::uint8_t> out = good;
+  switch (kind) {
+    case 0:  // truncated (never empty)
+      out.resize(in(1, good.size() - 1));
+      break;
+    case 1:  // oversized: trailing bytes
+      for (std::size_t i = in(1, 64); i > 0; --i) out.push_back(byte());
+      break;
+    case 2:  // garbage, the right size
+      for (auto& b : out) b = byte();
+      break;
+    case 3:  // garbage, another size
+      out.resize(in(1, 2 * good.size()));
+      for (auto& b : out) b = byte();
+      break;
+    default:  // 1 to 8 flipped bits
+      for (std::size_t i = in(1, 8); i > 0; --i) {
+        const std::size_t bit = in(0, 8 * good.size() - 1);
+        out[bit / 8] = static_cast<std::uint8_t>(out[bit / 8] ^ (1U << (bit % 8)));
+      }
+      break;
+  }
+  return out;
+}
+
+TEST_F(DaemonFaults, CorruptedDatagramsAreCountedAndIgnored) {
+  start_daemon();
+  if (HasFatalFailure()) return;
+  constexpr StampNs kFrom = 3 * kNsPerS;
+  constexpr StampNs kTo = 7 * kNsPerS;
+  constexpr std::size_t kLegacyImuBytes = 48;
+  std::mt19937 rng(6);
+  std::uint64_t lidar_seen = 0;
+  std::uint64_t imu_seen = 0;
+  std::uint64_t lidar_bad = 0;
+  std::uint64_t imu_wrong_size = 0;
+  std::uint64_t imu_right_size = 0;
+  std::array<std::uint64_t, 5> kinds{};
+  replay([&](const liod::drivers::io::UdpDatagram& d, StampNs t, std::vector<Outgoing>& out) {
+    send_as_recorded(d, out);
+    if (t < kFrom || t >= kTo) return;
+    const bool lidar = d.destination_port == kRecordedLidarPort;
+    // Every 5th lidar and every 3rd IMU datagram is followed by a corrupted one.
+    if (lidar ? ++lidar_seen % 5 != 0 : ++imu_seen % 3 != 0) return;
+    const int kind = static_cast<int>(rng() % kinds.size());
+    ++kinds[static_cast<std::size_t>(kind)];
+    out.push_back({d.destination_port, corrupt(out.back().bytes, kind, rng)});
+    if (lidar) {
+      ++lidar_bad;
+    } else if (out.back().bytes.size() == kLegacyImuBytes) {
+      ++imu_right_size;
+    } else {
+      ++imu_wrong_size;
+    }
+  });
+  if (HasFatalFailure()) return;
+  const auto v = diagnostics_->items();
+  ASSERT_FALSE(v.empty());
+  const Diagnostics& last = v.back();
+  // Every corrupted lidar datagram fails the packet CRC; every wrong-size IMU datagram fails the
+  // decoder; the right-size IMU ones that decode are rejected as implausible or out of place
+  // (duplicate / suspect stamps), unless a flip left the stamp consistent.
+  EXPECT_EQ(last.number(kInputs, "lidar_kernel_drops"), 0) << last.text();
+  EXPECT_EQ(last.number(kInputs, "lidar_malformed"), static_cast<long long>(lidar_bad))
+      << last.text();
+  EXPECT_EQ(last.number(kInputs, "imu_malformed"), static_cast<long long>(imu_wrong_size))
+      << last.text();
+  EXPECT_GE(last.number(kInputs, "imu_rejected"), static_cast<long long>(imu_right_size * 3 / 4))
+      << last.text();
+  EXPECT_EQ(last.number(kEstimator, "resets"), 0) << last.text();
+
+  const long long published = stop_daemon();
+  const std::vector<Pose> received = odometry_->items();
+  EXPECT_EQ(published, static_cast<long long>(received.size()));
+  const auto est = on_sensor_clock(received);
+  const auto since = [this](StampNs s) { return since_first(s); };
+  // The odometry went on through the corruption at 10 Hz and stayed accurate.
+  EXPECT_LE(largest_step(est, 0, 20 * kNsPerS, since), 3 * kSweepPeriodNs / 2);
+  const StampNs end_ns = sender_->last_capture_ns() - sender_->first_capture_ns();
+  EXPECT_GE(est.size(), static_cast<std::size_t>((end_ns - 3 * kNsPerS) / kSweepPeriodNs));
+  const auto a = accuracy(gt_, est, kFrom, since);
+  ASSERT_TRUE(a);
+  EXPECT_EQ(a->matched, est.size());
+  EXPECT_LT(a->rmse_m, 0.15);
+  EXPECT_LT(a->max_after_m, 0.30);
+  std::printf(
+      "corruption: %llu corrupted lidar datagrams (malformed %lld), %llu IMU of a wrong size "
+      "(malformed %lld), %llu IMU of the right size (rejected %lld); kinds truncated %llu, "
+      "oversized %llu, garbage %llu, garbage of another size %llu, bit flips %llu; %zu poses "
+      "(published %lld), ATE RMSE %.3f m, max %.3f m\n",
+      static_cast<unsigned long long>(lidar_bad), last.number(kInputs, "lidar_malformed"),
+      static_cast<unsigned long long>(imu_wrong_size), last.number(kInputs, "imu_malformed"),
+      static_cast<unsigned long long>(imu_right_size), last.number(kInputs, "imu_rejected"),
+      static_cast<unsigned long long>(kinds[0]), static_cast<unsigned long long>(kinds[1]),
+      static_cast<unsigned long long>(kinds[2]), static_cast<unsigned long long>(kinds[3]),
+      static_cast<unsigned long long>(kinds[4]), est.size(), published, a->rmse_m, a->max_m);
+}
+
+}  // namespace
