@@ -47,6 +47,12 @@ if(TARGET liod AND TARGET liod-echo)
                              LIOD_BIN="$<TARGET_FILE:liod>"
                              LIOD_ECHO_BIN="$<TARGET_FILE:liod-echo>")
   add_dependencies(test_daemon liod-sim liod liod-echo)
+  # The live pipeline in-process under a counting allocator: no allocation on the hot path.
+  liod_add_test(test_daemon_alloc SOURCES test_daemon_alloc.cpp
+                DEPS liod_app liod_config liod_drivers_io LABELS integration daemon TIMEOUT 300)
+  target_include_directories(test_daemon_alloc PRIVATE ${PROJECT_SOURCE_DIR}/src/app)
+  target_compile_definitions(test_daemon_alloc PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>")
+  add_dependencies(test_daemon_alloc liod-sim)
   # Faults while it runs (LiDAR / IMU outages, subscribers leaving, corrupted datagrams).
   liod_add_test(test_daemon_faults SOURCES test_daemon_faults.cpp
                 DEPS liod_dataset liod_eval liod_drivers_io liod_publish
