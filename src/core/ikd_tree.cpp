@@ -1085,6 +1085,9 @@ std::size_t IkdTree::add_points_downsampled(std::span<const Point> points, const
       continue;
     }
     const VoxelKey key = voxel_key(p.data(), side);
+    // Every point of the voxel lies in this box, so the exact (double) key test runs only for
+    // neighbours inside it.
+    const Box voxel_box = voxel_search_box(key, side);
     const double d_new = voxel_centre_sq_dist(p.data(), key, side);
     const std::size_t found = std::min<std::size_t>(hints.counts[i], hints.k);
     const Point* nb = hints.neighbors.data() + i * hints.k;
@@ -1092,7 +1095,7 @@ std::size_t IkdTree::add_points_downsampled(std::span<const Point> points, const
     std::size_t existing = 0;
     bool existing_wins = false;
     for (std::size_t j = 0; j < found; ++j) {
-      if (voxel_key(nb[j].data(), side) == key) {
+      if (in_box(voxel_box, nb[j].data()) && voxel_key(nb[j].data(), side) == key) {
         ++in_voxel;
         existing = j;
         existing_wins = existing_wins || voxel_centre_sq_dist(nb[j].data(), key, side) <= d_new;

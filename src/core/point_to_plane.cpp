@@ -14,6 +14,10 @@ using math::Vec3;
 namespace {
 /// Below this second-smallest covariance eigenvalue [m^2] the neighbours count as collinear.
 constexpr double kMinPlanarSpread_m2 = 1e-10;
+/// Newton steps of smallest_eigenpair's eigenvalue estimate: at most this many, and none once a
+/// step is below kNewtonTolerance times the matrix's largest coefficient.
+constexpr int kMaxNewtonSteps = 30;
+constexpr double kNewtonTolerance = 1e-9;
 /// Largest neighbour count per plane fit (neighbor_counts() are bytes).
 constexpr int kMaxKnn = 255;
 
@@ -60,6 +64,71 @@ struct ModelFrame {
 };
 }  // namespace
 
+void smallest_eigenpair(const Mat3& m, double& smallest, double& middle, Vec3& vector) {
+  // An estimate of the smallest eigenvalue first: Newton's method on the characteristic
+  // polynomial det(m - l I) = c0 - c1 l + c2 l^2 - l^3 from below its smallest root, where it
+  // is positive, decreasing and convex, so the iterates rise monotonically to the root (for a
+  // plane's covariance the first step c0 / c1 is already close).
+  const double c2 = m.trace();
+  const double c1 = m(0, 0) * m(1, 1) - m(0, 1) * m(0, 1) + m(0, 0) * m(2, 2) - m(0, 2) * m(0, 2) +
+                    m(1, 1) * m(2, 2) - m(1, 2) * m(1, 2);
+  const double c0 = m.determinant();
+  const double scale = m.cwiseAbs().maxCoeff();
+  // Start below every eigenvalue (Gershgorin bound).
+  double l = 0.0;
+  for (int r = 0; r < 3; ++r) {
+    l = std::min(l, m(r, r) - (m.row(r).cwiseAbs().sum() - std::abs(m(r, r))));
+  }
+  for (int it = 0; it < kMaxNewtonSteps && std::isfinite(l); ++it) {
+    const double f = c0 - l * (c1 - l * (c2 - l));
+    const double df = -c1 + l * (2.0 * c2 - 3.0 * l);
+    if (!(df < 0.0) || !(f > 0.0)) break;
+    const double step = -f / df;
+    l += step;
+    if (step <= kNewtonTolerance * scale) break;
+  }
+  // The eigenvector of the smallest eigenvalue is orthogonal to the rows of m - smallest I: take
+  // the best conditioned (longest) cross product of two of them.
+  const Mat3 s = m - l * Mat3::Identity();
+  const Vec3 c01 = s.row(0).transpose().cross(s.row(1).transpose());
+  const Vec3 c02 = s.row(0).transpose().cross(s.row(2).transpose());
+  const Vec3 c12 = s.row(1).transpose().cross(s.row(2).transpose());
+  const double n01 = c01.squaredNorm();
+  const double n02 = c02.squaredNorm();
+  const double n12 = c12.squaredNorm();
+  if (n01 >= n02 && n01 >= n12 && n01 > 0.0) {
+    vector = c01 / std::sqrt(n01);
+  } else if (n02 >= n12 && n02 > 0.0) {
+    vector = c02 / std::sqrt(n02);
+  } else if (n12 > 0.0) {
+    vector = c12 / std::sqrt(n12);
+  } else {
+    // A triple smallest eigenvalue after rounding: fall back to the general solver.
+    Eigen::SelfAdjointEigenSolver<Mat3> es;
+    es.computeDirect(m);
+    smallest = es.eigenvalues()(0);
+    middle = es.eigenvalues()(1);
+    vector = es.eigenvectors().col(0).normalized();
+    return;
+  }
+  // The cubic's roots lose up to half the digits near a double eigenvalue (a line's two zero
+  // eigenvalues): take the smallest as the Rayleigh quotient of the vector (error quadratic in
+  // the vector's) and the middle as the smaller eigenvalue of m restricted to the plane
+  // orthogonal to it, from the stable form of the 2x2 quadratic.
+  smallest = vector.dot(m * vector);
+  const Vec3 u = vector.unitOrthogonal();
+  const Vec3 w = vector.cross(u);
+  const Vec3 mu = m * u;
+  const Vec3 mw = m * w;
+  const double uu = u.dot(mu);
+  const double ww = w.dot(mw);
+  const double uw = u.dot(mw);
+  const double half_diff = 0.5 * (uu - ww);
+  const double larger = 0.5 * (uu + ww) + std::sqrt(half_diff * half_diff + uw * uw);
+  middle = larger != 0.0 ? (uu * ww - uw * uw) / larger : 0.0;
+  if (middle < smallest) std::swap(middle, smallest);
+}
+
 bool fit_plane(std::span<const Eigen::Vector3f> points, double plane_thickness_m, Plane& out) {
   if (points.size() < 3) return false;
   Vec3 centroid = Vec3::Zero();
@@ -70,10 +139,11 @@ bool fit_plane(std::span<const Eigen::Vector3f> points, double plane_thickness_m
     const Vec3 e = p.cast<double>() - centroid;
     cov.noalias() += e * e.transpose();
   }
-  Eigen::SelfAdjointEigenSolver<Mat3> es;
-  es.computeDirect(cov);
-  if (es.eigenvalues()(1) < kMinPlanarSpread_m2) return false;
-  const Vec3 normal = es.eigenvectors().col(0).normalized();
+  double smallest = 0.0;
+  double middle = 0.0;
+  Vec3 normal;
+  smallest_eigenpair(cov, smallest, middle, normal);
+  if (middle < kMinPlanarSpread_m2) return false;
   const double d = -normal.dot(centroid);
   for (const Eigen::Vector3f& p : points) {
     if (std::abs(normal.dot(p.cast<double>()) + d) > plane_thickness_m) return false;
@@ -157,6 +227,7 @@ void PointToPlaneModel::evaluate(const NavState& x, const ScanMotion& motion,
 void PointToPlaneModel::process_chunk(int chunk) {
   ChunkBuffers& buf = chunks_[static_cast<std::size_t>(chunk)];
   buf.sums.clear();
+  buf.pending = 0;
   const std::size_t n = points_.size();
   const std::size_t n_chunks = chunks_.size();
   const std::size_t begin = n * static_cast<std::size_t>(chunk) / n_chunks;
@@ -196,13 +267,23 @@ void PointToPlaneModel::process_chunk(int chunk) {
     if (!std::isfinite(r) || std::abs(r) > residual_range_factor_ * std::sqrt(p_lidar.norm())) {
       continue;
     }
-    buf.sums.HtH.selfadjointView<Eigen::Upper>().rankUpdate(h);
-    buf.sums.Htr += h * r;
+    buf.rows.col(buf.pending) = h;
+    buf.residuals(buf.pending) = r;
+    if (++buf.pending == kRowBlock) buf.flush();
     buf.sums.count += 1;
     buf.sums.sum_sq_residual += r * r;
   }
+  buf.flush();
   const Mat13 full = buf.sums.HtH.selfadjointView<Eigen::Upper>();
   buf.sums.HtH = full;
+}
+
+void PointToPlaneModel::ChunkBuffers::flush() {
+  if (pending == 0) return;
+  const auto block = rows.leftCols(pending);
+  sums.HtH.selfadjointView<Eigen::Upper>().rankUpdate(block);
+  sums.Htr.noalias() += block * residuals.head(pending);
+  pending = 0;
 }
 
 void PointToPlaneModel::worker_loop() {

@@ -82,6 +82,12 @@ inline constexpr int kHColumnToErr[HIdx::kDim] = {
     ErrIdx::kRotExt + 2, ErrIdx::kPosExt,  ErrIdx::kPosExt + 1, ErrIdx::kPosExt + 2,
     ErrIdx::kTimeOffset};
 
+/// Smallest and middle eigenvalue of the symmetric 3x3 matrix m and a unit eigenvector of the
+/// smallest, in closed form (trigonometric solution of the characteristic cubic; the vector from
+/// cross products of the rows of m - smallest I). Cheaper than a full eigen decomposition; the
+/// vector is accurate when the smallest eigenvalue is separated from the middle one (a plane).
+void smallest_eigenpair(const math::Mat3& m, double& smallest, double& middle, math::Vec3& vector);
+
 /// Total-least-squares plane of `points` (see the file comment); false when fewer than 3 points,
 /// collinear points or a point farther than plane_thickness_m from the plane.
 bool fit_plane(std::span<const Eigen::Vector3f> points, double plane_thickness_m, Plane& out);
@@ -147,10 +153,19 @@ class PointToPlaneModel {
   std::span<const std::uint8_t> neighbor_counts() const { return neighbor_counts_; }
 
  private:
+  /// Jacobian rows gathered before they are added to the normal equations as one block product
+  /// (a rank-1 update per point costs several times more).
+  static constexpr int kRowBlock = 64;
+
   struct ChunkBuffers {
     std::vector<Eigen::Vector3f> neighbors;
     std::vector<float> sq_dist;
     NormalEquations sums;
+    Eigen::Matrix<double, HIdx::kDim, kRowBlock> rows;  ///< h of the pending points, one a column
+    Eigen::Matrix<double, kRowBlock, 1> residuals;      ///< r of the pending points [m]
+    int pending = 0;                                    ///< filled columns of rows
+    /// Adds the pending rows to sums (upper triangle of HtH) and empties the block.
+    void flush();
   };
   void process_chunk(int chunk);
 

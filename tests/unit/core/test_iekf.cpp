@@ -202,6 +202,59 @@ TEST(PointToPlane, PlaneFitAcceptsPlanesAndRejectsCornersAndLines) {
   EXPECT_FALSE(fit_plane(std::span<const Eigen::Vector3f>(pts.data(), 2), 0.1, plane));
 }
 
+// The closed-form eigenpair against Eigen's iterative solver: covariances of 5-point patches
+// (planar with noise, at ranges up to 300 m, as fit_plane sees them), random symmetric matrices,
+// and the special cases (isotropic, a line, repeated and negative eigenvalues).
+TEST(PointToPlane, ClosedFormEigenpairMatchesIterativeSolver) {
+  std::mt19937 rng(41);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::normal_distribution<double> g(0.0, 1.0);
+  auto check = [](const Mat3& m, double vector_tol) {
+    double smallest = 0.0;
+    double middle = 0.0;
+    Vec3 v;
+    smallest_eigenpair(m, smallest, middle, v);
+    const Eigen::SelfAdjointEigenSolver<Mat3> ref(m);
+    const double scale = std::max(ref.eigenvalues().cwiseAbs().maxCoeff(), 1e-300);
+    EXPECT_NEAR(smallest, ref.eigenvalues()(0), 1e-12 * scale) << m;
+    EXPECT_NEAR(middle, ref.eigenvalues()(1), 1e-12 * scale) << m;
+    EXPECT_NEAR(v.norm(), 1.0, 1e-12);
+    // v is an eigenvector of the smallest eigenvalue whatever the multiplicity.
+    EXPECT_LT((m * v - ref.eigenvalues()(0) * v).norm(), 1e-10 * scale) << m;
+    if (vector_tol > 0.0) {
+      EXPECT_GT(std::abs(v.dot(ref.eigenvectors().col(0))), 1.0 - vector_tol) << m;
+    }
+  };
+  for (int trial = 0; trial < 2000; ++trial) {
+    const Vec3 n = Vec3(g(rng), g(rng), g(rng)).normalized();
+    const Vec3 a = n.unitOrthogonal();
+    const Vec3 b = n.cross(a);
+    const Vec3 origin = 300.0 * Vec3(u(rng), u(rng), u(rng));
+    const double spread = 0.05 + 0.5 * std::abs(u(rng));
+    const double noise = std::pow(10.0, -4.0 + 2.5 * std::abs(u(rng)));
+    std::vector<Vec3> pts;
+    for (int i = 0; i < 5; ++i) {
+      pts.push_back(origin + spread * (u(rng) * a + u(rng) * b) + noise * g(rng) * n);
+    }
+    Vec3 c = Vec3::Zero();
+    for (const Vec3& p : pts) c += p;
+    c /= 5.0;
+    Mat3 cov = Mat3::Zero();
+    for (const Vec3& p : pts) cov += (p - c) * (p - c).transpose();
+    check(cov, 1e-9);
+    Mat3 r;
+    for (int i = 0; i < 9; ++i) r(i / 3, i % 3) = g(rng);
+    check(r + r.transpose(), 0.0);
+  }
+  check(Mat3::Identity(), 0.0);
+  check(Mat3::Zero(), 0.0);
+  check(Vec3(3.0, 1.0, 2.0).asDiagonal(), 1e-12);
+  const Vec3 dir = Vec3(1.0, 2.0, -0.5).normalized();
+  check(dir * dir.transpose(), 0.0);  // a line: the smallest eigenvalue (0) is double
+  check(Mat3::Identity() - 0.5 * dir * dir.transpose(), 1e-12);  // a double largest eigenvalue
+  check(Vec3(-2.0, 0.5, 1.0).asDiagonal(), 1e-12);
+}
+
 struct Scenario {
   std::vector<Patch> patches;
   GridMap map{0.5F};
