@@ -438,14 +438,17 @@ class LivePipeline final : public Pipeline {
       }
       while (imu_->try_pop(rec)) {
         check_imu_continuity(rec);
+        imu_reference_ = rec;
+        have_imu_reference_ = true;
         last_imu_ = rec;
         have_imu_ = true;
         sync_->push_imu(rec.sample);
       }
       while (scans_->receive(slot)) {
         LidarScan& scan = slot.scan;
-        check_scan_continuity(scan);
+        check_scan_continuity(slot);
         last_scan_end_ns_ = scan.end_ns;
+        last_scan_received_ns_ = slot.received_ns;
         arrivals_[arrival_next_++ % kArrivalSlots] = {scan.end_ns, slot.received_ns};
         // The filled points go to the synchronizer; the channel object goes back to the LiDAR
         // thread with a buffer the synchronizer no longer needs (capacity kept), so the LiDAR
@@ -472,7 +475,10 @@ class LivePipeline final : public Pipeline {
   void reinitialise(std::string reason) {
     odometry_->reset();
     sync_->reset();
+    // Continuity is judged afresh from the next sweep and sample (one event, one reset: a
+    // sensor clock jump seen first in the sweeps is not counted again in the IMU samples).
     last_scan_end_ns_ = 0;
+    have_imu_reference_ = false;
     bridge_end_ns_ = kNoBridge;
     {
       const std::lock_guard lock(reset_mutex_);
@@ -487,8 +493,9 @@ class LivePipeline final : public Pipeline {
   /// An IMU sample after a gap longer than runtime.imu_gap (or after its clock jumped): the
   /// state cannot be propagated across that, the estimator starts again with this sample.
   void check_imu_continuity(const ImuRecord& rec) {
-    if (!have_imu_) return;
-    const StampNs step = rec.sample.stamp_ns - last_imu_.sample.stamp_ns;
+    if (!have_imu_reference_) return;
+    const ImuRecord& last = imu_reference_;
+    const StampNs step = rec.sample.stamp_ns - last.sample.stamp_ns;
     if (step < -kClockJumpNs) {
       clock_jumps_.fetch_add(1, std::memory_order_relaxed);
       reinitialise("IMU clock jumped back by " + seconds_text(-step) + " s");
@@ -497,8 +504,8 @@ class LivePipeline final : public Pipeline {
     if (step <= imu_gap_ns_) return;
     // Sensor time ran on much farther than the host clock between the two arrivals: the
     // sensor's clock jumped ahead; otherwise the samples stopped for that long.
-    const StampNs host_step = rec.received_ns - last_imu_.received_ns;
-    if (rec.received_ns != 0 && last_imu_.received_ns != 0 && host_step + kClockJumpNs < step) {
+    const StampNs host_step = rec.received_ns - last.received_ns;
+    if (rec.received_ns != 0 && last.received_ns != 0 && host_step + kClockJumpNs < step) {
       clock_jumps_.fetch_add(1, std::memory_order_relaxed);
       reinitialise("IMU clock jumped ahead by " + seconds_text(step - host_step) + " s");
       return;
@@ -514,7 +521,8 @@ class LivePipeline final : public Pipeline {
   /// propagates the pose, odometry.hpp), instead of holding the next sweep's first sample across
   /// the whole gap. Gaps longer than runtime.lidar_gap re-initialise: IMU-only propagation
   /// drifts.
-  void check_scan_continuity(const LidarScan& scan) {
+  void check_scan_continuity(const ScanSlot& slot) {
+    const LidarScan& scan = slot.scan;
     if (last_scan_end_ns_ == 0) return;
     if (scan.end_ns + kClockJumpNs < last_scan_end_ns_) {
       clock_jumps_.fetch_add(1, std::memory_order_relaxed);
@@ -524,6 +532,13 @@ class LivePipeline final : public Pipeline {
     }
     const StampNs gap = scan.start_ns - last_scan_end_ns_;
     if (gap <= kLidarGapMinNs) return;
+    // Much more sensor time than host time between the two sweeps' arrivals: the clock jumped.
+    const StampNs host_step = slot.received_ns - last_scan_received_ns_;
+    if (slot.received_ns != 0 && last_scan_received_ns_ != 0 && host_step + kClockJumpNs < gap) {
+      clock_jumps_.fetch_add(1, std::memory_order_relaxed);
+      reinitialise("LiDAR clock jumped ahead by " + seconds_text(gap - host_step) + " s");
+      return;
+    }
     lidar_gaps_.fetch_add(1, std::memory_order_relaxed);
     last_lidar_gap_ns_.store(gap, std::memory_order_relaxed);
     if (gap > lidar_gap_ns_) {
@@ -910,6 +925,9 @@ class LivePipeline final : public Pipeline {
   StampNs imu_gap_ns_ = 0;    // runtime.imu_gap (also read by the publisher; set before start)
   StampNs lidar_gap_ns_ = 0;  // runtime.lidar_gap
   StampNs last_scan_end_ns_ = 0;
+  StampNs last_scan_received_ns_ = 0;  // CLOCK_REALTIME arrival of that sweep
+  ImuRecord imu_reference_;            // the last sample, for the continuity check
+  bool have_imu_reference_ = false;
   StampNs bridge_end_ns_ = kNoBridge;  // end of the bridging sweep in the synchronizer
   // Publisher-thread state.
   Output last_out_;

@@ -55,7 +55,7 @@ if(TARGET liod AND TARGET liod-echo)
   add_dependencies(test_daemon_alloc liod-sim)
   # Faults while it runs (LiDAR / IMU outages, subscribers leaving, corrupted datagrams).
   liod_add_test(test_daemon_faults SOURCES test_daemon_faults.cpp
-                DEPS liod_dataset liod_eval liod_drivers_io liod_publish
+                DEPS liod_dataset liod_eval liod_drivers_io liod_drivers_ouster liod_publish
                 LABELS integration daemon faults TIMEOUT 300)
   target_compile_definitions(test_daemon_faults PRIVATE
                              LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"

@@ -1,7 +1,8 @@
 // Faults while the daemon runs (issue 6): the real liod, started from config/ouster.yaml, is fed
 // a liod-sim Ouster recording at the recording's own pace by a sender of this file (PcapReader +
-// a UDP socket) that can drop the LiDAR or the IMU datagrams of a window of capture time, or add
-// corrupted datagrams next to the good ones. An in-process Cyclone reader records the odometry
+// a UDP socket) that can drop the LiDAR or the IMU datagrams of a window of capture time, add
+// corrupted datagrams next to the good ones, or step the sensor's clock (the stamps in the
+// packets) back. An in-process Cyclone reader records the odometry
 // (rt/liod/odometry) and /diagnostics (rt/diagnostics) for the whole run; a second odometry
 // reader can leave and a third join. Each scenario checks that the daemon stays alive and exits
 // cleanly, that /diagnostics names the fault, that the odometry resumes and is accurate against
@@ -23,6 +24,7 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <functional>
 #include <map>
@@ -39,6 +41,8 @@
 #include "integration/process_helpers.hpp"
 #include "liod/dataset/trajectory_io.hpp"
 #include "liod/drivers/io/pcap_reader.hpp"
+#include "liod/drivers/ouster/metadata.hpp"
+#include "liod/drivers/ouster/packet.hpp"
 #include "liod/eval/metrics.hpp"
 #include "nav_msgs.h"
 #include "unit/publish/cyclone_reader.hpp"
@@ -867,6 +871,116 @@ TEST_F(DaemonFaults, CorruptedDatagramsAreCountedAndIgnored) {
       static_cast<unsigned long long>(kinds[0]), static_cast<unsigned long long>(kinds[1]),
       static_cast<unsigned long long>(kinds[2]), static_cast<unsigned long long>(kinds[3]),
       static_cast<unsigned long long>(kinds[4]), est.size(), published, a->rmse_m, a->max_m);
+}
+
+// ---- (e) The sensor's clock steps back (a reboot, a PTP step) while it streams.
+
+/// The recording's datagrams with the sensor's clock stepped by `step_ns` (lidar column stamps,
+/// re-encoded with their CRC; the legacy IMU packet's three stamps).
+class ClockStepper {
+ public:
+  static std::optional<ClockStepper> create(const fs::path& metadata) {
+    auto meta = liod::drivers::ouster::load_metadata(metadata.string());
+    if (!meta) return std::nullopt;
+    auto codec = liod::drivers::ouster::LidarPacketCodec::create(*meta);
+    if (!codec) return std::nullopt;
+    return ClockStepper(std::move(*codec));
+  }
+  /// False when the lidar packet does not decode (the recording is not what this test expects).
+  bool step(std::uint16_t port, std::vector<std::uint8_t>& bytes, StampNs step_ns) {
+    if (port == kRecordedImuPort) {
+      for (const std::size_t offset : {0U, 8U, 16U}) {  // system, accelerometer, gyroscope time
+        std::uint64_t t = 0;
+        std::memcpy(&t, bytes.data() + offset, sizeof(t));
+        t = static_cast<std::uint64_t>(static_cast<StampNs>(t) + step_ns);
+        std::memcpy(bytes.data() + offset, &t, sizeof(t));
+      }
+      return bytes.size() == 48;
+    }
+    if (codec_.decode(liod::drivers::Bytes(bytes.data(), bytes.size()), packet_) !=
+        liod::drivers::ouster::PacketStatus::kOk) {
+      return false;
+    }
+    for (auto& c : packet_.columns) {
+      c.timestamp_ns = static_cast<std::uint64_t>(static_cast<StampNs>(c.timestamp_ns) + step_ns);
+    }
+    return codec_.encode(packet_, bytes);
+  }
+
+ private:
+  explicit ClockStepper(liod::drivers::ouster::LidarPacketCodec codec)
+      : codec_(std::move(codec)), packet_(codec_.make_packet()) {}
+  liod::drivers::ouster::LidarPacketCodec codec_;
+  liod::drivers::ouster::LidarPacket packet_;
+};
+
+TEST_F(DaemonFaults, SensorClockStepBackReinitialises) {
+  auto stepper = ClockStepper::create(rec_ / "ouster_metadata.json");
+  ASSERT_TRUE(stepper);
+  start_daemon();
+  if (HasFatalFailure()) return;
+  constexpr StampNs kStepAtNs = 4'500'000'000;  // recording time of the step
+  constexpr StampNs kStepNs = -30 * kNsPerS;
+  std::uint64_t stepped = 0;
+  std::uint64_t undecodable = 0;
+  replay([&](const liod::drivers::io::UdpDatagram& d, StampNs t, std::vector<Outgoing>& out) {
+    send_as_recorded(d, out);
+    if (t < kStepAtNs) return;
+    if (stepper->step(d.destination_port, out.back().bytes, kStepNs)) {
+      ++stepped;
+    } else {
+      ++undecodable;
+    }
+  });
+  if (HasFatalFailure()) return;
+  EXPECT_EQ(undecodable, 0U);
+  EXPECT_GT(stepped, 2000U);
+  const auto v = diagnostics_->items();
+  ASSERT_FALSE(v.empty());
+  const Diagnostics& last = v.back();
+  // One event, one re-initialisation, named.
+  EXPECT_EQ(last.number(kInputs, "clock_jumps"), 1) << last.text();
+  EXPECT_EQ(last.number(kEstimator, "resets"), 1) << last.text();
+  std::smatch m;
+  const std::string reason = last.value(kEstimator, "last_reset");
+  ASSERT_TRUE(std::regex_search(reason, m, std::regex(R"(clock jumped back by (\d+\.\d+) s)")))
+      << last.text();
+  EXPECT_NEAR(std::atof(m[1].str().c_str()), 30.0, 0.15) << reason;  // to within one sweep
+  EXPECT_NE(log().find("warning: estimator re-initialised: "), std::string::npos) << log();
+
+  const long long published = stop_daemon();
+  const std::vector<Pose> received = odometry_->items();
+  EXPECT_EQ(published, static_cast<long long>(received.size()));
+  // Host stamps never go back: the sensor clock's new epoch is placed on the host clock again.
+  for (std::size_t i = 1; i < received.size(); ++i) {
+    EXPECT_GT(received[i].host_ns, received[i - 1].host_ns) << i;
+  }
+  const auto est = on_sensor_clock(received);
+  const auto since = [this](StampNs s) { return since_first(s); };
+  std::vector<liod::StampedPose> before;
+  std::vector<liod::StampedPose> after;
+  for (const auto& p : est) (since(p.stamp_ns) < kStepAtNs ? before : after).push_back(p);
+  ASSERT_GE(before.size(), 15U);
+  EXPECT_LE(largest_step(before, 0, kStepAtNs, since), 3 * kSweepPeriodNs / 2);
+  const auto a = accuracy(gt_, before, 0, since);
+  ASSERT_TRUE(a);
+  EXPECT_LT(a->rmse_m, 0.10);
+  // After the step: re-initialised (init.window), then tracking again in a new odometry frame.
+  const StampNs end_ns = sender_->last_capture_ns() - sender_->first_capture_ns();
+  ASSERT_GE(after.size(), 15U) << "too few poses after the clock step";
+  EXPECT_LE(largest_step(after, 0, end_ns + kNsPerS, since), 3 * kSweepPeriodNs / 2);
+  const auto b = accuracy(gt_, after, 0, since);
+  ASSERT_TRUE(b);
+  EXPECT_LT(b->rmse_m, 0.30);
+  std::printf(
+      "clock step: sensor clock -30 s at %.1f s (%llu datagrams re-stamped); %zu poses before "
+      "(ATE RMSE %.3f m), %zu after from %.2f s (ATE RMSE %.3f m), published %lld; clock jumps "
+      "%lld, resets %lld (%s)\n",
+      static_cast<double>(kStepAtNs) * 1e-9, static_cast<unsigned long long>(stepped),
+      before.size(), a->rmse_m, after.size(),
+      static_cast<double>(since(after.front().stamp_ns)) * 1e-9, b->rmse_m, published,
+      last.number(kInputs, "clock_jumps"), last.number(kEstimator, "resets"),
+      last.value(kEstimator, "last_reset").c_str());
 }
 
 }  // namespace
