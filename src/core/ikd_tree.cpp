@@ -9,12 +9,20 @@
 #include <tuple>
 #include <utility>
 
+#include "liod/core/buffer.hpp"
+
 namespace liod {
 namespace {
 
 using Point = IkdTree::Point;
 
 constexpr int kDims = 3;
+/// Depth the path buffers are reserved for (a tree this deep is far out of balance).
+constexpr std::size_t kReservedDepth = 128;
+/// Operations the background-rebuild log is reserved for when the tree has a reservation.
+constexpr std::size_t kReservedLogOps = 16384;
+/// Largest IkdTreeConfig::reserve_nodes accepted (2^28 nodes, 16 GiB of address space).
+constexpr std::size_t kMaxReserveNodes = std::size_t{1} << 28;
 constexpr float kInf = std::numeric_limits<float>::infinity();
 /// Largest squared distance a search accepts; keeps empty boxes (distance +inf) pruned.
 constexpr float kMaxSqDist = std::numeric_limits<float>::max();
@@ -222,53 +230,82 @@ Node* build_range(Point* begin, Point* end, Node* const* nodes, std::size_t& nex
   return n;
 }
 
-/// Chunked node pool with a free list; chunks never move, so node pointers stay valid.
+/// Chunked node pool with an intrusive free list (a free node's `left` links the next one), so
+/// releasing never allocates; chunks never move, so node pointers stay valid. Chunk memory is
+/// left uninitialised: pages of a reserved but unused chunk are never touched, so a large
+/// reservation costs address space, not resident memory.
 class NodePool {
  public:
   static constexpr std::size_t kChunkNodes = 8192;
+  /// Chunk slots reserved at construction: growing by a chunk allocates only the chunk.
+  static constexpr std::size_t kReservedChunks = 512;
+
+  NodePool() { chunks_.reserve(kReservedChunks); }
+
+  /// Makes room for `nodes` nodes in total (one chunk for the shortfall).
+  void reserve(std::size_t nodes) {
+    if (nodes > capacity_) add_chunk(nodes - capacity_);
+  }
 
   Node* allocate() {
-    if (!free_.empty()) {
-      Node* n = free_.back();
-      free_.pop_back();
+    if (free_head_ != nullptr) {
+      Node* n = free_head_;
+      free_head_ = n->left;
+      --free_count_;
       return n;
     }
     for (;;) {
       if (chunk_ < chunks_.size()) {
-        if (used_ < kChunkNodes) {
-          return &chunks_[chunk_][used_++];
+        Chunk& c = chunks_[chunk_];
+        if (used_ < c.size) {
+          ++bumped_;
+          return &c.nodes[used_++];
         }
         ++chunk_;
         used_ = 0;
         continue;
       }
-      chunks_.push_back(std::make_unique<Node[]>(kChunkNodes));
+      add_chunk(kChunkNodes);
     }
   }
-  void release(Node* n) { free_.push_back(n); }
-  /// Reverses the free list from `from` on, so nodes freed in pre-order are reused in pre-order.
-  void reverse_free_from(std::size_t from) {
-    std::reverse(free_.begin() + static_cast<std::ptrdiff_t>(from), free_.end());
+  /// Puts n on the free list; the last node released is the first handed out again.
+  void release(Node* n) {
+    n->left = free_head_;
+    free_head_ = n;
+    ++free_count_;
   }
   /// Forgets every node (the tree must be dropped too); chunks are kept for reuse.
   void reset() {
-    free_.clear();
+    free_head_ = nullptr;
+    free_count_ = 0;
     chunk_ = 0;
     used_ = 0;
+    bumped_ = 0;
   }
-  std::size_t free_count() const { return free_.size(); }
-  std::size_t capacity() const { return chunks_.size() * kChunkNodes; }
-  std::size_t in_use() const { return chunk_ * kChunkNodes + used_ - free_.size(); }
+  std::size_t free_count() const { return free_count_; }
+  std::size_t capacity() const { return capacity_; }
+  std::size_t in_use() const { return bumped_ - free_count_; }
   std::size_t bytes() const {
-    return capacity() * sizeof(Node) + free_.capacity() * sizeof(Node*) +
-           chunks_.capacity() * sizeof(std::unique_ptr<Node[]>);
+    return capacity_ * sizeof(Node) + chunks_.capacity() * sizeof(Chunk);
   }
 
  private:
-  std::vector<std::unique_ptr<Node[]>> chunks_;
-  std::size_t chunk_ = 0;  ///< chunk being bump-allocated
-  std::size_t used_ = 0;   ///< nodes handed out from chunks_[chunk_]
-  std::vector<Node*> free_;
+  struct Chunk {
+    std::unique_ptr<Node[]> nodes;
+    std::size_t size;
+  };
+  void add_chunk(std::size_t nodes) {
+    chunks_.push_back(Chunk{std::make_unique_for_overwrite<Node[]>(nodes), nodes});
+    capacity_ += nodes;
+  }
+
+  std::vector<Chunk> chunks_;
+  std::size_t capacity_ = 0;  ///< nodes in all chunks
+  std::size_t chunk_ = 0;     ///< chunk being bump-allocated
+  std::size_t used_ = 0;      ///< nodes handed out from chunks_[chunk_]
+  std::size_t bumped_ = 0;    ///< nodes handed out by the bump allocator since reset()
+  Node* free_head_ = nullptr;
+  std::size_t free_count_ = 0;
 };
 
 using VoxelKey = std::array<std::int64_t, kDims>;
@@ -452,7 +489,18 @@ struct IkdTree::Impl {
   };
   enum class JobState : std::uint8_t { kIdle, kPending, kDone };
 
-  explicit Impl(const IkdTreeConfig& c) : cfg(c) {}
+  /// The reservation covers the nodes and every buffer that grows with the tree (a rebuild of the
+  /// whole tree collects every point); capacities survive the swaps with the worker.
+  explicit Impl(const IkdTreeConfig& c) : cfg(c) {
+    pool.reserve(c.reserve_nodes);
+    flat_buf.reserve(c.reserve_nodes);
+    node_buf.reserve(c.reserve_nodes);
+    bg_points.reserve(c.reserve_nodes);
+    bg_nodes.reserve(c.reserve_nodes);
+    path.reserve(kReservedDepth);
+    bg_path.reserve(kReservedDepth);
+    bg_log.reserve(c.reserve_nodes > 0 ? kReservedLogOps : 0);
+  }
 
   ~Impl() {
     {
@@ -531,22 +579,22 @@ struct IkdTree::Impl {
     return static_cast<float>(n->invalid) > cfg.alpha_del * static_cast<float>(n->size);
   }
 
+  /// Releases a subtree in reverse pre-order, so that the pool hands its nodes out again in
+  /// pre-order (a rebuilt subtree then lies in memory as build_range lays it out).
   void free_subtree(Node* n) {
     if (n == nullptr) {
       return;
     }
-    pool.release(n);
-    free_subtree(n->left);
     free_subtree(n->right);
+    free_subtree(n->left);
+    pool.release(n);
   }
 
   void rebuild_in_place(Node*& slot) {
     Node* old = slot;
     flat_buf.clear();
     collect_valid(old, flat_buf);
-    const std::size_t free_before = pool.free_count();
     free_subtree(old);
-    pool.reverse_free_from(free_before);
     node_buf.clear();
     for (std::size_t i = 0; i < flat_buf.size(); ++i) {
       node_buf.push_back(pool.allocate());
@@ -1005,6 +1053,11 @@ std::expected<void, std::string> IkdTree::validate(const IkdTreeConfig& c) {
     return std::unexpected("IkdTreeConfig.min_check_size must be >= 3, got " +
                            std::to_string(c.min_check_size));
   }
+  if (c.reserve_nodes > kMaxReserveNodes) {
+    return std::unexpected(
+        "IkdTreeConfig.reserve_nodes must be <= " + std::to_string(kMaxReserveNodes) + ", got " +
+        std::to_string(c.reserve_nodes));
+  }
   if (c.background_rebuild_min_size < 1) {
     return std::unexpected("IkdTreeConfig.background_rebuild_min_size must be >= 1, got " +
                            std::to_string(c.background_rebuild_min_size));
@@ -1079,6 +1132,8 @@ std::size_t IkdTree::add_points_downsampled(std::span<const Point> points, const
   const double max_dist = static_cast<double>(hints.max_dist_m);
   m.plain_buf.clear();
   m.full_buf.clear();
+  reserve_scratch(m.plain_buf, n);
+  reserve_scratch(m.full_buf, n);
   for (std::size_t i = 0; i < n; ++i) {
     const Point& p = points[i];
     if (!finite(p)) {

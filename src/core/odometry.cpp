@@ -24,6 +24,18 @@ constexpr double kMoveThreshold = 1.5;
 constexpr int kMinCorrespondences = 20;
 /// Far extent of the slabs cut off the local map [m].
 constexpr float kFar = 1e7F;
+/// Cap of the map's node reservation (2^24 nodes, 1 GiB of address space).
+constexpr double kMaxReservedMapNodes = 16777216.0;
+
+/// Nodes the map reserves up front: one point per filter_size_map voxel over a cube face of
+/// cube_side_length (a flat world's ground fully mapped), capped. The ikd-Tree leaves reserved
+/// memory untouched until used, so only the map's actual size is resident; a larger map grows in
+/// chunks.
+std::size_t map_reserve_nodes(const MapConfig& m) {
+  if (!(m.filter_size_map > 0.0)) return 0;
+  const double per_side = m.cube_side_length / m.filter_size_map;
+  return static_cast<std::size_t>(std::min(per_side * per_side, kMaxReservedMapNodes));
+}
 
 std::string check(bool ok, const char* key, double value, const char* allowed) {
   if (ok) return {};
@@ -313,6 +325,7 @@ std::expected<Odometry, std::string> Odometry::create(const OdometryConfig& c,
   tc.alpha_bal = static_cast<float>(m.alpha_bal);
   tc.alpha_del = static_cast<float>(m.alpha_del);
   tc.background_rebuild = m.background_rebuild;
+  tc.reserve_nodes = map_reserve_nodes(m);
   auto tree = IkdTree::create(tc);
   if (!tree) return std::unexpected("odometry config: map: " + tree.error());
   return Odometry(std::make_unique<Impl>(c, clock, std::move(*tree)));

@@ -343,24 +343,18 @@ TEST(OdometryAlloc, NoAllocationPerScanOnceBuffersAreWarmStreet) {
   EXPECT_EQ(c.malloc_calls, 0U) << "per scan: " << c.per_scan;
 }
 
-// The first pass after a 20-scan warm-up, as the daemon runs: scratch buffers still grow
-// whenever a scan is larger than every one before (exact-size reserve/resize in VoxelFilter,
-// PointToPlaneModel and the ikd-Tree's rebuild buffers), so a few scans allocate.
+// The first pass after a 20-scan warm-up, as the daemon runs: scratch buffers grow to twice the
+// next power of two of a new high-water mark, and the map's node pool and rebuild buffers are
+// reserved from the configuration (Odometry::create), so no scan allocates although the map
+// reaches a new maximum size on most of them.
 TEST(OdometryAlloc, NoAllocationPerScanAfterWarmUpFirstPass) {
   if (!LIOD_ALLOC_COUNTING) GTEST_SKIP() << "allocation counting is off under sanitizers";
   const AllocCounts room =
       measure(sequence(sim::SceneKind::kRoom, sim::MotionKind::kHandheld, 21), "room", false);
   const AllocCounts street =
       measure(sequence(sim::SceneKind::kStreet, sim::MotionKind::kDrive, 22), "street", false);
-  const std::size_t n_room = room.new_calls + room.malloc_calls;
-  const std::size_t n_street = street.new_calls + street.malloc_calls;
-  if (n_room + n_street > 0) {
-    GTEST_SKIP() << "known: after a 20-scan warm-up, room " << n_room << " allocations in "
-                 << room.scans_with_allocations << " of " << room.scans << " scans, street "
-                 << n_street << " in " << street.scans_with_allocations << " of " << street.scans
-                 << "; all buffer growth to a new high-water mark (the replayed passes above "
-                    "allocate nothing)";
-  }
+  EXPECT_EQ(room.new_calls + room.malloc_calls, 0U) << "room per scan: " << room.per_scan;
+  EXPECT_EQ(street.new_calls + street.malloc_calls, 0U) << "street per scan: " << street.per_scan;
 }
 
 }  // namespace

@@ -58,6 +58,11 @@ struct IkdTreeConfig {
   /// N_max of [ikd]: subtrees of at least this many nodes are rebuilt by the worker thread (when
   /// background_rebuild is on); smaller ones are rebuilt in place. Must be >= 1.
   std::size_t background_rebuild_min_size = 1500;
+  /// Nodes the pool reserves when the tree is created (its first chunk). The memory is left
+  /// untouched until nodes are used, so a generous bound costs address space (64 bytes a node),
+  /// not resident memory; a tree that outgrows it adds chunks of 8192 nodes, one allocation each.
+  /// 0: no reservation. Must be <= 2^28.
+  std::size_t reserve_nodes = 0;
   /// Rebuild large subtrees in a second thread. Off: everything runs on the caller's thread and
   /// results (tree shape included) are deterministic.
   bool background_rebuild = true;
@@ -94,8 +99,9 @@ struct KnnHints {
 /// rebuilds ([ikd] Alg. 1-4). See the file comment for thread-safety.
 ///
 /// Every node holds one point and the bounding box of the valid points of its subtree; all
-/// searches prune with these boxes. Nodes come from a pool with a free list: in steady state no
-/// call allocates per point.
+/// searches prune with these boxes. Nodes come from a pool with an intrusive free list: in steady
+/// state no call allocates per point, and none at all while the tree stays within
+/// IkdTreeConfig::reserve_nodes nodes and its scratch buffers have reached their high-water marks.
 class IkdTree {
  public:
   using Point = Eigen::Vector3f;  ///< [m]

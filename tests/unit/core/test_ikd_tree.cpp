@@ -235,6 +235,9 @@ TEST(IkdTreeConfigTest, RejectsBadValuesNamingTheField) {
   c = {};
   c.background_rebuild_min_size = 0;
   expect_bad(c, "background_rebuild_min_size");
+  c = {};
+  c.reserve_nodes = (std::size_t{1} << 28) + 1;
+  expect_bad(c, "reserve_nodes");
 }
 
 TEST(IkdTreeTest, EmptyTreeAnswersNothing) {
@@ -655,6 +658,58 @@ TEST(IkdTreeTest, PoolReusesNodesInSteadyState) {
   expect_invariants(tree, "end");
   EXPECT_EQ(tree.valid_size(), 3000U);
   EXPECT_EQ(tree.stats().pool_nodes, pool_after_warmup);
+}
+
+// A reservation is one chunk: the pool holds exactly that many nodes until the tree outgrows it
+// (inserts, deletes and rebuilds below it reuse them), then grows by whole chunks; the content
+// stays that of the oracle throughout.
+TEST(IkdTreeTest, ReservedPoolHoldsTheMapWithoutGrowing) {
+  // Above the 18000 nodes inserted plus the nodes a background rebuild borrows meanwhile.
+  constexpr std::size_t kReserve = 40000;
+  for (const bool background : {false, true}) {
+    IkdTreeConfig cfg;
+    cfg.reserve_nodes = kReserve;
+    cfg.background_rebuild = background;
+    cfg.background_rebuild_min_size = 500;
+    IkdTree tree = make_tree(cfg);
+    const std::string where = background ? "background rebuilds" : "in-place rebuilds";
+    EXPECT_EQ(tree.stats().pool_nodes, kReserve) << where;
+    std::mt19937 rng(53);
+    Oracle oracle;
+    for (int cycle = 0; cycle < 12; ++cycle) {
+      std::vector<Point> batch;
+      for (int i = 0; i < 1500; ++i) {
+        batch.push_back(random_point(rng, 20.0F));
+      }
+      tree.add_points(batch, false);
+      for (const Point& p : batch) {
+        oracle.insert(p);
+      }
+      const Point lo = random_point(rng, 20.0F);
+      const Aabb3f box{lo, lo + Point::Constant(6.0F)};
+      ASSERT_EQ(tree.delete_box(box), oracle.delete_box(box)) << where;
+    }
+    tree.sync_rebuild();
+    expect_invariants(tree, where);
+    expect_same_content(tree, oracle, where);
+    ASSERT_LE(tree.size(), kReserve) << where;
+    EXPECT_EQ(tree.stats().pool_nodes, kReserve) << where;
+    // Outgrow the reservation: whole chunks are added.
+    std::vector<Point> more;
+    for (std::size_t i = 0; i < kReserve; ++i) {
+      more.push_back(random_point(rng, 20.0F));
+    }
+    tree.add_points(more, false);
+    for (const Point& p : more) {
+      oracle.insert(p);
+    }
+    tree.sync_rebuild();
+    expect_invariants(tree, where);
+    expect_same_content(tree, oracle, where);
+    const std::size_t pool = tree.stats().pool_nodes;
+    EXPECT_GT(pool, kReserve) << where;
+    EXPECT_EQ((pool - kReserve) % 8192U, 0U) << where;
+  }
 }
 
 TEST(IkdTreeTest, MovedTreeKeepsWorking) {
