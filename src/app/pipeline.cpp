@@ -470,9 +470,12 @@ class LivePipeline final : public Pipeline {
   }
 
   /// Forgets the estimator's state and map and starts initialising again from the next samples
-  /// (the state cannot be trusted across `reason`); counted, and named on /diagnostics and in
-  /// the log by the publisher. The high-rate poses stop until the next scan update.
-  void reinitialise(std::string reason) {
+  /// (the state cannot be trusted across the event): counted, and the reason ("<what><amount> s
+  /// <detail>", e.g. "IMU gap of 2.01 s") named on /diagnostics and in the log by the publisher.
+  /// The high-rate poses stop until the next scan update. A rare event: it may allocate.
+  void reinitialise(const char* what, StampNs amount_ns, const std::string& detail = {}) {
+    const runtime::HousekeepingScope rare_event;  // the reason's string
+    std::string reason = what + seconds_text(amount_ns) + " s" + detail;
     odometry_->reset();
     sync_->reset();
     // Continuity is judged afresh from the next sweep and sample (one event, one reset: a
@@ -498,7 +501,7 @@ class LivePipeline final : public Pipeline {
     const StampNs step = rec.sample.stamp_ns - last.sample.stamp_ns;
     if (step < -kClockJumpNs) {
       clock_jumps_.fetch_add(1, std::memory_order_relaxed);
-      reinitialise("IMU clock jumped back by " + seconds_text(-step) + " s");
+      reinitialise("IMU clock jumped back by ", -step);
       return;
     }
     if (step <= imu_gap_ns_) return;
@@ -507,12 +510,12 @@ class LivePipeline final : public Pipeline {
     const StampNs host_step = rec.received_ns - last.received_ns;
     if (rec.received_ns != 0 && last.received_ns != 0 && host_step + kClockJumpNs < step) {
       clock_jumps_.fetch_add(1, std::memory_order_relaxed);
-      reinitialise("IMU clock jumped ahead by " + seconds_text(step - host_step) + " s");
+      reinitialise("IMU clock jumped ahead by ", step - host_step);
       return;
     }
     imu_gaps_.fetch_add(1, std::memory_order_relaxed);
     last_imu_gap_ns_.store(step, std::memory_order_relaxed);
-    reinitialise("IMU gap of " + seconds_text(step) + " s");
+    reinitialise("IMU gap of ", step);
   }
 
   /// A sweep after a clock jump re-initialises; after a LiDAR gap (the IMU went on) the state is
@@ -526,8 +529,7 @@ class LivePipeline final : public Pipeline {
     if (last_scan_end_ns_ == 0) return;
     if (scan.end_ns + kClockJumpNs < last_scan_end_ns_) {
       clock_jumps_.fetch_add(1, std::memory_order_relaxed);
-      reinitialise("LiDAR clock jumped back by " + seconds_text(last_scan_end_ns_ - scan.end_ns) +
-                   " s");
+      reinitialise("LiDAR clock jumped back by ", last_scan_end_ns_ - scan.end_ns);
       return;
     }
     const StampNs gap = scan.start_ns - last_scan_end_ns_;
@@ -536,17 +538,20 @@ class LivePipeline final : public Pipeline {
     const StampNs host_step = slot.received_ns - last_scan_received_ns_;
     if (slot.received_ns != 0 && last_scan_received_ns_ != 0 && host_step + kClockJumpNs < gap) {
       clock_jumps_.fetch_add(1, std::memory_order_relaxed);
-      reinitialise("LiDAR clock jumped ahead by " + seconds_text(gap - host_step) + " s");
+      reinitialise("LiDAR clock jumped ahead by ", gap - host_step);
       return;
     }
     lidar_gaps_.fetch_add(1, std::memory_order_relaxed);
     last_lidar_gap_ns_.store(gap, std::memory_order_relaxed);
     if (gap > lidar_gap_ns_) {
-      reinitialise("LiDAR gap of " + seconds_text(gap) + " s (runtime.lidar_gap " +
-                   seconds_text(lidar_gap_ns_) + " s)");
+      const runtime::HousekeepingScope rare_event;
+      reinitialise("LiDAR gap of ", gap,
+                   " (runtime.lidar_gap " + seconds_text(lidar_gap_ns_) + " s)");
       return;
     }
+    const runtime::HousekeepingScope rare_event;  // may grow the synchronizer's queue once
     LidarScan bridge;
+    (void)sync_->recycle(bridge.points);  // a spare with capacity: the spares keep theirs
     bridge.start_ns = last_scan_end_ns_;
     bridge.end_ns = scan.start_ns;
     bridge_end_ns_ = bridge.end_ns;
