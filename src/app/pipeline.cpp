@@ -466,6 +466,9 @@ class LivePipeline final : public Pipeline {
       // A scan waits in the synchronizer until IMU data covers its end, which usually comes
       // after the scan: the IMU samples just drained may release it.
       while (sync_->pop(bundle)) process(bundle);
+      // Alive, and waiting for data (nothing left in the rings): the watchdog's "not hung".
+      estimator_waiting_.store(!imu_->has_data() && !scans_->has_data(), std::memory_order_relaxed);
+      estimator_pass_ns_.store(steady_ns(), std::memory_order_release);
     }
   }
 
@@ -689,12 +692,16 @@ class LivePipeline final : public Pipeline {
                             std::to_string(cfg_.runtime.input_timeout) + " s"
                       : "IMU data arrives again");
       }
-      // The watchdog is fed only while the estimator makes progress (or is legitimately idle
-      // because no data arrives yet, which STATUS says).
+      // The watchdog is fed while the estimator makes progress, or loops waiting for data with
+      // nothing queued (no data yet, or an input outage, which /diagnostics and the log report:
+      // a restart would not bring the sensor back and would lose the state). It is withheld when
+      // the estimator stops looping or data waits without scans being processed (a hang).
       const StampNs progress = last_progress_ns_.load(std::memory_order_relaxed);
       const bool progressing = progress != 0 && now - progress < stall_ns;
+      const bool waiting = estimator_waiting_.load(std::memory_order_relaxed) &&
+                           now - estimator_pass_ns_.load(std::memory_order_acquire) < stall_ns;
       if (hooks_.watchdog_interval_ns > 0 && now >= next_watchdog_ns &&
-          (progressing || (!ready && now - started_ns < stall_ns))) {
+          (progressing || waiting || (!ready && now - started_ns < stall_ns))) {
         next_watchdog_ns = now + hooks_.watchdog_interval_ns;
         notify("WATCHDOG=1");
       }
@@ -980,6 +987,8 @@ class LivePipeline final : public Pipeline {
   runtime::LatencyHistogram imu_latency_;   // written by the publisher thread
   std::atomic<StampNs> last_lidar_packet_ns_{0};
   std::atomic<StampNs> last_progress_ns_{0};
+  std::atomic<StampNs> estimator_pass_ns_{0};   // end of the estimator loop's last pass
+  std::atomic<bool> estimator_waiting_{false};  // the rings were empty at that point
   std::atomic<int> status_{0};
   std::atomic<bool> lidar_error_{false};
   std::thread lidar_thread_;

@@ -399,9 +399,9 @@ class DaemonFaults : public ::testing::Test {
          "lidar.port=" + std::to_string(lidar_port_), "--set",
          "lidar.imu_port=" + std::to_string(imu_port_), "--set",
          "publish.domain_id=" + std::to_string(domain_), "--set", "runtime.input_timeout=0.5",
-         "--set", "publish.diagnostics_period=0.2"},
+         "--set", "publish.diagnostics_period=0.2", "--set", "runtime.watchdog_stall=0.5"},
         dir_ / "liod.log",
-        {"NOTIFY_SOCKET=" + (dir_ / "notify.sock").string(),
+        {"NOTIFY_SOCKET=" + (dir_ / "notify.sock").string(), "WATCHDOG_USEC=500000",
          "CYCLONEDDS_URI=file://" LIOD_SOURCE_DIR "/tests/unit/publish/cyclonedds_loopback.xml"});
     ASSERT_GT(daemon_, 0);
     ASSERT_TRUE(notify_->wait_for("STATUS=waiting", 20s)) << log();
@@ -453,6 +453,13 @@ class DaemonFaults : public ::testing::Test {
       return -1;
     }
     return std::atoll(m[1].str().c_str());
+  }
+
+  /// WATCHDOG=1 messages so far.
+  std::size_t watchdog_pings() const {
+    std::size_t n = 0;
+    for (const std::string& m : notify_->messages()) n += m.find("WATCHDOG=1") != std::string::npos;
+    return n;
   }
 
   bool alive() {
@@ -584,6 +591,17 @@ TEST_F(DaemonFaults, LidarOutageIsReportedAndBridged) {
   EXPECT_EQ(last.number(kEstimator, "resets"), 0) << last.text();
   EXPECT_NE(log().find("warning: no LiDAR packets on UDP"), std::string::npos) << log();
   EXPECT_NE(log().find("LiDAR packets arrive again"), std::string::npos) << log();
+  // No data now: the estimator waits, and is not taken for hung. The watchdog (every 0.25 s)
+  // is still fed well past runtime.watchdog_stall (0.5 s) after the last scan: a restart by
+  // systemd would not bring a sensor back and would lose the state.
+  const std::size_t pings = watchdog_pings();
+  const std::size_t diagnostics_now = diagnostics_->size();
+  EXPECT_TRUE(diagnostics_->wait_until(
+      [&](const std::vector<Diagnostics>& d) {
+        return d.size() >= diagnostics_now + 7 && watchdog_pings() >= pings + 4;  // >= 1.2 s
+      },
+      5s))
+      << notify_->all();
 
   const long long published = stop_daemon();
   const std::vector<Pose> received = odometry_->items();
