@@ -74,10 +74,13 @@ void smallest_eigenpair(const Mat3& m, double& smallest, double& middle, Vec3& v
                     m(1, 1) * m(2, 2) - m(1, 2) * m(1, 2);
   const double c0 = m.determinant();
   const double scale = m.cwiseAbs().maxCoeff();
-  // Start below every eigenvalue (Gershgorin bound).
+  // Start below every eigenvalue: at 0 when c0, c1, c2 >= 0 (then the polynomial is negative
+  // for every l < 0, so no eigenvalue is: a covariance), else at the Gershgorin bound.
   double l = 0.0;
-  for (int r = 0; r < 3; ++r) {
-    l = std::min(l, m(r, r) - (m.row(r).cwiseAbs().sum() - std::abs(m(r, r))));
+  if (!(c0 >= 0.0 && c1 >= 0.0 && c2 >= 0.0)) {
+    for (int r = 0; r < 3; ++r) {
+      l = std::min(l, m(r, r) - (m.row(r).cwiseAbs().sum() - std::abs(m(r, r))));
+    }
   }
   for (int it = 0; it < kMaxNewtonSteps && std::isfinite(l); ++it) {
     const double f = c0 - l * (c1 - l * (c2 - l));
