@@ -83,10 +83,13 @@ inline float sq_dist(const float* a, const float* b) {
 }
 
 /// Squared distance from q to the node's subtree box; +inf for an empty box.
+/// Branch-free: whether q lies inside the box on an axis is as good as random for the branch
+/// predictor, and 0.5 (g + |g|) is max(g, 0) exactly in floating point.
 inline float box_sq_dist(const Node* n, const float* q) {
   float d = 0.0F;
   for (int i = 0; i < kDims; ++i) {
-    const float e = std::max(std::max(n->lo[i] - q[i], q[i] - n->hi[i]), 0.0F);
+    const float gap = std::max(n->lo[i] - q[i], q[i] - n->hi[i]);
+    const float e = 0.5F * (gap + std::fabs(gap));
     d += e * e;
   }
   return d;
@@ -400,7 +403,12 @@ void knn_search(const Node* start, KnnState& s) {
       } else if (box_sq_dist(n, s.q) < s.bound) {
         s.offer(n);
         const float diff = s.q[n->axis] - n->p[n->axis];
-        const Node* far_child = diff < 0.0F ? n->right : n->left;
+        // Both children loaded first so that the (unpredictable) side choice is a select.
+        const Node* left = n->left;
+        const Node* right = n->right;
+        const bool query_left = diff < 0.0F;
+        const Node* near_child = query_left ? left : right;
+        const Node* far_child = query_left ? right : left;
         if (far_child != nullptr && diff * diff < s.bound) {
           __builtin_prefetch(far_child);  // visited once the near side is done; hide its miss
           if (top < kKnnStackDepth) {
@@ -409,7 +417,7 @@ void knn_search(const Node* start, KnnState& s) {
             knn_search(far_child, s);
           }
         }
-        n = diff < 0.0F ? n->left : n->right;
+        n = near_child;
         lower_bound = 0.0F;
         continue;
       }
