@@ -77,9 +77,10 @@ class LidarImuSource final : public ImuSource, private drivers::sensor::Sink {
       (void)stream_->push(d, *this);
     }
     malformed_.store(stream_->counters().malformed, std::memory_order_relaxed);
+    kernel_drops_.store(rx_.counters().kernel_drops, std::memory_order_relaxed);
   }
   [[nodiscard]] std::vector<std::pair<std::string, std::string>> diagnostics() const override {
-    return {{"imu_kernel_drops", std::to_string(rx_.counters().kernel_drops)},
+    return {{"imu_kernel_drops", u64(kernel_drops_)},
             {"imu_malformed", u64(malformed_)},
             {"imu_rejected", u64(counters_.rejected)}};
   }
@@ -154,7 +155,8 @@ class LidarImuSource final : public ImuSource, private drivers::sensor::Sink {
   int jump_run_ = 0;
   StampNs jump_device_ns_ = 0;
   StampNs jump_host_ns_ = 0;
-  std::atomic<std::uint64_t> malformed_{0};  ///< IMU datagrams the decoder rejected
+  std::atomic<std::uint64_t> malformed_{0};     ///< IMU datagrams the decoder rejected
+  std::atomic<std::uint64_t> kernel_drops_{0};  ///< the receiver's count, for other threads
 };
 
 // ---- An Xsens MTi (serial or USB).

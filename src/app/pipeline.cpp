@@ -362,6 +362,9 @@ class LivePipeline final : public Pipeline {
       }
       lidar_malformed_.store(lidar_stream_->counters().malformed, std::memory_order_relaxed);
       lidar_late_.store(lidar_stream_->counters().dropped, std::memory_order_relaxed);
+      // The receiver's counters are plain fields of this thread: published through atomics.
+      lidar_kernel_drops_.store(lidar_rx_->counters().kernel_drops, std::memory_order_relaxed);
+      lidar_filtered_.store(lidar_rx_->counters().filtered_source, std::memory_order_relaxed);
     }
   }
 
@@ -755,23 +758,29 @@ class LivePipeline final : public Pipeline {
   /// ImuPropagator::propagate_mean) through the samples since that scan's end, published with the
   /// scan's covariance.
   void publish_imu_rate(const ImuRecord& rec) {
-    if (!have_fast_base_) return;
-    if (rec.sample.stamp_ns <= fast_base_.stamp_ns) return;  // already inside the last update
-    const StampNs previous_ns =
-        fast_samples_.empty() ? fast_base_.stamp_ns : fast_samples_.back().stamp_ns;
-    if (rec.sample.stamp_ns - previous_ns > imu_gap_ns_) {
-      // No high-rate pose across an IMU gap: the estimator re-initialises; wait for its update.
+    const StampNs t = rec.sample.stamp_ns;
+    // Every sample is kept (the next scan update may come after it: its latency does not cost
+    // the high-rate poses any motion). Across an IMU gap or a clock step back there is no
+    // high-rate pose: the estimator re-initialises; wait for its update.
+    if (last_fast_stamp_ns_ != 0 &&
+        (t - last_fast_stamp_ns_ > imu_gap_ns_ || t <= last_fast_stamp_ns_)) {
       have_fast_base_ = false;
       fast_samples_.clear();
-      return;
     }
+    last_fast_stamp_ns_ = t;
     if (fast_samples_.size() >= fast_samples_.capacity()) {
-      fast_overflow_.fetch_add(1, std::memory_order_relaxed);  // no scan update for too long
-      return;
+      // No scan update for long (kMaxFastSamples samples): the base is stale; keep the newer
+      // half of the samples for the next one (no allocation).
+      fast_overflow_.fetch_add(1, std::memory_order_relaxed);
+      have_fast_base_ = false;
+      fast_samples_.erase(
+          fast_samples_.begin(),
+          fast_samples_.begin() + static_cast<std::ptrdiff_t>(fast_samples_.size() / 2));
     }
     fast_samples_.push_back(rec.sample);
+    if (!have_fast_base_ || t <= fast_base_.stamp_ns) return;  // already inside the last update
     NavState x = fast_base_;
-    if (!ImuPropagator::propagate_mean(x, fast_samples_, rec.sample.stamp_ns)) return;
+    if (!ImuPropagator::propagate_mean(x, fast_samples_, t)) return;
     const bool host = cfg_.publish.stamp_source == "host";
     if (host && !rec.mapped) {
       ++unmapped_;
@@ -793,11 +802,15 @@ class LivePipeline final : public Pipeline {
     fast_base_ = o.state;
     fast_covariance_ = o.covariance;
     have_fast_base_ = true;
-    std::size_t keep = 0;
-    for (const ImuSample& s : fast_samples_) {
-      if (s.stamp_ns > fast_base_.stamp_ns) fast_samples_[keep++] = s;
+    // Keep the last sample at or before the base (the reading over its first interval) and
+    // every later one.
+    std::size_t first = 0;
+    while (first + 1 < fast_samples_.size() &&
+           fast_samples_[first + 1].stamp_ns <= fast_base_.stamp_ns) {
+      ++first;
     }
-    fast_samples_.resize(keep);
+    fast_samples_.erase(fast_samples_.begin(),
+                        fast_samples_.begin() + static_cast<std::ptrdiff_t>(first));
   }
 
   void publish(const Output& o) {
@@ -841,11 +854,10 @@ class LivePipeline final : public Pipeline {
                  : imu_stale   ? "IMU input stalled"
                  : !ready      ? "waiting for data"
                                : "ok";
-    const auto& lc = lidar_rx_->counters();
     in.values = {{"lidar_datagrams", std::to_string(s.lidar_datagrams)},
                  {"imu_datagrams", std::to_string(s.imu_datagrams)},
-                 {"lidar_kernel_drops", std::to_string(lc.kernel_drops)},
-                 {"lidar_filtered_source", std::to_string(lc.filtered_source)},
+                 {"lidar_kernel_drops", std::to_string(lidar_kernel_drops_.load())},
+                 {"lidar_filtered_source", std::to_string(lidar_filtered_.load())},
                  {"scans_received", std::to_string(s.scans_received)},
                  {"scans_dropped", std::to_string(s.scans_dropped)},
                  {"imu_samples", std::to_string(s.imu_samples)},
@@ -947,6 +959,7 @@ class LivePipeline final : public Pipeline {
   NavState fast_base_;
   Mat24 fast_covariance_ = Mat24::Zero();
   bool have_fast_base_ = false;
+  StampNs last_fast_stamp_ns_ = 0;       // the last sample the publisher saw (IMU clock)
   std::vector<ImuSample> fast_samples_;  // since fast_base_.stamp_ns, capacity kMaxFastSamples
   StampNs time_offset_ns_ = 0;
   bool have_out_ = false;
@@ -966,6 +979,8 @@ class LivePipeline final : public Pipeline {
   // Faults (written by the device / estimator threads, read by the publisher).
   std::atomic<std::uint64_t> lidar_malformed_{0};
   std::atomic<std::uint64_t> lidar_late_{0};
+  std::atomic<std::uint64_t> lidar_kernel_drops_{0};
+  std::atomic<std::uint64_t> lidar_filtered_{0};
   std::atomic<std::uint64_t> imu_implausible_{0};
   std::atomic<std::uint64_t> imu_gaps_{0};
   std::atomic<std::uint64_t> lidar_gaps_{0};
