@@ -428,7 +428,8 @@ runtime:
   # allowed: true or false
   mlockall: false
 
-  # No estimator progress for this long withholds the systemd watchdog ping.
+  # No estimator progress for this long withholds the systemd watchdog ping (progress: it processed
+  # data, or it loops waiting with nothing queued; a sensor outage alone does not withhold it).
   # unit: s | default: 2
   # allowed: 0 < value <= 600 [s]
   watchdog_stall: 2
