@@ -93,3 +93,9 @@ if(TARGET liod_app)
   target_include_directories(test_external_imu PRIVATE ${PROJECT_SOURCE_DIR}/src/app)
   target_compile_definitions(test_external_imu PRIVATE LIOD_HAVE_APP)
 endif()
+# liod-udp-replay as a process: a real capture sent to live ports, received byte for byte.
+liod_add_test(test_liod_udp_replay SOURCES test_liod_udp_replay.cpp DEPS liod_drivers_io
+              LABELS integration drivers)
+target_compile_definitions(test_liod_udp_replay PRIVATE
+                           LIOD_UDP_REPLAY_BIN="$<TARGET_FILE:liod-udp-replay>")
+add_dependencies(test_liod_udp_replay liod-udp-replay)
