@@ -100,11 +100,11 @@ void smallest_eigenpair(const Mat3& m, double& smallest, double& middle, Vec3& v
   const double n02 = c02.squaredNorm();
   const double n12 = c12.squaredNorm();
   if (n01 >= n02 && n01 >= n12 && n01 > 0.0) {
-    vector = c01 / std::sqrt(n01);
+    vector = c01 * (1.0 / std::sqrt(n01));
   } else if (n02 >= n12 && n02 > 0.0) {
-    vector = c02 / std::sqrt(n02);
+    vector = c02 * (1.0 / std::sqrt(n02));
   } else if (n12 > 0.0) {
-    vector = c12 / std::sqrt(n12);
+    vector = c12 * (1.0 / std::sqrt(n12));
   } else {
     // A triple smallest eigenvalue after rounding: fall back to the general solver.
     Eigen::SelfAdjointEigenSolver<Mat3> es;
@@ -114,21 +114,17 @@ void smallest_eigenpair(const Mat3& m, double& smallest, double& middle, Vec3& v
     vector = es.eigenvectors().col(0).normalized();
     return;
   }
-  // The cubic's roots lose up to half the digits near a double eigenvalue (a line's two zero
+  // The Newton estimate may carry a large relative error near a double root (a line's two zero
   // eigenvalues): take the smallest as the Rayleigh quotient of the vector (error quadratic in
-  // the vector's) and the middle as the smaller eigenvalue of m restricted to the plane
-  // orthogonal to it, from the stable form of the 2x2 quadratic.
+  // the vector's), and the other two as the roots of l^2 - (c2 - smallest) l + (c1 - smallest
+  // (c2 - smallest)), their sum and product, in the stable form (the middle one as product over
+  // larger): the middle is accurate to rounding of the largest, or to about sqrt(epsilon) of it
+  // when the two are nearly equal (a disc-like patch, far above the collinearity threshold).
   smallest = vector.dot(m * vector);
-  const Vec3 u = vector.unitOrthogonal();
-  const Vec3 w = vector.cross(u);
-  const Vec3 mu = m * u;
-  const Vec3 mw = m * w;
-  const double uu = u.dot(mu);
-  const double ww = w.dot(mw);
-  const double uw = u.dot(mw);
-  const double half_diff = 0.5 * (uu - ww);
-  const double larger = 0.5 * (uu + ww) + std::sqrt(half_diff * half_diff + uw * uw);
-  middle = larger != 0.0 ? (uu * ww - uw * uw) / larger : 0.0;
+  const double rest = c2 - smallest;
+  const double product = c1 - smallest * rest;
+  const double larger = 0.5 * (rest + std::sqrt(std::max(rest * rest - 4.0 * product, 0.0)));
+  middle = larger != 0.0 ? product / larger : 0.0;
   if (middle < smallest) std::swap(middle, smallest);
 }
 

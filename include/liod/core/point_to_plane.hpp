@@ -83,9 +83,12 @@ inline constexpr int kHColumnToErr[HIdx::kDim] = {
     ErrIdx::kTimeOffset};
 
 /// Smallest and middle eigenvalue of the symmetric 3x3 matrix m and a unit eigenvector of the
-/// smallest, in closed form (trigonometric solution of the characteristic cubic; the vector from
-/// cross products of the rows of m - smallest I). Cheaper than a full eigen decomposition; the
-/// vector is accurate when the smallest eigenvalue is separated from the middle one (a plane).
+/// smallest, without a full eigen decomposition: Newton's method on the characteristic cubic for
+/// the smallest root, the vector from cross products of the rows of m - root I, then the smallest
+/// eigenvalue as the vector's Rayleigh quotient and the middle one from the invariants (Eigen's
+/// solver only for a triple root). The vector is accurate when the smallest eigenvalue is
+/// separated from the middle one (a plane); for a double smallest root it is some vector of that
+/// eigenspace.
 void smallest_eigenpair(const math::Mat3& m, double& smallest, double& middle, math::Vec3& vector);
 
 /// Total-least-squares plane of `points` (see the file comment); false when fewer than 3 points,
