@@ -9,8 +9,8 @@
 //    tests/unit/publish/test_dds_publisher_alloc.cpp);
 //  - housekeeping (the 1 Hz STATUS line and diagnostics strings, log lines of rare events) is
 //    marked by the pipeline and counted apart.
-// Replaces the global allocation functions, so it is its own executable; under a sanitizer
-// nothing is replaced and the test skips.
+// Replaces the global allocation functions (tests/unit/runtime/alloc_counter.hpp), so it is its
+// own executable; under a sanitizer nothing is replaced and the test skips.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -31,129 +31,28 @@
 #include "liod/drivers/io/udp_replayer.hpp"
 #include "liod/runtime/thread_role.hpp"
 #include "pipeline.hpp"
-
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-#define LIOD_ALLOC_COUNTING 0
-#elif defined(__GLIBC__)
-#define LIOD_ALLOC_COUNTING 1
-#else
-#define LIOD_ALLOC_COUNTING 0
-#endif
+#include "unit/runtime/alloc_counter.hpp"
 
 namespace {
 
 using liod::runtime::ThreadRole;
+using liod::test_support::AllocKind;
 
-std::atomic<bool> g_counting{false};
 /// Per ThreadRole: hot-path operator new, hot-path malloc family, housekeeping (either).
 std::array<std::atomic<std::size_t>, liod::runtime::kThreadRoles> g_new{};
 std::array<std::atomic<std::size_t>, liod::runtime::kThreadRoles> g_malloc{};
 std::array<std::atomic<std::size_t>, liod::runtime::kThreadRoles> g_housekeeping{};
 
-inline void note(bool is_new) {
-  if (!g_counting.load(std::memory_order_relaxed)) return;
+void attribute(AllocKind kind) {
   const auto role = static_cast<std::size_t>(liod::runtime::thread_role());
   if (liod::runtime::in_housekeeping()) {
     g_housekeeping[role].fetch_add(1, std::memory_order_relaxed);
   } else {
-    (is_new ? g_new : g_malloc)[role].fetch_add(1, std::memory_order_relaxed);
+    (kind == AllocKind::kNew ? g_new : g_malloc)[role].fetch_add(1, std::memory_order_relaxed);
   }
 }
 
 }  // namespace
-
-#if LIOD_ALLOC_COUNTING
-extern "C" {
-void* __libc_malloc(std::size_t size);
-void* __libc_calloc(std::size_t n, std::size_t size);
-void* __libc_realloc(void* p, std::size_t size);
-void* __libc_memalign(std::size_t alignment, std::size_t size);
-void __libc_free(void* p);
-
-void* malloc(std::size_t size) {
-  note(false);
-  return __libc_malloc(size);
-}
-void* calloc(std::size_t n, std::size_t size) {
-  note(false);
-  return __libc_calloc(n, size);
-}
-void* realloc(void* p, std::size_t size) {
-  note(false);
-  return __libc_realloc(p, size);
-}
-void free(void* p) {
-  __libc_free(p);
-}
-}
-
-namespace {
-void* counted_new(std::size_t size, std::size_t alignment) {
-  note(true);
-  return alignment > alignof(std::max_align_t) ? __libc_memalign(alignment, size == 0 ? 1 : size)
-                                               : __libc_malloc(size == 0 ? 1 : size);
-}
-}  // namespace
-
-void* operator new(std::size_t size) {
-  if (void* p = counted_new(size, 0)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) {
-  if (void* p = counted_new(size, 0)) return p;
-  throw std::bad_alloc();
-}
-void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
-  return counted_new(size, 0);
-}
-void* operator new[](std::size_t size, const std::nothrow_t&) noexcept {
-  return counted_new(size, 0);
-}
-void* operator new(std::size_t size, std::align_val_t al) {
-  if (void* p = counted_new(size, static_cast<std::size_t>(al))) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size, std::align_val_t al) {
-  if (void* p = counted_new(size, static_cast<std::size_t>(al))) return p;
-  throw std::bad_alloc();
-}
-void* operator new(std::size_t size, std::align_val_t al, const std::nothrow_t&) noexcept {
-  return counted_new(size, static_cast<std::size_t>(al));
-}
-void* operator new[](std::size_t size, std::align_val_t al, const std::nothrow_t&) noexcept {
-  return counted_new(size, static_cast<std::size_t>(al));
-}
-void operator delete(void* p) noexcept {
-  __libc_free(p);
-}
-void operator delete[](void* p) noexcept {
-  __libc_free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  __libc_free(p);
-}
-void operator delete[](void* p, std::size_t) noexcept {
-  __libc_free(p);
-}
-void operator delete(void* p, const std::nothrow_t&) noexcept {
-  __libc_free(p);
-}
-void operator delete[](void* p, const std::nothrow_t&) noexcept {
-  __libc_free(p);
-}
-void operator delete(void* p, std::align_val_t) noexcept {
-  __libc_free(p);
-}
-void operator delete[](void* p, std::align_val_t) noexcept {
-  __libc_free(p);
-}
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept {
-  __libc_free(p);
-}
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept {
-  __libc_free(p);
-}
-#endif
 
 namespace {
 
@@ -175,9 +74,9 @@ bool wait_until(Done&& done, std::chrono::seconds timeout) {
 }
 
 TEST(DaemonAlloc, SteadyStateHotPathMakesNoAllocation) {
-#if !LIOD_ALLOC_COUNTING
-  GTEST_SKIP() << "allocation functions are not replaced under a sanitizer";
-#endif
+  if (!liod::test_support::kAllocCountingEnabled) {
+    GTEST_SKIP() << "allocation functions are not replaced under a sanitizer";
+  }
   const fs::path dir =
       fs::temp_directory_path() / ("liod_daemon_alloc_" + std::to_string(::getpid()));
   fs::remove_all(dir);
@@ -232,9 +131,11 @@ TEST(DaemonAlloc, SteadyStateHotPathMakesNoAllocation) {
   auto scans = [&] { return (*pipeline)->snapshot().scans_processed; };
   ASSERT_TRUE(wait_until([&] { return scans() >= 60; }, 60s)) << scans();
   const liod::app::PipelineSnapshot before = (*pipeline)->snapshot();
-  g_counting = true;
+  liod::test_support::set_alloc_observer(&attribute);
+  liod::test_support::AllocCountScope counting;
   const bool counted = wait_until([&] { return scans() >= before.scans_processed + 50; }, 60s);
-  g_counting = false;
+  const liod::test_support::AllocCounts total = counting.stop();
+  liod::test_support::set_alloc_observer(nullptr);
   const liod::app::PipelineSnapshot after = (*pipeline)->snapshot();
   lidar_thread.join();
   imu_thread.join();
@@ -251,6 +152,7 @@ TEST(DaemonAlloc, SteadyStateHotPathMakesNoAllocation) {
     std::printf("%-9s new %zu, malloc %zu, housekeeping %zu\n", names[r], g_new[r].load(),
                 g_malloc[r].load(), g_housekeeping[r].load());
   }
+  std::printf("all threads: %zu allocations\n", total.allocations);
   std::printf(
       "counted over %lu scans, %lu IMU samples, %lu odometry, %lu IMU-rate poses, %lu "
       "clouds published\n",

@@ -41,14 +41,22 @@ struct AllocCounts {
   std::size_t releases = 0;     ///< operator delete / free of a non-null pointer
 };
 
+/// Which allocation function was called.
+enum class AllocKind : unsigned char { kNew, kMalloc };
+/// Called on the allocating thread for every counted allocation (while counting is on), e.g. to
+/// attribute allocations to threads. Must not allocate.
+using AllocObserver = void (*)(AllocKind);
+
 namespace alloc_detail {
 inline std::atomic<int> g_counting{0};
 inline std::atomic<std::size_t> g_allocations{0};
 inline std::atomic<std::size_t> g_releases{0};
+inline std::atomic<AllocObserver> g_observer{nullptr};
 
-inline void note_allocation() {
+inline void note_allocation(AllocKind kind) {
   if (g_counting.load(std::memory_order_relaxed) > 0) {
     g_allocations.fetch_add(1, std::memory_order_relaxed);
+    if (const AllocObserver f = g_observer.load(std::memory_order_relaxed)) f(kind);
   }
 }
 inline void note_release(const void* p) {
@@ -57,6 +65,11 @@ inline void note_release(const void* p) {
   }
 }
 }  // namespace alloc_detail
+
+/// Installs (or, with nullptr, removes) the observer of counted allocations.
+inline void set_alloc_observer(AllocObserver observer) {
+  alloc_detail::g_observer.store(observer, std::memory_order_seq_cst);
+}
 
 inline AllocCounts alloc_counts() {
   return {alloc_detail::g_allocations.load(), alloc_detail::g_releases.load()};
@@ -102,15 +115,15 @@ void __libc_free(void* p);
 
 // glibc's documented way to replace malloc: define malloc, free, calloc and realloc.
 void* malloc(std::size_t size) {
-  liod::test_support::alloc_detail::note_allocation();
+  liod::test_support::alloc_detail::note_allocation(liod::test_support::AllocKind::kMalloc);
   return __libc_malloc(size);
 }
 void* calloc(std::size_t n, std::size_t size) {
-  liod::test_support::alloc_detail::note_allocation();
+  liod::test_support::alloc_detail::note_allocation(liod::test_support::AllocKind::kMalloc);
   return __libc_calloc(n, size);
 }
 void* realloc(void* p, std::size_t size) {
-  liod::test_support::alloc_detail::note_allocation();
+  liod::test_support::alloc_detail::note_allocation(liod::test_support::AllocKind::kMalloc);
   return __libc_realloc(p, size);
 }
 void free(void* p) {
@@ -121,13 +134,13 @@ void free(void* p) {
 
 namespace liod::test_support::alloc_detail {
 inline void* counted_new(std::size_t size) {
-  note_allocation();
+  note_allocation(AllocKind::kNew);
   void* p = __libc_malloc(size == 0 ? 1 : size);
   if (p == nullptr) throw std::bad_alloc();
   return p;
 }
 inline void* counted_new_aligned(std::size_t size, std::align_val_t al) {
-  note_allocation();
+  note_allocation(AllocKind::kNew);
   void* p = __libc_memalign(static_cast<std::size_t>(al), size == 0 ? 1 : size);
   if (p == nullptr) throw std::bad_alloc();
   return p;
