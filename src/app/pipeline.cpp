@@ -246,7 +246,9 @@ class LivePipeline final : public Pipeline {
   }
 
   std::expected<void, std::string> start() override {
-    if (cfg_.runtime.mlockall && ::mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
+    // MCL_ONFAULT: pages are locked as they are first touched, so address space reserved but
+    // not used (the map's node pool reserves its bound up front) does not become resident.
+    if (cfg_.runtime.mlockall && ::mlockall(MCL_CURRENT | MCL_FUTURE | MCL_ONFAULT) != 0) {
       log(LogLevel::kWarning, std::string("runtime.mlockall: mlockall failed: ") +
                                   std::strerror(errno) + " (needs CAP_IPC_LOCK or LimitMEMLOCK)");
     }
