@@ -417,7 +417,8 @@ runtime:
   # allowed: an integer -1 <= value <= 1023
   estimator_cpu: -1
 
-  # SCHED_FIFO priority of the estimator thread (0 = normal scheduling; needs CAP_SYS_NICE).
+  # SCHED_FIFO priority of the estimator and LiDAR threads; the IMU and publisher threads get one
+  # more, so a high-rate pose preempts a scan update (0 = normal scheduling; needs CAP_SYS_NICE).
   # unit: - | default: 0
   # allowed: an integer 0 <= value <= 99
   realtime_priority: 0

@@ -269,6 +269,7 @@ class LivePipeline final : public Pipeline {
       runtime::set_thread_role(ThreadRole::kPublisher, "liod-publish");
       publisher_loop();
     });
+    configure_threads();
     return {};
   }
 
@@ -276,6 +277,37 @@ class LivePipeline final : public Pipeline {
   /// was estimated is published: the device threads end first (within their 100 ms receive
   /// time-out), then the estimator after draining the rings, then the publisher after draining
   /// the outputs.
+  /// runtime.estimator_cpu pins the estimator; runtime.realtime_priority P > 0 runs the
+  /// estimator and the LiDAR thread at SCHED_FIFO P and the IMU and publisher threads at P + 1,
+  /// so that a high-rate pose (IMU sample in, pose out: short bursts) preempts a scan update
+  /// instead of queueing behind it. A refusal is a warning naming the key (needs CAP_SYS_NICE).
+  void configure_threads() {
+    if (cfg_.runtime.estimator_cpu >= 0) {
+      cpu_set_t set;
+      CPU_ZERO(&set);
+      CPU_SET(static_cast<unsigned>(cfg_.runtime.estimator_cpu), &set);
+      if (const int e =
+              pthread_setaffinity_np(estimator_thread_.native_handle(), sizeof(set), &set);
+          e != 0) {
+        log(LogLevel::kWarning, "runtime.estimator_cpu: " + std::string(std::strerror(e)));
+      }
+    }
+    const int p = cfg_.runtime.realtime_priority;
+    if (p <= 0) return;
+    const int high = std::min(p + 1, sched_get_priority_max(SCHED_FIFO));
+    for (const auto& [thread, priority] :
+         {std::pair{&estimator_thread_, p}, std::pair{&lidar_thread_, p},
+          std::pair{&imu_thread_, high}, std::pair{&publisher_thread_, high}}) {
+      sched_param sp{};
+      sp.sched_priority = priority;
+      if (const int e = pthread_setschedparam(thread->native_handle(), SCHED_FIFO, &sp); e != 0) {
+        log(LogLevel::kWarning, "runtime.realtime_priority: SCHED_FIFO refused: " +
+                                    std::string(std::strerror(e)) + " (needs CAP_SYS_NICE)");
+        return;
+      }
+    }
+  }
+
   void stop() override {
     stop_inputs_.store(true, std::memory_order_release);
     for (std::thread* t : {&lidar_thread_, &imu_thread_}) {
@@ -403,24 +435,6 @@ class LivePipeline final : public Pipeline {
   }
 
   // ---- Estimator thread.
-  void configure_estimator_thread() {
-    if (cfg_.runtime.estimator_cpu >= 0) {
-      cpu_set_t set;
-      CPU_ZERO(&set);
-      CPU_SET(static_cast<unsigned>(cfg_.runtime.estimator_cpu), &set);
-      if (const int e = pthread_setaffinity_np(pthread_self(), sizeof(set), &set); e != 0) {
-        affinity_error_ = std::strerror(e);
-      }
-    }
-    if (cfg_.runtime.realtime_priority > 0) {
-      sched_param p{};
-      p.sched_priority = cfg_.runtime.realtime_priority;
-      if (const int e = pthread_setschedparam(pthread_self(), SCHED_FIFO, &p); e != 0) {
-        priority_error_ = std::strerror(e);
-      }
-    }
-  }
-
   void push_output(Output&& o) {
     if (outputs_->push_drop_oldest(std::move(o))) {
       outputs_dropped_.fetch_add(1, std::memory_order_relaxed);
@@ -429,7 +443,6 @@ class LivePipeline final : public Pipeline {
   }
 
   void estimator_loop() {
-    configure_estimator_thread();
     ScanBundle bundle;
     ImuRecord rec;
     ScanSlot slot;
@@ -637,12 +650,6 @@ class LivePipeline final : public Pipeline {
     const StampNs started_ns = steady_ns();
     bool warned_lidar = false;
     bool warned_imu = false;
-    if (!affinity_error_.empty())
-      log(LogLevel::kWarning, "runtime.estimator_cpu: " + affinity_error_);
-    if (!priority_error_.empty()) {
-      log(LogLevel::kWarning, "runtime.realtime_priority: SCHED_FIFO refused: " + priority_error_ +
-                                  " (needs CAP_SYS_NICE)");
-    }
     CloudSlot cloud;
     ImuRecord fast;
     for (bool last_pass = false; !last_pass;) {
@@ -946,8 +953,6 @@ class LivePipeline final : public Pipeline {
   bool have_imu_ = false;
   std::array<std::pair<StampNs, StampNs>, kArrivalSlots> arrivals_{};  // scan end -> received
   std::size_t arrival_next_ = 0;
-  std::string affinity_error_;
-  std::string priority_error_;
   StampNs imu_gap_ns_ = 0;    // runtime.imu_gap (also read by the publisher; set before start)
   StampNs lidar_gap_ns_ = 0;  // runtime.lidar_gap
   StampNs last_scan_end_ns_ = 0;

@@ -65,7 +65,7 @@ struct RuntimeConfig {
   int imu_ring_capacity = 4096;   ///< IMU samples buffered
   int result_ring_capacity = 64;  ///< results buffered for the publisher
   int estimator_cpu = -1;         ///< pin the estimator thread to this CPU (-1 = no pinning)
-  int realtime_priority = 0;      ///< SCHED_FIFO priority of the estimator (0 = normal)
+  int realtime_priority = 0;      ///< SCHED_FIFO: estimator/LiDAR P, IMU/publisher P+1 (0 = normal)
   bool mlockall = false;          ///< lock the process's memory (mlockall)
   double watchdog_stall = 2.0;    ///< no estimator progress for this long withholds WATCHDOG=1 [s]
   double input_timeout = 5.0;     ///< no data from a device for this long is an error [s]
