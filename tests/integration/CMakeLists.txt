@@ -45,8 +45,9 @@ if(TARGET liod AND TARGET liod-echo)
   target_compile_definitions(test_daemon PRIVATE
                              LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
                              LIOD_BIN="$<TARGET_FILE:liod>"
-                             LIOD_ECHO_BIN="$<TARGET_FILE:liod-echo>")
-  add_dependencies(test_daemon liod-sim liod liod-echo)
+                             LIOD_ECHO_BIN="$<TARGET_FILE:liod-echo>"
+                             LIOD_REPLAY_BIN="$<TARGET_FILE:liod-replay>")
+  add_dependencies(test_daemon liod-sim liod liod-echo liod-replay)
   # The live pipeline in-process under a counting allocator: no allocation on the hot path.
   liod_add_test(test_daemon_alloc SOURCES test_daemon_alloc.cpp
                 DEPS liod_app liod_config liod_drivers_io LABELS integration daemon TIMEOUT 300)

@@ -1,7 +1,8 @@
 // The daemon end to end on loopback, as a user runs it: liod starts from config/ouster.yaml
 // (overrides only for the metadata path, the UDP ports and the DDS domain), a simulated Ouster
 // recording is sent to its UDP ports at the recorded pace by liod's replayer, liod-echo records
-// the published nav_msgs/Odometry, and the trajectory is compared with the ground truth. The
+// the published nav_msgs/Odometry, and the trajectory is compared with the ground truth and with
+// liod-replay's on the same recording. The
 // systemd protocol is checked through a real NOTIFY_SOCKET: READY=1 only after data arrived,
 // WATCHDOG=1, STATUS= lines, STOPPING=1 on SIGTERM, exit status 0.
 #include <fcntl.h>
@@ -17,6 +18,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <cstdlib>
 #include <cstring>
@@ -255,8 +257,28 @@ TEST(Daemon, OusterOnLoopbackPublishesTheTrajectory) {
   // The last pose can lie a few ms past the ground truth's end (host-stamp shift).
   EXPECT_GE(r->matched + 1, est->size());
   EXPECT_LT(r->ate_m.rmse, 0.10) << "ATE " << r->ate_m.rmse;
-  std::printf("daemon on loopback: %zu poses, ATE RMSE %.4f m, max %.4f m\n", est->size(),
-              r->ate_m.rmse, r->ate_m.max);
+
+  // liod-replay on the same recording with the same config: the offline run of the same core.
+  const fs::path replay_tum = dir / "replay.tum";
+  ASSERT_EQ(sh(std::string(LIOD_REPLAY_BIN) +
+                   " --config " LIOD_SOURCE_DIR "/config/ouster.yaml --set lidar.metadata=" +
+                   (rec / "ouster_metadata.json").string() + " --input " +
+                   (rec / "ouster.pcap").string() + " --trajectory " + replay_tum.string(),
+               dir / "replay.log"),
+            0)
+      << slurp(dir / "replay.log");
+  auto replayed = liod::dataset::read_tum(replay_tum);
+  ASSERT_TRUE(replayed);
+  const auto rr = liod::eval::evaluate(*gt, *replayed);
+  ASSERT_TRUE(rr) << rr.error();
+  // Live timing (which IMU samples a scan sees first, host-stamp mapping) may differ a little;
+  // the accuracy must not.
+  EXPECT_LT(std::abs(r->ate_m.rmse - rr->ate_m.rmse), 0.01)
+      << "daemon " << r->ate_m.rmse << " m, liod-replay " << rr->ate_m.rmse << " m";
+  std::printf(
+      "daemon on loopback: %zu poses, ATE RMSE %.4f m, max %.4f m; liod-replay on the "
+      "same recording: %zu poses, ATE RMSE %.4f m\n",
+      est->size(), r->ate_m.rmse, r->ate_m.max, replayed->size(), rr->ate_m.rmse);
   fs::remove_all(dir);
 }
 
