@@ -586,16 +586,20 @@ class LivePipeline final : public Pipeline {
       lidar_gaps_bridged_.fetch_add(1, std::memory_order_relaxed);
       return;
     }
-    const OdometryResult r = odometry_->process(bundle);
+    // The pose goes out as soon as the update is done (EarlyPoseSink), before the map insert.
+    early_sink_.self = this;
+    early_sink_.bundle = &bundle;
+    const OdometryResult r = odometry_->process(bundle, &early_sink_);
     scans_processed_.fetch_add(1, std::memory_order_relaxed);
     status_counts_[static_cast<std::size_t>(r.health.status) % status_counts_.size()].fetch_add(
         1, std::memory_order_relaxed);
     if (r.health.status == OdometryStatus::kSkipped) last_skip_reason_.store(r.health.skip_reason);
     last_progress_ns_.store(steady_ns(), std::memory_order_relaxed);
-    if (!r.has_pose || r.health.status == OdometryStatus::kSkipped) {
-      status_.store(static_cast<int>(r.health.status), std::memory_order_relaxed);
-      return;
-    }
+    status_.store(static_cast<int>(r.health.status), std::memory_order_relaxed);
+  }
+
+  /// A scan's pose, from Odometry::process before its map insert, to the publisher.
+  void push_pose(const OdometryResult& r, const ScanBundle& bundle) {
     Output o;
     o.kind = Output::Kind::kScan;
     o.sensor_ns = r.stamp_ns;
@@ -614,10 +618,15 @@ class LivePipeline final : public Pipeline {
     for (const auto& [end_ns, received_ns] : arrivals_) {
       if (end_ns == bundle.scan.end_ns) o.received_ns = received_ns;
     }
-    status_.store(static_cast<int>(r.health.status), std::memory_order_relaxed);
     if (clouds_) push_cloud(o);
     push_output(std::move(o));
   }
+
+  struct EarlySink final : EarlyPoseSink {
+    LivePipeline* self = nullptr;
+    const ScanBundle* bundle = nullptr;
+    void on_pose(const OdometryResult& early) override { self->push_pose(early, *bundle); }
+  };
 
   /// The registered scan to the publisher: copied into a recycled, reserved buffer (no
   /// allocation); dropped and counted when the publisher still holds both buffers.
@@ -953,6 +962,7 @@ class LivePipeline final : public Pipeline {
   bool have_imu_ = false;
   std::array<std::pair<StampNs, StampNs>, kArrivalSlots> arrivals_{};  // scan end -> received
   std::size_t arrival_next_ = 0;
+  EarlySink early_sink_;
   StampNs imu_gap_ns_ = 0;    // runtime.imu_gap (also read by the publisher; set before start)
   StampNs lidar_gap_ns_ = 0;  // runtime.lidar_gap
   StampNs last_scan_end_ns_ = 0;

@@ -128,7 +128,7 @@ struct Odometry::Impl {
     return moved;
   }
 
-  OdometryResult process(const ScanBundle& bundle) {
+  OdometryResult process(const ScanBundle& bundle, EarlyPoseSink* early) {
     OdometryResult r;
     const StampNs t_start = now();
     r.stamp_ns = bundle.scan.end_ns;
@@ -249,8 +249,25 @@ struct Odometry::Impl {
                             : OdometryStatus::kTracking;
     }
 
-    // 6. Insert into the map and keep the local map bounded.
+    // 6. The pose is final: hand it out before the map insert.
     body_to_world();
+    r.has_pose = true;
+    r.state = x;
+    r.covariance = P;
+    r.timing.propagate_ms = ms(t0, t1);
+    r.timing.preprocess_ms = ms(t1, t2);
+    r.timing.deskew_ms = ms(t2, t3);
+    r.timing.downsample_ms = ms(t3, t4);
+    StampNs early_ns = 0;  // the sink's own time, not the map's
+    if (early != nullptr) {
+      r.health.map_points = map.valid_size();
+      const StampNs t_early = now();
+      r.timing.total_ms = ms(t_start, t_early);
+      early->on_pose(r);
+      early_ns = now() - t_early;
+    }
+
+    // 7. Insert into the map and keep the local map bounded.
     r.health.map_moved = trim_local_map(x.p_world_imu);
     if (have_hints) {
       // The update's last neighbour search saves most voxel searches of the insert.
@@ -268,16 +285,9 @@ struct Odometry::Impl {
     }
     const StampNs t6 = now();
 
-    r.has_pose = true;
-    r.state = x;
-    r.covariance = P;
     r.health.map_points = map.valid_size();
-    r.timing.propagate_ms = ms(t0, t1);
-    r.timing.preprocess_ms = ms(t1, t2);
-    r.timing.deskew_ms = ms(t2, t3);
-    r.timing.downsample_ms = ms(t3, t4);
-    r.timing.map_ms = ms(t5, t6);
-    r.timing.total_ms = ms(t_start, t6);
+    r.timing.map_ms = ms(t5, t6 - early_ns);
+    r.timing.total_ms = ms(t_start, t6 - early_ns);
     return r;
   }
 
@@ -336,8 +346,8 @@ Odometry::Odometry(Odometry&&) noexcept = default;
 Odometry& Odometry::operator=(Odometry&&) noexcept = default;
 Odometry::~Odometry() = default;
 
-OdometryResult Odometry::process(const ScanBundle& bundle) {
-  return impl_->process(bundle);
+OdometryResult Odometry::process(const ScanBundle& bundle, EarlyPoseSink* early) {
+  return impl_->process(bundle, early);
 }
 
 bool Odometry::predict(std::span<const ImuSample> samples, StampNs target_imu_ns,

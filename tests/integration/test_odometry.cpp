@@ -449,6 +449,58 @@ TEST(Odometry, SameInputGivesBitIdenticalPoses) {
   }
 }
 
+// The early pose (before the map insert, what the daemon publishes) is the result's pose, for
+// exactly the scans with a pose, and the registered scan is already this scan's when it comes.
+TEST(Odometry, EarlyPoseIsTheResultsPoseBeforeTheMapInsert) {
+  const auto& seq = short_street();
+  ASSERT_TRUE(seq.has_value()) << seq.error();
+  auto odo = Odometry::create(odometry_config());
+  ASSERT_TRUE(odo) << odo.error();
+  struct Sink final : EarlyPoseSink {
+    const Odometry* odo = nullptr;
+    std::vector<OdometryResult> early;
+    std::vector<std::size_t> registered_sizes;
+    void on_pose(const OdometryResult& r) override {
+      early.push_back(r);
+      registered_sizes.push_back(odo->last_registered_scan().size());
+    }
+  } sink;
+  sink.odo = &*odo;
+  std::size_t with_pose = 0;
+  for (const ScanBundle& b : seq->bundles) {
+    const std::size_t calls = sink.early.size();
+    const OdometryResult r = odo->process(b, &sink);
+    const bool pose = r.has_pose && r.health.status != OdometryStatus::kSkipped;
+    ASSERT_EQ(sink.early.size(), calls + (pose ? 1 : 0)) << "scan " << with_pose;
+    if (!pose) continue;
+    ++with_pose;
+    const OdometryResult& e = sink.early.back();
+    EXPECT_EQ(e.stamp_ns, r.stamp_ns);
+    EXPECT_EQ(e.health.status, r.health.status);
+    EXPECT_EQ(
+        std::memcmp(e.state.R_world_imu.data(), r.state.R_world_imu.data(), sizeof(double) * 9), 0);
+    EXPECT_EQ(
+        std::memcmp(e.state.p_world_imu.data(), r.state.p_world_imu.data(), sizeof(double) * 3), 0);
+    EXPECT_EQ(std::memcmp(e.covariance.data(), r.covariance.data(),
+                          sizeof(double) * ErrIdx::kDim * ErrIdx::kDim),
+              0);
+    EXPECT_EQ(e.timing.map_ms, 0.0);  // stops before the insert
+    EXPECT_LE(e.health.map_points, r.health.map_points + r.health.points_in);
+    EXPECT_EQ(sink.registered_sizes.back(), odo->last_registered_scan().size());
+    EXPECT_GT(sink.registered_sizes.back(), 0U);
+  }
+  EXPECT_GT(with_pose, seq->bundles.size() / 2);
+  // Processing with the sink gives the same poses as without it.
+  const OdoRun plain = run_odometry(seq->bundles);
+  ASSERT_EQ(plain.poses.size(), with_pose);
+  for (std::size_t i = 0; i < with_pose; ++i) {
+    EXPECT_EQ(std::memcmp(plain.poses[i].p.data(), sink.early[i].state.p_world_imu.data(),
+                          sizeof(double) * 3),
+              0)
+        << "pose " << i;
+  }
+}
+
 // Parallel residual evaluation: the worker threads query the map concurrently (the ikd-Tree's
 // k-NN is read-only); tools/test runs this test under ThreadSanitizer too. Chunked sums round
 // differently from one thread's, so poses agree closely, not bit for bit; two runs with the same

@@ -79,6 +79,18 @@ struct OdometryResult {
   StageTiming timing;
 };
 
+/// Receives a scan's pose as soon as the update is done, before the map insert (which only the
+/// next scan needs): a live caller publishes it without waiting for the insert. Called on the
+/// thread that runs process(), at most once per call, only for a scan that yields a pose (not for
+/// skipped or initialising ones). `early` holds the final state, covariance, status and health;
+/// its map size is the one before the insert and its timing stops before the insert.
+/// last_registered_scan() is already this scan's.
+class EarlyPoseSink {
+ public:
+  virtual ~EarlyPoseSink() = default;
+  virtual void on_pose(const OdometryResult& early) = 0;
+};
+
 class Odometry {
  public:
   /// Validates the config (errors name the field and value).
@@ -88,8 +100,10 @@ class Odometry {
   Odometry& operator=(Odometry&&) noexcept;
   ~Odometry();
 
-  /// Processes one bundle (see scan_bundle.hpp for what it must contain).
-  OdometryResult process(const ScanBundle& bundle);
+  /// Processes one bundle (see scan_bundle.hpp for what it must contain). With `early`, the
+  /// scan's pose is also handed to it before the map insert (see EarlyPoseSink); the result is
+  /// the same either way.
+  OdometryResult process(const ScanBundle& bundle, EarlyPoseSink* early = nullptr);
 
   /// High-rate output: the current state propagated (mean only) through `samples` to the IMU
   /// time target_ns, without changing the filter. False before initialisation or when the samples
