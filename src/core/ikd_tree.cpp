@@ -191,13 +191,17 @@ void collect_valid(const Node* n, std::vector<Point>& out) {
   collect_valid(n->right, out);
 }
 
-/// Builds a balanced subtree of [begin, end) into nodes[next...], in pre-order so that a parent
-/// and its left child are neighbours in memory ([ikd] Alg. 1: median split on the axis of
-/// largest spread). Touches nothing but the points and the given nodes, so the worker thread
-/// can run it.
-Node* build_range(Point* begin, Point* end, Node* const* nodes, std::size_t& next) {
-  if (begin == end) {
-    return nullptr;
+/// First half of [ikd] Alg. 1 "Build": permutes [begin, end) into the implicit layout of a
+/// balanced tree (median split on the axis of largest spread; the range's node is its middle
+/// element, begin + (end - begin) / 2, its subtrees the halves either side) and stores each
+/// node's split axis at the same offset in `axes` (axes[0] belongs to *base). Touches nothing but
+/// the points and the axes, so the worker thread runs it; link_range() turns the layout into nodes.
+void order_range(Point* base, Point* begin, Point* end, std::uint8_t* axes) {
+  if (end - begin <= 1) {
+    if (begin != end) {
+      axes[begin - base] = 0;
+    }
+    return;
   }
   float lo[kDims] = {kInf, kInf, kInf};
   float hi[kDims] = {-kInf, -kInf, -kInf};
@@ -216,21 +220,9 @@ Node* build_range(Point* begin, Point* end, Node* const* nodes, std::size_t& nex
   Point* mid = begin + (end - begin) / 2;
   std::nth_element(begin, mid, end,
                    [axis](const Point& a, const Point& b) { return a[axis] < b[axis]; });
-  Node* n = nodes[next++];
-  for (int i = 0; i < kDims; ++i) {
-    n->lo[i] = lo[i];
-    n->hi[i] = hi[i];
-    n->p[i] = (*mid)[i];
-  }
-  n->axis = static_cast<std::uint8_t>(axis);
-  n->point_deleted = false;
-  n->tree_deleted = false;
-  n->on_rebuild_path = false;
-  n->size = static_cast<std::uint32_t>(end - begin);
-  n->invalid = 0;
-  n->left = build_range(begin, mid, nodes, next);
-  n->right = build_range(mid + 1, end, nodes, next);
-  return n;
+  axes[mid - base] = static_cast<std::uint8_t>(axis);
+  order_range(base, begin, mid, axes);
+  order_range(base, mid + 1, end, axes);
 }
 
 /// Chunked node pool with an intrusive free list (a free node's `left` links the next one), so
@@ -288,6 +280,9 @@ class NodePool {
   std::size_t free_count() const { return free_count_; }
   std::size_t capacity() const { return capacity_; }
   std::size_t in_use() const { return bumped_ - free_count_; }
+  /// Nodes ever handed out by the bump allocator since reset(): the pool's high-water mark (the
+  /// nodes whose memory has been touched).
+  std::size_t touched() const { return bumped_; }
   std::size_t bytes() const {
     return capacity_ * sizeof(Node) + chunks_.capacity() * sizeof(Chunk);
   }
@@ -310,6 +305,37 @@ class NodePool {
   Node* free_head_ = nullptr;
   std::size_t free_count_ = 0;
 };
+
+/// Second half of [ikd] Alg. 1 "Build": links the layout order_range() left in [begin, end) into
+/// nodes taken from `pool` in pre-order (a parent and its left child are neighbours in memory),
+/// boxes and sizes filled bottom-up. The tree equals the one a median-split build gives.
+Node* link_range(const Point* base, const Point* begin, const Point* end, const std::uint8_t* axes,
+                 NodePool& pool) {
+  if (begin == end) {
+    return nullptr;
+  }
+  const Point* mid = begin + (end - begin) / 2;
+  Node* n = pool.allocate();
+  for (int i = 0; i < kDims; ++i) {
+    n->p[i] = (*mid)[i];
+  }
+  n->axis = axes[mid - base];
+  n->point_deleted = false;
+  n->tree_deleted = false;
+  n->on_rebuild_path = false;
+  n->left = link_range(base, begin, mid, axes, pool);
+  n->right = link_range(base, mid + 1, end, axes, pool);
+  pullup(n);
+  return n;
+}
+
+/// Builds a balanced subtree of `points` (permuted; `axes` is resized) from `pool`.
+Node* build_tree(std::vector<Point>& points, std::vector<std::uint8_t>& axes, NodePool& pool) {
+  axes.resize(points.size());
+  Point* b = points.data();
+  order_range(b, b, b + points.size(), axes.data());
+  return link_range(b, b, b + points.size(), axes.data(), pool);
+}
 
 using VoxelKey = std::array<std::int64_t, kDims>;
 
@@ -502,9 +528,9 @@ struct IkdTree::Impl {
   explicit Impl(const IkdTreeConfig& c) : cfg(c) {
     pool.reserve(c.reserve_nodes);
     flat_buf.reserve(c.reserve_nodes);
-    node_buf.reserve(c.reserve_nodes);
+    axes_buf.reserve(c.reserve_nodes);
     bg_points.reserve(c.reserve_nodes);
-    bg_nodes.reserve(c.reserve_nodes);
+    bg_axes.reserve(c.reserve_nodes);
     path.reserve(kReservedDepth);
     bg_path.reserve(kReservedDepth);
     bg_log.reserve(c.reserve_nodes > 0 ? kReservedLogOps : 0);
@@ -529,7 +555,7 @@ struct IkdTree::Impl {
   NodePool pool;
   std::vector<Point> flat_buf;
   std::vector<Point> voxel_buf;
-  std::vector<Node*> node_buf;
+  std::vector<std::uint8_t> axes_buf;  ///< split axes of an in-place build (order_range)
   std::vector<Node*> path;  ///< ancestors of the node the current recursion is at, root first
   bool replaying = false;
   std::uint64_t version = 0;  ///< see IkdTree::version()
@@ -554,9 +580,8 @@ struct IkdTree::Impl {
   Node** bg_slot = nullptr;    ///< the link that holds bg_root (parent's child or root)
   std::vector<Node*> bg_path;  ///< ancestors of bg_root, root first
   std::vector<Op> bg_log;
-  std::size_t bg_lent = 0;  ///< pool nodes handed to the worker
   std::vector<Point> bg_points;
-  std::vector<Node*> bg_nodes;
+  std::vector<std::uint8_t> bg_axes;
 
   // Shared with the worker; guarded by mtx.
   std::mutex mtx;
@@ -565,8 +590,7 @@ struct IkdTree::Impl {
   bool stop = false;
   bool hold = false;  ///< test hook: the worker leaves a pending job alone
   std::vector<Point> job_points;
-  std::vector<Node*> job_nodes;
-  Node* job_result = nullptr;
+  std::vector<std::uint8_t> job_axes;
   std::thread worker;
 
   // ---- criteria and rebuilds ------------------------------------------------------------------
@@ -588,7 +612,7 @@ struct IkdTree::Impl {
   }
 
   /// Releases a subtree in reverse pre-order, so that the pool hands its nodes out again in
-  /// pre-order (a rebuilt subtree then lies in memory as build_range lays it out).
+  /// pre-order (a rebuilt subtree then lies in memory as link_range lays it out).
   void free_subtree(Node* n) {
     if (n == nullptr) {
       return;
@@ -603,12 +627,7 @@ struct IkdTree::Impl {
     flat_buf.clear();
     collect_valid(old, flat_buf);
     free_subtree(old);
-    node_buf.clear();
-    for (std::size_t i = 0; i < flat_buf.size(); ++i) {
-      node_buf.push_back(pool.allocate());
-    }
-    std::size_t next = 0;
-    slot = build_range(flat_buf.data(), flat_buf.data() + flat_buf.size(), node_buf.data(), next);
+    slot = build_tree(flat_buf, axes_buf, pool);
     ++rebuilds_in_place;
   }
 
@@ -637,15 +656,16 @@ struct IkdTree::Impl {
     rebuild_in_place(slot);
   }
 
+  /// Hands the valid points of *slot to the worker, which orders them (order_range); the old
+  /// subtree stays live until finish_background() links the result into its freed nodes, so a
+  /// background rebuild needs no pool nodes beyond the tree's own ([ikd] Alg. 4 "ParRebuild"
+  /// with the node creation moved to the swap: the pool's high-water mark is the tree's largest
+  /// size, not the tree plus a copy of the rebuilt subtree).
   void start_background(Node*& slot) {
     Node* c = slot;
     bg_points.clear();
     collect_valid(c, bg_points);
-    bg_nodes.clear();
-    for (std::size_t i = 0; i < bg_points.size(); ++i) {
-      bg_nodes.push_back(pool.allocate());
-    }
-    bg_lent = bg_nodes.size();
+    bg_axes.resize(bg_points.size());
     bg_active = true;
     bg_root = c;
     bg_slot = &slot;
@@ -661,7 +681,7 @@ struct IkdTree::Impl {
     {
       const std::lock_guard lock(mtx);
       job_points.swap(bg_points);
-      job_nodes.swap(bg_nodes);
+      job_axes.swap(bg_axes);
       job_state = JobState::kPending;
     }
     cv.notify_all();
@@ -669,7 +689,7 @@ struct IkdTree::Impl {
 
   void worker_loop() {
     std::vector<Point> points;
-    std::vector<Node*> nodes;
+    std::vector<std::uint8_t> axes;
     std::unique_lock lock(mtx);
     for (;;) {
       cv.wait(lock, [this] { return stop || (job_state == JobState::kPending && !hold); });
@@ -677,14 +697,13 @@ struct IkdTree::Impl {
         return;
       }
       points.swap(job_points);
-      nodes.swap(job_nodes);
+      axes.swap(job_axes);
       lock.unlock();
-      std::size_t next = 0;
-      Node* result = build_range(points.data(), points.data() + points.size(), nodes.data(), next);
+      Point* b = points.data();
+      order_range(b, b, b + points.size(), axes.data());
       lock.lock();
       points.swap(job_points);
-      nodes.swap(job_nodes);
-      job_result = result;
+      axes.swap(job_axes);
       job_state = JobState::kDone;
       cv.notify_all();
     }
@@ -695,7 +714,6 @@ struct IkdTree::Impl {
     if (!bg_active) {
       return;
     }
-    Node* result = nullptr;
     {
       std::unique_lock lock(mtx);
       if (wait) {
@@ -703,22 +721,23 @@ struct IkdTree::Impl {
       } else if (job_state != JobState::kDone) {
         return;
       }
-      result = job_result;
-      job_result = nullptr;
       job_state = JobState::kIdle;
       bg_points.swap(job_points);
-      bg_nodes.swap(job_nodes);
+      bg_axes.swap(job_axes);
     }
-    finish_background(result);
+    finish_background();
   }
 
-  /// Replays the logged operations onto the rebuilt subtree, then swaps it in for the old one
-  /// and refreshes the ancestors ([ikd] Alg. 4, "ParRebuild", last steps).
-  void finish_background(Node* rebuilt) {
+  /// Frees the old subtree and links the worker's ordered points into its nodes, replays the
+  /// logged operations onto the rebuilt subtree, swaps it in and refreshes the ancestors
+  /// ([ikd] Alg. 4, "ParRebuild", last steps).
+  void finish_background() {
     bg_active = false;
+    free_subtree(bg_root);
+    const Point* b = bg_points.data();
+    Node* sub = link_range(b, b, b + bg_points.size(), bg_axes.data(), pool);
     replaying = true;
     path.clear();
-    Node* sub = rebuilt;
     for (const Op& op : bg_log) {
       apply_op(sub, op);
     }
@@ -728,9 +747,7 @@ struct IkdTree::Impl {
     for (Node* a : bg_path) {
       pushdown(a);
     }
-    Node* old = bg_root;
     *bg_slot = sub;
-    free_subtree(old);
     for (Node* a : bg_path) {
       a->on_rebuild_path = false;
     }
@@ -740,7 +757,6 @@ struct IkdTree::Impl {
     bg_root = nullptr;
     bg_slot = nullptr;
     bg_path.clear();
-    bg_lent = 0;
     ++rebuilds_background;
   }
 
@@ -1097,13 +1113,7 @@ void IkdTree::build(std::span<const Point> points) {
   }
   m.root = nullptr;
   m.pool.reset();
-  m.node_buf.clear();
-  for (std::size_t i = 0; i < m.flat_buf.size(); ++i) {
-    m.node_buf.push_back(m.pool.allocate());
-  }
-  std::size_t next = 0;
-  m.root = build_range(m.flat_buf.data(), m.flat_buf.data() + m.flat_buf.size(), m.node_buf.data(),
-                       next);
+  m.root = build_tree(m.flat_buf, m.axes_buf, m.pool);
   ++m.version;
 }
 
@@ -1324,6 +1334,7 @@ IkdTreeStats IkdTree::stats() const {
   s.deleted_points = s.tree_nodes - s.valid_points;
   s.pool_nodes = m.pool.capacity();
   s.free_nodes = m.pool.free_count();
+  s.touched_nodes = m.pool.touched();
   s.pool_bytes = m.pool.bytes();
   s.rebuilds_in_place = m.rebuilds_in_place;
   s.rebuilds_background = m.rebuilds_background;
@@ -1359,11 +1370,10 @@ std::expected<void, std::string> IkdTree::check_invariants() const {
   if (!s) {
     return std::unexpected(s.error());
   }
-  const std::size_t expected_in_use = s->size + m.bg_lent;
+  const std::size_t expected_in_use = s->size;
   if (m.pool.in_use() != expected_in_use) {
     return std::unexpected("pool has " + std::to_string(m.pool.in_use()) +
-                           " nodes in use, tree and rebuild hold " +
-                           std::to_string(expected_in_use));
+                           " nodes in use, the tree holds " + std::to_string(expected_in_use));
   }
   if (m.bg_active && (m.bg_slot == nullptr || *m.bg_slot != m.bg_root)) {
     return std::unexpected("background rebuild lost its subtree");

@@ -11,9 +11,11 @@
 /// queries) must come from one thread at a time (the estimator's). When
 /// IkdTreeConfig::background_rebuild is on, the tree owns one extra worker thread that rebuilds
 /// large unbalanced subtrees ([ikd] Sec. III-C, "parallel rebuild"); that thread never touches the
-/// live tree: it only builds a new subtree from a snapshot of points into nodes handed to it, and
-/// the swap (with replay of the operations logged meanwhile) happens on the caller's thread inside
-/// the next write call or sync_rebuild(). With background_rebuild off the tree is fully
+/// live tree: it only orders a snapshot of the subtree's points into the layout of a balanced
+/// tree (the expensive median splits). The swap happens on the caller's thread inside the next
+/// write call or sync_rebuild(): the old subtree is freed, the ordered points are linked into its
+/// nodes (O(n)) and the operations logged meanwhile are replayed, so a rebuild never holds a
+/// second copy of the subtree's nodes. With background_rebuild off the tree is fully
 /// single-threaded and deterministic.
 
 #include <Eigen/Core>
@@ -70,11 +72,14 @@ struct IkdTreeConfig {
 
 /// Memory and maintenance counters of an IkdTree.
 struct IkdTreeStats {
-  std::size_t tree_nodes = 0;           ///< nodes in the tree, deleted ones included (= size())
-  std::size_t valid_points = 0;         ///< points not deleted (= valid_size())
-  std::size_t deleted_points = 0;       ///< lazily deleted nodes still in the tree
-  std::size_t pool_nodes = 0;           ///< nodes allocated by the pool (in use, free or lent out)
-  std::size_t free_nodes = 0;           ///< pool nodes on the free list
+  std::size_t tree_nodes = 0;      ///< nodes in the tree, deleted ones included (= size())
+  std::size_t valid_points = 0;    ///< points not deleted (= valid_size())
+  std::size_t deleted_points = 0;  ///< lazily deleted nodes still in the tree
+  std::size_t pool_nodes = 0;      ///< nodes allocated by the pool (in use or free)
+  std::size_t free_nodes = 0;      ///< pool nodes on the free list
+  /// Pool nodes ever handed out since the last build(): the pool's high-water mark, i.e. the
+  /// nodes whose memory has been touched (resident). Equals the largest tree_nodes so far.
+  std::size_t touched_nodes = 0;
   std::size_t pool_bytes = 0;           ///< bytes held by the node pool
   std::size_t rebuilds_in_place = 0;    ///< subtree rebuilds done on the caller's thread
   std::size_t rebuilds_background = 0;  ///< subtree rebuilds completed by the worker thread

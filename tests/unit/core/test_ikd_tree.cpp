@@ -636,6 +636,62 @@ TEST(IkdTreeBackgroundTest, OperationsDuringARebuildAreReplayed) {
   }
 }
 
+// A background rebuild orders points in the worker and links them into the old subtree's nodes at
+// the swap: the pool never holds a second copy of the rebuilt subtree, so the nodes it has ever
+// touched stay at the largest tree size (plus what one batch can add before its rebuilds).
+TEST(IkdTreeBackgroundTest, RebuildsDoNotRaiseThePoolHighWaterMark) {
+  IkdTreeConfig cfg;
+  cfg.background_rebuild = true;
+  cfg.background_rebuild_min_size = 500;
+  IkdTree tree = make_tree(cfg);
+  Oracle oracle;
+  std::mt19937 rng(77);
+  for (int i = 0; i < 4000; ++i) {
+    oracle.insert(random_point(rng, 10.0F));
+  }
+  tree.build(oracle.pts);
+  EXPECT_EQ(tree.stats().touched_nodes, 4000U);
+  tree.hold_background_rebuilds_for_testing(true);
+  const Aabb3f big{Point::Constant(-1.0F), Point(8.0F, 11.0F, 11.0F)};
+  ASSERT_EQ(tree.delete_box(big), oracle.delete_box(big));
+  ASSERT_TRUE(tree.rebuild_in_progress());
+  EXPECT_EQ(tree.stats().touched_nodes, 4000U) << "a pending rebuild holds no pool nodes";
+  tree.sync_rebuild();
+  EXPECT_EQ(tree.stats().touched_nodes, 4000U);
+  expect_invariants(tree, "after swap");
+  expect_same_content(tree, oracle, "after swap");
+
+  // A sliding window (the odometry's moving local map): insert ahead, delete behind.
+  constexpr std::size_t kBatch = 50;
+  std::size_t max_size = 4000;  // the build's tree
+  std::vector<Point> batch;
+  for (int step = 0; step < 400; ++step) {
+    const std::string where = "step " + std::to_string(step);
+    const float x0 = 0.05F * static_cast<float>(step);
+    batch.clear();
+    for (std::size_t i = 0; i < kBatch; ++i) {
+      batch.push_back(random_point(rng, 10.0F) + Point(x0, 0.0F, 0.0F));
+    }
+    tree.add_points(batch, false);
+    for (const Point& p : batch) {
+      oracle.insert(p);
+    }
+    max_size = std::max(max_size, tree.size());
+    const Aabb3f behind{Point::Constant(-1e3F), Point(x0 - 2.0F, 1e3F, 1e3F)};
+    ASSERT_EQ(tree.delete_box(behind), oracle.delete_box(behind)) << where;
+    max_size = std::max(max_size, tree.size());
+    ASSERT_LE(tree.stats().touched_nodes, max_size + kBatch) << where;
+  }
+  tree.sync_rebuild();
+  const IkdTreeStats s = tree.stats();
+  EXPECT_GE(s.rebuilds_background, 2U);
+  EXPECT_GE(s.touched_nodes, tree.size());
+  EXPECT_LE(s.touched_nodes, max_size + kBatch);
+  EXPECT_GT(max_size, 4000U) << "the window outgrows the first build";
+  expect_invariants(tree, "end");
+  expect_same_content(tree, oracle, "end");
+}
+
 TEST(IkdTreeTest, PoolReusesNodesInSteadyState) {
   IkdTreeConfig cfg;
   cfg.background_rebuild = false;
@@ -664,7 +720,7 @@ TEST(IkdTreeTest, PoolReusesNodesInSteadyState) {
 // (inserts, deletes and rebuilds below it reuse them), then grows by whole chunks; the content
 // stays that of the oracle throughout.
 TEST(IkdTreeTest, ReservedPoolHoldsTheMapWithoutGrowing) {
-  // Above the 18000 nodes inserted plus the nodes a background rebuild borrows meanwhile.
+  // Above the 18000 nodes inserted.
   constexpr std::size_t kReserve = 40000;
   for (const bool background : {false, true}) {
     IkdTreeConfig cfg;
