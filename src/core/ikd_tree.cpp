@@ -733,6 +733,11 @@ struct IkdTree::Impl {
   /// ([ikd] Alg. 4, "ParRebuild", last steps).
   void finish_background() {
     bg_active = false;
+    // Lazy labels of the ancestors reach the old subtree before it is freed, never a freed node
+    // (which link_range below may already have reused).
+    for (Node* a : bg_path) {
+      pushdown(a);
+    }
     free_subtree(bg_root);
     const Point* b = bg_points.data();
     Node* sub = link_range(b, b, b + bg_points.size(), bg_axes.data(), pool);
@@ -744,9 +749,6 @@ struct IkdTree::Impl {
     replaying = false;
     replayed_ops += bg_log.size();
     bg_log.clear();
-    for (Node* a : bg_path) {
-      pushdown(a);
-    }
     *bg_slot = sub;
     for (Node* a : bg_path) {
       a->on_rebuild_path = false;
