@@ -718,7 +718,7 @@ struct IkdTree::Impl {
       std::unique_lock lock(mtx);
       if (wait) {
         cv.wait(lock, [this] { return job_state == JobState::kDone; });
-      } else if (job_state != JobState::kDone) {
+      } else if (cfg.swap_only_on_sync || job_state != JobState::kDone) {
         return;
       }
       job_state = JobState::kIdle;

@@ -267,7 +267,9 @@ struct Odometry::Impl {
       early_ns = now() - t_early;
     }
 
-    // 7. Insert into the map and keep the local map bounded.
+    // 7. Insert into the map and keep the local map bounded. (Deterministic mode: a background
+    // rebuild started by an earlier scan is swapped in here, at the same point every run.)
+    if (config.map.deterministic_rebuild) map.sync_rebuild();
     r.health.map_moved = trim_local_map(x.p_world_imu);
     if (have_hints) {
       // The update's last neighbour search saves most voxel searches of the insert.
@@ -335,6 +337,7 @@ std::expected<Odometry, std::string> Odometry::create(const OdometryConfig& c,
   tc.alpha_bal = static_cast<float>(m.alpha_bal);
   tc.alpha_del = static_cast<float>(m.alpha_del);
   tc.background_rebuild = m.background_rebuild;
+  tc.swap_only_on_sync = m.deterministic_rebuild;
   tc.reserve_nodes = map_reserve_nodes(m);
   auto tree = IkdTree::create(tc);
   if (!tree) return std::unexpected("odometry config: map: " + tree.error());

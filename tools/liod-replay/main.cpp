@@ -100,7 +100,10 @@ int run(int argc, char** argv) {
   }
   liod::tools::InputSource& source = **source_or;
   if (!input_note.empty() && !quiet) std::fprintf(stderr, "liod-replay: %s\n", input_note.c_str());
-  const liod::OdometryConfig& oc = cfg->odometry;
+  // Offline the map's background rebuilds are swapped in at fixed points (the start of a scan's
+  // map insert), so the same input and config give the same trajectory whatever the timing.
+  liod::OdometryConfig oc = cfg->odometry;
+  oc.map.deterministic_rebuild = true;
 
   auto odo_or = liod::Odometry::create(oc, &steady_now_ns);
   if (!odo_or) {

@@ -16,7 +16,8 @@
 /// write call or sync_rebuild(): the old subtree is freed, the ordered points are linked into its
 /// nodes (O(n)) and the operations logged meanwhile are replayed, so a rebuild never holds a
 /// second copy of the subtree's nodes. With background_rebuild off the tree is fully
-/// single-threaded and deterministic.
+/// single-threaded and deterministic; with IkdTreeConfig::swap_only_on_sync the swap waits for
+/// sync_rebuild(), so a caller that syncs at fixed points is deterministic too.
 
 #include <Eigen/Core>
 #include <cstddef>
@@ -68,6 +69,11 @@ struct IkdTreeConfig {
   /// Rebuild large subtrees in a second thread. Off: everything runs on the caller's thread and
   /// results (tree shape included) are deterministic.
   bool background_rebuild = true;
+  /// With background_rebuild: a finished rebuild is swapped in only by sync_rebuild(), not by
+  /// whichever write call follows the worker finishing (which depends on timing). A caller that
+  /// calls sync_rebuild() at fixed points of its work gets results independent of thread timing
+  /// (deterministic) while the rebuilds still run in parallel between those points.
+  bool swap_only_on_sync = false;
 };
 
 /// Memory and maintenance counters of an IkdTree.

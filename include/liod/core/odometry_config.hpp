@@ -46,6 +46,11 @@ struct MapConfig {
   double alpha_bal = 0.6;          ///< ikd-Tree balance criterion
   double alpha_del = 0.5;          ///< ikd-Tree deleted-fraction criterion
   bool background_rebuild = true;  ///< rebuild large subtrees in a second thread
+  /// Swap a finished background rebuild in only at the start of a scan's map insert (the
+  /// rebuild still runs during the update), so that results do not depend on thread timing.
+  /// Not a config-file key: liod-replay sets it (same input and config -> identical output);
+  /// the daemon leaves it off (the swap never waits).
+  bool deterministic_rebuild = false;
 };
 
 /// The iterated update (FAST-LIO2 `max_iteration`).

@@ -639,6 +639,50 @@ TEST(IkdTreeBackgroundTest, OperationsDuringARebuildAreReplayed) {
 // A background rebuild orders points in the worker and links them into the old subtree's nodes at
 // the swap: the pool never holds a second copy of the rebuilt subtree, so the nodes it has ever
 // touched stay at the largest tree size (plus what one batch can add before its rebuilds).
+// swap_only_on_sync: the tree's shape depends only on the operations and the sync points, not
+// on when the worker finishes. Tree B holds its worker until each sync (so every rebuild
+// finishes late); tree A lets it run at once (so rebuilds finish while writes continue). Same
+// operations, same sync points -> the same tree, point for point.
+TEST(IkdTreeBackgroundTest, SwapOnlyOnSyncMakesTheTreeIndependentOfTiming) {
+  IkdTreeConfig cfg;
+  cfg.background_rebuild = true;
+  cfg.background_rebuild_min_size = 300;
+  cfg.swap_only_on_sync = true;
+  IkdTree a = make_tree(cfg);
+  IkdTree b = make_tree(cfg);
+  std::mt19937 rng(91);
+  std::vector<Point> batch;
+  std::size_t rebuilds_seen = 0;
+  for (int step = 0; step < 300; ++step) {
+    const float x0 = 0.05F * static_cast<float>(step);
+    batch.clear();
+    for (int i = 0; i < 40; ++i) batch.push_back(random_point(rng, 10.0F) + Point(x0, 0.0F, 0.0F));
+    b.hold_background_rebuilds_for_testing(true);
+    for (IkdTree* t : {&a, &b}) {
+      t->add_points(batch, false);
+      t->delete_box({Point::Constant(-1e3F), Point(x0 - 2.0F, 1e3F, 1e3F)});
+    }
+    if (a.rebuild_in_progress()) ++rebuilds_seen;
+    ASSERT_EQ(a.rebuild_in_progress(), b.rebuild_in_progress()) << "step " << step;
+    if (step % 3 == 2) {  // the fixed sync points
+      a.sync_rebuild();
+      b.sync_rebuild();
+    }
+  }
+  a.sync_rebuild();
+  b.sync_rebuild();
+  EXPECT_GT(rebuilds_seen, 5U) << "the sequence must exercise background rebuilds";
+  std::vector<Point> fa;
+  std::vector<Point> fb;
+  a.flatten(fa);
+  b.flatten(fb);
+  ASSERT_EQ(fa.size(), fb.size());
+  EXPECT_TRUE(fa == fb) << "same operations and sync points, different trees";
+  EXPECT_EQ(a.stats().tree_nodes, b.stats().tree_nodes);
+  expect_invariants(a, "a");
+  expect_invariants(b, "b");
+}
+
 TEST(IkdTreeBackgroundTest, RebuildsDoNotRaiseThePoolHighWaterMark) {
   IkdTreeConfig cfg;
   cfg.background_rebuild = true;
