@@ -253,22 +253,18 @@ class LivePipeline final : public Pipeline {
                                   std::strerror(errno) + " (needs CAP_IPC_LOCK or LimitMEMLOCK)");
     }
     using runtime::ThreadRole;
-    lidar_thread_ = std::thread([this] {
-      runtime::set_thread_role(ThreadRole::kLidar, "liod-lidar");
-      lidar_loop();
-    });
-    imu_thread_ = std::thread([this] {
-      runtime::set_thread_role(ThreadRole::kImu, "liod-imu");
-      imu_loop();
-    });
-    estimator_thread_ = std::thread([this] {
-      runtime::set_thread_role(ThreadRole::kEstimator, "liod-estimator");
-      estimator_loop();
-    });
-    publisher_thread_ = std::thread([this] {
-      runtime::set_thread_role(ThreadRole::kPublisher, "liod-publish");
-      publisher_loop();
-    });
+    auto spawn = [this](ThreadRole role, const char* name, void (LivePipeline::*loop)()) {
+      return std::thread([this, role, name, loop] {
+        runtime::set_thread_role(role, name);
+        (this->*loop)();
+      });
+    };
+    lidar_thread_ = spawn(ThreadRole::kLidar, "liod-lidar", &LivePipeline::lidar_loop);
+    imu_thread_ = spawn(ThreadRole::kImu, "liod-imu", &LivePipeline::imu_loop);
+    estimator_thread_ =
+        spawn(ThreadRole::kEstimator, "liod-estimator", &LivePipeline::estimator_loop);
+    publisher_thread_ =
+        spawn(ThreadRole::kPublisher, "liod-publish", &LivePipeline::publisher_loop);
     configure_threads();
     return {};
   }

@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <chrono>
@@ -130,6 +131,17 @@ TEST(DaemonAlloc, SteadyStateHotPathMakesNoAllocation) {
   // steady sizes; then count over the next 5 s of driving (about 50 scans, 500 IMU samples).
   auto scans = [&] { return (*pipeline)->snapshot().scans_processed; };
   ASSERT_TRUE(wait_until([&] { return scans() >= 60; }, 60s)) << scans();
+  // The pipeline's threads carry their roles (and names): the attribution below relies on it.
+  std::vector<std::string> thread_names;
+  for (const auto& task : fs::directory_iterator("/proc/self/task")) {
+    std::string comm = slurp(task.path() / "comm");
+    if (!comm.empty() && comm.back() == '\n') comm.pop_back();
+    thread_names.push_back(comm);
+  }
+  for (const char* n : {"liod-lidar", "liod-imu", "liod-estimator", "liod-publish"}) {
+    EXPECT_NE(std::find(thread_names.begin(), thread_names.end(), n), thread_names.end())
+        << n << " not running";
+  }
   const liod::app::PipelineSnapshot before = (*pipeline)->snapshot();
   liod::test_support::set_alloc_observer(&attribute);
   liod::test_support::AllocCountScope counting;
