@@ -9,6 +9,7 @@
 #include <ctime>
 #include <optional>
 
+#include "host_clock.hpp"
 #include "liod/core/clock_mapper.hpp"
 #include "liod/drivers/can/imu_assembler.hpp"
 #include "liod/drivers/can/j1939.hpp"
@@ -19,20 +20,6 @@
 
 namespace liod::app {
 namespace {
-
-StampNs steady_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
-
-/// The host clock external IMUs are placed on: CLOCK_REALTIME, the clock of the kernel's socket
-/// receive stamps and hence of the Velodyne / Hesai sweeps.
-StampNs realtime_ns() {
-  timespec ts{};
-  ::clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<StampNs>(ts.tv_sec) * kNsPerSecond + ts.tv_nsec;
-}
 
 std::string u64(const std::atomic<std::uint64_t>& a) {
   return std::to_string(a.load(std::memory_order_relaxed));

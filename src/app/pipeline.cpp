@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "common/sensor_setup.hpp"
+#include "host_clock.hpp"
 #include "imu_source.hpp"
 #include "liod/core/clock_mapper.hpp"
 #include "liod/core/imu_propagator.hpp"
@@ -37,20 +38,6 @@
 
 namespace liod::app {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-
-StampNs steady_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch())
-      .count();
-}
-
-/// CLOCK_REALTIME, the clock of the kernel's receive stamps (SO_TIMESTAMPNS).
-StampNs realtime_ns() {
-  timespec ts{};
-  ::clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<StampNs>(ts.tv_sec) * kNsPerSecond + ts.tv_nsec;
-}
 
 /// A sweep in the LiDAR channel with the receive time of the datagram that completed it.
 struct ScanSlot {
@@ -162,6 +149,7 @@ class LivePipeline final : public Pipeline {
     }
     remap_axes_ = !cfg_.imu.rotation.isIdentity(0.0);
     time_offset_ns_ = from_seconds(cfg_.odometry.extrinsic.time_offset);
+    host_stamps_ = cfg_.publish.stamp_source == "host";
     imu_gap_ns_ = from_seconds(cfg_.runtime.imu_gap);
     lidar_gap_ns_ = from_seconds(cfg_.runtime.lidar_gap);
     auto odo = Odometry::create(cfg_.odometry, &steady_ns);
@@ -753,11 +741,24 @@ class LivePipeline final : public Pipeline {
     notify("STOPPING=1");
   }
 
+  /// The stamp an output is published with: publish.stamp_source host -> the sensor time mapped to
+  /// the host clock (nullopt when the sample could not be placed: never publish a stamp we cannot
+  /// place; counted when `count`), sensor -> the sensor's own time.
+  std::optional<StampNs> publish_stamp(StampNs sensor_ns, bool mapped, StampNs host_minus_sensor_ns,
+                                       bool count = true) {
+    if (!host_stamps_) return sensor_ns;
+    if (!mapped) {
+      if (count) unmapped_published_.fetch_add(1, std::memory_order_relaxed);
+      return std::nullopt;
+    }
+    return sensor_ns + host_minus_sensor_ns;
+  }
+
   void publish_cloud(const CloudSlot& c) {
-    const bool host = cfg_.publish.stamp_source == "host";
-    if (host && !c.mapped) return;  // as for the odometry: no unplaceable stamps
-    const StampNs stamp = host ? c.sensor_ns + c.host_minus_sensor_ns : c.sensor_ns;
-    if (auto r = publisher_->publish_cloud(stamp, c.points_odom_m); !r) {
+    // Withheld exactly when its scan's odometry is, which is counted already.
+    const auto stamp = publish_stamp(c.sensor_ns, c.mapped, c.host_minus_sensor_ns, false);
+    if (!stamp) return;
+    if (auto r = publisher_->publish_cloud(*stamp, c.points_odom_m); !r) {
       log(LogLevel::kError, "publish cloud: " + r.error());
       return;
     }
@@ -795,16 +796,11 @@ class LivePipeline final : public Pipeline {
     if (!have_fast_base_ || t <= fast_base_.stamp_ns) return;  // already inside the last update
     NavState x = fast_base_;
     if (!ImuPropagator::propagate_mean(x, fast_samples_, t)) return;
-    const bool host = cfg_.publish.stamp_source == "host";
-    if (host && !rec.mapped) {
-      ++unmapped_;
-      unmapped_published_.fetch_add(1, std::memory_order_relaxed);
-      return;
-    }
-    const StampNs sensor_ns = rec.sample.stamp_ns + time_offset_ns_;
-    const StampNs stamp = host ? sensor_ns + rec.host_minus_sensor_ns : sensor_ns;
+    const auto stamp =
+        publish_stamp(rec.sample.stamp_ns + time_offset_ns_, rec.mapped, rec.host_minus_sensor_ns);
+    if (!stamp) return;
     const publish::OdometryMessage m =
-        publish::make_odometry_message(stamp, x, fast_covariance_, rec.sample.gyro_radps - x.bg);
+        publish::make_odometry_message(*stamp, x, fast_covariance_, rec.sample.gyro_radps - x.bg);
     if (auto r = publisher_->publish_imu_rate_odometry(m); r) {
       if (rec.received_ns != 0) imu_latency_.add(realtime_ns() - rec.received_ns);
       imu_rate_published_.fetch_add(1, std::memory_order_relaxed);
@@ -834,15 +830,10 @@ class LivePipeline final : public Pipeline {
       return;
     }
     if (cfg_.publish.imu_rate) set_fast_base(o);
-    const bool host = cfg_.publish.stamp_source == "host";
-    if (host && !o.mapped) {
-      ++unmapped_;
-      unmapped_published_.fetch_add(1, std::memory_order_relaxed);
-      return;  // never publish a stamp we cannot place on the host clock
-    }
-    const StampNs stamp = host ? o.sensor_ns + o.host_minus_sensor_ns : o.sensor_ns;
+    const auto stamp = publish_stamp(o.sensor_ns, o.mapped, o.host_minus_sensor_ns);
+    if (!stamp) return;
     const publish::OdometryMessage m =
-        publish::make_odometry_message(stamp, o.state, o.covariance, o.gyro_radps);
+        publish::make_odometry_message(*stamp, o.state, o.covariance, o.gyro_radps);
     if (auto r = publisher_->publish_odometry(m); !r) {
       log(LogLevel::kError, "publish odometry: " + r.error());
       return;
@@ -876,7 +867,7 @@ class LivePipeline final : public Pipeline {
                  {"scans_dropped", std::to_string(s.scans_dropped)},
                  {"imu_samples", std::to_string(s.imu_samples)},
                  {"imu_dropped", std::to_string(s.imu_dropped)},
-                 {"stamps_unmapped", std::to_string(unmapped_)},
+                 {"stamps_unmapped", std::to_string(s.stamps_unmapped)},
                  {"imu_source", cfg_.imu.source + " " + imu_source_->describe()},
                  {"imu_clock_placed", std::to_string(s.clock_placed)},
                  {"imu_clock_unplaced", std::to_string(s.clock_unplaced)},
@@ -929,9 +920,7 @@ class LivePipeline final : public Pipeline {
       est.values.emplace_back("clouds_truncated", std::to_string(clouds_truncated_.load()));
     }
     const StampNs stamp =
-        have_out_ ? last_out_.sensor_ns +
-                        (cfg_.publish.stamp_source == "host" ? last_out_.host_minus_sensor_ns : 0)
-                  : 0;
+        have_out_ ? last_out_.sensor_ns + (host_stamps_ ? last_out_.host_minus_sensor_ns : 0) : 0;
     (void)publisher_->publish_diagnostics(stamp, entries);
   }
 
@@ -975,8 +964,8 @@ class LivePipeline final : public Pipeline {
   StampNs last_fast_stamp_ns_ = 0;       // the last sample the publisher saw (IMU clock)
   std::vector<ImuSample> fast_samples_;  // since fast_base_.stamp_ns, capacity kMaxFastSamples
   StampNs time_offset_ns_ = 0;
+  bool host_stamps_ = true;  // publish.stamp_source == host
   bool have_out_ = false;
-  std::uint64_t unmapped_ = 0;
   std::uint64_t imu_errors_seen_ = 0;
   std::uint64_t resets_logged_ = 0;
   // Shared counters.
