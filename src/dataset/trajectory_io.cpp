@@ -9,6 +9,7 @@
 #include <optional>
 #include <string>
 #include <system_error>
+#include <utility>
 
 #include "liod/math/so3.hpp"
 
@@ -250,18 +251,58 @@ TrajectoryResult read_tum(const std::filesystem::path& path, const TrajectoryRea
 
 std::expected<void, std::string> write_tum(const std::filesystem::path& path,
                                            std::span<const StampedPose> poses) {
+  auto writer = TumWriter::open(path);
+  if (!writer) return std::unexpected(writer.error());
+  for (const StampedPose& pose : poses) writer->write(pose);
+  return writer->close();
+}
+
+std::expected<TumWriter, std::string> TumWriter::open(const std::filesystem::path& path) {
   std::FILE* file = std::fopen(path.c_str(), "w");
   if (file == nullptr) return std::unexpected(path.string() + ": cannot open file for writing");
-  bool ok = std::fputs("# timestamp[s] tx ty tz qx qy qz qw\n", file) >= 0;
-  for (const StampedPose& pose : poses) {
-    if (!ok) break;
-    const Eigen::Quaterniond q = pose.q.normalized();
-    ok = std::fprintf(file, "%s %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n",
-                      format_ns_as_seconds(pose.stamp_ns).c_str(), pose.p.x(), pose.p.y(),
-                      pose.p.z(), q.x(), q.y(), q.z(), q.w()) > 0;
+  TumWriter w(file, path);
+  w.ok_ = std::fputs("# timestamp[s] tx ty tz qx qy qz qw\n", file) >= 0;
+  return w;
+}
+
+TumWriter::TumWriter(std::FILE* file, std::filesystem::path path)
+    : file_(file), path_(std::move(path)) {}
+
+TumWriter::TumWriter(TumWriter&& other) noexcept
+    : file_(std::exchange(other.file_, nullptr)),
+      path_(std::move(other.path_)),
+      count_(other.count_),
+      ok_(other.ok_) {}
+
+TumWriter& TumWriter::operator=(TumWriter&& other) noexcept {
+  if (this != &other) {
+    if (file_ != nullptr) std::fclose(file_);
+    file_ = std::exchange(other.file_, nullptr);
+    path_ = std::move(other.path_);
+    count_ = other.count_;
+    ok_ = other.ok_;
   }
-  ok = (std::fclose(file) == 0) && ok;
-  if (!ok) return std::unexpected(path.string() + ": write failed");
+  return *this;
+}
+
+TumWriter::~TumWriter() {
+  if (file_ != nullptr) std::fclose(file_);
+}
+
+void TumWriter::write(const StampedPose& pose) {
+  if (file_ == nullptr || !ok_) return;
+  const Eigen::Quaterniond q = pose.q.normalized();
+  ok_ = std::fprintf(file_, "%s %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n",
+                     format_ns_as_seconds(pose.stamp_ns).c_str(), pose.p.x(), pose.p.y(),
+                     pose.p.z(), q.x(), q.y(), q.z(), q.w()) > 0;
+  if (ok_) ++count_;
+}
+
+std::expected<void, std::string> TumWriter::close() {
+  if (file_ == nullptr) return std::unexpected(path_.string() + ": already closed");
+  const bool closed = std::fclose(file_) == 0;
+  file_ = nullptr;
+  if (!(ok_ && closed)) return std::unexpected(path_.string() + ": write failed");
   return {};
 }
 

@@ -1,5 +1,5 @@
 liod_add_tool(liod-replay SOURCES main.cpp inputs.cpp external_imu.cpp
               DEPS liod_core liod_config liod_dataset liod_drivers_io liod_drivers_ouster
                    liod_drivers_sensor liod_drivers_can liod_drivers_xsens
-                   nlohmann_json::nlohmann_json)
+                   liod_eval nlohmann_json::nlohmann_json)
 target_include_directories(liod-replay PRIVATE ${PROJECT_SOURCE_DIR}/tools)

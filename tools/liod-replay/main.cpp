@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -19,6 +20,7 @@
 #include "liod/core/odometry.hpp"
 #include "liod/core/scan_imu_sync.hpp"
 #include "liod/dataset/trajectory_io.hpp"
+#include "liod/eval/streaming_summary.hpp"
 
 namespace {
 
@@ -59,21 +61,20 @@ liod::StampNs steady_now_ns() {
       .count();
 }
 
-json percentiles(std::vector<double> v) {
-  if (v.empty()) return json{{"count", 0}};
-  std::sort(v.begin(), v.end());
-  auto q = [&](double p) {
-    const double idx = p * static_cast<double>(v.size() - 1);
-    const auto lo = static_cast<std::size_t>(std::floor(idx));
-    const auto hi = std::min(lo + 1, v.size() - 1);
-    return v[lo] + (idx - static_cast<double>(lo)) * (v[hi] - v[lo]);
-  };
-  double sum = 0.0;
-  for (double x : v) sum += x;
-  return json{{"count", v.size()}, {"mean", sum / static_cast<double>(v.size())},
-              {"p50", q(0.50)},    {"p95", q(0.95)},
-              {"p99", q(0.99)},    {"max", v.back()}};
+json percentiles(const liod::eval::StreamingSummary& s) {
+  if (s.count() == 0) return json{{"count", 0}};
+  return json{{"count", s.count()},        {"mean", s.mean()},          {"p50", s.percentile(0.50)},
+              {"p95", s.percentile(0.95)}, {"p99", s.percentile(0.99)}, {"max", s.max()},
+              {"exact", s.exact()}};
 }
+
+/// The per-scan series of the stats JSON's "stages".
+constexpr std::array<const char*, 9> kStageNames = {
+    "propagate_ms", "preprocess_ms",      "deskew_ms",    "downsample_ms", "update_ms",
+    "map_ms",       "points_downsampled", "min_info_pos", "min_info_rot"};
+
+/// Minutes of input the RSS-by-minute list is reserved for (it grows by one entry a minute).
+constexpr std::size_t kReservedMinutes = 240;
 
 int run(int argc, char** argv) {
   const Cli cli(argc, argv, {"config", "set", "input", "trajectory", "stats", "imu-input"},
@@ -116,10 +117,15 @@ int run(int argc, char** argv) {
   sc.time_offset_s = oc.extrinsic.time_offset;
   liod::ScanImuSynchronizer sync(sc);
 
-  const auto wall0 = std::chrono::steady_clock::now();
-  std::vector<liod::StampedPose> trajectory;
-  std::vector<double> t_total;
-  std::map<std::string, std::vector<double>> t_stage;
+  // Bookkeeping of fixed size, so that peak RSS over a long recording is the estimator's: the
+  // trajectory goes straight to its file, the series into constant-memory summaries.
+  auto writer = liod::dataset::TumWriter::open(traj_path);
+  if (!writer) {
+    std::fprintf(stderr, "liod-replay: %s\n", writer.error().c_str());
+    return 1;
+  }
+  liod::eval::StreamingSummary t_total;
+  std::array<liod::eval::StreamingSummary, kStageNames.size()> t_stage;
   std::map<std::string, std::size_t> status_count;
   std::map<std::string, std::size_t> skip_count;
   std::size_t max_map = 0;
@@ -128,9 +134,11 @@ int run(int argc, char** argv) {
   double sum_corr = 0.0;
   std::size_t n_updates = 0;
   liod::ScanBundle bundle;
+  const auto wall0 = std::chrono::steady_clock::now();
 
   // Peak RSS after every minute of input (LiDAR clock): shows whether memory stays bounded.
   std::vector<std::pair<double, double>> rss_by_minute;
+  rss_by_minute.reserve(kReservedMinutes);
   liod::StampNs first_stamp = 0;
   auto peak_rss_now_mb = [] {
     rusage ru{};
@@ -148,16 +156,18 @@ int run(int argc, char** argv) {
     max_map = std::max(max_map, r.health.map_points);
     if (r.health.status == liod::OdometryStatus::kTracking ||
         r.health.status == liod::OdometryStatus::kDegenerate) {
-      t_total.push_back(r.timing.total_ms);
-      t_stage["propagate_ms"].push_back(r.timing.propagate_ms);
-      t_stage["preprocess_ms"].push_back(r.timing.preprocess_ms);
-      t_stage["deskew_ms"].push_back(r.timing.deskew_ms);
-      t_stage["downsample_ms"].push_back(r.timing.downsample_ms);
-      t_stage["update_ms"].push_back(r.timing.update_ms);
-      t_stage["map_ms"].push_back(r.timing.map_ms);
-      t_stage["points_downsampled"].push_back(static_cast<double>(r.health.points_downsampled));
-      t_stage["min_info_pos"].push_back(r.health.min_info_pos);
-      t_stage["min_info_rot"].push_back(r.health.min_info_rot);
+      t_total.add(r.timing.total_ms);
+      const std::array<double, kStageNames.size()> values = {
+          r.timing.propagate_ms,
+          r.timing.preprocess_ms,
+          r.timing.deskew_ms,
+          r.timing.downsample_ms,
+          r.timing.update_ms,
+          r.timing.map_ms,
+          static_cast<double>(r.health.points_downsampled),
+          r.health.min_info_pos,
+          r.health.min_info_rot};
+      for (std::size_t i = 0; i < values.size(); ++i) t_stage[i].add(values[i]);
       sum_iter += r.health.iterations;
       sum_corr += r.health.valid_correspondences;
       ++n_updates;
@@ -168,7 +178,7 @@ int run(int argc, char** argv) {
       p.stamp_ns = r.stamp_ns;
       p.q = Eigen::Quaterniond(r.state.R_world_imu).normalized();
       p.p = r.state.p_world_imu;
-      trajectory.push_back(p);
+      writer->write(p);
     }
   };
 
@@ -192,7 +202,8 @@ int run(int argc, char** argv) {
   const double wall_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
 
-  if (auto w = liod::dataset::write_tum(traj_path, trajectory); !w) {
+  const std::size_t poses_written = writer->count();
+  if (auto w = writer->close(); !w) {
     std::fprintf(stderr, "liod-replay: %s\n", w.error().c_str());
     return 1;
   }
@@ -206,10 +217,12 @@ int run(int argc, char** argv) {
   stats["status"] = status_count;
   stats["skipped"] = skip_count;
   stats["degenerate_scans"] = degenerate;
-  stats["poses_written"] = trajectory.size();
+  stats["poses_written"] = poses_written;
   stats["scan_time_ms"] = percentiles(t_total);
   json stages;
-  for (const auto& [name, v] : t_stage) stages[name] = percentiles(v);
+  for (std::size_t i = 0; i < kStageNames.size(); ++i) {
+    stages[kStageNames[i]] = percentiles(t_stage[i]);
+  }
   stats["stages"] = stages;
   stats["mean_iterations"] = n_updates > 0 ? sum_iter / static_cast<double>(n_updates) : 0.0;
   stats["mean_correspondences"] = n_updates > 0 ? sum_corr / static_cast<double>(n_updates) : 0.0;
@@ -243,20 +256,20 @@ int run(int argc, char** argv) {
     std::printf(
         "%zu scans: %zu updated (%zu degenerate), %zu poses; per scan %.2f ms mean, "
         "%.2f p50, %.2f p99, %.2f max; map %zu points; peak RSS %.0f MB; %.1f s\n",
-        source.scans(), n_updates, degenerate, trajectory.size(), st.value("mean", 0.0),
+        source.scans(), n_updates, degenerate, poses_written, st.value("mean", 0.0),
         st.value("p50", 0.0), st.value("p99", 0.0), st.value("max", 0.0), odometry.map_size(),
         peak_rss_mb, wall_s);
   }
   json line = {{"scans", source.scans()},
                {"updated", n_updates},
-               {"poses", trajectory.size()},
+               {"poses", poses_written},
                {"scan_ms_mean", stats["scan_time_ms"].value("mean", 0.0)},
                {"scan_ms_p99", stats["scan_time_ms"].value("p99", 0.0)},
                {"map_points", odometry.map_size()},
                {"peak_rss_mb", peak_rss_mb},
                {"wall_s", wall_s}};
   std::printf("%s\n", line.dump().c_str());
-  return trajectory.empty() ? 1 : 0;
+  return poses_written == 0 ? 1 : 0;
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 
 #include <Eigen/Geometry>
 #include <cstddef>
+#include <cstdio>
 #include <expected>
 #include <filesystem>
 #include <span>
@@ -70,6 +71,36 @@ TrajectoryResult read_tum(const std::filesystem::path& path,
 /// quaternion with %.9f. read_tum(write_tum(x)) reproduces stamps exactly and p, q to 1e-9.
 std::expected<void, std::string> write_tum(const std::filesystem::path& path,
                                            std::span<const StampedPose> poses);
+
+/// write_tum() one pose at a time, for a producer that should not keep its whole trajectory in
+/// memory (liod-replay over a long recording). Same format; the file is complete after close().
+/// Not thread-safe.
+class TumWriter {
+ public:
+  /// Creates (truncates) the file and writes the header; the error names the path.
+  static std::expected<TumWriter, std::string> open(const std::filesystem::path& path);
+
+  TumWriter(TumWriter&& other) noexcept;
+  TumWriter& operator=(TumWriter&& other) noexcept;
+  TumWriter(const TumWriter&) = delete;
+  TumWriter& operator=(const TumWriter&) = delete;
+  /// Closes the file if close() was not called (errors then go unreported).
+  ~TumWriter();
+
+  /// Appends one pose (buffered). A write error is remembered and reported by close().
+  void write(const StampedPose& pose);
+  /// Poses written so far.
+  [[nodiscard]] std::size_t count() const { return count_; }
+  /// Flushes and closes; the error names the path. Further writes are ignored.
+  std::expected<void, std::string> close();
+
+ private:
+  TumWriter(std::FILE* file, std::filesystem::path path);
+  std::FILE* file_ = nullptr;
+  std::filesystem::path path_;
+  std::size_t count_ = 0;
+  bool ok_ = true;
+};
 
 /// Reads KITTI odometry poses: 12 numbers per line, the 3x4 matrix [R | t] row-major, T_cam0_cam of
 /// the left camera (x right, y down, z forward). Stamps come from `times_path` (one time in seconds

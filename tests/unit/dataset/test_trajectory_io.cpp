@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <random>
 #include <string>
 #include <vector>
@@ -202,6 +203,41 @@ TEST(Tum, DuplicateStampsPolicy) {
   const auto reject = read_tum(file, strict_options());
   ASSERT_FALSE(reject.has_value());
   EXPECT_NE(reject.error().find(":3: "), std::string::npos) << reject.error();
+}
+
+TEST(Tum, StreamingWriterWritesWhatWriteTumWrites) {
+  TempDir dir;
+  Trajectory poses;
+  for (int i = 0; i < 50; ++i) {
+    poses.push_back({1000000000LL * i + 7,
+                     Eigen::Quaterniond(Eigen::AngleAxisd(0.1 * i, Eigen::Vector3d::UnitZ())),
+                     Eigen::Vector3d(0.5 * i, -0.25 * i, 1.0)});
+  }
+  ASSERT_TRUE(write_tum(dir.path() / "a.tum", poses).has_value());
+  auto w = TumWriter::open(dir.path() / "b.tum");
+  ASSERT_TRUE(w.has_value()) << w.error();
+  for (const StampedPose& p : poses) w->write(p);
+  EXPECT_EQ(w->count(), poses.size());
+  ASSERT_TRUE(w->close().has_value());
+  auto slurp = [](const fs::path& f) {
+    std::ifstream in(f);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  EXPECT_EQ(slurp(dir.path() / "b.tum"), slurp(dir.path() / "a.tum"));
+  const auto back = read_tum(dir.path() / "b.tum");
+  ASSERT_TRUE(back.has_value()) << back.error();
+  EXPECT_EQ(back->size(), poses.size());
+  EXPECT_FALSE(w->close().has_value());  // closed once only
+}
+
+TEST(Tum, StreamingWriterReportsAFullDisk) {
+  if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
+  auto w = TumWriter::open("/dev/full");
+  ASSERT_TRUE(w.has_value()) << w.error();
+  for (int i = 0; i < 2000; ++i) w->write({i + 1, Eigen::Quaterniond::Identity(), {}});
+  const auto c = w->close();
+  ASSERT_FALSE(c.has_value());
+  EXPECT_NE(c.error().find("/dev/full"), std::string::npos);
 }
 
 TEST(Tum, MissingFileAndUnwritablePath) {
