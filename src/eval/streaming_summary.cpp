@@ -15,8 +15,7 @@ std::size_t log_bins() {
 
 }  // namespace
 
-StreamingSummary::StreamingSummary()
-    : exact_(kExactSamples, 0.0), bins_(log_bins() + 2, 0), sorted_(kExactSamples, 0.0) {}
+StreamingSummary::StreamingSummary() : exact_(kExactSamples, 0.0), bins_(log_bins() + 2, 0) {}
 
 std::size_t StreamingSummary::bin_of(double value) const {
   if (!(value >= kLowest)) return 0;
@@ -60,14 +59,12 @@ double StreamingSummary::percentile(double q) const {
   if (count_ == 0) return 0.0;
   q = std::clamp(std::isfinite(q) ? q : 0.0, 0.0, 1.0);
   if (exact()) {
-    const auto first = sorted_.begin();
-    const auto last = first + static_cast<std::ptrdiff_t>(count_);
-    std::copy(exact_.begin(), exact_.begin() + static_cast<std::ptrdiff_t>(count_), first);
-    std::sort(first, last);
+    const auto first = exact_.begin();
+    std::sort(first, first + static_cast<std::ptrdiff_t>(count_));
     const double idx = q * static_cast<double>(count_ - 1);
     const auto lo = static_cast<std::size_t>(std::floor(idx));
     const std::size_t hi = std::min(lo + 1, count_ - 1);
-    return sorted_[lo] + (idx - static_cast<double>(lo)) * (sorted_[hi] - sorted_[lo]);
+    return exact_[lo] + (idx - static_cast<double>(lo)) * (exact_[hi] - exact_[lo]);
   }
   // Nearest rank: the ceil(q n)-th smallest sample (at least the first).
   const auto rank = std::max<std::uint64_t>(

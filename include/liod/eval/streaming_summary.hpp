@@ -22,12 +22,12 @@ namespace liod::eval {
 
 class StreamingSummary {
  public:
-  static constexpr std::size_t kExactSamples = 4096;
+  static constexpr std::size_t kExactSamples = 1024;
   static constexpr double kLowest = 1e-6;
   static constexpr double kHighest = 1e12;
   static constexpr double kBinRatio = 1.005;
 
-  /// Allocates (and touches) all of its memory: about 32 KiB of exact samples and 33 KiB of bins.
+  /// Allocates (and touches) all of its memory: 8 KiB of exact samples and 33 KiB of bins.
   StreamingSummary();
 
   /// O(1), never allocates.
@@ -48,9 +48,10 @@ class StreamingSummary {
   [[nodiscard]] std::size_t bin_of(double value) const;
   [[nodiscard]] double bin_value(std::size_t bin) const;
 
-  std::vector<double> exact_;           ///< the first kExactSamples samples, in arrival order
-  std::vector<std::uint64_t> bins_;     ///< [underflow, log bins..., overflow]
-  mutable std::vector<double> sorted_;  ///< scratch of percentile() while exact
+  /// The first kExactSamples samples (a multiset: percentile() sorts it in place).
+  mutable std::vector<double> exact_;
+  /// [underflow, log bins..., overflow]; 32-bit counts (4e9 samples: 13 years at 10 Hz).
+  std::vector<std::uint32_t> bins_;
   std::size_t count_ = 0;
   std::size_t non_finite_ = 0;
   double sum_ = 0.0;
