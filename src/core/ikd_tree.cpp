@@ -423,6 +423,10 @@ void knn_search(const Node* start, KnnState& s) {
   float lower_bound = 0.0F;
   for (;;) {
     if (n != nullptr && lower_bound < s.bound) {
+      // Both children are requested now, while the box test runs: the descent is a chain of
+      // dependent loads and most of the search time is spent waiting for the next node.
+      __builtin_prefetch(n->left);
+      __builtin_prefetch(n->right);
       if (n->left == nullptr && n->right == nullptr) {
         // A leaf's box is its point (or empty), so the box test would repeat the point test.
         s.offer(n);
@@ -436,7 +440,6 @@ void knn_search(const Node* start, KnnState& s) {
         const Node* near_child = query_left ? left : right;
         const Node* far_child = query_left ? right : left;
         if (far_child != nullptr && diff * diff < s.bound) {
-          __builtin_prefetch(far_child);  // visited once the near side is done; hide its miss
           if (top < kKnnStackDepth) {
             stack[static_cast<std::size_t>(top++)] = {far_child, diff * diff};
           } else {

@@ -55,6 +55,25 @@ Point street_point(std::mt19937& rng, float noise_m) {
   return p + Point(n(rng), n(rng), n(rng));
 }
 
+/// Range [m] along unit direction d from `origin` to the street's ground (z = 0) or a facade
+/// (y = +-kStreetHalfWidthM, up to kFacadeHeightM); +inf when the ray leaves the street.
+float street_range(const Point& origin, const Point& d) {
+  float t = std::numeric_limits<float>::infinity();
+  if (d.z() < 0.0F) {
+    t = -origin.z() / d.z();
+  }
+  if (d.y() != 0.0F) {
+    const float wall = d.y() > 0.0F ? kStreetHalfWidthM : -kStreetHalfWidthM;
+    const float tw = (wall - origin.y()) / d.y();
+    const float z = origin.z() + tw * d.z();
+    if (tw > 0.0F && tw < t && z >= 0.0F && z <= kFacadeHeightM) {
+      t = tw;
+    }
+  }
+  const Point hit = origin + t * d;
+  return std::abs(hit.x()) <= kStreetHalfLengthM ? t : std::numeric_limits<float>::infinity();
+}
+
 struct KeyHash {
   std::size_t operator()(const std::array<std::int64_t, 3>& k) const {
     return static_cast<std::size_t>(k[0] * 73856093LL ^ k[1] * 19349663LL ^ k[2] * 83492791LL);
@@ -65,6 +84,10 @@ struct Data {
   std::vector<Point> map;                 ///< one point per kVoxelM voxel
   std::vector<Point> queries;             ///< one scan's points
   std::vector<std::vector<Point>> scans;  ///< new scans to insert
+  /// One 64-beam, 1024-column sweep ray-cast from 1.8 m above the street centre, column by
+  /// column (rings bottom to top), downsampled to the first point of every 0.5 m voxel: the order
+  /// and spacing of the odometry's queries.
+  std::vector<Point> lidar_scan;
 
   Data() {
     std::mt19937 rng(7);
@@ -89,6 +112,36 @@ struct Data {
         s.push_back(street_point(rng, 0.03F));
       }
       sweep_order(s);
+    }
+    make_lidar_scan(rng);
+  }
+
+  void make_lidar_scan(std::mt19937& rng) {
+    constexpr int kColumns = 1024;
+    constexpr int kRings = 64;
+    constexpr float kHalfFovRad = 16.6F * 3.14159265F / 180.0F;  // OS1-64 vertical field of view
+    constexpr float kScanVoxelM = 0.5F;
+    const Point origin(0.0F, 0.0F, 1.8F);
+    std::normal_distribution<float> noise(0.0F, 0.02F);
+    std::unordered_set<std::array<std::int64_t, 3>, KeyHash> seen;
+    for (int c = 0; c < kColumns; ++c) {
+      const float az = 2.0F * 3.14159265F * static_cast<float>(c) / kColumns;
+      for (int r = 0; r < kRings; ++r) {
+        const float el = -kHalfFovRad + 2.0F * kHalfFovRad * static_cast<float>(r) / (kRings - 1);
+        const Point d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+        const float t = street_range(origin, d);
+        if (!std::isfinite(t)) {
+          continue;
+        }
+        const Point p = origin + (t + noise(rng)) * d;
+        const std::array<std::int64_t, 3> key = {
+            static_cast<std::int64_t>(std::floor(p.x() / kScanVoxelM)),
+            static_cast<std::int64_t>(std::floor(p.y() / kScanVoxelM)),
+            static_cast<std::int64_t>(std::floor(p.z() / kScanVoxelM))};
+        if (seen.insert(key).second) {
+          lidar_scan.push_back(p);
+        }
+      }
     }
   }
 
@@ -172,6 +225,40 @@ void BM_IkdKnn5(benchmark::State& state) {
   run_ikd_knn(state, tree);
 }
 BENCHMARK(BM_IkdKnn5)->Unit(benchmark::kMillisecond);
+
+/// 5-NN of the ray-cast LiDAR scan in its delivery order (Data::lidar_scan): consecutive queries
+/// are neighbours in space, as in the odometry, and the map's 0.15 m voxels are finer than the
+/// scan's 0.5 m ones.
+void BM_IkdKnn5LidarScan(benchmark::State& state) {
+  IkdTree tree = make_tree();
+  tree.build(data().map);
+  std::vector<Point> pts;
+  std::vector<float> d2;
+  const float unlimited = std::numeric_limits<float>::infinity();
+  for (auto _ : state) {
+    for (const Point& q : data().lidar_scan) {
+      benchmark::DoNotOptimize(tree.knn(q, 5, unlimited, pts, d2));
+    }
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * data().lidar_scan.size()));
+  state.counters["queries"] = static_cast<double>(data().lidar_scan.size());
+}
+BENCHMARK(BM_IkdKnn5LidarScan)->Unit(benchmark::kMillisecond);
+
+void BM_NanoflannKnn5LidarScan(benchmark::State& state) {
+  const Data& d = data();
+  const Cloud cloud{&d.map};
+  NanoTree index(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+  std::array<std::uint32_t, 5> idx{};
+  std::array<float, 5> d2{};
+  for (auto _ : state) {
+    for (const Point& q : d.lidar_scan) {
+      benchmark::DoNotOptimize(index.knnSearch(q.data(), 5, idx.data(), d2.data()));
+    }
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * d.lidar_scan.size()));
+}
+BENCHMARK(BM_NanoflannKnn5LidarScan)->Unit(benchmark::kMillisecond);
 
 /// The same batch on a map that has absorbed 8 scans of downsampled inserts (rebuilds included).
 void BM_IkdKnn5AfterUpdates(benchmark::State& state) {
