@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <condition_variable>
+#include <functional>
 #include <mutex>
 #include <thread>
 #include <tuple>
@@ -21,6 +23,9 @@ constexpr int kDims = 3;
 constexpr std::size_t kReservedDepth = 128;
 /// Operations the background-rebuild log is reserved for when the tree has a reservation.
 constexpr std::size_t kReservedLogOps = 16384;
+/// Replaced subtrees of at least this many nodes are sorted by pool position (one bit per
+/// touched node), smaller ones by a comparison sort.
+constexpr std::size_t kSortByPositionMinNodes = 1024;
 /// Largest IkdTreeConfig::reserve_nodes accepted (2^28 nodes, 16 GiB of address space).
 constexpr std::size_t kMaxReserveNodes = std::size_t{1} << 28;
 constexpr float kInf = std::numeric_limits<float>::infinity();
@@ -191,6 +196,82 @@ void collect_valid(const Node* n, std::vector<Point>& out) {
   collect_valid(n->right, out);
 }
 
+/// Nodes collect_subtree() looks ahead in its queue to prefetch.
+constexpr std::size_t kCollectPrefetchDistance = 48;
+
+/// collect_valid() for a rebuild, which also needs the subtree's nodes. Fills `nodes` with every
+/// node of the subtree at `root` (accurate: no lazy label above it), those under a lazy label
+/// included, and `points` with its valid points, both breadth-first; point_slots[i] is the
+/// position points[i] has in collect_valid()'s order (pre-order), see permute_to_preorder().
+/// Breadth-first, the nodes to visit are known well ahead, so they are prefetched: a subtree
+/// rebuilt in the background is tens of thousands of nodes scattered over the pool, and a
+/// depth-first walk waits for one cache miss per node. The pre-order positions follow from the
+/// valid counts (size - invalid) of the accurate nodes: a node's left child starts right after
+/// the node's own point, its right child after the left child's valid points. The loop has no
+/// data-dependent branches (whether a child exists or a point is valid is a coin flip for the
+/// branch predictor). `node_slots` is scratch.
+void collect_subtree(Node* root, std::vector<Point>& points,
+                     std::vector<std::uint32_t>& point_slots, std::vector<Node*>& nodes,
+                     std::vector<std::uint32_t>& node_slots) {
+  // Slot of a node under a lazy label (no points), and of a right child whose position waits
+  // for its left sibling (queued just before it) to be visited.
+  constexpr std::uint32_t kStale = std::numeric_limits<std::uint32_t>::max();
+  constexpr std::uint32_t kAfterSibling = kStale - 1;
+  const std::size_t valid = root->size - root->invalid;
+  // One spare element each: children and points are written before the count says whether
+  // they exist.
+  nodes.resize(std::size_t{root->size} + 2);
+  node_slots.resize(std::size_t{root->size} + 2);
+  points.resize(valid + 1);
+  point_slots.resize(valid + 1);
+  Node** queue = nodes.data();
+  std::uint32_t* qslot = node_slots.data();
+  queue[0] = root;
+  qslot[0] = 0;
+  std::size_t tail = 1;
+  std::size_t out = 0;
+  for (std::size_t q = 0; q < tail; ++q) {
+    if (q + kCollectPrefetchDistance < tail) {
+      __builtin_prefetch(queue[q + kCollectPrefetchDistance]);
+    }
+    const Node* n = queue[q];
+    std::uint32_t slot = qslot[q];
+    if (q + 1 < tail && qslot[q + 1] == kAfterSibling) {
+      qslot[q + 1] = slot + (n->size - n->invalid);  // 0 for a tree_deleted node
+    }
+    const bool stale = slot == kStale || n->tree_deleted;
+    const bool emit = !stale && !n->point_deleted;
+    points[out] = Point(n->p[0], n->p[1], n->p[2]);
+    point_slots[out] = slot;
+    out += emit ? 1U : 0U;
+    slot += emit ? 1U : 0U;
+    Node* left = n->left;
+    Node* right = n->right;
+    queue[tail] = left;
+    qslot[tail] = stale ? kStale : slot;
+    tail += left != nullptr ? 1U : 0U;
+    queue[tail] = right;
+    qslot[tail] = stale ? kStale : (left != nullptr ? kAfterSibling : slot);
+    tail += right != nullptr ? 1U : 0U;
+  }
+  nodes.resize(tail);
+  points.resize(out);
+  point_slots.resize(out);
+}
+
+/// Puts the points collect_subtree() gave into collect_valid()'s order, in place (point_slots
+/// is consumed): the rebuilt tree must be the one a rebuild from that order gives, since
+/// order_range() splits equal coordinates by their order.
+void permute_to_preorder(std::vector<Point>& points, std::vector<std::uint32_t>& point_slots) {
+  for (std::uint32_t i = 0; i < point_slots.size(); ++i) {
+    while (point_slots[i] != i) {
+      const std::uint32_t j = point_slots[i];
+      std::swap(points[i], points[j]);
+      std::swap(point_slots[i], point_slots[j]);
+    }
+  }
+}
+
 /// First half of [ikd] Alg. 1 "Build": permutes [begin, end) into the implicit layout of a
 /// balanced tree (median split on the axis of largest spread; the range's node is its middle
 /// element, begin + (end - begin) / 2, its subtrees the halves either side) and stores each
@@ -235,7 +316,16 @@ class NodePool {
   /// Chunk slots reserved at construction: growing by a chunk allocates only the chunk.
   static constexpr std::size_t kReservedChunks = 512;
 
-  NodePool() { chunks_.reserve(kReservedChunks); }
+  /// A change of membership of a node set: `node` joins it (member) or leaves it.
+  struct Membership {
+    Node* node;
+    bool member;
+  };
+
+  NodePool() {
+    chunks_.reserve(kReservedChunks);
+    by_address_.reserve(kReservedChunks);
+  }
 
   /// Makes room for `nodes` nodes in total (one chunk for the shortfall).
   void reserve(std::size_t nodes) {
@@ -284,38 +374,104 @@ class NodePool {
   /// nodes whose memory has been touched).
   std::size_t touched() const { return bumped_; }
   std::size_t bytes() const {
-    return capacity_ * sizeof(Node) + chunks_.capacity() * sizeof(Chunk);
+    return capacity_ * sizeof(Node) + chunks_.capacity() * sizeof(Chunk) +
+           by_address_.capacity() * sizeof(std::size_t) + marks_.capacity() * sizeof(std::uint64_t);
+  }
+
+  /// Makes room for a sort_by_position() over a pool of up to `nodes` touched nodes.
+  void reserve_marks(std::size_t nodes) { marks_.reserve(nodes / kMarkBits + 1); }
+
+  /// Replaces `nodes` (distinct nodes handed out by this pool) by the same set with `changes`
+  /// applied in order, sorted by position in the pool (ascending address within a chunk, chunks
+  /// in the order they were added). O(nodes + changes + touched() / 64), no comparison sort: one
+  /// bit per touched node.
+  void sort_by_position(std::vector<Node*>& nodes, std::span<const Membership> changes) {
+    marks_.assign(bumped_ / kMarkBits + 1, 0);
+    for (const Node* n : nodes) {
+      const std::size_t i = index_of(n);
+      marks_[i / kMarkBits] |= std::uint64_t{1} << (i % kMarkBits);
+    }
+    for (const Membership& m : changes) {
+      const std::size_t i = index_of(m.node);
+      const std::uint64_t bit = std::uint64_t{1} << (i % kMarkBits);
+      marks_[i / kMarkBits] = m.member ? marks_[i / kMarkBits] | bit : marks_[i / kMarkBits] & ~bit;
+    }
+    nodes.clear();
+    std::size_t c = 0;
+    for (std::size_t w = 0; w < marks_.size(); ++w) {
+      for (std::uint64_t bits = marks_[w]; bits != 0; bits &= bits - 1) {
+        const std::size_t i = w * kMarkBits + static_cast<std::size_t>(std::countr_zero(bits));
+        while (i >= chunks_[c].first + chunks_[c].size) {
+          ++c;
+        }
+        nodes.push_back(&chunks_[c].nodes[i - chunks_[c].first]);
+      }
+    }
   }
 
  private:
+  static constexpr std::size_t kMarkBits = 64;
+
   struct Chunk {
     std::unique_ptr<Node[]> nodes;
     std::size_t size;
+    std::size_t first;  ///< position (see index_of) of nodes[0]
   };
   void add_chunk(std::size_t nodes) {
-    chunks_.push_back(Chunk{std::make_unique_for_overwrite<Node[]>(nodes), nodes});
+    chunks_.push_back(Chunk{std::make_unique_for_overwrite<Node[]>(nodes), nodes, capacity_});
     capacity_ += nodes;
+    const auto lower = [this](std::size_t a, std::size_t b) {
+      return std::less<const Node*>{}(chunks_[a].nodes.get(), chunks_[b].nodes.get());
+    };
+    by_address_.insert(
+        std::upper_bound(by_address_.begin(), by_address_.end(), chunks_.size() - 1, lower),
+        chunks_.size() - 1);
+  }
+  /// Position of a node handed out by this pool: the nodes of all earlier chunks plus its offset
+  /// in its chunk. The bump allocator hands positions out in increasing order, so the touched
+  /// nodes are exactly the positions below touched().
+  std::size_t index_of(const Node* n) const {
+    // The last chunk (by address) that starts at or below n holds it.
+    const auto it = std::upper_bound(by_address_.begin(), by_address_.end(), n,
+                                     [this](const Node* p, std::size_t c) {
+                                       return std::less<const Node*>{}(p, chunks_[c].nodes.get());
+                                     });
+    const Chunk& c = chunks_[*(it - 1)];
+    return c.first + static_cast<std::size_t>(n - c.nodes.get());
   }
 
   std::vector<Chunk> chunks_;
-  std::size_t capacity_ = 0;  ///< nodes in all chunks
-  std::size_t chunk_ = 0;     ///< chunk being bump-allocated
-  std::size_t used_ = 0;      ///< nodes handed out from chunks_[chunk_]
-  std::size_t bumped_ = 0;    ///< nodes handed out by the bump allocator since reset()
+  std::vector<std::size_t> by_address_;  ///< chunk indices sorted by chunk address
+  std::vector<std::uint64_t> marks_;     ///< sort_by_position's bit per touched node
+  std::size_t capacity_ = 0;             ///< nodes in all chunks
+  std::size_t chunk_ = 0;                ///< chunk being bump-allocated
+  std::size_t used_ = 0;                 ///< nodes handed out from chunks_[chunk_]
+  std::size_t bumped_ = 0;               ///< nodes handed out by the bump allocator since reset()
   Node* free_head_ = nullptr;
   std::size_t free_count_ = 0;
 };
 
+/// Where link_range() takes its nodes from: the given ones in order (a rebuilt subtree's own
+/// nodes, sorted by address), then the pool.
+struct NodeSource {
+  Node* const* next;
+  Node* const* end;
+  NodePool* pool;
+
+  Node* take() { return next != end ? *next++ : pool->allocate(); }
+};
+
 /// Second half of [ikd] Alg. 1 "Build": links the layout order_range() left in [begin, end) into
-/// nodes taken from `pool` in pre-order (a parent and its left child are neighbours in memory),
-/// boxes and sizes filled bottom-up. The tree equals the one a median-split build gives.
+/// nodes taken from `src` in pre-order (with nodes in increasing address order, a parent and its
+/// left child are neighbours in memory), boxes and sizes filled bottom-up. The tree equals the
+/// one a median-split build gives.
 Node* link_range(const Point* base, const Point* begin, const Point* end, const std::uint8_t* axes,
-                 NodePool& pool) {
+                 NodeSource& src) {
   if (begin == end) {
     return nullptr;
   }
   const Point* mid = begin + (end - begin) / 2;
-  Node* n = pool.allocate();
+  Node* n = src.take();
   for (int i = 0; i < kDims; ++i) {
     n->p[i] = (*mid)[i];
   }
@@ -323,18 +479,18 @@ Node* link_range(const Point* base, const Point* begin, const Point* end, const 
   n->point_deleted = false;
   n->tree_deleted = false;
   n->on_rebuild_path = false;
-  n->left = link_range(base, begin, mid, axes, pool);
-  n->right = link_range(base, mid + 1, end, axes, pool);
+  n->left = link_range(base, begin, mid, axes, src);
+  n->right = link_range(base, mid + 1, end, axes, src);
   pullup(n);
   return n;
 }
 
-/// Builds a balanced subtree of `points` (permuted; `axes` is resized) from `pool`.
-Node* build_tree(std::vector<Point>& points, std::vector<std::uint8_t>& axes, NodePool& pool) {
+/// Builds a balanced subtree of `points` (permuted; `axes` is resized) from `src`.
+Node* build_tree(std::vector<Point>& points, std::vector<std::uint8_t>& axes, NodeSource& src) {
   axes.resize(points.size());
   Point* b = points.data();
   order_range(b, b, b + points.size(), axes.data());
-  return link_range(b, b, b + points.size(), axes.data(), pool);
+  return link_range(b, b, b + points.size(), axes.data(), src);
 }
 
 using VoxelKey = std::array<std::int64_t, kDims>;
@@ -531,9 +687,17 @@ struct IkdTree::Impl {
     axes_buf.reserve(c.reserve_nodes);
     bg_points.reserve(c.reserve_nodes);
     bg_axes.reserve(c.reserve_nodes);
+    bg_nodes.reserve(c.reserve_nodes);
+    bg_point_slots.reserve(c.reserve_nodes);
+    job_point_slots.reserve(c.reserve_nodes);
+    rebuild_nodes.reserve(c.reserve_nodes);
+    flat_slots.reserve(c.reserve_nodes);
+    node_slots.reserve(c.reserve_nodes);
+    pool.reserve_marks(c.reserve_nodes);
     path.reserve(kReservedDepth);
     bg_path.reserve(kReservedDepth);
     bg_log.reserve(c.reserve_nodes > 0 ? kReservedLogOps : 0);
+    bg_changes.reserve(c.reserve_nodes > 0 ? kReservedLogOps : 0);
   }
 
   ~Impl() {
@@ -555,7 +719,10 @@ struct IkdTree::Impl {
   NodePool pool;
   std::vector<Point> flat_buf;
   std::vector<Point> voxel_buf;
-  std::vector<std::uint8_t> axes_buf;  ///< split axes of an in-place build (order_range)
+  std::vector<std::uint8_t> axes_buf;     ///< split axes of an in-place build (order_range)
+  std::vector<std::uint32_t> flat_slots;  ///< pre-order positions of flat_buf (collect_subtree)
+  std::vector<Node*> rebuild_nodes;       ///< nodes of the subtree an in-place rebuild replaces
+  std::vector<std::uint32_t> node_slots;  ///< collect_subtree scratch
   std::vector<Node*> path;  ///< ancestors of the node the current recursion is at, root first
   bool replaying = false;
   std::uint64_t version = 0;  ///< see IkdTree::version()
@@ -582,6 +749,13 @@ struct IkdTree::Impl {
   std::vector<Op> bg_log;
   std::vector<Point> bg_points;
   std::vector<std::uint8_t> bg_axes;
+  /// Every node of the old subtree when the rebuild started; with bg_changes (nodes that joined
+  /// or left it since, in order) the nodes it holds at the swap, which the rebuilt subtree reuses
+  /// without walking the old one again.
+  std::vector<Node*> bg_nodes;
+  std::vector<NodePool::Membership> bg_changes;
+  std::vector<std::uint32_t> bg_point_slots;  ///< pre-order positions of bg_points
+  bool inserting_below_bg_root = false;       ///< insert_rec has passed bg_root
 
   // Shared with the worker; guarded by mtx.
   std::mutex mtx;
@@ -590,6 +764,7 @@ struct IkdTree::Impl {
   bool stop = false;
   bool hold = false;  ///< test hook: the worker leaves a pending job alone
   std::vector<Point> job_points;
+  std::vector<std::uint32_t> job_point_slots;
   std::vector<std::uint8_t> job_axes;
   std::thread worker;
 
@@ -611,23 +786,45 @@ struct IkdTree::Impl {
     return static_cast<float>(n->invalid) > cfg.alpha_del * static_cast<float>(n->size);
   }
 
-  /// Releases a subtree in reverse pre-order, so that the pool hands its nodes out again in
-  /// pre-order (a rebuilt subtree then lies in memory as link_range lays it out).
-  void free_subtree(Node* n) {
-    if (n == nullptr) {
-      return;
+  /// Links `points` (laid out by order_range, split axes in `axes`) into `nodes` (a replaced
+  /// subtree's nodes, sorted by address, so that the new subtree lies in memory in pre-order)
+  /// and, if they do not suffice, nodes from the pool. The nodes left over go back to the pool,
+  /// the highest address first, so that it hands them out again in increasing order; with
+  /// `log_leaving` they are logged in bg_changes as leaving the subtree under background rebuild.
+  Node* link_into(const std::vector<Point>& points, const std::vector<std::uint8_t>& axes,
+                  const std::vector<Node*>& nodes, bool log_leaving) {
+    NodeSource src{nodes.data(), nodes.data() + nodes.size(), &pool};
+    const Point* b = points.data();
+    Node* sub = link_range(b, b, b + points.size(), axes.data(), src);
+    for (Node* const* it = src.end; it != src.next;) {
+      Node* n = *--it;
+      if (log_leaving) {
+        bg_changes.push_back({n, false});
+      }
+      pool.release(n);
     }
-    free_subtree(n->right);
-    free_subtree(n->left);
-    pool.release(n);
+    return sub;
   }
 
-  void rebuild_in_place(Node*& slot) {
-    Node* old = slot;
-    flat_buf.clear();
-    collect_valid(old, flat_buf);
-    free_subtree(old);
-    slot = build_tree(flat_buf, axes_buf, pool);
+  /// Sorts the nodes of a replaced subtree by address (by pool position when there are many).
+  void sort_nodes(std::vector<Node*>& nodes) {
+    if (nodes.size() >= kSortByPositionMinNodes) {
+      pool.sort_by_position(nodes, {});
+    } else {
+      std::sort(nodes.begin(), nodes.end(), std::less<Node*>{});
+    }
+  }
+
+  /// Rebuilds the subtree at `slot` from its valid points into its own nodes. `inside`: the
+  /// subtree lies inside the one being rebuilt in the background.
+  void rebuild_in_place(Node*& slot, bool inside) {
+    collect_subtree(slot, flat_buf, flat_slots, rebuild_nodes, node_slots);
+    permute_to_preorder(flat_buf, flat_slots);
+    sort_nodes(rebuild_nodes);
+    axes_buf.resize(flat_buf.size());
+    Point* b = flat_buf.data();
+    order_range(b, b, b + flat_buf.size(), axes_buf.data());
+    slot = link_into(flat_buf, axes_buf, rebuild_nodes, inside);
     ++rebuilds_in_place;
   }
 
@@ -640,11 +837,12 @@ struct IkdTree::Impl {
       return;
     }
     const bool large = c->size >= cfg.background_rebuild_min_size;
+    bool inside = false;
     if (bg_active) {
       if (c->on_rebuild_path) {
         return;  // the subtree being rebuilt, or one of its ancestors
       }
-      const bool inside = std::find(path.begin(), path.end(), bg_root) != path.end();
+      inside = std::find(path.begin(), path.end(), bg_root) != path.end();
       if (inside && large) {
         return;  // will be replaced by the background result anyway
       }
@@ -653,18 +851,20 @@ struct IkdTree::Impl {
       start_background(slot);
       return;
     }
-    rebuild_in_place(slot);
+    rebuild_in_place(slot, inside);
   }
 
-  /// Hands the valid points of *slot to the worker, which orders them (order_range); the old
-  /// subtree stays live until finish_background() links the result into its freed nodes, so a
-  /// background rebuild needs no pool nodes beyond the tree's own ([ikd] Alg. 4 "ParRebuild"
-  /// with the node creation moved to the swap: the pool's high-water mark is the tree's largest
-  /// size, not the tree plus a copy of the rebuilt subtree).
+  /// Hands the valid points of *slot to the worker, which puts them in pre-order and orders them
+  /// (order_range); the old subtree stays live until finish_background() links the result into
+  /// its nodes, so a background rebuild needs no pool nodes beyond the tree's own ([ikd] Alg. 4
+  /// "ParRebuild" with the node creation moved to the swap: the pool's high-water mark is the
+  /// tree's largest size, not the tree plus a copy of the rebuilt subtree). The old subtree's
+  /// nodes are collected here, in the same walk as its points; the writes until the swap log the
+  /// nodes that join or leave it (bg_changes), so the swap walks no tree.
   void start_background(Node*& slot) {
     Node* c = slot;
-    bg_points.clear();
-    collect_valid(c, bg_points);
+    collect_subtree(c, bg_points, bg_point_slots, bg_nodes, node_slots);
+    bg_changes.clear();
     bg_axes.resize(bg_points.size());
     bg_active = true;
     bg_root = c;
@@ -681,6 +881,7 @@ struct IkdTree::Impl {
     {
       const std::lock_guard lock(mtx);
       job_points.swap(bg_points);
+      job_point_slots.swap(bg_point_slots);
       job_axes.swap(bg_axes);
       job_state = JobState::kPending;
     }
@@ -689,6 +890,7 @@ struct IkdTree::Impl {
 
   void worker_loop() {
     std::vector<Point> points;
+    std::vector<std::uint32_t> point_slots;
     std::vector<std::uint8_t> axes;
     std::unique_lock lock(mtx);
     for (;;) {
@@ -697,12 +899,15 @@ struct IkdTree::Impl {
         return;
       }
       points.swap(job_points);
+      point_slots.swap(job_point_slots);
       axes.swap(job_axes);
       lock.unlock();
+      permute_to_preorder(points, point_slots);
       Point* b = points.data();
       order_range(b, b, b + points.size(), axes.data());
       lock.lock();
       points.swap(job_points);
+      point_slots.swap(job_point_slots);
       axes.swap(job_axes);
       job_state = JobState::kDone;
       cv.notify_all();
@@ -728,19 +933,20 @@ struct IkdTree::Impl {
     finish_background();
   }
 
-  /// Frees the old subtree and links the worker's ordered points into its nodes, replays the
-  /// logged operations onto the rebuilt subtree, swaps it in and refreshes the ancestors
-  /// ([ikd] Alg. 4, "ParRebuild", last steps).
+  /// Links the worker's ordered points into the old subtree's nodes (the ones collected at the
+  /// start with bg_changes applied, sorted by address; those left over go back to the pool),
+  /// replays the logged operations onto the rebuilt subtree, swaps it in and refreshes the
+  /// ancestors ([ikd] Alg. 4, "ParRebuild", last steps).
   void finish_background() {
     bg_active = false;
-    // Lazy labels of the ancestors reach the old subtree before it is freed, never a freed node
-    // (which link_range below may already have reused).
+    // Lazy labels of the ancestors reach the old subtree before its nodes are reused, never a
+    // node of the rebuilt one.
     for (Node* a : bg_path) {
       pushdown(a);
     }
-    free_subtree(bg_root);
-    const Point* b = bg_points.data();
-    Node* sub = link_range(b, b, b + bg_points.size(), bg_axes.data(), pool);
+    pool.sort_by_position(bg_nodes, bg_changes);
+    bg_changes.clear();
+    Node* sub = link_into(bg_points, bg_axes, bg_nodes, false);
     replaying = true;
     path.clear();
     for (const Op& op : bg_log) {
@@ -794,15 +1000,23 @@ struct IkdTree::Impl {
     Node* n = slot;
     if (n == nullptr) {
       slot = new_leaf(p);
+      if (inserting_below_bg_root) {
+        bg_changes.push_back({slot, true});
+      }
       return {false, false};
     }
-    if (bg_active && n == bg_root) {
+    const bool at_bg_root = bg_active && n == bg_root;
+    if (at_bg_root) {
       bg_log.push_back(Op{OpKind::kInsert, Point(p[0], p[1], p[2]), Box{}, VoxelKey{}});
+      inserting_below_bg_root = true;
     }
     pushdown(n);
     path.push_back(n);
     Node*& child = p[n->axis] < n->p[n->axis] ? n->left : n->right;
     const InsertResult below = insert_rec(child, p);
+    if (at_bg_root) {
+      inserting_below_bg_root = false;
+    }
     bool restructured = below.restructured;
     if (restructured) {
       pullup(n);
@@ -1115,7 +1329,8 @@ void IkdTree::build(std::span<const Point> points) {
   }
   m.root = nullptr;
   m.pool.reset();
-  m.root = build_tree(m.flat_buf, m.axes_buf, m.pool);
+  NodeSource src{nullptr, nullptr, &m.pool};
+  m.root = build_tree(m.flat_buf, m.axes_buf, src);
   ++m.version;
 }
 

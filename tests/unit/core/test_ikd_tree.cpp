@@ -832,5 +832,198 @@ TEST(IkdTreeTest, MovedTreeKeepsWorking) {
   expect_knn_matches(b, oracle, Point::Constant(2.5F), 8, 1.0F, "moved");
 }
 
+// A rebuild replaces a subtree by the tree build() makes of its valid points taken in pre-order
+// (the order flatten() lists them in), whichever way it collects them: points on a coarse grid
+// share coordinates, so a rebuild from any other order would split the ties differently and
+// give another tree. Deleting most of the map (the delete box also marks whole subtrees deleted,
+// lazily) makes the root violate alpha_del, so the whole tree is rebuilt, in place or in the
+// background; only subtrees of min_check_size nodes are checked, so no smaller one is rebuilt
+// first.
+TEST(IkdTreeRebuildTest, RebuildEqualsABuildOfThePreorderPoints) {
+  for (const bool background : {false, true}) {
+    const std::string where = background ? "background rebuild" : "in-place rebuild";
+    IkdTreeConfig cfg;
+    cfg.background_rebuild = background;
+    cfg.background_rebuild_min_size = 1000;
+    cfg.min_check_size = 2500;
+    IkdTree tree = make_tree(cfg);
+    std::mt19937 rng(101);
+    std::uniform_int_distribution<int> cell(0, 7);
+    std::vector<Point> pts;
+    for (int i = 0; i < 3000; ++i) {
+      pts.emplace_back(static_cast<float>(cell(rng)), static_cast<float>(cell(rng)),
+                       static_cast<float>(cell(rng)));
+    }
+    tree.build(pts);
+    // Unbalance the tree first (inserts with their in-place rebuilds), so that the rebuilt tree
+    // is not simply the build's again.
+    std::vector<Point> more;
+    for (int i = 0; i < 600; ++i) {
+      more.emplace_back(static_cast<float>(cell(rng) % 3), static_cast<float>(cell(rng)),
+                        static_cast<float>(cell(rng)));
+    }
+    tree.add_points(more, false);
+    tree.sync_rebuild();
+    std::vector<Point> before;
+    tree.flatten(before);
+    const Aabb3f box{Point(-1.0F, -1.0F, -1.0F), Point(4.5F, 8.0F, 8.0F)};
+    std::vector<Point> survivors;
+    for (const Point& p : before) {
+      if (!box.contains(p)) {
+        survivors.push_back(p);
+      }
+    }
+    const std::size_t rebuilds_before =
+        tree.stats().rebuilds_in_place + tree.stats().rebuilds_background;
+    tree.hold_background_rebuilds_for_testing(true);
+    ASSERT_EQ(tree.delete_box(box), before.size() - survivors.size()) << where;
+    ASSERT_EQ(tree.rebuild_in_progress(), background) << where;
+    tree.sync_rebuild();
+    const IkdTreeStats s = tree.stats();
+    ASSERT_EQ(s.rebuilds_in_place + s.rebuilds_background, rebuilds_before + 1) << where;
+    ASSERT_EQ(s.deleted_points, 0U) << where << ": the root was not the subtree rebuilt";
+    expect_invariants(tree, where);
+
+    IkdTreeConfig ref_cfg;
+    ref_cfg.background_rebuild = false;
+    IkdTree reference = make_tree(ref_cfg);
+    reference.build(survivors);
+    std::vector<Point> got;
+    std::vector<Point> want;
+    tree.flatten(got);
+    reference.flatten(want);
+    ASSERT_EQ(got.size(), want.size()) << where;
+    EXPECT_TRUE(got == want) << where << ": the rebuilt tree differs from a build of its points";
+  }
+}
+
+// The swap links the rebuilt points into the nodes the old subtree holds at that moment, known
+// from its nodes at the start plus the ones that joined it (inserts) or left it (its small
+// subtrees rebuilt in place, their deleted nodes released and reused elsewhere) meanwhile. The
+// old subtree here is one eighth of a long map (x in [0, 10) of [0, 80)); it is changed heavily
+// during the rebuild, inside and outside, on a pool of several chunks. Every query is checked
+// against the oracle during and after the rebuild, the structure throughout, and the pool's
+// high-water mark at the end (a node lost or used twice would break one of them).
+TEST(IkdTreeRebuildTest, SubtreeChangedDuringABackgroundRebuildIsSwappedExactly) {
+  IkdTreeConfig cfg;
+  cfg.background_rebuild = true;
+  cfg.background_rebuild_min_size = 1500;
+  cfg.downsample_side_m = 0.4F;
+  IkdTree tree = make_tree(cfg);
+  Oracle oracle;
+  std::mt19937 rng(202);
+  std::uniform_real_distribution<float> ux(0.0F, 80.0F);
+  std::uniform_real_distribution<float> uyz(0.0F, 10.0F);
+  for (int i = 0; i < 16000; ++i) {
+    oracle.insert(Point(ux(rng), uyz(rng), uyz(rng)));
+  }
+  tree.build(oracle.pts);
+  ASSERT_GT(tree.stats().pool_nodes, 8192U) << "the pool must span several chunks";
+  tree.hold_background_rebuilds_for_testing(true);
+  // 60 % of x < 10 deleted: that eighth violates alpha_del, its ancestors do not.
+  for (int k = 0; k < 6; ++k) {
+    const float x0 = 10.0F * static_cast<float>(k) / 6.0F;
+    const Aabb3f slab{Point(x0, -1.0F, -1.0F), Point(x0 + 1.0F, 11.0F, 11.0F)};
+    ASSERT_EQ(tree.delete_box(slab), oracle.delete_box(slab));
+  }
+  ASSERT_TRUE(tree.rebuild_in_progress());
+  ASSERT_LT(tree.stats().deleted_points, 16000U / 10U) << "the rebuilt subtree is not an eighth";
+  const IkdTreeStats at_start = tree.stats();
+
+  std::size_t max_size = tree.size();
+  std::size_t max_batch = 0;
+  std::vector<Point> batch;
+  std::uniform_real_distribution<float> unit(0.0F, 1.0F);
+  for (int round = 0; round < 40; ++round) {
+    const std::string where = "round " + std::to_string(round);
+    // Clustered inserts unbalance small subtrees (rebuilt in place), inside and outside; the
+    // second half inserts outside only and deletes more inside, so that the old subtree ends
+    // with fewer nodes than the rebuild has points (the swap takes nodes from the pool too).
+    const bool shrink = round >= 20;
+    batch.clear();
+    for (const float x_lo :
+         {shrink ? 10.0F + 70.0F * unit(rng) : 0.0F, 10.0F + 70.0F * unit(rng)}) {
+      const Point centre(x_lo + 10.0F * unit(rng), uyz(rng), uyz(rng));
+      for (int i = 0; i < 60; ++i) {
+        batch.push_back(centre + Point(unit(rng), unit(rng), unit(rng)));
+      }
+    }
+    const bool downsample = round % 3 == 0;
+    std::size_t want = 0;
+    for (const Point& p : batch) {
+      if (downsample) {
+        want += oracle.insert_downsampled(p, cfg.downsample_side_m) ? 1U : 0U;
+      } else {
+        oracle.insert(p);
+        ++want;
+      }
+    }
+    ASSERT_EQ(tree.add_points(batch, downsample), want) << where;
+    max_size = std::max(max_size, tree.size());
+    max_batch = std::max(max_batch, batch.size());
+    // Small boxes delete whole small subtrees (rebuilt in place to nothing, their nodes released).
+    for (const float x_lo : {0.0F, 10.0F + 70.0F * unit(rng)}) {
+      const Point lo(x_lo + 9.0F * unit(rng), 8.0F * unit(rng), 8.0F * unit(rng));
+      const float grow = shrink && x_lo == 0.0F ? 2.0F : 1.0F;
+      const Aabb3f box{lo, lo + grow * Point(1.0F, 2.0F, 2.0F)};
+      ASSERT_EQ(tree.delete_box(box), oracle.delete_box(box)) << where;
+    }
+    batch.clear();
+    for (int i = 0; i < 8; ++i) {
+      batch.push_back(oracle.pts[static_cast<std::size_t>(unit(rng) * 0.999F *
+                                                          static_cast<float>(oracle.pts.size()))]);
+    }
+    std::size_t want_deleted = 0;
+    for (const Point& p : batch) {
+      want_deleted += oracle.delete_point(p);
+    }
+    ASSERT_EQ(tree.delete_points(batch), want_deleted) << where;
+    for (int q = 0; q < 8; ++q) {
+      const Point query(q % 2 == 0 ? 10.0F * unit(rng) : ux(rng), uyz(rng), uyz(rng));
+      expect_knn_matches(tree, oracle, query, 6, 3.0F, where);
+    }
+    ASSERT_TRUE(tree.rebuild_in_progress()) << where;
+    ASSERT_EQ(tree.valid_size(), oracle.pts.size()) << where;
+    if (round % 5 == 4) {
+      expect_invariants(tree, where);
+    }
+  }
+  EXPECT_GT(tree.stats().rebuilds_in_place, at_start.rebuilds_in_place + 20U)
+      << "the sequence must rebuild subtrees in place during the background rebuild";
+  tree.sync_rebuild();
+  const IkdTreeStats s = tree.stats();
+  EXPECT_EQ(s.rebuilds_background, at_start.rebuilds_background + 1U);
+  EXPECT_GT(s.replayed_ops, at_start.replayed_ops);
+  expect_invariants(tree, "after swap");
+  expect_same_content(tree, oracle, "after swap");
+  // The replay re-inserts the logged points into the rebuilt subtree before the replayed deletes
+  // let rebuilds drop them again, so the tree may briefly outgrow its earlier sizes by up to the
+  // replayed operations (as before this change); a second copy of the old subtree (the 3000 or so
+  // points of the rebuild) would exceed that.
+  const std::size_t replayed = s.replayed_ops - at_start.replayed_ops;
+  EXPECT_LT(replayed, 2000U);
+  EXPECT_LE(s.touched_nodes, max_size + max_batch + replayed);
+  for (int q = 0; q < 60; ++q) {
+    expect_knn_matches(tree, oracle, Point(ux(rng), uyz(rng), uyz(rng)), 6, 3.0F, "after swap");
+  }
+  // The released nodes are fit for reuse: more writes and rebuilds after the swap.
+  for (int round = 0; round < 10; ++round) {
+    batch.clear();
+    for (int i = 0; i < 200; ++i) {
+      batch.push_back(Point(ux(rng), uyz(rng), uyz(rng)));
+    }
+    tree.add_points(batch, false);
+    for (const Point& p : batch) {
+      oracle.insert(p);
+    }
+    const Point lo(ux(rng), 0.0F, 0.0F);
+    const Aabb3f box{lo, lo + Point(4.0F, 10.0F, 10.0F)};
+    ASSERT_EQ(tree.delete_box(box), oracle.delete_box(box)) << "after swap, round " << round;
+  }
+  tree.sync_rebuild();
+  expect_invariants(tree, "end");
+  expect_same_content(tree, oracle, "end");
+}
+
 }  // namespace
 }  // namespace liod
