@@ -245,18 +245,22 @@ void BM_IkdKnn5LidarScan(benchmark::State& state) {
 }
 BENCHMARK(BM_IkdKnn5LidarScan)->Unit(benchmark::kMillisecond);
 
-void BM_NanoflannKnn5LidarScan(benchmark::State& state) {
-  const Data& d = data();
-  const Cloud cloud{&d.map};
+/// 5-NN of every query in a static nanoflann tree of the map (built once, outside the timing).
+void run_nanoflann_knn(benchmark::State& state, const std::vector<Point>& queries) {
+  const Cloud cloud{&data().map};
   NanoTree index(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(10));
   std::array<std::uint32_t, 5> idx{};
   std::array<float, 5> d2{};
   for (auto _ : state) {
-    for (const Point& q : d.lidar_scan) {
+    for (const Point& q : queries) {
       benchmark::DoNotOptimize(index.knnSearch(q.data(), 5, idx.data(), d2.data()));
     }
   }
-  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * d.lidar_scan.size()));
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * queries.size()));
+}
+
+void BM_NanoflannKnn5LidarScan(benchmark::State& state) {
+  run_nanoflann_knn(state, data().lidar_scan);
 }
 BENCHMARK(BM_NanoflannKnn5LidarScan)->Unit(benchmark::kMillisecond);
 
@@ -274,17 +278,7 @@ void BM_IkdKnn5AfterUpdates(benchmark::State& state) {
 BENCHMARK(BM_IkdKnn5AfterUpdates)->Unit(benchmark::kMillisecond);
 
 void BM_NanoflannKnn5(benchmark::State& state) {
-  const Data& d = data();
-  const Cloud cloud{&d.map};
-  NanoTree index(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(10));
-  std::array<std::uint32_t, 5> idx{};
-  std::array<float, 5> d2{};
-  for (auto _ : state) {
-    for (const Point& q : d.queries) {
-      benchmark::DoNotOptimize(index.knnSearch(q.data(), 5, idx.data(), d2.data()));
-    }
-  }
-  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * d.queries.size()));
+  run_nanoflann_knn(state, data().queries);
 }
 BENCHMARK(BM_NanoflannKnn5)->Unit(benchmark::kMillisecond);
 

@@ -96,6 +96,20 @@ struct Oracle {
     return new_wins;
   }
 
+  /// IkdTree::add_points on the oracle: the points added.
+  std::size_t add_points(const std::vector<Point>& batch, bool downsample, double side) {
+    std::size_t added = 0;
+    for (const Point& p : batch) {
+      if (downsample) {
+        added += insert_downsampled(p, side) ? 1U : 0U;
+      } else {
+        insert(p);
+        ++added;
+      }
+    }
+    return added;
+  }
+
   std::size_t delete_if(const auto& pred) {
     const std::size_t before = pts.size();
     std::erase_if(pts, pred);
@@ -495,15 +509,7 @@ TEST_P(IkdTreeSequenceTest, MatchesBruteForceOracle) {
         }
         batch.push_back(p);
       }
-      std::size_t want = 0;
-      for (const Point& p : batch) {
-        if (downsample) {
-          want += oracle.insert_downsampled(p, cfg.downsample_side_m) ? 1U : 0U;
-        } else {
-          oracle.insert(p);
-          ++want;
-        }
-      }
+      const std::size_t want = oracle.add_points(batch, downsample, cfg.downsample_side_m);
       ASSERT_EQ(tree.add_points(batch, downsample), want) << where;
     } else if (kind < 33) {
       const Point lo = random_point(rng, kExtent);
@@ -599,15 +605,7 @@ TEST(IkdTreeBackgroundTest, OperationsDuringARebuildAreReplayed) {
       batch.push_back(random_point(rng, 10.0F));
     }
     const bool downsample = round % 2 == 0;
-    std::size_t want = 0;
-    for (const Point& p : batch) {
-      if (downsample) {
-        want += oracle.insert_downsampled(p, cfg.downsample_side_m) ? 1U : 0U;
-      } else {
-        oracle.insert(p);
-        ++want;
-      }
-    }
+    const std::size_t want = oracle.add_points(batch, downsample, cfg.downsample_side_m);
     ASSERT_EQ(tree.add_points(batch, downsample), want) << where;
     const Point lo = random_point(rng, 10.0F);
     const Aabb3f box{lo, lo + Point::Constant(1.5F)};
@@ -949,15 +947,7 @@ TEST(IkdTreeRebuildTest, SubtreeChangedDuringABackgroundRebuildIsSwappedExactly)
       }
     }
     const bool downsample = round % 3 == 0;
-    std::size_t want = 0;
-    for (const Point& p : batch) {
-      if (downsample) {
-        want += oracle.insert_downsampled(p, cfg.downsample_side_m) ? 1U : 0U;
-      } else {
-        oracle.insert(p);
-        ++want;
-      }
-    }
+    const std::size_t want = oracle.add_points(batch, downsample, cfg.downsample_side_m);
     ASSERT_EQ(tree.add_points(batch, downsample), want) << where;
     max_size = std::max(max_size, tree.size());
     max_batch = std::max(max_batch, batch.size());
