@@ -16,9 +16,10 @@
 /// write call or sync_rebuild(): the ordered points are linked into the old subtree's nodes (the
 /// node list collected when the rebuild started, with the nodes that joined or left the subtree
 /// meanwhile applied, in address order; O(n), no tree walk) and the operations logged meanwhile
-/// are replayed, so a rebuild never holds a second copy of the subtree's nodes. With background_rebuild off the tree is fully
-/// single-threaded and deterministic; with IkdTreeConfig::swap_only_on_sync the swap waits for
-/// sync_rebuild(), so a caller that syncs at fixed points is deterministic too.
+/// are replayed, so a rebuild never holds a second copy of the subtree's nodes. With
+/// background_rebuild off the tree is fully single-threaded and deterministic; with
+/// IkdTreeConfig::swap_only_on_sync the swap waits for sync_rebuild(), so a caller that syncs at
+/// fixed points is deterministic too.
 
 #include <Eigen/Core>
 #include <cstddef>
