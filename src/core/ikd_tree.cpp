@@ -7,6 +7,7 @@
 #include <condition_variable>
 #include <functional>
 #include <mutex>
+#include <span>
 #include <thread>
 #include <tuple>
 #include <utility>
@@ -485,12 +486,11 @@ Node* link_range(const Point* base, const Point* begin, const Point* end, const 
   return n;
 }
 
-/// Builds a balanced subtree of `points` (permuted; `axes` is resized) from `src`.
-Node* build_tree(std::vector<Point>& points, std::vector<std::uint8_t>& axes, NodeSource& src) {
+/// order_range() over all of `points` (permuted), their split axes in `axes` (resized).
+void order_points(std::vector<Point>& points, std::vector<std::uint8_t>& axes) {
   axes.resize(points.size());
   Point* b = points.data();
   order_range(b, b, b + points.size(), axes.data());
-  return link_range(b, b, b + points.size(), axes.data(), src);
 }
 
 using VoxelKey = std::array<std::int64_t, kDims>;
@@ -795,7 +795,7 @@ struct IkdTree::Impl {
   /// the highest address first, so that it hands them out again in increasing order; with
   /// `log_leaving` they are logged in bg_changes as leaving the subtree under background rebuild.
   Node* link_into(const std::vector<Point>& points, const std::vector<std::uint8_t>& axes,
-                  const std::vector<Node*>& nodes, bool log_leaving) {
+                  std::span<Node* const> nodes, bool log_leaving) {
     NodeSource src{nodes.data(), nodes.data() + nodes.size(), &pool};
     const Point* b = points.data();
     Node* sub = link_range(b, b, b + points.size(), axes.data(), src);
@@ -824,9 +824,7 @@ struct IkdTree::Impl {
     collect_subtree(slot, flat_buf, flat_slots, rebuild_nodes, node_slots);
     permute_to_preorder(flat_buf, flat_slots);
     sort_nodes(rebuild_nodes);
-    axes_buf.resize(flat_buf.size());
-    Point* b = flat_buf.data();
-    order_range(b, b, b + flat_buf.size(), axes_buf.data());
+    order_points(flat_buf, axes_buf);
     slot = link_into(flat_buf, axes_buf, rebuild_nodes, inside);
     ++rebuilds_in_place;
   }
@@ -906,8 +904,7 @@ struct IkdTree::Impl {
       axes.swap(job_axes);
       lock.unlock();
       permute_to_preorder(points, point_slots);
-      Point* b = points.data();
-      order_range(b, b, b + points.size(), axes.data());
+      order_points(points, axes);  // axes already sized by start_background: no allocation
       lock.lock();
       points.swap(job_points);
       point_slots.swap(job_point_slots);
@@ -1332,8 +1329,8 @@ void IkdTree::build(std::span<const Point> points) {
   }
   m.root = nullptr;
   m.pool.reset();
-  NodeSource src{nullptr, nullptr, &m.pool};
-  m.root = build_tree(m.flat_buf, m.axes_buf, src);
+  order_points(m.flat_buf, m.axes_buf);
+  m.root = m.link_into(m.flat_buf, m.axes_buf, {}, false);
   ++m.version;
 }
 
