@@ -36,5 +36,33 @@ add_custom_command(
   VERBATIM)
 add_custom_target(liod_can_guest_image ALL DEPENDS ${guest_dir}/initrd.cpio.gz)
 
-add_test(NAME interop_can_guest COMMAND ${can_guest_script} run --dir ${guest_dir})
-set_tests_properties(interop_can_guest PROPERTIES LABELS "interop;can" TIMEOUT 90)
+# Whether this host's KVM runs a guest at all (a /dev/kvm can open and still not: no nested
+# virtualisation); tools/can-guest asks it before it tries -accel kvm.
+add_executable(liod_kvm_probe kvm_probe.cpp)
+liod_configure_target(liod_kvm_probe)
+
+# Worst case: a KVM trial that hangs (10 s) and then the TCG boot (~5 s, bounded at 60 s).
+add_test(NAME interop_can_guest COMMAND ${can_guest_script} run --dir ${guest_dir}
+                                        --kvm-probe $<TARGET_FILE:liod_kvm_probe>)
+set_tests_properties(interop_can_guest PROPERTIES LABELS "interop;can" TIMEOUT 120)
+# The fallback itself: a KVM trial far too short to boot must end in a TCG boot that passes
+# (on a host whose KVM is unusable the probe already picks TCG; the test passes either way and
+# its output says which path ran).
+add_test(NAME interop_can_guest_kvm_fallback
+         COMMAND ${CMAKE_COMMAND} -E env LIOD_CAN_GUEST_KVM_TRIAL=0.05
+                 ${can_guest_script} run --dir ${guest_dir}
+                 --kvm-probe $<TARGET_FILE:liod_kvm_probe>)
+set_tests_properties(interop_can_guest_kvm_fallback PROPERTIES LABELS "interop;can" TIMEOUT 120
+                     PASS_REGULAR_EXPRESSION "guest ran [0-9.]+ s under tcg"
+                     RESOURCE_LOCK can_guest_console)
+set_tests_properties(interop_can_guest PROPERTIES RESOURCE_LOCK can_guest_console)
+# The probe refuses what is not a working KVM, with the step that failed.
+set(kvm_refusal ${CMAKE_CURRENT_SOURCE_DIR}/expect_kvm_refusal.sh)
+add_test(NAME interop_kvm_probe_refuses_a_non_kvm_device
+         COMMAND ${kvm_refusal} $<TARGET_FILE:liod_kvm_probe> /dev/null
+                 "unusable: KVM_GET_API_VERSION")
+add_test(NAME interop_kvm_probe_refuses_a_missing_device
+         COMMAND ${kvm_refusal} $<TARGET_FILE:liod_kvm_probe> /nonexistent/kvm "unusable: open")
+set_tests_properties(interop_kvm_probe_refuses_a_non_kvm_device
+                     interop_kvm_probe_refuses_a_missing_device PROPERTIES LABELS "interop;can"
+                     TIMEOUT 30)
