@@ -451,3 +451,11 @@ runtime:
   # unit: s | default: 3
   # allowed: 0 < value <= 60 [s]
   lidar_gap: 3
+
+  # Latency budget for IMU data: a sweep still waiting for IMU data to cover its end when the
+  # newest sweep ends this much later (sensor time) is given up, counted with its reason on
+  # /diagnostics (an ERROR while it happens). An IMU stream that lags the LiDAR by less costs
+  # latency, not scans.
+  # unit: s | default: 1
+  # allowed: 0 < value <= 10 [s]
+  imu_wait: 1

@@ -348,6 +348,16 @@ void register_app_keys(ConfigRegistry& registry) {
        .lower = gt(0.0),
        .upper = le(60.0)},
       [](auto& c) -> auto& { return c.runtime.lidar_gap; });
+  add(
+      {.path = "runtime.imu_wait",
+       .unit = "s",
+       .description = "Latency budget for IMU data: a sweep still waiting for IMU data to cover "
+                      "its end when the newest sweep ends this much later (sensor time) is given "
+                      "up, counted with its reason on /diagnostics (an ERROR while it happens). "
+                      "An IMU stream that lags the LiDAR by less costs latency, not scans.",
+       .lower = gt(0.0),
+       .upper = le(10.0)},
+      [](auto& c) -> auto& { return c.runtime.imu_wait; });
 }
 
 }  // namespace liod::config

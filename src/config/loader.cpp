@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <charconv>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <map>
@@ -385,6 +386,15 @@ std::expected<void, ConfigError> apply_overrides(LiodConfig& config,
   } catch (...) {
     return std::unexpected(internal_error("--set", "unknown exception"));
   }
+}
+
+SyncConfig sync_config(const LiodConfig& config) {
+  constexpr double kFastestSweepHz = 20.0;
+  SyncConfig sc;
+  sc.time_offset_s = config.odometry.extrinsic.time_offset;
+  sc.max_wait_s = config.runtime.imu_wait;
+  sc.max_pending_scans = static_cast<std::size_t>(std::ceil(sc.max_wait_s * kFastestSweepHz)) + 4;
+  return sc;
 }
 
 }  // namespace liod::config

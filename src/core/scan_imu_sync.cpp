@@ -8,7 +8,8 @@ namespace liod {
 ScanImuSynchronizer::ScanImuSynchronizer(SyncConfig config)
     : config_(config),
       offset_ns_(from_seconds(config.time_offset_s)),
-      max_gap_ns_(from_seconds(config.max_imu_gap_s)) {}
+      max_gap_ns_(from_seconds(config.max_imu_gap_s)),
+      max_wait_ns_(from_seconds(config.max_wait_s)) {}
 
 void ScanImuSynchronizer::push_imu(const ImuSample& sample) {
   ++counters_.imu_received;
@@ -35,8 +36,24 @@ void ScanImuSynchronizer::push_scan(LidarScan&& scan) {
     keep_spare(std::move(scans_.front().points));
     scans_.erase(scans_.begin());
   }
+  newest_scan_end_ = scan.end_ns;
   scans_.push_back(std::move(scan));
   scan.points.clear();
+  // Sweeps the IMU has not reached within the latency budget are given up, oldest first (the
+  // newest is kept: the IMU may reach it; a later sweep decides).
+  while (max_wait_ns_ > 0 && scans_.size() > 1 &&
+         newest_scan_end_ - scans_.front().end_ns > max_wait_ns_ &&
+         (!have_imu_ || to_lidar_clock(last_imu_stamp_) < scans_.front().end_ns)) {
+    ++counters_.scans_given_up_imu_late;
+    last_scan_end_ = scans_.front().end_ns;
+    keep_spare(std::move(scans_.front().points));
+    scans_.erase(scans_.begin());
+  }
+}
+
+StampNs ScanImuSynchronizer::imu_lag_ns() const {
+  if (!have_imu_ || newest_scan_end_ == INT64_MIN) return 0;
+  return std::max<StampNs>(0, newest_scan_end_ - to_lidar_clock(last_imu_stamp_));
 }
 
 bool ScanImuSynchronizer::pop(ScanBundle& out) {
@@ -102,6 +119,7 @@ void ScanImuSynchronizer::reset() {
   scans_.clear();
   have_imu_ = false;
   last_scan_end_ = INT64_MIN;
+  newest_scan_end_ = INT64_MIN;
 }
 
 }  // namespace liod

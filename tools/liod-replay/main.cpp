@@ -113,9 +113,7 @@ int run(int argc, char** argv) {
   }
   liod::Odometry& odometry = *odo_or;
 
-  liod::SyncConfig sc;
-  sc.time_offset_s = oc.extrinsic.time_offset;
-  liod::ScanImuSynchronizer sync(sc);
+  liod::ScanImuSynchronizer sync(liod::config::sync_config(*cfg));
 
   // Bookkeeping of fixed size, so that peak RSS over a long recording is the estimator's: the
   // trajectory goes straight to its file, the series into constant-memory summaries.

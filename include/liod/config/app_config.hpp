@@ -75,6 +75,9 @@ struct RuntimeConfig {
   /// A LiDAR gap (sensor time between consecutive sweeps) up to this long is bridged by IMU
   /// propagation; a longer one re-initialises the estimator [s].
   double lidar_gap = 3.0;
+  /// Latency budget for IMU data: a sweep the IMU has not covered when the newest sweep ends
+  /// this much later (sensor time) is given up, counted [s].
+  double imu_wait = 1.0;
 };
 
 }  // namespace liod::config

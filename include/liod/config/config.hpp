@@ -23,6 +23,7 @@
 
 #include "liod/config/app_config.hpp"
 #include "liod/core/odometry_config.hpp"
+#include "liod/core/scan_imu_sync.hpp"
 
 namespace liod::config {
 
@@ -35,6 +36,11 @@ struct LiodConfig {
   PublishConfig publish;    ///< section publish
   RuntimeConfig runtime;    ///< section runtime
 };
+
+/// The scan/IMU synchroniser's settings from a configuration (the daemon and liod-replay use the
+/// same): the LiDAR-IMU time offset, the IMU latency budget runtime.imu_wait, and room for that
+/// budget's sweeps at 20 Hz (the fastest sweep rate liod reads) as the memory bound.
+SyncConfig sync_config(const LiodConfig& config);
 
 /// All problems found while loading or overriding, one human-readable line each.
 struct ConfigError {

@@ -13,9 +13,15 @@
 namespace liod {
 
 struct SyncConfig {
-  double time_offset_s = 0.0;         ///< LiDAR clock minus IMU clock [s]
-  double max_imu_gap_s = 0.05;        ///< larger steps between IMU samples are reported as gaps [s]
-  std::size_t max_pending_scans = 4;  ///< sweeps waiting for IMU; the oldest is dropped beyond
+  double time_offset_s = 0.0;   ///< LiDAR clock minus IMU clock [s]
+  double max_imu_gap_s = 0.05;  ///< larger steps between IMU samples are reported as gaps [s]
+  /// Latency budget [s, sensor time]: a sweep still waiting for IMU data when the newest sweep
+  /// ends this much later is given up (counted as scans_given_up_imu_late). An IMU stream that
+  /// lags the LiDAR by less than this costs latency, not scans. 0 = no bound but the count.
+  double max_wait_s = 1.0;
+  /// Sweeps waiting for IMU at most (memory bound); the oldest is dropped beyond, counted as
+  /// scans_dropped_waiting. Make it hold max_wait_s of sweeps at the fastest sweep rate.
+  std::size_t max_pending_scans = 24;
 };
 
 struct SyncCounters {
@@ -23,9 +29,10 @@ struct SyncCounters {
   std::uint64_t imu_out_of_order = 0;  ///< stamp not after the previous one: dropped
   std::uint64_t imu_gaps = 0;          ///< steps larger than max_imu_gap_s
   std::uint64_t scans_received = 0;
-  std::uint64_t scans_out_of_order = 0;     ///< start before the previous scan's end: dropped
-  std::uint64_t scans_dropped_waiting = 0;  ///< dropped because too many waited for IMU
-  std::uint64_t scans_without_imu = 0;      ///< released with no IMU before their start: dropped
+  std::uint64_t scans_out_of_order = 0;       ///< start before the previous scan's end: dropped
+  std::uint64_t scans_dropped_waiting = 0;    ///< dropped because too many waited for IMU
+  std::uint64_t scans_given_up_imu_late = 0;  ///< waited longer than max_wait_s for IMU data
+  std::uint64_t scans_without_imu = 0;        ///< released with no IMU before their start: dropped
   std::uint64_t bundles = 0;
 };
 
@@ -51,6 +58,9 @@ class ScanImuSynchronizer {
 
   const SyncCounters& counters() const { return counters_; }
   std::size_t pending_scans() const { return scans_.size(); }
+  /// How far the IMU data lags the LiDAR data [ns, LiDAR clock]: the newest sweep's end minus
+  /// the newest IMU sample (0 when the IMU is ahead or either is missing).
+  StampNs imu_lag_ns() const;
 
  private:
   StampNs to_lidar_clock(StampNs imu_stamp) const { return imu_stamp + offset_ns_; }
@@ -59,6 +69,8 @@ class ScanImuSynchronizer {
   SyncConfig config_;
   StampNs offset_ns_ = 0;
   StampNs max_gap_ns_ = 0;
+  StampNs max_wait_ns_ = 0;
+  StampNs newest_scan_end_ = INT64_MIN;
   std::vector<ImuSample> imu_;                  // time-ordered, oldest first
   std::vector<LidarScan> scans_;                // waiting for IMU, oldest first
   std::vector<std::vector<LidarPoint>> spare_;  // point buffers for recycle()

@@ -1,6 +1,8 @@
 // Pairing of sweeps and IMU samples: coverage, waiting, time offset, bad input counted.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "liod/core/scan_imu_sync.hpp"
 
 namespace liod {
@@ -121,6 +123,54 @@ TEST(ScanImuSync, CountsBadInputAndNeverMisStamps) {
   sync.reset();
   EXPECT_EQ(sync.pending_scans(), 0U);
   EXPECT_FALSE(sync.pop(b));
+}
+
+// An IMU stream that lags the LiDAR by less than the latency budget costs latency only: every
+// sweep is released once the IMU reaches it (with the old bound of 4 waiting sweeps, a 0.5 s lag
+// at 10 Hz lost every sweep). One that lags by more gives sweeps up, counted with the reason.
+void feed_lagging(ScanImuSynchronizer& sync, StampNs lag_ns, int sweeps, int& released,
+                  StampNs& max_lag_ns) {
+  ScanBundle b;
+  StampNs t_imu = kT0 - 10 * kMs;
+  for (int k = 0; k < sweeps; ++k) {
+    const StampNs now = kT0 + (k + 1) * 100 * kMs;  // the sweep's end arrives now
+    sync.push_scan(scan_at(kT0 + k * 100 * kMs));
+    // The IMU samples that have arrived by now: those stamped up to now - lag.
+    for (; t_imu <= now - lag_ns; t_imu += 5 * kMs) sync.push_imu(imu_at(t_imu));
+    max_lag_ns = std::max(max_lag_ns, sync.imu_lag_ns());
+    while (sync.pop(b)) {
+      check_coverage(b, 0);
+      ++released;
+    }
+  }
+}
+
+TEST(ScanImuSync, ImuLagWithinTheBudgetCostsNoSweeps) {
+  SyncConfig cfg;
+  cfg.max_wait_s = 1.0;
+  ScanImuSynchronizer sync(cfg);
+  int released = 0;
+  StampNs max_lag = 0;
+  feed_lagging(sync, 500 * kMs, 40, released, max_lag);
+  // All but the sweeps the IMU has not reached yet (the last 0.5 s).
+  EXPECT_GE(released, 40 - 6);
+  EXPECT_EQ(sync.counters().scans_given_up_imu_late, 0U);
+  EXPECT_EQ(sync.counters().scans_dropped_waiting, 0U);
+  EXPECT_NEAR(static_cast<double>(max_lag), 500.0 * kMs, 10.0 * kMs);
+}
+
+TEST(ScanImuSync, ImuLagBeyondTheBudgetGivesSweepsUpCounted) {
+  SyncConfig cfg;
+  cfg.max_wait_s = 0.3;
+  ScanImuSynchronizer sync(cfg);
+  int released = 0;
+  StampNs max_lag = 0;
+  feed_lagging(sync, 500 * kMs, 40, released, max_lag);
+  // Each sweep waits 0.3 s at most: none is ever reached by the IMU in time.
+  EXPECT_EQ(released, 0);
+  EXPECT_GE(sync.counters().scans_given_up_imu_late, 40U - 5U);
+  EXPECT_EQ(sync.counters().scans_dropped_waiting, 0U);
+  EXPECT_LE(sync.pending_scans(), 5U);
 }
 
 }  // namespace
