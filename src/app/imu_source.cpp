@@ -2,6 +2,7 @@
 
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstdlib>
@@ -44,13 +45,20 @@ constexpr StampNs kJumpAheadNs = 1'000'000'000;
 /// within kJumpToleranceNs) before it is passed on.
 constexpr int kJumpConfirmSamples = 5;
 constexpr StampNs kJumpToleranceNs = 50'000'000;
+/// The first samples of a stream are held until most of them agree on the clocks' offset (host
+/// receive time minus device time, within kWarmupToleranceNs): the reference every later check
+/// compares with must not be one corrupted or stale datagram.
+constexpr std::size_t kWarmupSamples = 16;
+constexpr StampNs kWarmupToleranceNs = 100'000'000;
 
 // ---- The LiDAR's built-in IMU over UDP.
 class LidarImuSource final : public ImuSource, private drivers::sensor::Sink {
  public:
   LidarImuSource(std::unique_ptr<drivers::sensor::LidarStream> stream, drivers::io::UdpReceiver rx,
                  ClockMapper clock, std::uint16_t port)
-      : stream_(std::move(stream)), rx_(std::move(rx)), clock_(std::move(clock)), port_(port) {}
+      : stream_(std::move(stream)), rx_(std::move(rx)), clock_(std::move(clock)), port_(port) {
+    warmup_.reserve(kWarmupSamples);
+  }
 
   [[nodiscard]] std::string describe() const override { return "UDP " + std::to_string(port_); }
   void poll(ImuRecordSink& sink) override {
@@ -96,15 +104,61 @@ class LidarImuSource final : public ImuSource, private drivers::sensor::Sink {
     return false;
   }
 
+  /// Until the warm-up has a consensus, samples are held (warmup_); then the ones that agree
+  /// go on in device-time order and the others are rejected. Afterwards, straight through.
   void on_imu(const ImuSample& sample) override {
+    if (warm_) {
+      pass(sample, receive_ns_);
+      return;
+    }
+    warmup_.push_back({sample, receive_ns_});
+    if (warmup_.size() < kWarmupSamples) return;
+    // The offset most samples agree with (ties: the smallest, i.e. the least delayed).
+    std::size_t best = 0;
+    std::size_t best_support = 0;
+    const auto offset = [](const Held& h) { return h.host_ns - h.sample.stamp_ns; };
+    for (std::size_t i = 0; i < warmup_.size(); ++i) {
+      std::size_t support = 0;
+      for (const Held& h : warmup_) {
+        support += std::abs(offset(h) - offset(warmup_[i])) <= kWarmupToleranceNs;
+      }
+      if (support > best_support ||
+          (support == best_support && offset(warmup_[i]) < offset(warmup_[best]))) {
+        best = i;
+        best_support = support;
+      }
+    }
+    if (2 * best_support <= warmup_.size()) {  // no majority yet: let the oldest go
+      counters_.rejected.fetch_add(1, std::memory_order_relaxed);
+      warmup_.erase(warmup_.begin());
+      return;
+    }
+    const StampNs reference = offset(warmup_[best]);
+    std::vector<Held> agreed;
+    for (const Held& h : warmup_) {
+      if (std::abs(offset(h) - reference) <= kWarmupToleranceNs) {
+        agreed.push_back(h);
+      } else {
+        counters_.rejected.fetch_add(1, std::memory_order_relaxed);
+      }
+    }
+    std::stable_sort(agreed.begin(), agreed.end(), [](const Held& a, const Held& b) {
+      return a.sample.stamp_ns < b.sample.stamp_ns;
+    });
+    warm_ = true;
+    warmup_.clear();
+    for (const Held& h : agreed) pass(h.sample, h.host_ns);
+  }
+
+  void pass(const ImuSample& sample, StampNs receive_ns) {
     ImuRecord r;
     r.sample = sample;
-    r.received_ns = receive_ns_;
-    if (unconfirmed_jump(sample.stamp_ns, receive_ns_)) {
+    r.received_ns = receive_ns;
+    if (unconfirmed_jump(sample.stamp_ns, receive_ns)) {
       counters_.rejected.fetch_add(1, std::memory_order_relaxed);
       return;
     }
-    const ClockMapResult m = clock_.map(static_cast<std::uint64_t>(sample.stamp_ns), receive_ns_);
+    const ClockMapResult m = clock_.map(static_cast<std::uint64_t>(sample.stamp_ns), receive_ns);
     // A sample the clock model refuses is not passed on: a repeated or earlier stamp, or one
     // that disagrees with its arrival time (a corrupted packet: the legacy IMU packet has no
     // CRC). Its stamp would reorder or stall the estimator's IMU stream.
@@ -115,7 +169,7 @@ class LidarImuSource final : public ImuSource, private drivers::sensor::Sink {
     }
     have_last_ = true;
     last_device_ns_ = sample.stamp_ns;
-    last_host_ns_ = receive_ns_;
+    last_host_ns_ = receive_ns;
     if (m.placed()) {
       r.mapped = true;
       r.host_minus_sensor_ns = m.host_ns - sample.stamp_ns;
@@ -134,6 +188,13 @@ class LidarImuSource final : public ImuSource, private drivers::sensor::Sink {
   std::uint16_t port_;
   ImuRecordSink* sink_ = nullptr;
   StampNs receive_ns_ = 0;
+  /// A sample held during the warm-up, with its receive time.
+  struct Held {
+    ImuSample sample;
+    StampNs host_ns = 0;
+  };
+  bool warm_ = false;
+  std::vector<Held> warmup_;  // capacity kWarmupSamples, reserved at construction
   // The last sample passed on (device and host receive time) and the run of samples that
   // continue a jump ahead of it.
   bool have_last_ = false;

@@ -170,6 +170,11 @@ int run(int argc, char** argv) {
                std::to_string(s.status_counts[4]) +
                (s.status_counts[4] > 0 ? std::string(" (last: ") + s.last_skip_reason + ")"
                                        : std::string()));
+  log_line(LogLevel::kInfo,
+           "scans given up: " + std::to_string(s.scans_given_up_imu_late) +
+               " IMU late (runtime.imu_wait), " + std::to_string(s.scans_given_up_no_imu) +
+               " no IMU before their start, " + std::to_string(s.scans_given_up_out_of_order) +
+               " out of order, " + std::to_string(s.scans_given_up_queue) + " queue full");
   const auto ms = [](double v) {
     char buf[32];
     std::snprintf(buf, sizeof buf, "%.3f", v);

@@ -22,6 +22,7 @@
 #include "common/sensor_setup.hpp"
 #include "host_clock.hpp"
 #include "imu_source.hpp"
+#include "liod/core/arrival_offset.hpp"
 #include "liod/core/clock_mapper.hpp"
 #include "liod/core/imu_propagator.hpp"
 #include "liod/core/odometry.hpp"
@@ -111,7 +112,7 @@ struct Output {
   StampNs host_minus_sensor_ns = 0;
   NavState state;
   Mat24 covariance = Mat24::Zero();
-  Eigen::Vector3d gyro_radps = Eigen::Vector3d::Zero();
+  Eigen::Vector3d gyro_radps = Eigen::Vector3d::Zero();  ///< raw gyro (bias not subtracted)
   OdometryStatus status = OdometryStatus::kInitializing;
   double min_info_pos = 0.0;
   double min_info_rot = 0.0;
@@ -155,9 +156,7 @@ class LivePipeline final : public Pipeline {
     auto odo = Odometry::create(cfg_.odometry, &steady_ns);
     if (!odo) return std::unexpected(odo.error());
     odometry_.emplace(std::move(*odo));
-    SyncConfig sc;
-    sc.time_offset_s = cfg_.odometry.extrinsic.time_offset;
-    sync_.emplace(sc);
+    sync_.emplace(config::sync_config(cfg_));
 
     // Sockets.
     auto open = [&](std::uint16_t port) -> std::expected<drivers::io::UdpReceiver, std::string> {
@@ -311,6 +310,11 @@ class LivePipeline final : public Pipeline {
     s.imu_datagrams = imu_source_->counters().packets.load(std::memory_order_relaxed);
     s.scans_received = scans_received_.load(std::memory_order_relaxed);
     s.scans_dropped = scans_dropped_.load(std::memory_order_relaxed);
+    s.scans_given_up_imu_late = sync_imu_late_.load(std::memory_order_relaxed);
+    s.scans_given_up_no_imu = sync_no_imu_.load(std::memory_order_relaxed);
+    s.scans_given_up_out_of_order = sync_out_of_order_.load(std::memory_order_relaxed);
+    s.scans_given_up_queue = sync_queue_.load(std::memory_order_relaxed);
+    s.imu_lag_ns = imu_lag_ns_.load(std::memory_order_relaxed);
     s.imu_samples = imu_samples_.load(std::memory_order_relaxed);
     s.imu_dropped = imu_dropped_.load(std::memory_order_relaxed);
     s.scans_processed = scans_processed_.load(std::memory_order_relaxed);
@@ -450,7 +454,6 @@ class LivePipeline final : public Pipeline {
         LidarScan& scan = slot.scan;
         check_scan_continuity(slot);
         last_scan_end_ns_ = scan.end_ns;
-        last_scan_received_ns_ = slot.received_ns;
         arrivals_[arrival_next_++ % kArrivalSlots] = {scan.end_ns, slot.received_ns};
         // The filled points go to the synchronizer; the channel object goes back to the LiDAR
         // thread with a buffer the synchronizer no longer needs (capacity kept), so the LiDAR
@@ -468,10 +471,21 @@ class LivePipeline final : public Pipeline {
       // A scan waits in the synchronizer until IMU data covers its end, which usually comes
       // after the scan: the IMU samples just drained may release it.
       while (sync_->pop(bundle)) process(bundle);
+      publish_sync_counters();
       // Alive, and waiting for data (nothing left in the rings): the watchdog's "not hung".
       estimator_waiting_.store(!imu_->has_data() && !scans_->has_data(), std::memory_order_relaxed);
       estimator_pass_ns_.store(steady_ns(), std::memory_order_release);
     }
+  }
+
+  /// The synchroniser's counters (estimator thread) for the publisher.
+  void publish_sync_counters() {
+    const SyncCounters& c = sync_->counters();
+    sync_imu_late_.store(c.scans_given_up_imu_late, std::memory_order_relaxed);
+    sync_no_imu_.store(c.scans_without_imu, std::memory_order_relaxed);
+    sync_out_of_order_.store(c.scans_out_of_order, std::memory_order_relaxed);
+    sync_queue_.store(c.scans_dropped_waiting, std::memory_order_relaxed);
+    imu_lag_ns_.store(sync_->imu_lag_ns(), std::memory_order_relaxed);
   }
 
   /// Forgets the estimator's state and map and starts initialising again from the next samples
@@ -482,11 +496,14 @@ class LivePipeline final : public Pipeline {
     const runtime::HousekeepingScope rare_event;  // the reason's string
     std::string reason = what + seconds_text(amount_ns) + " s" + detail;
     odometry_->reset();
+    initialized_.store(false, std::memory_order_relaxed);
     sync_->reset();
     // Continuity is judged afresh from the next sweep and sample (one event, one reset: a
     // sensor clock jump seen first in the sweeps is not counted again in the IMU samples).
     last_scan_end_ns_ = 0;
     have_imu_reference_ = false;
+    lidar_arrival_.reset();
+    imu_arrival_.reset();
     bridge_end_ns_ = kNoBridge;
     {
       const std::lock_guard lock(reset_mutex_);
@@ -501,7 +518,10 @@ class LivePipeline final : public Pipeline {
   /// An IMU sample after a gap longer than runtime.imu_gap (or after its clock jumped): the
   /// state cannot be propagated across that, the estimator starts again with this sample.
   void check_imu_continuity(const ImuRecord& rec) {
-    if (!have_imu_reference_) return;
+    if (!have_imu_reference_) {
+      (void)imu_arrival_.observe(rec.sample.stamp_ns, rec.received_ns);  // sets the floor
+      return;
+    }
     const ImuRecord& last = imu_reference_;
     const StampNs step = rec.sample.stamp_ns - last.sample.stamp_ns;
     if (step < -kClockJumpNs) {
@@ -509,15 +529,14 @@ class LivePipeline final : public Pipeline {
       reinitialise("IMU clock jumped back by ", -step);
       return;
     }
-    if (step <= imu_gap_ns_) return;
-    // Sensor time ran on much farther than the host clock between the two arrivals: the
-    // sensor's clock jumped ahead; otherwise the samples stopped for that long.
-    const StampNs host_step = rec.received_ns - last.received_ns;
-    if (rec.received_ns != 0 && last.received_ns != 0 && host_step + kClockJumpNs < step) {
+    // The sensor's clock jumped ahead when a sample arrives earlier than any delay allows
+    // (arrival_offset.hpp); otherwise a long step is a gap: the samples stopped for that long.
+    if (const StampNs jump = imu_arrival_.observe(rec.sample.stamp_ns, rec.received_ns); jump > 0) {
       clock_jumps_.fetch_add(1, std::memory_order_relaxed);
-      reinitialise("IMU clock jumped ahead by ", step - host_step);
+      reinitialise("IMU clock jumped ahead by ", jump);
       return;
     }
+    if (step <= imu_gap_ns_) return;
     imu_gaps_.fetch_add(1, std::memory_order_relaxed);
     last_imu_gap_ns_.store(step, std::memory_order_relaxed);
     reinitialise("IMU gap of ", step);
@@ -531,21 +550,24 @@ class LivePipeline final : public Pipeline {
   /// drifts.
   void check_scan_continuity(const ScanSlot& slot) {
     const LidarScan& scan = slot.scan;
-    if (last_scan_end_ns_ == 0) return;
+    if (last_scan_end_ns_ == 0) {
+      (void)lidar_arrival_.observe(scan.end_ns, slot.received_ns);  // the first: sets the floor
+      return;
+    }
     if (scan.end_ns + kClockJumpNs < last_scan_end_ns_) {
       clock_jumps_.fetch_add(1, std::memory_order_relaxed);
       reinitialise("LiDAR clock jumped back by ", last_scan_end_ns_ - scan.end_ns);
       return;
     }
-    const StampNs gap = scan.start_ns - last_scan_end_ns_;
-    if (gap <= kLidarGapMinNs) return;
-    // Much more sensor time than host time between the two sweeps' arrivals: the clock jumped.
-    const StampNs host_step = slot.received_ns - last_scan_received_ns_;
-    if (slot.received_ns != 0 && last_scan_received_ns_ != 0 && host_step + kClockJumpNs < gap) {
+    // A sweep that arrives earlier than any delay allows: the sensor's clock jumped ahead. A
+    // receive gap (the process stopped, kernel drops) only delays arrivals: a LiDAR gap below.
+    if (const StampNs jump = lidar_arrival_.observe(scan.end_ns, slot.received_ns); jump > 0) {
       clock_jumps_.fetch_add(1, std::memory_order_relaxed);
-      reinitialise("LiDAR clock jumped ahead by ", gap - host_step);
+      reinitialise("LiDAR clock jumped ahead by ", jump);
       return;
     }
+    const StampNs gap = scan.start_ns - last_scan_end_ns_;
+    if (gap <= kLidarGapMinNs) return;
     lidar_gaps_.fetch_add(1, std::memory_order_relaxed);
     last_lidar_gap_ns_.store(gap, std::memory_order_relaxed);
     if (gap > lidar_gap_ns_) {
@@ -580,6 +602,7 @@ class LivePipeline final : public Pipeline {
     if (r.health.status == OdometryStatus::kSkipped) last_skip_reason_.store(r.health.skip_reason);
     last_progress_ns_.store(steady_ns(), std::memory_order_relaxed);
     status_.store(static_cast<int>(r.health.status), std::memory_order_relaxed);
+    initialized_.store(odometry_->initialized(), std::memory_order_relaxed);
   }
 
   /// A scan's pose, from Odometry::process before its map insert, to the publisher.
@@ -591,7 +614,8 @@ class LivePipeline final : public Pipeline {
     o.host_minus_sensor_ns = last_imu_.host_minus_sensor_ns;
     o.state = r.state;
     o.covariance = r.covariance;
-    o.gyro_radps = (have_imu_ ? last_imu_.sample.gyro_radps : Eigen::Vector3d::Zero()) - r.state.bg;
+    // The raw reading: make_odometry_message subtracts the state's gyro bias.
+    o.gyro_radps = have_imu_ ? last_imu_.sample.gyro_radps : r.state.bg;
     o.status = r.health.status;
     o.min_info_pos = r.health.min_info_pos;
     o.min_info_rot = r.health.min_info_rot;
@@ -713,9 +737,9 @@ class LivePipeline final : public Pipeline {
       if (now >= next_status_ns) {
         next_status_ns = now + kNsPerSecond;
         const PipelineSnapshot s = snapshot();
-        const char* state = !ready                      ? "waiting for data"
-                            : !odometry_->initialized() ? "initialising"
-                                                        : "tracking";
+        const char* state = !ready                                          ? "waiting for data"
+                            : !initialized_.load(std::memory_order_relaxed) ? "initialising"
+                                                                            : "tracking";
         notify("STATUS=" + std::string(state) + "; scans " + std::to_string(s.scans_processed) +
                ", published " + std::to_string(s.odometry_published) + ", dropped scans " +
                std::to_string(s.scans_dropped) + ", imu " + std::to_string(s.imu_samples) +
@@ -800,7 +824,7 @@ class LivePipeline final : public Pipeline {
         publish_stamp(rec.sample.stamp_ns + time_offset_ns_, rec.mapped, rec.host_minus_sensor_ns);
     if (!stamp) return;
     const publish::OdometryMessage m =
-        publish::make_odometry_message(*stamp, x, fast_covariance_, rec.sample.gyro_radps - x.bg);
+        publish::make_odometry_message(*stamp, x, fast_covariance_, rec.sample.gyro_radps);
     if (auto r = publisher_->publish_imu_rate_odometry(m); r) {
       if (rec.received_ns != 0) imu_latency_.add(realtime_ns() - rec.received_ns);
       imu_rate_published_.fetch_add(1, std::memory_order_relaxed);
@@ -852,8 +876,24 @@ class LivePipeline final : public Pipeline {
     publish::DiagnosticEntry& in = entries[0];
     in.name = "liod: inputs";
     in.hardware_id = std::string(lidar_stream_->model().name);
-    in.level = (lidar_stale || imu_stale) ? Level::kError : Level::kOk;
-    in.message = lidar_stale && imu_stale
+    // Sweeps given up since the last diagnostics: the IMU is too late (or gone) for them.
+    const std::uint64_t given_up = s.scans_given_up_imu_late + s.scans_given_up_no_imu +
+                                   s.scans_given_up_out_of_order + s.scans_given_up_queue;
+    const bool giving_up = given_up != given_up_reported_;
+    if (giving_up && !was_giving_up_) {
+      log(LogLevel::kError, "scans given up waiting for IMU data: " + std::to_string(given_up) +
+                                " so far (IMU " + seconds_text(s.imu_lag_ns) +
+                                " s behind the LiDAR; budget runtime.imu_wait " +
+                                seconds_text(from_seconds(cfg_.runtime.imu_wait)) + " s)");
+    }
+    was_giving_up_ = giving_up;
+    given_up_reported_ = given_up;
+    in.level = (lidar_stale || imu_stale || giving_up) ? Level::kError : Level::kOk;
+    in.message = giving_up && !lidar_stale && !imu_stale
+                     ? "scans given up waiting for IMU data (IMU " + seconds_text(s.imu_lag_ns) +
+                           " s behind the LiDAR, runtime.imu_wait " +
+                           seconds_text(from_seconds(cfg_.runtime.imu_wait)) + " s)"
+                 : lidar_stale && imu_stale
                      ? (ready ? "LiDAR and IMU inputs stalled" : "waiting for data")
                  : lidar_stale ? "LiDAR input stalled"
                  : imu_stale   ? "IMU input stalled"
@@ -865,6 +905,11 @@ class LivePipeline final : public Pipeline {
                  {"lidar_filtered_source", std::to_string(lidar_filtered_.load())},
                  {"scans_received", std::to_string(s.scans_received)},
                  {"scans_dropped", std::to_string(s.scans_dropped)},
+                 {"scans_given_up_imu_late", std::to_string(s.scans_given_up_imu_late)},
+                 {"scans_given_up_no_imu", std::to_string(s.scans_given_up_no_imu)},
+                 {"scans_given_up_out_of_order", std::to_string(s.scans_given_up_out_of_order)},
+                 {"scans_given_up_queue", std::to_string(s.scans_given_up_queue)},
+                 {"imu_lag_s", seconds_text(s.imu_lag_ns)},
                  {"imu_samples", std::to_string(s.imu_samples)},
                  {"imu_dropped", std::to_string(s.imu_dropped)},
                  {"stamps_unmapped", std::to_string(s.stamps_unmapped)},
@@ -934,7 +979,7 @@ class LivePipeline final : public Pipeline {
   std::unique_ptr<drivers::sensor::LidarStream> lidar_stream_;
   std::optional<drivers::io::UdpReceiver> lidar_rx_;
   std::unique_ptr<ImuSource> imu_source_;  // polled by the IMU thread only
-  std::optional<Odometry> odometry_;  // estimator thread only (initialized() read by publisher)
+  std::optional<Odometry> odometry_;       // estimator thread only (initialized_ mirrors its state)
   std::optional<ScanImuSynchronizer> sync_;
   std::optional<publish::DdsPublisher> publisher_;  // publisher thread only
   std::unique_ptr<runtime::RecyclingChannel<ScanSlot>> scans_;
@@ -951,10 +996,11 @@ class LivePipeline final : public Pipeline {
   StampNs imu_gap_ns_ = 0;    // runtime.imu_gap (also read by the publisher; set before start)
   StampNs lidar_gap_ns_ = 0;  // runtime.lidar_gap
   StampNs last_scan_end_ns_ = 0;
-  StampNs last_scan_received_ns_ = 0;  // CLOCK_REALTIME arrival of that sweep
-  ImuRecord imu_reference_;            // the last sample, for the continuity check
+  ImuRecord imu_reference_;  // the last sample, for the continuity check
   bool have_imu_reference_ = false;
   StampNs bridge_end_ns_ = kNoBridge;  // end of the bridging sweep in the synchronizer
+  ArrivalOffsetTracker lidar_arrival_{kClockJumpNs};  // sweep end vs. its arrival
+  ArrivalOffsetTracker imu_arrival_{kClockJumpNs};    // sample stamp vs. its arrival
   // Publisher-thread state.
   Output last_out_;
   std::unique_ptr<runtime::SpscRing<ImuRecord>> fast_imu_;  // IMU thread -> publisher
@@ -968,6 +1014,8 @@ class LivePipeline final : public Pipeline {
   bool have_out_ = false;
   std::uint64_t imu_errors_seen_ = 0;
   std::uint64_t resets_logged_ = 0;
+  std::uint64_t given_up_reported_ = 0;  // scans given up at the last diagnostics
+  bool was_giving_up_ = false;
   // Shared counters.
   std::atomic<std::uint64_t> lidar_datagrams_{0};
   std::atomic<std::uint64_t> scans_received_{0};
@@ -988,6 +1036,11 @@ class LivePipeline final : public Pipeline {
   std::atomic<std::uint64_t> lidar_gaps_{0};
   std::atomic<std::uint64_t> lidar_gaps_bridged_{0};
   std::atomic<std::uint64_t> clock_jumps_{0};
+  std::atomic<std::uint64_t> sync_imu_late_{0};  // SyncCounters, mirrored per estimator pass
+  std::atomic<std::uint64_t> sync_no_imu_{0};
+  std::atomic<std::uint64_t> sync_out_of_order_{0};
+  std::atomic<std::uint64_t> sync_queue_{0};
+  std::atomic<StampNs> imu_lag_ns_{0};
   std::atomic<StampNs> last_imu_gap_ns_{0};
   std::atomic<StampNs> last_lidar_gap_ns_{0};
   mutable std::mutex reset_mutex_;
@@ -1007,6 +1060,7 @@ class LivePipeline final : public Pipeline {
   std::atomic<StampNs> estimator_pass_ns_{0};   // end of the estimator loop's last pass
   std::atomic<bool> estimator_waiting_{false};  // the rings were empty at that point
   std::atomic<int> status_{0};
+  std::atomic<bool> initialized_{false};  // Odometry::initialized(), for the publisher's STATUS
   std::atomic<bool> lidar_error_{false};
   std::thread lidar_thread_;
   std::thread imu_thread_;

@@ -16,6 +16,7 @@
 #include <string>
 
 #include "liod/config/config.hpp"
+#include "liod/core/stamp.hpp"
 
 namespace liod::app {
 
@@ -47,6 +48,14 @@ struct PipelineSnapshot {
   std::uint64_t imu_datagrams = 0;
   std::uint64_t scans_received = 0;
   std::uint64_t scans_dropped = 0;  ///< ring full (estimator too slow): oldest dropped
+  /// Sweeps the synchroniser gave up, by reason: the IMU did not cover them within
+  /// runtime.imu_wait (imu_late), no IMU sample before their start (no_imu), their start before
+  /// the previous sweep's end (out_of_order), more sweeps waiting than its memory bound (queue).
+  std::uint64_t scans_given_up_imu_late = 0;
+  std::uint64_t scans_given_up_no_imu = 0;
+  std::uint64_t scans_given_up_out_of_order = 0;
+  std::uint64_t scans_given_up_queue = 0;
+  StampNs imu_lag_ns = 0;  ///< newest sweep end minus newest IMU sample (LiDAR clock)
   std::uint64_t imu_samples = 0;
   std::uint64_t imu_dropped = 0;
   std::uint64_t scans_processed = 0;

@@ -390,17 +390,33 @@ class DaemonFaults : public ::testing::Test {
 
   /// Starts liod from config/ouster.yaml (ports, domain and the fault-detection times
   /// overridden) and waits until its sockets are bound and the readers are matched.
-  void start_daemon() {
+  /// `extra`: further --set overrides ("key=value").
+  void start_daemon(const std::vector<std::string>& extra = {}) {
     notify_ = std::make_unique<NotifySocket>(dir_ / "notify.sock");
     ASSERT_TRUE(notify_->ok());
+    std::vector<std::string> args = {LIOD_BIN,
+                                     "--config",
+                                     LIOD_SOURCE_DIR "/config/ouster.yaml",
+                                     "--set",
+                                     "lidar.metadata=" + (rec_ / "ouster_metadata.json").string(),
+                                     "--set",
+                                     "lidar.port=" + std::to_string(lidar_port_),
+                                     "--set",
+                                     "lidar.imu_port=" + std::to_string(imu_port_),
+                                     "--set",
+                                     "publish.domain_id=" + std::to_string(domain_),
+                                     "--set",
+                                     "runtime.input_timeout=0.5",
+                                     "--set",
+                                     "publish.diagnostics_period=0.2",
+                                     "--set",
+                                     "runtime.watchdog_stall=0.5"};
+    for (const std::string& e : extra) {
+      args.emplace_back("--set");
+      args.push_back(e);
+    }
     daemon_ = spawn(
-        {LIOD_BIN, "--config", LIOD_SOURCE_DIR "/config/ouster.yaml", "--set",
-         "lidar.metadata=" + (rec_ / "ouster_metadata.json").string(), "--set",
-         "lidar.port=" + std::to_string(lidar_port_), "--set",
-         "lidar.imu_port=" + std::to_string(imu_port_), "--set",
-         "publish.domain_id=" + std::to_string(domain_), "--set", "runtime.input_timeout=0.5",
-         "--set", "publish.diagnostics_period=0.2", "--set", "runtime.watchdog_stall=0.5"},
-        dir_ / "liod.log",
+        args, dir_ / "liod.log",
         {"NOTIFY_SOCKET=" + (dir_ / "notify.sock").string(), "WATCHDOG_USEC=500000",
          "CYCLONEDDS_URI=file://" LIOD_SOURCE_DIR "/tests/unit/publish/cyclonedds_loopback.xml"});
     ASSERT_GT(daemon_, 0);
@@ -999,6 +1015,219 @@ TEST_F(DaemonFaults, SensorClockStepBackReinitialises) {
       static_cast<double>(since(after.front().stamp_ns)) * 1e-9, b->rmse_m, published,
       last.number(kInputs, "clock_jumps"), last.number(kEstimator, "resets"),
       last.value(kEstimator, "last_reset").c_str());
+}
+
+// ---- (f) The IMU stream arrives behind the LiDAR stream (a CAN or USB IMU behind a busy bus,
+// a LiDAR IMU on another socket). Each IMU datagram is sent `lag` after its recorded time.
+
+/// A plan that delays the IMU datagrams by lag_ns and sends the LiDAR ones as recorded.
+Plan lagging_imu(StampNs lag_ns) {
+  struct Held {
+    StampNs due_ns;
+    Outgoing datagram;
+  };
+  auto held = std::make_shared<std::vector<Held>>();
+  return [held, lag_ns](const liod::drivers::io::UdpDatagram& d, StampNs t,
+                        std::vector<Outgoing>& out) {
+    std::size_t sent = 0;
+    while (sent < held->size() && (*held)[sent].due_ns <= t) {
+      out.push_back(std::move((*held)[sent].datagram));
+      ++sent;
+    }
+    held->erase(held->begin(), held->begin() + static_cast<std::ptrdiff_t>(sent));
+    if (d.destination_port == kRecordedImuPort) {
+      held->push_back({t + lag_ns, {d.destination_port, {d.payload.begin(), d.payload.end()}}});
+      return;
+    }
+    send_as_recorded(d, out);
+  };
+}
+
+/// Poses stamped on the sensor clock (publish.stamp_source sensor).
+std::vector<liod::StampedPose> sensor_stamped(const std::vector<Pose>& poses) {
+  std::vector<liod::StampedPose> out;
+  for (const Pose& p : poses) out.push_back(p.pose);
+  return out;
+}
+
+TEST_F(DaemonFaults, ImuLagWithinTheBudgetCostsLatencyNotScans) {
+  // Sensor stamps: with the IMU late, the host clock mapping (from IMU arrivals) would shift.
+  start_daemon({"publish.stamp_source=sensor"});
+  if (HasFatalFailure()) return;
+  constexpr StampNs kLagNs = 500'000'000;
+  replay(lagging_imu(kLagNs));
+  if (HasFatalFailure()) return;
+  const auto v = diagnostics_->items();
+  ASSERT_FALSE(v.empty());
+  const Diagnostics& last = v.back();
+  // Under runtime.imu_wait (1 s): nothing given up, the lag measured.
+  EXPECT_EQ(last.number(kInputs, "scans_given_up_imu_late"), 0) << last.text();
+  EXPECT_EQ(last.number(kInputs, "scans_given_up_queue"), 0) << last.text();
+  EXPECT_EQ(last.number(kEstimator, "resets"), 0) << last.text();
+  const auto lag =
+      first_where([](const Diagnostics& d) { return d.real(kInputs, "imu_lag_s") > 0.4; });
+  ASSERT_TRUE(lag) << last_diagnostics();
+  EXPECT_NEAR(lag->real(kInputs, "imu_lag_s"), 0.5, 0.11) << lag->text();
+  const long long published = stop_daemon();
+  const auto est = sensor_stamped(odometry_->items());
+  EXPECT_EQ(published, static_cast<long long>(est.size()));
+  // Every sweep the IMU covered before the recording ended (it ends 0.5 s early for the IMU),
+  // past the 2 s initialisation window.
+  const StampNs end_ns = sender_->last_capture_ns() - sender_->first_capture_ns();
+  EXPECT_GE(est.size(),
+            static_cast<std::size_t>((end_ns - kLagNs - 2 * kNsPerS) / kSweepPeriodNs) - 3);
+  const auto r = liod::eval::evaluate(gt_, est);
+  ASSERT_TRUE(r) << r.error();
+  EXPECT_LT(r->ate_m.rmse, 0.10);
+  std::printf(
+      "IMU lag 0.5 s: %zu poses (published %lld), given up %lld, lag seen %.2f s, ATE "
+      "RMSE %.3f m\n",
+      est.size(), published, last.number(kInputs, "scans_given_up_imu_late"),
+      lag->real(kInputs, "imu_lag_s"), r->ate_m.rmse);
+}
+
+TEST_F(DaemonFaults, ImuLagBeyondTheBudgetIsCountedAndAnError) {
+  start_daemon({"publish.stamp_source=sensor", "runtime.imu_wait=0.3"});
+  if (HasFatalFailure()) return;
+  replay(lagging_imu(500'000'000));
+  if (HasFatalFailure()) return;
+  const auto v = diagnostics_->items();
+  ASSERT_FALSE(v.empty());
+  const Diagnostics& last = v.back();
+  const long long given_up = last.number(kInputs, "scans_given_up_imu_late");
+  // About every sweep of the recording: each waits 0.3 s at most for an IMU 0.5 s behind.
+  EXPECT_GE(given_up, 70) << last.text();
+  const auto error = first_where([](const Diagnostics& d) {
+    return d.by_name.at(kInputs).level == 2 &&
+           d.message(kInputs).find("given up waiting for IMU data") != std::string::npos;
+  });
+  ASSERT_TRUE(error) << last_diagnostics();
+  EXPECT_NE(error->message(kInputs).find("runtime.imu_wait 0.30 s"), std::string::npos)
+      << error->text();
+  EXPECT_NE(log().find("scans given up waiting for IMU data"), std::string::npos) << log();
+  (void)stop_daemon();
+  const std::string text = log();
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(text, m, std::regex(R"(scans given up: (\d+) IMU late)"))) << text;
+  EXPECT_EQ(std::atoll(m[1].str().c_str()), given_up);
+  std::printf("IMU lag 0.5 s, budget 0.3 s: %lld sweeps given up; diagnostics: %s\n", given_up,
+              error->message(kInputs).c_str());
+}
+
+// ---- (g) Bad IMU datagrams while the clock model warms up: flipped stamp bits and stale
+// repeats in the first 0.5 s, before any genuine reference exists.
+TEST_F(DaemonFaults, CorruptImuDuringTheWarmUpIsRejected) {
+  start_daemon();
+  if (HasFatalFailure()) return;
+  std::vector<std::vector<std::uint8_t>> recent_imu;
+  std::uint64_t corrupt = 0;
+  std::uint64_t imu_seen = 0;
+  replay([&](const liod::drivers::io::UdpDatagram& d, StampNs t, std::vector<Outgoing>& out) {
+    const bool imu = d.destination_port == kRecordedImuPort;
+    if (!imu || t >= 500'000'000) {
+      send_as_recorded(d, out);
+      return;
+    }
+    std::vector<std::uint8_t> bytes(d.payload.begin(), d.payload.end());
+    ASSERT_EQ(bytes.size(), 48U);
+    ++imu_seen;
+    // The very first datagram and every 3rd after: a copy with stamp bit 31 (2.1 s) or 34
+    // (17 s) flipped goes first; every 4th: a stale repeat of one from 40 ms before.
+    if (imu_seen % 3 == 1) {
+      std::vector<std::uint8_t> flipped = bytes;
+      const int bit = imu_seen % 2 == 1 ? 31 : 34;
+      for (const std::size_t offset : {0U, 8U, 16U}) flipped[offset + bit / 8] ^= 1U << (bit % 8);
+      out.push_back({d.destination_port, std::move(flipped)});
+      ++corrupt;
+    }
+    if (imu_seen % 4 == 0 && recent_imu.size() >= 4) {
+      out.push_back({d.destination_port, recent_imu[recent_imu.size() - 4]});
+      ++corrupt;
+    }
+    recent_imu.push_back(bytes);
+    out.push_back({d.destination_port, std::move(bytes)});
+  });
+  if (HasFatalFailure()) return;
+  const auto v = diagnostics_->items();
+  ASSERT_FALSE(v.empty());
+  const Diagnostics& last = v.back();
+  EXPECT_EQ(last.number(kEstimator, "resets"), 0) << last.text();
+  EXPECT_EQ(last.number(kInputs, "imu_gaps"), 0) << last.text();
+  // The corrupt ones are rejected, the genuine ones kept (a handful of genuine samples may wait
+  // out the warm-up's first window).
+  EXPECT_GE(last.number(kInputs, "imu_rejected"), static_cast<long long>(corrupt)) << last.text();
+  EXPECT_LE(last.number(kInputs, "imu_rejected"), static_cast<long long>(corrupt) + 20)
+      << last.text();
+  const long long published = stop_daemon();
+  const std::vector<Pose> received = odometry_->items();
+  EXPECT_EQ(published, static_cast<long long>(received.size()));
+  const auto est = on_sensor_clock(received);
+  const StampNs end_ns = sender_->last_capture_ns() - sender_->first_capture_ns();
+  EXPECT_GE(est.size(), static_cast<std::size_t>((end_ns - 2 * kNsPerS) / kSweepPeriodNs) - 3);
+  const auto since = [this](StampNs s) { return since_first(s); };
+  const auto a = accuracy(gt_, est, 0, since);
+  ASSERT_TRUE(a);
+  EXPECT_LT(a->rmse_m, 0.10);
+  std::printf(
+      "warm-up corruption: %llu corrupt IMU datagrams in the first 0.5 s, rejected %lld; "
+      "%zu poses (published %lld), resets %lld, ATE RMSE %.3f m, max %.3f m\n",
+      static_cast<unsigned long long>(corrupt), last.number(kInputs, "imu_rejected"), est.size(),
+      published, last.number(kEstimator, "resets"), a->rmse_m, a->max_m);
+}
+
+// ---- (h) The daemon is stopped (SIGSTOP, as a starved computer or a debugger does) for 3 s
+// while the sensor streams: the kernel drops what its buffer cannot hold, the backlog arrives
+// late. A receive gap, not a clock jump: bridged, no reset.
+TEST_F(DaemonFaults, StoppedProcessIsAReceiveGapNotAClockJump) {
+  // A receive buffer smaller than 3 s of LiDAR data, so the kernel drops; the bridge must span
+  // the whole stop.
+  start_daemon({"lidar.receive_buffer_bytes=2000000", "runtime.lidar_gap=4"});
+  if (HasFatalFailure()) return;
+  constexpr StampNs kStopAtNs = 4 * kNsPerS;
+  constexpr StampNs kStopForNs = 3 * kNsPerS;
+  bool stopped = false;
+  bool resumed = false;
+  replay([](const liod::drivers::io::UdpDatagram& d, StampNs /*t*/,
+            std::vector<Outgoing>& out) { send_as_recorded(d, out); },
+         [&](Sender& sender) {
+           // The sender's progress is the recording's pace: stop at 4 s, resume 3 s later
+           // (bounded: the recording lasts 9 s).
+           const auto deadline = std::chrono::steady_clock::now() + 30s;
+           const auto reach = [&](StampNs t) {
+             while (sender.progress_ns() < t && std::chrono::steady_clock::now() < deadline) {
+               std::this_thread::sleep_for(5ms);
+             }
+           };
+           reach(kStopAtNs);
+           stopped = ::kill(daemon_, SIGSTOP) == 0;
+           reach(kStopAtNs + kStopForNs);
+           resumed = ::kill(daemon_, SIGCONT) == 0;
+         });
+  if (HasFatalFailure()) return;
+  ASSERT_TRUE(stopped && resumed);
+  const auto v = diagnostics_->items();
+  ASSERT_FALSE(v.empty());
+  const Diagnostics& last = v.back();
+  EXPECT_GT(last.number(kInputs, "lidar_kernel_drops"), 0) << last.text();
+  EXPECT_EQ(last.number(kInputs, "clock_jumps"), 0) << last.text();
+  EXPECT_EQ(last.number(kEstimator, "resets"), 0) << last.text();
+  EXPECT_EQ(last.number(kEstimator, "lidar_gaps_bridged"), 1) << last.text();
+  const long long published = stop_daemon();
+  const std::vector<Pose> received = odometry_->items();
+  EXPECT_EQ(published, static_cast<long long>(received.size()));
+  const auto est = on_sensor_clock(received);
+  const auto since = [this](StampNs s) { return since_first(s); };
+  const auto a = accuracy(gt_, est, kStopAtNs + kStopForNs, since);
+  ASSERT_TRUE(a);
+  EXPECT_EQ(a->matched, est.size());
+  EXPECT_LT(a->rmse_m, 0.15);
+  EXPECT_LT(a->max_after_m, 0.30);
+  std::printf(
+      "SIGSTOP 3 s: kernel drops %lld, gap %.2f s bridged %lld, clock jumps %lld, resets "
+      "%lld; %zu poses (published %lld), ATE RMSE %.3f m, max after %.3f m\n",
+      last.number(kInputs, "lidar_kernel_drops"), last.real(kInputs, "last_lidar_gap_s"),
+      last.number(kEstimator, "lidar_gaps_bridged"), last.number(kInputs, "clock_jumps"),
+      last.number(kEstimator, "resets"), est.size(), published, a->rmse_m, a->max_after_m);
 }
 
 }  // namespace
