@@ -15,6 +15,7 @@
 #include <gtest/gtest.h>
 #include <sys/file.h>
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <array>
 #include <atomic>
@@ -277,6 +278,10 @@ class TopicLog {
 struct Pose {
   StampNs host_ns = 0;  ///< header.stamp (publish.stamp_source host)
   liod::StampedPose pose;
+  Eigen::Vector3d v_base_mps = Eigen::Vector3d::Zero();    ///< twist.linear (child frame)
+  Eigen::Vector3d w_base_radps = Eigen::Vector3d::Zero();  ///< twist.angular (child frame)
+  Eigen::Matrix<double, 6, 6> pose_cov = Eigen::Matrix<double, 6, 6>::Zero();
+  Eigen::Matrix<double, 6, 6> twist_cov = Eigen::Matrix<double, 6, 6>::Zero();
 };
 
 Pose to_pose(const nav_msgs_msg_dds__Odometry_& o) {
@@ -287,6 +292,13 @@ Pose to_pose(const nav_msgs_msg_dds__Odometry_& o) {
   p.pose.p = {pose.position.x, pose.position.y, pose.position.z};
   p.pose.q = Eigen::Quaterniond(pose.orientation.w, pose.orientation.x, pose.orientation.y,
                                 pose.orientation.z);
+  const auto& tw = o.twist.twist;
+  p.v_base_mps = {tw.linear.x, tw.linear.y, tw.linear.z};
+  p.w_base_radps = {tw.angular.x, tw.angular.y, tw.angular.z};
+  for (int i = 0; i < 36; ++i) {
+    p.pose_cov(i / 6, i % 6) = o.pose.covariance[i];
+    p.twist_cov(i / 6, i % 6) = o.twist.covariance[i];
+  }
   return p;
 }
 
@@ -1228,6 +1240,132 @@ TEST_F(DaemonFaults, StoppedProcessIsAReceiveGapNotAClockJump) {
       last.number(kInputs, "lidar_kernel_drops"), last.real(kInputs, "last_lidar_gap_s"),
       last.number(kEstimator, "lidar_gaps_bridged"), last.number(kInputs, "clock_jumps"),
       last.number(kEstimator, "resets"), est.size(), published, a->rmse_m, a->max_after_m);
+}
+
+// ---- (i) Every published field against the ground truth, on a clean run: the pose, the twist
+// (linear and angular, base frame) and the covariances, of the scan-rate and the IMU-rate
+// odometry. The angular rate once had the gyro bias subtracted twice: its mean error was minus
+// the true bias (here -1.6e-3 rad/s about z).
+
+/// The ground truth's body-frame velocity and angular rate at t, by central differences of the
+/// IMU-rate poses (groundtruth.tum is the IMU frame, 200 Hz, exact B-spline samples).
+struct TrueTwist {
+  Eigen::Vector3d v_body_mps;
+  Eigen::Vector3d w_body_radps;
+};
+std::optional<TrueTwist> true_twist(const std::vector<liod::StampedPose>& gt, StampNs t) {
+  const auto it =
+      std::lower_bound(gt.begin(), gt.end(), t,
+                       [](const liod::StampedPose& p, StampNs s) { return p.stamp_ns < s; });
+  if (it == gt.begin() || it == gt.end()) return std::nullopt;
+  const liod::StampedPose& a = *(it - 1);
+  const liod::StampedPose& b = *it;
+  const double dt = static_cast<double>(b.stamp_ns - a.stamp_ns) * 1e-9;
+  if (dt <= 0.0 || dt > 0.02) return std::nullopt;
+  const Eigen::Matrix3d Ra = a.q.toRotationMatrix();
+  const Eigen::AngleAxisd d(Ra.transpose() * b.q.toRotationMatrix());
+  TrueTwist out;
+  out.w_body_radps = d.axis() * d.angle() / dt;
+  out.v_body_mps = Ra.transpose() * (b.p - a.p) / dt;
+  return out;
+}
+
+/// Per-axis mean and RMS of (published - true) twist over the poses past `after_ns`.
+struct TwistErrors {
+  std::size_t n = 0;
+  Eigen::Vector3d w_mean = Eigen::Vector3d::Zero();
+  double w_rms = 0.0;
+  Eigen::Vector3d v_mean = Eigen::Vector3d::Zero();
+  double v_rms = 0.0;
+};
+TwistErrors twist_errors(const std::vector<liod::StampedPose>& gt, const std::vector<Pose>& poses,
+                         const std::function<StampNs(const Pose&)>& sensor_time) {
+  TwistErrors e;
+  for (const Pose& p : poses) {
+    const auto truth = true_twist(gt, sensor_time(p));
+    if (!truth) continue;
+    const Eigen::Vector3d dw = p.w_base_radps - truth->w_body_radps;
+    const Eigen::Vector3d dv = p.v_base_mps - truth->v_body_mps;
+    e.w_mean += dw;
+    e.v_mean += dv;
+    e.w_rms += dw.squaredNorm();
+    e.v_rms += dv.squaredNorm();
+    ++e.n;
+  }
+  if (e.n == 0) return e;
+  const auto n = static_cast<double>(e.n);
+  e.w_mean /= n;
+  e.v_mean /= n;
+  e.w_rms = std::sqrt(e.w_rms / n);
+  e.v_rms = std::sqrt(e.v_rms / n);
+  return e;
+}
+
+/// A covariance as published must be symmetric, positive definite and finite.
+void expect_covariance(const Eigen::Matrix<double, 6, 6>& c, const char* what) {
+  ASSERT_TRUE(c.allFinite()) << what;
+  EXPECT_LT((c - c.transpose()).cwiseAbs().maxCoeff(), 1e-12 + 1e-9 * c.cwiseAbs().maxCoeff())
+      << what;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(c);
+  EXPECT_GT(es.eigenvalues().minCoeff(), 0.0) << what << "\n" << c;
+}
+
+TEST_F(DaemonFaults, EveryPublishedFieldMatchesTheGroundTruth) {
+  OdometryLog imu_rate(domain_, &nav_msgs_msg_dds__Odometry__desc, "rt/liod/odometry_imu", to_pose);
+  ASSERT_TRUE(imu_rate.ok());
+  start_daemon();
+  if (HasFatalFailure()) return;
+  replay([](const liod::drivers::io::UdpDatagram& d, StampNs /*t*/, std::vector<Outgoing>& out) {
+    send_as_recorded(d, out);
+  });
+  if (HasFatalFailure()) return;
+  ASSERT_TRUE(imu_rate.wait_until([](const std::vector<Pose>& v) { return v.size() > 500; }, 5s));
+  (void)stop_daemon();
+  const std::vector<Pose> scans = odometry_->items();
+  const std::vector<Pose> fast = imu_rate.items();
+  ASSERT_GT(scans.size(), 50U);
+  const StampNs shift = sender_->capture_to_host_ns() + kCaptureLatencyNs;
+  const auto sensor_time = [shift](const Pose& p) { return p.host_ns - shift; };
+  // The pose (one alignment) of both topics.
+  for (const auto* poses : {&scans, &fast}) {
+    const auto r = liod::eval::evaluate(gt_, on_sensor_clock(*poses));
+    ASSERT_TRUE(r) << r.error();
+    EXPECT_LT(r->ate_m.rmse, 0.05) << poses->size();
+  }
+  // The twist, in the base frame (the IMU here): no offset left in the angular rate beyond a
+  // tenth of this IMU's z bias, and small noise-level errors.
+  const TwistErrors es = twist_errors(gt_, scans, sensor_time);
+  const TwistErrors ef = twist_errors(gt_, fast, sensor_time);
+  ASSERT_GT(es.n, 50U);
+  ASSERT_GT(ef.n, 500U);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_LT(std::abs(ef.w_mean[k]), 3e-4) << "IMU-rate angular rate, axis " << k;
+    EXPECT_LT(std::abs(es.w_mean[k]), 8e-4) << "scan-rate angular rate, axis " << k;
+    EXPECT_LT(std::abs(ef.v_mean[k]), 0.03) << "IMU-rate velocity, axis " << k;
+    EXPECT_LT(std::abs(es.v_mean[k]), 0.03) << "scan-rate velocity, axis " << k;
+  }
+  EXPECT_LT(es.w_rms, 0.01);
+  EXPECT_LT(ef.w_rms, 0.01);
+  EXPECT_LT(es.v_rms, 0.05);
+  EXPECT_LT(ef.v_rms, 0.08);
+  // The covariances: valid matrices, the position's growing while driving (no map prior: the
+  // odometry's uncertainty accumulates), the twist's angular block from the gyro bias.
+  for (const Pose& p : scans) {
+    expect_covariance(p.pose_cov, "pose covariance");
+    expect_covariance(p.twist_cov, "twist covariance");
+    if (HasFailure()) break;
+  }
+  const auto position_variance = [](const Pose& p) {
+    return p.pose_cov(0, 0) + p.pose_cov(1, 1) + p.pose_cov(2, 2);
+  };
+  EXPECT_GT(position_variance(scans.back()), position_variance(scans[scans.size() / 3]));
+  std::printf(
+      "every field: %zu scan poses, %zu IMU-rate; angular rate mean error (%.1e %.1e %.1e) / "
+      "(%.1e %.1e %.1e) rad/s, RMS %.4f / %.4f; velocity mean error (%.3f %.3f %.3f) m/s, RMS "
+      "%.3f / %.3f m/s (scan / IMU rate)\n",
+      scans.size(), fast.size(), es.w_mean.x(), es.w_mean.y(), es.w_mean.z(), ef.w_mean.x(),
+      ef.w_mean.y(), ef.w_mean.z(), es.w_rms, ef.w_rms, es.v_mean.x(), es.v_mean.y(), es.v_mean.z(),
+      es.v_rms, ef.v_rms);
 }
 
 }  // namespace
