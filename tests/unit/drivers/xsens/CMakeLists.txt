@@ -18,11 +18,18 @@ target_link_libraries(test_drivers_xsens_usb PRIVATE liod_drivers_xsens_usb GTes
 liod_configure_target(test_drivers_xsens_usb)
 if(LIOD_UMOCKDEV_RUN)
   set(xsens_umockdev_dir ${CMAKE_CURRENT_SOURCE_DIR}/umockdev)
+  # umockdev works by LD_PRELOAD: probed first (the mocked device must appear in its sysfs), the
+  # test skipped loudly where the preload does not take.
   add_test(NAME xsens_usb_umockdev
-           COMMAND ${LIOD_UMOCKDEV_RUN} -d ${xsens_umockdev_dir}/mti.umockdev
+           COMMAND ${PROJECT_SOURCE_DIR}/tests/run_if_works.sh umockdev
+                   ${LIOD_UMOCKDEV_RUN} -d ${xsens_umockdev_dir}/mti.umockdev --
+                   sh -c "ls /sys/bus/usb/devices | grep -q ."
+                   --
+                   ${LIOD_UMOCKDEV_RUN} -d ${xsens_umockdev_dir}/mti.umockdev
                    -i /dev/bus/usb/001/002=${xsens_umockdev_dir}/mti.ioctl --
                    $<TARGET_FILE:test_drivers_xsens_usb>)
-  set_tests_properties(xsens_usb_umockdev PROPERTIES LABELS "unit+drivers+usb" TIMEOUT 60)
+  set_tests_properties(xsens_usb_umockdev PROPERTIES LABELS "unit+drivers+usb" TIMEOUT 60
+                       SKIP_RETURN_CODE 77)
 else()
   message(STATUS "umockdev-run not found: the Xsens libusb test is not registered")
 endif()
@@ -39,6 +46,11 @@ if(UMOCKDEV_FOUND AND LIOD_UMOCKDEV_WRAPPER)
                              XSENS_UMOCKDEV_DIR="${CMAKE_CURRENT_SOURCE_DIR}/umockdev")
   liod_configure_target(test_drivers_xsens_usb_replug)
   add_test(NAME xsens_usb_replug_umockdev
-           COMMAND ${LIOD_UMOCKDEV_WRAPPER} $<TARGET_FILE:test_drivers_xsens_usb_replug>)
-  set_tests_properties(xsens_usb_replug_umockdev PROPERTIES LABELS "unit+drivers+usb" TIMEOUT 60)
+           COMMAND ${PROJECT_SOURCE_DIR}/tests/run_if_works.sh umockdev
+                   ${LIOD_UMOCKDEV_RUN} -d ${xsens_umockdev_dir}/mti.umockdev --
+                   sh -c "ls /sys/bus/usb/devices | grep -q ."
+                   --
+                   ${LIOD_UMOCKDEV_WRAPPER} $<TARGET_FILE:test_drivers_xsens_usb_replug>)
+  set_tests_properties(xsens_usb_replug_umockdev PROPERTIES LABELS "unit+drivers+usb" TIMEOUT 60
+                       SKIP_RETURN_CODE 77)
 endif()
