@@ -89,6 +89,37 @@ ReturnKind kind_of(std::uint8_t mode, int position, std::uint8_t refl_self, std:
   return ReturnKind::kStrongest;
 }
 
+/// Size, start of packet and header fields of `model` (everything before the body); the distance
+/// unit [mm] in `dis_unit_mm`.
+PacketStatus check_header(Model model, Bytes payload, std::uint8_t& dis_unit_mm) {
+  const PacketLayout& l = layout(model);
+  const Family family = family_of(model);
+  const std::size_t size = payload.size();
+  if (size != l.size_without_sequence && size != l.size_with_sequence) {
+    return PacketStatus::kWrongSize;
+  }
+  const bool has_sequence = size == l.size_with_sequence;
+  const std::uint8_t* p = payload.data();
+
+  dis_unit_mm = kPandar40pDistanceUnitMm;
+  if (model != Model::kPandar40P) {
+    if (p[0] != kSop0 || p[1] != kSop1) return PacketStatus::kBadStartOfPacket;
+    const auto channels = static_cast<std::uint8_t>(l.channels);
+    const auto blocks = static_cast<std::uint8_t>(l.blocks);
+    if (family == Family::kPandar) {
+      if (p[2] != channels || p[3] != blocks) return PacketStatus::kBadHeader;
+      dis_unit_mm = p[5];
+    } else {
+      const std::uint8_t major = family == Family::kXt ? kXtProtocolMajor : kQtProtocolMajor;
+      if (p[2] != major || p[6] != channels || p[7] != blocks) return PacketStatus::kBadHeader;
+      if (((p[11] & kHeaderFlagSequence) != 0) != has_sequence) return PacketStatus::kBadHeader;
+      dis_unit_mm = p[9];
+    }
+    if (dis_unit_mm == 0) return PacketStatus::kBadHeader;
+  }
+  return PacketStatus::kOk;
+}
+
 }  // namespace
 
 std::string_view to_string(PacketStatus status) {
@@ -178,29 +209,13 @@ PacketStatus Decoder::decode(Bytes payload, std::vector<DecodedPoint>& out,
   if (!calibration_ok_) return PacketStatus::kCalibrationMismatch;
   const PacketLayout& l = layout(config_.model);
   const Family family = family_of(config_.model);
-  const std::size_t size = payload.size();
-  if (size != l.size_without_sequence && size != l.size_with_sequence) {
-    return PacketStatus::kWrongSize;
+  std::uint8_t dis_unit_mm = 0;
+  if (const PacketStatus header = check_header(config_.model, payload, dis_unit_mm);
+      header != PacketStatus::kOk) {
+    return header;
   }
-  const bool has_sequence = size == l.size_with_sequence;
+  const bool has_sequence = payload.size() == l.size_with_sequence;
   const std::uint8_t* p = payload.data();
-
-  std::uint8_t dis_unit_mm = kPandar40pDistanceUnitMm;
-  if (config_.model != Model::kPandar40P) {
-    if (p[0] != kSop0 || p[1] != kSop1) return PacketStatus::kBadStartOfPacket;
-    const auto channels = static_cast<std::uint8_t>(l.channels);
-    const auto blocks = static_cast<std::uint8_t>(l.blocks);
-    if (family == Family::kPandar) {
-      if (p[2] != channels || p[3] != blocks) return PacketStatus::kBadHeader;
-      dis_unit_mm = p[5];
-    } else {
-      const std::uint8_t major = family == Family::kXt ? kXtProtocolMajor : kQtProtocolMajor;
-      if (p[2] != major || p[6] != channels || p[7] != blocks) return PacketStatus::kBadHeader;
-      if (((p[11] & kHeaderFlagSequence) != 0) != has_sequence) return PacketStatus::kBadHeader;
-      dis_unit_mm = p[9];
-    }
-    if (dis_unit_mm == 0) return PacketStatus::kBadHeader;
-  }
 
   const std::size_t tail = l.header_size + l.block_size * static_cast<std::size_t>(l.blocks);
   const TailOffsets t = tail_offsets(family);
@@ -292,6 +307,36 @@ PacketStatus Decoder::decode(Bytes payload, std::vector<DecodedPoint>& out,
     }
   }
   return PacketStatus::kOk;
+}
+
+std::expected<Identification, std::string> identify_model(Bytes payload) {
+  constexpr std::array<Model, 5> kAll = {Model::kPandarXT32, Model::kPandarXT16, Model::kPandar64,
+                                         Model::kPandar40P, Model::kPandarQT64};
+  for (const Model m : kAll) {
+    std::uint8_t dis_unit_mm = 0;
+    if (check_header(m, payload, dis_unit_mm) != PacketStatus::kOk) continue;
+    const PacketLayout& l = layout(m);
+    const std::string shape = std::to_string(payload.size()) + "-byte packet, " +
+                              std::to_string(l.channels) + " channels x " +
+                              std::to_string(l.blocks) + " blocks";
+    if (m == Model::kPandar40P) {
+      // No header: every block starts with the 0xFFEE flag.
+      bool flags = true;
+      for (int b = 0; b < l.blocks; ++b) {
+        const std::uint8_t* block = payload.data() + l.block_size * static_cast<std::size_t>(b);
+        flags = flags && block[0] == kBlockFlag0 && block[1] == kBlockFlag1;
+      }
+      if (flags) return Identification{m, shape + " with block flags 0xFFEE, no header"};
+      continue;
+    }
+    const std::string header = family_of(m) == Family::kPandar
+                                   ? "header 0xEEFF with lasers/blocks bytes"
+                                   : "header 0xEEFF protocol " + std::to_string(payload[2]) + "." +
+                                         std::to_string(payload[3]);
+    return Identification{m, header + ", " + shape};
+  }
+  return std::unexpected("no Hesai packet layout fits a " + std::to_string(payload.size()) +
+                         "-byte payload");
 }
 
 }  // namespace liod::drivers::hesai

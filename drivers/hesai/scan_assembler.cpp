@@ -55,7 +55,8 @@ void ScanAssembler::emit_current() {
 bool ScanAssembler::push(Bytes payload, StampNs /*reference_ns*/) {
   packet_points_.clear();
   PacketInfo info;
-  if (decoder_.decode(payload, packet_points_, &info) != PacketStatus::kOk) {
+  last_status_ = decoder_.decode(payload, packet_points_, &info);
+  if (last_status_ != PacketStatus::kOk) {
     ++stats_.malformed;
     return false;
   }

@@ -225,6 +225,19 @@ struct PcapReader::Impl {
     return {};
   }
 
+  /// Whether an IPv4 packet whose total length disagrees with the capture is still one whole UDP
+  /// datagram: unfragmented, a valid header length, and a UDP length equal to the captured bytes
+  /// after the IP header (not a truncated capture: then the UDP length exceeds them too).
+  static bool udp_length_fits_capture(Bytes ip, std::size_t header, std::uint8_t protocol,
+                                      bool fragment) {
+    constexpr std::size_t kUdpLengthOffset = 4;
+    if (fragment || protocol != kProtocolUdp || header < kIpv4MinHeaderBytes ||
+        ip.size() < header + kUdpHeaderBytes) {
+      return false;
+    }
+    return load_be16(ip.data() + header + kUdpLengthOffset) == ip.size() - header;
+  }
+
   /// The UDP datagram of one frame, if any (counters updated for everything else).
   bool parse_frame(Bytes frame, StampNs stamp_ns, UdpDatagram& out) {
     bool malformed = false;
@@ -251,12 +264,19 @@ struct PcapReader::Impl {
       constexpr std::size_t kProtocolOffset = 9;
       constexpr std::size_t kSourceOffset = 12;
       constexpr std::size_t kDestinationOffset = 16;
-      const std::size_t total = load_be16(ip.data() + kTotalLengthOffset);
-      if (header < kIpv4MinHeaderBytes || total < header || total > ip.size()) {
-        ++counters.malformed;
-        return false;
-      }
+      std::size_t total = load_be16(ip.data() + kTotalLengthOffset);
       const std::uint8_t protocol = ip[kProtocolOffset];
+      const std::uint16_t flags = load_be16(ip.data() + kFlagsOffset);
+      const bool more = (flags & kIpv4MoreFragments) != 0;
+      const std::size_t frag_offset = (flags & kIpv4FragmentOffsetMask) * kFragmentUnitBytes;
+      if (header < kIpv4MinHeaderBytes || total < header || total > ip.size()) {
+        if (!udp_length_fits_capture(ip, header, protocol, more || frag_offset != 0)) {
+          ++counters.malformed;
+          return false;
+        }
+        ++counters.ipv4_length_quirks;
+        total = ip.size();
+      }
       if (protocol != kProtocolUdp) {
         ++counters.non_udp;
         return false;
@@ -264,9 +284,6 @@ struct PcapReader::Impl {
       source.family = destination.family = IpAddress::Family::kV4;
       std::copy_n(ip.data() + kSourceOffset, 4, source.octets.begin());
       std::copy_n(ip.data() + kDestinationOffset, 4, destination.octets.begin());
-      const std::uint16_t flags = load_be16(ip.data() + kFlagsOffset);
-      const bool more = (flags & kIpv4MoreFragments) != 0;
-      const std::size_t frag_offset = (flags & kIpv4FragmentOffsetMask) * kFragmentUnitBytes;
       const Bytes body = ip.subspan(header, total - header);
       if (more || frag_offset != 0) {
         l4 = add_fragment(ip.data() + kSourceOffset, ip.data() + kDestinationOffset,

@@ -75,6 +75,7 @@ bool ScanAssembler::push(Bytes payload, StampNs reference_ns) {
   PacketHeader h;
   DecodeCounts counts;
   const PacketStatus status = decode_points(payload, config_.decoder, packet_points_, &h, &counts);
+  last_status_ = status;
   if (counts.crc_mismatch) ++stats_.bad_crc;
   if (status == PacketStatus::kBadCrc) return has_sweep();
   if (status != PacketStatus::kOk) {

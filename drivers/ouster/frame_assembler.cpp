@@ -101,7 +101,8 @@ bool FrameAssembler::flush(Sweep& out) {
 
 bool FrameAssembler::add_packet(Bytes data, Sweep& out) {
   ++stats_.packets;
-  if (codec_.decode(data, packet_) != PacketStatus::kOk) {
+  last_status_ = codec_.decode(data, packet_);
+  if (last_status_ != PacketStatus::kOk) {
     ++stats_.bad_packets;
     return false;
   }

@@ -1,7 +1,7 @@
 # The sensor factory: one LidarStream interface over every vendor decoder (datagrams -> sweeps and
 # IMU samples). The optional vendor libraries (built by drivers/CMakeLists.txt before this folder)
 # are linked when present, so the build works with any subset of them.
-set(liod_sensor_sources lidar_stream.cpp ouster_stream.cpp velodyne_stream.cpp)
+set(liod_sensor_sources lidar_stream.cpp ouster_stream.cpp velodyne_stream.cpp auto_stream.cpp)
 set(liod_sensor_deps liod_core liod_drivers_io liod_drivers_ouster liod_drivers_velodyne)
 set(liod_sensor_defs "")
 if(TARGET liod_drivers_hesai)

@@ -14,6 +14,28 @@ namespace hs = liod::drivers::hesai;
 
 constexpr std::uint16_t kDataPort = 2368;
 
+DropReason reason_of(hs::PacketStatus s) {
+  switch (s) {
+    case hs::PacketStatus::kOk:
+    case hs::PacketStatus::kWrongSize:
+      return DropReason::kWrongSize;
+    case hs::PacketStatus::kBadStartOfPacket:
+    case hs::PacketStatus::kBadBlockFlag:
+      return DropReason::kBadBlockId;
+    case hs::PacketStatus::kBadHeader:
+      return DropReason::kBadHeader;
+    case hs::PacketStatus::kBadAzimuth:
+      return DropReason::kBadAzimuth;
+    case hs::PacketStatus::kUnknownReturnMode:
+      return DropReason::kUnknownReturnMode;
+    case hs::PacketStatus::kBadTimestamp:
+      return DropReason::kBadTimestamp;
+    case hs::PacketStatus::kCalibrationMismatch:
+      return DropReason::kCalibrationMismatch;
+  }
+  return DropReason::kWrongSize;
+}
+
 class HesaiStream final : public LidarStream {
  public:
   HesaiStream(const KnownModel& model, hs::ScanAssembler assembler, StreamPorts ports)
@@ -34,10 +56,11 @@ class HesaiStream final : public LidarStream {
       assembler_.take_sweep(scan_);
       emit(sink, !assembler_.sweep_partial());
     }
-    if (after.malformed != before.malformed) return count_push(counters_, PushResult::kMalformed);
-    if (after.duplicates != before.duplicates || after.reordered != before.reordered) {
-      return count_push(counters_, PushResult::kDropped);
+    if (after.malformed != before.malformed) {
+      return count_drop(counters_, reason_of(assembler_.last_status()));
     }
+    if (after.duplicates != before.duplicates) return count_drop(counters_, DropReason::kDuplicate);
+    if (after.reordered != before.reordered) return count_drop(counters_, DropReason::kReordered);
     return count_push(counters_, PushResult::kLidar);
   }
 

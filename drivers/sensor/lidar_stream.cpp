@@ -40,7 +40,64 @@ constexpr KnownModel kModels[] = {
 #endif
 };
 
+struct DropReasonRow {
+  DropReason reason;
+  std::string_view name;
+  PushResult result;
+};
+
+// One row per DropReason, in enum order (checked below).
+constexpr DropReasonRow kDropReasons[] = {
+    {DropReason::kWrongSize, "wrong_size", PushResult::kMalformed},
+    {DropReason::kWrongProduct, "wrong_product", PushResult::kMalformed},
+    {DropReason::kWrongSensor, "wrong_sensor", PushResult::kMalformed},
+    {DropReason::kBadHeader, "bad_header", PushResult::kMalformed},
+    {DropReason::kBadBlockId, "bad_block_id", PushResult::kMalformed},
+    {DropReason::kBadCrc, "bad_crc", PushResult::kMalformed},
+    {DropReason::kBadAzimuth, "bad_azimuth", PushResult::kMalformed},
+    {DropReason::kBadTimestamp, "bad_timestamp", PushResult::kMalformed},
+    {DropReason::kUnknownReturnMode, "unknown_return_mode", PushResult::kMalformed},
+    {DropReason::kWrongDataType, "wrong_data_type", PushResult::kMalformed},
+    {DropReason::kInconsistent, "inconsistent", PushResult::kMalformed},
+    {DropReason::kNoValidData, "no_valid_data", PushResult::kMalformed},
+    {DropReason::kCalibrationMismatch, "calibration_mismatch", PushResult::kMalformed},
+    {DropReason::kDuplicate, "duplicate", PushResult::kDropped},
+    {DropReason::kReordered, "reordered", PushResult::kDropped},
+    {DropReason::kStale, "stale", PushResult::kDropped},
+};
+static_assert(std::size(kDropReasons) == kDropReasonCount);
+constexpr bool drop_table_in_order() {
+  for (std::size_t i = 0; i < kDropReasonCount; ++i) {
+    if (static_cast<std::size_t>(kDropReasons[i].reason) != i) return false;
+  }
+  return true;
+}
+static_assert(drop_table_in_order());
+
 }  // namespace
+
+std::string_view to_string(DropReason reason) {
+  return kDropReasons[static_cast<std::size_t>(reason)].name;
+}
+
+PushResult push_result_of(DropReason reason) {
+  return kDropReasons[static_cast<std::size_t>(reason)].result;
+}
+
+std::uint64_t DropCounts::total() const {
+  std::uint64_t n = 0;
+  for (const std::uint64_t c : count) n += c;
+  return n;
+}
+
+std::optional<DropReason> DropCounts::dominant() const {
+  std::size_t best = 0;
+  for (std::size_t i = 1; i < kDropReasonCount; ++i) {
+    if (count[i] > count[best]) best = i;
+  }
+  if (count[best] == 0) return std::nullopt;
+  return static_cast<DropReason>(best);
+}
 
 std::string_view to_string(Vendor vendor) {
   switch (vendor) {
@@ -70,6 +127,8 @@ std::string_view to_string(PushResult r) {
       return "dropped";
     case PushResult::kOtherPort:
       return "other_port";
+    case PushResult::kHeld:
+      return "held";
   }
   return "unknown";
 }
@@ -103,6 +162,9 @@ std::vector<std::uint16_t> StreamPorts::all() const {
 }
 
 std::expected<std::unique_ptr<LidarStream>, std::string> make_lidar_stream(const SensorSpec& spec) {
+  if (detail::normalize_model_name(spec.model) == detail::normalize_model_name(kAutoModel)) {
+    return detail::make_auto_stream(spec);
+  }
   const KnownModel* found = find_model(spec.model);
   if (found != nullptr) {
     const KnownModel& m = *found;
@@ -163,6 +225,7 @@ void count_sweep(CommonCounters& c, const LidarScan& scan, const SweepInfo& info
 }
 
 PushResult count_push(CommonCounters& c, PushResult r) {
+  if (r == PushResult::kHeld) return r;  // counted once released
   ++c.datagrams;
   switch (r) {
     case PushResult::kLidar:
@@ -183,8 +246,15 @@ PushResult count_push(CommonCounters& c, PushResult r) {
     case PushResult::kOtherPort:
       ++c.other_port;
       break;
+    case PushResult::kHeld:
+      break;
   }
   return r;
+}
+
+PushResult count_drop(CommonCounters& c, DropReason reason) {
+  ++c.drops.count[static_cast<std::size_t>(reason)];
+  return count_push(c, push_result_of(reason));
 }
 
 std::expected<void, std::string> require_file(const std::string& path, std::string_view what,

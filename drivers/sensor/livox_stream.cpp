@@ -11,6 +11,27 @@ namespace {
 
 namespace lx = liod::drivers::livox;
 
+DropReason reason_of(lx::PacketStatus s) {
+  switch (s) {
+    case lx::PacketStatus::kOk:
+    case lx::PacketStatus::kTooShort:
+    case lx::PacketStatus::kBadLength:
+      return DropReason::kWrongSize;
+    case lx::PacketStatus::kUnknownDataType:
+    case lx::PacketStatus::kWrongDataType:
+      return DropReason::kWrongDataType;
+    case lx::PacketStatus::kBadCrc:
+      return DropReason::kBadCrc;
+    case lx::PacketStatus::kBadTimestamp:
+      return DropReason::kBadTimestamp;
+    case lx::PacketStatus::kBadTimeInterval:
+      return DropReason::kInconsistent;
+    case lx::PacketStatus::kNonFinite:
+      return DropReason::kNoValidData;
+  }
+  return DropReason::kWrongSize;
+}
+
 /// Takes every completed sweep out of `assembler`: one per push(), or, where the assembler can
 /// hold several (has_sweep(), a time jump right before a window boundary), all of them.
 template <typename Assembler, typename Emit>
@@ -50,13 +71,12 @@ class LivoxStream final : public LidarStream {
   [[nodiscard]] const CommonCounters& counters() const override { return counters_; }
 
   PushResult push(const io::UdpDatagram& datagram, Sink& sink) override {
-    if (datagram.destination_port == ports_.lidar) {
-      return count_push(counters_, push_points(datagram, sink));
-    }
+    if (datagram.destination_port == ports_.lidar) return push_points(datagram, sink);
     if (ports_.imu && datagram.destination_port == *ports_.imu) {
-      if (lx::decode_imu(datagram.payload, decoder_, imu_) != lx::PacketStatus::kOk) {
+      const lx::PacketStatus status = lx::decode_imu(datagram.payload, decoder_, imu_);
+      if (status != lx::PacketStatus::kOk) {
         ++bad_imu_packets_;
-        return count_push(counters_, PushResult::kMalformed);
+        return count_drop(counters_, reason_of(status));
       }
       ++counters_.imu_samples;
       sink.on_imu(imu_);
@@ -97,13 +117,14 @@ class LivoxStream final : public LidarStream {
     const bool finished = assembler_.push(d.payload, d.capture_ns);
     const lx::StreamStats& after = assembler_.stats();
     if (finished) take_completed(assembler_, scan_, [&](bool complete) { emit(sink, complete); });
-    if (after.malformed != before.malformed) return PushResult::kMalformed;
-    if (after.duplicates != before.duplicates || after.reordered != before.reordered) {
-      return PushResult::kDropped;
+    if (after.malformed != before.malformed) {
+      return count_drop(counters_, reason_of(assembler_.last_status()));
     }
+    if (after.duplicates != before.duplicates) return count_drop(counters_, DropReason::kDuplicate);
+    if (after.reordered != before.reordered) return count_drop(counters_, DropReason::kReordered);
     // With CrcPolicy::kEnforce a CRC mismatch rejects the packet; kCount (the default) keeps it.
-    if (after.packets == before.packets) return PushResult::kMalformed;
-    return PushResult::kLidar;
+    if (after.packets == before.packets) return count_drop(counters_, DropReason::kBadCrc);
+    return count_push(counters_, PushResult::kLidar);
   }
 
   void emit(Sink& sink, bool complete) {

@@ -17,6 +17,35 @@ namespace os = liod::drivers::ouster;
 
 enum class ImuFormat : std::uint8_t { kLegacy, kNmea };
 
+DropReason reason_of(os::PacketStatus s) {
+  switch (s) {
+    case os::PacketStatus::kOk:
+    case os::PacketStatus::kWrongSize:
+      return DropReason::kWrongSize;
+    case os::PacketStatus::kBadInitId:
+    case os::PacketStatus::kBadSerial:
+      return DropReason::kWrongSensor;
+    case os::PacketStatus::kBadCrc:
+      return DropReason::kBadCrc;
+    case os::PacketStatus::kFrameIdMismatch:
+      return DropReason::kInconsistent;
+  }
+  return DropReason::kWrongSize;
+}
+
+DropReason reason_of(os::ImuStatus s) {
+  switch (s) {
+    case os::ImuStatus::kOk:
+    case os::ImuStatus::kWrongSize:
+      return DropReason::kWrongSize;
+    case os::ImuStatus::kBadCrc:
+      return DropReason::kBadCrc;
+    case os::ImuStatus::kNoValid:
+      return DropReason::kNoValidData;
+  }
+  return DropReason::kWrongSize;
+}
+
 class OusterStream final : public LidarStream {
  public:
   OusterStream(const KnownModel& model, os::FrameAssembler assembler, StreamPorts ports,
@@ -34,10 +63,9 @@ class OusterStream final : public LidarStream {
   [[nodiscard]] const CommonCounters& counters() const override { return counters_; }
 
   PushResult push(const io::UdpDatagram& datagram, Sink& sink) override {
-    if (datagram.destination_port == ports_.lidar)
-      return count_push(counters_, push_lidar(datagram.payload, sink));
+    if (datagram.destination_port == ports_.lidar) return push_lidar(datagram.payload, sink);
     if (ports_.imu && datagram.destination_port == *ports_.imu) {
-      return count_push(counters_, push_imu(datagram.payload, sink));
+      return push_imu(datagram.payload, sink);
     }
     return count_push(counters_, PushResult::kOtherPort);
   }
@@ -75,9 +103,11 @@ class OusterStream final : public LidarStream {
     const os::AssemblerStats& after = assembler_.stats();
     // A packet of a newer frame may finish the previous sweep even when it is itself rejected.
     if (finished) emit(sink, /*flushed=*/false);
-    if (after.bad_packets != before.bad_packets) return PushResult::kMalformed;
-    if (after.late_packets != before.late_packets) return PushResult::kDropped;
-    return PushResult::kLidar;
+    if (after.bad_packets != before.bad_packets) {
+      return count_drop(counters_, reason_of(assembler_.last_status()));
+    }
+    if (after.late_packets != before.late_packets) return count_drop(counters_, DropReason::kStale);
+    return count_push(counters_, PushResult::kLidar);
   }
 
   PushResult push_imu(Bytes payload, Sink& sink) {
@@ -91,13 +121,13 @@ class OusterStream final : public LidarStream {
     }
     if (status != os::ImuStatus::kOk) {
       ++imu_status_[static_cast<std::size_t>(status)];
-      return PushResult::kMalformed;
+      return count_drop(counters_, reason_of(status));
     }
     for (std::size_t i = 0; i < count; ++i) {
       ++counters_.imu_samples;
       sink.on_imu(imu_samples_[i]);
     }
-    return PushResult::kImu;
+    return count_push(counters_, PushResult::kImu);
   }
 
   void emit(Sink& sink, bool flushed) {
@@ -135,17 +165,24 @@ StreamResult make_ouster_stream(const KnownModel& model, const SensorSpec& spec)
   auto meta = os::load_metadata(spec.metadata_path);
   if (!meta) return std::unexpected(meta.error());
   const std::string where = "metadata '" + spec.metadata_path + "'";
+  // An explicit model is a check of the metadata; the error says which model the metadata names.
+  const auto named = [&] {
+    auto detected = detect_ouster_model(spec.metadata_path);
+    return detected ? "; the metadata names " + std::string(detected->model->name) +
+                          " (lidar.model: auto takes it from the metadata)"
+                    : std::string{};
+  };
   if (meta->pixels_per_column != model.beams) {
     return std::unexpected(where + ": pixels_per_column " +
                            std::to_string(meta->pixels_per_column) + " does not match sensor " +
                            std::string(model.name) + " (" + std::to_string(model.beams) +
-                           " beams)");
+                           " beams)" + named());
   }
   if (!meta->prod_line.empty()) {
     // "OS-1-64-U02" belongs to OS1-64; the product line must start with the model's name.
     if (!normalize_model_name(meta->prod_line).starts_with(normalize_model_name(model.name))) {
       return std::unexpected(where + ": prod_line '" + meta->prod_line +
-                             "' does not match sensor " + std::string(model.name));
+                             "' does not match sensor " + std::string(model.name) + named());
     }
   }
   ImuFormat imu_format = ImuFormat::kLegacy;

@@ -15,6 +15,8 @@ using StreamResult = std::expected<std::unique_ptr<LidarStream>, std::string>;
 
 StreamResult make_ouster_stream(const KnownModel& model, const SensorSpec& spec);
 StreamResult make_velodyne_stream(const KnownModel& model, const SensorSpec& spec);
+/// lidar.model auto (see make_lidar_stream).
+StreamResult make_auto_stream(const SensorSpec& spec);
 #ifdef LIOD_HAVE_HESAI
 StreamResult make_hesai_stream(const KnownModel& model, const SensorSpec& spec);
 #endif
@@ -31,8 +33,11 @@ void append_common(const CommonCounters& c, std::vector<Counter>& out);
 /// Counts one emitted sweep into `c`.
 void count_sweep(CommonCounters& c, const LidarScan& scan, const SweepInfo& info);
 
-/// Counts one push() result into `c` and returns it.
+/// Counts one push() result into `c` and returns it (not for drops: see count_drop).
 PushResult count_push(CommonCounters& c, PushResult r);
+
+/// Counts one malformed or dropped datagram with its reason into `c`; returns its PushResult.
+PushResult count_drop(CommonCounters& c, DropReason reason);
 
 /// An error when `path` is empty or not a readable regular file, naming `what` and the model.
 std::expected<void, std::string> require_file(const std::string& path, std::string_view what,

@@ -4,6 +4,7 @@
 // (velodyne::resolve_hour). The GPRMC time is deliberately not used for the hour: switching the
 // reference when the first fix arrives would make the stamps jump whenever the host clock and
 // GPS disagree by more than half an hour, and a jump backwards drops packets as reordered.
+#include <cstdio>
 #include <optional>
 #include <utility>
 
@@ -15,24 +16,50 @@ namespace {
 
 namespace vel = liod::drivers::velodyne;
 
+std::string hex_byte(std::uint8_t b) {
+  char buf[8];
+  std::snprintf(buf, sizeof(buf), "0x%02X", static_cast<unsigned>(b));
+  return buf;
+}
+
 constexpr std::uint16_t kDataPort = 2368;
 constexpr std::uint16_t kPositionPort = 8308;
 
+DropReason reason_of(vel::PacketStatus s) {
+  switch (s) {
+    case vel::PacketStatus::kOk:
+    case vel::PacketStatus::kWrongSize:
+      return DropReason::kWrongSize;
+    case vel::PacketStatus::kBadBlockFlag:
+      return DropReason::kBadBlockId;
+    case vel::PacketStatus::kBadAzimuth:
+      return DropReason::kBadAzimuth;
+    case vel::PacketStatus::kBadTimestamp:
+      return DropReason::kBadTimestamp;
+    case vel::PacketStatus::kUnknownReturnMode:
+      return DropReason::kUnknownReturnMode;
+    case vel::PacketStatus::kWrongProduct:
+      return DropReason::kWrongProduct;
+    case vel::PacketStatus::kCalibrationMismatch:
+      return DropReason::kCalibrationMismatch;
+  }
+  return DropReason::kWrongSize;
+}
+
 class VelodyneStream final : public LidarStream {
  public:
-  VelodyneStream(const KnownModel& model, vel::ScanAssembler assembler, StreamPorts ports)
-      : model_(model), assembler_(std::move(assembler)), ports_(ports) {}
+  VelodyneStream(const KnownModel& model, vel::Model model_id, vel::ScanAssembler assembler,
+                 StreamPorts ports)
+      : model_(model), model_id_(model_id), assembler_(std::move(assembler)), ports_(ports) {}
 
   [[nodiscard]] const KnownModel& model() const override { return model_; }
   [[nodiscard]] const StreamPorts& ports() const override { return ports_; }
   [[nodiscard]] const CommonCounters& counters() const override { return counters_; }
 
   PushResult push(const io::UdpDatagram& datagram, Sink& sink) override {
-    if (datagram.destination_port == ports_.lidar) {
-      return count_push(counters_, push_data(datagram, sink));
-    }
+    if (datagram.destination_port == ports_.lidar) return push_data(datagram, sink);
     if (ports_.position && datagram.destination_port == *ports_.position) {
-      return count_push(counters_, push_position(datagram));
+      return push_position(datagram);
     }
     return count_push(counters_, PushResult::kOtherPort);
   }
@@ -51,6 +78,7 @@ class VelodyneStream final : public LidarStream {
     out.push_back({"velodyne.reordered", s.reordered});
     out.push_back({"velodyne.lost", s.lost});
     out.push_back({"velodyne.sweeps", s.sweeps});
+    out.push_back({"velodyne.product_mismatch", s.product_mismatches});
     out.push_back({"velodyne.position_packets", position_packets_});
     out.push_back({"velodyne.gprmc_fixes", gprmc_fixes_});
     out.push_back({"velodyne.bad_position_packets", bad_position_packets_});
@@ -67,23 +95,42 @@ class VelodyneStream final : public LidarStream {
       // The first sweep starts wherever the stream started, so it is a partial revolution.
       emit(sink, /*complete=*/counters_.sweeps > 0);
     }
-    if (after.malformed != before.malformed) return PushResult::kMalformed;
-    if (after.duplicates != before.duplicates || after.reordered != before.reordered) {
-      return PushResult::kDropped;
+    if (before.product_mismatches == 0 && after.product_mismatches != 0) {
+      warn_product(sink, assembler_.last_info().product_id);
     }
-    return PushResult::kLidar;
+    if (after.malformed != before.malformed) {
+      return count_drop(counters_, reason_of(assembler_.last_status()));
+    }
+    if (after.duplicates != before.duplicates) return count_drop(counters_, DropReason::kDuplicate);
+    if (after.reordered != before.reordered) return count_drop(counters_, DropReason::kReordered);
+    return count_push(counters_, PushResult::kLidar);
+  }
+
+  void warn_product(Sink& sink, std::uint8_t id) {
+    const std::uint8_t own = vel::product_id(model_id_);
+    const bool early_vlp16 =
+        model_id_ == vel::Model::kVlp16 && id == vel::product_id(vel::Model::kHdl32e);
+    sink.on_notice("configured " + std::string(model_.name) + " (product id " + hex_byte(own) +
+                   ") but the packets carry product id " + hex_byte(id) + " (" +
+                   std::string(vel::product_name(id)) + "): decoding as " +
+                   std::string(model_.name) +
+                   (early_vlp16 ? " (early VLP-16 firmware writes 0x21)" : "") +
+                   ", counted in velodyne.product_mismatch");
   }
 
   PushResult push_position(const io::UdpDatagram& d) {
-    if (vel::parse_position_packet(d.payload, position_) != vel::PositionStatus::kOk) {
+    const vel::PositionStatus status = vel::parse_position_packet(d.payload, position_);
+    if (status != vel::PositionStatus::kOk) {
       ++bad_position_packets_;
-      return PushResult::kMalformed;
+      return count_drop(counters_, status == vel::PositionStatus::kWrongSize
+                                       ? DropReason::kWrongSize
+                                       : DropReason::kBadHeader);
     }
     ++position_packets_;
     if (position_.is_gprmc && position_.checksum_ok && vel::gprmc_time_ns(position_.nmea)) {
       ++gprmc_fixes_;
     }
-    return PushResult::kAuxiliary;
+    return count_push(counters_, PushResult::kAuxiliary);
   }
 
   void emit(Sink& sink, bool complete) {
@@ -95,6 +142,7 @@ class VelodyneStream final : public LidarStream {
   }
 
   const KnownModel& model_;
+  vel::Model model_id_;
   vel::ScanAssembler assembler_;
   StreamPorts ports_;
   LidarScan scan_;
@@ -138,7 +186,7 @@ StreamResult make_velodyne_stream(const KnownModel& model, const SensorSpec& spe
   vel::DecoderConfig config;
   config.model = *m;
   return std::make_unique<VelodyneStream>(
-      model, vel::ScanAssembler(vel::Decoder(config, std::move(calibration))), ports);
+      model, *m, vel::ScanAssembler(vel::Decoder(config, std::move(calibration))), ports);
 }
 
 }  // namespace liod::drivers::sensor::detail

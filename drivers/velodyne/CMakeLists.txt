@@ -5,5 +5,6 @@ liod_add_library(liod_drivers_velodyne
     decoder.cpp      # data packets -> points, timing, azimuth interpolation
     scan_assembler.cpp  # packets -> sweeps, stream counters
     position.cpp     # position packets, GPRMC
+    identify.cpp     # which model sent the packets (lidar.model: auto)
   DEPS liod_core
   PRIVATE_DEPS ${LIOD_YAML_CPP_TARGET})

@@ -81,6 +81,40 @@ std::uint8_t product_id(Model model) {
   return 0;
 }
 
+std::string_view to_string(Model model) {
+  switch (model) {
+    case Model::kVlp16:
+      return "VLP-16";
+    case Model::kVlp32c:
+      return "VLP-32C";
+    case Model::kHdl32e:
+      return "HDL-32E";
+  }
+  return "?";
+}
+
+std::string_view product_name(std::uint8_t id) {
+  switch (id) {
+    case 0x21:
+      return "HDL-32E";
+    case 0x22:
+      return "VLP-16";
+    case 0x23:
+      return "VLP-32A/B";
+    case 0x24:
+      return "Puck Hi-Res";
+    case 0x28:
+      return "VLP-32C";
+    case 0x31:
+      return "Velarray";
+    case 0x63:
+    case 0xA1:
+      return "VLS-128";
+    default:
+      return "";
+  }
+}
+
 Calibration default_calibration(Model model) {
   switch (model) {
     case Model::kVlp16:

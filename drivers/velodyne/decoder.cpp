@@ -6,19 +6,15 @@
 #include <numbers>
 
 #include "liod/drivers/velodyne/velodyne.hpp"
+#include "packet_layout.hpp"
 
 namespace liod::drivers::velodyne {
 namespace {
 
-constexpr std::size_t kBlockStride = 100;
+using namespace layout;  // NOLINT(google-build-using-namespace): this file's own layout
 constexpr std::size_t kSlotStride = 3;
 constexpr std::size_t kBlockDataOffset = 4;
-constexpr std::size_t kTimestampOffset = 1200;
-constexpr std::size_t kReturnModeOffset = 1204;
-constexpr std::size_t kProductIdOffset = 1205;
-constexpr std::uint16_t kBlockFlag = 0xEEFF;
 constexpr std::int32_t kFullCircleCdeg = 36000;
-constexpr std::uint32_t kUsPerHour = 3'600'000'000U;
 constexpr StampNs kNsPerHour = 3'600LL * kNsPerSecond;
 constexpr StampNs kNsHalfHour = kNsPerHour / 2;
 constexpr int kVlp16LasersPerSequence = 16;
@@ -152,7 +148,8 @@ PacketStatus Decoder::decode(Bytes payload, StampNs reference_ns, std::vector<De
   } else if (mode_byte != static_cast<std::uint8_t>(ReturnMode::kStrongest) && mode_byte != 0) {
     return PacketStatus::kUnknownReturnMode;
   }
-  if (!product_matches(config_.model, product)) return PacketStatus::kWrongProduct;
+  const bool mismatch = !product_matches(config_.model, product);
+  if (mismatch && product_name(product).empty()) return PacketStatus::kWrongProduct;
   const std::size_t lasers_needed =
       config_.model == Model::kVlp16 ? std::size_t{kVlp16LasersPerSequence} : kSlotsPerBlock;
   if (calibration_.lasers.size() < lasers_needed) return PacketStatus::kCalibrationMismatch;
@@ -166,6 +163,7 @@ PacketStatus Decoder::decode(Bytes payload, StampNs reference_ns, std::vector<De
     info->stamp_ns = packet_ns;
     info->first_azimuth_cdeg = raw_az.front();
     info->last_azimuth_cdeg = raw_az.back();
+    info->product_mismatch = mismatch;
   }
 
   // Per block: base azimuth [0.01 deg] and the azimuth step over one block duration.

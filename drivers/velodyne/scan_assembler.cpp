@@ -47,11 +47,12 @@ void ScanAssembler::emit_current() {
 bool ScanAssembler::push(Bytes payload, StampNs reference_ns) {
   packet_points_.clear();
   PacketInfo info;
-  const PacketStatus status = decoder_.decode(payload, reference_ns, packet_points_, &info);
-  if (status != PacketStatus::kOk) {
+  last_status_ = decoder_.decode(payload, reference_ns, packet_points_, &info);
+  if (last_status_ != PacketStatus::kOk) {
     ++stats_.malformed;
     return false;
   }
+  last_info_ = info;
   if (has_last_) {
     if (info.stamp_ns == last_packet_ns_) {
       ++stats_.duplicates;
@@ -77,6 +78,7 @@ bool ScanAssembler::push(Bytes payload, StampNs reference_ns) {
   has_last_ = true;
   last_packet_ns_ = info.stamp_ns;
   ++stats_.packets;
+  if (info.product_mismatch) ++stats_.product_mismatches;
 
   bool completed = false;
   // A sweep never spans more than a second (10 Hz sweeps take 0.1 s): after a time jump or a

@@ -26,12 +26,16 @@ namespace sensor = liod::drivers::sensor;
 constexpr const char* kHelp =
     R"(liod-decode: decode a LiDAR recording (pcap / pcapng) into PCD sweeps
 
-Usage: liod-decode --input REC.pcap --sensor MODEL (--metadata META.json | --calibration CAL)
+Usage: liod-decode --input REC.pcap [--sensor MODEL] [--metadata META.json | --calibration CAL]
                    --out DIR [--firetime FT.csv] [--port N] [--imu-port N] [--source IP]
                    [--complete-only] [--quiet]
 
   --input FILE        the recording (tcpdump / ouster-cli / Wireshark pcap or pcapng)
-  --sensor MODEL      the model as the vendor writes it (see the list below)
+  --sensor MODEL      the model as the vendor writes it (see the list below), or "auto" (the
+                      default): an Ouster from --metadata, a Velodyne / Hesai / Livox from its
+                      packets; the evidence is printed and kept in summary.json "detection".
+                      An explicit model is decoded as given: packets that name another model
+                      are decoded anyway (warned once, counted, e.g. velodyne.product_mismatch)
   --metadata FILE     Ouster: the sensor's metadata JSON
   --calibration FILE  Velodyne: ros-drivers calibration YAML (default: the built-in table);
                       Hesai: the unit's angle correction CSV (built-in for PandarXT32 / XT16)
@@ -46,8 +50,10 @@ Usage: liod-decode --input REC.pcap --sensor MODEL (--metadata META.json | --cal
                       partial revolutions)
   --quiet             no progress output
 
-Stamps are the sensor's own clock (summary.json: start_ns / end_ns per sweep).
-Exit status: 0 decoded, 1 failed (file, metadata, recording), 2 bad command line.
+Stamps are the sensor's own clock (summary.json: start_ns / end_ns per sweep). Every datagram
+the stream did not use has a reason in summary.json "drops" (reason -> count).
+Exit status: 0 decoded, 1 failed (file, metadata, recording), 2 bad command line, 3 no sweep
+decoded (the message names the dominant drop reason, or the missing lidar packets).
 )";
 
 /// Writes sweeps as PCD files and keeps what summary.json reports.
@@ -83,6 +89,10 @@ class DecodeSink final : public sensor::Sink {
 
   void on_imu(const liod::ImuSample& sample) override { imu_.push_back(sample); }
 
+  void on_notice(std::string_view message) override {
+    std::fprintf(stderr, "liod-decode: %.*s\n", static_cast<int>(message.size()), message.data());
+  }
+
   [[nodiscard]] const std::string& error() const { return error_; }
   [[nodiscard]] const json& sweeps() const { return sweeps_; }
   [[nodiscard]] const std::vector<std::size_t>& points() const { return points_; }
@@ -112,7 +122,7 @@ int run(int argc, char** argv) {
     return 0;
   }
   const std::string input = cli.required("input");
-  const std::string model = cli.required("sensor");
+  const std::string model = cli.str("sensor", std::string(sensor::kAutoModel));
   const std::filesystem::path out_dir = cli.required("out");
   const bool quiet = cli.flag("quiet");
   if (cli.has("metadata") && cli.has("calibration")) {
@@ -136,24 +146,26 @@ int run(int argc, char** argv) {
   }
 
   // Which vendor: the file options must fit it, so a wrong pairing is named, not guessed at.
-  const sensor::KnownModel* known = sensor::find_model(model);
-  if (known == nullptr) {
+  const bool automatic = model == sensor::kAutoModel;
+  const sensor::KnownModel* known = automatic ? nullptr : sensor::find_model(model);
+  if (automatic) {
+    // The vendor is known only once detected; make_lidar_stream checks the files then.
+  } else if (known == nullptr) {
     std::fprintf(stderr, "liod-decode: unknown sensor model '%s'; known models: %s\n",
                  model.c_str(), sensor::known_model_list().c_str());
     return 2;
-  }
-  if (known->vendor == sensor::Vendor::kOuster && cli.has("calibration")) {
+  } else if (known->vendor == sensor::Vendor::kOuster && cli.has("calibration")) {
     throw CliError("--calibration is not used by Ouster sensors; give --metadata META.json");
   }
-  if (known->vendor != sensor::Vendor::kOuster && cli.has("metadata")) {
+  if (known != nullptr && known->vendor != sensor::Vendor::kOuster && cli.has("metadata")) {
     throw CliError(
         "--metadata is for Ouster sensors; " + model +
         (known->vendor == sensor::Vendor::kLivox ? " takes no file" : " takes --calibration"));
   }
-  if (known->vendor == sensor::Vendor::kLivox && cli.has("calibration")) {
+  if (known != nullptr && known->vendor == sensor::Vendor::kLivox && cli.has("calibration")) {
     throw CliError("--calibration is not used by " + model);
   }
-  if (known->vendor != sensor::Vendor::kHesai && cli.has("firetime")) {
+  if (known != nullptr && known->vendor != sensor::Vendor::kHesai && cli.has("firetime")) {
     throw CliError("--firetime is for Hesai sensors");
   }
 
@@ -215,6 +227,11 @@ int run(int argc, char** argv) {
   const io::PcapCounters& pc = reader->counters();
   json other = json::object();
   for (const auto& [port, n] : other_ports) other[std::to_string(port)] = n;
+  json drops = json::object();
+  for (std::size_t i = 0; i < sensor::kDropReasonCount; ++i) {
+    const auto reason = static_cast<sensor::DropReason>(i);
+    drops[std::string(sensor::to_string(reason))] = c.drops[reason];
+  }
   json port_json = {{"lidar", ports.lidar}};
   if (ports.imu) port_json["imu"] = *ports.imu;
   if (ports.position) port_json["position"] = *ports.position;
@@ -222,6 +239,7 @@ int run(int argc, char** argv) {
       {"input", input},
       {"sensor", (*stream)->model().name},
       {"vendor", sensor::to_string((*stream)->model().vendor)},
+      {"detection", (*stream)->detection()},
       {"metadata", spec.metadata_path},
       {"calibration", spec.calibration_path},
       {"ports", port_json},
@@ -235,6 +253,7 @@ int run(int argc, char** argv) {
       {"imu_samples", c.imu_samples},
       {"dropped", c.dropped},
       {"malformed", c.malformed + pc.malformed},
+      {"drops", drops},
       {"other_port", c.other_port},
       {"other_ports", other},
       {"pcap",
@@ -243,6 +262,7 @@ int run(int argc, char** argv) {
         {"non_udp", pc.non_udp},
         {"filtered_out", pc.filtered_out},
         {"malformed", pc.malformed},
+        {"ipv4_length_quirks", pc.ipv4_length_quirks},
         {"fragments", pc.fragments_received},
         {"reassembled", pc.datagrams_reassembled},
         {"incomplete_reassemblies", pc.incomplete_reassemblies}}},
@@ -276,6 +296,22 @@ int run(int argc, char** argv) {
     std::fprintf(stderr, "liod-decode: %s (the sweeps before it were written)\n",
                  input_error.c_str());
     return 1;
+  }
+  if (c.sweeps == 0) {
+    const std::optional<sensor::DropReason> dominant = c.drops.dominant();
+    if (dominant) {
+      std::fprintf(stderr,
+                   "liod-decode: no sweep decoded: %llu of %llu datagrams dropped, most for %s "
+                   "(%llu; summary.json \"drops\" has every reason)\n",
+                   static_cast<unsigned long long>(c.drops.total()),
+                   static_cast<unsigned long long>(c.datagrams),
+                   sensor::to_string(*dominant).data(),
+                   static_cast<unsigned long long>(c.drops[*dominant]));
+    } else {
+      std::fprintf(stderr, "liod-decode: no sweep decoded: no lidar packets on port %u\n",
+                   static_cast<unsigned>(ports.lidar));
+    }
+    return 3;
   }
   return 0;
 }

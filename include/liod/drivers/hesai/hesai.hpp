@@ -162,6 +162,15 @@ enum class PacketStatus : std::uint8_t {
 };
 std::string_view to_string(PacketStatus status);
 
+/// The model a data packet's layout names, and the evidence (size, start of packet, protocol
+/// version, channel and block counts of the header; Pandar40P: size and block flags).
+struct Identification {
+  Model model = Model::kPandarXT32;
+  std::string evidence;
+};
+/// The model whose layout `payload` fits (lidar.model: auto); the error names the size.
+std::expected<Identification, std::string> identify_model(Bytes payload);
+
 /// Header/tail facts of a data packet.
 struct PacketInfo {
   StampNs stamp_ns = 0;  ///< packet timestamp (UTC date + time + us) [ns since epoch]
@@ -250,6 +259,8 @@ class ScanAssembler {
   bool sweep_partial() const { return ready_partial_; }
 
   const StreamStats& stats() const { return stats_; }
+  /// The decoder's status of the last pushed packet.
+  PacketStatus last_status() const { return last_status_; }
 
  private:
   void emit_current();
@@ -270,6 +281,7 @@ class ScanAssembler {
   bool last_had_sequence_ = false;
   std::uint32_t last_sequence_ = 0;
   StampNs last_packet_ns_ = 0;
+  PacketStatus last_status_ = PacketStatus::kOk;
   StreamStats stats_;
 };
 

@@ -83,6 +83,10 @@ struct PcapCounters {
   std::uint64_t datagrams_reassembled = 0;    ///< datagrams completed from fragments
   std::uint64_t incomplete_reassemblies = 0;  ///< fragment sets dropped unfinished (timeout,
                                               ///< eviction, overlap, end of file)
+  /// Unfragmented IPv4 UDP datagrams accepted although their IPv4 total length is wrong, because
+  /// the UDP length fits the captured bytes exactly (early VLP-16 firmware writes its data
+  /// packets' 1234 into its 554-byte position packets). Also counted where they land.
+  std::uint64_t ipv4_length_quirks = 0;
 };
 
 /// The result of one next() call.

@@ -259,6 +259,8 @@ class ScanAssembler {
   bool flush(LidarScan& scan, SweepInfo* info = nullptr);
 
   const StreamStats& stats() const { return stats_; }
+  /// The decoder's status of the last pushed packet (kBadCrc also when only counted).
+  PacketStatus last_status() const { return last_status_; }
   const ScanAssemblerConfig& config() const { return config_; }
   /// reference_ns of the last accepted packet.
   StampNs last_reference_ns() const { return last_reference_ns_; }
@@ -282,6 +284,7 @@ class ScanAssembler {
   PacketHeader last_;
   StampNs last_end_ns_ = 0;  ///< timestamp + time span of the previous packet
   StampNs last_reference_ns_ = 0;
+  PacketStatus last_status_ = PacketStatus::kOk;
   StreamStats stats_;
 };
 

@@ -57,6 +57,8 @@ class FrameAssembler {
   bool flush(Sweep& out);
 
   [[nodiscard]] const AssemblerStats& stats() const { return stats_; }
+  /// The decoder's status of the last packet offered.
+  [[nodiscard]] PacketStatus last_status() const { return last_status_; }
   [[nodiscard]] int columns_in_window() const { return window_columns_; }
 
  private:
@@ -85,6 +87,7 @@ class FrameAssembler {
   std::vector<std::uint64_t> column_time_ns_;  ///< per measurement id
   std::vector<std::uint32_t> range_mm_;        ///< measurement id * rows + row
   std::vector<std::uint16_t> reflectivity_;
+  PacketStatus last_status_ = PacketStatus::kOk;
   AssemblerStats stats_;
 };
 

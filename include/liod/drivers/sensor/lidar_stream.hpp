@@ -13,6 +13,7 @@
 /// Thread-safety: a LidarStream is a single-threaded object (one per sensor and thread);
 /// known_models() and make_lidar_stream() are thread-safe.
 
+#include <array>
 #include <cstdint>
 #include <expected>
 #include <memory>
@@ -88,6 +89,9 @@ class Sink {
   virtual ~Sink() = default;
   virtual void on_scan(const LidarScan& scan, const SweepInfo& info) = 0;
   virtual void on_imu(const ImuSample& sample) = 0;
+  /// A notice the user should see once, e.g. packets that name another model than the
+  /// configured one (decoded as configured, counted). The default ignores it.
+  virtual void on_notice(std::string_view message) { static_cast<void>(message); }
 };
 
 /// What push() did with a datagram.
@@ -98,8 +102,50 @@ enum class PushResult : std::uint8_t {
   kMalformed,  ///< on one of the stream's ports but rejected by the decoder (counted)
   kDropped,    ///< valid but not used: late, duplicate or reordered (counted)
   kOtherPort,  ///< not addressed to any of the stream's ports (counted, ignored)
+  /// Held by a lidar.model auto stream until a datagram identifies the sensor; counted (in one
+  /// of the above) when the identified model's stream takes it.
+  kHeld,
 };
 [[nodiscard]] std::string_view to_string(PushResult r);
+
+/// Why a datagram on one of the stream's ports was not used: one table for every vendor. Each
+/// reason is either "malformed" (the decoder rejected the bytes) or "dropped" (valid, not used).
+/// Not every vendor can give every reason (a Velodyne packet has no CRC, an Ouster one no
+/// azimuth field); the per-vendor mapping is in each stream's source and in tools/FORMATS.md.
+enum class DropReason : std::uint8_t {
+  kWrongSize,            ///< payload length not the model's / the metadata's packet size
+  kWrongProduct,         ///< product / sensor id of no model this decoder knows
+  kWrongSensor,          ///< another unit than the metadata's (Ouster init_id, serial number)
+  kBadHeader,            ///< a header field out of range (version, counts, units, PPS status)
+  kBadBlockId,           ///< a block / packet start flag missing (Velodyne 0xFFEE, Hesai 0xEEFF)
+  kBadCrc,               ///< checksum mismatch (Ouster CRC-64, Livox CRC-32 when enforced)
+  kBadAzimuth,           ///< a block azimuth >= 360 deg
+  kBadTimestamp,         ///< a time field out of range
+  kUnknownReturnMode,    ///< return-mode byte of no known mode
+  kWrongDataType,        ///< an unknown data type, or IMU data where points were expected
+  kInconsistent,         ///< fields of one packet disagree (Ouster frame ids, Livox interval)
+  kNoValidData,          ///< nothing usable in the packet (Ouster IMU without valid samples)
+  kCalibrationMismatch,  ///< the calibration does not fit the packets
+  kDuplicate,            ///< the same packet (sequence / timestamp) again
+  kReordered,            ///< older than the previous packet
+  kStale,                ///< belongs to a sweep already emitted
+};
+inline constexpr std::size_t kDropReasonCount = static_cast<std::size_t>(DropReason::kStale) + 1;
+/// snake_case name, e.g. "wrong_product" (the key in summary.json "drops" and diagnostics).
+[[nodiscard]] std::string_view to_string(DropReason reason);
+/// PushResult::kMalformed or PushResult::kDropped.
+[[nodiscard]] PushResult push_result_of(DropReason reason);
+
+/// Drops counted per reason.
+struct DropCounts {
+  std::array<std::uint64_t, kDropReasonCount> count{};
+  [[nodiscard]] std::uint64_t operator[](DropReason r) const {
+    return count[static_cast<std::size_t>(r)];
+  }
+  [[nodiscard]] std::uint64_t total() const;
+  /// The reason with the most drops (the first in enum order on a tie), or nullopt when none.
+  [[nodiscard]] std::optional<DropReason> dominant() const;
+};
 
 /// A named counter of stats(); names are snake_case, vendor counters prefixed "ouster.",
 /// "velodyne.", ...
@@ -109,7 +155,8 @@ struct Counter {
 };
 
 /// Counters every stream keeps. Every datagram pushed lands in exactly one PushResult; hence
-/// datagrams == lidar_packets + imu_packets + auxiliary_packets + malformed + dropped + other_port.
+/// datagrams == lidar_packets + imu_packets + auxiliary_packets + malformed + dropped + other_port,
+/// and every malformed or dropped datagram has one reason: drops.total() == malformed + dropped.
 struct CommonCounters {
   std::uint64_t datagrams = 0;
   std::uint64_t lidar_packets = 0;      ///< accepted lidar packets
@@ -122,6 +169,7 @@ struct CommonCounters {
   std::uint64_t complete_sweeps = 0;
   std::uint64_t points = 0;  ///< points of all emitted sweeps
   std::uint64_t imu_samples = 0;
+  DropCounts drops;  ///< malformed + dropped, by reason
 };
 
 /// Datagrams -> sweeps and IMU samples for one sensor.
@@ -142,11 +190,40 @@ class LidarStream {
   [[nodiscard]] virtual const CommonCounters& counters() const = 0;
   /// The common counters followed by the vendor's own, as one flat list.
   [[nodiscard]] virtual std::vector<Counter> stats() const = 0;
+  /// How lidar.model auto chose the model, e.g. "OS1-32: metadata prod_line 'OS-1-32-G', ...";
+  /// "" for a configured model; "not detected: ..." when nothing identified the sensor.
+  [[nodiscard]] virtual std::string detection() const { return detection_; }
+  /// Records the evidence of an automatic choice (make_lidar_stream does).
+  void set_detection(std::string evidence) { detection_ = std::move(evidence); }
+
+ private:
+  std::string detection_;
 };
+
+/// The model name that asks make_lidar_stream() to detect the sensor.
+inline constexpr std::string_view kAutoModel = "auto";
+
+/// A model chosen by lidar.model auto and the evidence that decided it.
+struct Detection {
+  const KnownModel* model = nullptr;
+  std::string evidence;
+};
+
+/// The Ouster model an Ouster metadata JSON names: the product line from prod_line ("OS-1-32-G"
+/// -> OS1) or, where prod_line is missing (reduced configs), from the beams' vertical field of
+/// view (OS0 > 60 deg > OS1 > 30 deg > OS2), and the beams from pixels_per_column.
+[[nodiscard]] std::expected<Detection, std::string> detect_ouster_model(
+    const std::string& metadata_path);
 
 /// The stream for `spec.model`, with its metadata/calibration loaded. Errors name the unknown
 /// model (listing the known ones), the missing or bad file, or the mismatch between the model and
-/// the metadata (e.g. beam count).
+/// the metadata (e.g. beam count). With spec.model "auto" (kAutoModel): an Ouster of the model
+/// the metadata names (detect_ouster_model) when spec.metadata_path is given; otherwise a stream
+/// that holds the first datagrams (PushResult::kHeld, at most 256) until one identifies a
+/// Velodyne (velodyne::identify_model over 8 data packets), Hesai (hesai::identify_model) or
+/// Livox (SDK2 header), then decodes them all as that model. Until then ports() are the Velodyne /
+/// Hesai defaults (lidar 2368 or spec.lidar_port, position 8308) and model() is named "auto";
+/// the choice and its evidence go to Sink::on_notice and detection().
 [[nodiscard]] std::expected<std::unique_ptr<LidarStream>, std::string> make_lidar_stream(
     const SensorSpec& spec);
 

@@ -10,6 +10,7 @@
 #include <array>
 #include <cstdint>
 #include <expected>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -30,6 +31,12 @@ enum class Model : std::uint8_t { kVlp16, kVlp32c, kHdl32e };
 
 /// Product id byte (offset 1205) of a model.
 std::uint8_t product_id(Model model);
+/// The model's name as Velodyne writes it ("VLP-16", "VLP-32C", "HDL-32E").
+std::string_view to_string(Model model);
+/// The product a factory byte names (SENSOR_FORMATS 1.2 table: 0x21 HDL-32E, 0x22 VLP-16, 0x23
+/// VLP-32A/B, 0x24 Puck Hi-Res, 0x28 VLP-32C, 0x31 Velarray, 0x63 / 0xA1 VLS-128), "" for another
+/// byte.
+std::string_view product_name(std::uint8_t id);
 
 /// Return-mode byte (offset 1204).
 enum class ReturnMode : std::uint8_t { kStrongest = 0x37, kLast = 0x38, kDual = 0x39 };
@@ -108,7 +115,7 @@ enum class PacketStatus : std::uint8_t {
   kBadAzimuth,
   kBadTimestamp,
   kUnknownReturnMode,
-  kWrongProduct,
+  kWrongProduct,         ///< a product id of no Velodyne product (see product_name)
   kCalibrationMismatch,  ///< calibration has fewer lasers than the model
 };
 std::string_view to_string(PacketStatus status);
@@ -121,6 +128,9 @@ struct PacketInfo {
   StampNs stamp_ns = 0;  ///< absolute packet timestamp [ns]
   std::uint16_t first_azimuth_cdeg = 0;
   std::uint16_t last_azimuth_cdeg = 0;
+  /// The product id names another Velodyne product than the configured model; the packet was
+  /// decoded as the configured model (early VLP-16 firmware writes 0x21, the HDL-32E's id).
+  bool product_mismatch = false;
 };
 
 /// Absolute time [ns] of a "microseconds past the hour" stamp: the hour is taken from
@@ -139,7 +149,9 @@ class Decoder {
 
   /// Decodes one 1206-byte payload, appending its points (distance 0, out of range and dual
   /// duplicates dropped) to `out`. `reference_ns` supplies the hour of the timestamp. On any
-  /// status other than kOk nothing is appended.
+  /// status other than kOk nothing is appended. A product id of another Velodyne product is
+  /// decoded as the configured model and flagged in `info->product_mismatch`; only an id of no
+  /// Velodyne product gives kWrongProduct.
   PacketStatus decode(Bytes payload, StampNs reference_ns, std::vector<DecodedPoint>& out,
                       PacketInfo* info = nullptr) const;
 
@@ -157,13 +169,14 @@ class Decoder {
 
 /// Counters of a stream of data packets.
 struct StreamStats {
-  std::uint64_t packets = 0;         ///< accepted packets
-  std::uint64_t malformed = 0;       ///< rejected by the decoder
-  std::uint64_t duplicates = 0;      ///< same timestamp as an earlier packet of the sweep
-  std::uint64_t reordered = 0;       ///< timestamp earlier than the previous packet (dropped)
-  std::uint64_t lost = 0;            ///< estimated missing packets from timestamp gaps
-  std::uint64_t sweeps = 0;          ///< completed sweeps
-  std::uint64_t partial_sweeps = 0;  ///< ended early: a time jump / stall longer than 1 s
+  std::uint64_t packets = 0;             ///< accepted packets
+  std::uint64_t malformed = 0;           ///< rejected by the decoder
+  std::uint64_t duplicates = 0;          ///< same timestamp as an earlier packet of the sweep
+  std::uint64_t reordered = 0;           ///< timestamp earlier than the previous packet (dropped)
+  std::uint64_t lost = 0;                ///< estimated missing packets from timestamp gaps
+  std::uint64_t sweeps = 0;              ///< completed sweeps
+  std::uint64_t partial_sweeps = 0;      ///< ended early: a time jump / stall longer than 1 s
+  std::uint64_t product_mismatches = 0;  ///< accepted packets with another product's id
 };
 
 struct ScanAssemblerConfig {
@@ -190,6 +203,10 @@ class ScanAssembler {
   bool flush(LidarScan& scan);
 
   const StreamStats& stats() const { return stats_; }
+  /// The decoder's status of the last pushed packet.
+  PacketStatus last_status() const { return last_status_; }
+  /// Header facts of the last packet the decoder accepted.
+  const PacketInfo& last_info() const { return last_info_; }
 
  private:
   void emit_current();
@@ -205,8 +222,30 @@ class ScanAssembler {
   bool has_last_ = false;
   std::int32_t last_phased_cdeg_ = 0;
   StampNs last_packet_ns_ = 0;
+  PacketStatus last_status_ = PacketStatus::kOk;
+  PacketInfo last_info_;
   StreamStats stats_;
 };
+
+/// What decided identify_model().
+struct Identification {
+  Model model = Model::kVlp16;
+  std::string evidence;  ///< e.g. "packet period 1327 us = 12 blocks of 110.6 us (VLP-16), ..."
+};
+
+/// The model of a run of consecutive data packets of one sensor (1206 bytes, 12 block flags;
+/// other payloads are skipped). Evidence, strongest first (tools/FORMATS.md, "Velodyne model"):
+///  1. the firing-block duration, from the packets' timestamp step divided by the blocks per
+///     packet (12, or 6 azimuths in dual mode): VLP-16 110.592 us, VLP-32C 55.296 us, HDL-32E
+///     46.08 us. It does not depend on the rotation rate, unlike the azimuth step per block
+///     (VLP-16 at 5 Hz and HDL-32E at 12 Hz both advance 0.2 deg per block), so it is what tells
+///     an early VLP-16 (product id 0x21) from an HDL-32E. Needs two packets.
+///  2. `calibration_lasers` (the given calibration file's laser count, 0 = none): 16 only fits
+///     the VLP-16; with 32 the product id chooses between VLP-32C and HDL-32E.
+///  3. the product id, when nothing above contradicts it.
+/// The error says why no model fits (no data packet, timing of no model, contradictions).
+std::expected<Identification, std::string> identify_model(std::span<const Bytes> payloads,
+                                                          int calibration_lasers);
 
 /// PPS status of a position packet (SENSOR_FORMATS 1.8).
 enum class PpsStatus : std::uint8_t { kAbsent = 0, kSynchronizing = 1, kLocked = 2, kError = 3 };

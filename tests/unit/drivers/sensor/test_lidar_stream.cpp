@@ -3,8 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <random>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -56,8 +60,10 @@ class CollectSink final : public sensor::Sink {
     sweeps.push_back({scan, info});
   }
   void on_imu(const liod::ImuSample& sample) override { imu.push_back(sample); }
+  void on_notice(std::string_view message) override { notices.emplace_back(message); }
   std::vector<SweepCopy> sweeps;
   std::vector<liod::ImuSample> imu;
+  std::vector<std::string> notices;
 };
 
 struct StreamRun {
@@ -89,6 +95,7 @@ std::unique_ptr<sensor::LidarStream> make(const sensor::SensorSpec& spec) {
 void expect_balanced(const sensor::CommonCounters& c) {
   EXPECT_EQ(c.datagrams, c.lidar_packets + c.imu_packets + c.auxiliary_packets + c.malformed +
                              c.dropped + c.other_port);
+  EXPECT_EQ(c.drops.total(), c.malformed + c.dropped);
 }
 
 std::uint64_t stat(const sensor::LidarStream& s, const std::string& name) {
@@ -397,11 +404,16 @@ TEST(SensorVelodyne, MrptHdl32eThreeWrapsAndWrongModelIsMalformed) {
   for (const SweepCopy& s : run.sink.sweeps) {
     for (const liod::LidarPoint& p : s.scan.points) ASSERT_LT(p.ring, 32);
   }
-  // The same packets announced as a VLP-16: the product id disagrees, every packet is rejected.
+  // The same packets announced as a VLP-16: the configured model is the user's word, so they
+  // are decoded as VLP-16 packets, the mismatch is counted and named once.
   auto wrong = make(spec_of("VLP-16"));
   const StreamRun bad = run_pcap(*wrong, pcap);
-  EXPECT_TRUE(bad.sink.sweeps.empty());
-  EXPECT_EQ(wrong->counters().malformed, 500u);
+  EXPECT_FALSE(bad.sink.sweeps.empty());
+  EXPECT_EQ(wrong->counters().malformed, 0u);
+  EXPECT_EQ(stat(*wrong, "velodyne.product_mismatch"), 500u);
+  ASSERT_EQ(bad.sink.notices.size(), 1u);
+  EXPECT_NE(bad.sink.notices[0].find("0x21"), std::string::npos) << bad.sink.notices[0];
+  EXPECT_NE(bad.sink.notices[0].find("0x22"), std::string::npos) << bad.sink.notices[0];
   expect_balanced(wrong->counters());
 }
 
@@ -659,5 +671,374 @@ TEST(SensorFactory, OptionalVendorsFollowTheBuild) {
   EXPECT_EQ(sensor::find_model("Mid-360"), nullptr);
 #endif
 }
+
+// ---------------- early VLP-16 firmware, drop reasons, lidar.model auto ----------------
+
+/// Copies a classic little-endian pcap, letting `edit` change each Ethernet frame in place.
+template <typename Edit>
+void rewrite_pcap(const std::string& from, const std::string& to, Edit&& edit) {
+  std::ifstream in(from, std::ios::binary);
+  std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)), {});
+  ASSERT_GE(bytes.size(), 24u);
+  ASSERT_EQ(bytes[0], 0xD4);  // classic pcap, little endian, microseconds
+  constexpr std::size_t kRecordHeader = 16;
+  for (std::size_t at = 24; at + kRecordHeader <= bytes.size();) {
+    std::uint32_t caplen = 0;
+    std::memcpy(&caplen, bytes.data() + at + 8, 4);
+    ASSERT_LE(at + kRecordHeader + caplen, bytes.size());
+    edit(std::span<std::uint8_t>(bytes.data() + at + kRecordHeader, caplen));
+    at += kRecordHeader + caplen;
+  }
+  std::ofstream out(to, std::ios::binary);
+  out.write(reinterpret_cast<const char*>(bytes.data()),
+            static_cast<std::streamsize>(bytes.size()));
+}
+
+/// What early VLP-16 firmware sends: factory bytes 0x37 / 0x21 in the data packets, the data
+/// packets' IPv4 total length (1234) in the 554-byte position packets (IPv4 checksum updated).
+void early_vlp16_firmware(std::span<std::uint8_t> frame) {
+  constexpr std::size_t kIp = 14;
+  constexpr std::size_t kUdpPayload = kIp + 20 + 8;
+  if (frame.size() == kUdpPayload + 1206) {
+    ASSERT_EQ(frame[kUdpPayload + 1204], 0x37);
+    frame[kUdpPayload + 1205] = 0x21;
+  } else if (frame.size() == 554) {
+    frame[kIp + 2] = 1234 >> 8;
+    frame[kIp + 3] = 1234 & 0xFF;
+    frame[kIp + 10] = frame[kIp + 11] = 0;
+    std::uint32_t sum = 0;
+    for (std::size_t i = 0; i < 20; i += 2) sum += (frame[kIp + i] << 8) | frame[kIp + i + 1];
+    while (sum >> 16) sum = (sum & 0xFFFF) + (sum >> 16);
+    frame[kIp + 10] = static_cast<std::uint8_t>(~sum >> 8);
+    frame[kIp + 11] = static_cast<std::uint8_t>(~sum & 0xFF);
+  }
+}
+
+struct PcapRun {
+  StreamRun run;
+  io::PcapCounters pcap;
+};
+
+PcapRun run_pcap_counted(sensor::LidarStream& stream, const std::string& pcap) {
+  PcapRun out;
+  auto reader = io::PcapReader::open(pcap);
+  EXPECT_TRUE(reader.has_value());
+  if (!reader) return out;
+  io::UdpDatagram d;
+  while (reader->next(d) == io::ReadStatus::kDatagram)
+    out.run.results.push_back(stream.push(d, out.run.sink));
+  stream.flush(out.run.sink);
+  out.pcap = reader->counters();
+  return out;
+}
+
+void expect_same_sweeps(const StreamRun& a, const StreamRun& b) {
+  ASSERT_EQ(a.sink.sweeps.size(), b.sink.sweeps.size());
+  for (std::size_t i = 0; i < a.sink.sweeps.size(); ++i) {
+    const auto& pa = a.sink.sweeps[i].scan.points;
+    const auto& pb = b.sink.sweeps[i].scan.points;
+    ASSERT_EQ(pa.size(), pb.size()) << "sweep " << i;
+    EXPECT_EQ(a.sink.sweeps[i].scan.start_ns, b.sink.sweeps[i].scan.start_ns);
+    for (std::size_t k = 0; k < pa.size(); ++k) {
+      ASSERT_EQ(pa[k].x, pb[k].x);
+      ASSERT_EQ(pa[k].y, pb[k].y);
+      ASSERT_EQ(pa[k].z, pb[k].z);
+      ASSERT_EQ(pa[k].offset_ns, pb[k].offset_ns);
+    }
+  }
+}
+
+TEST(SensorVelodyne, EarlyFirmwareFactoryBytesAndPositionLengthDecodeAsTheOriginal) {
+  const std::string pcap = kMrpt + "sample_velodyne_vlp16_gps.pcap";
+  REQUIRE_REAL(pcap);
+  const std::string early = testing::TempDir() + "liod_early_vlp16.pcap";
+  rewrite_pcap(pcap, early, early_vlp16_firmware);
+
+  auto original = make(spec_of("VLP-16"));
+  auto quirky = make(spec_of("VLP-16"));
+  ASSERT_TRUE(original && quirky);
+  const PcapRun a = run_pcap_counted(*original, pcap);
+  const PcapRun b = run_pcap_counted(*quirky, early);
+  EXPECT_EQ(a.run.sink.sweeps.size(), 5u);
+  expect_same_sweeps(a.run, b.run);
+  // The mismatch is decoded as configured, counted, and named once with both ids.
+  EXPECT_EQ(stat(*quirky, "velodyne.product_mismatch"), 293u);
+  EXPECT_EQ(stat(*original, "velodyne.product_mismatch"), 0u);
+  ASSERT_EQ(b.run.sink.notices.size(), 1u);
+  EXPECT_NE(b.run.sink.notices[0].find("0x21"), std::string::npos) << b.run.sink.notices[0];
+  EXPECT_NE(b.run.sink.notices[0].find("0x22"), std::string::npos) << b.run.sink.notices[0];
+  // The position packets with the wrong IPv4 total length still carry their GPRMC fixes.
+  EXPECT_EQ(b.pcap.ipv4_length_quirks, 57u);
+  EXPECT_EQ(b.pcap.malformed, 0u);
+  EXPECT_EQ(a.pcap.ipv4_length_quirks, 0u);
+  EXPECT_EQ(stat(*quirky, "velodyne.gprmc_fixes"), 57u);
+  EXPECT_EQ(quirky->counters().auxiliary_packets, 57u);
+  EXPECT_EQ(quirky->counters().malformed, 0u);
+  expect_balanced(quirky->counters());
+
+  // lidar.model auto on the same capture: the timing, not the 0x21, decides.
+  auto detected = make(spec_of("auto"));
+  ASSERT_NE(detected, nullptr);
+  const PcapRun c = run_pcap_counted(*detected, early);
+  EXPECT_EQ(detected->model().name, "VLP-16");
+  EXPECT_NE(detected->detection().find("110.6 us"), std::string::npos) << detected->detection();
+  EXPECT_NE(detected->detection().find("early VLP-16 firmware"), std::string::npos)
+      << detected->detection();
+  expect_same_sweeps(a.run, c.run);
+  EXPECT_EQ(stat(*detected, "velodyne.gprmc_fixes"), 57u);
+}
+
+TEST(SensorVelodyne, TruncatedPositionPacketStaysMalformedInThePcapReader) {
+  // The quirk is accepted only when the UDP length fits the captured bytes: a position packet
+  // cut short by the capture (snap length) is still malformed.
+  const std::string pcap = kMrpt + "sample_velodyne_vlp16_gps.pcap";
+  REQUIRE_REAL(pcap);
+  const std::string cut = testing::TempDir() + "liod_cut_position.pcap";
+  rewrite_pcap(pcap, cut, [](std::span<std::uint8_t> frame) {
+    if (frame.size() == 554) {
+      early_vlp16_firmware(frame);
+      frame[14 + 20 + 5] = static_cast<std::uint8_t>(frame[14 + 20 + 5] + 8);  // UDP length + 8
+    }
+  });
+  auto stream = make(spec_of("VLP-16"));
+  const PcapRun r = run_pcap_counted(*stream, cut);
+  EXPECT_EQ(r.pcap.ipv4_length_quirks, 0u);
+  EXPECT_EQ(r.pcap.malformed, 57u);
+  EXPECT_EQ(stat(*stream, "velodyne.gprmc_fixes"), 0u);
+}
+
+/// One datagram on `port` with `bytes` as payload.
+io::UdpDatagram datagram_of(const std::vector<std::uint8_t>& bytes, std::uint16_t port,
+                            liod::StampNs capture_ns) {
+  io::UdpDatagram d;
+  d.capture_ns = capture_ns;
+  d.destination_port = port;
+  d.payload = bytes;
+  return d;
+}
+
+std::vector<std::vector<std::uint8_t>> payloads_on(const std::string& pcap, std::uint16_t port,
+                                                   std::size_t n) {
+  std::vector<std::vector<std::uint8_t>> out;
+  auto reader = io::PcapReader::open(pcap);
+  EXPECT_TRUE(reader.has_value());
+  io::UdpDatagram d;
+  while (reader && out.size() < n && reader->next(d) == io::ReadStatus::kDatagram) {
+    if (d.destination_port == port) out.emplace_back(d.payload.begin(), d.payload.end());
+  }
+  return out;
+}
+
+TEST(SensorDrops, EveryVelodyneRejectionHasItsReason) {
+  const std::string pcap = kMrpt + "sample_velodyne_vlp16_gps.pcap";
+  REQUIRE_REAL(pcap);
+  const auto data = payloads_on(pcap, 2368, 3);
+  const auto position = payloads_on(pcap, 8308, 1);
+  ASSERT_EQ(data.size(), 3u);
+  ASSERT_EQ(position.size(), 1u);
+  auto stream = make(spec_of("VLP-16"));
+  CollectSink sink;
+  const liod::StampNs t = 1453334400LL * liod::kNsPerSecond;
+  auto push = [&](std::vector<std::uint8_t> p, std::uint16_t port = 2368) {
+    return stream->push(datagram_of(p, port, t), sink);
+  };
+  auto mutated = [&](auto&& change) {
+    std::vector<std::uint8_t> p = data[0];
+    change(p);
+    return p;
+  };
+  using R = sensor::DropReason;
+  const std::pair<R, std::vector<std::uint8_t>> cases[] = {
+      {R::kWrongSize, mutated([](auto& p) { p.resize(1000); })},
+      {R::kBadBlockId, mutated([](auto& p) {
+         p[500] = 0x00;
+         p[501] = 0x00;
+         p[400] = 0;
+       })},
+      {R::kBadAzimuth, mutated([](auto& p) {
+         p[2] = 0xFF;
+         p[3] = 0xFF;
+       })},
+      {R::kBadTimestamp, mutated([](auto& p) { p[1203] = 0xFF; })},
+      {R::kUnknownReturnMode, mutated([](auto& p) { p[1204] = 0x99; })},
+      {R::kWrongProduct, mutated([](auto& p) { p[1205] = 0x99; })},
+  };
+  for (const auto& [reason, bytes] : cases) {
+    SCOPED_TRACE(std::string(sensor::to_string(reason)));
+    const std::uint64_t before = stream->counters().drops[reason];
+    EXPECT_EQ(push(bytes), PushResult::kMalformed);
+    EXPECT_EQ(stream->counters().drops[reason], before + 1);
+  }
+  EXPECT_EQ(push(data[1]), PushResult::kLidar);
+  EXPECT_EQ(push(data[1]), PushResult::kDropped);
+  EXPECT_EQ(stream->counters().drops[R::kDuplicate], 1u);
+  EXPECT_EQ(push(data[0]), PushResult::kDropped);
+  EXPECT_EQ(stream->counters().drops[R::kReordered], 1u);
+  std::vector<std::uint8_t> short_position = position[0];
+  short_position.pop_back();
+  EXPECT_EQ(push(short_position, 8308), PushResult::kMalformed);
+  std::vector<std::uint8_t> bad_pps = position[0];
+  bad_pps[202] = 7;
+  EXPECT_EQ(push(bad_pps, 8308), PushResult::kMalformed);
+  EXPECT_EQ(stream->counters().drops[R::kWrongSize], 2u);
+  EXPECT_EQ(stream->counters().drops[R::kBadHeader], 1u);
+  EXPECT_EQ(stream->counters().drops.dominant(), R::kWrongSize);
+  expect_balanced(stream->counters());
+}
+
+#ifdef LIOD_HAVE_HESAI
+TEST(SensorDrops, HesaiAndOusterRejectionsHaveTheirReasons) {
+  const std::string pcap = kNebulaHesai +
+                           "nebula_hesai/test_resources/decoder_ground_truth/xt32/"
+                           "1673400677802009732/1673400677802009732_0_extracted.pcap";
+  REQUIRE_REAL(pcap);
+  const auto data = payloads_on(pcap, 2368, 1);
+  ASSERT_EQ(data.size(), 1u);
+  auto stream = make(spec_of("PandarXT32"));
+  CollectSink sink;
+  using R = sensor::DropReason;
+  auto push = [&](std::vector<std::uint8_t> p) {
+    return stream->push(datagram_of(p, 2368, 0), sink);
+  };
+  std::vector<std::uint8_t> sop = data[0];
+  sop[0] = 0;
+  std::vector<std::uint8_t> header = data[0];
+  header[6] = 31;  // channels
+  std::vector<std::uint8_t> size = data[0];
+  size.resize(900);
+  EXPECT_EQ(push(sop), PushResult::kMalformed);
+  EXPECT_EQ(push(header), PushResult::kMalformed);
+  EXPECT_EQ(push(size), PushResult::kMalformed);
+  EXPECT_EQ(stream->counters().drops[R::kBadBlockId], 1u);
+  EXPECT_EQ(stream->counters().drops[R::kBadHeader], 1u);
+  EXPECT_EQ(stream->counters().drops[R::kWrongSize], 1u);
+  expect_balanced(stream->counters());
+
+  // Ouster: a short packet and a frame id from the past.
+  const std::string os_pcap = kOuster + "pcaps/OS-1-128_v2.3.0_1024x10_lb_n3.pcap";
+  const std::string os_meta = kOuster + "pcaps/OS-1-128_v2.3.0_1024x10.json";
+  REQUIRE_REAL(os_pcap);
+  auto os = make(spec_of("OS1-128", os_meta));
+  ASSERT_NE(os, nullptr);
+  const StreamRun run = run_pcap(*os, os_pcap, /*flush=*/false);
+  const auto first = payloads_on(os_pcap, os->ports().lidar, 1);
+  ASSERT_EQ(first.size(), 1u);
+  EXPECT_EQ(os->push(datagram_of(first[0], os->ports().lidar, 0), sink), PushResult::kDropped);
+  EXPECT_EQ(os->counters().drops[R::kStale], 1u);
+  std::vector<std::uint8_t> cut = first[0];
+  cut.resize(100);
+  EXPECT_EQ(os->push(datagram_of(cut, os->ports().lidar, 0), sink), PushResult::kMalformed);
+  EXPECT_EQ(os->counters().drops[R::kWrongSize], 1u);
+  expect_balanced(os->counters());
+}
+#endif
+
+TEST(SensorAuto, OusterModelFromMetadataOfEveryLine) {
+  const std::pair<const char*, const char*> cases[] = {
+      {"OS-0-32-U1_v2.2.0_1024x10", "OS0-32"},   {"OS-0-128-U1_v2.3.0_1024x10", "OS0-128"},
+      {"OS-1-32-G_v2.1.1_1024x10", "OS1-32"},    {"OS-2-32-U0_v2.0.0_1024x10", "OS2-32"},
+      {"OS-2-128-U1_v2.3.0_1024x10", "OS2-128"},
+  };
+  for (const auto& [file, model] : cases) {
+    SCOPED_TRACE(file);
+    const std::string base = kOuster + "pcaps/" + file;
+    REQUIRE_REAL(base + ".pcap");
+    auto stream = make(spec_of("auto", base + ".json"));
+    ASSERT_NE(stream, nullptr);
+    EXPECT_EQ(stream->model().name, model);
+    EXPECT_NE(stream->detection().find("prod_line"), std::string::npos) << stream->detection();
+    const StreamRun run = run_pcap(*stream, base + ".pcap");
+    EXPECT_FALSE(run.sink.sweeps.empty());
+    EXPECT_EQ(stream->counters().malformed, 0u);
+    for (const SweepCopy& s : run.sink.sweeps) {
+      for (const liod::LidarPoint& p : s.scan.points) ASSERT_LT(p.ring, stream->model().beams);
+    }
+  }
+  // A reduced config has no prod_line: the vertical field of view names the line.
+  auto reduced = make(spec_of("auto", kOuster + "pcaps/OS-1-64_sensor_config_reduced.json"));
+  ASSERT_NE(reduced, nullptr);
+  EXPECT_EQ(reduced->model().name, "OS1-64");
+  EXPECT_NE(reduced->detection().find("33.2 deg"), std::string::npos) << reduced->detection();
+  // An explicit model stays a check, and its error names what the metadata says.
+  auto contradiction =
+      sensor::make_lidar_stream(spec_of("OS1-64", kOuster + "pcaps/OS-1-32-G_v2.1.1_1024x10.json"));
+  ASSERT_FALSE(contradiction.has_value());
+  EXPECT_NE(contradiction.error().find("OS1-32"), std::string::npos) << contradiction.error();
+}
+
+TEST(SensorAuto, VelodyneModelsFromTheirPackets) {
+  const std::string nebula_vlp16 =
+      std::string(LIOD_REAL_DATA_DIR) +
+      "/nebula/src/nebula_velodyne/nebula_velodyne/test_resources/decoder_ground_truth/vlp16/"
+      "1673400471837873222/1673400471837873222_extracted.pcap";
+  const std::string nebula_vlp32 =
+      std::string(LIOD_REAL_DATA_DIR) +
+      "/nebula/src/nebula_velodyne/nebula_velodyne/test_resources/decoder_ground_truth/vlp32/";
+  struct Case {
+    std::string pcap;
+    const char* model;
+    const char* evidence;
+  };
+  std::vector<Case> cases = {
+      {kMrpt + "sample_velodyne_hdl32.pcap", "HDL-32E", "12 azimuths of 46.1 us (HDL-32E firing)"},
+      {kMrpt + "sample_velodyne_vlp16_gps.pcap", "VLP-16", "12 azimuths of 110.6 us (VLP-16"},
+      {nebula_vlp16, "VLP-16", "= 6 azimuths of 110.5 us (VLP-16"},  // dual return
+  };
+  if (std::filesystem::exists(nebula_vlp32)) {
+    for (const auto& e : std::filesystem::recursive_directory_iterator(nebula_vlp32)) {
+      if (e.path().extension() == ".pcap")
+        cases.push_back({e.path().string(), "VLP-32C", "(VLP-32C firing)"});
+    }
+  }
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.pcap);
+    REQUIRE_REAL(c.pcap);
+    auto stream = make(spec_of("auto"));
+    const StreamRun run = run_pcap(*stream, c.pcap);
+    EXPECT_EQ(stream->model().name, c.model);
+    EXPECT_NE(stream->detection().find(c.evidence), std::string::npos) << stream->detection();
+    EXPECT_FALSE(run.sink.sweeps.empty());
+    ASSERT_FALSE(run.sink.notices.empty());
+    EXPECT_NE(run.sink.notices[0].find(c.model), std::string::npos);
+    expect_balanced(stream->counters());
+  }
+  // A 16-laser calibration contradicts HDL-32E timing: no model, every datagram counted.
+  const std::string cal = std::string(LIOD_REAL_DATA_DIR) +
+                          "/nebula/src/nebula_velodyne/nebula_velodyne_decoders/calibration/"
+                          "VLP16.yaml";
+  auto contradicted = make(spec_of("auto", "", cal));
+  const StreamRun bad = run_pcap(*contradicted, kMrpt + "sample_velodyne_hdl32.pcap");
+  EXPECT_TRUE(bad.sink.sweeps.empty());
+  EXPECT_NE(contradicted->detection().find("contradicts"), std::string::npos)
+      << contradicted->detection();
+  EXPECT_EQ(contradicted->counters().drops[sensor::DropReason::kWrongProduct], 500u);
+  expect_balanced(contradicted->counters());
+}
+
+#ifdef LIOD_HAVE_HESAI
+TEST(SensorAuto, HesaiModelsFromTheirHeaders) {
+  const HesaiCase cases[] = {
+      {"PandarXT32", "xt32", "1673400677802009732", "", "PandarXT32.csv"},
+      {"PandarXT16", "xt16", "1732848127890747768", "", "PandarXT16.csv"},
+      {"Pandar64", "64", "1673403880599376836", "", "Pandar64.csv"},
+      {"Pandar40P", "40p", "1673400149412331409", "", "Pandar40P.csv"},
+      {"PandarQT64", "qt64", "1673401195788312575", "", "PandarQT64.csv"},
+  };
+  for (const HesaiCase& c : cases) {
+    SCOPED_TRACE(c.model);
+    const std::string pcap = kNebulaHesai + "nebula_hesai/test_resources/decoder_ground_truth/" +
+                             c.dir + "/" + c.bag + "/" + c.bag + "_0_extracted.pcap";
+    REQUIRE_REAL(pcap);
+    auto stream = make(
+        spec_of("auto", "", kNebulaHesai + "nebula_hesai_decoders/calibration/" + c.calibration));
+    const StreamRun run = run_pcap(*stream, pcap);
+    EXPECT_EQ(stream->model().name, c.model);
+    EXPECT_NE(stream->detection().find("channels x"), std::string::npos) << stream->detection();
+    EXPECT_FALSE(run.sink.sweeps.empty());
+    EXPECT_EQ(stream->counters().malformed, 0u);
+    expect_balanced(stream->counters());
+  }
+}
+#endif
 
 }  // namespace

@@ -186,11 +186,55 @@ TEST(LiodDecode, WrongPortWarnsAndListsWhatWasSeen) {
   const fs::path out = fresh_dir("vlp16_port");
   const Result r = decode("--input " + quoted(pcap) + " --sensor VLP-16 --port 2369 --out " +
                           quoted(out.string()));
-  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_EQ(r.status, 3) << r.output;  // no sweep decoded
   EXPECT_NE(r.output.find("no lidar packets on port 2369"), std::string::npos) << r.output;
   const json s = summary(out);
   EXPECT_EQ(s["sweeps"], 0);
   EXPECT_EQ(s["other_ports"]["2368"], 293);
+}
+
+TEST(LiodDecode, NoSweepExitsNonZeroNamingTheDominantDropReason) {
+  const std::string hesai = std::string(LIOD_REAL_DATA_DIR) +
+                            "/nebula/src/nebula_hesai/nebula_hesai/test_resources/"
+                            "decoder_ground_truth/xt32/1673400677802009732/"
+                            "1673400677802009732_0_extracted.pcap";
+  REQUIRE_REAL(hesai);
+  const fs::path out = fresh_dir("no_sweep");
+  // Hesai XT32 packets (1080 bytes) on the Velodyne port: every one has the wrong size.
+  const Result r =
+      decode("--input " + quoted(hesai) + " --sensor VLP-16 --quiet --out " + quoted(out.string()));
+  EXPECT_EQ(r.status, 3) << r.output;
+  EXPECT_NE(r.output.find("no sweep decoded"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("wrong_size"), std::string::npos) << r.output;
+  const json s = summary(out);
+  ASSERT_FALSE(s.is_discarded());
+  EXPECT_EQ(s["sweeps"], 0);
+  EXPECT_GT(s["drops"]["wrong_size"].get<int>(), 0);
+  EXPECT_EQ(s["drops"]["wrong_size"], s["malformed"]);
+  EXPECT_EQ(s["drops"]["wrong_product"], 0);
+}
+
+TEST(LiodDecode, AutoModelFromOusterMetadataOfAnotherBeamCount) {
+  // Before: OS1-32 metadata with the default model was refused ("pixels_per_column 32 does not
+  // match sensor OS1-64"); now the metadata decides, and summary.json says why.
+  const std::string base = kOuster + "OS-1-32-G_v2.1.1_1024x10";
+  REQUIRE_REAL(base + ".pcap");
+  const fs::path out = fresh_dir("auto_os1_32");
+  const Result r = decode("--input " + quoted(base + ".pcap") + " --metadata " +
+                          quoted(base + ".json") + " --out " + quoted(out.string()));
+  ASSERT_EQ(r.status, 0) << r.output;
+  const json s = summary(out);
+  EXPECT_EQ(s["sensor"], "OS1-32");
+  EXPECT_NE(s["detection"].get<std::string>().find("prod_line 'OS-1-32-G'"), std::string::npos)
+      << s["detection"];
+  EXPECT_GT(s["sweeps"].get<int>(), 0);
+
+  const fs::path vel = fresh_dir("auto_hdl32");
+  const Result h = decode("--input " + quoted(kMrpt + "sample_velodyne_hdl32.pcap") +
+                          " --sensor auto --out " + quoted(vel.string()));
+  ASSERT_EQ(h.status, 0) << h.output;
+  EXPECT_NE(h.output.find("lidar.model auto: HDL-32E"), std::string::npos) << h.output;
+  EXPECT_EQ(summary(vel)["sensor"], "HDL-32E");
 }
 
 TEST(LiodDecode, ClearErrors) {

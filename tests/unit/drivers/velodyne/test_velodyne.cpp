@@ -435,7 +435,7 @@ TEST(VelodyneDecoder, MalformedPacketsRejected) {
   mode[1204] = 0x40;
   EXPECT_EQ(decoder.decode(mode, kRef, out), vel::PacketStatus::kUnknownReturnMode);
   auto product = pkt;
-  product[1205] = 0x28;
+  product[1205] = 0x99;  // no Velodyne product
   EXPECT_EQ(decoder.decode(product, kRef, out), vel::PacketStatus::kWrongProduct);
   auto ts = pkt;
   const std::uint32_t big = 3'600'000'000U;
@@ -444,6 +444,17 @@ TEST(VelodyneDecoder, MalformedPacketsRejected) {
   EXPECT_TRUE(out.empty());
   EXPECT_EQ(decoder.decode(pkt, kRef, out), vel::PacketStatus::kOk);
   EXPECT_EQ(out.size(), 1U);
+  // Another Velodyne product's id (early VLP-16 firmware writes the HDL-32E's 0x21): decoded as
+  // the configured model, the same points, flagged.
+  auto early = pkt;
+  early[1205] = 0x21;
+  vel::PacketInfo info;
+  EXPECT_EQ(decoder.decode(early, kRef, out, &info), vel::PacketStatus::kOk);
+  ASSERT_EQ(out.size(), 2U);
+  EXPECT_TRUE(info.product_mismatch);
+  EXPECT_EQ(info.product_id, 0x21);
+  EXPECT_EQ(out[1].x, out[0].x);
+  EXPECT_EQ(out[1].z, out[0].z);
 }
 
 TEST(VelodyneScanAssembler, ATimeJumpWithoutAWrapEndsTheSweep) {
