@@ -220,10 +220,13 @@ init:
 # The LiDAR: model, calibration and UDP reception.
 lidar:
   # Sensor model as the vendor writes it (OS1-64, OS0-128, VLP-16, VLP-32C, HDL-32E, PandarXT32,
-  # Pandar64, Mid-360, ...; liod-decode --help lists them).
-  # unit: - | default: OS1-64
+  # Pandar64, Mid-360, ...; liod-decode --help lists them), or auto: an Ouster from lidar.metadata
+  # (prod_line, pixels_per_column), a Velodyne / Hesai / Livox from its first packets (then
+  # listening on lidar.port, default 2368); the log names the evidence. An explicit model is checked
+  # against the metadata.
+  # unit: - | default: auto
   # allowed: a string
-  model: OS1-64
+  model: auto
 
   # Ouster: the sensor metadata JSON (from the sensor or ouster-cli); a path, relative paths from
   # the working directory.

@@ -99,6 +99,18 @@ std::optional<DropReason> DropCounts::dominant() const {
   return static_cast<DropReason>(best);
 }
 
+std::string to_string(const DropCounts& drops) {
+  std::string out;
+  for (std::size_t i = 0; i < kDropReasonCount; ++i) {
+    if (drops.count[i] == 0) continue;
+    if (!out.empty()) out += ", ";
+    out += kDropReasons[i].name;
+    out += ' ';
+    out += std::to_string(drops.count[i]);
+  }
+  return out.empty() ? "none" : out;
+}
+
 std::string_view to_string(Vendor vendor) {
   switch (vendor) {
     case Vendor::kOuster:

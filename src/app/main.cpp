@@ -169,7 +169,8 @@ int run(int argc, char** argv) {
                std::to_string(s.status_counts[3]) + ", skipped " +
                std::to_string(s.status_counts[4]) +
                (s.status_counts[4] > 0 ? std::string(" (last: ") + s.last_skip_reason + ")"
-                                       : std::string()));
+                                       : std::string()) +
+               "; lidar drops: " + liod::drivers::sensor::to_string(s.lidar_drops));
   const auto ms = [](double v) {
     char buf[32];
     std::snprintf(buf, sizeof buf, "%.3f", v);

@@ -308,6 +308,9 @@ class LivePipeline final : public Pipeline {
   [[nodiscard]] PipelineSnapshot snapshot() const override {
     PipelineSnapshot s;
     s.lidar_datagrams = lidar_datagrams_.load(std::memory_order_relaxed);
+    for (std::size_t i = 0; i < lidar_drops_.size(); ++i) {
+      s.lidar_drops.count[i] = lidar_drops_[i].load(std::memory_order_relaxed);
+    }
     s.imu_datagrams = imu_source_->counters().packets.load(std::memory_order_relaxed);
     s.scans_received = scans_received_.load(std::memory_order_relaxed);
     s.scans_dropped = scans_dropped_.load(std::memory_order_relaxed);
@@ -380,6 +383,9 @@ class LivePipeline final : public Pipeline {
       }
       lidar_malformed_.store(lidar_stream_->counters().malformed, std::memory_order_relaxed);
       lidar_late_.store(lidar_stream_->counters().dropped, std::memory_order_relaxed);
+      for (std::size_t i = 0; i < lidar_drops_.size(); ++i) {
+        lidar_drops_[i].store(lidar_stream_->counters().drops.count[i], std::memory_order_relaxed);
+      }
       // The receiver's counters are plain fields of this thread: published through atomics.
       lidar_kernel_drops_.store(lidar_rx_->counters().kernel_drops, std::memory_order_relaxed);
       lidar_filtered_.store(lidar_rx_->counters().filtered_source, std::memory_order_relaxed);
@@ -883,6 +889,11 @@ class LivePipeline final : public Pipeline {
                  {"imu_implausible", std::to_string(imu_implausible_.load())},
                  {"odometry_subscribers",
                   std::to_string(publisher_->matched_subscribers(publish::Stream::kOdometry))}};
+    for (std::size_t i = 0; i < lidar_drops_.size(); ++i) {
+      in.values.push_back(
+          {"lidar_drop_" + std::string(to_string(static_cast<drivers::sensor::DropReason>(i))),
+           std::to_string(lidar_drops_[i].load(std::memory_order_relaxed))});
+    }
     for (auto& kv : imu_source_->diagnostics()) in.values.push_back(std::move(kv));
     publish::DiagnosticEntry& est = entries[1];
     est.name = "liod: estimator";
@@ -981,6 +992,7 @@ class LivePipeline final : public Pipeline {
   // Faults (written by the device / estimator threads, read by the publisher).
   std::atomic<std::uint64_t> lidar_malformed_{0};
   std::atomic<std::uint64_t> lidar_late_{0};
+  std::array<std::atomic<std::uint64_t>, drivers::sensor::kDropReasonCount> lidar_drops_{};
   std::atomic<std::uint64_t> lidar_kernel_drops_{0};
   std::atomic<std::uint64_t> lidar_filtered_{0};
   std::atomic<std::uint64_t> imu_implausible_{0};

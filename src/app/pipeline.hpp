@@ -16,6 +16,7 @@
 #include <string>
 
 #include "liod/config/config.hpp"
+#include "liod/drivers/sensor/lidar_stream.hpp"
 
 namespace liod::app {
 
@@ -58,7 +59,8 @@ struct PipelineSnapshot {
   std::uint64_t stamps_unmapped = 0;  ///< outputs not published: no host stamp for them
   std::uint64_t outputs_dropped = 0;  ///< estimator outputs the publisher fell behind on (oldest)
   std::uint64_t clouds_published = 0;
-  std::uint64_t clouds_dropped = 0;  ///< registered scans not published: publisher busy
+  std::uint64_t clouds_dropped = 0;         ///< registered scans not published: publisher busy
+  drivers::sensor::DropCounts lidar_drops;  ///< LiDAR datagrams not used, by reason
   /// The kernel receive stamp of a scan's last datagram -> its odometry written to DDS.
   LatencySummary scan_latency;
   /// The receive stamp of an IMU sample -> its high-rate pose written to DDS.

@@ -73,7 +73,10 @@ void register_app_keys(ConfigRegistry& registry) {
       {.path = "lidar.model",
        .description =
            "Sensor model as the vendor writes it (OS1-64, OS0-128, VLP-16, VLP-32C, "
-           "HDL-32E, PandarXT32, Pandar64, Mid-360, ...; liod-decode --help lists them)."},
+           "HDL-32E, PandarXT32, Pandar64, Mid-360, ...; liod-decode --help lists them), or auto: "
+           "an Ouster from lidar.metadata (prod_line, pixels_per_column), a Velodyne / Hesai / "
+           "Livox from its first packets (then listening on lidar.port, default 2368); the log "
+           "names the evidence. An explicit model is checked against the metadata."},
       [](auto& c) -> auto& { return c.lidar.model; });
   add(
       {.path = "lidar.metadata",

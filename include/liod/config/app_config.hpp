@@ -12,11 +12,13 @@ namespace liod::config {
 
 /// The LiDAR: model, calibration and UDP reception (section `lidar`).
 struct LidarInputConfig {
-  std::string model = "OS1-64";  ///< as the vendor writes it: OS1-64, VLP-16, PandarXT32, Mid-360
-  std::string metadata;          ///< Ouster sensor metadata JSON (path)
-  std::string calibration;       ///< Velodyne / Hesai calibration file (path; "" = built-in)
-  int port = 0;                  ///< lidar data UDP port (0 = the vendor's default)
-  int imu_port = 0;              ///< built-in IMU UDP port (0 = the vendor's default)
+  /// As the vendor writes it (OS1-64, VLP-16, PandarXT32, Mid-360) or "auto": from the Ouster
+  /// metadata, else from the first packets (drivers::sensor::make_lidar_stream).
+  std::string model = "auto";
+  std::string metadata;     ///< Ouster sensor metadata JSON (path)
+  std::string calibration;  ///< Velodyne / Hesai calibration file (path; "" = built-in)
+  int port = 0;             ///< lidar data UDP port (0 = the vendor's default)
+  int imu_port = 0;         ///< built-in IMU UDP port (0 = the vendor's default)
   std::string bind_address = "0.0.0.0";  ///< local address the sockets bind to
   std::string source_address;            ///< accept only datagrams from this address ("" = any)
   std::string multicast_group;           ///< join this IPv4 group ("" = unicast / broadcast)

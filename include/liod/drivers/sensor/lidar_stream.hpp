@@ -146,6 +146,8 @@ struct DropCounts {
   /// The reason with the most drops (the first in enum order on a tie), or nullopt when none.
   [[nodiscard]] std::optional<DropReason> dominant() const;
 };
+/// The non-zero counts as "wrong_size 3, duplicate 1", or "none".
+[[nodiscard]] std::string to_string(const DropCounts& drops);
 
 /// A named counter of stats(); names are snake_case, vendor counters prefixed "ouster.",
 /// "velodyne.", ...
