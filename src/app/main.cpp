@@ -169,7 +169,8 @@ int run(int argc, char** argv) {
                std::to_string(s.status_counts[3]) + ", skipped " +
                std::to_string(s.status_counts[4]) +
                (s.status_counts[4] > 0 ? std::string(" (last: ") + s.last_skip_reason + ")"
-                                       : std::string()));
+                                       : std::string()) +
+               "; lidar drops: " + liod::drivers::sensor::to_string(s.lidar_drops));
   log_line(LogLevel::kInfo,
            "scans given up: " + std::to_string(s.scans_given_up_imu_late) +
                " IMU late (runtime.imu_wait), " + std::to_string(s.scans_given_up_no_imu) +
