@@ -1,5 +1,5 @@
 /// @file decoder.cpp
-/// Hesai data packets -> points (SENSOR_FORMATS.md 4.1 - 4.3). Tail field offsets per protocol
+/// Hesai data packets -> points (drivers/FORMATS.md §4.1 - §4.5). Tail field offsets per protocol
 /// family, relative to the end of the body: XT (6.1) return mode +10, motor +11, date +13,
 /// us +19, sequence +24; QT (3.1) motor +10, us +12, return mode +16, date +18, sequence +24;
 /// Pandar64 / Pandar40P motor +8, us +10, return mode +14, date +16, sequence +22 (optional).

@@ -1,5 +1,5 @@
 /// @file encoder.cpp
-/// PandarXT32 data packet encoder (protocol 6.1, SENSOR_FORMATS.md 4.1), the inverse of the
+/// PandarXT32 data packet encoder (protocol 6.1, drivers/FORMATS.md §4.1), the inverse of the
 /// decoder's XT32 path: header, 8 blocks of 32 units, tail with UTC date/time and UDP sequence.
 
 #include <algorithm>

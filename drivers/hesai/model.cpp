@@ -1,9 +1,9 @@
 /// @file model.cpp
 /// Hesai packet layouts, model names, built-in correction tables, calibration validation and
-/// point timing. Layout facts: SENSOR_FORMATS.md 4.1/4.2 and the real captures (payload sizes
+/// point timing. Layout facts: drivers/FORMATS.md §4.1-§4.4 and the real captures (payload sizes
 /// 1080 / 568 / 1198 / 1262 / 1072 bytes); firing times: the vendor firetime sheets of
 /// HesaiLidar_SDK_2.0 `correction/firetime_correction/` (PandarXT-32, PandarXT-16, Pandar64,
-/// Pandar40P, PandarQT), block offsets as in SENSOR_FORMATS 4.1/4.2.
+/// Pandar40P, PandarQT), block offsets as in drivers/FORMATS.md §4.1/§4.2/§4.4.
 
 #include <algorithm>
 #include <cmath>
@@ -71,7 +71,7 @@ constexpr double kXtFirstFiretimeUs = 6.0;
 constexpr double kXt32FiretimeStepUs = 1.512;
 constexpr double kXt16FiretimeStepUs = 3.024;
 
-// Block offsets [ns] (SENSOR_FORMATS 4.1 / 4.2; QT64 from its firetime sheet + 10 us).
+// Block offsets [ns] (drivers/FORMATS.md §4.1/§4.2/§4.4; QT64 from its firetime sheet + 10 us).
 constexpr std::int64_t kXtColumnNs = 50000;
 constexpr std::int64_t k64BaseNs = -42580;
 constexpr std::int64_t k40pBaseNs = -28580;

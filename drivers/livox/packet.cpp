@@ -251,7 +251,7 @@ PacketStatus decode_points(Bytes payload, const DecoderConfig& config, std::vect
           ++counts.zero_points;
           break;
         }
-        // theta: zenith angle, phi: azimuth [0.01 deg] (SENSOR_FORMATS 3.3).
+        // theta: zenith angle, phi: azimuth [0.01 deg] (drivers/FORMATS.md §3.3).
         const double theta = load_le<std::uint16_t>(r + 4) * kCdegToRad;
         const double phi = load_le<std::uint16_t>(r + 6) * kCdegToRad;
         const double d = static_cast<double>(depth_mm) * 1e-3;

@@ -11,7 +11,7 @@ namespace {
 constexpr double kStandardGravity_mps2 = 9.80665;
 constexpr double kDegToRad = std::numbers::pi / 180.0;
 
-// LEGACY IMU offsets (SENSOR_FORMATS.md 2.6).
+// LEGACY IMU offsets (drivers/FORMATS.md §2.6).
 constexpr std::size_t kLegacySystemTime = 0;
 constexpr std::size_t kLegacyAccelTime = 8;
 constexpr std::size_t kLegacyGyroTime = 16;

@@ -12,7 +12,7 @@ namespace {
 
 using Json = nlohmann::json;
 
-/// Default geometry when the metadata has none (SENSOR_FORMATS.md 2.7, [OUS-SDK] metadata.cpp
+/// Default geometry when the metadata has none (drivers/FORMATS.md §2.7, [OUS-SDK] metadata.cpp
 /// L51-55).
 constexpr double kDefaultLidarToSensorZ_mm = 36.18;
 constexpr double kOs0BeamOrigin_mm = 27.67;

@@ -9,7 +9,7 @@ namespace {
 
 constexpr int kBitsPerByte = 8;
 
-// Legacy column layout (SENSOR_FORMATS.md 2.3).
+// Legacy column layout (drivers/FORMATS.md §2.3).
 constexpr int kLegacyColumnHeader = 16;
 constexpr int kLegacyColumnFooter = 4;
 constexpr std::size_t kLegacyTimestamp = 0;
@@ -18,7 +18,7 @@ constexpr std::size_t kLegacyFrameId = 10;
 constexpr std::size_t kLegacyEncoderCount = 12;
 constexpr std::uint32_t kLegacyColumnValid = 0xFFFFFFFFU;
 
-// Non-legacy layout (SENSOR_FORMATS.md 2.4).
+// Non-legacy layout (drivers/FORMATS.md §2.4).
 constexpr int kPacketHeader = 32;
 constexpr int kColumnHeader = 12;
 constexpr int kPacketFooter = 32;
@@ -73,9 +73,9 @@ constexpr std::array<std::array<std::uint64_t, 256>, 8> make_crc_slices() {
 }
 constexpr auto kCrcSlices = make_crc_slices();
 
-// Profile tables: SENSOR_FORMATS.md 2.3 and 2.5 ([OUS-SDK] parsing.cpp L170-315). LEGACY
+// Profile tables: drivers/FORMATS.md §2.3 and §2.5 ([OUS-SDK] parsing.cpp L170-315). LEGACY
 // reflectivity is the low byte of its 16-bit slot, as in the current SDK, except on firmware 1.x
-// (see kLegacyFw1ReflectivityBits). SENSOR_FORMATS.md 2.3 marks the width conflict; the SDK's
+// (see kLegacyFw1ReflectivityBits). drivers/FORMATS.md §2.3 marks the width conflict; the SDK's
 // digests of the real LEGACY captures decide it: 8 bits on firmware 2.0/2.1 (tests/pcaps), 16
 // bits on firmware 1.14 (the 2021 SDK's os-992011000121 digest).
 constexpr ProfileLayout kLegacy{.name = "LEGACY",

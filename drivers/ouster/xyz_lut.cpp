@@ -29,7 +29,7 @@ std::expected<XyzLut, std::string> XyzLut::create(const Metadata& meta) {
   const auto n = static_cast<std::size_t>(h) * static_cast<std::size_t>(w);
   lut.direction_.resize(n);
   lut.offset_m_.resize(n);
-  // SENSOR_FORMATS.md 2.8: n = beam_to_lidar[0][3], z0 = beam_to_lidar[2][3].
+  // drivers/FORMATS.md §2.8: n = beam_to_lidar[0][3], z0 = beam_to_lidar[2][3].
   const double beam_n_mm = meta.beam_to_lidar_transform(0, 3);
   const double beam_z0_mm = meta.beam_to_lidar_transform(2, 3);
   const double beam_len_mm = beam_z0_mm == 0.0 ? beam_n_mm : std::hypot(beam_n_mm, beam_z0_mm);

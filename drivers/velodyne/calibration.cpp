@@ -1,6 +1,6 @@
 /// @file calibration.cpp
 /// Velodyne calibration: ros-drivers YAML parsing and the built-in default tables
-/// (SENSOR_FORMATS.md 1.3). Rings: lasers sorted by vertical angle ascending.
+/// (drivers/FORMATS.md §1.3). Rings: lasers sorted by vertical angle ascending.
 
 #include <yaml-cpp/yaml.h>
 
@@ -18,7 +18,7 @@ namespace {
 
 constexpr double kRadPerDeg = std::numbers::pi / 180.0;
 
-// Vertical angles [deg] by laser id (SENSOR_FORMATS.md table 1.3).
+// Vertical angles [deg] by laser id (drivers/FORMATS.md §1.3).
 constexpr std::array<double, 16> kVlp16VertDeg = {-15, 1, -13, 3,  -11, 5,  -9, 7,
                                                   -7,  9, -5,  11, -3,  13, -1, 15};
 constexpr std::array<double, 32> kVlp32cVertDeg = {

@@ -1,6 +1,6 @@
 /// @file decoder.cpp
-/// Velodyne data packet decoding (SENSOR_FORMATS.md 1.2 layout, 1.4 timing, 1.5 azimuth
-/// interpolation, 1.6 dual return, 1.7 XYZ).
+/// Velodyne data packet decoding (drivers/FORMATS.md §1.2 layout, §1.4 timing, §1.5 azimuth
+/// interpolation, §1.6 dual return, §1.7 XYZ).
 
 #include <cmath>
 #include <numbers>
@@ -23,7 +23,7 @@ constexpr StampNs kNsPerHour = 3'600LL * kNsPerSecond;
 constexpr StampNs kNsHalfHour = kNsPerHour / 2;
 constexpr int kVlp16LasersPerSequence = 16;
 
-// Firing constants [ns] (SENSOR_FORMATS.md 1.4).
+// Firing constants [ns] (drivers/FORMATS.md §1.4).
 constexpr std::uint32_t kVlpSequenceNs = 55'296;
 constexpr std::uint32_t kVlpFiringNs = 2'304;
 constexpr std::uint32_t kHdlSequenceNs = 46'080;
@@ -257,7 +257,7 @@ PacketStatus Decoder::decode(Bytes payload, StampNs reference_ns, std::vector<De
       const float sin_a = sin_azimuth_[azi];
       const float h = static_cast<float>(cal.horiz_offset_m);
       const float v = static_cast<float>(cal.vert_offset_m);
-      // SENSOR_FORMATS.md 1.7: Velodyne frame (X right, Y forward), then ROS x = Y_v, y = -X_v.
+      // drivers/FORMATS.md §1.7: Velodyne frame (X right, Y forward), then ROS x = Y_v, y = -X_v.
       const float xy = distance * cos_vert_[li] - v * sin_vert_[li];
       const float x_v = xy * sin_a - h * cos_a;
       const float y_v = xy * cos_a + h * sin_a;

@@ -1,5 +1,5 @@
 /// @file position.cpp
-/// Velodyne position (telemetry) packets (SENSOR_FORMATS.md 1.8) and GPRMC time.
+/// Velodyne position (telemetry) packets (drivers/FORMATS.md §1.8) and GPRMC time.
 
 #include <charconv>
 #include <chrono>

@@ -1,7 +1,7 @@
 #pragma once
 /// @file big_endian.hpp
 /// Big-endian loads and stores for the Xbus payloads (all Xbus scalars are big-endian,
-/// SENSOR_FORMATS.md 5.1). Callers check the bounds first.
+/// drivers/FORMATS.md §5.1). Callers check the bounds first.
 
 #include <bit>
 #include <cstdint>

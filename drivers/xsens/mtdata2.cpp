@@ -1,5 +1,5 @@
 /// @file mtdata2.cpp
-/// MTData2 item decoding and encoding (SENSOR_FORMATS.md 5.4; value sizes and fixed-point layout
+/// MTData2 item decoding and encoding (drivers/FORMATS.md §5.4; value sizes and fixed-point layout
 /// from [XS-ROS] xsmessage.c L432-463, L621-640).
 
 #include "liod/drivers/xsens/mtdata2.hpp"

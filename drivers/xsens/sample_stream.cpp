@@ -1,5 +1,5 @@
 /// @file sample_stream.cpp
-/// Device-time bookkeeping of the Xsens sample stream (SENSOR_FORMATS.md 5.5).
+/// Device-time bookkeeping of the Xsens sample stream (drivers/FORMATS.md §5.5).
 
 #include "liod/drivers/xsens/sample_stream.hpp"
 
@@ -72,7 +72,7 @@ bool SampleStream::fill_inertial(const MtData2& packet, XsensImuSample& out) con
   } else if (packet.acceleration_hr_mps2.present) {
     out.imu.accel_mps2 = packet.acceleration_hr_mps2.value;
   } else if (options_.derive_from_increments && rate_known && packet.delta_v_mps.present) {
-    // DeltaV is the velocity increment over one output interval (SENSOR_FORMATS.md 5.5).
+    // DeltaV is the velocity increment over one output interval (drivers/FORMATS.md §5.5).
     out.imu.accel_mps2 = packet.delta_v_mps.value * options_.nominal_rate_hz;
     out.from_increments = true;
   } else {

@@ -1,5 +1,5 @@
 /// @file serial_transport.cpp
-/// termios serial port for the MTi (SENSOR_FORMATS.md 5.6).
+/// termios serial port for the MTi (drivers/FORMATS.md §5.6).
 
 #include "liod/drivers/xsens/serial_transport.hpp"
 

@@ -1,5 +1,5 @@
 /// @file session.cpp
-/// MTi start-up state machine (SENSOR_FORMATS.md 5.2, 5.3).
+/// MTi start-up state machine (drivers/FORMATS.md §5.2, §5.3).
 
 #include "liod/drivers/xsens/session.hpp"
 

@@ -1,5 +1,5 @@
 /// @file usb_transport.cpp
-/// libusb transport for native-USB MTi devices (SENSOR_FORMATS.md 5.6: vendor 0x2639, one bulk-IN
+/// libusb transport for native-USB MTis (drivers/FORMATS.md §5.6: vendor 0x2639, one bulk-IN
 /// and one bulk-OUT endpoint found from the descriptors).
 
 #include "liod/drivers/xsens/usb_transport.hpp"

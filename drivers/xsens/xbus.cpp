@@ -1,5 +1,5 @@
 /// @file xbus.cpp
-/// Xbus framing, checksum, streaming parser and command builders (SENSOR_FORMATS.md 5.1-5.3).
+/// Xbus framing, checksum, streaming parser and command builders (drivers/FORMATS.md §5.1-§5.3).
 
 #include "liod/drivers/xsens/xbus.hpp"
 

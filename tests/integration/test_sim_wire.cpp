@@ -614,8 +614,8 @@ namespace {
 
 namespace hs = liod::drivers::hesai;
 
-constexpr double kXt32DistanceUnitM = 0.004;  // the XT32's dis_unit (SENSOR_FORMATS 4)
-constexpr double kAzimuthUnitDeg = 0.01;      // block azimuth unit (SENSOR_FORMATS 4)
+constexpr double kXt32DistanceUnitM = 0.004;  // the XT32's dis_unit (drivers/FORMATS.md §4)
+constexpr double kAzimuthUnitDeg = 0.01;      // block azimuth unit (drivers/FORMATS.md §4)
 constexpr std::uint16_t kHesaiDataPort = 2368;
 
 std::string replay_bin() {

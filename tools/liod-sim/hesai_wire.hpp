@@ -2,7 +2,7 @@
 /// @file hesai_wire.hpp
 /// A simulated Hesai PandarXT32 and its wire format: 1080-byte data packets (protocol 6.1, 8
 /// blocks of 32 channels, strongest return, 4 mm distance unit, UTC date/time of the packet and UDP
-/// sequence, SENSOR_FORMATS.md 4.1) from and to UDP port 2368, encoded with
+/// sequence, drivers/FORMATS.md §4.1) from and to UDP port 2368, encoded with
 /// drivers::hesai::encode_xt32_packet, and the unit's angle / firetime correction CSVs in the
 /// vendor's layout.
 ///
@@ -57,7 +57,7 @@ std::string hesai_firetime_csv(const drivers::hesai::FiretimeCorrection& firetim
 
 class HesaiWireWriter {
  public:
-  /// UDP port of the data packets (SENSOR_FORMATS 4); source and destination.
+  /// UDP port of the data packets (drivers/FORMATS.md §4); source and destination.
   static constexpr std::uint16_t kDataPort = 2368;
   /// Delay between a packet's last firing and its capture time [ns].
   static constexpr StampNs kCaptureLatencyNs = 200'000;

@@ -3,7 +3,7 @@
 /// Turns simulated Livox Mid-360 sweeps into the sensor's SDK2 wire format: cartesian
 /// high-precision point packets (96 records 5 us apart on the simulator's firing grid, records
 /// without a return as zero points) from port 56300 to the host's 56301, and one IMU packet per
-/// simulated IMU sample from 56400 to 56401, interleaved by time (SENSOR_FORMATS.md 3.1 - 3.5).
+/// simulated IMU sample from 56400 to 56401, interleaved by time (drivers/FORMATS.md §3.1-§3.5).
 /// Encoding through drivers::livox::PointEncoder / encode_imu_packet; time_type 1 (PTP): the
 /// packets carry the LiDAR clock. liod's Livox decoder gives the simulated points back within
 /// 0.5 mm (the format's 1 mm unit) with exact stamps.

@@ -21,7 +21,7 @@ constexpr std::uint16_t kBlockFlag = 0xEEFF;
 constexpr std::uint64_t kUsPerHour = 3'600'000'000ULL;
 constexpr std::uint32_t kVlp16LasersPerSequence = 16;
 constexpr std::uint32_t kMaxRawDistance = 0xFFFF;
-// Position packet (SENSOR_FORMATS 1.8).
+// Position packet (drivers/FORMATS.md §1.8).
 constexpr std::size_t kTopTemperatureOffset = 187;
 constexpr std::size_t kBottomTemperatureOffset = 188;
 constexpr std::size_t kCalibrationTemperatureOffset = 189;

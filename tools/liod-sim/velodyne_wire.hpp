@@ -4,7 +4,7 @@
 /// 1206-byte data packets (strongest return, 12 blocks with the block azimuth of their first
 /// firing, distances in the calibration's unit, "microseconds past the hour" time stamp of the
 /// first firing, return-mode and product bytes) and 512-byte position packets (PPS locked and a
-/// GPRMC sentence of the last whole UTC second), SENSOR_FORMATS.md 1.2 - 1.8.
+/// GPRMC sentence of the last whole UTC second), drivers/FORMATS.md §1.2 - §1.8.
 ///
 /// Packets follow the simulator's global firing grid: packet p holds firing groups
 /// [p * G, (p + 1) * G) with G = 24 for the VLP-16 (two firing sequences per block) and G = 12
@@ -52,12 +52,12 @@ std::string velodyne_calibration_yaml(const drivers::velodyne::Calibration& cali
 
 class VelodyneWireWriter {
  public:
-  /// UDP ports (SENSOR_FORMATS 1.1); the sensor sends from and to the same port.
+  /// UDP ports (drivers/FORMATS.md §1.1); the sensor sends from and to the same port.
   static constexpr std::uint16_t kDataPort = 2368;
   static constexpr std::uint16_t kPositionPort = 8308;
   /// Delay between a packet's last firing and its capture time [ns].
   static constexpr StampNs kCaptureLatencyNs = 200'000;
-  /// One position packet after every this many data packets (about 1 in 14, SENSOR_FORMATS 1.1).
+  /// One position packet after every this many data packets (~1 in 14, drivers/FORMATS.md §1.1).
   static constexpr std::size_t kDataPacketsPerPosition = 14;
 
   /// `lidar` must be a Velodyne model and outlive the writer.

@@ -2,7 +2,7 @@
 /// @file j1939.hpp
 /// SAE J1939 on CAN 2.0B: the 29-bit identifier (priority, PGN, source address) and the two IMU
 /// parameter groups Angular Rate Information (ARI, PGN 61482) and Acceleration Sensor (ACCS, PGN
-/// 61485). Facts from ../shared/docs/SENSOR_FORMATS.md section 6 (Aceinna docs and library, tcan):
+/// 61485). Facts from drivers/FORMATS.md §6 (Aceinna docs and library, tcan):
 /// little-endian u16 per axis, physical = raw * scale + offset; ARI 1/128 deg/s per bit, offset
 /// -250 deg/s; ACCS 0.01 m/s^2 per bit, offset -320 m/s^2. J1939-71 parameter ranges for 2-byte
 /// values: 0x0000-0xFAFF valid, 0xFB00-0xFDFF reserved, 0xFExx error indicator, 0xFFxx not

@@ -1,7 +1,7 @@
 #pragma once
 /// @file xsens_can.hpp
-/// Xsens MTi-600 / Avior / Sirius CAN output messages (../shared/docs/SENSOR_FORMATS.md section
-/// 5.7; Movella "CAN Messages", the Xsens CAN ROS driver's DBC and parser): one message per
+/// Xsens MTi-600 / Avior / Sirius CAN output messages (drivers/FORMATS.md
+/// §5.7; Movella "CAN Messages", the Xsens CAN ROS driver's DBC and parser): one message per
 /// identifier, big-endian (Motorola) signed integers with power-of-two scaling. The identifiers
 /// are configurable on the device; XsensCanIds holds the defaults.
 ///

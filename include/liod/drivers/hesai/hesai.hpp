@@ -4,13 +4,13 @@
 /// correction files (vendor CSV) with built-in defaults where the vendor sheet is generic, data
 /// packets -> points, sweep assembly, and a PandarXT32 packet encoder (for the simulator).
 ///
-/// Facts: /work/shared/docs/SENSOR_FORMATS.md section 4 (XT32 4.1, Pandar64 4.2, geometry 4.3);
+/// Facts: drivers/FORMATS.md §4 (XT32 §4.1, Pandar64 §4.2, geometry §4.3);
 /// the layouts of XT16 / Pandar40P / QT64 and the firing-time formulas were read from the real
 /// captures and the vendor correction files (HesaiLidar_SDK_2.0 `correction/`), cross-checked with
 /// tier4/nebula @ 606ac41 and the SDK's protocol headers (facts only).
 ///
 /// Output frame: nebula's Hesai sensor frame, x = r cos(el) sin(az), y = r cos(el) cos(az),
-/// z = r sin(el) [m], with az the clockwise azimuth from the +y axis (SENSOR_FORMATS 4.3). Ring 0
+/// z = r sin(el) [m], az the clockwise azimuth from the +y axis (drivers/FORMATS.md §4.3). Ring 0
 /// is the lowest beam. Classes are single-threaded (one instance per thread); free functions are
 /// pure and thread-safe.
 

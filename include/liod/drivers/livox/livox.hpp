@@ -1,8 +1,8 @@
 #pragma once
 /// @file livox.hpp
 /// Livox Mid-360 (SDK2 protocol) point-cloud and IMU UDP packets: decoding, sweep assembly by
-/// time, and an encoder for the simulator. Facts from /work/shared/docs/SENSOR_FORMATS.md section
-/// 3 (ports 3.1, 36-byte header 3.2, point formats 3.3, IMU record 3.4, timing 3.5, tag 3.6) and
+/// time, and an encoder for the simulator. Facts from drivers/FORMATS.md
+/// §3 (ports §3.1, header §3.2, points §3.3, IMU record §3.4, timing §3.5, tag §3.6) and
 /// Livox-SDK2 @ 08f523c `include/livox_lidar_def.h` (LivoxLidarEthernetPacket, packed LE) and
 /// `3rdparty/FastCRC` (the CRC parameters SDK2 uses).
 ///
@@ -27,7 +27,7 @@
 
 namespace liod::drivers::livox {
 
-/// UDP ports of a Mid-360 (SENSOR_FORMATS 3.1): the lidar sends from kLidar*Port to the host's
+/// Mid-360 UDP ports (drivers/FORMATS.md §3.1): the lidar sends from kLidar*Port to the host's
 /// kHost*Port (the host-side ports are the ones a capture filter or a socket binds).
 inline constexpr std::uint16_t kLidarPointPort = 56300;
 inline constexpr std::uint16_t kHostPointPort = 56301;
@@ -44,7 +44,7 @@ inline constexpr int kMid360Lines = 4;
 /// Standard gravity used to convert the IMU's accelerations from g to m/s^2.
 inline constexpr double kStandardGravityMps2 = 9.80665;
 
-/// Header byte offsets (SENSOR_FORMATS 3.2).
+/// Header byte offsets (drivers/FORMATS.md §3.2).
 namespace offset {
 inline constexpr std::size_t kVersion = 0;
 inline constexpr std::size_t kLength = 1;
@@ -69,7 +69,7 @@ enum class DataType : std::uint8_t {
   kDualEcho = 0x11,   ///< two CartesianHigh returns per record (28 bytes)
 };
 
-/// time_type byte (SENSOR_FORMATS 3.2, livox_ros_driver2 comm.h).
+/// time_type byte (drivers/FORMATS.md §3.2, livox_ros_driver2 comm.h).
 enum class TimeType : std::uint8_t { kNoSync = 0, kPtp = 1, kGps = 2 };
 
 /// Bytes of one record of a data type; 0 for an unknown type.
@@ -77,7 +77,7 @@ std::size_t record_size(std::uint8_t data_type);
 
 /// CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, not reflected, xorout 0; check value of
 /// "123456789" = 0x29B1): SDK2's `FastCRC16::ccitt`, the crc16 of the 24-byte control-command
-/// header (SENSOR_FORMATS 3.7). Bitwise (only for the rare command packets and tests).
+/// header (drivers/FORMATS.md §3.7). Bitwise (only for the rare command packets and tests).
 std::uint16_t crc16_ccitt_false(Bytes data);
 
 /// CRC-32/ISO-HDLC (the zlib/Ethernet CRC: poly 0x04C11DB7 reflected, init and xorout
@@ -112,7 +112,7 @@ enum class PacketStatus : std::uint8_t {
 std::string_view to_string(PacketStatus status);
 
 /// What the decoder does with the crc32 field. Its coverage is not confirmed by a primary source
-/// (SENSOR_FORMATS 8, open items): liod assumes the CRC-32 above over the timestamp and the data
+/// (drivers/FORMATS.md §3.8): liod assumes the CRC-32 above over the timestamp and the data
 /// (bytes 28 .. length-1), which is what the encoder writes.
 enum class CrcPolicy : std::uint8_t {
   kIgnore,   ///< not computed
@@ -133,7 +133,7 @@ struct Point {
   float y = 0.0F;
   float z = 0.0F;
   std::uint8_t reflectivity = 0;
-  std::uint8_t tag = 0;     ///< SENSOR_FORMATS 3.6
+  std::uint8_t tag = 0;     ///< drivers/FORMATS.md §3.6
   std::uint8_t line = 0;    ///< record index mod 4 (livox_ros_driver2's line; not elevation order)
   std::uint8_t echo = 0;    ///< 0, or 1 for the second return of a dual-echo record
   std::uint16_t index = 0;  ///< record index in the packet
@@ -143,7 +143,7 @@ struct Point {
 struct DecoderConfig {
   CrcPolicy crc = CrcPolicy::kCount;
   /// Keep only points whose return-number bits (tag & 0x30) are 0x00 or 0x10, as FAST-LIO does
-  /// (SENSOR_FORMATS 3.6). Off by default.
+  /// (drivers/FORMATS.md §3.6). Off by default.
   bool fast_lio_tag_filter = false;
   /// Plausibility bound on the point spacing time_interval * 100 / dot_num [ns]; a packet above
   /// it is rejected with kBadTimeInterval. time_interval lies outside the bytes the CRC is assumed
@@ -160,7 +160,7 @@ struct DecodeCounts {
 };
 
 /// Time of record i [ns]: timestamp + i * time_interval * 100 / dot_num, the product computed
-/// exactly in integers and rounded to the nearest ns (SENSOR_FORMATS 3.5; livox_ros_driver2
+/// exactly in integers and rounded to the nearest ns (drivers/FORMATS.md §3.5; livox_ros_driver2
 /// divides first, which differs only when time_interval * 100 is not a multiple of dot_num).
 StampNs record_time_ns(const PacketHeader& header, std::uint32_t i);
 

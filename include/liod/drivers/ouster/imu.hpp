@@ -1,6 +1,6 @@
 #pragma once
 /// @file imu.hpp
-/// Ouster IMU packets (SENSOR_FORMATS.md 2.6) to liod::ImuSample in the IMU frame (m/s^2, rad/s),
+/// Ouster IMU packets (drivers/FORMATS.md §2.6) to ImuSample in the IMU frame (m/s^2, rad/s),
 /// stamped on the lidar clock (timestamp_mode). Pure functions: thread-safe.
 
 #include <cstddef>

@@ -2,7 +2,7 @@
 /// @file metadata.hpp
 /// Ouster sensor metadata (the JSON the sensor serves, or a reduced config), normalised into one
 /// struct for the nested layout of firmware 2.x/3.x and the legacy flat layout of 1.12-1.14.
-/// Field meanings: SENSOR_FORMATS.md section 2.7. Pure data; thread-safe to share once loaded.
+/// Field meanings: drivers/FORMATS.md §2.7. Pure data; thread-safe to share once loaded.
 
 #include <Eigen/Core>
 #include <array>

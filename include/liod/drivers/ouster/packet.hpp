@@ -1,7 +1,7 @@
 #pragma once
 /// @file packet.hpp
 /// Ouster lidar packet layouts as data tables and a bounds-checked decoder / encoder over byte
-/// spans (SENSOR_FORMATS.md 2.2-2.5). Index convention of decoded fields: column c (0 ..
+/// spans (drivers/FORMATS.md §2.2-§2.5). Index convention of decoded fields: column c (0 ..
 /// columns_per_packet-1) and row r (0 .. pixels_per_column-1, row 0 = first channel block) map to
 /// c * pixels_per_column + r. Decoders hold no mutable state: thread-safe for concurrent calls on
 /// distinct output buffers.
@@ -26,7 +26,7 @@ struct PixelField {
   int upshift = 0;
 };
 
-/// The layout of one lidar UDP profile (SENSOR_FORMATS.md 2.3-2.5). Bit positions and widths are
+/// The layout of a lidar UDP profile (drivers/FORMATS.md §2.3-§2.5). Bit positions and widths are
 /// those of the Ouster SDK's field tables ([OUS-SDK] parsing.cpp), so decoded values equal the
 /// SDK's ChanField images (checked against its per-field digests in test_ouster_digest).
 struct ProfileLayout {
@@ -52,7 +52,7 @@ struct ProfileLayout {
 /// has the same pixel layout as the non-FUSA one.
 [[nodiscard]] std::optional<ProfileLayout> find_profile(std::string_view name);
 
-/// Byte sizes of one packet (SENSOR_FORMATS.md 2.2, [OUS-SDK] parsing.cpp L453-473).
+/// Byte sizes of one packet (drivers/FORMATS.md §2.2, [OUS-SDK] parsing.cpp L453-473).
 struct PacketSizes {
   int header = 0;
   int column_header = 0;

@@ -1,7 +1,7 @@
 #pragma once
 /// @file xyz_lut.hpp
 /// Range -> XYZ for Ouster sensors as a look-up table per (row, measurement id), following
-/// SENSOR_FORMATS.md 2.8 ([OUS-SDK] xyzlut.cpp): ray direction and beam-origin offset in the lidar
+/// drivers/FORMATS.md §2.8 ([OUS-SDK] xyzlut): ray direction and beam-origin offset in the lidar
 /// frame, then lidar_to_sensor_transform, mm -> m. Immutable after construction: thread-safe.
 
 #include <Eigen/Core>

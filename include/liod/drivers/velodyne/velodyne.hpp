@@ -2,8 +2,8 @@
 /// @file velodyne.hpp
 /// Velodyne VLP-16 / VLP-32C / HDL-32E decoding: calibration (ros-drivers YAML or built-in
 /// defaults), 1206-byte data packets -> points, sweep assembly, 512-byte position packets.
-/// Facts from /work/shared/docs/SENSOR_FORMATS.md section 1 (packet layout 1.2, geometry 1.3,
-/// timing 1.4, azimuth interpolation 1.5, dual return 1.6, XYZ 1.7, position packet 1.8).
+/// Facts from drivers/FORMATS.md §1 (packet layout §1.2, geometry §1.3,
+/// timing §1.4, azimuth interpolation §1.5, dual return §1.6, XYZ §1.7, position packet §1.8).
 /// Output frame: ROS sensor frame (x forward, y left, z up) [m]. All classes are single-threaded
 /// (one instance per thread); free functions are pure and thread-safe.
 
@@ -51,7 +51,7 @@ struct Calibration {
   double distance_resolution_m = 0.002;
 };
 
-/// Built-in default calibration of a model (SENSOR_FORMATS.md table 1.3).
+/// Built-in default calibration of a model (drivers/FORMATS.md §1.3).
 Calibration default_calibration(Model model);
 
 /// Parses a ros-drivers calibration YAML text (`lasers: [{laser_id, rot_correction,
@@ -65,7 +65,7 @@ std::expected<Calibration, std::string> load_calibration_yaml(const std::string&
 
 /// How the azimuth of each firing is interpolated between block azimuths.
 enum class AzimuthInterpolation : std::uint8_t {
-  /// By firing time (SENSOR_FORMATS 1.4/1.5): step to the next block with a different azimuth,
+  /// By firing time (drivers/FORMATS.md §1.5): step to the next block with a different azimuth,
   /// the last block(s) reuse the previous step. The default.
   kFiringTime,
   /// Reproduces tier4/nebula @ 606ac41 exactly (its reference .pcd files): VLP-32C steps per slot
@@ -125,10 +125,10 @@ struct PacketInfo {
 
 /// Absolute time [ns] of a "microseconds past the hour" stamp: the hour is taken from
 /// `reference_ns` (a host clock or GPRMC time) and the result moved by one hour when it is more
-/// than 30 min away from the reference (SENSOR_FORMATS 1.4, time-conversion note).
+/// than 30 min away from the reference (drivers/FORMATS.md §1.4, absolute time).
 StampNs resolve_hour(std::uint32_t us_past_hour, StampNs reference_ns);
 
-/// Firing time of (block, slot) after the packet timestamp [ns] (SENSOR_FORMATS 1.4 table).
+/// Firing time of (block, slot) after the packet timestamp [ns] (drivers/FORMATS.md §1.4).
 std::uint32_t firing_offset_ns(Model model, bool dual, int block, int slot);
 
 /// Decodes data packets. Holds precomputed trigonometry; no allocation per packet when the output
@@ -208,7 +208,7 @@ class ScanAssembler {
   StreamStats stats_;
 };
 
-/// PPS status of a position packet (SENSOR_FORMATS 1.8).
+/// PPS status of a position packet (drivers/FORMATS.md §1.8).
 enum class PpsStatus : std::uint8_t { kAbsent = 0, kSynchronizing = 1, kLocked = 2, kError = 3 };
 
 struct PositionPacket {

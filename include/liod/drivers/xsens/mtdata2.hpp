@@ -1,6 +1,6 @@
 #pragma once
 /// @file mtdata2.hpp
-/// MTData2 (MID 0x36) payloads (SENSOR_FORMATS.md 5.4): a sequence of items XDI(u16 BE) | size(u8)
+/// MTData2 (MID 0x36) payloads (drivers/FORMATS.md §5.4): a list of items XDI(u16 BE) | size(u8)
 /// | data, decoded by data identifier in every precision (float32, fixed 12.20, fixed 16.32,
 /// float64) with the coordinate-frame bits kept; unknown identifiers are skipped by their size.
 /// Also the reverse: an encoder of MTData2 payloads (for the simulator and for tests).

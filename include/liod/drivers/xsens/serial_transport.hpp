@@ -13,7 +13,7 @@ namespace liod::drivers::xsens {
 struct SerialOptions {
   std::string device_path;  ///< e.g. /dev/ttyUSB0
   int baud_rate = 115200;   ///< 9600 ... 4000000, a standard termios rate
-  /// 2 stop bits as the classic MTi serial settings (SENSOR_FORMATS.md 5.6); also safe towards a
+  /// 2 stop bits as the classic MTi serial settings (drivers/FORMATS.md §5.6); also safe towards a
   /// 1-stop-bit device (the extra stop bit is idle line time, and receivers check only one).
   int stop_bits = 2;
 };

@@ -3,7 +3,7 @@
 /// An MTi on native USB (MTi-100/300/G-710 class) through libusb: enumerate devices of vendor
 /// 0x2639 (Xsens), pick the first interface / alternate setting that has a bulk IN and a bulk OUT
 /// endpoint (addresses discovered from the descriptors, not hard-coded), claim it, and move the
-/// Xbus bytes over those bulk pipes (SENSOR_FORMATS.md 5.6). A transfer failing with
+/// Xbus bytes over those bulk pipes (drivers/FORMATS.md §5.6). A transfer failing with
 /// LIBUSB_ERROR_NO_DEVICE (unplug) is reported as TransportError::kDisconnected; open() enumerates
 /// afresh every time, so the device loop re-opens the device once it is plugged in again.
 /// Not thread-safe; the libusb context is owned by the transport.

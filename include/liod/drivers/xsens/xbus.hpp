@@ -1,6 +1,6 @@
 #pragma once
 /// @file xbus.hpp
-/// Xsens Xbus framing (SENSOR_FORMATS.md 5.1-5.3): message ids, checksum, the standard and the
+/// Xsens Xbus framing (drivers/FORMATS.md §5.1-§5.3): message ids, checksum, the standard and the
 /// extended-length form, message builders for the start-up commands, acknowledgement and error
 /// parsing, and a streaming parser that resynchronises after garbage. Pure code over byte spans:
 /// no I/O, no clocks. Functions are thread-safe; an XbusParser is used by one thread at a time.
@@ -29,7 +29,7 @@ inline constexpr std::size_t kMaxExtendedPayloadBytes = 0xFFFF;
 inline constexpr std::size_t kStandardOverheadBytes = 5;  ///< PRE BID MID LEN ... CS
 inline constexpr std::size_t kExtendedOverheadBytes = 7;  ///< PRE BID MID 0xFF LENEXT(2) ... CS
 
-/// Xbus message ids used by liod ([XS-ROS] xsxbusmessageid.h; SENSOR_FORMATS.md 5.2).
+/// Xbus message ids used by liod ([XS-ROS] xsxbusmessageid.h; drivers/FORMATS.md §5.2).
 enum class MessageId : std::uint8_t {
   kReqDid = 0x00,
   kDeviceId = 0x01,
@@ -57,7 +57,7 @@ enum class MessageId : std::uint8_t {
 /// A human-readable name of a message id ("GoToConfig", "MTData2", "0x5A" when unknown).
 [[nodiscard]] std::string message_name(std::uint8_t mid);
 
-/// The acknowledgement id of a request: MID + 1 (SENSOR_FORMATS.md 5.1).
+/// The acknowledgement id of a request: MID + 1 (drivers/FORMATS.md §5.1).
 [[nodiscard]] constexpr std::uint8_t ack_id(MessageId request) {
   return static_cast<std::uint8_t>(static_cast<std::uint8_t>(request) + 1U);
 }
@@ -184,7 +184,7 @@ class XbusParser {
 // Commands and their replies.
 
 /// One SetOutputConfiguration entry: data identifier (XDI, with precision and coordinate bits) and
-/// output rate [Hz]; kRateEveryPacket (0xFFFF) = with every packet (SENSOR_FORMATS.md 5.3).
+/// output rate [Hz]; kRateEveryPacket (0xFFFF) = with every packet (drivers/FORMATS.md §5.3).
 struct OutputConfigEntry {
   std::uint16_t data_id = 0;
   std::uint16_t rate_hz = 0;

@@ -24,7 +24,7 @@ Payload payload(std::uint16_t a, std::uint16_t b, std::uint16_t c, std::uint8_t 
 }
 
 TEST(J1939Id, AceinnaIdentifiersFromTheFactSheet) {
-  // SENSOR_FORMATS 6.3: ARI with priority 3 and ACCS with priority 2 from SA 0x80.
+  // drivers/FORMATS.md §6.3: ARI with priority 3 and ACCS with priority 2 from SA 0x80.
   const auto ari = encode_j1939_id({3, kPgnAngularRate, 0x80, kJ1939GlobalAddress});
   const auto accs = encode_j1939_id({2, kPgnAcceleration, 0x80, kJ1939GlobalAddress});
   ASSERT_TRUE(ari && accs);

@@ -110,7 +110,7 @@ TEST(XsensCan, EncodeDecodeRoundTripEveryKind) {
   std::uniform_real_distribution<double> unit(-0.99, 0.99);
   std::uniform_int_distribution<std::uint32_t> u32;
   const XsensCanIds ids;
-  // Resolution of each kind per SENSOR_FORMATS 5.7; values are drawn inside +-32767 steps.
+  // Resolution of each kind per drivers/FORMATS.md §5.7; values are drawn inside +-32767 steps.
   const auto step_of = [](XsensCanKind k) {
     switch (k) {
       case XsensCanKind::kQuaternion:

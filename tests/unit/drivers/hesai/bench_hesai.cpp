@@ -91,7 +91,7 @@ void BM_AssembleXt32Turn(benchmark::State& state) {
   liod::LidarScan scan;
   std::int64_t points = 0;
   std::uint32_t sequence = 0;
-  constexpr std::size_t kSequenceOffset = 1076;  // SENSOR_FORMATS 4.1
+  constexpr std::size_t kSequenceOffset = 1076;  // drivers/FORMATS.md §4.1
   for (auto _ : state) {
     for (auto& p : packets) {
       // Keep the UDP sequence increasing across turns (4 byte stores, negligible).

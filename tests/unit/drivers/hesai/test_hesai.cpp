@@ -220,7 +220,7 @@ TEST(HesaiModel, ParsesVendorNames) {
 }
 
 TEST(HesaiModel, LayoutSizesMatchSensorFormats) {
-  // SENSOR_FORMATS 4.1: XT32 1080 bytes with sequence; 4.2: Pandar64 1194 (+4 with sequence).
+  // drivers/FORMATS.md §4.1: XT32 1080 with sequence; §4.2: Pandar64 1194 (+4 with sequence).
   EXPECT_EQ(hs::layout(hs::Model::kPandarXT32).size_with_sequence, 1080U);
   EXPECT_EQ(hs::layout(hs::Model::kPandar64).size_without_sequence, 1194U);
   EXPECT_EQ(hs::layout(hs::Model::kPandar64).size_with_sequence, 1198U);
@@ -235,7 +235,7 @@ TEST(HesaiModel, LayoutSizesMatchSensorFormats) {
 }
 
 TEST(HesaiTiming, Xt32OffsetsFollowTheFactSheetFormula) {
-  // SENSOR_FORMATS 4.1: 5632 - 50000 floor((8 - b - 1) / n) + 368 + 1512 c [ns].
+  // drivers/FORMATS.md §4.1: 5632 - 50000 floor((8 - b - 1) / n) + 368 + 1512 c [ns].
   const auto cal = hs::default_calibration(hs::Model::kPandarXT32);
   ASSERT_TRUE(cal.has_value());
   for (int n = 1; n <= 2; ++n) {
@@ -261,7 +261,7 @@ TEST(HesaiTiming, Pandar64OffsetsFollowTheFactSheetFormulaAndVendorSheet) {
   hs::AngleCorrection angles{std::vector<double>(64, 0.0), std::vector<double>(64, 0.0)};
   const auto cal = hs::make_calibration(hs::Model::kPandar64, angles, *fire);
   ASSERT_TRUE(cal.has_value());
-  // SENSOR_FORMATS 4.2: -42580 - 55560 floor((6 - b - 1) / n) + per-channel table [ns].
+  // drivers/FORMATS.md §4.2: -42580 - 55560 floor((6 - b - 1) / n) + per-channel table [ns].
   for (int n = 1; n <= 2; ++n) {
     for (int b = 0; b < 6; ++b) {
       for (int c = 0; c < 64; ++c) {
@@ -365,7 +365,7 @@ TEST(HesaiCorrection, DefaultsExistOnlyForGenericSheets) {
   ASSERT_FALSE(p64.has_value());
   EXPECT_NE(p64.error().find("Pandar64"), std::string::npos);
   const auto xt = hs::default_angle_correction(hs::Model::kPandarXT32);
-  EXPECT_DOUBLE_EQ(xt->elevation_deg.front(), 15.0);  // SENSOR_FORMATS 4.1: +15 .. -16 deg
+  EXPECT_DOUBLE_EQ(xt->elevation_deg.front(), 15.0);  // drivers/FORMATS.md §4.1: +15 .. -16 deg
   EXPECT_DOUBLE_EQ(xt->elevation_deg.back(), -16.0);
 }
 

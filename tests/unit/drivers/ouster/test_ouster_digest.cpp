@@ -402,7 +402,7 @@ INSTANTIATE_TEST_SUITE_P(RealCaptures, OusterSdkDigest,
                                            "OS-0-128-U1_v2.3.0_1024x10"));  // low-data-rate-2.3
 
 TEST(OusterSdkDigestLegacy, Firmware2ReflectivityIsTheLowByteOfItsSlot) {
-  // SENSOR_FORMATS.md 2.3 marks LEGACY reflectivity as u16 (manual, older SDK) or 8 bits
+  // drivers/FORMATS.md §2.3 marks LEGACY reflectivity as u16 (manual, older SDK) or 8 bits
   // (current SDK). The SDK's digests of these firmware 2.0 / 2.1 captures are of the 8-bit
   // reading; the 16-bit reading of the same bytes does not reproduce them (firmware 1.14: see
   // OusterSdkDigest2021).

@@ -122,7 +122,7 @@ void expect_plausible_cloud(const FrameSummary& s, double max_range_m, int rows,
 }
 
 TEST(OusterPacket, SizesMatchTheFactSheetTable) {
-  // SENSOR_FORMATS.md 2.2, C = 16.
+  // drivers/FORMATS.md §2.2, C = 16.
   const std::array<int, 4> channels{16, 32, 64, 128};
   const std::array<std::pair<const char*, std::array<int, 4>>, 4> table{{
       {"LEGACY", {3392, 6464, 12608, 24896}},
@@ -433,7 +433,7 @@ TEST(OusterXyz, RealMetadataRingsAndBeamOrigin) {
   std::set<std::uint16_t> rings;
   for (int r = 0; r < 128; ++r) rings.insert(lut->ring(r));
   EXPECT_EQ(rings.size(), 128U);
-  // SENSOR_FORMATS.md 2.8: point = beam origin + (range - L) * d, so the point at range L (= n,
+  // drivers/FORMATS.md §2.8: point = beam origin + (range - L) * d, so the point at range L (= n,
   // z0 = 0) is the beam origin, lidar_origin_to_beam_origin_mm from the lidar axis.
   const double n_mm = m->beam_to_lidar_transform(0, 3);
   ASSERT_EQ(m->beam_to_lidar_transform(2, 3), 0.0);

@@ -104,7 +104,7 @@ TEST(XsensMtData2RoundTrip, EveryPrecisionAndFrame) {
 
 TEST(XsensMtData2RoundTrip, FixedPointLayoutAndSaturation) {
   std::uint8_t b[8] = {};
-  // 16.32 is fraction u32 first, then the signed integer i16 (SENSOR_FORMATS.md 5.4).
+  // 16.32 is fraction u32 first, then the signed integer i16 (drivers/FORMATS.md §5.4).
   encode_real(-1.5, Precision::kFixed1632, b);
   EXPECT_EQ(b[0], 0x80);
   EXPECT_EQ(b[3], 0x00);

@@ -43,7 +43,7 @@ Buffer built(std::size_t (*builder)(std::span<std::uint8_t>)) {
 }
 
 TEST(XsensXbus, CommandFramesMatchThePublishedBytes) {
-  // SENSOR_FORMATS.md 5.2 "pre-computed frames" and docs/mtmanager_packets.md.
+  // drivers/FORMATS.md §5.2 (frames without payload) and docs/mtmanager_packets.md.
   EXPECT_EQ(built(build_go_to_config), (Buffer{0xFA, 0xFF, 0x30, 0x00, 0xD1}));
   EXPECT_EQ(built(build_go_to_measurement), (Buffer{0xFA, 0xFF, 0x10, 0x00, 0xF1}));
   EXPECT_EQ(built(build_req_did), (Buffer{0xFA, 0xFF, 0x00, 0x00, 0x01}));

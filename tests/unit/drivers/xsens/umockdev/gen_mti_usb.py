@@ -3,7 +3,7 @@
 0 and a vendor interface 1 with bulk IN 0x81 / bulk OUT 0x02) and mti.ioctl (the usbdevfs URB
 script: the start-up commands the driver must send, the device's acks, an MTData2 stream, then an
 URB completing with -ENODEV = the device was unplugged). Independent of the C++ code: frames are
-built here from SENSOR_FORMATS.md 5.1/5.4 with struct.pack (big-endian) and the checksum rule.
+built here from drivers/FORMATS.md §5.1/§5.4 with struct.pack (big-endian) and the checksum rule.
 
 The stream (message i = 0 .. 99): PacketCounter i, SampleTimeFine 5000 + 25 i (400 Hz),
 Acceleration (0.5, -0.25 + 0.001 i, 9.81) and RateOfTurn (0.01 i, 0.02, -0.03) in float32,
