@@ -1,6 +1,6 @@
 #pragma once
 /// @file packet_layout.hpp
-/// Private: byte offsets of the 1206-byte data packet (SENSOR_FORMATS.md 1.2), shared by the
+/// Private: byte offsets of the 1206-byte data packet (drivers/FORMATS.md §1.2), shared by the
 /// decoder and the model identification. Not installed.
 
 #include <cstddef>

@@ -2,8 +2,8 @@
 /// @file velodyne.hpp
 /// Velodyne VLP-16 / VLP-32C / HDL-32E decoding: calibration (ros-drivers YAML or built-in
 /// defaults), 1206-byte data packets -> points, sweep assembly, 512-byte position packets.
-/// Facts from /work/shared/docs/SENSOR_FORMATS.md section 1 (packet layout 1.2, geometry 1.3,
-/// timing 1.4, azimuth interpolation 1.5, dual return 1.6, XYZ 1.7, position packet 1.8).
+/// Facts from drivers/FORMATS.md §1 (packet layout §1.2, geometry §1.3,
+/// timing §1.4, azimuth interpolation §1.5, dual return §1.6, XYZ §1.7, position packet §1.8).
 /// Output frame: ROS sensor frame (x forward, y left, z up) [m]. All classes are single-threaded
 /// (one instance per thread); free functions are pure and thread-safe.
 
@@ -33,7 +33,7 @@ enum class Model : std::uint8_t { kVlp16, kVlp32c, kHdl32e };
 std::uint8_t product_id(Model model);
 /// The model's name as Velodyne writes it ("VLP-16", "VLP-32C", "HDL-32E").
 std::string_view to_string(Model model);
-/// The product a factory byte names (SENSOR_FORMATS 1.2 table: 0x21 HDL-32E, 0x22 VLP-16, 0x23
+/// The product a factory byte names (drivers/FORMATS.md §1.2: 0x21 HDL-32E, 0x22 VLP-16, 0x23
 /// VLP-32A/B, 0x24 Puck Hi-Res, 0x28 VLP-32C, 0x31 Velarray, 0x63 / 0xA1 VLS-128), "" for another
 /// byte.
 std::string_view product_name(std::uint8_t id);
@@ -58,7 +58,7 @@ struct Calibration {
   double distance_resolution_m = 0.002;
 };
 
-/// Built-in default calibration of a model (SENSOR_FORMATS.md table 1.3).
+/// Built-in default calibration of a model (drivers/FORMATS.md §1.3).
 Calibration default_calibration(Model model);
 
 /// Parses a ros-drivers calibration YAML text (`lasers: [{laser_id, rot_correction,
@@ -72,7 +72,7 @@ std::expected<Calibration, std::string> load_calibration_yaml(const std::string&
 
 /// How the azimuth of each firing is interpolated between block azimuths.
 enum class AzimuthInterpolation : std::uint8_t {
-  /// By firing time (SENSOR_FORMATS 1.4/1.5): step to the next block with a different azimuth,
+  /// By firing time (drivers/FORMATS.md §1.5): step to the next block with a different azimuth,
   /// the last block(s) reuse the previous step. The default.
   kFiringTime,
   /// Reproduces tier4/nebula @ 606ac41 exactly (its reference .pcd files): VLP-32C steps per slot
@@ -135,10 +135,10 @@ struct PacketInfo {
 
 /// Absolute time [ns] of a "microseconds past the hour" stamp: the hour is taken from
 /// `reference_ns` (a host clock or GPRMC time) and the result moved by one hour when it is more
-/// than 30 min away from the reference (SENSOR_FORMATS 1.4, time-conversion note).
+/// than 30 min away from the reference (drivers/FORMATS.md §1.4, absolute time).
 StampNs resolve_hour(std::uint32_t us_past_hour, StampNs reference_ns);
 
-/// Firing time of (block, slot) after the packet timestamp [ns] (SENSOR_FORMATS 1.4 table).
+/// Firing time of (block, slot) after the packet timestamp [ns] (drivers/FORMATS.md §1.4).
 std::uint32_t firing_offset_ns(Model model, bool dual, int block, int slot);
 
 /// Decodes data packets. Holds precomputed trigonometry; no allocation per packet when the output
@@ -247,7 +247,7 @@ struct Identification {
 std::expected<Identification, std::string> identify_model(std::span<const Bytes> payloads,
                                                           int calibration_lasers);
 
-/// PPS status of a position packet (SENSOR_FORMATS 1.8).
+/// PPS status of a position packet (drivers/FORMATS.md §1.8).
 enum class PpsStatus : std::uint8_t { kAbsent = 0, kSynchronizing = 1, kLocked = 2, kError = 3 };
 
 struct PositionPacket {
