@@ -24,7 +24,7 @@ if(LIOD_UMOCKDEV_RUN)
            COMMAND ${PROJECT_SOURCE_DIR}/tests/run_if_works.sh umockdev
                    ${LIOD_UMOCKDEV_RUN} -d ${xsens_umockdev_dir}/mti.umockdev --
                    sh -c "ls /sys/bus/usb/devices | grep -q ."
-                   --
+                   --then
                    ${LIOD_UMOCKDEV_RUN} -d ${xsens_umockdev_dir}/mti.umockdev
                    -i /dev/bus/usb/001/002=${xsens_umockdev_dir}/mti.ioctl --
                    $<TARGET_FILE:test_drivers_xsens_usb>)
@@ -49,7 +49,7 @@ if(UMOCKDEV_FOUND AND LIOD_UMOCKDEV_WRAPPER)
            COMMAND ${PROJECT_SOURCE_DIR}/tests/run_if_works.sh umockdev
                    ${LIOD_UMOCKDEV_RUN} -d ${xsens_umockdev_dir}/mti.umockdev --
                    sh -c "ls /sys/bus/usb/devices | grep -q ."
-                   --
+                   --then
                    ${LIOD_UMOCKDEV_WRAPPER} $<TARGET_FILE:test_drivers_xsens_usb_replug>)
   set_tests_properties(xsens_usb_replug_umockdev PROPERTIES LABELS "unit+drivers+usb" TIMEOUT 60
                        SKIP_RETURN_CODE 77)
