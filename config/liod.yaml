@@ -268,6 +268,13 @@ lidar:
   # allowed: an integer 65536 <= value <= 1073741824 [bytes]
   receive_buffer_bytes: 8388608
 
+  # Let other sockets bind the UDP ports too (SO_REUSEADDR + SO_REUSEPORT). false: bound
+  # exclusively, and liod refuses to start when another process holds a port; true: another
+  # process can take the sensor's datagrams.
+  # unit: - | default: false
+  # allowed: true or false
+  share_port: false
+
   # Ouster: take the LiDAR-IMU extrinsic from the metadata's imu_to_sensor_transform instead of
   # mapping.extrinsic_T / extrinsic_R.
   # unit: - | default: true

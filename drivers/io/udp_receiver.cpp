@@ -121,8 +121,13 @@ std::expected<UdpReceiver, std::string> UdpReceiver::open(const UdpReceiverOptio
   const int fd = impl->fd;
   const int one = 1;
   const std::string where = " (" + options.bind_address + ":" + std::to_string(options.port) + ")";
-  if (options.reuse_address && ::setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof(one)) != 0) {
-    return std::unexpected("udp receiver: " + errno_text("setsockopt(SO_REUSEADDR)") + where);
+  if (options.share_port) {
+    for (const auto& [option, name] : {std::pair{SO_REUSEADDR, "setsockopt(SO_REUSEADDR)"},
+                                       std::pair{SO_REUSEPORT, "setsockopt(SO_REUSEPORT)"}}) {
+      if (::setsockopt(fd, SOL_SOCKET, option, &one, sizeof(one)) != 0) {
+        return std::unexpected("udp receiver: " + errno_text(name) + where);
+      }
+    }
   }
   if (options.receive_buffer_bytes > 0) {
     const int requested = options.receive_buffer_bytes;
@@ -152,7 +157,14 @@ std::expected<UdpReceiver, std::string> UdpReceiver::open(const UdpReceiverOptio
   local.sin_port = htons(options.port);
   local.sin_addr = *bind_addr;
   if (::bind(fd, reinterpret_cast<const sockaddr*>(&local), sizeof(local)) != 0) {
-    return std::unexpected("udp receiver: " + errno_text("bind()") + where);
+    const bool taken = errno == EADDRINUSE;
+    std::string message = "udp receiver: " + errno_text("bind()") + where;
+    if (taken) {
+      const std::string port = std::to_string(options.port);
+      message += ": another process holds UDP port " + port +
+                 " (find it with `ss -ulpn sport = :" + port + "`)";
+    }
+    return std::unexpected(message);
   }
   sockaddr_in bound{};
   socklen_t bound_len = sizeof(bound);

@@ -171,11 +171,19 @@ class LivePipeline final : public Pipeline {
         o.source = *ip;
       }
       if (!cfg_.lidar.multicast_group.empty()) o.multicast_group = cfg_.lidar.multicast_group;
+      o.share_port = cfg_.lidar.share_port;
       auto r = drivers::io::UdpReceiver::open(o);
       if (!r) {
-        return std::unexpected("UDP port " + std::to_string(port) +
-                               " (lidar.port / lidar.imu_port, " + "lidar.bind_address " +
-                               cfg_.lidar.bind_address + "): " + r.error());
+        const char* key = port == lidar_stream_->ports().lidar ? "lidar.port" : "lidar.imu_port";
+        return std::unexpected("UDP port " + std::to_string(port) + " (" + key +
+                               ", lidar.bind_address " + cfg_.lidar.bind_address +
+                               ", lidar.share_port " + (o.share_port ? "true" : "false") +
+                               "): " + r.error());
+      }
+      if (o.share_port) {
+        log(LogLevel::kWarning, "lidar.share_port is true: UDP port " + std::to_string(port) +
+                                    " is bound shared; another process binding it can take the "
+                                    "sensor's datagrams");
       }
       return r;
     };

@@ -123,6 +123,12 @@ void register_app_keys(ConfigRegistry& registry) {
        .upper = le(1 << 30)},
       [](auto& c) -> auto& { return c.lidar.receive_buffer_bytes; });
   add(
+      {.path = "lidar.share_port",
+       .description = "Let other sockets bind the UDP ports too (SO_REUSEADDR + SO_REUSEPORT). "
+                      "false: bound exclusively, and liod refuses to start when another process "
+                      "holds a port; true: another process can take the sensor's datagrams."},
+      [](auto& c) -> auto& { return c.lidar.share_port; });
+  add(
       {.path = "lidar.extrinsic_from_metadata",
        .description = "Ouster: take the LiDAR-IMU extrinsic from the metadata's "
                       "imu_to_sensor_transform instead of mapping.extrinsic_T / extrinsic_R."},

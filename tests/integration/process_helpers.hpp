@@ -4,6 +4,7 @@
 /// whole, shell commands with a log, free UDP ports, child processes with an environment and a
 /// deadline, and the systemd side of sd_notify.
 
+#include <arpa/inet.h>
 #include <fcntl.h>
 #include <netinet/in.h>
 #include <poll.h>
@@ -14,6 +15,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <condition_variable>
 #include <cstdlib>
@@ -55,6 +57,22 @@ inline std::uint16_t free_udp_port() {
   ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
   ::close(fd);
   return ntohs(a.sin_port);
+}
+
+/// A UDP socket bound to `address`:`port` the way a second daemon or a port hijacker binds it
+/// (SO_REUSEADDR and SO_REUSEPORT first). Returns the socket (the caller closes it) and sets
+/// `error` to bind's errno (0: bound).
+inline int bind_udp_sharing(const char* address, std::uint16_t port, int& error) {
+  const int fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  const int one = 1;
+  ::setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof(one));
+  ::setsockopt(fd, SOL_SOCKET, SO_REUSEPORT, &one, sizeof(one));
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(port);
+  ::inet_pton(AF_INET, address, &a.sin_addr);
+  error = ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)) == 0 ? 0 : errno;
+  return fd;
 }
 
 inline pid_t spawn(const std::vector<std::string>& args, const fs::path& log,

@@ -21,6 +21,8 @@ struct LidarInputConfig {
   std::string source_address;            ///< accept only datagrams from this address ("" = any)
   std::string multicast_group;           ///< join this IPv4 group ("" = unicast / broadcast)
   int receive_buffer_bytes = 8 * 1024 * 1024;  ///< SO_RCVBUF requested per socket [bytes]
+  /// Bind the UDP ports shared (SO_REUSEADDR + SO_REUSEPORT) instead of exclusively.
+  bool share_port = false;
   /// Ouster: take the LiDAR-IMU extrinsic from the metadata (imu_to_sensor_transform) instead of
   /// mapping.extrinsic_T / extrinsic_R.
   bool extrinsic_from_metadata = true;

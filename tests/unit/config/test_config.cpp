@@ -118,8 +118,8 @@ TEST(ConfigRegistry, DefaultRegistryIsSound) {
   const auto& registry = default_registry();
   EXPECT_THAT(registry.problems(), IsEmpty());
   // OdometryConfig has 36 fields (4 preprocess, 6 imu, 5 extrinsic, 6 map, 9 update, 6 init);
-  // the daemon's sections 42 (10 lidar, 8 imu, 14 publish, 10 runtime).
-  EXPECT_EQ(registry.keys().size(), 36U + 42U);
+  // the daemon's sections 43 (11 lidar, 8 imu, 14 publish, 10 runtime).
+  EXPECT_EQ(registry.keys().size(), 36U + 43U);
   std::set<std::string> paths;
   for (const auto& spec : registry.keys()) {
     EXPECT_TRUE(paths.insert(spec.path).second) << spec.path;

@@ -41,7 +41,11 @@ struct UdpReceiverOptions {
   /// Buffer per datagram [bytes]; longer datagrams are truncated by the kernel, counted and
   /// dropped. 1 .. 65507.
   std::size_t max_datagram_bytes = 65507;
-  bool reuse_address = true;  ///< SO_REUSEADDR
+  /// false (default): the port is bound exclusively, so no other socket (another daemon, any
+  /// user's process) can bind it while this one is open, and open() fails when one already has
+  /// it. true: SO_REUSEADDR and SO_REUSEPORT, so other sockets may bind the port too, and the
+  /// kernel may hand them the datagrams instead (unicast goes to one socket only).
+  bool share_port = false;
 };
 
 /// Counters since open(). Every datagram the kernel handed over lands in exactly one of accepted,
@@ -62,6 +66,7 @@ struct UdpReceiverCounters {
 class UdpReceiver {
  public:
   /// Opens and binds the socket; the error names the option, address or system call that failed.
+  /// A port another socket holds (EADDRINUSE) says so and how to find the process holding it.
   static std::expected<UdpReceiver, std::string> open(const UdpReceiverOptions& options);
 
   UdpReceiver(UdpReceiver&&) noexcept;

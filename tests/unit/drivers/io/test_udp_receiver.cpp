@@ -1,17 +1,24 @@
 #include <arpa/inet.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
+#include <poll.h>
+#include <signal.h>
 #include <sys/socket.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
+#include <chrono>
 #include <cstdint>
 #include <cstring>
 #include <ctime>
+#include <functional>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "integration/process_helpers.hpp"
 #include "liod/drivers/io/pcap_reader.hpp"
 #include "liod/drivers/io/pcap_writer.hpp"
 #include "liod/drivers/io/udp_receiver.hpp"
@@ -358,16 +365,123 @@ TEST(UdpReceiver, OptionErrorsNameTheValue) {
   ASSERT_FALSE(n.has_value());
   EXPECT_NE(n.error().find("IP_ADD_MEMBERSHIP"), std::string::npos);
 
-  // Port taken by a socket without SO_REUSEADDR.
+  // Port taken by another receiver (exclusive by default).
   UdpReceiverOptions exclusive;
   exclusive.bind_address = "127.0.0.1";
-  exclusive.reuse_address = false;
   auto first = UdpReceiver::open(exclusive);
   ASSERT_TRUE(first.has_value());
   exclusive.port = first->bound_port();
   auto second = UdpReceiver::open(exclusive);
   ASSERT_FALSE(second.has_value());
   EXPECT_NE(second.error().find("bind()"), std::string::npos);
+}
+
+// ---- Port ownership against another user's process (the tests run as root; the other process
+// is a child that drops to nobody, as an unprivileged user on the sensor computer would be).
+
+constexpr uid_t kNobody = 65534;
+
+/// The exit code of a child within `limit` (SIGKILL after it), or -1.
+int wait_exit_code(pid_t pid, std::chrono::seconds limit) {
+  const int status = liod::test_support::wait_child(pid, limit);
+  if (status != -1) return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  ::kill(pid, SIGKILL);
+  (void)::waitpid(pid, nullptr, 0);
+  return -1;
+}
+
+/// Forks a child that becomes user nobody and returns body()'s value as its exit code.
+pid_t fork_as_nobody(const std::function<int()>& body) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    if (::setgid(kNobody) != 0 || ::setuid(kNobody) != 0) ::_exit(100);
+    ::_exit(body());
+  }
+  return pid;
+}
+
+/// bind's errno for a socket bound as a port hijacker would (the socket stays open in `fd`).
+int bind_sharing(const char* address, std::uint16_t port, int& fd) {
+  int error = 0;
+  fd = liod::test_support::bind_udp_sharing(address, port, error);
+  return error;
+}
+
+TEST(UdpReceiver, AnotherUserCannotBindTheOpenPort) {
+  if (::geteuid() != 0) GTEST_SKIP() << "needs root to start a process as another user";
+  UdpReceiverOptions o;
+  o.bind_address = "0.0.0.0";
+  auto receiver = UdpReceiver::open(o);
+  ASSERT_TRUE(receiver.has_value()) << receiver.error();
+  const std::uint16_t port = receiver->bound_port();
+  // Neither the same wildcard address nor a more specific one (which would win the unicast
+  // datagrams) can be bound by another user while the receiver is open.
+  const pid_t child = fork_as_nobody([port] {
+    int fd_any = -1;
+    int fd_lo = -1;
+    const bool any_refused = bind_sharing("0.0.0.0", port, fd_any) == EADDRINUSE;
+    const bool lo_refused = bind_sharing("127.0.0.1", port, fd_lo) == EADDRINUSE;
+    return (any_refused ? 0 : 1) + (lo_refused ? 0 : 2);
+  });
+  ASSERT_GT(child, 0);
+  EXPECT_EQ(wait_exit_code(child, std::chrono::seconds(10)), 0)
+      << "1: 0.0.0.0 bound, 2: 127.0.0.1 bound, 3: both, 100: setuid failed";
+
+  // Shared on purpose (share_port): a second socket may bind, as before.
+  UdpReceiverOptions shared;
+  shared.bind_address = "127.0.0.1";
+  shared.share_port = true;
+  auto a = UdpReceiver::open(shared);
+  ASSERT_TRUE(a.has_value()) << a.error();
+  shared.port = a->bound_port();
+  auto b = UdpReceiver::open(shared);
+  EXPECT_TRUE(b.has_value()) << b.error();
+}
+
+TEST(UdpReceiver, PortHeldByAnotherUserIsAClearError) {
+  if (::geteuid() != 0) GTEST_SKIP() << "needs root to start a process as another user";
+  int to_parent[2];
+  int to_child[2];
+  ASSERT_EQ(::pipe(to_parent), 0);
+  ASSERT_EQ(::pipe(to_child), 0);
+  const pid_t child = fork_as_nobody([&] {
+    ::close(to_child[1]);  // the parent's end: closing it there is the child's signal to end
+    ::close(to_parent[0]);
+    int fd = -1;
+    if (bind_sharing("0.0.0.0", 0, fd) != 0) return 1;
+    sockaddr_in a{};
+    socklen_t len = sizeof(a);
+    ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+    const std::uint16_t port = ntohs(a.sin_port);
+    if (::write(to_parent[1], &port, sizeof(port)) != sizeof(port)) return 2;
+    // Holds the port until the parent is done (its end closed), at most 10 s.
+    pollfd p{to_child[0], POLLIN, 0};
+    (void)::poll(&p, 1, 10000);
+    return 0;
+  });
+  ASSERT_GT(child, 0);
+  ::close(to_parent[1]);
+  ::close(to_child[0]);
+  std::uint16_t port = 0;
+  pollfd p{to_parent[0], POLLIN, 0};
+  const bool got = ::poll(&p, 1, 10000) == 1 && ::read(to_parent[0], &port, sizeof(port)) == 2;
+  std::string error;
+  if (got) {
+    UdpReceiverOptions o;
+    o.bind_address = "0.0.0.0";
+    o.port = port;
+    auto r = UdpReceiver::open(o);
+    EXPECT_FALSE(r.has_value()) << "bound a port another user holds";
+    if (!r) error = r.error();
+  }
+  ::close(to_child[1]);
+  ::close(to_parent[0]);
+  EXPECT_EQ(wait_exit_code(child, std::chrono::seconds(10)), 0);
+  ASSERT_TRUE(got) << "the child did not report its port";
+  const std::string p_text = std::to_string(port);
+  EXPECT_NE(error.find("Address already in use"), std::string::npos) << error;
+  EXPECT_NE(error.find("another process holds UDP port " + p_text), std::string::npos) << error;
+  EXPECT_NE(error.find("ss -ulpn sport = :" + p_text), std::string::npos) << error;
 }
 
 }  // namespace
