@@ -1,15 +1,17 @@
 /// @file loader.cpp
 /// YAML -> LiodConfig through the registry: the file, then `--set` overrides, then constraints.
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
 #include <cerrno>
 #include <charconv>
+#include <cstdint>
 #include <cstring>
-#include <fstream>
 #include <map>
-#include <sstream>
 #include <system_error>
 
 #include "liod/config/config.hpp"
@@ -326,6 +328,54 @@ std::expected<LiodConfig, ConfigError> parse_impl(std::string_view yaml_text,
   return config;
 }
 
+/// What a file that is not a regular file is, for the message refusing it.
+const char* file_kind(mode_t mode) {
+  if (S_ISDIR(mode)) return "a directory";
+  if (S_ISFIFO(mode)) return "a FIFO (named pipe)";
+  if (S_ISCHR(mode)) return "a character device";
+  if (S_ISBLK(mode)) return "a block device";
+  if (S_ISSOCK(mode)) return "a socket";
+  return "not a regular file";
+}
+
+/// The whole file, if it is a regular file of at most kMaxConfigFileBytes; the error is the
+/// problem (without the path). O_NONBLOCK: opening a FIFO does not wait for a writer.
+std::expected<std::string, std::string> read_config_text(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) {
+    return std::unexpected(std::string("cannot open the configuration file: ") +
+                           std::strerror(errno));
+  }
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) return std::unexpected(std::string("fstat: ") + std::strerror(errno));
+  if (!S_ISREG(st.st_mode)) {
+    return std::unexpected(std::string("is ") + file_kind(st.st_mode) +
+                           ", not a configuration file (a regular YAML file)");
+  }
+  const std::string too_large = "larger than the " + std::to_string(kMaxConfigFileBytes) +
+                                " bytes (1 MiB) a configuration file may have";
+  if (static_cast<std::uintmax_t>(st.st_size) > kMaxConfigFileBytes) {
+    return std::unexpected(std::to_string(st.st_size) + " bytes, " + too_large);
+  }
+  // One byte more than allowed tells a file that grew since fstat.
+  std::string text(kMaxConfigFileBytes + 1, '\0');
+  std::size_t used = 0;
+  while (used < text.size()) {
+    const ssize_t n = ::read(fd, text.data() + used, text.size() - used);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) return std::unexpected(std::string("read error: ") + std::strerror(errno));
+    if (n == 0) break;
+    used += static_cast<std::size_t>(n);
+  }
+  if (used > kMaxConfigFileBytes) return std::unexpected(too_large);
+  text.resize(used);
+  return text;
+}
+
 ConfigError internal_error(const std::string& source, const char* what) {
   return ConfigError{{source + ": internal error: " + what}};
 }
@@ -351,17 +401,9 @@ std::expected<LiodConfig, ConfigError> load_config_file(const std::filesystem::p
                                                         const ConfigRegistry& registry) {
   const std::string source = path.string();
   try {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) {
-      return std::unexpected(
-          ConfigError{{source + ": cannot open the configuration file: " + std::strerror(errno)}});
-    }
-    std::ostringstream text;
-    text << in.rdbuf();
-    if (in.bad()) {
-      return std::unexpected(ConfigError{{source + ": read error"}});
-    }
-    return parse_impl(text.str(), source, overrides, registry);
+    auto text = read_config_text(source);
+    if (!text) return std::unexpected(ConfigError{{source + ": " + text.error()}});
+    return parse_impl(*text, source, overrides, registry);
   } catch (const std::exception& e) {
     return std::unexpected(internal_error(source, e.what()));
   } catch (...) {

@@ -98,7 +98,11 @@ bool in_range(const KeySpec& spec, double value) {
 }  // namespace
 
 std::string ConfigError::to_string() const {
-  return join(messages, "\n");
+  if (messages.size() <= kMaxPrintedConfigErrors) return join(messages, "\n");
+  const std::vector<std::string> first(
+      messages.begin(), messages.begin() + static_cast<std::ptrdiff_t>(kMaxPrintedConfigErrors));
+  return join(first, "\n") + "\n... and " +
+         std::to_string(messages.size() - kMaxPrintedConfigErrors) + " more";
 }
 
 std::string format_value(const ConfigValue& value) {

@@ -14,6 +14,7 @@
 /// Thread-safety: the functions are reentrant; the default registry is built once (thread-safe
 /// static initialisation) and never modified afterwards.
 
+#include <cstddef>
 #include <expected>
 #include <filesystem>
 #include <span>
@@ -36,11 +37,17 @@ struct LiodConfig {
   RuntimeConfig runtime;    ///< section runtime
 };
 
+/// Messages ConfigError::to_string() prints at most; the rest are counted ("... and N more").
+inline constexpr std::size_t kMaxPrintedConfigErrors = 20;
+/// Largest configuration file load_config_file() reads [bytes] (1 MiB; a full config is ~20 kB).
+inline constexpr std::size_t kMaxConfigFileBytes = std::size_t{1} << 20U;
+
 /// All problems found while loading or overriding, one human-readable line each.
 struct ConfigError {
   std::vector<std::string> messages;
 
-  /// The messages joined by '\n'.
+  /// The first kMaxPrintedConfigErrors messages joined by '\n', then "... and N more" when there
+  /// are more.
   [[nodiscard]] std::string to_string() const;
 };
 
@@ -55,7 +62,10 @@ std::expected<LiodConfig, ConfigError> parse_config(
     std::span<const std::string> overrides = {},
     const ConfigRegistry& registry = default_registry());
 
-/// Reads and parses a YAML file (messages name it as given), then applies `overrides`.
+/// Reads and parses a YAML file (messages name it as given), then applies `overrides`. Only a
+/// regular file (or a link to one) of at most kMaxConfigFileBytes is read: a directory, a device,
+/// a FIFO or a larger file is refused with a message naming the path and what it is, before any
+/// byte is read (a FIFO is opened without waiting for a writer).
 std::expected<LiodConfig, ConfigError> load_config_file(
     const std::filesystem::path& path, std::span<const std::string> overrides = {},
     const ConfigRegistry& registry = default_registry());

@@ -2,12 +2,20 @@
 /// liod_config: the shipped config/liod.yaml, print/load round trips, validation errors and
 /// --set overrides, all checked key by key through the registry.
 
+#include <fcntl.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <set>
 #include <sstream>
 #include <string>
@@ -417,6 +425,93 @@ TEST(ConfigLoad, MissingFileNamesThePath) {
   ASSERT_FALSE(result.has_value());
   EXPECT_THAT(result.error().to_string(),
               AllOf(HasSubstr("/nonexistent/dir/liod.yaml"), HasSubstr("cannot open")));
+}
+
+/// A fresh directory for files a test writes, removed at the end of the test.
+class TempDir {
+ public:
+  TempDir()
+      : path_(std::filesystem::temp_directory_path() /
+              ("liod_test_config_" + std::to_string(::getpid()) + "_" +
+               ::testing::UnitTest::GetInstance()->current_test_info()->name())) {
+    std::filesystem::remove_all(path_);
+    std::filesystem::create_directories(path_);
+  }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  ~TempDir() { std::filesystem::remove_all(path_); }
+  [[nodiscard]] const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+std::string load_error(const std::filesystem::path& path) {
+  return single_error(load_config_file(path));
+}
+
+TEST(ConfigLoad, NonRegularFilesAreRefusedNamingWhatTheyAre) {
+  const TempDir dir;
+  EXPECT_THAT(load_error(dir.path()), AllOf(HasSubstr(dir.path().string() + ": is a directory"),
+                                            HasSubstr("not a configuration file")));
+  EXPECT_THAT(load_error("/dev/zero"), HasSubstr("/dev/zero: is a character device"));
+  EXPECT_THAT(load_error("/dev/null"), HasSubstr("/dev/null: is a character device"));
+
+  // A FIFO without a writer: refused at once, not waited on. Should the load block, a writer
+  // opened and closed here ends its wait (EOF), so the test fails instead of hanging.
+  const std::filesystem::path fifo = dir.path() / "liod.yaml";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0) << std::strerror(errno);
+  auto pending = std::async(std::launch::async, [&] { return load_config_file(fifo); });
+  if (pending.wait_for(std::chrono::seconds(10)) != std::future_status::ready) {
+    const int writer = ::open(fifo.c_str(), O_WRONLY | O_NONBLOCK);
+    if (writer >= 0) ::close(writer);
+    ADD_FAILURE() << "loading a FIFO waited for a writer";
+  }
+  const auto result = pending.get();
+  ASSERT_FALSE(result.has_value());
+  EXPECT_THAT(result.error().to_string(), HasSubstr(fifo.string() + ": is a FIFO (named pipe)"));
+}
+
+TEST(ConfigLoad, FilesLargerThanTheLimitAreRefusedUnread) {
+  const TempDir dir;
+  const std::filesystem::path at_limit = dir.path() / "at_limit.yaml";
+  {
+    std::ofstream out(at_limit, std::ios::binary);
+    const std::string line(99, '#');
+    for (std::size_t n = 0; n < kMaxConfigFileBytes; n += line.size() + 1) {
+      out << line.substr(0, std::min(line.size(), kMaxConfigFileBytes - n - 1)) << '\n';
+    }
+  }
+  ASSERT_EQ(std::filesystem::file_size(at_limit), kMaxConfigFileBytes);
+  EXPECT_TRUE(load_config_file(at_limit).has_value()) << "a comment-only file at the limit loads";
+  std::filesystem::resize_file(at_limit, kMaxConfigFileBytes + 1);
+  EXPECT_THAT(load_error(at_limit), AllOf(HasSubstr(at_limit.string() + ": 1048577 bytes"),
+                                          HasSubstr("larger than the 1048576 bytes (1 MiB)")));
+
+  // 10 MB of unknown keys (once 40 s, 743 MB and 450k printed lines): one message.
+  const std::filesystem::path huge = dir.path() / "huge.yaml";
+  {
+    std::ofstream out(huge, std::ios::binary);
+    for (int i = 0; out.tellp() < 10'000'000; ++i) out << "unknown_key_" << i << ": 1\n";
+  }
+  EXPECT_THAT(load_error(huge), HasSubstr("larger than the 1048576 bytes (1 MiB)"));
+}
+
+TEST(ConfigLoad, PrintsTheFirstErrorsAndCountsTheRest) {
+  std::string yaml = "lidar:\n";
+  for (int i = 0; i < 30; ++i) yaml += "  unknown_" + std::to_string(i) + ": 1\n";
+  const auto result = parse_config(yaml, "many.yaml");
+  ASSERT_FALSE(result.has_value());
+  EXPECT_EQ(result.error().messages.size(), 30U) << "every problem is kept";
+  const std::string text = result.error().to_string();
+  EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 20) << text;
+  EXPECT_THAT(text, HasSubstr("lidar.unknown_19"));
+  EXPECT_THAT(text, Not(HasSubstr("lidar.unknown_20")));
+  EXPECT_THAT(text, testing::EndsWith("\n... and 10 more"));
+  // At the bound nothing is left out.
+  yaml = "lidar:\n";
+  for (int i = 0; i < 20; ++i) yaml += "  unknown_" + std::to_string(i) + ": 1\n";
+  EXPECT_THAT(parse_config(yaml, "some.yaml").error().to_string(), Not(HasSubstr("... and")));
 }
 
 // ---------------------------------------------------------------- --set overrides
