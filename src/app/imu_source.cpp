@@ -65,9 +65,11 @@ class LidarImuSource final : public ImuSource, private drivers::sensor::Sink {
     }
     malformed_.store(stream_->counters().malformed, std::memory_order_relaxed);
     kernel_drops_.store(rx_.counters().kernel_drops, std::memory_order_relaxed);
+    counters_.filtered_source.store(rx_.counters().filtered_source, std::memory_order_relaxed);
   }
   [[nodiscard]] std::vector<std::pair<std::string, std::string>> diagnostics() const override {
     return {{"imu_kernel_drops", u64(kernel_drops_)},
+            {"imu_filtered_source", u64(counters_.filtered_source)},
             {"imu_malformed", u64(malformed_)},
             {"imu_rejected", u64(counters_.rejected)}};
   }

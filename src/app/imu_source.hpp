@@ -59,6 +59,8 @@ struct ImuSourceCounters {
   std::atomic<std::uint64_t> unplaced{0};  ///< samples the clock mapper could not place
   std::atomic<std::uint64_t> rejected{0};  ///< decoder / stream / assembler / clock rejects
   std::atomic<std::uint64_t> errors{0};    ///< device errors (open failures, unplug, bus-off)
+  /// Datagrams from another sender than lidar.source_address (UDP sources).
+  std::atomic<std::uint64_t> filtered_source{0};
   std::atomic<StampNs> last_packet_ns{0};  ///< steady clock of the last packet [ns]
 };
 

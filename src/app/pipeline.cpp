@@ -30,6 +30,7 @@
 #include "liod/drivers/sensor/lidar_stream.hpp"
 #include "liod/publish/dds_publisher.hpp"
 #include "liod/publish/odometry_message.hpp"
+#include "liod/runtime/failure_episodes.hpp"
 #include "liod/runtime/latency_histogram.hpp"
 #include "liod/runtime/notifier.hpp"
 #include "liod/runtime/recycling_channel.hpp"
@@ -335,6 +336,9 @@ class LivePipeline final : public Pipeline {
     s.outputs_dropped = outputs_dropped_.load(std::memory_order_relaxed);
     s.clouds_published = clouds_published_.load(std::memory_order_relaxed);
     s.clouds_dropped = clouds_dropped_.load(std::memory_order_relaxed);
+    s.lidar_filtered_source = lidar_filtered_.load(std::memory_order_relaxed);
+    s.imu_filtered_source = imu_source_->counters().filtered_source.load(std::memory_order_relaxed);
+    s.lidar_receive_errors = lidar_failures_.failures();
     s.scan_latency = summarize(scan_latency_);
     s.imu_latency = summarize(imu_latency_);
     return s;
@@ -377,9 +381,11 @@ class LivePipeline final : public Pipeline {
     while (!stop_inputs_.load(std::memory_order_acquire)) {
       auto batch = lidar_rx_->receive(100);
       if (!batch) {
-        lidar_error_.store(true, std::memory_order_relaxed);
+        const runtime::HousekeepingScope rare_event;  // the error's text
+        pause_inputs(lidar_failures_.on_failure(batch.error()));
         continue;
       }
+      lidar_failures_.on_success();
       for (const drivers::io::UdpDatagram& d : *batch) {
         lidar_datagrams_.fetch_add(1, std::memory_order_relaxed);
         last_lidar_packet_ns_.store(steady_ns(), std::memory_order_relaxed);
@@ -391,6 +397,16 @@ class LivePipeline final : public Pipeline {
       // The receiver's counters are plain fields of this thread: published through atomics.
       lidar_kernel_drops_.store(lidar_rx_->counters().kernel_drops, std::memory_order_relaxed);
       lidar_filtered_.store(lidar_rx_->counters().filtered_source, std::memory_order_relaxed);
+    }
+  }
+
+  /// Waits `wait` before a device thread tries again, in steps of at most 100 ms (the device
+  /// threads' stop latency).
+  void pause_inputs(std::chrono::milliseconds wait) {
+    constexpr std::chrono::milliseconds kStep{100};
+    for (auto left = wait; left.count() > 0 && !stop_inputs_.load(std::memory_order_acquire);
+         left -= kStep) {
+      std::this_thread::sleep_for(std::min(left, kStep));
     }
   }
 
@@ -678,6 +694,7 @@ class LivePipeline final : public Pipeline {
                                     imu_source_->last_error() + " (" + std::to_string(e) +
                                     " device errors so far)");
       }
+      report_lidar_failures();
       if (const std::uint64_t n = resets_.load(std::memory_order_acquire); n != resets_logged_) {
         resets_logged_ = n;
         log(LogLevel::kWarning, "estimator re-initialised: " + last_reset_reason() + " (" +
@@ -853,6 +870,25 @@ class LivePipeline final : public Pipeline {
     have_out_ = true;
   }
 
+  /// Logs the first error of each LiDAR receive failure episode and its end (publisher thread).
+  void report_lidar_failures() {
+    const std::string port = std::to_string(lidar_stream_->ports().lidar);
+    if (const std::uint64_t e = lidar_failures_.episodes(); e != lidar_episodes_logged_) {
+      lidar_episodes_logged_ = e;
+      lidar_failure_open_ = true;
+      log(LogLevel::kError, "LiDAR UDP " + port + ": " + lidar_failures_.last_error() +
+                                " (retrying, waits 10 ms doubling to 1 s; " +
+                                std::to_string(lidar_failures_.failures()) +
+                                " receive errors so far)");
+    }
+    if (lidar_failure_open_ && !lidar_failures_.failing()) {
+      lidar_failure_open_ = false;
+      log(LogLevel::kNotice, "LiDAR UDP " + port + ": receiving again (" +
+                                 std::to_string(lidar_failures_.failures()) +
+                                 " receive errors so far)");
+    }
+  }
+
   void publish_diagnostics(bool ready, bool lidar_stale, bool imu_stale) {
     using Level = publish::DiagnosticEntry::Level;
     const PipelineSnapshot s = snapshot();
@@ -870,7 +906,10 @@ class LivePipeline final : public Pipeline {
     in.values = {{"lidar_datagrams", std::to_string(s.lidar_datagrams)},
                  {"imu_datagrams", std::to_string(s.imu_datagrams)},
                  {"lidar_kernel_drops", std::to_string(lidar_kernel_drops_.load())},
-                 {"lidar_filtered_source", std::to_string(lidar_filtered_.load())},
+                 {"lidar_filtered_source", std::to_string(s.lidar_filtered_source)},
+                 {"lidar_receive_errors", std::to_string(s.lidar_receive_errors)},
+                 {"lidar_receive_error",
+                  lidar_failures_.failing() ? lidar_failures_.last_error() : std::string()},
                  {"scans_received", std::to_string(s.scans_received)},
                  {"scans_dropped", std::to_string(s.scans_dropped)},
                  {"imu_samples", std::to_string(s.imu_samples)},
@@ -976,6 +1015,8 @@ class LivePipeline final : public Pipeline {
   bool have_out_ = false;
   std::uint64_t imu_errors_seen_ = 0;
   std::uint64_t resets_logged_ = 0;
+  std::uint64_t lidar_episodes_logged_ = 0;
+  bool lidar_failure_open_ = false;  // an episode logged, its end not yet
   // Shared counters.
   std::atomic<std::uint64_t> lidar_datagrams_{0};
   std::atomic<std::uint64_t> scans_received_{0};
@@ -1015,7 +1056,8 @@ class LivePipeline final : public Pipeline {
   std::atomic<StampNs> estimator_pass_ns_{0};   // end of the estimator loop's last pass
   std::atomic<bool> estimator_waiting_{false};  // the rings were empty at that point
   std::atomic<int> status_{0};
-  std::atomic<bool> lidar_error_{false};
+  // LiDAR socket errors (the LiDAR thread retries with a back-off; the publisher reports).
+  runtime::FailureEpisodes lidar_failures_{std::chrono::milliseconds(10), std::chrono::seconds(1)};
   std::thread lidar_thread_;
   std::thread imu_thread_;
   std::thread estimator_thread_;

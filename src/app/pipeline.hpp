@@ -59,6 +59,10 @@ struct PipelineSnapshot {
   std::uint64_t outputs_dropped = 0;  ///< estimator outputs the publisher fell behind on (oldest)
   std::uint64_t clouds_published = 0;
   std::uint64_t clouds_dropped = 0;  ///< registered scans not published: publisher busy
+  /// Datagrams dropped for coming from another address than lidar.source_address, per port.
+  std::uint64_t lidar_filtered_source = 0;
+  std::uint64_t imu_filtered_source = 0;   ///< on the built-in IMU's port (0 for other sources)
+  std::uint64_t lidar_receive_errors = 0;  ///< failed receives on the LiDAR socket
   /// The kernel receive stamp of a scan's last datagram -> its odometry written to DDS.
   LatencySummary scan_latency;
   /// The receive stamp of an IMU sample -> its high-rate pose written to DDS.

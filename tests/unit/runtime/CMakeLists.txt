@@ -7,3 +7,5 @@ liod_add_test(test_runtime_alloc SOURCES test_runtime_alloc.cpp DEPS liod_runtim
               LABELS unit runtime)
 liod_add_test(test_latency_histogram SOURCES test_latency_histogram.cpp DEPS liod_runtime
               LABELS unit runtime)
+liod_add_test(test_failure_episodes SOURCES test_failure_episodes.cpp DEPS liod_runtime
+              LABELS unit runtime)
