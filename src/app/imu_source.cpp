@@ -365,11 +365,18 @@ std::expected<void, std::string> check_imu_config(const config::LiodConfig& cfg,
                                                   const drivers::sensor::LidarStream& lidar) {
   const config::ImuInputConfig& imu = cfg.imu;
   if (imu.source == "lidar") {
-    if (!lidar.ports().imu) {
-      return std::unexpected("imu.source is 'lidar' but lidar.model " + cfg.lidar.model +
-                             " has no built-in IMU (use xsens_serial, xsens_usb or can)");
+    if (lidar.ports().imu) return {};
+    // The streams of the models with a built-in IMU leave its port unset when it is the data
+    // port: the two streams cannot be told apart on one port.
+    const drivers::sensor::Vendor v = lidar.model().vendor;
+    if (v == drivers::sensor::Vendor::kOuster || v == drivers::sensor::Vendor::kLivox) {
+      const std::string port = std::to_string(lidar.ports().lidar);
+      return std::unexpected("lidar.port and lidar.imu_port are both UDP " + port +
+                             " (after the defaults of lidar.model " + cfg.lidar.model +
+                             "): the built-in IMU needs a port of its own");
     }
-    return {};
+    return std::unexpected("imu.source is 'lidar' but lidar.model " + cfg.lidar.model +
+                           " has no built-in IMU (use xsens_serial, xsens_usb or can)");
   }
   if (imu.source != "xsens_serial" && imu.source != "xsens_usb" && imu.source != "can") {
     return std::unexpected("imu.source '" + imu.source +

@@ -3,12 +3,15 @@
 #include <systemd/sd-daemon.h>
 #include <unistd.h>
 
+#include <array>
 #include <cstdio>
 #include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <mutex>
+#include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "common/cli.hpp"
@@ -36,13 +39,18 @@ Usage: liod [--config FILE] [--set key.path=value ...]
   --config FILE   the YAML configuration                         [/etc/liod/liod.yaml]
   --set K=V       override a key after the file (repeatable), e.g. --set lidar.port=7502
 
+Exit status: 0 stopped cleanly; 2 the configuration (or a sensor file it names) is invalid, the
+same for --config and --check-config; 1 a failure at start (a device, a UDP port another process
+holds, DDS).
+
 Reads the LiDAR over UDP and the IMU imu.source names (the LiDAR's built-in IMU over UDP, an
 Xsens MTi on a serial port or USB, or a CAN IMU on SocketCAN; an external IMU's device time is
 mapped to the host clock), runs the estimator, publishes nav_msgs/Odometry,
 tf2_msgs/TFMessage and diagnostic_msgs/DiagnosticArray over DDS (ROS 2 compatible). Under
 systemd (Type=notify) it reports READY=1 once the devices deliver data, WATCHDOG=1 while the
 estimator makes progress and readable STATUS= lines; log lines carry journald priorities.
-SIGINT / SIGTERM stop it cleanly.
+SIGINT / SIGTERM stop it cleanly. SIGUSR1 logs the counters summary line and continues; SIGHUP
+logs that a reload is not supported; SIGPIPE is ignored.
 )";
 
 bool g_journal = false;  // stderr goes to the journal: prefix priorities, no time stamps
@@ -68,6 +76,60 @@ std::expected<liod::config::LiodConfig, std::string> load(const std::string& pat
   return *cfg;
 }
 
+/// The configuration, with the sensor files it names loaded and the IMU source checked against
+/// the LiDAR (what --check-config validates, and the daemon before it opens anything).
+std::expected<liod::config::LiodConfig, std::string> load_checked(
+    const std::string& path, const std::vector<std::string>& sets) {
+  auto cfg = load(path, sets);
+  if (!cfg) return cfg;
+  auto stream = liod::drivers::sensor::make_lidar_stream(liod::tools::sensor_spec_from(cfg->lidar));
+  if (!stream) {
+    return std::unexpected(path +
+                           ": lidar.model / lidar.metadata / lidar.calibration: " + stream.error());
+  }
+  if (auto imu = liod::app::check_imu_config(*cfg, **stream); !imu) {
+    return std::unexpected(path + ": " + imu.error());
+  }
+  return cfg;
+}
+
+/// The counters line of the exit summary (and of SIGUSR1).
+std::string summary_line(const liod::app::PipelineSnapshot& s) {
+  return std::to_string(s.scans_processed) + " scans processed, " +
+         std::to_string(s.odometry_published) + " odometry published, " +
+         std::to_string(s.scans_dropped) + " scans dropped; IMU samples " +
+         std::to_string(s.imu_samples) + " (" + std::to_string(s.clock_placed) +
+         " placed on the host clock, " + std::to_string(s.clock_unplaced) + " not), " +
+         std::to_string(s.stamps_unmapped) +
+         " outputs without a host stamp withheld; scans initializing " +
+         std::to_string(s.status_counts[0]) + ", tracking " + std::to_string(s.status_counts[2]) +
+         ", degenerate " + std::to_string(s.status_counts[3]) + ", skipped " +
+         std::to_string(s.status_counts[4]) +
+         (s.status_counts[4] > 0 ? std::string(" (last: ") + s.last_skip_reason + ")"
+                                 : std::string()) +
+         "; datagrams filtered (source_address): LiDAR " + std::to_string(s.lidar_filtered_source) +
+         ", IMU " + std::to_string(s.imu_filtered_source) + "; LiDAR receive errors " +
+         std::to_string(s.lidar_receive_errors);
+}
+
+/// What a signal asks of the running daemon (taken by the main thread with sigtimedwait). One
+/// entry per signal: a new use of a signal (e.g. SIGUSR1 "save the map") is a new action here.
+enum class SignalAction { kStop, kRefuseReload, kLogSummary };
+
+constexpr std::array<std::pair<int, SignalAction>, 4> kSignalActions = {{
+    {SIGINT, SignalAction::kStop},
+    {SIGTERM, SignalAction::kStop},
+    {SIGHUP, SignalAction::kRefuseReload},
+    {SIGUSR1, SignalAction::kLogSummary},
+}};
+
+std::optional<SignalAction> action_of(int sig) {
+  for (const auto& [s, action] : kSignalActions) {
+    if (s == sig) return action;
+  }
+  return std::nullopt;
+}
+
 int run(int argc, char** argv) {
   const Cli cli(argc, argv, {"config", "set", "check-config"}, {"help", "version", "print-config"});
   if (cli.flag("help")) {
@@ -81,33 +143,21 @@ int run(int argc, char** argv) {
   const std::vector<std::string> sets = cli.all("set");
   if (cli.has("check-config")) {
     const std::string path = cli.str("check-config", "");
-    auto cfg = load(path, sets);
-    if (!cfg) {
+    if (auto cfg = load_checked(path, sets); !cfg) {
       std::fprintf(stderr, "liod: %s\n", cfg.error().c_str());
-      return 2;
-    }
-    // The sensor files the config names must load too.
-    auto stream =
-        liod::drivers::sensor::make_lidar_stream(liod::tools::sensor_spec_from(cfg->lidar));
-    if (!stream) {
-      std::fprintf(stderr, "liod: %s: lidar.model / lidar.metadata / lidar.calibration: %s\n",
-                   path.c_str(), stream.error().c_str());
-      return 2;
-    }
-    if (auto imu = liod::app::check_imu_config(*cfg, **stream); !imu) {
-      std::fprintf(stderr, "liod: %s: %s\n", path.c_str(), imu.error().c_str());
       return 2;
     }
     std::printf("%s: ok\n", path.c_str());
     return 0;
   }
   const std::string path = cli.str("config", kDefaultConfig);
-  auto cfg = load(path, sets);
+  const bool print = cli.flag("print-config");
+  auto cfg = print ? load(path, sets) : load_checked(path, sets);
   if (!cfg) {
     std::fprintf(stderr, "liod: %s\n", cfg.error().c_str());
     return 2;
   }
-  if (cli.flag("print-config")) {
+  if (print) {
     std::fputs(liod::config::print_config(*cfg).c_str(), stdout);
     return 0;
   }
@@ -116,10 +166,10 @@ int run(int argc, char** argv) {
   // Signals are taken synchronously by this thread; every other thread inherits the mask.
   sigset_t signals;
   sigemptyset(&signals);
-  sigaddset(&signals, SIGINT);
-  sigaddset(&signals, SIGTERM);
-  sigaddset(&signals, SIGHUP);
+  for (const auto& [sig, action] : kSignalActions) sigaddset(&signals, sig);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  // A write to a peer that went away is an error return (EPIPE), not the end of the daemon.
+  (void)::signal(SIGPIPE, SIG_IGN);
 
   liod::app::PipelineHooks hooks;
   hooks.log = log_line;
@@ -139,37 +189,31 @@ int run(int argc, char** argv) {
     return 1;
   }
   (void)sd_notify(0, "STATUS=waiting for LiDAR and IMU data");
-  while (true) {
+  for (bool running = true; running;) {
     timespec timeout{1, 0};
     const int sig = sigtimedwait(&signals, nullptr, &timeout);
-    if (sig == SIGINT || sig == SIGTERM) {
-      log_line(LogLevel::kNotice,
-               std::string("stopping on ") + (sig == SIGINT ? "SIGINT" : "SIGTERM"));
-      break;
-    }
-    if (sig == SIGHUP) {
-      log_line(LogLevel::kNotice,
-               "SIGHUP: configuration reload is not supported; restart the "
-               "service to apply a new configuration");
+    const std::optional<SignalAction> action = action_of(sig);
+    if (!action) continue;  // the time-out
+    switch (*action) {
+      case SignalAction::kStop:
+        log_line(LogLevel::kNotice, std::string("stopping on SIG") + sigabbrev_np(sig));
+        running = false;
+        break;
+      case SignalAction::kRefuseReload:
+        log_line(LogLevel::kNotice,
+                 "SIGHUP: configuration reload is not supported; restart the "
+                 "service to apply a new configuration");
+        break;
+      case SignalAction::kLogSummary:
+        log_line(LogLevel::kInfo, std::string("SIG") + sigabbrev_np(sig) + ": " +
+                                      summary_line((*pipeline)->snapshot()));
+        break;
     }
   }
   (void)sd_notify(0, "STOPPING=1");
   (*pipeline)->stop();
   const liod::app::PipelineSnapshot s = (*pipeline)->snapshot();
-  log_line(LogLevel::kInfo,
-           "stopped: " + std::to_string(s.scans_processed) + " scans processed, " +
-               std::to_string(s.odometry_published) + " odometry published, " +
-               std::to_string(s.scans_dropped) + " scans dropped; IMU samples " +
-               std::to_string(s.imu_samples) + " (" + std::to_string(s.clock_placed) +
-               " placed on the host clock, " + std::to_string(s.clock_unplaced) + " not), " +
-               std::to_string(s.stamps_unmapped) +
-               " outputs without a host stamp withheld; scans initializing " +
-               std::to_string(s.status_counts[0]) + ", tracking " +
-               std::to_string(s.status_counts[2]) + ", degenerate " +
-               std::to_string(s.status_counts[3]) + ", skipped " +
-               std::to_string(s.status_counts[4]) +
-               (s.status_counts[4] > 0 ? std::string(" (last: ") + s.last_skip_reason + ")"
-                                       : std::string()));
+  log_line(LogLevel::kInfo, "stopped: " + summary_line(s));
   const auto ms = [](double v) {
     char buf[32];
     std::snprintf(buf, sizeof buf, "%.3f", v);

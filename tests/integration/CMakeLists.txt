@@ -63,6 +63,10 @@ if(TARGET liod AND TARGET liod-echo)
                              LIOD_BIN="$<TARGET_FILE:liod>"
                              LIOD_FAULTS_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/daemon_faults")
   add_dependencies(test_daemon_faults liod-sim liod)
+  # The daemon's own faults: a held UDP port, configuration files that are not files, signals.
+  liod_add_test(test_daemon_net SOURCES test_daemon_net.cpp LABELS integration daemon TIMEOUT 300)
+  target_compile_definitions(test_daemon_net PRIVATE LIOD_BIN="$<TARGET_FILE:liod>")
+  add_dependencies(test_daemon_net liod)
 endif()
 # systemd unit and cmake --install.
 if(TARGET liod)
