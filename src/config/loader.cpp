@@ -40,6 +40,11 @@ class Diagnostics {
     message += problem;
     messages_.push_back(std::move(message));
   }
+  /// False once ConfigError::to_string() would no longer print a further message: what only
+  /// refines a message (a typo suggestion, which costs an edit distance per known key) can be
+  /// skipped, so that a file of thousands of unknown keys is refused fast.
+  [[nodiscard]] bool printed() const { return messages_.size() < kMaxPrintedConfigErrors; }
+
   void report_plain(int line, std::string_view text) {
     std::string message = source_;
     if (with_lines_ && line != kNoLine) message += ":" + std::to_string(line);
@@ -207,7 +212,7 @@ class Applier {
       }
     } else {
       std::string problem = "unknown key";
-      if (const auto suggestion = registry_.suggest(path)) {
+      if (const auto suggestion = diagnostics_.printed() ? registry_.suggest(path) : std::nullopt) {
         problem += ", did you mean " + *suggestion + "?";
       }
       diagnostics_.report(line, path, value_text, problem);

@@ -38,6 +38,7 @@ struct LiodConfig {
 };
 
 /// Messages ConfigError::to_string() prints at most; the rest are counted ("... and N more").
+/// Unknown keys beyond it get no typo suggestion (each costs an edit distance per known key).
 inline constexpr std::size_t kMaxPrintedConfigErrors = 20;
 /// Largest configuration file load_config_file() reads [bytes] (1 MiB; a full config is ~20 kB).
 inline constexpr std::size_t kMaxConfigFileBytes = std::size_t{1} << 20U;

@@ -499,18 +499,24 @@ TEST(ConfigLoad, FilesLargerThanTheLimitAreRefusedUnread) {
 
 TEST(ConfigLoad, PrintsTheFirstErrorsAndCountsTheRest) {
   std::string yaml = "lidar:\n";
-  for (int i = 0; i < 30; ++i) yaml += "  unknown_" + std::to_string(i) + ": 1\n";
+  for (int i = 0; i < 30; ++i) yaml += "  port" + std::to_string(i) + ": 1\n";
   const auto result = parse_config(yaml, "many.yaml");
   ASSERT_FALSE(result.has_value());
-  EXPECT_EQ(result.error().messages.size(), 30U) << "every problem is kept";
+  const auto& messages = result.error().messages;
+  ASSERT_EQ(messages.size(), 30U) << "every problem is kept";
   const std::string text = result.error().to_string();
   EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 20) << text;
-  EXPECT_THAT(text, HasSubstr("lidar.unknown_19"));
-  EXPECT_THAT(text, Not(HasSubstr("lidar.unknown_20")));
+  EXPECT_THAT(text, HasSubstr("lidar.port19 = 1"));
+  EXPECT_THAT(text, Not(HasSubstr("lidar.port20 = ")));
   EXPECT_THAT(text, testing::EndsWith("\n... and 10 more"));
+  // Typo suggestions (an edit distance per known key) only for the printed ones: thousands of
+  // unknown keys are refused fast.
+  EXPECT_THAT(messages[19], HasSubstr("did you mean lidar.port?"));
+  EXPECT_THAT(messages[20],
+              AllOf(HasSubstr("lidar.port20 = 1: unknown key"), Not(HasSubstr("did you mean"))));
   // At the bound nothing is left out.
   yaml = "lidar:\n";
-  for (int i = 0; i < 20; ++i) yaml += "  unknown_" + std::to_string(i) + ": 1\n";
+  for (int i = 0; i < 20; ++i) yaml += "  port" + std::to_string(i) + ": 1\n";
   EXPECT_THAT(parse_config(yaml, "some.yaml").error().to_string(), Not(HasSubstr("... and")));
 }
 
