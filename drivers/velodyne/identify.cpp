@@ -1,6 +1,7 @@
 /// @file identify.cpp
 /// Which Velodyne model sent a run of data packets (lidar.model: auto): firing-block duration from
-/// the timestamp step, the calibration's laser count, the product id (drivers/FORMATS.md §1.2, §1.4).
+/// the timestamp step, the calibration's laser count, the product id (drivers/FORMATS.md §1.2,
+/// §1.4).
 
 #include <algorithm>
 #include <cmath>
