@@ -1371,155 +1371,157 @@ TEST_F(DaemonFaults, EveryPublishedFieldMatchesTheGroundTruth) {
       scans.size(), fast.size(), es.w_mean.x(), es.w_mean.y(), es.w_mean.z(), ef.w_mean.x(),
       ef.w_mean.y(), ef.w_mean.z(), es.w_rms, ef.w_rms, es.v_mean.x(), es.v_mean.y(), es.v_mean.z(),
       es.v_rms, ef.v_rms);
-  // ---- (f) Datagrams from another sender than lidar.source_address, on both ports.
+}
 
-  /// A UDP socket bound to `address` (port chosen by the kernel), or -1.
-  int socket_from(const char* address) {
-    const int fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    ::inet_pton(AF_INET, address, &a.sin_addr);
-    if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)) != 0) {
-      ::close(fd);
-      return -1;
-    }
-    return fd;
-  }
+// ---- (j) Datagrams from another sender than lidar.source_address, on both ports.
 
-  /// Sends `count` small datagrams from `fd` to 127.0.0.1:`port`; how many went out.
-  int send_junk(int fd, std::uint16_t port, int count) {
-    sockaddr_in to{};
-    to.sin_family = AF_INET;
-    to.sin_port = htons(port);
-    to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    const std::array<std::uint8_t, 64> payload{};
-    int sent = 0;
-    for (int i = 0; i < count; ++i) {
-      sent += ::sendto(fd, payload.data(), payload.size(), 0, reinterpret_cast<sockaddr*>(&to),
-                       sizeof(to)) == static_cast<ssize_t>(payload.size());
-    }
-    return sent;
-  }
-
-  TEST_F(DaemonFaults, DatagramsFromOtherSendersAreCountedOnEveryPort) {
-    start_daemon({"lidar.source_address=127.0.0.1"});
-    if (HasFatalFailure()) return;
-    const int stranger = socket_from("127.0.0.2");
-    ASSERT_GE(stranger, 0) << std::strerror(errno);
-    EXPECT_EQ(send_junk(stranger, lidar_port_, 7), 7);
-    EXPECT_EQ(send_junk(stranger, imu_port_, 5), 5);
-    ::close(stranger);
-    const bool counted = diagnostics_->wait_until(
-        [](const std::vector<Diagnostics>& v) {
-          return !v.empty() && v.back().number(kInputs, "lidar_filtered_source") == 7 &&
-                 v.back().number(kInputs, "imu_filtered_source") == 5;
-        },
-        20s);
-    EXPECT_TRUE(counted) << last_diagnostics();
-    const auto v = diagnostics_->items();
-    ASSERT_FALSE(v.empty());
-    EXPECT_EQ(v.back().number(kInputs, "lidar_datagrams"), 0) << "filtered ones are not data";
-    EXPECT_EQ(v.back().number(kInputs, "imu_datagrams"), 0);
-    (void)stop_daemon();
-    EXPECT_NE(log().find("datagrams filtered (source_address): LiDAR 7, IMU 5"), std::string::npos)
-        << log();
-  }
-
-  // ---- (g) Errors of the LiDAR socket: reported once, counted, and received through again.
-
-  /// The descriptor number of the UDP socket `pid` has bound to `port` (/proc/net/udp gives the
-  /// socket's inode, /proc/<pid>/fd the descriptor linked to it), or -1.
-  int socket_fd_of(pid_t pid, std::uint16_t port) {
-    std::ifstream udp("/proc/net/udp");
-    std::string line;
-    std::getline(udp, line);  // the header
-    unsigned long inode = 0;
-    while (std::getline(udp, line)) {
-      unsigned local_port = 0;
-      unsigned long node = 0;
-      if (std::sscanf(line.c_str(), " %*u: %*x:%x %*x:%*x %*x %*x:%*x %*x:%*x %*x %*u %*u %lu",
-                      &local_port, &node) == 2 &&
-          local_port == port) {
-        inode = node;
-      }
-    }
-    if (inode == 0) return -1;
-    const std::string target = "socket:[" + std::to_string(inode) + "]";
-    const fs::path fds = "/proc/" + std::to_string(pid) + "/fd";
-    std::error_code ec;
-    for (const auto& entry : fs::directory_iterator(fds, ec)) {
-      if (fs::read_symlink(entry.path(), ec).string() == target) {
-        return std::atoi(entry.path().filename().c_str());
-      }
-    }
+/// A UDP socket bound to `address` (port chosen by the kernel), or -1.
+int socket_from(const char* address) {
+  const int fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  ::inet_pton(AF_INET, address, &a.sin_addr);
+  if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)) != 0) {
+    ::close(fd);
     return -1;
   }
+  return fd;
+}
 
-  TEST_F(DaemonFaults, LidarSocketErrorsAreReportedAndRecovered) {
-    start_daemon();
-    if (HasFatalFailure()) return;
-    // The daemon's own LiDAR socket, shared into this process (pidfd_getfd; the daemon is our
-    // child). With IP_RECVERR on it, a datagram it sends to a port nobody listens on comes back
-    // as an ICMP port unreachable, which becomes the socket's pending error: the daemon's next
-    // receive fails with ECONNREFUSED, once, and the one after works again.
-    const int target = socket_fd_of(daemon_, lidar_port_);
-    ASSERT_GE(target, 0) << "no socket on UDP " << lidar_port_;
-    const int pidfd = static_cast<int>(::syscall(SYS_pidfd_open, daemon_, 0));
-    ASSERT_GE(pidfd, 0) << std::strerror(errno);
-    const int fd = static_cast<int>(::syscall(SYS_pidfd_getfd, pidfd, target, 0));
-    ::close(pidfd);
-    if (fd < 0 && errno == EPERM) GTEST_SKIP() << "pidfd_getfd not permitted here";
-    ASSERT_GE(fd, 0) << std::strerror(errno);
-    int on = 1;
-    ASSERT_EQ(::setsockopt(fd, IPPROTO_IP, IP_RECVERR, &on, sizeof(on)), 0) << std::strerror(errno);
-    EXPECT_EQ(send_junk(fd, free_udp_port(), 1), 1);
-    const bool failed = diagnostics_->wait_until(
-        [](const std::vector<Diagnostics>& v) {
-          return !v.empty() && v.back().number(kInputs, "lidar_receive_errors") == 1;
-        },
-        20s);
-    EXPECT_TRUE(failed) << last_diagnostics();
-    // The ICMP report stays on the socket's error queue (POLLERR) until read: read it, turn
-    // IP_RECVERR off again.
-    std::array<char, 512> buf{};
-    std::array<char, 512> control{};
-    while (true) {
-      iovec iov{buf.data(), buf.size()};
-      msghdr m{};
-      m.msg_iov = &iov;
-      m.msg_iovlen = 1;
-      m.msg_control = control.data();
-      m.msg_controllen = control.size();
-      if (::recvmsg(fd, &m, MSG_ERRQUEUE | MSG_DONTWAIT) < 0) break;
-    }
-    on = 0;
-    EXPECT_EQ(::setsockopt(fd, IPPROTO_IP, IP_RECVERR, &on, sizeof(on)), 0);
-    ::close(fd);
-    // Received through again: datagrams are counted, the error is cleared, no further errors.
-    const int sender = socket_from("127.0.0.1");
-    ASSERT_GE(sender, 0);
-    EXPECT_EQ(send_junk(sender, lidar_port_, 3), 3);
-    ::close(sender);
-    const bool recovered = diagnostics_->wait_until(
-        [](const std::vector<Diagnostics>& v) {
-          return !v.empty() && v.back().number(kInputs, "lidar_datagrams") == 3 &&
-                 v.back().value(kInputs, "lidar_receive_error").empty();
-        },
-        20s);
-    EXPECT_TRUE(recovered) << last_diagnostics();
-    EXPECT_EQ(diagnostics_->items().back().number(kInputs, "lidar_receive_errors"), 1);
-    EXPECT_TRUE(alive()) << log();
-    (void)stop_daemon();
-    const std::string text = log();
-    const std::string reported = "LiDAR UDP " + std::to_string(lidar_port_) +
-                                 ": udp receiver: recvmmsg(): Connection refused";
-    const auto first = text.find(reported);
-    EXPECT_NE(first, std::string::npos) << text;
-    EXPECT_EQ(text.find(reported, first + 1), std::string::npos) << "logged once\n" << text;
-    EXPECT_NE(text.find("LiDAR UDP " + std::to_string(lidar_port_) + ": receiving again"),
-              std::string::npos)
-        << text;
-    EXPECT_NE(text.find("LiDAR receive errors 1"), std::string::npos) << text;
+/// Sends `count` small datagrams from `fd` to 127.0.0.1:`port`; how many went out.
+int send_junk(int fd, std::uint16_t port, int count) {
+  sockaddr_in to{};
+  to.sin_family = AF_INET;
+  to.sin_port = htons(port);
+  to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  const std::array<std::uint8_t, 64> payload{};
+  int sent = 0;
+  for (int i = 0; i < count; ++i) {
+    sent += ::sendto(fd, payload.data(), payload.size(), 0, reinterpret_cast<sockaddr*>(&to),
+                     sizeof(to)) == static_cast<ssize_t>(payload.size());
   }
+  return sent;
+}
+
+TEST_F(DaemonFaults, DatagramsFromOtherSendersAreCountedOnEveryPort) {
+  start_daemon({"lidar.source_address=127.0.0.1"});
+  if (HasFatalFailure()) return;
+  const int stranger = socket_from("127.0.0.2");
+  ASSERT_GE(stranger, 0) << std::strerror(errno);
+  EXPECT_EQ(send_junk(stranger, lidar_port_, 7), 7);
+  EXPECT_EQ(send_junk(stranger, imu_port_, 5), 5);
+  ::close(stranger);
+  const bool counted = diagnostics_->wait_until(
+      [](const std::vector<Diagnostics>& v) {
+        return !v.empty() && v.back().number(kInputs, "lidar_filtered_source") == 7 &&
+               v.back().number(kInputs, "imu_filtered_source") == 5;
+      },
+      20s);
+  EXPECT_TRUE(counted) << last_diagnostics();
+  const auto v = diagnostics_->items();
+  ASSERT_FALSE(v.empty());
+  EXPECT_EQ(v.back().number(kInputs, "lidar_datagrams"), 0) << "filtered ones are not data";
+  EXPECT_EQ(v.back().number(kInputs, "imu_datagrams"), 0);
+  (void)stop_daemon();
+  EXPECT_NE(log().find("datagrams filtered (source_address): LiDAR 7, IMU 5"), std::string::npos)
+      << log();
+}
+
+// ---- (g) Errors of the LiDAR socket: reported once, counted, and received through again.
+
+/// The descriptor number of the UDP socket `pid` has bound to `port` (/proc/net/udp gives the
+/// socket's inode, /proc/<pid>/fd the descriptor linked to it), or -1.
+int socket_fd_of(pid_t pid, std::uint16_t port) {
+  std::ifstream udp("/proc/net/udp");
+  std::string line;
+  std::getline(udp, line);  // the header
+  unsigned long inode = 0;
+  while (std::getline(udp, line)) {
+    unsigned local_port = 0;
+    unsigned long node = 0;
+    if (std::sscanf(line.c_str(), " %*u: %*x:%x %*x:%*x %*x %*x:%*x %*x:%*x %*x %*u %*u %lu",
+                    &local_port, &node) == 2 &&
+        local_port == port) {
+      inode = node;
+    }
+  }
+  if (inode == 0) return -1;
+  const std::string target = "socket:[" + std::to_string(inode) + "]";
+  const fs::path fds = "/proc/" + std::to_string(pid) + "/fd";
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(fds, ec)) {
+    if (fs::read_symlink(entry.path(), ec).string() == target) {
+      return std::atoi(entry.path().filename().c_str());
+    }
+  }
+  return -1;
+}
+
+TEST_F(DaemonFaults, LidarSocketErrorsAreReportedAndRecovered) {
+  start_daemon();
+  if (HasFatalFailure()) return;
+  // The daemon's own LiDAR socket, shared into this process (pidfd_getfd; the daemon is our
+  // child). With IP_RECVERR on it, a datagram it sends to a port nobody listens on comes back
+  // as an ICMP port unreachable, which becomes the socket's pending error: the daemon's next
+  // receive fails with ECONNREFUSED, once, and the one after works again.
+  const int target = socket_fd_of(daemon_, lidar_port_);
+  ASSERT_GE(target, 0) << "no socket on UDP " << lidar_port_;
+  const int pidfd = static_cast<int>(::syscall(SYS_pidfd_open, daemon_, 0));
+  ASSERT_GE(pidfd, 0) << std::strerror(errno);
+  const int fd = static_cast<int>(::syscall(SYS_pidfd_getfd, pidfd, target, 0));
+  ::close(pidfd);
+  if (fd < 0 && errno == EPERM) GTEST_SKIP() << "pidfd_getfd not permitted here";
+  ASSERT_GE(fd, 0) << std::strerror(errno);
+  int on = 1;
+  ASSERT_EQ(::setsockopt(fd, IPPROTO_IP, IP_RECVERR, &on, sizeof(on)), 0) << std::strerror(errno);
+  EXPECT_EQ(send_junk(fd, free_udp_port(), 1), 1);
+  const bool failed = diagnostics_->wait_until(
+      [](const std::vector<Diagnostics>& v) {
+        return !v.empty() && v.back().number(kInputs, "lidar_receive_errors") == 1;
+      },
+      20s);
+  EXPECT_TRUE(failed) << last_diagnostics();
+  // The ICMP report stays on the socket's error queue (POLLERR) until read: read it, turn
+  // IP_RECVERR off again.
+  std::array<char, 512> buf{};
+  std::array<char, 512> control{};
+  while (true) {
+    iovec iov{buf.data(), buf.size()};
+    msghdr m{};
+    m.msg_iov = &iov;
+    m.msg_iovlen = 1;
+    m.msg_control = control.data();
+    m.msg_controllen = control.size();
+    if (::recvmsg(fd, &m, MSG_ERRQUEUE | MSG_DONTWAIT) < 0) break;
+  }
+  on = 0;
+  EXPECT_EQ(::setsockopt(fd, IPPROTO_IP, IP_RECVERR, &on, sizeof(on)), 0);
+  ::close(fd);
+  // Received through again: datagrams are counted, the error is cleared, no further errors.
+  const int sender = socket_from("127.0.0.1");
+  ASSERT_GE(sender, 0);
+  EXPECT_EQ(send_junk(sender, lidar_port_, 3), 3);
+  ::close(sender);
+  const bool recovered = diagnostics_->wait_until(
+      [](const std::vector<Diagnostics>& v) {
+        return !v.empty() && v.back().number(kInputs, "lidar_datagrams") == 3 &&
+               v.back().value(kInputs, "lidar_receive_error").empty();
+      },
+      20s);
+  EXPECT_TRUE(recovered) << last_diagnostics();
+  EXPECT_EQ(diagnostics_->items().back().number(kInputs, "lidar_receive_errors"), 1);
+  EXPECT_TRUE(alive()) << log();
+  (void)stop_daemon();
+  const std::string text = log();
+  const std::string reported =
+      "LiDAR UDP " + std::to_string(lidar_port_) + ": udp receiver: recvmmsg(): Connection refused";
+  const auto first = text.find(reported);
+  EXPECT_NE(first, std::string::npos) << text;
+  EXPECT_EQ(text.find(reported, first + 1), std::string::npos) << "logged once\n" << text;
+  EXPECT_NE(text.find("LiDAR UDP " + std::to_string(lidar_port_) + ": receiving again"),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("LiDAR receive errors 1"), std::string::npos) << text;
+}
 
 }  // namespace
