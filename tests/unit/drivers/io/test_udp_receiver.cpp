@@ -11,6 +11,7 @@
 #include <cerrno>
 #include <chrono>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <ctime>
 #include <functional>
@@ -261,7 +262,9 @@ TEST(UdpReceiver, LargeBufferRequestedAndGranted) {
 TEST(UdpReceiver, ReplayedRecordingArrivesIntact) {
   // A recording written by PcapWriter (with a fragmented 128-beam-sized packet), replayed to the
   // receiver by the UdpReplayer without pacing.
-  const std::string path = testing::TempDir() + "/udp_receiver_replay.pcap";
+  // Per process: the test binary may run in several builds (and checkouts) at once.
+  const std::string path =
+      testing::TempDir() + "/udp_receiver_replay_" + std::to_string(::getpid()) + ".pcap";
   std::vector<ByteVec> payloads;
   for (std::uint32_t i = 0; i < 30; ++i) payloads.push_back(numbered(i, i % 3 == 0 ? 24832 : 1206));
   {
@@ -284,6 +287,7 @@ TEST(UdpReceiver, ReplayedRecordingArrivesIntact) {
   options.source = IpAddress::v4(127, 0, 0, 1);
   UdpReceiver receiver = open_loopback(options);
   auto reader = liod::drivers::io::PcapReader::open(path);
+  std::remove(path.c_str());  // the reader keeps it open
   ASSERT_TRUE(reader.has_value()) << reader.error();
   liod::drivers::io::ReplayOptions replay;
   replay.port = receiver.bound_port();
