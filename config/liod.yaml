@@ -36,10 +36,18 @@ preprocess:
   # allowed: 0 < value <= 10000 [m]
   max_range: 150
 
-  # Keep every n-th point of a sweep (1 = all points).
-  # unit: - | default: 2
-  # allowed: an integer 1 <= value <= 1000
-  point_filter_num: 2
+  # Keep every n-th point of a sweep (1 = all points); 0 = from preprocess.target_points, so that
+  # one default fits every sensor.
+  # unit: - | default: 0
+  # allowed: an integer 0 <= value <= 1000
+  point_filter_num: 0
+
+  # With point_filter_num 0: keep every n-th point, n = round(points in the sweep / this), at
+  # least 1 (32000: every 2nd point of an OS1-64 1024x10, all of a VLP-16, every 8th of an OS1-128
+  # 2048x10).
+  # unit: points | default: 32000
+  # allowed: an integer 1000 <= value <= 10000000
+  target_points: 32000
 
   # Voxel side for downsampling each scan before matching.
   # unit: m | default: 0.5

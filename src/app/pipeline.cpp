@@ -233,6 +233,13 @@ class LivePipeline final : public Pipeline {
     fast_imu_ = std::make_unique<runtime::SpscRing<ImuRecord>>(
         static_cast<std::size_t>(cfg_.runtime.imu_ring_capacity));
     fast_samples_.reserve(kMaxFastSamples);
+    if (lidar_stream_->model().name == drivers::sensor::kAutoModel) {
+      log(LogLevel::kNotice,
+          "lidar.model auto without lidar.metadata: listening on UDP " +
+              std::to_string(lidar_stream_->ports().lidar) +
+              " for a Velodyne, Hesai or Livox to identify itself (a Livox sends to 56301: set "
+              "lidar.port); an Ouster needs lidar.metadata");
+    }
     log(LogLevel::kInfo, "lidar " + std::string(lidar_stream_->model().name) + " on UDP " +
                              std::to_string(lidar_stream_->ports().lidar) + ", IMU " +
                              cfg_.imu.source + " on " + imu_source_->describe() + ", publishing " +

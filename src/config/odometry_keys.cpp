@@ -31,10 +31,20 @@ void register_odometry_keys(ConfigRegistry& registry) {
       [](auto& c) -> auto& { return c.odometry.preprocess.max_range; });
   add(
       {.path = "preprocess.point_filter_num",
-       .description = "Keep every n-th point of a sweep (1 = all points).",
-       .lower = ge(1),
+       .description = "Keep every n-th point of a sweep (1 = all points); 0 = from "
+                      "preprocess.target_points, so that one default fits every sensor.",
+       .lower = ge(0),
        .upper = le(1000)},
       [](auto& c) -> auto& { return c.odometry.preprocess.point_filter_num; });
+  add(
+      {.path = "preprocess.target_points",
+       .unit = "points",
+       .description = "With point_filter_num 0: keep every n-th point, n = round(points in the "
+                      "sweep / this), at least 1 (32000: every 2nd point of an OS1-64 1024x10, "
+                      "all of a VLP-16, every 8th of an OS1-128 2048x10).",
+       .lower = ge(1000),
+       .upper = le(10000000)},
+      [](auto& c) -> auto& { return c.odometry.preprocess.target_points; });
   add(
       {.path = "preprocess.filter_size_surf",
        .unit = "m",

@@ -8,14 +8,20 @@
 
 namespace liod {
 
+int decimation_step(const PreprocessConfig& config, std::size_t sweep_points) {
+  if (config.point_filter_num >= 1) return config.point_filter_num;
+  const double n = std::round(static_cast<double>(sweep_points) /
+                              static_cast<double>(std::max(config.target_points, 1)));
+  return static_cast<int>(std::clamp(n, 1.0, 1000.0));
+}
+
 std::size_t range_filter(std::span<const LidarPoint> in, const PreprocessConfig& config,
                          std::vector<LidarPoint>& out) {
   out.clear();
-  reserve_scratch(out,
-                  in.size() / static_cast<std::size_t>(std::max(config.point_filter_num, 1)) + 1);
+  const int step = decimation_step(config, in.size());
+  reserve_scratch(out, in.size() / static_cast<std::size_t>(step) + 1);
   const double blind2 = config.blind * config.blind;
   const double max2 = config.max_range * config.max_range;
-  const int step = config.point_filter_num < 1 ? 1 : config.point_filter_num;
   std::size_t rejected = 0;
   int phase = 0;
   for (const LidarPoint& p : in) {

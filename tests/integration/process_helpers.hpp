@@ -37,6 +37,26 @@ namespace liod::test_support {
 
 namespace fs = std::filesystem;
 
+#if defined(__SANITIZE_THREAD__)
+inline constexpr bool kUnderTsan = true;
+#else
+inline constexpr bool kUnderTsan = false;
+#endif
+/// Wall-clock bounds of the daemon tests are multiplied by this (ThreadSanitizer slows the
+/// daemon 5-10x).
+inline constexpr double kTimeScale = kUnderTsan ? 4.0 : 1.0;
+
+/// Settings that let the daemon keep up with a recording played at its own pace under
+/// ThreadSanitizer (an estimator 10x cheaper: fewer points, one fewer iteration, a larger socket
+/// buffer for the slower receive thread); none otherwise. Pass them before a test's own --set
+/// overrides, which win. The threads, rings and DDS traffic under test are the same.
+inline std::vector<std::string> sanitizer_overrides() {
+  if (!kUnderTsan) return {};
+  return {
+      "--set", "preprocess.point_filter_num=16", "--set", "preprocess.filter_size_surf=1.0",
+      "--set", "update.max_iteration=2",         "--set", "lidar.receive_buffer_bytes=33554432"};
+}
+
 inline std::string slurp(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};

@@ -70,13 +70,17 @@ TEST(Daemon, OusterOnLoopbackPublishesTheTrajectory) {
   ASSERT_TRUE(notify.ok());
   const std::string cyclone =
       "CYCLONEDDS_URI=file://" LIOD_SOURCE_DIR "/tests/unit/publish/cyclonedds_loopback.xml";
+  std::vector<std::string> args = {LIOD_BIN, "--config", LIOD_SOURCE_DIR "/config/ouster.yaml"};
+  for (std::string& a : liod::test_support::sanitizer_overrides()) args.push_back(std::move(a));
+  for (const std::string& a :
+       {"lidar.metadata=" + (rec / "ouster_metadata.json").string(),
+        "lidar.port=" + std::to_string(lidar_port), "lidar.imu_port=" + std::to_string(imu_port),
+        "publish.domain_id=" + std::to_string(domain), std::string("publish.cloud=true")}) {
+    args.emplace_back("--set");
+    args.push_back(a);
+  }
   const pid_t daemon =
-      spawn({LIOD_BIN, "--config", LIOD_SOURCE_DIR "/config/ouster.yaml", "--set",
-             "lidar.metadata=" + (rec / "ouster_metadata.json").string(), "--set",
-             "lidar.port=" + std::to_string(lidar_port), "--set",
-             "lidar.imu_port=" + std::to_string(imu_port), "--set",
-             "publish.domain_id=" + std::to_string(domain), "--set", "publish.cloud=true"},
-            dir / "liod.log",
+      spawn(args, dir / "liod.log",
             {"NOTIFY_SOCKET=" + (dir / "notify.sock").string(), "WATCHDOG_USEC=2000000", cyclone});
   ASSERT_GT(daemon, 0);
   // Sockets are bound once it says it waits for data; READY=1 must not come before the data.
@@ -174,7 +178,7 @@ TEST(Daemon, OusterOnLoopbackPublishesTheTrajectory) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - term_at).count();
   EXPECT_TRUE(WIFEXITED(daemon_status) && WEXITSTATUS(daemon_status) == 0)
       << daemon_status << slurp(dir / "liod.log");
-  EXPECT_LT(stop_s, 1.0) << "SIGTERM to exit";
+  EXPECT_LT(stop_s, 1.0 * liod::test_support::kTimeScale) << "SIGTERM to exit";
   EXPECT_TRUE(notify.wait_for("STOPPING=1", 2s));
   if (daemon_status == -1) ::kill(daemon, SIGKILL);
   stop_clouds = true;

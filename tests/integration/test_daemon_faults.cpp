@@ -411,23 +411,18 @@ class DaemonFaults : public ::testing::Test {
   void start_daemon(const std::vector<std::string>& extra = {}) {
     notify_ = std::make_unique<NotifySocket>(dir_ / "notify.sock");
     ASSERT_TRUE(notify_->ok());
-    std::vector<std::string> args = {LIOD_BIN,
-                                     "--config",
-                                     LIOD_SOURCE_DIR "/config/ouster.yaml",
-                                     "--set",
-                                     "lidar.metadata=" + (rec_ / "ouster_metadata.json").string(),
-                                     "--set",
-                                     "lidar.port=" + std::to_string(lidar_port_),
-                                     "--set",
-                                     "lidar.imu_port=" + std::to_string(imu_port_),
-                                     "--set",
-                                     "publish.domain_id=" + std::to_string(domain_),
-                                     "--set",
-                                     "runtime.input_timeout=0.5",
-                                     "--set",
-                                     "publish.diagnostics_period=0.2",
-                                     "--set",
-                                     "runtime.watchdog_stall=0.5"};
+    std::vector<std::string> args = {LIOD_BIN, "--config", LIOD_SOURCE_DIR "/config/ouster.yaml"};
+    for (std::string& a : liod::test_support::sanitizer_overrides()) args.push_back(std::move(a));
+    for (const std::string& a :
+         {"lidar.metadata=" + (rec_ / "ouster_metadata.json").string(),
+          "lidar.port=" + std::to_string(lidar_port_),
+          "lidar.imu_port=" + std::to_string(imu_port_),
+          "publish.domain_id=" + std::to_string(domain_), std::string("runtime.input_timeout=0.5"),
+          std::string("publish.diagnostics_period=0.2"),
+          std::string("runtime.watchdog_stall=0.5")}) {
+      args.emplace_back("--set");
+      args.push_back(a);
+    }
     for (const std::string& e : extra) {
       args.emplace_back("--set");
       args.push_back(e);

@@ -12,7 +12,12 @@ namespace liod {
 struct PreprocessConfig {
   double blind = 0.5;             ///< points closer than this to the LiDAR are dropped [m]
   double max_range = 150.0;       ///< points farther than this are dropped [m]
-  int point_filter_num = 2;       ///< keep every n-th point of a sweep (1 = all)
+  /// Keep every n-th point of a sweep (1 = all); 0 = from target_points, so that one default
+  /// fits every sensor (n = round(points in the sweep / target_points), at least 1).
+  int point_filter_num = 0;
+  /// With point_filter_num 0: the points per sweep to keep about [points] (32000: every 2nd of
+  /// an OS1-64 1024x10, all of a VLP-16, every 8th of an OS1-128 2048x10).
+  int target_points = 32000;
   double filter_size_surf = 0.5;  ///< voxel side for downsampling each scan [m]
 };
 

@@ -12,8 +12,12 @@
 
 namespace liod {
 
+/// The decimation step for a sweep of `sweep_points` points: point_filter_num when it is >= 1,
+/// else round(sweep_points / target_points), at least 1 (at most 1000).
+int decimation_step(const PreprocessConfig& config, std::size_t sweep_points);
+
 /// Keeps the points of a sweep whose range from the LiDAR origin lies in [blind, max_range], that
-/// are finite, and that are every point_filter_num-th of those (counting from the first kept one).
+/// are finite, and that are every decimation_step()-th of those (counting from the first kept one).
 /// `out` is cleared first. Returns the number of points rejected by range or as non-finite.
 std::size_t range_filter(std::span<const LidarPoint> in, const PreprocessConfig& config,
                          std::vector<LidarPoint>& out);

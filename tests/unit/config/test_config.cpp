@@ -125,9 +125,9 @@ std::string set_item(const KeySpec& spec, const ConfigValue& value) {
 TEST(ConfigRegistry, DefaultRegistryIsSound) {
   const auto& registry = default_registry();
   EXPECT_THAT(registry.problems(), IsEmpty());
-  // OdometryConfig has 36 fields (4 preprocess, 6 imu, 5 extrinsic, 6 map, 9 update, 6 init);
+  // OdometryConfig has 37 fields (5 preprocess, 6 imu, 5 extrinsic, 6 map, 9 update, 6 init);
   // the daemon's sections 44 (11 lidar, 8 imu, 14 publish, 11 runtime).
-  EXPECT_EQ(registry.keys().size(), 36U + 44U);
+  EXPECT_EQ(registry.keys().size(), 37U + 44U);
   std::set<std::string> paths;
   for (const auto& spec : registry.keys()) {
     EXPECT_TRUE(paths.insert(spec.path).second) << spec.path;

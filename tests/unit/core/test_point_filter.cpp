@@ -53,6 +53,31 @@ TEST(RangeFilter, BlindMaxRangeDecimationAndNonFinite) {
   EXPECT_GT(exp_rejected, 1000U);
 }
 
+// point_filter_num 0: the step follows the sweep's size, so one default fits every sensor.
+TEST(RangeFilter, DecimationFromTargetPointsFitsEverySensor) {
+  PreprocessConfig cfg;
+  ASSERT_EQ(cfg.point_filter_num, 0);
+  ASSERT_EQ(cfg.target_points, 32000);
+  EXPECT_EQ(decimation_step(cfg, 64 * 1024), 2);    // OS1-64 1024x10
+  EXPECT_EQ(decimation_step(cfg, 128 * 2048), 8);   // OS1-128 2048x10
+  EXPECT_EQ(decimation_step(cfg, 32 * 1024), 1);    // OS1-32 1024x10
+  EXPECT_EQ(decimation_step(cfg, 28800), 1);        // VLP-16 at 10 Hz
+  EXPECT_EQ(decimation_step(cfg, 0), 1);            // empty sweep
+  cfg.point_filter_num = 5;  // an explicit step wins
+  EXPECT_EQ(decimation_step(cfg, 128 * 2048), 5);
+  // The filter applies it: an OS1-128-sized sweep, all in range, keeps every 8th point.
+  cfg.point_filter_num = 0;
+  cfg.blind = 0.0;
+  cfg.max_range = 1000.0;
+  const std::vector<LidarPoint> pts = random_points(128 * 2048, 30.0, 2);
+  std::vector<LidarPoint> out;
+  EXPECT_EQ(range_filter(pts, cfg, out), 0U);
+  ASSERT_EQ(out.size(), (pts.size() + 7) / 8);
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    ASSERT_EQ(out[i].offset_ns, pts[8 * i].offset_ns) << i;
+  }
+}
+
 TEST(VoxelFilter, MatchesBruteForceCentroids) {
   VoxelFilter filter;
   for (const double voxel : {0.1, 0.5, 1.3}) {
