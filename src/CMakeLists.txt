@@ -6,6 +6,7 @@ add_subdirectory(sim)
 add_subdirectory(dataset)
 add_subdirectory(eval)
 add_subdirectory(config)
+add_subdirectory(setup)
 # Runtime (rings, threads), DDS publishing and the daemon: added as their folders appear.
 foreach(part runtime publish app)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)

@@ -14,18 +14,18 @@
 #include <utility>
 #include <vector>
 
-#include "common/cli.hpp"
-#include "common/sensor_setup.hpp"
 #include "imu_source.hpp"
 #include "liod/config/config.hpp"
 #include "liod/drivers/sensor/lidar_stream.hpp"
+#include "liod/setup/cli.hpp"
+#include "liod/setup/sensor_setup.hpp"
 #include "pipeline.hpp"
 
 namespace {
 
 using liod::app::LogLevel;
-using liod::tools::Cli;
-using liod::tools::CliError;
+using liod::setup::Cli;
+using liod::setup::CliError;
 
 constexpr const char* kDefaultConfig = "/etc/liod/liod.yaml";
 
@@ -82,7 +82,7 @@ std::expected<liod::config::LiodConfig, std::string> load_checked(
     const std::string& path, const std::vector<std::string>& sets) {
   auto cfg = load(path, sets);
   if (!cfg) return cfg;
-  auto stream = liod::drivers::sensor::make_lidar_stream(liod::tools::sensor_spec_from(cfg->lidar));
+  auto stream = liod::drivers::sensor::make_lidar_stream(liod::setup::sensor_spec_from(cfg->lidar));
   if (!stream) {
     return std::unexpected(path +
                            ": lidar.model / lidar.metadata / lidar.calibration: " + stream.error());

@@ -19,7 +19,6 @@
 #include <utility>
 #include <vector>
 
-#include "common/sensor_setup.hpp"
 #include "host_clock.hpp"
 #include "imu_source.hpp"
 #include "liod/core/arrival_offset.hpp"
@@ -37,6 +36,7 @@
 #include "liod/runtime/recycling_channel.hpp"
 #include "liod/runtime/spsc_ring.hpp"
 #include "liod/runtime/thread_role.hpp"
+#include "liod/setup/sensor_setup.hpp"
 
 namespace liod::app {
 namespace {
@@ -139,14 +139,14 @@ class LivePipeline final : public Pipeline {
       *n = std::move(*notifier);
     }
 
-    const drivers::sensor::SensorSpec spec = tools::sensor_spec_from(cfg_.lidar);
+    const drivers::sensor::SensorSpec spec = liod::setup::sensor_spec_from(cfg_.lidar);
     auto lidar_stream = drivers::sensor::make_lidar_stream(spec);
     if (!lidar_stream)
       return std::unexpected("lidar.model / lidar.metadata: " + lidar_stream.error());
     lidar_stream_ = std::move(*lidar_stream);
 
     // The same extrinsic rule as liod-replay: an Ouster's from its metadata (with imu.rotation).
-    if (auto ext = tools::apply_metadata_extrinsic(cfg_, *lidar_stream_); !ext) {
+    if (auto ext = liod::setup::apply_metadata_extrinsic(cfg_, *lidar_stream_); !ext) {
       return std::unexpected(ext.error());
     }
     remap_axes_ = !cfg_.imu.rotation.isIdentity(0.0);
@@ -439,7 +439,7 @@ class LivePipeline final : public Pipeline {
       }
       ImuRecord r = record;
       // imu.rotation: the device's axes into liod's IMU frame (identity: nothing to do).
-      if (self->remap_axes_) tools::remap_imu_axes(self->cfg_.imu, r.sample);
+      if (self->remap_axes_) liod::setup::remap_imu_axes(self->cfg_.imu, r.sample);
       if (self->cfg_.publish.imu_rate) {
         (void)self->fast_imu_->push_drop_oldest(ImuRecord(r));
         self->output_notifier_->notify();

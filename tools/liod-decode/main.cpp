@@ -9,16 +9,16 @@
 #include <system_error>
 #include <vector>
 
-#include "common/cli.hpp"
 #include "liod/dataset/imu_csv.hpp"
 #include "liod/dataset/pcd.hpp"
 #include "liod/drivers/io/pcap_reader.hpp"
 #include "liod/drivers/sensor/lidar_stream.hpp"
+#include "liod/setup/cli.hpp"
 
 namespace {
 
-using liod::tools::Cli;
-using liod::tools::CliError;
+using liod::setup::Cli;
+using liod::setup::CliError;
 using nlohmann::json;
 namespace io = liod::drivers::io;
 namespace sensor = liod::drivers::sensor;

@@ -9,9 +9,9 @@
 #include <numbers>
 #include <string>
 
-#include "common/cli.hpp"
 #include "liod/dataset/trajectory_io.hpp"
 #include "liod/publish/odometry_message.hpp"
+#include "liod/setup/cli.hpp"
 #include "nav_msgs.h"
 
 namespace {
@@ -55,14 +55,14 @@ struct Participant {
 };
 
 int run(int argc, char** argv) {
-  const liod::tools::Cli cli(argc, argv, {"topic", "domain", "count", "timeout", "tum"},
+  const liod::setup::Cli cli(argc, argv, {"topic", "domain", "count", "timeout", "tum"},
                              {"help", "quiet"});
   if (cli.flag("help")) {
     std::fputs(kUsage, stdout);
     return 0;
   }
   if (!cli.positional().empty()) {
-    throw liod::tools::CliError("unexpected argument '" + cli.positional().front() + "'");
+    throw liod::setup::CliError("unexpected argument '" + cli.positional().front() + "'");
   }
   const std::string topic = cli.str("topic", "/liod/odometry");
   const auto domain = static_cast<dds_domainid_t>(cli.integer("domain", 0, 0, 232));
@@ -70,7 +70,7 @@ int run(int argc, char** argv) {
   const double timeout_s = cli.real("timeout", 0.0, 0.0, 1e6);
   const bool quiet = cli.flag("quiet");
   const auto dds_topic = liod::publish::to_dds_topic_name(topic);
-  if (!dds_topic) throw liod::tools::CliError("--topic: " + dds_topic.error());
+  if (!dds_topic) throw liod::setup::CliError("--topic: " + dds_topic.error());
 
   std::FILE* tum = nullptr;
   if (cli.has("tum")) {
@@ -182,7 +182,7 @@ int run(int argc, char** argv) {
 int main(int argc, char** argv) {
   try {
     return run(argc, argv);
-  } catch (const liod::tools::CliError& e) {
+  } catch (const liod::setup::CliError& e) {
     std::fprintf(stderr, "liod-echo: %s\n", e.what());
     return kExitUsage;
   }

@@ -1,3 +1,3 @@
 liod_add_tool(liod-eval SOURCES main.cpp
               DEPS liod_dataset liod_eval liod_plot nlohmann_json::nlohmann_json)
-target_include_directories(liod-eval PRIVATE ${PROJECT_SOURCE_DIR}/tools)
+target_link_libraries(liod-eval PRIVATE liod_setup)

@@ -10,10 +10,10 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "common/cli.hpp"
 #include "liod/dataset/trajectory_io.hpp"
 #include "liod/eval/metrics.hpp"
 #include "liod/eval/plot.hpp"
+#include "liod/setup/cli.hpp"
 
 /// fontconfig (used by cairo's toy text API) keeps its configuration in process-global caches that
 /// are never freed; LeakSanitizer would report them in ASan builds.
@@ -127,8 +127,8 @@ void print_report(const liod::eval::EvaluationResult& r, bool scale, double max_
 }
 
 int run(int argc, char** argv) {
-  using liod::tools::Cli;
-  using liod::tools::CliError;
+  using liod::setup::Cli;
+  using liod::setup::CliError;
   const Cli cli(argc, argv,
                 {"gt", "est", "gt-format", "est-format", "kitti-frame", "max-dt", "step-frames",
                  "plot", "title", "json"},
@@ -216,7 +216,7 @@ int run(int argc, char** argv) {
 int main(int argc, char** argv) {
   try {
     return run(argc, argv);
-  } catch (const liod::tools::CliError& e) {
+  } catch (const liod::setup::CliError& e) {
     std::cerr << "liod-eval: " << e.what() << "\n";
     return kExitUsage;
   } catch (const std::exception& e) {

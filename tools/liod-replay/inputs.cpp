@@ -2,12 +2,12 @@
 
 #include <cstdio>
 
-#include "common/sensor_setup.hpp"
 #include "liod-replay/external_imu.hpp"
 #include "liod/dataset/imu_csv.hpp"
 #include "liod/dataset/recording.hpp"
 #include "liod/drivers/io/pcap_reader.hpp"
 #include "liod/drivers/sensor/lidar_stream.hpp"
+#include "liod/setup/sensor_setup.hpp"
 
 namespace liod::tools {
 namespace {
@@ -206,7 +206,7 @@ std::expected<std::unique_ptr<InputSource>, std::string> open_own_input(
     bool external_imu) {
   std::error_code ec;
   if (std::filesystem::is_regular_file(path, ec) && is_pcap(path)) {
-    auto stream = drivers::sensor::make_lidar_stream(sensor_spec_from(cfg.lidar));
+    auto stream = drivers::sensor::make_lidar_stream(setup::sensor_spec_from(cfg.lidar));
     if (!stream) return std::unexpected("lidar.model / lidar.metadata: " + stream.error());
     if (!external_imu && cfg.imu.source != "lidar") {
       return std::unexpected("imu.source is '" + cfg.imu.source +
@@ -219,7 +219,7 @@ std::expected<std::unique_ptr<InputSource>, std::string> open_own_input(
                              " has no built-in IMU: give the external IMU's log with --imu-input "
                              "FILE and imu.source can / xsens_serial / xsens_usb");
     }
-    auto ext = apply_metadata_extrinsic(cfg, **stream);
+    auto ext = setup::apply_metadata_extrinsic(cfg, **stream);
     if (!ext) return std::unexpected(ext.error());
     note = *ext;
     drivers::io::PcapFilter filter;

@@ -13,19 +13,19 @@
 #include <string>
 #include <vector>
 
-#include "common/cli.hpp"
-#include "common/sensor_setup.hpp"
 #include "liod-replay/inputs.hpp"
 #include "liod/config/config.hpp"
 #include "liod/core/odometry.hpp"
 #include "liod/core/scan_imu_sync.hpp"
 #include "liod/dataset/trajectory_io.hpp"
 #include "liod/eval/streaming_summary.hpp"
+#include "liod/setup/cli.hpp"
+#include "liod/setup/sensor_setup.hpp"
 
 namespace {
 
-using liod::tools::Cli;
-using liod::tools::CliError;
+using liod::setup::Cli;
+using liod::setup::CliError;
 using nlohmann::json;
 
 constexpr const char* kHelp = R"(liod-replay: run liod's estimator on a recording
@@ -184,7 +184,7 @@ int run(int argc, char** argv) {
   std::size_t scans_seen = 0;
   while (source.next(event)) {
     if (event.kind == liod::tools::InputEvent::Kind::kImu) {
-      liod::tools::remap_imu_axes(cfg->imu, event.imu);
+      liod::setup::remap_imu_axes(cfg->imu, event.imu);
       sync.push_imu(event.imu);
       continue;
     }

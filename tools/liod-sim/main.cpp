@@ -17,7 +17,6 @@
 #include <random>
 #include <thread>
 
-#include "common/cli.hpp"
 #include "liod-sim/hesai_wire.hpp"
 #include "liod-sim/imu_logs.hpp"
 #include "liod-sim/livox_wire.hpp"
@@ -27,12 +26,13 @@
 #include "liod/dataset/recording.hpp"
 #include "liod/dataset/trajectory_io.hpp"
 #include "liod/drivers/io/pcap_writer.hpp"
+#include "liod/setup/cli.hpp"
 #include "liod/sim/simulation.hpp"
 
 namespace {
 
-using liod::tools::Cli;
-using liod::tools::CliError;
+using liod::setup::Cli;
+using liod::setup::CliError;
 using nlohmann::json;
 
 constexpr const char* kHesaiAngleFile = "hesai_angle_correction.csv";

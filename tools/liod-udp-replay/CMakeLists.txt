@@ -1,2 +1,2 @@
 liod_add_tool(liod-udp-replay SOURCES main.cpp DEPS liod_drivers_io Threads::Threads)
-target_include_directories(liod-udp-replay PRIVATE ${PROJECT_SOURCE_DIR}/tools)
+target_link_libraries(liod-udp-replay PRIVATE liod_setup)

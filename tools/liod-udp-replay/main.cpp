@@ -7,9 +7,9 @@
 #include <thread>
 #include <vector>
 
-#include "common/cli.hpp"
 #include "liod/drivers/io/pcap_reader.hpp"
 #include "liod/drivers/io/udp_replayer.hpp"
+#include "liod/setup/cli.hpp"
 
 namespace {
 
@@ -44,7 +44,7 @@ std::uint16_t parse_port(const std::string& text, const std::string& what) {
     used = 0;
   }
   if (used != text.size() || v == 0 || v > 65535) {
-    throw liod::tools::CliError("--port " + what + ": '" + text + "' is not a port 1-65535");
+    throw liod::setup::CliError("--port " + what + ": '" + text + "' is not a port 1-65535");
   }
   return static_cast<std::uint16_t>(v);
 }
@@ -58,7 +58,7 @@ Mapping parse_mapping(const std::string& arg) {
 }
 
 int run(int argc, char** argv) {
-  const liod::tools::Cli cli(argc, argv, {"input", "port", "to", "speed"}, {"help"});
+  const liod::setup::Cli cli(argc, argv, {"input", "port", "to", "speed"}, {"help"});
   if (cli.flag("help")) {
     std::fputs(kHelp, stdout);
     return 0;
@@ -66,7 +66,7 @@ int run(int argc, char** argv) {
   const std::string input = cli.required("input");
   std::vector<Mapping> mappings;
   for (const std::string& p : cli.all("port")) mappings.push_back(parse_mapping(p));
-  if (mappings.empty()) throw liod::tools::CliError("--port is required (see --help)");
+  if (mappings.empty()) throw liod::setup::CliError("--port is required (see --help)");
   const double speed = cli.real("speed", 1.0, 0.0, 1000.0);
   const std::string to = cli.str("to", "127.0.0.1");
 
@@ -120,7 +120,7 @@ int run(int argc, char** argv) {
 int main(int argc, char** argv) {
   try {
     return run(argc, argv);
-  } catch (const liod::tools::CliError& e) {
+  } catch (const liod::setup::CliError& e) {
     std::fprintf(stderr, "liod-udp-replay: %s\n", e.what());
     return 2;
   } catch (const std::exception& e) {

@@ -13,7 +13,7 @@
 #include "liod/drivers/ouster/metadata.hpp"
 #include "liod/drivers/sensor/lidar_stream.hpp"
 
-namespace liod::tools {
+namespace liod::setup {
 
 inline drivers::sensor::SensorSpec sensor_spec_from(const config::LidarInputConfig& lidar) {
   drivers::sensor::SensorSpec spec;
@@ -56,4 +56,4 @@ inline void remap_imu_axes(const config::ImuInputConfig& imu, ImuSample& s) {
   s.gyro_radps = imu.rotation * s.gyro_radps;
 }
 
-}  // namespace liod::tools
+}  // namespace liod::setup

@@ -13,7 +13,7 @@
 #include <string_view>
 #include <vector>
 
-namespace liod::tools {
+namespace liod::setup {
 
 struct CliError : std::runtime_error {
   using std::runtime_error::runtime_error;
@@ -141,4 +141,4 @@ class Cli {
   std::vector<std::string> positional_;
 };
 
-}  // namespace liod::tools
+}  // namespace liod::setup
