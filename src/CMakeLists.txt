@@ -3,6 +3,7 @@
 add_subdirectory(math)
 add_subdirectory(core)
 add_subdirectory(sim)
+add_subdirectory(simwire)
 add_subdirectory(dataset)
 add_subdirectory(eval)
 add_subdirectory(config)

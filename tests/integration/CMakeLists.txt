@@ -19,15 +19,15 @@ liod_add_test(test_odometry_alloc SOURCES test_odometry_alloc.cpp DEPS liod_core
               LABELS integration core TIMEOUT 120)
 # liod-sim's wire-format output decoded by liod's own drivers.
 liod_add_test(test_sim_wire
-              SOURCES test_sim_wire.cpp ${PROJECT_SOURCE_DIR}/tools/liod-sim/velodyne_wire.cpp
-              DEPS liod_dataset liod_sim liod_drivers_io liod_drivers_ouster liod_drivers_velodyne
+              SOURCES test_sim_wire.cpp
+              DEPS liod_dataset liod_sim liod_simwire liod_drivers_io liod_drivers_ouster
+                   liod_drivers_velodyne
                    liod_drivers_livox liod_drivers_can liod_drivers_xsens liod_drivers_sensor
               LABELS integration sim drivers TIMEOUT 300)
 target_compile_definitions(test_sim_wire PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
                            LIOD_REPLAY_BIN="$<TARGET_FILE:liod-replay>"
                            LIOD_DECODE_BIN="$<TARGET_FILE:liod-decode>"
                            LIOD_EVAL_BIN="$<TARGET_FILE:liod-eval>")
-target_include_directories(test_sim_wire PRIVATE ${PROJECT_SOURCE_DIR}/tools)
 add_dependencies(test_sim_wire liod-sim liod-replay liod-decode liod-eval)
 # liod-replay on an Ouster pcap written by liod-sim: the wire path against the direct path.
 liod_add_test(test_pcap_replay SOURCES test_pcap_replay.cpp

@@ -19,7 +19,6 @@
 #include <vector>
 
 #include "integration/process_helpers.hpp"
-#include "liod-sim/velodyne_wire.hpp"
 #include "liod/dataset/imu_csv.hpp"
 #include "liod/dataset/recording.hpp"
 #include "liod/drivers/can/candump.hpp"
@@ -37,6 +36,7 @@
 #include "liod/drivers/xsens/sample_stream.hpp"
 #include "liod/drivers/xsens/xbus.hpp"
 #include "liod/sim/lidar_model.hpp"
+#include "liod/simwire/velodyne_wire.hpp"
 
 namespace fs = std::filesystem;
 
@@ -347,7 +347,7 @@ TEST_P(SimWireVelodyne, DataPacketsDecodeToTheSimulatedPoints) {
 
 TEST_P(SimWireVelodyne, PositionPacketsCarryPpsLockAndGprmc) {
   liod::drivers::io::PcapFilter filter;
-  filter.destination_ports = {liod::tools::VelodyneWireWriter::kPositionPort};
+  filter.destination_ports = {liod::simwire::VelodyneWireWriter::kPositionPort};
   auto reader = liod::drivers::io::PcapReader::open((dir() / "velodyne.pcap").string(), filter);
   ASSERT_TRUE(reader) << reader.error();
   liod::drivers::io::UdpDatagram d;
@@ -389,20 +389,20 @@ TEST(SimWireVelodyneCalibration, AnOwnUnitGetsAFileTheDecoderReadsBack) {
   liod::sim::LidarModel m;
   std::string error;
   ASSERT_TRUE(liod::sim::make_lidar_model("VLP-16", "", m, error)) << error;
-  const auto model = liod::tools::velodyne_model_for(m);
+  const auto model = liod::simwire::velodyne_model_for(m);
   ASSERT_TRUE(model) << model.error();
   const auto builtin = liod::drivers::velodyne::default_calibration(*model);
-  EXPECT_FALSE(
-      liod::tools::calibration_differs(liod::tools::velodyne_calibration_for(m, *model), builtin));
+  EXPECT_FALSE(liod::simwire::calibration_differs(
+      liod::simwire::velodyne_calibration_for(m, *model), builtin));
   // A unit whose beams deviate from the data sheet: the file describes it exactly.
   m.beams[3].elevation_rad += 0.1 * kDeg;
   m.beams[7].azimuth_offset_rad = -0.25 * kDeg;
-  const auto own = liod::tools::velodyne_calibration_for(m, *model);
-  ASSERT_TRUE(liod::tools::calibration_differs(own, builtin));
+  const auto own = liod::simwire::velodyne_calibration_for(m, *model);
+  ASSERT_TRUE(liod::simwire::calibration_differs(own, builtin));
   auto parsed = liod::drivers::velodyne::parse_calibration_yaml(
-      liod::tools::velodyne_calibration_yaml(own), "generated");
+      liod::simwire::velodyne_calibration_yaml(own), "generated");
   ASSERT_TRUE(parsed) << parsed.error();
-  EXPECT_FALSE(liod::tools::calibration_differs(*parsed, own));
+  EXPECT_FALSE(liod::simwire::calibration_differs(*parsed, own));
   EXPECT_DOUBLE_EQ(parsed->distance_resolution_m, 0.002);
   for (std::size_t i = 0; i < own.lasers.size(); ++i) {
     EXPECT_EQ(parsed->lasers[i].ring, m.ring_of_beam[i]) << "laser " << i;

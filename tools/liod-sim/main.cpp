@@ -17,17 +17,17 @@
 #include <random>
 #include <thread>
 
-#include "liod-sim/hesai_wire.hpp"
-#include "liod-sim/imu_logs.hpp"
-#include "liod-sim/livox_wire.hpp"
-#include "liod-sim/ouster_wire.hpp"
-#include "liod-sim/velodyne_wire.hpp"
 #include "liod/dataset/imu_csv.hpp"
 #include "liod/dataset/recording.hpp"
 #include "liod/dataset/trajectory_io.hpp"
 #include "liod/drivers/io/pcap_writer.hpp"
 #include "liod/setup/cli.hpp"
 #include "liod/sim/simulation.hpp"
+#include "liod/simwire/hesai_wire.hpp"
+#include "liod/simwire/imu_logs.hpp"
+#include "liod/simwire/livox_wire.hpp"
+#include "liod/simwire/ouster_wire.hpp"
+#include "liod/simwire/velodyne_wire.hpp"
 
 namespace {
 
@@ -255,15 +255,15 @@ int run(int argc, char** argv) {
   std::optional<liod::sim::LidarModel> own_model;
   liod::sim::SimulationConfig sim_cfg = cfg;
   if (const auto names = liod::sim::lidar_model_names();
-      cfg.lidar != liod::tools::kXt32ModelName &&
+      cfg.lidar != liod::simwire::kXt32ModelName &&
       std::find(names.begin(), names.end(), cfg.lidar) == names.end()) {
     std::string allowed;
     for (const std::string& n : names) allowed += n + ", ";
     throw CliError("--lidar '" + cfg.lidar + "': allowed " + allowed +
-                   std::string(liod::tools::kXt32ModelName));
+                   std::string(liod::simwire::kXt32ModelName));
   }
-  if (cfg.lidar == liod::tools::kXt32ModelName) {
-    auto m = liod::tools::xt32_lidar_model(cfg.lidar_mode);
+  if (cfg.lidar == liod::simwire::kXt32ModelName) {
+    auto m = liod::simwire::xt32_lidar_model(cfg.lidar_mode);
     if (!m) {
       std::fprintf(stderr, "liod-sim: %s\n", m.error().c_str());
       return 2;
@@ -324,10 +324,10 @@ int run(int argc, char** argv) {
     }
   }
   std::optional<liod::drivers::io::PcapWriter> pcap;
-  std::optional<liod::tools::OusterWireWriter> ouster;
-  std::optional<liod::tools::VelodyneWireWriter> velodyne;
-  std::unique_ptr<liod::tools::LivoxWireWriter> livox;
-  std::optional<liod::tools::HesaiWireWriter> hesai;
+  std::optional<liod::simwire::OusterWireWriter> ouster;
+  std::optional<liod::simwire::VelodyneWireWriter> velodyne;
+  std::unique_ptr<liod::simwire::LivoxWireWriter> livox;
+  std::optional<liod::simwire::HesaiWireWriter> hesai;
   std::string velodyne_calibration_file;
   struct PendingSweep {
     liod::LidarScan scan;
@@ -346,7 +346,7 @@ int run(int argc, char** argv) {
     pcap.emplace(std::move(*p));
     return true;
   };
-  const liod::tools::UdpSink udp_sink =
+  const liod::simwire::UdpSink udp_sink =
       [&pcap, sensor_ip, host_ip](
           liod::StampNs capture_ns, std::uint16_t source_port, std::uint16_t destination_port,
           std::span<const std::uint8_t> bytes) -> std::expected<void, std::string> {
@@ -360,13 +360,13 @@ int run(int argc, char** argv) {
     return pcap->write(d);
   };
   if (wire == "velodyne") {
-    auto w = liod::tools::VelodyneWireWriter::create(lidar, udp_sink);
+    auto w = liod::simwire::VelodyneWireWriter::create(lidar, udp_sink);
     if (!w) throw CliError(w.error());
-    if (liod::tools::calibration_differs(
+    if (liod::simwire::calibration_differs(
             w->calibration(), liod::drivers::velodyne::default_calibration(w->model()))) {
       velodyne_calibration_file = "velodyne_calibration.yaml";
       std::ofstream f(out_dir / velodyne_calibration_file);
-      f << liod::tools::velodyne_calibration_yaml(w->calibration());
+      f << liod::simwire::velodyne_calibration_yaml(w->calibration());
       if (!f) {
         std::fprintf(stderr, "liod-sim: %s: write failed\n",
                      (out_dir / velodyne_calibration_file).c_str());
@@ -377,17 +377,17 @@ int run(int argc, char** argv) {
     velodyne.emplace(std::move(*w));
   }
   if (wire == "livox") {
-    auto w = liod::tools::LivoxWireWriter::create(lidar, sim.imu().samples, udp_sink);
+    auto w = liod::simwire::LivoxWireWriter::create(lidar, sim.imu().samples, udp_sink);
     if (!w) throw CliError(w.error());
     if (!open_pcap("livox.pcap")) return 1;
     livox = std::move(*w);
   }
   if (wire == "hesai") {
-    auto w = liod::tools::HesaiWireWriter::create(lidar, udp_sink);
+    auto w = liod::simwire::HesaiWireWriter::create(lidar, udp_sink);
     if (!w) throw CliError(w.error());
     const std::pair<const char*, std::string> files[] = {
-        {kHesaiAngleFile, liod::tools::hesai_angle_csv(w->calibration().angles)},
-        {kHesaiFiretimeFile, liod::tools::hesai_firetime_csv(w->calibration().firetimes)}};
+        {kHesaiAngleFile, liod::simwire::hesai_angle_csv(w->calibration().angles)},
+        {kHesaiFiretimeFile, liod::simwire::hesai_firetime_csv(w->calibration().firetimes)}};
     for (const auto& [name, text] : files) {
       std::ofstream f(out_dir / name);
       f << text;
@@ -400,11 +400,11 @@ int run(int argc, char** argv) {
     hesai.emplace(std::move(*w));
   }
   if (wire == "ouster") {
-    auto meta = liod::tools::ouster_metadata_for(lidar.config().model, cfg.T_imu_lidar);
+    auto meta = liod::simwire::ouster_metadata_for(lidar.config().model, cfg.T_imu_lidar);
     if (!meta) throw CliError(meta.error());
     {
       std::ofstream f(out_dir / "ouster_metadata.json");
-      f << liod::tools::ouster_metadata_json(*meta);
+      f << liod::simwire::ouster_metadata_json(*meta);
       if (!f) {
         std::fprintf(stderr, "liod-sim: %s: write failed\n",
                      (out_dir / "ouster_metadata.json").c_str());
@@ -412,7 +412,7 @@ int run(int argc, char** argv) {
       }
     }
     if (!open_pcap("ouster.pcap")) return 1;
-    liod::tools::PacketSink sink =
+    liod::simwire::PacketSink sink =
         [&pcap, sensor_ip, host_ip](
             liod::StampNs capture_ns, std::uint16_t port,
             std::span<const std::uint8_t> bytes) -> std::expected<void, std::string> {
@@ -425,7 +425,7 @@ int run(int argc, char** argv) {
       d.payload = bytes;
       return pcap->write(d);
     };
-    auto w = liod::tools::OusterWireWriter::create(*meta, sim.imu().samples, std::move(sink));
+    auto w = liod::simwire::OusterWireWriter::create(*meta, sim.imu().samples, std::move(sink));
     if (!w) {
       std::fprintf(stderr, "liod-sim: %s\n", w.error().c_str());
       return 1;
@@ -525,13 +525,13 @@ int run(int argc, char** argv) {
     if (!ok) results.emplace_back(p, std::unexpected(p.string() + ": write failed"));
   }
   const auto clock_offset_ns = liod::from_seconds(imu.clock_offset_s);
-  std::optional<liod::tools::CandumpLogSummary> candump_summary;
-  std::optional<liod::tools::XbusLogSummary> xbus_summary;
-  const liod::tools::CandumpLogOptions candump_options;
-  const liod::tools::XbusLogFileOptions xbus_options;
+  std::optional<liod::simwire::CandumpLogSummary> candump_summary;
+  std::optional<liod::simwire::XbusLogSummary> xbus_summary;
+  const liod::simwire::CandumpLogOptions candump_options;
+  const liod::simwire::XbusLogFileOptions xbus_options;
   if (imu_log_candump) {
-    auto r = liod::tools::write_imu_candump(out_dir / "imu.candump", sim.imu().samples,
-                                            clock_offset_ns, candump_options);
+    auto r = liod::simwire::write_imu_candump(out_dir / "imu.candump", sim.imu().samples,
+                                              clock_offset_ns, candump_options);
     if (r) {
       candump_summary = *r;
     } else {
@@ -539,9 +539,9 @@ int run(int argc, char** argv) {
     }
   }
   if (imu_log_xbus) {
-    auto r =
-        liod::tools::write_imu_xbus(out_dir / "imu.xbus", out_dir / "imu_xbus_times.csv",
-                                    sim.imu().samples, cfg.start_ns, clock_offset_ns, xbus_options);
+    auto r = liod::simwire::write_imu_xbus(out_dir / "imu.xbus", out_dir / "imu_xbus_times.csv",
+                                           sim.imu().samples, cfg.start_ns, clock_offset_ns,
+                                           xbus_options);
     if (r) {
       xbus_summary = *r;
     } else {
@@ -632,7 +632,7 @@ int run(int argc, char** argv) {
     j["wire"] = {{"format", "ouster"},
                  {"lidar_packets", ouster->lidar_packets()},
                  {"imu_packets", ouster->imu_packets()},
-                 {"capture_latency_ns", liod::tools::OusterWireWriter::kCaptureLatencyNs}};
+                 {"capture_latency_ns", liod::simwire::OusterWireWriter::kCaptureLatencyNs}};
   }
   if (velodyne) {
     j["files"]["wire_pcap"] = "velodyne.pcap";
@@ -641,29 +641,29 @@ int run(int argc, char** argv) {
     }
     j["wire"] = {{"format", "velodyne"},
                  {"return_mode", "strongest"},
-                 {"data_port", liod::tools::VelodyneWireWriter::kDataPort},
-                 {"position_port", liod::tools::VelodyneWireWriter::kPositionPort},
+                 {"data_port", liod::simwire::VelodyneWireWriter::kDataPort},
+                 {"position_port", liod::simwire::VelodyneWireWriter::kPositionPort},
                  {"data_packets", velodyne->data_packets()},
                  {"position_packets", velodyne->position_packets()},
                  {"unencodable_returns", velodyne->clamped_returns()},
                  {"distance_resolution_m", velodyne->calibration().distance_resolution_m},
                  {"calibration", velodyne_calibration_file.empty() ? std::string("built-in")
                                                                    : velodyne_calibration_file},
-                 {"capture_latency_ns", liod::tools::VelodyneWireWriter::kCaptureLatencyNs}};
+                 {"capture_latency_ns", liod::simwire::VelodyneWireWriter::kCaptureLatencyNs}};
   }
   if (hesai) {
     j["files"]["wire_pcap"] = "hesai.pcap";
     j["files"]["wire_calibration"] = kHesaiAngleFile;
     j["files"]["wire_firetime"] = kHesaiFiretimeFile;
     j["wire"] = {{"format", "hesai"},
-                 {"model", std::string(liod::tools::kXt32ModelName)},
+                 {"model", std::string(liod::simwire::kXt32ModelName)},
                  {"return_mode", "strongest"},
-                 {"data_port", liod::tools::HesaiWireWriter::kDataPort},
+                 {"data_port", liod::simwire::HesaiWireWriter::kDataPort},
                  {"data_packets", hesai->data_packets()},
                  {"unencodable_returns", hesai->clamped_returns()},
                  {"distance_resolution_m", hesai->distance_unit_m()},
                  {"calibration", "built-in PandarXT32 tables (written as the two CSVs)"},
-                 {"capture_latency_ns", liod::tools::HesaiWireWriter::kCaptureLatencyNs}};
+                 {"capture_latency_ns", liod::simwire::HesaiWireWriter::kCaptureLatencyNs}};
   }
   if (livox) {
     j["files"]["wire_pcap"] = "livox.pcap";
@@ -676,7 +676,7 @@ int run(int argc, char** argv) {
                  {"imu_packets", livox->imu_packets()},
                  {"retimed_points", livox->encoder_stats().retimed},
                  {"clamped_points", livox->encoder_stats().clamped},
-                 {"capture_latency_ns", liod::tools::LivoxWireWriter::kCaptureLatencyNs}};
+                 {"capture_latency_ns", liod::simwire::LivoxWireWriter::kCaptureLatencyNs}};
   }
   if (candump_summary) {
     j["files"]["imu_candump"] = "imu.candump";

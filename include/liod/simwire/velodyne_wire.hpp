@@ -21,12 +21,12 @@
 #include <string>
 #include <vector>
 
-#include "liod-sim/wire_common.hpp"
 #include "liod/drivers/velodyne/velodyne.hpp"
 #include "liod/sim/lidar_model.hpp"
 #include "liod/sim/scan_simulator.hpp"
+#include "liod/simwire/wire_common.hpp"
 
-namespace liod::tools {
+namespace liod::simwire {
 
 /// The decoder model of a simulator model (VLP-16, VLP-32C, HDL-32E); an error otherwise.
 std::expected<drivers::velodyne::Model, std::string> velodyne_model_for(
@@ -100,4 +100,4 @@ class VelodyneWireWriter {
   std::size_t clamped_ = 0;
 };
 
-}  // namespace liod::tools
+}  // namespace liod::simwire

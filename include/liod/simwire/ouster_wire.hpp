@@ -19,7 +19,7 @@
 #include "liod/sim/lidar_model.hpp"
 #include "liod/sim/scan_simulator.hpp"
 
-namespace liod::tools {
+namespace liod::simwire {
 
 /// Receives one UDP payload: its capture time [ns], destination port and bytes.
 using PacketSink = std::function<std::expected<void, std::string>(StampNs, std::uint16_t,
@@ -74,4 +74,4 @@ class OusterWireWriter {
   std::vector<std::uint16_t> reflectivity_;
 };
 
-}  // namespace liod::tools
+}  // namespace liod::simwire

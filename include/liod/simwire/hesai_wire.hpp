@@ -29,12 +29,12 @@
 #include <string_view>
 #include <vector>
 
-#include "liod-sim/wire_common.hpp"
 #include "liod/drivers/hesai/hesai.hpp"
 #include "liod/sim/lidar_model.hpp"
 #include "liod/sim/scan_simulator.hpp"
+#include "liod/simwire/wire_common.hpp"
 
-namespace liod::tools {
+namespace liod::simwire {
 
 /// The simulator model name of the XT32 (the vendor's, as liod's config takes it).
 inline constexpr std::string_view kXt32ModelName = "PandarXT32";
@@ -97,4 +97,4 @@ class HesaiWireWriter {
   bool packet_has_returns_ = false;
 };
 
-}  // namespace liod::tools
+}  // namespace liod::simwire

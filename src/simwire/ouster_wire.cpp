@@ -1,4 +1,4 @@
-#include "liod-sim/ouster_wire.hpp"
+#include "liod/simwire/ouster_wire.hpp"
 
 #include <Eigen/Geometry>
 #include <cmath>
@@ -7,7 +7,7 @@
 
 #include "liod/drivers/ouster/imu.hpp"
 
-namespace liod::tools {
+namespace liod::simwire {
 namespace {
 
 constexpr double kRadToDeg = 180.0 / std::numbers::pi;
@@ -204,4 +204,4 @@ std::expected<void, std::string> OusterWireWriter::finish() {
   return emit_imu_until(std::numeric_limits<StampNs>::max());
 }
 
-}  // namespace liod::tools
+}  // namespace liod::simwire

@@ -1,4 +1,4 @@
-#include "liod-sim/imu_logs.hpp"
+#include "liod/simwire/imu_logs.hpp"
 
 #include <array>
 #include <cstdio>
@@ -10,7 +10,7 @@
 #include "liod/drivers/xsens/sample_stream.hpp"
 #include "liod/drivers/xsens/xbus_log.hpp"
 
-namespace liod::tools {
+namespace liod::simwire {
 
 std::expected<CandumpLogSummary, std::string> write_imu_candump(const std::filesystem::path& path,
                                                                 std::span<const ImuSample> samples,
@@ -76,4 +76,4 @@ std::expected<XbusLogSummary, std::string> write_imu_xbus(const std::filesystem:
   return summary;
 }
 
-}  // namespace liod::tools
+}  // namespace liod::simwire

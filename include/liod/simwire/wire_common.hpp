@@ -10,11 +10,11 @@
 
 #include "liod/core/stamp.hpp"
 
-namespace liod::tools {
+namespace liod::simwire {
 
 /// Receives one UDP payload: its capture time [ns, LiDAR clock], source and destination ports and
 /// bytes (valid during the call only).
 using UdpSink = std::function<std::expected<void, std::string>(
     StampNs, std::uint16_t, std::uint16_t, std::span<const std::uint8_t>)>;
 
-}  // namespace liod::tools
+}  // namespace liod::simwire

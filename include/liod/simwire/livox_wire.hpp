@@ -16,13 +16,13 @@
 #include <string>
 #include <vector>
 
-#include "liod-sim/wire_common.hpp"
 #include "liod/core/imu_sample.hpp"
 #include "liod/core/scan.hpp"
 #include "liod/drivers/livox/livox.hpp"
 #include "liod/sim/scan_simulator.hpp"
+#include "liod/simwire/wire_common.hpp"
 
-namespace liod::tools {
+namespace liod::simwire {
 
 class LivoxWireWriter {
  public:
@@ -61,4 +61,4 @@ class LivoxWireWriter {
   std::size_t imu_packets_ = 0;
 };
 
-}  // namespace liod::tools
+}  // namespace liod::simwire

@@ -1,11 +1,11 @@
-#include "liod-sim/velodyne_wire.hpp"
+#include "liod/simwire/velodyne_wire.hpp"
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 
-namespace liod::tools {
+namespace liod::simwire {
 namespace {
 
 namespace vel = drivers::velodyne;
@@ -267,4 +267,4 @@ std::expected<void, std::string> VelodyneWireWriter::finish() {
   return {};
 }
 
-}  // namespace liod::tools
+}  // namespace liod::simwire

@@ -18,7 +18,7 @@
 #include "liod/core/imu_sample.hpp"
 #include "liod/core/stamp.hpp"
 
-namespace liod::tools {
+namespace liod::simwire {
 
 struct CandumpLogOptions {
   std::string interface = "can0";
@@ -63,4 +63,4 @@ std::expected<XbusLogSummary, std::string> write_imu_xbus(const std::filesystem:
                                                           StampNs start_ns, StampNs clock_offset_ns,
                                                           const XbusLogFileOptions& options = {});
 
-}  // namespace liod::tools
+}  // namespace liod::simwire

@@ -1,10 +1,10 @@
-#include "liod-sim/livox_wire.hpp"
+#include "liod/simwire/livox_wire.hpp"
 
 #include <array>
 #include <cmath>
 #include <limits>
 
-namespace liod::tools {
+namespace liod::simwire {
 namespace {
 
 namespace lx = drivers::livox;
@@ -90,4 +90,4 @@ std::expected<void, std::string> LivoxWireWriter::finish() {
   return emit_imu_until(std::numeric_limits<StampNs>::max());
 }
 
-}  // namespace liod::tools
+}  // namespace liod::simwire

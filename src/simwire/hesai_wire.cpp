@@ -1,11 +1,11 @@
-#include "liod-sim/hesai_wire.hpp"
+#include "liod/simwire/hesai_wire.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
 
-namespace liod::tools {
+namespace liod::simwire {
 namespace {
 
 namespace hs = drivers::hesai;
@@ -226,4 +226,4 @@ std::expected<void, std::string> HesaiWireWriter::finish() {
   return {};
 }
 
-}  // namespace liod::tools
+}  // namespace liod::simwire
