@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include "liod/drivers/bytes.hpp"
+
 namespace liod::drivers::can {
 
 namespace {
@@ -49,9 +51,7 @@ const KindInfo& info(XsensCanKind kind) {
 }
 
 std::uint32_t load_be(const std::uint8_t* p, int bytes) {
-  std::uint32_t v = 0;
-  for (int i = 0; i < bytes; ++i) v = (v << 8) | p[i];
-  return v;
+  return static_cast<std::uint32_t>(load_uint_be(p, static_cast<std::size_t>(bytes)));
 }
 
 std::int16_t load_be_i16(const std::uint8_t* p) {
@@ -59,10 +59,7 @@ std::int16_t load_be_i16(const std::uint8_t* p) {
 }
 
 void store_be(std::uint32_t v, int bytes, std::uint8_t* p) {
-  for (int i = bytes - 1; i >= 0; --i) {
-    p[i] = static_cast<std::uint8_t>(v & 0xFF);
-    v >>= 8;
-  }
+  store_uint_be(p, v, static_cast<std::size_t>(bytes));
 }
 
 // Rounds value / scale to an i16, clamping; returns true when clamped.

@@ -6,22 +6,12 @@
 #include <cmath>
 #include <cstring>
 
+#include "liod/drivers/bytes.hpp"
 #include "liod/drivers/hesai/hesai.hpp"
 #include "time_fields.hpp"
 
 namespace liod::drivers::hesai {
-namespace {
-
-void store_le16(std::uint8_t* p, std::uint16_t v) {
-  p[0] = static_cast<std::uint8_t>(v & 0xFFU);
-  p[1] = static_cast<std::uint8_t>(v >> 8);
-}
-
-void store_le32(std::uint8_t* p, std::uint32_t v) {
-  for (int i = 0; i < 4; ++i) p[i] = static_cast<std::uint8_t>((v >> (8 * i)) & 0xFFU);
-}
-
-}  // namespace
+namespace {}  // namespace
 
 bool encode_xt32_packet(const Xt32EncodePacket& packet, std::span<std::uint8_t> out) {
   const PacketLayout& l = layout(Model::kPandarXT32);
@@ -62,7 +52,7 @@ bool encode_xt32_packet(const Xt32EncodePacket& packet, std::span<std::uint8_t> 
   for (int b = 0; b < l.blocks; ++b) {
     const Xt32EncodeBlock& blk = packet.blocks[static_cast<std::size_t>(b)];
     std::uint8_t* q = p + l.header_size + l.block_size * static_cast<std::size_t>(b);
-    store_le16(q, blk.azimuth_cdeg);
+    store_le<std::uint16_t>(q, blk.azimuth_cdeg);
     for (int c = 0; c < l.channels; ++c) {
       const auto cu = static_cast<std::size_t>(c);
       std::uint8_t* u = q + 2 + l.unit_size * cu;
@@ -71,22 +61,22 @@ bool encode_xt32_packet(const Xt32EncodePacket& packet, std::span<std::uint8_t> 
       if (std::isfinite(r) && r > 0.0F) {
         raw = static_cast<std::uint16_t>(std::clamp(std::round(r / unit_m), 0.0, kMaxRaw));
       }
-      store_le16(u, raw);
+      store_le<std::uint16_t>(u, raw);
       u[2] = blk.intensity[cu];
     }
   }
 
   std::uint8_t* t = p + l.header_size + l.block_size * static_cast<std::size_t>(l.blocks);
   t[10] = static_cast<std::uint8_t>(packet.return_mode);
-  store_le16(t + 11, packet.motor_rpm);
+  store_le<std::uint16_t>(t + 11, packet.motor_rpm);
   t[13] = static_cast<std::uint8_t>(civil.year - kYearBase);
   t[14] = static_cast<std::uint8_t>(civil.month);
   t[15] = static_cast<std::uint8_t>(civil.day);
   t[16] = static_cast<std::uint8_t>(civil.hour);
   t[17] = static_cast<std::uint8_t>(civil.minute);
   t[18] = static_cast<std::uint8_t>(civil.second);
-  store_le32(t + 19, static_cast<std::uint32_t>(total_us % kUsPerSecond));
-  store_le32(t + 24, packet.sequence);
+  store_le<std::uint32_t>(t + 19, static_cast<std::uint32_t>(total_us % kUsPerSecond));
+  store_le<std::uint32_t>(t + 24, packet.sequence);
   return true;
 }
 

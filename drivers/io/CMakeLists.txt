@@ -2,6 +2,6 @@
 pkg_check_modules(LIBPCAP REQUIRED IMPORTED_TARGET libpcap)
 
 liod_add_library(liod_drivers_io
-  SOURCES pcap_reader.cpp pcap_writer.cpp udp_receiver.cpp udp_replayer.cpp
+  SOURCES udp_datagram.cpp pcap_reader.cpp pcap_writer.cpp udp_receiver.cpp udp_replayer.cpp
   DEPS liod_core
   PRIVATE_DEPS PkgConfig::LIBPCAP)

@@ -7,6 +7,8 @@
 #include <cstdio>
 #include <utility>
 
+#include "liod/drivers/bytes.hpp"
+
 namespace liod::drivers::io {
 namespace {
 
@@ -37,10 +39,6 @@ constexpr std::size_t kFragmentBlocks =
     (kMaxIpv4PayloadBytes + kFragmentUnitBytes - 1) / kFragmentUnitBytes;
 constexpr std::size_t kBitsPerWord = 64;
 constexpr std::size_t kBitmapWords = (kFragmentBlocks + kBitsPerWord - 1) / kBitsPerWord;
-
-std::uint16_t load_be16(const std::uint8_t* p) {
-  return static_cast<std::uint16_t>((static_cast<unsigned>(p[0]) << 8) | p[1]);
-}
 
 /// One datagram being reassembled from its IPv4 fragments.
 struct Reassembly {
@@ -120,7 +118,8 @@ struct PcapReader::Impl {
         malformed = true;
         return std::nullopt;
       }
-      return NetworkPacket{load_be16(frame.data() + protocol_offset), frame.subspan(header)};
+      return NetworkPacket{load_be<std::uint16_t>(frame.data() + protocol_offset),
+                           frame.subspan(header)};
     };
     switch (link_type) {
       case DLT_EN10MB: {
@@ -130,7 +129,7 @@ struct PcapReader::Impl {
             malformed = true;
             return std::nullopt;
           }
-          const std::uint16_t type = load_be16(frame.data() + offset);
+          const std::uint16_t type = load_be<std::uint16_t>(frame.data() + offset);
           if (type == kEthertypeVlan || type == kEthertypeQinQ) {
             offset += kVlanTagBytes;
             continue;
@@ -235,7 +234,7 @@ struct PcapReader::Impl {
         ip.size() < header + kUdpHeaderBytes) {
       return false;
     }
-    return load_be16(ip.data() + header + kUdpLengthOffset) == ip.size() - header;
+    return load_be<std::uint16_t>(ip.data() + header + kUdpLengthOffset) == ip.size() - header;
   }
 
   /// The UDP datagram of one frame, if any (counters updated for everything else).
@@ -264,9 +263,9 @@ struct PcapReader::Impl {
       constexpr std::size_t kProtocolOffset = 9;
       constexpr std::size_t kSourceOffset = 12;
       constexpr std::size_t kDestinationOffset = 16;
-      std::size_t total = load_be16(ip.data() + kTotalLengthOffset);
+      std::size_t total = load_be<std::uint16_t>(ip.data() + kTotalLengthOffset);
       const std::uint8_t protocol = ip[kProtocolOffset];
-      const std::uint16_t flags = load_be16(ip.data() + kFlagsOffset);
+      const std::uint16_t flags = load_be<std::uint16_t>(ip.data() + kFlagsOffset);
       const bool more = (flags & kIpv4MoreFragments) != 0;
       const std::size_t frag_offset = (flags & kIpv4FragmentOffsetMask) * kFragmentUnitBytes;
       if (header < kIpv4MinHeaderBytes || total < header || total > ip.size()) {
@@ -287,7 +286,8 @@ struct PcapReader::Impl {
       const Bytes body = ip.subspan(header, total - header);
       if (more || frag_offset != 0) {
         l4 = add_fragment(ip.data() + kSourceOffset, ip.data() + kDestinationOffset,
-                          load_be16(ip.data() + kIdOffset), protocol, frag_offset, body, more);
+                          load_be<std::uint16_t>(ip.data() + kIdOffset), protocol, frag_offset,
+                          body, more);
         if (l4.empty()) return false;
       } else {
         l4 = body;
@@ -301,7 +301,8 @@ struct PcapReader::Impl {
       constexpr std::size_t kNextHeaderOffset = 6;
       constexpr std::size_t kSourceOffset = 8;
       constexpr std::size_t kDestinationOffset = 24;
-      const std::size_t end = kIpv6HeaderBytes + load_be16(ip.data() + kPayloadLengthOffset);
+      const std::size_t end =
+          kIpv6HeaderBytes + load_be<std::uint16_t>(ip.data() + kPayloadLengthOffset);
       if (end > ip.size()) {
         ++counters.malformed;
         return false;
@@ -339,13 +340,13 @@ struct PcapReader::Impl {
       ++counters.malformed;
       return false;
     }
-    const std::size_t udp_length = load_be16(l4.data() + kLengthOffset);
+    const std::size_t udp_length = load_be<std::uint16_t>(l4.data() + kLengthOffset);
     if (udp_length < kUdpHeaderBytes || udp_length > l4.size()) {
       ++counters.malformed;
       return false;
     }
-    const std::uint16_t source_port = load_be16(l4.data());
-    const std::uint16_t destination_port = load_be16(l4.data() + 2);
+    const std::uint16_t source_port = load_be<std::uint16_t>(l4.data());
+    const std::uint16_t destination_port = load_be<std::uint16_t>(l4.data() + 2);
     const bool port_ok = filter.destination_ports.empty() ||
                          std::find(filter.destination_ports.begin(), filter.destination_ports.end(),
                                    destination_port) != filter.destination_ports.end();
@@ -364,123 +365,6 @@ struct PcapReader::Impl {
     return true;
   }
 };
-
-IpAddress IpAddress::v4(std::uint8_t a, std::uint8_t b, std::uint8_t c, std::uint8_t d) {
-  IpAddress ip;
-  ip.octets[0] = a;
-  ip.octets[1] = b;
-  ip.octets[2] = c;
-  ip.octets[3] = d;
-  return ip;
-}
-
-std::expected<IpAddress, std::string> IpAddress::parse(std::string_view text) {
-  const auto fail = [&] {
-    return std::unexpected("not an IP address: '" + std::string(text) + "'");
-  };
-  IpAddress ip;
-  if (text.find(':') == std::string_view::npos) {
-    std::size_t at = 0;
-    for (int part = 0; part < 4; ++part) {
-      if (part > 0) {
-        if (at >= text.size() || text[at] != '.') return fail();
-        ++at;
-      }
-      unsigned value = 0;
-      const auto [ptr, ec] = std::from_chars(text.data() + at, text.data() + text.size(), value);
-      constexpr unsigned kMaxOctet = 255;
-      if (ec != std::errc{} || value > kMaxOctet || ptr == text.data() + at) return fail();
-      ip.octets[static_cast<std::size_t>(part)] = static_cast<std::uint8_t>(value);
-      at = static_cast<std::size_t>(ptr - text.data());
-    }
-    if (at != text.size()) return fail();
-    return ip;
-  }
-  // IPv6: up to 8 hex groups, at most one "::".
-  ip.family = Family::kV6;
-  std::array<std::uint16_t, 8> head{};
-  std::array<std::uint16_t, 8> tail{};
-  std::size_t n_head = 0;
-  std::size_t n_tail = 0;
-  bool gap = false;
-  std::size_t at = 0;
-  if (text.starts_with("::")) {
-    gap = true;
-    at = 2;
-  }
-  while (at < text.size()) {
-    unsigned value = 0;
-    constexpr int kHex = 16;
-    const auto [ptr, ec] =
-        std::from_chars(text.data() + at, text.data() + text.size(), value, kHex);
-    constexpr unsigned kMaxGroup = 0xFFFF;
-    if (ec != std::errc{} || value > kMaxGroup || n_head + n_tail >= 8) return fail();
-    (gap ? tail[n_tail++] : head[n_head++]) = static_cast<std::uint16_t>(value);
-    at = static_cast<std::size_t>(ptr - text.data());
-    if (at == text.size()) break;
-    if (text[at] != ':') return fail();
-    ++at;
-    if (at < text.size() && text[at] == ':') {
-      if (gap) return fail();
-      gap = true;
-      ++at;
-    } else if (at == text.size()) {
-      return fail();
-    }
-  }
-  if ((!gap && n_head != 8) || (gap && n_head + n_tail > 7)) return fail();
-  std::array<std::uint16_t, 8> groups{};
-  std::copy_n(head.begin(), n_head, groups.begin());
-  std::copy_n(tail.begin(), n_tail, groups.end() - static_cast<std::ptrdiff_t>(n_tail));
-  for (std::size_t g = 0; g < groups.size(); ++g) {
-    ip.octets[2 * g] = static_cast<std::uint8_t>(groups[g] >> 8);
-    ip.octets[2 * g + 1] = static_cast<std::uint8_t>(groups[g] & 0xFF);
-  }
-  return ip;
-}
-
-std::string IpAddress::to_string() const {
-  std::string s;
-  if (family == Family::kV4) {
-    for (std::size_t i = 0; i < 4; ++i) {
-      if (i > 0) s += '.';
-      s += std::to_string(octets[i]);
-    }
-    return s;
-  }
-  std::array<unsigned, 8> groups{};
-  for (std::size_t g = 0; g < groups.size(); ++g) {
-    groups[g] = (static_cast<unsigned>(octets[2 * g]) << 8) | octets[2 * g + 1];
-  }
-  // The longest run (>= 2) of zero groups becomes "::" (RFC 5952 section 4.2).
-  std::size_t best_start = groups.size();
-  std::size_t best_len = 1;
-  for (std::size_t g = 0; g < groups.size();) {
-    if (groups[g] != 0) {
-      ++g;
-      continue;
-    }
-    std::size_t e = g;
-    while (e < groups.size() && groups[e] == 0) ++e;
-    if (e - g > best_len) {
-      best_start = g;
-      best_len = e - g;
-    }
-    g = e;
-  }
-  char buf[8];
-  for (std::size_t g = 0; g < groups.size(); ++g) {
-    if (g == best_start) {
-      s += "::";
-      g += best_len - 1;
-      continue;
-    }
-    if (!s.empty() && s.back() != ':') s += ':';
-    std::snprintf(buf, sizeof(buf), "%x", groups[g]);
-    s += buf;
-  }
-  return s;
-}
 
 std::expected<PcapReader, std::string> PcapReader::open(const std::string& path, PcapFilter filter,
                                                         PcapReaderOptions options) {

@@ -9,6 +9,8 @@
 #include <utility>
 #include <vector>
 
+#include "liod/drivers/bytes.hpp"
+
 namespace liod::drivers::io {
 namespace {
 
@@ -27,11 +29,6 @@ constexpr std::size_t kMaxUdpPayloadBytes = kMaxIpv4Bytes - kIpv4HeaderBytes - k
 /// RFC 791: every host must accept 68-byte packets, so no link has a smaller MTU.
 constexpr std::size_t kMinMtuBytes = 68;
 constexpr int kSnapLenBytes = 262144;
-
-void store_be16(std::uint8_t* p, std::uint16_t v) {
-  p[0] = static_cast<std::uint8_t>(v >> 8);
-  p[1] = static_cast<std::uint8_t>(v & 0xFF);
-}
 
 /// The 32-bit running one's-complement sum of big-endian 16-bit words (RFC 1071 section 4.1); an
 /// odd trailing byte is padded with zero.
@@ -86,20 +83,21 @@ struct PcapWriter::Impl {
     std::uint8_t* f = frame.data();
     std::copy(dst_mac.begin(), dst_mac.end(), f);
     std::copy(options.source_mac.begin(), options.source_mac.end(), f + kMacBytes);
-    store_be16(f + 2 * kMacBytes, kEthertypeIpv4);
+    store_be<std::uint16_t>(f + 2 * kMacBytes, kEthertypeIpv4);
     std::uint8_t* ip = f + kEthernetHeaderBytes;
     ip[0] = kIpv4VersionIhl;
     ip[1] = 0;  // DSCP/ECN
-    store_be16(ip + 2, static_cast<std::uint16_t>(ip_total));
-    store_be16(ip + 4, id);
-    store_be16(ip + 6, static_cast<std::uint16_t>((more ? kIpv4MoreFragments : 0) |
-                                                  (offset_bytes / kFragmentUnitBytes)));
+    store_be<std::uint16_t>(ip + 2, static_cast<std::uint16_t>(ip_total));
+    store_be<std::uint16_t>(ip + 4, id);
+    store_be<std::uint16_t>(ip + 6,
+                            static_cast<std::uint16_t>((more ? kIpv4MoreFragments : 0) |
+                                                       (offset_bytes / kFragmentUnitBytes)));
     ip[8] = options.ttl;
     ip[9] = kProtocolUdp;
-    store_be16(ip + 10, 0);
+    store_be<std::uint16_t>(ip + 10, 0);
     std::copy_n(d.source.octets.begin(), 4, ip + 12);
     std::copy_n(d.destination.octets.begin(), 4, ip + 16);
-    store_be16(ip + 10, fold_complement(sum_be16(ip, kIpv4HeaderBytes, 0)));
+    store_be<std::uint16_t>(ip + 10, fold_complement(sum_be16(ip, kIpv4HeaderBytes, 0)));
     std::memcpy(ip + kIpv4HeaderBytes, data, n);
     pcap_pkthdr h = header_template;
     h.caplen = static_cast<bpf_u_int32>(frame.size());
@@ -161,10 +159,10 @@ std::expected<void, std::string> PcapWriter::write(const UdpDatagram& datagram) 
   const std::size_t udp_len = kUdpHeaderBytes + datagram.payload.size();
   s.udp.resize(udp_len);
   std::uint8_t* u = s.udp.data();
-  store_be16(u, datagram.source_port);
-  store_be16(u + 2, datagram.destination_port);
-  store_be16(u + 4, static_cast<std::uint16_t>(udp_len));
-  store_be16(u + 6, 0);
+  store_be<std::uint16_t>(u, datagram.source_port);
+  store_be<std::uint16_t>(u + 2, datagram.destination_port);
+  store_be<std::uint16_t>(u + 4, static_cast<std::uint16_t>(udp_len));
+  store_be<std::uint16_t>(u + 6, 0);
   if (!datagram.payload.empty()) {
     std::memcpy(u + kUdpHeaderBytes, datagram.payload.data(), datagram.payload.size());
   }
@@ -174,7 +172,7 @@ std::expected<void, std::string> PcapWriter::write(const UdpDatagram& datagram) 
   sum += static_cast<std::uint32_t>(udp_len);
   std::uint16_t udp_checksum = fold_complement(sum_be16(u, udp_len, sum));
   if (udp_checksum == 0) udp_checksum = 0xFFFF;  // 0 means "no checksum" (RFC 768)
-  store_be16(u + 6, udp_checksum);
+  store_be<std::uint16_t>(u + 6, udp_checksum);
 
   std::array<std::uint8_t, kMacBytes> dst_mac = s.options.destination_mac;
   if (is_multicast_v4(datagram.destination)) {

@@ -6,25 +6,13 @@
 #include <cstring>
 #include <limits>
 
+#include "liod/drivers/bytes.hpp"
 #include "liod/drivers/livox/livox.hpp"
 
 namespace liod::drivers::livox {
 namespace {
 
 constexpr std::size_t kImuPacketSize = kHeaderSize + kImuRecordSize;
-
-template <typename T>
-void store_le(std::uint8_t* p, T value) {
-  if constexpr (std::endian::native == std::endian::big && sizeof(T) > 1) {
-    if constexpr (std::is_integral_v<T>) {
-      value = std::byteswap(value);
-    } else {
-      using U = std::conditional_t<sizeof(T) == 4, std::uint32_t, std::uint64_t>;
-      value = std::bit_cast<T>(std::byteswap(std::bit_cast<U>(value)));
-    }
-  }
-  std::memcpy(p, &value, sizeof(T));
-}
 
 struct HeaderFields {
   std::uint8_t version = 0;

@@ -3,6 +3,7 @@
 #include <bit>
 #include <numbers>
 
+#include "liod/drivers/bytes.hpp"
 #include "liod/drivers/ouster/packet.hpp"
 
 namespace liod::drivers::ouster {
@@ -33,22 +34,14 @@ Eigen::Vector3d load_vec3f(const std::uint8_t* p) {
   return {load_le<float>(p), load_le<float>(p + kFloatBytes), load_le<float>(p + 2 * kFloatBytes)};
 }
 
-/// Little-endian store of `bytes` bytes of v, independent of the host byte order.
-void store_le(std::uint8_t* p, std::uint64_t v, std::size_t bytes) {
-  for (std::size_t i = 0; i < bytes; ++i) {
-    p[i] = static_cast<std::uint8_t>(v & 0xFFU);
-    v >>= 8U;
-  }
-}
-
 void store_u64(std::uint8_t* p, std::uint64_t v) {
-  store_le(p, v, sizeof(v));
+  store_uint_le(p, v, sizeof(v));
 }
 
 void store_vec3f(std::uint8_t* p, const Eigen::Vector3d& v) {
   for (int i = 0; i < 3; ++i) {
     const auto bits = std::bit_cast<std::uint32_t>(static_cast<float>(v[i]));
-    store_le(p + static_cast<std::size_t>(i) * kFloatBytes, bits, kFloatBytes);
+    store_uint_le(p + static_cast<std::size_t>(i) * kFloatBytes, bits, kFloatBytes);
   }
 }
 

@@ -8,7 +8,7 @@
 #include <cmath>
 #include <limits>
 
-#include "big_endian.hpp"
+#include "liod/drivers/bytes.hpp"
 #include "liod/drivers/xsens/xbus.hpp"
 
 namespace liod::drivers::xsens {
@@ -48,29 +48,29 @@ bool decode_known(std::uint16_t id, Bytes data, MtData2& out, bool& known) {
   switch (type) {
     case xdi::kPacketCounter:
       if (data.size() != kU16Bytes) return false;
-      out.packet_counter = detail::load_be<std::uint16_t>(data.data());
+      out.packet_counter = drivers::load_be<std::uint16_t>(data.data());
       return true;
     case xdi::kSampleTimeFine:
       if (data.size() != kU32Bytes) return false;
-      out.sample_time_fine = detail::load_be<std::uint32_t>(data.data());
+      out.sample_time_fine = drivers::load_be<std::uint32_t>(data.data());
       return true;
     case xdi::kSampleTimeCoarse:
       if (data.size() != kU32Bytes) return false;
-      out.sample_time_coarse = detail::load_be<std::uint32_t>(data.data());
+      out.sample_time_coarse = drivers::load_be<std::uint32_t>(data.data());
       return true;
     case xdi::kStatusWord:
       if (data.size() != kU32Bytes) return false;
-      out.status_word = detail::load_be<std::uint32_t>(data.data());
+      out.status_word = drivers::load_be<std::uint32_t>(data.data());
       return true;
     case xdi::kBaroPressure:
       // A real MTi-300 capture (docs of [XS-MTI] test_parse_mdata2_number_formats_2) sends a 4-byte
       // u32 [Pa] even when the identifier asks for float64; the size byte decides.
       if (data.size() == kU32Bytes) {
-        out.baro_pressure_pa = detail::load_be<std::uint32_t>(data.data());
+        out.baro_pressure_pa = drivers::load_be<std::uint32_t>(data.data());
         return true;
       }
       if (data.size() == kF64Bytes && (id & xdi::kPrecisionMask) == 3) {
-        const double pa = detail::load_be<double>(data.data());
+        const double pa = drivers::load_be<double>(data.data());
         if (!(pa >= 0.0 && pa < 4.0e9)) return false;
         out.baro_pressure_pa = static_cast<std::uint32_t>(std::lround(pa));
         return true;
@@ -117,7 +117,7 @@ struct Writer {
       ok = false;
       return nullptr;
     }
-    detail::store_be(out.data() + n, id);
+    drivers::store_be(out.data() + n, id);
     out[n + 2] = static_cast<std::uint8_t>(size);
     std::uint8_t* p = out.data() + n + kItemHeaderBytes;
     n += kItemHeaderBytes + size;
@@ -126,7 +126,7 @@ struct Writer {
   template <typename T>
   void scalar(std::uint16_t id, const std::optional<T>& v) {
     if (!v.has_value()) return;
-    if (std::uint8_t* p = item(id, sizeof(T))) detail::store_be(p, *v);
+    if (std::uint8_t* p = item(id, sizeof(T))) drivers::store_be(p, *v);
   }
   template <int N>
   void real(std::uint16_t type, const RealItem<N>& v) {
@@ -183,16 +183,16 @@ std::string_view to_string(MtData2Status s) {
 double decode_real(const std::uint8_t* p, Precision precision) {
   switch (precision) {
     case Precision::kFloat32:
-      return static_cast<double>(detail::load_be<float>(p));
+      return static_cast<double>(drivers::load_be<float>(p));
     case Precision::kFixed1220:
-      return static_cast<double>(detail::load_be<std::int32_t>(p)) / kFixed1220Scale;
+      return static_cast<double>(drivers::load_be<std::int32_t>(p)) / kFixed1220Scale;
     case Precision::kFixed1632: {
-      const auto fraction = detail::load_be<std::uint32_t>(p);
-      const auto integer = detail::load_be<std::int16_t>(p + kU32Bytes);
+      const auto fraction = drivers::load_be<std::uint32_t>(p);
+      const auto integer = drivers::load_be<std::int16_t>(p + kU32Bytes);
       return static_cast<double>(integer) + static_cast<double>(fraction) / kFixed1632Scale;
     }
     case Precision::kFloat64:
-      return detail::load_be<double>(p);
+      return drivers::load_be<double>(p);
   }
   return 0.0;
 }
@@ -204,13 +204,13 @@ void encode_real(double value, Precision precision, std::uint8_t* p) {
   }
   switch (precision) {
     case Precision::kFloat32:
-      detail::store_be(p, static_cast<float>(value));
+      drivers::store_be(p, static_cast<float>(value));
       return;
     case Precision::kFixed1220: {
       constexpr double kMax = static_cast<double>(std::numeric_limits<std::int32_t>::max());
       constexpr double kMin = static_cast<double>(std::numeric_limits<std::int32_t>::min());
       const double raw = std::clamp(std::round(value * kFixed1220Scale), kMin, kMax);
-      detail::store_be(p, static_cast<std::int32_t>(raw));
+      drivers::store_be(p, static_cast<std::int32_t>(raw));
       return;
     }
     case Precision::kFixed1632: {
@@ -221,12 +221,12 @@ void encode_real(double value, Precision precision, std::uint8_t* p) {
       const auto integer = static_cast<std::int16_t>(raw >> 32);
       const auto fraction =
           static_cast<std::uint32_t>(static_cast<std::uint64_t>(raw) & 0xFFFFFFFFU);
-      detail::store_be(p, fraction);
-      detail::store_be(p + kU32Bytes, integer);
+      drivers::store_be(p, fraction);
+      drivers::store_be(p + kU32Bytes, integer);
       return;
     }
     case Precision::kFloat64:
-      detail::store_be(p, value);
+      drivers::store_be(p, value);
       return;
   }
 }
@@ -237,7 +237,7 @@ MtData2Status decode_mtdata2(Bytes payload, MtData2& out) {
   std::size_t offset = 0;
   while (offset < payload.size()) {
     if (payload.size() - offset < kItemHeaderBytes) return MtData2Status::kTruncated;
-    const auto id = detail::load_be<std::uint16_t>(payload.data() + offset);
+    const auto id = drivers::load_be<std::uint16_t>(payload.data() + offset);
     const std::size_t size = payload[offset + 2];
     offset += kItemHeaderBytes;
     if (payload.size() - offset < size) return MtData2Status::kTruncated;

@@ -7,7 +7,7 @@
 #include <cstdio>
 #include <cstring>
 
-#include "big_endian.hpp"
+#include "liod/drivers/bytes.hpp"
 
 namespace liod::drivers::xsens {
 namespace {
@@ -100,7 +100,8 @@ std::size_t build_message(std::uint8_t message_id, Bytes payload, std::span<std:
     out[kLengthOffset] = static_cast<std::uint8_t>(payload.size());
   } else {
     out[kLengthOffset] = kExtendedLengthMarker;
-    detail::store_be(out.data() + kStandardHeaderBytes, static_cast<std::uint16_t>(payload.size()));
+    drivers::store_be(out.data() + kStandardHeaderBytes,
+                      static_cast<std::uint16_t>(payload.size()));
     header = kExtendedHeaderBytes;
   }
   if (!payload.empty()) std::memcpy(out.data() + header, payload.data(), payload.size());
@@ -132,7 +133,7 @@ FrameStatus decode_frame(Bytes data, Frame& out, std::size_t& size, std::size_t 
   std::size_t length = data[kLengthOffset];
   if (length == kExtendedLengthMarker) {
     if (data.size() < kExtendedHeaderBytes) return FrameStatus::kNeedMore;
-    length = detail::load_be<std::uint16_t>(data.data() + kStandardHeaderBytes);
+    length = drivers::load_be<std::uint16_t>(data.data() + kStandardHeaderBytes);
     header = kExtendedHeaderBytes;
   }
   if (length > max_payload_bytes) return FrameStatus::kTooLong;
@@ -207,7 +208,7 @@ bool XbusParser::next(Frame& out) {
         std::size_t length = begin[kLengthOffset];
         if (length == kExtendedLengthMarker) {
           header = kExtendedHeaderBytes;
-          length = detail::load_be<std::uint16_t>(begin + kStandardHeaderBytes);
+          length = drivers::load_be<std::uint16_t>(begin + kStandardHeaderBytes);
         }
         ++counters_.bad_checksums;
         failed_frame_end_ = stream_offset_ + start_ + header + length + 1;
@@ -269,8 +270,8 @@ bool parse_output_configuration(Bytes payload, OutputConfiguration& out) {
   out.count = 0;
   if (payload.size() % kOutputConfigEntryBytes != 0) return false;
   for (std::size_t i = 0; i < payload.size(); i += kOutputConfigEntryBytes) {
-    if (!out.add(detail::load_be<std::uint16_t>(payload.data() + i),
-                 detail::load_be<std::uint16_t>(payload.data() + i + 2))) {
+    if (!out.add(drivers::load_be<std::uint16_t>(payload.data() + i),
+                 drivers::load_be<std::uint16_t>(payload.data() + i + 2))) {
       return false;
     }
   }
@@ -298,8 +299,8 @@ std::size_t build_set_output_configuration(const OutputConfiguration& config,
   std::array<std::uint8_t, kMaxOutputConfigEntries * kOutputConfigEntryBytes> payload{};
   std::size_t n = 0;
   for (const OutputConfigEntry& e : config.view()) {
-    detail::store_be(payload.data() + n, e.data_id);
-    detail::store_be(payload.data() + n + 2, e.rate_hz);
+    drivers::store_be(payload.data() + n, e.data_id);
+    drivers::store_be(payload.data() + n + 2, e.rate_hz);
     n += kOutputConfigEntryBytes;
   }
   return build_message(MessageId::kSetOutputConfiguration, Bytes{payload.data(), n}, out);
@@ -310,7 +311,7 @@ std::optional<DeviceError> parse_error(Bytes payload) {
   DeviceError e;
   e.code = payload[0];
   constexpr std::size_t kWithDetailBytes = 5;
-  if (payload.size() >= kWithDetailBytes) e.detail = detail::load_be<std::uint32_t>(&payload[1]);
+  if (payload.size() >= kWithDetailBytes) e.detail = drivers::load_be<std::uint32_t>(&payload[1]);
   return e;
 }
 
@@ -379,7 +380,7 @@ std::string describe(const DeviceError& e) {
 
 std::optional<std::uint32_t> parse_device_id(Bytes payload) {
   if (payload.size() < 4) return std::nullopt;
-  return detail::load_be<std::uint32_t>(payload.data());
+  return drivers::load_be<std::uint32_t>(payload.data());
 }
 
 }  // namespace liod::drivers::xsens

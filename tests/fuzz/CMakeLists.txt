@@ -68,7 +68,8 @@ liod_fuzz_library(liod_fuzz_xsens SOURCES drivers/xsens/xbus.cpp drivers/xsens/m
 liod_fuzz_library(liod_fuzz_can
   SOURCES drivers/can/can_frame.cpp drivers/can/j1939.cpp drivers/can/xsens_can.cpp
           drivers/can/candump.cpp)
-liod_fuzz_library(liod_fuzz_io SOURCES drivers/io/pcap_reader.cpp DEPS PkgConfig::LIBPCAP)
+liod_fuzz_library(liod_fuzz_io SOURCES drivers/io/udp_datagram.cpp drivers/io/pcap_reader.cpp
+                  DEPS PkgConfig::LIBPCAP)
 liod_fuzz_library(liod_fuzz_config
   SOURCES src/config/registry.cpp src/config/odometry_keys.cpp src/config/app_keys.cpp
           src/config/loader.cpp src/config/printer.cpp

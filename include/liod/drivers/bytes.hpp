@@ -1,7 +1,10 @@
 #pragma once
 /// @file bytes.hpp
-/// Bounds-checked little-endian reads from byte spans, for every decoder. Never reinterpret_cast a
-/// packet: check the bounds, memcpy, and fix the byte order explicitly.
+/// Byte order, once for every decoder and encoder: bounds-checked little-endian reads from byte
+/// spans, and little- and big-endian loads and stores for callers that checked the bounds (the
+/// wire formats are little-endian but for Xbus, Xsens CAN, J1939 fields and IP/UDP headers).
+/// Never reinterpret_cast a packet: check the bounds, memcpy, and fix the byte order explicitly.
+/// Independent of the host's byte order.
 
 #include <bit>
 #include <cstdint>
@@ -47,6 +50,64 @@ inline T load_le(const std::uint8_t* p) {
     }
   }
   return v;
+}
+
+namespace bytes_detail {
+/// The unsigned integer of T's size.
+template <typename T>
+using UintOf = std::conditional_t<
+    sizeof(T) == 1, std::uint8_t,
+    std::conditional_t<sizeof(T) == 2, std::uint16_t,
+                       std::conditional_t<sizeof(T) == 4, std::uint32_t, std::uint64_t>>>;
+}  // namespace bytes_detail
+
+/// The big-endian value of type T at p (bounds checked by the caller).
+template <typename T>
+requires std::is_arithmetic_v<T>
+inline T load_be(const std::uint8_t* p) {
+  using U = bytes_detail::UintOf<T>;
+  U u = 0;
+  for (std::size_t i = 0; i < sizeof(T); ++i) u = static_cast<U>((u << 8U) | p[i]);
+  return std::bit_cast<T>(u);
+}
+
+/// Stores `value` little-endian at p (bounds checked by the caller).
+template <typename T>
+requires std::is_arithmetic_v<T>
+inline void store_le(std::uint8_t* p, T value) {
+  auto u = std::bit_cast<bytes_detail::UintOf<T>>(value);
+  for (std::size_t i = 0; i < sizeof(T); ++i) {
+    p[i] = static_cast<std::uint8_t>(u & 0xFFU);
+    if constexpr (sizeof(T) > 1) u = static_cast<bytes_detail::UintOf<T>>(u >> 8U);
+  }
+}
+
+/// Stores `value` big-endian at p (bounds checked by the caller).
+template <typename T>
+requires std::is_arithmetic_v<T>
+inline void store_be(std::uint8_t* p, T value) {
+  auto u = std::bit_cast<bytes_detail::UintOf<T>>(value);
+  for (std::size_t i = sizeof(T); i-- > 0;) {
+    p[i] = static_cast<std::uint8_t>(u & 0xFFU);
+    if constexpr (sizeof(T) > 1) u = static_cast<bytes_detail::UintOf<T>>(u >> 8U);
+  }
+}
+
+/// The unsigned big-endian value of the `n` bytes at p (n <= 8).
+inline std::uint64_t load_uint_be(const std::uint8_t* p, std::size_t n) {
+  std::uint64_t v = 0;
+  for (std::size_t i = 0; i < n; ++i) v = (v << 8U) | p[i];
+  return v;
+}
+
+/// Stores the low `n` bytes of v at p, little-endian (n <= 8).
+inline void store_uint_le(std::uint8_t* p, std::uint64_t v, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i, v >>= 8U) p[i] = static_cast<std::uint8_t>(v & 0xFFU);
+}
+
+/// Stores the low `n` bytes of v at p, big-endian (n <= 8).
+inline void store_uint_be(std::uint8_t* p, std::uint64_t v, std::size_t n) {
+  for (std::size_t i = n; i-- > 0; v >>= 8U) p[i] = static_cast<std::uint8_t>(v & 0xFFU);
 }
 
 /// Bits [shift, shift + width) of a little-endian word of `bytes` bytes at p (width <= 32).

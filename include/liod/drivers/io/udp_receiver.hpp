@@ -18,7 +18,7 @@
 #include <span>
 #include <string>
 
-#include "liod/drivers/io/pcap_reader.hpp"
+#include "liod/drivers/io/udp_datagram.hpp"
 
 namespace liod::drivers::io {
 

@@ -25,7 +25,7 @@
 
 #include "liod/core/imu_sample.hpp"
 #include "liod/core/scan.hpp"
-#include "liod/drivers/io/pcap_reader.hpp"
+#include "liod/drivers/io/udp_datagram.hpp"
 
 namespace liod::drivers::sensor {
 
