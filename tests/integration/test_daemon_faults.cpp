@@ -462,7 +462,8 @@ class DaemonFaults : public ::testing::Test {
                  d.number(kEstimator, "odometry_published") ==
                      static_cast<long long>(odometry_->size());
         },
-        10s);
+        std::chrono::duration_cast<std::chrono::milliseconds>(10s *
+                                                              liod::test_support::kTimeScale));
     EXPECT_TRUE(drained) << "received " << odometry_->size() << "\n" << last_diagnostics();
   }
 
@@ -1517,6 +1518,52 @@ TEST_F(DaemonFaults, LidarSocketErrorsAreReportedAndRecovered) {
             std::string::npos)
       << text;
   EXPECT_NE(text.find("LiDAR receive errors 1"), std::string::npos) << text;
+}
+
+// ---- (k) Every fault path at once, for ThreadSanitizer (tools/test runs this test in the daemon
+// under TSan): a LiDAR outage, corrupted datagrams on both ports, an IMU outage (a reset), a
+// subscriber leaving and SIGUSR1, while all four pipeline threads and DDS run. It asserts what
+// holds at any speed: the daemon survives, exits 0 on SIGTERM with its summary (a TSan report
+// ends it with exit code 66), and every pose it published reached the reader. The other tests
+// check the numbers at Release speed.
+TEST_F(DaemonFaults, EveryFaultPathRunsRaceFree) {
+  start_daemon();
+  if (HasFatalFailure()) return;
+  auto leaving = odometry_log(domain_);
+  ASSERT_TRUE(leaving->ok());
+  std::mt19937 rng(11);
+  std::uint64_t n = 0;
+  bool signalled = false;
+  replay(
+      [&](const liod::drivers::io::UdpDatagram& d, StampNs t, std::vector<Outgoing>& out) {
+        const bool lidar = d.destination_port == kRecordedLidarPort;
+        if (lidar && t >= 3 * kNsPerS && t < 4 * kNsPerS) return;     // LiDAR outage
+        if (!lidar && t >= 6 * kNsPerS && t < 6'700'000'000) return;  // IMU outage
+        send_as_recorded(d, out);
+        if (t >= 2 * kNsPerS && t < 8 * kNsPerS && ++n % 7 == 0) {
+          out.push_back(
+              {d.destination_port, corrupt(out.back().bytes, static_cast<int>(rng() % 5), rng)});
+        }
+      },
+      [&](Sender& sender) {
+        const auto deadline = std::chrono::steady_clock::now() + 60s;
+        while (sender.progress_ns() < 5 * kNsPerS && std::chrono::steady_clock::now() < deadline) {
+          std::this_thread::sleep_for(5ms);
+        }
+        leaving.reset();  // a reliable subscriber leaves mid-run
+        signalled = ::kill(daemon_, SIGUSR1) == 0;
+      });
+  if (HasFatalFailure()) return;
+  EXPECT_TRUE(signalled);
+  const long long published = stop_daemon();
+  const std::vector<Pose> received = odometry_->items();
+  EXPECT_EQ(published, static_cast<long long>(received.size()));
+  EXPECT_GE(received.size(), 10U);
+  const auto v = diagnostics_->items();
+  ASSERT_FALSE(v.empty());
+  EXPECT_GE(v.back().number(kEstimator, "resets"), 1) << v.back().text();
+  std::printf("every fault path: %zu poses received, %lld published, resets %lld\n",
+              received.size(), published, v.back().number(kEstimator, "resets"));
 }
 
 }  // namespace
