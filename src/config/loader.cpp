@@ -444,4 +444,12 @@ SyncConfig sync_config(const LiodConfig& config) {
   return sc;
 }
 
+LiveOdometryConfig live_odometry_config(const LiodConfig& config) {
+  LiveOdometryConfig lc;
+  lc.sync = sync_config(config);
+  lc.imu_gap_ns = from_seconds(config.runtime.imu_gap);
+  lc.lidar_gap_ns = from_seconds(config.runtime.lidar_gap);
+  return lc;
+}
+
 }  // namespace liod::config

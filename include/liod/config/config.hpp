@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "liod/config/app_config.hpp"
+#include "liod/core/live_odometry.hpp"
 #include "liod/core/odometry_config.hpp"
 #include "liod/core/scan_imu_sync.hpp"
 
@@ -42,6 +43,10 @@ struct LiodConfig {
 /// same): the LiDAR-IMU time offset, the IMU latency budget runtime.imu_wait, and room for that
 /// budget's sweeps at 20 Hz (the fastest sweep rate liod reads) as the memory bound.
 SyncConfig sync_config(const LiodConfig& config);
+
+/// LiveOdometry's settings from a configuration (the daemon and liod-replay use the same):
+/// sync_config, runtime.imu_gap and runtime.lidar_gap.
+LiveOdometryConfig live_odometry_config(const LiodConfig& config);
 
 /// Messages ConfigError::to_string() prints at most; the rest are counted ("... and N more").
 /// Unknown keys beyond it get no typo suggestion (each costs an edit distance per known key).

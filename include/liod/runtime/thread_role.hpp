@@ -36,11 +36,20 @@ inline void set_thread_role(ThreadRole role, const char* name) noexcept {
   return thread_role_detail::t_housekeeping > 0;
 }
 
+/// The calling thread starts / ends housekeeping, for a span a scope cannot express (e.g. one a
+/// callee brackets with two callbacks); the calls nest and must pair, as HousekeepingScope's do.
+inline void begin_housekeeping() noexcept {
+  ++thread_role_detail::t_housekeeping;
+}
+inline void end_housekeeping() noexcept {
+  --thread_role_detail::t_housekeeping;
+}
+
 /// While alive, the calling thread does housekeeping (may allocate: strings of status lines).
 class HousekeepingScope {
  public:
-  HousekeepingScope() noexcept { ++thread_role_detail::t_housekeeping; }
-  ~HousekeepingScope() { --thread_role_detail::t_housekeeping; }
+  HousekeepingScope() noexcept { begin_housekeeping(); }
+  ~HousekeepingScope() { end_housekeeping(); }
   HousekeepingScope(const HousekeepingScope&) = delete;
   HousekeepingScope& operator=(const HousekeepingScope&) = delete;
 };

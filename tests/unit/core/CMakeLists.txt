@@ -9,3 +9,4 @@ liod_add_test(test_deskew SOURCES test_deskew.cpp DEPS liod_core liod_sim LABELS
 liod_add_test(test_iekf SOURCES test_iekf.cpp DEPS liod_core LABELS unit core)
 liod_add_test(test_imu_initializer SOURCES test_imu_initializer.cpp DEPS liod_core liod_sim LABELS unit core)
 liod_add_test(test_clock_mapper SOURCES test_clock_mapper.cpp DEPS liod_core LABELS unit core)
+liod_add_test(test_live_odometry SOURCES test_live_odometry.cpp DEPS liod_core liod_sim LABELS unit core)
