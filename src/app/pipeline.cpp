@@ -15,17 +15,17 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <utility>
 #include <vector>
 
 #include "host_clock.hpp"
 #include "imu_source.hpp"
-#include "liod/core/arrival_offset.hpp"
 #include "liod/core/clock_mapper.hpp"
 #include "liod/core/imu_propagator.hpp"
+#include "liod/core/live_odometry.hpp"
 #include "liod/core/odometry.hpp"
-#include "liod/core/scan_imu_sync.hpp"
 #include "liod/drivers/io/udp_receiver.hpp"
 #include "liod/drivers/sensor/lidar_stream.hpp"
 #include "liod/publish/dds_publisher.hpp"
@@ -62,29 +62,6 @@ constexpr std::size_t kMaxCloudPoints = 262144;
 /// IMU samples the high-rate pose propagates through at most (seconds without a scan update at
 /// any IMU rate liod supports); beyond, high-rate poses pause, counted.
 constexpr std::size_t kMaxFastSamples = 4096;
-
-/// Scans whose receive time the estimator remembers until their update is done.
-constexpr std::size_t kArrivalSlots = 16;
-
-/// A sensor clock running backwards by more than this (reboot, PTP step) is a clock jump: the
-/// state cannot be trusted across it [ns].
-constexpr StampNs kClockJumpNs = kNsPerSecond;
-/// More sensor time than this between a sweep's end and the next one's start is a LiDAR gap
-/// (a lost sweep or two at 10-20 Hz is not; the synchronizer handles those) [ns].
-constexpr StampNs kLidarGapMinNs = 250'000'000;
-/// No bridging sweep is waiting in the synchronizer.
-constexpr StampNs kNoBridge = INT64_MIN;
-
-/// Decoded IMU readings beyond these are corrupt data, not measurements: twice the range of the
-/// MEMS IMUs liod reads (+-16 g, +-2000 deg/s).
-constexpr double kMaxAccel_mps2 = 32.0 * 9.80665;
-constexpr double kMaxGyro_radps = 4000.0 * 3.14159265358979323846 / 180.0;
-
-bool plausible(const ImuSample& s) {
-  return s.accel_mps2.allFinite() && s.gyro_radps.allFinite() &&
-         s.accel_mps2.cwiseAbs().maxCoeff() <= kMaxAccel_mps2 &&
-         s.gyro_radps.cwiseAbs().maxCoeff() <= kMaxGyro_radps;
-}
 
 /// "2.05" for 2'049'000'000 ns.
 std::string seconds_text(StampNs ns) {
@@ -153,11 +130,10 @@ class LivePipeline final : public Pipeline {
     time_offset_ns_ = from_seconds(cfg_.odometry.extrinsic.time_offset);
     host_stamps_ = cfg_.publish.stamp_source == "host";
     imu_gap_ns_ = from_seconds(cfg_.runtime.imu_gap);
-    lidar_gap_ns_ = from_seconds(cfg_.runtime.lidar_gap);
     auto odo = Odometry::create(cfg_.odometry, &steady_ns);
     if (!odo) return std::unexpected(odo.error());
-    odometry_.emplace(std::move(*odo));
-    sync_.emplace(config::sync_config(cfg_));
+    live_.emplace(config::live_odometry_config(cfg_), std::move(*odo));
+    live_sink_.self = this;
 
     // Sockets.
     auto open = [&](std::uint16_t port) -> std::expected<drivers::io::UdpReceiver, std::string> {
@@ -433,7 +409,7 @@ class LivePipeline final : public Pipeline {
   struct RingSink final : ImuRecordSink {
     LivePipeline* self = nullptr;
     void on_record(const ImuRecord& record) override {
-      if (!plausible(record.sample)) {
+      if (!plausible_imu(record.sample)) {
         self->imu_implausible_.fetch_add(1, std::memory_order_relaxed);
         return;
       }
@@ -468,7 +444,6 @@ class LivePipeline final : public Pipeline {
   }
 
   void estimator_loop() {
-    ScanBundle bundle;
     ImuRecord rec;
     ScanSlot slot;
     // After stop_estimator_ the loop runs once more: the device threads have ended, so that pass
@@ -480,170 +455,78 @@ class LivePipeline final : public Pipeline {
                                   std::chrono::milliseconds(100));
       }
       while (imu_->try_pop(rec)) {
-        check_imu_continuity(rec);
-        imu_reference_ = rec;
-        have_imu_reference_ = true;
         last_imu_ = rec;
         have_imu_ = true;
-        sync_->push_imu(rec.sample);
+        live_->push_imu(rec.sample, rec.received_ns, live_sink_);
       }
       while (scans_->receive(slot)) {
-        LidarScan& scan = slot.scan;
-        check_scan_continuity(slot);
-        last_scan_end_ns_ = scan.end_ns;
-        arrivals_[arrival_next_++ % kArrivalSlots] = {scan.end_ns, slot.received_ns};
-        // The filled points go to the synchronizer; the channel object goes back to the LiDAR
+        // The filled points go to the estimator; the channel object goes back to the LiDAR
         // thread with a buffer the synchronizer no longer needs (capacity kept), so the LiDAR
         // thread fills the next sweep without allocating.
-        LidarScan filled;
-        filled.points.swap(scan.points);
-        filled.start_ns = scan.start_ns;
-        filled.end_ns = scan.end_ns;
-        sync_->push_scan(std::move(filled));
-        (void)sync_->recycle(scan.points);
+        live_->push_scan(slot.scan, slot.received_ns, live_sink_);
         scans_->release(std::move(slot));
         slot = ScanSlot{};
-        while (sync_->pop(bundle)) process(bundle);
+        live_->process_ready(live_sink_);
       }
       // A scan waits in the synchronizer until IMU data covers its end, which usually comes
       // after the scan: the IMU samples just drained may release it.
-      while (sync_->pop(bundle)) process(bundle);
-      publish_sync_counters();
+      live_->process_ready(live_sink_);
+      mirror_counters();
       // Alive, and waiting for data (nothing left in the rings): the watchdog's "not hung".
       estimator_waiting_.store(!imu_->has_data() && !scans_->has_data(), std::memory_order_relaxed);
       estimator_pass_ns_.store(steady_ns(), std::memory_order_release);
     }
   }
 
-  /// The synchroniser's counters (estimator thread) for the publisher.
-  void publish_sync_counters() {
-    const SyncCounters& c = sync_->counters();
-    sync_imu_late_.store(c.scans_given_up_imu_late, std::memory_order_relaxed);
-    sync_no_imu_.store(c.scans_without_imu, std::memory_order_relaxed);
-    sync_out_of_order_.store(c.scans_out_of_order, std::memory_order_relaxed);
-    sync_queue_.store(c.scans_dropped_waiting, std::memory_order_relaxed);
-    imu_lag_ns_.store(sync_->imu_lag_ns(), std::memory_order_relaxed);
+  /// LiveOdometry's counters (estimator thread) for the publisher.
+  void mirror_counters() {
+    const LiveCounters& c = live_->counters();
+    scans_processed_.store(c.scans_processed, std::memory_order_relaxed);
+    for (std::size_t i = 0; i < status_counts_.size(); ++i) {
+      status_counts_[i].store(c.status_counts[i], std::memory_order_relaxed);
+    }
+    last_skip_reason_.store(c.last_skip_reason);
+    status_.store(static_cast<int>(c.last_status), std::memory_order_relaxed);
+    imu_gaps_.store(c.imu_gaps, std::memory_order_relaxed);
+    last_imu_gap_ns_.store(c.last_imu_gap_ns, std::memory_order_relaxed);
+    lidar_gaps_.store(c.lidar_gaps, std::memory_order_relaxed);
+    last_lidar_gap_ns_.store(c.last_lidar_gap_ns, std::memory_order_relaxed);
+    lidar_gaps_bridged_.store(c.lidar_gaps_bridged, std::memory_order_relaxed);
+    clock_jumps_.store(c.clock_jumps, std::memory_order_relaxed);
+    sync_imu_late_.store(c.sync.scans_given_up_imu_late, std::memory_order_relaxed);
+    sync_no_imu_.store(c.sync.scans_without_imu, std::memory_order_relaxed);
+    sync_out_of_order_.store(c.sync.scans_out_of_order, std::memory_order_relaxed);
+    sync_queue_.store(c.sync.scans_dropped_waiting, std::memory_order_relaxed);
+    imu_lag_ns_.store(c.imu_lag_ns, std::memory_order_relaxed);
+    // Last: the publisher reads it (acquire) before the reason.
+    resets_.store(c.resets, std::memory_order_release);
   }
 
-  /// Forgets the estimator's state and map and starts initialising again from the next samples
-  /// (the state cannot be trusted across the event): counted, and the reason ("<what><amount> s
-  /// <detail>", e.g. "IMU gap of 2.01 s") named on /diagnostics and in the log by the publisher.
-  /// The high-rate poses stop until the next scan update. A rare event: it may allocate.
-  void reinitialise(const char* what, StampNs amount_ns, const std::string& detail = {}) {
+  /// LiveOdometry re-initialised the estimator: the reason for /diagnostics and the log (the
+  /// publisher's), and the high-rate poses stop until the next scan update. A rare event: it may
+  /// allocate.
+  void on_reset(std::string_view reason) {
     const runtime::HousekeepingScope rare_event;  // the reason's string
-    std::string reason = what + seconds_text(amount_ns) + " s" + detail;
-    odometry_->reset();
-    initialized_.store(false, std::memory_order_relaxed);
-    sync_->reset();
-    // Continuity is judged afresh from the next sweep and sample (one event, one reset: a
-    // sensor clock jump seen first in the sweeps is not counted again in the IMU samples).
-    last_scan_end_ns_ = 0;
-    have_imu_reference_ = false;
-    lidar_arrival_.reset();
-    imu_arrival_.reset();
-    bridge_end_ns_ = kNoBridge;
     {
       const std::lock_guard lock(reset_mutex_);
-      last_reset_reason_ = std::move(reason);
+      last_reset_reason_.assign(reason);
     }
-    resets_.fetch_add(1, std::memory_order_release);
+    initialized_.store(false, std::memory_order_relaxed);
+    mirror_counters();
     Output o;
     o.kind = Output::Kind::kReset;
     push_output(std::move(o));
   }
 
-  /// An IMU sample after a gap longer than runtime.imu_gap (or after its clock jumped): the
-  /// state cannot be propagated across that, the estimator starts again with this sample.
-  void check_imu_continuity(const ImuRecord& rec) {
-    if (!have_imu_reference_) {
-      (void)imu_arrival_.observe(rec.sample.stamp_ns, rec.received_ns);  // sets the floor
-      return;
-    }
-    const ImuRecord& last = imu_reference_;
-    const StampNs step = rec.sample.stamp_ns - last.sample.stamp_ns;
-    if (step < -kClockJumpNs) {
-      clock_jumps_.fetch_add(1, std::memory_order_relaxed);
-      reinitialise("IMU clock jumped back by ", -step);
-      return;
-    }
-    // The sensor's clock jumped ahead when a sample arrives earlier than any delay allows
-    // (arrival_offset.hpp); otherwise a long step is a gap: the samples stopped for that long.
-    if (const StampNs jump = imu_arrival_.observe(rec.sample.stamp_ns, rec.received_ns); jump > 0) {
-      clock_jumps_.fetch_add(1, std::memory_order_relaxed);
-      reinitialise("IMU clock jumped ahead by ", jump);
-      return;
-    }
-    if (step <= imu_gap_ns_) return;
-    imu_gaps_.fetch_add(1, std::memory_order_relaxed);
-    last_imu_gap_ns_.store(step, std::memory_order_relaxed);
-    reinitialise("IMU gap of ", step);
-  }
-
-  /// A sweep after a clock jump re-initialises; after a LiDAR gap (the IMU went on) the state is
-  /// carried across the gap by an empty bridging sweep over it, which the synchronizer pairs
-  /// with the IMU samples of the gap and the estimator only propagates through (a skipped scan
-  /// propagates the pose, odometry.hpp), instead of holding the next sweep's first sample across
-  /// the whole gap. Gaps longer than runtime.lidar_gap re-initialise: IMU-only propagation
-  /// drifts.
-  void check_scan_continuity(const ScanSlot& slot) {
-    const LidarScan& scan = slot.scan;
-    if (last_scan_end_ns_ == 0) {
-      (void)lidar_arrival_.observe(scan.end_ns, slot.received_ns);  // the first: sets the floor
-      return;
-    }
-    if (scan.end_ns + kClockJumpNs < last_scan_end_ns_) {
-      clock_jumps_.fetch_add(1, std::memory_order_relaxed);
-      reinitialise("LiDAR clock jumped back by ", last_scan_end_ns_ - scan.end_ns);
-      return;
-    }
-    // A sweep that arrives earlier than any delay allows: the sensor's clock jumped ahead. A
-    // receive gap (the process stopped, kernel drops) only delays arrivals: a LiDAR gap below.
-    if (const StampNs jump = lidar_arrival_.observe(scan.end_ns, slot.received_ns); jump > 0) {
-      clock_jumps_.fetch_add(1, std::memory_order_relaxed);
-      reinitialise("LiDAR clock jumped ahead by ", jump);
-      return;
-    }
-    const StampNs gap = scan.start_ns - last_scan_end_ns_;
-    if (gap <= kLidarGapMinNs) return;
-    lidar_gaps_.fetch_add(1, std::memory_order_relaxed);
-    last_lidar_gap_ns_.store(gap, std::memory_order_relaxed);
-    if (gap > lidar_gap_ns_) {
-      const runtime::HousekeepingScope rare_event;
-      reinitialise("LiDAR gap of ", gap,
-                   " (runtime.lidar_gap " + seconds_text(lidar_gap_ns_) + " s)");
-      return;
-    }
-    const runtime::HousekeepingScope rare_event;  // may grow the synchronizer's queue once
-    LidarScan bridge;
-    (void)sync_->recycle(bridge.points);  // a spare with capacity: the spares keep theirs
-    bridge.start_ns = last_scan_end_ns_;
-    bridge.end_ns = scan.start_ns;
-    bridge_end_ns_ = bridge.end_ns;
-    sync_->push_scan(std::move(bridge));
-  }
-
-  void process(const ScanBundle& bundle) {
-    if (bundle.scan.end_ns == bridge_end_ns_ && bundle.scan.points.empty()) {
-      (void)odometry_->process(bundle);  // propagates the state across the gap; no pose
-      bridge_end_ns_ = kNoBridge;
-      lidar_gaps_bridged_.fetch_add(1, std::memory_order_relaxed);
-      return;
-    }
-    // The pose goes out as soon as the update is done (EarlyPoseSink), before the map insert.
-    early_sink_.self = this;
-    early_sink_.bundle = &bundle;
-    const OdometryResult r = odometry_->process(bundle, &early_sink_);
-    scans_processed_.fetch_add(1, std::memory_order_relaxed);
-    status_counts_[static_cast<std::size_t>(r.health.status) % status_counts_.size()].fetch_add(
-        1, std::memory_order_relaxed);
-    if (r.health.status == OdometryStatus::kSkipped) last_skip_reason_.store(r.health.skip_reason);
+  /// A bundle processed (after its pose went out through push_pose).
+  void on_scan(const OdometryResult& /*result*/) {
+    mirror_counters();
     last_progress_ns_.store(steady_ns(), std::memory_order_relaxed);
-    status_.store(static_cast<int>(r.health.status), std::memory_order_relaxed);
-    initialized_.store(odometry_->initialized(), std::memory_order_relaxed);
+    initialized_.store(live_->odometry().initialized(), std::memory_order_relaxed);
   }
 
   /// A scan's pose, from Odometry::process before its map insert, to the publisher.
-  void push_pose(const OdometryResult& r, const ScanBundle& bundle) {
+  void push_pose(const OdometryResult& r, StampNs received_ns) {
     Output o;
     o.kind = Output::Kind::kScan;
     o.sensor_ns = r.stamp_ns;
@@ -659,18 +542,22 @@ class LivePipeline final : public Pipeline {
     o.map_points = r.health.map_points;
     o.valid_correspondences = r.health.valid_correspondences;
     o.total_ms = r.timing.total_ms;
-    o.received_ns = 0;
-    for (const auto& [end_ns, received_ns] : arrivals_) {
-      if (end_ns == bundle.scan.end_ns) o.received_ns = received_ns;
-    }
+    o.received_ns = received_ns;
     if (clouds_) push_cloud(o);
     push_output(std::move(o));
   }
 
-  struct EarlySink final : EarlyPoseSink {
+  /// LiveOdometry's outputs (estimator thread). Its rare events (a reset, a bridging sweep) may
+  /// allocate: housekeeping for the allocation check.
+  struct LiveSink final : LiveOdometrySink {
     LivePipeline* self = nullptr;
-    const ScanBundle* bundle = nullptr;
-    void on_pose(const OdometryResult& early) override { self->push_pose(early, *bundle); }
+    void on_pose(const OdometryResult& early, StampNs received_ns) override {
+      self->push_pose(early, received_ns);
+    }
+    void on_scan(const OdometryResult& result) override { self->on_scan(result); }
+    void on_reset(std::string_view reason) override { self->on_reset(reason); }
+    void on_rare_event_begin() override { runtime::begin_housekeeping(); }
+    void on_rare_event_end() override { runtime::end_housekeeping(); }
   };
 
   /// The registered scan to the publisher: copied into a recycled, reserved buffer (no
@@ -681,7 +568,7 @@ class LivePipeline final : public Pipeline {
       clouds_dropped_.fetch_add(1, std::memory_order_relaxed);
       return;
     }
-    const std::span<const Eigen::Vector3f> pts = odometry_->last_registered_scan();
+    const std::span<const Eigen::Vector3f> pts = live_->odometry().last_registered_scan();
     const std::size_t n = std::min(pts.size(), kMaxCloudPoints);
     if (n < pts.size()) clouds_truncated_.fetch_add(1, std::memory_order_relaxed);
     c.points_odom_m.assign(pts.begin(), pts.begin() + static_cast<std::ptrdiff_t>(n));
@@ -1044,8 +931,8 @@ class LivePipeline final : public Pipeline {
   std::unique_ptr<drivers::sensor::LidarStream> lidar_stream_;
   std::optional<drivers::io::UdpReceiver> lidar_rx_;
   std::unique_ptr<ImuSource> imu_source_;  // polled by the IMU thread only
-  std::optional<Odometry> odometry_;       // estimator thread only (initialized_ mirrors its state)
-  std::optional<ScanImuSynchronizer> sync_;
+  // Estimator thread only (initialized_ mirrors its state, the atomics below its counters).
+  std::optional<LiveOdometry> live_;
   std::optional<publish::DdsPublisher> publisher_;  // publisher thread only
   std::unique_ptr<runtime::RecyclingChannel<ScanSlot>> scans_;
   std::unique_ptr<runtime::RecyclingChannel<CloudSlot>> clouds_;  // null unless publish.cloud
@@ -1053,19 +940,10 @@ class LivePipeline final : public Pipeline {
   std::unique_ptr<runtime::SpscRing<Output>> outputs_;
   // Estimator-thread state.
   bool remap_axes_ = false;  // read by the IMU thread
-  ImuRecord last_imu_;
+  ImuRecord last_imu_;  // its host-clock mapping goes with the next pose
   bool have_imu_ = false;
-  std::array<std::pair<StampNs, StampNs>, kArrivalSlots> arrivals_{};  // scan end -> received
-  std::size_t arrival_next_ = 0;
-  EarlySink early_sink_;
-  StampNs imu_gap_ns_ = 0;    // runtime.imu_gap (also read by the publisher; set before start)
-  StampNs lidar_gap_ns_ = 0;  // runtime.lidar_gap
-  StampNs last_scan_end_ns_ = 0;
-  ImuRecord imu_reference_;  // the last sample, for the continuity check
-  bool have_imu_reference_ = false;
-  StampNs bridge_end_ns_ = kNoBridge;  // end of the bridging sweep in the synchronizer
-  ArrivalOffsetTracker lidar_arrival_{kClockJumpNs};  // sweep end vs. its arrival
-  ArrivalOffsetTracker imu_arrival_{kClockJumpNs};    // sample stamp vs. its arrival
+  LiveSink live_sink_;
+  StampNs imu_gap_ns_ = 0;  // runtime.imu_gap (read by the publisher; set before start)
   // Publisher-thread state.
   Output last_out_;
   std::unique_ptr<runtime::SpscRing<ImuRecord>> fast_imu_;  // IMU thread -> publisher
