@@ -10,6 +10,7 @@
 #include <iterator>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "integration/process_helpers.hpp"
 #include "liod/dataset/imu_csv.hpp"
@@ -136,6 +137,70 @@ TEST_F(LiodReplayTool, ImuRotationRemapsARotatedDevice) {
   const auto plain = liod::dataset::read_tum(dir_ / "plain.tum");
   ASSERT_TRUE(plain && !plain->empty());
   EXPECT_LT(body_z_agreement(*plain), -0.99);
+}
+
+TEST_F(LiodReplayTool, FaultsReplayToTheDaemonsResetsAndCounters) {
+  // The daemon's live policy (liod::LiveOdometry) runs in the replay too: a 2 s IMU outage
+  // re-initialises once ("IMU gap of ..."), a 2 s LiDAR outage is bridged without a reset, and a
+  // corrupt IMU reading is dropped and counted, as DaemonFaults expects of the daemon.
+  const fs::path imu_out = dir_ / "rec_imu_out";
+  const fs::path lidar_out = dir_ / "rec_lidar_out";
+  for (const fs::path& d : {imu_out, lidar_out}) {
+    fs::remove_all(d);
+    fs::copy(dir_ / "rec", d, fs::copy_options::recursive);
+  }
+  auto imu = liod::dataset::read_imu_csv(imu_out / "imu.csv");
+  ASSERT_TRUE(imu && !imu->empty());
+  const liod::StampNs t0 = imu->front().stamp_ns;
+  const liod::StampNs begin_ns = t0 + 4 * liod::kNsPerSecond;
+  const liod::StampNs end_ns = t0 + 6 * liod::kNsPerSecond;
+  std::vector<liod::ImuSample> kept;
+  for (liod::ImuSample s : *imu) {
+    if (s.stamp_ns >= begin_ns && s.stamp_ns < end_ns) continue;
+    if (kept.size() == 300) s.accel_mps2.x() = 1e6;  // corrupt, in the rest before the outage
+    kept.push_back(s);
+  }
+  ASSERT_TRUE(liod::dataset::write_imu_csv(imu_out / "imu.csv", kept));
+  // The sweeps of the LiDAR outage leave the index (scans.csv: index,start_ns,end_ns,...).
+  {
+    std::ifstream in(lidar_out / "scans.csv");
+    std::string line;
+    std::string text;
+    std::getline(in, line);
+    text += line + "\n";
+    while (std::getline(in, line)) {
+      const std::size_t a = line.find(',');
+      const liod::StampNs start_ns = std::stoll(line.substr(a + 1));
+      if (start_ns >= begin_ns && start_ns < end_ns) continue;
+      text += line + "\n";
+    }
+    std::ofstream(lidar_out / "scans.csv") << text;
+  }
+  auto run = [&](const fs::path& rec, const std::string& name) {
+    const fs::path stats = dir_ / (name + ".json");
+    const int rc = sh(std::string(LIOD_REPLAY_BIN) + " --config " + LIOD_SOURCE_DIR +
+                          "/config/sim-os1-64.yaml --input " + rec.string() + " --trajectory " +
+                          (dir_ / (name + ".tum")).string() + " --stats " + stats.string(),
+                      dir_ / ("log_" + name));
+    EXPECT_EQ(rc, 0) << slurp(dir_ / ("log_" + name));
+    return nlohmann::json::parse(slurp(stats))["live"];
+  };
+  const nlohmann::json a = run(imu_out, "imu_out");
+  EXPECT_EQ(a["resets"], 1) << a.dump();
+  EXPECT_EQ(a["imu_gaps"], 1) << a.dump();
+  EXPECT_NEAR(a["last_imu_gap_s"].get<double>(), 2.0, 0.02) << a.dump();
+  EXPECT_EQ(a["last_reset"].get<std::string>().rfind("IMU gap of 2.0", 0), 0U) << a.dump();
+  EXPECT_EQ(a["imu_implausible"], 1) << a.dump();
+  EXPECT_EQ(a["clock_jumps"], 0) << a.dump();
+  EXPECT_NE(slurp(dir_ / "log_imu_out").find("estimator re-initialised: IMU gap of"),
+            std::string::npos)
+      << slurp(dir_ / "log_imu_out");
+  const nlohmann::json b = run(lidar_out, "lidar_out");
+  EXPECT_EQ(b["resets"], 0) << b.dump();
+  EXPECT_EQ(b["lidar_gaps"], 1) << b.dump();
+  EXPECT_EQ(b["lidar_gaps_bridged"], 1) << b.dump();
+  EXPECT_NEAR(b["last_lidar_gap_s"].get<double>(), 2.0, 0.15) << b.dump();
+  EXPECT_EQ(b["imu_gaps"], 0) << b.dump();
 }
 
 TEST_F(LiodReplayTool, BadConfigAndInputGiveClearErrors) {

@@ -71,7 +71,8 @@ class RecordingSource final : public InputSource {
 };
 
 /// A pcap recording through the sensor factory: datagrams in capture order, decoded into sweeps
-/// and IMU samples stamped by the sensor's own clock.
+/// and IMU samples stamped by the sensor's own clock, received at the capture time of the
+/// datagram that completed them.
 class PcapSource final : public InputSource, private drivers::sensor::Sink {
  public:
   PcapSource(drivers::io::PcapReader reader, std::unique_ptr<drivers::sensor::LidarStream> stream)
@@ -122,6 +123,7 @@ class PcapSource final : public InputSource, private drivers::sensor::Sink {
     InputEvent e;
     e.kind = InputEvent::Kind::kScan;
     e.scan = scan;
+    e.received_ns = datagram_.capture_ns;
     queue_.push_back(std::move(e));
     ++scans_;
   }
@@ -129,6 +131,7 @@ class PcapSource final : public InputSource, private drivers::sensor::Sink {
     InputEvent e;
     e.kind = InputEvent::Kind::kImu;
     e.imu = sample;
+    e.received_ns = datagram_.capture_ns;
     queue_.push_back(std::move(e));
   }
 
@@ -158,6 +161,7 @@ class ExternalImuSource final : public InputSource {
           if (s[next_imu_].stamp_ns + offset_ns_ > scan_.scan.end_ns) extra_sent_ = true;
           out.kind = InputEvent::Kind::kImu;
           out.imu = s[next_imu_++];
+          out.received_ns = 0;  // an external log's sample: no receive time here
           return true;
         }
         extra_sent_ = false;
@@ -173,6 +177,7 @@ class ExternalImuSource final : public InputSource {
       if (next_imu_ < imu_.samples.size()) {
         out.kind = InputEvent::Kind::kImu;
         out.imu = imu_.samples[next_imu_++];
+        out.received_ns = 0;
         return true;
       }
       return false;

@@ -11,12 +11,13 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "liod-replay/inputs.hpp"
 #include "liod/config/config.hpp"
+#include "liod/core/live_odometry.hpp"
 #include "liod/core/odometry.hpp"
-#include "liod/core/scan_imu_sync.hpp"
 #include "liod/dataset/trajectory_io.hpp"
 #include "liod/eval/streaming_summary.hpp"
 #include "liod/setup/cli.hpp"
@@ -49,10 +50,15 @@ Usage: liod-replay --config FILE [--set key.path=value ...] --input PATH --traje
   --trajectory FILE  output: pose of the IMU frame in the odometry frame at each scan's end,
                      TUM format, on the input's LiDAR clock
   --stats FILE       output: per-scan timing (mean, p50, p95, p99, max, per stage), scans
-                     processed and skipped, map size, peak RSS, as JSON
+                     processed and skipped, map size, peak RSS, and the live policy's counters
+                     (resets and their last reason, LiDAR and IMU gaps, clock jumps, implausible
+                     IMU samples), as JSON
   --quiet            print only the summary JSON line
 
-The same input and config always give the same trajectory.
+The input runs through the daemon's own estimator front end (liod/core/live_odometry.hpp):
+continuity checks, LiDAR-gap bridging and re-initialisation as live, with a pcap's capture times
+as the receive times (a recording directory has none). The same input and config always give the
+same trajectory.
 )";
 
 liod::StampNs steady_now_ns() {
@@ -111,9 +117,9 @@ int run(int argc, char** argv) {
     std::fprintf(stderr, "liod-replay: %s\n", odo_or.error().c_str());
     return 2;
   }
-  liod::Odometry& odometry = *odo_or;
-
-  liod::ScanImuSynchronizer sync(liod::config::sync_config(*cfg));
+  // The daemon's estimator front end, fed in the recording's arrival order.
+  liod::LiveOdometry live(liod::config::live_odometry_config(*cfg), std::move(*odo_or));
+  const liod::Odometry& odometry = live.odometry();
 
   // Bookkeeping of fixed size, so that peak RSS over a long recording is the estimator's: the
   // trajectory goes straight to its file, the series into constant-memory summaries.
@@ -131,7 +137,6 @@ int run(int argc, char** argv) {
   double sum_iter = 0.0;
   double sum_corr = 0.0;
   std::size_t n_updates = 0;
-  liod::ScanBundle bundle;
   const auto wall0 = std::chrono::steady_clock::now();
 
   // Peak RSS after every minute of input (LiDAR clock): shows whether memory stays bounded.
@@ -180,22 +185,49 @@ int run(int argc, char** argv) {
     }
   };
 
+  /// LiveOdometry's outputs: every processed scan to consume; the resets logged as the daemon does.
+  class Sink final : public liod::LiveOdometrySink {
+   public:
+    Sink(decltype(consume)& consume_fn, bool log_resets)
+        : consume_(consume_fn), log_resets_(log_resets) {}
+    void on_pose(const liod::OdometryResult& /*early*/, liod::StampNs /*received_ns*/) override {}
+    void on_scan(const liod::OdometryResult& result) override { consume_(result); }
+    void on_reset(std::string_view reason) override {
+      ++resets_;
+      if (!log_resets_) return;
+      std::fprintf(stderr, "liod-replay: estimator re-initialised: %.*s (%zu so far)\n",
+                   static_cast<int>(reason.size()), reason.data(), resets_);
+    }
+
+   private:
+    decltype(consume)& consume_;
+    bool log_resets_;
+    std::size_t resets_ = 0;
+  };
+  Sink sink(consume, !quiet);
+
   liod::tools::InputEvent event;
   std::size_t scans_seen = 0;
+  std::size_t imu_implausible = 0;
   while (source.next(event)) {
     if (event.kind == liod::tools::InputEvent::Kind::kImu) {
+      // As the daemon's IMU thread: corrupt readings dropped, then the axes remapped.
+      if (!liod::plausible_imu(event.imu)) {
+        ++imu_implausible;
+        continue;
+      }
       liod::setup::remap_imu_axes(cfg->imu, event.imu);
-      sync.push_imu(event.imu);
+      live.push_imu(event.imu, event.received_ns, sink);
       continue;
     }
-    sync.push_scan(std::move(event.scan));
-    while (sync.pop(bundle)) consume(odometry.process(bundle));
+    live.push_scan(event.scan, event.received_ns, sink);
+    live.process_ready(sink);
     ++scans_seen;
     if (!quiet && ::isatty(STDERR_FILENO) == 1 && scans_seen % 50 == 0) {
       std::fprintf(stderr, "\rliod-replay: %zu scans", scans_seen);
     }
   }
-  while (sync.pop(bundle)) consume(odometry.process(bundle));
+  live.process_ready(sink);
   if (!quiet && ::isatty(STDERR_FILENO) == 1) std::fputs("\n", stderr);
   const double wall_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
@@ -233,7 +265,8 @@ int run(int argc, char** argv) {
   }
   stats["peak_rss_by_minute"] = by_minute;
   stats["wall_s"] = wall_s;
-  const liod::SyncCounters& c = sync.counters();
+  const liod::LiveCounters& lc = live.counters();
+  const liod::SyncCounters& c = lc.sync;
   stats["sync"] = {{"imu_received", c.imu_received},
                    {"imu_out_of_order", c.imu_out_of_order},
                    {"imu_gaps", c.imu_gaps},
@@ -241,6 +274,20 @@ int run(int argc, char** argv) {
                    {"scans_out_of_order", c.scans_out_of_order},
                    {"scans_dropped_waiting", c.scans_dropped_waiting},
                    {"scans_without_imu", c.scans_without_imu}};
+  // The daemon's /diagnostics names for the same counters.
+  stats["live"] = {{"resets", lc.resets},
+                   {"last_reset", std::string(live.last_reset_reason())},
+                   {"lidar_gaps", lc.lidar_gaps},
+                   {"last_lidar_gap_s", liod::to_seconds(lc.last_lidar_gap_ns)},
+                   {"lidar_gaps_bridged", lc.lidar_gaps_bridged},
+                   {"imu_gaps", lc.imu_gaps},
+                   {"last_imu_gap_s", liod::to_seconds(lc.last_imu_gap_ns)},
+                   {"clock_jumps", lc.clock_jumps},
+                   {"imu_implausible", imu_implausible},
+                   {"scans_given_up_imu_late", c.scans_given_up_imu_late},
+                   {"scans_given_up_no_imu", c.scans_without_imu},
+                   {"scans_given_up_out_of_order", c.scans_out_of_order},
+                   {"scans_given_up_queue", c.scans_dropped_waiting}};
   if (cli.has("stats")) {
     std::ofstream f(cli.str("stats", ""));
     f << stats.dump(2) << '\n';
