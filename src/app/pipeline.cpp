@@ -940,7 +940,7 @@ class LivePipeline final : public Pipeline {
   std::unique_ptr<runtime::SpscRing<Output>> outputs_;
   // Estimator-thread state.
   bool remap_axes_ = false;  // read by the IMU thread
-  ImuRecord last_imu_;  // its host-clock mapping goes with the next pose
+  ImuRecord last_imu_;       // its host-clock mapping goes with the next pose
   bool have_imu_ = false;
   LiveSink live_sink_;
   StampNs imu_gap_ns_ = 0;  // runtime.imu_gap (read by the publisher; set before start)

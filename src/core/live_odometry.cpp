@@ -30,8 +30,7 @@ bool plausible_imu(const ImuSample& s) {
 /// Odometry's early pose, with the sweep's receive time, to the LiveOdometrySink.
 class LiveOdometry::EarlySink final : public EarlyPoseSink {
  public:
-  EarlySink(LiveOdometrySink& sink, StampNs received_ns)
-      : sink_(sink), received_ns_(received_ns) {}
+  EarlySink(LiveOdometrySink& sink, StampNs received_ns) : sink_(sink), received_ns_(received_ns) {}
   void on_pose(const OdometryResult& early) override { sink_.on_pose(early, received_ns_); }
 
  private:
@@ -46,8 +45,7 @@ LiveOdometry::LiveOdometry(const LiveOdometryConfig& config, Odometry odometry)
       lidar_arrival_(config.clock_jump_ns),
       imu_arrival_(config.clock_jump_ns) {}
 
-void LiveOdometry::push_imu(const ImuSample& sample, StampNs received_ns,
-                            LiveOdometrySink& sink) {
+void LiveOdometry::push_imu(const ImuSample& sample, StampNs received_ns, LiveOdometrySink& sink) {
   ++counters_.imu_samples;
   check_imu_continuity(sample, received_ns, sink);
   imu_reference_ = sample;
@@ -187,10 +185,11 @@ void LiveOdometry::process(const ScanBundle& bundle, LiveOdometrySink& sink) {
   EarlySink early(sink, received_ns);
   const OdometryResult r = odometry_.process(bundle, &early);
   ++counters_.scans_processed;
-  ++counters_.status_counts[static_cast<std::size_t>(r.health.status) %
-                            counters_.status_counts.size()];
+  const auto status = static_cast<std::size_t>(r.health.status);
+  ++counters_.status_counts[status % counters_.status_counts.size()];
   counters_.last_status = r.health.status;
-  if (r.health.status == OdometryStatus::kSkipped) counters_.last_skip_reason = r.health.skip_reason;
+  if (r.health.status == OdometryStatus::kSkipped)
+    counters_.last_skip_reason = r.health.skip_reason;
   sink.on_scan(r);
 }
 

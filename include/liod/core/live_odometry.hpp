@@ -63,8 +63,8 @@ bool plausible_imu(const ImuSample& sample);
 
 /// What LiveOdometry counted since it was created (reset() of the estimator keeps them).
 struct LiveCounters {
-  std::uint64_t imu_samples = 0;  ///< samples pushed
-  std::uint64_t scans = 0;        ///< sweeps pushed
+  std::uint64_t imu_samples = 0;      ///< samples pushed
+  std::uint64_t scans = 0;            ///< sweeps pushed
   std::uint64_t scans_processed = 0;  ///< bundles processed by Odometry (bridging sweeps not)
   /// Per OdometryStatus of the processed bundles, indexed by its value.
   std::array<std::uint64_t, 5> status_counts{};
@@ -78,7 +78,7 @@ struct LiveCounters {
   std::uint64_t lidar_gaps_bridged = 0;  ///< bridging sweeps propagated through
   std::uint64_t clock_jumps = 0;         ///< either stream, either direction
   SyncCounters sync;                     ///< the synchronizer's (sweeps given up, out of order)
-  StampNs imu_lag_ns = 0;  ///< ScanImuSynchronizer::imu_lag_ns after the last call
+  StampNs imu_lag_ns = 0;                ///< ScanImuSynchronizer::imu_lag_ns after the last call
 };
 
 /// Receives LiveOdometry's outputs, on the caller's thread, during its calls.
@@ -152,7 +152,7 @@ class LiveOdometry {
   StampNs last_scan_end_ns_ = 0;
   ImuSample imu_reference_;  // the last sample, for the continuity check
   bool have_imu_reference_ = false;
-  StampNs bridge_end_ns_ = kNoBridge;  // end of the bridging sweep in the synchronizer
+  StampNs bridge_end_ns_ = kNoBridge;   // end of the bridging sweep in the synchronizer
   ArrivalOffsetTracker lidar_arrival_;  // sweep end vs. its arrival
   ArrivalOffsetTracker imu_arrival_;    // sample stamp vs. its arrival
   std::array<std::pair<StampNs, StampNs>, kArrivalSlots> arrivals_{};  // scan end -> received

@@ -2,8 +2,6 @@
 // sequence simulated in-process, fed as records in arrival order with receive times derived from
 // the sensor time (no wall clock). Each fault is made by editing the records: dropping some,
 // moving their stamps, or delaying their receive times.
-#include "liod/core/live_odometry.hpp"
-
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -14,6 +12,7 @@
 #include <thread>
 #include <vector>
 
+#include "liod/core/live_odometry.hpp"
 #include "liod/sim/simulation.hpp"
 
 namespace liod {
@@ -243,9 +242,8 @@ TEST(LiveOdometry, SameResultWithoutReceiveTimes) {
 
 TEST(LiveOdometry, LidarOutageIsBridgedWithoutReset) {
   // No sweeps for 2 s (the IMU goes on): one gap, carried across by a bridging sweep.
-  const Outcome o = run([](Record& r) {
-    return r.is_imu || !in_window(r, kFaultAtNs, kFaultAtNs + 2 * kS);
-  });
+  const Outcome o =
+      run([](Record& r) { return r.is_imu || !in_window(r, kFaultAtNs, kFaultAtNs + 2 * kS); });
   EXPECT_EQ(o.counters.lidar_gaps, 1U);
   EXPECT_NEAR(to_seconds(o.counters.last_lidar_gap_ns), 2.0, 0.15);
   EXPECT_EQ(o.counters.lidar_gaps_bridged, 1U);
@@ -270,9 +268,8 @@ TEST(LiveOdometry, LidarOutageLongerThanTheLimitReinitialises) {
 
 TEST(LiveOdometry, ImuOutageReinitialisesOnce) {
   // No IMU samples for 2 s (the sweeps go on and wait for them, then are given up).
-  const Outcome o = run([](Record& r) {
-    return !r.is_imu || !in_window(r, kFaultAtNs, kFaultAtNs + 2 * kS);
-  });
+  const Outcome o =
+      run([](Record& r) { return !r.is_imu || !in_window(r, kFaultAtNs, kFaultAtNs + 2 * kS); });
   ASSERT_EQ(o.resets.size(), 1U);
   EXPECT_EQ(o.counters.resets, 1U);
   EXPECT_NEAR(amount_s(o.resets[0], "IMU gap of "), 2.0, 0.02) << o.resets[0];
