@@ -52,13 +52,13 @@ void ScanAssembler::emit_current() {
   if (ready_partial_) ++stats_.partial_sweeps;
 }
 
-bool ScanAssembler::push(Bytes payload, StampNs /*reference_ns*/) {
+ScanAssembler::Status ScanAssembler::push(Bytes payload, StampNs /*reference_ns*/) {
   packet_points_.clear();
   PacketInfo info;
   last_status_ = decoder_.decode(payload, packet_points_, &info);
   if (last_status_ != PacketStatus::kOk) {
     ++stats_.malformed;
-    return false;
+    return Status::malformed(last_status_);
   }
   const PacketLayout& l = layout(decoder_.config().model);
   const auto channels = static_cast<std::size_t>(l.channels);
@@ -68,22 +68,22 @@ bool ScanAssembler::push(Bytes payload, StampNs /*reference_ns*/) {
       const auto diff = static_cast<std::int32_t>(info.sequence - last_sequence_);
       if (diff == 0) {
         ++stats_.duplicates;
-        return false;
+        return Status::duplicate();
       }
       if (diff < 0) {
         ++stats_.reordered;
-        return false;
+        return Status::reordered();
       }
       missing = static_cast<std::uint64_t>(diff - 1);
     } else {
       const StampNs gap = info.stamp_ns - last_packet_ns_;
       if (gap == 0) {
         ++stats_.duplicates;
-        return false;
+        return Status::duplicate();
       }
       if (gap < 0) {
         ++stats_.reordered;
-        return false;
+        return Status::reordered();
       }
       const double period =
           config_.packet_period_ns > 0
@@ -168,7 +168,7 @@ bool ScanAssembler::push(Bytes payload, StampNs /*reference_ns*/) {
       wrapped_.fill(false);
     }
   }
-  return completed;
+  return Status::accepted(completed);
 }
 
 void ScanAssembler::take_sweep(LidarScan& scan) {

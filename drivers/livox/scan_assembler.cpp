@@ -70,17 +70,18 @@ void ScanAssembler::emit_current() {
   if (info.partial) ++stats_.partial_sweeps;
 }
 
-bool ScanAssembler::push(Bytes payload, StampNs reference_ns) {
+ScanAssembler::Status ScanAssembler::push(Bytes payload, StampNs reference_ns) {
   packet_points_.clear();
   PacketHeader h;
   DecodeCounts counts;
   const PacketStatus status = decode_points(payload, config_.decoder, packet_points_, &h, &counts);
   last_status_ = status;
   if (counts.crc_mismatch) ++stats_.bad_crc;
-  if (status == PacketStatus::kBadCrc) return has_sweep();
+  // A CRC mismatch rejected under CrcPolicy::kEnforce counts in bad_crc only.
+  if (status == PacketStatus::kBadCrc) return Status::malformed(status, has_sweep());
   if (status != PacketStatus::kOk) {
     ++stats_.malformed;
-    return has_sweep();
+    return Status::malformed(status, has_sweep());
   }
 
   std::uint32_t lost = 0;
@@ -89,12 +90,12 @@ bool ScanAssembler::push(Bytes payload, StampNs reference_ns) {
     bool jump = h.time_type != last_.time_type;
     if (!jump && dt == 0) {
       ++stats_.duplicates;
-      return has_sweep();
+      return Status::duplicate(has_sweep());
     }
     if (!jump && dt < 0) {
       if (-dt <= config_.max_gap_ns) {
         ++stats_.reordered;
-        return has_sweep();
+        return Status::reordered(has_sweep());
       }
       jump = true;
     }
@@ -125,7 +126,7 @@ bool ScanAssembler::push(Bytes payload, StampNs reference_ns) {
   ++stats_.packets;
   stats_.zero_points += counts.zero_points;
   stats_.tag_rejected += counts.tag_rejected;
-  if (h.dot_num == 0) return has_sweep();
+  if (h.dot_num == 0) return Status::accepted(has_sweep());
 
   // The gap of lost packets lies before this packet: it belongs to the sweep in progress and,
   // when this packet starts a later window, to that one too.
@@ -170,7 +171,7 @@ bool ScanAssembler::push(Bytes payload, StampNs reference_ns) {
       ++stats_.points;
     }
   }
-  return has_sweep();
+  return Status::accepted(has_sweep());
 }
 
 void ScanAssembler::take_sweep(LidarScan& scan, SweepInfo* info) {

@@ -49,19 +49,12 @@ class HesaiStream final : public LidarStream {
     if (datagram.destination_port != ports_.lidar) {
       return count_push(counters_, PushResult::kOtherPort);
     }
-    const hs::StreamStats before = assembler_.stats();
-    const bool finished = assembler_.push(datagram.payload, datagram.capture_ns);
-    const hs::StreamStats& after = assembler_.stats();
-    if (finished) {
+    const hs::ScanAssembler::Status status = assembler_.push(datagram.payload, datagram.capture_ns);
+    if (status.sweep_ready) {
       assembler_.take_sweep(scan_);
       emit(sink, !assembler_.sweep_partial());
     }
-    if (after.malformed != before.malformed) {
-      return count_drop(counters_, reason_of(assembler_.last_status()));
-    }
-    if (after.duplicates != before.duplicates) return count_drop(counters_, DropReason::kDuplicate);
-    if (after.reordered != before.reordered) return count_drop(counters_, DropReason::kReordered);
-    return count_push(counters_, PushResult::kLidar);
+    return count_lidar(counters_, status, &reason_of);
   }
 
   void flush(Sink& sink) override {

@@ -113,18 +113,13 @@ class LivoxStream final : public LidarStream {
 
  private:
   PushResult push_points(const io::UdpDatagram& d, Sink& sink) {
-    const lx::StreamStats before = assembler_.stats();
-    const bool finished = assembler_.push(d.payload, d.capture_ns);
-    const lx::StreamStats& after = assembler_.stats();
-    if (finished) take_completed(assembler_, scan_, [&](bool complete) { emit(sink, complete); });
-    if (after.malformed != before.malformed) {
-      return count_drop(counters_, reason_of(assembler_.last_status()));
+    const lx::ScanAssembler::Status status = assembler_.push(d.payload, d.capture_ns);
+    if (status.sweep_ready) {
+      take_completed(assembler_, scan_, [&](bool complete) { emit(sink, complete); });
     }
-    if (after.duplicates != before.duplicates) return count_drop(counters_, DropReason::kDuplicate);
-    if (after.reordered != before.reordered) return count_drop(counters_, DropReason::kReordered);
-    // With CrcPolicy::kEnforce a CRC mismatch rejects the packet; kCount (the default) keeps it.
-    if (after.packets == before.packets) return count_drop(counters_, DropReason::kBadCrc);
-    return count_push(counters_, PushResult::kLidar);
+    // With CrcPolicy::kEnforce a CRC mismatch rejects the packet (malformed, kBadCrc); kCount
+    // (the default) keeps it.
+    return count_lidar(counters_, status, &reason_of);
   }
 
   void emit(Sink& sink, bool complete) {

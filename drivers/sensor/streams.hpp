@@ -7,6 +7,7 @@
 #include <memory>
 #include <string>
 
+#include "liod/drivers/push_status.hpp"
 #include "liod/drivers/sensor/lidar_stream.hpp"
 
 namespace liod::drivers::sensor::detail {
@@ -38,6 +39,25 @@ PushResult count_push(CommonCounters& c, PushResult r);
 
 /// Counts one malformed or dropped datagram with its reason into `c`; returns its PushResult.
 PushResult count_drop(CommonCounters& c, DropReason reason);
+
+/// Counts a scan assembler's verdict on one lidar packet into `c` and returns its PushResult: a
+/// malformed packet with the reason `reason_of` gives for the decoder's status, duplicates and
+/// reordered packets as dropped, the rest as kLidar.
+template <typename Status>
+PushResult count_lidar(CommonCounters& c, const PushStatus<Status>& s,
+                       DropReason (*reason_of)(Status)) {
+  switch (s.verdict) {
+    case PacketVerdict::kMalformed:
+      return count_drop(c, reason_of(s.packet));
+    case PacketVerdict::kDuplicate:
+      return count_drop(c, DropReason::kDuplicate);
+    case PacketVerdict::kReordered:
+      return count_drop(c, DropReason::kReordered);
+    case PacketVerdict::kAccepted:
+      break;
+  }
+  return count_push(c, PushResult::kLidar);
+}
 
 /// An error when `path` is empty or not a readable regular file, naming `what` and the model.
 std::expected<void, std::string> require_file(const std::string& path, std::string_view what,

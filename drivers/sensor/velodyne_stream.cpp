@@ -87,23 +87,18 @@ class VelodyneStream final : public LidarStream {
 
  private:
   PushResult push_data(const io::UdpDatagram& d, Sink& sink) {
-    const vel::StreamStats before = assembler_.stats();
-    const bool finished = assembler_.push(d.payload, d.capture_ns);
-    const vel::StreamStats& after = assembler_.stats();
-    if (finished) {
+    const vel::ScanAssembler::Status status = assembler_.push(d.payload, d.capture_ns);
+    if (status.sweep_ready) {
       assembler_.take_sweep(scan_);
       // The first sweep starts wherever the stream started, so it is a partial revolution.
       emit(sink, /*complete=*/counters_.sweeps > 0);
     }
-    if (before.product_mismatches == 0 && after.product_mismatches != 0) {
+    // The first accepted packet with another product's id (the only one counted so far).
+    if (status.verdict == PacketVerdict::kAccepted && assembler_.last_info().product_mismatch &&
+        assembler_.stats().product_mismatches == 1) {
       warn_product(sink, assembler_.last_info().product_id);
     }
-    if (after.malformed != before.malformed) {
-      return count_drop(counters_, reason_of(assembler_.last_status()));
-    }
-    if (after.duplicates != before.duplicates) return count_drop(counters_, DropReason::kDuplicate);
-    if (after.reordered != before.reordered) return count_drop(counters_, DropReason::kReordered);
-    return count_push(counters_, PushResult::kLidar);
+    return count_lidar(counters_, status, &reason_of);
   }
 
   void warn_product(Sink& sink, std::uint8_t id) {

@@ -44,23 +44,23 @@ void ScanAssembler::emit_current() {
   ++stats_.sweeps;
 }
 
-bool ScanAssembler::push(Bytes payload, StampNs reference_ns) {
+ScanAssembler::Status ScanAssembler::push(Bytes payload, StampNs reference_ns) {
   packet_points_.clear();
   PacketInfo info;
   last_status_ = decoder_.decode(payload, reference_ns, packet_points_, &info);
   if (last_status_ != PacketStatus::kOk) {
     ++stats_.malformed;
-    return false;
+    return Status::malformed(last_status_);
   }
   last_info_ = info;
   if (has_last_) {
     if (info.stamp_ns == last_packet_ns_) {
       ++stats_.duplicates;
-      return false;
+      return Status::duplicate();
     }
     if (info.stamp_ns < last_packet_ns_) {
       ++stats_.reordered;
-      return false;
+      return Status::reordered();
     }
     std::int64_t period = config_.packet_period_ns;
     if (period <= 0) {
@@ -100,7 +100,7 @@ bool ScanAssembler::push(Bytes payload, StampNs reference_ns) {
     last_phased_cdeg_ = phased;
     current_.push_back(point);
   }
-  return completed;
+  return Status::accepted(completed);
 }
 
 void ScanAssembler::take_sweep(LidarScan& scan) {

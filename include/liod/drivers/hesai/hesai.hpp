@@ -25,6 +25,7 @@
 #include "liod/core/scan.hpp"
 #include "liod/core/stamp.hpp"
 #include "liod/drivers/bytes.hpp"
+#include "liod/drivers/push_status.hpp"
 
 namespace liod::drivers::hesai {
 
@@ -245,11 +246,15 @@ struct ScanAssemblerConfig {
 /// stream, a flushed one, one ended by a gap, and any sweep with lost packets count as partial.
 class ScanAssembler {
  public:
+  using Status = PushStatus<PacketStatus>;
+
   ScanAssembler(Decoder decoder, ScanAssemblerConfig config = {});
 
   /// Feeds one payload. `reference_ns` is unused for time (Hesai packets carry absolute UTC) and
-  /// kept for the common driver interface. Returns true when a sweep was completed.
-  bool push(Bytes payload, StampNs reference_ns);
+  /// kept for the common driver interface. Returns the packet's verdict (malformed with the
+  /// decoder's status, duplicate, reordered or accepted), true as bool when a sweep was
+  /// completed.
+  Status push(Bytes payload, StampNs reference_ns);
   /// Moves the completed sweep into `scan` (vector storage is swapped, not reallocated).
   void take_sweep(LidarScan& scan);
   /// Emits the sweep in progress as partial (end of stream); false when it is empty. Points of

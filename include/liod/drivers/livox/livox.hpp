@@ -24,6 +24,7 @@
 #include "liod/core/scan.hpp"
 #include "liod/core/stamp.hpp"
 #include "liod/drivers/bytes.hpp"
+#include "liod/drivers/push_status.hpp"
 
 namespace liod::drivers::livox {
 
@@ -239,15 +240,20 @@ struct SweepInfo {
 /// buffers grow.
 class ScanAssembler {
  public:
+  using Status = PushStatus<PacketStatus>;
+
   explicit ScanAssembler(ScanAssemblerConfig config = {});
 
   /// Feeds one point-packet payload. `reference_ns` (host receive time) is kept for the caller's
-  /// latency checks only; stamps come from the sensor. Returns true when a completed sweep is
-  /// waiting (has_sweep()); take it with take_sweep(). One packet can complete two sweeps (a time
-  /// jump right before a window boundary): loop `while (has_sweep()) take_sweep(...)` to get both
-  /// at once (a caller taking one per true return gets the second at the next packet). Up to
-  /// three completed sweeps are kept; a fourth replaces the oldest (sweeps_overwritten).
-  bool push(Bytes payload, StampNs reference_ns);
+  /// latency checks only; stamps come from the sensor. Returns the packet's verdict: malformed
+  /// with the decoder's status (kBadCrc under CrcPolicy::kEnforce, counted in bad_crc, not in
+  /// malformed), duplicate, reordered or accepted; true as bool when a completed sweep is
+  /// waiting (has_sweep(), after a rejected packet too); take it with take_sweep(). One packet
+  /// can complete two sweeps (a time jump right before a window boundary): loop
+  /// `while (has_sweep()) take_sweep(...)` to get both at once (a caller taking one per true
+  /// return gets the second at the next packet). Up to three completed sweeps are kept; a fourth
+  /// replaces the oldest (sweeps_overwritten).
+  Status push(Bytes payload, StampNs reference_ns);
   /// True while a completed sweep waits for take_sweep().
   bool has_sweep() const { return ready_count_ > 0; }
   /// Moves the oldest completed sweep into `scan` (vector storage swapped, not reallocated);

@@ -18,6 +18,7 @@
 #include "liod/core/scan.hpp"
 #include "liod/core/stamp.hpp"
 #include "liod/drivers/bytes.hpp"
+#include "liod/drivers/push_status.hpp"
 
 namespace liod::drivers::velodyne {
 
@@ -193,10 +194,14 @@ struct ScanAssemblerConfig {
 /// sweep buffers grow.
 class ScanAssembler {
  public:
+  using Status = PushStatus<PacketStatus>;
+
   ScanAssembler(Decoder decoder, ScanAssemblerConfig config = {});
 
-  /// Feeds one payload. Returns true when a sweep was completed; take it with take_sweep().
-  bool push(Bytes payload, StampNs reference_ns);
+  /// Feeds one payload. Returns the packet's verdict (malformed with the decoder's status,
+  /// duplicate, reordered or accepted), true as bool when a sweep was completed; take it with
+  /// take_sweep().
+  Status push(Bytes payload, StampNs reference_ns);
   /// Moves the completed sweep into `scan` (its vector storage is swapped, not reallocated).
   void take_sweep(LidarScan& scan);
   /// Flushes the partial sweep in progress (end of stream); false when it is empty.

@@ -764,11 +764,16 @@ TEST(HesaiAssembler, CountsLostDuplicatedReorderedAndMalformed) {
   for (std::size_t i = 0; i < pkts.size(); ++i) {
     if (i == 300) continue;  // lost (second turn)
     if (i == 450) {
-      ASSERT_FALSE(a.push(pkts[i - 10], 0));  // late (reordered)
+      const hs::ScanAssembler::Status late = a.push(pkts[i - 10], 0);
+      ASSERT_FALSE(late);
+      EXPECT_EQ(late.verdict, liod::drivers::PacketVerdict::kReordered);
     }
     if (i == 500) {
       std::vector<std::uint8_t> cut(pkts[i].begin(), pkts[i].end() - 1);
-      ASSERT_FALSE(a.push(cut, 0));  // malformed
+      const hs::ScanAssembler::Status bad = a.push(cut, 0);
+      ASSERT_FALSE(bad);
+      EXPECT_EQ(bad.verdict, liod::drivers::PacketVerdict::kMalformed);
+      EXPECT_EQ(bad.packet, hs::PacketStatus::kWrongSize);
     }
     if (a.push(pkts[i], 0)) {
       a.take_sweep(scan);
@@ -776,7 +781,9 @@ TEST(HesaiAssembler, CountsLostDuplicatedReorderedAndMalformed) {
       partial += a.sweep_partial() ? 1 : 0;
     }
     if (i == 400) {
-      EXPECT_FALSE(a.push(pkts[i], 0));  // duplicate
+      const hs::ScanAssembler::Status dup = a.push(pkts[i], 0);
+      EXPECT_FALSE(dup);
+      EXPECT_EQ(dup.verdict, liod::drivers::PacketVerdict::kDuplicate);
     }
   }
   const auto& st = a.stats();

@@ -428,7 +428,7 @@ struct Collected {
 Collected run(ScanAssembler& a, const std::vector<Packet>& packets) {
   Collected c;
   for (const Packet& p : packets) {
-    const bool waiting = a.push(p, 0);
+    const bool waiting = a.push(p, 0).sweep_ready;
     EXPECT_EQ(waiting, a.has_sweep());
     while (a.has_sweep()) {
       c.scans.emplace_back();
@@ -571,6 +571,33 @@ TEST(LivoxAssembler, CountsLossDuplicatesReorderingAndTimeJumps) {
   EXPECT_EQ(r.stats().counter_resets, 1U);
   EXPECT_EQ(r.stats().lost, 0U);
   EXPECT_EQ(r.stats().partial_sweeps, 1U);  // only the last, truncated one
+}
+
+TEST(LivoxAssembler, PushSaysWhatBecameOfEachPacket) {
+  const std::vector<Packet> packets = synthetic_stream(1'000'000'000'000LL, 96 * 4);
+  ASSERT_EQ(packets.size(), 4U);
+  ScanAssemblerConfig config;
+  config.decoder.crc = CrcPolicy::kEnforce;
+  ScanAssembler a(config);
+  using liod::drivers::PacketVerdict;
+  EXPECT_EQ(a.push(packets[0], 0).verdict, PacketVerdict::kAccepted);
+  EXPECT_EQ(a.push(packets[0], 0).verdict, PacketVerdict::kDuplicate);
+  EXPECT_EQ(a.push(packets[2], 0).verdict, PacketVerdict::kAccepted);
+  EXPECT_EQ(a.push(packets[1], 0).verdict, PacketVerdict::kReordered);
+  Packet bad_crc = packets[3];
+  bad_crc[40] ^= 0x01;
+  const ScanAssembler::Status crc = a.push(bad_crc, 0);
+  EXPECT_EQ(crc.verdict, PacketVerdict::kMalformed);
+  EXPECT_EQ(crc.packet, PacketStatus::kBadCrc);
+  const ScanAssembler::Status cut = a.push(Bytes(packets[3]).first(35), 0);
+  EXPECT_EQ(cut.verdict, PacketVerdict::kMalformed);
+  EXPECT_EQ(cut.packet, PacketStatus::kTooShort);
+  // An enforced CRC mismatch counts in bad_crc, not in malformed.
+  EXPECT_EQ(a.stats().bad_crc, 1U);
+  EXPECT_EQ(a.stats().malformed, 1U);
+  EXPECT_EQ(a.stats().duplicates, 1U);
+  EXPECT_EQ(a.stats().reordered, 1U);
+  EXPECT_EQ(a.stats().packets, 2U);
 }
 
 TEST(LivoxAssembler, OverlappingPacketNeverReachesBackIntoAnEmittedWindow) {

@@ -495,7 +495,9 @@ TEST(VelodyneScanAssembler, CutsAtTheCutAngleAndCountsStreamFaults) {
     auto pkt = synthetic_packet(az, 20, us, 0x37, 0x22);
     for (int b = 0; b < 12; ++b) set_slot(pkt, b, 0, 5000, 1);
     if (i == 100) {
-      ASSERT_FALSE(assembler.push(previous, kRef));  // duplicate
+      const vel::ScanAssembler::Status dup = assembler.push(previous, kRef);
+      ASSERT_FALSE(dup);
+      EXPECT_EQ(dup.verdict, liod::drivers::PacketVerdict::kDuplicate);
     }
     if (i == 200) {  // two packets lost
       us += 2 * kPeriodUs;
@@ -522,7 +524,9 @@ TEST(VelodyneScanAssembler, CutsAtTheCutAngleAndCountsStreamFaults) {
   // 400 packets * 2.4 deg = 960 deg (+4.8 deg lost) from 0: crossings of 90 deg at 90, 450, 810.
   EXPECT_EQ(sweeps, 3);
   const auto reordered = synthetic_packet(0, 20, 500, 0x37, 0x22);
-  EXPECT_FALSE(assembler.push(reordered, kRef));
+  const vel::ScanAssembler::Status late = assembler.push(reordered, kRef);
+  EXPECT_FALSE(late);
+  EXPECT_EQ(late.verdict, liod::drivers::PacketVerdict::kReordered);
   EXPECT_EQ(assembler.stats().duplicates, 1U);
   EXPECT_EQ(assembler.stats().lost, 2U);
   EXPECT_EQ(assembler.stats().reordered, 1U);
