@@ -2,10 +2,11 @@
 // hesai::ScanAssembler (per-channel cut at 0 deg). Stamps: the packets' own UTC date/time fields.
 // Calibration: the unit's angle correction CSV (built-in nominal angles for XT32 / XT16), the
 // firetime CSV or the built-in firetimes.
+#include <array>
 #include <utility>
 
+#include "assembled_stream.hpp"
 #include "liod/drivers/hesai/hesai.hpp"
-#include "streams.hpp"
 
 namespace liod::drivers::sensor::detail {
 namespace {
@@ -14,82 +15,51 @@ namespace hs = liod::drivers::hesai;
 
 constexpr std::uint16_t kDataPort = 2368;
 
-DropReason reason_of(hs::PacketStatus s) {
-  switch (s) {
-    case hs::PacketStatus::kOk:
-    case hs::PacketStatus::kWrongSize:
-      return DropReason::kWrongSize;
-    case hs::PacketStatus::kBadStartOfPacket:
-    case hs::PacketStatus::kBadBlockFlag:
-      return DropReason::kBadBlockId;
-    case hs::PacketStatus::kBadHeader:
-      return DropReason::kBadHeader;
-    case hs::PacketStatus::kBadAzimuth:
-      return DropReason::kBadAzimuth;
-    case hs::PacketStatus::kUnknownReturnMode:
-      return DropReason::kUnknownReturnMode;
-    case hs::PacketStatus::kBadTimestamp:
-      return DropReason::kBadTimestamp;
-    case hs::PacketStatus::kCalibrationMismatch:
-      return DropReason::kCalibrationMismatch;
-  }
-  return DropReason::kWrongSize;
-}
+/// Hesai's part of the stream: a sweep is complete unless the assembler marked it partial; a
+/// flush may leave the channels already past the cut for a second one.
+struct HesaiPolicy : AssemblerPolicy {
+  using Assembler = hs::ScanAssembler;
 
-class HesaiStream final : public LidarStream {
- public:
-  HesaiStream(const KnownModel& model, hs::ScanAssembler assembler, StreamPorts ports)
-      : model_(model), assembler_(std::move(assembler)), ports_(ports) {}
-
-  [[nodiscard]] const KnownModel& model() const override { return model_; }
-  [[nodiscard]] const StreamPorts& ports() const override { return ports_; }
-  [[nodiscard]] const CommonCounters& counters() const override { return counters_; }
-
-  PushResult push(const io::UdpDatagram& datagram, Sink& sink) override {
-    if (datagram.destination_port != ports_.lidar) {
-      return count_push(counters_, PushResult::kOtherPort);
+  static DropReason reason_of(hs::PacketStatus s) {
+    switch (s) {
+      case hs::PacketStatus::kOk:
+      case hs::PacketStatus::kWrongSize:
+        return DropReason::kWrongSize;
+      case hs::PacketStatus::kBadStartOfPacket:
+      case hs::PacketStatus::kBadBlockFlag:
+        return DropReason::kBadBlockId;
+      case hs::PacketStatus::kBadHeader:
+        return DropReason::kBadHeader;
+      case hs::PacketStatus::kBadAzimuth:
+        return DropReason::kBadAzimuth;
+      case hs::PacketStatus::kUnknownReturnMode:
+        return DropReason::kUnknownReturnMode;
+      case hs::PacketStatus::kBadTimestamp:
+        return DropReason::kBadTimestamp;
+      case hs::PacketStatus::kCalibrationMismatch:
+        return DropReason::kCalibrationMismatch;
     }
-    const hs::ScanAssembler::Status status = assembler_.push(datagram.payload, datagram.capture_ns);
-    if (status.sweep_ready) {
-      assembler_.take_sweep(scan_);
-      emit(sink, !assembler_.sweep_partial());
-    }
-    return count_lidar(counters_, status, &reason_of);
+    return DropReason::kWrongSize;
   }
 
-  void flush(Sink& sink) override {
-    // A flush may leave the channels already past the cut for a second one.
-    while (assembler_.flush(scan_)) emit(sink, /*complete=*/false);
+  static constexpr std::array<StatField<hs::StreamStats>, 7> kStats{{
+      {"hesai.packets", &hs::StreamStats::packets},
+      {"hesai.malformed", &hs::StreamStats::malformed},
+      {"hesai.duplicates", &hs::StreamStats::duplicates},
+      {"hesai.reordered", &hs::StreamStats::reordered},
+      {"hesai.lost", &hs::StreamStats::lost},
+      {"hesai.sweeps", &hs::StreamStats::sweeps},
+      {"hesai.partial_sweeps", &hs::StreamStats::partial_sweeps},
+  }};
+
+  static void take(Assembler& assembler, SweepEmitter& out) {
+    assembler.take_sweep(out.scan());
+    out.emit(!assembler.sweep_partial());
   }
 
-  [[nodiscard]] std::vector<Counter> stats() const override {
-    std::vector<Counter> out;
-    append_common(counters_, out);
-    const hs::StreamStats& s = assembler_.stats();
-    out.push_back({"hesai.packets", s.packets});
-    out.push_back({"hesai.malformed", s.malformed});
-    out.push_back({"hesai.duplicates", s.duplicates});
-    out.push_back({"hesai.reordered", s.reordered});
-    out.push_back({"hesai.lost", s.lost});
-    out.push_back({"hesai.sweeps", s.sweeps});
-    out.push_back({"hesai.partial_sweeps", s.partial_sweeps});
-    return out;
+  static void flush(Assembler& assembler, SweepEmitter& out) {
+    while (assembler.flush(out.scan())) out.emit(/*complete=*/false);
   }
-
- private:
-  void emit(Sink& sink, bool complete) {
-    SweepInfo info;
-    info.index = counters_.sweeps;
-    info.complete = complete;
-    count_sweep(counters_, scan_, info);
-    sink.on_scan(scan_, info);
-  }
-
-  const KnownModel& model_;
-  hs::ScanAssembler assembler_;
-  StreamPorts ports_;
-  LidarScan scan_;
-  CommonCounters counters_;
 };
 
 }  // namespace
@@ -128,7 +98,7 @@ StreamResult make_hesai_stream(const KnownModel& model, const SensorSpec& spec) 
   config.model = *m;
   StreamPorts ports;
   ports.lidar = spec.lidar_port.value_or(kDataPort);
-  return std::make_unique<HesaiStream>(
+  return std::make_unique<AssembledStream<HesaiPolicy>>(
       model, hs::ScanAssembler(hs::Decoder(config, std::move(*calibration))), ports);
 }
 

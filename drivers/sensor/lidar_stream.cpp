@@ -236,6 +236,15 @@ void count_sweep(CommonCounters& c, const LidarScan& scan, const SweepInfo& info
   c.points += scan.points.size();
 }
 
+void SweepEmitter::emit(bool complete, std::optional<std::uint32_t> frame_id) {
+  SweepInfo info;
+  info.index = counters_.sweeps;
+  info.complete = complete;
+  info.frame_id = frame_id;
+  count_sweep(counters_, scan_, info);
+  sink_.on_scan(scan_, info);
+}
+
 PushResult count_push(CommonCounters& c, PushResult r) {
   if (r == PushResult::kHeld) return r;  // counted once released
   ++c.datagrams;

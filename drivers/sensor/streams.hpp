@@ -3,8 +3,10 @@
 /// Private: the per-vendor LidarStream constructors behind make_lidar_stream(), and helpers they
 /// share. Not installed.
 
+#include <cstdint>
 #include <expected>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "liod/drivers/push_status.hpp"
@@ -33,6 +35,26 @@ void append_common(const CommonCounters& c, std::vector<Counter>& out);
 
 /// Counts one emitted sweep into `c`.
 void count_sweep(CommonCounters& c, const LidarScan& scan, const SweepInfo& info);
+
+/// Hands the sweeps a stream takes out of its assembler to the sink, each counted in the common
+/// counters and numbered in emission order. Lives for one push() or flush().
+class SweepEmitter {
+ public:
+  SweepEmitter(CommonCounters& counters, LidarScan& scan, Sink& sink)
+      : counters_(counters), scan_(scan), sink_(sink) {}
+
+  /// Where the assembler puts the sweep to emit next.
+  [[nodiscard]] LidarScan& scan() { return scan_; }
+  /// Sweeps the stream emitted before this one.
+  [[nodiscard]] std::uint64_t emitted() const { return counters_.sweeps; }
+  /// Emits scan() as the next sweep.
+  void emit(bool complete, std::optional<std::uint32_t> frame_id = std::nullopt);
+
+ private:
+  CommonCounters& counters_;
+  LidarScan& scan_;
+  Sink& sink_;
+};
 
 /// Counts one push() result into `c` and returns it (not for drops: see count_drop).
 PushResult count_push(CommonCounters& c, PushResult r);
