@@ -4,12 +4,13 @@
 // (velodyne::resolve_hour). The GPRMC time is deliberately not used for the hour: switching the
 // reference when the first fix arrives would make the stamps jump whenever the host clock and
 // GPS disagree by more than half an hour, and a jump backwards drops packets as reordered.
+#include <array>
 #include <cstdio>
 #include <optional>
 #include <utility>
 
+#include "assembled_stream.hpp"
 #include "liod/drivers/velodyne/velodyne.hpp"
-#include "streams.hpp"
 
 namespace liod::drivers::sensor::detail {
 namespace {
@@ -25,127 +26,107 @@ std::string hex_byte(std::uint8_t b) {
 constexpr std::uint16_t kDataPort = 2368;
 constexpr std::uint16_t kPositionPort = 8308;
 
-DropReason reason_of(vel::PacketStatus s) {
-  switch (s) {
-    case vel::PacketStatus::kOk:
-    case vel::PacketStatus::kWrongSize:
-      return DropReason::kWrongSize;
-    case vel::PacketStatus::kBadBlockFlag:
-      return DropReason::kBadBlockId;
-    case vel::PacketStatus::kBadAzimuth:
-      return DropReason::kBadAzimuth;
-    case vel::PacketStatus::kBadTimestamp:
-      return DropReason::kBadTimestamp;
-    case vel::PacketStatus::kUnknownReturnMode:
-      return DropReason::kUnknownReturnMode;
-    case vel::PacketStatus::kWrongProduct:
-      return DropReason::kWrongProduct;
-    case vel::PacketStatus::kCalibrationMismatch:
-      return DropReason::kCalibrationMismatch;
-  }
-  return DropReason::kWrongSize;
-}
-
-class VelodyneStream final : public LidarStream {
+/// Velodyne's part of the stream: the first sweep is partial (it starts wherever the stream
+/// started), the first packet with another product's id is noticed once, position packets are
+/// parsed and counted.
+class VelodynePolicy : public AssemblerPolicy {
  public:
-  VelodyneStream(const KnownModel& model, vel::Model model_id, vel::ScanAssembler assembler,
-                 StreamPorts ports)
-      : model_(model), model_id_(model_id), assembler_(std::move(assembler)), ports_(ports) {}
+  using Assembler = vel::ScanAssembler;
 
-  [[nodiscard]] const KnownModel& model() const override { return model_; }
-  [[nodiscard]] const StreamPorts& ports() const override { return ports_; }
-  [[nodiscard]] const CommonCounters& counters() const override { return counters_; }
+  VelodynePolicy(const KnownModel& model, vel::Model model_id)
+      : model_(&model), model_id_(model_id) {}
 
-  PushResult push(const io::UdpDatagram& datagram, Sink& sink) override {
-    if (datagram.destination_port == ports_.lidar) return push_data(datagram, sink);
-    if (ports_.position && datagram.destination_port == *ports_.position) {
-      return push_position(datagram);
+  static DropReason reason_of(vel::PacketStatus s) {
+    switch (s) {
+      case vel::PacketStatus::kOk:
+      case vel::PacketStatus::kWrongSize:
+        return DropReason::kWrongSize;
+      case vel::PacketStatus::kBadBlockFlag:
+        return DropReason::kBadBlockId;
+      case vel::PacketStatus::kBadAzimuth:
+        return DropReason::kBadAzimuth;
+      case vel::PacketStatus::kBadTimestamp:
+        return DropReason::kBadTimestamp;
+      case vel::PacketStatus::kUnknownReturnMode:
+        return DropReason::kUnknownReturnMode;
+      case vel::PacketStatus::kWrongProduct:
+        return DropReason::kWrongProduct;
+      case vel::PacketStatus::kCalibrationMismatch:
+        return DropReason::kCalibrationMismatch;
     }
-    return count_push(counters_, PushResult::kOtherPort);
+    return DropReason::kWrongSize;
   }
 
-  void flush(Sink& sink) override {
-    if (assembler_.flush(scan_)) emit(sink, /*complete=*/false);
+  static constexpr std::array<StatField<vel::StreamStats>, 7> kStats{{
+      {"velodyne.packets", &vel::StreamStats::packets},
+      {"velodyne.malformed", &vel::StreamStats::malformed},
+      {"velodyne.duplicates", &vel::StreamStats::duplicates},
+      {"velodyne.reordered", &vel::StreamStats::reordered},
+      {"velodyne.lost", &vel::StreamStats::lost},
+      {"velodyne.sweeps", &vel::StreamStats::sweeps},
+      {"velodyne.product_mismatch", &vel::StreamStats::product_mismatches},
+  }};
+
+  static void take(Assembler& assembler, SweepEmitter& out) {
+    assembler.take_sweep(out.scan());
+    // The first sweep starts wherever the stream started, so it is a partial revolution.
+    out.emit(/*complete=*/out.emitted() > 0);
   }
 
-  [[nodiscard]] std::vector<Counter> stats() const override {
-    std::vector<Counter> out;
-    append_common(counters_, out);
-    const vel::StreamStats& s = assembler_.stats();
-    out.push_back({"velodyne.packets", s.packets});
-    out.push_back({"velodyne.malformed", s.malformed});
-    out.push_back({"velodyne.duplicates", s.duplicates});
-    out.push_back({"velodyne.reordered", s.reordered});
-    out.push_back({"velodyne.lost", s.lost});
-    out.push_back({"velodyne.sweeps", s.sweeps});
-    out.push_back({"velodyne.product_mismatch", s.product_mismatches});
-    out.push_back({"velodyne.position_packets", position_packets_});
-    out.push_back({"velodyne.gprmc_fixes", gprmc_fixes_});
-    out.push_back({"velodyne.bad_position_packets", bad_position_packets_});
-    return out;
+  static void flush(Assembler& assembler, SweepEmitter& out) {
+    if (assembler.flush(out.scan())) out.emit(/*complete=*/false);
   }
 
- private:
-  PushResult push_data(const io::UdpDatagram& d, Sink& sink) {
-    const vel::ScanAssembler::Status status = assembler_.push(d.payload, d.capture_ns);
-    if (status.sweep_ready) {
-      assembler_.take_sweep(scan_);
-      // The first sweep starts wherever the stream started, so it is a partial revolution.
-      emit(sink, /*complete=*/counters_.sweeps > 0);
-    }
+  void after_lidar(const Assembler& assembler, const Assembler::Status& status, Sink& sink) {
     // The first accepted packet with another product's id (the only one counted so far).
-    if (status.verdict == PacketVerdict::kAccepted && assembler_.last_info().product_mismatch &&
-        assembler_.stats().product_mismatches == 1) {
-      warn_product(sink, assembler_.last_info().product_id);
+    if (status.verdict == PacketVerdict::kAccepted && assembler.last_info().product_mismatch &&
+        assembler.stats().product_mismatches == 1) {
+      warn_product(sink, assembler.last_info().product_id);
     }
-    return count_lidar(counters_, status, &reason_of);
   }
 
-  void warn_product(Sink& sink, std::uint8_t id) {
-    const std::uint8_t own = vel::product_id(model_id_);
-    const bool early_vlp16 =
-        model_id_ == vel::Model::kVlp16 && id == vel::product_id(vel::Model::kHdl32e);
-    sink.on_notice("configured " + std::string(model_.name) + " (product id " + hex_byte(own) +
-                   ") but the packets carry product id " + hex_byte(id) + " (" +
-                   std::string(vel::product_name(id)) + "): decoding as " +
-                   std::string(model_.name) +
-                   (early_vlp16 ? " (early VLP-16 firmware writes 0x21)" : "") +
-                   ", counted in velodyne.product_mismatch");
-  }
-
-  PushResult push_position(const io::UdpDatagram& d) {
+  std::optional<PushResult> push_other(const io::UdpDatagram& d, const StreamPorts& ports,
+                                       CommonCounters& counters, Sink& /*sink*/) {
+    if (!ports.position || d.destination_port != *ports.position) return std::nullopt;
     const vel::PositionStatus status = vel::parse_position_packet(d.payload, position_);
     if (status != vel::PositionStatus::kOk) {
       ++bad_position_packets_;
-      return count_drop(counters_, status == vel::PositionStatus::kWrongSize
-                                       ? DropReason::kWrongSize
-                                       : DropReason::kBadHeader);
+      return count_drop(counters, status == vel::PositionStatus::kWrongSize
+                                      ? DropReason::kWrongSize
+                                      : DropReason::kBadHeader);
     }
     ++position_packets_;
     if (position_.is_gprmc && position_.checksum_ok && vel::gprmc_time_ns(position_.nmea)) {
       ++gprmc_fixes_;
     }
-    return count_push(counters_, PushResult::kAuxiliary);
+    return count_push(counters, PushResult::kAuxiliary);
   }
 
-  void emit(Sink& sink, bool complete) {
-    SweepInfo info;
-    info.index = counters_.sweeps;
-    info.complete = complete;
-    count_sweep(counters_, scan_, info);
-    sink.on_scan(scan_, info);
+  void append_stats(std::vector<Counter>& out) const {
+    out.push_back({"velodyne.position_packets", position_packets_});
+    out.push_back({"velodyne.gprmc_fixes", gprmc_fixes_});
+    out.push_back({"velodyne.bad_position_packets", bad_position_packets_});
   }
 
-  const KnownModel& model_;
+ private:
+  void warn_product(Sink& sink, std::uint8_t id) const {
+    const std::string_view name = model_->name;
+    const std::uint8_t own = vel::product_id(model_id_);
+    const bool early_vlp16 =
+        model_id_ == vel::Model::kVlp16 && id == vel::product_id(vel::Model::kHdl32e);
+    sink.on_notice("configured " + std::string(name) + " (product id " + hex_byte(own) +
+                   ") but the packets carry product id " + hex_byte(id) + " (" +
+                   std::string(vel::product_name(id)) + "): decoding as " + std::string(name) +
+                   (early_vlp16 ? " (early VLP-16 firmware writes 0x21)" : "") +
+                   ", counted in velodyne.product_mismatch");
+  }
+
+  const KnownModel* model_;
   vel::Model model_id_;
-  vel::ScanAssembler assembler_;
-  StreamPorts ports_;
-  LidarScan scan_;
   vel::PositionPacket position_;
   std::uint64_t position_packets_ = 0;
   std::uint64_t gprmc_fixes_ = 0;
   std::uint64_t bad_position_packets_ = 0;
-  CommonCounters counters_;
 };
 
 std::optional<vel::Model> velodyne_model(std::string_view name) {
@@ -180,8 +161,9 @@ StreamResult make_velodyne_stream(const KnownModel& model, const SensorSpec& spe
   if (ports.lidar != kPositionPort) ports.position = kPositionPort;
   vel::DecoderConfig config;
   config.model = *m;
-  return std::make_unique<VelodyneStream>(
-      model, *m, vel::ScanAssembler(vel::Decoder(config, std::move(calibration))), ports);
+  return std::make_unique<AssembledStream<VelodynePolicy>>(
+      model, vel::ScanAssembler(vel::Decoder(config, std::move(calibration))), ports,
+      VelodynePolicy(model, *m));
 }
 
 }  // namespace liod::drivers::sensor::detail
