@@ -134,12 +134,7 @@ class OusterStream final : public LidarStream {
     scan_.start_ns = sweep_.start_ns;
     scan_.end_ns = sweep_.end_ns;
     scan_.points.swap(sweep_.points);
-    SweepInfo info;
-    info.index = counters_.sweeps;
-    info.complete = sweep_.complete && !flushed;
-    info.frame_id = sweep_.frame_id;
-    count_sweep(counters_, scan_, info);
-    sink.on_scan(scan_, info);
+    SweepEmitter(counters_, scan_, sink).emit(sweep_.complete && !flushed, sweep_.frame_id);
     scan_.points.swap(sweep_.points);
   }
 
