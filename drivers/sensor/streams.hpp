@@ -3,10 +3,13 @@
 /// Private: the per-vendor LidarStream constructors behind make_lidar_stream(), and helpers they
 /// share. Not installed.
 
+#include <cstdint>
 #include <expected>
 #include <memory>
+#include <optional>
 #include <string>
 
+#include "liod/drivers/push_status.hpp"
 #include "liod/drivers/sensor/lidar_stream.hpp"
 
 namespace liod::drivers::sensor::detail {
@@ -33,11 +36,50 @@ void append_common(const CommonCounters& c, std::vector<Counter>& out);
 /// Counts one emitted sweep into `c`.
 void count_sweep(CommonCounters& c, const LidarScan& scan, const SweepInfo& info);
 
+/// Hands the sweeps a stream takes out of its assembler to the sink, each counted in the common
+/// counters and numbered in emission order. Lives for one push() or flush().
+class SweepEmitter {
+ public:
+  SweepEmitter(CommonCounters& counters, LidarScan& scan, Sink& sink)
+      : counters_(counters), scan_(scan), sink_(sink) {}
+
+  /// Where the assembler puts the sweep to emit next.
+  [[nodiscard]] LidarScan& scan() { return scan_; }
+  /// Sweeps the stream emitted before this one.
+  [[nodiscard]] std::uint64_t emitted() const { return counters_.sweeps; }
+  /// Emits scan() as the next sweep.
+  void emit(bool complete, std::optional<std::uint32_t> frame_id = std::nullopt);
+
+ private:
+  CommonCounters& counters_;
+  LidarScan& scan_;
+  Sink& sink_;
+};
+
 /// Counts one push() result into `c` and returns it (not for drops: see count_drop).
 PushResult count_push(CommonCounters& c, PushResult r);
 
 /// Counts one malformed or dropped datagram with its reason into `c`; returns its PushResult.
 PushResult count_drop(CommonCounters& c, DropReason reason);
+
+/// Counts a scan assembler's verdict on one lidar packet into `c` and returns its PushResult: a
+/// malformed packet with the reason `reason_of` gives for the decoder's status, duplicates and
+/// reordered packets as dropped, the rest as kLidar.
+template <typename Status>
+PushResult count_lidar(CommonCounters& c, const PushStatus<Status>& s,
+                       DropReason (*reason_of)(Status)) {
+  switch (s.verdict) {
+    case PacketVerdict::kMalformed:
+      return count_drop(c, reason_of(s.packet));
+    case PacketVerdict::kDuplicate:
+      return count_drop(c, DropReason::kDuplicate);
+    case PacketVerdict::kReordered:
+      return count_drop(c, DropReason::kReordered);
+    case PacketVerdict::kAccepted:
+      break;
+  }
+  return count_push(c, PushResult::kLidar);
+}
 
 /// An error when `path` is empty or not a readable regular file, naming `what` and the model.
 std::expected<void, std::string> require_file(const std::string& path, std::string_view what,
