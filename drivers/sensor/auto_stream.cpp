@@ -27,16 +27,10 @@ using detail::count_drop;
 constexpr std::size_t kMaxHeld = 256;
 /// Velodyne data packets to collect for the timing evidence (the median of their steps).
 constexpr std::size_t kVelodyneWindow = 8;
-constexpr std::uint16_t kVelodyneDataPort = 2368;
-constexpr std::uint16_t kVelodynePositionPort = 8308;
 // Vertical field of view [deg] separating the Ouster product lines (OS0 90, OS1 45 (gen 1: 33),
 // OS2 22.5 deg).
 constexpr double kOs0MinFovDeg = 60.0;
 constexpr double kOs2MaxFovDeg = 30.0;
-
-const KnownModel* model_named(std::string_view name) {
-  return find_model(name);
-}
 
 std::string fixed1(double v) {
   char buf[32];
@@ -54,8 +48,7 @@ struct HeldDatagram {
 class DetectingStream final : public LidarStream {
  public:
   explicit DetectingStream(SensorSpec spec) : spec_(std::move(spec)) {
-    ports_.lidar = spec_.lidar_port.value_or(kVelodyneDataPort);
-    if (ports_.lidar != kVelodynePositionPort) ports_.position = kVelodynePositionPort;
+    ports_ = detail::velodyne_ports(spec_);
     if (!spec_.calibration_path.empty()) {
       // Only a Velodyne YAML has lasers to count; another file gives 0 (no evidence).
       if (auto cal = vel::load_calibration_yaml(spec_.calibration_path)) {
@@ -206,7 +199,7 @@ std::expected<Detection, std::string> detect_ouster_model(const std::string& met
     evidence = "no prod_line; beam altitudes span " + fixed1(fov) + " deg (" + line + ")";
   }
   const std::string name = line + "-" + std::to_string(beams);
-  const KnownModel* m = model_named(name);
+  const KnownModel* m = find_model(name);
   if (m == nullptr || m->vendor != Vendor::kOuster) {
     return std::unexpected(where + ": " + evidence + " with pixels_per_column " +
                            std::to_string(beams) + " names " + name +

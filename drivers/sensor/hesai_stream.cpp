@@ -13,8 +13,6 @@ namespace {
 
 namespace hs = liod::drivers::hesai;
 
-constexpr std::uint16_t kDataPort = 2368;
-
 /// Hesai's part of the stream: a sweep is complete unless the assembler marked it partial; a
 /// flush may leave the channels already past the cut for a second one.
 struct HesaiPolicy : AssemblerPolicy {
@@ -97,7 +95,7 @@ StreamResult make_hesai_stream(const KnownModel& model, const SensorSpec& spec) 
   hs::DecoderConfig config;
   config.model = *m;
   StreamPorts ports;
-  ports.lidar = spec.lidar_port.value_or(kDataPort);
+  ports.lidar = spec.lidar_port.value_or(kVelodyneHesaiDataPort);
   return std::make_unique<AssembledStream<HesaiPolicy>>(
       model, hs::ScanAssembler(hs::Decoder(config, std::move(*calibration))), ports);
 }

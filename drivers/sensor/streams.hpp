@@ -16,6 +16,20 @@ namespace liod::drivers::sensor::detail {
 
 using StreamResult = std::expected<std::unique_ptr<LidarStream>, std::string>;
 
+/// Velodyne and Hesai send their data to UDP 2368 by default; Velodyne position packets always
+/// go to 8308.
+inline constexpr std::uint16_t kVelodyneHesaiDataPort = 2368;
+inline constexpr std::uint16_t kVelodynePositionPort = 8308;
+
+/// A Velodyne's ports: spec.lidar_port or 2368, and the fixed position port (none when the data
+/// were configured onto it; --imu-port has no meaning here).
+inline StreamPorts velodyne_ports(const SensorSpec& spec) {
+  StreamPorts ports;
+  ports.lidar = spec.lidar_port.value_or(kVelodyneHesaiDataPort);
+  if (ports.lidar != kVelodynePositionPort) ports.position = kVelodynePositionPort;
+  return ports;
+}
+
 StreamResult make_ouster_stream(const KnownModel& model, const SensorSpec& spec);
 StreamResult make_velodyne_stream(const KnownModel& model, const SensorSpec& spec);
 /// lidar.model auto (see make_lidar_stream).

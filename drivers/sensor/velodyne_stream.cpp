@@ -23,9 +23,6 @@ std::string hex_byte(std::uint8_t b) {
   return buf;
 }
 
-constexpr std::uint16_t kDataPort = 2368;
-constexpr std::uint16_t kPositionPort = 8308;
-
 /// Velodyne's part of the stream: the first sweep is partial (it starts wherever the stream
 /// started), the first packet with another product's id is noticed once, position packets are
 /// parsed and counted.
@@ -155,10 +152,7 @@ StreamResult make_velodyne_stream(const KnownModel& model, const SensorSpec& spe
     }
     calibration = std::move(*loaded);
   }
-  StreamPorts ports;
-  ports.lidar = spec.lidar_port.value_or(kDataPort);
-  // The position packets' port is fixed by the sensor; --imu-port has no meaning here.
-  if (ports.lidar != kPositionPort) ports.position = kPositionPort;
+  const StreamPorts ports = velodyne_ports(spec);
   vel::DecoderConfig config;
   config.model = *m;
   return std::make_unique<AssembledStream<VelodynePolicy>>(

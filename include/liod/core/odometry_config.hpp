@@ -10,8 +10,8 @@ namespace liod {
 
 /// Point preprocessing before the filter (FAST-LIO2 `preprocess.*` and top-level keys).
 struct PreprocessConfig {
-  double blind = 0.5;             ///< points closer than this to the LiDAR are dropped [m]
-  double max_range = 150.0;       ///< points farther than this are dropped [m]
+  double blind = 0.5;        ///< points closer than this to the LiDAR are dropped [m]
+  double max_range = 150.0;  ///< points farther than this are dropped [m]
   /// Keep every n-th point of a sweep (1 = all); 0 = from target_points, so that one default
   /// fits every sensor (n = round(points in the sweep / target_points), at least 1).
   int point_filter_num = 0;

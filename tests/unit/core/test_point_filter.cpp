@@ -58,12 +58,12 @@ TEST(RangeFilter, DecimationFromTargetPointsFitsEverySensor) {
   PreprocessConfig cfg;
   ASSERT_EQ(cfg.point_filter_num, 0);
   ASSERT_EQ(cfg.target_points, 32000);
-  EXPECT_EQ(decimation_step(cfg, 64 * 1024), 2);    // OS1-64 1024x10
-  EXPECT_EQ(decimation_step(cfg, 128 * 2048), 8);   // OS1-128 2048x10
-  EXPECT_EQ(decimation_step(cfg, 32 * 1024), 1);    // OS1-32 1024x10
-  EXPECT_EQ(decimation_step(cfg, 28800), 1);        // VLP-16 at 10 Hz
-  EXPECT_EQ(decimation_step(cfg, 0), 1);            // empty sweep
-  cfg.point_filter_num = 5;  // an explicit step wins
+  EXPECT_EQ(decimation_step(cfg, 64 * 1024), 2);   // OS1-64 1024x10
+  EXPECT_EQ(decimation_step(cfg, 128 * 2048), 8);  // OS1-128 2048x10
+  EXPECT_EQ(decimation_step(cfg, 32 * 1024), 1);   // OS1-32 1024x10
+  EXPECT_EQ(decimation_step(cfg, 28800), 1);       // VLP-16 at 10 Hz
+  EXPECT_EQ(decimation_step(cfg, 0), 1);           // empty sweep
+  cfg.point_filter_num = 5;                        // an explicit step wins
   EXPECT_EQ(decimation_step(cfg, 128 * 2048), 5);
   // The filter applies it: an OS1-128-sized sweep, all in range, keeps every 8th point.
   cfg.point_filter_num = 0;
