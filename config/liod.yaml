@@ -144,6 +144,11 @@ mapping:
   # allowed: true or false
   background_rebuild: true
 
+  # Swap background rebuilds in at fixed points (the start of a scan's map insert), so that results do not depend on thread timing (liod-replay always does).
+  # unit: - | default: false
+  # allowed: true or false
+  deterministic_rebuild: false
+
 # The iterated (IEKF) update: iterations, convergence, point-to-plane residuals (FAST-LIO2
 # max_iteration).
 update:

@@ -12,6 +12,7 @@
 
 #include "host_clock.hpp"
 #include "liod/core/clock_mapper.hpp"
+#include "liod/core/imu_arrival_guard.hpp"
 #include "liod/drivers/can/imu_assembler.hpp"
 #include "liod/drivers/can/j1939.hpp"
 #include "liod/drivers/can/socketcan.hpp"
@@ -38,39 +39,35 @@ std::expected<ClockMapper, std::string> device_clock(int rate_hz, std::uint64_t 
   return m;
 }
 
-/// Device time running ahead of the host clock by more than this between two samples is a jump
-/// (or a corrupted stamp) that must be confirmed before the clock mapper sees it [ns].
-constexpr StampNs kJumpAheadNs = 1'000'000'000;
-/// Consecutive samples that must continue a jump ahead consistently (device and host steps
-/// within kJumpToleranceNs) before it is passed on.
-constexpr int kJumpConfirmSamples = 5;
-constexpr StampNs kJumpToleranceNs = 50'000'000;
-/// The first samples of a stream are held until most of them agree on the clocks' offset (host
-/// receive time minus device time, within kWarmupToleranceNs): the reference every later check
-/// compares with must not be one corrupted or stale datagram.
-constexpr std::size_t kWarmupSamples = 16;
-constexpr StampNs kWarmupToleranceNs = 100'000'000;
-
 // ---- The LiDAR's built-in IMU over UDP.
 class LidarImuSource final : public ImuSource, private drivers::sensor::Sink {
  public:
   LidarImuSource(std::unique_ptr<drivers::sensor::LidarStream> stream, drivers::io::UdpReceiver rx,
-                 ClockMapper clock, std::uint16_t port)
-      : stream_(std::move(stream)), rx_(std::move(rx)), clock_(std::move(clock)), port_(port) {
-    warmup_.reserve(kWarmupSamples);
-  }
+                 ImuArrivalGuard guard, std::uint16_t port)
+      : stream_(std::move(stream)), rx_(std::move(rx)), guard_(std::move(guard)), port_(port) {}
 
   [[nodiscard]] std::string describe() const override { return "UDP " + std::to_string(port_); }
   void poll(ImuRecordSink& sink) override {
     sink_ = &sink;
+    // Everything received before `asked` is in the socket's queue by now: once delivered, the
+    // watermark may pass it.
+    const StampNs asked = realtime_ns();
     auto batch = rx_.receive(100);
     if (!batch) return;
+    StampNs delivered = batch->empty() ? asked - 1 : batch->back().capture_ns;
     for (const drivers::io::UdpDatagram& d : *batch) {
       counters_.packets.fetch_add(1, std::memory_order_relaxed);
       counters_.last_packet_ns.store(steady_ns(), std::memory_order_relaxed);
       receive_ns_ = d.capture_ns;
       (void)stream_->push(d, *this);
     }
+    // Samples the warm-up holds are not delivered yet.
+    if (const auto held = guard_.oldest_held_ns()) delivered = std::min(delivered, *held - 1);
+    sink.on_delivered(delivered);
+    const ImuArrivalCounters& g = guard_.counters();
+    counters_.placed.store(g.placed, std::memory_order_relaxed);
+    counters_.unplaced.store(g.unplaced, std::memory_order_relaxed);
+    counters_.rejected.store(g.rejected, std::memory_order_relaxed);
     malformed_.store(stream_->counters().malformed, std::memory_order_relaxed);
     kernel_drops_.store(rx_.counters().kernel_drops, std::memory_order_relaxed);
     counters_.filtered_source.store(rx_.counters().filtered_source, std::memory_order_relaxed);
@@ -84,127 +81,17 @@ class LidarImuSource final : public ImuSource, private drivers::sensor::Sink {
 
  private:
   void on_scan(const LidarScan& /*scan*/, const drivers::sensor::SweepInfo& /*info*/) override {}
-  /// True while `sample` continues an unconfirmed jump of the device clock ahead of the host's:
-  /// one corrupted stamp far ahead must not reach the clock mapper, which restarts its model at
-  /// a device step longer than its fit window (every later, correct sample would then be
-  /// "earlier" and refused). A real jump is passed on once kJumpConfirmSamples consecutive
-  /// samples continue it consistently.
-  bool unconfirmed_jump(StampNs device_ns, StampNs host_ns) {
-    if (!have_last_) return false;
-    if ((device_ns - last_device_ns_) - (host_ns - last_host_ns_) <= kJumpAheadNs) {
-      jump_run_ = 0;
-      return false;
-    }
-    const bool continues =
-        jump_run_ > 0 && device_ns > jump_device_ns_ &&
-        std::abs((device_ns - jump_device_ns_) - (host_ns - jump_host_ns_)) <= kJumpToleranceNs;
-    jump_run_ = continues ? jump_run_ + 1 : 1;
-    jump_device_ns_ = device_ns;
-    jump_host_ns_ = host_ns;
-    if (jump_run_ < kJumpConfirmSamples) return true;
-    jump_run_ = 0;
-    return false;
-  }
-
-  /// Until the warm-up has a consensus, samples are held (warmup_); then the ones that agree
-  /// go on in device-time order and the others are rejected. Afterwards, straight through.
+  /// The warm-up consensus, jump confirmation and clock model (imu_arrival_guard.hpp).
   void on_imu(const ImuSample& sample) override {
-    if (warm_) {
-      pass(sample, receive_ns_);
-      return;
-    }
-    warmup_.push_back({sample, receive_ns_});
-    if (warmup_.size() < kWarmupSamples) return;
-    // The offset most samples agree with (ties: the smallest, i.e. the least delayed).
-    std::size_t best = 0;
-    std::size_t best_support = 0;
-    const auto offset = [](const Held& h) { return h.host_ns - h.sample.stamp_ns; };
-    for (std::size_t i = 0; i < warmup_.size(); ++i) {
-      std::size_t support = 0;
-      for (const Held& h : warmup_) {
-        support += std::abs(offset(h) - offset(warmup_[i])) <= kWarmupToleranceNs;
-      }
-      if (support > best_support ||
-          (support == best_support && offset(warmup_[i]) < offset(warmup_[best]))) {
-        best = i;
-        best_support = support;
-      }
-    }
-    if (2 * best_support <= warmup_.size()) {  // no majority yet: let the oldest go
-      counters_.rejected.fetch_add(1, std::memory_order_relaxed);
-      warmup_.erase(warmup_.begin());
-      return;
-    }
-    const StampNs reference = offset(warmup_[best]);
-    std::vector<Held> agreed;
-    for (const Held& h : warmup_) {
-      if (std::abs(offset(h) - reference) <= kWarmupToleranceNs) {
-        agreed.push_back(h);
-      } else {
-        counters_.rejected.fetch_add(1, std::memory_order_relaxed);
-      }
-    }
-    std::stable_sort(agreed.begin(), agreed.end(), [](const Held& a, const Held& b) {
-      return a.sample.stamp_ns < b.sample.stamp_ns;
-    });
-    warm_ = true;
-    warmup_.clear();
-    for (const Held& h : agreed) pass(h.sample, h.host_ns);
-  }
-
-  void pass(const ImuSample& sample, StampNs receive_ns) {
-    ImuRecord r;
-    r.sample = sample;
-    r.received_ns = receive_ns;
-    if (unconfirmed_jump(sample.stamp_ns, receive_ns)) {
-      counters_.rejected.fetch_add(1, std::memory_order_relaxed);
-      return;
-    }
-    const ClockMapResult m = clock_.map(static_cast<std::uint64_t>(sample.stamp_ns), receive_ns);
-    // A sample the clock model refuses is not passed on: a repeated or earlier stamp, or one
-    // that disagrees with its arrival time (a corrupted packet: the legacy IMU packet has no
-    // CRC). Its stamp would reorder or stall the estimator's IMU stream.
-    if (m.status == ClockMapStatus::kDuplicate || m.status == ClockMapStatus::kNonMonotonic ||
-        m.status == ClockMapStatus::kSuspect) {
-      counters_.rejected.fetch_add(1, std::memory_order_relaxed);
-      return;
-    }
-    have_last_ = true;
-    last_device_ns_ = sample.stamp_ns;
-    last_host_ns_ = receive_ns;
-    if (m.placed()) {
-      r.mapped = true;
-      r.host_minus_sensor_ns = m.host_ns - sample.stamp_ns;
-      counters_.placed.fetch_add(1, std::memory_order_relaxed);
-    } else {
-      // On the sensor's clock the sample is still right for the estimator; only its host stamp
-      // is unknown (the publisher withholds host-stamped outputs for it).
-      counters_.unplaced.fetch_add(1, std::memory_order_relaxed);
-    }
-    sink_->on_record(r);
+    for (const ImuRecord& r : guard_.push(sample, receive_ns_)) sink_->on_record(r);
   }
 
   std::unique_ptr<drivers::sensor::LidarStream> stream_;
   drivers::io::UdpReceiver rx_;
-  ClockMapper clock_;
+  ImuArrivalGuard guard_;
   std::uint16_t port_;
   ImuRecordSink* sink_ = nullptr;
   StampNs receive_ns_ = 0;
-  /// A sample held during the warm-up, with its receive time.
-  struct Held {
-    ImuSample sample;
-    StampNs host_ns = 0;
-  };
-  bool warm_ = false;
-  std::vector<Held> warmup_;  // capacity kWarmupSamples, reserved at construction
-  // The last sample passed on (device and host receive time) and the run of samples that
-  // continue a jump ahead of it.
-  bool have_last_ = false;
-  StampNs last_device_ns_ = 0;
-  StampNs last_host_ns_ = 0;
-  int jump_run_ = 0;
-  StampNs jump_device_ns_ = 0;
-  StampNs jump_host_ns_ = 0;
   std::atomic<std::uint64_t> malformed_{0};     ///< IMU datagrams the decoder rejected
   std::atomic<std::uint64_t> kernel_drops_{0};  ///< the receiver's count, for other threads
 };
@@ -224,7 +111,11 @@ class XsensImuSource final : public ImuSource {
     sink_ = &sink;
     const std::uint64_t bytes_before = device_.counters().bytes_read;
     const std::uint64_t errors_before = errors();
+    // Samples are stamped at the read that completes them: everything stamped before `asked`
+    // is delivered when the step returns.
+    const StampNs asked = realtime_ns();
     device_.step();
+    sink.on_delivered(asked - 1);
     if (device_.counters().bytes_read != bytes_before) {
       counters_.packets.fetch_add(1, std::memory_order_relaxed);
       counters_.last_packet_ns.store(steady_ns(), std::memory_order_relaxed);
@@ -299,6 +190,8 @@ class CanImuSource final : public ImuSource {
 
   [[nodiscard]] std::string describe() const override { return what_; }
   void poll(ImuRecordSink& sink) override {
+    // The queue is drained below: every frame the kernel stamped before `asked` is delivered.
+    const StampNs asked = realtime_ns();
     auto r = socket_.receive(frame_, std::chrono::milliseconds(100));
     if (!r) {
       counters_.errors.fetch_add(1, std::memory_order_relaxed);
@@ -313,6 +206,7 @@ class CanImuSource final : public ImuSource {
       auto more = socket_.receive(frame_, std::chrono::milliseconds(0));
       got = more && *more;
     }
+    sink.on_delivered(asked - 1);
     const drivers::can::CanImuCounters& c = assembler_.counters();
     counters_.rejected.store(c.malformed + c.invalid_value + c.unstamped + c.non_monotonic,
                              std::memory_order_relaxed);
@@ -476,9 +370,9 @@ std::expected<std::unique_ptr<ImuSource>, std::string> make_imu_source(
     if (!stream) return std::unexpected(stream.error());
     auto rx = open_udp(*lidar.ports().imu);
     if (!rx) return std::unexpected(rx.error());
-    auto clock = ClockMapper::create(ClockMapperConfig{});
-    if (!clock) return std::unexpected("clock mapper: " + clock.error());
-    return std::make_unique<LidarImuSource>(std::move(*stream), std::move(*rx), std::move(*clock),
+    auto guard = ImuArrivalGuard::create();
+    if (!guard) return std::unexpected(guard.error());
+    return std::make_unique<LidarImuSource>(std::move(*stream), std::move(*rx), std::move(*guard),
                                             *lidar.ports().imu);
   }
   if (cfg.imu.source == "can") return make_can(cfg);

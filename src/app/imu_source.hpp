@@ -27,6 +27,7 @@
 #include <vector>
 
 #include "liod/config/config.hpp"
+#include "liod/core/imu_arrival_guard.hpp"
 #include "liod/core/imu_sample.hpp"
 #include "liod/core/stamp.hpp"
 #include "liod/drivers/io/udp_receiver.hpp"
@@ -34,22 +35,18 @@
 
 namespace liod::app {
 
-/// An IMU sample on the estimator's clock, with its host-clock offset (host minus sample stamp)
-/// when known.
-struct ImuRecord {
-  ImuSample sample;
-  bool mapped = false;
-  StampNs host_minus_sensor_ns = 0;
-  /// When the host received the data that completed the sample (CLOCK_REALTIME [ns]; the kernel
-  /// receive stamp where the transport has one), for the IMU-to-pose latency statistics.
-  StampNs received_ns = 0;
-};
+/// The samples a source delivers: liod::ImuRecord (liod/core/imu_arrival_guard.hpp).
+using liod::ImuRecord;
 
 /// Where a source delivers its samples (on the source's thread; must not block).
 class ImuRecordSink {
  public:
   virtual ~ImuRecordSink() = default;
   virtual void on_record(const ImuRecord& record) = 0;
+  /// Every sample received (received_ns) at or before `received_ns` has been delivered: the
+  /// stream's watermark for taking the two streams in arrival order (arrival_order.hpp). Called
+  /// at the end of each poll.
+  virtual void on_delivered(StampNs received_ns) = 0;
 };
 
 /// Counters of a source, written by its thread, readable from any thread.

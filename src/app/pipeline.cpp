@@ -22,6 +22,7 @@
 
 #include "host_clock.hpp"
 #include "imu_source.hpp"
+#include "liod/core/arrival_order.hpp"
 #include "liod/core/clock_mapper.hpp"
 #include "liod/core/imu_propagator.hpp"
 #include "liod/core/live_odometry.hpp"
@@ -58,6 +59,14 @@ struct CloudSlot {
 /// Largest registered cloud published [points]; the buffers are reserved for it once, so that
 /// publishing never allocates. Larger (unusually dense) scans are published truncated, counted.
 constexpr std::size_t kMaxCloudPoints = 262144;
+
+/// A device thread that ended delivers nothing more: its watermark goes here, and a need of this
+/// is no need.
+constexpr StampNs kNoWatermarkLimit = INT64_MAX;
+
+/// Longest a ring's head waits for the other stream's watermark (receive time to now) before it
+/// is taken anyway: a device thread stuck in a read must not stall the estimator [ns].
+constexpr StampNs kArrivalWaitBudgetNs = 500'000'000;
 
 /// IMU samples the high-rate pose propagates through at most (seconds without a scan update at
 /// any IMU rate liod supports); beyond, high-rate poses pause, counted.
@@ -126,7 +135,7 @@ class LivePipeline final : public Pipeline {
     if (auto ext = liod::setup::apply_metadata_extrinsic(cfg_, *lidar_stream_); !ext) {
       return std::unexpected(ext.error());
     }
-    remap_axes_ = !cfg_.imu.rotation.isIdentity(0.0);
+    imu_conditioner_ = ImuConditioner(cfg_.imu.rotation);
     time_offset_ns_ = from_seconds(cfg_.odometry.extrinsic.time_offset);
     host_stamps_ = cfg_.publish.stamp_source == "host";
     imu_gap_ns_ = from_seconds(cfg_.runtime.imu_gap);
@@ -369,6 +378,9 @@ class LivePipeline final : public Pipeline {
     ScanSink sink;
     sink.self = this;
     while (!stop_inputs_.load(std::memory_order_acquire)) {
+      // Everything received before `asked` is queued by now: once processed, the LiDAR stream's
+      // watermark (arrival_order.hpp) may pass it.
+      const StampNs asked = realtime_ns();
       auto batch = lidar_rx_->receive(100);
       if (!batch) {
         const runtime::HousekeepingScope rare_event;  // the error's text
@@ -382,6 +394,8 @@ class LivePipeline final : public Pipeline {
         sink.received_ns = d.capture_ns;
         (void)lidar_stream_->push(d, sink);
       }
+      advance_watermark(scan_watermark_, scan_watermark_needed_,
+                        batch->empty() ? asked - 1 : batch->back().capture_ns);
       lidar_malformed_.store(lidar_stream_->counters().malformed, std::memory_order_relaxed);
       lidar_late_.store(lidar_stream_->counters().dropped, std::memory_order_relaxed);
       for (std::size_t i = 0; i < lidar_drops_.size(); ++i) {
@@ -391,6 +405,19 @@ class LivePipeline final : public Pipeline {
       lidar_kernel_drops_.store(lidar_rx_->counters().kernel_drops, std::memory_order_relaxed);
       lidar_filtered_.store(lidar_rx_->counters().filtered_source, std::memory_order_relaxed);
     }
+    // Nothing more comes from this stream.
+    advance_watermark(scan_watermark_, scan_watermark_needed_, kNoWatermarkLimit);
+  }
+
+  /// A device thread delivered everything received up to `w`: the estimator is woken when it
+  /// waits for that (needed).
+  void advance_watermark(std::atomic<StampNs>& watermark, const std::atomic<StampNs>& needed,
+                         StampNs w) {
+    if (w <= watermark.load(std::memory_order_relaxed)) return;
+    // seq_cst with the estimator's store of `needed` and its second look: either it sees this
+    // watermark, or this sees its need.
+    watermark.store(w, std::memory_order_seq_cst);
+    if (w >= needed.load(std::memory_order_seq_cst)) notifier_->notify();
   }
 
   /// Waits `wait` before a device thread tries again, in steps of at most 100 ms (the device
@@ -409,13 +436,13 @@ class LivePipeline final : public Pipeline {
   struct RingSink final : ImuRecordSink {
     LivePipeline* self = nullptr;
     void on_record(const ImuRecord& record) override {
-      if (!plausible_imu(record.sample)) {
-        self->imu_implausible_.fetch_add(1, std::memory_order_relaxed);
+      ImuRecord r = record;
+      // Implausible readings dropped, imu.rotation applied (live_odometry.hpp).
+      if (!self->imu_conditioner_.condition(r.sample)) {
+        self->imu_implausible_.store(self->imu_conditioner_.implausible(),
+                                     std::memory_order_relaxed);
         return;
       }
-      ImuRecord r = record;
-      // imu.rotation: the device's axes into liod's IMU frame (identity: nothing to do).
-      if (self->remap_axes_) liod::setup::remap_imu_axes(self->cfg_.imu, r.sample);
       if (self->cfg_.publish.imu_rate) {
         (void)self->fast_imu_->push_drop_oldest(ImuRecord(r));
         self->output_notifier_->notify();
@@ -426,6 +453,9 @@ class LivePipeline final : public Pipeline {
       self->imu_samples_.fetch_add(1, std::memory_order_relaxed);
       self->notifier_->notify();
     }
+    void on_delivered(StampNs received_ns) override {
+      self->advance_watermark(self->imu_watermark_, self->imu_watermark_needed_, received_ns);
+    }
   };
 
   void imu_loop() {
@@ -433,6 +463,7 @@ class LivePipeline final : public Pipeline {
     sink.self = this;
     while (!stop_inputs_.load(std::memory_order_acquire)) imu_source_->poll(sink);
     imu_source_->close();
+    advance_watermark(imu_watermark_, imu_watermark_needed_, kNoWatermarkLimit);
   }
 
   // ---- Estimator thread.
@@ -444,37 +475,68 @@ class LivePipeline final : public Pipeline {
   }
 
   void estimator_loop() {
-    ImuRecord rec;
-    ScanSlot slot;
-    // After stop_estimator_ the loop runs once more: the device threads have ended, so that pass
-    // drains everything they delivered.
+    // After stop_estimator_ the loop runs once more: the device threads have ended (their
+    // watermarks are at the limit), so that pass drains everything they delivered.
     for (bool last_pass = false; !last_pass;) {
       last_pass = stop_estimator_.load(std::memory_order_acquire);
       if (!last_pass) {
-        (void)notifier_->wait_for([this] { return imu_->has_data() || scans_->has_data(); },
+        (void)notifier_->wait_for([this] { return next_input() != NextInput::kWait; },
                                   std::chrono::milliseconds(100));
       }
-      while (imu_->try_pop(rec)) {
-        last_imu_ = rec;
-        have_imu_ = true;
-        live_->push_imu(rec.sample, rec.received_ns, live_sink_);
-      }
-      while (scans_->receive(slot)) {
+      for (NextInput n = next_input(); n != NextInput::kWait; n = next_input()) {
+        if (n == NextInput::kImu) {
+          have_imu_head_ = false;
+          last_imu_ = imu_head_;
+          have_imu_ = true;
+          live_->push_imu(imu_head_.sample, imu_head_.received_ns, live_sink_);
+          continue;
+        }
         // The filled points go to the estimator; the channel object goes back to the LiDAR
         // thread with a buffer the synchronizer no longer needs (capacity kept), so the LiDAR
         // thread fills the next sweep without allocating.
-        live_->push_scan(slot.scan, slot.received_ns, live_sink_);
-        scans_->release(std::move(slot));
-        slot = ScanSlot{};
-        live_->process_ready(live_sink_);
+        have_scan_head_ = false;
+        live_->push_scan(scan_head_.scan, scan_head_.received_ns, live_sink_);
+        scans_->release(std::move(scan_head_));
+        scan_head_ = ScanSlot{};
       }
-      // A scan waits in the synchronizer until IMU data covers its end, which usually comes
-      // after the scan: the IMU samples just drained may release it.
-      live_->process_ready(live_sink_);
       mirror_counters();
-      // Alive, and waiting for data (nothing left in the rings): the watchdog's "not hung".
-      estimator_waiting_.store(!imu_->has_data() && !scans_->has_data(), std::memory_order_relaxed);
+      // Alive, and waiting for data (nothing it may take yet): the watchdog's "not hung".
+      estimator_waiting_.store(true, std::memory_order_relaxed);
       estimator_pass_ns_.store(steady_ns(), std::memory_order_release);
+    }
+  }
+
+  /// Which input the estimator takes next: the two rings' heads in receive-time order
+  /// (arrival_order.hpp), so that LiveOdometry sees the sequence a replay of the same datagrams
+  /// gives. A head waits while the other stream may still deliver something received earlier;
+  /// the waiting stream's thread wakes the estimator when its watermark passes the head. A head
+  /// older than kArrivalWaitBudgetNs goes anyway (a device thread that stopped delivering must
+  /// not stall the estimator), counted.
+  NextInput next_input() {
+    for (int look = 0;; ++look) {
+      // The watermarks first: what they cover is in the rings by then (released before them).
+      ArrivalHeads h;
+      h.imu_watermark = imu_watermark_.load(std::memory_order_acquire);
+      h.scan_watermark = scan_watermark_.load(std::memory_order_acquire);
+      if (!have_imu_head_) have_imu_head_ = imu_->try_pop(imu_head_);
+      if (!have_scan_head_) have_scan_head_ = scans_->receive(scan_head_);
+      if (have_imu_head_) h.imu = imu_head_.received_ns;
+      if (have_scan_head_) h.scan = scan_head_.received_ns;
+      const NextInput n = next_in_arrival_order(h);
+      const bool waits = n == NextInput::kWait && (h.imu || h.scan);
+      // What the estimator waits for: the thread whose watermark passes it notifies.
+      imu_watermark_needed_.store(waits && h.scan ? *h.scan : kNoWatermarkLimit,
+                                  std::memory_order_seq_cst);
+      scan_watermark_needed_.store(waits && h.imu ? *h.imu : kNoWatermarkLimit,
+                                   std::memory_order_seq_cst);
+      if (!waits) return n;
+      // A second look after the needs are stored: a watermark advanced before its thread could
+      // see the need is seen here.
+      if (look == 0) continue;
+      const StampNs oldest = h.imu ? *h.imu : *h.scan;
+      if (realtime_ns() - oldest <= kArrivalWaitBudgetNs) return NextInput::kWait;
+      arrival_forced_.fetch_add(1, std::memory_order_relaxed);
+      return h.imu ? NextInput::kImu : NextInput::kScan;
     }
   }
 
@@ -873,6 +935,7 @@ class LivePipeline final : public Pipeline {
                  {"last_imu_gap_s", seconds_text(last_imu_gap_ns_.load())},
                  {"clock_jumps", std::to_string(clock_jumps_.load())},
                  {"imu_implausible", std::to_string(imu_implausible_.load())},
+                 {"inputs_out_of_arrival_order", std::to_string(arrival_forced_.load())},
                  {"odometry_subscribers",
                   std::to_string(publisher_->matched_subscribers(publish::Stream::kOdometry))}};
     for (std::size_t i = 0; i < lidar_drops_.size(); ++i) {
@@ -939,8 +1002,13 @@ class LivePipeline final : public Pipeline {
   std::unique_ptr<runtime::SpscRing<ImuRecord>> imu_;
   std::unique_ptr<runtime::SpscRing<Output>> outputs_;
   // Estimator-thread state.
-  bool remap_axes_ = false;  // read by the IMU thread
-  ImuRecord last_imu_;       // its host-clock mapping goes with the next pose
+  ImuConditioner imu_conditioner_;  // IMU thread: plausibility and imu.rotation
+  // The rings' heads, taken in arrival order (next_input).
+  ImuRecord imu_head_;
+  bool have_imu_head_ = false;
+  ScanSlot scan_head_;
+  bool have_scan_head_ = false;
+  ImuRecord last_imu_;  // its host-clock mapping goes with the next pose
   bool have_imu_ = false;
   LiveSink live_sink_;
   StampNs imu_gap_ns_ = 0;  // runtime.imu_gap (read by the publisher; set before start)
@@ -978,6 +1046,13 @@ class LivePipeline final : public Pipeline {
   std::atomic<std::uint64_t> lidar_kernel_drops_{0};
   std::atomic<std::uint64_t> lidar_filtered_{0};
   std::atomic<std::uint64_t> imu_implausible_{0};
+  // Each device thread's watermark: everything it received up to then is in its ring
+  // (arrival_order.hpp); and what the estimator waits for from each (kNoWatermarkLimit: nothing).
+  std::atomic<StampNs> imu_watermark_{0};
+  std::atomic<StampNs> scan_watermark_{0};
+  std::atomic<StampNs> imu_watermark_needed_{kNoWatermarkLimit};
+  std::atomic<StampNs> scan_watermark_needed_{kNoWatermarkLimit};
+  std::atomic<std::uint64_t> arrival_forced_{0};  // heads taken past kArrivalWaitBudgetNs
   std::atomic<std::uint64_t> imu_gaps_{0};
   std::atomic<std::uint64_t> lidar_gaps_{0};
   std::atomic<std::uint64_t> lidar_gaps_bridged_{0};

@@ -168,6 +168,12 @@ void register_odometry_keys(ConfigRegistry& registry) {
       {.path = "mapping.background_rebuild",
        .description = "Rebuild large ikd-Tree subtrees in a second thread (off: deterministic)."},
       [](auto& c) -> auto& { return c.odometry.map.background_rebuild; });
+  add(
+      {.path = "mapping.deterministic_rebuild",
+       .description = "Swap background rebuilds in at fixed points (the start of a scan's map "
+                      "insert), so that results do not depend on thread timing (liod-replay "
+                      "always does)."},
+      [](auto& c) -> auto& { return c.odometry.map.deterministic_rebuild; });
   registry.add_constraint({.keys = {"mapping.det_range", "mapping.cube_side_length"},
                            // The cube moves when the sensor is within 1.5 det_range of a face
                            // (FAST-LIO2), so it must be wider than twice that.

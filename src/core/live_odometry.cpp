@@ -51,7 +51,7 @@ void LiveOdometry::push_imu(const ImuSample& sample, StampNs received_ns, LiveOd
   imu_reference_ = sample;
   have_imu_reference_ = true;
   sync_.push_imu(sample);
-  update_sync_counters();
+  process_ready(sink);
 }
 
 void LiveOdometry::push_scan(LidarScan& scan, StampNs received_ns, LiveOdometrySink& sink) {
@@ -67,7 +67,7 @@ void LiveOdometry::push_scan(LidarScan& scan, StampNs received_ns, LiveOdometryS
   filled.end_ns = scan.end_ns;
   sync_.push_scan(std::move(filled));
   (void)sync_.recycle(scan.points);
-  update_sync_counters();
+  process_ready(sink);
 }
 
 void LiveOdometry::process_ready(LiveOdometrySink& sink) {

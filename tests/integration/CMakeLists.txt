@@ -57,12 +57,14 @@ if(TARGET liod AND TARGET liod-echo)
   # Faults while it runs (LiDAR / IMU outages, subscribers leaving, corrupted datagrams).
   liod_add_test(test_daemon_faults SOURCES test_daemon_faults.cpp
                 DEPS liod_dataset liod_eval liod_drivers_io liod_drivers_ouster liod_publish
+                     nlohmann_json::nlohmann_json
                 LABELS integration daemon faults TIMEOUT 300)
   target_compile_definitions(test_daemon_faults PRIVATE
                              LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
                              LIOD_BIN="$<TARGET_FILE:liod>"
+                             LIOD_REPLAY_BIN="$<TARGET_FILE:liod-replay>"
                              LIOD_FAULTS_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/daemon_faults")
-  add_dependencies(test_daemon_faults liod-sim liod)
+  add_dependencies(test_daemon_faults liod-sim liod liod-replay)
   # The daemon's own faults: a held UDP port, configuration files that are not files, signals.
   liod_add_test(test_daemon_net SOURCES test_daemon_net.cpp LABELS integration daemon TIMEOUT 300)
   target_compile_definitions(test_daemon_net PRIVATE LIOD_BIN="$<TARGET_FILE:liod>")

@@ -36,6 +36,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <random>
 #include <regex>
@@ -45,8 +46,10 @@
 
 #include "diagnostic_msgs.h"
 #include "integration/process_helpers.hpp"
+#include "liod/core/stamp.hpp"
 #include "liod/dataset/trajectory_io.hpp"
 #include "liod/drivers/io/pcap_reader.hpp"
+#include "liod/drivers/io/pcap_writer.hpp"
 #include "liod/drivers/ouster/metadata.hpp"
 #include "liod/drivers/ouster/packet.hpp"
 #include "liod/eval/metrics.hpp"
@@ -160,6 +163,14 @@ class Sender {
   [[nodiscard]] std::uint64_t send_errors() const { return send_errors_; }
   /// Recording time (since the first datagram) the sender has reached [ns]; any thread.
   [[nodiscard]] StampNs progress_ns() const { return progress_ns_.load(); }
+  /// Also writes every datagram sent, stamped with the host time it was sent at and addressed
+  /// to its recorded port, into the pcap `path` (before start()); false when it cannot.
+  bool tap_into(const fs::path& path) {
+    auto w = liod::drivers::io::PcapWriter::create(path.string());
+    if (!w) return false;
+    tap_.emplace(std::move(*w));
+    return true;
+  }
 
  private:
   void run() {
@@ -200,22 +211,37 @@ class Sender {
       plan_(d, since_first, out);
       for (const Outgoing& o : out) {
         to.sin_port = htons(o.recorded_port == kRecordedLidarPort ? lidar_port_ : imu_port_);
+        const StampNs sent_at = realtime_ns();
         const ssize_t n = ::sendto(fd, o.bytes.data(), o.bytes.size(), 0,
                                    reinterpret_cast<const sockaddr*>(&to), sizeof(to));
         if (n < 0) {
           ++send_errors_;
-        } else {
-          ++sent_;
+          continue;
         }
+        ++sent_;
+        if (tap_) record(o, sent_at);
       }
     }
     ::close(fd);
+    if (tap_ && !tap_->close()) error_ = "tap: cannot close the pcap";
+  }
+
+  void record(const Outgoing& o, StampNs sent_at) {
+    liod::drivers::io::UdpDatagram d;
+    d.capture_ns = sent_at;
+    d.source = liod::drivers::io::IpAddress::v4(127, 0, 0, 1);
+    d.destination = d.source;
+    d.source_port = 40000;
+    d.destination_port = o.recorded_port;
+    d.payload = liod::drivers::Bytes(o.bytes.data(), o.bytes.size());
+    if (auto w = tap_->write(d); !w) error_ = "tap: " + w.error();
   }
 
   fs::path pcap_;
   std::uint16_t lidar_port_;
   std::uint16_t imu_port_;
   Plan plan_;
+  std::optional<liod::drivers::io::PcapWriter> tap_;
   std::atomic<bool> stop_{false};
   std::thread thread_;
   std::string error_;
@@ -444,9 +470,13 @@ class DaemonFaults : public ::testing::Test {
 
   /// Replays the recording through `plan` and waits for its end; then waits until the daemon
   /// has seen no input for runtime.input_timeout and every pose it published arrived.
-  void replay(Plan plan, const std::function<void(Sender&)>& while_running = {}) {
+  void replay(Plan plan, const std::function<void(Sender&)>& while_running = {},
+              const fs::path& tap = {}) {
     sender_ =
         std::make_unique<Sender>(rec_ / "ouster.pcap", lidar_port_, imu_port_, std::move(plan));
+    if (!tap.empty()) {
+      ASSERT_TRUE(sender_->tap_into(tap)) << tap;
+    }
     sender_->start();
     if (while_running) while_running(*sender_);
     ASSERT_TRUE(sender_->join()) << sender_->error();
@@ -1028,6 +1058,98 @@ TEST_F(DaemonFaults, SensorClockStepBackReinitialises) {
       static_cast<double>(since(after.front().stamp_ns)) * 1e-9, b->rmse_m, published,
       last.number(kInputs, "clock_jumps"), last.number(kEstimator, "resets"),
       last.value(kEstimator, "last_reset").c_str());
+}
+
+// ---- (e2) The daemon and liod-replay on the same datagrams: one live core (issue 13). The sender
+// drops the IMU for 2 s and then steps the sensor clock back 30 s, and writes what it sent (with
+// the send times) into a pcap; liod-replay runs that pcap with the daemon's configuration. Both
+// feed liod::LiveOdometry the same sequence (arrival order, the same IMU guard), so the
+// trajectories are byte-identical and the resets, gaps, jumps and drops are equal.
+TEST_F(DaemonFaults, DaemonAndReplayAgreeOnARecordingWithFaults) {
+  auto stepper = ClockStepper::create(rec_ / "ouster_metadata.json");
+  ASSERT_TRUE(stepper);
+  const std::vector<std::string> same = {"publish.stamp_source=sensor",
+                                         "mapping.deterministic_rebuild=true"};
+  start_daemon(same);
+  if (HasFatalFailure()) return;
+  constexpr StampNs kOutageBeginNs = 3 * kNsPerS;
+  constexpr StampNs kOutageEndNs = 5 * kNsPerS;
+  constexpr StampNs kStepAtNs = 7'300'000'000;
+  std::uint64_t stepped = 0;
+  const fs::path sent = dir_ / "sent.pcap";
+  replay(
+      [&](const liod::drivers::io::UdpDatagram& d, StampNs t, std::vector<Outgoing>& out) {
+        if (d.destination_port == kRecordedImuPort && t >= kOutageBeginNs && t < kOutageEndNs) {
+          return;
+        }
+        send_as_recorded(d, out);
+        if (t >= kStepAtNs && stepper->step(d.destination_port, out.back().bytes, -30 * kNsPerS)) {
+          ++stepped;
+        }
+      },
+      {}, sent);
+  if (HasFatalFailure()) return;
+  EXPECT_GT(stepped, 1000U);
+  const auto diags = diagnostics_->items();
+  ASSERT_FALSE(diags.empty());
+  const Diagnostics& last = diags.back();
+  const long long published = stop_daemon();
+  const std::vector<Pose> received = odometry_->items();
+  EXPECT_EQ(published, static_cast<long long>(received.size()));
+  {
+    auto w = liod::dataset::TumWriter::open(dir_ / "daemon.tum");
+    ASSERT_TRUE(w) << w.error();
+    for (const Pose& p : received) w->write(p.pose);  // stamps: the sensor's clock
+    ASSERT_TRUE(w->close());
+  }
+
+  // liod-replay with the daemon's configuration on what the daemon received.
+  std::string cmd =
+      std::string(LIOD_REPLAY_BIN) + " --config " + LIOD_SOURCE_DIR +
+      "/config/ouster.yaml --set lidar.metadata=" + (rec_ / "ouster_metadata.json").string();
+  for (const std::string& a : same) cmd += " --set " + a;
+  cmd += " --input " + sent.string() + " --trajectory " + (dir_ / "replay.tum").string() +
+         " --stats " + (dir_ / "replay.json").string() + " > " + (dir_ / "replay.log").string() +
+         " 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << slurp(dir_ / "replay.log");
+  const nlohmann::json stats = nlohmann::json::parse(slurp(dir_ / "replay.json"));
+  const nlohmann::json& live = stats["live"];
+
+  // Both faults happened, each re-initialised once, in both.
+  EXPECT_EQ(last.number(kEstimator, "resets"), 2) << last.text();
+  EXPECT_EQ(last.number(kInputs, "imu_gaps"), 1) << last.text();
+  EXPECT_EQ(last.number(kInputs, "clock_jumps"), 1) << last.text();
+  for (const char* key :
+       {"imu_gaps", "lidar_gaps", "clock_jumps", "imu_implausible", "scans_given_up_imu_late",
+        "scans_given_up_no_imu", "scans_given_up_out_of_order", "scans_given_up_queue"}) {
+    EXPECT_EQ(last.number(kInputs, key), live[key].get<long long>()) << key << "\n" << last.text();
+  }
+  for (const char* key : {"resets", "lidar_gaps_bridged"}) {
+    EXPECT_EQ(last.number(kEstimator, key), live[key].get<long long>()) << key << "\n"
+                                                                        << last.text();
+  }
+  EXPECT_EQ(last.value(kEstimator, "last_reset"), live["last_reset"].get<std::string>());
+  EXPECT_EQ(last.number(kInputs, "imu_rejected"),
+            stats["input_reader"]["imu_guard"]["rejected"].get<long long>())
+      << last.text();
+  // Nothing was dropped between the daemon's threads, so the sequences were the same.
+  EXPECT_EQ(last.number(kInputs, "scans_dropped"), 0) << last.text();
+  EXPECT_EQ(last.number(kInputs, "imu_dropped"), 0) << last.text();
+  EXPECT_EQ(last.number(kInputs, "inputs_out_of_arrival_order"), 0) << last.text();
+
+  // The same poses, to the last printed digit.
+  const std::string daemon_tum = slurp(dir_ / "daemon.tum");
+  const std::string replay_tum = slurp(dir_ / "replay.tum");
+  EXPECT_GT(received.size(), 30U);
+  EXPECT_EQ(stats["poses_written"].get<std::size_t>(), received.size());
+  EXPECT_TRUE(daemon_tum == replay_tum)
+      << "daemon.tum and replay.tum differ (kept in " << dir_ << ")";
+  std::printf(
+      "daemon vs replay: %zu poses, byte-identical %s; resets %lld (%s), imu gaps %lld, clock "
+      "jumps %lld, imu rejected %lld\n",
+      received.size(), daemon_tum == replay_tum ? "yes" : "no", last.number(kEstimator, "resets"),
+      last.value(kEstimator, "last_reset").c_str(), last.number(kInputs, "imu_gaps"),
+      last.number(kInputs, "clock_jumps"), last.number(kInputs, "imu_rejected"));
 }
 
 // ---- (f) The IMU stream arrives behind the LiDAR stream (a CAN or USB IMU behind a busy bus,

@@ -527,9 +527,20 @@ struct CountingSink final : liod::app::ImuRecordSink {
   bool increasing = true;
   void on_record(const liod::app::ImuRecord& r) override {
     increasing = increasing && r.mapped && r.sample.stamp_ns > last_ns;
+    // A sample delivered after a watermark was received after it.
+    watermark_ok = watermark_ok && r.received_ns > watermark;
     last_ns = r.sample.stamp_ns;
     ++records;
   }
+  /// The watermark never goes back and never passes a sample still to come.
+  void on_delivered(liod::StampNs received_ns) override {
+    watermark_ok = watermark_ok && received_ns >= watermark;
+    watermark = received_ns;
+    ++watermarks;
+  }
+  liod::StampNs watermark = 0;
+  std::size_t watermarks = 0;
+  bool watermark_ok = true;
 };
 
 TEST(ExternalImuDaemon, XsensSourceSteadyStateAllocatesNothing) {
@@ -566,6 +577,8 @@ TEST(ExternalImuDaemon, XsensSourceSteadyStateAllocatesNothing) {
   EXPECT_GE(sink.records, before + 100);
   EXPECT_EQ(t_news, 0U) << "operator new calls while streaming";
   EXPECT_TRUE(sink.increasing);  // every record mapped, stamps increasing
+  EXPECT_GT(sink.watermarks, 0U);
+  EXPECT_TRUE(sink.watermark_ok);  // the watermark is a true bound of what is still to come
   EXPECT_EQ((*source)->counters().placed.load(), sink.records);
   // The host-clock stamps are CLOCK_REALTIME: within a second of now.
   timespec ts{};

@@ -1,8 +1,12 @@
 #include "liod-replay/inputs.hpp"
 
+#include <algorithm>
+#include <cstdint>
 #include <cstdio>
 
 #include "liod-replay/external_imu.hpp"
+#include "liod/core/arrival_order.hpp"
+#include "liod/core/imu_arrival_guard.hpp"
 #include "liod/dataset/imu_csv.hpp"
 #include "liod/dataset/recording.hpp"
 #include "liod/drivers/io/pcap_reader.hpp"
@@ -72,31 +76,41 @@ class RecordingSource final : public InputSource {
 
 /// A pcap recording through the sensor factory: datagrams in capture order, decoded into sweeps
 /// and IMU samples stamped by the sensor's own clock, received at the capture time of the
-/// datagram that completed them.
+/// datagram that completed them. As in the daemon, the built-in IMU's samples pass the
+/// ImuArrivalGuard, and the two streams leave in arrival order (arrival_order.hpp) with the
+/// capture time as both watermarks: the daemon fed the same datagrams sees the same sequence.
 class PcapSource final : public InputSource, private drivers::sensor::Sink {
  public:
-  PcapSource(drivers::io::PcapReader reader, std::unique_ptr<drivers::sensor::LidarStream> stream)
-      : reader_(std::move(reader)), stream_(std::move(stream)) {}
+  PcapSource(drivers::io::PcapReader reader, std::unique_ptr<drivers::sensor::LidarStream> stream,
+             ImuArrivalGuard guard)
+      : reader_(std::move(reader)), stream_(std::move(stream)), guard_(std::move(guard)) {}
 
   bool next(InputEvent& out) override {
-    while (queue_.empty()) {
+    while (true) {
+      ArrivalHeads h;
+      if (!imu_.empty()) h.imu = imu_.front().received_ns;
+      if (!scans_queue_.empty()) h.scan = scans_queue_.front().received_ns;
+      h.scan_watermark = ended_ ? INT64_MAX : datagram_.capture_ns;
+      h.imu_watermark = h.scan_watermark;
+      if (const auto held = guard_.oldest_held_ns(); held && !ended_) {
+        h.imu_watermark = std::min(h.imu_watermark, *held - 1);
+      }
+      const NextInput n = next_in_arrival_order(h);
+      if (n == NextInput::kImu) {
+        out.kind = InputEvent::Kind::kImu;
+        out.imu = imu_.front().sample;
+        out.received_ns = imu_.front().received_ns;
+        imu_.pop_front();
+        return true;
+      }
+      if (n == NextInput::kScan) {
+        out = std::move(scans_queue_.front());
+        scans_queue_.pop_front();
+        return true;
+      }
       if (ended_) return false;
-      const drivers::io::ReadStatus s = reader_.next(datagram_);
-      if (s == drivers::io::ReadStatus::kDatagram) {
-        (void)stream_->push(datagram_, *this);
-        continue;
-      }
-      if (s == drivers::io::ReadStatus::kError) {
-        std::fprintf(stderr, "liod-replay: %s (reading stops; what was read is used)\n",
-                     reader_.error().c_str());
-        file_error_ = reader_.error();
-      }
-      stream_->flush(*this);
-      ended_ = true;
+      read_one();
     }
-    out = std::move(queue_.front());
-    queue_.pop_front();
-    return true;
   }
   [[nodiscard]] std::size_t scans() const override { return scans_; }
   [[nodiscard]] nlohmann::json stats() const override {
@@ -114,31 +128,46 @@ class PcapSource final : public InputSource, private drivers::sensor::Sink {
     nlohmann::json d;
     for (const drivers::sensor::Counter& k : stream_->stats()) d[k.name] = k.value;
     j["decoder"] = d;
+    const ImuArrivalCounters& g = guard_.counters();
+    j["imu_guard"] = {{"placed", g.placed}, {"unplaced", g.unplaced}, {"rejected", g.rejected}};
     if (!file_error_.empty()) j["file_error"] = file_error_;
     return j;
   }
 
  private:
+  /// One datagram into the decoder, or the end of the file.
+  void read_one() {
+    const drivers::io::ReadStatus s = reader_.next(datagram_);
+    if (s == drivers::io::ReadStatus::kDatagram) {
+      (void)stream_->push(datagram_, *this);
+      return;
+    }
+    if (s == drivers::io::ReadStatus::kError) {
+      std::fprintf(stderr, "liod-replay: %s (reading stops; what was read is used)\n",
+                   reader_.error().c_str());
+      file_error_ = reader_.error();
+    }
+    stream_->flush(*this);
+    ended_ = true;
+  }
   void on_scan(const LidarScan& scan, const drivers::sensor::SweepInfo& /*info*/) override {
     InputEvent e;
     e.kind = InputEvent::Kind::kScan;
     e.scan = scan;
     e.received_ns = datagram_.capture_ns;
-    queue_.push_back(std::move(e));
+    scans_queue_.push_back(std::move(e));
     ++scans_;
   }
   void on_imu(const ImuSample& sample) override {
-    InputEvent e;
-    e.kind = InputEvent::Kind::kImu;
-    e.imu = sample;
-    e.received_ns = datagram_.capture_ns;
-    queue_.push_back(std::move(e));
+    for (const ImuRecord& r : guard_.push(sample, datagram_.capture_ns)) imu_.push_back(r);
   }
 
   drivers::io::PcapReader reader_;
   std::unique_ptr<drivers::sensor::LidarStream> stream_;
+  ImuArrivalGuard guard_;
   drivers::io::UdpDatagram datagram_;
-  std::deque<InputEvent> queue_;
+  std::deque<InputEvent> scans_queue_;
+  std::deque<ImuRecord> imu_;
   bool ended_ = false;
   std::size_t scans_ = 0;
   std::string file_error_;
@@ -236,7 +265,9 @@ std::expected<std::unique_ptr<InputSource>, std::string> open_own_input(
     }
     auto reader = drivers::io::PcapReader::open(path.string(), filter);
     if (!reader) return std::unexpected(reader.error());
-    return std::make_unique<PcapSource>(std::move(*reader), std::move(*stream));
+    auto guard = ImuArrivalGuard::create();
+    if (!guard) return std::unexpected(guard.error());
+    return std::make_unique<PcapSource>(std::move(*reader), std::move(*stream), std::move(*guard));
   }
   if (!std::filesystem::is_directory(path, ec)) {
     return std::unexpected(path.string() +

@@ -20,6 +20,7 @@
 /// LiveOdometrySink::on_rare_event_begin / end.
 /// Thread-safety: not thread-safe; one owner calls everything, and the sink runs on its thread.
 
+#include <Eigen/Core>
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -60,6 +61,35 @@ inline constexpr double kMaxPlausibleGyro_radps = 4000.0 * 3.1415926535897932384
 /// False for a reading that is no measurement (not finite, or beyond the bounds above): callers
 /// drop it before it reaches the estimator or the high-rate poses.
 bool plausible_imu(const ImuSample& sample);
+
+/// What every IMU sample of every source goes through before the estimator and the high-rate
+/// poses (the daemon's IMU thread, liod-replay's input loop): implausible readings dropped
+/// (counted), then imu.rotation applied (the device's axes into liod's IMU frame).
+/// No allocation; one owner.
+class ImuConditioner {
+ public:
+  /// R_imu_device (imu.rotation): identity leaves the axes as they are.
+  explicit ImuConditioner(const Eigen::Matrix3d& R_imu_device = Eigen::Matrix3d::Identity())
+      : R_imu_device_(R_imu_device), remap_(!R_imu_device.isIdentity(0.0)) {}
+  /// False for an implausible reading (counted, to be dropped); else remaps `sample` in place.
+  bool condition(ImuSample& sample) {
+    if (!plausible_imu(sample)) {
+      ++implausible_;
+      return false;
+    }
+    if (remap_) {
+      sample.accel_mps2 = R_imu_device_ * sample.accel_mps2;
+      sample.gyro_radps = R_imu_device_ * sample.gyro_radps;
+    }
+    return true;
+  }
+  [[nodiscard]] std::uint64_t implausible() const { return implausible_; }
+
+ private:
+  Eigen::Matrix3d R_imu_device_;
+  bool remap_;
+  std::uint64_t implausible_ = 0;
+};
 
 /// What LiveOdometry counted since it was created (reset() of the estimator keeps them).
 struct LiveCounters {
@@ -107,18 +137,18 @@ class LiveOdometry {
   LiveOdometry(const LiveOdometryConfig& config, Odometry odometry);
 
   /// An IMU sample (IMU clock, liod's IMU frame) and when the host received it (any host clock,
-  /// the same for every record of this stream; 0 = unknown). Does not process bundles: a sweep
-  /// it completes is processed by the next push_scan or process_ready.
+  /// the same for every record of this stream; 0 = unknown); then processes every bundle the
+  /// synchronizer releases (a sweep waiting for this sample). The result depends only on the
+  /// sequence of pushes: feed the two streams in one order (arrival_order.hpp).
   void push_imu(const ImuSample& sample, StampNs received_ns, LiveOdometrySink& sink);
 
-  /// A sweep (LiDAR clock) and when the host received its last datagram (0 = unknown). The points
-  /// are taken: `scan.points` is handed back empty, with the capacity of a buffer the
-  /// synchronizer no longer needs when it has one (so the producer fills its next sweep without
-  /// allocating). Does not process bundles either: call process_ready.
+  /// A sweep (LiDAR clock) and when the host received its last datagram (0 = unknown); then
+  /// processes every bundle released. The points are taken: `scan.points` is handed back empty,
+  /// with the capacity of a buffer the synchronizer no longer needs when it has one (so the
+  /// producer fills its next sweep without allocating).
   void push_scan(LidarScan& scan, StampNs received_ns, LiveOdometrySink& sink);
 
-  /// Processes every bundle the synchronizer releases: after each sweep, and after IMU samples
-  /// (which may complete a sweep waiting for them).
+  /// Processes every bundle the synchronizer releases (the pushes do so already; a no-op then).
   void process_ready(LiveOdometrySink& sink);
 
   [[nodiscard]] const LiveCounters& counters() const { return counters_; }

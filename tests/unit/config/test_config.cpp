@@ -127,7 +127,7 @@ TEST(ConfigRegistry, DefaultRegistryIsSound) {
   EXPECT_THAT(registry.problems(), IsEmpty());
   // OdometryConfig has 37 fields (5 preprocess, 6 imu, 5 extrinsic, 6 map, 9 update, 6 init);
   // the daemon's sections 44 (11 lidar, 8 imu, 14 publish, 11 runtime).
-  EXPECT_EQ(registry.keys().size(), 37U + 44U);
+  EXPECT_EQ(registry.keys().size(), 37U + 45U);
   std::set<std::string> paths;
   for (const auto& spec : registry.keys()) {
     EXPECT_TRUE(paths.insert(spec.path).second) << spec.path;
