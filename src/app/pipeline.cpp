@@ -25,6 +25,7 @@
 #include "liod/core/arrival_order.hpp"
 #include "liod/core/clock_mapper.hpp"
 #include "liod/core/imu_propagator.hpp"
+#include "liod/core/imu_rate_poses.hpp"
 #include "liod/core/live_odometry.hpp"
 #include "liod/core/odometry.hpp"
 #include "liod/drivers/io/udp_receiver.hpp"
@@ -217,7 +218,7 @@ class LivePipeline final : public Pipeline {
         static_cast<std::size_t>(cfg_.runtime.result_ring_capacity));
     fast_imu_ = std::make_unique<runtime::SpscRing<ImuRecord>>(
         static_cast<std::size_t>(cfg_.runtime.imu_ring_capacity));
-    fast_samples_.reserve(kMaxFastSamples);
+    imu_rate_ = ImuRatePoses({.imu_gap_ns = imu_gap_ns_, .max_samples = kMaxFastSamples});
     if (lidar_stream_->model().name == drivers::sensor::kAutoModel) {
       log(LogLevel::kNotice,
           "lidar.model auto without lidar.metadata: listening on UDP " +
@@ -780,67 +781,30 @@ class LivePipeline final : public Pipeline {
     if (hooks_.notify) hooks_.notify(s);
   }
 
-  /// The high-rate pose: the last scan's state propagated (mean only, the core's pure
-  /// ImuPropagator::propagate_mean) through the samples since that scan's end, published with the
-  /// scan's covariance.
+  /// The high-rate pose (liod::ImuRatePoses): the last scan's state propagated through the
+  /// samples since that scan's end, published with the scan's covariance.
   void publish_imu_rate(const ImuRecord& rec) {
-    const StampNs t = rec.sample.stamp_ns;
-    // Every sample is kept (the next scan update may come after it: its latency does not cost
-    // the high-rate poses any motion). Across an IMU gap or a clock step back there is no
-    // high-rate pose: the estimator re-initialises; wait for its update.
-    if (last_fast_stamp_ns_ != 0 &&
-        (t - last_fast_stamp_ns_ > imu_gap_ns_ || t <= last_fast_stamp_ns_)) {
-      have_fast_base_ = false;
-      fast_samples_.clear();
-    }
-    last_fast_stamp_ns_ = t;
-    if (fast_samples_.size() >= fast_samples_.capacity()) {
-      // No scan update for long (kMaxFastSamples samples): the base is stale; keep the newer
-      // half of the samples for the next one (no allocation).
-      fast_overflow_.fetch_add(1, std::memory_order_relaxed);
-      have_fast_base_ = false;
-      fast_samples_.erase(
-          fast_samples_.begin(),
-          fast_samples_.begin() + static_cast<std::ptrdiff_t>(fast_samples_.size() / 2));
-    }
-    fast_samples_.push_back(rec.sample);
-    if (!have_fast_base_ || t <= fast_base_.stamp_ns) return;  // already inside the last update
-    NavState x = fast_base_;
-    if (!ImuPropagator::propagate_mean(x, fast_samples_, t)) return;
+    NavState x;
+    const bool have_pose = imu_rate_.on_sample(rec.sample, x);
+    fast_overflow_.store(imu_rate_.overflows(), std::memory_order_relaxed);
+    if (!have_pose) return;
     const auto stamp =
         publish_stamp(rec.sample.stamp_ns + time_offset_ns_, rec.mapped, rec.host_minus_sensor_ns);
     if (!stamp) return;
     const publish::OdometryMessage m =
-        publish::make_odometry_message(*stamp, x, fast_covariance_, rec.sample.gyro_radps);
+        publish::make_odometry_message(*stamp, x, imu_rate_.covariance(), rec.sample.gyro_radps);
     if (auto r = publisher_->publish_imu_rate_odometry(m); r) {
       if (rec.received_ns != 0) imu_latency_.add(realtime_ns() - rec.received_ns);
       imu_rate_published_.fetch_add(1, std::memory_order_relaxed);
     }
   }
 
-  /// A scan update becomes the base of the high-rate poses; samples it already covers go.
-  void set_fast_base(const Output& o) {
-    fast_base_ = o.state;
-    fast_covariance_ = o.covariance;
-    have_fast_base_ = true;
-    // Keep the last sample at or before the base (the reading over its first interval) and
-    // every later one.
-    std::size_t first = 0;
-    while (first + 1 < fast_samples_.size() &&
-           fast_samples_[first + 1].stamp_ns <= fast_base_.stamp_ns) {
-      ++first;
-    }
-    fast_samples_.erase(fast_samples_.begin(),
-                        fast_samples_.begin() + static_cast<std::ptrdiff_t>(first));
-  }
-
   void publish(const Output& o) {
     if (o.kind == Output::Kind::kReset) {
-      have_fast_base_ = false;
-      fast_samples_.clear();
+      imu_rate_.on_reset();
       return;
     }
-    if (cfg_.publish.imu_rate) set_fast_base(o);
+    if (cfg_.publish.imu_rate) imu_rate_.on_update(o.state, o.covariance);
     const auto stamp = publish_stamp(o.sensor_ns, o.mapped, o.host_minus_sensor_ns);
     if (!stamp) return;
     const publish::OdometryMessage m =
@@ -1015,11 +979,7 @@ class LivePipeline final : public Pipeline {
   // Publisher-thread state.
   Output last_out_;
   std::unique_ptr<runtime::SpscRing<ImuRecord>> fast_imu_;  // IMU thread -> publisher
-  NavState fast_base_;
-  Mat24 fast_covariance_ = Mat24::Zero();
-  bool have_fast_base_ = false;
-  StampNs last_fast_stamp_ns_ = 0;       // the last sample the publisher saw (IMU clock)
-  std::vector<ImuSample> fast_samples_;  // since fast_base_.stamp_ns, capacity kMaxFastSamples
+  ImuRatePoses imu_rate_;  // the high-rate poses
   StampNs time_offset_ns_ = 0;
   bool host_stamps_ = true;  // publish.stamp_source == host
   bool have_out_ = false;

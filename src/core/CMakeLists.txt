@@ -2,4 +2,4 @@ liod_add_library(liod_core SOURCES pose.cpp nav_state.cpp imu_propagator.cpp des
 target_sources(liod_core PRIVATE ikd_tree.cpp)
 target_sources(liod_core PRIVATE point_filter.cpp scan_imu_sync.cpp odometry.cpp live_odometry.cpp)
 target_link_libraries(liod_core PUBLIC Threads::Threads)
-target_sources(liod_core PRIVATE clock_mapper.cpp imu_arrival_guard.cpp)
+target_sources(liod_core PRIVATE clock_mapper.cpp imu_arrival_guard.cpp imu_rate_poses.cpp)
