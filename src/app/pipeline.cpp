@@ -3,114 +3,46 @@
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
-#include <time.h>
 
-#include <Eigen/Geometry>
 #include <algorithm>
-#include <array>
 #include <chrono>
-#include <cstdio>
 #include <cstring>
-#include <mutex>
 #include <optional>
-#include <span>
 #include <string>
-#include <string_view>
 #include <thread>
 #include <utility>
 #include <vector>
 
+#include "diagnostics.hpp"
+#include "estimator_stage.hpp"
 #include "host_clock.hpp"
 #include "imu_source.hpp"
-#include "liod/core/arrival_order.hpp"
-#include "liod/core/clock_mapper.hpp"
-#include "liod/core/imu_propagator.hpp"
-#include "liod/core/imu_rate_poses.hpp"
 #include "liod/core/live_odometry.hpp"
 #include "liod/core/odometry.hpp"
 #include "liod/drivers/io/udp_receiver.hpp"
 #include "liod/drivers/sensor/lidar_stream.hpp"
 #include "liod/publish/dds_publisher.hpp"
-#include "liod/publish/odometry_message.hpp"
 #include "liod/runtime/failure_episodes.hpp"
-#include "liod/runtime/latency_histogram.hpp"
 #include "liod/runtime/notifier.hpp"
 #include "liod/runtime/recycling_channel.hpp"
 #include "liod/runtime/spsc_ring.hpp"
 #include "liod/runtime/thread_role.hpp"
 #include "liod/setup/sensor_setup.hpp"
+#include "output_stage.hpp"
+#include "pipeline_parts.hpp"
 
 namespace liod::app {
 namespace {
-
-/// A sweep in the LiDAR channel with the receive time of the datagram that completed it.
-struct ScanSlot {
-  LidarScan scan;
-  StampNs received_ns = 0;  ///< CLOCK_REALTIME (kernel receive stamp) [ns]
-};
-
-/// The registered scan on its way to the publisher (odom frame).
-struct CloudSlot {
-  std::vector<Eigen::Vector3f> points_odom_m;
-  StampNs sensor_ns = 0;
-  bool mapped = false;
-  StampNs host_minus_sensor_ns = 0;
-};
-
-/// Largest registered cloud published [points]; the buffers are reserved for it once, so that
-/// publishing never allocates. Larger (unusually dense) scans are published truncated, counted.
-constexpr std::size_t kMaxCloudPoints = 262144;
-
-/// A device thread that ended delivers nothing more: its watermark goes here, and a need of this
-/// is no need.
-constexpr StampNs kNoWatermarkLimit = INT64_MAX;
-
-/// Longest a ring's head waits for the other stream's watermark (receive time to now) before it
-/// is taken anyway: a device thread stuck in a read must not stall the estimator [ns].
-constexpr StampNs kArrivalWaitBudgetNs = 500'000'000;
 
 /// IMU samples the high-rate pose propagates through at most (seconds without a scan update at
 /// any IMU rate liod supports); beyond, high-rate poses pause, counted.
 constexpr std::size_t kMaxFastSamples = 4096;
 
-/// "2.05" for 2'049'000'000 ns.
-std::string seconds_text(StampNs ns) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%.2f", to_seconds(ns));
-  return buf;
-}
-
-LatencySummary summarize(const runtime::LatencyHistogram& h) {
-  LatencySummary s;
-  s.count = h.count();
-  s.p50_ms = static_cast<double>(h.percentile_ns(0.50)) * 1e-6;
-  s.p99_ms = static_cast<double>(h.percentile_ns(0.99)) * 1e-6;
-  s.max_ms = static_cast<double>(h.max_ns()) * 1e-6;
-  return s;
-}
-
-/// What the estimator hands to the publisher.
-struct Output {
-  /// kScan: a scan's update (also the new base of the high-rate poses); kReset: the estimator
-  /// started again, the high-rate poses stop until the next kScan.
-  enum class Kind : std::uint8_t { kScan, kReset };
-  Kind kind = Kind::kScan;
-  StampNs sensor_ns = 0;
-  bool mapped = false;
-  StampNs host_minus_sensor_ns = 0;
-  NavState state;
-  Mat24 covariance = Mat24::Zero();
-  Eigen::Vector3d gyro_radps = Eigen::Vector3d::Zero();  ///< raw gyro (bias not subtracted)
-  OdometryStatus status = OdometryStatus::kInitializing;
-  double min_info_pos = 0.0;
-  double min_info_rot = 0.0;
-  std::size_t map_points = 0;
-  int valid_correspondences = 0;
-  double total_ms = 0.0;
-  /// Receive time (CLOCK_REALTIME) of the last datagram of the scan, or of the IMU sample.
-  StampNs received_ns = 0;
-};
-
+/// The threads and what joins them: the LiDAR thread (datagrams -> sweeps -> scan ring), the IMU
+/// thread (the source -> ImuConditioner -> IMU ring, and the publisher's IMU ring), the
+/// estimator thread (EstimatorStage: LiveOdometry) and the publisher thread (OutputStage onto
+/// DDS; and the supervision: logs, sd_notify, /diagnostics). Each thread writes its own
+/// counters struct (pipeline_parts.hpp).
 class LivePipeline final : public Pipeline {
  public:
   LivePipeline(config::LiodConfig cfg, PipelineHooks hooks)
@@ -137,13 +69,6 @@ class LivePipeline final : public Pipeline {
       return std::unexpected(ext.error());
     }
     imu_conditioner_ = ImuConditioner(cfg_.imu.rotation);
-    time_offset_ns_ = from_seconds(cfg_.odometry.extrinsic.time_offset);
-    host_stamps_ = cfg_.publish.stamp_source == "host";
-    imu_gap_ns_ = from_seconds(cfg_.runtime.imu_gap);
-    auto odo = Odometry::create(cfg_.odometry, &steady_ns);
-    if (!odo) return std::unexpected(odo.error());
-    live_.emplace(config::live_odometry_config(cfg_), std::move(*odo));
-    live_sink_.self = this;
 
     // Sockets.
     auto open = [&](std::uint16_t port) -> std::expected<drivers::io::UdpReceiver, std::string> {
@@ -196,8 +121,11 @@ class LivePipeline final : public Pipeline {
     pc.publish_diagnostics = true;
     auto pub = publish::DdsPublisher::create(pc);
     if (!pub) return std::unexpected("publish (DDS): " + pub.error());
-    publisher_.emplace(std::move(*pub));
+    return make_stages(std::move(*pub));
+  }
 
+  /// The rings and the estimator's and publisher's work, once the devices and DDS are open.
+  std::expected<void, std::string> make_stages(publish::DdsPublisher publisher) {
     scans_ = std::make_unique<runtime::RecyclingChannel<ScanSlot>>(
         static_cast<std::size_t>(cfg_.runtime.lidar_ring_capacity),
         static_cast<std::size_t>(cfg_.runtime.lidar_ring_capacity) + 2, [] {
@@ -218,7 +146,25 @@ class LivePipeline final : public Pipeline {
         static_cast<std::size_t>(cfg_.runtime.result_ring_capacity));
     fast_imu_ = std::make_unique<runtime::SpscRing<ImuRecord>>(
         static_cast<std::size_t>(cfg_.runtime.imu_ring_capacity));
-    imu_rate_ = ImuRatePoses({.imu_gap_ns = imu_gap_ns_, .max_samples = kMaxFastSamples});
+
+    auto odo = Odometry::create(cfg_.odometry, &steady_ns);
+    if (!odo) return std::unexpected(odo.error());
+    estimator_.emplace(
+        LiveOdometry(config::live_odometry_config(cfg_), std::move(*odo)),
+        EstimatorLinks{*imu_, *scans_, imu_watermark_, scan_watermark_, *notifier_, *outputs_,
+                       clouds_.get(), *output_notifier_, estimator_counters_});
+    OutputOptions oo;
+    oo.host_stamps = cfg_.publish.stamp_source == "host";
+    oo.imu_rate = cfg_.publish.imu_rate;
+    oo.tf = cfg_.publish.tf;
+    oo.time_offset_ns = from_seconds(cfg_.odometry.extrinsic.time_offset);
+    oo.imu_rate_poses = {.imu_gap_ns = from_seconds(cfg_.runtime.imu_gap),
+                         .max_samples = kMaxFastSamples};
+    oo.log = [this](LogLevel level, const std::string& text) { log(level, text); };
+    output_.emplace(std::move(publisher),
+                    OutputLinks{*outputs_, *fast_imu_, clouds_.get(), publisher_counters_},
+                    std::move(oo));
+
     if (lidar_stream_->model().name == drivers::sensor::kAutoModel) {
       log(LogLevel::kNotice,
           "lidar.model auto without lidar.metadata: listening on UDP " +
@@ -229,8 +175,8 @@ class LivePipeline final : public Pipeline {
     log(LogLevel::kInfo, "lidar " + std::string(lidar_stream_->model().name) + " on UDP " +
                              std::to_string(lidar_stream_->ports().lidar) + ", IMU " +
                              cfg_.imu.source + " on " + imu_source_->describe() + ", publishing " +
-                             publisher_->dds_topic(publish::Stream::kOdometry) + " on domain " +
-                             std::to_string(cfg_.publish.domain_id));
+                             output_->publisher().dds_topic(publish::Stream::kOdometry) +
+                             " on domain " + std::to_string(cfg_.publish.domain_id));
     return {};
   }
 
@@ -250,8 +196,10 @@ class LivePipeline final : public Pipeline {
     };
     lidar_thread_ = spawn(ThreadRole::kLidar, "liod-lidar", &LivePipeline::lidar_loop);
     imu_thread_ = spawn(ThreadRole::kImu, "liod-imu", &LivePipeline::imu_loop);
-    estimator_thread_ =
-        spawn(ThreadRole::kEstimator, "liod-estimator", &LivePipeline::estimator_loop);
+    estimator_thread_ = std::thread([this] {
+      runtime::set_thread_role(ThreadRole::kEstimator, "liod-estimator");
+      estimator_->run(stop_estimator_);
+    });
     publisher_thread_ =
         spawn(ThreadRole::kPublisher, "liod-publish", &LivePipeline::publisher_loop);
     configure_threads();
@@ -307,60 +255,38 @@ class LivePipeline final : public Pipeline {
   }
 
   [[nodiscard]] PipelineSnapshot snapshot() const override {
-    PipelineSnapshot s;
-    s.lidar_datagrams = lidar_datagrams_.load(std::memory_order_relaxed);
-    for (std::size_t i = 0; i < lidar_drops_.size(); ++i) {
-      s.lidar_drops.count[i] = lidar_drops_[i].load(std::memory_order_relaxed);
-    }
-    s.imu_datagrams = imu_source_->counters().packets.load(std::memory_order_relaxed);
-    s.scans_received = scans_received_.load(std::memory_order_relaxed);
-    s.scans_dropped = scans_dropped_.load(std::memory_order_relaxed);
-    s.scans_given_up_imu_late = sync_imu_late_.load(std::memory_order_relaxed);
-    s.scans_given_up_no_imu = sync_no_imu_.load(std::memory_order_relaxed);
-    s.scans_given_up_out_of_order = sync_out_of_order_.load(std::memory_order_relaxed);
-    s.scans_given_up_queue = sync_queue_.load(std::memory_order_relaxed);
-    s.imu_lag_ns = imu_lag_ns_.load(std::memory_order_relaxed);
-    s.imu_samples = imu_samples_.load(std::memory_order_relaxed);
-    s.imu_dropped = imu_dropped_.load(std::memory_order_relaxed);
-    s.scans_processed = scans_processed_.load(std::memory_order_relaxed);
-    s.odometry_published = odometry_published_.load(std::memory_order_relaxed);
-    s.imu_rate_published = imu_rate_published_.load(std::memory_order_relaxed);
-    s.resets = resets_.load(std::memory_order_relaxed);
-    s.clock_placed = imu_source_->counters().placed.load(std::memory_order_relaxed);
-    for (std::size_t i = 0; i < status_counts_.size(); ++i) {
-      s.status_counts[i] = status_counts_[i].load(std::memory_order_relaxed);
-    }
-    s.last_skip_reason = last_skip_reason_.load();
-    s.clock_unplaced = imu_source_->counters().unplaced.load(std::memory_order_relaxed);
-    s.stamps_unmapped = unmapped_published_.load(std::memory_order_relaxed);
-    s.outputs_dropped = outputs_dropped_.load(std::memory_order_relaxed);
-    s.clouds_published = clouds_published_.load(std::memory_order_relaxed);
-    s.clouds_dropped = clouds_dropped_.load(std::memory_order_relaxed);
-    s.lidar_filtered_source = lidar_filtered_.load(std::memory_order_relaxed);
-    s.imu_filtered_source = imu_source_->counters().filtered_source.load(std::memory_order_relaxed);
+    PipelineSnapshot s = read_counters(lidar_counters_, imu_counters_, imu_source_->counters(),
+                                       estimator_counters_, publisher_counters_);
     s.lidar_receive_errors = lidar_failures_.failures();
-    s.scan_latency = summarize(scan_latency_);
-    s.imu_latency = summarize(imu_latency_);
     return s;
   }
 
  private:
-  [[nodiscard]] std::string last_reset_reason() const {
-    const std::lock_guard lock(reset_mutex_);
-    return last_reset_reason_;
-  }
-
   void log(LogLevel level, const std::string& text) {
     if (hooks_.log) hooks_.log(level, text);
+  }
+  void notify(const std::string& s) {
+    if (hooks_.notify) hooks_.notify(s);
+  }
+
+  /// A device thread delivered everything received up to `w`: the estimator is woken when it
+  /// waits for that (needed).
+  void advance_watermark(Watermark& m, StampNs w) {
+    if (w <= m.delivered.load(std::memory_order_relaxed)) return;
+    // seq_cst with the estimator's store of `needed` and its second look: either it sees this
+    // watermark, or this sees its need.
+    m.delivered.store(w, std::memory_order_seq_cst);
+    if (w >= m.needed.load(std::memory_order_seq_cst)) notifier_->notify();
   }
 
   // ---- LiDAR data thread: datagrams -> sweeps -> scan channel.
   struct ScanSink final : drivers::sensor::Sink {
     LivePipeline* self = nullptr;
     void on_scan(const LidarScan& scan, const drivers::sensor::SweepInfo& /*info*/) override {
+      LidarThreadCounters& c = self->lidar_counters_;
       ScanSlot slot;
       if (!self->scans_->acquire(slot)) {
-        self->scans_dropped_.fetch_add(1, std::memory_order_relaxed);
+        c.scans_dropped.fetch_add(1, std::memory_order_relaxed);
         return;
       }
       slot.scan.start_ns = scan.start_ns;
@@ -368,7 +294,7 @@ class LivePipeline final : public Pipeline {
       slot.scan.points.assign(scan.points.begin(), scan.points.end());
       slot.received_ns = received_ns;
       self->scans_->publish(std::move(slot));
-      self->scans_received_.fetch_add(1, std::memory_order_relaxed);
+      c.scans_received.fetch_add(1, std::memory_order_relaxed);
       self->notifier_->notify();
     }
     void on_imu(const ImuSample& /*sample*/) override {}
@@ -378,6 +304,8 @@ class LivePipeline final : public Pipeline {
   void lidar_loop() {
     ScanSink sink;
     sink.self = this;
+    LidarThreadCounters& c = lidar_counters_;
+    constexpr auto kRelaxed = std::memory_order_relaxed;
     while (!stop_inputs_.load(std::memory_order_acquire)) {
       // Everything received before `asked` is queued by now: once processed, the LiDAR stream's
       // watermark (arrival_order.hpp) may pass it.
@@ -390,35 +318,23 @@ class LivePipeline final : public Pipeline {
       }
       lidar_failures_.on_success();
       for (const drivers::io::UdpDatagram& d : *batch) {
-        lidar_datagrams_.fetch_add(1, std::memory_order_relaxed);
-        last_lidar_packet_ns_.store(steady_ns(), std::memory_order_relaxed);
+        c.datagrams.fetch_add(1, kRelaxed);
+        c.last_packet_ns.store(steady_ns(), kRelaxed);
         sink.received_ns = d.capture_ns;
         (void)lidar_stream_->push(d, sink);
       }
-      advance_watermark(scan_watermark_, scan_watermark_needed_,
-                        batch->empty() ? asked - 1 : batch->back().capture_ns);
-      lidar_malformed_.store(lidar_stream_->counters().malformed, std::memory_order_relaxed);
-      lidar_late_.store(lidar_stream_->counters().dropped, std::memory_order_relaxed);
-      for (std::size_t i = 0; i < lidar_drops_.size(); ++i) {
-        lidar_drops_[i].store(lidar_stream_->counters().drops.count[i], std::memory_order_relaxed);
-      }
-      // The receiver's counters are plain fields of this thread: published through atomics.
-      lidar_kernel_drops_.store(lidar_rx_->counters().kernel_drops, std::memory_order_relaxed);
-      lidar_filtered_.store(lidar_rx_->counters().filtered_source, std::memory_order_relaxed);
+      advance_watermark(scan_watermark_, batch->empty() ? asked - 1 : batch->back().capture_ns);
+      // The stream's and receiver's counters are plain fields of this thread: mirrored.
+      const drivers::sensor::CommonCounters& sc = lidar_stream_->counters();
+      c.malformed.store(sc.malformed, kRelaxed);
+      c.late.store(sc.dropped, kRelaxed);
+      for (std::size_t i = 0; i < c.drops.size(); ++i)
+        c.drops[i].store(sc.drops.count[i], kRelaxed);
+      c.kernel_drops.store(lidar_rx_->counters().kernel_drops, kRelaxed);
+      c.filtered_source.store(lidar_rx_->counters().filtered_source, kRelaxed);
     }
     // Nothing more comes from this stream.
-    advance_watermark(scan_watermark_, scan_watermark_needed_, kNoWatermarkLimit);
-  }
-
-  /// A device thread delivered everything received up to `w`: the estimator is woken when it
-  /// waits for that (needed).
-  void advance_watermark(std::atomic<StampNs>& watermark, const std::atomic<StampNs>& needed,
-                         StampNs w) {
-    if (w <= watermark.load(std::memory_order_relaxed)) return;
-    // seq_cst with the estimator's store of `needed` and its second look: either it sees this
-    // watermark, or this sees its need.
-    watermark.store(w, std::memory_order_seq_cst);
-    if (w >= needed.load(std::memory_order_seq_cst)) notifier_->notify();
+    advance_watermark(scan_watermark_, kNoWatermarkLimit);
   }
 
   /// Waits `wait` before a device thread tries again, in steps of at most 100 ms (the device
@@ -437,11 +353,11 @@ class LivePipeline final : public Pipeline {
   struct RingSink final : ImuRecordSink {
     LivePipeline* self = nullptr;
     void on_record(const ImuRecord& record) override {
+      ImuThreadCounters& c = self->imu_counters_;
       ImuRecord r = record;
       // Implausible readings dropped, imu.rotation applied (live_odometry.hpp).
       if (!self->imu_conditioner_.condition(r.sample)) {
-        self->imu_implausible_.store(self->imu_conditioner_.implausible(),
-                                     std::memory_order_relaxed);
+        c.implausible.store(self->imu_conditioner_.implausible(), std::memory_order_relaxed);
         return;
       }
       if (self->cfg_.publish.imu_rate) {
@@ -449,13 +365,13 @@ class LivePipeline final : public Pipeline {
         self->output_notifier_->notify();
       }
       if (self->imu_->push_drop_oldest(std::move(r))) {
-        self->imu_dropped_.fetch_add(1, std::memory_order_relaxed);
+        c.dropped.fetch_add(1, std::memory_order_relaxed);
       }
-      self->imu_samples_.fetch_add(1, std::memory_order_relaxed);
+      c.samples.fetch_add(1, std::memory_order_relaxed);
       self->notifier_->notify();
     }
     void on_delivered(StampNs received_ns) override {
-      self->advance_watermark(self->imu_watermark_, self->imu_watermark_needed_, received_ns);
+      self->advance_watermark(self->imu_watermark_, received_ns);
     }
   };
 
@@ -464,186 +380,11 @@ class LivePipeline final : public Pipeline {
     sink.self = this;
     while (!stop_inputs_.load(std::memory_order_acquire)) imu_source_->poll(sink);
     imu_source_->close();
-    advance_watermark(imu_watermark_, imu_watermark_needed_, kNoWatermarkLimit);
-  }
-
-  // ---- Estimator thread.
-  void push_output(Output&& o) {
-    if (outputs_->push_drop_oldest(std::move(o))) {
-      outputs_dropped_.fetch_add(1, std::memory_order_relaxed);
-    }
-    output_notifier_->notify();
-  }
-
-  void estimator_loop() {
-    // After stop_estimator_ the loop runs once more: the device threads have ended (their
-    // watermarks are at the limit), so that pass drains everything they delivered.
-    for (bool last_pass = false; !last_pass;) {
-      last_pass = stop_estimator_.load(std::memory_order_acquire);
-      if (!last_pass) {
-        (void)notifier_->wait_for([this] { return next_input() != NextInput::kWait; },
-                                  std::chrono::milliseconds(100));
-      }
-      for (NextInput n = next_input(); n != NextInput::kWait; n = next_input()) {
-        if (n == NextInput::kImu) {
-          have_imu_head_ = false;
-          last_imu_ = imu_head_;
-          have_imu_ = true;
-          live_->push_imu(imu_head_.sample, imu_head_.received_ns, live_sink_);
-          continue;
-        }
-        // The filled points go to the estimator; the channel object goes back to the LiDAR
-        // thread with a buffer the synchronizer no longer needs (capacity kept), so the LiDAR
-        // thread fills the next sweep without allocating.
-        have_scan_head_ = false;
-        live_->push_scan(scan_head_.scan, scan_head_.received_ns, live_sink_);
-        scans_->release(std::move(scan_head_));
-        scan_head_ = ScanSlot{};
-      }
-      mirror_counters();
-      // Alive, and waiting for data (nothing it may take yet): the watchdog's "not hung".
-      estimator_waiting_.store(true, std::memory_order_relaxed);
-      estimator_pass_ns_.store(steady_ns(), std::memory_order_release);
-    }
-  }
-
-  /// Which input the estimator takes next: the two rings' heads in receive-time order
-  /// (arrival_order.hpp), so that LiveOdometry sees the sequence a replay of the same datagrams
-  /// gives. A head waits while the other stream may still deliver something received earlier;
-  /// the waiting stream's thread wakes the estimator when its watermark passes the head. A head
-  /// older than kArrivalWaitBudgetNs goes anyway (a device thread that stopped delivering must
-  /// not stall the estimator), counted.
-  NextInput next_input() {
-    for (int look = 0;; ++look) {
-      // The watermarks first: what they cover is in the rings by then (released before them).
-      ArrivalHeads h;
-      h.imu_watermark = imu_watermark_.load(std::memory_order_acquire);
-      h.scan_watermark = scan_watermark_.load(std::memory_order_acquire);
-      if (!have_imu_head_) have_imu_head_ = imu_->try_pop(imu_head_);
-      if (!have_scan_head_) have_scan_head_ = scans_->receive(scan_head_);
-      if (have_imu_head_) h.imu = imu_head_.received_ns;
-      if (have_scan_head_) h.scan = scan_head_.received_ns;
-      const NextInput n = next_in_arrival_order(h);
-      const bool waits = n == NextInput::kWait && (h.imu || h.scan);
-      // What the estimator waits for: the thread whose watermark passes it notifies.
-      imu_watermark_needed_.store(waits && h.scan ? *h.scan : kNoWatermarkLimit,
-                                  std::memory_order_seq_cst);
-      scan_watermark_needed_.store(waits && h.imu ? *h.imu : kNoWatermarkLimit,
-                                   std::memory_order_seq_cst);
-      if (!waits) return n;
-      // A second look after the needs are stored: a watermark advanced before its thread could
-      // see the need is seen here.
-      if (look == 0) continue;
-      const StampNs oldest = h.imu ? *h.imu : *h.scan;
-      if (realtime_ns() - oldest <= kArrivalWaitBudgetNs) return NextInput::kWait;
-      arrival_forced_.fetch_add(1, std::memory_order_relaxed);
-      return h.imu ? NextInput::kImu : NextInput::kScan;
-    }
-  }
-
-  /// LiveOdometry's counters (estimator thread) for the publisher.
-  void mirror_counters() {
-    const LiveCounters& c = live_->counters();
-    scans_processed_.store(c.scans_processed, std::memory_order_relaxed);
-    for (std::size_t i = 0; i < status_counts_.size(); ++i) {
-      status_counts_[i].store(c.status_counts[i], std::memory_order_relaxed);
-    }
-    last_skip_reason_.store(c.last_skip_reason);
-    status_.store(static_cast<int>(c.last_status), std::memory_order_relaxed);
-    imu_gaps_.store(c.imu_gaps, std::memory_order_relaxed);
-    last_imu_gap_ns_.store(c.last_imu_gap_ns, std::memory_order_relaxed);
-    lidar_gaps_.store(c.lidar_gaps, std::memory_order_relaxed);
-    last_lidar_gap_ns_.store(c.last_lidar_gap_ns, std::memory_order_relaxed);
-    lidar_gaps_bridged_.store(c.lidar_gaps_bridged, std::memory_order_relaxed);
-    clock_jumps_.store(c.clock_jumps, std::memory_order_relaxed);
-    sync_imu_late_.store(c.sync.scans_given_up_imu_late, std::memory_order_relaxed);
-    sync_no_imu_.store(c.sync.scans_without_imu, std::memory_order_relaxed);
-    sync_out_of_order_.store(c.sync.scans_out_of_order, std::memory_order_relaxed);
-    sync_queue_.store(c.sync.scans_dropped_waiting, std::memory_order_relaxed);
-    imu_lag_ns_.store(c.imu_lag_ns, std::memory_order_relaxed);
-    // Last: the publisher reads it (acquire) before the reason.
-    resets_.store(c.resets, std::memory_order_release);
-  }
-
-  /// LiveOdometry re-initialised the estimator: the reason for /diagnostics and the log (the
-  /// publisher's), and the high-rate poses stop until the next scan update. A rare event: it may
-  /// allocate.
-  void on_reset(std::string_view reason) {
-    const runtime::HousekeepingScope rare_event;  // the reason's string
-    {
-      const std::lock_guard lock(reset_mutex_);
-      last_reset_reason_.assign(reason);
-    }
-    initialized_.store(false, std::memory_order_relaxed);
-    mirror_counters();
-    Output o;
-    o.kind = Output::Kind::kReset;
-    push_output(std::move(o));
-  }
-
-  /// A bundle processed (after its pose went out through push_pose).
-  void on_scan(const OdometryResult& /*result*/) {
-    mirror_counters();
-    last_progress_ns_.store(steady_ns(), std::memory_order_relaxed);
-    initialized_.store(live_->odometry().initialized(), std::memory_order_relaxed);
-  }
-
-  /// A scan's pose, from Odometry::process before its map insert, to the publisher.
-  void push_pose(const OdometryResult& r, StampNs received_ns) {
-    Output o;
-    o.kind = Output::Kind::kScan;
-    o.sensor_ns = r.stamp_ns;
-    o.mapped = have_imu_ && last_imu_.mapped;
-    o.host_minus_sensor_ns = last_imu_.host_minus_sensor_ns;
-    o.state = r.state;
-    o.covariance = r.covariance;
-    // The raw reading: make_odometry_message subtracts the state's gyro bias.
-    o.gyro_radps = have_imu_ ? last_imu_.sample.gyro_radps : r.state.bg;
-    o.status = r.health.status;
-    o.min_info_pos = r.health.min_info_pos;
-    o.min_info_rot = r.health.min_info_rot;
-    o.map_points = r.health.map_points;
-    o.valid_correspondences = r.health.valid_correspondences;
-    o.total_ms = r.timing.total_ms;
-    o.received_ns = received_ns;
-    if (clouds_) push_cloud(o);
-    push_output(std::move(o));
-  }
-
-  /// LiveOdometry's outputs (estimator thread). Its rare events (a reset, a bridging sweep) may
-  /// allocate: housekeeping for the allocation check.
-  struct LiveSink final : LiveOdometrySink {
-    LivePipeline* self = nullptr;
-    void on_pose(const OdometryResult& early, StampNs received_ns) override {
-      self->push_pose(early, received_ns);
-    }
-    void on_scan(const OdometryResult& result) override { self->on_scan(result); }
-    void on_reset(std::string_view reason) override { self->on_reset(reason); }
-    void on_rare_event_begin() override { runtime::begin_housekeeping(); }
-    void on_rare_event_end() override { runtime::end_housekeeping(); }
-  };
-
-  /// The registered scan to the publisher: copied into a recycled, reserved buffer (no
-  /// allocation); dropped and counted when the publisher still holds both buffers.
-  void push_cloud(const Output& o) {
-    CloudSlot c;
-    if (!clouds_->acquire(c)) {
-      clouds_dropped_.fetch_add(1, std::memory_order_relaxed);
-      return;
-    }
-    const std::span<const Eigen::Vector3f> pts = live_->odometry().last_registered_scan();
-    const std::size_t n = std::min(pts.size(), kMaxCloudPoints);
-    if (n < pts.size()) clouds_truncated_.fetch_add(1, std::memory_order_relaxed);
-    c.points_odom_m.assign(pts.begin(), pts.begin() + static_cast<std::ptrdiff_t>(n));
-    c.sensor_ns = o.sensor_ns;
-    c.mapped = o.mapped;
-    c.host_minus_sensor_ns = o.host_minus_sensor_ns;
-    clouds_->publish(std::move(c));
+    advance_watermark(imu_watermark_, kNoWatermarkLimit);
   }
 
   // ---- Publisher thread: DDS, diagnostics, systemd notifications.
   void publisher_loop() {
-    Output o;
     bool ready = false;
     StampNs next_diag_ns = steady_ns();
     StampNs next_status_ns = steady_ns();
@@ -654,24 +395,16 @@ class LivePipeline final : public Pipeline {
     const StampNs started_ns = steady_ns();
     bool warned_lidar = false;
     bool warned_imu = false;
-    CloudSlot cloud;
-    ImuRecord fast;
     for (bool last_pass = false; !last_pass;) {
       // After stop_publisher_ one more pass publishes what the estimator produced last.
       last_pass = stop_publisher_.load(std::memory_order_acquire);
       // Outputs are drained at their own pace; the estimator never waits for DDS.
-      while (outputs_->try_pop(o)) publish(o);
-      while (fast_imu_->try_pop(fast)) publish_imu_rate(fast);
-      while (clouds_ && clouds_->receive(cloud)) {
-        publish_cloud(cloud);
-        clouds_->release(std::move(cloud));
-        cloud = CloudSlot{};
-      }
+      output_->drain();
       if (last_pass) break;
       // From here to the wait: events, STATUS, diagnostics (strings; not the hot path).
       const runtime::HousekeepingScope housekeeping;
       const StampNs now = steady_ns();
-      const StampNs last_lidar = last_lidar_packet_ns_.load(std::memory_order_relaxed);
+      const StampNs last_lidar = lidar_counters_.last_packet_ns.load(std::memory_order_relaxed);
       const StampNs last_imu =
           imu_source_->counters().last_packet_ns.load(std::memory_order_relaxed);
       if (const std::uint64_t e = imu_source_->counters().errors.load(std::memory_order_relaxed);
@@ -682,12 +415,13 @@ class LivePipeline final : public Pipeline {
                                     " device errors so far)");
       }
       report_lidar_failures();
-      if (const std::uint64_t n = resets_.load(std::memory_order_acquire); n != resets_logged_) {
+      if (const std::uint64_t n = estimator_counters_.resets.load(std::memory_order_acquire);
+          n != resets_logged_) {
         resets_logged_ = n;
-        log(LogLevel::kWarning, "estimator re-initialised: " + last_reset_reason() + " (" +
-                                    std::to_string(n) + " so far)");
+        log(LogLevel::kWarning, "estimator re-initialised: " + estimator_counters_.reset_reason() +
+                                    " (" + std::to_string(n) + " so far)");
       }
-      if (!ready && scans_received_.load() > 0 && imu_samples_.load() > 0) {
+      if (!ready && lidar_counters_.scans_received.load() > 0 && imu_counters_.samples.load() > 0) {
         ready = true;
         notify("READY=1\nSTATUS=receiving LiDAR and IMU data; initialising");
         log(LogLevel::kNotice, "devices deliver data: ready");
@@ -713,10 +447,11 @@ class LivePipeline final : public Pipeline {
       // nothing queued (no data yet, or an input outage, which /diagnostics and the log report:
       // a restart would not bring the sensor back and would lose the state). It is withheld when
       // the estimator stops looping or data waits without scans being processed (a hang).
-      const StampNs progress = last_progress_ns_.load(std::memory_order_relaxed);
+      const StampNs progress = estimator_counters_.last_progress_ns.load(std::memory_order_relaxed);
       const bool progressing = progress != 0 && now - progress < stall_ns;
-      const bool waiting = estimator_waiting_.load(std::memory_order_relaxed) &&
-                           now - estimator_pass_ns_.load(std::memory_order_acquire) < stall_ns;
+      const bool waiting =
+          estimator_counters_.waiting.load(std::memory_order_relaxed) &&
+          now - estimator_counters_.pass_ns.load(std::memory_order_acquire) < stall_ns;
       if (hooks_.watchdog_interval_ns > 0 && now >= next_watchdog_ns &&
           (progressing || waiting || (!ready && now - started_ns < stall_ns))) {
         next_watchdog_ns = now + hooks_.watchdog_interval_ns;
@@ -725,9 +460,9 @@ class LivePipeline final : public Pipeline {
       if (now >= next_status_ns) {
         next_status_ns = now + kNsPerSecond;
         const PipelineSnapshot s = snapshot();
-        const char* state = !ready                                          ? "waiting for data"
-                            : !initialized_.load(std::memory_order_relaxed) ? "initialising"
-                                                                            : "tracking";
+        const char* state = !ready           ? "waiting for data"
+                            : !s.initialized ? "initialising"
+                                             : "tracking";
         notify("STATUS=" + std::string(state) + "; scans " + std::to_string(s.scans_processed) +
                ", published " + std::to_string(s.odometry_published) + ", dropped scans " +
                std::to_string(s.scans_dropped) + ", imu " + std::to_string(s.imu_samples) +
@@ -738,86 +473,15 @@ class LivePipeline final : public Pipeline {
         next_diag_ns = now + period_ns;
         publish_diagnostics(ready, lidar_stale, imu_stale);
       }
-      (void)output_notifier_->wait_for(
-          [this] {
-            return outputs_->has_data() || fast_imu_->has_data() ||
-                   (clouds_ && clouds_->has_data());
-          },
-          std::chrono::milliseconds(50));
+      (void)output_notifier_->wait_for([this] { return output_->has_data(); },
+                                       std::chrono::milliseconds(50));
     }
     // The last pose is delivered to the reliable subscribers before the participant goes (a
     // subscriber that does not acknowledge costs at most this bound of the 1 s stop budget).
-    if (!publisher_->flush(std::chrono::milliseconds(300))) {
+    if (!output_->publisher().flush(std::chrono::milliseconds(300))) {
       log(LogLevel::kWarning, "stopping: not every subscriber acknowledged the last samples");
     }
     notify("STOPPING=1");
-  }
-
-  /// The stamp an output is published with: publish.stamp_source host -> the sensor time mapped to
-  /// the host clock (nullopt when the sample could not be placed: never publish a stamp we cannot
-  /// place; counted when `count`), sensor -> the sensor's own time.
-  std::optional<StampNs> publish_stamp(StampNs sensor_ns, bool mapped, StampNs host_minus_sensor_ns,
-                                       bool count = true) {
-    if (!host_stamps_) return sensor_ns;
-    if (!mapped) {
-      if (count) unmapped_published_.fetch_add(1, std::memory_order_relaxed);
-      return std::nullopt;
-    }
-    return sensor_ns + host_minus_sensor_ns;
-  }
-
-  void publish_cloud(const CloudSlot& c) {
-    // Withheld exactly when its scan's odometry is, which is counted already.
-    const auto stamp = publish_stamp(c.sensor_ns, c.mapped, c.host_minus_sensor_ns, false);
-    if (!stamp) return;
-    if (auto r = publisher_->publish_cloud(*stamp, c.points_odom_m); !r) {
-      log(LogLevel::kError, "publish cloud: " + r.error());
-      return;
-    }
-    clouds_published_.fetch_add(1, std::memory_order_relaxed);
-  }
-
-  void notify(const std::string& s) {
-    if (hooks_.notify) hooks_.notify(s);
-  }
-
-  /// The high-rate pose (liod::ImuRatePoses): the last scan's state propagated through the
-  /// samples since that scan's end, published with the scan's covariance.
-  void publish_imu_rate(const ImuRecord& rec) {
-    NavState x;
-    const bool have_pose = imu_rate_.on_sample(rec.sample, x);
-    fast_overflow_.store(imu_rate_.overflows(), std::memory_order_relaxed);
-    if (!have_pose) return;
-    const auto stamp =
-        publish_stamp(rec.sample.stamp_ns + time_offset_ns_, rec.mapped, rec.host_minus_sensor_ns);
-    if (!stamp) return;
-    const publish::OdometryMessage m =
-        publish::make_odometry_message(*stamp, x, imu_rate_.covariance(), rec.sample.gyro_radps);
-    if (auto r = publisher_->publish_imu_rate_odometry(m); r) {
-      if (rec.received_ns != 0) imu_latency_.add(realtime_ns() - rec.received_ns);
-      imu_rate_published_.fetch_add(1, std::memory_order_relaxed);
-    }
-  }
-
-  void publish(const Output& o) {
-    if (o.kind == Output::Kind::kReset) {
-      imu_rate_.on_reset();
-      return;
-    }
-    if (cfg_.publish.imu_rate) imu_rate_.on_update(o.state, o.covariance);
-    const auto stamp = publish_stamp(o.sensor_ns, o.mapped, o.host_minus_sensor_ns);
-    if (!stamp) return;
-    const publish::OdometryMessage m =
-        publish::make_odometry_message(*stamp, o.state, o.covariance, o.gyro_radps);
-    if (auto r = publisher_->publish_odometry(m); !r) {
-      log(LogLevel::kError, "publish odometry: " + r.error());
-      return;
-    }
-    if (o.received_ns != 0) scan_latency_.add(realtime_ns() - o.received_ns);
-    if (cfg_.publish.tf) (void)publisher_->publish_tf(m);
-    odometry_published_.fetch_add(1, std::memory_order_relaxed);
-    last_out_ = o;
-    have_out_ = true;
   }
 
   /// Logs the first error of each LiDAR receive failure episode and its end (publisher thread).
@@ -839,13 +503,9 @@ class LivePipeline final : public Pipeline {
     }
   }
 
+  /// /diagnostics from a snapshot (diagnostics.hpp); logs when sweeps start being given up.
   void publish_diagnostics(bool ready, bool lidar_stale, bool imu_stale) {
-    using Level = publish::DiagnosticEntry::Level;
     const PipelineSnapshot s = snapshot();
-    std::vector<publish::DiagnosticEntry> entries(2);
-    publish::DiagnosticEntry& in = entries[0];
-    in.name = "liod: inputs";
-    in.hardware_id = std::string(lidar_stream_->model().name);
     // Sweeps given up since the last diagnostics: the IMU is too late (or gone) for them.
     const std::uint64_t given_up = s.scans_given_up_imu_late + s.scans_given_up_no_imu +
                                    s.scans_given_up_out_of_order + s.scans_given_up_queue;
@@ -858,94 +518,26 @@ class LivePipeline final : public Pipeline {
     }
     was_giving_up_ = giving_up;
     given_up_reported_ = given_up;
-    in.level = (lidar_stale || imu_stale || giving_up) ? Level::kError : Level::kOk;
-    in.message = giving_up && !lidar_stale && !imu_stale
-                     ? "scans given up waiting for IMU data (IMU " + seconds_text(s.imu_lag_ns) +
-                           " s behind the LiDAR, runtime.imu_wait " +
-                           seconds_text(from_seconds(cfg_.runtime.imu_wait)) + " s)"
-                 : lidar_stale && imu_stale
-                     ? (ready ? "LiDAR and IMU inputs stalled" : "waiting for data")
-                 : lidar_stale ? "LiDAR input stalled"
-                 : imu_stale   ? "IMU input stalled"
-                 : !ready      ? "waiting for data"
-                               : "ok";
-    in.values = {{"lidar_datagrams", std::to_string(s.lidar_datagrams)},
-                 {"imu_datagrams", std::to_string(s.imu_datagrams)},
-                 {"lidar_kernel_drops", std::to_string(lidar_kernel_drops_.load())},
-                 {"lidar_filtered_source", std::to_string(s.lidar_filtered_source)},
-                 {"lidar_receive_errors", std::to_string(s.lidar_receive_errors)},
-                 {"lidar_receive_error",
-                  lidar_failures_.failing() ? lidar_failures_.last_error() : std::string()},
-                 {"scans_received", std::to_string(s.scans_received)},
-                 {"scans_dropped", std::to_string(s.scans_dropped)},
-                 {"scans_given_up_imu_late", std::to_string(s.scans_given_up_imu_late)},
-                 {"scans_given_up_no_imu", std::to_string(s.scans_given_up_no_imu)},
-                 {"scans_given_up_out_of_order", std::to_string(s.scans_given_up_out_of_order)},
-                 {"scans_given_up_queue", std::to_string(s.scans_given_up_queue)},
-                 {"imu_lag_s", seconds_text(s.imu_lag_ns)},
-                 {"imu_samples", std::to_string(s.imu_samples)},
-                 {"imu_dropped", std::to_string(s.imu_dropped)},
-                 {"stamps_unmapped", std::to_string(s.stamps_unmapped)},
-                 {"imu_source", cfg_.imu.source + " " + imu_source_->describe()},
-                 {"imu_clock_placed", std::to_string(s.clock_placed)},
-                 {"imu_clock_unplaced", std::to_string(s.clock_unplaced)},
-                 {"lidar_stalled", lidar_stale ? "true" : "false"},
-                 {"imu_stalled", imu_stale ? "true" : "false"},
-                 {"lidar_malformed", std::to_string(lidar_malformed_.load())},
-                 {"lidar_dropped", std::to_string(lidar_late_.load())},
-                 {"lidar_gaps", std::to_string(lidar_gaps_.load())},
-                 {"last_lidar_gap_s", seconds_text(last_lidar_gap_ns_.load())},
-                 {"imu_gaps", std::to_string(imu_gaps_.load())},
-                 {"last_imu_gap_s", seconds_text(last_imu_gap_ns_.load())},
-                 {"clock_jumps", std::to_string(clock_jumps_.load())},
-                 {"imu_implausible", std::to_string(imu_implausible_.load())},
-                 {"inputs_out_of_arrival_order", std::to_string(arrival_forced_.load())},
-                 {"odometry_subscribers",
-                  std::to_string(publisher_->matched_subscribers(publish::Stream::kOdometry))}};
-    for (std::size_t i = 0; i < lidar_drops_.size(); ++i) {
-      in.values.push_back(
-          {"lidar_drop_" + std::string(to_string(static_cast<drivers::sensor::DropReason>(i))),
-           std::to_string(lidar_drops_[i].load(std::memory_order_relaxed))});
-    }
-    for (auto& kv : imu_source_->diagnostics()) in.values.push_back(std::move(kv));
-    publish::DiagnosticEntry& est = entries[1];
-    est.name = "liod: estimator";
-    const auto status = static_cast<OdometryStatus>(status_.load(std::memory_order_relaxed));
-    est.level = status == OdometryStatus::kDegenerate ? Level::kWarn
-                : status == OdometryStatus::kSkipped  ? Level::kWarn
-                                                      : Level::kOk;
-    est.message = to_string(status);
-    est.values = {{"scans_processed", std::to_string(s.scans_processed)},
-                  {"odometry_published", std::to_string(s.odometry_published)},
-                  {"resets", std::to_string(s.resets)},
-                  {"last_reset", last_reset_reason()},
-                  {"lidar_gaps_bridged", std::to_string(lidar_gaps_bridged_.load())}};
-    if (have_out_) {
-      est.values.emplace_back("map_points", std::to_string(last_out_.map_points));
-      est.values.emplace_back("min_info_pos", std::to_string(last_out_.min_info_pos));
-      est.values.emplace_back("min_info_rot", std::to_string(last_out_.min_info_rot));
-      est.values.emplace_back("correspondences", std::to_string(last_out_.valid_correspondences));
-      est.values.emplace_back("scan_time_ms", std::to_string(last_out_.total_ms));
-    }
-    // Receive -> publish latency since start: the scan's last datagram to its odometry, an IMU
-    // sample to its high-rate pose.
-    est.values.emplace_back("scan_latency_p50_ms", std::to_string(s.scan_latency.p50_ms));
-    est.values.emplace_back("scan_latency_p99_ms", std::to_string(s.scan_latency.p99_ms));
-    est.values.emplace_back("scan_latency_max_ms", std::to_string(s.scan_latency.max_ms));
-    est.values.emplace_back("imu_latency_p50_ms", std::to_string(s.imu_latency.p50_ms));
-    est.values.emplace_back("imu_latency_p99_ms", std::to_string(s.imu_latency.p99_ms));
-    est.values.emplace_back("imu_latency_max_ms", std::to_string(s.imu_latency.max_ms));
-    est.values.emplace_back("outputs_dropped", std::to_string(s.outputs_dropped));
-    est.values.emplace_back("imu_rate_published", std::to_string(s.imu_rate_published));
-    est.values.emplace_back("imu_rate_paused", std::to_string(fast_overflow_.load()));
-    if (clouds_) {
-      est.values.emplace_back("clouds_published", std::to_string(s.clouds_published));
-      est.values.emplace_back("clouds_dropped", std::to_string(s.clouds_dropped));
-      est.values.emplace_back("clouds_truncated", std::to_string(clouds_truncated_.load()));
-    }
+    DiagnosticsContext c;
+    c.lidar_model = std::string(lidar_stream_->model().name);
+    c.imu_source = cfg_.imu.source + " " + imu_source_->describe();
+    c.imu_source_values = imu_source_->diagnostics();
+    c.lidar_receive_error = lidar_failures_.failing() ? lidar_failures_.last_error() : "";
+    c.odometry_subscribers = output_->publisher().matched_subscribers(publish::Stream::kOdometry);
+    c.last_reset = estimator_counters_.reset_reason();
+    c.ready = ready;
+    c.lidar_stale = lidar_stale;
+    c.imu_stale = imu_stale;
+    c.giving_up = giving_up;
+    c.imu_wait_s = cfg_.runtime.imu_wait;
+    c.clouds = clouds_ != nullptr;
+    c.last = output_->last_output();
     const StampNs stamp =
-        have_out_ ? last_out_.sensor_ns + (host_stamps_ ? last_out_.host_minus_sensor_ns : 0) : 0;
-    (void)publisher_->publish_diagnostics(stamp, entries);
+        c.last != nullptr
+            ? output_->publish_stamp(c.last->sensor_ns, true, c.last->host_minus_sensor_ns, false)
+                  .value_or(0)
+            : 0;
+    (void)output_->publisher().publish_diagnostics(stamp, diagnostic_entries(s, c));
   }
 
   config::LiodConfig cfg_;
@@ -955,95 +547,36 @@ class LivePipeline final : public Pipeline {
   std::atomic<bool> stop_publisher_{false};
   std::unique_ptr<runtime::Notifier> notifier_;         // the estimator waits on it
   std::unique_ptr<runtime::Notifier> output_notifier_;  // the publisher waits on it
+  // The rings.
+  std::unique_ptr<runtime::RecyclingChannel<ScanSlot>> scans_;    // LiDAR -> estimator
+  std::unique_ptr<runtime::SpscRing<ImuRecord>> imu_;             // IMU -> estimator
+  std::unique_ptr<runtime::SpscRing<ImuRecord>> fast_imu_;        // IMU -> publisher
+  std::unique_ptr<runtime::SpscRing<Output>> outputs_;            // estimator -> publisher
+  std::unique_ptr<runtime::RecyclingChannel<CloudSlot>> clouds_;  // null unless publish.cloud
+  Watermark imu_watermark_;
+  Watermark scan_watermark_;
+  // LiDAR thread.
   std::unique_ptr<drivers::sensor::LidarStream> lidar_stream_;
   std::optional<drivers::io::UdpReceiver> lidar_rx_;
-  std::unique_ptr<ImuSource> imu_source_;  // polled by the IMU thread only
-  // Estimator thread only (initialized_ mirrors its state, the atomics below its counters).
-  std::optional<LiveOdometry> live_;
-  std::optional<publish::DdsPublisher> publisher_;  // publisher thread only
-  std::unique_ptr<runtime::RecyclingChannel<ScanSlot>> scans_;
-  std::unique_ptr<runtime::RecyclingChannel<CloudSlot>> clouds_;  // null unless publish.cloud
-  std::unique_ptr<runtime::SpscRing<ImuRecord>> imu_;
-  std::unique_ptr<runtime::SpscRing<Output>> outputs_;
-  // Estimator-thread state.
-  ImuConditioner imu_conditioner_;  // IMU thread: plausibility and imu.rotation
-  // The rings' heads, taken in arrival order (next_input).
-  ImuRecord imu_head_;
-  bool have_imu_head_ = false;
-  ScanSlot scan_head_;
-  bool have_scan_head_ = false;
-  ImuRecord last_imu_;  // its host-clock mapping goes with the next pose
-  bool have_imu_ = false;
-  LiveSink live_sink_;
-  StampNs imu_gap_ns_ = 0;  // runtime.imu_gap (read by the publisher; set before start)
-  // Publisher-thread state.
-  Output last_out_;
-  std::unique_ptr<runtime::SpscRing<ImuRecord>> fast_imu_;  // IMU thread -> publisher
-  ImuRatePoses imu_rate_;  // the high-rate poses
-  StampNs time_offset_ns_ = 0;
-  bool host_stamps_ = true;  // publish.stamp_source == host
-  bool have_out_ = false;
+  LidarThreadCounters lidar_counters_;
+  // LiDAR socket errors (the LiDAR thread retries with a back-off; the publisher reports).
+  runtime::FailureEpisodes lidar_failures_{std::chrono::milliseconds(10), std::chrono::seconds(1)};
+  // IMU thread.
+  std::unique_ptr<ImuSource> imu_source_;
+  ImuConditioner imu_conditioner_;  // plausibility and imu.rotation
+  ImuThreadCounters imu_counters_;
+  // Estimator thread.
+  std::optional<EstimatorStage> estimator_;
+  EstimatorCounters estimator_counters_;
+  // Publisher thread.
+  std::optional<OutputStage> output_;
+  PublisherCounters publisher_counters_;
   std::uint64_t imu_errors_seen_ = 0;
   std::uint64_t resets_logged_ = 0;
   std::uint64_t given_up_reported_ = 0;  // scans given up at the last diagnostics
   bool was_giving_up_ = false;
   std::uint64_t lidar_episodes_logged_ = 0;
   bool lidar_failure_open_ = false;  // an episode logged, its end not yet
-  // Shared counters.
-  std::atomic<std::uint64_t> lidar_datagrams_{0};
-  std::atomic<std::uint64_t> scans_received_{0};
-  std::atomic<std::uint64_t> scans_dropped_{0};
-  std::atomic<std::uint64_t> imu_samples_{0};
-  std::atomic<std::uint64_t> imu_dropped_{0};
-  std::atomic<std::uint64_t> scans_processed_{0};
-  std::atomic<std::uint64_t> odometry_published_{0};
-  std::atomic<std::uint64_t> imu_rate_published_{0};
-  std::atomic<std::uint64_t> resets_{0};
-  // Faults (written by the device / estimator threads, read by the publisher).
-  std::atomic<std::uint64_t> lidar_malformed_{0};
-  std::atomic<std::uint64_t> lidar_late_{0};
-  std::array<std::atomic<std::uint64_t>, drivers::sensor::kDropReasonCount> lidar_drops_{};
-  std::atomic<std::uint64_t> lidar_kernel_drops_{0};
-  std::atomic<std::uint64_t> lidar_filtered_{0};
-  std::atomic<std::uint64_t> imu_implausible_{0};
-  // Each device thread's watermark: everything it received up to then is in its ring
-  // (arrival_order.hpp); and what the estimator waits for from each (kNoWatermarkLimit: nothing).
-  std::atomic<StampNs> imu_watermark_{0};
-  std::atomic<StampNs> scan_watermark_{0};
-  std::atomic<StampNs> imu_watermark_needed_{kNoWatermarkLimit};
-  std::atomic<StampNs> scan_watermark_needed_{kNoWatermarkLimit};
-  std::atomic<std::uint64_t> arrival_forced_{0};  // heads taken past kArrivalWaitBudgetNs
-  std::atomic<std::uint64_t> imu_gaps_{0};
-  std::atomic<std::uint64_t> lidar_gaps_{0};
-  std::atomic<std::uint64_t> lidar_gaps_bridged_{0};
-  std::atomic<std::uint64_t> clock_jumps_{0};
-  std::atomic<std::uint64_t> sync_imu_late_{0};  // SyncCounters, mirrored per estimator pass
-  std::atomic<std::uint64_t> sync_no_imu_{0};
-  std::atomic<std::uint64_t> sync_out_of_order_{0};
-  std::atomic<std::uint64_t> sync_queue_{0};
-  std::atomic<StampNs> imu_lag_ns_{0};
-  std::atomic<StampNs> last_imu_gap_ns_{0};
-  std::atomic<StampNs> last_lidar_gap_ns_{0};
-  mutable std::mutex reset_mutex_;
-  std::string last_reset_reason_;  // guarded by reset_mutex_
-  std::array<std::atomic<std::uint64_t>, 5> status_counts_{};
-  std::atomic<const char*> last_skip_reason_{""};
-  std::atomic<std::uint64_t> unmapped_published_{0};
-  std::atomic<std::uint64_t> outputs_dropped_{0};
-  std::atomic<std::uint64_t> clouds_published_{0};
-  std::atomic<std::uint64_t> clouds_dropped_{0};
-  std::atomic<std::uint64_t> clouds_truncated_{0};
-  std::atomic<std::uint64_t> fast_overflow_{0};
-  runtime::LatencyHistogram scan_latency_;  // written by the publisher thread
-  runtime::LatencyHistogram imu_latency_;   // written by the publisher thread
-  std::atomic<StampNs> last_lidar_packet_ns_{0};
-  std::atomic<StampNs> last_progress_ns_{0};
-  std::atomic<StampNs> estimator_pass_ns_{0};   // end of the estimator loop's last pass
-  std::atomic<bool> estimator_waiting_{false};  // the rings were empty at that point
-  std::atomic<int> status_{0};
-  std::atomic<bool> initialized_{false};  // Odometry::initialized(), for the publisher's STATUS
-  // LiDAR socket errors (the LiDAR thread retries with a back-off; the publisher reports).
-  runtime::FailureEpisodes lidar_failures_{std::chrono::milliseconds(10), std::chrono::seconds(1)};
   std::thread lidar_thread_;
   std::thread imu_thread_;
   std::thread estimator_thread_;

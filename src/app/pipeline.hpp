@@ -82,6 +82,26 @@ struct PipelineSnapshot {
   /// skipped) and the last skip reason.
   std::array<std::uint64_t, 5> status_counts{};
   const char* last_skip_reason = "";
+  /// The decoder's and receiver's counts on the LiDAR port: malformed datagrams, datagrams of a
+  /// finished sweep (late), datagrams the kernel dropped (SO_RXQ_OVFL).
+  std::uint64_t lidar_malformed = 0;
+  std::uint64_t lidar_late = 0;
+  std::uint64_t lidar_kernel_drops = 0;
+  /// LiveOdometry's continuity counters (live_odometry.hpp).
+  std::uint64_t lidar_gaps = 0;
+  StampNs last_lidar_gap_ns = 0;
+  std::uint64_t lidar_gaps_bridged = 0;
+  std::uint64_t imu_gaps = 0;
+  StampNs last_imu_gap_ns = 0;
+  std::uint64_t clock_jumps = 0;
+  std::uint64_t imu_implausible = 0;  ///< IMU readings dropped as no measurement
+  /// Ring heads the estimator took before the other stream's watermark passed them (a device
+  /// thread stalled past the wait budget).
+  std::uint64_t out_of_arrival_order = 0;
+  std::uint64_t clouds_truncated = 0;  ///< registered scans published truncated
+  std::uint64_t imu_rate_paused = 0;   ///< the high-rate poses paused: no scan update for long
+  int status = 0;                      ///< OdometryStatus of the last processed scan
+  bool initialized = false;            ///< the estimator is initialised
 };
 
 class Pipeline {

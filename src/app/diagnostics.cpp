@@ -1,0 +1,131 @@
+#include "diagnostics.hpp"
+
+#include <cstdio>
+
+namespace liod::app {
+namespace {
+
+using Level = publish::DiagnosticEntry::Level;
+using Values = std::vector<std::pair<std::string, std::string>>;
+
+std::string n(std::uint64_t v) {
+  return std::to_string(v);
+}
+const char* flag(bool b) {
+  return b ? "true" : "false";
+}
+
+std::string inputs_message(const PipelineSnapshot& s, const DiagnosticsContext& c) {
+  if (c.giving_up && !c.lidar_stale && !c.imu_stale) {
+    return "scans given up waiting for IMU data (IMU " + seconds_text(s.imu_lag_ns) +
+           " s behind the LiDAR, runtime.imu_wait " + seconds_text(from_seconds(c.imu_wait_s)) +
+           " s)";
+  }
+  if (c.lidar_stale && c.imu_stale) {
+    return c.ready ? "LiDAR and IMU inputs stalled" : "waiting for data";
+  }
+  if (c.lidar_stale) return "LiDAR input stalled";
+  if (c.imu_stale) return "IMU input stalled";
+  return c.ready ? "ok" : "waiting for data";
+}
+
+publish::DiagnosticEntry inputs(const PipelineSnapshot& s, const DiagnosticsContext& c) {
+  publish::DiagnosticEntry in;
+  in.name = "liod: inputs";
+  in.hardware_id = c.lidar_model;
+  in.level = (c.lidar_stale || c.imu_stale || c.giving_up) ? Level::kError : Level::kOk;
+  in.message = inputs_message(s, c);
+  in.values = {{"lidar_datagrams", n(s.lidar_datagrams)},
+               {"imu_datagrams", n(s.imu_datagrams)},
+               {"lidar_kernel_drops", n(s.lidar_kernel_drops)},
+               {"lidar_filtered_source", n(s.lidar_filtered_source)},
+               {"lidar_receive_errors", n(s.lidar_receive_errors)},
+               {"lidar_receive_error", c.lidar_receive_error},
+               {"scans_received", n(s.scans_received)},
+               {"scans_dropped", n(s.scans_dropped)},
+               {"scans_given_up_imu_late", n(s.scans_given_up_imu_late)},
+               {"scans_given_up_no_imu", n(s.scans_given_up_no_imu)},
+               {"scans_given_up_out_of_order", n(s.scans_given_up_out_of_order)},
+               {"scans_given_up_queue", n(s.scans_given_up_queue)},
+               {"imu_lag_s", seconds_text(s.imu_lag_ns)},
+               {"imu_samples", n(s.imu_samples)},
+               {"imu_dropped", n(s.imu_dropped)},
+               {"stamps_unmapped", n(s.stamps_unmapped)},
+               {"imu_source", c.imu_source},
+               {"imu_clock_placed", n(s.clock_placed)},
+               {"imu_clock_unplaced", n(s.clock_unplaced)},
+               {"lidar_stalled", flag(c.lidar_stale)},
+               {"imu_stalled", flag(c.imu_stale)},
+               {"lidar_malformed", n(s.lidar_malformed)},
+               {"lidar_dropped", n(s.lidar_late)},
+               {"lidar_gaps", n(s.lidar_gaps)},
+               {"last_lidar_gap_s", seconds_text(s.last_lidar_gap_ns)},
+               {"imu_gaps", n(s.imu_gaps)},
+               {"last_imu_gap_s", seconds_text(s.last_imu_gap_ns)},
+               {"clock_jumps", n(s.clock_jumps)},
+               {"imu_implausible", n(s.imu_implausible)},
+               {"inputs_out_of_arrival_order", n(s.out_of_arrival_order)},
+               {"odometry_subscribers", n(c.odometry_subscribers)}};
+  for (std::size_t i = 0; i < s.lidar_drops.count.size(); ++i) {
+    in.values.emplace_back(
+        "lidar_drop_" + std::string(to_string(static_cast<drivers::sensor::DropReason>(i))),
+        n(s.lidar_drops.count[i]));
+  }
+  for (const auto& kv : c.imu_source_values) in.values.push_back(kv);
+  return in;
+}
+
+publish::DiagnosticEntry estimator(const PipelineSnapshot& s, const DiagnosticsContext& c) {
+  publish::DiagnosticEntry est;
+  est.name = "liod: estimator";
+  const auto status = static_cast<OdometryStatus>(s.status);
+  est.level = status == OdometryStatus::kDegenerate || status == OdometryStatus::kSkipped
+                  ? Level::kWarn
+                  : Level::kOk;
+  est.message = to_string(status);
+  est.values = {{"scans_processed", n(s.scans_processed)},
+                {"odometry_published", n(s.odometry_published)},
+                {"resets", n(s.resets)},
+                {"last_reset", c.last_reset},
+                {"lidar_gaps_bridged", n(s.lidar_gaps_bridged)}};
+  if (c.last != nullptr) {
+    est.values.emplace_back("map_points", n(c.last->map_points));
+    est.values.emplace_back("min_info_pos", std::to_string(c.last->min_info_pos));
+    est.values.emplace_back("min_info_rot", std::to_string(c.last->min_info_rot));
+    est.values.emplace_back("correspondences", std::to_string(c.last->valid_correspondences));
+    est.values.emplace_back("scan_time_ms", std::to_string(c.last->total_ms));
+  }
+  // Receive -> publish latency since start: the scan's last datagram to its odometry, an IMU
+  // sample to its high-rate pose.
+  const Values latency = {{"scan_latency_p50_ms", std::to_string(s.scan_latency.p50_ms)},
+                          {"scan_latency_p99_ms", std::to_string(s.scan_latency.p99_ms)},
+                          {"scan_latency_max_ms", std::to_string(s.scan_latency.max_ms)},
+                          {"imu_latency_p50_ms", std::to_string(s.imu_latency.p50_ms)},
+                          {"imu_latency_p99_ms", std::to_string(s.imu_latency.p99_ms)},
+                          {"imu_latency_max_ms", std::to_string(s.imu_latency.max_ms)},
+                          {"outputs_dropped", n(s.outputs_dropped)},
+                          {"imu_rate_published", n(s.imu_rate_published)},
+                          {"imu_rate_paused", n(s.imu_rate_paused)}};
+  est.values.insert(est.values.end(), latency.begin(), latency.end());
+  if (c.clouds) {
+    est.values.emplace_back("clouds_published", n(s.clouds_published));
+    est.values.emplace_back("clouds_dropped", n(s.clouds_dropped));
+    est.values.emplace_back("clouds_truncated", n(s.clouds_truncated));
+  }
+  return est;
+}
+
+}  // namespace
+
+std::string seconds_text(StampNs ns) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.2f", to_seconds(ns));
+  return buf;
+}
+
+std::vector<publish::DiagnosticEntry> diagnostic_entries(const PipelineSnapshot& s,
+                                                         const DiagnosticsContext& c) {
+  return {inputs(s, c), estimator(s, c)};
+}
+
+}  // namespace liod::app

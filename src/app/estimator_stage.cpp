@@ -1,0 +1,180 @@
+#include "estimator_stage.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <span>
+#include <utility>
+
+#include "host_clock.hpp"
+#include "liod/runtime/thread_role.hpp"
+
+namespace liod::app {
+
+EstimatorStage::EstimatorStage(LiveOdometry live, const EstimatorLinks& links)
+    : live_(std::move(live)), links_(links) {
+  sink_.self = this;
+}
+
+void EstimatorStage::run(const std::atomic<bool>& stop) {
+  for (bool last_pass = false; !last_pass;) {
+    last_pass = stop.load(std::memory_order_acquire);
+    if (!last_pass) {
+      (void)links_.wake.wait_for([this] { return next_input() != NextInput::kWait; },
+                                 std::chrono::milliseconds(100));
+    }
+    for (NextInput n = next_input(); n != NextInput::kWait; n = next_input()) take(n);
+    mirror_counters();
+    // Alive, and waiting for data (nothing it may take yet): the watchdog's "not hung".
+    links_.counters.waiting.store(true, std::memory_order_relaxed);
+    links_.counters.pass_ns.store(steady_ns(), std::memory_order_release);
+  }
+}
+
+/// The two rings' heads in receive-time order (arrival_order.hpp), so that LiveOdometry sees the
+/// sequence a replay of the same datagrams gives. A head waits while the other stream may still
+/// deliver something received earlier; the waiting stream's thread wakes the estimator when its
+/// watermark passes the head. A head older than kArrivalWaitBudgetNs goes anyway, counted.
+NextInput EstimatorStage::next_input() {
+  for (int look = 0;; ++look) {
+    // The watermarks first: what they cover is in the rings by then (released before them).
+    ArrivalHeads h;
+    h.imu_watermark = links_.imu_watermark.delivered.load(std::memory_order_seq_cst);
+    h.scan_watermark = links_.scan_watermark.delivered.load(std::memory_order_seq_cst);
+    if (!have_imu_head_) have_imu_head_ = links_.imu.try_pop(imu_head_);
+    if (!have_scan_head_) have_scan_head_ = links_.scans.receive(scan_head_);
+    if (have_imu_head_) h.imu = imu_head_.received_ns;
+    if (have_scan_head_) h.scan = scan_head_.received_ns;
+    const NextInput n = next_in_arrival_order(h);
+    const bool waits = n == NextInput::kWait && (h.imu || h.scan);
+    // What the estimator waits for: the thread whose watermark passes it notifies.
+    links_.imu_watermark.needed.store(waits && h.scan ? *h.scan : kNoWatermarkLimit,
+                                      std::memory_order_seq_cst);
+    links_.scan_watermark.needed.store(waits && h.imu ? *h.imu : kNoWatermarkLimit,
+                                       std::memory_order_seq_cst);
+    if (!waits) return n;
+    // A second look after the needs are stored: a watermark advanced before its thread could
+    // see the need is seen here.
+    if (look == 0) continue;
+    const StampNs oldest = h.imu ? *h.imu : *h.scan;
+    if (realtime_ns() - oldest <= kArrivalWaitBudgetNs) return NextInput::kWait;
+    links_.counters.out_of_arrival_order.fetch_add(1, std::memory_order_relaxed);
+    return h.imu ? NextInput::kImu : NextInput::kScan;
+  }
+}
+
+void EstimatorStage::take(NextInput which) {
+  if (which == NextInput::kImu) {
+    have_imu_head_ = false;
+    last_imu_ = imu_head_;
+    have_imu_ = true;
+    live_.push_imu(imu_head_.sample, imu_head_.received_ns, sink_);
+    return;
+  }
+  // The filled points go to the estimator; the channel object goes back to the LiDAR thread
+  // with a buffer the synchronizer no longer needs (capacity kept), so the LiDAR thread fills
+  // the next sweep without allocating.
+  have_scan_head_ = false;
+  live_.push_scan(scan_head_.scan, scan_head_.received_ns, sink_);
+  links_.scans.release(std::move(scan_head_));
+  scan_head_ = ScanSlot{};
+}
+
+/// LiveOdometry's counters for the other threads.
+void EstimatorStage::mirror_counters() {
+  const LiveCounters& c = live_.counters();
+  EstimatorCounters& e = links_.counters;
+  constexpr auto kRelaxed = std::memory_order_relaxed;
+  e.scans_processed.store(c.scans_processed, kRelaxed);
+  for (std::size_t i = 0; i < e.status_counts.size(); ++i) {
+    e.status_counts[i].store(c.status_counts[i], kRelaxed);
+  }
+  e.last_skip_reason.store(c.last_skip_reason);
+  e.status.store(static_cast<int>(c.last_status), kRelaxed);
+  e.imu_gaps.store(c.imu_gaps, kRelaxed);
+  e.last_imu_gap_ns.store(c.last_imu_gap_ns, kRelaxed);
+  e.lidar_gaps.store(c.lidar_gaps, kRelaxed);
+  e.last_lidar_gap_ns.store(c.last_lidar_gap_ns, kRelaxed);
+  e.lidar_gaps_bridged.store(c.lidar_gaps_bridged, kRelaxed);
+  e.clock_jumps.store(c.clock_jumps, kRelaxed);
+  e.sync_imu_late.store(c.sync.scans_given_up_imu_late, kRelaxed);
+  e.sync_no_imu.store(c.sync.scans_without_imu, kRelaxed);
+  e.sync_out_of_order.store(c.sync.scans_out_of_order, kRelaxed);
+  e.sync_queue.store(c.sync.scans_dropped_waiting, kRelaxed);
+  e.imu_lag_ns.store(c.imu_lag_ns, kRelaxed);
+  // Last: the publisher reads it (acquire) before the reason.
+  e.resets.store(c.resets, std::memory_order_release);
+}
+
+void EstimatorStage::Sink::on_scan(const OdometryResult& /*result*/) {
+  self->mirror_counters();
+  self->links_.counters.last_progress_ns.store(steady_ns(), std::memory_order_relaxed);
+  self->links_.counters.initialized.store(self->live_.odometry().initialized(),
+                                          std::memory_order_relaxed);
+}
+void EstimatorStage::Sink::on_rare_event_begin() {
+  runtime::begin_housekeeping();
+}
+void EstimatorStage::Sink::on_rare_event_end() {
+  runtime::end_housekeeping();
+}
+
+/// LiveOdometry re-initialised the estimator: the reason for /diagnostics and the log, and the
+/// high-rate poses stop until the next scan update. A rare event: it may allocate.
+void EstimatorStage::on_reset(std::string_view reason) {
+  const runtime::HousekeepingScope rare_event;  // the reason's string
+  links_.counters.set_reset_reason(reason);
+  links_.counters.initialized.store(false, std::memory_order_relaxed);
+  mirror_counters();
+  Output o;
+  o.kind = Output::Kind::kReset;
+  push_output(std::move(o));
+}
+
+/// A scan's pose, from Odometry::process before its map insert, to the publisher.
+void EstimatorStage::push_pose(const OdometryResult& r, StampNs received_ns) {
+  Output o;
+  o.kind = Output::Kind::kScan;
+  o.sensor_ns = r.stamp_ns;
+  o.mapped = have_imu_ && last_imu_.mapped;
+  o.host_minus_sensor_ns = last_imu_.host_minus_sensor_ns;
+  o.state = r.state;
+  o.covariance = r.covariance;
+  // The raw reading: make_odometry_message subtracts the state's gyro bias.
+  o.gyro_radps = have_imu_ ? last_imu_.sample.gyro_radps : r.state.bg;
+  o.status = r.health.status;
+  o.min_info_pos = r.health.min_info_pos;
+  o.min_info_rot = r.health.min_info_rot;
+  o.map_points = r.health.map_points;
+  o.valid_correspondences = r.health.valid_correspondences;
+  o.total_ms = r.timing.total_ms;
+  o.received_ns = received_ns;
+  if (links_.clouds != nullptr) push_cloud(o);
+  push_output(std::move(o));
+}
+
+/// The registered scan to the publisher: copied into a recycled, reserved buffer (no
+/// allocation); dropped and counted when the publisher still holds both buffers.
+void EstimatorStage::push_cloud(const Output& o) {
+  CloudSlot c;
+  if (!links_.clouds->acquire(c)) {
+    links_.counters.clouds_dropped.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  const std::span<const Eigen::Vector3f> pts = live_.odometry().last_registered_scan();
+  const std::size_t n = std::min(pts.size(), kMaxCloudPoints);
+  if (n < pts.size()) links_.counters.clouds_truncated.fetch_add(1, std::memory_order_relaxed);
+  c.points_odom_m.assign(pts.begin(), pts.begin() + static_cast<std::ptrdiff_t>(n));
+  c.sensor_ns = o.sensor_ns;
+  c.mapped = o.mapped;
+  c.host_minus_sensor_ns = o.host_minus_sensor_ns;
+  links_.clouds->publish(std::move(c));
+}
+
+void EstimatorStage::push_output(Output&& o) {
+  if (links_.outputs.push_drop_oldest(std::move(o))) {
+    links_.counters.outputs_dropped.fetch_add(1, std::memory_order_relaxed);
+  }
+  links_.outputs_notifier.notify();
+}
+
+}  // namespace liod::app

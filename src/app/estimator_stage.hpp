@@ -1,0 +1,83 @@
+#pragma once
+/// @file estimator_stage.hpp
+/// The estimator thread's work: the heads of the IMU and scan rings taken in receive-time order
+/// (arrival_order.hpp: a head waits while the other stream may still deliver something received
+/// earlier) into liod::LiveOdometry, whose poses, resets and registered clouds go to the
+/// publisher's rings. The same LiveOdometry as liod-replay: fed the same sequence, it gives the
+/// same results.
+/// Allocation: none in steady state (LiveOdometry's rare events are housekeeping).
+/// Thread-safety: run() on one thread; the counters it writes are readable from any.
+
+#include <atomic>
+#include <optional>
+#include <string_view>
+
+#include "liod/core/arrival_order.hpp"
+#include "liod/core/live_odometry.hpp"
+#include "liod/runtime/notifier.hpp"
+#include "liod/runtime/recycling_channel.hpp"
+#include "liod/runtime/spsc_ring.hpp"
+#include "pipeline_parts.hpp"
+
+namespace liod::app {
+
+/// Longest a ring's head waits for the other stream's watermark (receive time to now) before it
+/// is taken anyway: a device thread stuck in a read must not stall the estimator [ns].
+inline constexpr StampNs kArrivalWaitBudgetNs = 500'000'000;
+
+/// What the estimator thread reads and writes; owned by the pipeline.
+struct EstimatorLinks {
+  runtime::SpscRing<ImuRecord>& imu;
+  runtime::RecyclingChannel<ScanSlot>& scans;
+  Watermark& imu_watermark;
+  Watermark& scan_watermark;
+  runtime::Notifier& wake;  ///< the estimator waits on it
+  runtime::SpscRing<Output>& outputs;
+  runtime::RecyclingChannel<CloudSlot>* clouds;  ///< null unless publish.cloud
+  runtime::Notifier& outputs_notifier;           ///< the publisher waits on it
+  EstimatorCounters& counters;
+};
+
+class EstimatorStage {
+ public:
+  EstimatorStage(LiveOdometry live, const EstimatorLinks& links);
+
+  /// Waits for input and processes it until `stop`; then one pass more, which drains what the
+  /// device threads (ended by then, their watermarks at the limit) delivered.
+  void run(const std::atomic<bool>& stop);
+
+ private:
+  /// LiveOdometry's outputs. Its rare events (a reset, a bridging sweep) may allocate:
+  /// housekeeping for the allocation check.
+  struct Sink final : LiveOdometrySink {
+    EstimatorStage* self = nullptr;
+    void on_pose(const OdometryResult& early, StampNs received_ns) override {
+      self->push_pose(early, received_ns);
+    }
+    void on_scan(const OdometryResult& result) override;
+    void on_reset(std::string_view reason) override { self->on_reset(reason); }
+    void on_rare_event_begin() override;
+    void on_rare_event_end() override;
+  };
+
+  NextInput next_input();
+  void take(NextInput which);
+  void mirror_counters();
+  void on_reset(std::string_view reason);
+  void push_pose(const OdometryResult& r, StampNs received_ns);
+  void push_cloud(const Output& o);
+  void push_output(Output&& o);
+
+  LiveOdometry live_;
+  EstimatorLinks links_;
+  Sink sink_;
+  // The rings' heads, taken in arrival order.
+  ImuRecord imu_head_;
+  bool have_imu_head_ = false;
+  ScanSlot scan_head_;
+  bool have_scan_head_ = false;
+  ImuRecord last_imu_;  // its host-clock mapping goes with the next pose
+  bool have_imu_ = false;
+};
+
+}  // namespace liod::app

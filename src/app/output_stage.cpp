@@ -1,0 +1,92 @@
+#include "output_stage.hpp"
+
+#include <utility>
+
+#include "host_clock.hpp"
+#include "liod/publish/odometry_message.hpp"
+
+namespace liod::app {
+
+OutputStage::OutputStage(publish::DdsPublisher publisher, const OutputLinks& links,
+                         OutputOptions options)
+    : publisher_(std::move(publisher)),
+      links_(links),
+      options_(std::move(options)),
+      imu_rate_(options_.imu_rate_poses) {}
+
+void OutputStage::drain() {
+  while (links_.outputs.try_pop(out_)) publish(out_);
+  while (links_.imu.try_pop(sample_)) publish_imu_rate(sample_);
+  while (links_.clouds != nullptr && links_.clouds->receive(cloud_)) {
+    publish_cloud(cloud_);
+    links_.clouds->release(std::move(cloud_));
+    cloud_ = CloudSlot{};
+  }
+}
+
+bool OutputStage::has_data() const {
+  return links_.outputs.has_data() || links_.imu.has_data() ||
+         (links_.clouds != nullptr && links_.clouds->has_data());
+}
+
+std::optional<StampNs> OutputStage::publish_stamp(StampNs sensor_ns, bool mapped,
+                                                  StampNs host_minus_sensor_ns, bool count) {
+  if (!options_.host_stamps) return sensor_ns;
+  if (!mapped) {
+    if (count) links_.counters.stamps_unmapped.fetch_add(1, std::memory_order_relaxed);
+    return std::nullopt;
+  }
+  return sensor_ns + host_minus_sensor_ns;
+}
+
+void OutputStage::publish(const Output& o) {
+  if (o.kind == Output::Kind::kReset) {
+    imu_rate_.on_reset();
+    return;
+  }
+  if (options_.imu_rate) imu_rate_.on_update(o.state, o.covariance);
+  const auto stamp = publish_stamp(o.sensor_ns, o.mapped, o.host_minus_sensor_ns);
+  if (!stamp) return;
+  const publish::OdometryMessage m =
+      publish::make_odometry_message(*stamp, o.state, o.covariance, o.gyro_radps);
+  if (auto r = publisher_.publish_odometry(m); !r) {
+    if (options_.log) options_.log(LogLevel::kError, "publish odometry: " + r.error());
+    return;
+  }
+  if (o.received_ns != 0) links_.counters.scan_latency.add(realtime_ns() - o.received_ns);
+  if (options_.tf) (void)publisher_.publish_tf(m);
+  links_.counters.odometry_published.fetch_add(1, std::memory_order_relaxed);
+  last_out_ = o;
+  have_out_ = true;
+}
+
+/// The high-rate pose: the last scan's state propagated through the samples since that scan's
+/// end, published with the scan's covariance.
+void OutputStage::publish_imu_rate(const ImuRecord& rec) {
+  NavState x;
+  const bool have_pose = imu_rate_.on_sample(rec.sample, x);
+  links_.counters.imu_rate_paused.store(imu_rate_.overflows(), std::memory_order_relaxed);
+  if (!have_pose) return;
+  const auto stamp = publish_stamp(rec.sample.stamp_ns + options_.time_offset_ns, rec.mapped,
+                                   rec.host_minus_sensor_ns);
+  if (!stamp) return;
+  const publish::OdometryMessage m =
+      publish::make_odometry_message(*stamp, x, imu_rate_.covariance(), rec.sample.gyro_radps);
+  if (auto r = publisher_.publish_imu_rate_odometry(m); r) {
+    if (rec.received_ns != 0) links_.counters.imu_latency.add(realtime_ns() - rec.received_ns);
+    links_.counters.imu_rate_published.fetch_add(1, std::memory_order_relaxed);
+  }
+}
+
+void OutputStage::publish_cloud(const CloudSlot& c) {
+  // Withheld exactly when its scan's odometry is, which is counted already.
+  const auto stamp = publish_stamp(c.sensor_ns, c.mapped, c.host_minus_sensor_ns, false);
+  if (!stamp) return;
+  if (auto r = publisher_.publish_cloud(*stamp, c.points_odom_m); !r) {
+    if (options_.log) options_.log(LogLevel::kError, "publish cloud: " + r.error());
+    return;
+  }
+  links_.counters.clouds_published.fetch_add(1, std::memory_order_relaxed);
+}
+
+}  // namespace liod::app

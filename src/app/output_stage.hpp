@@ -1,0 +1,73 @@
+#pragma once
+/// @file output_stage.hpp
+/// The publisher thread's data work: the estimator's outputs, the IMU thread's samples (the
+/// high-rate poses, liod::ImuRatePoses) and the registered clouds, each drained at its own pace
+/// onto DDS, so the estimator never waits for DDS and a high-rate pose never waits behind a
+/// scan update. Stamps: publish.stamp_source host (the sensor time mapped onto the host clock;
+/// an output without a mapping is withheld, counted) or sensor.
+/// Allocation: none in steady state. Thread-safety: one thread (the publisher's).
+
+#include <chrono>
+#include <functional>
+#include <optional>
+#include <string>
+
+#include "liod/core/imu_rate_poses.hpp"
+#include "liod/publish/dds_publisher.hpp"
+#include "liod/runtime/recycling_channel.hpp"
+#include "liod/runtime/spsc_ring.hpp"
+#include "pipeline_parts.hpp"
+
+namespace liod::app {
+
+struct OutputLinks {
+  runtime::SpscRing<Output>& outputs;
+  runtime::SpscRing<ImuRecord>& imu;             ///< the IMU thread's samples (publish.imu_rate)
+  runtime::RecyclingChannel<CloudSlot>* clouds;  ///< null unless publish.cloud
+  PublisherCounters& counters;
+};
+
+struct OutputOptions {
+  bool host_stamps = true;     ///< publish.stamp_source host
+  bool imu_rate = true;        ///< publish.imu_rate
+  bool tf = true;              ///< publish.tf
+  StampNs time_offset_ns = 0;  ///< mapping.time_offset: IMU time -> LiDAR time
+  ImuRatePosesConfig imu_rate_poses;
+  /// Errors of a write (on the publisher thread).
+  std::function<void(LogLevel, const std::string&)> log;
+};
+
+class OutputStage {
+ public:
+  OutputStage(publish::DdsPublisher publisher, const OutputLinks& links, OutputOptions options);
+
+  /// Publishes everything queued in the three rings.
+  void drain();
+  /// True when a ring has something to publish (the publisher thread's wait condition).
+  [[nodiscard]] bool has_data() const;
+
+  [[nodiscard]] publish::DdsPublisher& publisher() { return publisher_; }
+  /// The last scan output published, or nullptr before any.
+  [[nodiscard]] const Output* last_output() const { return have_out_ ? &last_out_ : nullptr; }
+  /// The stamp an output is published with (see the file comment); nullopt when withheld
+  /// (counted when `count`).
+  std::optional<StampNs> publish_stamp(StampNs sensor_ns, bool mapped, StampNs host_minus_sensor_ns,
+                                       bool count = true);
+
+ private:
+  void publish(const Output& o);
+  void publish_imu_rate(const ImuRecord& rec);
+  void publish_cloud(const CloudSlot& c);
+
+  publish::DdsPublisher publisher_;
+  OutputLinks links_;
+  OutputOptions options_;
+  ImuRatePoses imu_rate_;
+  Output out_;  // drain buffers
+  ImuRecord sample_;
+  CloudSlot cloud_;
+  Output last_out_;
+  bool have_out_ = false;
+};
+
+}  // namespace liod::app

@@ -1,0 +1,156 @@
+#pragma once
+/// @file pipeline_parts.hpp
+/// What the live pipeline's threads share: the elements of the rings between them and one
+/// counters struct per thread (written by that thread only, readable by any: atomics, relaxed
+/// unless noted). pipeline.cpp wires the threads; estimator_stage.hpp and output_stage.hpp are
+/// the work of the estimator and publisher threads; diagnostics.hpp turns a snapshot into
+/// /diagnostics.
+
+#include <Eigen/Core>
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "imu_source.hpp"
+#include "liod/core/nav_state.hpp"
+#include "liod/core/odometry.hpp"
+#include "liod/core/scan.hpp"
+#include "liod/core/stamp.hpp"
+#include "liod/drivers/sensor/lidar_stream.hpp"
+#include "liod/runtime/latency_histogram.hpp"
+#include "pipeline.hpp"
+
+namespace liod::app {
+
+/// A sweep in the LiDAR channel with the receive time of the datagram that completed it.
+struct ScanSlot {
+  LidarScan scan;
+  StampNs received_ns = 0;  ///< CLOCK_REALTIME (kernel receive stamp) [ns]
+};
+
+/// The registered scan on its way to the publisher (odom frame).
+struct CloudSlot {
+  std::vector<Eigen::Vector3f> points_odom_m;
+  StampNs sensor_ns = 0;
+  bool mapped = false;
+  StampNs host_minus_sensor_ns = 0;
+};
+
+/// Largest registered cloud published [points]; the buffers are reserved for it once, so that
+/// publishing never allocates. Larger (unusually dense) scans are published truncated, counted.
+inline constexpr std::size_t kMaxCloudPoints = 262144;
+
+/// What the estimator hands to the publisher.
+struct Output {
+  /// kScan: a scan's update (also the new base of the high-rate poses); kReset: the estimator
+  /// started again, the high-rate poses stop until the next kScan.
+  enum class Kind : std::uint8_t { kScan, kReset };
+  Kind kind = Kind::kScan;
+  StampNs sensor_ns = 0;
+  bool mapped = false;
+  StampNs host_minus_sensor_ns = 0;
+  NavState state;
+  Mat24 covariance = Mat24::Zero();
+  Eigen::Vector3d gyro_radps = Eigen::Vector3d::Zero();  ///< raw gyro (bias not subtracted)
+  OdometryStatus status = OdometryStatus::kInitializing;
+  double min_info_pos = 0.0;
+  double min_info_rot = 0.0;
+  std::size_t map_points = 0;
+  int valid_correspondences = 0;
+  double total_ms = 0.0;
+  /// Receive time (CLOCK_REALTIME) of the last datagram of the scan.
+  StampNs received_ns = 0;
+};
+
+/// A device thread that ended delivers nothing more: its watermark goes here, and a need of this
+/// is no need.
+inline constexpr StampNs kNoWatermarkLimit = INT64_MAX;
+
+/// How far a device thread has delivered: every record it received (receive time) at or before
+/// `delivered` is in its ring (arrival_order.hpp); `needed` is what the estimator waits for.
+struct Watermark {
+  std::atomic<StampNs> delivered{0};
+  std::atomic<StampNs> needed{kNoWatermarkLimit};
+};
+
+/// The LiDAR thread's counters.
+struct LidarThreadCounters {
+  std::atomic<std::uint64_t> datagrams{0};
+  std::atomic<std::uint64_t> scans_received{0};
+  std::atomic<std::uint64_t> scans_dropped{0};  ///< the scan ring was full
+  std::atomic<std::uint64_t> malformed{0};      ///< the stream's counters, mirrored
+  std::atomic<std::uint64_t> late{0};
+  std::array<std::atomic<std::uint64_t>, drivers::sensor::kDropReasonCount> drops{};
+  std::atomic<std::uint64_t> kernel_drops{0};  ///< the receiver's counters, mirrored
+  std::atomic<std::uint64_t> filtered_source{0};
+  std::atomic<StampNs> last_packet_ns{0};  ///< steady clock
+};
+
+/// The IMU thread's counters (its source keeps its own: ImuSourceCounters).
+struct ImuThreadCounters {
+  std::atomic<std::uint64_t> samples{0};      ///< into the estimator's ring
+  std::atomic<std::uint64_t> dropped{0};      ///< the ring was full (oldest dropped)
+  std::atomic<std::uint64_t> implausible{0};  ///< ImuConditioner's count
+};
+
+/// The estimator thread's counters: LiveOdometry's, mirrored after each pass, and its own.
+struct EstimatorCounters {
+  std::atomic<std::uint64_t> scans_processed{0};
+  std::array<std::atomic<std::uint64_t>, 5> status_counts{};
+  std::atomic<const char*> last_skip_reason{""};
+  std::atomic<int> status{0};
+  std::atomic<bool> initialized{false};  ///< Odometry::initialized(), for STATUS
+  std::atomic<std::uint64_t> imu_gaps{0};
+  std::atomic<StampNs> last_imu_gap_ns{0};
+  std::atomic<std::uint64_t> lidar_gaps{0};
+  std::atomic<StampNs> last_lidar_gap_ns{0};
+  std::atomic<std::uint64_t> lidar_gaps_bridged{0};
+  std::atomic<std::uint64_t> clock_jumps{0};
+  std::atomic<std::uint64_t> sync_imu_late{0};
+  std::atomic<std::uint64_t> sync_no_imu{0};
+  std::atomic<std::uint64_t> sync_out_of_order{0};
+  std::atomic<std::uint64_t> sync_queue{0};
+  std::atomic<StampNs> imu_lag_ns{0};
+  std::atomic<std::uint64_t> resets{0};           ///< release: the reason is set before it
+  std::atomic<std::uint64_t> outputs_dropped{0};  ///< the output ring was full (oldest)
+  std::atomic<std::uint64_t> clouds_dropped{0};   ///< the publisher held both cloud buffers
+  std::atomic<std::uint64_t> clouds_truncated{0};
+  std::atomic<std::uint64_t> out_of_arrival_order{0};  ///< heads taken past the wait budget
+  std::atomic<StampNs> last_progress_ns{0};            ///< steady clock of the last scan
+  std::atomic<StampNs> pass_ns{0};                     ///< end of the last pass (release)
+  std::atomic<bool> waiting{false};                    ///< nothing it may take at that point
+
+  void set_reset_reason(std::string_view reason) {
+    const std::lock_guard lock(reset_mutex_);
+    reset_reason_.assign(reason);
+  }
+  [[nodiscard]] std::string reset_reason() const {
+    const std::lock_guard lock(reset_mutex_);
+    return reset_reason_;
+  }
+
+ private:
+  mutable std::mutex reset_mutex_;
+  std::string reset_reason_;
+};
+
+/// The publisher thread's counters.
+struct PublisherCounters {
+  std::atomic<std::uint64_t> odometry_published{0};
+  std::atomic<std::uint64_t> imu_rate_published{0};
+  std::atomic<std::uint64_t> imu_rate_paused{0};  ///< ImuRatePoses::overflows
+  std::atomic<std::uint64_t> stamps_unmapped{0};  ///< outputs withheld: no host stamp
+  std::atomic<std::uint64_t> clouds_published{0};
+  runtime::LatencyHistogram scan_latency;  ///< receive -> odometry written
+  runtime::LatencyHistogram imu_latency;   ///< receive -> high-rate pose written
+};
+
+/// Every thread's counters in one snapshot.
+PipelineSnapshot read_counters(const LidarThreadCounters& lidar, const ImuThreadCounters& imu,
+                               const ImuSourceCounters& source, const EstimatorCounters& estimator,
+                               const PublisherCounters& publisher);
+
+}  // namespace liod::app
