@@ -19,6 +19,7 @@ namespace {
 
 using liod::setup::Cli;
 using liod::setup::CliError;
+using liod::setup::ToolFailure;
 using nlohmann::json;
 namespace io = liod::drivers::io;
 namespace sensor = liod::drivers::sensor;
@@ -111,20 +112,8 @@ class DecodeSink final : public sensor::Sink {
   std::vector<liod::ImuSample> imu_;
 };
 
-int run(int argc, char** argv) {
-  const Cli cli(argc, argv,
-                {"input", "sensor", "metadata", "calibration", "firetime", "out", "port",
-                 "imu-port", "source"},
-                {"help", "complete-only", "quiet"});
-  if (cli.flag("help")) {
-    std::fputs(kHelp, stdout);
-    std::printf("\nKnown models: %s\n", sensor::known_model_list().c_str());
-    return 0;
-  }
-  const std::string input = cli.required("input");
-  const std::string model = cli.str("sensor", std::string(sensor::kAutoModel));
-  const std::filesystem::path out_dir = cli.required("out");
-  const bool quiet = cli.flag("quiet");
+/// The sensor --sensor, --metadata, --calibration, --firetime, --port and --imu-port describe.
+sensor::SensorSpec parse_spec(const Cli& cli, const std::string& model) {
   if (cli.has("metadata") && cli.has("calibration")) {
     throw CliError("give --metadata (Ouster) or --calibration (Velodyne), not both");
   }
@@ -138,95 +127,85 @@ int run(int argc, char** argv) {
   if (cli.has("imu-port")) {
     spec.imu_port = static_cast<std::uint16_t>(cli.integer("imu-port", 0, 1, 65535));
   }
-  io::PcapFilter filter;
-  if (cli.has("source")) {
-    auto source = io::IpAddress::parse(cli.str("source", ""));
-    if (!source) throw CliError("--source: " + source.error());
-    filter.source = *source;
-  }
+  return spec;
+}
 
-  // Which vendor: the file options must fit it, so a wrong pairing is named, not guessed at.
-  const bool automatic = model == sensor::kAutoModel;
-  const sensor::KnownModel* known = automatic ? nullptr : sensor::find_model(model);
-  if (automatic) {
-    // The vendor is known only once detected; make_lidar_stream checks the files then.
-  } else if (known == nullptr) {
-    std::fprintf(stderr, "liod-decode: unknown sensor model '%s'; known models: %s\n",
-                 model.c_str(), sensor::known_model_list().c_str());
-    return 2;
-  } else if (known->vendor == sensor::Vendor::kOuster && cli.has("calibration")) {
-    throw CliError("--calibration is not used by Ouster sensors; give --metadata META.json");
+/// Which vendor: the file options must fit it, so a wrong pairing is named, not guessed at. With
+/// "auto" the vendor is known only once detected; make_lidar_stream checks the files then.
+void check_model_and_files(const Cli& cli, const std::string& model) {
+  if (model == sensor::kAutoModel) return;
+  const sensor::KnownModel* known = sensor::find_model(model);
+  if (known == nullptr) {
+    throw ToolFailure(
+        2, "unknown sensor model '" + model + "'; known models: " + sensor::known_model_list());
   }
-  if (known != nullptr && known->vendor != sensor::Vendor::kOuster && cli.has("metadata")) {
+  if (known->vendor == sensor::Vendor::kOuster && cli.has("calibration")) {
+    throw CliError(
+        "--calibration is not used by Ouster sensors; give "
+        "--metadata META.json");
+  }
+  if (known->vendor != sensor::Vendor::kOuster && cli.has("metadata")) {
     throw CliError(
         "--metadata is for Ouster sensors; " + model +
         (known->vendor == sensor::Vendor::kLivox ? " takes no file" : " takes --calibration"));
   }
-  if (known != nullptr && known->vendor == sensor::Vendor::kLivox && cli.has("calibration")) {
+  if (known->vendor == sensor::Vendor::kLivox && cli.has("calibration")) {
     throw CliError("--calibration is not used by " + model);
   }
-  if (known != nullptr && known->vendor != sensor::Vendor::kHesai && cli.has("firetime")) {
+  if (known->vendor != sensor::Vendor::kHesai && cli.has("firetime")) {
     throw CliError("--firetime is for Hesai sensors");
   }
+}
 
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(input, ec)) {
-    std::fprintf(stderr, "liod-decode: input '%s' does not exist or is not a file\n",
-                 input.c_str());
-    return 1;
-  }
-  auto stream = sensor::make_lidar_stream(spec);
-  if (!stream) {
-    std::fprintf(stderr, "liod-decode: %s\n", stream.error().c_str());
-    return 1;
-  }
-  auto reader = io::PcapReader::open(input, filter);
-  if (!reader) {
-    std::fprintf(stderr, "liod-decode: %s\n", reader.error().c_str());
-    return 1;
-  }
-  std::filesystem::create_directories(out_dir, ec);
-  if (ec) {
-    std::fprintf(stderr, "liod-decode: cannot create output folder '%s': %s\n", out_dir.c_str(),
-                 ec.message().c_str());
-    return 1;
-  }
+/// What the read loop saw besides the stream's own counters.
+struct ReadResult {
+  std::map<std::uint16_t, std::uint64_t> other_ports;  ///< datagrams per unused port
+  std::string input_error;                             ///< why reading stopped early, if it did
+};
 
-  DecodeSink sink(out_dir, cli.flag("complete-only"));
-  std::map<std::uint16_t, std::uint64_t> other_ports;
+/// Pushes every datagram of `reader` through `stream` into `sink` (until the sink fails), then
+/// flushes the stream.
+ReadResult decode(io::PcapReader& reader, sensor::LidarStream& stream, DecodeSink& sink) {
+  ReadResult result;
   io::UdpDatagram datagram;
-  std::string input_error;
   while (sink.error().empty()) {
-    const io::ReadStatus status = reader->next(datagram);
+    const io::ReadStatus status = reader.next(datagram);
     if (status == io::ReadStatus::kEnd) break;
     if (status == io::ReadStatus::kError) {
-      input_error = reader->error();
+      result.input_error = reader.error();
       break;
     }
-    if ((*stream)->push(datagram, sink) == sensor::PushResult::kOtherPort) {
-      ++other_ports[datagram.destination_port];
+    if (stream.push(datagram, sink) == sensor::PushResult::kOtherPort) {
+      ++result.other_ports[datagram.destination_port];
     }
   }
-  if (sink.error().empty()) (*stream)->flush(sink);
-  if (!sink.error().empty()) {
-    std::fprintf(stderr, "liod-decode: %s\n", sink.error().c_str());
-    return 1;
-  }
-  if (!sink.imu().empty()) {
-    const auto written = liod::dataset::write_imu_csv(out_dir / "imu.csv", sink.imu());
-    if (!written) {
-      std::fprintf(stderr, "liod-decode: %s\n", written.error().c_str());
-      return 1;
-    }
-  }
+  if (sink.error().empty()) stream.flush(sink);
+  return result;
+}
 
-  const sensor::CommonCounters& c = (*stream)->counters();
-  const sensor::StreamPorts& ports = (*stream)->ports();
+/// The pcap reader's counters as summary.json's "pcap".
+json pcap_json(const io::PcapCounters& pc) {
+  return {{"packets_read", pc.packets_read},
+          {"datagrams", pc.datagrams_returned},
+          {"non_udp", pc.non_udp},
+          {"filtered_out", pc.filtered_out},
+          {"malformed", pc.malformed},
+          {"ipv4_length_quirks", pc.ipv4_length_quirks},
+          {"fragments", pc.fragments_received},
+          {"reassembled", pc.datagrams_reassembled},
+          {"incomplete_reassemblies", pc.incomplete_reassemblies}};
+}
+
+/// summary.json.
+json summary_json(const std::string& input, const sensor::SensorSpec& spec,
+                  const sensor::LidarStream& stream, const io::PcapCounters& pc,
+                  const DecodeSink& sink, const ReadResult& read) {
+  const sensor::CommonCounters& c = stream.counters();
+  const sensor::StreamPorts& ports = stream.ports();
   json counters = json::object();
-  for (const sensor::Counter& k : (*stream)->stats()) counters[k.name] = k.value;
-  const io::PcapCounters& pc = reader->counters();
+  for (const sensor::Counter& k : stream.stats()) counters[k.name] = k.value;
   json other = json::object();
-  for (const auto& [port, n] : other_ports) other[std::to_string(port)] = n;
+  for (const auto& [port, n] : read.other_ports) other[std::to_string(port)] = n;
   json drops = json::object();
   for (std::size_t i = 0; i < sensor::kDropReasonCount; ++i) {
     const auto reason = static_cast<sensor::DropReason>(i);
@@ -235,11 +214,11 @@ int run(int argc, char** argv) {
   json port_json = {{"lidar", ports.lidar}};
   if (ports.imu) port_json["imu"] = *ports.imu;
   if (ports.position) port_json["position"] = *ports.position;
-  const json summary = {
+  return {
       {"input", input},
-      {"sensor", (*stream)->model().name},
-      {"vendor", sensor::to_string((*stream)->model().vendor)},
-      {"detection", (*stream)->detection()},
+      {"sensor", stream.model().name},
+      {"vendor", sensor::to_string(stream.model().vendor)},
+      {"detection", stream.detection()},
       {"metadata", spec.metadata_path},
       {"calibration", spec.calibration_path},
       {"ports", port_json},
@@ -256,64 +235,110 @@ int run(int argc, char** argv) {
       {"drops", drops},
       {"other_port", c.other_port},
       {"other_ports", other},
-      {"pcap",
-       {{"packets_read", pc.packets_read},
-        {"datagrams", pc.datagrams_returned},
-        {"non_udp", pc.non_udp},
-        {"filtered_out", pc.filtered_out},
-        {"malformed", pc.malformed},
-        {"ipv4_length_quirks", pc.ipv4_length_quirks},
-        {"fragments", pc.fragments_received},
-        {"reassembled", pc.datagrams_reassembled},
-        {"incomplete_reassemblies", pc.incomplete_reassemblies}}},
+      {"pcap", pcap_json(pc)},
       {"stream", counters},
       {"sweep_list", sink.sweeps()},
-      {"input_error", input_error},
+      {"input_error", read.input_error},
   };
+}
+
+/// The summary line and the warning of a recording without lidar packets (not with --quiet).
+void print_summary(const sensor::LidarStream& stream, const io::PcapCounters& pc,
+                   const DecodeSink& sink, const std::filesystem::path& out_dir) {
+  const sensor::CommonCounters& c = stream.counters();
+  std::printf(
+      "%s: %zu sweeps (%zu complete), %llu lidar packets, %llu IMU "
+      "samples, %llu "
+      "malformed, %llu dropped -> %s\n",
+      stream.model().name.data(), sink.points().size(), sink.complete(),
+      static_cast<unsigned long long>(c.lidar_packets),
+      static_cast<unsigned long long>(c.imu_samples),
+      static_cast<unsigned long long>(c.malformed + pc.malformed),
+      static_cast<unsigned long long>(c.dropped), out_dir.c_str());
+  if (c.lidar_packets == 0) {
+    std::fprintf(stderr,
+                 "liod-decode: warning: no lidar packets on port %u; check "
+                 "--port / --sensor "
+                 "(summary.json lists the other ports seen)\n",
+                 static_cast<unsigned>(stream.ports().lidar));
+  }
+}
+
+/// The exit status: 1 when reading failed part way, 3 when no sweep was decoded (naming the
+/// dominant drop reason), else 0.
+int exit_status(const sensor::LidarStream& stream, const ReadResult& read) {
+  const sensor::CommonCounters& c = stream.counters();
+  if (!read.input_error.empty()) {
+    std::fprintf(stderr, "liod-decode: %s (the sweeps before it were written)\n",
+                 read.input_error.c_str());
+    return 1;
+  }
+  if (c.sweeps != 0) return 0;
+  const std::optional<sensor::DropReason> dominant = c.drops.dominant();
+  if (dominant) {
+    std::fprintf(stderr,
+                 "liod-decode: no sweep decoded: %llu of %llu datagrams "
+                 "dropped, most for %s "
+                 "(%llu; summary.json \"drops\" has every reason)\n",
+                 static_cast<unsigned long long>(c.drops.total()),
+                 static_cast<unsigned long long>(c.datagrams), sensor::to_string(*dominant).data(),
+                 static_cast<unsigned long long>(c.drops[*dominant]));
+  } else {
+    std::fprintf(stderr, "liod-decode: no sweep decoded: no lidar packets on port %u\n",
+                 static_cast<unsigned>(stream.ports().lidar));
+  }
+  return 3;
+}
+
+int run(int argc, char** argv) {
+  const Cli cli(argc, argv,
+                {"input", "sensor", "metadata", "calibration", "firetime", "out", "port",
+                 "imu-port", "source"},
+                {"help", "complete-only", "quiet"});
+  if (cli.flag("help")) {
+    std::fputs(kHelp, stdout);
+    std::printf("\nKnown models: %s\n", sensor::known_model_list().c_str());
+    return 0;
+  }
+  const std::string input = cli.required("input");
+  const std::string model = cli.str("sensor", std::string(sensor::kAutoModel));
+  const std::filesystem::path out_dir = cli.required("out");
+  const bool quiet = cli.flag("quiet");
+  const sensor::SensorSpec spec = parse_spec(cli, model);
+  io::PcapFilter filter;
+  if (cli.has("source")) {
+    auto source = io::IpAddress::parse(cli.str("source", ""));
+    if (!source) throw CliError("--source: " + source.error());
+    filter.source = *source;
+  }
+  check_model_and_files(cli, model);
+
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(input, ec)) {
+    throw ToolFailure(1, "input '" + input + "' does not exist or is not a file");
+  }
+  auto stream = sensor::make_lidar_stream(spec);
+  if (!stream) throw ToolFailure(1, stream.error());
+  auto reader = io::PcapReader::open(input, filter);
+  if (!reader) throw ToolFailure(1, reader.error());
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec) {
+    throw ToolFailure(1, "cannot create output folder '" + out_dir.string() + "': " + ec.message());
+  }
+
+  DecodeSink sink(out_dir, cli.flag("complete-only"));
+  const ReadResult read = decode(*reader, **stream, sink);
+  if (!sink.error().empty()) throw ToolFailure(1, sink.error());
+  if (!sink.imu().empty()) {
+    const auto written = liod::dataset::write_imu_csv(out_dir / "imu.csv", sink.imu());
+    if (!written) throw ToolFailure(1, written.error());
+  }
+  const json summary = summary_json(input, spec, **stream, reader->counters(), sink, read);
   std::ofstream out(out_dir / "summary.json");
   out << summary.dump(2) << "\n";
-  if (!out) {
-    std::fprintf(stderr, "liod-decode: cannot write '%s'\n", (out_dir / "summary.json").c_str());
-    return 1;
-  }
-  if (!quiet) {
-    std::printf(
-        "%s: %zu sweeps (%zu complete), %llu lidar packets, %llu IMU samples, %llu "
-        "malformed, %llu dropped -> %s\n",
-        (*stream)->model().name.data(), sink.points().size(), sink.complete(),
-        static_cast<unsigned long long>(c.lidar_packets),
-        static_cast<unsigned long long>(c.imu_samples),
-        static_cast<unsigned long long>(c.malformed + pc.malformed),
-        static_cast<unsigned long long>(c.dropped), out_dir.c_str());
-    if (c.lidar_packets == 0) {
-      std::fprintf(stderr,
-                   "liod-decode: warning: no lidar packets on port %u; check --port / --sensor "
-                   "(summary.json lists the other ports seen)\n",
-                   static_cast<unsigned>(ports.lidar));
-    }
-  }
-  if (!input_error.empty()) {
-    std::fprintf(stderr, "liod-decode: %s (the sweeps before it were written)\n",
-                 input_error.c_str());
-    return 1;
-  }
-  if (c.sweeps == 0) {
-    const std::optional<sensor::DropReason> dominant = c.drops.dominant();
-    if (dominant) {
-      std::fprintf(stderr,
-                   "liod-decode: no sweep decoded: %llu of %llu datagrams dropped, most for %s "
-                   "(%llu; summary.json \"drops\" has every reason)\n",
-                   static_cast<unsigned long long>(c.drops.total()),
-                   static_cast<unsigned long long>(c.datagrams),
-                   sensor::to_string(*dominant).data(),
-                   static_cast<unsigned long long>(c.drops[*dominant]));
-    } else {
-      std::fprintf(stderr, "liod-decode: no sweep decoded: no lidar packets on port %u\n",
-                   static_cast<unsigned>(ports.lidar));
-    }
-    return 3;
-  }
-  return 0;
+  if (!out) throw ToolFailure(1, "cannot write '" + (out_dir / "summary.json").string() + "'");
+  if (!quiet) print_summary(**stream, reader->counters(), sink, out_dir);
+  return exit_status(**stream, read);
 }
 
 }  // namespace
@@ -321,6 +346,9 @@ int run(int argc, char** argv) {
 int main(int argc, char** argv) {
   try {
     return run(argc, argv);
+  } catch (const ToolFailure& e) {
+    std::fprintf(stderr, "liod-decode: %s\n", e.what());
+    return e.status;
   } catch (const CliError& e) {
     std::fprintf(stderr, "liod-decode: %s\n", e.what());
     return 2;

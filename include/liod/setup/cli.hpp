@@ -2,7 +2,8 @@
 /// @file cli.hpp
 /// A small command-line parser for liod's tools: `--name value` and `--name=value` options, flags,
 /// typed getters with range checks, and messages that name the option, the value and what is
-/// allowed. Errors are reported through CliError (exit code 2 by convention).
+/// allowed. Errors are reported through CliError (exit code 2 by convention); ToolFailure ends a
+/// tool with another exit status.
 
 #include <charconv>
 #include <cstdint>
@@ -17,6 +18,13 @@ namespace liod::setup {
 
 struct CliError : std::runtime_error {
   using std::runtime_error::runtime_error;
+};
+
+/// A failure that ends a tool's run with an exit status of its own: its main prints
+/// "<tool>: <what>" and returns `status`, so the named steps of a run need not pass it back.
+struct ToolFailure : std::runtime_error {
+  ToolFailure(int code, const std::string& message) : std::runtime_error(message), status(code) {}
+  int status;
 };
 
 class Cli {
