@@ -8,7 +8,6 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
-#include <map>
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -20,23 +19,18 @@
 #include "liod/dataset/imu_csv.hpp"
 #include "liod/dataset/recording.hpp"
 #include "liod/dataset/trajectory_io.hpp"
-#include "liod/drivers/io/pcap_writer.hpp"
 #include "liod/setup/cli.hpp"
 #include "liod/sim/simulation.hpp"
 #include "liod/simwire/hesai_wire.hpp"
 #include "liod/simwire/imu_logs.hpp"
-#include "liod/simwire/livox_wire.hpp"
-#include "liod/simwire/ouster_wire.hpp"
-#include "liod/simwire/velodyne_wire.hpp"
+#include "liod/simwire/wire_recording.hpp"
 
 namespace {
 
 using liod::setup::Cli;
 using liod::setup::CliError;
+using liod::setup::ToolFailure;
 using nlohmann::json;
-
-constexpr const char* kHesaiAngleFile = "hesai_angle_correction.csv";
-constexpr const char* kHesaiFiretimeFile = "hesai_firetime_correction.csv";
 
 constexpr const char* kHelp =
     R"(liod-sim: simulate a LiDAR-inertial recording with exact ground truth
@@ -166,28 +160,8 @@ std::vector<liod::StampedPose> perturbed_copy(const std::vector<liod::StampedPos
   return out;
 }
 
-int run(int argc, char** argv) {
-  const Cli cli(argc, argv, {"out",         "scene",        "motion",
-                             "duration",    "trajectory",   "trajectory-format",
-                             "kitti-times", "max-duration", "rest",
-                             "clearance",   "seed",         "start-time",
-                             "lidar",       "lidar-mode",   "range-noise",
-                             "dropout",     "min-range",    "max-range",
-                             "extrinsic",   "imu-rate",     "gyro-noise",
-                             "accel-noise", "gyro-bias-rw", "accel-bias-rw",
-                             "gyro-bias",   "accel-bias",   "gyro-range",
-                             "accel-range", "clock-offset", "threads",
-                             "wire",        "imu-log"},
-                {"help", "perturbed", "quiet"});
-  if (cli.flag("help")) {
-    std::fputs(kHelp, stdout);
-    return 0;
-  }
-  const auto wall0 = std::chrono::steady_clock::now();
-  const std::filesystem::path out_dir = cli.required("out");
-  const bool quiet = cli.flag("quiet");
-
-  liod::sim::SimulationConfig cfg;
+/// The scene, the motion (procedural or from --trajectory) and the clock of `cfg`.
+void parse_scene_and_motion(const Cli& cli, liod::sim::SimulationConfig& cfg) {
   cfg.seed = static_cast<std::uint64_t>(cli.integer("seed", 1, 0, INT64_MAX));
   const std::string scene_name = cli.str("scene", "street");
   if (!liod::sim::parse_scene_kind(scene_name, cfg.scene)) {
@@ -211,14 +185,14 @@ int run(int argc, char** argv) {
     opt.kitti_times_path = cli.str("kitti-times", "");
     auto traj = liod::dataset::read_trajectory(cli.str("trajectory", ""),
                                                cli.str("trajectory-format", "auto"), opt);
-    if (!traj) {
-      std::fprintf(stderr, "liod-sim: %s\n", traj.error().c_str());
-      return 1;
-    }
+    if (!traj) throw ToolFailure(1, traj.error());
     cfg.ground_truth_samples = std::move(*traj);
     cfg.max_duration_s = cli.real("max-duration", 0.0, 0.0, 1e6);
   }
+}
 
+/// The LiDAR, its noise and its extrinsic.
+void parse_lidar(const Cli& cli, liod::sim::SimulationConfig& cfg) {
   cfg.lidar = cli.str("lidar", "OS1-64");
   cfg.lidar_mode = cli.str("lidar-mode", "");
   cfg.noise.range_sigma_m = cli.real("range-noise", -1.0, 0.0, 1.0);
@@ -226,34 +200,33 @@ int run(int argc, char** argv) {
   cfg.noise.min_range_m = cli.real("min-range", -1.0, 0.0, 1000.0);
   cfg.noise.max_range_m = cli.real("max-range", -1.0, 0.0, 1000.0);
   cfg.T_imu_lidar = pose_from_xyzrpy(cli.reals("extrinsic", 6, {0.0, 0.0, 0.1, 0.0, 0.0, 0.0}));
+}
 
-  liod::sim::ImuModel& imu = cfg.imu;
+/// The IMU model: rate, noise, initial biases (seeded defaults), saturation and clock offset.
+void parse_imu(const Cli& cli, std::uint64_t seed, liod::sim::ImuModel& imu) {
   imu.rate_hz = cli.real("imu-rate", 200.0, 100.0, 1000.0);
   imu.gyro_noise_density = cli.real("gyro-noise", imu.gyro_noise_density, 0.0, 1.0);
   imu.accel_noise_density = cli.real("accel-noise", imu.accel_noise_density, 0.0, 10.0);
   imu.gyro_bias_random_walk = cli.real("gyro-bias-rw", imu.gyro_bias_random_walk, 0.0, 1.0);
   imu.accel_bias_random_walk = cli.real("accel-bias-rw", imu.accel_bias_random_walk, 0.0, 10.0);
-  {
-    // Default initial biases: seeded, of typical MEMS magnitude.
-    std::mt19937_64 rng(cfg.seed ^ 0x42494153ULL);
-    std::normal_distribution<double> n(0.0, 1.0);
-    const Eigen::Vector3d bg(0.002 * n(rng), 0.002 * n(rng), 0.002 * n(rng));
-    const Eigen::Vector3d ba(0.05 * n(rng), 0.05 * n(rng), 0.05 * n(rng));
-    const auto g = cli.reals("gyro-bias", 3, {bg.x(), bg.y(), bg.z()});
-    const auto a = cli.reals("accel-bias", 3, {ba.x(), ba.y(), ba.z()});
-    imu.gyro_bias_initial = Eigen::Vector3d(g[0], g[1], g[2]);
-    imu.accel_bias_initial = Eigen::Vector3d(a[0], a[1], a[2]);
-  }
+  // Default initial biases: seeded, of typical MEMS magnitude.
+  std::mt19937_64 rng(seed ^ 0x42494153ULL);
+  std::normal_distribution<double> n(0.0, 1.0);
+  const Eigen::Vector3d bg(0.002 * n(rng), 0.002 * n(rng), 0.002 * n(rng));
+  const Eigen::Vector3d ba(0.05 * n(rng), 0.05 * n(rng), 0.05 * n(rng));
+  const auto g = cli.reals("gyro-bias", 3, {bg.x(), bg.y(), bg.z()});
+  const auto a = cli.reals("accel-bias", 3, {ba.x(), ba.y(), ba.z()});
+  imu.gyro_bias_initial = Eigen::Vector3d(g[0], g[1], g[2]);
+  imu.accel_bias_initial = Eigen::Vector3d(a[0], a[1], a[2]);
   imu.gyro_range_radps = cli.real("gyro-range", 0.0, 0.0, 1000.0);
   imu.accel_range_mps2 = cli.real("accel-range", 0.0, 0.0, 10000.0);
   imu.clock_offset_s = cli.real("clock-offset", 0.0, -10.0, 10.0);
-  const auto hw = std::max(1U, std::thread::hardware_concurrency());
-  const auto threads = static_cast<unsigned>(cli.integer("threads", hw, 1, 256));
+}
 
-  // The PandarXT32 is simulated here (tools/liod-sim/hesai_wire.hpp), not by liod_sim's model
-  // table: the Simulation is made with a stand-in spinning model and its LiDAR replaced.
-  std::optional<liod::sim::LidarModel> own_model;
-  liod::sim::SimulationConfig sim_cfg = cfg;
+/// The PandarXT32 is simulated by liod_simwire (hesai_wire.hpp), not by liod_sim's model table: for
+/// it, `sim_cfg` gets a stand-in spinning model and the XT32's own model is returned.
+std::optional<liod::sim::LidarModel> own_lidar_model(const liod::sim::SimulationConfig& cfg,
+                                                     liod::sim::SimulationConfig& sim_cfg) {
   if (const auto names = liod::sim::lidar_model_names();
       cfg.lidar != liod::simwire::kXt32ModelName &&
       std::find(names.begin(), names.end(), cfg.lidar) == names.end()) {
@@ -262,204 +235,89 @@ int run(int argc, char** argv) {
     throw CliError("--lidar '" + cfg.lidar + "': allowed " + allowed +
                    std::string(liod::simwire::kXt32ModelName));
   }
-  if (cfg.lidar == liod::simwire::kXt32ModelName) {
-    auto m = liod::simwire::xt32_lidar_model(cfg.lidar_mode);
-    if (!m) {
-      std::fprintf(stderr, "liod-sim: %s\n", m.error().c_str());
-      return 2;
+  if (cfg.lidar != liod::simwire::kXt32ModelName) return std::nullopt;
+  auto m = liod::simwire::xt32_lidar_model(cfg.lidar_mode);
+  if (!m) throw ToolFailure(2, m.error());
+  sim_cfg.lidar = "HDL-32E";
+  sim_cfg.lidar_mode = "";
+  return std::move(*m);
+}
+
+/// The external IMU logs asked for with --imu-log.
+struct ImuLogs {
+  bool candump = false;
+  bool xbus = false;
+};
+
+ImuLogs parse_imu_logs(const Cli& cli) {
+  ImuLogs logs;
+  const std::string list = cli.str("imu-log", "");
+  std::size_t begin = 0;
+  while (begin <= list.size() && !list.empty()) {
+    const std::size_t comma = std::min(list.find(',', begin), list.size());
+    const std::string item = list.substr(begin, comma - begin);
+    if (item == "candump") {
+      logs.candump = true;
+    } else if (item == "xbus") {
+      logs.xbus = true;
+    } else {
+      throw CliError("--imu-log '" + list + "': item '" + item + "': allowed candump, xbus");
     }
-    own_model = std::move(*m);
-    sim_cfg.lidar = "HDL-32E";
-    sim_cfg.lidar_mode = "";
+    begin = comma + 1;
   }
-  auto sim_or = liod::sim::Simulation::create(sim_cfg);
-  if (!sim_or) {
-    std::fprintf(stderr, "liod-sim: %s\n", sim_or.error().c_str());
-    return 2;
-  }
-  const liod::sim::Simulation& sim = *sim_or;
-  std::optional<liod::sim::ScanSimulator> own_lidar;
-  if (own_model) {
-    liod::sim::ScanSimConfig lc = sim.lidar().config();
-    lc.model = std::move(*own_model);
-    own_lidar.emplace(sim.scene(), sim.trajectory(), std::move(lc));
-  }
-  const liod::sim::ScanSimulator& lidar = own_lidar ? *own_lidar : sim.lidar();
-  const auto t_setup = std::chrono::steady_clock::now();
-  if (!sim.rest_note().empty()) std::fprintf(stderr, "liod-sim: %s\n", sim.rest_note().c_str());
-  const bool progress = !quiet && ::isatty(STDERR_FILENO) == 1;
+  return logs;
+}
 
-  // Sweeps in parallel; each is deterministic on its own, so the output does not depend on the
-  // thread count.
-  auto writer_or = liod::dataset::ScanIndexWriter::create(out_dir);
-  if (!writer_or) {
-    std::fprintf(stderr, "liod-sim: %s\n", writer_or.error().c_str());
-    return 1;
-  }
-  liod::dataset::ScanIndexWriter& writer = *writer_or;
-
-  // Wire format: packets must leave in time order while sweeps finish in any order, so finished
-  // sweeps wait in `pending` until their predecessors are written.
+/// The wire format --wire names.
+liod::simwire::WireFormat parse_wire(const Cli& cli) {
   const std::string wire = cli.str("wire", "none");
-  if (wire != "none" && wire != "ouster" && wire != "velodyne" && wire != "livox" &&
-      wire != "hesai") {
+  liod::simwire::WireFormat format = liod::simwire::WireFormat::kNone;
+  if (!liod::simwire::parse_wire_format(wire, format)) {
     throw CliError("--wire '" + wire + "': allowed none, ouster, velodyne, livox, hesai");
   }
-  bool imu_log_candump = false;
-  bool imu_log_xbus = false;
-  {
-    const std::string list = cli.str("imu-log", "");
-    std::size_t begin = 0;
-    while (begin <= list.size() && !list.empty()) {
-      const std::size_t comma = std::min(list.find(',', begin), list.size());
-      const std::string item = list.substr(begin, comma - begin);
-      if (item == "candump") {
-        imu_log_candump = true;
-      } else if (item == "xbus") {
-        imu_log_xbus = true;
-      } else {
-        throw CliError("--imu-log '" + list + "': item '" + item + "': allowed candump, xbus");
-      }
-      begin = comma + 1;
-    }
+  return format;
+}
+
+/// The wire recording of `format` in `out_dir`, or null for none.
+std::unique_ptr<liod::simwire::WireRecording> open_wire(liod::simwire::WireFormat format,
+                                                        const std::filesystem::path& out_dir,
+                                                        const liod::sim::ScanSimulator& lidar,
+                                                        const liod::sim::Simulation& sim,
+                                                        const Eigen::Isometry3d& T_imu_lidar) {
+  if (format == liod::simwire::WireFormat::kNone) return nullptr;
+  auto recording =
+      liod::simwire::WireRecording::create(format, out_dir, lidar, sim.imu().samples, T_imu_lidar);
+  if (!recording) {
+    if (recording.error().bad_argument) throw CliError(recording.error().message);
+    throw ToolFailure(1, recording.error().message);
   }
-  std::optional<liod::drivers::io::PcapWriter> pcap;
-  std::optional<liod::simwire::OusterWireWriter> ouster;
-  std::optional<liod::simwire::VelodyneWireWriter> velodyne;
-  std::unique_ptr<liod::simwire::LivoxWireWriter> livox;
-  std::optional<liod::simwire::HesaiWireWriter> hesai;
-  std::string velodyne_calibration_file;
-  struct PendingSweep {
-    liod::LidarScan scan;
-    std::vector<liod::sim::RayReturn> rays;
-  };
-  std::map<std::size_t, PendingSweep> pending;
-  std::size_t next_wire = 0;
-  const auto sensor_ip = liod::drivers::io::IpAddress::v4(192, 168, 1, 10);
-  const auto host_ip = liod::drivers::io::IpAddress::v4(192, 168, 1, 1);
-  auto open_pcap = [&](const std::string& name) -> bool {
-    auto p = liod::drivers::io::PcapWriter::create((out_dir / name).string());
-    if (!p) {
-      std::fprintf(stderr, "liod-sim: %s\n", p.error().c_str());
-      return false;
-    }
-    pcap.emplace(std::move(*p));
-    return true;
-  };
-  const liod::simwire::UdpSink udp_sink =
-      [&pcap, sensor_ip, host_ip](
-          liod::StampNs capture_ns, std::uint16_t source_port, std::uint16_t destination_port,
-          std::span<const std::uint8_t> bytes) -> std::expected<void, std::string> {
-    liod::drivers::io::UdpDatagram d;
-    d.capture_ns = capture_ns;
-    d.source = sensor_ip;
-    d.source_port = source_port;
-    d.destination = host_ip;
-    d.destination_port = destination_port;
-    d.payload = bytes;
-    return pcap->write(d);
-  };
-  if (wire == "velodyne") {
-    auto w = liod::simwire::VelodyneWireWriter::create(lidar, udp_sink);
-    if (!w) throw CliError(w.error());
-    if (liod::simwire::calibration_differs(
-            w->calibration(), liod::drivers::velodyne::default_calibration(w->model()))) {
-      velodyne_calibration_file = "velodyne_calibration.yaml";
-      std::ofstream f(out_dir / velodyne_calibration_file);
-      f << liod::simwire::velodyne_calibration_yaml(w->calibration());
-      if (!f) {
-        std::fprintf(stderr, "liod-sim: %s: write failed\n",
-                     (out_dir / velodyne_calibration_file).c_str());
-        return 1;
-      }
-    }
-    if (!open_pcap("velodyne.pcap")) return 1;
-    velodyne.emplace(std::move(*w));
-  }
-  if (wire == "livox") {
-    auto w = liod::simwire::LivoxWireWriter::create(lidar, sim.imu().samples, udp_sink);
-    if (!w) throw CliError(w.error());
-    if (!open_pcap("livox.pcap")) return 1;
-    livox = std::move(*w);
-  }
-  if (wire == "hesai") {
-    auto w = liod::simwire::HesaiWireWriter::create(lidar, udp_sink);
-    if (!w) throw CliError(w.error());
-    const std::pair<const char*, std::string> files[] = {
-        {kHesaiAngleFile, liod::simwire::hesai_angle_csv(w->calibration().angles)},
-        {kHesaiFiretimeFile, liod::simwire::hesai_firetime_csv(w->calibration().firetimes)}};
-    for (const auto& [name, text] : files) {
-      std::ofstream f(out_dir / name);
-      f << text;
-      if (!f) {
-        std::fprintf(stderr, "liod-sim: %s: write failed\n", (out_dir / name).c_str());
-        return 1;
-      }
-    }
-    if (!open_pcap("hesai.pcap")) return 1;
-    hesai.emplace(std::move(*w));
-  }
-  if (wire == "ouster") {
-    auto meta = liod::simwire::ouster_metadata_for(lidar.config().model, cfg.T_imu_lidar);
-    if (!meta) throw CliError(meta.error());
-    {
-      std::ofstream f(out_dir / "ouster_metadata.json");
-      f << liod::simwire::ouster_metadata_json(*meta);
-      if (!f) {
-        std::fprintf(stderr, "liod-sim: %s: write failed\n",
-                     (out_dir / "ouster_metadata.json").c_str());
-        return 1;
-      }
-    }
-    if (!open_pcap("ouster.pcap")) return 1;
-    liod::simwire::PacketSink sink =
-        [&pcap, sensor_ip, host_ip](
-            liod::StampNs capture_ns, std::uint16_t port,
-            std::span<const std::uint8_t> bytes) -> std::expected<void, std::string> {
-      liod::drivers::io::UdpDatagram d;
-      d.capture_ns = capture_ns;
-      d.source = sensor_ip;
-      d.source_port = port;
-      d.destination = host_ip;
-      d.destination_port = port;
-      d.payload = bytes;
-      return pcap->write(d);
-    };
-    auto w = liod::simwire::OusterWireWriter::create(*meta, sim.imu().samples, std::move(sink));
-    if (!w) {
-      std::fprintf(stderr, "liod-sim: %s\n", w.error().c_str());
-      return 1;
-    }
-    ouster.emplace(std::move(*w));
-  }
+  return std::move(*recording);
+}
+
+/// Simulates every sweep on `threads` threads into `writer` (and `wire` when not null); each sweep
+/// is deterministic on its own, so the output does not depend on the thread count. Wire packets
+/// must leave in time order while sweeps finish in any order: the recording reorders.
+liod::sim::SweepStats simulate_sweeps(const liod::sim::ScanSimulator& lidar,
+                                      liod::dataset::ScanIndexWriter& writer,
+                                      liod::simwire::WireRecording* wire, unsigned threads,
+                                      bool progress) {
   const std::size_t n_sweeps = lidar.num_sweeps();
   std::atomic<std::size_t> next{0};
   std::mutex mu;
   std::string first_error;
   liod::sim::SweepStats total;
   std::size_t done = 0;
+  const bool need_rays = wire != nullptr && wire->needs_rays();
   auto worker = [&] {
     for (std::size_t k = next++; k < n_sweeps; k = next++) {
       liod::sim::SweepStats st;
       std::vector<liod::sim::RayReturn> rays;
-      const bool need_rays = ouster || velodyne || hesai;
       liod::LidarScan scan = lidar.sweep(k, &st, need_rays ? &rays : nullptr);
       std::lock_guard lock(mu);
       if (auto r = writer.write(k, scan); !r && first_error.empty()) first_error = r.error();
-      if (ouster || velodyne || livox || hesai) {
-        PendingSweep& p = pending[k];
-        p.rays = std::move(rays);
-        if (livox) p.scan = std::move(scan);
-        for (auto it = pending.find(next_wire); it != pending.end(); it = pending.find(next_wire)) {
-          std::expected<void, std::string> r;
-          if (ouster) r = ouster->add_sweep(lidar, next_wire, it->second.rays);
-          if (velodyne) r = velodyne->add_sweep(next_wire, it->second.rays);
-          if (hesai) r = hesai->add_sweep(next_wire, it->second.rays);
-          if (livox) r = livox->add_sweep(it->second.scan);
-          if (!r && first_error.empty()) first_error = r.error();
-          pending.erase(it);
-          ++next_wire;
-        }
+      if (wire != nullptr) {
+        auto r = wire->add_sweep(k, std::move(scan), std::move(rays));
+        if (!r && first_error.empty()) first_error = r.error();
       }
       total.rays += st.rays;
       total.returns += st.returns;
@@ -475,118 +333,108 @@ int run(int argc, char** argv) {
   for (unsigned i = 0; i < threads; ++i) pool.emplace_back(worker);
   for (std::thread& t : pool) t.join();
   if (progress && n_sweeps > 0) std::fputs("\n", stderr);
-  if (!first_error.empty()) {
-    std::fprintf(stderr, "liod-sim: %s\n", first_error.c_str());
-    return 1;
-  }
-  if (auto r = writer.close(); !r) {
-    std::fprintf(stderr, "liod-sim: %s\n", r.error().c_str());
-    return 1;
-  }
-  if (pcap) {
-    std::expected<void, std::string> r;
-    if (ouster) r = ouster->finish();
-    if (velodyne) r = velodyne->finish();
-    if (hesai) r = hesai->finish();
-    if (livox) r = livox->finish();
-    if (r) r = pcap->close();
-    if (!r) {
-      std::fprintf(stderr, "liod-sim: %s\n", r.error().c_str());
-      return 1;
-    }
-  }
+  if (!first_error.empty()) throw ToolFailure(1, first_error);
+  return total;
+}
 
+/// Writes imu_bias.csv: the simulated biases at every IMU sample.
+std::expected<void, std::string> write_imu_bias_csv(const std::filesystem::path& p,
+                                                    const liod::sim::ImuSimulation& s) {
+  std::FILE* f = std::fopen(p.c_str(), "w");
+  bool ok = f != nullptr;
+  if (ok) {
+    std::fputs(
+        "stamp_ns,bg_x_radps,bg_y_radps,bg_z_radps,ba_x_mps2,ba_y_mps2,"
+        "ba_z_mps2\n",
+        f);
+    for (std::size_t i = 0; i < s.samples.size(); ++i) {
+      std::fprintf(f, "%lld,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g\n",
+                   static_cast<long long>(s.samples[i].stamp_ns), s.gyro_bias[i].x(),
+                   s.gyro_bias[i].y(), s.gyro_bias[i].z(), s.accel_bias[i].x(), s.accel_bias[i].y(),
+                   s.accel_bias[i].z());
+    }
+    ok = std::fclose(f) == 0;
+  }
+  if (!ok) return std::unexpected(p.string() + ": write failed");
+  return {};
+}
+
+/// What the external IMU logs wrote, for sim.json.
+struct ImuLogSummaries {
+  std::optional<liod::simwire::CandumpLogSummary> candump;
+  std::optional<liod::simwire::XbusLogSummary> xbus;
+  liod::simwire::CandumpLogOptions candump_options;
+  liod::simwire::XbusLogFileOptions xbus_options;
+};
+
+/// Writes imu.csv, groundtruth.tum, perturbed.tum (--perturbed), imu_bias.csv and the external IMU
+/// logs; the first error (in that order) ends the run.
+ImuLogSummaries write_ground_truth_and_imu(const Cli& cli, const std::filesystem::path& out_dir,
+                                           const liod::sim::Simulation& sim,
+                                           const liod::sim::SimulationConfig& cfg,
+                                           const ImuLogs& logs) {
   const std::vector<liod::StampedPose> gt = sim.ground_truth();
-  std::vector<std::pair<std::filesystem::path, std::expected<void, std::string>>> results;
-  results.emplace_back(out_dir / "imu.csv",
-                       liod::dataset::write_imu_csv(out_dir / "imu.csv", sim.imu().samples));
-  results.emplace_back(out_dir / "groundtruth.tum",
-                       liod::dataset::write_tum(out_dir / "groundtruth.tum", gt));
+  std::vector<std::expected<void, std::string>> results;
+  results.push_back(liod::dataset::write_imu_csv(out_dir / "imu.csv", sim.imu().samples));
+  results.push_back(liod::dataset::write_tum(out_dir / "groundtruth.tum", gt));
   if (cli.flag("perturbed")) {
-    results.emplace_back(
-        out_dir / "perturbed.tum",
+    results.push_back(
         liod::dataset::write_tum(out_dir / "perturbed.tum", perturbed_copy(gt, cfg.seed)));
   }
-  {
-    const std::filesystem::path p = out_dir / "imu_bias.csv";
-    std::FILE* f = std::fopen(p.c_str(), "w");
-    bool ok = f != nullptr;
-    if (ok) {
-      std::fputs("stamp_ns,bg_x_radps,bg_y_radps,bg_z_radps,ba_x_mps2,ba_y_mps2,ba_z_mps2\n", f);
-      const auto& s = sim.imu();
-      for (std::size_t i = 0; i < s.samples.size(); ++i) {
-        std::fprintf(f, "%lld,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g\n",
-                     static_cast<long long>(s.samples[i].stamp_ns), s.gyro_bias[i].x(),
-                     s.gyro_bias[i].y(), s.gyro_bias[i].z(), s.accel_bias[i].x(),
-                     s.accel_bias[i].y(), s.accel_bias[i].z());
-      }
-      ok = std::fclose(f) == 0;
-    }
-    if (!ok) results.emplace_back(p, std::unexpected(p.string() + ": write failed"));
-  }
-  const auto clock_offset_ns = liod::from_seconds(imu.clock_offset_s);
-  std::optional<liod::simwire::CandumpLogSummary> candump_summary;
-  std::optional<liod::simwire::XbusLogSummary> xbus_summary;
-  const liod::simwire::CandumpLogOptions candump_options;
-  const liod::simwire::XbusLogFileOptions xbus_options;
-  if (imu_log_candump) {
+  results.push_back(write_imu_bias_csv(out_dir / "imu_bias.csv", sim.imu()));
+  const auto clock_offset_ns = liod::from_seconds(cfg.imu.clock_offset_s);
+  ImuLogSummaries out;
+  if (logs.candump) {
     auto r = liod::simwire::write_imu_candump(out_dir / "imu.candump", sim.imu().samples,
-                                              clock_offset_ns, candump_options);
+                                              clock_offset_ns, out.candump_options);
     if (r) {
-      candump_summary = *r;
+      out.candump = *r;
     } else {
-      results.emplace_back(out_dir / "imu.candump", std::unexpected(r.error()));
+      results.emplace_back(std::unexpected(r.error()));
     }
   }
-  if (imu_log_xbus) {
+  if (logs.xbus) {
     auto r = liod::simwire::write_imu_xbus(out_dir / "imu.xbus", out_dir / "imu_xbus_times.csv",
                                            sim.imu().samples, cfg.start_ns, clock_offset_ns,
-                                           xbus_options);
+                                           out.xbus_options);
     if (r) {
-      xbus_summary = *r;
+      out.xbus = *r;
     } else {
-      results.emplace_back(out_dir / "imu.xbus", std::unexpected(r.error()));
+      results.emplace_back(std::unexpected(r.error()));
     }
   }
-  for (const auto& [path, r] : results) {
-    if (!r) {
-      std::fprintf(stderr, "liod-sim: %s\n", r.error().c_str());
-      return 1;
-    }
+  for (const auto& r : results) {
+    if (!r) throw ToolFailure(1, r.error());
   }
+  return out;
+}
 
-  // Metadata: every parameter, the seed and summary figures.
-  const liod::sim::MotionSummary ms = sim.motion_summary();
-  const liod::sim::LidarModel& lm = lidar.config().model;
-  const Eigen::Quaterniond q_il(cfg.T_imu_lidar.linear());
-  std::size_t points_total = 0;
-  for (const auto& e : writer.entries()) points_total += e.points;
-  const double wall_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  json j;
-  j["format"] = "liod-sim recording";
-  j["format_version"] = 1;
-  j["seed"] = cfg.seed;
-  j["scene"] = {{"kind", std::string(liod::sim::scene_kind_name(cfg.scene))},
-                {"clearance_m", cfg.clearance_m},
-                {"primitives", sim.scene().size()}};
+/// sim.json's "motion" section.
+json motion_json(const Cli& cli, const liod::sim::SimulationConfig& cfg,
+                 const liod::sim::Simulation& sim) {
+  json m;
   if (cfg.ground_truth_samples.empty()) {
-    j["motion"] = {{"source", "procedural"},
-                   {"kind", std::string(liod::sim::motion_kind_name(cfg.motion.kind))},
-                   {"duration_s", cfg.motion.duration_s}};
+    m = {{"source", "procedural"},
+         {"kind", std::string(liod::sim::motion_kind_name(cfg.motion.kind))},
+         {"duration_s", cfg.motion.duration_s}};
   } else {
-    j["motion"] = {{"source", "file"},
-                   {"file", cli.str("trajectory", "")},
-                   {"format", cli.str("trajectory-format", "auto")},
-                   {"poses", cfg.ground_truth_samples.size()},
-                   {"max_duration_s", cfg.max_duration_s},
-                   {"knot_dt_s", cfg.knot_dt_s}};
+    m = {{"source", "file"},
+         {"file", cli.str("trajectory", "")},
+         {"format", cli.str("trajectory-format", "auto")},
+         {"poses", cfg.ground_truth_samples.size()},
+         {"max_duration_s", cfg.max_duration_s},
+         {"knot_dt_s", cfg.knot_dt_s}};
   }
-  j["motion"]["rest_s"] = sim.applied_rest_s();
-  if (!sim.rest_note().empty()) j["motion"]["rest_note"] = sim.rest_note();
-  j["clock"] = {{"start_ns", cfg.start_ns},
-                {"lidar_clock", "true time"},
-                {"imu_clock_offset_s", imu.clock_offset_s}};
+  m["rest_s"] = sim.applied_rest_s();
+  if (!sim.rest_note().empty()) m["rest_note"] = sim.rest_note();
+  return m;
+}
+
+/// sim.json's "lidar", "extrinsic" and "imu" sections.
+void sensors_json(const liod::sim::SimulationConfig& cfg, const liod::sim::LidarModel& lm,
+                  json& j) {
+  const Eigen::Quaterniond q_il(cfg.T_imu_lidar.linear());
+  const liod::sim::ImuModel& imu = cfg.imu;
   j["lidar"] = {
       {"model", lm.name},
       {"mode", cfg.lidar_mode},
@@ -611,13 +459,72 @@ int run(int argc, char** argv) {
               {"gravity_mps2", imu.gravity_mps2},
               {"gyro_range_radps", imu.gyro_range_radps},
               {"accel_range_mps2", imu.accel_range_mps2}};
+}
+
+/// sim.json's "imu_logs" section and their files.
+void imu_logs_json(const ImuLogSummaries& logs, json& j) {
+  if (logs.candump) {
+    j["files"]["imu_candump"] = "imu.candump";
+    j["imu_logs"]["candump"] = {{"protocol", "j1939"},
+                                {"interface", logs.candump_options.interface},
+                                {"source_address", logs.candump_options.source_address},
+                                {"axis_order", "payload_slots"},
+                                {"frames", logs.candump->frames},
+                                {"clamped_axes", logs.candump->clamped_axes},
+                                {"stamps", "host receive time on the LiDAR clock"},
+                                {"latency_ns", logs.candump_options.latency_ns},
+                                {"frame_spacing_ns", logs.candump_options.frame_spacing_ns}};
+  }
+  if (logs.xbus) {
+    j["files"]["imu_xbus"] = "imu.xbus";
+    j["files"]["imu_xbus_times"] = "imu_xbus_times.csv";
+    j["imu_logs"]["xbus"] = {
+        {"messages", logs.xbus->messages},
+        {"bytes", logs.xbus->bytes},
+        {"content",
+         "MTData2: PacketCounter, SampleTimeFine, Acceleration and RateOfTurn "
+         "(float32), StatusWord"},
+        {"device_clock",
+         "SampleTimeFine = (imu stamp - clock.start_ns + "
+         "device_uptime_at_start_ns) / 100 us"},
+        {"device_uptime_at_start_ns", logs.xbus_options.device_uptime_at_start_ns},
+        {"receive_time", "host_receive_ns = LiDAR-clock sample time + latency_ns"},
+        {"latency_ns", logs.xbus_options.latency_ns}};
+  }
+}
+
+/// Points written over all sweeps.
+std::size_t points_total(const liod::dataset::ScanIndexWriter& writer) {
+  std::size_t n = 0;
+  for (const auto& e : writer.entries()) n += e.points;
+  return n;
+}
+
+/// sim.json: every parameter, the seed and summary figures (without the wire and IMU logs).
+json recording_json(const Cli& cli, const liod::sim::SimulationConfig& cfg,
+                    const liod::sim::Simulation& sim, const liod::sim::LidarModel& lm,
+                    const liod::dataset::ScanIndexWriter& writer,
+                    const liod::sim::SweepStats& total) {
+  const liod::sim::MotionSummary ms = sim.motion_summary();
+  json j;
+  j["format"] = "liod-sim recording";
+  j["format_version"] = 1;
+  j["seed"] = cfg.seed;
+  j["scene"] = {{"kind", std::string(liod::sim::scene_kind_name(cfg.scene))},
+                {"clearance_m", cfg.clearance_m},
+                {"primitives", sim.scene().size()}};
+  j["motion"] = motion_json(cli, cfg, sim);
+  j["clock"] = {{"start_ns", cfg.start_ns},
+                {"lidar_clock", "true time"},
+                {"imu_clock_offset_s", cfg.imu.clock_offset_s}};
+  sensors_json(cfg, lm, j);
   j["summary"] = {{"duration_s", ms.duration_s},
                   {"path_length_m", ms.path_length_m},
                   {"max_speed_mps", ms.max_speed_mps},
                   {"max_angular_rate_radps", ms.max_angular_rate_radps},
                   {"max_accel_mps2", ms.max_accel_mps2},
                   {"scans", writer.entries().size()},
-                  {"points", points_total},
+                  {"points", points_total(writer)},
                   {"rays", total.rays},
                   {"dropped", total.dropped_noise},
                   {"out_of_range", total.out_of_range},
@@ -626,114 +533,108 @@ int run(int argc, char** argv) {
                 {"imu", "imu.csv"},
                 {"groundtruth", "groundtruth.tum"},
                 {"imu_bias", "imu_bias.csv"}};
-  if (ouster) {
-    j["files"]["wire_pcap"] = "ouster.pcap";
-    j["files"]["wire_metadata"] = "ouster_metadata.json";
-    j["wire"] = {{"format", "ouster"},
-                 {"lidar_packets", ouster->lidar_packets()},
-                 {"imu_packets", ouster->imu_packets()},
-                 {"capture_latency_ns", liod::simwire::OusterWireWriter::kCaptureLatencyNs}};
+  return j;
+}
+
+/// The two human-readable summary lines (not with --quiet).
+void print_summary(const liod::sim::SimulationConfig& cfg, const liod::sim::Simulation& sim,
+                   const liod::sim::LidarModel& lm, const liod::dataset::ScanIndexWriter& writer,
+                   const std::filesystem::path& out_dir, double wall_s, double setup_s) {
+  const liod::sim::MotionSummary ms = sim.motion_summary();
+  std::printf(
+      "scene %s (%zu primitives), %s motion, %.1f s, path %.1f m, max %.1f "
+      "m/s, "
+      "%.2f rad/s, %.1f m/s^2\n",
+      std::string(liod::sim::scene_kind_name(cfg.scene)).c_str(), sim.scene().size(),
+      cfg.ground_truth_samples.empty()
+          ? std::string(liod::sim::motion_kind_name(cfg.motion.kind)).c_str()
+          : "recorded",
+      ms.duration_s, ms.path_length_m, ms.max_speed_mps, ms.max_angular_rate_radps,
+      ms.max_accel_mps2);
+  std::printf(
+      "%s: %zu sweeps, %.0f points/sweep; IMU %zu samples at %.0f Hz; "
+      "wrote %s in %.1f s "
+      "(set-up %.1f s)\n",
+      lm.name.c_str(), writer.entries().size(),
+      writer.entries().empty() ? 0.0
+                               : static_cast<double>(points_total(writer)) /
+                                     static_cast<double>(writer.entries().size()),
+      sim.imu().samples.size(), cfg.imu.rate_hz, out_dir.c_str(), wall_s, setup_s);
+}
+
+/// Writes `j` to DIR/sim.json.
+void write_sim_json(const std::filesystem::path& out_dir, const json& j) {
+  std::ofstream f(out_dir / "sim.json");
+  f << j.dump(2) << '\n';
+  if (!f) throw ToolFailure(1, (out_dir / "sim.json").string() + ": write failed");
+}
+
+int run(int argc, char** argv) {
+  const Cli cli(argc, argv, {"out",         "scene",        "motion",
+                             "duration",    "trajectory",   "trajectory-format",
+                             "kitti-times", "max-duration", "rest",
+                             "clearance",   "seed",         "start-time",
+                             "lidar",       "lidar-mode",   "range-noise",
+                             "dropout",     "min-range",    "max-range",
+                             "extrinsic",   "imu-rate",     "gyro-noise",
+                             "accel-noise", "gyro-bias-rw", "accel-bias-rw",
+                             "gyro-bias",   "accel-bias",   "gyro-range",
+                             "accel-range", "clock-offset", "threads",
+                             "wire",        "imu-log"},
+                {"help", "perturbed", "quiet"});
+  if (cli.flag("help")) {
+    std::fputs(kHelp, stdout);
+    return 0;
   }
-  if (velodyne) {
-    j["files"]["wire_pcap"] = "velodyne.pcap";
-    if (!velodyne_calibration_file.empty()) {
-      j["files"]["wire_calibration"] = velodyne_calibration_file;
-    }
-    j["wire"] = {{"format", "velodyne"},
-                 {"return_mode", "strongest"},
-                 {"data_port", liod::simwire::VelodyneWireWriter::kDataPort},
-                 {"position_port", liod::simwire::VelodyneWireWriter::kPositionPort},
-                 {"data_packets", velodyne->data_packets()},
-                 {"position_packets", velodyne->position_packets()},
-                 {"unencodable_returns", velodyne->clamped_returns()},
-                 {"distance_resolution_m", velodyne->calibration().distance_resolution_m},
-                 {"calibration", velodyne_calibration_file.empty() ? std::string("built-in")
-                                                                   : velodyne_calibration_file},
-                 {"capture_latency_ns", liod::simwire::VelodyneWireWriter::kCaptureLatencyNs}};
+  const auto wall0 = std::chrono::steady_clock::now();
+  const std::filesystem::path out_dir = cli.required("out");
+  const bool quiet = cli.flag("quiet");
+
+  liod::sim::SimulationConfig cfg;
+  parse_scene_and_motion(cli, cfg);
+  parse_lidar(cli, cfg);
+  parse_imu(cli, cfg.seed, cfg.imu);
+  const auto hw = std::max(1U, std::thread::hardware_concurrency());
+  const auto threads = static_cast<unsigned>(cli.integer("threads", hw, 1, 256));
+
+  liod::sim::SimulationConfig sim_cfg = cfg;
+  std::optional<liod::sim::LidarModel> own_model = own_lidar_model(cfg, sim_cfg);
+  auto sim_or = liod::sim::Simulation::create(sim_cfg);
+  if (!sim_or) throw ToolFailure(2, sim_or.error());
+  const liod::sim::Simulation& sim = *sim_or;
+  std::optional<liod::sim::ScanSimulator> own_lidar;
+  if (own_model) {
+    liod::sim::ScanSimConfig lc = sim.lidar().config();
+    lc.model = std::move(*own_model);
+    own_lidar.emplace(sim.scene(), sim.trajectory(), std::move(lc));
   }
-  if (hesai) {
-    j["files"]["wire_pcap"] = "hesai.pcap";
-    j["files"]["wire_calibration"] = kHesaiAngleFile;
-    j["files"]["wire_firetime"] = kHesaiFiretimeFile;
-    j["wire"] = {{"format", "hesai"},
-                 {"model", std::string(liod::simwire::kXt32ModelName)},
-                 {"return_mode", "strongest"},
-                 {"data_port", liod::simwire::HesaiWireWriter::kDataPort},
-                 {"data_packets", hesai->data_packets()},
-                 {"unencodable_returns", hesai->clamped_returns()},
-                 {"distance_resolution_m", hesai->distance_unit_m()},
-                 {"calibration", "built-in PandarXT32 tables (written as the two CSVs)"},
-                 {"capture_latency_ns", liod::simwire::HesaiWireWriter::kCaptureLatencyNs}};
+  const liod::sim::ScanSimulator& lidar = own_lidar ? *own_lidar : sim.lidar();
+  const auto t_setup = std::chrono::steady_clock::now();
+  if (!sim.rest_note().empty()) std::fprintf(stderr, "liod-sim: %s\n", sim.rest_note().c_str());
+  const bool progress = !quiet && ::isatty(STDERR_FILENO) == 1;
+
+  auto writer = liod::dataset::ScanIndexWriter::create(out_dir);
+  if (!writer) throw ToolFailure(1, writer.error());
+  const liod::simwire::WireFormat wire_format = parse_wire(cli);
+  const ImuLogs imu_logs = parse_imu_logs(cli);
+  const auto wire = open_wire(wire_format, out_dir, lidar, sim, cfg.T_imu_lidar);
+  const liod::sim::SweepStats total =
+      simulate_sweeps(lidar, *writer, wire.get(), threads, progress);
+  if (auto r = writer->close(); !r) throw ToolFailure(1, r.error());
+  if (wire) {
+    if (auto r = wire->finish(); !r) throw ToolFailure(1, r.error());
   }
-  if (livox) {
-    j["files"]["wire_pcap"] = "livox.pcap";
-    j["wire"] = {{"format", "livox"},
-                 {"data_type", "cartesian_high"},
-                 {"time_type", "ptp"},
-                 {"point_port", liod::drivers::livox::kHostPointPort},
-                 {"imu_port", liod::drivers::livox::kHostImuPort},
-                 {"point_packets", livox->point_packets()},
-                 {"imu_packets", livox->imu_packets()},
-                 {"retimed_points", livox->encoder_stats().retimed},
-                 {"clamped_points", livox->encoder_stats().clamped},
-                 {"capture_latency_ns", liod::simwire::LivoxWireWriter::kCaptureLatencyNs}};
-  }
-  if (candump_summary) {
-    j["files"]["imu_candump"] = "imu.candump";
-    j["imu_logs"]["candump"] = {{"protocol", "j1939"},
-                                {"interface", candump_options.interface},
-                                {"source_address", candump_options.source_address},
-                                {"axis_order", "payload_slots"},
-                                {"frames", candump_summary->frames},
-                                {"clamped_axes", candump_summary->clamped_axes},
-                                {"stamps", "host receive time on the LiDAR clock"},
-                                {"latency_ns", candump_options.latency_ns},
-                                {"frame_spacing_ns", candump_options.frame_spacing_ns}};
-  }
-  if (xbus_summary) {
-    j["files"]["imu_xbus"] = "imu.xbus";
-    j["files"]["imu_xbus_times"] = "imu_xbus_times.csv";
-    j["imu_logs"]["xbus"] = {
-        {"messages", xbus_summary->messages},
-        {"bytes", xbus_summary->bytes},
-        {"content",
-         "MTData2: PacketCounter, SampleTimeFine, Acceleration and RateOfTurn "
-         "(float32), StatusWord"},
-        {"device_clock",
-         "SampleTimeFine = (imu stamp - clock.start_ns + "
-         "device_uptime_at_start_ns) / 100 us"},
-        {"device_uptime_at_start_ns", xbus_options.device_uptime_at_start_ns},
-        {"receive_time", "host_receive_ns = LiDAR-clock sample time + latency_ns"},
-        {"latency_ns", xbus_options.latency_ns}};
-  }
-  {
-    std::ofstream f(out_dir / "sim.json");
-    f << j.dump(2) << '\n';
-    if (!f) {
-      std::fprintf(stderr, "liod-sim: %s: write failed\n", (out_dir / "sim.json").c_str());
-      return 1;
-    }
-  }
+  const ImuLogSummaries logs = write_ground_truth_and_imu(cli, out_dir, sim, cfg, imu_logs);
+
+  const liod::sim::LidarModel& lm = lidar.config().model;
+  const double wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  json j = recording_json(cli, cfg, sim, lm, *writer, total);
+  if (wire) wire->describe(j);
+  imu_logs_json(logs, j);
+  write_sim_json(out_dir, j);
   const double setup_s = std::chrono::duration<double>(t_setup - wall0).count();
-  if (!quiet) {
-    std::printf(
-        "scene %s (%zu primitives), %s motion, %.1f s, path %.1f m, max %.1f m/s, "
-        "%.2f rad/s, %.1f m/s^2\n",
-        std::string(liod::sim::scene_kind_name(cfg.scene)).c_str(), sim.scene().size(),
-        cfg.ground_truth_samples.empty()
-            ? std::string(liod::sim::motion_kind_name(cfg.motion.kind)).c_str()
-            : "recorded",
-        ms.duration_s, ms.path_length_m, ms.max_speed_mps, ms.max_angular_rate_radps,
-        ms.max_accel_mps2);
-    std::printf(
-        "%s: %zu sweeps, %.0f points/sweep; IMU %zu samples at %.0f Hz; wrote %s in %.1f s "
-        "(set-up %.1f s)\n",
-        lm.name.c_str(), writer.entries().size(),
-        writer.entries().empty()
-            ? 0.0
-            : static_cast<double>(points_total) / static_cast<double>(writer.entries().size()),
-        sim.imu().samples.size(), imu.rate_hz, out_dir.c_str(), wall_s, setup_s);
-  }
+  if (!quiet) print_summary(cfg, sim, lm, *writer, out_dir, wall_s, setup_s);
   json line = j["summary"];
   line["out"] = out_dir.string();
   line["wall_s"] = wall_s;
@@ -746,6 +647,9 @@ int run(int argc, char** argv) {
 int main(int argc, char** argv) {
   try {
     return run(argc, argv);
+  } catch (const ToolFailure& e) {
+    std::fprintf(stderr, "liod-sim: %s\n", e.what());
+    return e.status;
   } catch (const CliError& e) {
     std::fprintf(stderr, "liod-sim: %s\n", e.what());
     return 2;
