@@ -1,25 +1,20 @@
 // liod-replay: runs the estimator on a recording, as fast as the CPU allows, deterministically.
-#include <sys/resource.h>
 #include <unistd.h>
 
-#include <algorithm>
-#include <array>
 #include <chrono>
-#include <cmath>
 #include <cstdio>
 #include <fstream>
-#include <map>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "liod-replay/inputs.hpp"
+#include "liod-replay/replay_stats.hpp"
 #include "liod/config/config.hpp"
 #include "liod/core/live_odometry.hpp"
 #include "liod/core/odometry.hpp"
 #include "liod/dataset/trajectory_io.hpp"
-#include "liod/eval/streaming_summary.hpp"
 #include "liod/setup/cli.hpp"
 #include "liod/setup/sensor_setup.hpp"
 
@@ -29,7 +24,8 @@ using liod::setup::Cli;
 using liod::setup::CliError;
 using nlohmann::json;
 
-constexpr const char* kHelp = R"(liod-replay: run liod's estimator on a recording
+constexpr const char* kHelp =
+    R"(liod-replay: run liod's estimator on a recording
 
 Usage: liod-replay --config FILE [--set key.path=value ...] --input PATH --trajectory OUT.tum
                    [--imu-input FILE] [--stats OUT.json] [--quiet]
@@ -67,20 +63,82 @@ liod::StampNs steady_now_ns() {
       .count();
 }
 
-json percentiles(const liod::eval::StreamingSummary& s) {
-  if (s.count() == 0) return json{{"count", 0}};
-  return json{{"count", s.count()},        {"mean", s.mean()},          {"p50", s.percentile(0.50)},
-              {"p95", s.percentile(0.95)}, {"p99", s.percentile(0.99)}, {"max", s.max()},
-              {"exact", s.exact()}};
+/// LiveOdometry's outputs: every processed scan into the stats and (with a pose) the trajectory;
+/// the resets logged as the daemon does.
+class ReplaySink final : public liod::LiveOdometrySink {
+ public:
+  ReplaySink(liod::dataset::TumWriter& trajectory, liod::tools::ReplayStats& stats, bool log_resets)
+      : trajectory_(trajectory), stats_(stats), log_resets_(log_resets) {}
+
+  void on_pose(const liod::OdometryResult& /*early*/, liod::StampNs /*received_ns*/) override {}
+
+  void on_scan(const liod::OdometryResult& r) override {
+    stats_.add(r);
+    if (r.has_pose && r.health.status != liod::OdometryStatus::kSkipped) {
+      liod::StampedPose p;
+      p.stamp_ns = r.stamp_ns;
+      p.q = Eigen::Quaterniond(r.state.R_world_imu).normalized();
+      p.p = r.state.p_world_imu;
+      trajectory_.write(p);
+    }
+  }
+
+  void on_reset(std::string_view reason) override {
+    ++resets_;
+    if (!log_resets_) return;
+    std::fprintf(stderr, "liod-replay: estimator re-initialised: %.*s (%zu so far)\n",
+                 static_cast<int>(reason.size()), reason.data(), resets_);
+  }
+
+ private:
+  liod::dataset::TumWriter& trajectory_;
+  liod::tools::ReplayStats& stats_;
+  bool log_resets_;
+  std::size_t resets_ = 0;
+};
+
+/// Feeds every event of `source` to `live` in arrival order; IMU samples as the daemon's IMU thread
+/// does: corrupt readings dropped, then the axes remapped. Returns the dropped readings.
+std::size_t replay(liod::tools::InputSource& source, const liod::config::ImuInputConfig& imu_cfg,
+                   liod::LiveOdometry& live, ReplaySink& sink, bool quiet) {
+  liod::tools::InputEvent event;
+  std::size_t scans_seen = 0;
+  std::size_t imu_implausible = 0;
+  while (source.next(event)) {
+    if (event.kind == liod::tools::InputEvent::Kind::kImu) {
+      if (!liod::plausible_imu(event.imu)) {
+        ++imu_implausible;
+        continue;
+      }
+      liod::setup::remap_imu_axes(imu_cfg, event.imu);
+      live.push_imu(event.imu, event.received_ns, sink);
+      continue;
+    }
+    live.push_scan(event.scan, event.received_ns, sink);
+    live.process_ready(sink);
+    ++scans_seen;
+    if (!quiet && ::isatty(STDERR_FILENO) == 1 && scans_seen % 50 == 0) {
+      std::fprintf(stderr, "\rliod-replay: %zu scans", scans_seen);
+    }
+  }
+  live.process_ready(sink);
+  if (!quiet && ::isatty(STDERR_FILENO) == 1) std::fputs("\n", stderr);
+  return imu_implausible;
 }
 
-/// The per-scan series of the stats JSON's "stages".
-constexpr std::array<const char*, 9> kStageNames = {
-    "propagate_ms", "preprocess_ms",      "deskew_ms",    "downsample_ms", "update_ms",
-    "map_ms",       "points_downsampled", "min_info_pos", "min_info_rot"};
-
-/// Minutes of input the RSS-by-minute list is reserved for (it grows by one entry a minute).
-constexpr std::size_t kReservedMinutes = 240;
+/// The human-readable summary line (not with --quiet).
+void print_summary(const json& stats, const liod::tools::ReplayStats& series,
+                   const liod::tools::ReplayStats::Run& outcome) {
+  const json& st = stats["scan_time_ms"];
+  std::printf(
+      "%zu scans: %zu updated (%zu degenerate), %zu poses; per scan "
+      "%.2f ms mean, "
+      "%.2f p50, %.2f p99, %.2f max; map %zu points; peak RSS %.0f MB; "
+      "%.1f s\n",
+      outcome.scans_in_input, series.updated(), series.degenerate(), outcome.poses_written,
+      st.value("mean", 0.0), st.value("p50", 0.0), st.value("p99", 0.0), st.value("max", 0.0),
+      outcome.map_points_final, outcome.peak_rss_mb, outcome.wall_s);
+}
 
 int run(int argc, char** argv) {
   const Cli cli(argc, argv, {"config", "set", "input", "trajectory", "stats", "imu-input"},
@@ -111,7 +169,6 @@ int run(int argc, char** argv) {
   // map insert), so the same input and config give the same trajectory whatever the timing.
   liod::OdometryConfig oc = cfg->odometry;
   oc.map.deterministic_rebuild = true;
-
   auto odo_or = liod::Odometry::create(oc, &steady_now_ns);
   if (!odo_or) {
     std::fprintf(stderr, "liod-replay: %s\n", odo_or.error().c_str());
@@ -119,7 +176,6 @@ int run(int argc, char** argv) {
   }
   // The daemon's estimator front end, fed in the recording's arrival order.
   liod::LiveOdometry live(liod::config::live_odometry_config(*cfg), std::move(*odo_or));
-  const liod::Odometry& odometry = live.odometry();
 
   // Bookkeeping of fixed size, so that peak RSS over a long recording is the estimator's: the
   // trajectory goes straight to its file, the series into constant-memory summaries.
@@ -128,166 +184,23 @@ int run(int argc, char** argv) {
     std::fprintf(stderr, "liod-replay: %s\n", writer.error().c_str());
     return 1;
   }
-  liod::eval::StreamingSummary t_total;
-  std::array<liod::eval::StreamingSummary, kStageNames.size()> t_stage;
-  std::map<std::string, std::size_t> status_count;
-  std::map<std::string, std::size_t> skip_count;
-  std::size_t max_map = 0;
-  std::size_t degenerate = 0;
-  double sum_iter = 0.0;
-  double sum_corr = 0.0;
-  std::size_t n_updates = 0;
+  liod::tools::ReplayStats series;
+  ReplaySink sink(*writer, series, !quiet);
   const auto wall0 = std::chrono::steady_clock::now();
-
-  // Peak RSS after every minute of input (LiDAR clock): shows whether memory stays bounded.
-  std::vector<std::pair<double, double>> rss_by_minute;
-  rss_by_minute.reserve(kReservedMinutes);
-  liod::StampNs first_stamp = 0;
-  auto peak_rss_now_mb = [] {
-    rusage ru{};
-    getrusage(RUSAGE_SELF, &ru);
-    return static_cast<double>(ru.ru_maxrss) / 1024.0;
-  };
-  auto consume = [&](const liod::OdometryResult& r) {
-    if (first_stamp == 0) first_stamp = r.stamp_ns;
-    const double minutes = liod::to_seconds(r.stamp_ns - first_stamp) / 60.0;
-    if (minutes >= static_cast<double>(rss_by_minute.size() + 1)) {
-      rss_by_minute.emplace_back(minutes, peak_rss_now_mb());
-    }
-    ++status_count[liod::to_string(r.health.status)];
-    if (r.health.status == liod::OdometryStatus::kSkipped) ++skip_count[r.health.skip_reason];
-    max_map = std::max(max_map, r.health.map_points);
-    if (r.health.status == liod::OdometryStatus::kTracking ||
-        r.health.status == liod::OdometryStatus::kDegenerate) {
-      t_total.add(r.timing.total_ms);
-      const std::array<double, kStageNames.size()> values = {
-          r.timing.propagate_ms,
-          r.timing.preprocess_ms,
-          r.timing.deskew_ms,
-          r.timing.downsample_ms,
-          r.timing.update_ms,
-          r.timing.map_ms,
-          static_cast<double>(r.health.points_downsampled),
-          r.health.min_info_pos,
-          r.health.min_info_rot};
-      for (std::size_t i = 0; i < values.size(); ++i) t_stage[i].add(values[i]);
-      sum_iter += r.health.iterations;
-      sum_corr += r.health.valid_correspondences;
-      ++n_updates;
-      if (r.health.status == liod::OdometryStatus::kDegenerate) ++degenerate;
-    }
-    if (r.has_pose && r.health.status != liod::OdometryStatus::kSkipped) {
-      liod::StampedPose p;
-      p.stamp_ns = r.stamp_ns;
-      p.q = Eigen::Quaterniond(r.state.R_world_imu).normalized();
-      p.p = r.state.p_world_imu;
-      writer->write(p);
-    }
-  };
-
-  /// LiveOdometry's outputs: every processed scan to consume; the resets logged as the daemon does.
-  class Sink final : public liod::LiveOdometrySink {
-   public:
-    Sink(decltype(consume)& consume_fn, bool log_resets)
-        : consume_(consume_fn), log_resets_(log_resets) {}
-    void on_pose(const liod::OdometryResult& /*early*/, liod::StampNs /*received_ns*/) override {}
-    void on_scan(const liod::OdometryResult& result) override { consume_(result); }
-    void on_reset(std::string_view reason) override {
-      ++resets_;
-      if (!log_resets_) return;
-      std::fprintf(stderr, "liod-replay: estimator re-initialised: %.*s (%zu so far)\n",
-                   static_cast<int>(reason.size()), reason.data(), resets_);
-    }
-
-   private:
-    decltype(consume)& consume_;
-    bool log_resets_;
-    std::size_t resets_ = 0;
-  };
-  Sink sink(consume, !quiet);
-
-  liod::tools::InputEvent event;
-  std::size_t scans_seen = 0;
-  std::size_t imu_implausible = 0;
-  while (source.next(event)) {
-    if (event.kind == liod::tools::InputEvent::Kind::kImu) {
-      // As the daemon's IMU thread: corrupt readings dropped, then the axes remapped.
-      if (!liod::plausible_imu(event.imu)) {
-        ++imu_implausible;
-        continue;
-      }
-      liod::setup::remap_imu_axes(cfg->imu, event.imu);
-      live.push_imu(event.imu, event.received_ns, sink);
-      continue;
-    }
-    live.push_scan(event.scan, event.received_ns, sink);
-    live.process_ready(sink);
-    ++scans_seen;
-    if (!quiet && ::isatty(STDERR_FILENO) == 1 && scans_seen % 50 == 0) {
-      std::fprintf(stderr, "\rliod-replay: %zu scans", scans_seen);
-    }
-  }
-  live.process_ready(sink);
-  if (!quiet && ::isatty(STDERR_FILENO) == 1) std::fputs("\n", stderr);
-  const double wall_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-
-  const std::size_t poses_written = writer->count();
+  liod::tools::ReplayStats::Run outcome;
+  outcome.imu_implausible = replay(source, cfg->imu, live, sink, quiet);
+  outcome.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  outcome.poses_written = writer->count();
   if (auto w = writer->close(); !w) {
     std::fprintf(stderr, "liod-replay: %s\n", w.error().c_str());
     return 1;
   }
-  const double peak_rss_mb = peak_rss_now_mb();
-
-  json stats;
-  stats["input"] = input.string();
-  stats["scans_in_input"] = source.scans();
-  stats["input_reader"] = source.stats();
-  stats["scans_processed"] = n_updates;
-  stats["status"] = status_count;
-  stats["skipped"] = skip_count;
-  stats["degenerate_scans"] = degenerate;
-  stats["poses_written"] = poses_written;
-  stats["scan_time_ms"] = percentiles(t_total);
-  json stages;
-  for (std::size_t i = 0; i < kStageNames.size(); ++i) {
-    stages[kStageNames[i]] = percentiles(t_stage[i]);
-  }
-  stats["stages"] = stages;
-  stats["mean_iterations"] = n_updates > 0 ? sum_iter / static_cast<double>(n_updates) : 0.0;
-  stats["mean_correspondences"] = n_updates > 0 ? sum_corr / static_cast<double>(n_updates) : 0.0;
-  stats["map_points_final"] = odometry.map_size();
-  stats["map_points_max"] = max_map;
-  stats["peak_rss_mb"] = peak_rss_mb;
-  json by_minute = json::array();
-  for (const auto& [minute, rss] : rss_by_minute) {
-    by_minute.push_back({{"minute", minute}, {"peak_rss_mb", rss}});
-  }
-  stats["peak_rss_by_minute"] = by_minute;
-  stats["wall_s"] = wall_s;
-  const liod::LiveCounters& lc = live.counters();
-  const liod::SyncCounters& c = lc.sync;
-  stats["sync"] = {{"imu_received", c.imu_received},
-                   {"imu_out_of_order", c.imu_out_of_order},
-                   {"imu_gaps", c.imu_gaps},
-                   {"scans_received", c.scans_received},
-                   {"scans_out_of_order", c.scans_out_of_order},
-                   {"scans_dropped_waiting", c.scans_dropped_waiting},
-                   {"scans_without_imu", c.scans_without_imu}};
-  // The daemon's /diagnostics names for the same counters.
-  stats["live"] = {{"resets", lc.resets},
-                   {"last_reset", std::string(live.last_reset_reason())},
-                   {"lidar_gaps", lc.lidar_gaps},
-                   {"last_lidar_gap_s", liod::to_seconds(lc.last_lidar_gap_ns)},
-                   {"lidar_gaps_bridged", lc.lidar_gaps_bridged},
-                   {"imu_gaps", lc.imu_gaps},
-                   {"last_imu_gap_s", liod::to_seconds(lc.last_imu_gap_ns)},
-                   {"clock_jumps", lc.clock_jumps},
-                   {"imu_implausible", imu_implausible},
-                   {"scans_given_up_imu_late", c.scans_given_up_imu_late},
-                   {"scans_given_up_no_imu", c.scans_without_imu},
-                   {"scans_given_up_out_of_order", c.scans_out_of_order},
-                   {"scans_given_up_queue", c.scans_dropped_waiting}};
+  outcome.peak_rss_mb = liod::tools::peak_rss_mb();
+  outcome.input = input.string();
+  outcome.scans_in_input = source.scans();
+  outcome.input_reader = source.stats();
+  outcome.map_points_final = live.odometry().map_size();
+  const json stats = series.to_json(outcome, live);
   if (cli.has("stats")) {
     std::ofstream f(cli.str("stats", ""));
     f << stats.dump(2) << '\n';
@@ -296,25 +209,17 @@ int run(int argc, char** argv) {
       return 1;
     }
   }
-  if (!quiet) {
-    const json& st = stats["scan_time_ms"];
-    std::printf(
-        "%zu scans: %zu updated (%zu degenerate), %zu poses; per scan %.2f ms mean, "
-        "%.2f p50, %.2f p99, %.2f max; map %zu points; peak RSS %.0f MB; %.1f s\n",
-        source.scans(), n_updates, degenerate, poses_written, st.value("mean", 0.0),
-        st.value("p50", 0.0), st.value("p99", 0.0), st.value("max", 0.0), odometry.map_size(),
-        peak_rss_mb, wall_s);
-  }
-  json line = {{"scans", source.scans()},
-               {"updated", n_updates},
-               {"poses", poses_written},
+  if (!quiet) print_summary(stats, series, outcome);
+  json line = {{"scans", outcome.scans_in_input},
+               {"updated", series.updated()},
+               {"poses", outcome.poses_written},
                {"scan_ms_mean", stats["scan_time_ms"].value("mean", 0.0)},
                {"scan_ms_p99", stats["scan_time_ms"].value("p99", 0.0)},
-               {"map_points", odometry.map_size()},
-               {"peak_rss_mb", peak_rss_mb},
-               {"wall_s", wall_s}};
+               {"map_points", outcome.map_points_final},
+               {"peak_rss_mb", outcome.peak_rss_mb},
+               {"wall_s", outcome.wall_s}};
   std::printf("%s\n", line.dump().c_str());
-  return poses_written == 0 ? 1 : 0;
+  return outcome.poses_written == 0 ? 1 : 0;
 }
 
 }  // namespace
