@@ -54,6 +54,25 @@ struct Participant {
   }
 };
 
+/// One received odometry sample: a line on stdout (unless `quiet`) and a TUM row (when `tum`).
+void echo(const nav_msgs_msg_dds__Odometry_& o, bool quiet, std::FILE* tum) {
+  const liod::StampNs stamp =
+      liod::publish::from_ros_time(o.header.stamp.sec, o.header.stamp.nanosec);
+  const auto& p = o.pose.pose.position;
+  const auto& q = o.pose.pose.orientation;
+  const std::string stamp_s = liod::dataset::format_ns_as_seconds(stamp);
+  if (!quiet) {
+    std::printf("%s  x %.3f  y %.3f  z %.3f  yaw %.2f deg  (%s -> %s)\n", stamp_s.c_str(), p.x, p.y,
+                p.z, yaw_rad(q) * 180.0 / std::numbers::pi, o.header.frame_id, o.child_frame_id);
+    std::fflush(stdout);
+  }
+  if (tum != nullptr) {
+    std::fprintf(tum, "%s %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", stamp_s.c_str(), p.x, p.y, p.z,
+                 q.x, q.y, q.z, q.w);
+    std::fflush(tum);
+  }
+}
+
 int run(int argc, char** argv) {
   const liod::setup::Cli cli(argc, argv, {"topic", "domain", "count", "timeout", "tum"},
                              {"help", "quiet"});
@@ -125,23 +144,7 @@ int run(int argc, char** argv) {
     const dds_return_t n = dds_take(reader, samples, info, 1, 1);
     if (n > 0) {
       if (info[0].valid_data) {
-        const auto& o = *static_cast<const nav_msgs_msg_dds__Odometry_*>(samples[0]);
-        const liod::StampNs stamp =
-            liod::publish::from_ros_time(o.header.stamp.sec, o.header.stamp.nanosec);
-        const auto& p = o.pose.pose.position;
-        const auto& q = o.pose.pose.orientation;
-        const std::string stamp_s = liod::dataset::format_ns_as_seconds(stamp);
-        if (!quiet) {
-          std::printf("%s  x %.3f  y %.3f  z %.3f  yaw %.2f deg  (%s -> %s)\n", stamp_s.c_str(),
-                      p.x, p.y, p.z, yaw_rad(q) * 180.0 / std::numbers::pi, o.header.frame_id,
-                      o.child_frame_id);
-          std::fflush(stdout);
-        }
-        if (tum != nullptr) {
-          std::fprintf(tum, "%s %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", stamp_s.c_str(), p.x, p.y,
-                       p.z, q.x, q.y, q.z, q.w);
-          std::fflush(tum);
-        }
+        echo(*static_cast<const nav_msgs_msg_dds__Odometry_*>(samples[0]), quiet, tum);
         ++received;
       }
       dds_return_loan(reader, samples, n);
