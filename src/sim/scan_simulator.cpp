@@ -53,6 +53,178 @@ Eigen::Vector3d livox_direction(const LidarModel& m, std::uint64_t n, double t_s
   return {std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el)};
 }
 
+/// One sweep's ray caster: casts rays given in the model's internal frame from the pose at their
+/// firing time and collects the sweep's points, stats and (when asked) returns.
+class SweepCaster {
+ public:
+  /// The simulator's effective range limits and noise [m].
+  struct Limits {
+    double min_range_m = 0.0;
+    double max_range_m = 0.0;
+    double range_sigma_m = 0.0;
+  };
+
+  SweepCaster(const Scene& scene, const Trajectory& trajectory, const ScanSimConfig& config,
+              const Limits& limits, std::size_t k, StampNs start, LidarScan& scan,
+              SweepStats& stats, std::vector<RayReturn>* returns)
+      : scene_(scene),
+        trajectory_(trajectory),
+        config_(config),
+        m_(config.model),
+        limits_(limits),
+        k_(k),
+        start_(start),
+        last_t_(start),
+        scan_(scan),
+        stats_(stats),
+        returns_(returns) {}
+
+  /// Casts one ray fired at `t`; `range_offset_m` is added to the reported range (Ouster beam
+  /// origin).
+  void cast(StampNs t, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
+            double range_offset_m, std::uint16_t ring, std::uint64_t ray_index, std::uint64_t group,
+            std::uint32_t beam) {
+    ++stats_.rays;
+    if (first_t_ < 0) first_t_ = t;
+    last_t_ = t;
+    const Eigen::Isometry3d& T = pose_at(t);
+    Ray ray{T * origin, T.linear() * dir};
+    Hit hit;
+    const double max_s = limits_.max_range_m - range_offset_m + 4.0 * limits_.range_sigma_m;
+    if (!scene_.intersect(ray, 1e-6, max_s, hit)) {
+      ++stats_.out_of_range;
+      return;
+    }
+    RayRandom rng(config_.seed, k_, ray_index);
+    const double cos_inc = std::abs(hit.normal.dot(ray.direction));
+    if (cos_inc < 0.02 || rng.uniform() < config_.noise.dropout_probability) {
+      ++stats_.dropped_noise;
+      return;
+    }
+    double range = hit.distance + range_offset_m + limits_.range_sigma_m * rng.normal();
+    range = std::round(range / m_.range_resolution_m) * m_.range_resolution_m;
+    if (range < limits_.min_range_m || range > limits_.max_range_m) {
+      ++stats_.out_of_range;
+      return;
+    }
+    const Eigen::Vector3d p_internal = origin + (range - range_offset_m) * dir;
+    const Eigen::Vector3d p = m_.T_output_internal * p_internal;
+    LidarPoint pt;
+    pt.x = static_cast<float>(p.x());
+    pt.y = static_cast<float>(p.y());
+    pt.z = static_cast<float>(p.z());
+    pt.intensity = static_cast<float>(std::round(255.0 * hit.reflectivity * cos_inc));
+    pt.offset_ns = static_cast<std::uint32_t>(t - start_);
+    pt.ring = ring;
+    scan_.points.push_back(pt);
+    if (returns_ != nullptr) returns_->push_back(RayReturn{group, beam, t, range, pt.intensity});
+    ++stats_.returns;
+  }
+
+  /// Time of the sweep's first ray (-1 before any) and of its last (the nominal start before any).
+  [[nodiscard]] StampNs first_t() const { return first_t_; }
+  [[nodiscard]] StampNs last_t() const { return last_t_; }
+
+ private:
+  /// Pose cache: consecutive rays often share a firing time (an Ouster column).
+  const Eigen::Isometry3d& pose_at(StampNs t) {
+    if (!have_cache_ || t != cached_t_) {
+      const KinematicState s = trajectory_.evaluate(t);
+      Eigen::Isometry3d T_world_imu = Eigen::Isometry3d::Identity();
+      T_world_imu.linear() = s.q_world_body.toRotationMatrix();
+      T_world_imu.translation() = s.p_world;
+      T_world_internal_ = T_world_imu * config_.T_imu_lidar * m_.T_output_internal;
+      cached_t_ = t;
+      have_cache_ = true;
+    }
+    return T_world_internal_;
+  }
+
+  const Scene& scene_;
+  const Trajectory& trajectory_;
+  const ScanSimConfig& config_;
+  const LidarModel& m_;
+  Limits limits_;
+  std::size_t k_;
+  StampNs start_;
+  StampNs first_t_ = -1;
+  StampNs last_t_;
+  LidarScan& scan_;
+  SweepStats& stats_;
+  std::vector<RayReturn>* returns_;
+  StampNs cached_t_ = -1;
+  bool have_cache_ = false;
+  Eigen::Isometry3d T_world_internal_ = Eigen::Isometry3d::Identity();
+};
+
+/// Casts a spinning LiDAR's sweep k, [start, next_start): its firing groups (a fixed count per
+/// sweep for an Ouster, those starting in the interval otherwise), every beam of each.
+void cast_spinning(const ScanSimConfig& config, double sweep_period_ns, std::size_t k,
+                   StampNs start, StampNs next_start, LidarScan& scan, SweepCaster& caster) {
+  const LidarModel& m = config.model;
+  const double rev_ns = sweep_period_ns;
+  const double ccw = m.clockwise ? -1.0 : 1.0;
+  const std::size_t nb = m.beams.size();
+  std::uint64_t g_begin = 0;
+  std::uint64_t g_end = 0;
+  if (m.groups_per_sweep > 0) {
+    g_begin = static_cast<std::uint64_t>(k) * static_cast<std::uint64_t>(m.groups_per_sweep);
+    g_end = g_begin + static_cast<std::uint64_t>(m.groups_per_sweep);
+  } else {
+    const double rel0 = static_cast<double>(start - config.first_sweep_ns);
+    const double rel1 = static_cast<double>(next_start - config.first_sweep_ns);
+    g_begin = static_cast<std::uint64_t>(std::ceil(rel0 / m.group_period_ns));
+    g_end = static_cast<std::uint64_t>(std::ceil(rel1 / m.group_period_ns));
+  }
+  scan.points.reserve((g_end - g_begin) * nb);
+  for (std::uint64_t g = g_begin; g < g_end; ++g) {
+    // Group time on the global firing grid (kept exact over long sequences).
+    const double group_rel_ns = static_cast<double>(g) * m.group_period_ns;
+    const StampNs t_group =
+        config.first_sweep_ns + static_cast<StampNs>(std::llround(group_rel_ns));
+    for (std::size_t b = 0; b < nb; ++b) {
+      const Beam& beam = m.beams[b];
+      const StampNs t = t_group + beam.time_offset_ns;
+      // Head angle: Ouster reports the encoder angle of the column; a Velodyne turns
+      // continuously, so each firing sees its own angle.
+      double head;
+      if (m.groups_per_sweep > 0) {
+        head = kTwoPi * static_cast<double>(g % static_cast<std::uint64_t>(m.groups_per_sweep)) /
+               m.groups_per_sweep;
+      } else {
+        head = kTwoPi * std::fmod(group_rel_ns + beam.time_offset_ns, rev_ns) / rev_ns;
+      }
+      const double theta_e = ccw * head;
+      const double theta = theta_e + beam.azimuth_offset_rad;
+      const double ce = std::cos(beam.elevation_rad);
+      const Eigen::Vector3d dir(std::cos(theta) * ce, std::sin(theta) * ce,
+                                std::sin(beam.elevation_rad));
+      const double n = m.beam_origin_offset_m;
+      const Eigen::Vector3d origin(n * std::cos(theta_e), n * std::sin(theta_e), 0.0);
+      caster.cast(t, origin, dir, n, m.ring_of_beam[b], g * nb + b, g,
+                  static_cast<std::uint32_t>(b));
+    }
+  }
+}
+
+/// Casts a Livox sweep k: its share of the non-repetitive pattern's points.
+void cast_livox(const ScanSimConfig& config, std::size_t k, LidarScan& scan, SweepCaster& caster) {
+  const LidarModel& m = config.model;
+  const double dt_ns = 1e9 / m.points_per_second;
+  const auto per_sweep =
+      static_cast<std::uint64_t>(std::llround(m.points_per_second / m.frame_rate_hz));
+  const std::uint64_t n0 = static_cast<std::uint64_t>(k) * per_sweep;
+  scan.points.reserve(per_sweep);
+  for (std::uint64_t n = n0; n < n0 + per_sweep; ++n) {
+    const double rel_ns = static_cast<double>(n) * dt_ns;
+    const StampNs t = config.first_sweep_ns + static_cast<StampNs>(std::llround(rel_ns));
+    const Eigen::Vector3d dir = livox_direction(m, n, rel_ns * 1e-9);
+    caster.cast(t, Eigen::Vector3d::Zero(), dir, 0.0,
+                static_cast<std::uint16_t>(n % static_cast<std::uint64_t>(m.lines)), n, n,
+                static_cast<std::uint32_t>(n % static_cast<std::uint64_t>(m.lines)));
+  }
+}
+
 }  // namespace
 
 ScanSimulator::ScanSimulator(const Scene& scene, const Trajectory& trajectory, ScanSimConfig config)
@@ -83,138 +255,24 @@ LidarScan ScanSimulator::sweep(std::size_t k, SweepStats* stats_out) const {
 
 LidarScan ScanSimulator::sweep(std::size_t k, SweepStats* stats_out,
                                std::vector<RayReturn>* returns) const {
-  const LidarModel& m = config_.model;
   LidarScan scan;
   SweepStats stats;
   const StampNs start = sweep_start_ns(k);
-  const StampNs next_start = sweep_start_ns(k + 1);
-
-  // Pose cache: consecutive rays often share a firing time (an Ouster column).
-  StampNs cached_t = -1;
-  bool have_cache = false;
-  Eigen::Isometry3d T_world_internal = Eigen::Isometry3d::Identity();
-  auto pose_at = [&](StampNs t) -> const Eigen::Isometry3d& {
-    if (!have_cache || t != cached_t) {
-      const KinematicState s = trajectory_.evaluate(t);
-      Eigen::Isometry3d T_world_imu = Eigen::Isometry3d::Identity();
-      T_world_imu.linear() = s.q_world_body.toRotationMatrix();
-      T_world_imu.translation() = s.p_world;
-      T_world_internal = T_world_imu * config_.T_imu_lidar * m.T_output_internal;
-      cached_t = t;
-      have_cache = true;
-    }
-    return T_world_internal;
-  };
-
-  StampNs first_t = -1;
-  StampNs last_t = start;
-  // Casts one ray defined in the model's internal frame; origin_offset_m is added to the
-  // reported range (Ouster beam origin).
-  auto cast = [&](StampNs t, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
-                  double range_offset_m, std::uint16_t ring, std::uint64_t ray_index,
-                  std::uint64_t group, std::uint32_t beam) {
-    ++stats.rays;
-    if (first_t < 0) first_t = t;
-    last_t = t;
-    const Eigen::Isometry3d& T = pose_at(t);
-    Ray ray{T * origin, T.linear() * dir};
-    Hit hit;
-    const double max_s = max_range_m_ - range_offset_m + 4.0 * range_sigma_m_;
-    if (!scene_.intersect(ray, 1e-6, max_s, hit)) {
-      ++stats.out_of_range;
-      return;
-    }
-    RayRandom rng(config_.seed, k, ray_index);
-    const double cos_inc = std::abs(hit.normal.dot(ray.direction));
-    if (cos_inc < 0.02 || rng.uniform() < config_.noise.dropout_probability) {
-      ++stats.dropped_noise;
-      return;
-    }
-    double range = hit.distance + range_offset_m + range_sigma_m_ * rng.normal();
-    range = std::round(range / m.range_resolution_m) * m.range_resolution_m;
-    if (range < min_range_m_ || range > max_range_m_) {
-      ++stats.out_of_range;
-      return;
-    }
-    const Eigen::Vector3d p_internal = origin + (range - range_offset_m) * dir;
-    const Eigen::Vector3d p = m.T_output_internal * p_internal;
-    LidarPoint pt;
-    pt.x = static_cast<float>(p.x());
-    pt.y = static_cast<float>(p.y());
-    pt.z = static_cast<float>(p.z());
-    pt.intensity = static_cast<float>(std::round(255.0 * hit.reflectivity * cos_inc));
-    pt.offset_ns = static_cast<std::uint32_t>(t - start);
-    pt.ring = ring;
-    scan.points.push_back(pt);
-    if (returns != nullptr) returns->push_back(RayReturn{group, beam, t, range, pt.intensity});
-    ++stats.returns;
-  };
-
-  if (m.pattern == LidarPattern::kSpinning) {
-    const double rev_ns = sweep_period_ns_;
-    const double ccw = m.clockwise ? -1.0 : 1.0;
-    const std::size_t nb = m.beams.size();
-    // Firing groups of this sweep: fixed count (Ouster) or those starting in [start, next_start).
-    std::uint64_t g_begin = 0;
-    std::uint64_t g_end = 0;
-    if (m.groups_per_sweep > 0) {
-      g_begin = static_cast<std::uint64_t>(k) * static_cast<std::uint64_t>(m.groups_per_sweep);
-      g_end = g_begin + static_cast<std::uint64_t>(m.groups_per_sweep);
-    } else {
-      const double rel0 = static_cast<double>(start - config_.first_sweep_ns);
-      const double rel1 = static_cast<double>(next_start - config_.first_sweep_ns);
-      g_begin = static_cast<std::uint64_t>(std::ceil(rel0 / m.group_period_ns));
-      g_end = static_cast<std::uint64_t>(std::ceil(rel1 / m.group_period_ns));
-    }
-    scan.points.reserve((g_end - g_begin) * nb);
-    for (std::uint64_t g = g_begin; g < g_end; ++g) {
-      // Group time on the global firing grid (kept exact over long sequences).
-      const double group_rel_ns = static_cast<double>(g) * m.group_period_ns;
-      const StampNs t_group =
-          config_.first_sweep_ns + static_cast<StampNs>(std::llround(group_rel_ns));
-      for (std::size_t b = 0; b < nb; ++b) {
-        const Beam& beam = m.beams[b];
-        const StampNs t = t_group + beam.time_offset_ns;
-        // Head angle: Ouster reports the encoder angle of the column; a Velodyne turns
-        // continuously, so each firing sees its own angle.
-        double head;
-        if (m.groups_per_sweep > 0) {
-          head = kTwoPi * static_cast<double>(g % static_cast<std::uint64_t>(m.groups_per_sweep)) /
-                 m.groups_per_sweep;
-        } else {
-          head = kTwoPi * std::fmod(group_rel_ns + beam.time_offset_ns, rev_ns) / rev_ns;
-        }
-        const double theta_e = ccw * head;
-        const double theta = theta_e + beam.azimuth_offset_rad;
-        const double ce = std::cos(beam.elevation_rad);
-        const Eigen::Vector3d dir(std::cos(theta) * ce, std::sin(theta) * ce,
-                                  std::sin(beam.elevation_rad));
-        const double n = m.beam_origin_offset_m;
-        const Eigen::Vector3d origin(n * std::cos(theta_e), n * std::sin(theta_e), 0.0);
-        cast(t, origin, dir, n, m.ring_of_beam[b], g * nb + b, g, static_cast<std::uint32_t>(b));
-      }
-    }
+  SweepCaster caster(
+      scene_, trajectory_, config_,
+      {.min_range_m = min_range_m_, .max_range_m = max_range_m_, .range_sigma_m = range_sigma_m_},
+      k, start, scan, stats, returns);
+  if (config_.model.pattern == LidarPattern::kSpinning) {
+    cast_spinning(config_, sweep_period_ns_, k, start, sweep_start_ns(k + 1), scan, caster);
   } else {
-    const double dt_ns = 1e9 / m.points_per_second;
-    const auto per_sweep =
-        static_cast<std::uint64_t>(std::llround(m.points_per_second / m.frame_rate_hz));
-    const std::uint64_t n0 = static_cast<std::uint64_t>(k) * per_sweep;
-    scan.points.reserve(per_sweep);
-    for (std::uint64_t n = n0; n < n0 + per_sweep; ++n) {
-      const double rel_ns = static_cast<double>(n) * dt_ns;
-      const StampNs t = config_.first_sweep_ns + static_cast<StampNs>(std::llround(rel_ns));
-      const Eigen::Vector3d dir = livox_direction(m, n, rel_ns * 1e-9);
-      cast(t, Eigen::Vector3d::Zero(), dir, 0.0,
-           static_cast<std::uint16_t>(n % static_cast<std::uint64_t>(m.lines)), n, n,
-           static_cast<std::uint32_t>(n % static_cast<std::uint64_t>(m.lines)));
-    }
+    cast_livox(config_, k, scan, caster);
   }
 
   // Offsets are relative to the first firing of the sweep.
-  scan.start_ns = first_t >= 0 ? first_t : start;
+  scan.start_ns = caster.first_t() >= 0 ? caster.first_t() : start;
   const auto shift = static_cast<std::uint32_t>(scan.start_ns - start);
   for (LidarPoint& p : scan.points) p.offset_ns -= shift;
-  scan.end_ns = last_t;
+  scan.end_ns = caster.last_t();
   if (stats_out != nullptr) *stats_out = stats;
   return scan;
 }
