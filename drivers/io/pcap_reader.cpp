@@ -248,93 +248,111 @@ struct PcapReader::Impl {
     Bytes l4;
     IpAddress source;
     IpAddress destination;
-    const Bytes ip = net->bytes;
     if (net->ethertype == kEthertypeIpv4) {
-      if (ip.size() < kIpv4MinHeaderBytes || (ip[0] >> 4) != 4) {
-        ++counters.malformed;
-        return false;
-      }
-      constexpr std::uint8_t kIhlMask = 0x0F;
-      constexpr std::size_t kWordBytes = 4;
-      const std::size_t header = static_cast<std::size_t>(ip[0] & kIhlMask) * kWordBytes;
-      constexpr std::size_t kTotalLengthOffset = 2;
-      constexpr std::size_t kIdOffset = 4;
-      constexpr std::size_t kFlagsOffset = 6;
-      constexpr std::size_t kProtocolOffset = 9;
-      constexpr std::size_t kSourceOffset = 12;
-      constexpr std::size_t kDestinationOffset = 16;
-      std::size_t total = load_be<std::uint16_t>(ip.data() + kTotalLengthOffset);
-      const std::uint8_t protocol = ip[kProtocolOffset];
-      const std::uint16_t flags = load_be<std::uint16_t>(ip.data() + kFlagsOffset);
-      const bool more = (flags & kIpv4MoreFragments) != 0;
-      const std::size_t frag_offset = (flags & kIpv4FragmentOffsetMask) * kFragmentUnitBytes;
-      if (header < kIpv4MinHeaderBytes || total < header || total > ip.size()) {
-        if (!udp_length_fits_capture(ip, header, protocol, more || frag_offset != 0)) {
-          ++counters.malformed;
-          return false;
-        }
-        ++counters.ipv4_length_quirks;
-        total = ip.size();
-      }
-      if (protocol != kProtocolUdp) {
-        ++counters.non_udp;
-        return false;
-      }
-      source.family = destination.family = IpAddress::Family::kV4;
-      std::copy_n(ip.data() + kSourceOffset, 4, source.octets.begin());
-      std::copy_n(ip.data() + kDestinationOffset, 4, destination.octets.begin());
-      const Bytes body = ip.subspan(header, total - header);
-      if (more || frag_offset != 0) {
-        l4 = add_fragment(ip.data() + kSourceOffset, ip.data() + kDestinationOffset,
-                          load_be<std::uint16_t>(ip.data() + kIdOffset), protocol, frag_offset,
-                          body, more);
-        if (l4.empty()) return false;
-      } else {
-        l4 = body;
-      }
+      if (!ipv4_payload(net->bytes, l4, source, destination)) return false;
     } else if (net->ethertype == kEthertypeIpv6) {
-      if (ip.size() < kIpv6HeaderBytes || (ip[0] >> 4) != 6) {
-        ++counters.malformed;
-        return false;
-      }
-      constexpr std::size_t kPayloadLengthOffset = 4;
-      constexpr std::size_t kNextHeaderOffset = 6;
-      constexpr std::size_t kSourceOffset = 8;
-      constexpr std::size_t kDestinationOffset = 24;
-      const std::size_t end =
-          kIpv6HeaderBytes + load_be<std::uint16_t>(ip.data() + kPayloadLengthOffset);
-      if (end > ip.size()) {
-        ++counters.malformed;
-        return false;
-      }
-      std::uint8_t next = ip[kNextHeaderOffset];
-      std::size_t at = kIpv6HeaderBytes;
-      while (next == kIpv6HopByHop || next == kIpv6Routing || next == kIpv6DestinationOptions) {
-        constexpr std::size_t kExtensionUnitBytes = 8;
-        if (at + 2 > end) {
-          ++counters.malformed;
-          return false;
-        }
-        const std::size_t length = (static_cast<std::size_t>(ip[at + 1]) + 1) * kExtensionUnitBytes;
-        next = ip[at];
-        at += length;
-        if (at > end) {
-          ++counters.malformed;
-          return false;
-        }
-      }
-      if (next != kProtocolUdp) {
-        ++counters.non_udp;  // includes fragmented IPv6, which is not reassembled
-        return false;
-      }
-      source.family = destination.family = IpAddress::Family::kV6;
-      std::copy_n(ip.data() + kSourceOffset, 16, source.octets.begin());
-      std::copy_n(ip.data() + kDestinationOffset, 16, destination.octets.begin());
-      l4 = ip.subspan(at, end - at);
+      if (!ipv6_payload(net->bytes, l4, source, destination)) return false;
     } else {
       ++counters.non_udp;
       return false;
     }
+    return udp_datagram(l4, source, destination, stamp_ns, out);
+  }
+
+  /// The layer-4 bytes and addresses of an IPv4 packet carrying UDP, reassembled when it is the
+  /// last fragment of a datagram; false otherwise (counters updated).
+  bool ipv4_payload(Bytes ip, Bytes& l4, IpAddress& source, IpAddress& destination) {
+    if (ip.size() < kIpv4MinHeaderBytes || (ip[0] >> 4) != 4) {
+      ++counters.malformed;
+      return false;
+    }
+    constexpr std::uint8_t kIhlMask = 0x0F;
+    constexpr std::size_t kWordBytes = 4;
+    const std::size_t header = static_cast<std::size_t>(ip[0] & kIhlMask) * kWordBytes;
+    constexpr std::size_t kTotalLengthOffset = 2;
+    constexpr std::size_t kIdOffset = 4;
+    constexpr std::size_t kFlagsOffset = 6;
+    constexpr std::size_t kProtocolOffset = 9;
+    constexpr std::size_t kSourceOffset = 12;
+    constexpr std::size_t kDestinationOffset = 16;
+    std::size_t total = load_be<std::uint16_t>(ip.data() + kTotalLengthOffset);
+    const std::uint8_t protocol = ip[kProtocolOffset];
+    const std::uint16_t flags = load_be<std::uint16_t>(ip.data() + kFlagsOffset);
+    const bool more = (flags & kIpv4MoreFragments) != 0;
+    const std::size_t frag_offset = (flags & kIpv4FragmentOffsetMask) * kFragmentUnitBytes;
+    if (header < kIpv4MinHeaderBytes || total < header || total > ip.size()) {
+      if (!udp_length_fits_capture(ip, header, protocol, more || frag_offset != 0)) {
+        ++counters.malformed;
+        return false;
+      }
+      ++counters.ipv4_length_quirks;
+      total = ip.size();
+    }
+    if (protocol != kProtocolUdp) {
+      ++counters.non_udp;
+      return false;
+    }
+    source.family = destination.family = IpAddress::Family::kV4;
+    std::copy_n(ip.data() + kSourceOffset, 4, source.octets.begin());
+    std::copy_n(ip.data() + kDestinationOffset, 4, destination.octets.begin());
+    const Bytes body = ip.subspan(header, total - header);
+    if (!more && frag_offset == 0) {
+      l4 = body;
+      return true;
+    }
+    l4 = add_fragment(ip.data() + kSourceOffset, ip.data() + kDestinationOffset,
+                      load_be<std::uint16_t>(ip.data() + kIdOffset), protocol, frag_offset, body,
+                      more);
+    return !l4.empty();
+  }
+
+  /// The layer-4 bytes and addresses of an IPv6 packet carrying UDP (after any hop-by-hop,
+  /// routing and destination-options headers); false otherwise (counters updated).
+  bool ipv6_payload(Bytes ip, Bytes& l4, IpAddress& source, IpAddress& destination) {
+    if (ip.size() < kIpv6HeaderBytes || (ip[0] >> 4) != 6) {
+      ++counters.malformed;
+      return false;
+    }
+    constexpr std::size_t kPayloadLengthOffset = 4;
+    constexpr std::size_t kNextHeaderOffset = 6;
+    constexpr std::size_t kSourceOffset = 8;
+    constexpr std::size_t kDestinationOffset = 24;
+    const std::size_t end =
+        kIpv6HeaderBytes + load_be<std::uint16_t>(ip.data() + kPayloadLengthOffset);
+    if (end > ip.size()) {
+      ++counters.malformed;
+      return false;
+    }
+    std::uint8_t next = ip[kNextHeaderOffset];
+    std::size_t at = kIpv6HeaderBytes;
+    while (next == kIpv6HopByHop || next == kIpv6Routing || next == kIpv6DestinationOptions) {
+      constexpr std::size_t kExtensionUnitBytes = 8;
+      if (at + 2 > end) {
+        ++counters.malformed;
+        return false;
+      }
+      const std::size_t length = (static_cast<std::size_t>(ip[at + 1]) + 1) * kExtensionUnitBytes;
+      next = ip[at];
+      at += length;
+      if (at > end) {
+        ++counters.malformed;
+        return false;
+      }
+    }
+    if (next != kProtocolUdp) {
+      ++counters.non_udp;  // includes fragmented IPv6, which is not reassembled
+      return false;
+    }
+    source.family = destination.family = IpAddress::Family::kV6;
+    std::copy_n(ip.data() + kSourceOffset, 16, source.octets.begin());
+    std::copy_n(ip.data() + kDestinationOffset, 16, destination.octets.begin());
+    l4 = ip.subspan(at, end - at);
+    return true;
+  }
+
+  /// The UDP datagram in `l4` if it is well formed and passes the filter (counters updated).
+  bool udp_datagram(Bytes l4, const IpAddress& source, const IpAddress& destination,
+                    StampNs stamp_ns, UdpDatagram& out) {
     constexpr std::size_t kLengthOffset = 4;
     if (l4.size() < kUdpHeaderBytes) {
       ++counters.malformed;
