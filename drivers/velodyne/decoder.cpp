@@ -49,6 +49,70 @@ bool product_matches(Model model, std::uint8_t id) {
   return id == product_id(model);
 }
 
+/// Checks a data packet's block flags, azimuths, timestamp and return mode, and reads them.
+PacketStatus read_header(const std::uint8_t* p, std::array<std::uint16_t, kBlocksPerPacket>& raw_az,
+                         std::uint32_t& us, ReturnMode& mode) {
+  for (int b = 0; b < kBlocksPerPacket; ++b) {
+    const std::uint8_t* block = p + kBlockStride * static_cast<std::size_t>(b);
+    if (load_le<std::uint16_t>(block) != kBlockFlag) return PacketStatus::kBadBlockFlag;
+    raw_az[b] = load_le<std::uint16_t>(block + 2);
+    if (raw_az[b] >= kFullCircleCdeg) return PacketStatus::kBadAzimuth;
+  }
+  us = load_le<std::uint32_t>(p + kTimestampOffset);
+  if (us >= kUsPerHour) return PacketStatus::kBadTimestamp;
+  const std::uint8_t mode_byte = p[kReturnModeOffset];
+  mode = ReturnMode::kStrongest;
+  if (mode_byte == static_cast<std::uint8_t>(ReturnMode::kLast)) {
+    mode = ReturnMode::kLast;
+  } else if (mode_byte == static_cast<std::uint8_t>(ReturnMode::kDual)) {
+    mode = ReturnMode::kDual;
+  } else if (mode_byte != static_cast<std::uint8_t>(ReturnMode::kStrongest) && mode_byte != 0) {
+    return PacketStatus::kUnknownReturnMode;
+  }
+  return PacketStatus::kOk;
+}
+
+/// Per block: the base azimuth [0.01 deg] and the azimuth step over one block duration, by the
+/// configured interpolation.
+void block_azimuths(const DecoderConfig& config, bool dual,
+                    const std::array<std::uint16_t, kBlocksPerPacket>& raw_az,
+                    std::array<std::uint16_t, kBlocksPerPacket>& base,
+                    std::array<float, kBlocksPerPacket>& step) {
+  const int stride = dual ? 2 : 1;
+  if (config.interpolation == AzimuthInterpolation::kFiringTime) {
+    float previous = 0.0F;
+    base = raw_az;
+    const int groups = kBlocksPerPacket / stride;
+    std::array<float, kBlocksPerPacket> group_step{};
+    for (int g = 0; g < groups; ++g) {
+      if (g + 1 < groups) {
+        const std::int32_t d =
+            (kFullCircleCdeg + raw_az[(g + 1) * stride] - raw_az[g * stride]) % kFullCircleCdeg;
+        previous = static_cast<float>(d);
+      }
+      group_step[g] = previous;
+    }
+    for (int b = 0; b < kBlocksPerPacket; ++b) step[b] = group_step[b / stride];
+    return;
+  }
+  // tier4/nebula @ 606ac41 vlp16/vlp32 decoders: a chained "next azimuth", zero step for the
+  // block after the last one with a successor.
+  std::uint16_t next = 0;
+  float last_step = 0.0F;
+  const int zero_block = config.model == Model::kVlp16 ? kBlocksPerPacket - stride
+                                                       : kBlocksPerPacket - 4 * (stride - 1) - 1;
+  for (int b = 0; b < kBlocksPerPacket; ++b) {
+    base[b] = b == 0 ? raw_az[0] : next;
+    if (b < kBlocksPerPacket - stride) {
+      next = raw_az[b + stride];
+      step[b] = static_cast<float>((kFullCircleCdeg + next - base[b]) % kFullCircleCdeg);
+      last_step = step[b];
+    } else {
+      step[b] = b == zero_block ? 0.0F : last_step;
+    }
+  }
+}
+
 }  // namespace
 
 std::string_view to_string(PacketStatus status) {
@@ -130,24 +194,10 @@ PacketStatus Decoder::decode(Bytes payload, StampNs reference_ns, std::vector<De
   if (payload.size() != kDataPacketSize) return PacketStatus::kWrongSize;
   const std::uint8_t* p = payload.data();
   std::array<std::uint16_t, kBlocksPerPacket> raw_az{};
-  for (int b = 0; b < kBlocksPerPacket; ++b) {
-    const std::uint8_t* block = p + kBlockStride * static_cast<std::size_t>(b);
-    if (load_le<std::uint16_t>(block) != kBlockFlag) return PacketStatus::kBadBlockFlag;
-    raw_az[b] = load_le<std::uint16_t>(block + 2);
-    if (raw_az[b] >= kFullCircleCdeg) return PacketStatus::kBadAzimuth;
-  }
-  const auto us = load_le<std::uint32_t>(p + kTimestampOffset);
-  if (us >= kUsPerHour) return PacketStatus::kBadTimestamp;
-  const std::uint8_t mode_byte = p[kReturnModeOffset];
-  const std::uint8_t product = p[kProductIdOffset];
+  std::uint32_t us = 0;
   ReturnMode mode = ReturnMode::kStrongest;
-  if (mode_byte == static_cast<std::uint8_t>(ReturnMode::kLast)) {
-    mode = ReturnMode::kLast;
-  } else if (mode_byte == static_cast<std::uint8_t>(ReturnMode::kDual)) {
-    mode = ReturnMode::kDual;
-  } else if (mode_byte != static_cast<std::uint8_t>(ReturnMode::kStrongest) && mode_byte != 0) {
-    return PacketStatus::kUnknownReturnMode;
-  }
+  if (const PacketStatus s = read_header(p, raw_az, us, mode); s != PacketStatus::kOk) return s;
+  const std::uint8_t product = p[kProductIdOffset];
   const bool mismatch = !product_matches(config_.model, product);
   if (mismatch && product_name(product).empty()) return PacketStatus::kWrongProduct;
   const std::size_t lasers_needed =
@@ -169,39 +219,7 @@ PacketStatus Decoder::decode(Bytes payload, StampNs reference_ns, std::vector<De
   // Per block: base azimuth [0.01 deg] and the azimuth step over one block duration.
   std::array<std::uint16_t, kBlocksPerPacket> base{};
   std::array<float, kBlocksPerPacket> step{};
-  const int stride = dual ? 2 : 1;
-  if (config_.interpolation == AzimuthInterpolation::kFiringTime) {
-    float previous = 0.0F;
-    base = raw_az;
-    const int groups = kBlocksPerPacket / stride;
-    std::array<float, kBlocksPerPacket> group_step{};
-    for (int g = 0; g < groups; ++g) {
-      if (g + 1 < groups) {
-        const std::int32_t d =
-            (kFullCircleCdeg + raw_az[(g + 1) * stride] - raw_az[g * stride]) % kFullCircleCdeg;
-        previous = static_cast<float>(d);
-      }
-      group_step[g] = previous;
-    }
-    for (int b = 0; b < kBlocksPerPacket; ++b) step[b] = group_step[b / stride];
-  } else {
-    // tier4/nebula @ 606ac41 vlp16/vlp32 decoders: a chained "next azimuth", zero step for
-    // the block after the last one with a successor.
-    std::uint16_t next = 0;
-    float last_step = 0.0F;
-    const int zero_block = config_.model == Model::kVlp16 ? kBlocksPerPacket - stride
-                                                          : kBlocksPerPacket - 4 * (stride - 1) - 1;
-    for (int b = 0; b < kBlocksPerPacket; ++b) {
-      base[b] = b == 0 ? raw_az[0] : next;
-      if (b < kBlocksPerPacket - stride) {
-        next = raw_az[b + stride];
-        step[b] = static_cast<float>((kFullCircleCdeg + next - base[b]) % kFullCircleCdeg);
-        last_step = step[b];
-      } else {
-        step[b] = b == zero_block ? 0.0F : last_step;
-      }
-    }
-  }
+  block_azimuths(config_, dual, raw_az, base, step);
 
   const double min_range = config_.min_range_m;
   const double max_range = config_.max_range_m;
