@@ -27,6 +27,17 @@ endfunction()
 
 add_subdirectory(unit)
 add_subdirectory(integration)
+
+# Layout rules of issue 13 (tools/check-layout): no tools/ header included by a library, no
+# function over 120 lines; and the checker's own tests (tests/layout/).
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+add_test(NAME LayoutCheck.Tree
+         COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/tools/check-layout
+                 --root ${PROJECT_SOURCE_DIR})
+add_test(NAME LayoutCheck.CheckerSelfTest
+         COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/layout/test_check_layout.py)
+set_tests_properties(LayoutCheck.Tree LayoutCheck.CheckerSelfTest
+                     PROPERTIES LABELS "unit+layout" TIMEOUT 120)
 # Tests against real peers (Fast DDS reader, QEMU guest with vcan, ...), added as they appear.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/interop/CMakeLists.txt)
   add_subdirectory(interop)
