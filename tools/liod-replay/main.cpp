@@ -97,21 +97,17 @@ class ReplaySink final : public liod::LiveOdometrySink {
   std::size_t resets_ = 0;
 };
 
-/// Feeds every event of `source` to `live` in arrival order; IMU samples as the daemon's IMU thread
-/// does: corrupt readings dropped, then the axes remapped. Returns the dropped readings.
+/// Feeds every event of `source` to `live` in arrival order; IMU samples through the daemon's
+/// IMU thread's ImuConditioner (corrupt readings dropped, then imu.rotation). Returns the dropped
+/// readings.
 std::size_t replay(liod::tools::InputSource& source, const liod::config::ImuInputConfig& imu_cfg,
                    liod::LiveOdometry& live, ReplaySink& sink, bool quiet) {
   liod::tools::InputEvent event;
   std::size_t scans_seen = 0;
-  std::size_t imu_implausible = 0;
+  liod::ImuConditioner conditioner(imu_cfg.rotation);
   while (source.next(event)) {
     if (event.kind == liod::tools::InputEvent::Kind::kImu) {
-      if (!liod::plausible_imu(event.imu)) {
-        ++imu_implausible;
-        continue;
-      }
-      liod::setup::remap_imu_axes(imu_cfg, event.imu);
-      live.push_imu(event.imu, event.received_ns, sink);
+      if (conditioner.condition(event.imu)) live.push_imu(event.imu, event.received_ns, sink);
       continue;
     }
     live.push_scan(event.scan, event.received_ns, sink);
@@ -123,7 +119,7 @@ std::size_t replay(liod::tools::InputSource& source, const liod::config::ImuInpu
   }
   live.process_ready(sink);
   if (!quiet && ::isatty(STDERR_FILENO) == 1) std::fputs("\n", stderr);
-  return imu_implausible;
+  return conditioner.implausible();
 }
 
 /// The human-readable summary line (not with --quiet).

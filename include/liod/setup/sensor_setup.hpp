@@ -49,11 +49,4 @@ inline std::expected<std::string, std::string> apply_metadata_extrinsic(
          "] m";
 }
 
-/// Applies imu.rotation (R_imu_device) to one sample: device axes -> liod's IMU frame.
-inline void remap_imu_axes(const config::ImuInputConfig& imu, ImuSample& s) {
-  if (imu.rotation.isIdentity(0.0)) return;
-  s.accel_mps2 = imu.rotation * s.accel_mps2;
-  s.gyro_radps = imu.rotation * s.gyro_radps;
-}
-
 }  // namespace liod::setup
