@@ -1,7 +1,9 @@
 // No heap allocation (and no free) in steady state: the ring, the recycling channel and the
-// notifier on one thread and across two threads, counted by a replaced global allocator.
+// notifier on one thread and across two threads, and the estimator's ThreadExecutor (pool and
+// background lane), counted by a replaced global allocator.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -14,6 +16,7 @@
 #include "liod/runtime/notifier.hpp"
 #include "liod/runtime/recycling_channel.hpp"
 #include "liod/runtime/spsc_ring.hpp"
+#include "liod/runtime/thread_executor.hpp"
 
 namespace liod::runtime {
 namespace {
@@ -199,6 +202,32 @@ TEST(RuntimeAlloc, ClockMapperMapsWithoutAllocating) {
   EXPECT_EQ(c.releases, 0U);
   EXPECT_GT(placed, 30'000U);
   EXPECT_EQ(mapper->counters().clock_jumps, 1U);
+}
+
+// The estimator's executor: parallel_for over the pool and posts to the background lane (the
+// map's rebuilds) allocate nothing once the threads run.
+TEST(RuntimeAlloc, ThreadExecutorSteadyState) {
+  if (!kAllocCountingEnabled) GTEST_SKIP() << "allocation counting is off under sanitizers";
+  struct Task final : BackgroundTask {
+    void run() noexcept override { runs.fetch_add(1, std::memory_order_acq_rel); }
+    std::atomic<int> runs{0};
+  };
+  ThreadExecutor e({.pool_threads = 2, .background_lane = true});
+  std::array<std::uint64_t, 4> sums{};
+  Task task;
+  auto cycle = [&](int k) {
+    e.parallel_for(sums.size(), [&](std::size_t i) { sums[i] += i + 1; });
+    e.post(task);
+    while (task.runs.load(std::memory_order_acquire) != k) std::this_thread::yield();
+  };
+  int k = 0;
+  while (k < 100) cycle(++k);  // warm-up
+  AllocCountScope scope;
+  while (k < 5'100) cycle(++k);
+  const AllocCounts c = scope.stop();
+  EXPECT_EQ(c.allocations, 0U);
+  EXPECT_EQ(c.releases, 0U);
+  EXPECT_EQ(sums[3], 4U * 5'100U);
 }
 
 }  // namespace
