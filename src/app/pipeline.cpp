@@ -35,6 +35,7 @@
 #include "liod/runtime/notifier.hpp"
 #include "liod/runtime/recycling_channel.hpp"
 #include "liod/runtime/spsc_ring.hpp"
+#include "liod/runtime/thread_executor.hpp"
 #include "liod/runtime/thread_role.hpp"
 #include "liod/setup/sensor_setup.hpp"
 
@@ -130,7 +131,10 @@ class LivePipeline final : public Pipeline {
     time_offset_ns_ = from_seconds(cfg_.odometry.extrinsic.time_offset);
     host_stamps_ = cfg_.publish.stamp_source == "host";
     imu_gap_ns_ = from_seconds(cfg_.runtime.imu_gap);
-    auto odo = Odometry::create(cfg_.odometry, &steady_ns);
+    executor_.emplace(runtime::ThreadExecutorConfig::for_estimator(
+        cfg_.odometry.update.num_threads, cfg_.odometry.map.background_rebuild,
+        runtime::ThreadRole::kEstimator));
+    auto odo = Odometry::create(cfg_.odometry, &steady_ns, *executor_);
     if (!odo) return std::unexpected(odo.error());
     live_.emplace(config::live_odometry_config(cfg_), std::move(*odo));
     live_sink_.self = this;
@@ -931,6 +935,8 @@ class LivePipeline final : public Pipeline {
   std::unique_ptr<drivers::sensor::LidarStream> lidar_stream_;
   std::optional<drivers::io::UdpReceiver> lidar_rx_;
   std::unique_ptr<ImuSource> imu_source_;  // polled by the IMU thread only
+  // The estimator's pool and map-rebuild threads (outlive live_, which uses them).
+  std::optional<runtime::ThreadExecutor> executor_;
   // Estimator thread only (initialized_ mirrors its state, the atomics below its counters).
   std::optional<LiveOdometry> live_;
   std::optional<publish::DdsPublisher> publisher_;  // publisher thread only

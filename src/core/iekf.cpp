@@ -41,12 +41,12 @@ void smallest_eigen(const Mat3& M, double& value, Vec3& vector) {
 }  // namespace
 
 Iekf::Iekf(const UpdateConfig& update, const ExtrinsicConfig& extrinsic,
-           double residual_range_factor, double research_displacement_m)
+           double residual_range_factor, double research_displacement_m, Executor& executor)
     : config_(update),
       estimate_extrinsic_(extrinsic.extrinsic_est_en),
       estimate_time_offset_(extrinsic.time_offset_est_en),
       research_displacement_m_(std::max(0.0, research_displacement_m)),
-      model_(update, residual_range_factor) {}
+      model_(update, residual_range_factor, executor) {}
 
 double Iekf::mean_point_displacement_bound(const NavState& a, const NavState& b,
                                            const ScanMotion& motion, double mean_range_m) {

@@ -8,7 +8,6 @@
 #include <functional>
 #include <mutex>
 #include <span>
-#include <thread>
 #include <tuple>
 #include <utility>
 
@@ -277,7 +276,8 @@ void permute_to_preorder(std::vector<Point>& points, std::vector<std::uint32_t>&
 /// balanced tree (median split on the axis of largest spread; the range's node is its middle
 /// element, begin + (end - begin) / 2, its subtrees the halves either side) and stores each
 /// node's split axis at the same offset in `axes` (axes[0] belongs to *base). Touches nothing but
-/// the points and the axes, so the worker thread runs it; link_range() turns the layout into nodes.
+/// the points and the axes, so a background rebuild runs it on the executor's lane; link_range()
+/// turns the layout into nodes.
 void order_range(Point* base, Point* begin, Point* end, std::uint8_t* axes) {
   if (end - begin <= 1) {
     if (begin != end) {
@@ -680,11 +680,20 @@ struct IkdTree::Impl {
     Box box;
     VoxelKey key;
   };
-  enum class JobState : std::uint8_t { kIdle, kPending, kDone };
+  /// kHeld: started while hold_background_rebuilds_for_testing() held it, not yet posted;
+  /// kPending: posted to the executor's background lane; kDone: ordered, waiting for the swap.
+  enum class JobState : std::uint8_t { kIdle, kHeld, kPending, kDone };
+
+  /// The rebuild job the tree posts to its executor's background lane.
+  struct RebuildTask final : BackgroundTask {
+    explicit RebuildTask(Impl& m) : impl(m) {}
+    void run() noexcept override { impl.run_job(); }
+    Impl& impl;
+  };
 
   /// The reservation covers the nodes and every buffer that grows with the tree (a rebuild of the
-  /// whole tree collects every point); capacities survive the swaps with the worker.
-  explicit Impl(const IkdTreeConfig& c) : cfg(c) {
+  /// whole tree collects every point); capacities survive the swaps with the job.
+  Impl(const IkdTreeConfig& c, Executor& e) : cfg(c), executor(&e), task(*this) {
     pool.reserve(c.reserve_nodes);
     flat_buf.reserve(c.reserve_nodes);
     axes_buf.reserve(c.reserve_nodes);
@@ -703,21 +712,19 @@ struct IkdTree::Impl {
     bg_changes.reserve(c.reserve_nodes > 0 ? kReservedLogOps : 0);
   }
 
+  /// A job posted to the lane refers to this tree: wait until it has run (it cannot be taken
+  /// back; it is one subtree's ordering, bounded work).
   ~Impl() {
-    {
-      const std::lock_guard lock(mtx);
-      stop = true;
-    }
-    cv.notify_all();
-    if (worker.joinable()) {
-      worker.join();
-    }
+    std::unique_lock lock(mtx);
+    cv.wait(lock, [this] { return job_state != JobState::kPending; });
   }
 
   Impl(const Impl&) = delete;
   Impl& operator=(const Impl&) = delete;
 
   IkdTreeConfig cfg;
+  Executor* executor;  ///< runs the background rebuilds (never null)
+  RebuildTask task;
   Node* root = nullptr;
   NodePool pool;
   std::vector<Point> flat_buf;
@@ -760,16 +767,17 @@ struct IkdTree::Impl {
   std::vector<std::uint32_t> bg_point_slots;  ///< pre-order positions of bg_points
   bool inserting_below_bg_root = false;       ///< insert_rec has passed bg_root
 
-  // Shared with the worker; guarded by mtx.
+  bool hold = false;      ///< test hook: a job started meanwhile is not posted (kHeld)
+  bool job_held = false;  ///< job_state is kHeld (this thread's copy, read without the lock)
+
+  // Shared with the job on the executor's lane; guarded by mtx (the job_* buffers belong to the
+  // job from the post until it sets kDone).
   std::mutex mtx;
   std::condition_variable cv;
   JobState job_state = JobState::kIdle;
-  bool stop = false;
-  bool hold = false;  ///< test hook: the worker leaves a pending job alone
   std::vector<Point> job_points;
   std::vector<std::uint32_t> job_point_slots;
   std::vector<std::uint8_t> job_axes;
-  std::thread worker;
 
   // ---- criteria and rebuilds ------------------------------------------------------------------
 
@@ -855,13 +863,14 @@ struct IkdTree::Impl {
     rebuild_in_place(slot, inside);
   }
 
-  /// Hands the valid points of *slot to the worker, which puts them in pre-order and orders them
-  /// (order_range); the old subtree stays live until finish_background() links the result into
-  /// its nodes, so a background rebuild needs no pool nodes beyond the tree's own ([ikd] Alg. 4
-  /// "ParRebuild" with the node creation moved to the swap: the pool's high-water mark is the
-  /// tree's largest size, not the tree plus a copy of the rebuilt subtree). The old subtree's
-  /// nodes are collected here, in the same walk as its points; the writes until the swap log the
-  /// nodes that join or leave it (bg_changes), so the swap walks no tree.
+  /// Hands the valid points of *slot to a job on the executor's background lane, which puts them
+  /// in pre-order and orders them (order_range); the old subtree stays live until
+  /// finish_background() links the result into its nodes, so a background rebuild needs no pool
+  /// nodes beyond the tree's own ([ikd] Alg. 4 "ParRebuild" with the node creation moved to the
+  /// swap: the pool's high-water mark is the tree's largest size, not the tree plus a copy of the
+  /// rebuilt subtree). The old subtree's nodes are collected here, in the same walk as its
+  /// points; the writes until the swap log the nodes that join or leave it (bg_changes), so the
+  /// swap walks no tree.
   void start_background(Node*& slot) {
     Node* c = slot;
     collect_subtree(c, bg_points, bg_point_slots, bg_nodes, node_slots);
@@ -876,48 +885,47 @@ struct IkdTree::Impl {
       a->on_rebuild_path = true;
     }
     bg_log.clear();
-    if (!worker.joinable()) {
-      worker = std::thread([this] { worker_loop(); });
-    }
     {
       const std::lock_guard lock(mtx);
       job_points.swap(bg_points);
       job_point_slots.swap(bg_point_slots);
       job_axes.swap(bg_axes);
+      job_state = JobState::kHeld;
+    }
+    job_held = true;
+    if (!hold) {
+      post_job();
+    }
+  }
+
+  /// Posts the held job to the executor's lane (an inline executor runs it here).
+  void post_job() {
+    job_held = false;
+    {
+      const std::lock_guard lock(mtx);
       job_state = JobState::kPending;
     }
+    executor->post(task);
+  }
+
+  /// The job, on the executor's lane. kDone is set and notified under the lock, so the tree (and
+  /// this task) may be destroyed as soon as a waiter sees it.
+  void run_job() noexcept {
+    permute_to_preorder(job_points, job_point_slots);
+    order_points(job_points, job_axes);  // axes already sized by start_background: no allocation
+    const std::lock_guard lock(mtx);
+    job_state = JobState::kDone;
     cv.notify_all();
   }
 
-  void worker_loop() {
-    std::vector<Point> points;
-    std::vector<std::uint32_t> point_slots;
-    std::vector<std::uint8_t> axes;
-    std::unique_lock lock(mtx);
-    for (;;) {
-      cv.wait(lock, [this] { return stop || (job_state == JobState::kPending && !hold); });
-      if (stop) {
-        return;
-      }
-      points.swap(job_points);
-      point_slots.swap(job_point_slots);
-      axes.swap(job_axes);
-      lock.unlock();
-      permute_to_preorder(points, point_slots);
-      order_points(points, axes);  // axes already sized by start_background: no allocation
-      lock.lock();
-      points.swap(job_points);
-      point_slots.swap(job_point_slots);
-      axes.swap(job_axes);
-      job_state = JobState::kDone;
-      cv.notify_all();
-    }
-  }
-
-  /// Swaps in a finished background rebuild; with `wait`, blocks until it is finished.
+  /// Swaps in a finished background rebuild; with `wait`, blocks until it is finished (posting
+  /// a held job first).
   void poll_background(bool wait) {
     if (!bg_active) {
       return;
+    }
+    if (wait && job_held) {
+      post_job();
     }
     {
       std::unique_lock lock(mtx);
@@ -933,8 +941,8 @@ struct IkdTree::Impl {
     finish_background();
   }
 
-  /// Links the worker's ordered points into the old subtree's nodes (the ones collected at the
-  /// start with bg_changes applied, sorted by address; those left over go back to the pool),
+  /// Links the background job's ordered points into the old subtree's nodes (the ones collected at
+  /// the start with bg_changes applied, sorted by address; those left over go back to the pool),
   /// replays the logged operations onto the rebuilt subtree, swaps it in and refreshes the
   /// ancestors ([ikd] Alg. 4, "ParRebuild", last steps).
   void finish_background() {
@@ -1305,15 +1313,17 @@ std::expected<void, std::string> IkdTree::validate(const IkdTreeConfig& c) {
   return {};
 }
 
-std::expected<IkdTree, std::string> IkdTree::create(const IkdTreeConfig& config) {
+std::expected<IkdTree, std::string> IkdTree::create(const IkdTreeConfig& config,
+                                                    Executor& executor) {
   if (auto ok = validate(config); !ok) {
     return std::unexpected(ok.error());
   }
-  return IkdTree(config);
+  return IkdTree(config, executor);
 }
 
-IkdTree::IkdTree() : IkdTree(IkdTreeConfig{}) {}
-IkdTree::IkdTree(const IkdTreeConfig& config) : impl_(std::make_unique<Impl>(config)) {}
+IkdTree::IkdTree() : IkdTree(IkdTreeConfig{}, inline_executor()) {}
+IkdTree::IkdTree(const IkdTreeConfig& config, Executor& executor)
+    : impl_(std::make_unique<Impl>(config, executor)) {}
 IkdTree::~IkdTree() = default;
 IkdTree::IkdTree(IkdTree&& other) noexcept = default;
 IkdTree& IkdTree::operator=(IkdTree&& other) noexcept = default;
@@ -1570,11 +1580,11 @@ void IkdTree::sync_rebuild() {
 }
 
 void IkdTree::hold_background_rebuilds_for_testing(bool hold) {
-  {
-    const std::lock_guard lock(impl_->mtx);
-    impl_->hold = hold;
+  Impl& m = *impl_;
+  m.hold = hold;
+  if (!hold && m.job_held) {
+    m.post_job();
   }
-  impl_->cv.notify_all();
 }
 
 bool IkdTree::rebuild_in_progress() const {

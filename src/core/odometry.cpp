@@ -61,12 +61,13 @@ const char* to_string(OdometryStatus status) {
 }
 
 struct Odometry::Impl {
-  Impl(const OdometryConfig& c, MonotonicClockNs clk, IkdTree&& tree)
+  Impl(const OdometryConfig& c, MonotonicClockNs clk, Executor& executor, IkdTree&& tree)
       : config(c),
         clock(clk),
         initializer(c.init, c.imu, c.extrinsic),
         propagator(c.imu),
-        iekf(c.update, c.extrinsic),
+        iekf(c.update, c.extrinsic, PointToPlaneModel::kDefaultResidualRangeFactor,
+             Iekf::kDefaultResearchDisplacement_m, executor),
         map(std::move(tree)) {
     search = [this](const Eigen::Vector3f& q, int k, std::vector<Eigen::Vector3f>& out,
                     std::vector<float>& sq) {
@@ -319,7 +320,7 @@ struct Odometry::Impl {
 };
 
 std::expected<Odometry, std::string> Odometry::create(const OdometryConfig& c,
-                                                      MonotonicClockNs clock) {
+                                                      MonotonicClockNs clock, Executor& executor) {
   std::string e;
   const MapConfig& m = c.map;
   if (e.empty()) e = check(m.det_range > 0.0, "mapping.det_range", m.det_range, "must be > 0 m");
@@ -339,9 +340,9 @@ std::expected<Odometry, std::string> Odometry::create(const OdometryConfig& c,
   tc.background_rebuild = m.background_rebuild;
   tc.swap_only_on_sync = m.deterministic_rebuild;
   tc.reserve_nodes = map_reserve_nodes(m);
-  auto tree = IkdTree::create(tc);
+  auto tree = IkdTree::create(tc, executor);
   if (!tree) return std::unexpected("odometry config: map: " + tree.error());
-  return Odometry(std::make_unique<Impl>(c, clock, std::move(*tree)));
+  return Odometry(std::make_unique<Impl>(c, clock, executor, std::move(*tree)));
 }
 
 Odometry::Odometry(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}

@@ -161,8 +161,9 @@ double point_to_plane_residual(const NavState& x, const ScanMotion& motion, cons
   return ModelFrame(x, motion).residual(plane, p_lidar, h);
 }
 
-PointToPlaneModel::PointToPlaneModel(const UpdateConfig& config, double residual_range_factor)
-    : config_(config), residual_range_factor_(residual_range_factor) {
+PointToPlaneModel::PointToPlaneModel(const UpdateConfig& config, double residual_range_factor,
+                                     Executor& executor)
+    : config_(config), executor_(&executor), residual_range_factor_(residual_range_factor) {
   const int n_threads = std::max(1, config_.num_threads);
   config_.num_threads = n_threads;
   config_.knn = std::clamp(config_.knn, 3, kMaxKnn);
@@ -171,18 +172,9 @@ PointToPlaneModel::PointToPlaneModel(const UpdateConfig& config, double residual
     c.neighbors.reserve(static_cast<std::size_t>(config_.knn));
     c.sq_dist.reserve(static_cast<std::size_t>(config_.knn));
   }
-  workers_.reserve(static_cast<std::size_t>(n_threads - 1));
-  for (int i = 1; i < n_threads; ++i) workers_.emplace_back([this] { worker_loop(); });
 }
 
-PointToPlaneModel::~PointToPlaneModel() {
-  {
-    const std::lock_guard lock(mutex_);
-    stop_ = true;
-  }
-  start_cv_.notify_all();
-  for (std::thread& t : workers_) t.join();
-}
+PointToPlaneModel::~PointToPlaneModel() = default;
 
 void PointToPlaneModel::evaluate(const NavState& x, const ScanMotion& motion,
                                  std::span<const Eigen::Vector3f> points_lidar,
@@ -208,14 +200,13 @@ void PointToPlaneModel::evaluate(const NavState& x, const ScanMotion& motion,
   points_ = points_lidar;
   search_ = &search;
   search_neighbors_ = search_neighbors;
-  const int n_chunks = static_cast<int>(chunks_.size());
-  if (n_chunks == 1 || points_lidar.size() < chunks_.size()) {
-    for (int c = 0; c < n_chunks; ++c) chunks_[static_cast<std::size_t>(c)].sums.clear();
+  const std::size_t n_chunks = chunks_.size();
+  if (n_chunks == 1 || points_lidar.size() < n_chunks) {
     // Too few points to split: chunk 0 covers everything when there is a single chunk; else
     // run every chunk here (empty chunks cost nothing).
-    for (int c = 0; c < n_chunks; ++c) process_chunk(c);
+    for (std::size_t c = 0; c < n_chunks; ++c) process_chunk(c);
   } else {
-    run_parallel(n_chunks);
+    executor_->parallel_for(n_chunks, [this](std::size_t c) { process_chunk(c); });
   }
   for (const ChunkBuffers& c : chunks_) out.add(c.sums);
   x_ = nullptr;
@@ -223,14 +214,14 @@ void PointToPlaneModel::evaluate(const NavState& x, const ScanMotion& motion,
   search_ = nullptr;
 }
 
-void PointToPlaneModel::process_chunk(int chunk) {
-  ChunkBuffers& buf = chunks_[static_cast<std::size_t>(chunk)];
+void PointToPlaneModel::process_chunk(std::size_t chunk) {
+  ChunkBuffers& buf = chunks_[chunk];
   buf.sums.clear();
   buf.pending = 0;
   const std::size_t n = points_.size();
   const std::size_t n_chunks = chunks_.size();
-  const std::size_t begin = n * static_cast<std::size_t>(chunk) / n_chunks;
-  const std::size_t end = n * (static_cast<std::size_t>(chunk) + 1) / n_chunks;
+  const std::size_t begin = n * chunk / n_chunks;
+  const std::size_t end = n * (chunk + 1) / n_chunks;
   const double max_sq_dist = config_.max_neighbor_distance * config_.max_neighbor_distance;
   const ModelFrame frame(*x_, *motion_);
   Vec13 h;
@@ -283,40 +274,6 @@ void PointToPlaneModel::ChunkBuffers::flush() {
   sums.HtH.selfadjointView<Eigen::Upper>().rankUpdate(block);
   sums.Htr.noalias() += block * residuals.head(pending);
   pending = 0;
-}
-
-void PointToPlaneModel::worker_loop() {
-  std::uint64_t seen = 0;
-  std::unique_lock lock(mutex_);
-  while (true) {
-    start_cv_.wait(lock, [&] { return stop_ || generation_ != seen; });
-    if (stop_) return;
-    seen = generation_;
-    while (next_task_ < n_tasks_) {
-      const int task = next_task_++;
-      lock.unlock();
-      process_chunk(task);
-      lock.lock();
-      if (++done_tasks_ == n_tasks_) done_cv_.notify_all();
-    }
-  }
-}
-
-void PointToPlaneModel::run_parallel(int n_tasks) {
-  std::unique_lock lock(mutex_);
-  n_tasks_ = n_tasks;
-  next_task_ = 0;
-  done_tasks_ = 0;
-  ++generation_;
-  start_cv_.notify_all();
-  while (next_task_ < n_tasks_) {
-    const int task = next_task_++;
-    lock.unlock();
-    process_chunk(task);
-    lock.lock();
-    ++done_tasks_;
-  }
-  done_cv_.wait(lock, [&] { return done_tasks_ == n_tasks_; });
 }
 
 }  // namespace liod

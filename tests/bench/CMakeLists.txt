@@ -12,8 +12,9 @@ function(liod_add_benchmark name)
   set_tests_properties(${name}_smoke PROPERTIES LABELS bench TIMEOUT 300)
 endfunction()
 find_package(nanoflann REQUIRED)
-liod_add_benchmark(bench_ikd_tree SOURCES bench_ikd_tree.cpp DEPS liod_core nanoflann::nanoflann)
-liod_add_benchmark(bench_odometry SOURCES bench_odometry.cpp DEPS liod_core liod_sim)
+liod_add_benchmark(bench_ikd_tree SOURCES bench_ikd_tree.cpp DEPS liod_core liod_runtime
+                   nanoflann::nanoflann)
+liod_add_benchmark(bench_odometry SOURCES bench_odometry.cpp DEPS liod_core liod_runtime liod_sim)
 liod_add_benchmark(bench_hesai SOURCES ${PROJECT_SOURCE_DIR}/tests/unit/drivers/hesai/bench_hesai.cpp
                    DEPS liod_drivers_hesai)
 liod_add_benchmark(bench_livox SOURCES ${PROJECT_SOURCE_DIR}/tests/unit/drivers/livox/bench_livox.cpp

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "liod/core/ikd_tree.hpp"
+#include "liod/runtime/thread_executor.hpp"
 
 namespace {
 
@@ -165,8 +166,10 @@ liod::IkdTreeConfig ikd_config() {
   return c;
 }
 
+/// The trees' background rebuilds run on a lane thread, as in the daemon.
 IkdTree make_tree() {
-  auto t = IkdTree::create(ikd_config());
+  static liod::runtime::ThreadExecutor lane({.pool_threads = 0, .background_lane = true});
+  auto t = IkdTree::create(ikd_config(), lane);
   return std::move(*t);
 }
 

@@ -1,8 +1,10 @@
-// Per-scan cost of liod::Odometry::process end to end on one core: a short OS1-64 1024x10 street
-// drive simulated in-process once (liod::sim::Simulation), the first kWarmupScans bundles build
-// the map, then every benchmark iteration processes the next bundle. When the sequence runs out
-// the estimator is rebuilt and warmed up again with the timer paused. Counters give the mean
-// stage breakdown (OdometryResult::timing) per timed scan [ms].
+// Per-scan cost of liod::Odometry::process end to end: a short OS1-64 1024x10 street drive
+// simulated in-process once (liod::sim::Simulation), the first kWarmupScans bundles build the
+// map, then every benchmark iteration processes the next bundle. When the sequence runs out the
+// estimator is rebuilt and warmed up again with the timer paused. The argument is
+// update.num_threads; the estimator runs on a runtime::ThreadExecutor as in the daemon (a pool
+// thread per residual chunk beyond the caller's, a lane thread for the map's rebuilds). Counters
+// give the mean stage breakdown (OdometryResult::timing) per timed scan [ms].
 
 #include <benchmark/benchmark.h>
 
@@ -14,6 +16,7 @@
 
 #include "liod/core/odometry.hpp"
 #include "liod/core/scan_imu_sync.hpp"
+#include "liod/runtime/thread_executor.hpp"
 #include "liod/sim/simulation.hpp"
 
 namespace {
@@ -78,12 +81,18 @@ const std::vector<ScanBundle>& bundles() {
   return b;
 }
 
-/// A fresh estimator (single-threaded update, liod-sim's extrinsic) after the warm-up bundles.
-std::optional<Odometry> warmed_up_odometry() {
+/// The estimator's config: liod-sim's extrinsic, `num_threads` residual chunks.
+liod::OdometryConfig odometry_config(int num_threads) {
   liod::OdometryConfig c;
   c.extrinsic.extrinsic_T = Eigen::Vector3d(0.0, 0.0, 0.1);
-  c.update.num_threads = 1;
-  auto odo = Odometry::create(c, &steady_now_ns);
+  c.update.num_threads = num_threads;
+  return c;
+}
+
+/// A fresh estimator on `executor` after the warm-up bundles.
+std::optional<Odometry> warmed_up_odometry(const liod::OdometryConfig& c,
+                                           liod::Executor& executor) {
+  auto odo = Odometry::create(c, &steady_now_ns, executor);
   if (!odo) return std::nullopt;
   for (std::size_t i = 0; i < kWarmupScans && i < bundles().size(); ++i) odo->process(bundles()[i]);
   return std::move(*odo);
@@ -95,7 +104,10 @@ void BM_OdometryProcessScan(benchmark::State& state) {
     state.SkipWithError("simulation gave too few scans");
     return;
   }
-  std::optional<Odometry> odo = warmed_up_odometry();
+  const liod::OdometryConfig config = odometry_config(static_cast<int>(state.range(0)));
+  liod::runtime::ThreadExecutor executor(liod::runtime::ThreadExecutorConfig::for_estimator(
+      config.update.num_threads, config.map.background_rebuild));
+  std::optional<Odometry> odo = warmed_up_odometry(config, executor);
   if (!odo) {
     state.SkipWithError("default odometry config rejected");
     return;
@@ -108,7 +120,8 @@ void BM_OdometryProcessScan(benchmark::State& state) {
   for (auto _ : state) {
     if (next == b.size()) {
       state.PauseTiming();
-      odo = warmed_up_odometry();
+      odo.reset();  // before its successor: one estimator at a time on the executor
+      odo = warmed_up_odometry(config, executor);
       next = kWarmupScans;
       state.ResumeTiming();
     }
@@ -143,6 +156,10 @@ void BM_OdometryProcessScan(benchmark::State& state) {
   state.counters["updated"] = avg(updated);
   state.counters["map_points"] = static_cast<double>(odo->map_size());
 }
-BENCHMARK(BM_OdometryProcessScan)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_OdometryProcessScan)
+    ->ArgName("num_threads")
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace

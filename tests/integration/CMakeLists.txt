@@ -12,8 +12,8 @@ target_compile_definitions(test_liod_replay_tool PRIVATE
                            LIOD_REPLAY_BIN="$<TARGET_FILE:liod-replay>")
 add_dependencies(test_liod_replay_tool liod-sim liod-replay)
 # The whole estimator on sequences simulated in-process.
-liod_add_test(test_odometry SOURCES test_odometry.cpp DEPS liod_core liod_sim liod_eval
-              LABELS integration core TIMEOUT 300)
+liod_add_test(test_odometry SOURCES test_odometry.cpp DEPS liod_core liod_runtime liod_sim
+              liod_eval LABELS integration core TIMEOUT 300)
 # Steady-state heap use of Odometry::process() (replaces the global allocation functions).
 liod_add_test(test_odometry_alloc SOURCES test_odometry_alloc.cpp DEPS liod_core liod_sim
               LABELS integration core TIMEOUT 120)

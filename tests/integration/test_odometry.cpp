@@ -15,9 +15,11 @@
 #include <thread>
 #include <vector>
 
+#include "liod/core/executor.hpp"
 #include "liod/core/odometry.hpp"
 #include "liod/core/scan_imu_sync.hpp"
 #include "liod/eval/metrics.hpp"
+#include "liod/runtime/thread_executor.hpp"
 #include "liod/sim/simulation.hpp"
 #include "sim_bundles.hpp"
 
@@ -110,8 +112,9 @@ struct OdoRun {
 };
 
 OdoRun run_odometry(std::span<const ScanBundle> bundles,
-                    const OdometryConfig& config = odometry_config()) {
-  auto odo = Odometry::create(config);
+                    const OdometryConfig& config = odometry_config(),
+                    Executor& executor = inline_executor()) {
+  auto odo = Odometry::create(config, nullptr, executor);
   EXPECT_TRUE(odo.has_value()) << odo.error();
   OdoRun out;
   if (!odo) return out;
@@ -423,11 +426,8 @@ const std::expected<Sequence, std::string>& short_street() {
 
 // 5. Determinism: two instances, the same input, bit-identical output.
 
-TEST(Odometry, SameInputGivesBitIdenticalPoses) {
-  const auto& seq = short_street();
-  ASSERT_TRUE(seq.has_value()) << seq.error();
-  const OdoRun a = run_odometry(seq->bundles);
-  const OdoRun b = run_odometry(seq->bundles);
+/// Both runs gave the same bits: status, state, covariance, iterations, map size per scan.
+void expect_bit_identical(const OdoRun& a, const OdoRun& b) {
   ASSERT_EQ(a.results.size(), b.results.size());
   ASSERT_GT(a.count(OdometryStatus::kTracking), a.results.size() / 2);
   for (std::size_t i = 0; i < a.results.size(); ++i) {
@@ -447,6 +447,55 @@ TEST(Odometry, SameInputGivesBitIdenticalPoses) {
     EXPECT_EQ(a.results[i].health.iterations, b.results[i].health.iterations) << "scan " << i;
     EXPECT_EQ(a.results[i].health.map_points, b.results[i].health.map_points) << "scan " << i;
   }
+}
+
+TEST(Odometry, SameInputGivesBitIdenticalPoses) {
+  const auto& seq = short_street();
+  ASSERT_TRUE(seq.has_value()) << seq.error();
+  expect_bit_identical(run_odometry(seq->bundles), run_odometry(seq->bundles));
+}
+
+/// Forwards to another executor and counts the work handed to it (on the estimator's thread).
+class CountingExecutor final : public Executor {
+ public:
+  explicit CountingExecutor(Executor& inner) : inner_(inner) {}
+  std::size_t concurrency() const noexcept override { return inner_.concurrency(); }
+  void parallel_for(std::size_t n, FunctionRef<void(std::size_t)> task) override {
+    ++parallel_fors;
+    inner_.parallel_for(n, task);
+  }
+  void post(BackgroundTask& task) override {
+    ++posts;
+    inner_.post(task);
+  }
+  std::size_t parallel_fors = 0;
+  std::size_t posts = 0;
+
+ private:
+  Executor& inner_;
+};
+
+// The executor provides threads, not results: with deterministic rebuilds (as liod-replay runs),
+// two residual chunks and background rebuilds give the same bits on the inline executor and on
+// threads (a pool thread beside the caller, a lane thread for the map's rebuilds). Under
+// ThreadSanitizer in tools/test too.
+TEST(Odometry, InlineAndThreadedExecutorsGiveBitIdenticalResults) {
+  const auto& seq = short_street();
+  ASSERT_TRUE(seq.has_value()) << seq.error();
+  OdometryConfig config = odometry_config();
+  config.update.num_threads = 2;
+  config.map.background_rebuild = true;
+  config.map.deterministic_rebuild = true;
+  CountingExecutor on_caller(inline_executor());
+  runtime::ThreadExecutor threads({.pool_threads = 1, .background_lane = true});
+  CountingExecutor on_threads(threads);
+  const OdoRun a = run_odometry(seq->bundles, config, on_caller);
+  const OdoRun b = run_odometry(seq->bundles, config, on_threads);
+  EXPECT_GT(on_threads.parallel_fors, 0U);
+  EXPECT_GT(on_threads.posts, 0U) << "the sequence must exercise background rebuilds";
+  EXPECT_EQ(on_caller.parallel_fors, on_threads.parallel_fors);
+  EXPECT_EQ(on_caller.posts, on_threads.posts);
+  expect_bit_identical(a, b);
 }
 
 // The early pose (before the map insert, what the daemon publishes) is the result's pose, for
@@ -510,9 +559,10 @@ TEST(Odometry, TwoResidualThreadsTrackLikeOne) {
   ASSERT_TRUE(seq.has_value()) << seq.error();
   OdometryConfig two = odometry_config();
   two.update.num_threads = 2;
+  runtime::ThreadExecutor threads({.pool_threads = 1, .background_lane = true});
   const OdoRun one = run_odometry(seq->bundles);
-  const OdoRun a = run_odometry(seq->bundles, two);
-  const OdoRun b = run_odometry(seq->bundles, two);
+  const OdoRun a = run_odometry(seq->bundles, two, threads);
+  const OdoRun b = run_odometry(seq->bundles, two, threads);
   ASSERT_EQ(a.poses.size(), one.poses.size());
   ASSERT_EQ(a.poses.size(), b.poses.size());
   ASSERT_GT(a.poses.size(), 30U);

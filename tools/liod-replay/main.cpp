@@ -20,6 +20,7 @@
 #include "liod/core/odometry.hpp"
 #include "liod/dataset/trajectory_io.hpp"
 #include "liod/eval/streaming_summary.hpp"
+#include "liod/runtime/thread_executor.hpp"
 #include "liod/setup/cli.hpp"
 #include "liod/setup/sensor_setup.hpp"
 
@@ -112,7 +113,11 @@ int run(int argc, char** argv) {
   liod::OdometryConfig oc = cfg->odometry;
   oc.map.deterministic_rebuild = true;
 
-  auto odo_or = liod::Odometry::create(oc, &steady_now_ns);
+  // The estimator's threads, as the daemon gives them: a pool thread per residual chunk beyond
+  // this one, a lane for the map's rebuilds (the trajectory is the same on any executor).
+  liod::runtime::ThreadExecutor executor(liod::runtime::ThreadExecutorConfig::for_estimator(
+      oc.update.num_threads, oc.map.background_rebuild));
+  auto odo_or = liod::Odometry::create(oc, &steady_now_ns, executor);
   if (!odo_or) {
     std::fprintf(stderr, "liod-replay: %s\n", odo_or.error().c_str());
     return 2;

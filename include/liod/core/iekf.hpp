@@ -62,7 +62,8 @@ struct IekfResult {
   math::Vec3 min_info_rot_dir = math::Vec3::UnitX();
 };
 
-/// The update step. Not thread-safe (holds the measurement model's buffers and worker pool).
+/// The update step. Not thread-safe (holds the measurement model's buffers); owns no thread (the
+/// model's chunks run on the executor it is given).
 class Iekf {
  public:
   /// Default re-search threshold [m] on the bound of the mean world-point displacement since the
@@ -70,9 +71,12 @@ class Iekf {
   /// planes (fitted over ~0.5-1 m patches) stay the ones a new search would find.
   static constexpr double kDefaultResearchDisplacement_m = 0.05;
 
+  /// `executor` runs the measurement model's update.num_threads chunks (PointToPlaneModel); it
+  /// must outlive the filter.
   Iekf(const UpdateConfig& update, const ExtrinsicConfig& extrinsic,
        double residual_range_factor = PointToPlaneModel::kDefaultResidualRangeFactor,
-       double research_displacement_m = kDefaultResearchDisplacement_m);
+       double research_displacement_m = kDefaultResearchDisplacement_m,
+       Executor& executor = inline_executor());
 
   /// Upper bound [m] on the mean over points_lidar of |p_w(a) - p_w(b)|, the world point under
   /// states a and b (point_to_world with `motion`; first order in the time-offset change):

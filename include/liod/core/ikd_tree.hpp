@@ -8,18 +8,20 @@
 /// frame), in metres. The tree stores points only, no payload.
 ///
 /// Thread-safety: an IkdTree is not safe for concurrent calls. All public methods (writes and
-/// queries) must come from one thread at a time (the estimator's). When
-/// IkdTreeConfig::background_rebuild is on, the tree owns one extra worker thread that rebuilds
-/// large unbalanced subtrees ([ikd] Sec. III-C, "parallel rebuild"); that thread never touches the
-/// live tree: it only orders a snapshot of the subtree's points into the layout of a balanced
-/// tree (the expensive median splits). The swap happens on the caller's thread inside the next
-/// write call or sync_rebuild(): the ordered points are linked into the old subtree's nodes (the
+/// queries) must come from one thread at a time (the estimator's). The tree owns no thread: when
+/// IkdTreeConfig::background_rebuild is on, it posts the rebuilds of large unbalanced subtrees
+/// ([ikd] Sec. III-C, "parallel rebuild") to the background lane of the Executor it was created
+/// with (liod/core/executor.hpp; one job at a time). The job never touches the live tree: it
+/// only orders a snapshot of the subtree's points into the layout of a balanced tree (the
+/// expensive median splits). The swap happens on the caller's thread inside the next write call
+/// or sync_rebuild(): the ordered points are linked into the old subtree's nodes (the
 /// node list collected when the rebuild started, with the nodes that joined or left the subtree
 /// meanwhile applied, in address order; O(n), no tree walk) and the operations logged meanwhile
 /// are replayed, so a rebuild never holds a second copy of the subtree's nodes. With
 /// background_rebuild off the tree is fully single-threaded and deterministic; with
 /// IkdTreeConfig::swap_only_on_sync the swap waits for sync_rebuild(), so a caller that syncs at
-/// fixed points is deterministic too.
+/// fixed points is deterministic too, and gets the same tree on any executor (an InlineExecutor
+/// runs the job when it is posted, a runtime::ThreadExecutor on its lane thread).
 
 #include <Eigen/Core>
 #include <cstddef>
@@ -30,6 +32,8 @@
 #include <span>
 #include <string>
 #include <vector>
+
+#include "liod/core/executor.hpp"
 
 namespace liod {
 
@@ -60,7 +64,7 @@ struct IkdTreeConfig {
   /// Subtrees with fewer nodes than this are never checked against the criteria (tiny subtrees
   /// are cheap to search however they look). Must be >= 3.
   std::size_t min_check_size = 10;
-  /// N_max of [ikd]: subtrees of at least this many nodes are rebuilt by the worker thread (when
+  /// N_max of [ikd]: subtrees of at least this many nodes are rebuilt in the background (when
   /// background_rebuild is on); smaller ones are rebuilt in place. Must be >= 1.
   std::size_t background_rebuild_min_size = 1500;
   /// Nodes the pool reserves when the tree is created (its first chunk). The memory is left
@@ -68,11 +72,12 @@ struct IkdTreeConfig {
   /// not resident memory; a tree that outgrows it adds chunks of 8192 nodes, one allocation each.
   /// 0: no reservation. Must be <= 2^28.
   std::size_t reserve_nodes = 0;
-  /// Rebuild large subtrees in a second thread. Off: everything runs on the caller's thread and
-  /// results (tree shape included) are deterministic.
+  /// Rebuild large subtrees as jobs on the executor's background lane (a second thread with a
+  /// runtime::ThreadExecutor). Off: everything runs on the caller's thread and results (tree
+  /// shape included) are deterministic.
   bool background_rebuild = true;
   /// With background_rebuild: a finished rebuild is swapped in only by sync_rebuild(), not by
-  /// whichever write call follows the worker finishing (which depends on timing). A caller that
+  /// whichever write call follows the job finishing (which depends on timing). A caller that
   /// calls sync_rebuild() at fixed points of its work gets results independent of thread timing
   /// (deterministic) while the rebuilds still run in parallel between those points.
   bool swap_only_on_sync = false;
@@ -90,7 +95,7 @@ struct IkdTreeStats {
   std::size_t touched_nodes = 0;
   std::size_t pool_bytes = 0;           ///< bytes held by the node pool
   std::size_t rebuilds_in_place = 0;    ///< subtree rebuilds done on the caller's thread
-  std::size_t rebuilds_background = 0;  ///< subtree rebuilds completed by the worker thread
+  std::size_t rebuilds_background = 0;  ///< subtree rebuilds done as background jobs
   std::size_t replayed_ops = 0;         ///< logged operations replayed onto rebuilt subtrees
   bool rebuild_in_progress = false;     ///< a background rebuild is pending or running
 };
@@ -121,11 +126,14 @@ class IkdTree {
 
   /// Checks a configuration; the message names the bad field and its value.
   static std::expected<void, std::string> validate(const IkdTreeConfig& config);
-  /// A tree with the given configuration, or the validation error.
-  static std::expected<IkdTree, std::string> create(const IkdTreeConfig& config);
+  /// A tree with the given configuration, or the validation error. Background rebuilds run on
+  /// `executor`'s lane; it must outlive the tree (and whatever the tree is moved into).
+  static std::expected<IkdTree, std::string> create(const IkdTreeConfig& config,
+                                                    Executor& executor = inline_executor());
 
-  /// A tree with the default configuration.
+  /// A tree with the default configuration on the inline executor.
   IkdTree();
+  /// Waits for a background job still running on the executor (it refers to the tree).
   ~IkdTree();
   IkdTree(IkdTree&& other) noexcept;
   IkdTree& operator=(IkdTree&& other) noexcept;
@@ -199,8 +207,9 @@ class IkdTree {
   /// Blocks until a pending background rebuild (if any) has finished, then swaps it in.
   /// Releases a hold set by hold_background_rebuilds_for_testing().
   void sync_rebuild();
-  /// Test hook: while held, the worker thread does not start a pending rebuild, so a test can run
-  /// operations against a rebuild in flight deterministically (they are logged and replayed).
+  /// Test hook: while held, a background rebuild that starts is not posted to the executor (it
+  /// is posted on release or by sync_rebuild()), so a test can run operations against a rebuild
+  /// in flight deterministically (they are logged and replayed), on any executor.
   void hold_background_rebuilds_for_testing(bool hold);
   /// True while a background rebuild is pending (not yet swapped in).
   bool rebuild_in_progress() const;
@@ -218,7 +227,7 @@ class IkdTree {
 
  private:
   struct Impl;
-  explicit IkdTree(const IkdTreeConfig& config);
+  IkdTree(const IkdTreeConfig& config, Executor& executor);
   std::unique_ptr<Impl> impl_;
 };
 

@@ -8,8 +8,13 @@
 /// initial pose); the reported pose is T_world_imu at the scan's end.
 /// Time: an input only. Stage timings come from a monotonic clock the caller injects (the core
 /// reads no clock itself); without one they are 0.
-/// Thread-safety: not thread-safe; one estimator thread owns it. The map may use one background
-/// rebuild thread (map.background_rebuild) and the update update.num_threads - 1 workers.
+/// Thread-safety: not thread-safe; one estimator thread owns it. It owns no thread: the map's
+/// background rebuilds (map.background_rebuild) run on the background lane of the Executor the
+/// caller passes to create(), and the update's update.num_threads residual chunks on its
+/// parallel_for (liod/core/executor.hpp). The config says how many chunks and whether to
+/// rebuild in the background; the executor, on how many threads (none of its own for
+/// InlineExecutor, the default). With map.deterministic_rebuild the results are byte-identical
+/// on every executor.
 
 #include <cstdint>
 #include <expected>
@@ -17,6 +22,7 @@
 #include <span>
 #include <string>
 
+#include "liod/core/executor.hpp"
 #include "liod/core/imu_sample.hpp"
 #include "liod/core/nav_state.hpp"
 #include "liod/core/odometry_config.hpp"
@@ -93,9 +99,12 @@ class EarlyPoseSink {
 
 class Odometry {
  public:
-  /// Validates the config (errors name the field and value).
+  /// Validates the config (errors name the field and value). `executor` runs the parallel and
+  /// background work (see the file comment); the caller keeps it alive for the estimator's
+  /// lifetime (destroy the Odometry first).
   static std::expected<Odometry, std::string> create(const OdometryConfig& config,
-                                                     MonotonicClockNs clock = nullptr);
+                                                     MonotonicClockNs clock = nullptr,
+                                                     Executor& executor = inline_executor());
   Odometry(Odometry&&) noexcept;
   Odometry& operator=(Odometry&&) noexcept;
   ~Odometry();

@@ -47,10 +47,12 @@ struct ExtrinsicConfig {
 struct MapConfig {
   double filter_size_map = 0.5;      ///< on-tree downsampling box side [m]
   double cube_side_length = 1000.0;  ///< side of the local map cube kept around the sensor [m]
-  double det_range = 100.0;        ///< the cube moves when the sensor gets this close to a face [m]
-  double alpha_bal = 0.6;          ///< ikd-Tree balance criterion
-  double alpha_del = 0.5;          ///< ikd-Tree deleted-fraction criterion
-  bool background_rebuild = true;  ///< rebuild large subtrees in a second thread
+  double det_range = 100.0;  ///< the cube moves when the sensor gets this close to a face [m]
+  double alpha_bal = 0.6;    ///< ikd-Tree balance criterion
+  double alpha_del = 0.5;    ///< ikd-Tree deleted-fraction criterion
+  /// Rebuild large subtrees in the background: on the Odometry's executor's lane (a second
+  /// thread with runtime::ThreadExecutor, at once on the caller's with InlineExecutor).
+  bool background_rebuild = true;
   /// Swap a finished background rebuild in only at the start of a scan's map insert (the
   /// rebuild still runs during the update), so that results do not depend on thread timing.
   /// Not a config-file key: liod-replay sets it (same input and config -> identical output);
@@ -71,7 +73,9 @@ struct UpdateConfig {
   /// reported degenerate [1/m^2]; 1e4 means a scan-only standard deviation above 1 cm along
   /// some direction.
   double degenerate_min_info = 1e4;
-  int num_threads = 1;  ///< residual evaluation threads (1 = single core)
+  /// Residual evaluation chunks, run in parallel on the Odometry's executor (one thread each
+  /// with runtime::ThreadExecutor::for_estimator; 1 = single core).
+  int num_threads = 1;
 };
 
 /// Initialisation from the first IMU samples.

@@ -29,14 +29,12 @@
 /// |r| <= residual_range_factor * sqrt(|p| / 1 m) [m], |p| the point's range.
 
 #include <Eigen/Core>
-#include <condition_variable>
 #include <cstdint>
 #include <functional>
-#include <mutex>
 #include <span>
-#include <thread>
 #include <vector>
 
+#include "liod/core/executor.hpp"
 #include "liod/core/nav_state.hpp"
 #include "liod/core/odometry_config.hpp"
 
@@ -44,8 +42,8 @@ namespace liod {
 
 /// Neighbour search in the map (world frame): the k nearest map points of `query` into `out`
 /// (nearest first) and their squared distances [m^2] into `sq_dist`; fewer than k when the map
-/// has fewer. With num_threads > 1 it is called concurrently from several threads and must be
-/// safe for that.
+/// has fewer. With num_threads > 1 on a threaded executor it is called concurrently from several
+/// threads and must be safe for that.
 using NeighborSearch =
     std::function<void(const Eigen::Vector3f& query, int k, std::vector<Eigen::Vector3f>& out,
                        std::vector<float>& sq_dist)>;
@@ -118,18 +116,20 @@ struct NormalEquations {
   }
 };
 
-/// Evaluates all points of a scan. Holds per-point planes and per-thread buffers; not
-/// thread-safe itself (one instance per estimator). With num_threads > 1 a pool of
-/// num_threads - 1 worker threads is created in the constructor and joined in the destructor;
-/// points are split into num_threads contiguous chunks whose sums are added in chunk order, so
-/// results are deterministic for a given thread count. Allocation-free after warm-up.
+/// Evaluates all points of a scan. Holds per-point planes and per-chunk buffers; not
+/// thread-safe itself (one instance per estimator). It owns no thread: with num_threads > 1 the
+/// points are split into num_threads contiguous chunks, run by the executor's parallel_for
+/// (concurrently on a threaded one), whose sums are added in chunk order, so results are
+/// deterministic for a given num_threads, on any executor. Allocation-free after warm-up.
 class PointToPlaneModel {
  public:
   /// FAST-LIO2's robustness factor: |r| <= sqrt(range) / 9.
   static constexpr double kDefaultResidualRangeFactor = 1.0 / 9.0;
 
+  /// `executor` runs the chunks; it must outlive the model.
   explicit PointToPlaneModel(const UpdateConfig& config,
-                             double residual_range_factor = kDefaultResidualRangeFactor);
+                             double residual_range_factor = kDefaultResidualRangeFactor,
+                             Executor& executor = inline_executor());
   ~PointToPlaneModel();
   PointToPlaneModel(const PointToPlaneModel&) = delete;
   PointToPlaneModel& operator=(const PointToPlaneModel&) = delete;
@@ -170,12 +170,10 @@ class PointToPlaneModel {
     /// Adds the pending rows to sums (upper triangle of HtH) and empties the block.
     void flush();
   };
-  void process_chunk(int chunk);
-
-  void worker_loop();
-  void run_parallel(int n_tasks);
+  void process_chunk(std::size_t chunk);
 
   UpdateConfig config_;
+  Executor* executor_;
   double residual_range_factor_;
   std::vector<Plane> planes_;
   std::vector<std::uint8_t> plane_valid_;
@@ -190,17 +188,6 @@ class PointToPlaneModel {
   std::span<const Eigen::Vector3f> points_;
   const NeighborSearch* search_ = nullptr;
   bool search_neighbors_ = false;
-
-  // Worker pool (empty when num_threads <= 1).
-  std::vector<std::thread> workers_;
-  std::mutex mutex_;
-  std::condition_variable start_cv_;
-  std::condition_variable done_cv_;
-  std::uint64_t generation_ = 0;
-  int n_tasks_ = 0;
-  int next_task_ = 0;
-  int done_tasks_ = 0;
-  bool stop_ = false;
 };
 
 }  // namespace liod

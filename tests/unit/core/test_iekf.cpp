@@ -13,6 +13,7 @@
 #include "liod/core/iekf.hpp"
 #include "liod/core/point_to_plane.hpp"
 #include "liod/math/numeric_diff.hpp"
+#include "liod/runtime/thread_executor.hpp"
 
 namespace liod {
 namespace {
@@ -416,6 +417,8 @@ TEST(Iekf, CorridorIsDegenerateAlongItsAxis) {
   EXPECT_GT(P(ErrIdx::kPos, ErrIdx::kPos), 0.5 * 0.01);
 }
 
+// Two chunks on a pool thread and the caller (tools/test runs this under ThreadSanitizer: the
+// search runs concurrently); the same two chunks on the inline executor give the same bits.
 TEST(Iekf, TwoThreadsGiveTheSameUpdate) {
   const NavState truth = base_state();
   ScanMotion motion;
@@ -431,7 +434,10 @@ TEST(Iekf, TwoThreadsGiveTheSameUpdate) {
   Mat24 P2 = P1;
   Iekf single(cfg, ExtrinsicConfig{});
   cfg.num_threads = 2;
-  Iekf dual(cfg, ExtrinsicConfig{});
+  runtime::ThreadExecutor pool({.pool_threads = 1, .background_lane = false});
+  Iekf dual(cfg, ExtrinsicConfig{}, PointToPlaneModel::kDefaultResidualRangeFactor,
+            Iekf::kDefaultResearchDisplacement_m, pool);
+  Iekf dual_inline(cfg, ExtrinsicConfig{});
   const IekfResult r1 = single.update(x1, P1, motion, s->body, s->search);
   const IekfResult r2 = dual.update(x2, P2, motion, s->body, s->search);
   EXPECT_EQ(r1.valid_correspondences, r2.valid_correspondences);
@@ -443,6 +449,12 @@ TEST(Iekf, TwoThreadsGiveTheSameUpdate) {
   Mat24 P3 = diag_cov(0.01, 0.1, 0.0, 0.0, 0.0);
   dual.update(x3, P3, motion, s->body, s->search);
   EXPECT_EQ(boxminus(x3, x2).norm(), 0.0);
+  NavState x4 = boxplus(truth, delta);
+  Mat24 P4 = diag_cov(0.01, 0.1, 0.0, 0.0, 0.0);
+  const IekfResult r4 = dual_inline.update(x4, P4, motion, s->body, s->search);
+  EXPECT_EQ(r4.iterations, r2.iterations);
+  EXPECT_EQ(boxminus(x4, x2).norm(), 0.0);
+  EXPECT_EQ(P4, P2);
 }
 
 TEST(Iekf, ReusesPlanesUnlessTheIterateMovesFar) {

@@ -12,7 +12,9 @@
 #include <tuple>
 #include <vector>
 
+#include "liod/core/executor.hpp"
 #include "liod/core/ikd_tree.hpp"
+#include "liod/runtime/thread_executor.hpp"
 
 namespace liod {
 namespace {
@@ -201,8 +203,15 @@ void expect_invariants(const IkdTree& tree, const std::string& where) {
   ASSERT_TRUE(ok.has_value()) << where << ": " << ok.error();
 }
 
-IkdTree make_tree(const IkdTreeConfig& cfg) {
-  auto t = IkdTree::create(cfg);
+/// The executor the tests' trees rebuild on: a lane thread, as in the daemon (so that tools/test
+/// runs the background rebuilds under ThreadSanitizer).
+Executor& lane_thread() {
+  static runtime::ThreadExecutor executor({.pool_threads = 0, .background_lane = true});
+  return executor;
+}
+
+IkdTree make_tree(const IkdTreeConfig& cfg, Executor& executor = lane_thread()) {
+  auto t = IkdTree::create(cfg, executor);
   EXPECT_TRUE(t.has_value()) << t.error();
   return std::move(*t);
 }
@@ -576,14 +585,15 @@ INSTANTIATE_TEST_SUITE_P(
              std::to_string(case_info.param.n_max) + "Seed" + std::to_string(case_info.param.seed);
     });
 
-/// Operations that arrive while the worker holds a subtree are applied to the live tree (queries
-/// see them at once) and replayed onto the rebuilt subtree before the swap.
-TEST(IkdTreeBackgroundTest, OperationsDuringARebuildAreReplayed) {
+/// Operations that arrive while a background job holds a subtree are applied to the live tree
+/// (queries see them at once) and replayed onto the rebuilt subtree before the swap; the test
+/// hook holds the job on any executor.
+void expect_operations_during_a_rebuild_replayed(Executor& executor) {
   IkdTreeConfig cfg;
   cfg.background_rebuild = true;
   cfg.background_rebuild_min_size = 500;
   cfg.downsample_side_m = 0.5F;
-  IkdTree tree = make_tree(cfg);
+  IkdTree tree = make_tree(cfg, executor);
   Oracle oracle;
   std::mt19937 rng(21);
   for (int i = 0; i < 4000; ++i) {
@@ -634,13 +644,22 @@ TEST(IkdTreeBackgroundTest, OperationsDuringARebuildAreReplayed) {
   }
 }
 
-// A background rebuild orders points in the worker and links them into the old subtree's nodes at
+TEST(IkdTreeBackgroundTest, OperationsDuringARebuildAreReplayed) {
+  expect_operations_during_a_rebuild_replayed(lane_thread());
+}
+
+TEST(IkdTreeBackgroundTest, OperationsDuringARebuildAreReplayedInline) {
+  expect_operations_during_a_rebuild_replayed(inline_executor());
+}
+
+// A background rebuild orders points in its job and links them into the old subtree's nodes at
 // the swap: the pool never holds a second copy of the rebuilt subtree, so the nodes it has ever
 // touched stay at the largest tree size (plus what one batch can add before its rebuilds).
 // swap_only_on_sync: the tree's shape depends only on the operations and the sync points, not
-// on when the worker finishes. Tree B holds its worker until each sync (so every rebuild
-// finishes late); tree A lets it run at once (so rebuilds finish while writes continue). Same
-// operations, same sync points -> the same tree, point for point.
+// on when the job finishes, nor on the executor. Tree B holds its rebuilds until each sync (so
+// every rebuild finishes late); tree A lets them run on the lane thread at once (so rebuilds
+// finish while writes continue); tree C runs them on the inline executor (each done when it is
+// posted). Same operations, same sync points -> the same tree, point for point.
 TEST(IkdTreeBackgroundTest, SwapOnlyOnSyncMakesTheTreeIndependentOfTiming) {
   IkdTreeConfig cfg;
   cfg.background_rebuild = true;
@@ -648,6 +667,7 @@ TEST(IkdTreeBackgroundTest, SwapOnlyOnSyncMakesTheTreeIndependentOfTiming) {
   cfg.swap_only_on_sync = true;
   IkdTree a = make_tree(cfg);
   IkdTree b = make_tree(cfg);
+  IkdTree c = make_tree(cfg, inline_executor());
   std::mt19937 rng(91);
   std::vector<Point> batch;
   std::size_t rebuilds_seen = 0;
@@ -656,29 +676,34 @@ TEST(IkdTreeBackgroundTest, SwapOnlyOnSyncMakesTheTreeIndependentOfTiming) {
     batch.clear();
     for (int i = 0; i < 40; ++i) batch.push_back(random_point(rng, 10.0F) + Point(x0, 0.0F, 0.0F));
     b.hold_background_rebuilds_for_testing(true);
-    for (IkdTree* t : {&a, &b}) {
+    for (IkdTree* t : {&a, &b, &c}) {
       t->add_points(batch, false);
       t->delete_box({Point::Constant(-1e3F), Point(x0 - 2.0F, 1e3F, 1e3F)});
     }
     if (a.rebuild_in_progress()) ++rebuilds_seen;
     ASSERT_EQ(a.rebuild_in_progress(), b.rebuild_in_progress()) << "step " << step;
+    ASSERT_EQ(a.rebuild_in_progress(), c.rebuild_in_progress()) << "step " << step;
     if (step % 3 == 2) {  // the fixed sync points
-      a.sync_rebuild();
-      b.sync_rebuild();
+      for (IkdTree* t : {&a, &b, &c}) t->sync_rebuild();
     }
   }
-  a.sync_rebuild();
-  b.sync_rebuild();
+  for (IkdTree* t : {&a, &b, &c}) t->sync_rebuild();
   EXPECT_GT(rebuilds_seen, 5U) << "the sequence must exercise background rebuilds";
+  EXPECT_EQ(a.stats().rebuilds_background, c.stats().rebuilds_background);
   std::vector<Point> fa;
   std::vector<Point> fb;
+  std::vector<Point> fc;
   a.flatten(fa);
   b.flatten(fb);
+  c.flatten(fc);
   ASSERT_EQ(fa.size(), fb.size());
   EXPECT_TRUE(fa == fb) << "same operations and sync points, different trees";
+  EXPECT_TRUE(fa == fc) << "same operations and sync points, lane thread and inline differ";
   EXPECT_EQ(a.stats().tree_nodes, b.stats().tree_nodes);
+  EXPECT_EQ(a.stats().tree_nodes, c.stats().tree_nodes);
   expect_invariants(a, "a");
   expect_invariants(b, "b");
+  expect_invariants(c, "c");
 }
 
 TEST(IkdTreeBackgroundTest, RebuildsDoNotRaiseThePoolHighWaterMark) {
