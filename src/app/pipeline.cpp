@@ -26,6 +26,7 @@
 #include "liod/runtime/notifier.hpp"
 #include "liod/runtime/recycling_channel.hpp"
 #include "liod/runtime/spsc_ring.hpp"
+#include "liod/runtime/thread_executor.hpp"
 #include "liod/runtime/thread_role.hpp"
 #include "liod/setup/sensor_setup.hpp"
 #include "output_stage.hpp"
@@ -147,7 +148,11 @@ class LivePipeline final : public Pipeline {
     fast_imu_ = std::make_unique<runtime::SpscRing<ImuRecord>>(
         static_cast<std::size_t>(cfg_.runtime.imu_ring_capacity));
 
-    auto odo = Odometry::create(cfg_.odometry, &steady_ns);
+    // The estimator's pool and map-rebuild threads, with the estimator's role.
+    executor_.emplace(runtime::ThreadExecutorConfig::for_estimator(
+        cfg_.odometry.update.num_threads, cfg_.odometry.map.background_rebuild,
+        runtime::ThreadRole::kEstimator));
+    auto odo = Odometry::create(cfg_.odometry, &steady_ns, *executor_);
     if (!odo) return std::unexpected(odo.error());
     estimator_.emplace(
         LiveOdometry(config::live_odometry_config(cfg_), std::move(*odo)),
@@ -565,7 +570,8 @@ class LivePipeline final : public Pipeline {
   std::unique_ptr<ImuSource> imu_source_;
   ImuConditioner imu_conditioner_;  // plausibility and imu.rotation
   ImuThreadCounters imu_counters_;
-  // Estimator thread.
+  // Estimator thread, and its pool and map-rebuild threads (outlive estimator_, which uses them).
+  std::optional<runtime::ThreadExecutor> executor_;
   std::optional<EstimatorStage> estimator_;
   EstimatorCounters estimator_counters_;
   // Publisher thread.
