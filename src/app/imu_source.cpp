@@ -364,7 +364,7 @@ class CanImuSource final : public ImuSource {
 std::expected<std::unique_ptr<ImuSource>, std::string> make_xsens(const config::LiodConfig& cfg) {
   const config::ImuInputConfig& imu = cfg.imu;
   std::unique_ptr<drivers::xsens::Transport> transport;
-  if (imu.source == "xsens_serial") {
+  if (imu.source == config::ImuSource::kXsensSerial) {
     struct stat st {};
     if (::stat(imu.device.c_str(), &st) != 0) {
       return std::unexpected("imu.device '" + imu.device + "': " + std::strerror(errno) +
@@ -376,8 +376,9 @@ std::expected<std::unique_ptr<ImuSource>, std::string> make_xsens(const config::
     transport = std::make_unique<drivers::xsens::UsbTransport>();
   }
   if (auto o = transport->open(); !o) {
-    return std::unexpected(std::string(imu.source == "xsens_serial" ? "imu.device" : "imu.source") +
-                           " (" + imu.source + "): " + o.error().message);
+    return std::unexpected(
+        std::string(imu.source == config::ImuSource::kXsensSerial ? "imu.device" : "imu.source") +
+        " (" + std::string(config::to_string(imu.source)) + "): " + o.error().message);
   }
   transport->close();  // the device loop opens it again and configures it
   drivers::xsens::DeviceOptions o;
@@ -393,21 +394,23 @@ std::expected<std::unique_ptr<ImuSource>, std::string> make_can(const config::Li
   drivers::can::CanImuAssemblerConfig ac;
   drivers::can::CanSocketOptions so;
   so.interface = imu.can_interface;
-  std::string what = imu.can_interface + " (" + imu.can_protocol;
-  if (imu.can_protocol == "j1939") {
-    const auto sa = static_cast<std::uint8_t>(imu.can_source_address);
-    ac.protocol = drivers::can::CanImuProtocol::kJ1939;
-    ac.j1939_source_address = sa;
-    so.filters = {drivers::can::j1939_pgn_filter(drivers::can::kPgnAngularRate, sa),
-                  drivers::can::j1939_pgn_filter(drivers::can::kPgnAcceleration, sa)};
-    what += ", source address " + std::to_string(imu.can_source_address);
-  } else if (imu.can_protocol == "xsens") {
-    ac.protocol = drivers::can::CanImuProtocol::kXsens;
-    for (const std::uint32_t id : ac.xsens_ids.ids) {
-      so.filters.push_back(drivers::can::exact_filter(id, ac.xsens_ids.extended));
+  std::string what = imu.can_interface + " (" + std::string(config::to_string(imu.can_protocol));
+  switch (imu.can_protocol) {
+    case config::CanProtocol::kJ1939: {
+      const auto sa = static_cast<std::uint8_t>(imu.can_source_address);
+      ac.protocol = drivers::can::CanImuProtocol::kJ1939;
+      ac.j1939_source_address = sa;
+      so.filters = {drivers::can::j1939_pgn_filter(drivers::can::kPgnAngularRate, sa),
+                    drivers::can::j1939_pgn_filter(drivers::can::kPgnAcceleration, sa)};
+      what += ", source address " + std::to_string(imu.can_source_address);
+      break;
     }
-  } else {
-    return std::unexpected("imu.can_protocol '" + imu.can_protocol + "': expected j1939 or xsens");
+    case config::CanProtocol::kXsens:
+      ac.protocol = drivers::can::CanImuProtocol::kXsens;
+      for (const std::uint32_t id : ac.xsens_ids.ids) {
+        so.filters.push_back(drivers::can::exact_filter(id, ac.xsens_ids.extended));
+      }
+      break;
   }
   what += ")";
   auto socket = drivers::can::CanSocket::open(so);
@@ -425,7 +428,7 @@ std::expected<std::unique_ptr<ImuSource>, std::string> make_can(const config::Li
 std::expected<void, std::string> check_imu_config(const config::LiodConfig& cfg,
                                                   const drivers::sensor::LidarStream& lidar) {
   const config::ImuInputConfig& imu = cfg.imu;
-  if (imu.source == "lidar") {
+  if (imu.source == config::ImuSource::kLidar) {
     if (lidar.ports().imu) return {};
     // The streams of the models with a built-in IMU leave its port unset when it is the data
     // port: the two streams cannot be told apart on one port.
@@ -439,13 +442,10 @@ std::expected<void, std::string> check_imu_config(const config::LiodConfig& cfg,
     return std::unexpected("imu.source is 'lidar' but lidar.model " + cfg.lidar.model +
                            " has no built-in IMU (use xsens_serial, xsens_usb or can)");
   }
-  if (imu.source != "xsens_serial" && imu.source != "xsens_usb" && imu.source != "can") {
-    return std::unexpected("imu.source '" + imu.source +
-                           "': expected lidar, xsens_serial, xsens_usb or can");
-  }
   const drivers::sensor::Vendor v = lidar.model().vendor;
   if (v != drivers::sensor::Vendor::kVelodyne && v != drivers::sensor::Vendor::kHesai) {
-    return std::unexpected("imu.source '" + imu.source + "' with lidar.model " + cfg.lidar.model +
+    return std::unexpected("imu.source '" + std::string(config::to_string(imu.source)) +
+                           "' with lidar.model " + cfg.lidar.model +
                            ": an external IMU is placed on the host clock, which only Velodyne "
                            "and Hesai sweeps are stamped on; use imu.source lidar");
   }
@@ -453,12 +453,8 @@ std::expected<void, std::string> check_imu_config(const config::LiodConfig& cfg,
     return std::unexpected("imu.rate_hz " + std::to_string(imu.rate_hz) +
                            ": an IMU output rate is 1 ... 2000 Hz");
   }
-  if (imu.source == "can") {
-    if (imu.can_protocol != "j1939" && imu.can_protocol != "xsens") {
-      return std::unexpected("imu.can_protocol '" + imu.can_protocol +
-                             "': expected j1939 or xsens");
-    }
-    if (imu.can_protocol == "j1939" &&
+  if (imu.source == config::ImuSource::kCan) {
+    if (imu.can_protocol == config::CanProtocol::kJ1939 &&
         (imu.can_source_address < 0 || imu.can_source_address > 253)) {
       return std::unexpected("imu.can_source_address " + std::to_string(imu.can_source_address) +
                              ": a J1939 source address is 0 ... 253");
@@ -471,7 +467,7 @@ std::expected<std::unique_ptr<ImuSource>, std::string> make_imu_source(
     const config::LiodConfig& cfg, const drivers::sensor::SensorSpec& spec,
     const drivers::sensor::LidarStream& lidar, const UdpOpener& open_udp) {
   if (auto c = check_imu_config(cfg, lidar); !c) return std::unexpected(c.error());
-  if (cfg.imu.source == "lidar") {
+  if (cfg.imu.source == config::ImuSource::kLidar) {
     auto stream = drivers::sensor::make_lidar_stream(spec);
     if (!stream) return std::unexpected(stream.error());
     auto rx = open_udp(*lidar.ports().imu);
@@ -481,7 +477,7 @@ std::expected<std::unique_ptr<ImuSource>, std::string> make_imu_source(
     return std::make_unique<LidarImuSource>(std::move(*stream), std::move(*rx), std::move(*clock),
                                             *lidar.ports().imu);
   }
-  if (cfg.imu.source == "can") return make_can(cfg);
+  if (cfg.imu.source == config::ImuSource::kCan) return make_can(cfg);
   return make_xsens(cfg);
 }
 

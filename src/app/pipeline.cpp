@@ -128,7 +128,7 @@ class LivePipeline final : public Pipeline {
     }
     remap_axes_ = !cfg_.imu.rotation.isIdentity(0.0);
     time_offset_ns_ = from_seconds(cfg_.odometry.extrinsic.time_offset);
-    host_stamps_ = cfg_.publish.stamp_source == "host";
+    host_stamps_ = cfg_.publish.stamp_source == config::StampSource::kHost;
     imu_gap_ns_ = from_seconds(cfg_.runtime.imu_gap);
     auto odo = Odometry::create(cfg_.odometry, &steady_ns);
     if (!odo) return std::unexpected(odo.error());
@@ -218,7 +218,8 @@ class LivePipeline final : public Pipeline {
     }
     log(LogLevel::kInfo, "lidar " + std::string(lidar_stream_->model().name) + " on UDP " +
                              std::to_string(lidar_stream_->ports().lidar) + ", IMU " +
-                             cfg_.imu.source + " on " + imu_source_->describe() + ", publishing " +
+                             std::string(config::to_string(cfg_.imu.source)) + " on " +
+                             imu_source_->describe() + ", publishing " +
                              publisher_->dds_topic(publish::Stream::kOdometry) + " on domain " +
                              std::to_string(cfg_.publish.domain_id));
     return {};
@@ -860,7 +861,8 @@ class LivePipeline final : public Pipeline {
                  {"imu_samples", std::to_string(s.imu_samples)},
                  {"imu_dropped", std::to_string(s.imu_dropped)},
                  {"stamps_unmapped", std::to_string(s.stamps_unmapped)},
-                 {"imu_source", cfg_.imu.source + " " + imu_source_->describe()},
+                 {"imu_source",
+                  std::string(config::to_string(cfg_.imu.source)) + " " + imu_source_->describe()},
                  {"imu_clock_placed", std::to_string(s.clock_placed)},
                  {"imu_clock_unplaced", std::to_string(s.clock_unplaced)},
                  {"lidar_stalled", lidar_stale ? "true" : "false"},

@@ -142,8 +142,7 @@ void register_app_keys(ConfigRegistry& registry) {
   add(
       {.path = "imu.source",
        .description = "Where IMU samples come from: the LiDAR's built-in IMU, an Xsens MTi over "
-                      "USB or a serial port, or a CAN IMU through SocketCAN.",
-       .allowed = {"lidar", "xsens_usb", "xsens_serial", "can"}},
+                      "USB or a serial port, or a CAN IMU through SocketCAN."},
       [](auto& c) -> auto& { return c.imu.source; });
   add(
       {.path = "imu.device",
@@ -195,8 +194,7 @@ void register_app_keys(ConfigRegistry& registry) {
       [](auto& c) -> auto& { return c.imu.can_interface; });
   add(
       {.path = "imu.can_protocol",
-       .description = "can: message set, SAE J1939 (PGN 61482 / 61485) or Xsens MTi-600 CAN.",
-       .allowed = {"j1939", "xsens"}},
+       .description = "can: message set, SAE J1939 (PGN 61482 / 61485) or Xsens MTi-600 CAN."},
       [](auto& c) -> auto& { return c.imu.can_protocol; });
   add(
       {.path = "imu.can_source_address",
@@ -283,8 +281,7 @@ void register_app_keys(ConfigRegistry& registry) {
   add(
       {.path = "publish.stamp_source",
        .description = "Message stamps: host = the sensor clock mapped to the host clock (what "
-                      "other ROS nodes compare against), sensor = the sensor's own clock.",
-       .allowed = {"host", "sensor"}},
+                      "other ROS nodes compare against), sensor = the sensor's own clock."},
       [](auto& c) -> auto& { return c.publish.stamp_source; });
 
   // ---- runtime

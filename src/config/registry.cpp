@@ -271,6 +271,12 @@ void ConfigRegistry::add(KeySpec spec) {
     problems_.push_back(where + "enum without allowed values");
     return;
   }
+  if (spec.type != ValueType::kEnum && !spec.allowed.empty()) {
+    problems_.push_back(where +
+                        "allowed values on a key that is not an enum (bind an enum field with "
+                        "enum_names, enum_names.hpp)");
+    return;
+  }
   ConfigValue default_value = spec.get(LiodConfig{});
   if (auto problem = validate_value(spec, default_value)) {
     problems_.push_back(where + "default " + format_value(default_value) + " fails: " + *problem);

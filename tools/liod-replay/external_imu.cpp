@@ -53,15 +53,16 @@ void append(std::vector<ImuSample>& out, const ImuSample& s, std::uint64_t& out_
 std::expected<ExternalImu, std::string> read_candump(const std::filesystem::path& path,
                                                      const config::LiodConfig& cfg) {
   drivers::can::CanImuAssemblerConfig ac;
-  if (cfg.imu.can_protocol == "j1939") {
-    ac.protocol = drivers::can::CanImuProtocol::kJ1939;
-    ac.j1939_source_address = static_cast<std::uint8_t>(cfg.imu.can_source_address);
-  } else if (cfg.imu.can_protocol == "xsens") {
-    ac.protocol = drivers::can::CanImuProtocol::kXsens;
-  } else {
-    return std::unexpected("imu.can_protocol '" + cfg.imu.can_protocol +
-                           "': expected j1939 or xsens");
+  switch (cfg.imu.can_protocol) {
+    case config::CanProtocol::kJ1939:
+      ac.protocol = drivers::can::CanImuProtocol::kJ1939;
+      ac.j1939_source_address = static_cast<std::uint8_t>(cfg.imu.can_source_address);
+      break;
+    case config::CanProtocol::kXsens:
+      ac.protocol = drivers::can::CanImuProtocol::kXsens;
+      break;
   }
+  const std::string protocol{config::to_string(cfg.imu.can_protocol)};
   auto reader = drivers::can::CandumpReader::open(path.string());
   if (!reader) return std::unexpected(reader.error());
   auto clock = xsens_clock();
@@ -98,7 +99,7 @@ std::expected<ExternalImu, std::string> read_candump(const std::filesystem::path
   const drivers::can::CanImuCounters& c = assembler.counters();
   out.stats = {{"kind", "candump"},
                {"path", path.string()},
-               {"protocol", cfg.imu.can_protocol},
+               {"protocol", protocol},
                {"lines", reader->counters().lines},
                {"frames", reader->counters().frames},
                {"bad_lines", bad_lines},
@@ -116,10 +117,9 @@ std::expected<ExternalImu, std::string> read_candump(const std::filesystem::path
   if (ac.protocol == drivers::can::CanImuProtocol::kXsens) out.stats["clock"] = clock_stats(*clock);
   if (!first_bad.empty()) out.stats["first_bad_line"] = first_bad;
   if (out.samples.empty()) {
-    return std::unexpected(path.string() + ": no IMU sample for imu.can_protocol " +
-                           cfg.imu.can_protocol + " (source address " +
-                           std::to_string(cfg.imu.can_source_address) + ") in " +
-                           std::to_string(reader->counters().frames) + " frames" +
+    return std::unexpected(path.string() + ": no IMU sample for imu.can_protocol " + protocol +
+                           " (source address " + std::to_string(cfg.imu.can_source_address) +
+                           ") in " + std::to_string(reader->counters().frames) + " frames" +
                            (first_bad.empty() ? std::string() : "; " + first_bad));
   }
   return out;
@@ -262,13 +262,18 @@ std::filesystem::path xbus_times_path(const std::filesystem::path& xbus_log) {
 
 std::expected<ExternalImu, std::string> read_external_imu(const std::filesystem::path& path,
                                                           const config::LiodConfig& cfg) {
-  if (cfg.imu.source == "can") return read_candump(path, cfg);
-  if (cfg.imu.source == "xsens_serial" || cfg.imu.source == "xsens_usb") {
-    return read_xbus(path);
+  switch (cfg.imu.source) {
+    case config::ImuSource::kCan:
+      return read_candump(path, cfg);
+    case config::ImuSource::kXsensSerial:
+    case config::ImuSource::kXsensUsb:
+      return read_xbus(path);
+    case config::ImuSource::kLidar:
+      break;
   }
   return std::unexpected("--imu-input " + path.string() + " needs imu.source can (a candump log) " +
                          "or xsens_serial / xsens_usb (an Xbus log); imu.source is '" +
-                         cfg.imu.source + "'");
+                         std::string(config::to_string(cfg.imu.source)) + "'");
 }
 
 }  // namespace liod::tools

@@ -213,8 +213,8 @@ std::expected<std::unique_ptr<InputSource>, std::string> open_own_input(
   if (std::filesystem::is_regular_file(path, ec) && is_pcap(path)) {
     auto stream = drivers::sensor::make_lidar_stream(setup::sensor_spec_from(cfg.lidar));
     if (!stream) return std::unexpected("lidar.model / lidar.metadata: " + stream.error());
-    if (!external_imu && cfg.imu.source != "lidar") {
-      return std::unexpected("imu.source is '" + cfg.imu.source +
+    if (!external_imu && cfg.imu.source != config::ImuSource::kLidar) {
+      return std::unexpected("imu.source is '" + std::string(config::to_string(cfg.imu.source)) +
                              "': a pcap carries only the LiDAR's packets; give the external "
                              "IMU's log with --imu-input FILE (a candump log for can, an Xbus "
                              "log for xsens_serial / xsens_usb)");

@@ -2,11 +2,17 @@
 /// @file app_config.hpp
 /// The daemon's and the tools' non-estimator settings: which sensors to read and how, where to
 /// publish, and how the process runs. Plain structs (no DDS, sockets or YAML here); liod_config
-/// fills and validates them, the daemon turns them into driver / publisher / runtime options.
+/// fills and validates them, the daemon turns them into driver / publisher / runtime options. Keys
+/// whose value is one of a fixed set are enums (with their names beside them, enum_names.hpp),
+/// parsed once at load.
 
 #include <Eigen/Core>
+#include <array>
 #include <cstdint>
+#include <span>
 #include <string>
+
+#include "liod/config/enum_names.hpp"
 
 namespace liod::config {
 
@@ -30,20 +36,69 @@ struct LidarInputConfig {
   bool extrinsic_from_metadata = true;
 };
 
+/// Where IMU samples come from (imu.source).
+enum class ImuSource : std::uint8_t {
+  kLidar,        ///< lidar: the LiDAR's built-in IMU (Ouster, Livox) over UDP
+  kXsensUsb,     ///< xsens_usb: an Xsens MTi over USB
+  kXsensSerial,  ///< xsens_serial: an Xsens MTi over a serial port (imu.device, imu.baud)
+  kCan,          ///< can: a CAN IMU through SocketCAN (imu.can_*)
+};
+/// imu.source's names, in the order the allowed values are printed.
+inline constexpr std::array<EnumName<ImuSource>, 4> kImuSourceNames{{
+    {"lidar", ImuSource::kLidar},
+    {"xsens_usb", ImuSource::kXsensUsb},
+    {"xsens_serial", ImuSource::kXsensSerial},
+    {"can", ImuSource::kCan},
+}};
+/// The names of ImuSource (enum_names.hpp).
+constexpr std::span<const EnumName<ImuSource>> enum_names(ImuSource) {
+  return kImuSourceNames;
+}
+
+/// The message set of a CAN IMU (imu.can_protocol).
+enum class CanProtocol : std::uint8_t {
+  kJ1939,  ///< j1939: SAE J1939 ARI / ACCS (PGN 61482 / 61485)
+  kXsens,  ///< xsens: Xsens MTi-600 CAN output
+};
+/// imu.can_protocol's names, in the order the allowed values are printed.
+inline constexpr std::array<EnumName<CanProtocol>, 2> kCanProtocolNames{{
+    {"j1939", CanProtocol::kJ1939},
+    {"xsens", CanProtocol::kXsens},
+}};
+/// The names of CanProtocol (enum_names.hpp).
+constexpr std::span<const EnumName<CanProtocol>> enum_names(CanProtocol) {
+  return kCanProtocolNames;
+}
+
 /// The IMU source (section `imu`).
 struct ImuInputConfig {
-  std::string source = "lidar";         ///< lidar (built-in) | xsens_usb | xsens_serial | can
-  std::string device = "/dev/ttyUSB0";  ///< serial device (xsens_serial)
-  int baud = 921600;                    ///< serial baud rate (xsens_serial)
-  int rate_hz = 400;                    ///< output rate requested from the device [Hz]
-  std::string can_interface = "can0";   ///< SocketCAN interface (can)
-  std::string can_protocol = "j1939";   ///< j1939 | xsens (can)
-  int can_source_address = 0x80;        ///< J1939 source address of the IMU (can)
+  ImuSource source = ImuSource::kLidar;            ///< where the samples come from
+  std::string device = "/dev/ttyUSB0";             ///< serial device (xsens_serial)
+  int baud = 921600;                               ///< serial baud rate (xsens_serial)
+  int rate_hz = 400;                               ///< output rate requested from the device [Hz]
+  std::string can_interface = "can0";              ///< SocketCAN interface (can)
+  CanProtocol can_protocol = CanProtocol::kJ1939;  ///< (can)
+  int can_source_address = 0x80;                   ///< J1939 source address of the IMU (can)
   /// R_imu_device: maps the device's measurement axes into liod's IMU frame (axis remapping of a
   /// device mounted rotated, e.g. upside down). Applied to every sample of every source, before
   /// the estimator; mapping.extrinsic_* are then relative to the remapped IMU frame.
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
 };
+
+/// The clock output messages are stamped on (publish.stamp_source).
+enum class StampSource : std::uint8_t {
+  kHost,    ///< host: the sensor clock mapped to the host clock
+  kSensor,  ///< sensor: the sensor's own clock
+};
+/// publish.stamp_source's names, in the order the allowed values are printed.
+inline constexpr std::array<EnumName<StampSource>, 2> kStampSourceNames{{
+    {"host", StampSource::kHost},
+    {"sensor", StampSource::kSensor},
+}};
+/// The names of StampSource (enum_names.hpp).
+constexpr std::span<const EnumName<StampSource>> enum_names(StampSource) {
+  return kStampSourceNames;
+}
 
 /// DDS output (section `publish`).
 struct PublishConfig {
@@ -56,11 +111,11 @@ struct PublishConfig {
   std::string odom_frame = "odom";
   std::string base_frame = "base_link";
   int qos_depth = 10;
-  bool imu_rate = true;               ///< publish the IMU-rate odometry
-  bool tf = true;                     ///< publish /tf
-  bool cloud = false;                 ///< publish the registered scan (best effort)
-  double diagnostics_period = 1.0;    ///< [s]
-  std::string stamp_source = "host";  ///< host (sensor clock mapped to host time) | sensor
+  bool imu_rate = true;                           ///< publish the IMU-rate odometry
+  bool tf = true;                                 ///< publish /tf
+  bool cloud = false;                             ///< publish the registered scan (best effort)
+  double diagnostics_period = 1.0;                ///< [s]
+  StampSource stamp_source = StampSource::kHost;  ///< how the daemon stamps what it publishes
 };
 
 /// Process settings (section `runtime`).

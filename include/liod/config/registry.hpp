@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "liod/config/config.hpp"
+#include "liod/config/enum_names.hpp"
 
 namespace liod::config {
 
@@ -74,7 +75,7 @@ struct KeySpec {
   std::string description{};           ///< one line, no unit (the unit is printed beside it)
   std::optional<Bound> lower{};        ///< kInt, kDouble; kVector3: each element
   std::optional<Bound> upper{};        ///< kInt, kDouble; kVector3: each element
-  std::vector<std::string> allowed{};  ///< kEnum: the accepted strings
+  std::vector<std::string> allowed{};  ///< kEnum: the accepted strings (make_key: the enum's names)
   bool rotation = false;  ///< kMatrix3: must be a rotation (re-orthonormalised if within tolerance)
   /// Optional extra check of a value that passed the type and range checks. Returns the problem
   /// (e.g. "not a readable file, allowed an existing file") or nothing.
@@ -132,8 +133,10 @@ inline constexpr bool kAlwaysFalse = false;
 /// A KeySpec bound to the field that `access` returns. `access` must be callable with both a
 /// `LiodConfig&` and a `const LiodConfig&`, e.g. `[](auto& c) -> auto& { return c.odometry.x; }`.
 /// The field type picks the ValueType: bool, an integer type (kInt; the type's limits are added to
-/// the bounds), float/double, std::string, Eigen::Vector3d, Eigen::Matrix3d. Fields set in `spec`
-/// other than type/get/set (unit, bounds, ...) are kept.
+/// the bounds), float/double, std::string, a NamedEnum (kEnum: KeySpec::allowed are the enum's
+/// names, the YAML string is parsed into the enum here, once; enum_names.hpp), Eigen::Vector3d,
+/// Eigen::Matrix3d. Fields set in `spec` other than type/get/set/allowed (unit, bounds, ...) are
+/// kept; `allowed` is for enums only and comes from the enum's names.
 template <typename Access>
 KeySpec make_key(KeySpec spec, Access access) {
   using Field = std::remove_cvref_t<decltype(access(std::declval<LiodConfig&>()))>;
@@ -145,6 +148,8 @@ KeySpec make_key(KeySpec spec, Access access) {
       return ConfigValue{static_cast<std::int64_t>(field)};
     } else if constexpr (std::is_floating_point_v<Field>) {
       return ConfigValue{static_cast<double>(field)};
+    } else if constexpr (NamedEnum<Field>) {
+      return ConfigValue{std::string{to_string(field)}};
     } else {
       return ConfigValue{field};
     }
@@ -157,6 +162,9 @@ KeySpec make_key(KeySpec spec, Access access) {
       field = static_cast<Field>(std::get<std::int64_t>(value));
     } else if constexpr (std::is_floating_point_v<Field>) {
       field = static_cast<Field>(std::get<double>(value));
+    } else if constexpr (NamedEnum<Field>) {
+      // Validated against KeySpec::allowed, the same names: always found.
+      if (const auto parsed = from_string<Field>(std::get<std::string>(value))) field = *parsed;
     } else {
       field = std::get<Field>(value);
     }
@@ -172,38 +180,20 @@ KeySpec make_key(KeySpec spec, Access access) {
   } else if constexpr (std::is_floating_point_v<Field>) {
     spec.type = ValueType::kDouble;
   } else if constexpr (std::is_same_v<Field, std::string>) {
-    spec.type = spec.allowed.empty() ? ValueType::kString : ValueType::kEnum;
+    spec.type = ValueType::kString;
+  } else if constexpr (NamedEnum<Field>) {
+    spec.type = ValueType::kEnum;
+    spec.allowed.clear();
+    for (const EnumName<Field>& entry : enum_names(Field{})) spec.allowed.emplace_back(entry.text);
   } else if constexpr (std::is_same_v<Field, Eigen::Vector3d>) {
     spec.type = ValueType::kVector3;
   } else if constexpr (std::is_same_v<Field, Eigen::Matrix3d>) {
     spec.type = ValueType::kMatrix3;
   } else {
-    static_assert(detail::kAlwaysFalse<Field>, "unsupported configuration field type");
+    static_assert(
+        detail::kAlwaysFalse<Field>,
+        "unsupported configuration field type (an enum needs enum_names, enum_names.hpp)");
   }
-  return spec;
-}
-
-/// A kEnum KeySpec bound to a C++ enum field: `names` maps each allowed YAML string to its value
-/// (the strings become KeySpec::allowed). Call as `make_enum_key<MyEnum>(spec, access, {...})`.
-template <typename Enum, typename Access>
-requires std::is_enum_v<Enum> KeySpec
-make_enum_key(KeySpec spec, Access access, std::vector<std::pair<std::string, Enum>> names) {
-  spec.type = ValueType::kEnum;
-  spec.allowed.clear();
-  for (const auto& entry : names) spec.allowed.push_back(entry.first);
-  spec.get = [access, names](const LiodConfig& config) -> ConfigValue {
-    const Enum field = access(config);
-    for (const auto& [name, value] : names) {
-      if (value == field) return ConfigValue{name};
-    }
-    return ConfigValue{std::string{"<unnamed>"}};
-  };
-  spec.set = [access, names](LiodConfig& config, const ConfigValue& value) {
-    const auto& text = std::get<std::string>(value);
-    for (const auto& [name, enum_value] : names) {
-      if (name == text) access(config) = enum_value;
-    }
-  };
   return spec;
 }
 

@@ -10,13 +10,17 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
+#include <cctype>
 #include <cerrno>
 #include <chrono>
+#include <cstdint>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <future>
 #include <set>
+#include <span>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -175,6 +179,97 @@ TEST(ConfigRegistry, BindingsReachTheOdometryConfigFields) {
   EXPECT_TRUE(o.extrinsic.extrinsic_est_en);
   EXPECT_EQ(o.update.knn, 7);
   EXPECT_EQ(o.init.window, 2.5);
+}
+
+/// Every value of a named enum round-trips through its text, and the texts are distinct.
+template <NamedEnum Enum>
+void expect_names_round_trip() {
+  std::set<std::string_view> texts;
+  for (const EnumName<Enum>& entry : enum_names(Enum{})) {
+    EXPECT_TRUE(texts.insert(entry.text).second) << entry.text;
+    EXPECT_EQ(to_string(entry.value), entry.text);
+    EXPECT_EQ(from_string<Enum>(entry.text), entry.value) << entry.text;
+  }
+  EXPECT_EQ(from_string<Enum>("no_such_value"), std::nullopt);
+  EXPECT_EQ(from_string<Enum>(""), std::nullopt);
+}
+
+TEST(ConfigEnums, NamesRoundTrip) {
+  expect_names_round_trip<ImuSource>();
+  expect_names_round_trip<CanProtocol>();
+  expect_names_round_trip<StampSource>();
+  EXPECT_EQ(from_string<ImuSource>("CAN"), std::nullopt);  // case-sensitive, as validation
+  EXPECT_EQ(to_string(static_cast<ImuSource>(200)), "");
+}
+
+/// The enum keys, each with its enum's field.
+struct EnumKeyCase {
+  std::string path;
+  std::vector<std::string> allowed;  ///< as printed, in order
+};
+
+const std::vector<EnumKeyCase>& enum_key_cases() {
+  static const std::vector<EnumKeyCase> cases{
+      {"imu.source", {"lidar", "xsens_usb", "xsens_serial", "can"}},
+      {"imu.can_protocol", {"j1939", "xsens"}},
+      {"publish.stamp_source", {"host", "sensor"}},
+  };
+  return cases;
+}
+
+TEST(ConfigEnums, EveryAllowedValueLoadsIntoTheEnum) {
+  for (const auto& c : enum_key_cases()) {
+    const KeySpec* spec = default_registry().find(c.path);
+    ASSERT_NE(spec, nullptr) << c.path;
+    EXPECT_EQ(spec->type, ValueType::kEnum) << c.path;
+    EXPECT_EQ(spec->allowed, c.allowed) << c.path;
+    const std::string section = c.path.substr(0, c.path.find('.'));
+    const std::string leaf = c.path.substr(c.path.find('.') + 1);
+    for (const std::string& value : c.allowed) {
+      // From a file, and from --set; printed back as the same text.
+      const auto from_file = parse_config(section + ":\n  " + leaf + ": " + value + "\n", "e.yaml");
+      ASSERT_TRUE(from_file.has_value()) << from_file.error().to_string();
+      EXPECT_TRUE(spec->get(*from_file) == ConfigValue{value}) << c.path << " " << value;
+      const auto from_set = parse_config("", "e.yaml", std::vector{c.path + "=" + value});
+      ASSERT_TRUE(from_set.has_value()) << from_set.error().to_string();
+      EXPECT_TRUE(spec->get(*from_set) == ConfigValue{value}) << c.path << " " << value;
+      EXPECT_THAT(print_config(*from_file), HasSubstr("\n  " + leaf + ": " + value + "\n"));
+    }
+  }
+  // The fields are the enums.
+  const auto loaded = parse_config(
+      "imu:\n  source: xsens_serial\n  can_protocol: xsens\npublish:\n  stamp_source: sensor\n",
+      "e.yaml");
+  ASSERT_TRUE(loaded.has_value()) << loaded.error().to_string();
+  EXPECT_EQ(loaded->imu.source, ImuSource::kXsensSerial);
+  EXPECT_EQ(loaded->imu.can_protocol, CanProtocol::kXsens);
+  EXPECT_EQ(loaded->publish.stamp_source, StampSource::kSensor);
+  const LiodConfig defaults;
+  EXPECT_EQ(defaults.imu.source, ImuSource::kLidar);
+  EXPECT_EQ(defaults.imu.can_protocol, CanProtocol::kJ1939);
+  EXPECT_EQ(defaults.publish.stamp_source, StampSource::kHost);
+}
+
+TEST(ConfigEnums, WrongValueNamesTheKeyAndTheAllowedValues) {
+  for (const auto& c : enum_key_cases()) {
+    std::string allowed = "allowed one of: ";
+    for (std::size_t i = 0; i < c.allowed.size(); ++i) {
+      allowed += (i > 0 ? ", " : "") + c.allowed[i];
+    }
+    const std::string section = c.path.substr(0, c.path.find('.'));
+    const std::string leaf = c.path.substr(c.path.find('.') + 1);
+    EXPECT_THAT(parse_error(section + ":\n  " + leaf + ": gps\n"),
+                AllOf(HasSubstr("liod.yaml:2: " + c.path + " = gps: not an allowed value"),
+                      HasSubstr(allowed)));
+    // Case matters; a quoted or a sequence value is no better.
+    std::string upper = c.allowed.front();
+    std::transform(upper.begin(), upper.end(), upper.begin(),
+                   [](unsigned char ch) { return static_cast<char>(std::toupper(ch)); });
+    EXPECT_THAT(parse_error("", {c.path + "=" + upper}),
+                AllOf(HasSubstr("--set: " + c.path + " = " + upper), HasSubstr(allowed)));
+    EXPECT_THAT(parse_error("", {c.path + "=[" + c.allowed.front() + "]"}),
+                AllOf(HasSubstr("--set: " + c.path), HasSubstr("wrong type"), HasSubstr(allowed)));
+  }
 }
 
 TEST(ConfigShippedFile, LoadsAndEqualsTheStructDefaults) {
@@ -575,19 +670,24 @@ TEST(ConfigOverrides, AllOrNothing) {
 
 // ---------------------------------------------------------------- extension
 
-enum class StampSource { kSensor, kHost };
+/// An enum of the test's own, named as enum_names.hpp describes.
+enum class OutputClock : std::uint8_t { kSensor, kHost };
+constexpr std::array<EnumName<OutputClock>, 2> kOutputClockNames{
+    {{"sensor", OutputClock::kSensor}, {"host", OutputClock::kHost}}};
+constexpr std::span<const EnumName<OutputClock>> enum_names(OutputClock) {
+  return kOutputClockNames;
+}
 
 TEST(ConfigExtension, CustomRegistryWithEnumsAndNestedSections) {
-  // A stand-in for the daemon's future sections: an enum bound through make_enum_key and a
-  // three-level path, both stored in existing fields so the test needs no new LiodConfig member.
-  StampSource stamp_storage = StampSource::kSensor;
+  // A stand-in for a new module's section: an enum bound through make_key and a three-level
+  // path, both stored in existing fields so the test needs no new LiodConfig member.
+  OutputClock stamp_storage = OutputClock::kSensor;
   ConfigRegistry registry;
   register_odometry_keys(registry);
   registry.add_section("runtime", "Process settings.");
-  registry.add(make_enum_key<StampSource>(
-      {.path = "publish.stamp_source", .description = "Which clock stamps outputs."},
-      [&stamp_storage](auto&) -> StampSource& { return stamp_storage; },
-      {{"sensor", StampSource::kSensor}, {"host", StampSource::kHost}}));
+  registry.add(
+      make_key({.path = "publish.stamp_source", .description = "Which clock stamps outputs."},
+               [&stamp_storage](auto&) -> OutputClock& { return stamp_storage; }));
   registry.add(make_key(
       {.path = "runtime.threads.count",
        .description = "Worker threads.",
@@ -614,7 +714,7 @@ TEST(ConfigExtension, CustomRegistryWithEnumsAndNestedSections) {
       parse_config("publish:\n  stamp_source: host\nruntime:\n  threads:\n    count: 4\n",
                    "ext.yaml", {}, registry);
   ASSERT_TRUE(loaded.has_value()) << loaded.error().to_string();
-  EXPECT_EQ(stamp_storage, StampSource::kHost);
+  EXPECT_EQ(stamp_storage, OutputClock::kHost);
   EXPECT_EQ(loaded->odometry.update.num_threads, 4);
 
   const std::string printed = print_config(*loaded, registry);
@@ -648,8 +748,21 @@ TEST(ConfigExtension, RegistrationMistakesAreRecorded) {
   registry.add(
       make_key({.path = "a.z", .description = "default 0.1 out of range", .lower = gt(1.0)}, acc));
   registry.add(KeySpec{.path = "a.unbound", .description = "no binding"});
-  EXPECT_EQ(registry.problems().size(), 6U) << ::testing::PrintToString(registry.problems());
-  EXPECT_EQ(registry.keys().size(), 2U);  // a.x and a.z (recorded, default reported)
+  // Allowed values belong to enums (a string key with a list is a string compare downstream).
+  registry.add(make_key(
+      {.path = "a.text", .description = "a string", .allowed = {"p", "q"}},
+      [](auto& c) -> auto& { return c.lidar.model; }));
+  // An enum whose default has no name.
+  OutputClock unnamed_storage = static_cast<OutputClock>(7);
+  registry.add(make_key({.path = "a.clock", .description = "default without a name"},
+                        [&unnamed_storage](auto&) -> OutputClock& { return unnamed_storage; }));
+  EXPECT_EQ(registry.problems().size(), 8U) << ::testing::PrintToString(registry.problems());
+  EXPECT_THAT(registry.problems(),
+              ::testing::Contains(AllOf(HasSubstr("a.text"), HasSubstr("not an enum"))));
+  EXPECT_THAT(registry.problems(),
+              ::testing::Contains(AllOf(HasSubstr("a.clock"), HasSubstr("one of: sensor, host"))));
+  // a.x, a.z and a.clock (recorded, default reported)
+  EXPECT_EQ(registry.keys().size(), 3U);
   // A broken registry makes every load fail loudly instead of silently ignoring keys.
   EXPECT_FALSE(parse_config("", "x", {}, registry).has_value());
 }
