@@ -170,21 +170,7 @@ class LivePipeline final : public Pipeline {
     if (!imu_source) return std::unexpected(imu_source.error());
     imu_source_ = std::move(*imu_source);
 
-    publish::PublisherConfig pc;
-    pc.domain_id = static_cast<std::uint32_t>(cfg_.publish.domain_id);
-    pc.odometry_topic = cfg_.publish.odometry_topic;
-    pc.imu_rate_topic = cfg_.publish.imu_rate_topic;
-    pc.tf_topic = cfg_.publish.tf_topic;
-    pc.cloud_topic = cfg_.publish.cloud_topic;
-    pc.diagnostics_topic = cfg_.publish.diagnostics_topic;
-    pc.odom_frame = cfg_.publish.odom_frame;
-    pc.base_frame = cfg_.publish.base_frame;
-    pc.qos_depth = cfg_.publish.qos_depth;
-    pc.publish_imu_rate = cfg_.publish.imu_rate;
-    pc.publish_tf = cfg_.publish.tf;
-    pc.publish_cloud = cfg_.publish.cloud;
-    pc.publish_diagnostics = true;
-    auto pub = publish::DdsPublisher::create(pc);
+    auto pub = publish::DdsPublisher::create(cfg_.publish.dds);
     if (!pub) return std::unexpected("publish (DDS): " + pub.error());
     publisher_.emplace(std::move(*pub));
 
@@ -195,7 +181,7 @@ class LivePipeline final : public Pipeline {
           s.scan.points.reserve(131072);
           return s;
         });
-    if (cfg_.publish.cloud) {
+    if (cfg_.publish.dds.publish_cloud) {
       clouds_ = std::make_unique<runtime::RecyclingChannel<CloudSlot>>(2, 4, [] {
         CloudSlot c;
         c.points_odom_m.reserve(kMaxCloudPoints);
@@ -221,7 +207,7 @@ class LivePipeline final : public Pipeline {
                              std::string(config::to_string(cfg_.imu.source)) + " on " +
                              imu_source_->describe() + ", publishing " +
                              publisher_->dds_topic(publish::Stream::kOdometry) + " on domain " +
-                             std::to_string(cfg_.publish.domain_id));
+                             std::to_string(cfg_.publish.dds.domain_id));
     return {};
   }
 
@@ -417,7 +403,7 @@ class LivePipeline final : public Pipeline {
       ImuRecord r = record;
       // imu.rotation: the device's axes into liod's IMU frame (identity: nothing to do).
       if (self->remap_axes_) liod::setup::remap_imu_axes(self->cfg_.imu, r.sample);
-      if (self->cfg_.publish.imu_rate) {
+      if (self->cfg_.publish.dds.publish_imu_rate) {
         (void)self->fast_imu_->push_drop_oldest(ImuRecord(r));
         self->output_notifier_->notify();
       }
@@ -779,7 +765,7 @@ class LivePipeline final : public Pipeline {
       fast_samples_.clear();
       return;
     }
-    if (cfg_.publish.imu_rate) set_fast_base(o);
+    if (cfg_.publish.dds.publish_imu_rate) set_fast_base(o);
     const auto stamp = publish_stamp(o.sensor_ns, o.mapped, o.host_minus_sensor_ns);
     if (!stamp) return;
     const publish::OdometryMessage m =
@@ -789,7 +775,7 @@ class LivePipeline final : public Pipeline {
       return;
     }
     if (o.received_ns != 0) scan_latency_.add(realtime_ns() - o.received_ns);
-    if (cfg_.publish.tf) (void)publisher_->publish_tf(m);
+    if (cfg_.publish.dds.publish_tf) (void)publisher_->publish_tf(m);
     odometry_published_.fetch_add(1, std::memory_order_relaxed);
     last_out_ = o;
     have_out_ = true;

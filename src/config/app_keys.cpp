@@ -1,5 +1,6 @@
 /// @file app_keys.cpp
-/// Keys of the sections lidar, imu, publish and runtime (LiodConfig's non-estimator parts).
+/// Keys of the sections lidar, imu, publish and runtime (LiodConfig's non-estimator parts); most
+/// publish keys bind onto the publisher's own settings (publish::PublisherConfig).
 
 #include <optional>
 #include <string>
@@ -219,58 +220,58 @@ void register_app_keys(ConfigRegistry& registry) {
        .description = "DDS domain (ROS_DOMAIN_ID).",
        .lower = ge(0),
        .upper = le(232)},
-      [](auto& c) -> auto& { return c.publish.domain_id; });
+      [](auto& c) -> auto& { return c.publish.dds.domain_id; });
   add(
       {.path = "publish.odometry_topic",
        .description = "nav_msgs/Odometry at scan rate (DDS topic rt/<name>).",
        .check = check_topic},
-      [](auto& c) -> auto& { return c.publish.odometry_topic; });
+      [](auto& c) -> auto& { return c.publish.dds.odometry_topic; });
   add(
       {.path = "publish.imu_rate_topic",
        .description = "nav_msgs/Odometry propagated at every IMU sample.",
        .check = check_topic},
-      [](auto& c) -> auto& { return c.publish.imu_rate_topic; });
+      [](auto& c) -> auto& { return c.publish.dds.imu_rate_topic; });
   add(
       {.path = "publish.tf_topic",
        .description = "tf2_msgs/TFMessage with odom_frame -> base_frame.",
        .check = check_topic},
-      [](auto& c) -> auto& { return c.publish.tf_topic; });
+      [](auto& c) -> auto& { return c.publish.dds.tf_topic; });
   add(
       {.path = "publish.cloud_topic",
        .description = "sensor_msgs/PointCloud2 of the deskewed scan in odom_frame.",
        .check = check_topic},
-      [](auto& c) -> auto& { return c.publish.cloud_topic; });
+      [](auto& c) -> auto& { return c.publish.dds.cloud_topic; });
   add(
       {.path = "publish.diagnostics_topic",
        .description = "diagnostic_msgs/DiagnosticArray with liod's health.",
        .check = check_topic},
-      [](auto& c) -> auto& { return c.publish.diagnostics_topic; });
+      [](auto& c) -> auto& { return c.publish.dds.diagnostics_topic; });
   add(
       {.path = "publish.odom_frame",
        .description = "Frame id of the odometry frame (header.frame_id).",
        .check = check_frame},
-      [](auto& c) -> auto& { return c.publish.odom_frame; });
+      [](auto& c) -> auto& { return c.publish.dds.odom_frame; });
   add(
       {.path = "publish.base_frame",
        .description = "Frame id of the body (IMU) frame (child_frame_id).",
        .check = check_frame},
-      [](auto& c) -> auto& { return c.publish.base_frame; });
+      [](auto& c) -> auto& { return c.publish.dds.base_frame; });
   add(
       {.path = "publish.qos_depth",
        .description = "History depth of the reliable topics (KEEP_LAST).",
        .lower = ge(1),
        .upper = le(1000)},
-      [](auto& c) -> auto& { return c.publish.qos_depth; });
+      [](auto& c) -> auto& { return c.publish.dds.qos_depth; });
   add(
       {.path = "publish.imu_rate", .description = "Publish the IMU-rate odometry."},
-      [](auto& c) -> auto& { return c.publish.imu_rate; });
+      [](auto& c) -> auto& { return c.publish.dds.publish_imu_rate; });
   add(
       {.path = "publish.tf", .description = "Publish the transform on tf_topic."},
-      [](auto& c) -> auto& { return c.publish.tf; });
+      [](auto& c) -> auto& { return c.publish.dds.publish_tf; });
   add(
       {.path = "publish.cloud",
        .description = "Publish the registered (deskewed, odom-frame) scan, best effort."},
-      [](auto& c) -> auto& { return c.publish.cloud; });
+      [](auto& c) -> auto& { return c.publish.dds.publish_cloud; });
   add(
       {.path = "publish.diagnostics_period",
        .unit = "s",

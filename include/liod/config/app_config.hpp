@@ -2,9 +2,10 @@
 /// @file app_config.hpp
 /// The daemon's and the tools' non-estimator settings: which sensors to read and how, where to
 /// publish, and how the process runs. Plain structs (no DDS, sockets or YAML here); liod_config
-/// fills and validates them, the daemon turns them into driver / publisher / runtime options. Keys
-/// whose value is one of a fixed set are enums (with their names beside them, enum_names.hpp),
-/// parsed once at load.
+/// fills and validates them, the daemon turns them into driver / runtime options. Keys whose value
+/// is one of a fixed set are enums (with their names beside them, enum_names.hpp), parsed once at
+/// load. Where a module's own options struct holds the same settings, the configuration binds its
+/// keys onto that struct (publish), so every default is written once.
 
 #include <Eigen/Core>
 #include <array>
@@ -13,6 +14,7 @@
 #include <string>
 
 #include "liod/config/enum_names.hpp"
+#include "liod/publish/publisher_config.hpp"
 
 namespace liod::config {
 
@@ -102,18 +104,10 @@ constexpr std::span<const EnumName<StampSource>> enum_names(StampSource) {
 
 /// DDS output (section `publish`).
 struct PublishConfig {
-  int domain_id = 0;
-  std::string odometry_topic = "/liod/odometry";       ///< nav_msgs/Odometry at scan rate
-  std::string imu_rate_topic = "/liod/odometry_imu";   ///< propagated odometry per IMU sample
-  std::string tf_topic = "/tf";                        ///< tf2_msgs/TFMessage odom -> base
-  std::string cloud_topic = "/liod/cloud_registered";  ///< sensor_msgs/PointCloud2
-  std::string diagnostics_topic = "/diagnostics";      ///< diagnostic_msgs/DiagnosticArray
-  std::string odom_frame = "odom";
-  std::string base_frame = "base_link";
-  int qos_depth = 10;
-  bool imu_rate = true;                           ///< publish the IMU-rate odometry
-  bool tf = true;                                 ///< publish /tf
-  bool cloud = false;                             ///< publish the registered scan (best effort)
+  /// The publisher's own settings: publish.domain_id, the topics, frames and qos_depth, and
+  /// publish.imu_rate / tf / cloud (publish_imu_rate / publish_tf / publish_cloud) are bound onto
+  /// it; its other fields keep their defaults (diagnostics on, the cloud best effort, depth 1).
+  publish::PublisherConfig dds;
   double diagnostics_period = 1.0;                ///< [s]
   StampSource stamp_source = StampSource::kHost;  ///< how the daemon stamps what it publishes
 };

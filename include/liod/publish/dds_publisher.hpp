@@ -44,27 +44,9 @@
 
 #include "liod/core/stamp.hpp"
 #include "liod/publish/odometry_message.hpp"
+#include "liod/publish/publisher_config.hpp"
 
 namespace liod::publish {
-
-/// Plain settings of the DDS output (the daemon fills them from its config file).
-struct PublisherConfig {
-  std::uint32_t domain_id = 0;                         ///< DDS domain (ROS_DOMAIN_ID), 0..232
-  std::string odometry_topic = "/liod/odometry";       ///< ROS topic, scan-rate nav_msgs/Odometry
-  std::string imu_rate_topic = "/liod/odometry_imu";   ///< ROS topic, IMU-rate nav_msgs/Odometry
-  std::string tf_topic = "/tf";                        ///< ROS topic, tf2_msgs/TFMessage
-  std::string cloud_topic = "/liod/cloud_registered";  ///< ROS topic, sensor_msgs/PointCloud2
-  std::string diagnostics_topic = "/diagnostics";  ///< ROS topic, diagnostic_msgs/DiagnosticArray
-  std::string odom_frame = "odom";                 ///< header.frame_id of odometry, tf parent
-  std::string base_frame = "base_link";            ///< child_frame_id of odometry and tf
-  std::int32_t qos_depth = 10;  ///< keep-last history depth of the reliable streams, >= 1
-  bool publish_imu_rate = true;
-  bool publish_tf = true;
-  bool publish_cloud = false;
-  bool publish_diagnostics = true;
-  bool cloud_reliable = false;       ///< false: best effort (SensorDataQoS on the ROS side)
-  std::int32_t cloud_qos_depth = 1;  ///< keep-last depth of the cloud stream, >= 1
-};
 
 /// The streams, for match queries.
 enum class Stream : std::uint8_t { kOdometry, kImuRateOdometry, kTf, kCloud, kDiagnostics };

@@ -149,7 +149,7 @@ class Collector final : public fdds::DataReaderListener {
 /// stream of the daemon, as a ROS 2 subscription with the default QoS profile would match them.
 class DaemonSubscriber {
  public:
-  DaemonSubscriber(Inbox& inbox, const liod::config::PublishConfig& cfg)
+  DaemonSubscriber(Inbox& inbox, const liod::publish::PublisherConfig& cfg)
       : odometry_(inbox, inbox.odometry, dds(cfg.odometry_topic)),
         imu_rate_(inbox, inbox.imu_rate, dds(cfg.imu_rate_topic)),
         tf_(inbox, inbox.tf, dds(cfg.tf_topic)),
@@ -312,8 +312,9 @@ TEST(DaemonFastDds, EveryPublishedSampleArrivesAtFastDdsReaders) {
   // The daemon's effective configuration: topics and frames are taken from it, not assumed.
   const auto cfg = liod::config::load_config_file(config_path, sets);
   ASSERT_TRUE(cfg) << cfg.error().to_string();
-  const liod::config::PublishConfig& pc = cfg->publish;
-  ASSERT_TRUE(pc.imu_rate && pc.tf) << "config/ouster.yaml is expected to publish IMU-rate and tf";
+  const liod::publish::PublisherConfig& pc = cfg->publish.dds;
+  ASSERT_TRUE(pc.publish_imu_rate && pc.publish_tf)
+      << "config/ouster.yaml is expected to publish IMU-rate and tf";
 
   Inbox inbox;
   DaemonSubscriber subscriber(inbox, pc);

@@ -1,0 +1,34 @@
+#pragma once
+/// @file publisher_config.hpp
+/// The settings of the DDS output (DdsPublisher, dds_publisher.hpp), in a header of their own with
+/// no DDS dependency: the configuration's `publish` section binds its keys onto these fields
+/// directly (config::PublishConfig::dds), so their defaults here are the keys' defaults.
+///
+/// Thread-safety: a plain struct.
+
+#include <cstdint>
+#include <string>
+
+namespace liod::publish {
+
+/// Plain settings of the DDS output. Fields without a configuration key (publish_diagnostics,
+/// cloud_reliable, cloud_qos_depth) keep these defaults in the daemon.
+struct PublisherConfig {
+  std::uint32_t domain_id = 0;                         ///< DDS domain (ROS_DOMAIN_ID), 0..232
+  std::string odometry_topic = "/liod/odometry";       ///< ROS topic, scan-rate nav_msgs/Odometry
+  std::string imu_rate_topic = "/liod/odometry_imu";   ///< ROS topic, IMU-rate nav_msgs/Odometry
+  std::string tf_topic = "/tf";                        ///< ROS topic, tf2_msgs/TFMessage
+  std::string cloud_topic = "/liod/cloud_registered";  ///< ROS topic, sensor_msgs/PointCloud2
+  std::string diagnostics_topic = "/diagnostics";  ///< ROS topic, diagnostic_msgs/DiagnosticArray
+  std::string odom_frame = "odom";                 ///< header.frame_id of odometry, tf parent
+  std::string base_frame = "base_link";            ///< child_frame_id of odometry and tf
+  std::int32_t qos_depth = 10;       ///< keep-last history depth of the reliable streams, >= 1
+  bool publish_imu_rate = true;      ///< the IMU-rate odometry on imu_rate_topic
+  bool publish_tf = true;            ///< the transform on tf_topic
+  bool publish_cloud = false;        ///< the registered scan on cloud_topic
+  bool publish_diagnostics = true;   ///< the health on diagnostics_topic
+  bool cloud_reliable = false;       ///< false: best effort (SensorDataQoS on the ROS side)
+  std::int32_t cloud_qos_depth = 1;  ///< keep-last depth of the cloud stream, >= 1
+};
+
+}  // namespace liod::publish
