@@ -5,7 +5,8 @@
 /// fills and validates them, the daemon turns them into driver / runtime options. Keys whose value
 /// is one of a fixed set are enums (with their names beside them, enum_names.hpp), parsed once at
 /// load. Where a module's own options struct holds the same settings, the configuration binds its
-/// keys onto that struct (publish), so every default is written once.
+/// keys onto that struct (publish) or takes its defaults from it (runtime gaps), so every default
+/// is written once.
 
 #include <Eigen/Core>
 #include <array>
@@ -14,6 +15,9 @@
 #include <string>
 
 #include "liod/config/enum_names.hpp"
+#include "liod/core/live_odometry.hpp"
+#include "liod/core/scan_imu_sync.hpp"
+#include "liod/core/stamp.hpp"
 #include "liod/publish/publisher_config.hpp"
 
 namespace liod::config {
@@ -123,14 +127,14 @@ struct RuntimeConfig {
   double watchdog_stall = 2.0;    ///< no estimator progress for this long withholds WATCHDOG=1 [s]
   double input_timeout = 5.0;     ///< no data from a device for this long is an error [s]
   /// A longer step between consecutive IMU samples (sensor time) re-initialises the estimator:
-  /// the state cannot be propagated across it [s].
-  double imu_gap = 0.5;
+  /// the state cannot be propagated across it [s]. Default: LiveOdometryConfig's.
+  double imu_gap = to_seconds(LiveOdometryConfig{}.imu_gap_ns);
   /// A LiDAR gap (sensor time between consecutive sweeps) up to this long is bridged by IMU
-  /// propagation; a longer one re-initialises the estimator [s].
-  double lidar_gap = 3.0;
+  /// propagation; a longer one re-initialises the estimator [s]. Default: LiveOdometryConfig's.
+  double lidar_gap = to_seconds(LiveOdometryConfig{}.lidar_gap_ns);
   /// Latency budget for IMU data: a sweep the IMU has not covered when the newest sweep ends
-  /// this much later (sensor time) is given up, counted [s].
-  double imu_wait = 1.0;
+  /// this much later (sensor time) is given up, counted [s]. Default: SyncConfig's.
+  double imu_wait = SyncConfig{}.max_wait_s;
 };
 
 }  // namespace liod::config
