@@ -3,9 +3,9 @@
 /// liod's configuration: one YAML file (config/liod.yaml documents every key), validated against a
 /// schema (registry.hpp), with `--set key.path=value` overrides applied after the file.
 ///
-/// Layout of the file: top-level sections (`preprocess:`, `mapping:`, `update:`, `init:`, later the
-/// daemon's `sensors:`, `publish:`, `runtime:`), each a mapping of keys; a key's full name is its
-/// dotted path (`mapping.acc_cov`). Missing keys keep their defaults (the struct defaults).
+/// Layout of the file: top-level sections (`preprocess:`, `mapping:`, `update:`, `init:`, and the
+/// daemon's `lidar:`, `imu:`, `publish:`, `runtime:`), each a mapping of keys; a key's full name is
+/// its dotted path (`mapping.acc_cov`). Missing keys keep their defaults (the struct defaults).
 ///
 /// Errors: every function returns all problems found, one message each, formatted
 /// `<source>[:<line>]: <key.path> = <value>: <problem>, allowed <what>` where source is the file
@@ -29,8 +29,8 @@
 
 namespace liod::config {
 
-/// Everything liod reads from its configuration file, one member per section group. The daemon
-/// adds its sections here (sensors, publish, runtime) and registers their keys in the registry.
+/// Everything liod reads from its configuration file, one member per section group, each the
+/// module's settings struct; their keys are registered in the registry (registry.hpp).
 struct LiodConfig {
   OdometryConfig odometry;  ///< estimator tunables: sections preprocess, mapping, update, init
   LidarInputConfig lidar;   ///< section lidar

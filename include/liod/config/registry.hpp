@@ -4,10 +4,21 @@
 /// description, binding to a LiodConfig field). The same registry drives loading, validation,
 /// `--set` overrides, printing and the documentation check (config.hpp).
 ///
-/// Extending: add a member to LiodConfig, write a `register_<section>_keys(ConfigRegistry&)` that
-/// calls add_section / add(make_key(...)) / add_constraint, and call it from default_registry()
-/// (src/config/registry.cpp). Defaults are never written twice: a key's default is the value of
-/// its field in a default-constructed LiodConfig.
+/// Adding a key (nothing else needs to change; no key count to update):
+///   1. the field, with its default, in the module's settings struct (OdometryConfig,
+///      app_config.hpp, or a module's own options struct such as publish::PublisherConfig); a
+///      value from a fixed set is an enum with its names beside it (enum_names.hpp);
+///   2. its registration: one add(make_key({path, unit, description, bounds, check}, access)) in
+///      the section's register_<section>_keys (src/config/odometry_keys.cpp, app_keys.cpp);
+///      make_key takes the type, and an enum's allowed values, from the field;
+///   3. its entry in config/liod.yaml, which documents every key: the description, the line
+///      `# unit: <unit> | default: <default>` and `# allowed: ...` above `name: <default>`, as
+///      `liod --print-config` prints it (test_config's ConfigShippedFile checks the file against
+///      the registry, and names the line a key lacks).
+/// Code reading the key uses the field; an enum is compared as an enum, printed with to_string.
+/// A new section: a LiodConfig member, a register_<section>_keys calling add_section / add /
+/// add_constraint, called from default_registry() (src/config/registry.cpp). Defaults are never
+/// written twice: a key's default is the value of its field in a default-constructed LiodConfig.
 ///
 /// Thread-safety: a registry is not synchronised; build it completely, then share it read-only.
 

@@ -129,9 +129,10 @@ std::string set_item(const KeySpec& spec, const ConfigValue& value) {
 TEST(ConfigRegistry, DefaultRegistryIsSound) {
   const auto& registry = default_registry();
   EXPECT_THAT(registry.problems(), IsEmpty());
-  // OdometryConfig has 37 fields (5 preprocess, 6 imu, 5 extrinsic, 6 map, 9 update, 6 init);
-  // the daemon's sections 44 (11 lidar, 8 imu, 14 publish, 11 runtime).
-  EXPECT_EQ(registry.keys().size(), 37U + 44U);
+  // No key count here: config/liod.yaml is the list of keys, checked against the registry both
+  // ways (ConfigShippedFile), so a new key touches its field, its registration and its entry in
+  // the shipped file only (registry.hpp).
+  EXPECT_FALSE(registry.keys().empty());
   std::set<std::string> paths;
   for (const auto& spec : registry.keys()) {
     EXPECT_TRUE(paths.insert(spec.path).second) << spec.path;
@@ -292,6 +293,16 @@ TEST(ConfigShippedFile, DocumentsEveryKeyWithUnitAndDefault) {
     const std::string leaf = spec.path.substr(spec.path.rfind('.') + 1);
     EXPECT_THAT(text, HasSubstr(leaf + ":")) << spec.path;
   }
+  // ... and the file documents nothing else: one `# unit: ... | default: ...` line per registered
+  // key (a key dropped from the registry leaves no stale entry; an unregistered key fails to load,
+  // LoadsAndEqualsTheStructDefaults).
+  std::size_t unit_lines = 0;
+  std::istringstream lines{text};
+  for (std::string line; std::getline(lines, line);) {
+    const auto first = line.find_first_not_of(' ');
+    if (first != std::string::npos && line.compare(first, 8, "# unit: ") == 0) ++unit_lines;
+  }
+  EXPECT_EQ(unit_lines, default_registry().keys().size());
 }
 
 TEST(ConfigDocumentation, ReportsMissingKeysAndComments) {
