@@ -106,21 +106,7 @@ class LivePipeline final : public Pipeline {
     if (!imu_source) return std::unexpected(imu_source.error());
     imu_source_ = std::move(*imu_source);
 
-    publish::PublisherConfig pc;
-    pc.domain_id = static_cast<std::uint32_t>(cfg_.publish.domain_id);
-    pc.odometry_topic = cfg_.publish.odometry_topic;
-    pc.imu_rate_topic = cfg_.publish.imu_rate_topic;
-    pc.tf_topic = cfg_.publish.tf_topic;
-    pc.cloud_topic = cfg_.publish.cloud_topic;
-    pc.diagnostics_topic = cfg_.publish.diagnostics_topic;
-    pc.odom_frame = cfg_.publish.odom_frame;
-    pc.base_frame = cfg_.publish.base_frame;
-    pc.qos_depth = cfg_.publish.qos_depth;
-    pc.publish_imu_rate = cfg_.publish.imu_rate;
-    pc.publish_tf = cfg_.publish.tf;
-    pc.publish_cloud = cfg_.publish.cloud;
-    pc.publish_diagnostics = true;
-    auto pub = publish::DdsPublisher::create(pc);
+    auto pub = publish::DdsPublisher::create(cfg_.publish.dds);
     if (!pub) return std::unexpected("publish (DDS): " + pub.error());
     return make_stages(std::move(*pub));
   }
@@ -134,7 +120,7 @@ class LivePipeline final : public Pipeline {
           s.scan.points.reserve(131072);
           return s;
         });
-    if (cfg_.publish.cloud) {
+    if (cfg_.publish.dds.publish_cloud) {
       clouds_ = std::make_unique<runtime::RecyclingChannel<CloudSlot>>(2, 4, [] {
         CloudSlot c;
         c.points_odom_m.reserve(kMaxCloudPoints);
@@ -159,9 +145,9 @@ class LivePipeline final : public Pipeline {
         EstimatorLinks{*imu_, *scans_, imu_watermark_, scan_watermark_, *notifier_, *outputs_,
                        clouds_.get(), *output_notifier_, estimator_counters_});
     OutputOptions oo;
-    oo.host_stamps = cfg_.publish.stamp_source == "host";
-    oo.imu_rate = cfg_.publish.imu_rate;
-    oo.tf = cfg_.publish.tf;
+    oo.host_stamps = cfg_.publish.stamp_source == config::StampSource::kHost;
+    oo.imu_rate = cfg_.publish.dds.publish_imu_rate;
+    oo.tf = cfg_.publish.dds.publish_tf;
     oo.time_offset_ns = from_seconds(cfg_.odometry.extrinsic.time_offset);
     oo.imu_rate_poses = {.imu_gap_ns = from_seconds(cfg_.runtime.imu_gap),
                          .max_samples = kMaxFastSamples};
@@ -179,9 +165,10 @@ class LivePipeline final : public Pipeline {
     }
     log(LogLevel::kInfo, "lidar " + std::string(lidar_stream_->model().name) + " on UDP " +
                              std::to_string(lidar_stream_->ports().lidar) + ", IMU " +
-                             cfg_.imu.source + " on " + imu_source_->describe() + ", publishing " +
+                             std::string(config::to_string(cfg_.imu.source)) + " on " +
+                             imu_source_->describe() + ", publishing " +
                              output_->publisher().dds_topic(publish::Stream::kOdometry) +
-                             " on domain " + std::to_string(cfg_.publish.domain_id));
+                             " on domain " + std::to_string(cfg_.publish.dds.domain_id));
     return {};
   }
 
@@ -365,7 +352,7 @@ class LivePipeline final : public Pipeline {
         c.implausible.store(self->imu_conditioner_.implausible(), std::memory_order_relaxed);
         return;
       }
-      if (self->cfg_.publish.imu_rate) {
+      if (self->cfg_.publish.dds.publish_imu_rate) {
         (void)self->fast_imu_->push_drop_oldest(ImuRecord(r));
         self->output_notifier_->notify();
       }
@@ -525,7 +512,7 @@ class LivePipeline final : public Pipeline {
     given_up_reported_ = given_up;
     DiagnosticsContext c;
     c.lidar_model = std::string(lidar_stream_->model().name);
-    c.imu_source = cfg_.imu.source + " " + imu_source_->describe();
+    c.imu_source = std::string(config::to_string(cfg_.imu.source)) + " " + imu_source_->describe();
     c.imu_source_values = imu_source_->diagnostics();
     c.lidar_receive_error = lidar_failures_.failing() ? lidar_failures_.last_error() : "";
     c.odometry_subscribers = output_->publisher().matched_subscribers(publish::Stream::kOdometry);
