@@ -146,25 +146,9 @@ struct Odometry::Impl {
       return r;
     };
 
-    if (!initialized) {
-      for (const ImuSample& s : bundle.imu) initializer.add(s);
-      if (!initializer.ready()) {
-        r.health.status = OdometryStatus::kInitializing;
-        r.timing.total_ms = ms(t_start, now());
-        return r;
-      }
-      auto init = initializer.initialize();
-      if (!init) {
-        initializer.reset();
-        r.health.status = OdometryStatus::kInitializing;
-        r.health.skip_reason = "initialisation failed (no gravity direction)";
-        r.timing.total_ms = ms(t_start, now());
-        return r;
-      }
-      x = init->state;
-      P = init->covariance;
-      static_init = init->static_init;
-      initialized = true;
+    if (!initialized && !initialize(bundle, r)) {
+      r.timing.total_ms = ms(t_start, now());
+      return r;
     }
     r.health.static_init = static_init;
 
@@ -178,87 +162,28 @@ struct Odometry::Impl {
     }
 
     // 1. Propagate to the scan's end, recording the trace for deskew.
-    const StampNs t0 = now();
+    StageTimes t;
+    t.start = now();
     if (auto ok = propagator.propagate(x, P, bundle.imu, t_end_imu); !ok) {
       return skip("IMU data unusable for the scan (missing, unsorted or non-finite)");
     }
-    const StampNs t1 = now();
-
-    // 2. Range filter and decimation.
-    range_filter(bundle.scan.points, config.preprocess, filtered.points);
-    filtered.start_ns = bundle.scan.start_ns;
-    filtered.end_ns = bundle.scan.end_ns;
-    r.health.points_filtered = filtered.points.size();
-    const StampNs t2 = now();
-
-    // 3. Deskew every point to the scan's end.
-    if (auto ok = deskew_scan(propagator.trace(), filtered, x.R_imu_lidar, x.t_imu_lidar,
-                              x.time_offset_s, deskewed);
-        !ok) {
-      return skip("deskew failed");
-    }
-    const StampNs t3 = now();
-
-    // 4. Downsample.
-    voxel.filter(deskewed, config.preprocess.filter_size_surf, downsampled);
-    reserve_scratch(body, downsampled.size());
-    reserve_scratch(world, downsampled.size());
-    body.resize(downsampled.size());
-    for (std::size_t i = 0; i < downsampled.size(); ++i) {
-      body[i] = Eigen::Vector3f(downsampled[i].x, downsampled[i].y, downsampled[i].z);
-    }
-    r.health.points_downsampled = body.size();
-    const StampNs t4 = now();
-    if (body.size() < static_cast<std::size_t>(kMinCorrespondences)) {
-      return skip("too few points after filtering");
-    }
-
+    t.propagated = now();
+    // 2.-4. Filter, deskew, downsample.
+    if (const char* why = prepare_points(bundle, r, t); why != nullptr) return skip(why);
     // 5. Update against the map (the first scan seeds it instead).
-    StampNs t5 = t4;
     const std::uint64_t map_version = map.version();
     bool have_hints = false;
-    if (map.size() == 0) {
-      r.health.status = OdometryStatus::kMapInitialized;
-    } else {
-      const ImuTracePoint& end = propagator.trace().back();
-      ScanMotion motion;
-      motion.omega_imu_radps = end.omega_imu_radps;
-      motion.v_world = x.v_world;
-      motion.time_offset_ref_s = x.time_offset_s;
-      NavState x_try = x;
-      Mat24 P_try = P;
-      const IekfResult u = iekf.update(x_try, P_try, motion, body, search);
-      t5 = now();
-      r.health.iterations = u.iterations;
-      r.health.converged = u.converged;
-      r.health.valid_correspondences = u.valid_correspondences;
-      r.health.residual_rms_m = u.residual_rms_m;
-      r.health.min_info_pos = u.min_info_pos;
-      r.health.weak_pos_dir = u.min_info_pos_dir;
-      r.health.min_info_rot = u.min_info_rot;
-      r.health.weak_rot_dir = u.min_info_rot_dir;
-      r.timing.update_ms = ms(t4, t5);
-      if (u.valid_correspondences < kMinCorrespondences) {
-        r.timing.propagate_ms = ms(t0, t1);
-        return skip("too few valid correspondences with the map");
-      }
-      x = x_try;
-      P = P_try;
-      have_hints = true;
-      r.health.status = u.min_info_pos < config.update.degenerate_min_info
-                            ? OdometryStatus::kDegenerate
-                            : OdometryStatus::kTracking;
-    }
+    if (const char* why = update_against_map(r, t, have_hints); why != nullptr) return skip(why);
 
     // 6. The pose is final: hand it out before the map insert.
     body_to_world();
     r.has_pose = true;
     r.state = x;
     r.covariance = P;
-    r.timing.propagate_ms = ms(t0, t1);
-    r.timing.preprocess_ms = ms(t1, t2);
-    r.timing.deskew_ms = ms(t2, t3);
-    r.timing.downsample_ms = ms(t3, t4);
+    r.timing.propagate_ms = ms(t.start, t.propagated);
+    r.timing.preprocess_ms = ms(t.propagated, t.filtered);
+    r.timing.deskew_ms = ms(t.filtered, t.deskewed);
+    r.timing.downsample_ms = ms(t.deskewed, t.downsampled);
     StampNs early_ns = 0;  // the sink's own time, not the map's
     if (early != nullptr) {
       r.health.map_points = map.valid_size();
@@ -268,30 +193,135 @@ struct Odometry::Impl {
       early_ns = now() - t_early;
     }
 
-    // 7. Insert into the map and keep the local map bounded. (Deterministic mode: a background
-    // rebuild started by an earlier scan is swapped in here, at the same point every run.)
+    // 7. Insert into the map and keep the local map bounded.
+    insert_into_map(r, have_hints, map_version);
+    const StampNs t_inserted = now();
+    r.health.map_points = map.valid_size();
+    r.timing.map_ms = ms(t.updated, t_inserted - early_ns);
+    r.timing.total_ms = ms(t_start, t_inserted - early_ns);
+    return r;
+  }
+
+  /// The ends of process()'s stages (this estimator's clock).
+  struct StageTimes {
+    StampNs start = 0;
+    StampNs propagated = 0;
+    StampNs filtered = 0;
+    StampNs deskewed = 0;
+    StampNs downsampled = 0;
+    StampNs updated = 0;
+  };
+
+  /// The initialiser fed the bundle's samples; true once it has initialised the state (else r
+  /// says what it waits for).
+  bool initialize(const ScanBundle& bundle, OdometryResult& r) {
+    for (const ImuSample& s : bundle.imu) initializer.add(s);
+    if (!initializer.ready()) {
+      r.health.status = OdometryStatus::kInitializing;
+      return false;
+    }
+    auto init = initializer.initialize();
+    if (!init) {
+      initializer.reset();
+      r.health.status = OdometryStatus::kInitializing;
+      r.health.skip_reason = "initialisation failed (no gravity direction)";
+      return false;
+    }
+    x = init->state;
+    P = init->covariance;
+    static_init = init->static_init;
+    initialized = true;
+    return true;
+  }
+
+  /// 2. Range filter and decimation, 3. every point deskewed to the scan's end, 4. voxel
+  /// downsampling into body. A skip reason, or nullptr.
+  const char* prepare_points(const ScanBundle& bundle, OdometryResult& r, StageTimes& t) {
+    range_filter(bundle.scan.points, config.preprocess, filtered.points);
+    filtered.start_ns = bundle.scan.start_ns;
+    filtered.end_ns = bundle.scan.end_ns;
+    r.health.points_filtered = filtered.points.size();
+    t.filtered = now();
+    if (auto ok = deskew_scan(propagator.trace(), filtered, x.R_imu_lidar, x.t_imu_lidar,
+                              x.time_offset_s, deskewed);
+        !ok) {
+      return "deskew failed";
+    }
+    t.deskewed = now();
+    voxel.filter(deskewed, config.preprocess.filter_size_surf, downsampled);
+    reserve_scratch(body, downsampled.size());
+    reserve_scratch(world, downsampled.size());
+    body.resize(downsampled.size());
+    for (std::size_t i = 0; i < downsampled.size(); ++i) {
+      body[i] = Eigen::Vector3f(downsampled[i].x, downsampled[i].y, downsampled[i].z);
+    }
+    r.health.points_downsampled = body.size();
+    t.downsampled = now();
+    t.updated = t.downsampled;
+    if (body.size() < static_cast<std::size_t>(kMinCorrespondences)) {
+      return "too few points after filtering";
+    }
+    return nullptr;
+  }
+
+  /// 5. The IEKF update against the map; the first scan seeds the map instead. A skip reason,
+  /// or nullptr with the state updated; have_hints: the update's neighbour searches can serve
+  /// the map insert.
+  const char* update_against_map(OdometryResult& r, StageTimes& t, bool& have_hints) {
+    if (map.size() == 0) {
+      r.health.status = OdometryStatus::kMapInitialized;
+      return nullptr;
+    }
+    const ImuTracePoint& end = propagator.trace().back();
+    ScanMotion motion;
+    motion.omega_imu_radps = end.omega_imu_radps;
+    motion.v_world = x.v_world;
+    motion.time_offset_ref_s = x.time_offset_s;
+    NavState x_try = x;
+    Mat24 P_try = P;
+    const IekfResult u = iekf.update(x_try, P_try, motion, body, search);
+    t.updated = now();
+    r.health.iterations = u.iterations;
+    r.health.converged = u.converged;
+    r.health.valid_correspondences = u.valid_correspondences;
+    r.health.residual_rms_m = u.residual_rms_m;
+    r.health.min_info_pos = u.min_info_pos;
+    r.health.weak_pos_dir = u.min_info_pos_dir;
+    r.health.min_info_rot = u.min_info_rot;
+    r.health.weak_rot_dir = u.min_info_rot_dir;
+    r.timing.update_ms = ms(t.downsampled, t.updated);
+    if (u.valid_correspondences < kMinCorrespondences) {
+      r.timing.propagate_ms = ms(t.start, t.propagated);
+      return "too few valid correspondences with the map";
+    }
+    x = x_try;
+    P = P_try;
+    have_hints = true;
+    r.health.status = u.min_info_pos < config.update.degenerate_min_info
+                          ? OdometryStatus::kDegenerate
+                          : OdometryStatus::kTracking;
+    return nullptr;
+  }
+
+  /// 7. The scan into the map, the local map kept bounded. (Deterministic mode: a background
+  /// rebuild started by an earlier scan is swapped in here, at the same point every run.)
+  void insert_into_map(OdometryResult& r, bool have_hints, std::uint64_t map_version) {
     if (config.map.deterministic_rebuild) map.sync_rebuild();
     r.health.map_moved = trim_local_map(x.p_world_imu);
-    if (have_hints) {
-      // The update's last neighbour search saves most voxel searches of the insert.
-      const PointToPlaneModel& model = iekf.model();
-      KnnHints hints;
-      hints.queries = model.search_points_world();
-      hints.neighbors = model.neighbors();
-      hints.counts = model.neighbor_counts();
-      hints.k = static_cast<std::size_t>(model.knn());
-      hints.max_dist_m = static_cast<float>(config.update.max_neighbor_distance);
-      hints.tree_version = map_version;
-      map.add_points_downsampled(world, hints);
-    } else {
+    if (!have_hints) {
       map.add_points(world, true);
+      return;
     }
-    const StampNs t6 = now();
-
-    r.health.map_points = map.valid_size();
-    r.timing.map_ms = ms(t5, t6 - early_ns);
-    r.timing.total_ms = ms(t_start, t6 - early_ns);
-    return r;
+    // The update's last neighbour search saves most voxel searches of the insert.
+    const PointToPlaneModel& model = iekf.model();
+    KnnHints hints;
+    hints.queries = model.search_points_world();
+    hints.neighbors = model.neighbors();
+    hints.counts = model.neighbor_counts();
+    hints.k = static_cast<std::size_t>(model.knn());
+    hints.max_dist_m = static_cast<float>(config.update.max_neighbor_distance);
+    hints.tree_version = map_version;
+    map.add_points_downsampled(world, hints);
   }
 
   OdometryConfig config;
