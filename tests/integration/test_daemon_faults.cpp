@@ -1075,7 +1075,11 @@ TEST_F(DaemonFaults, DaemonAndReplayAgreeOnARecordingWithFaults) {
   constexpr StampNs kOutageBeginNs = 3 * kNsPerS;
   constexpr StampNs kOutageEndNs = 5 * kNsPerS;
   constexpr StampNs kStepAtNs = 7'300'000'000;
+  constexpr StampNs kCorruptFromNs = 1'500'000'000;
   std::uint64_t stepped = 0;
+  std::uint64_t corrupted = 0;
+  std::uint64_t seen = 0;
+  std::mt19937 rng(8);
   const fs::path sent = dir_ / "sent.pcap";
   replay(
       [&](const liod::drivers::io::UdpDatagram& d, StampNs t, std::vector<Outgoing>& out) {
@@ -1083,6 +1087,13 @@ TEST_F(DaemonFaults, DaemonAndReplayAgreeOnARecordingWithFaults) {
           return;
         }
         send_as_recorded(d, out);
+        // Before the outage, every 4th datagram is followed by a corrupted copy.
+        if (t >= kCorruptFromNs && t < kOutageBeginNs && ++seen % 4 == 0) {
+          out.push_back(
+              {d.destination_port, corrupt(out.back().bytes, static_cast<int>(rng() % 5), rng)});
+          ++corrupted;
+          return;
+        }
         if (t >= kStepAtNs && stepper->step(d.destination_port, out.back().bytes, -30 * kNsPerS)) {
           ++stepped;
         }
@@ -1090,6 +1101,7 @@ TEST_F(DaemonFaults, DaemonAndReplayAgreeOnARecordingWithFaults) {
       {}, sent);
   if (HasFatalFailure()) return;
   EXPECT_GT(stepped, 1000U);
+  EXPECT_GT(corrupted, 250U);
   const auto diags = diagnostics_->items();
   ASSERT_FALSE(diags.empty());
   const Diagnostics& last = diags.back();
@@ -1132,6 +1144,12 @@ TEST_F(DaemonFaults, DaemonAndReplayAgreeOnARecordingWithFaults) {
   EXPECT_EQ(last.number(kInputs, "imu_rejected"),
             stats["input_reader"]["imu_guard"]["rejected"].get<long long>())
       << last.text();
+  // The corrupted datagrams: the same ones fail the decoders (one stream per port in the
+  // daemon, one stream for both in the replay).
+  EXPECT_GT(last.number(kInputs, "lidar_malformed"), 0) << last.text();
+  EXPECT_EQ(last.number(kInputs, "lidar_malformed") + last.number(kInputs, "imu_malformed"),
+            stats["input_reader"]["decoder"]["malformed"].get<long long>())
+      << last.text();
   // Nothing was dropped between the daemon's threads, so the sequences were the same.
   EXPECT_EQ(last.number(kInputs, "scans_dropped"), 0) << last.text();
   EXPECT_EQ(last.number(kInputs, "imu_dropped"), 0) << last.text();
@@ -1145,9 +1163,10 @@ TEST_F(DaemonFaults, DaemonAndReplayAgreeOnARecordingWithFaults) {
   EXPECT_TRUE(daemon_tum == replay_tum)
       << "daemon.tum and replay.tum differ (kept in " << dir_ << ")";
   std::printf(
-      "daemon vs replay: %zu poses, byte-identical %s; resets %lld (%s), imu gaps %lld, clock "
-      "jumps %lld, imu rejected %lld\n",
-      received.size(), daemon_tum == replay_tum ? "yes" : "no", last.number(kEstimator, "resets"),
+      "daemon vs replay: %zu poses, byte-identical %s; %llu corrupted datagrams; resets %lld "
+      "(%s), imu gaps %lld, clock jumps %lld, imu rejected %lld\n",
+      received.size(), daemon_tum == replay_tum ? "yes" : "no",
+      static_cast<unsigned long long>(corrupted), last.number(kEstimator, "resets"),
       last.value(kEstimator, "last_reset").c_str(), last.number(kInputs, "imu_gaps"),
       last.number(kInputs, "clock_jumps"), last.number(kInputs, "imu_rejected"));
 }
