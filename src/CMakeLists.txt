@@ -1,6 +1,8 @@
 # Module libraries. Dependencies point one way:
-#   tools -> eval, plot, dataset, sim -> core -> math
+#   tools -> config, eval, plot, dataset, sim -> core -> types -> math
+#   drivers, publish, sim, dataset, eval -> types (not core)
 add_subdirectory(math)
+add_subdirectory(types)
 add_subdirectory(core)
 add_subdirectory(sim)
 add_subdirectory(simwire)

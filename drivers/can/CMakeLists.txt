@@ -9,4 +9,4 @@ liod_add_library(liod_drivers_can
     imu_encoder.cpp    # ImuSample -> the frames an IMU sends (simulator, tests)
     candump.cpp        # candump -l log reader and writer
     socketcan.cpp      # raw CAN socket: filters, kernel stamps, error frames
-  DEPS liod_core)
+  DEPS liod_types)

@@ -6,4 +6,4 @@ liod_add_library(liod_drivers_hesai
     decoder.cpp         # data packets -> points
     scan_assembler.cpp  # packets -> sweeps (per-channel cut), stream counters
     encoder.cpp         # PandarXT32 packet encoder
-  DEPS liod_core)
+  DEPS liod_types)

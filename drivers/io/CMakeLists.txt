@@ -3,5 +3,5 @@ pkg_check_modules(LIBPCAP REQUIRED IMPORTED_TARGET libpcap)
 
 liod_add_library(liod_drivers_io
   SOURCES udp_datagram.cpp pcap_reader.cpp pcap_writer.cpp udp_receiver.cpp udp_replayer.cpp
-  DEPS liod_core
+  DEPS liod_types
   PRIVATE_DEPS PkgConfig::LIBPCAP)

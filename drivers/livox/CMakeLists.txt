@@ -4,4 +4,4 @@ liod_add_library(liod_drivers_livox
     packet.cpp          # CRCs, header, point formats, IMU record
     scan_assembler.cpp  # packets -> sweeps cut by time, stream counters
     encoder.cpp         # points / IMU samples -> packets (simulator)
-  DEPS liod_core)
+  DEPS liod_types)

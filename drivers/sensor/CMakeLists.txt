@@ -2,7 +2,7 @@
 # IMU samples). The optional vendor libraries (built by drivers/CMakeLists.txt before this folder)
 # are linked when present, so the build works with any subset of them.
 set(liod_sensor_sources lidar_stream.cpp ouster_stream.cpp velodyne_stream.cpp auto_stream.cpp)
-set(liod_sensor_deps liod_core liod_drivers_io liod_drivers_ouster liod_drivers_velodyne)
+set(liod_sensor_deps liod_types liod_drivers_io liod_drivers_ouster liod_drivers_velodyne)
 set(liod_sensor_defs "")
 if(TARGET liod_drivers_hesai)
   list(APPEND liod_sensor_sources hesai_stream.cpp)

@@ -6,5 +6,5 @@ liod_add_library(liod_drivers_velodyne
     scan_assembler.cpp  # packets -> sweeps, stream counters
     position.cpp     # position packets, GPRMC
     identify.cpp     # which model sent the packets (lidar.model: auto)
-  DEPS liod_core
+  DEPS liod_types
   PRIVATE_DEPS ${LIOD_YAML_CPP_TARGET})

@@ -10,7 +10,7 @@ liod_add_library(liod_drivers_xsens
     xbus_log.cpp       # ImuSample -> MTData2 byte log (simulator)
     serial_transport.cpp  # termios
     device.cpp         # transport + parser + session + stream, re-open after errors
-  DEPS liod_core)
+  DEPS liod_types)
 
 pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
 liod_add_library(liod_drivers_xsens_usb

@@ -9,7 +9,7 @@
 
 #include <chrono>
 
-#include "liod/core/stamp.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod::app {
 

@@ -27,10 +27,10 @@
 #include <vector>
 
 #include "liod/config/config.hpp"
-#include "liod/core/imu_sample.hpp"
-#include "liod/core/stamp.hpp"
 #include "liod/drivers/io/udp_receiver.hpp"
 #include "liod/drivers/sensor/lidar_stream.hpp"
+#include "liod/types/imu_sample.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod::app {
 

@@ -16,8 +16,8 @@
 #include <string>
 
 #include "liod/config/config.hpp"
-#include "liod/core/stamp.hpp"
 #include "liod/drivers/sensor/lidar_stream.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod::app {
 

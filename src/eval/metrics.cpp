@@ -8,7 +8,7 @@
 #include <limits>
 #include <numbers>
 
-#include "liod/core/stamp.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod::eval {
 namespace {

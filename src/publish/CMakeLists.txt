@@ -25,4 +25,4 @@ liod_add_library(liod_publish
   SOURCES
     odometry_message.cpp  # estimator state -> OdometryMessage (frames, covariance), ROS names/time
     dds_publisher.cpp     # Cyclone DDS participant, topics, writers, per-message conversion
-  DEPS liod_core liod_ros_idl)
+  DEPS liod_types liod_ros_idl)

@@ -13,12 +13,12 @@
 #include <string>
 #include <vector>
 
-#include "liod/core/scan.hpp"
 #include "liod/drivers/io/pcap_reader.hpp"
 #include "liod/drivers/ouster/frame_assembler.hpp"
 #include "liod/drivers/ouster/metadata.hpp"
 #include "liod/drivers/ouster/packet.hpp"
 #include "liod/drivers/velodyne/velodyne.hpp"
+#include "liod/types/scan.hpp"
 
 namespace {
 

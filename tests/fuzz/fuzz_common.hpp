@@ -83,7 +83,7 @@ auto setup(Expected&& result, const char* what) {
 #include <cmath>
 #include <limits>
 
-#include "liod/core/scan.hpp"
+#include "liod/types/scan.hpp"
 
 namespace liod::fuzz {
 

@@ -1,4 +1,5 @@
 add_subdirectory(math)
+add_subdirectory(types)
 add_subdirectory(core)
 add_subdirectory(sim)
 add_subdirectory(dataset)

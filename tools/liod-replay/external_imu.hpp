@@ -20,7 +20,7 @@
 #include <vector>
 
 #include "liod/config/config.hpp"
-#include "liod/core/imu_sample.hpp"
+#include "liod/types/imu_sample.hpp"
 
 namespace liod::tools {
 

@@ -13,8 +13,8 @@
 #include <vector>
 
 #include "liod/config/config.hpp"
-#include "liod/core/imu_sample.hpp"
-#include "liod/core/scan.hpp"
+#include "liod/types/imu_sample.hpp"
+#include "liod/types/scan.hpp"
 
 namespace liod::tools {
 

@@ -16,7 +16,7 @@
 #include <algorithm>
 #include <cstdint>
 
-#include "liod/core/stamp.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod {
 

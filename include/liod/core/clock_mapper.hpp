@@ -48,7 +48,7 @@
 #include <string>
 #include <vector>
 
-#include "liod/core/stamp.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod {
 

@@ -18,8 +18,8 @@
 #include <vector>
 
 #include "liod/core/imu_propagator.hpp"
-#include "liod/core/point.hpp"
-#include "liod/core/scan.hpp"
+#include "liod/types/point.hpp"
+#include "liod/types/scan.hpp"
 
 namespace liod {
 

@@ -40,9 +40,9 @@
 #include <Eigen/Core>
 #include <span>
 
-#include "liod/core/nav_state.hpp"
 #include "liod/core/odometry_config.hpp"
 #include "liod/core/point_to_plane.hpp"
+#include "liod/types/nav_state.hpp"
 
 namespace liod {
 

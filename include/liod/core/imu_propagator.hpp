@@ -39,10 +39,10 @@
 #include <string>
 #include <vector>
 
-#include "liod/core/imu_sample.hpp"
-#include "liod/core/nav_state.hpp"
 #include "liod/core/odometry_config.hpp"
-#include "liod/core/stamp.hpp"
+#include "liod/types/imu_sample.hpp"
+#include "liod/types/nav_state.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod {
 

@@ -27,12 +27,12 @@
 #include <utility>
 
 #include "liod/core/arrival_offset.hpp"
-#include "liod/core/imu_sample.hpp"
 #include "liod/core/odometry.hpp"
-#include "liod/core/scan.hpp"
 #include "liod/core/scan_bundle.hpp"
 #include "liod/core/scan_imu_sync.hpp"
-#include "liod/core/stamp.hpp"
+#include "liod/types/imu_sample.hpp"
+#include "liod/types/scan.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod {
 

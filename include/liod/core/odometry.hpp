@@ -17,10 +17,10 @@
 #include <span>
 #include <string>
 
-#include "liod/core/imu_sample.hpp"
-#include "liod/core/nav_state.hpp"
 #include "liod/core/odometry_config.hpp"
 #include "liod/core/scan_bundle.hpp"
+#include "liod/types/imu_sample.hpp"
+#include "liod/types/nav_state.hpp"
 
 namespace liod {
 

@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "liod/core/odometry_config.hpp"
-#include "liod/core/point.hpp"
+#include "liod/types/point.hpp"
 
 namespace liod {
 

@@ -37,8 +37,8 @@
 #include <thread>
 #include <vector>
 
-#include "liod/core/nav_state.hpp"
 #include "liod/core/odometry_config.hpp"
+#include "liod/types/nav_state.hpp"
 
 namespace liod {
 

@@ -3,8 +3,8 @@
 
 #include <vector>
 
-#include "liod/core/imu_sample.hpp"
-#include "liod/core/scan.hpp"
+#include "liod/types/imu_sample.hpp"
+#include "liod/types/scan.hpp"
 
 namespace liod {
 

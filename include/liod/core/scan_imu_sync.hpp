@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "liod/core/scan_bundle.hpp"
-#include "liod/core/stamp.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod {
 

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "liod/core/imu_sample.hpp"
+#include "liod/types/imu_sample.hpp"
 
 namespace liod::dataset {
 

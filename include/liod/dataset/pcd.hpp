@@ -9,7 +9,7 @@
 #include <filesystem>
 #include <string>
 
-#include "liod/core/scan.hpp"
+#include "liod/types/scan.hpp"
 
 namespace liod::dataset {
 

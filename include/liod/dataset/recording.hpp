@@ -14,8 +14,8 @@
 #include <string>
 #include <vector>
 
-#include "liod/core/scan.hpp"
-#include "liod/core/stamp.hpp"
+#include "liod/types/scan.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod::dataset {
 

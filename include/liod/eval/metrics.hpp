@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "liod/core/pose.hpp"
+#include "liod/types/pose.hpp"
 
 namespace liod::eval {
 

@@ -42,8 +42,8 @@
 #include <utility>
 #include <vector>
 
-#include "liod/core/stamp.hpp"
 #include "liod/publish/odometry_message.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod::publish {
 

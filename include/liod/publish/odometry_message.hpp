@@ -14,8 +14,8 @@
 #include <string>
 #include <string_view>
 
-#include "liod/core/nav_state.hpp"
-#include "liod/core/stamp.hpp"
+#include "liod/types/nav_state.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod::publish {
 
@@ -51,7 +51,7 @@ struct BaseExtrinsic {
 };
 
 /// The 12 x 24 Jacobian J of (pose, twist) of the base frame with respect to the filter's error
-/// state (liod/core/nav_state.hpp: right-perturbed R_world_imu, p_world_imu, v_world, gyro bias),
+/// state (liod/types/nav_state.hpp: right-perturbed R_world_imu, p_world_imu, v_world, gyro bias),
 /// rows [dp_odom(3) dphi_odom(3) dv_base(3) dw_base(3)], so that the published covariances are the
 /// diagonal 6x6 blocks of J P J^T. The first-order propagation, with
 ///   R_b = R R_ib, p_b = p + R t_ib, w_b = R_ib^T (gyro - bg), v_b = R_ib^T (R^T v + w x t_ib)

@@ -9,9 +9,9 @@
 #include <string>
 
 #include "liod/config/config.hpp"
-#include "liod/core/imu_sample.hpp"
 #include "liod/drivers/ouster/metadata.hpp"
 #include "liod/drivers/sensor/lidar_stream.hpp"
+#include "liod/types/imu_sample.hpp"
 
 namespace liod::setup {
 

@@ -7,8 +7,8 @@
 #include <cstdint>
 #include <vector>
 
-#include "liod/core/imu_sample.hpp"
 #include "liod/sim/trajectory.hpp"
+#include "liod/types/imu_sample.hpp"
 
 namespace liod::sim {
 

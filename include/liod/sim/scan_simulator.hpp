@@ -8,11 +8,11 @@
 #include <cstdint>
 #include <vector>
 
-#include "liod/core/scan.hpp"
-#include "liod/core/stamp.hpp"
 #include "liod/sim/lidar_model.hpp"
 #include "liod/sim/scene.hpp"
 #include "liod/sim/trajectory.hpp"
+#include "liod/types/scan.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod::sim {
 

@@ -10,12 +10,12 @@
 #include <string>
 #include <vector>
 
-#include "liod/core/pose.hpp"
 #include "liod/sim/imu_model.hpp"
 #include "liod/sim/lidar_model.hpp"
 #include "liod/sim/scan_simulator.hpp"
 #include "liod/sim/scene.hpp"
 #include "liod/sim/trajectory.hpp"
+#include "liod/types/pose.hpp"
 
 namespace liod::sim {
 

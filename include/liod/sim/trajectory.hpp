@@ -15,8 +15,8 @@
 #include <string_view>
 #include <vector>
 
-#include "liod/core/pose.hpp"
-#include "liod/core/stamp.hpp"
+#include "liod/types/pose.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod::sim {
 

@@ -15,8 +15,8 @@
 #include <span>
 #include <string>
 
-#include "liod/core/imu_sample.hpp"
-#include "liod/core/stamp.hpp"
+#include "liod/types/imu_sample.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod::simwire {
 

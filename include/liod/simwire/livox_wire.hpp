@@ -16,11 +16,11 @@
 #include <string>
 #include <vector>
 
-#include "liod/core/imu_sample.hpp"
-#include "liod/core/scan.hpp"
 #include "liod/drivers/livox/livox.hpp"
 #include "liod/sim/scan_simulator.hpp"
 #include "liod/simwire/wire_common.hpp"
+#include "liod/types/imu_sample.hpp"
+#include "liod/types/scan.hpp"
 
 namespace liod::simwire {
 

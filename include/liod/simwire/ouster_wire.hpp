@@ -13,11 +13,11 @@
 #include <string>
 #include <vector>
 
-#include "liod/core/imu_sample.hpp"
 #include "liod/drivers/ouster/metadata.hpp"
 #include "liod/drivers/ouster/packet.hpp"
 #include "liod/sim/lidar_model.hpp"
 #include "liod/sim/scan_simulator.hpp"
+#include "liod/types/imu_sample.hpp"
 
 namespace liod::simwire {
 

@@ -8,7 +8,7 @@
 #include <span>
 #include <string>
 
-#include "liod/core/stamp.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod::simwire {
 

@@ -1,4 +1,4 @@
-# The tests use liod/core/scan.hpp (plain structs, header-only; same include root as liod_runtime).
+# The tests use liod/types/scan.hpp (plain structs, header-only; same include root as liod_runtime).
 liod_add_test(test_spsc_ring SOURCES test_spsc_ring.cpp DEPS liod_runtime LABELS unit runtime)
 liod_add_test(test_notifier SOURCES test_notifier.cpp DEPS liod_runtime LABELS unit runtime)
 liod_add_test(test_recycling_channel SOURCES test_recycling_channel.cpp DEPS liod_runtime

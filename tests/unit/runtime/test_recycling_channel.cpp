@@ -7,9 +7,9 @@
 #include <set>
 #include <thread>
 
-#include "liod/core/scan.hpp"
 #include "liod/runtime/notifier.hpp"
 #include "liod/runtime/recycling_channel.hpp"
+#include "liod/types/scan.hpp"
 
 namespace liod::runtime {
 namespace {

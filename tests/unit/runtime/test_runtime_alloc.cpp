@@ -10,10 +10,10 @@
 
 #include "alloc_counter.hpp"
 #include "liod/core/clock_mapper.hpp"
-#include "liod/core/scan.hpp"
 #include "liod/runtime/notifier.hpp"
 #include "liod/runtime/recycling_channel.hpp"
 #include "liod/runtime/spsc_ring.hpp"
+#include "liod/types/scan.hpp"
 
 namespace liod::runtime {
 namespace {

@@ -9,8 +9,8 @@
 #include <array>
 #include <cstdint>
 
-#include "liod/core/stamp.hpp"
 #include "liod/drivers/bytes.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod::drivers::can {
 

@@ -14,11 +14,11 @@
 #include <cstdint>
 #include <optional>
 
-#include "liod/core/imu_sample.hpp"
-#include "liod/core/stamp.hpp"
 #include "liod/drivers/can/can_frame.hpp"
 #include "liod/drivers/can/j1939.hpp"
 #include "liod/drivers/can/xsens_can.hpp"
+#include "liod/types/imu_sample.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod::drivers::can {
 

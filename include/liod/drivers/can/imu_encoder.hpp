@@ -9,9 +9,9 @@
 #include <array>
 #include <cstdint>
 
-#include "liod/core/imu_sample.hpp"
 #include "liod/drivers/can/can_frame.hpp"
 #include "liod/drivers/can/imu_assembler.hpp"
+#include "liod/types/imu_sample.hpp"
 
 namespace liod::drivers::can {
 

@@ -17,9 +17,9 @@
 #include <string_view>
 #include <vector>
 
-#include "liod/core/stamp.hpp"
 #include "liod/drivers/bytes.hpp"
 #include "liod/drivers/io/udp_datagram.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod::drivers::io {
 

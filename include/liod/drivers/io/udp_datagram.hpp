@@ -10,8 +10,8 @@
 #include <string>
 #include <string_view>
 
-#include "liod/core/stamp.hpp"
 #include "liod/drivers/bytes.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod::drivers::io {
 

@@ -12,8 +12,8 @@
 #include <optional>
 #include <string>
 
-#include "liod/core/stamp.hpp"
 #include "liod/drivers/io/pcap_reader.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod::drivers::io {
 

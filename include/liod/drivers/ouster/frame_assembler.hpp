@@ -11,12 +11,12 @@
 #include <string>
 #include <vector>
 
-#include "liod/core/point.hpp"
-#include "liod/core/stamp.hpp"
 #include "liod/drivers/bytes.hpp"
 #include "liod/drivers/ouster/metadata.hpp"
 #include "liod/drivers/ouster/packet.hpp"
 #include "liod/drivers/ouster/xyz_lut.hpp"
+#include "liod/types/point.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod::drivers::ouster {
 

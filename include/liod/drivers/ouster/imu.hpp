@@ -8,8 +8,8 @@
 #include <span>
 #include <string_view>
 
-#include "liod/core/imu_sample.hpp"
 #include "liod/drivers/bytes.hpp"
+#include "liod/types/imu_sample.hpp"
 
 namespace liod::drivers::ouster {
 

@@ -10,10 +10,10 @@
 #include <string>
 #include <vector>
 
-#include "liod/core/point.hpp"
-#include "liod/core/stamp.hpp"
 #include "liod/drivers/ouster/metadata.hpp"
 #include "liod/drivers/ouster/packet.hpp"
+#include "liod/types/point.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod::drivers::ouster {
 

@@ -23,9 +23,9 @@
 #include <string_view>
 #include <vector>
 
-#include "liod/core/imu_sample.hpp"
-#include "liod/core/scan.hpp"
 #include "liod/drivers/io/udp_datagram.hpp"
+#include "liod/types/imu_sample.hpp"
+#include "liod/types/scan.hpp"
 
 namespace liod::drivers::sensor {
 

@@ -15,10 +15,10 @@
 #include <string_view>
 #include <vector>
 
-#include "liod/core/scan.hpp"
-#include "liod/core/stamp.hpp"
 #include "liod/drivers/bytes.hpp"
 #include "liod/drivers/push_status.hpp"
+#include "liod/types/scan.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod::drivers::velodyne {
 

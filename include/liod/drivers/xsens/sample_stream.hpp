@@ -11,9 +11,9 @@
 #include <optional>
 #include <string_view>
 
-#include "liod/core/imu_sample.hpp"
-#include "liod/core/stamp.hpp"
 #include "liod/drivers/xsens/mtdata2.hpp"
+#include "liod/types/imu_sample.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod::drivers::xsens {
 

@@ -13,9 +13,9 @@
 #include <string>
 #include <string_view>
 
-#include "liod/core/stamp.hpp"
 #include "liod/drivers/xsens/mtdata2.hpp"
 #include "liod/drivers/xsens/xbus.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod::drivers::xsens {
 

@@ -10,8 +10,8 @@
 #include <span>
 #include <vector>
 
-#include "liod/core/imu_sample.hpp"
 #include "liod/drivers/xsens/mtdata2.hpp"
+#include "liod/types/imu_sample.hpp"
 
 namespace liod::drivers::xsens {
 

@@ -1,4 +1,4 @@
-#include "liod/core/pose.hpp"
+#include "liod/types/pose.hpp"
 
 #include <algorithm>
 

@@ -1,4 +1,4 @@
-#include "liod/core/nav_state.hpp"
+#include "liod/types/nav_state.hpp"
 
 namespace liod {
 

@@ -3,7 +3,7 @@
 
 #include <Eigen/Core>
 
-#include "liod/core/stamp.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod {
 

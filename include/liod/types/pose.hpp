@@ -5,7 +5,7 @@
 #include <Eigen/Geometry>
 #include <span>
 
-#include "liod/core/stamp.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod {
 

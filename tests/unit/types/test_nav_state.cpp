@@ -2,8 +2,8 @@
 
 #include <random>
 
-#include "liod/core/nav_state.hpp"
 #include "liod/math/numeric_diff.hpp"
+#include "liod/types/nav_state.hpp"
 
 namespace liod {
 namespace {

@@ -12,9 +12,9 @@
 
 #include <Eigen/Core>
 
-#include "liod/core/stamp.hpp"
 #include "liod/math/s2.hpp"
 #include "liod/math/so3.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod {
 

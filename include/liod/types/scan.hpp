@@ -3,8 +3,8 @@
 
 #include <vector>
 
-#include "liod/core/point.hpp"
-#include "liod/core/stamp.hpp"
+#include "liod/types/point.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod {
 
