@@ -25,6 +25,56 @@ function(liod_add_test name)
                        PROPERTIES LABELS "${labels}" TIMEOUT ${ARG_TIMEOUT})
 endfunction()
 
+# The module boundary (issue 13): the modules that do not use the estimator include neither its
+# headers nor link it. The link closure of their libraries is taken here, at configure time, into
+# a file that tests/check_modules.cmake reads along with the sources.
+set(LIOD_NO_CORE_TARGETS liod_types liod_drivers_io liod_drivers_ouster liod_drivers_velodyne
+    liod_drivers_hesai liod_drivers_livox liod_drivers_xsens liod_drivers_xsens_usb
+    liod_drivers_can liod_drivers_sensor liod_publish liod_sim liod_simwire liod_dataset
+    liod_eval liod_plot liod_runtime)
+# The targets `target` links, directly or through other targets (generator expressions other
+# than $<LINK_ONLY:...> and non-target items such as -pthread are left out).
+function(liod_link_closure target out_var)
+  set(seen "")
+  set(todo ${target})
+  while(todo)
+    list(POP_FRONT todo current)
+    get_target_property(type ${current} TYPE)
+    set(links "")
+    if(NOT type STREQUAL "INTERFACE_LIBRARY")
+      get_target_property(direct ${current} LINK_LIBRARIES)
+      if(direct)
+        list(APPEND links ${direct})
+      endif()
+    endif()
+    get_target_property(iface ${current} INTERFACE_LINK_LIBRARIES)
+    if(iface)
+      list(APPEND links ${iface})
+    endif()
+    foreach(item IN LISTS links)
+      string(REGEX REPLACE "^\\$<LINK_ONLY:(.*)>$" "\\1" item "${item}")
+      if(TARGET ${item} AND NOT item IN_LIST seen)
+        list(APPEND seen ${item})
+        list(APPEND todo ${item})
+      endif()
+    endforeach()
+  endwhile()
+  set(${out_var} ${seen} PARENT_SCOPE)
+endfunction()
+set(liod_links_file ${CMAKE_CURRENT_BINARY_DIR}/module_links.cmake)
+set(liod_links_text "set(LIOD_NO_CORE_TARGETS ${LIOD_NO_CORE_TARGETS})\n")
+foreach(target IN LISTS LIOD_NO_CORE_TARGETS)
+  if(TARGET ${target})
+    liod_link_closure(${target} closure)
+    string(APPEND liod_links_text "set(LIOD_LINKS_${target} ${closure})\n")
+  endif()
+endforeach()
+file(WRITE ${liod_links_file} "${liod_links_text}")
+add_test(NAME ModuleBoundaries.NoEstimatorBelowIt
+         COMMAND ${CMAKE_COMMAND} -DLIOD_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+                 -DLIOD_LINKS_FILE=${liod_links_file} -P ${CMAKE_CURRENT_SOURCE_DIR}/check_modules.cmake)
+set_tests_properties(ModuleBoundaries.NoEstimatorBelowIt PROPERTIES LABELS "unit+modules")
+
 add_subdirectory(unit)
 add_subdirectory(integration)
 # Tests against real peers (Fast DDS reader, QEMU guest with vcan, ...), added as they appear.
