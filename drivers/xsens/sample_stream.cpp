@@ -99,7 +99,7 @@ bool SampleStream::fill_inertial(const MtData2& packet, XsensImuSample& out) con
   return true;
 }
 
-SampleVerdict SampleStream::push(const MtData2& packet, StampNs host_receive_ns,
+SampleVerdict SampleStream::push(const MtData2& packet, HostRealNs host_receive_ns,
                                  XsensImuSample& out) {
   if (!packet.sample_time_fine.has_value()) {
     ++counters_.no_time;

@@ -13,13 +13,13 @@
 
 namespace liod::app {
 
-inline StampNs steady_ns() {
+inline HostMonoNs steady_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(
              std::chrono::steady_clock::now().time_since_epoch())
       .count();
 }
 
-inline StampNs realtime_ns() {
+inline HostRealNs realtime_ns() {
   timespec ts{};
   ::clock_gettime(CLOCK_REALTIME, &ts);
   return static_cast<StampNs>(ts.tv_sec) * kNsPerSecond + ts.tv_nsec;

@@ -42,7 +42,7 @@ struct ImuRecord {
   StampNs host_minus_sensor_ns = 0;
   /// When the host received the data that completed the sample (CLOCK_REALTIME [ns]; the kernel
   /// receive stamp where the transport has one), for the IMU-to-pose latency statistics.
-  StampNs received_ns = 0;
+  HostRealNs received_ns = 0;
 };
 
 /// Where a source delivers its samples (on the source's thread; must not block).
@@ -61,7 +61,7 @@ struct ImuSourceCounters {
   std::atomic<std::uint64_t> errors{0};    ///< device errors (open failures, unplug, bus-off)
   /// Datagrams from another sender than lidar.source_address (UDP sources).
   std::atomic<std::uint64_t> filtered_source{0};
-  std::atomic<StampNs> last_packet_ns{0};  ///< steady clock of the last packet [ns]
+  std::atomic<HostMonoNs> last_packet_ns{0};  ///< steady clock of the last packet [ns]
 };
 
 class ImuSource {

@@ -235,7 +235,7 @@ std::int64_t ClockMapper::unwrap(std::uint64_t device_ticks) const {
   return wrapping_add(last_ext_, delta);
 }
 
-std::optional<StampNs> ClockMapper::to_host(std::uint64_t device_ticks) const {
+std::optional<MappedNs> ClockMapper::to_host(std::uint64_t device_ticks) const {
   if (!have_last_ || !line_) return std::nullopt;
   const std::int64_t ext = unwrap(device_ticks);
   const double window_ns =
@@ -248,7 +248,7 @@ std::optional<StampNs> ClockMapper::to_host(std::uint64_t device_ticks) const {
                       config_.fixed_latency_ns);
 }
 
-ClockMapResult ClockMapper::map(std::uint64_t device_ticks, StampNs host_receive_ns) {
+ClockMapResult ClockMapper::map(std::uint64_t device_ticks, HostRealNs host_receive_ns) {
   ClockMapResult result;
   ++counters_.samples;
   if (!have_last_) {

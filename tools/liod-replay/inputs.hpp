@@ -25,7 +25,7 @@ struct InputEvent {
   ImuSample imu;
   /// When the datum was received: a pcap's capture time of the datagram that completed it [ns
   /// since the epoch]; 0 = unknown (a recording directory, an external IMU log).
-  StampNs received_ns = 0;
+  HostRealNs received_ns = 0;
 };
 
 class InputSource {

@@ -2,7 +2,8 @@
 /// @file clock_mapper.hpp
 /// Maps a device clock (Xsens SampleTimeFine ticks, CAN counters, LiDAR packet time) onto the
 /// host clock from pairs (device ticks, host receive time), one per sample. Pure: time is always
-/// an input, nothing here reads a clock.
+/// an input, nothing here reads a clock. Receive times are HostRealNs (the daemon's and the
+/// recordings' receive clock, liod/types/stamp.hpp), placed stamps MappedNs on that clock.
 ///
 /// Model. With the device clock d (ns since the current epoch) and the host receive time h,
 ///     h = h0 + d + (a + b d) + delay,   delay >= 0,
@@ -80,7 +81,7 @@ const char* to_string(ClockMapStatus status);
 
 struct ClockMapResult {
   ClockMapStatus status = ClockMapStatus::kWarmingUp;
-  StampNs host_ns = 0;      ///< the sample's time on the host clock; valid when placed() [ns]
+  MappedNs host_ns = 0;     ///< the sample's time on the host clock; valid when placed() [ns]
   bool gap = false;         ///< a gap in device time preceded this sample
   bool clock_jump = false;  ///< a jump was confirmed at this sample; the model restarted
   bool placed() const { return status == ClockMapStatus::kPlaced; }
@@ -128,12 +129,12 @@ class ClockMapper {
 
   /// Maps one sample: `device_ticks` the device's raw stamp (wrapping at wrap_ticks when set),
   /// `host_receive_ns` the host time the sample was received [ns].
-  ClockMapResult map(std::uint64_t device_ticks, StampNs host_receive_ns);
+  ClockMapResult map(std::uint64_t device_ticks, HostRealNs host_receive_ns);
 
   /// Maps a device stamp with the current model without feeding it (e.g. a scan's end, which
   /// has no receive time of its own). nullopt while warming up, or when the stamp is farther
   /// than the fit window (bucket_ns x window_buckets) from the last accepted sample.
-  std::optional<StampNs> to_host(std::uint64_t device_ticks) const;
+  std::optional<MappedNs> to_host(std::uint64_t device_ticks) const;
 
   /// Forgets the model (the next sample starts a new epoch); counters are kept.
   void reset();

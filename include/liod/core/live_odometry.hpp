@@ -87,7 +87,7 @@ class LiveOdometrySink {
   virtual ~LiveOdometrySink() = default;
   /// A scan's pose as soon as its update is done, before the map insert (EarlyPoseSink);
   /// received_ns is the receive time pushed with the sweep (0 if unknown).
-  virtual void on_pose(const OdometryResult& early, StampNs received_ns) = 0;
+  virtual void on_pose(const OdometryResult& early, HostRealNs received_ns) = 0;
   /// A bundle's processing is done (every processed scan, skipped or initialising ones too; not
   /// the bridging sweeps). The counters already include it.
   virtual void on_scan(const OdometryResult& result) = 0;
@@ -106,16 +106,17 @@ class LiveOdometry {
   /// `odometry` is created by the caller (its config and stage-timing clock).
   LiveOdometry(const LiveOdometryConfig& config, Odometry odometry);
 
-  /// An IMU sample (IMU clock, liod's IMU frame) and when the host received it (any host clock,
-  /// the same for every record of this stream; 0 = unknown). Does not process bundles: a sweep
+  /// An IMU sample (IMU clock, liod's IMU frame) and when the host received it (HostRealNs in the
+  /// daemon and liod-replay; any host clock works, the same for every record of this stream;
+  /// 0 = unknown). Does not process bundles: a sweep
   /// it completes is processed by the next push_scan or process_ready.
-  void push_imu(const ImuSample& sample, StampNs received_ns, LiveOdometrySink& sink);
+  void push_imu(const ImuSample& sample, HostRealNs received_ns, LiveOdometrySink& sink);
 
   /// A sweep (LiDAR clock) and when the host received its last datagram (0 = unknown). The points
   /// are taken: `scan.points` is handed back empty, with the capacity of a buffer the
   /// synchronizer no longer needs when it has one (so the producer fills its next sweep without
   /// allocating). Does not process bundles either: call process_ready.
-  void push_scan(LidarScan& scan, StampNs received_ns, LiveOdometrySink& sink);
+  void push_scan(LidarScan& scan, HostRealNs received_ns, LiveOdometrySink& sink);
 
   /// Processes every bundle the synchronizer releases: after each sweep, and after IMU samples
   /// (which may complete a sweep waiting for them).

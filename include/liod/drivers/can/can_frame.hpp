@@ -30,7 +30,7 @@ struct CanFrame {
   std::array<std::uint8_t, kMaxDataLength> data{};
   /// Receive time [ns since the Unix epoch, CLOCK_REALTIME] from the kernel (SO_TIMESTAMPNS) or
   /// from a log; 0 when unknown.
-  StampNs stamp_ns = 0;
+  HostRealNs stamp_ns = 0;
 
   /// The received payload (empty for remote frames).
   [[nodiscard]] Bytes payload() const {

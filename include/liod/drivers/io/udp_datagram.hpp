@@ -40,7 +40,9 @@ struct IpAddress {
 
 /// One UDP datagram of a recording.
 struct UdpDatagram {
-  StampNs capture_ns = 0;  ///< capture time of the (last fragment of the) datagram [ns since epoch]
+  /// Capture time of the (last fragment of the) datagram: the kernel receive stamp live, the
+  /// capture time in a recording (both CLOCK_REALTIME of the receiving host).
+  HostRealNs capture_ns = 0;
   IpAddress source;
   std::uint16_t source_port = 0;
   IpAddress destination;

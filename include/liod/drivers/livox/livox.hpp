@@ -96,7 +96,7 @@ struct PacketHeader {
   std::uint8_t data_type = 0;  ///< see DataType
   std::uint8_t time_type = 0;  ///< see TimeType
   std::uint32_t crc32 = 0;
-  StampNs timestamp_ns = 0;  ///< time of the first point [ns]
+  SensorNs timestamp_ns = 0;  ///< time of the first point [ns, the sensor's clock]
 };
 
 enum class PacketStatus : std::uint8_t {
@@ -138,7 +138,7 @@ struct Point {
   std::uint8_t line = 0;    ///< record index mod 4 (livox_ros_driver2's line; not elevation order)
   std::uint8_t echo = 0;    ///< 0, or 1 for the second return of a dual-echo record
   std::uint16_t index = 0;  ///< record index in the packet
-  StampNs stamp_ns = 0;     ///< absolute time [ns]
+  SensorNs stamp_ns = 0;    ///< absolute time [ns, the sensor's clock]
 };
 
 struct DecoderConfig {

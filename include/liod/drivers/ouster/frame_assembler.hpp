@@ -36,8 +36,8 @@ struct AssemblerStats {
 /// One assembled sweep.
 struct Sweep {
   std::uint32_t frame_id = 0;
-  StampNs start_ns = 0;      ///< earliest column timestamp of the sweep [ns, lidar clock]
-  StampNs end_ns = 0;        ///< latest column timestamp [ns]
+  SensorNs start_ns = 0;     ///< earliest column timestamp of the sweep [ns, lidar clock]
+  SensorNs end_ns = 0;       ///< latest column timestamp [ns]
   int columns_expected = 0;  ///< columns in column_window
   int columns_received = 0;
   bool complete = false;           ///< every window column received

@@ -23,10 +23,10 @@ inline constexpr StampNs kNsPerTick = 100'000;
 /// One Xsens sample. imu.stamp_ns is the device time [ns] = device_ticks * 100 us (device clock,
 /// not the host's); host_receive_ns is the host clock when the bytes were read.
 struct XsensImuSample {
-  ImuSample imu;                  ///< S frame (= liod IMU frame), m/s^2 and rad/s
-  std::int64_t device_ticks = 0;  ///< unwrapped SampleTimeFine [100 us] within clock_epoch
-  std::uint32_t clock_epoch = 0;  ///< +1 each time the device clock had to be re-anchored
-  StampNs host_receive_ns = 0;    ///< host receive time [ns] (clock of the caller)
+  ImuSample imu;                   ///< S frame (= liod IMU frame), m/s^2 and rad/s
+  std::int64_t device_ticks = 0;   ///< unwrapped SampleTimeFine [100 us] within clock_epoch
+  std::uint32_t clock_epoch = 0;   ///< +1 each time the device clock had to be re-anchored
+  HostRealNs host_receive_ns = 0;  ///< host receive time [ns] (the caller's clock: realtime)
   std::uint16_t packet_counter = 0;
   bool has_packet_counter = false;
   std::uint32_t status_word = 0;  ///< 0 when the packet carried none
@@ -80,7 +80,7 @@ class SampleStream {
   explicit SampleStream(SampleStreamOptions options = {});
 
   /// Classifies one decoded packet; fills `out` only when the verdict is kAccepted.
-  [[nodiscard]] SampleVerdict push(const MtData2& packet, StampNs host_receive_ns,
+  [[nodiscard]] SampleVerdict push(const MtData2& packet, HostRealNs host_receive_ns,
                                    XsensImuSample& out);
 
   /// Forget the stream history (e.g. after the device was re-opened); counters are kept.
