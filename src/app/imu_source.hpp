@@ -28,10 +28,10 @@
 
 #include "liod/config/config.hpp"
 #include "liod/core/imu_arrival_guard.hpp"
-#include "liod/core/imu_sample.hpp"
-#include "liod/core/stamp.hpp"
 #include "liod/drivers/io/udp_receiver.hpp"
 #include "liod/drivers/sensor/lidar_stream.hpp"
+#include "liod/types/imu_sample.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod::app {
 
@@ -58,7 +58,7 @@ struct ImuSourceCounters {
   std::atomic<std::uint64_t> errors{0};    ///< device errors (open failures, unplug, bus-off)
   /// Datagrams from another sender than lidar.source_address (UDP sources).
   std::atomic<std::uint64_t> filtered_source{0};
-  std::atomic<StampNs> last_packet_ns{0};  ///< steady clock of the last packet [ns]
+  std::atomic<HostMonoNs> last_packet_ns{0};  ///< steady clock of the last packet [ns]
 };
 
 class ImuSource {

@@ -15,12 +15,12 @@
 #include <vector>
 
 #include "imu_source.hpp"
-#include "liod/core/nav_state.hpp"
 #include "liod/core/odometry.hpp"
-#include "liod/core/scan.hpp"
-#include "liod/core/stamp.hpp"
 #include "liod/drivers/sensor/lidar_stream.hpp"
 #include "liod/runtime/latency_histogram.hpp"
+#include "liod/types/nav_state.hpp"
+#include "liod/types/scan.hpp"
+#include "liod/types/stamp.hpp"
 #include "pipeline.hpp"
 
 namespace liod::app {
@@ -28,7 +28,7 @@ namespace liod::app {
 /// A sweep in the LiDAR channel with the receive time of the datagram that completed it.
 struct ScanSlot {
   LidarScan scan;
-  StampNs received_ns = 0;  ///< CLOCK_REALTIME (kernel receive stamp) [ns]
+  HostRealNs received_ns = 0;  ///< kernel receive stamp [ns]
 };
 
 /// The registered scan on its way to the publisher (odom frame).
@@ -62,7 +62,7 @@ struct Output {
   int valid_correspondences = 0;
   double total_ms = 0.0;
   /// Receive time (CLOCK_REALTIME) of the last datagram of the scan.
-  StampNs received_ns = 0;
+  HostRealNs received_ns = 0;
 };
 
 /// A device thread that ended delivers nothing more: its watermark goes here, and a need of this

@@ -46,13 +46,13 @@
 
 #include "diagnostic_msgs.h"
 #include "integration/process_helpers.hpp"
-#include "liod/core/stamp.hpp"
 #include "liod/dataset/trajectory_io.hpp"
 #include "liod/drivers/io/pcap_reader.hpp"
 #include "liod/drivers/io/pcap_writer.hpp"
 #include "liod/drivers/ouster/metadata.hpp"
 #include "liod/drivers/ouster/packet.hpp"
 #include "liod/eval/metrics.hpp"
+#include "liod/types/stamp.hpp"
 #include "nav_msgs.h"
 #include "unit/publish/cyclone_reader.hpp"
 

@@ -13,8 +13,8 @@
 #include <vector>
 
 #include "liod/config/config.hpp"
-#include "liod/core/imu_sample.hpp"
-#include "liod/core/scan.hpp"
+#include "liod/types/imu_sample.hpp"
+#include "liod/types/scan.hpp"
 
 namespace liod::tools {
 
@@ -25,7 +25,7 @@ struct InputEvent {
   ImuSample imu;
   /// When the datum was received: a pcap's capture time of the datagram that completed it [ns
   /// since the epoch]; 0 = unknown (a recording directory, an external IMU log).
-  StampNs received_ns = 0;
+  HostRealNs received_ns = 0;
 };
 
 class InputSource {

@@ -17,8 +17,8 @@
 #include "liod/config/enum_names.hpp"
 #include "liod/core/live_odometry.hpp"
 #include "liod/core/scan_imu_sync.hpp"
-#include "liod/core/stamp.hpp"
 #include "liod/publish/publisher_config.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod::config {
 

@@ -12,7 +12,7 @@
 #include <cstdint>
 #include <optional>
 
-#include "liod/core/stamp.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod {
 

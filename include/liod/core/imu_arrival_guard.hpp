@@ -29,8 +29,8 @@
 #include <string>
 
 #include "liod/core/clock_mapper.hpp"
-#include "liod/core/imu_sample.hpp"
-#include "liod/core/stamp.hpp"
+#include "liod/types/imu_sample.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod {
 
@@ -42,7 +42,7 @@ struct ImuRecord {
   StampNs host_minus_sensor_ns = 0;  ///< host time minus sample stamp [ns]
   /// When the host received the data that completed the sample (CLOCK_REALTIME [ns]; the kernel
   /// receive stamp where the transport has one; 0 = unknown).
-  StampNs received_ns = 0;
+  HostRealNs received_ns = 0;
 };
 
 /// What the guard counted: every sample pushed is exactly one of these or still held.

@@ -16,9 +16,9 @@
 #include <vector>
 
 #include "liod/core/imu_propagator.hpp"
-#include "liod/core/imu_sample.hpp"
-#include "liod/core/nav_state.hpp"
-#include "liod/core/stamp.hpp"
+#include "liod/types/imu_sample.hpp"
+#include "liod/types/nav_state.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod {
 
@@ -52,7 +52,7 @@ class ImuRatePoses {
   NavState base_;
   Mat24 covariance_ = Mat24::Zero();
   bool have_base_ = false;
-  StampNs last_stamp_ns_ = 0;        // the last sample seen
+  StampNs last_stamp_ns_ = 0;       // the last sample seen
   std::vector<ImuSample> samples_;  // since base_.stamp_ns, capacity max_samples
   std::uint64_t overflows_ = 0;
 };

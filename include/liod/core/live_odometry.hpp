@@ -28,12 +28,12 @@
 #include <utility>
 
 #include "liod/core/arrival_offset.hpp"
-#include "liod/core/imu_sample.hpp"
 #include "liod/core/odometry.hpp"
-#include "liod/core/scan.hpp"
 #include "liod/core/scan_bundle.hpp"
 #include "liod/core/scan_imu_sync.hpp"
-#include "liod/core/stamp.hpp"
+#include "liod/types/imu_sample.hpp"
+#include "liod/types/scan.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod {
 
@@ -117,7 +117,7 @@ class LiveOdometrySink {
   virtual ~LiveOdometrySink() = default;
   /// A scan's pose as soon as its update is done, before the map insert (EarlyPoseSink);
   /// received_ns is the receive time pushed with the sweep (0 if unknown).
-  virtual void on_pose(const OdometryResult& early, StampNs received_ns) = 0;
+  virtual void on_pose(const OdometryResult& early, HostRealNs received_ns) = 0;
   /// A bundle's processing is done (every processed scan, skipped or initialising ones too; not
   /// the bridging sweeps). The counters already include it.
   virtual void on_scan(const OdometryResult& result) = 0;
@@ -140,13 +140,13 @@ class LiveOdometry {
   /// the same for every record of this stream; 0 = unknown); then processes every bundle the
   /// synchronizer releases (a sweep waiting for this sample). The result depends only on the
   /// sequence of pushes: feed the two streams in one order (arrival_order.hpp).
-  void push_imu(const ImuSample& sample, StampNs received_ns, LiveOdometrySink& sink);
+  void push_imu(const ImuSample& sample, HostRealNs received_ns, LiveOdometrySink& sink);
 
   /// A sweep (LiDAR clock) and when the host received its last datagram (0 = unknown); then
   /// processes every bundle released. The points are taken: `scan.points` is handed back empty,
   /// with the capacity of a buffer the synchronizer no longer needs when it has one (so the
   /// producer fills its next sweep without allocating).
-  void push_scan(LidarScan& scan, StampNs received_ns, LiveOdometrySink& sink);
+  void push_scan(LidarScan& scan, HostRealNs received_ns, LiveOdometrySink& sink);
 
   /// Processes every bundle the synchronizer releases (the pushes do so already; a no-op then).
   void process_ready(LiveOdometrySink& sink);

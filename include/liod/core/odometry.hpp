@@ -23,10 +23,10 @@
 #include <string>
 
 #include "liod/core/executor.hpp"
-#include "liod/core/imu_sample.hpp"
-#include "liod/core/nav_state.hpp"
 #include "liod/core/odometry_config.hpp"
 #include "liod/core/scan_bundle.hpp"
+#include "liod/types/imu_sample.hpp"
+#include "liod/types/nav_state.hpp"
 
 namespace liod {
 

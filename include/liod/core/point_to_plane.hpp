@@ -35,8 +35,8 @@
 #include <vector>
 
 #include "liod/core/executor.hpp"
-#include "liod/core/nav_state.hpp"
 #include "liod/core/odometry_config.hpp"
+#include "liod/types/nav_state.hpp"
 
 namespace liod {
 

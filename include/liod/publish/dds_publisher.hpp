@@ -42,9 +42,9 @@
 #include <utility>
 #include <vector>
 
-#include "liod/core/stamp.hpp"
 #include "liod/publish/odometry_message.hpp"
 #include "liod/publish/publisher_config.hpp"
+#include "liod/types/stamp.hpp"
 
 namespace liod::publish {
 

@@ -19,14 +19,14 @@
 #include <string_view>
 #include <vector>
 
-#include "liod/core/imu_sample.hpp"
-#include "liod/core/scan.hpp"
 #include "liod/drivers/io/pcap_writer.hpp"
 #include "liod/sim/scan_simulator.hpp"
 #include "liod/simwire/hesai_wire.hpp"
 #include "liod/simwire/livox_wire.hpp"
 #include "liod/simwire/ouster_wire.hpp"
 #include "liod/simwire/velodyne_wire.hpp"
+#include "liod/types/imu_sample.hpp"
+#include "liod/types/scan.hpp"
 
 namespace liod::simwire {
 

@@ -1,10 +1,8 @@
-liod_add_test(test_pose SOURCES test_pose.cpp DEPS liod_core LABELS unit core)
 # The background rebuilds and the residual chunks on threads (runtime::ThreadExecutor).
 liod_add_test(test_ikd_tree SOURCES test_ikd_tree.cpp DEPS liod_core liod_runtime LABELS unit core)
 liod_add_test(test_point_filter SOURCES test_point_filter.cpp DEPS liod_core LABELS unit core)
 liod_add_test(test_scan_imu_sync SOURCES test_scan_imu_sync.cpp DEPS liod_core LABELS unit core)
 liod_add_test(test_arrival_offset SOURCES test_arrival_offset.cpp DEPS liod_core LABELS unit core)
-liod_add_test(test_nav_state SOURCES test_nav_state.cpp DEPS liod_core LABELS unit core)
 liod_add_test(test_imu_propagator SOURCES test_imu_propagator.cpp DEPS liod_core liod_sim LABELS unit core)
 liod_add_test(test_deskew SOURCES test_deskew.cpp DEPS liod_core liod_sim LABELS unit core)
 liod_add_test(test_iekf SOURCES test_iekf.cpp DEPS liod_core liod_runtime LABELS unit core)
