@@ -15,12 +15,12 @@
 #include <thread>
 #include <vector>
 
-#include "liod/core/executor.hpp"
 #include "liod/core/odometry.hpp"
 #include "liod/core/scan_imu_sync.hpp"
 #include "liod/eval/metrics.hpp"
 #include "liod/runtime/thread_executor.hpp"
 #include "liod/sim/simulation.hpp"
+#include "liod/types/executor.hpp"
 #include "sim_bundles.hpp"
 
 namespace liod {

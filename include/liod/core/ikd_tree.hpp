@@ -11,7 +11,7 @@
 /// queries) must come from one thread at a time (the estimator's). The tree owns no thread: when
 /// IkdTreeConfig::background_rebuild is on, it posts the rebuilds of large unbalanced subtrees
 /// ([ikd] Sec. III-C, "parallel rebuild") to the background lane of the Executor it was created
-/// with (liod/core/executor.hpp; one job at a time). The job never touches the live tree: it
+/// with (liod/types/executor.hpp; one job at a time). The job never touches the live tree: it
 /// only orders a snapshot of the subtree's points into the layout of a balanced tree (the
 /// expensive median splits). The swap happens on the caller's thread inside the next write call
 /// or sync_rebuild(): the ordered points are linked into the old subtree's nodes (the
@@ -33,7 +33,7 @@
 #include <string>
 #include <vector>
 
-#include "liod/core/executor.hpp"
+#include "liod/types/executor.hpp"
 
 namespace liod {
 

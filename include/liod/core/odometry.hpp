@@ -11,7 +11,7 @@
 /// Thread-safety: not thread-safe; one estimator thread owns it. It owns no thread: the map's
 /// background rebuilds (map.background_rebuild) run on the background lane of the Executor the
 /// caller passes to create(), and the update's update.num_threads residual chunks on its
-/// parallel_for (liod/core/executor.hpp). The config says how many chunks and whether to
+/// parallel_for (liod/types/executor.hpp). The config says how many chunks and whether to
 /// rebuild in the background; the executor, on how many threads (none of its own for
 /// InlineExecutor, the default). With map.deterministic_rebuild the results are byte-identical
 /// on every executor.
@@ -22,9 +22,9 @@
 #include <span>
 #include <string>
 
-#include "liod/core/executor.hpp"
 #include "liod/core/odometry_config.hpp"
 #include "liod/core/scan_bundle.hpp"
+#include "liod/types/executor.hpp"
 #include "liod/types/imu_sample.hpp"
 #include "liod/types/nav_state.hpp"
 

@@ -34,8 +34,8 @@
 #include <span>
 #include <vector>
 
-#include "liod/core/executor.hpp"
 #include "liod/core/odometry_config.hpp"
+#include "liod/types/executor.hpp"
 #include "liod/types/nav_state.hpp"
 
 namespace liod {

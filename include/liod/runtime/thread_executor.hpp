@@ -1,6 +1,6 @@
 #pragma once
 /// @file thread_executor.hpp
-/// The threads the estimator core does not own: a liod::Executor (liod/core/executor.hpp) backed
+/// The threads the estimator core does not own: a liod::Executor (liod/types/executor.hpp) backed
 /// by a pool of threads for parallel_for and one background-lane thread for post(). The daemon
 /// and liod-replay give Odometry one, sized from the odometry config (update.num_threads - 1
 /// pool threads, since the caller runs chunks too; a lane when map.background_rebuild is on).
@@ -18,8 +18,8 @@
 #include <thread>
 #include <vector>
 
-#include "liod/core/executor.hpp"
 #include "liod/runtime/thread_role.hpp"
+#include "liod/types/executor.hpp"
 
 namespace liod::runtime {
 

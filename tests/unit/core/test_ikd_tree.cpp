@@ -12,9 +12,9 @@
 #include <tuple>
 #include <vector>
 
-#include "liod/core/executor.hpp"
 #include "liod/core/ikd_tree.hpp"
 #include "liod/runtime/thread_executor.hpp"
+#include "liod/types/executor.hpp"
 
 namespace liod {
 namespace {

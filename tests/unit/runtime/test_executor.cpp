@@ -1,4 +1,4 @@
-// liod::Executor (liod/core/executor.hpp) on the caller's thread (InlineExecutor) and on threads
+// liod::Executor (liod/types/executor.hpp) on the caller's thread (InlineExecutor) and on threads
 // (runtime::ThreadExecutor): parallel_for runs every index once and returns when all are done,
 // chunked results are the same bits on both, the background lane runs tasks one at a time in
 // post order on its own thread, and destruction runs what is queued and joins. tools/test runs
@@ -20,9 +20,9 @@
 #include <thread>
 #include <vector>
 
-#include "liod/core/executor.hpp"
 #include "liod/runtime/thread_executor.hpp"
 #include "liod/runtime/thread_role.hpp"
+#include "liod/types/executor.hpp"
 
 namespace liod::runtime {
 namespace {
