@@ -6,6 +6,7 @@ find_package(Threads REQUIRED)
 
 liod_add_library(liod_app
   SOURCES pipeline.cpp pipeline_parts.cpp estimator_stage.cpp output_stage.cpp diagnostics.cpp
+          supervisor.cpp
           imu_source.cpp
   DEPS liod_core liod_config liod_runtime liod_publish liod_drivers_io liod_drivers_ouster
        liod_drivers_sensor liod_drivers_xsens liod_drivers_xsens_usb liod_drivers_can

@@ -39,6 +39,10 @@ std::expected<ClockMapper, std::string> device_clock(int rate_hz, std::uint64_t 
   return m;
 }
 
+/// How long the built-in IMU's thread waits in one receive [ms] (its watermark's lag while the
+/// IMU is silent, and its stop latency).
+constexpr int kUdpTimeoutMs = 20;
+
 // ---- The LiDAR's built-in IMU over UDP.
 class LidarImuSource final : public ImuSource, private drivers::sensor::Sink {
  public:
@@ -52,9 +56,9 @@ class LidarImuSource final : public ImuSource, private drivers::sensor::Sink {
     // Everything received before `asked` is in the socket's queue by now: once delivered, the
     // watermark may pass it.
     const StampNs asked = realtime_ns();
-    auto batch = rx_.receive(100);
+    auto batch = rx_.receive(kUdpTimeoutMs);
     if (!batch) return;
-    StampNs delivered = batch->empty() ? asked - 1 : batch->back().capture_ns;
+    StampNs delivered = delivered_up_to(*batch, asked, kUdpTimeoutMs);
     for (const drivers::io::UdpDatagram& d : *batch) {
       counters_.packets.fetch_add(1, std::memory_order_relaxed);
       counters_.last_packet_ns.store(steady_ns(), std::memory_order_relaxed);

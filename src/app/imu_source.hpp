@@ -16,16 +16,19 @@
 /// Thread-safety: poll() and the sink run on the source's thread; counters() and last_error()
 /// may be read from any thread.
 
+#include <algorithm>
 #include <atomic>
 #include <cstdint>
 #include <expected>
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "host_clock.hpp"
 #include "liod/config/config.hpp"
 #include "liod/core/imu_arrival_guard.hpp"
 #include "liod/drivers/io/udp_receiver.hpp"
@@ -91,6 +94,21 @@ class ImuSource {
   mutable std::mutex error_mutex_;
   std::string last_error_;
 };
+
+/// The watermark of a UDP stream after one receive that began at `asked` (CLOCK_REALTIME) with
+/// a time-out of `timeout_ms`: a batch delivers everything up to its last datagram (datagrams
+/// queue in receive order); a receive that returned nothing after waiting out its time-out found
+/// the queue empty until about now, so everything received up to now, less
+/// kReceiveStampMarginNs (the kernel stamps a datagram a little before it queues it), is
+/// delivered; one that returned nothing at once (every datagram filtered out) tells nothing new.
+inline constexpr StampNs kReceiveStampMarginNs = 2'000'000;
+inline HostRealNs delivered_up_to(std::span<const drivers::io::UdpDatagram> batch, HostRealNs asked,
+                                  int timeout_ms) {
+  if (!batch.empty()) return batch.back().capture_ns;
+  const HostRealNs now = realtime_ns();
+  const bool waited = now - asked >= static_cast<StampNs>(timeout_ms) * 1'000'000 - 1'000'000;
+  return waited ? now - kReceiveStampMarginNs : asked - 1;
+}
 
 /// Opens the UDP receiver of a port (the pipeline's socket options); errors name the keys.
 using UdpOpener =

@@ -13,7 +13,6 @@
 #include <utility>
 #include <vector>
 
-#include "diagnostics.hpp"
 #include "estimator_stage.hpp"
 #include "host_clock.hpp"
 #include "imu_source.hpp"
@@ -31,9 +30,14 @@
 #include "liod/setup/sensor_setup.hpp"
 #include "output_stage.hpp"
 #include "pipeline_parts.hpp"
+#include "supervisor.hpp"
 
 namespace liod::app {
 namespace {
+
+/// How long a device thread waits in one receive [ms]: the bound on how late its watermark
+/// follows the clock while its device is silent (and on its stop latency).
+constexpr int kReceiveTimeoutMs = 20;
 
 /// IMU samples the high-rate pose propagates through at most (seconds without a scan update at
 /// any IMU rate liod supports); beyond, high-rate poses pause, counted.
@@ -302,7 +306,7 @@ class LivePipeline final : public Pipeline {
       // Everything received before `asked` is queued by now: once processed, the LiDAR stream's
       // watermark (arrival_order.hpp) may pass it.
       const StampNs asked = realtime_ns();
-      auto batch = lidar_rx_->receive(100);
+      auto batch = lidar_rx_->receive(kReceiveTimeoutMs);
       if (!batch) {
         const runtime::HousekeepingScope rare_event;  // the error's text
         pause_inputs(lidar_failures_.on_failure(batch.error()));
@@ -315,7 +319,7 @@ class LivePipeline final : public Pipeline {
         sink.received_ns = d.capture_ns;
         (void)lidar_stream_->push(d, sink);
       }
-      advance_watermark(scan_watermark_, batch->empty() ? asked - 1 : batch->back().capture_ns);
+      advance_watermark(scan_watermark_, delivered_up_to(*batch, asked, kReceiveTimeoutMs));
       // The stream's and receiver's counters are plain fields of this thread: mirrored.
       const drivers::sensor::CommonCounters& sc = lidar_stream_->counters();
       c.malformed.store(sc.malformed, kRelaxed);
@@ -377,159 +381,26 @@ class LivePipeline final : public Pipeline {
 
   // ---- Publisher thread: DDS, diagnostics, systemd notifications.
   void publisher_loop() {
-    bool ready = false;
-    StampNs next_diag_ns = steady_ns();
-    StampNs next_status_ns = steady_ns();
-    StampNs next_watchdog_ns = steady_ns();
-    const auto period_ns = static_cast<StampNs>(cfg_.publish.diagnostics_period * 1e9);
-    const auto stall_ns = static_cast<StampNs>(cfg_.runtime.watchdog_stall * 1e9);
-    const auto input_timeout_ns = static_cast<StampNs>(cfg_.runtime.input_timeout * 1e9);
-    const StampNs started_ns = steady_ns();
-    bool warned_lidar = false;
-    bool warned_imu = false;
+    Supervisor supervisor(
+        SupervisorLinks{cfg_, hooks_, *lidar_stream_, lidar_counters_, lidar_failures_,
+                        imu_counters_, *imu_source_, estimator_counters_, *output_,
+                        clouds_ != nullptr, [this] { return snapshot(); }},
+        steady_ns());
     for (bool last_pass = false; !last_pass;) {
       // After stop_publisher_ one more pass publishes what the estimator produced last.
       last_pass = stop_publisher_.load(std::memory_order_acquire);
       // Outputs are drained at their own pace; the estimator never waits for DDS.
       output_->drain();
       if (last_pass) break;
-      // From here to the wait: events, STATUS, diagnostics (strings; not the hot path).
-      const runtime::HousekeepingScope housekeeping;
-      const StampNs now = steady_ns();
-      const StampNs last_lidar = lidar_counters_.last_packet_ns.load(std::memory_order_relaxed);
-      const StampNs last_imu =
-          imu_source_->counters().last_packet_ns.load(std::memory_order_relaxed);
-      if (const std::uint64_t e = imu_source_->counters().errors.load(std::memory_order_relaxed);
-          e != imu_errors_seen_) {
-        imu_errors_seen_ = e;
-        log(LogLevel::kWarning, "IMU " + imu_source_->describe() + ": " +
-                                    imu_source_->last_error() + " (" + std::to_string(e) +
-                                    " device errors so far)");
-      }
-      report_lidar_failures();
-      if (const std::uint64_t n = estimator_counters_.resets.load(std::memory_order_acquire);
-          n != resets_logged_) {
-        resets_logged_ = n;
-        log(LogLevel::kWarning, "estimator re-initialised: " + estimator_counters_.reset_reason() +
-                                    " (" + std::to_string(n) + " so far)");
-      }
-      if (!ready && lidar_counters_.scans_received.load() > 0 && imu_counters_.samples.load() > 0) {
-        ready = true;
-        notify("READY=1\nSTATUS=receiving LiDAR and IMU data; initialising");
-        log(LogLevel::kNotice, "devices deliver data: ready");
-      }
-      const bool lidar_stale = now - (last_lidar != 0 ? last_lidar : started_ns) > input_timeout_ns;
-      const bool imu_stale = now - (last_imu != 0 ? last_imu : started_ns) > input_timeout_ns;
-      if (lidar_stale != warned_lidar) {
-        warned_lidar = lidar_stale;
-        log(lidar_stale ? LogLevel::kWarning : LogLevel::kNotice,
-            lidar_stale
-                ? "no LiDAR packets on UDP " + std::to_string(lidar_stream_->ports().lidar) +
-                      " for " + std::to_string(cfg_.runtime.input_timeout) + " s"
-                : "LiDAR packets arrive again");
-      }
-      if (imu_stale != warned_imu) {
-        warned_imu = imu_stale;
-        log(imu_stale ? LogLevel::kWarning : LogLevel::kNotice,
-            imu_stale ? "no IMU data from " + imu_source_->describe() + " for " +
-                            std::to_string(cfg_.runtime.input_timeout) + " s"
-                      : "IMU data arrives again");
-      }
-      // The watchdog is fed while the estimator makes progress, or loops waiting for data with
-      // nothing queued (no data yet, or an input outage, which /diagnostics and the log report:
-      // a restart would not bring the sensor back and would lose the state). It is withheld when
-      // the estimator stops looping or data waits without scans being processed (a hang).
-      const StampNs progress = estimator_counters_.last_progress_ns.load(std::memory_order_relaxed);
-      const bool progressing = progress != 0 && now - progress < stall_ns;
-      const bool waiting =
-          estimator_counters_.waiting.load(std::memory_order_relaxed) &&
-          now - estimator_counters_.pass_ns.load(std::memory_order_acquire) < stall_ns;
-      if (hooks_.watchdog_interval_ns > 0 && now >= next_watchdog_ns &&
-          (progressing || waiting || (!ready && now - started_ns < stall_ns))) {
-        next_watchdog_ns = now + hooks_.watchdog_interval_ns;
-        notify("WATCHDOG=1");
-      }
-      if (now >= next_status_ns) {
-        next_status_ns = now + kNsPerSecond;
-        const PipelineSnapshot s = snapshot();
-        const char* state = !ready           ? "waiting for data"
-                            : !s.initialized ? "initialising"
-                                             : "tracking";
-        notify("STATUS=" + std::string(state) + "; scans " + std::to_string(s.scans_processed) +
-               ", published " + std::to_string(s.odometry_published) + ", dropped scans " +
-               std::to_string(s.scans_dropped) + ", imu " + std::to_string(s.imu_samples) +
-               " (placed on the host clock " + std::to_string(s.clock_placed) + ", not " +
-               std::to_string(s.clock_unplaced) + ")");
-      }
-      if (now >= next_diag_ns) {
-        next_diag_ns = now + period_ns;
-        publish_diagnostics(ready, lidar_stale, imu_stale);
+      {
+        // Events, STATUS, diagnostics (strings; not the hot path).
+        const runtime::HousekeepingScope housekeeping;
+        supervisor.tick(steady_ns());
       }
       (void)output_notifier_->wait_for([this] { return output_->has_data(); },
                                        std::chrono::milliseconds(50));
     }
-    // The last pose is delivered to the reliable subscribers before the participant goes (a
-    // subscriber that does not acknowledge costs at most this bound of the 1 s stop budget).
-    if (!output_->publisher().flush(std::chrono::milliseconds(300))) {
-      log(LogLevel::kWarning, "stopping: not every subscriber acknowledged the last samples");
-    }
-    notify("STOPPING=1");
-  }
-
-  /// Logs the first error of each LiDAR receive failure episode and its end (publisher thread).
-  void report_lidar_failures() {
-    const std::string port = std::to_string(lidar_stream_->ports().lidar);
-    if (const std::uint64_t e = lidar_failures_.episodes(); e != lidar_episodes_logged_) {
-      lidar_episodes_logged_ = e;
-      lidar_failure_open_ = true;
-      log(LogLevel::kError, "LiDAR UDP " + port + ": " + lidar_failures_.last_error() +
-                                " (retrying, waits 10 ms doubling to 1 s; " +
-                                std::to_string(lidar_failures_.failures()) +
-                                " receive errors so far)");
-    }
-    if (lidar_failure_open_ && !lidar_failures_.failing()) {
-      lidar_failure_open_ = false;
-      log(LogLevel::kNotice, "LiDAR UDP " + port + ": receiving again (" +
-                                 std::to_string(lidar_failures_.failures()) +
-                                 " receive errors so far)");
-    }
-  }
-
-  /// /diagnostics from a snapshot (diagnostics.hpp); logs when sweeps start being given up.
-  void publish_diagnostics(bool ready, bool lidar_stale, bool imu_stale) {
-    const PipelineSnapshot s = snapshot();
-    // Sweeps given up since the last diagnostics: the IMU is too late (or gone) for them.
-    const std::uint64_t given_up = s.scans_given_up_imu_late + s.scans_given_up_no_imu +
-                                   s.scans_given_up_out_of_order + s.scans_given_up_queue;
-    const bool giving_up = given_up != given_up_reported_;
-    if (giving_up && !was_giving_up_) {
-      log(LogLevel::kError, "scans given up waiting for IMU data: " + std::to_string(given_up) +
-                                " so far (IMU " + seconds_text(s.imu_lag_ns) +
-                                " s behind the LiDAR; budget runtime.imu_wait " +
-                                seconds_text(from_seconds(cfg_.runtime.imu_wait)) + " s)");
-    }
-    was_giving_up_ = giving_up;
-    given_up_reported_ = given_up;
-    DiagnosticsContext c;
-    c.lidar_model = std::string(lidar_stream_->model().name);
-    c.imu_source = std::string(config::to_string(cfg_.imu.source)) + " " + imu_source_->describe();
-    c.imu_source_values = imu_source_->diagnostics();
-    c.lidar_receive_error = lidar_failures_.failing() ? lidar_failures_.last_error() : "";
-    c.odometry_subscribers = output_->publisher().matched_subscribers(publish::Stream::kOdometry);
-    c.last_reset = estimator_counters_.reset_reason();
-    c.ready = ready;
-    c.lidar_stale = lidar_stale;
-    c.imu_stale = imu_stale;
-    c.giving_up = giving_up;
-    c.imu_wait_s = cfg_.runtime.imu_wait;
-    c.clouds = clouds_ != nullptr;
-    c.last = output_->last_output();
-    const StampNs stamp =
-        c.last != nullptr
-            ? output_->publish_stamp(c.last->sensor_ns, true, c.last->host_minus_sensor_ns, false)
-                  .value_or(0)
-            : 0;
-    (void)output_->publisher().publish_diagnostics(stamp, diagnostic_entries(s, c));
+    supervisor.stopping();
   }
 
   config::LiodConfig cfg_;
@@ -564,12 +435,6 @@ class LivePipeline final : public Pipeline {
   // Publisher thread.
   std::optional<OutputStage> output_;
   PublisherCounters publisher_counters_;
-  std::uint64_t imu_errors_seen_ = 0;
-  std::uint64_t resets_logged_ = 0;
-  std::uint64_t given_up_reported_ = 0;  // scans given up at the last diagnostics
-  bool was_giving_up_ = false;
-  std::uint64_t lidar_episodes_logged_ = 0;
-  bool lidar_failure_open_ = false;  // an episode logged, its end not yet
   std::thread lidar_thread_;
   std::thread imu_thread_;
   std::thread estimator_thread_;
