@@ -24,8 +24,8 @@ void EstimatorStage::run(const std::atomic<bool>& stop) {
     }
     for (NextInput n = next_input(); n != NextInput::kWait; n = next_input()) take(n);
     mirror_counters();
-    // Alive, and waiting for data (nothing it may take yet): the watchdog's "not hung".
-    links_.counters.waiting.store(true, std::memory_order_relaxed);
+    // Alive: every pass ends with nothing it may take yet (a head waits at most
+    // kArrivalWaitBudgetNs), so a recent pass is the watchdog's "not hung".
     links_.counters.pass_ns.store(steady_ns(), std::memory_order_release);
   }
 }

@@ -19,6 +19,7 @@
 #include "liod/drivers/xsens/device.hpp"
 #include "liod/drivers/xsens/serial_transport.hpp"
 #include "liod/drivers/xsens/usb_transport.hpp"
+#include "liod/setup/sensor_setup.hpp"
 
 namespace liod::app {
 namespace {
@@ -39,10 +40,6 @@ std::expected<ClockMapper, std::string> device_clock(int rate_hz, std::uint64_t 
   return m;
 }
 
-/// How long the built-in IMU's thread waits in one receive [ms] (its watermark's lag while the
-/// IMU is silent, and its stop latency).
-constexpr int kUdpTimeoutMs = 20;
-
 // ---- The LiDAR's built-in IMU over UDP.
 class LidarImuSource final : public ImuSource, private drivers::sensor::Sink {
  public:
@@ -56,18 +53,16 @@ class LidarImuSource final : public ImuSource, private drivers::sensor::Sink {
     // Everything received before `asked` is in the socket's queue by now: once delivered, the
     // watermark may pass it.
     const StampNs asked = realtime_ns();
-    auto batch = rx_.receive(kUdpTimeoutMs);
+    auto batch = rx_.receive(kUdpReceiveTimeoutMs);
     if (!batch) return;
-    StampNs delivered = delivered_up_to(*batch, asked, kUdpTimeoutMs);
+    const StampNs delivered = delivered_up_to(*batch, asked, kUdpReceiveTimeoutMs);
     for (const drivers::io::UdpDatagram& d : *batch) {
       counters_.packets.fetch_add(1, std::memory_order_relaxed);
       counters_.last_packet_ns.store(steady_ns(), std::memory_order_relaxed);
       receive_ns_ = d.capture_ns;
       (void)stream_->push(d, *this);
     }
-    // Samples the warm-up holds are not delivered yet.
-    if (const auto held = guard_.oldest_held_ns()) delivered = std::min(delivered, *held - 1);
-    sink.on_delivered(delivered);
+    sink.on_delivered(guard_.delivered_up_to(delivered));
     const ImuArrivalCounters& g = guard_.counters();
     counters_.placed.store(g.placed, std::memory_order_relaxed);
     counters_.unplaced.store(g.unplaced, std::memory_order_relaxed);
@@ -289,22 +284,19 @@ std::expected<std::unique_ptr<ImuSource>, std::string> make_xsens(const config::
 
 std::expected<std::unique_ptr<ImuSource>, std::string> make_can(const config::LiodConfig& cfg) {
   const config::ImuInputConfig& imu = cfg.imu;
-  drivers::can::CanImuAssemblerConfig ac;
+  const drivers::can::CanImuAssemblerConfig ac = setup::can_imu_assembler_config(imu);
   drivers::can::CanSocketOptions so;
   so.interface = imu.can_interface;
   std::string what = imu.can_interface + " (" + std::string(config::to_string(imu.can_protocol));
   switch (imu.can_protocol) {
     case config::CanProtocol::kJ1939: {
-      const auto sa = static_cast<std::uint8_t>(imu.can_source_address);
-      ac.protocol = drivers::can::CanImuProtocol::kJ1939;
-      ac.j1939_source_address = sa;
+      const std::uint8_t sa = *ac.j1939_source_address;
       so.filters = {drivers::can::j1939_pgn_filter(drivers::can::kPgnAngularRate, sa),
                     drivers::can::j1939_pgn_filter(drivers::can::kPgnAcceleration, sa)};
       what += ", source address " + std::to_string(imu.can_source_address);
       break;
     }
     case config::CanProtocol::kXsens:
-      ac.protocol = drivers::can::CanImuProtocol::kXsens;
       for (const std::uint32_t id : ac.xsens_ids.ids) {
         so.filters.push_back(drivers::can::exact_filter(id, ac.xsens_ids.extended));
       }

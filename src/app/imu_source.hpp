@@ -102,6 +102,9 @@ class ImuSource {
 /// kReceiveStampMarginNs (the kernel stamps a datagram a little before it queues it), is
 /// delivered; one that returned nothing at once (every datagram filtered out) tells nothing new.
 inline constexpr StampNs kReceiveStampMarginNs = 2'000'000;
+/// How long a UDP device thread (the LiDAR's, the built-in IMU's) waits in one receive [ms]: the
+/// bound on how far its watermark lags the clock while its device is silent, and its stop latency.
+inline constexpr int kUdpReceiveTimeoutMs = 20;
 inline HostRealNs delivered_up_to(std::span<const drivers::io::UdpDatagram> batch, HostRealNs asked,
                                   int timeout_ms) {
   if (!batch.empty()) return batch.back().capture_ns;

@@ -35,10 +35,6 @@
 namespace liod::app {
 namespace {
 
-/// How long a device thread waits in one receive [ms]: the bound on how late its watermark
-/// follows the clock while its device is silent (and on its stop latency).
-constexpr int kReceiveTimeoutMs = 20;
-
 /// IMU samples the high-rate pose propagates through at most (seconds without a scan update at
 /// any IMU rate liod supports); beyond, high-rate poses pause, counted.
 constexpr std::size_t kMaxFastSamples = 4096;
@@ -306,7 +302,7 @@ class LivePipeline final : public Pipeline {
       // Everything received before `asked` is queued by now: once processed, the LiDAR stream's
       // watermark (arrival_order.hpp) may pass it.
       const StampNs asked = realtime_ns();
-      auto batch = lidar_rx_->receive(kReceiveTimeoutMs);
+      auto batch = lidar_rx_->receive(kUdpReceiveTimeoutMs);
       if (!batch) {
         const runtime::HousekeepingScope rare_event;  // the error's text
         pause_inputs(lidar_failures_.on_failure(batch.error()));
@@ -319,7 +315,7 @@ class LivePipeline final : public Pipeline {
         sink.received_ns = d.capture_ns;
         (void)lidar_stream_->push(d, sink);
       }
-      advance_watermark(scan_watermark_, delivered_up_to(*batch, asked, kReceiveTimeoutMs));
+      advance_watermark(scan_watermark_, delivered_up_to(*batch, asked, kUdpReceiveTimeoutMs));
       // The stream's and receiver's counters are plain fields of this thread: mirrored.
       const drivers::sensor::CommonCounters& sc = lidar_stream_->counters();
       c.malformed.store(sc.malformed, kRelaxed);

@@ -121,7 +121,6 @@ struct EstimatorCounters {
   std::atomic<std::uint64_t> out_of_arrival_order{0};  ///< heads taken past the wait budget
   std::atomic<StampNs> last_progress_ns{0};            ///< steady clock of the last scan
   std::atomic<StampNs> pass_ns{0};                     ///< end of the last pass (release)
-  std::atomic<bool> waiting{false};                    ///< nothing it may take at that point
 
   void set_reset_reason(std::string_view reason) {
     const std::lock_guard lock(reset_mutex_);

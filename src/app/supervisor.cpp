@@ -118,8 +118,7 @@ void Supervisor::feed_watchdog(StampNs now) {
   const EstimatorCounters& e = links_.estimator;
   const StampNs progress = e.last_progress_ns.load(std::memory_order_relaxed);
   const bool progressing = progress != 0 && now - progress < stall_ns_;
-  const bool waiting = e.waiting.load(std::memory_order_relaxed) &&
-                       now - e.pass_ns.load(std::memory_order_acquire) < stall_ns_;
+  const bool waiting = now - e.pass_ns.load(std::memory_order_acquire) < stall_ns_;
   if (links_.hooks.watchdog_interval_ns > 0 && now >= next_watchdog_ns_ &&
       (progressing || waiting || (!ready_ && now - started_ns_ < stall_ns_))) {
     next_watchdog_ns_ = now + links_.hooks.watchdog_interval_ns;

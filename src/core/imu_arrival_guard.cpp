@@ -20,6 +20,11 @@ std::optional<StampNs> ImuArrivalGuard::oldest_held_ns() const {
   return oldest;
 }
 
+HostRealNs ImuArrivalGuard::delivered_up_to(HostRealNs delivered) const {
+  const std::optional<StampNs> held = oldest_held_ns();
+  return held ? std::min(delivered, *held - 1) : delivered;
+}
+
 std::span<const ImuRecord> ImuArrivalGuard::push(const ImuSample& sample, StampNs received_ns) {
   out_count_ = 0;
   if (received_ns == 0) {  // no arrival time: nothing to judge, nothing to map

@@ -257,7 +257,6 @@ struct Odometry::Impl {
     }
     r.health.points_downsampled = body.size();
     t.downsampled = now();
-    t.updated = t.downsampled;
     if (body.size() < static_cast<std::size_t>(kMinCorrespondences)) {
       return "too few points after filtering";
     }
@@ -268,6 +267,7 @@ struct Odometry::Impl {
   /// or nullptr with the state updated; have_hints: the update's neighbour searches can serve
   /// the map insert.
   const char* update_against_map(OdometryResult& r, StageTimes& t, bool& have_hints) {
+    t.updated = t.downsampled;  // no update: the map stage starts where downsampling ended
     if (map.size() == 0) {
       r.health.status = OdometryStatus::kMapInitialized;
       return nullptr;

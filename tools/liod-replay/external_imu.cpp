@@ -12,6 +12,7 @@
 #include "liod/drivers/xsens/mtdata2.hpp"
 #include "liod/drivers/xsens/sample_stream.hpp"
 #include "liod/drivers/xsens/xbus.hpp"
+#include "liod/setup/sensor_setup.hpp"
 
 namespace liod::tools {
 namespace {
@@ -52,16 +53,7 @@ void append(std::vector<ImuSample>& out, const ImuSample& s, std::uint64_t& out_
 
 std::expected<ExternalImu, std::string> read_candump(const std::filesystem::path& path,
                                                      const config::LiodConfig& cfg) {
-  drivers::can::CanImuAssemblerConfig ac;
-  switch (cfg.imu.can_protocol) {
-    case config::CanProtocol::kJ1939:
-      ac.protocol = drivers::can::CanImuProtocol::kJ1939;
-      ac.j1939_source_address = static_cast<std::uint8_t>(cfg.imu.can_source_address);
-      break;
-    case config::CanProtocol::kXsens:
-      ac.protocol = drivers::can::CanImuProtocol::kXsens;
-      break;
-  }
+  const drivers::can::CanImuAssemblerConfig ac = setup::can_imu_assembler_config(cfg.imu);
   const std::string protocol{config::to_string(cfg.imu.can_protocol)};
   auto reader = drivers::can::CandumpReader::open(path.string());
   if (!reader) return std::unexpected(reader.error());

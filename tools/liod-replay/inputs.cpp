@@ -1,6 +1,5 @@
 #include "liod-replay/inputs.hpp"
 
-#include <algorithm>
 #include <cstdint>
 #include <cstdio>
 
@@ -91,10 +90,7 @@ class PcapSource final : public InputSource, private drivers::sensor::Sink {
       if (!imu_.empty()) h.imu = imu_.front().received_ns;
       if (!scans_queue_.empty()) h.scan = scans_queue_.front().received_ns;
       h.scan_watermark = ended_ ? INT64_MAX : datagram_.capture_ns;
-      h.imu_watermark = h.scan_watermark;
-      if (const auto held = guard_.oldest_held_ns(); held && !ended_) {
-        h.imu_watermark = std::min(h.imu_watermark, *held - 1);
-      }
+      h.imu_watermark = ended_ ? INT64_MAX : guard_.delivered_up_to(datagram_.capture_ns);
       const NextInput n = next_in_arrival_order(h);
       if (n == NextInput::kImu) {
         out.kind = InputEvent::Kind::kImu;

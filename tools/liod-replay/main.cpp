@@ -111,14 +111,12 @@ std::size_t replay(liod::tools::InputSource& source, const liod::config::ImuInpu
       if (conditioner.condition(event.imu)) live.push_imu(event.imu, event.received_ns, sink);
       continue;
     }
-    live.push_scan(event.scan, event.received_ns, sink);
-    live.process_ready(sink);
+    live.push_scan(event.scan, event.received_ns, sink);  // processes what it completes
     ++scans_seen;
     if (!quiet && ::isatty(STDERR_FILENO) == 1 && scans_seen % 50 == 0) {
       std::fprintf(stderr, "\rliod-replay: %zu scans", scans_seen);
     }
   }
-  live.process_ready(sink);
   if (!quiet && ::isatty(STDERR_FILENO) == 1) std::fputs("\n", stderr);
   return conditioner.implausible();
 }

@@ -77,6 +77,10 @@ class ImuArrivalGuard {
   /// The receive time of the oldest sample held (nothing received later than that has been
   /// released before it), or nullopt when none is held.
   [[nodiscard]] std::optional<StampNs> oldest_held_ns() const;
+  /// The stream's watermark after the guard (arrival_order.hpp): `delivered` (everything the
+  /// transport received up to then has been pushed here), held back before the oldest sample the
+  /// warm-up still holds.
+  [[nodiscard]] HostRealNs delivered_up_to(HostRealNs delivered) const;
 
   [[nodiscard]] const ImuArrivalCounters& counters() const { return counters_; }
 

@@ -1,7 +1,8 @@
 #pragma once
 /// @file sensor_setup.hpp
 /// What liod-replay and the daemon share between the config and the drivers: the sensor spec
-/// from the `lidar` section, and the Ouster extrinsic from its metadata.
+/// from the `lidar` section, the Ouster extrinsic from its metadata, and the CAN IMU decoder's
+/// settings from the `imu` section.
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
@@ -9,11 +10,29 @@
 #include <string>
 
 #include "liod/config/config.hpp"
+#include "liod/drivers/can/imu_assembler.hpp"
 #include "liod/drivers/ouster/metadata.hpp"
 #include "liod/drivers/sensor/lidar_stream.hpp"
 #include "liod/types/imu_sample.hpp"
 
 namespace liod::setup {
+
+/// The CAN IMU decoder for imu.can_protocol (and imu.can_source_address for J1939): the daemon's
+/// SocketCAN source and liod-replay's candump input decode alike.
+inline drivers::can::CanImuAssemblerConfig can_imu_assembler_config(
+    const config::ImuInputConfig& imu) {
+  drivers::can::CanImuAssemblerConfig ac;
+  switch (imu.can_protocol) {
+    case config::CanProtocol::kJ1939:
+      ac.protocol = drivers::can::CanImuProtocol::kJ1939;
+      ac.j1939_source_address = static_cast<std::uint8_t>(imu.can_source_address);
+      break;
+    case config::CanProtocol::kXsens:
+      ac.protocol = drivers::can::CanImuProtocol::kXsens;
+      break;
+  }
+  return ac;
+}
 
 inline drivers::sensor::SensorSpec sensor_spec_from(const config::LidarInputConfig& lidar) {
   drivers::sensor::SensorSpec spec;

@@ -92,7 +92,7 @@ TEST(ImuRatePoses, AStaleBasePausesThePosesCounted) {
     t += kPeriod;
     with_pose += poses.on_sample(sample(t), out) ? 1 : 0;
   }
-  EXPECT_EQ(with_pose, 64);  // until the samples filled up
+  EXPECT_EQ(with_pose, 64);          // until the samples filled up
   EXPECT_EQ(poses.overflows(), 2U);  // at the 65th sample, then again 32 samples later
   poses.on_update(base_at(t), Mat24::Identity());
   t += kPeriod;
