@@ -417,6 +417,19 @@ publish:
   # allowed: one of: host, sensor
   stamp_source: host
 
+  # Position sigma the published pose covariance adds per metre travelled (the odometry's drift;
+  # the filter's own covariance is relative to its map). Set it to your measured relative error
+  # (liod-eval rpe_trans_pct / 100).
+  # unit: m/m | default: 0.003
+  # allowed: a number 0 <= value <= 1
+  drift_translation: 0.003
+
+  # Yaw sigma the published pose covariance adds per metre travelled (liod-eval
+  # rpe_rot_deg_per_m); roll and pitch do not drift.
+  # unit: deg/m | default: 0.003
+  # allowed: a number 0 <= value <= 10
+  drift_yaw: 0.003
+
 # Threads, buffers and real-time settings of the daemon.
 runtime:
   # Sweeps buffered between the LiDAR thread and the estimator (oldest dropped and counted when

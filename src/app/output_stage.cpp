@@ -42,13 +42,18 @@ std::optional<StampNs> OutputStage::publish_stamp(StampNs sensor_ns, bool mapped
 void OutputStage::publish(const Output& o) {
   if (o.kind == Output::Kind::kReset) {
     imu_rate_.on_reset();
+    travelled_.reset();
+    drift_cov_.setZero();
     return;
   }
   if (options_.imu_rate) imu_rate_.on_update(o.state, o.covariance);
   const auto stamp = publish_stamp(o.sensor_ns, o.mapped, o.host_minus_sensor_ns);
   if (!stamp) return;
-  const publish::OdometryMessage m =
+  publish::OdometryMessage m =
       publish::make_odometry_message(*stamp, o.state, o.covariance, o.gyro_radps);
+  travelled_.add(m.p_odom_base_m);
+  drift_cov_ = publish::drift_covariance(options_.drift, travelled_.metres());
+  m.pose_covariance += drift_cov_;
   if (auto r = publisher_.publish_odometry(m); !r) {
     if (options_.log) options_.log(LogLevel::kError, "publish odometry: " + r.error());
     return;
@@ -70,8 +75,9 @@ void OutputStage::publish_imu_rate(const ImuRecord& rec) {
   const auto stamp = publish_stamp(rec.sample.stamp_ns + options_.time_offset_ns, rec.mapped,
                                    rec.host_minus_sensor_ns);
   if (!stamp) return;
-  const publish::OdometryMessage m =
+  publish::OdometryMessage m =
       publish::make_odometry_message(*stamp, x, imu_rate_.covariance(), rec.sample.gyro_radps);
+  m.pose_covariance += drift_cov_;  // the last scan's distance, as its covariance is the scan's
   if (auto r = publisher_.publish_imu_rate_odometry(m); r) {
     if (rec.received_ns != 0) links_.counters.imu_latency.add(realtime_ns() - rec.received_ns);
     links_.counters.imu_rate_published.fetch_add(1, std::memory_order_relaxed);

@@ -14,6 +14,7 @@
 
 #include "liod/core/imu_rate_poses.hpp"
 #include "liod/publish/dds_publisher.hpp"
+#include "liod/publish/odometry_message.hpp"
 #include "liod/runtime/recycling_channel.hpp"
 #include "liod/runtime/spsc_ring.hpp"
 #include "pipeline_parts.hpp"
@@ -33,6 +34,7 @@ struct OutputOptions {
   bool tf = true;              ///< publish.tf
   StampNs time_offset_ns = 0;  ///< mapping.time_offset: IMU time -> LiDAR time
   ImuRatePosesConfig imu_rate_poses;
+  publish::DriftModel drift;  ///< publish.drift_*: added to the published pose covariance
   /// Errors of a write (on the publisher thread).
   std::function<void(LogLevel, const std::string&)> log;
 };
@@ -63,6 +65,10 @@ class OutputStage {
   OutputLinks links_;
   OutputOptions options_;
   ImuRatePoses imu_rate_;
+  /// Distance the base travelled since the start or the last reset, from the scan poses: the
+  /// published pose covariance carries the drift of that distance (publish::DriftModel).
+  publish::TravelledDistance travelled_;
+  publish::Mat6 drift_cov_ = publish::Mat6::Zero();
   Output out_;  // drain buffers
   ImuRecord sample_;
   CloudSlot cloud_;

@@ -151,6 +151,7 @@ class LivePipeline final : public Pipeline {
     oo.time_offset_ns = from_seconds(cfg_.odometry.extrinsic.time_offset);
     oo.imu_rate_poses = {.imu_gap_ns = from_seconds(cfg_.runtime.imu_gap),
                          .max_samples = kMaxFastSamples};
+    oo.drift = cfg_.publish.drift;
     oo.log = [this](LogLevel level, const std::string& text) { log(level, text); };
     output_.emplace(std::move(publisher),
                     OutputLinks{*outputs_, *fast_imu_, clouds_.get(), publisher_counters_},

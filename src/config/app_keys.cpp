@@ -285,6 +285,24 @@ void register_app_keys(ConfigRegistry& registry) {
                       "other ROS nodes compare against), sensor = the sensor's own clock."},
       [](auto& c) -> auto& { return c.publish.stamp_source; });
 
+  add(
+      {.path = "publish.drift_translation",
+       .unit = "m/m",
+       .description = "Position sigma the published pose covariance adds per metre travelled "
+                      "(the odometry's drift; the filter's own covariance is relative to its map). "
+                      "Set it to your measured relative error (liod-eval rpe_trans_pct / 100).",
+       .lower = ge(0.0),
+       .upper = le(1.0)},
+      [](auto& c) -> auto& { return c.publish.drift.translation_fraction; });
+  add(
+      {.path = "publish.drift_yaw",
+       .unit = "deg/m",
+       .description = "Yaw sigma the published pose covariance adds per metre travelled (liod-eval "
+                      "rpe_rot_deg_per_m); roll and pitch do not drift.",
+       .lower = ge(0.0),
+       .upper = le(10.0)},
+      [](auto& c) -> auto& { return c.publish.drift.yaw_deg_per_m; });
+
   // ---- runtime
   registry.add_section("runtime", "Threads, buffers and real-time settings of the daemon.");
   add(

@@ -1,5 +1,6 @@
 #include "liod/publish/odometry_message.hpp"
 
+#include <algorithm>
 #include <cctype>
 #include <limits>
 
@@ -23,6 +24,18 @@ bool is_token_char(char c) {
 }
 
 }  // namespace
+
+Mat6 drift_covariance(const DriftModel& model, double distance_m) {
+  constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+  const double d = std::max(distance_m, 0.0);
+  const double sigma_pos_m = model.translation_fraction * d;
+  const double sigma_yaw_rad = model.yaw_deg_per_m * kDegToRad * d;
+  Mat6 c = Mat6::Zero();
+  for (int i = 0; i < 3; ++i)
+    c(RosCovIdx::kLin + i, RosCovIdx::kLin + i) = sigma_pos_m * sigma_pos_m;
+  c(RosCovIdx::kAng + 2, RosCovIdx::kAng + 2) = sigma_yaw_rad * sigma_yaw_rad;
+  return c;
+}
 
 Eigen::Matrix<double, 12, ErrIdx::kDim> odometry_jacobian(const NavState& state,
                                                           const BaseExtrinsic& extrinsic) {

@@ -106,3 +106,6 @@ liod_add_test(test_liod_udp_replay SOURCES test_liod_udp_replay.cpp DEPS liod_dr
 target_compile_definitions(test_liod_udp_replay PRIVATE
                            LIOD_UDP_REPLAY_BIN="$<TARGET_FILE:liod-udp-replay>")
 add_dependencies(test_liod_udp_replay liod-udp-replay)
+# The published covariance against the true error on simulated drives (NEES).
+liod_add_test(test_covariance_consistency SOURCES test_covariance_consistency.cpp
+              DEPS liod_core liod_sim liod_publish LABELS integration core TIMEOUT 300)

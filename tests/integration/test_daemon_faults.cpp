@@ -52,6 +52,7 @@
 #include "liod/drivers/ouster/metadata.hpp"
 #include "liod/drivers/ouster/packet.hpp"
 #include "liod/eval/metrics.hpp"
+#include "liod/publish/publisher_config.hpp"
 #include "liod/types/stamp.hpp"
 #include "nav_msgs.h"
 #include "unit/publish/cyclone_reader.hpp"
@@ -1501,6 +1502,23 @@ TEST_F(DaemonFaults, EveryPublishedFieldMatchesTheGroundTruth) {
     return p.pose_cov(0, 0) + p.pose_cov(1, 1) + p.pose_cov(2, 2);
   };
   EXPECT_GT(position_variance(scans.back()), position_variance(scans[scans.size() / 3]));
+  // The drift term (publish.drift_translation / drift_yaw, defaults here): the position sigma
+  // per axis is the default fraction of the distance the published poses travelled (the
+  // filter's own millimetre is negligible next to it), the yaw sigma likewise.
+  double travelled_m = 0.0;
+  for (std::size_t i = 1; i < scans.size(); ++i)
+    travelled_m += (scans[i].pose.p - scans[i - 1].pose.p).norm();
+  const liod::publish::DriftModel drift;
+  const Pose& end = scans.back();
+  const double sigma_x = std::sqrt(end.pose_cov(0, 0));
+  const double sigma_yaw_deg = std::sqrt(end.pose_cov(5, 5)) * 180.0 / 3.14159265358979323846;
+  ASSERT_GT(travelled_m, 10.0);
+  EXPECT_NEAR(sigma_x, drift.translation_fraction * travelled_m,
+              0.01 * drift.translation_fraction * travelled_m + 2e-3);
+  EXPECT_NEAR(sigma_yaw_deg, drift.yaw_deg_per_m * travelled_m,
+              0.01 * drift.yaw_deg_per_m * travelled_m + 0.01);
+  std::printf("drift: %.1f m travelled, published position sigma %.3f m, yaw sigma %.3f deg\n",
+              travelled_m, sigma_x, sigma_yaw_deg);
   std::printf(
       "every field: %zu scan poses, %zu IMU-rate; angular rate mean error (%.1e %.1e %.1e) / "
       "(%.1e %.1e %.1e) rad/s, RMS %.4f / %.4f; velocity mean error (%.3f %.3f %.3f) m/s, RMS "

@@ -114,6 +114,8 @@ struct PublishConfig {
   publish::PublisherConfig dds;
   double diagnostics_period = 1.0;                ///< [s]
   StampSource stamp_source = StampSource::kHost;  ///< how the daemon stamps what it publishes
+  /// The drift the published pose covariance carries (publish.drift_translation, drift_yaw).
+  publish::DriftModel drift;
 };
 
 /// Process settings (section `runtime`).

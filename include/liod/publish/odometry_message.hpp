@@ -14,6 +14,7 @@
 #include <string>
 #include <string_view>
 
+#include "liod/publish/publisher_config.hpp"
 #include "liod/types/nav_state.hpp"
 #include "liod/types/stamp.hpp"
 
@@ -74,6 +75,30 @@ OdometryMessage make_odometry_message(StampNs stamp_ns, const NavState& state,
                                       const Mat24& covariance,
                                       const Eigen::Vector3d& gyro_imu_radps,
                                       const BaseExtrinsic& extrinsic = {});
+
+/// The drift an odometry's covariance must carry for its consumers: see DriftModel
+/// (publisher_config.hpp) for why and how it is set.
+/// The pose covariance (RosCovIdx order, odom frame) of the drift after `distance_m` travelled:
+/// diag((f d)^2, (f d)^2, (f d)^2, 0, 0, (y d)^2).
+Mat6 drift_covariance(const DriftModel& model, double distance_m);
+
+/// Distance travelled along a path of positions since the last reset (the sum of the straight
+/// steps between consecutive positions) [m].
+class TravelledDistance {
+ public:
+  void add(const Eigen::Vector3d& position_m) {
+    if (have_last_) metres_ += (position_m - last_).norm();
+    last_ = position_m;
+    have_last_ = true;
+  }
+  void reset() { *this = TravelledDistance{}; }
+  [[nodiscard]] double metres() const { return metres_; }
+
+ private:
+  Eigen::Vector3d last_ = Eigen::Vector3d::Zero();
+  double metres_ = 0.0;
+  bool have_last_ = false;
+};
 
 /// builtin_interfaces/Time from ns: sec = floor(ns / 1e9), 0 <= nanosec < 1e9 (as rclcpp).
 struct RosTime {

@@ -11,6 +11,21 @@
 
 namespace liod::publish {
 
+/// The drift an odometry's covariance must carry for its consumers (robot_localization, Nav2).
+/// The filter's covariance (publish::make_odometry_message) is relative to its own map, which the
+/// filter takes as exact: it stays at millimetres however far the robot went, while the true error
+/// of the pose against its start grows with the distance travelled (on simulated street drives the
+/// filter's position sigma stays ~0.6 mm while the error reaches 5-10 cm after 150 m: test
+/// CovarianceConsistency.*). The published pose covariance adds that growth: a position sigma of
+/// translation_fraction x the distance travelled on each axis, and a yaw sigma (rotation about
+/// odom's z) of yaw_deg_per_m x the distance. Roll and pitch do not drift (gravity observes them).
+/// Set both to the relative error measured on your robot (liod-eval's rpe_trans_pct / 100 and
+/// rpe_rot_deg_per_m on a recording with ground truth).
+struct DriftModel {
+  double translation_fraction = 0.003;  ///< position sigma per metre travelled [m/m]
+  double yaw_deg_per_m = 0.003;         ///< yaw sigma per metre travelled [deg/m]
+};
+
 /// Plain settings of the DDS output. Fields without a configuration key (publish_diagnostics,
 /// cloud_reliable, cloud_qos_depth) keep these defaults in the daemon.
 struct PublisherConfig {

@@ -121,6 +121,38 @@ TEST(OdometryMessage, LeverArmAddsRotationalVelocityAndBiasSubtracted) {
   EXPECT_NEAR(msg.p_odom_base_m.x(), 1.0, 1e-12);
 }
 
+TEST(DriftCovariance, GrowsWithTheSquareOfTheDistanceOnPositionAndYawOnly) {
+  const DriftModel m{.translation_fraction = 0.01, .yaw_deg_per_m = 0.02};
+  EXPECT_TRUE(drift_covariance(m, 0.0).isZero());
+  EXPECT_TRUE(drift_covariance(m, -5.0).isZero());  // no negative distance
+  const Mat6 c = drift_covariance(m, 50.0);
+  for (int i = 0; i < 3; ++i) EXPECT_DOUBLE_EQ(c(i, i), 0.5 * 0.5);  // 1 % of 50 m, squared
+  const double yaw_rad = 0.02 * 50.0 * 3.14159265358979323846 / 180.0;
+  EXPECT_DOUBLE_EQ(c(RosCovIdx::kAng + 2, RosCovIdx::kAng + 2), yaw_rad * yaw_rad);
+  // Roll and pitch (gravity observes them) and every off-diagonal term stay zero.
+  Mat6 rest = c;
+  for (int i = 0; i < 3; ++i) rest(i, i) = 0.0;
+  rest(5, 5) = 0.0;
+  EXPECT_TRUE(rest.isZero());
+}
+
+TEST(TravelledDistance, SumsTheStepsAndRestartsOnReset) {
+  TravelledDistance d;
+  EXPECT_EQ(d.metres(), 0.0);
+  d.add({1.0, 0.0, 0.0});  // the first position is the start, no step
+  EXPECT_EQ(d.metres(), 0.0);
+  d.add({4.0, 4.0, 0.0});   // 5 m
+  d.add({4.0, 4.0, -2.0});  // 2 m
+  d.add({4.0, 4.0, 0.0});   // back again: 2 m more, a path length, not a displacement
+  EXPECT_DOUBLE_EQ(d.metres(), 9.0);
+  d.reset();
+  EXPECT_EQ(d.metres(), 0.0);
+  d.add({100.0, 0.0, 0.0});
+  EXPECT_EQ(d.metres(), 0.0);
+  d.add({100.0, 3.0, 4.0});
+  EXPECT_DOUBLE_EQ(d.metres(), 5.0);
+}
+
 TEST(RosTime, SplitsNanosecondsLikeRclcpp) {
   const auto t = to_ros_time(1'500'000'001);
   ASSERT_TRUE(t.has_value());
