@@ -138,6 +138,8 @@ void EstimatorStage::push_pose(const OdometryResult& r, StampNs received_ns) {
   o.mapped = have_imu_ && last_imu_.mapped;
   o.host_minus_sensor_ns = last_imu_.host_minus_sensor_ns;
   o.state = r.state;
+  o.start = {live_.odometry().initial_state().R_world_imu,
+             live_.odometry().initial_state().p_world_imu};
   o.covariance = r.covariance;
   // The raw reading: make_odometry_message subtracts the state's gyro bias.
   o.gyro_radps = have_imu_ ? last_imu_.sample.gyro_radps : r.state.bg;
@@ -167,6 +169,9 @@ void EstimatorStage::push_cloud(const Output& o) {
   c.sensor_ns = o.sensor_ns;
   c.mapped = o.mapped;
   c.host_minus_sensor_ns = o.host_minus_sensor_ns;
+  c.start = o.start;
+  c.R_world_imu = o.state.R_world_imu;
+  c.p_world_imu = o.state.p_world_imu;
   links_.clouds->publish(std::move(c));
 }
 

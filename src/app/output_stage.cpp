@@ -12,7 +12,16 @@ OutputStage::OutputStage(publish::DdsPublisher publisher, const OutputLinks& lin
     : publisher_(std::move(publisher)),
       links_(links),
       options_(std::move(options)),
-      imu_rate_(options_.imu_rate_poses) {}
+      imu_rate_(options_.imu_rate_poses),
+      base_(publish::base_extrinsic(options_.T_base_imu)),
+      path_(options_.path ? options_.path_max_poses : 1, options_.path_min_distance_m) {
+  if (options_.cloud_body) cloud_body_.reserve(kMaxCloudPoints);
+}
+
+std::expected<void, std::string> OutputStage::publish_static_frames() {
+  return publisher_.publish_tf_static(
+      realtime_ns(), publish::static_frames(options_.T_base_imu, options_.T_imu_lidar));
+}
 
 void OutputStage::drain() {
   while (links_.outputs.try_pop(out_)) publish(out_);
@@ -42,19 +51,22 @@ std::optional<StampNs> OutputStage::publish_stamp(StampNs sensor_ns, bool mapped
 void OutputStage::publish(const Output& o) {
   if (o.kind == Output::Kind::kReset) {
     imu_rate_.on_reset();
+    path_.clear();  // the next run has a new odom frame
     return;
   }
+  origin_ = publish::odom_origin(o.start.R_world_imu, o.start.p_world_imu, base_);
   if (options_.imu_rate) imu_rate_.on_update(o.state, o.covariance);
   const auto stamp = publish_stamp(o.sensor_ns, o.mapped, o.host_minus_sensor_ns);
   if (!stamp) return;
   const publish::OdometryMessage m =
-      publish::make_odometry_message(*stamp, o.state, o.covariance, o.gyro_radps);
+      publish::make_odometry_message(*stamp, o.state, o.covariance, o.gyro_radps, base_, origin_);
   if (auto r = publisher_.publish_odometry(m); !r) {
     if (options_.log) options_.log(LogLevel::kError, "publish odometry: " + r.error());
     return;
   }
   if (o.received_ns != 0) links_.counters.scan_latency.add(realtime_ns() - o.received_ns);
   if (options_.tf) (void)publisher_.publish_tf(m);
+  if (options_.path) publish_path(*stamp, m);
   links_.counters.odometry_published.fetch_add(1, std::memory_order_relaxed);
   last_out_ = o;
   have_out_ = true;
@@ -70,18 +82,54 @@ void OutputStage::publish_imu_rate(const ImuRecord& rec) {
   const auto stamp = publish_stamp(rec.sample.stamp_ns + options_.time_offset_ns, rec.mapped,
                                    rec.host_minus_sensor_ns);
   if (!stamp) return;
-  const publish::OdometryMessage m =
-      publish::make_odometry_message(*stamp, x, imu_rate_.covariance(), rec.sample.gyro_radps);
+  const publish::OdometryMessage m = publish::make_odometry_message(
+      *stamp, x, imu_rate_.covariance(), rec.sample.gyro_radps, base_, origin_);
   if (auto r = publisher_.publish_imu_rate_odometry(m); r) {
     if (rec.received_ns != 0) links_.counters.imu_latency.add(realtime_ns() - rec.received_ns);
     links_.counters.imu_rate_published.fetch_add(1, std::memory_order_relaxed);
   }
 }
 
-void OutputStage::publish_cloud(const CloudSlot& c) {
+/// The scan's pose joins the path (publish.path_min_distance), and the path is published.
+void OutputStage::publish_path(StampNs stamp_ns, const publish::OdometryMessage& m) {
+  StampedPose p;
+  p.stamp_ns = stamp_ns;
+  p.q = m.q_odom_base;
+  p.p = m.p_odom_base_m;
+  path_.add(p);
+  if (auto r = publisher_.publish_path(stamp_ns, path_.poses()); !r) {
+    if (options_.log) options_.log(LogLevel::kError, "publish path: " + r.error());
+  }
+}
+
+/// The registered scan: into the base frame at the scan's end (publish.cloud_body), then moved
+/// from the world frame into odom in place (the slot goes back to the estimator afterwards).
+void OutputStage::publish_cloud(CloudSlot& c) {
   // Withheld exactly when its scan's odometry is, which is counted already.
   const auto stamp = publish_stamp(c.sensor_ns, c.mapped, c.host_minus_sensor_ns, false);
   if (!stamp) return;
+  if (options_.cloud_body) {
+    // T_base_world = T_base_imu T_imu_world at the scan's end.
+    const publish::RigidTransform T_imu_world =
+        publish::RigidTransform{c.R_world_imu, c.p_world_imu}.inverse();
+    const publish::RigidTransform T = options_.T_base_imu * T_imu_world;
+    const Eigen::Matrix3f R = T.R.cast<float>();
+    const Eigen::Vector3f t = T.t_m.cast<float>();
+    cloud_body_.resize(c.points_odom_m.size());  // within the reserved kMaxCloudPoints
+    for (std::size_t i = 0; i < c.points_odom_m.size(); ++i) {
+      cloud_body_[i] = R * c.points_odom_m[i] + t;
+    }
+    if (auto r = publisher_.publish_cloud_body(*stamp, cloud_body_); !r) {
+      if (options_.log) options_.log(LogLevel::kError, "publish cloud_body: " + r.error());
+    }
+  }
+  const publish::OdomOrigin origin =
+      publish::odom_origin(c.start.R_world_imu, c.start.p_world_imu, base_);
+  if (!origin.R_odom_world.isIdentity(0.0) || !origin.p_odom_world_m.isZero(0.0)) {
+    const Eigen::Matrix3f R = origin.R_odom_world.cast<float>();
+    const Eigen::Vector3f t = origin.p_odom_world_m.cast<float>();
+    for (Eigen::Vector3f& p : c.points_odom_m) p = R * p + t;
+  }
   if (auto r = publisher_.publish_cloud(*stamp, c.points_odom_m); !r) {
     if (options_.log) options_.log(LogLevel::kError, "publish cloud: " + r.error());
     return;

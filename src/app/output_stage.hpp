@@ -5,15 +5,23 @@
 /// onto DDS, so the estimator never waits for DDS and a high-rate pose never waits behind a
 /// scan update. Stamps: publish.stamp_source host (the sensor time mapped onto the host clock;
 /// an output without a mapping is withheld, counted) or sensor.
+/// Frames (liod/publish/odometry_message.hpp, frames.hpp): the odometry, tf, path and IMU-rate
+/// poses are the base's (T_base_imu from frames.imu_in_base) in the odom frame of the current
+/// estimator run (the base's start pose, z up, yaw 0; a re-initialisation starts a new one and
+/// clears the path); the clouds are moved from the estimator's world frame into odom, and for
+/// publish.cloud_body into the base frame at the scan's end.
 /// Allocation: none in steady state. Thread-safety: one thread (the publisher's).
 
 #include <chrono>
+#include <expected>
 #include <functional>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "liod/core/imu_rate_poses.hpp"
 #include "liod/publish/dds_publisher.hpp"
+#include "liod/publish/frames.hpp"
 #include "liod/runtime/recycling_channel.hpp"
 #include "liod/runtime/spsc_ring.hpp"
 #include "pipeline_parts.hpp"
@@ -28,10 +36,16 @@ struct OutputLinks {
 };
 
 struct OutputOptions {
-  bool host_stamps = true;     ///< publish.stamp_source host
-  bool imu_rate = true;        ///< publish.imu_rate
-  bool tf = true;              ///< publish.tf
-  StampNs time_offset_ns = 0;  ///< mapping.time_offset: IMU time -> LiDAR time
+  bool host_stamps = true;              ///< publish.stamp_source host
+  bool imu_rate = true;                 ///< publish.imu_rate
+  bool tf = true;                       ///< publish.tf
+  bool path = false;                    ///< publish.path
+  std::size_t path_max_poses = 1;       ///< publish.path_max_poses
+  double path_min_distance_m = 0.0;     ///< publish.path_min_distance
+  bool cloud_body = false;              ///< publish.cloud_body
+  publish::RigidTransform T_base_imu;   ///< frames.imu_in_base
+  publish::RigidTransform T_imu_lidar;  ///< mapping.extrinsic_* (or an Ouster's metadata)
+  StampNs time_offset_ns = 0;           ///< mapping.time_offset: IMU time -> LiDAR time
   ImuRatePosesConfig imu_rate_poses;
   /// Errors of a write (on the publisher thread).
   std::function<void(LogLevel, const std::string&)> log;
@@ -43,6 +57,8 @@ class OutputStage {
 
   /// Publishes everything queued in the three rings.
   void drain();
+  /// /tf_static (publish.tf_static): base -> IMU and base -> LiDAR, stamped now; once, at start.
+  std::expected<void, std::string> publish_static_frames();
   /// True when a ring has something to publish (the publisher thread's wait condition).
   [[nodiscard]] bool has_data() const;
 
@@ -57,13 +73,18 @@ class OutputStage {
  private:
   void publish(const Output& o);
   void publish_imu_rate(const ImuRecord& rec);
-  void publish_cloud(const CloudSlot& c);
+  void publish_cloud(CloudSlot& c);
+  void publish_path(StampNs stamp_ns, const publish::OdometryMessage& m);
 
   publish::DdsPublisher publisher_;
   OutputLinks links_;
   OutputOptions options_;
   ImuRatePoses imu_rate_;
-  Output out_;  // drain buffers
+  publish::BaseExtrinsic base_;  // T_imu_base
+  publish::OdomOrigin origin_;   // of the last scan output's run
+  publish::PathHistory path_;
+  std::vector<Eigen::Vector3f> cloud_body_;  // reserved for kMaxCloudPoints with cloud_body
+  Output out_;                               // drain buffers
   ImuRecord sample_;
   CloudSlot cloud_;
   Output last_out_;

@@ -120,7 +120,7 @@ class LivePipeline final : public Pipeline {
           s.scan.points.reserve(131072);
           return s;
         });
-    if (cfg_.publish.dds.publish_cloud) {
+    if (cfg_.publish.dds.publish_cloud || cfg_.publish.dds.publish_cloud_body) {
       clouds_ = std::make_unique<runtime::RecyclingChannel<CloudSlot>>(2, 4, [] {
         CloudSlot c;
         c.points_odom_m.reserve(kMaxCloudPoints);
@@ -148,6 +148,13 @@ class LivePipeline final : public Pipeline {
     oo.host_stamps = cfg_.publish.stamp_source == config::StampSource::kHost;
     oo.imu_rate = cfg_.publish.dds.publish_imu_rate;
     oo.tf = cfg_.publish.dds.publish_tf;
+    oo.path = cfg_.publish.dds.publish_path;
+    oo.path_max_poses = static_cast<std::size_t>(cfg_.publish.dds.path_max_poses);
+    oo.path_min_distance_m = cfg_.publish.dds.path_min_distance_m;
+    oo.cloud_body = cfg_.publish.dds.publish_cloud_body;
+    oo.T_base_imu = {cfg_.frames.imu_in_base_rotation, cfg_.frames.imu_in_base_translation};
+    // After apply_metadata_extrinsic: an Ouster's metadata extrinsic when it is used.
+    oo.T_imu_lidar = {cfg_.odometry.extrinsic.extrinsic_R, cfg_.odometry.extrinsic.extrinsic_T};
     oo.time_offset_ns = from_seconds(cfg_.odometry.extrinsic.time_offset);
     oo.imu_rate_poses = {.imu_gap_ns = from_seconds(cfg_.runtime.imu_gap),
                          .max_samples = kMaxFastSamples};
@@ -155,6 +162,9 @@ class LivePipeline final : public Pipeline {
     output_.emplace(std::move(publisher),
                     OutputLinks{*outputs_, *fast_imu_, clouds_.get(), publisher_counters_},
                     std::move(oo));
+    if (auto r = output_->publish_static_frames(); !r) {
+      return std::unexpected("publish (DDS): tf_static: " + r.error());
+    }
 
     if (lidar_stream_->model().name == drivers::sensor::kAutoModel) {
       log(LogLevel::kNotice,
@@ -411,7 +421,8 @@ class LivePipeline final : public Pipeline {
   std::unique_ptr<runtime::SpscRing<ImuRecord>> imu_;             // IMU -> estimator
   std::unique_ptr<runtime::SpscRing<ImuRecord>> fast_imu_;        // IMU -> publisher
   std::unique_ptr<runtime::SpscRing<Output>> outputs_;            // estimator -> publisher
-  std::unique_ptr<runtime::RecyclingChannel<CloudSlot>> clouds_;  // null unless publish.cloud
+  // null unless publish.cloud or publish.cloud_body
+  std::unique_ptr<runtime::RecyclingChannel<CloudSlot>> clouds_;
   Watermark imu_watermark_;
   Watermark scan_watermark_;
   // LiDAR thread.

@@ -31,12 +31,23 @@ struct ScanSlot {
   HostRealNs received_ns = 0;  ///< kernel receive stamp [ns]
 };
 
-/// The registered scan on its way to the publisher (odom frame).
+/// Where the estimator's current run started (Odometry::initial_state()): the publisher places
+/// the odom frame from it (publish::odom_origin).
+struct RunStart {
+  Eigen::Matrix3d R_world_imu = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d p_world_imu = Eigen::Vector3d::Zero();
+};
+
+/// The registered scan on its way to the publisher (the estimator's world frame; the publisher
+/// moves it into odom and, for publish.cloud_body, into the base frame).
 struct CloudSlot {
-  std::vector<Eigen::Vector3f> points_odom_m;
+  std::vector<Eigen::Vector3f> points_odom_m;  ///< world frame until the publisher's move
   StampNs sensor_ns = 0;
   bool mapped = false;
   StampNs host_minus_sensor_ns = 0;
+  RunStart start;
+  Eigen::Matrix3d R_world_imu = Eigen::Matrix3d::Identity();  ///< the scan's end pose
+  Eigen::Vector3d p_world_imu = Eigen::Vector3d::Zero();
 };
 
 /// Largest registered cloud published [points]; the buffers are reserved for it once, so that
@@ -53,6 +64,7 @@ struct Output {
   bool mapped = false;
   StampNs host_minus_sensor_ns = 0;
   NavState state;
+  RunStart start;  ///< where the state's world frame lies
   Mat24 covariance = Mat24::Zero();
   Eigen::Vector3d gyro_radps = Eigen::Vector3d::Zero();  ///< raw gyro (bias not subtracted)
   OdometryStatus status = OdometryStatus::kInitializing;

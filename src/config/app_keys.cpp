@@ -63,6 +63,73 @@ std::optional<std::string> check_ipv4(const ConfigValue& v, bool allow_empty) {
 
 }  // namespace
 
+/// publish.tf_static, the path and the body-frame cloud; the section frames (the mounting).
+template <typename Add>
+void add_frame_stream_keys(const Add& add) {
+  add(
+      {.path = "publish.tf_static",
+       .description = "Publish base_frame -> imu_frame and base_frame -> lidar_frame once on "
+                      "tf_static_topic (transient local: late joiners get it); false when the "
+                      "robot's URDF (robot_state_publisher) already has these frames."},
+      [](auto& c) -> auto& { return c.publish.dds.publish_tf_static; });
+  add(
+      {.path = "publish.tf_static_topic",
+       .description = "tf2_msgs/TFMessage with the static transforms.",
+       .check = check_topic},
+      [](auto& c) -> auto& { return c.publish.dds.tf_static_topic; });
+  add(
+      {.path = "publish.path",
+       .description = "Publish the trajectory of the base frame as nav_msgs/Path in odom_frame "
+                      "at every scan (FAST-LIO2's path_en); cleared at a re-initialisation."},
+      [](auto& c) -> auto& { return c.publish.dds.publish_path; });
+  add(
+      {.path = "publish.path_topic", .description = "nav_msgs/Path topic.", .check = check_topic},
+      [](auto& c) -> auto& { return c.publish.dds.path_topic; });
+  add(
+      {.path = "publish.path_max_poses",
+       .description = "The path keeps its latest poses, at most this many (oldest dropped).",
+       .lower = ge(1),
+       .upper = le(100000)},
+      [](auto& c) -> auto& { return c.publish.dds.path_max_poses; });
+  add(
+      {.path = "publish.path_min_distance",
+       .unit = "m",
+       .description = "A scan's pose joins the path when it is at least this far from the last "
+                      "pose kept (0: every scan's pose).",
+       .lower = ge(0.0),
+       .upper = le(100.0)},
+      [](auto& c) -> auto& { return c.publish.dds.path_min_distance_m; });
+  add(
+      {.path = "publish.cloud_body",
+       .description = "Publish the registered scan also in base_frame at the scan's end "
+                      "(FAST-LIO2's scan_bodyframe_pub_en, which uses the IMU frame), best effort."},
+      [](auto& c) -> auto& { return c.publish.dds.publish_cloud_body; });
+  add(
+      {.path = "publish.cloud_body_topic",
+       .description = "sensor_msgs/PointCloud2 of the registered scan in base_frame.",
+       .check = check_topic},
+      [](auto& c) -> auto& { return c.publish.dds.cloud_body_topic; });
+}
+
+void register_frames_keys(ConfigRegistry& registry, const auto& add) {
+  registry.add_section("frames",
+                       "The robot's frames (REP-105): the IMU's mounting on publish.base_frame. "
+                       "The odometry and tf are the base's; odom is the base's pose at start-up, "
+                       "z up, yaw 0.");
+  add(
+      {.path = "frames.imu_in_base.translation",
+       .unit = "m",
+       .description = "t_base_imu: the IMU origin in the base frame.",
+       .lower = ge(-100.0),
+       .upper = le(100.0)},
+      [](auto& c) -> auto& { return c.frames.imu_in_base_translation; });
+  add(
+      {.path = "frames.imu_in_base.rotation",
+       .description = "R_base_imu, row-major: maps IMU-frame vectors into the base frame.",
+       .rotation = true},
+      [](auto& c) -> auto& { return c.frames.imu_in_base_rotation; });
+}
+
 void register_app_keys(ConfigRegistry& registry) {
   auto add = [&registry](KeySpec spec, auto access) {
     registry.add(make_key(std::move(spec), access));
@@ -253,9 +320,20 @@ void register_app_keys(ConfigRegistry& registry) {
       [](auto& c) -> auto& { return c.publish.dds.odom_frame; });
   add(
       {.path = "publish.base_frame",
-       .description = "Frame id of the body (IMU) frame (child_frame_id).",
+       .description = "Frame id of the robot's base frame (child_frame_id of the odometry and tf; "
+                      "the IMU is mounted on it by frames.imu_in_base).",
        .check = check_frame},
       [](auto& c) -> auto& { return c.publish.dds.base_frame; });
+  add(
+      {.path = "publish.imu_frame",
+       .description = "Frame id of the IMU (tf_static child of base_frame).",
+       .check = check_frame},
+      [](auto& c) -> auto& { return c.publish.dds.imu_frame; });
+  add(
+      {.path = "publish.lidar_frame",
+       .description = "Frame id of the LiDAR (tf_static child of base_frame).",
+       .check = check_frame},
+      [](auto& c) -> auto& { return c.publish.dds.lidar_frame; });
   add(
       {.path = "publish.qos_depth",
        .description = "History depth of the reliable topics (KEEP_LAST).",
@@ -272,6 +350,7 @@ void register_app_keys(ConfigRegistry& registry) {
       {.path = "publish.cloud",
        .description = "Publish the registered (deskewed, odom-frame) scan, best effort."},
       [](auto& c) -> auto& { return c.publish.dds.publish_cloud; });
+  add_frame_stream_keys(add);
   add(
       {.path = "publish.diagnostics_period",
        .unit = "s",
@@ -284,6 +363,8 @@ void register_app_keys(ConfigRegistry& registry) {
        .description = "Message stamps: host = the sensor clock mapped to the host clock (what "
                       "other ROS nodes compare against), sensor = the sensor's own clock."},
       [](auto& c) -> auto& { return c.publish.stamp_source; });
+
+  register_frames_keys(registry, add);
 
   // ---- runtime
   registry.add_section("runtime", "Threads, buffers and real-time settings of the daemon.");

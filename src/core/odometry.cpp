@@ -228,6 +228,7 @@ struct Odometry::Impl {
       return false;
     }
     x = init->state;
+    x0 = init->state;
     P = init->covariance;
     static_init = init->static_init;
     initialized = true;
@@ -336,6 +337,7 @@ struct Odometry::Impl {
   bool initialized = false;
   bool static_init = false;
   NavState x;
+  NavState x0;  // the initialiser's state of this run
   Mat24 P = Mat24::Zero();
   bool box_initialized = false;
   Eigen::Vector3d box_min = Eigen::Vector3d::Zero();
@@ -396,6 +398,9 @@ bool Odometry::initialized() const {
 }
 const NavState& Odometry::state() const {
   return impl_->x;
+}
+const NavState& Odometry::initial_state() const {
+  return impl_->x0;
 }
 std::size_t Odometry::map_size() const {
   return impl_->map.valid_size();

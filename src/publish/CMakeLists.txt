@@ -24,5 +24,6 @@ target_include_directories(liod_ros_idl SYSTEM PUBLIC ${CMAKE_CURRENT_BINARY_DIR
 liod_add_library(liod_publish
   SOURCES
     odometry_message.cpp  # estimator state -> OdometryMessage (frames, covariance), ROS names/time
+    frames.cpp            # mounting, /tf_static transforms, the bounded path
     dds_publisher.cpp     # Cyclone DDS participant, topics, writers, per-message conversion
   DEPS liod_types liod_ros_idl)

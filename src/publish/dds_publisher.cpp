@@ -16,7 +16,7 @@ namespace liod::publish {
 
 namespace {
 
-constexpr std::size_t kStreamCount = 5;
+constexpr std::size_t kStreamCount = 8;
 constexpr std::uint32_t kMaxDomainId = 232;             ///< largest id whose RTPS ports fit 16 bits
 constexpr dds_duration_t kMaxBlockingNs = 100'000'000;  ///< reliable write blocking bound
 
@@ -37,10 +37,11 @@ std::string dds_error(const char* what, dds_return_t rc) {
 /// RAII for a dds_qos_t.
 struct Qos {
   dds_qos_t* qos = dds_create_qos();
-  Qos(bool reliable, std::int32_t depth) {
+  Qos(bool reliable, std::int32_t depth, bool transient_local = false) {
     dds_qset_reliability(qos, reliable ? DDS_RELIABILITY_RELIABLE : DDS_RELIABILITY_BEST_EFFORT,
                          kMaxBlockingNs);
-    dds_qset_durability(qos, DDS_DURABILITY_VOLATILE);
+    dds_qset_durability(qos,
+                        transient_local ? DDS_DURABILITY_TRANSIENT_LOCAL : DDS_DURABILITY_VOLATILE);
     dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, depth);
     // Explicitly XCDR1: a Fast DDS (ROS 2 default) reader silently drops XCDR2 data.
     const dds_data_representation_id_t rep = DDS_DATA_REPRESENTATION_XCDR1;
@@ -74,6 +75,12 @@ char* c_str(const std::string& s) {
   return const_cast<char*>(s.c_str());
 }
 
+void set_transform(geometry_msgs_msg_dds__Transform_& out, const RigidTransform& T) {
+  const Eigen::Quaterniond q = Eigen::Quaterniond(T.R).normalized();
+  out.translation = {T.t_m.x(), T.t_m.y(), T.t_m.z()};
+  out.rotation = {q.x(), q.y(), q.z(), q.w()};
+}
+
 }  // namespace
 
 struct DdsPublisher::Impl {
@@ -85,6 +92,10 @@ struct DdsPublisher::Impl {
   nav_msgs_msg_dds__Odometry_ odometry{};
   tf2_msgs_msg_dds__TFMessage_ tf{};
   geometry_msgs_msg_dds__TransformStamped_ tf_transform{};
+  tf2_msgs_msg_dds__TFMessage_ tf_static{};
+  std::array<geometry_msgs_msg_dds__TransformStamped_, 2> tf_static_transforms{};
+  nav_msgs_msg_dds__Path_ path{};
+  std::vector<geometry_msgs_msg_dds__PoseStamped_> path_poses;  ///< capacity path_max_poses
   sensor_msgs_msg_dds__PointCloud2_ cloud{};
   std::array<std::string, kCloudFieldCount> cloud_field_names{"x", "y", "z", "intensity"};
   std::array<sensor_msgs_msg_dds__PointField_, kCloudFieldCount> cloud_fields{};
@@ -100,10 +111,11 @@ struct DdsPublisher::Impl {
 
   std::expected<void, std::string> add_stream(Stream s, const std::string& ros_topic,
                                               const char* key, const dds_topic_descriptor_t* desc,
-                                              bool reliable, std::int32_t depth) {
+                                              bool reliable, std::int32_t depth,
+                                              bool transient_local = false) {
     auto name = to_dds_topic_name(ros_topic);
     if (!name) return std::unexpected(std::string(key) + ": " + name.error());
-    const Qos qos(reliable, depth);
+    const Qos qos(reliable, depth, transient_local);
     const dds_entity_t topic = dds_create_topic(participant, desc, name->c_str(), qos.qos, nullptr);
     if (topic < 0) return std::unexpected(dds_error(("creating topic " + *name).c_str(), topic));
     const dds_entity_t writer = dds_create_writer(participant, topic, qos.qos, nullptr);
@@ -138,7 +150,63 @@ struct DdsPublisher::Impl {
     set_covariance(o.twist.covariance, msg.twist_covariance);
     return write(s, &o);
   }
+
+  std::expected<void, std::string> add_frame_streams();
+  void init_frame_samples();
+  std::expected<void, std::string> publish_cloud(Stream s, const std::string& frame,
+                                                 StampNs stamp_ns,
+                                                 std::span<const Eigen::Vector3f> points_m,
+                                                 std::span<const float> intensity);
 };
+
+/// The streams of the robot's frames: tf_static (transient local, keep last 1, as tf2_ros's
+/// StaticTransformBroadcaster), the path and the body-frame cloud (the cloud's QoS).
+std::expected<void, std::string> DdsPublisher::Impl::add_frame_streams() {
+  if (config.publish_tf_static) {
+    if (config.imu_frame.empty() || config.lidar_frame.empty()) {
+      return std::unexpected("imu_frame and lidar_frame must not be empty (imu_frame '" +
+                             config.imu_frame + "', lidar_frame '" + config.lidar_frame + "')");
+    }
+    if (auto r = add_stream(Stream::kTfStatic, config.tf_static_topic, "tf_static_topic",
+                            &tf2_msgs_msg_dds__TFMessage__desc, true, 1, true);
+        !r) {
+      return r;
+    }
+  }
+  if (config.publish_path) {
+    if (config.path_max_poses < 1) {
+      return std::unexpected("path_max_poses " + std::to_string(config.path_max_poses) +
+                             " must be >= 1");
+    }
+    if (auto r = add_stream(Stream::kPath, config.path_topic, "path_topic",
+                            &nav_msgs_msg_dds__Path__desc, true, 1);
+        !r) {
+      return r;
+    }
+    path_poses.reserve(static_cast<std::size_t>(config.path_max_poses));
+  }
+  if (config.publish_cloud_body) {
+    if (auto r = add_stream(Stream::kCloudBody, config.cloud_body_topic, "cloud_body_topic",
+                            &sensor_msgs_msg_dds__PointCloud2__desc, config.cloud_reliable,
+                            config.cloud_qos_depth);
+        !r) {
+      return r;
+    }
+  }
+  return {};
+}
+
+void DdsPublisher::Impl::init_frame_samples() {
+  tf_static.transforms._buffer = tf_static_transforms.data();
+  tf_static.transforms._length = static_cast<std::uint32_t>(tf_static_transforms.size());
+  tf_static.transforms._maximum = tf_static.transforms._length;
+  tf_static.transforms._release = false;
+  tf_static_transforms[0].header.frame_id = c_str(config.base_frame);
+  tf_static_transforms[0].child_frame_id = c_str(config.imu_frame);
+  tf_static_transforms[1].header.frame_id = c_str(config.base_frame);
+  tf_static_transforms[1].child_frame_id = c_str(config.lidar_frame);
+  path.header.frame_id = c_str(config.odom_frame);
+}
 
 DdsPublisher::DdsPublisher(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 DdsPublisher::DdsPublisher(DdsPublisher&&) noexcept = default;
@@ -215,6 +283,7 @@ std::expected<DdsPublisher, std::string> DdsPublisher::create(const PublisherCon
       return std::unexpected(r.error());
     }
   }
+  if (auto r = impl->add_frame_streams(); !r) return std::unexpected(r.error());
 
   // Fixed parts of the reused samples.
   Impl& m = *impl;
@@ -238,6 +307,7 @@ std::expected<DdsPublisher, std::string> DdsPublisher::create(const PublisherCon
   m.cloud.point_step = kCloudPointStep;
   m.cloud.is_dense = true;
   m.diagnostics.header.frame_id = c_str(m.empty_frame);  // as ROS diagnostic publishers do
+  m.init_frame_samples();
   return DdsPublisher(std::move(impl));
 }
 
@@ -266,7 +336,21 @@ std::expected<void, std::string> DdsPublisher::publish_tf(const OdometryMessage&
 std::expected<void, std::string> DdsPublisher::publish_cloud(
     StampNs stamp_ns, std::span<const Eigen::Vector3f> points_odom_m,
     std::span<const float> intensity) {
-  if (impl_->writers[index(Stream::kCloud)] == 0) return {};
+  return impl_->publish_cloud(Stream::kCloud, impl_->config.odom_frame, stamp_ns, points_odom_m,
+                              intensity);
+}
+
+std::expected<void, std::string> DdsPublisher::publish_cloud_body(
+    StampNs stamp_ns, std::span<const Eigen::Vector3f> points_base_m,
+    std::span<const float> intensity) {
+  return impl_->publish_cloud(Stream::kCloudBody, impl_->config.base_frame, stamp_ns, points_base_m,
+                              intensity);
+}
+
+std::expected<void, std::string> DdsPublisher::Impl::publish_cloud(
+    Stream s, const std::string& frame, StampNs stamp_ns,
+    std::span<const Eigen::Vector3f> points_odom_m, std::span<const float> intensity) {
+  if (writers[index(s)] == 0) return {};
   if (!intensity.empty() && intensity.size() != points_odom_m.size()) {
     return std::unexpected("publish_cloud: " + std::to_string(intensity.size()) +
                            " intensities for " + std::to_string(points_odom_m.size()) +
@@ -280,7 +364,7 @@ std::expected<void, std::string> DdsPublisher::publish_cloud(
   }
   const auto t = to_ros_time(stamp_ns);
   if (!t) return std::unexpected(t.error());
-  Impl& m = *impl_;
+  Impl& m = *this;
   const std::size_t n = points_odom_m.size();
   m.cloud_data.resize(n * kCloudPointStep);  // keeps its capacity: no allocation once grown
   std::uint8_t* out = m.cloud_data.data();
@@ -291,13 +375,56 @@ std::expected<void, std::string> DdsPublisher::publish_cloud(
     std::memcpy(out + i * kCloudPointStep, v.data(), kCloudPointStep);  // little-endian host
   }
   set_time(m.cloud.header.stamp, *t);
+  m.cloud.header.frame_id = c_str(frame);
   m.cloud.width = static_cast<std::uint32_t>(n);
   m.cloud.row_step = static_cast<std::uint32_t>(n) * kCloudPointStep;
   m.cloud.data._buffer = m.cloud_data.data();
   m.cloud.data._length = static_cast<std::uint32_t>(m.cloud_data.size());
   m.cloud.data._maximum = static_cast<std::uint32_t>(m.cloud_data.size());
   m.cloud.data._release = false;
-  return m.write(Stream::kCloud, &m.cloud);
+  return m.write(s, &m.cloud);
+}
+
+std::expected<void, std::string> DdsPublisher::publish_tf_static(StampNs stamp_ns,
+                                                                 const StaticFrames& frames) {
+  if (impl_->writers[index(Stream::kTfStatic)] == 0) return {};
+  const auto t = to_ros_time(stamp_ns);
+  if (!t) return std::unexpected(t.error());
+  auto& ts = impl_->tf_static_transforms;
+  for (auto& x : ts) set_time(x.header.stamp, *t);
+  set_transform(ts[0].transform, frames.T_base_imu);
+  set_transform(ts[1].transform, frames.T_base_lidar);
+  return impl_->write(Stream::kTfStatic, &impl_->tf_static);
+}
+
+std::expected<void, std::string> DdsPublisher::publish_path(StampNs stamp_ns,
+                                                            std::span<const StampedPose> poses) {
+  Impl& m = *impl_;
+  if (m.writers[index(Stream::kPath)] == 0) return {};
+  if (poses.size() > m.path_poses.capacity()) {
+    return std::unexpected("publish_path: " + std::to_string(poses.size()) +
+                           " poses exceed path_max_poses " +
+                           std::to_string(m.config.path_max_poses));
+  }
+  const auto t = to_ros_time(stamp_ns);
+  if (!t) return std::unexpected(t.error());
+  m.path_poses.resize(poses.size());  // within the reserved capacity: no allocation
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    const auto pt = to_ros_time(poses[i].stamp_ns);
+    if (!pt) return std::unexpected(pt.error());
+    auto& out = m.path_poses[i];
+    set_time(out.header.stamp, *pt);
+    out.header.frame_id = c_str(m.config.odom_frame);
+    const StampedPose& p = poses[i];
+    out.pose.position = {p.p.x(), p.p.y(), p.p.z()};
+    out.pose.orientation = {p.q.x(), p.q.y(), p.q.z(), p.q.w()};
+  }
+  set_time(m.path.header.stamp, *t);
+  m.path.poses._buffer = m.path_poses.data();
+  m.path.poses._length = static_cast<std::uint32_t>(poses.size());
+  m.path.poses._maximum = static_cast<std::uint32_t>(poses.size());
+  m.path.poses._release = false;
+  return m.write(Stream::kPath, &m.path);
 }
 
 std::expected<void, std::string> DdsPublisher::publish_diagnostics(
@@ -374,7 +501,9 @@ bool DdsPublisher::flush(std::chrono::nanoseconds timeout) const {
   bool ok = true;
   for (std::size_t i = 0; i < kStreamCount; ++i) {
     if (impl_->writers[i] == 0) continue;
-    if (static_cast<Stream>(i) == Stream::kCloud && !impl_->config.cloud_reliable) continue;
+    const bool cloud =
+        static_cast<Stream>(i) == Stream::kCloud || static_cast<Stream>(i) == Stream::kCloudBody;
+    if (cloud && !impl_->config.cloud_reliable) continue;
     const auto left = std::chrono::duration_cast<std::chrono::nanoseconds>(
         deadline - std::chrono::steady_clock::now());
     const dds_return_t rc =

@@ -1,6 +1,7 @@
 #include "liod/publish/odometry_message.hpp"
 
 #include <cctype>
+#include <cmath>
 #include <limits>
 
 #include "liod/math/so3.hpp"
@@ -24,8 +25,20 @@ bool is_token_char(char c) {
 
 }  // namespace
 
+OdomOrigin odom_origin(const Eigen::Matrix3d& R_world_imu0, const Eigen::Vector3d& p_world_imu0_m,
+                       const BaseExtrinsic& extrinsic) {
+  const Eigen::Matrix3d R_world_base0 = R_world_imu0 * extrinsic.R_imu_base;
+  const Eigen::Vector3d p_world_base0 = p_world_imu0_m + R_world_imu0 * extrinsic.t_imu_base_m;
+  const double yaw = std::atan2(R_world_base0(1, 0), R_world_base0(0, 0));
+  OdomOrigin o;
+  o.R_odom_world = Eigen::AngleAxisd(-yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  o.p_odom_world_m = -(o.R_odom_world * p_world_base0);
+  return o;
+}
+
 Eigen::Matrix<double, 12, ErrIdx::kDim> odometry_jacobian(const NavState& state,
-                                                          const BaseExtrinsic& extrinsic) {
+                                                          const BaseExtrinsic& extrinsic,
+                                                          const OdomOrigin& origin) {
   const Eigen::Matrix3d& R = state.R_world_imu;
   const Eigen::Matrix3d R_base_imu = extrinsic.R_imu_base.transpose();
   const Eigen::Vector3d& t = extrinsic.t_imu_base_m;
@@ -33,9 +46,10 @@ Eigen::Matrix<double, 12, ErrIdx::kDim> odometry_jacobian(const NavState& state,
 
   Eigen::Matrix<double, OdomRow::kDim, ErrIdx::kDim> J;
   J.setZero();
-  J.block<3, 3>(OdomRow::kPos, ErrIdx::kPos) = Eigen::Matrix3d::Identity();
-  J.block<3, 3>(OdomRow::kPos, ErrIdx::kRot) = -R * math::hat(t);
-  J.block<3, 3>(OdomRow::kRot, ErrIdx::kRot) = R;
+  const Eigen::Matrix3d& R_ow = origin.R_odom_world;
+  J.block<3, 3>(OdomRow::kPos, ErrIdx::kPos) = R_ow;
+  J.block<3, 3>(OdomRow::kPos, ErrIdx::kRot) = -R_ow * R * math::hat(t);
+  J.block<3, 3>(OdomRow::kRot, ErrIdx::kRot) = R_ow * R;
   J.block<3, 3>(OdomRow::kVel, ErrIdx::kRot) = R_base_imu * math::hat(v_imu);
   J.block<3, 3>(OdomRow::kVel, ErrIdx::kVel) = R_base_imu * R.transpose();
   J.block<3, 3>(OdomRow::kVel, ErrIdx::kBg) = R_base_imu * math::hat(t);
@@ -46,20 +60,22 @@ Eigen::Matrix<double, 12, ErrIdx::kDim> odometry_jacobian(const NavState& state,
 OdometryMessage make_odometry_message(StampNs stamp_ns, const NavState& state,
                                       const Mat24& covariance,
                                       const Eigen::Vector3d& gyro_imu_radps,
-                                      const BaseExtrinsic& extrinsic) {
+                                      const BaseExtrinsic& extrinsic, const OdomOrigin& origin) {
   const Eigen::Matrix3d& R = state.R_world_imu;
   const Eigen::Matrix3d R_base_imu = extrinsic.R_imu_base.transpose();
   const Eigen::Vector3d w_imu = gyro_imu_radps - state.bg;
 
   OdometryMessage msg;
   msg.stamp_ns = stamp_ns;
-  msg.p_odom_base_m = state.p_world_imu + R * extrinsic.t_imu_base_m;
-  msg.q_odom_base = Eigen::Quaterniond(R * extrinsic.R_imu_base).normalized();
+  const Eigen::Matrix3d& R_ow = origin.R_odom_world;
+  msg.p_odom_base_m =
+      R_ow * (state.p_world_imu + R * extrinsic.t_imu_base_m) + origin.p_odom_world_m;
+  msg.q_odom_base = Eigen::Quaterniond(R_ow * R * extrinsic.R_imu_base).normalized();
   msg.v_base_mps =
       R_base_imu * (R.transpose() * state.v_world + w_imu.cross(extrinsic.t_imu_base_m));
   msg.w_base_radps = R_base_imu * w_imu;
 
-  const auto J = odometry_jacobian(state, extrinsic);
+  const auto J = odometry_jacobian(state, extrinsic, origin);
   const Eigen::Matrix<double, 12, 12> C = J * covariance * J.transpose();
   msg.pose_covariance = C.block<6, 6>(OdomRow::kPos, OdomRow::kPos);
   msg.twist_covariance = C.block<6, 6>(OdomRow::kVel, OdomRow::kVel);

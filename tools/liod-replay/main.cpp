@@ -15,6 +15,7 @@
 #include "liod/core/live_odometry.hpp"
 #include "liod/core/odometry.hpp"
 #include "liod/dataset/trajectory_io.hpp"
+#include "liod/publish/frames.hpp"
 #include "liod/runtime/thread_executor.hpp"
 #include "liod/setup/cli.hpp"
 #include "liod/setup/sensor_setup.hpp"
@@ -29,7 +30,7 @@ constexpr const char* kHelp =
     R"(liod-replay: run liod's estimator on a recording
 
 Usage: liod-replay --config FILE [--set key.path=value ...] --input PATH --trajectory OUT.tum
-                   [--imu-input FILE] [--stats OUT.json] [--quiet]
+                   [--trajectory-frame imu|base] [--imu-input FILE] [--stats OUT.json] [--quiet]
 
   --config FILE      the YAML configuration (e.g. config/liod.yaml)
   --set K=V          override a key after the file (repeatable), e.g.
@@ -46,6 +47,9 @@ Usage: liod-replay --config FILE [--set key.path=value ...] --input PATH --traje
                      (samples that cannot be placed are dropped and counted in the stats)
   --trajectory FILE  output: pose of the IMU frame in the odometry frame at each scan's end,
                      TUM format, on the input's LiDAR clock
+  --trajectory-frame imu (default): the IMU's pose in the estimator's world frame (what
+                     liod-sim's groundtruth.tum and liod-eval compare); base: the base's pose
+                     (frames.imu_in_base) in the odom frame, as the daemon publishes it
   --stats FILE       output: per-scan timing (mean, p50, p95, p99, max, per stage), scans
                      processed and skipped, map size, peak RSS, and the live policy's counters
                      (resets and their last reason, LiDAR and IMU gaps, clock jumps, implausible
@@ -71,6 +75,12 @@ class ReplaySink final : public liod::LiveOdometrySink {
   ReplaySink(liod::dataset::TumWriter& trajectory, liod::tools::ReplayStats& stats, bool log_resets)
       : trajectory_(trajectory), stats_(stats), log_resets_(log_resets) {}
 
+  /// --trajectory-frame base: the base's pose in odom (the daemon's odometry) instead.
+  void write_base(const liod::Odometry& odometry, const liod::publish::BaseExtrinsic& base) {
+    odometry_ = &odometry;
+    base_ = base;
+  }
+
   void on_pose(const liod::OdometryResult& /*early*/, liod::StampNs /*received_ns*/) override {}
 
   void on_scan(const liod::OdometryResult& r) override {
@@ -80,6 +90,14 @@ class ReplaySink final : public liod::LiveOdometrySink {
       p.stamp_ns = r.stamp_ns;
       p.q = Eigen::Quaterniond(r.state.R_world_imu).normalized();
       p.p = r.state.p_world_imu;
+      if (odometry_ != nullptr) {
+        const liod::NavState& x0 = odometry_->initial_state();
+        const auto m = liod::publish::make_odometry_message(
+            r.stamp_ns, r.state, r.covariance, r.state.bg, base_,
+            liod::publish::odom_origin(x0.R_world_imu, x0.p_world_imu, base_));
+        p.q = m.q_odom_base;
+        p.p = m.p_odom_base_m;
+      }
       trajectory_.write(p);
     }
   }
@@ -93,6 +111,8 @@ class ReplaySink final : public liod::LiveOdometrySink {
 
  private:
   liod::dataset::TumWriter& trajectory_;
+  const liod::Odometry* odometry_ = nullptr;  // with --trajectory-frame base
+  liod::publish::BaseExtrinsic base_;
   liod::tools::ReplayStats& stats_;
   bool log_resets_;
   std::size_t resets_ = 0;
@@ -136,7 +156,8 @@ void print_summary(const json& stats, const liod::tools::ReplayStats& series,
 }
 
 int run(int argc, char** argv) {
-  const Cli cli(argc, argv, {"config", "set", "input", "trajectory", "stats", "imu-input"},
+  const Cli cli(argc, argv,
+                {"config", "set", "input", "trajectory", "trajectory-frame", "stats", "imu-input"},
                 {"help", "quiet"});
   if (cli.flag("help")) {
     std::fputs(kHelp, stdout);
@@ -186,6 +207,15 @@ int run(int argc, char** argv) {
   }
   liod::tools::ReplayStats series;
   ReplaySink sink(*writer, series, !quiet);
+  if (const std::string frame = cli.str("trajectory-frame", "imu"); frame == "base") {
+    sink.write_base(live.odometry(),
+                    liod::publish::base_extrinsic(
+                        {cfg->frames.imu_in_base_rotation, cfg->frames.imu_in_base_translation}));
+  } else if (frame != "imu") {
+    std::fprintf(stderr, "liod-replay: --trajectory-frame '%s': allowed imu or base\n",
+                 frame.c_str());
+    return 2;
+  }
   const auto wall0 = std::chrono::steady_clock::now();
   liod::tools::ReplayStats::Run outcome;
   outcome.imu_implausible = replay(source, cfg->imu, live, sink, quiet);

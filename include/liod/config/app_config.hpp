@@ -116,6 +116,17 @@ struct PublishConfig {
   StampSource stamp_source = StampSource::kHost;  ///< how the daemon stamps what it publishes
 };
 
+/// The robot's frames (section `frames`): the IMU's mounting on the base frame
+/// (publish.base_frame), T_base_imu. The odometry and tf are the base's; /tf_static carries
+/// base -> IMU and base -> LiDAR (with mapping.extrinsic_*, T_imu_lidar). Identity: the base is
+/// the IMU (liod's IMU frame, after imu.rotation).
+struct FramesConfig {
+  /// t_base_imu: the IMU origin in the base frame [m].
+  Eigen::Vector3d imu_in_base_translation = Eigen::Vector3d::Zero();
+  /// R_base_imu: maps IMU-frame vectors into the base frame.
+  Eigen::Matrix3d imu_in_base_rotation = Eigen::Matrix3d::Identity();
+};
+
 /// Process settings (section `runtime`).
 struct RuntimeConfig {
   int lidar_ring_capacity = 4;    ///< sweeps buffered between the LiDAR thread and the estimator

@@ -36,6 +36,7 @@ struct LiodConfig {
   LidarInputConfig lidar;   ///< section lidar
   ImuInputConfig imu;       ///< section imu
   PublishConfig publish;    ///< section publish
+  FramesConfig frames;      ///< section frames
   RuntimeConfig runtime;    ///< section runtime
 };
 

@@ -121,6 +121,10 @@ class Odometry {
 
   bool initialized() const;
   const NavState& state() const;
+  /// The state the current run started from (the initialiser's: the IMU at the world's origin,
+  /// yaw 0): where the world frame lies, for the odom frame of a base mounted off the IMU
+  /// (publish::odom_origin). Meaningful once initialized().
+  const NavState& initial_state() const;
   std::size_t map_size() const;
   /// Forget the state and the map (e.g. after a clock jump); starts initialising again.
   void reset();

@@ -11,6 +11,9 @@
 ///   IMU-rate odometry   nav_msgs/Odometry            reliable, volatile, keep last qos_depth
 ///   tf                  tf2_msgs/TFMessage           reliable, volatile, keep last qos_depth
 ///   cloud               sensor_msgs/PointCloud2      best effort (or reliable), volatile, last 1..
+///   cloud in base frame sensor_msgs/PointCloud2      as the cloud
+///   tf_static           tf2_msgs/TFMessage           reliable, transient local, keep last 1
+///   path                nav_msgs/Path                reliable, volatile, keep last 1
 ///   diagnostics         diagnostic_msgs/DiagnosticArray  reliable, volatile, keep last qos_depth
 ///
 /// Allocation: every message struct and the cloud byte buffer live in the publisher and are
@@ -42,6 +45,7 @@
 #include <utility>
 #include <vector>
 
+#include "liod/publish/frames.hpp"
 #include "liod/publish/odometry_message.hpp"
 #include "liod/publish/publisher_config.hpp"
 #include "liod/types/stamp.hpp"
@@ -49,7 +53,16 @@
 namespace liod::publish {
 
 /// The streams, for match queries.
-enum class Stream : std::uint8_t { kOdometry, kImuRateOdometry, kTf, kCloud, kDiagnostics };
+enum class Stream : std::uint8_t {
+  kOdometry,
+  kImuRateOdometry,
+  kTf,
+  kCloud,
+  kDiagnostics,
+  kTfStatic,
+  kPath,
+  kCloudBody
+};
 
 /// One diagnostic_msgs/DiagnosticStatus.
 struct DiagnosticEntry {
@@ -77,8 +90,8 @@ class DdsPublisher {
   std::expected<void, std::string> publish_odometry(const OdometryMessage& msg);
   /// The same message type on imu_rate_topic (no-op when publish_imu_rate is false).
   std::expected<void, std::string> publish_imu_rate_odometry(const OdometryMessage& msg);
-  /// tf2_msgs/TFMessage with one transform odom_frame -> base_frame (the pose of msg; no-op when
-  /// publish_tf is false).
+  /// tf2_msgs/TFMessage with one transform odom_frame -> base_frame (the pose of msg, i.e. of the
+  /// base, not the IMU; no-op when publish_tf is false).
   std::expected<void, std::string> publish_tf(const OdometryMessage& msg);
   /// sensor_msgs/PointCloud2, frame odom_frame, height 1, fields x y z intensity (float32,
   /// little endian, point_step 16). `intensity` is empty (published as 0) or one per point.
@@ -86,6 +99,20 @@ class DdsPublisher {
   std::expected<void, std::string> publish_cloud(StampNs stamp_ns,
                                                  std::span<const Eigen::Vector3f> points_odom_m,
                                                  std::span<const float> intensity = {});
+  /// The registered scan in base_frame on cloud_body_topic (as publish_cloud; no-op when
+  /// publish_cloud_body is false).
+  std::expected<void, std::string> publish_cloud_body(
+      StampNs stamp_ns, std::span<const Eigen::Vector3f> points_base_m,
+      std::span<const float> intensity = {});
+  /// tf2_msgs/TFMessage with base_frame -> imu_frame (frames.T_base_imu) and base_frame ->
+  /// lidar_frame (frames.T_base_lidar) on tf_static_topic; written once, the writer keeps it for
+  /// subscribers that join later (transient local). No-op when publish_tf_static is false.
+  std::expected<void, std::string> publish_tf_static(StampNs stamp_ns, const StaticFrames& frames);
+  /// nav_msgs/Path in odom_frame: one geometry_msgs/PoseStamped per pose (its own stamp), header
+  /// stamp `stamp_ns`. At most path_max_poses poses (more is an error); no-op when publish_path is
+  /// false. No allocation: the message's pose array is reserved at create().
+  std::expected<void, std::string> publish_path(StampNs stamp_ns,
+                                                std::span<const StampedPose> poses);
   /// diagnostic_msgs/DiagnosticArray with one status per entry (no-op when publish_diagnostics is
   /// false). The entries' strings are referenced, not copied, during the call.
   std::expected<void, std::string> publish_diagnostics(StampNs stamp_ns,

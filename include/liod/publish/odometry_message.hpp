@@ -4,9 +4,14 @@
 /// produce it: estimator state -> OdometryMessage (frames and covariance), ROS time, ROS topic ->
 /// DDS topic name.
 ///
-/// Frames: `odom` is the estimator's world frame (liod/core/odometry.hpp); `base` is the body frame
-/// named by PublisherConfig::base_frame, rigidly attached to the IMU by T_imu_base (identity when
-/// base_link is the IMU). All functions are pure and thread-safe.
+/// Frames: `world` is the estimator's world frame (liod/core/odometry.hpp: z up, the IMU at the
+/// origin with yaw 0 at initialisation); `base` is the body frame named by
+/// PublisherConfig::base_frame, rigidly attached to the IMU by T_imu_base (identity when base_link
+/// is the IMU); `odom` (REP-105) is the world frame moved so that the base starts at its origin:
+/// odom = the base's pose at initialisation, gravity-aligned (z up) with the base's yaw 0
+/// (OdomOrigin, odom_origin()). With the base at the IMU, odom is the world frame. Every
+/// re-initialisation of the estimator starts a new world frame, and with it a new odom frame, as
+/// it did before base frames existed. All functions are pure and thread-safe.
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -50,6 +55,21 @@ struct BaseExtrinsic {
   Eigen::Vector3d t_imu_base_m = Eigen::Vector3d::Zero();  ///< base origin in the IMU frame [m]
 };
 
+/// T_odom_world: where the odom frame lies in the estimator's world frame (a rotation about z and
+/// a translation, so odom is z up as the world is). Identity: odom = world.
+struct OdomOrigin {
+  Eigen::Matrix3d R_odom_world = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d p_odom_world_m = Eigen::Vector3d::Zero();  ///< world origin in odom [m]
+};
+
+/// The odom frame of an estimator run that started with the IMU at (R_world_imu0, p_world_imu0)
+/// (Odometry::initial_state()): the base's pose then, T_world_base0 = T_world_imu0 T_imu_base,
+/// with its roll and pitch taken out: origin at the base's origin, z up, x along the base's x
+/// axis projected onto the horizontal (yaw = atan2(R(1,0), R(0,0)) of R_world_base0; 0 if the
+/// base's x axis is vertical). T_odom_world = T_world_odom^-1.
+OdomOrigin odom_origin(const Eigen::Matrix3d& R_world_imu0, const Eigen::Vector3d& p_world_imu0_m,
+                       const BaseExtrinsic& extrinsic);
+
 /// The 12 x 24 Jacobian J of (pose, twist) of the base frame with respect to the filter's error
 /// state (liod/types/nav_state.hpp: right-perturbed R_world_imu, p_world_imu, v_world, gyro bias),
 /// rows [dp_odom(3) dphi_odom(3) dv_base(3) dw_base(3)], so that the published covariances are the
@@ -59,12 +79,15 @@ struct BaseExtrinsic {
 ///   dp_b = dp - R [t_ib]x dtheta,          dphi = R dtheta,
 ///   dv_b = R_ib^T ([R^T v]x dtheta + R^T dv + [t_ib]x dbg),   dw_b = -R_ib^T dbg.
 /// The gyro measurement noise is not part of the state and not included.
-/// J does not depend on the angular rate itself.
+/// J does not depend on the angular rate itself. With an odom origin other than the world's, the
+/// pose rows are rotated by R_odom_world (position and the fixed-axis rotation perturbation are
+/// both vectors in the parent frame); the twist rows are in the base frame and do not change.
 Eigen::Matrix<double, 12, ErrIdx::kDim> odometry_jacobian(const NavState& state,
-                                                          const BaseExtrinsic& extrinsic = {});
+                                                          const BaseExtrinsic& extrinsic = {},
+                                                          const OdomOrigin& origin = {});
 
 /// Builds the published sample from the filter state and covariance (Mat24 in ErrIdx order):
-/// pose T_odom_base = T_world_imu T_imu_base, velocity in the base frame, covariances
+/// pose T_odom_base = T_odom_world T_world_imu T_imu_base, velocity in the base frame, covariances
 /// J P J^T (odometry_jacobian()) split into the pose and twist blocks. `gyro_imu_radps` is the
 /// latest raw gyro reading (the bias is subtracted here); `stamp_ns` is the stamp to publish
 /// (the caller decides sensor or host time). For the IMU-rate output (Odometry::predict(), mean
@@ -73,7 +96,8 @@ Eigen::Matrix<double, 12, ErrIdx::kDim> odometry_jacobian(const NavState& state,
 OdometryMessage make_odometry_message(StampNs stamp_ns, const NavState& state,
                                       const Mat24& covariance,
                                       const Eigen::Vector3d& gyro_imu_radps,
-                                      const BaseExtrinsic& extrinsic = {});
+                                      const BaseExtrinsic& extrinsic = {},
+                                      const OdomOrigin& origin = {});
 
 /// builtin_interfaces/Time from ns: sec = floor(ns / 1e9), 0 <= nanosec < 1e9 (as rclcpp).
 struct RosTime {

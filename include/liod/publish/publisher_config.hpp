@@ -20,15 +20,27 @@ struct PublisherConfig {
   std::string tf_topic = "/tf";                        ///< ROS topic, tf2_msgs/TFMessage
   std::string cloud_topic = "/liod/cloud_registered";  ///< ROS topic, sensor_msgs/PointCloud2
   std::string diagnostics_topic = "/diagnostics";  ///< ROS topic, diagnostic_msgs/DiagnosticArray
-  std::string odom_frame = "odom";                 ///< header.frame_id of odometry, tf parent
-  std::string base_frame = "base_link";            ///< child_frame_id of odometry and tf
-  std::int32_t qos_depth = 10;       ///< keep-last history depth of the reliable streams, >= 1
-  bool publish_imu_rate = true;      ///< the IMU-rate odometry on imu_rate_topic
-  bool publish_tf = true;            ///< the transform on tf_topic
-  bool publish_cloud = false;        ///< the registered scan on cloud_topic
-  bool publish_diagnostics = true;   ///< the health on diagnostics_topic
-  bool cloud_reliable = false;       ///< false: best effort (SensorDataQoS on the ROS side)
-  std::int32_t cloud_qos_depth = 1;  ///< keep-last depth of the cloud stream, >= 1
+  std::string tf_static_topic = "/tf_static";      ///< ROS topic, tf2_msgs/TFMessage (latched)
+  std::string path_topic = "/liod/path";           ///< ROS topic, nav_msgs/Path
+  std::string cloud_body_topic = "/liod/cloud_body";  ///< ROS topic, PointCloud2 in base_frame
+  std::string odom_frame = "odom";                    ///< header.frame_id of odometry, tf parent
+  std::string base_frame = "base_link";    ///< child_frame_id of odometry and tf, tf_static parent
+  std::string imu_frame = "imu_link";      ///< tf_static child: the IMU (liod's IMU frame)
+  std::string lidar_frame = "lidar_link";  ///< tf_static child: the LiDAR
+  std::int32_t qos_depth = 10;   ///< keep-last history depth of the reliable streams, >= 1
+  bool publish_imu_rate = true;  ///< the IMU-rate odometry on imu_rate_topic
+  bool publish_tf = true;        ///< the transform on tf_topic
+  /// base_frame -> imu_frame and base_frame -> lidar_frame once on tf_static_topic (reliable,
+  /// transient local, keep last 1: late joiners get it)
+  bool publish_tf_static = true;
+  bool publish_path = false;           ///< nav_msgs/Path of the trajectory on path_topic
+  std::int32_t path_max_poses = 2000;  ///< the path keeps its latest poses, at most this many
+  double path_min_distance_m = 0.0;    ///< a pose joins the path this far from the last [m]
+  bool publish_cloud_body = false;     ///< the registered scan in base_frame on cloud_body_topic
+  bool publish_cloud = false;          ///< the registered scan on cloud_topic
+  bool publish_diagnostics = true;     ///< the health on diagnostics_topic
+  bool cloud_reliable = false;         ///< false: best effort (SensorDataQoS on the ROS side)
+  std::int32_t cloud_qos_depth = 1;    ///< keep-last depth of the cloud stream, >= 1
 };
 
 }  // namespace liod::publish
