@@ -21,6 +21,7 @@
 #   lidar       the LiDAR model, its calibration / metadata file, UDP ports and addresses
 #   imu         the IMU source (the LiDAR's built-in IMU, Xsens over USB or serial, CAN)
 #   publish     DDS topics, frame ids, QoS and the stamp source of the ROS 2 messages
+#   frames      the IMU's mounting on the robot's base frame (REP-105 odometry, /tf_static)
 #   runtime     ring sizes, CPU pinning, real-time priority, watchdog, input time-outs and gaps
 
 # Point preprocessing before the filter (FAST-LIO2 preprocess.* and point_filter_num /
@@ -381,10 +382,21 @@ publish:
   # allowed: a string
   odom_frame: odom
 
-  # Frame id of the body (IMU) frame (child_frame_id).
+  # Frame id of the robot's base frame (child_frame_id of the odometry and tf; the IMU is mounted
+  # on it by frames.imu_in_base).
   # unit: - | default: base_link
   # allowed: a string
   base_frame: base_link
+
+  # Frame id of the IMU (tf_static child of base_frame).
+  # unit: - | default: imu_link
+  # allowed: a string
+  imu_frame: imu_link
+
+  # Frame id of the LiDAR (tf_static child of base_frame).
+  # unit: - | default: lidar_link
+  # allowed: a string
+  lidar_frame: lidar_link
 
   # History depth of the reliable topics (KEEP_LAST).
   # unit: - | default: 10
@@ -406,6 +418,51 @@ publish:
   # allowed: true or false
   cloud: false
 
+  # Publish base_frame -> imu_frame and base_frame -> lidar_frame once on tf_static_topic
+  # (transient local: late joiners get it); false when the robot's URDF (robot_state_publisher)
+  # already has these frames.
+  # unit: - | default: true
+  # allowed: true or false
+  tf_static: true
+
+  # tf2_msgs/TFMessage with the static transforms.
+  # unit: - | default: /tf_static
+  # allowed: a string
+  tf_static_topic: /tf_static
+
+  # Publish the trajectory of the base frame as nav_msgs/Path in odom_frame at every scan
+  # (FAST-LIO2's path_en); cleared at a re-initialisation.
+  # unit: - | default: false
+  # allowed: true or false
+  path: false
+
+  # nav_msgs/Path topic.
+  # unit: - | default: /liod/path
+  # allowed: a string
+  path_topic: /liod/path
+
+  # The path keeps its latest poses, at most this many (oldest dropped).
+  # unit: - | default: 2000
+  # allowed: an integer 1 <= value <= 100000
+  path_max_poses: 2000
+
+  # A scan's pose joins the path when it is at least this far from the last pose kept (0: every
+  # scan's pose).
+  # unit: m | default: 0
+  # allowed: 0 <= value <= 100 [m]
+  path_min_distance: 0
+
+  # Publish the registered scan also in base_frame at the scan's end (FAST-LIO2's
+  # scan_bodyframe_pub_en, which uses the IMU frame), best effort.
+  # unit: - | default: false
+  # allowed: true or false
+  cloud_body: false
+
+  # sensor_msgs/PointCloud2 of the registered scan in base_frame.
+  # unit: - | default: /liod/cloud_body
+  # allowed: a string
+  cloud_body_topic: /liod/cloud_body
+
   # Period of the diagnostics messages.
   # unit: s | default: 1
   # allowed: 0.1 <= value <= 60 [s]
@@ -416,6 +473,22 @@ publish:
   # unit: - | default: host
   # allowed: one of: host, sensor
   stamp_source: host
+
+# The robot's frames (REP-105): the IMU's mounting on publish.base_frame. The odometry and tf are
+# the base's; odom is the base's pose at start-up, z up, yaw 0.
+frames:
+  imu_in_base:
+    # t_base_imu: the IMU origin in the base frame.
+    # unit: m | default: [0, 0, 0]
+    # allowed: [x, y, z] with each -100 <= value <= 100 [m]
+    translation: [0, 0, 0]
+
+    # R_base_imu, row-major: maps IMU-frame vectors into the base frame.
+    # unit: - | default: [1, 0, 0, 0, 1, 0, 0, 0, 1]
+    # allowed: 9 numbers (3x3 row-major) forming a rotation: orthonormal, det +1 (tolerance 1e-06)
+    rotation: [1, 0, 0,
+               0, 1, 0,
+               0, 0, 1]
 
 # Threads, buffers and real-time settings of the daemon.
 runtime:

@@ -10,3 +10,4 @@ add_dependencies(test_liod_echo liod-echo)
 # Replaces the global allocation functions: its own executable.
 liod_add_test(test_dds_publisher_alloc SOURCES test_dds_publisher_alloc.cpp DEPS liod_publish
               LABELS unit publish)
+liod_add_test(test_frames SOURCES test_frames.cpp DEPS liod_publish LABELS unit publish)

@@ -18,17 +18,20 @@ inline void use_loopback_config() {
            "file://" LIOD_SOURCE_DIR "/tests/unit/publish/cyclonedds_loopback.xml", 1);
 }
 
-/// A reader of C type T (a Cyclone idlc type) on a DDS topic, reliable or best effort, volatile.
+/// A reader of C type T (a Cyclone idlc type) on a DDS topic, reliable or best effort, volatile
+/// (or transient local: it then gets what a transient-local writer wrote before it existed).
 template <typename T>
 class CycloneReader {
  public:
   CycloneReader(std::uint32_t domain_id, const dds_topic_descriptor_t* desc,
-                const std::string& dds_topic, bool reliable = true, int depth = 1000) {
+                const std::string& dds_topic, bool reliable = true, int depth = 1000,
+                bool transient_local = false) {
     participant_ = dds_create_participant(domain_id, nullptr, nullptr);
     dds_qos_t* qos = dds_create_qos();
     dds_qset_reliability(qos, reliable ? DDS_RELIABILITY_RELIABLE : DDS_RELIABILITY_BEST_EFFORT,
                          100'000'000);
-    dds_qset_durability(qos, DDS_DURABILITY_VOLATILE);
+    dds_qset_durability(qos,
+                        transient_local ? DDS_DURABILITY_TRANSIENT_LOCAL : DDS_DURABILITY_VOLATILE);
     dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, depth);
     const dds_entity_t topic =
         dds_create_topic(participant_, desc, dds_topic.c_str(), nullptr, nullptr);

@@ -3,7 +3,9 @@
 // executable's own, so the DDS tests can run in parallel.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -108,6 +110,9 @@ TEST(RosTypeNames, GeneratedTypesCarryTheRos2DdsNames) {
                "diagnostic_msgs::msg::dds_::DiagnosticArray_");
   EXPECT_STREQ(geometry_msgs_msg_dds__TransformStamped__desc.m_typename,
                "geometry_msgs::msg::dds_::TransformStamped_");
+  EXPECT_STREQ(nav_msgs_msg_dds__Path__desc.m_typename, "nav_msgs::msg::dds_::Path_");
+  EXPECT_STREQ(geometry_msgs_msg_dds__PoseStamped__desc.m_typename,
+               "geometry_msgs::msg::dds_::PoseStamped_");
   EXPECT_STREQ(std_msgs_msg_dds__Header__desc.m_typename, "std_msgs::msg::dds_::Header_");
   EXPECT_STREQ(builtin_interfaces_msg_dds__Time__desc.m_typename,
                "builtin_interfaces::msg::dds_::Time_");
@@ -369,6 +374,129 @@ TEST_F(DdsPublisherTest, DisabledStreamsAreNoOps) {
   EXPECT_TRUE(pub->dds_topic(Stream::kTf).empty());
   EXPECT_EQ(pub->matched_subscribers(Stream::kCloud), 0u);
   EXPECT_FALSE(pub->wait_for_subscribers(Stream::kTf, 1, 1ms));
+}
+
+TEST_F(DdsPublisherTest, TfStaticReachesALateJoinerWithBothMountings) {
+  PublisherConfig c = config();
+  c.imu_frame = "imu_test";
+  c.lidar_frame = "lidar_test";
+  auto pub = DdsPublisher::create(c);
+  ASSERT_TRUE(pub.has_value()) << pub.error();
+  // Base -> IMU: 90 deg yaw and a lever arm; IMU -> LiDAR: 10 cm up, rolled 180 deg.
+  RigidTransform T_base_imu{
+      Eigen::AngleAxisd(std::numbers::pi / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix(),
+      Eigen::Vector3d(0.3, -0.1, 0.5)};
+  RigidTransform T_imu_lidar{
+      Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX()).toRotationMatrix(),
+      Eigen::Vector3d(0.0, 0.0, 0.1)};
+  const StaticFrames frames = static_frames(T_base_imu, T_imu_lidar);
+  ASSERT_TRUE(pub->publish_tf_static(from_ros_time(7, 5), frames).has_value());
+  // Written before any reader exists: only a transient-local reader joining later gets it.
+  CycloneReader<tf2_msgs_msg_dds__TFMessage_> reader(kDomain, &tf2_msgs_msg_dds__TFMessage__desc,
+                                                     "rt/tf_static", true, 1,
+                                                     /*transient_local=*/true);
+  ASSERT_TRUE(reader.ok());
+  struct Got {
+    std::string parent[2], child[2];
+    Eigen::Vector3d t[2];
+    Eigen::Quaterniond q[2];
+    std::int32_t sec = 0;
+    std::uint32_t n = 0;
+  };
+  const auto got = reader.take([](const tf2_msgs_msg_dds__TFMessage_& m) {
+    Got g;
+    g.n = m.transforms._length;
+    for (std::uint32_t i = 0; i < std::min<std::uint32_t>(m.transforms._length, 2); ++i) {
+      const auto& ts = m.transforms._buffer[i];
+      g.parent[i] = ts.header.frame_id;
+      g.child[i] = ts.child_frame_id;
+      g.t[i] = {ts.transform.translation.x, ts.transform.translation.y, ts.transform.translation.z};
+      g.q[i] = Eigen::Quaterniond(ts.transform.rotation.w, ts.transform.rotation.x,
+                                  ts.transform.rotation.y, ts.transform.rotation.z);
+      g.sec = ts.header.stamp.sec;
+    }
+    return g;
+  });
+  ASSERT_TRUE(got.has_value()) << "a late-joining transient-local reader got no /tf_static";
+  ASSERT_EQ(got->n, 2u);
+  EXPECT_EQ(got->sec, 7);
+  EXPECT_EQ(got->parent[0], "base_link");
+  EXPECT_EQ(got->child[0], "imu_test");
+  EXPECT_EQ(got->parent[1], "base_link");
+  EXPECT_EQ(got->child[1], "lidar_test");
+  EXPECT_LT((got->t[0] - Eigen::Vector3d(0.3, -0.1, 0.5)).norm(), 1e-15);
+  EXPECT_LT((got->q[0].toRotationMatrix() - T_base_imu.R).norm(), 1e-12);
+  // The LiDAR 10 cm above the IMU along the IMU's z, which is the base's z.
+  EXPECT_LT((got->t[1] - Eigen::Vector3d(0.3, -0.1, 0.6)).norm(), 1e-12);
+  EXPECT_LT((got->q[1].toRotationMatrix() - T_base_imu.R * T_imu_lidar.R).norm(), 1e-12);
+}
+
+TEST_F(DdsPublisherTest, PathCarriesEveryPoseInOdomAndRejectsMoreThanItsBound) {
+  PublisherConfig c = config();
+  c.publish_path = true;
+  c.path_max_poses = 3;
+  auto pub = DdsPublisher::create(c);
+  ASSERT_TRUE(pub.has_value()) << pub.error();
+  CycloneReader<nav_msgs_msg_dds__Path_> reader(kDomain, &nav_msgs_msg_dds__Path__desc,
+                                                "rt/liod/path");
+  ASSERT_TRUE(pub->wait_for_subscribers(Stream::kPath, 1, 5s));
+  std::vector<StampedPose> poses(3);
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    poses[i].stamp_ns = from_ros_time(10 + static_cast<std::int32_t>(i), 1);
+    poses[i].p = Eigen::Vector3d(1.0 * static_cast<double>(i), 2.0, -3.0);
+    poses[i].q = Eigen::Quaterniond(
+        Eigen::AngleAxisd(0.1 * static_cast<double>(i), Eigen::Vector3d::UnitZ()));
+  }
+  ASSERT_TRUE(pub->publish_path(from_ros_time(20, 0), poses).has_value());
+  const auto got = reader.take([&](const nav_msgs_msg_dds__Path_& m) {
+    EXPECT_STREQ(m.header.frame_id, "odom");
+    EXPECT_EQ(m.header.stamp.sec, 20);
+    std::vector<StampedPose> out;
+    for (std::uint32_t i = 0; i < m.poses._length; ++i) {
+      const auto& ps = m.poses._buffer[i];
+      EXPECT_STREQ(ps.header.frame_id, "odom");
+      StampedPose p;
+      p.stamp_ns = from_ros_time(ps.header.stamp.sec, ps.header.stamp.nanosec);
+      p.p = {ps.pose.position.x, ps.pose.position.y, ps.pose.position.z};
+      p.q = Eigen::Quaterniond(ps.pose.orientation.w, ps.pose.orientation.x, ps.pose.orientation.y,
+                               ps.pose.orientation.z);
+      out.push_back(p);
+    }
+    return out;
+  });
+  ASSERT_TRUE(got.has_value());
+  ASSERT_EQ(got->size(), poses.size());
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    EXPECT_EQ((*got)[i].stamp_ns, poses[i].stamp_ns);
+    EXPECT_EQ((*got)[i].p, poses[i].p);
+    EXPECT_EQ((*got)[i].q.coeffs(), poses[i].q.coeffs());
+  }
+  poses.push_back(poses.back());
+  const auto too_many = pub->publish_path(1, poses);
+  ASSERT_FALSE(too_many.has_value());
+  EXPECT_NE(too_many.error().find("path_max_poses 3"), std::string::npos) << too_many.error();
+}
+
+TEST_F(DdsPublisherTest, BodyCloudIsInTheBaseFrameOnItsOwnTopic) {
+  PublisherConfig c = config();
+  c.publish_cloud_body = true;
+  c.base_frame = "robot_base";
+  auto pub = DdsPublisher::create(c);
+  ASSERT_TRUE(pub.has_value()) << pub.error();
+  CycloneReader<sensor_msgs_msg_dds__PointCloud2_> body(
+      kDomain, &sensor_msgs_msg_dds__PointCloud2__desc, "rt/liod/cloud_body", false, 4);
+  CycloneReader<sensor_msgs_msg_dds__PointCloud2_> odom(
+      kDomain, &sensor_msgs_msg_dds__PointCloud2__desc, "rt/liod/cloud_registered", false, 4);
+  ASSERT_TRUE(pub->wait_for_subscribers(Stream::kCloudBody, 1, 5s));
+  ASSERT_TRUE(pub->wait_for_subscribers(Stream::kCloud, 1, 5s));
+  const std::vector<Eigen::Vector3f> pts{{1.0f, 2.0f, 3.0f}, {-4.0f, 5.0f, 0.5f}};
+  ASSERT_TRUE(pub->publish_cloud_body(from_ros_time(3, 0), pts).has_value());
+  ASSERT_TRUE(pub->publish_cloud(from_ros_time(3, 0), pts).has_value());
+  const auto frame = [](const sensor_msgs_msg_dds__PointCloud2_& m) {
+    return std::string(m.header.frame_id) + "/" + std::to_string(m.width);
+  };
+  EXPECT_EQ(body.take(frame).value_or("none"), "robot_base/2");
+  EXPECT_EQ(odom.take(frame).value_or("none"), "odom/2");
 }
 
 }  // namespace

@@ -138,6 +138,9 @@ TEST(DdsPublisherAlloc, SteadyStatePublishingMakesNoCppAllocation) {
   PublisherConfig c;
   c.domain_id = kDomain;
   c.publish_cloud = true;
+  c.publish_cloud_body = true;
+  c.publish_path = true;
+  c.path_max_poses = 20;  // reached in the first rounds: the path then slides in its storage
   c.qos_depth = 100;
   auto pub = DdsPublisher::create(c);
   ASSERT_TRUE(pub.has_value()) << pub.error();
@@ -152,11 +155,16 @@ TEST(DdsPublisherAlloc, SteadyStatePublishingMakesNoCppAllocation) {
   }
   OdometryMessage m;
   m.stamp_ns = 10;
+  PathHistory path(static_cast<std::size_t>(c.path_max_poses), 0.0);
   const auto publish_all = [&] {
+    m.p_odom_base_m.x() += 0.5;
+    path.add({m.stamp_ns, m.q_odom_base, m.p_odom_base_m});
     bool ok = pub->publish_odometry(m).has_value();
     ok = pub->publish_imu_rate_odometry(m).has_value() && ok;
     ok = pub->publish_tf(m).has_value() && ok;
     ok = pub->publish_cloud(m.stamp_ns, points).has_value() && ok;
+    ok = pub->publish_cloud_body(m.stamp_ns, points).has_value() && ok;
+    ok = pub->publish_path(m.stamp_ns, path.poses()).has_value() && ok;
     ok = pub->publish_diagnostics(m.stamp_ns, entries).has_value() && ok;
     return ok;
   };
@@ -175,7 +183,7 @@ TEST(DdsPublisherAlloc, SteadyStatePublishingMakesNoCppAllocation) {
   EXPECT_TRUE(ok);
   EXPECT_EQ(g_new_calls.load(), 0u);
   std::printf("Cyclone mallocs on the publishing thread: %.1f per write (%zu over %d writes)\n",
-              static_cast<double>(t_malloc_calls) / (5.0 * kRounds), t_malloc_calls, 5 * kRounds);
+              static_cast<double>(t_malloc_calls) / (7.0 * kRounds), t_malloc_calls, 7 * kRounds);
 
   int received = 0;
   while (received < kRounds + 1 &&
