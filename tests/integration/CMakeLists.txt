@@ -48,6 +48,14 @@ if(TARGET liod AND TARGET liod-echo)
                              LIOD_ECHO_BIN="$<TARGET_FILE:liod-echo>"
                              LIOD_REPLAY_BIN="$<TARGET_FILE:liod-replay>")
   add_dependencies(test_daemon liod-sim liod liod-echo liod-replay)
+  # The robot's frames: the IMU mounted off the base, against the base's ground truth.
+  liod_add_test(test_daemon_frames SOURCES test_daemon_frames.cpp
+                DEPS liod_dataset liod_eval liod_drivers_io liod_publish
+                LABELS integration daemon TIMEOUT 300)
+  target_compile_definitions(test_daemon_frames PRIVATE
+                             LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
+                             LIOD_BIN="$<TARGET_FILE:liod>")
+  add_dependencies(test_daemon_frames liod-sim liod)
   # The live pipeline in-process under a counting allocator: no allocation on the hot path.
   liod_add_test(test_daemon_alloc SOURCES test_daemon_alloc.cpp
                 DEPS liod_app liod_config liod_drivers_io LABELS integration daemon TIMEOUT 300)
