@@ -20,6 +20,7 @@
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -44,13 +45,15 @@ eprosima::fastrtps::Duration_t to_fastdds(std::chrono::milliseconds d) {
                                         static_cast<std::uint32_t>((d.count() % 1000) * 1'000'000));
 }
 
-/// A Fast DDS participant (UDP loopback profile) with one reliable, volatile reader of type T.
+/// A Fast DDS participant (UDP loopback profile) with one reliable, volatile reader of type T
+/// (or transient local, as a ROS 2 /tf_static subscription is).
 template <typename PubSubType>
 class FastDdsReader {
  public:
   using Sample = typename PubSubType::type;
 
-  explicit FastDdsReader(const std::string& dds_topic, bool reliable = true) {
+  explicit FastDdsReader(const std::string& dds_topic, bool reliable = true,
+                         bool transient_local = false) {
     auto* factory = fdds::DomainParticipantFactory::get_instance();
     if (factory->load_XML_profiles_file(kProfilesFile) != ReturnCode_t::RETCODE_OK) return;
     participant_ = factory->create_participant_with_profile(kDomain, "liod_loopback");
@@ -63,7 +66,8 @@ class FastDdsReader {
     fdds::DataReaderQos qos = fdds::DATAREADER_QOS_DEFAULT;
     qos.reliability().kind =
         reliable ? fdds::RELIABLE_RELIABILITY_QOS : fdds::BEST_EFFORT_RELIABILITY_QOS;
-    qos.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
+    qos.durability().kind =
+        transient_local ? fdds::TRANSIENT_LOCAL_DURABILITY_QOS : fdds::VOLATILE_DURABILITY_QOS;
     qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
     qos.history().depth = 1000;
     reader_ = subscriber_->create_datareader(topic_, qos);
@@ -191,6 +195,7 @@ TEST_F(FastDdsInterop, EveryTfMessageArrivesWithEqualValues) {
   c.qos_depth = 2 * kSamples;
   c.odom_frame = "odom_liod";
   c.base_frame = "imu_link";
+  c.publish_tf_static = false;  // the base is the IMU here: no base -> IMU transform
   auto pub = DdsPublisher::create(c);
   ASSERT_TRUE(pub.has_value()) << pub.error();
   FastDdsReader<tf2_msgs::msg::dds_::TFMessage_PubSubType> reader("rt/tf");
@@ -216,6 +221,87 @@ TEST_F(FastDdsInterop, EveryTfMessageArrivesWithEqualValues) {
     EXPECT_EQ(ts.transform().rotation().z(), m.q_odom_base.z());
     EXPECT_EQ(ts.transform().rotation().w(), m.q_odom_base.w());
   }
+}
+
+/// Base -> IMU of the tests: a lever arm, 90 deg yaw and 20 deg pitch.
+RigidTransform test_mounting() {
+  return {(Eigen::AngleAxisd(std::numbers::pi / 2, Eigen::Vector3d::UnitZ()) *
+           Eigen::AngleAxisd(20.0 * std::numbers::pi / 180.0, Eigen::Vector3d::UnitY()))
+              .toRotationMatrix(),
+          Eigen::Vector3d(0.3, -0.1, 0.5)};
+}
+
+/// The transform of a TransformStamped.
+RigidTransform transform_of(const geometry_msgs::msg::dds_::TransformStamped_& ts) {
+  const auto& t = ts.transform();
+  return {Eigen::Quaterniond(t.rotation().w(), t.rotation().x(), t.rotation().y(), t.rotation().z())
+              .toRotationMatrix(),
+          Eigen::Vector3d(t.translation().x(), t.translation().y(), t.translation().z())};
+}
+
+TEST_F(FastDdsInterop, TfStaticReachesEarlyAndLateJoinersAndTfIsTheBase) {
+  PublisherConfig c;
+  c.domain_id = kDomain;
+  c.tf_topic = "/liod_frames_test/tf";  // apart from the other TF test's
+  auto pub = DdsPublisher::create(c);
+  ASSERT_TRUE(pub.has_value()) << pub.error();
+  FastDdsReader<tf2_msgs::msg::dds_::TFMessage_PubSubType> early("rt/tf_static", true, true);
+  ASSERT_TRUE(early.ok());
+  ASSERT_TRUE(early.wait_for_writer(20s));
+  const RigidTransform T_base_imu = test_mounting();
+  const RigidTransform T_imu_lidar{
+      Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX()).toRotationMatrix(),
+      Eigen::Vector3d(0.05, 0.0, 0.12)};
+  ASSERT_TRUE(pub->publish_tf_static(from_ros_time(1'765'000'000, 9),
+                                     static_frames(T_base_imu, T_imu_lidar)));
+  // A subscriber created after the only write: transient local gives it the latched sample.
+  FastDdsReader<tf2_msgs::msg::dds_::TFMessage_PubSubType> late("rt/tf_static", true, true);
+  ASSERT_TRUE(late.ok());
+  for (auto* reader : {&early, &late}) {
+    tf2_msgs::msg::dds_::TFMessage_ tf;
+    ASSERT_TRUE(reader->take(tf, 20s)) << (reader == &late ? "late" : "early") << " joiner";
+    ASSERT_EQ(tf.transforms().size(), 2u);
+    const auto& imu = tf.transforms()[0];
+    const auto& lidar = tf.transforms()[1];
+    EXPECT_EQ(imu.header().frame_id(), "base_link");
+    EXPECT_EQ(imu.child_frame_id(), "imu_link");
+    EXPECT_EQ(lidar.header().frame_id(), "base_link");
+    EXPECT_EQ(lidar.child_frame_id(), "lidar_link");
+    EXPECT_EQ(imu.header().stamp().sec(), 1'765'000'000);
+    const RigidTransform got_imu = transform_of(imu);
+    const RigidTransform got_lidar = transform_of(lidar);
+    EXPECT_LT((got_imu.t_m - T_base_imu.t_m).norm(), 1e-15);
+    EXPECT_LT((got_imu.R - T_base_imu.R).norm(), 1e-12);
+    // Brute force: a LiDAR point into the IMU frame, then into the base frame.
+    const Eigen::Vector3d p_lidar(1.0, -2.0, 3.0);
+    const Eigen::Vector3d p_base =
+        T_base_imu.R * (T_imu_lidar.R * p_lidar + T_imu_lidar.t_m) + T_base_imu.t_m;
+    EXPECT_LT((got_lidar.apply(p_lidar) - p_base).norm(), 1e-12);
+  }
+
+  // /tf: odom -> base_link, the IMU's state moved onto the base by the mounting.
+  FastDdsReader<tf2_msgs::msg::dds_::TFMessage_PubSubType> tf_reader("rt/liod_frames_test/tf");
+  ASSERT_TRUE(tf_reader.ok());
+  ASSERT_TRUE(tf_reader.wait_for_writer(20s));
+  ASSERT_TRUE(pub->wait_for_subscribers(Stream::kTf, 1, 20s));
+  NavState x;
+  x.R_world_imu =
+      Eigen::AngleAxisd(0.4, Eigen::Vector3d(0.1, 0.3, 1.0).normalized()).toRotationMatrix();
+  x.p_world_imu = Eigen::Vector3d(5.0, -3.0, 0.25);
+  const OdometryMessage m =
+      make_odometry_message(from_ros_time(1'765'000'001, 0), x, Mat24::Identity(),
+                            Eigen::Vector3d::Zero(), base_extrinsic(T_base_imu));
+  ASSERT_TRUE(pub->publish_tf(m));
+  tf2_msgs::msg::dds_::TFMessage_ tf;
+  ASSERT_TRUE(tf_reader.take(tf, 10s));
+  ASSERT_EQ(tf.transforms().size(), 1u);
+  EXPECT_EQ(tf.transforms()[0].header().frame_id(), "odom");
+  EXPECT_EQ(tf.transforms()[0].child_frame_id(), "base_link");
+  const RigidTransform T_odom_base =
+      RigidTransform{x.R_world_imu, x.p_world_imu} * T_base_imu.inverse();
+  const RigidTransform got = transform_of(tf.transforms()[0]);
+  EXPECT_LT((got.t_m - T_odom_base.t_m).norm(), 1e-12);
+  EXPECT_LT((got.R - T_odom_base.R).norm(), 1e-12);
 }
 
 TEST_F(FastDdsInterop, BestEffortPointCloud2ArrivesWithEqualFieldsAndData) {
