@@ -46,7 +46,8 @@ holds, DDS).
 Reads the LiDAR over UDP and the IMU imu.source names (the LiDAR's built-in IMU over UDP, an
 Xsens MTi on a serial port or USB, or a CAN IMU on SocketCAN; an external IMU's device time is
 mapped to the host clock), runs the estimator, publishes nav_msgs/Odometry,
-tf2_msgs/TFMessage and diagnostic_msgs/DiagnosticArray over DDS (ROS 2 compatible). Under
+tf2_msgs/TFMessage (/tf and /tf_static), diagnostic_msgs/DiagnosticArray and optionally
+nav_msgs/Path and sensor_msgs/PointCloud2 over DDS (ROS 2 compatible), for the base frame. Under
 systemd (Type=notify) it reports READY=1 once the devices deliver data, WATCHDOG=1 while the
 estimator makes progress and readable STATUS= lines; log lines carry journald priorities.
 SIGINT / SIGTERM stop it cleanly. SIGUSR1 logs the counters summary line and continues; SIGHUP

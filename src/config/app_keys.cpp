@@ -101,8 +101,9 @@ void add_frame_stream_keys(const Add& add) {
       [](auto& c) -> auto& { return c.publish.dds.path_min_distance_m; });
   add(
       {.path = "publish.cloud_body",
-       .description = "Publish the registered scan also in base_frame at the scan's end "
-                      "(FAST-LIO2's scan_bodyframe_pub_en, which uses the IMU frame), best effort."},
+       .description =
+           "Publish the registered scan also in base_frame at the scan's end "
+           "(FAST-LIO2's scan_bodyframe_pub_en, which uses the IMU frame), best effort."},
       [](auto& c) -> auto& { return c.publish.dds.publish_cloud_body; });
   add(
       {.path = "publish.cloud_body_topic",
@@ -128,6 +129,17 @@ void register_frames_keys(ConfigRegistry& registry, const auto& add) {
        .description = "R_base_imu, row-major: maps IMU-frame vectors into the base frame.",
        .rotation = true},
       [](auto& c) -> auto& { return c.frames.imu_in_base_rotation; });
+  registry.add_constraint({.keys = {"publish.tf_static", "publish.base_frame", "publish.imu_frame",
+                                    "publish.lidar_frame"},
+                           .requirement =
+                               "publish.tf_static is false or publish.base_frame, imu_frame and "
+                               "lidar_frame are three distinct frames (a transform needs two)",
+                           .holds = [](const LiodConfig& c) {
+                             const publish::PublisherConfig& d = c.publish.dds;
+                             return !d.publish_tf_static ||
+                                    (d.base_frame != d.imu_frame && d.base_frame != d.lidar_frame &&
+                                     d.imu_frame != d.lidar_frame);
+                           }});
 }
 
 void register_app_keys(ConfigRegistry& registry) {

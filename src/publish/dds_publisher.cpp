@@ -163,9 +163,14 @@ struct DdsPublisher::Impl {
 /// StaticTransformBroadcaster), the path and the body-frame cloud (the cloud's QoS).
 std::expected<void, std::string> DdsPublisher::Impl::add_frame_streams() {
   if (config.publish_tf_static) {
-    if (config.imu_frame.empty() || config.lidar_frame.empty()) {
-      return std::unexpected("imu_frame and lidar_frame must not be empty (imu_frame '" +
-                             config.imu_frame + "', lidar_frame '" + config.lidar_frame + "')");
+    if (config.imu_frame.empty() || config.lidar_frame.empty() ||
+        config.imu_frame == config.base_frame || config.lidar_frame == config.base_frame ||
+        config.imu_frame == config.lidar_frame) {
+      return std::unexpected(
+          "tf_static needs base_frame, imu_frame and lidar_frame distinct and not empty "
+          "(base_frame '" +
+          config.base_frame + "', imu_frame '" + config.imu_frame + "', lidar_frame '" +
+          config.lidar_frame + "')");
     }
     if (auto r = add_stream(Stream::kTfStatic, config.tf_static_topic, "tf_static_topic",
                             &tf2_msgs_msg_dds__TFMessage__desc, true, 1, true);

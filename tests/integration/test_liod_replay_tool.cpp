@@ -4,11 +4,13 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <nlohmann/json.hpp>
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -85,6 +87,45 @@ TEST_F(LiodReplayTool, SameInputSameOutput) {
   const std::string ta = slurp(a);
   EXPECT_GT(ta.size(), 1000U);
   EXPECT_EQ(ta, slurp(b));
+}
+
+TEST_F(LiodReplayTool, TrajectoryFrameBaseIsTheMountedBaseInOdom) {
+  // The IMU 0.3 / -0.1 / 0.5 m off the base, rotated 90 deg about z (R_base_imu).
+  const fs::path imu = dir_ / "traj_imu.tum";
+  const fs::path base = dir_ / "traj_base.tum";
+  const std::string mount =
+      " --set frames.imu_in_base.translation=[0.3,-0.1,0.5]"
+      " --set frames.imu_in_base.rotation=[0,-1,0,1,0,0,0,0,1]";
+  ASSERT_EQ(0, sh(replay("--quiet --trajectory " + imu.string() + mount), dir_ / "logti"));
+  ASSERT_EQ(0, sh(replay("--quiet --trajectory-frame base --trajectory " + base.string() + mount),
+                  dir_ / "logtb"))
+      << slurp(dir_ / "logtb");
+  EXPECT_NE(0, sh(replay("--quiet --trajectory-frame lidar --trajectory " + base.string()),
+                  dir_ / "logtx"));
+  EXPECT_NE(slurp(dir_ / "logtx").find("allowed imu or base"), std::string::npos);
+  const auto ti = liod::dataset::read_tum(imu);
+  const auto tb = liod::dataset::read_tum(base);
+  ASSERT_TRUE(ti && tb);
+  ASSERT_EQ(ti->size(), tb->size());
+  ASSERT_GT(ti->size(), 10U);
+  Eigen::Isometry3d T_base_imu = Eigen::Isometry3d::Identity();
+  T_base_imu.linear() =
+      Eigen::AngleAxisd(std::numbers::pi / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  T_base_imu.translation() = Eigen::Vector3d(0.3, -0.1, 0.5);
+  // The base starts at odom's origin with yaw 0 (REP-105) ...
+  const Eigen::Matrix3d R0 = tb->front().q.toRotationMatrix();
+  EXPECT_LT(tb->front().p.norm(), 0.05);
+  EXPECT_LT(std::abs(std::atan2(R0(1, 0), R0(0, 0))), 0.02);
+  // ... and odom is one fixed frame: T_odom_world = T_odom_base T_base_imu T_world_imu^-1, a
+  // rotation about z, the same at every pose.
+  const Eigen::Isometry3d T_odom_world0 =
+      tb->front().isometry() * T_base_imu * ti->front().isometry().inverse();
+  EXPECT_NEAR(T_odom_world0.linear()(2, 2), 1.0, 1e-9);
+  for (std::size_t i = 0; i < ti->size(); ++i) {
+    ASSERT_EQ((*ti)[i].stamp_ns, (*tb)[i].stamp_ns);
+    const Eigen::Isometry3d T = (*tb)[i].isometry() * T_base_imu * (*ti)[i].isometry().inverse();
+    EXPECT_LT((T.matrix() - T_odom_world0.matrix()).cwiseAbs().maxCoeff(), 1e-6) << i;
+  }
 }
 
 TEST_F(LiodReplayTool, ImuRotationRemapsARotatedDevice) {

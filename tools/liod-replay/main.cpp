@@ -166,6 +166,13 @@ int run(int argc, char** argv) {
   const std::filesystem::path input = cli.required("input");
   const std::filesystem::path traj_path = cli.required("trajectory");
   const bool quiet = cli.flag("quiet");
+  const std::string frame = cli.str("trajectory-frame", "imu");
+  if (frame != "imu" && frame != "base") {
+    std::fprintf(stderr, "liod-replay: --trajectory-frame '%s': allowed imu or base\n",
+                 frame.c_str());
+    return 2;
+  }
+  const bool base_frame = frame == "base";
   const std::vector<std::string> overrides = cli.all("set");
   auto cfg = liod::config::load_config_file(cli.required("config"), overrides);
   if (!cfg) {
@@ -207,14 +214,10 @@ int run(int argc, char** argv) {
   }
   liod::tools::ReplayStats series;
   ReplaySink sink(*writer, series, !quiet);
-  if (const std::string frame = cli.str("trajectory-frame", "imu"); frame == "base") {
+  if (base_frame) {
     sink.write_base(live.odometry(),
                     liod::publish::base_extrinsic(
                         {cfg->frames.imu_in_base_rotation, cfg->frames.imu_in_base_translation}));
-  } else if (frame != "imu") {
-    std::fprintf(stderr, "liod-replay: --trajectory-frame '%s': allowed imu or base\n",
-                 frame.c_str());
-    return 2;
   }
   const auto wall0 = std::chrono::steady_clock::now();
   liod::tools::ReplayStats::Run outcome;

@@ -157,6 +157,7 @@ TEST_F(DdsPublisherTest, ImuRateOdometryHasItsOwnTopicAndCustomNamesApply) {
   c.imu_rate_topic = "robot1/odom_fast";
   c.odom_frame = "map";
   c.base_frame = "imu_link";
+  c.publish_tf_static = false;  // the base is the IMU here
   auto pub = DdsPublisher::create(c);
   ASSERT_TRUE(pub.has_value()) << pub.error();
   CycloneReader<nav_msgs_msg_dds__Odometry_> scan_rate(kDomain, &nav_msgs_msg_dds__Odometry__desc,
@@ -497,6 +498,16 @@ TEST_F(DdsPublisherTest, BodyCloudIsInTheBaseFrameOnItsOwnTopic) {
   };
   EXPECT_EQ(body.take(frame).value_or("none"), "robot_base/2");
   EXPECT_EQ(odom.take(frame).value_or("none"), "odom/2");
+}
+
+TEST_F(DdsPublisherTest, TfStaticNeedsThreeDistinctFrames) {
+  PublisherConfig c = config();
+  c.imu_frame = c.base_frame;
+  const auto bad = DdsPublisher::create(c);
+  ASSERT_FALSE(bad.has_value());
+  EXPECT_NE(bad.error().find("imu_frame 'base_link'"), std::string::npos) << bad.error();
+  c.publish_tf_static = false;  // e.g. the URDF has the frames: nothing to check
+  EXPECT_TRUE(DdsPublisher::create(c).has_value());
 }
 
 }  // namespace
