@@ -98,7 +98,9 @@ TEST(DaemonAlloc, SteadyStateHotPathMakesNoAllocation) {
   const std::vector<std::string> sets = {
       "lidar.metadata=" + (rec / "ouster_metadata.json").string(),
       "lidar.port=" + std::to_string(lidar_port), "lidar.imu_port=" + std::to_string(imu_port),
-      "publish.domain_id=" + std::to_string(20 + ::getpid() % 20), "publish.cloud=true"};
+      "publish.domain_id=" + std::to_string(20 + ::getpid() % 20), "publish.cloud=true",
+      // The body-frame cloud, and the path at its largest (20 poses) before the count starts.
+      "publish.cloud_body=true", "publish.path=true", "publish.path_max_poses=20"};
   auto cfg = liod::config::load_config_file(LIOD_SOURCE_DIR "/config/ouster.yaml", sets);
   ASSERT_TRUE(cfg) << cfg.error().to_string();
 
