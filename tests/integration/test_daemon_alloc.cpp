@@ -27,9 +27,8 @@
 #include <vector>
 
 #include "integration/process_helpers.hpp"
+#include "integration/replay_helpers.hpp"
 #include "liod/config/config.hpp"
-#include "liod/drivers/io/pcap_reader.hpp"
-#include "liod/drivers/io/udp_replayer.hpp"
 #include "liod/runtime/thread_role.hpp"
 #include "pipeline.hpp"
 #include "unit/runtime/alloc_counter.hpp"
@@ -117,17 +116,9 @@ TEST(DaemonAlloc, SteadyStateHotPathMakesNoAllocation) {
   ASSERT_TRUE(pipeline) << pipeline.error();
   ASSERT_TRUE((*pipeline)->start());
 
-  auto replay = [&](std::uint16_t recorded, std::uint16_t to) {
-    liod::drivers::io::PcapFilter f;
-    f.destination_ports = {recorded};
-    auto r = liod::drivers::io::PcapReader::open((rec / "ouster.pcap").string(), f);
-    if (!r) return;
-    liod::drivers::io::ReplayOptions o;
-    o.port = to;
-    (void)liod::drivers::io::replay_udp(*r, o);
-  };
-  std::thread lidar_thread(replay, 7502, lidar_port);
-  std::thread imu_thread(replay, 7503, imu_port);
+  using liod::test_support::replay_recorded_port;
+  std::thread lidar_thread(replay_recorded_port, rec / "ouster.pcap", 7502, lidar_port);
+  std::thread imu_thread(replay_recorded_port, rec / "ouster.pcap", 7503, imu_port);
 
   // Warm-up: the 2 s rest (initialisation) and 4 s of driving, so that buffers reached their
   // steady sizes; then count over the next 5 s of driving (about 50 scans, 500 IMU samples).

@@ -29,9 +29,8 @@
 #include <vector>
 
 #include "integration/process_helpers.hpp"
+#include "integration/replay_helpers.hpp"
 #include "liod/dataset/trajectory_io.hpp"
-#include "liod/drivers/io/pcap_reader.hpp"
-#include "liod/drivers/io/udp_replayer.hpp"
 #include "liod/eval/metrics.hpp"
 #include "liod/math/so3.hpp"
 #include "liod/publish/frames.hpp"
@@ -151,17 +150,9 @@ double angle_deg(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
 
 /// The recording replayed to the daemon's ports at its pace.
 void replay_recording(const fs::path& pcap, std::uint16_t lidar_port, std::uint16_t imu_port) {
-  auto replay = [&](std::uint16_t recorded, std::uint16_t to) {
-    liod::drivers::io::PcapFilter f;
-    f.destination_ports = {recorded};
-    auto r = liod::drivers::io::PcapReader::open(pcap.string(), f);
-    if (!r) return;
-    liod::drivers::io::ReplayOptions o;
-    o.port = to;
-    (void)liod::drivers::io::replay_udp(*r, o);
-  };
-  std::thread lidar_thread(replay, 7502, lidar_port);
-  std::thread imu_thread(replay, 7503, imu_port);
+  using liod::test_support::replay_recorded_port;
+  std::thread lidar_thread(replay_recorded_port, pcap, 7502, lidar_port);
+  std::thread imu_thread(replay_recorded_port, pcap, 7503, imu_port);
   lidar_thread.join();
   imu_thread.join();
 }

@@ -1,14 +1,13 @@
 // The frames math of liod/publish/frames.hpp and odometry_message.hpp's odom origin, against
-// brute force: 4x4 homogeneous matrices for the transform chains, numeric differentiation for the
-// Jacobian with an odom origin, and finite differences of a moving base for the published
-// velocities.
+// brute force: 4x4 homogeneous matrices for the transform chains and finite differences of a
+// moving base for the published velocities (the Jacobian with an odom origin is checked by
+// numeric differentiation in test_odometry_message.cpp).
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <numbers>
 #include <random>
 
-#include "liod/math/numeric_diff.hpp"
 #include "liod/math/so3.hpp"
 #include "liod/publish/frames.hpp"
 #include "liod/publish/odometry_message.hpp"
@@ -17,7 +16,6 @@ namespace liod::publish {
 namespace {
 
 using Mat4 = Eigen::Matrix4d;
-using Vec12 = Eigen::Matrix<double, 12, 1>;
 
 Mat4 homogeneous(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
   Mat4 T = Mat4::Identity();
@@ -112,40 +110,6 @@ TEST(Frames, OdomIsTheWorldWhenTheBaseIsTheImu) {
   const OdomOrigin o = odom_origin(R0, Eigen::Vector3d::Zero(), BaseExtrinsic{});
   EXPECT_LT((o.R_odom_world - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(), 1e-15);
   EXPECT_LT(o.p_odom_world_m.norm(), 1e-15);
-}
-
-/// Error in the order of odometry_jacobian()'s rows (as test_odometry_message.cpp).
-Vec12 message_minus(const OdometryMessage& a, const OdometryMessage& b) {
-  Vec12 e;
-  e.segment<3>(0) = a.p_odom_base_m - b.p_odom_base_m;
-  e.segment<3>(3) = math::log_so3(a.q_odom_base.toRotationMatrix() *
-                                  b.q_odom_base.toRotationMatrix().transpose());
-  e.segment<3>(6) = a.v_base_mps - b.v_base_mps;
-  e.segment<3>(9) = a.w_base_radps - b.w_base_radps;
-  return e;
-}
-
-TEST(Frames, JacobianWithAnOdomOriginMatchesNumericDifferentiation) {
-  std::mt19937_64 rng(14);
-  std::normal_distribution<double> n(0.0, 1.0);
-  for (int trial = 0; trial < 20; ++trial) {
-    NavState x;
-    x.gravity = math::S2::create(Eigen::Vector3d(0.0, 0.0, -9.81), 9.81).value();
-    Vec24 d;
-    for (int i = 0; i < ErrIdx::kDim; ++i) d(i) = n(rng);
-    x = boxplus(x, d);
-    const BaseExtrinsic e = base_extrinsic(random_transform(rng, 0.5));
-    OdomOrigin o;
-    o.R_odom_world = Eigen::AngleAxisd(n(rng), Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    o.p_odom_world_m = Eigen::Vector3d(n(rng), n(rng), n(rng));
-    const Eigen::Vector3d gyro(0.3, -0.2, 0.9);
-    const auto f = [&](const NavState& s) {
-      return make_odometry_message(0, s, Mat24::Zero(), gyro, e, o);
-    };
-    const auto plus = [](const NavState& s, const Vec24& dx) { return boxplus(s, dx); };
-    const auto J_num = math::numeric_jacobian_manifold<ErrIdx::kDim>(f, x, plus, message_minus);
-    EXPECT_LT((odometry_jacobian(x, e, o) - J_num).cwiseAbs().maxCoeff(), 1e-6) << trial;
-  }
 }
 
 /// A smooth IMU motion: position, attitude, and their rates (world velocity, body angular rate).

@@ -68,6 +68,25 @@ TEST(OdometryMessage, JacobianMatchesNumericDifferentiation) {
   }
 }
 
+TEST(OdometryMessage, JacobianWithAnOdomOriginMatchesNumericDifferentiation) {
+  std::mt19937_64 rng(14);
+  std::normal_distribution<double> n(0.0, 1.0);
+  for (int trial = 0; trial < 20; ++trial) {
+    const NavState x = random_state(rng);
+    const BaseExtrinsic e = random_extrinsic(rng);
+    OdomOrigin o;
+    o.R_odom_world = Eigen::AngleAxisd(n(rng), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    o.p_odom_world_m = Eigen::Vector3d(n(rng), n(rng), n(rng));
+    const Eigen::Vector3d gyro(0.3, -0.2, 0.9);
+    const auto f = [&](const NavState& s) {
+      return make_odometry_message(0, s, Mat24::Zero(), gyro, e, o);
+    };
+    const auto plus = [](const NavState& s, const Vec24& d) { return boxplus(s, d); };
+    const auto J_num = math::numeric_jacobian_manifold<ErrIdx::kDim>(f, x, plus, message_minus);
+    EXPECT_LT((odometry_jacobian(x, e, o) - J_num).cwiseAbs().maxCoeff(), 1e-6) << trial;
+  }
+}
+
 TEST(OdometryMessage, CovarianceIsPropagatedThroughTheJacobian) {
   std::mt19937_64 rng(8);
   const NavState x = random_state(rng);
