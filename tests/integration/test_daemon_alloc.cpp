@@ -27,9 +27,8 @@
 #include <vector>
 
 #include "integration/process_helpers.hpp"
+#include "integration/replay_helpers.hpp"
 #include "liod/config/config.hpp"
-#include "liod/drivers/io/pcap_reader.hpp"
-#include "liod/drivers/io/udp_replayer.hpp"
 #include "liod/runtime/thread_role.hpp"
 #include "pipeline.hpp"
 #include "unit/runtime/alloc_counter.hpp"
@@ -98,7 +97,9 @@ TEST(DaemonAlloc, SteadyStateHotPathMakesNoAllocation) {
   const std::vector<std::string> sets = {
       "lidar.metadata=" + (rec / "ouster_metadata.json").string(),
       "lidar.port=" + std::to_string(lidar_port), "lidar.imu_port=" + std::to_string(imu_port),
-      "publish.domain_id=" + std::to_string(20 + ::getpid() % 20), "publish.cloud=true"};
+      "publish.domain_id=" + std::to_string(20 + ::getpid() % 20), "publish.cloud=true",
+      // The body-frame cloud, and the path at its largest (20 poses) before the count starts.
+      "publish.cloud_body=true", "publish.path=true", "publish.path_max_poses=20"};
   auto cfg = liod::config::load_config_file(LIOD_SOURCE_DIR "/config/ouster.yaml", sets);
   ASSERT_TRUE(cfg) << cfg.error().to_string();
 
@@ -115,17 +116,9 @@ TEST(DaemonAlloc, SteadyStateHotPathMakesNoAllocation) {
   ASSERT_TRUE(pipeline) << pipeline.error();
   ASSERT_TRUE((*pipeline)->start());
 
-  auto replay = [&](std::uint16_t recorded, std::uint16_t to) {
-    liod::drivers::io::PcapFilter f;
-    f.destination_ports = {recorded};
-    auto r = liod::drivers::io::PcapReader::open((rec / "ouster.pcap").string(), f);
-    if (!r) return;
-    liod::drivers::io::ReplayOptions o;
-    o.port = to;
-    (void)liod::drivers::io::replay_udp(*r, o);
-  };
-  std::thread lidar_thread(replay, 7502, lidar_port);
-  std::thread imu_thread(replay, 7503, imu_port);
+  using liod::test_support::replay_recorded_port;
+  std::thread lidar_thread(replay_recorded_port, rec / "ouster.pcap", 7502, lidar_port);
+  std::thread imu_thread(replay_recorded_port, rec / "ouster.pcap", 7503, imu_port);
 
   // Warm-up: the 2 s rest (initialisation) and 4 s of driving, so that buffers reached their
   // steady sizes; then count over the next 5 s of driving (about 50 scans, 500 IMU samples).
