@@ -139,6 +139,18 @@ mapping:
   # allowed: 0 < value < 1
   alpha_del: 0.5
 
+  # A scan enters the map only once the sensor moved this far (or turned insert_min_rotation)
+  # since the last scan that did; 0: every scan. At rest the map then stays fixed and the pose
+  # cannot walk with it.
+  # unit: m | default: 0.05
+  # allowed: 0 <= value <= 10 [m]
+  insert_min_translation: 0.05
+
+  # See insert_min_translation: the turn that also lets a scan into the map.
+  # unit: deg | default: 1
+  # allowed: 0 <= value <= 180 [deg]
+  insert_min_rotation: 1
+
   # Rebuild large ikd-Tree subtrees in a second thread (off: deterministic).
   # unit: - | default: true
   # allowed: true or false
@@ -421,13 +433,13 @@ publish:
   # the filter's own covariance is relative to its map). Set it to your measured relative error
   # (liod-eval rpe_trans_pct / 100).
   # unit: m/m | default: 0.003
-  # allowed: a number 0 <= value <= 1
+  # allowed: 0 <= value <= 1 [m/m]
   drift_translation: 0.003
 
   # Yaw sigma the published pose covariance adds per metre travelled (liod-eval
   # rpe_rot_deg_per_m); roll and pitch do not drift.
   # unit: deg/m | default: 0.003
-  # allowed: a number 0 <= value <= 10
+  # allowed: 0 <= value <= 10 [deg/m]
   drift_yaw: 0.003
 
 # Threads, buffers and real-time settings of the daemon.

@@ -165,6 +165,22 @@ void register_odometry_keys(ConfigRegistry& registry) {
        .upper = lt(1.0)},
       [](auto& c) -> auto& { return c.odometry.map.alpha_del; });
   add(
+      {.path = "mapping.insert_min_translation",
+       .unit = "m",
+       .description = "A scan enters the map only once the sensor moved this far (or turned "
+                      "insert_min_rotation) since the last scan that did; 0: every scan. At rest "
+                      "the map then stays fixed and the pose cannot walk with it.",
+       .lower = ge(0.0),
+       .upper = le(10.0)},
+      [](auto& c) -> auto& { return c.odometry.map.insert_min_translation; });
+  add(
+      {.path = "mapping.insert_min_rotation",
+       .unit = "deg",
+       .description = "See insert_min_translation: the turn that also lets a scan into the map.",
+       .lower = ge(0.0),
+       .upper = le(180.0)},
+      [](auto& c) -> auto& { return c.odometry.map.insert_min_rotation; });
+  add(
       {.path = "mapping.background_rebuild",
        .description = "Rebuild large ikd-Tree subtrees in a second thread (off: deterministic)."},
       [](auto& c) -> auto& { return c.odometry.map.background_rebuild; });

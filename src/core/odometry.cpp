@@ -308,6 +308,9 @@ struct Odometry::Impl {
   void insert_into_map(OdometryResult& r, bool have_hints, std::uint64_t map_version) {
     if (config.map.deterministic_rebuild) map.sync_rebuild();
     r.health.map_moved = trim_local_map(x.p_world_imu);
+    if (map.size() > 0 && !moved_since_insert()) return;
+    inserted_R = x.R_world_imu;
+    inserted_p = x.p_world_imu;
     if (!have_hints) {
       map.add_points(world, true);
       return;
@@ -324,7 +327,19 @@ struct Odometry::Impl {
     map.add_points_downsampled(world, hints);
   }
 
+  /// True once the pose moved insert_min_translation or turned insert_min_rotation since the
+  /// last scan inserted into the map.
+  bool moved_since_insert() const {
+    constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+    const double moved_m = (x.p_world_imu - inserted_p).norm();
+    const double turned_rad = math::log_so3(inserted_R.transpose() * x.R_world_imu).norm();
+    return moved_m >= config.map.insert_min_translation ||
+           turned_rad >= config.map.insert_min_rotation * kDegToRad;
+  }
+
   OdometryConfig config;
+  math::Mat3 inserted_R = math::Mat3::Identity();  // pose of the last scan inserted into the map
+  math::Vec3 inserted_p = math::Vec3::Zero();
   MonotonicClockNs clock;
   ImuInitializer initializer;
   ImuPropagator propagator;

@@ -50,6 +50,14 @@ struct MapConfig {
   double det_range = 100.0;  ///< the cube moves when the sensor gets this close to a face [m]
   double alpha_bal = 0.6;    ///< ikd-Tree balance criterion
   double alpha_del = 0.5;    ///< ikd-Tree deleted-fraction criterion
+  /// A scan enters the map only once the sensor moved this far or turned this much since the
+  /// last scan that did (0: every scan). At rest the map then stays as it is: inserting every
+  /// scan, each replaces map points (the one nearest a voxel's centre stays) by points placed
+  /// with that scan's small pose error, and the pose walks with the map (1-2 cm in 2 s at rest on
+  /// simulated streets; 2-3 mm with these defaults). While moving at more than 0.5 m/s every
+  /// 10 Hz scan still enters [m, deg].
+  double insert_min_translation = 0.05;
+  double insert_min_rotation = 1.0;
   /// Rebuild large subtrees in the background: on the Odometry's executor's lane (a second
   /// thread with runtime::ThreadExecutor, at once on the caller's with InlineExecutor).
   bool background_rebuild = true;
