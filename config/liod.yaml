@@ -140,6 +140,18 @@ mapping:
   # allowed: 0 < value < 1
   alpha_del: 0.5
 
+  # A scan enters the map only once the sensor moved this far (or turned insert_min_rotation)
+  # since the last scan that did; 0: every scan. At rest the map then stays fixed and the pose
+  # cannot walk with it.
+  # unit: m | default: 0.05
+  # allowed: 0 <= value <= 10 [m]
+  insert_min_translation: 0.05
+
+  # See insert_min_translation: the turn that also lets a scan into the map.
+  # unit: deg | default: 1
+  # allowed: 0 <= value <= 180 [deg]
+  insert_min_rotation: 1
+
   # Rebuild large ikd-Tree subtrees in a second thread (off: deterministic).
   # unit: - | default: true
   # allowed: true or false
