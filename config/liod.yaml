@@ -346,10 +346,27 @@ imu:
 
 # DDS output as ROS 2 messages (a ROS 2 node subscribes with no bridge).
 publish:
-  # DDS domain (ROS_DOMAIN_ID).
-  # unit: - | default: 0
-  # allowed: an integer 0 <= value <= 232
-  domain_id: 0
+  # DDS domain; -1: ROS_DOMAIN_ID from the environment, else 0.
+  # unit: - | default: -1
+  # allowed: an integer -1 <= value <= 232
+  domain_id: -1
+
+  # Network interface for DDS, by name (eth0) or IPv4 address; empty: the one CYCLONEDDS_URI
+  # selects, else the first up multicast interface.
+  # unit: - | default: ""
+  # allowed: a string
+  dds_interface: ""
+
+  # Multicast: auto = CYCLONEDDS_URI's or Cyclone's default, enabled, discovery (participant
+  # discovery only), disabled (unicast, dds_peers).
+  # unit: - | default: auto
+  # allowed: one of: auto, enabled, discovery, disabled
+  dds_multicast: auto
+
+  # Unicast discovery peers, comma-separated addresses or host names.
+  # unit: - | default: ""
+  # allowed: a string
+  dds_peers: ""
 
   # nav_msgs/Odometry at scan rate (DDS topic rt/<name>).
   # unit: - | default: /liod/odometry

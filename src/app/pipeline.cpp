@@ -167,8 +167,10 @@ class LivePipeline final : public Pipeline {
                              std::to_string(lidar_stream_->ports().lidar) + ", IMU " +
                              std::string(config::to_string(cfg_.imu.source)) + " on " +
                              imu_source_->describe() + ", publishing " +
-                             output_->publisher().dds_topic(publish::Stream::kOdometry) +
-                             " on domain " + std::to_string(cfg_.publish.dds.domain_id));
+                             output_->publisher().dds_topic(publish::Stream::kOdometry));
+    const publish::DdsNetworkPlan& net = output_->publisher().network();
+    for (const std::string& w : net.warnings) log(LogLevel::kWarning, "publish (DDS): " + w);
+    log(LogLevel::kInfo, net.summary());
     return {};
   }
 

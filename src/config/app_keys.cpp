@@ -217,10 +217,24 @@ void register_app_keys(ConfigRegistry& registry) {
                        "DDS output as ROS 2 messages (a ROS 2 node subscribes with no bridge).");
   add(
       {.path = "publish.domain_id",
-       .description = "DDS domain (ROS_DOMAIN_ID).",
-       .lower = ge(0),
+       .description = "DDS domain; -1: ROS_DOMAIN_ID from the environment, else 0.",
+       .lower = ge(-1),
        .upper = le(232)},
       [](auto& c) -> auto& { return c.publish.dds.domain_id; });
+  add(
+      {.path = "publish.dds_interface",
+       .description = "Network interface for DDS, by name (eth0) or IPv4 address; empty: the "
+                      "one CYCLONEDDS_URI selects, else the first up multicast interface."},
+      [](auto& c) -> auto& { return c.publish.dds.dds_interface; });
+  add(
+      {.path = "publish.dds_multicast",
+       .description = "Multicast: auto = CYCLONEDDS_URI's or Cyclone's default, enabled, "
+                      "discovery (participant discovery only), disabled (unicast, dds_peers)."},
+      [](auto& c) -> auto& { return c.publish.dds.dds_multicast; });
+  add(
+      {.path = "publish.dds_peers",
+       .description = "Unicast discovery peers, comma-separated addresses or host names."},
+      [](auto& c) -> auto& { return c.publish.dds.dds_peers; });
   add(
       {.path = "publish.odometry_topic",
        .description = "nav_msgs/Odometry at scan rate (DDS topic rt/<name>).",

@@ -14,6 +14,7 @@ set(LIOD_ROS_IDL_FILES
     ${LIOD_ROS_IDL_DIR}/tf2_msgs.idl
     ${LIOD_ROS_IDL_DIR}/sensor_msgs.idl
     ${LIOD_ROS_IDL_DIR}/diagnostic_msgs.idl
+    ${LIOD_ROS_IDL_DIR}/rmw_dds_common.idl
     CACHE INTERNAL "liod's ROS 2 message IDL files")
 idlc_generate(TARGET liod_ros_idl_gen FILES ${LIOD_ROS_IDL_FILES} INCLUDES ${LIOD_ROS_IDL_DIR}
               DEFAULT_EXTENSIBILITY final)
@@ -25,4 +26,9 @@ liod_add_library(liod_publish
   SOURCES
     odometry_message.cpp  # estimator state -> OdometryMessage (frames, covariance), ROS names/time
     dds_publisher.cpp     # Cyclone DDS participant, topics, writers, per-message conversion
+    dds_network.cpp       # domain, interface, multicast, peers: keys + environment -> Cyclone config
+    dds_domain.cpp        # the host's interfaces, the environment, dds_create_domain
+    dds_bind.cpp          # bind() that pins Cyclone's receive sockets to the interface
+    ros_type_hash.cpp     # REP-2011 type hashes of the published messages (SHA-256 of the JSON)
+    ros_graph.cpp         # ros_discovery_info: liod as a ROS 2 node
   DEPS liod_types liod_ros_idl)

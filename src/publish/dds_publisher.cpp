@@ -6,9 +6,13 @@
 #include <array>
 #include <cstring>
 #include <limits>
+#include <string_view>
 
 #include "diagnostic_msgs.h"
+#include "liod/publish/dds_network.hpp"
+#include "liod/publish/ros_graph.hpp"
 #include "nav_msgs.h"
+#include "ros_graph_writer.hpp"
 #include "sensor_msgs.h"
 #include "tf2_msgs.h"
 
@@ -17,7 +21,6 @@ namespace liod::publish {
 namespace {
 
 constexpr std::size_t kStreamCount = 5;
-constexpr std::uint32_t kMaxDomainId = 232;             ///< largest id whose RTPS ports fit 16 bits
 constexpr dds_duration_t kMaxBlockingNs = 100'000'000;  ///< reliable write blocking bound
 
 /// sensor_msgs/PointField datatype FLOAT32.
@@ -37,7 +40,7 @@ std::string dds_error(const char* what, dds_return_t rc) {
 /// RAII for a dds_qos_t.
 struct Qos {
   dds_qos_t* qos = dds_create_qos();
-  Qos(bool reliable, std::int32_t depth) {
+  Qos(bool reliable, std::int32_t depth, const std::string& user_data = {}) {
     dds_qset_reliability(qos, reliable ? DDS_RELIABILITY_RELIABLE : DDS_RELIABILITY_BEST_EFFORT,
                          kMaxBlockingNs);
     dds_qset_durability(qos, DDS_DURABILITY_VOLATILE);
@@ -45,6 +48,7 @@ struct Qos {
     // Explicitly XCDR1: a Fast DDS (ROS 2 default) reader silently drops XCDR2 data.
     const dds_data_representation_id_t rep = DDS_DATA_REPRESENTATION_XCDR1;
     dds_qset_data_representation(qos, 1, &rep);
+    if (!user_data.empty()) dds_qset_userdata(qos, user_data.data(), user_data.size());
   }
   Qos(const Qos&) = delete;
   Qos& operator=(const Qos&) = delete;
@@ -78,7 +82,10 @@ char* c_str(const std::string& s) {
 
 struct DdsPublisher::Impl {
   PublisherConfig config;
+  DdsNetworkPlan network;
+  dds_entity_t domain = 0;  ///< 0: the domain existed already (another participant's)
   dds_entity_t participant = 0;
+  dds_entity_t discovery_writer = 0;                 ///< ros_discovery_info
   std::array<dds_entity_t, kStreamCount> writers{};  ///< 0: stream disabled
   std::array<std::string, kStreamCount> dds_topics;
 
@@ -96,14 +103,17 @@ struct DdsPublisher::Impl {
 
   ~Impl() {
     if (participant > 0) dds_delete(participant);
+    // The domain goes with its last participant (a reader of this process may still use it).
+    if (domain > 0 && dds_get_children(domain, nullptr, 0) == 0) dds_delete(domain);
   }
 
   std::expected<void, std::string> add_stream(Stream s, const std::string& ros_topic,
                                               const char* key, const dds_topic_descriptor_t* desc,
-                                              bool reliable, std::int32_t depth) {
+                                              std::string_view ros_type, bool reliable,
+                                              std::int32_t depth) {
     auto name = to_dds_topic_name(ros_topic);
     if (!name) return std::unexpected(std::string(key) + ": " + name.error());
-    const Qos qos(reliable, depth);
+    const Qos qos(reliable, depth, ros_type_hash_user_data(ros_type));
     const dds_entity_t topic = dds_create_topic(participant, desc, name->c_str(), qos.qos, nullptr);
     if (topic < 0) return std::unexpected(dds_error(("creating topic " + *name).c_str(), topic));
     const dds_entity_t writer = dds_create_writer(participant, topic, qos.qos, nullptr);
@@ -146,10 +156,15 @@ DdsPublisher& DdsPublisher::operator=(DdsPublisher&&) noexcept = default;
 DdsPublisher::~DdsPublisher() = default;
 
 std::expected<DdsPublisher, std::string> DdsPublisher::create(const PublisherConfig& config) {
-  if (config.domain_id > kMaxDomainId) {
-    return std::unexpected("domain_id " + std::to_string(config.domain_id) +
-                           " is out of range: allowed 0 to " + std::to_string(kMaxDomainId));
-  }
+  const auto interfaces = list_network_interfaces();
+  return create(config, DdsEnvironment::from_process(), interfaces);
+}
+
+std::expected<DdsPublisher, std::string> DdsPublisher::create(
+    const PublisherConfig& config, const DdsEnvironment& env,
+    std::span<const NetworkInterfaceInfo> interfaces) {
+  auto network = plan_dds_network(config, env, interfaces);
+  if (!network) return std::unexpected(network.error());
   if (config.qos_depth < 1) {
     return std::unexpected("qos_depth " + std::to_string(config.qos_depth) + " must be >= 1");
   }
@@ -172,37 +187,56 @@ std::expected<DdsPublisher, std::string> DdsPublisher::create(const PublisherCon
   }
   auto impl = std::make_unique<Impl>();
   impl->config = config;
-  impl->participant = dds_create_participant(config.domain_id, nullptr, nullptr);
+  impl->network = std::move(*network);
+  const std::uint32_t domain_id = impl->network.domain_id;
+  auto domain = create_dds_domain(impl->network);
+  if (!domain) return std::unexpected(domain.error());
+  impl->domain = *domain;
+  if (impl->domain == 0) {
+    impl->network.warnings.push_back(
+        "DDS domain " + std::to_string(domain_id) +
+        " already existed in this process: its configuration applies, not the plan's");
+  }
+  {
+    dds_qos_t* pqos = dds_create_qos();
+    dds_qset_userdata(pqos, kParticipantUserData.data(), kParticipantUserData.size());
+    impl->participant = dds_create_participant(domain_id, pqos, nullptr);
+    dds_delete_qos(pqos);
+  }
   if (impl->participant < 0) {
     const dds_return_t rc = impl->participant;
     impl->participant = 0;
     return std::unexpected(dds_error(
-        ("creating a DDS participant in domain " + std::to_string(config.domain_id)).c_str(), rc));
+        ("creating a DDS participant in domain " + std::to_string(domain_id)).c_str(), rc));
   }
   const std::int32_t depth = config.qos_depth;
-  if (auto r = impl->add_stream(Stream::kOdometry, config.odometry_topic, "odometry_topic",
-                                &nav_msgs_msg_dds__Odometry__desc, true, depth);
+  if (auto r =
+          impl->add_stream(Stream::kOdometry, config.odometry_topic, "odometry_topic",
+                           &nav_msgs_msg_dds__Odometry__desc, "nav_msgs/msg/Odometry", true, depth);
       !r) {
     return std::unexpected(r.error());
   }
   if (config.publish_imu_rate) {
     if (auto r = impl->add_stream(Stream::kImuRateOdometry, config.imu_rate_topic, "imu_rate_topic",
-                                  &nav_msgs_msg_dds__Odometry__desc, true, depth);
+                                  &nav_msgs_msg_dds__Odometry__desc, "nav_msgs/msg/Odometry", true,
+                                  depth);
         !r) {
       return std::unexpected(r.error());
     }
   }
   if (config.publish_tf) {
     if (auto r = impl->add_stream(Stream::kTf, config.tf_topic, "tf_topic",
-                                  &tf2_msgs_msg_dds__TFMessage__desc, true, depth);
+                                  &tf2_msgs_msg_dds__TFMessage__desc, "tf2_msgs/msg/TFMessage",
+                                  true, depth);
         !r) {
       return std::unexpected(r.error());
     }
   }
   if (config.publish_cloud) {
-    if (auto r = impl->add_stream(Stream::kCloud, config.cloud_topic, "cloud_topic",
-                                  &sensor_msgs_msg_dds__PointCloud2__desc, config.cloud_reliable,
-                                  config.cloud_qos_depth);
+    if (auto r =
+            impl->add_stream(Stream::kCloud, config.cloud_topic, "cloud_topic",
+                             &sensor_msgs_msg_dds__PointCloud2__desc, "sensor_msgs/msg/PointCloud2",
+                             config.cloud_reliable, config.cloud_qos_depth);
         !r) {
       return std::unexpected(r.error());
     }
@@ -210,11 +244,16 @@ std::expected<DdsPublisher, std::string> DdsPublisher::create(const PublisherCon
   if (config.publish_diagnostics) {
     if (auto r =
             impl->add_stream(Stream::kDiagnostics, config.diagnostics_topic, "diagnostics_topic",
-                             &diagnostic_msgs_msg_dds__DiagnosticArray__desc, true, depth);
+                             &diagnostic_msgs_msg_dds__DiagnosticArray__desc,
+                             "diagnostic_msgs/msg/DiagnosticArray", true, depth);
         !r) {
       return std::unexpected(r.error());
     }
   }
+
+  auto discovery = detail::write_ros_discovery_info(impl->participant, impl->writers);
+  if (!discovery) return std::unexpected(discovery.error());
+  impl->discovery_writer = *discovery;
 
   // Fixed parts of the reused samples.
   Impl& m = *impl;
@@ -382,6 +421,10 @@ bool DdsPublisher::flush(std::chrono::nanoseconds timeout) const {
     ok = ok && rc == DDS_RETCODE_OK;
   }
   return ok;
+}
+
+const DdsNetworkPlan& DdsPublisher::network() const {
+  return impl_->network;
 }
 
 const std::string& DdsPublisher::dds_topic(Stream stream) const {

@@ -106,9 +106,28 @@ constexpr std::span<const EnumName<StampSource>> enum_names(StampSource) {
   return kStampSourceNames;
 }
 
+}  // namespace liod::config
+
+namespace liod::publish {
+/// publish.dds_multicast's names (found by ADL in DdsMulticast's namespace).
+inline constexpr std::array<config::EnumName<DdsMulticast>, 4> kDdsMulticastNames{{
+    {"auto", DdsMulticast::kAuto},
+    {"enabled", DdsMulticast::kEnabled},
+    {"discovery", DdsMulticast::kDiscovery},
+    {"disabled", DdsMulticast::kDisabled},
+}};
+/// The names of DdsMulticast (enum_names.hpp).
+constexpr std::span<const config::EnumName<DdsMulticast>> enum_names(DdsMulticast) {
+  return kDdsMulticastNames;
+}
+}  // namespace liod::publish
+
+namespace liod::config {
+
 /// DDS output (section `publish`).
 struct PublishConfig {
-  /// The publisher's own settings: publish.domain_id, the topics, frames and qos_depth, and
+  /// The publisher's own settings: publish.domain_id, dds_interface, dds_multicast, dds_peers,
+  /// the topics, frames and qos_depth, and
   /// publish.imu_rate / tf / cloud (publish_imu_rate / publish_tf / publish_cloud) are bound onto
   /// it; its other fields keep their defaults (diagnostics on, the cloud best effort, depth 1).
   publish::PublisherConfig dds;

@@ -25,8 +25,13 @@
 /// keep-last depths that is bounded by depth x message size, so a stalled or vanished subscriber
 /// does not block the publisher (test_liod_echo: 2000 writes to a SIGSTOPped subscriber).
 ///
-/// ROS graph: the topics are visible to `ros2 topic list/echo` through DDS discovery; liod does not
-/// publish the `ros_discovery_info` topic, so it does not appear in `ros2 node list`.
+/// ROS graph (ros_graph.hpp): participant USER_DATA `enclave=/;`, each writer's USER_DATA
+/// `typehash=RIHS01_...;`, and the `ros_discovery_info` topic naming node /liod and its writers,
+/// as rmw_cyclonedds writes them: `ros2 node list` shows /liod, `ros2 topic info -v` its topics
+/// (Iron, Jazzy and later; on Humble the topics work, the node is not listed).
+///
+/// Network (dds_network.hpp): the domain, interface, multicast and peers come from the config,
+/// ROS_DOMAIN_ID and CYCLONEDDS_URI; network() says what was decided and where from.
 ///
 /// Thread-safety: not thread-safe; one publisher thread owns the object (it may be moved to that
 /// thread). Different DdsPublisher objects are independent.
@@ -42,6 +47,7 @@
 #include <utility>
 #include <vector>
 
+#include "liod/publish/dds_network.hpp"
 #include "liod/publish/odometry_message.hpp"
 #include "liod/publish/publisher_config.hpp"
 #include "liod/types/stamp.hpp"
@@ -63,10 +69,15 @@ struct DiagnosticEntry {
 
 class DdsPublisher {
  public:
-  /// Creates the participant, topics and writers of the enabled streams. Errors name the config
-  /// field and value (bad topic name, depth, domain) or the DDS call that failed. Cyclone reads its
-  /// own settings (interfaces, discovery) from CYCLONEDDS_URI as usual.
+  /// Creates the domain (plan_dds_network, create_dds_domain), the participant, topics and
+  /// writers of the enabled streams and ros_discovery_info. Errors name the config field or
+  /// environment variable and value (bad topic name, depth, domain, interface) or the DDS call
+  /// that failed. Reads ROS_DOMAIN_ID, CYCLONEDDS_URI and the host's interfaces.
   static std::expected<DdsPublisher, std::string> create(const PublisherConfig& config);
+  /// The same with the environment and the interfaces given.
+  static std::expected<DdsPublisher, std::string> create(
+      const PublisherConfig& config, const DdsEnvironment& env,
+      std::span<const NetworkInterfaceInfo> interfaces);
 
   DdsPublisher(DdsPublisher&&) noexcept;
   DdsPublisher& operator=(DdsPublisher&&) noexcept;
@@ -100,6 +111,9 @@ class DdsPublisher {
   /// Blocks until every reliable subscriber acknowledged all samples written so far, or the
   /// timeout passed (e.g. before shutdown, so the last pose is delivered). True when all acked.
   bool flush(std::chrono::nanoseconds timeout) const;
+
+  /// The network settings in use, their sources and the warnings found (log them).
+  const DdsNetworkPlan& network() const;
 
   /// The DDS topic name of a stream ("rt/liod/odometry"), empty for a disabled stream.
   const std::string& dds_topic(Stream stream) const;

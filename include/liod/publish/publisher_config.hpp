@@ -11,10 +11,26 @@
 
 namespace liod::publish {
 
+/// How DDS may use multicast (publish.dds_multicast; Cyclone's General/AllowMulticast).
+enum class DdsMulticast : std::uint8_t {
+  kAuto,       ///< CYCLONEDDS_URI's AllowMulticast when it has one, else Cyclone's default (true)
+  kEnabled,    ///< multicast discovery and data (AllowMulticast true)
+  kDiscovery,  ///< multicast for participant discovery only, data unicast (AllowMulticast spdp)
+  kDisabled,   ///< unicast only: discovery through dds_peers (AllowMulticast false)
+};
+
 /// Plain settings of the DDS output. Fields without a configuration key (publish_diagnostics,
 /// cloud_reliable, cloud_qos_depth) keep these defaults in the daemon.
 struct PublisherConfig {
-  std::uint32_t domain_id = 0;                         ///< DDS domain (ROS_DOMAIN_ID), 0..232
+  /// DDS domain 0..232; -1: ROS_DOMAIN_ID from the environment, else 0 (dds_network.hpp).
+  std::int32_t domain_id = -1;
+  /// Network interface DDS uses, by name ("eth0") or IPv4 address; empty: the interface
+  /// CYCLONEDDS_URI selects, else the one liod picks (the first up, non-loopback, multicast
+  /// interface with an IPv4 address; loopback when there is none).
+  std::string dds_interface;
+  DdsMulticast dds_multicast = DdsMulticast::kAuto;  ///< multicast use (see DdsMulticast)
+  /// Unicast discovery peers, comma-separated IPv4 addresses or host names; empty: none.
+  std::string dds_peers;
   std::string odometry_topic = "/liod/odometry";       ///< ROS topic, scan-rate nav_msgs/Odometry
   std::string imu_rate_topic = "/liod/odometry_imu";   ///< ROS topic, IMU-rate nav_msgs/Odometry
   std::string tf_topic = "/tf";                        ///< ROS topic, tf2_msgs/TFMessage
