@@ -70,6 +70,14 @@ if(TARGET liod AND TARGET liod-echo)
   target_compile_definitions(test_daemon_net PRIVATE LIOD_BIN="$<TARGET_FILE:liod>")
   add_dependencies(test_daemon_net liod)
 endif()
+# DDS on a two-NIC robot: network namespaces with veth links (root; skips otherwise), liod-echo
+# as the peer.
+if(TARGET liod-echo)
+  liod_add_test(test_dds_netns SOURCES test_dds_netns.cpp DEPS liod_publish
+                LABELS integration publish TIMEOUT 120)
+  target_compile_definitions(test_dds_netns PRIVATE LIOD_ECHO_BIN="$<TARGET_FILE:liod-echo>")
+  add_dependencies(test_dds_netns liod-echo)
+endif()
 # systemd unit and cmake --install.
 if(TARGET liod)
   liod_add_test(test_install SOURCES test_install.cpp LABELS integration daemon TIMEOUT 300)
