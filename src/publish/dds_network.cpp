@@ -387,7 +387,8 @@ std::expected<DdsNetworkPlan, std::string> plan_dds_network(
   if (set_multicast) {
     plan.multicast = multicast_value(config.dds_multicast);
     plan.multicast_source = "publish.dds_multicast";
-    if (from_uri.allow_multicast && *from_uri.allow_multicast != plan.multicast) {
+    if (from_uri.allow_multicast && *from_uri.allow_multicast != plan.multicast &&
+        *from_uri.allow_multicast != "default") {
       plan.warnings.push_back("publish.dds_multicast (AllowMulticast " + plan.multicast +
                               ") overrides CYCLONEDDS_URI's AllowMulticast " +
                               *from_uri.allow_multicast);

@@ -10,3 +10,6 @@ add_dependencies(test_liod_echo liod-echo)
 # Replaces the global allocation functions: its own executable.
 liod_add_test(test_dds_publisher_alloc SOURCES test_dds_publisher_alloc.cpp DEPS liod_publish
               LABELS unit publish)
+# The network plan (keys, ROS_DOMAIN_ID, CYCLONEDDS_URI) and the shipped config/cyclonedds.xml.
+liod_add_test(test_dds_network SOURCES test_dds_network.cpp DEPS liod_publish
+              LABELS unit publish)
