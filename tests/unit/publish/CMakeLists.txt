@@ -13,3 +13,5 @@ liod_add_test(test_dds_publisher_alloc SOURCES test_dds_publisher_alloc.cpp DEPS
 # The network plan (keys, ROS_DOMAIN_ID, CYCLONEDDS_URI) and the shipped config/cyclonedds.xml.
 liod_add_test(test_dds_network SOURCES test_dds_network.cpp DEPS liod_publish
               LABELS unit publish)
+# liod as a ROS 2 node: type hashes, USER_DATA, ros_discovery_info, seen by another participant.
+liod_add_test(test_ros_graph SOURCES test_ros_graph.cpp DEPS liod_publish LABELS unit publish)
