@@ -4,7 +4,7 @@
   CYCLONEDDS_URI=file:///etc/liod/cyclonedds.xml). Cyclone DDS 0.10 reads this file first and
   liod's own keys (publish.domain_id, dds_interface, dds_multicast, dds_peers in
   /etc/liod/liod.yaml) after it, so a key that is set wins over this file; the startup log names
-  the interface, domain and multicast in use and where each came from (docs/DDS_NETWORK.md).
+  the interface, domain and multicast in use and where each came from (src/publish/DDS_NETWORK.md).
 
   What to change, and where:
     - the network interface: preferably publish.dds_interface in liod.yaml (liod checks the name,

@@ -35,7 +35,7 @@
 /// IPv4), create_dds_domain rebinds: the unicast receive sockets bind the interface address, and
 /// the multicast receive sockets (which must bind 0.0.0.0 for Linux to deliver group traffic to
 /// them) are restricted to the interface with SO_BINDTODEVICE and IP_MULTICAST_ALL off. With
-/// multicast disabled no socket binds 0.0.0.0. See docs/DDS_NETWORK.md.
+/// multicast disabled no socket binds 0.0.0.0. See src/publish/DDS_NETWORK.md.
 ///
 /// Thread-safety: plan_dds_network and list_network_interfaces are reentrant; create_dds_domain
 /// redirects binds of the calling thread only, during the call.
