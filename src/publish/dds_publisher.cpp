@@ -423,6 +423,15 @@ bool DdsPublisher::flush(std::chrono::nanoseconds timeout) const {
   return ok;
 }
 
+std::array<std::uint8_t, 16> DdsPublisher::participant_gid() const {
+  std::array<std::uint8_t, 16> gid{};
+  dds_guid_t guid{};
+  if (dds_get_guid(impl_->participant, &guid) == DDS_RETCODE_OK) {
+    std::memcpy(gid.data(), guid.v, gid.size());
+  }
+  return gid;
+}
+
 const DdsNetworkPlan& DdsPublisher::network() const {
   return impl_->network;
 }

@@ -37,6 +37,7 @@
 /// thread). Different DdsPublisher objects are independent.
 
 #include <Eigen/Core>
+#include <array>
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
@@ -111,6 +112,9 @@ class DdsPublisher {
   /// Blocks until every reliable subscriber acknowledged all samples written so far, or the
   /// timeout passed (e.g. before shutdown, so the last pose is delivered). True when all acked.
   bool flush(std::chrono::nanoseconds timeout) const;
+
+  /// The participant's GUID, which is its ROS 2 GID (ros_discovery_info); zeros if unavailable.
+  std::array<std::uint8_t, 16> participant_gid() const;
 
   /// The network settings in use, their sources and the warnings found (log them).
   const DdsNetworkPlan& network() const;

@@ -25,6 +25,7 @@
 
 #include "fastdds_types/diagnostic_msgsPubSubTypes.h"
 #include "fastdds_types/nav_msgsPubSubTypes.h"
+#include "fastdds_types/rmw_dds_commonPubSubTypes.h"
 #include "fastdds_types/sensor_msgsPubSubTypes.h"
 #include "fastdds_types/tf2_msgsPubSubTypes.h"
 #include "liod/publish/dds_publisher.hpp"
@@ -50,7 +51,8 @@ class FastDdsReader {
  public:
   using Sample = typename PubSubType::type;
 
-  explicit FastDdsReader(const std::string& dds_topic, bool reliable = true) {
+  explicit FastDdsReader(const std::string& dds_topic, bool reliable = true,
+                         bool transient_local = false) {
     auto* factory = fdds::DomainParticipantFactory::get_instance();
     if (factory->load_XML_profiles_file(kProfilesFile) != ReturnCode_t::RETCODE_OK) return;
     participant_ = factory->create_participant_with_profile(kDomain, "liod_loopback");
@@ -63,7 +65,8 @@ class FastDdsReader {
     fdds::DataReaderQos qos = fdds::DATAREADER_QOS_DEFAULT;
     qos.reliability().kind =
         reliable ? fdds::RELIABLE_RELIABILITY_QOS : fdds::BEST_EFFORT_RELIABILITY_QOS;
-    qos.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
+    qos.durability().kind =
+        transient_local ? fdds::TRANSIENT_LOCAL_DURABILITY_QOS : fdds::VOLATILE_DURABILITY_QOS;
     qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
     qos.history().depth = 1000;
     reader_ = subscriber_->create_datareader(topic_, qos);
@@ -344,6 +347,40 @@ TEST_F(FastDdsInterop, PublishToFastDdsReceiveLatency) {
       "Cyclone -> Fast DDS nav_msgs/Odometry latency over %d samples: p50 %.3f ms, "
       "p99 %.3f ms, max %.3f ms\n",
       kSamples, pct(0.5), pct(0.99), latency_ms.back());
+}
+
+// ros_discovery_info as a ROS 2 node on rmw_fastrtps reads it (transient local, so a reader that
+// comes later still gets the sample): liod's participant GID, node /liod, its writers' GIDs.
+TEST_F(FastDdsInterop, RosDiscoveryInfoNamesNodeLiodWithItsWriters) {
+  PublisherConfig c;
+  c.domain_id = kDomain;
+  auto pub = DdsPublisher::create(c);
+  ASSERT_TRUE(pub.has_value()) << pub.error();
+  const auto ours = pub->participant_gid();
+  FastDdsReader<rmw_dds_common::msg::dds_::ParticipantEntitiesInfo_PubSubType> reader(
+      "ros_discovery_info", true, true);
+  ASSERT_TRUE(reader.ok());
+  ASSERT_TRUE(reader.wait_for_writer(20s));
+  // Other tests of this executable (parallel processes, the same domain) publish theirs too.
+  rmw_dds_common::msg::dds_::ParticipantEntitiesInfo_ info;
+  bool found = false;
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  while (!found && std::chrono::steady_clock::now() < deadline) {
+    if (!reader.take(info, 10s)) break;
+    found = std::equal(ours.begin(), ours.end(), info.gid().data().begin());
+  }
+  ASSERT_TRUE(found) << "no ros_discovery_info sample with liod's participant GID";
+  ASSERT_EQ(info.node_entities_info_seq().size(), 1U);
+  const auto& node = info.node_entities_info_seq()[0];
+  EXPECT_EQ(std::string(node.node_name().c_str()), "liod");
+  EXPECT_EQ(std::string(node.node_namespace().c_str()), "/");
+  EXPECT_TRUE(node.reader_gid_seq().empty());
+  // odometry, IMU-rate odometry, tf, diagnostics: writers of liod's participant (GUID prefix).
+  ASSERT_EQ(node.writer_gid_seq().size(), 4U);
+  for (const auto& w : node.writer_gid_seq()) {
+    EXPECT_TRUE(std::equal(ours.begin(), ours.begin() + 12, w.data().begin()));
+    EXPECT_FALSE(std::equal(ours.begin(), ours.end(), w.data().begin()));
+  }
 }
 
 }  // namespace

@@ -28,7 +28,7 @@ using liod::publish::PublisherConfig;
 using liod::publish::ros_type_hash;
 using liod::publish::sha256_hex;
 
-constexpr std::uint32_t kDomain = 73;
+constexpr std::uint32_t kDomain = 76;
 
 TEST(Sha256, KnownVectors) {
   EXPECT_EQ(sha256_hex(""), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
@@ -83,7 +83,8 @@ std::string user_data(const dds_qos_t* qos) {
   return s;
 }
 
-std::string guid_hex(const std::uint8_t (&v)[16]) {
+template <typename Bytes>
+std::string guid_hex(const Bytes& v) {
   std::string s;
   char b[3];
   for (const std::uint8_t x : v) {
@@ -145,12 +146,16 @@ TEST(RosGraph, AnotherParticipantSeesNodeLiodItsEnclaveTypeHashesAndWriterGids) 
   dds_delete_qos(qos);
   ASSERT_GT(info_reader, 0);
 
+  // Other processes' liod participants may share the domain: only ours counts.
+  const std::string ours = guid_hex(pub->participant_gid());
+  ASSERT_NE(ours, std::string(32, '0'));
   std::string participant_gid;
   std::string node_name, node_namespace;
   std::set<std::string> listed_writers;
   ASSERT_TRUE(read_until<rmw_dds_common_msg_dds__ParticipantEntitiesInfo_>(
       observer, info_reader,
       [&](const rmw_dds_common_msg_dds__ParticipantEntitiesInfo_& s) {
+        if (guid_hex(s.gid.data) != ours) return;
         participant_gid = guid_hex(s.gid.data);
         ASSERT_EQ(s.node_entities_info_seq._length, 1U);
         const auto& n = s.node_entities_info_seq._buffer[0];
