@@ -1,6 +1,7 @@
 /// bind() for Cyclone's receive sockets: see dds_bind.hpp.
 #include "dds_bind.hpp"
 
+#include <dlfcn.h>
 #include <sys/socket.h>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -18,7 +19,22 @@ bool socket_option_set(int fd, int level, int name) {
   return ::getsockopt(fd, level, name, &v, &len) == 0 && v != 0;
 }
 
+using BindFunction = int (*)(int, const sockaddr*, socklen_t);
+
+/// The bind() this one hides: libc's, or a sanitizer's interceptor loaded before libc.
+BindFunction next_bind() {
+  static const BindFunction next = [] {
+    BindFunction f = nullptr;
+    void* symbol = ::dlsym(RTLD_NEXT, "bind");
+    static_assert(sizeof f == sizeof symbol);
+    std::memcpy(&f, &symbol, sizeof f);
+    return f;
+  }();
+  return next;
+}
+
 int system_bind(int fd, const sockaddr* addr, socklen_t len) {
+  if (const BindFunction f = next_bind()) return f(fd, addr, len);
   return static_cast<int>(::syscall(SYS_bind, fd, addr, len));
 }
 }  // namespace

@@ -3,7 +3,8 @@
 /// Binding Cyclone's receive sockets to one interface (private to liod_publish). Cyclone DDS 0.10
 /// binds its unicast and multicast receive sockets to INADDR_ANY, with no setting to change it.
 /// liod_publish defines bind() (dds_bind.cpp), which the dynamic linker resolves for libddsc
-/// before libc's: with no redirect active on the calling thread it is the plain system call;
+/// before libc's: with no redirect active on the calling thread it calls the bind() it hides
+/// (libc's, or a sanitizer's interceptor; found with dlsym(RTLD_NEXT));
 /// while a ScopedBindRedirect is active (create_dds_domain, around dds_create_domain), an IPv4
 /// UDP bind to INADDR_ANY is changed:
 ///   - a socket without SO_REUSEADDR (Cyclone's unicast receive sockets) binds `unicast`;

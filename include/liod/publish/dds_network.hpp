@@ -67,8 +67,9 @@ std::vector<NetworkInterfaceInfo> list_network_interfaces();
 struct DdsEnvironment {
   std::optional<std::string> ros_domain_id;
   std::optional<std::string> cyclonedds_uri;
-  /// The text of a file named by CYCLONEDDS_URI (path without "file://"), nullopt if unreadable.
-  /// Defaults to reading the file.
+  /// The text of a file named by CYCLONEDDS_URI (path without "file://"), nullopt if unreadable;
+  /// nullptr: no file can be read (a CYCLONEDDS_URI naming one is an error). from_process() sets
+  /// one that reads the file.
   std::optional<std::string> (*read_file)(const std::string& path) = nullptr;
   static DdsEnvironment from_process();  ///< getenv, and a read_file that reads the file
 };
