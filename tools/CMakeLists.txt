@@ -2,6 +2,7 @@
 add_subdirectory(liod-sim)
 add_subdirectory(liod-eval)
 add_subdirectory(liod-replay)
+add_subdirectory(liod-config)
 foreach(tool liod-decode liod-echo liod-udp-replay)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${tool}/CMakeLists.txt)
     add_subdirectory(${tool})

@@ -69,11 +69,21 @@ void log_line(LogLevel level, const std::string& text) {
   std::fflush(stderr);
 }
 
+/// The configuration file (liod's or FAST-LIO2's); its warnings go to stderr, each once.
 std::expected<liod::config::LiodConfig, std::string> load(const std::string& path,
                                                           const std::vector<std::string>& sets) {
-  auto cfg = liod::config::load_config_file(path, sets);
+  auto cfg = liod::config::load_config_file_with_warnings(path, sets);
   if (!cfg) return std::unexpected(cfg.error().to_string());
-  return *cfg;
+  if (cfg->format == liod::config::ConfigFormat::kFastLio2) {
+    std::fprintf(stderr,
+                 "liod: %s: read as a FAST-LIO2 configuration (liod-config import writes the liod "
+                 "equivalent)\n",
+                 path.c_str());
+  }
+  for (const std::string& warning : cfg->warnings) {
+    std::fprintf(stderr, "liod: warning: %s\n", warning.c_str());
+  }
+  return std::move(cfg->config);
 }
 
 /// The configuration, with the sensor files it names loaded and the IMU source checked against

@@ -7,5 +7,7 @@ liod_add_library(liod_config
     app_keys.cpp        # lidar, imu, publish and runtime keys (app_config.hpp)
     loader.cpp          # YAML -> LiodConfig, --set overrides, constraints
     printer.cpp         # LiodConfig -> commented YAML, documentation check
+    fastlio.cpp         # FAST-LIO2 configuration files -> LiodConfig, with warnings
+    import.cpp          # a loaded configuration -> the liod file liod-config import writes
   DEPS liod_core
   PRIVATE_DEPS ${LIOD_YAML_CPP_TARGET})

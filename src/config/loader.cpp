@@ -17,55 +17,37 @@
 
 #include "liod/config/config.hpp"
 #include "liod/config/registry.hpp"
+#include "yaml_apply.hpp"
 
 namespace liod::config {
-namespace {
+namespace detail {
 
-constexpr int kNoLine = 0;
+void Diagnostics::report(int line, std::string_view key, std::string_view value,
+                         std::string_view problem) {
+  std::string message = source_;
+  if (with_lines_ && line != kNoLine) message += ":" + std::to_string(line);
+  message += ": ";
+  message += key;
+  message += " = ";
+  message += value;
+  message += ": ";
+  message += problem;
+  messages_.push_back(std::move(message));
+}
 
-/// Collects messages `<source>[:<line>]: <key> = <value>: <problem>`.
-class Diagnostics {
- public:
-  /// `with_lines` false: line numbers are dropped (a --set value is not a file).
-  Diagnostics(std::string source, std::vector<std::string>& messages, bool with_lines = true)
-      : source_(std::move(source)), messages_(messages), with_lines_(with_lines) {}
-
-  void report(int line, std::string_view key, std::string_view value, std::string_view problem) {
-    std::string message = source_;
-    if (with_lines_ && line != kNoLine) message += ":" + std::to_string(line);
-    message += ": ";
-    message += key;
-    message += " = ";
-    message += value;
-    message += ": ";
-    message += problem;
-    messages_.push_back(std::move(message));
-  }
-  /// False once ConfigError::to_string() would no longer print a further message: what only
-  /// refines a message (a typo suggestion, which costs an edit distance per known key) can be
-  /// skipped, so that a file of thousands of unknown keys is refused fast.
-  [[nodiscard]] bool printed() const { return messages_.size() < kMaxPrintedConfigErrors; }
-
-  void report_plain(int line, std::string_view text) {
-    std::string message = source_;
-    if (with_lines_ && line != kNoLine) message += ":" + std::to_string(line);
-    message += ": ";
-    message += text;
-    messages_.push_back(std::move(message));
-  }
-
- private:
-  std::string source_;
-  std::vector<std::string>& messages_;
-  bool with_lines_;
-};
+void Diagnostics::report_plain(int line, std::string_view text) {
+  std::string message = source_;
+  if (with_lines_ && line != kNoLine) message += ":" + std::to_string(line);
+  message += ": ";
+  message += text;
+  messages_.push_back(std::move(message));
+}
 
 int line_of(const YAML::Node& node) {
   const YAML::Mark mark = node.Mark();
   return mark.is_null() ? kNoLine : mark.line + 1;
 }
 
-/// A node as the user wrote it, compactly, for messages.
 std::string node_text(const YAML::Node& node) {
   if (!node.IsDefined() || node.IsNull()) return "null";
   if (node.IsScalar()) return node.Tag() == "!" ? "\"" + node.Scalar() + "\"" : node.Scalar();
@@ -79,6 +61,8 @@ std::string node_text(const YAML::Node& node) {
   }
   return "{...}";
 }
+
+namespace {
 
 bool is_plain_scalar(const YAML::Node& node) {
   return node.IsScalar() && node.Tag() != "!";
@@ -114,7 +98,8 @@ std::string wrong_type(const KeySpec& spec, std::string_view expected, const YAM
   return problem;
 }
 
-/// Converts a node to the key's value type; the error is the problem text.
+}  // namespace
+
 std::expected<ConfigValue, std::string> convert(const YAML::Node& node, const KeySpec& spec) {
   switch (spec.type) {
     case ValueType::kBool: {
@@ -178,76 +163,86 @@ std::expected<ConfigValue, std::string> convert(const YAML::Node& node, const Ke
   return std::unexpected(std::string{"unsupported key type"});
 }
 
-/// Applies YAML nodes to a LiodConfig through the registry.
-class Applier {
- public:
-  Applier(const ConfigRegistry& registry, LiodConfig& config, Diagnostics& diagnostics)
-      : registry_(registry), config_(config), diagnostics_(diagnostics) {}
-
-  /// One key's value. `value_text` overrides how the value is quoted in messages.
-  void apply_key(const KeySpec& spec, const YAML::Node& node, int line,
-                 const std::string& value_text) {
-    auto value = convert(node, spec);
-    if (!value) {
-      diagnostics_.report(line, spec.path, value_text, value.error());
-      return;
-    }
-    if (auto problem = validate_value(spec, *value)) {
-      diagnostics_.report(line, spec.path, value_text, *problem);
-      return;
-    }
-    spec.set(config_, *value);
+bool Applier::apply_key(const KeySpec& spec, const YAML::Node& node, int line,
+                        const std::string& value_text, std::string_view shown) {
+  const std::string_view name = shown.empty() ? std::string_view{spec.path} : shown;
+  auto value = convert(node, spec);
+  if (!value) {
+    diagnostics_.report(line, name, value_text, value.error());
+    return false;
   }
-
-  /// A node found at `path`: a key, a section (walked), or unknown.
-  void apply_path(const std::string& path, const YAML::Node& node, int line,
-                  const std::string& value_text) {
-    if (const KeySpec* spec = registry_.find(path)) {
-      apply_key(*spec, node, line, value_text);
-    } else if (registry_.is_section(path)) {
-      if (node.IsMap()) {
-        apply_mapping(node, path);
-      } else if (!node.IsNull()) {
-        diagnostics_.report(line, path, value_text,
-                            "wrong type, expected a section (a mapping of keys)");
-      }
-    } else {
-      std::string problem = "unknown key";
-      if (const auto suggestion = diagnostics_.printed() ? registry_.suggest(path) : std::nullopt) {
-        problem += ", did you mean " + *suggestion + "?";
-      }
-      diagnostics_.report(line, path, value_text, problem);
-    }
+  if (auto problem = validate_value(spec, *value)) {
+    diagnostics_.report(line, name, value_text, *problem);
+    return false;
   }
-
-  /// Every entry of a mapping whose keys live under `prefix` ("" at the top level).
-  void apply_mapping(const YAML::Node& mapping, const std::string& prefix) {
-    for (auto it = mapping.begin(); it != mapping.end(); ++it) {
-      const YAML::Node key = it->first;  // copies: `it->` yields a temporary proxy
-      const YAML::Node value = it->second;
-      const int line = line_of(key);
-      if (!key.IsScalar() || key.Scalar().empty()) {
-        diagnostics_.report(line, prefix.empty() ? "(top level)" : prefix, node_text(key),
-                            "a key must be a plain name");
-        continue;
-      }
-      const std::string path = prefix.empty() ? key.Scalar() : prefix + "." + key.Scalar();
-      if (const auto [first, inserted] = first_line_.emplace(path, line); !inserted) {
-        diagnostics_.report(
-            line, path, node_text(value),
-            "duplicate key (first given on line " + std::to_string(first->second) + ")");
-        continue;
-      }
-      apply_path(path, value, line, node_text(value));
-    }
+  spec.set(config_, *value);
+  if (std::find(applied_.begin(), applied_.end(), spec.path) == applied_.end()) {
+    applied_.push_back(spec.path);
   }
+  return true;
+}
 
- private:
-  const ConfigRegistry& registry_;
-  LiodConfig& config_;
-  Diagnostics& diagnostics_;
-  std::map<std::string, int> first_line_;  ///< duplicate detection within one document
-};
+void Applier::apply_path(const std::string& path, const YAML::Node& node, int line,
+                         const std::string& value_text) {
+  if (const KeySpec* spec = registry_.find(path)) {
+    apply_key(*spec, node, line, value_text);
+  } else if (registry_.is_section(path)) {
+    if (node.IsMap()) {
+      apply_mapping(node, path);
+    } else if (!node.IsNull()) {
+      diagnostics_.report(line, path, value_text,
+                          "wrong type, expected a section (a mapping of keys)");
+    }
+  } else {
+    std::string problem = "unknown key";
+    if (const auto suggestion = diagnostics_.printed() ? registry_.suggest(path) : std::nullopt) {
+      problem += ", did you mean " + *suggestion + "?";
+    }
+    diagnostics_.report(line, path, value_text, problem);
+  }
+}
+
+bool Applier::duplicate(const std::string& path, int line, const YAML::Node& value) {
+  const auto [first, inserted] = first_line_.emplace(path, line);
+  if (inserted) return false;
+  diagnostics_.report(line, path, node_text(value),
+                      "duplicate key (first given on line " + std::to_string(first->second) + ")");
+  return true;
+}
+
+void Applier::apply_mapping(const YAML::Node& mapping, const std::string& prefix) {
+  for (auto it = mapping.begin(); it != mapping.end(); ++it) {
+    const YAML::Node key = it->first;  // copies: `it->` yields a temporary proxy
+    const YAML::Node value = it->second;
+    const int line = line_of(key);
+    if (!key.IsScalar() || key.Scalar().empty()) {
+      diagnostics_.report(line, prefix.empty() ? "(top level)" : prefix, node_text(key),
+                          "a key must be a plain name");
+      continue;
+    }
+    const std::string path = prefix.empty() ? key.Scalar() : prefix + "." + key.Scalar();
+    if (duplicate(path, line, value)) continue;
+    apply_path(path, value, line, node_text(value));
+  }
+}
+
+std::optional<YAML::Node> load_yaml(std::string_view text, Diagnostics& diagnostics) {
+  try {
+    return YAML::Load(std::string{text});
+  } catch (const YAML::Exception& e) {
+    diagnostics.report_plain(e.mark.is_null() ? kNoLine : e.mark.line + 1,
+                             "YAML syntax error: " + e.msg);
+    return std::nullopt;
+  }
+}
+
+}  // namespace detail
+namespace {
+
+using detail::Applier;
+using detail::Diagnostics;
+using detail::kNoLine;
+using detail::node_text;
 
 std::string_view trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
@@ -259,28 +254,32 @@ std::string_view trim(std::string_view s) {
 
 void parse_document(std::string_view text, const std::string& source,
                     const ConfigRegistry& registry, LiodConfig& config,
-                    std::vector<std::string>& messages) {
+                    std::vector<std::string>& messages, LoadedConfig& loaded) {
   Diagnostics diagnostics(source, messages);
-  YAML::Node root;
-  try {
-    root = YAML::Load(std::string{text});
-  } catch (const YAML::Exception& e) {
-    diagnostics.report_plain(e.mark.is_null() ? kNoLine : e.mark.line + 1,
-                             "YAML syntax error: " + e.msg);
+  const std::optional<YAML::Node> root = detail::load_yaml(text, diagnostics);
+  if (!root || !root->IsDefined() || root->IsNull()) return;
+  if (!root->IsMap()) {
+    diagnostics.report_plain(
+        detail::line_of(*root),
+        "the top level must be a mapping of sections, got " + node_text(*root));
     return;
   }
-  if (!root.IsDefined() || root.IsNull()) return;
-  if (!root.IsMap()) {
-    diagnostics.report_plain(line_of(root),
-                             "the top level must be a mapping of sections, got " + node_text(root));
+  if (detail::is_fastlio_document(*root, registry)) {
+    loaded.format = ConfigFormat::kFastLio2;
+    detail::apply_fastlio_document(*root, registry, config, diagnostics, loaded);
     return;
   }
   Applier applier(registry, config, diagnostics);
-  applier.apply_mapping(root, "");
+  applier.apply_mapping(*root, "");
+  loaded.file_keys = applier.applied();
 }
 
-void apply_override_list(LiodConfig& config, std::span<const std::string> overrides,
-                         const ConfigRegistry& registry, std::vector<std::string>& messages) {
+/// Applies `--set` items; returns the keys they set, in order (each once).
+std::vector<std::string> apply_override_list(LiodConfig& config,
+                                             std::span<const std::string> overrides,
+                                             const ConfigRegistry& registry,
+                                             std::vector<std::string>& messages) {
+  std::vector<std::string> set_keys;
   for (const std::string& item : overrides) {
     Diagnostics diagnostics("--set", messages, false);
     Applier applier(registry, config, diagnostics);
@@ -303,7 +302,13 @@ void apply_override_list(LiodConfig& config, std::span<const std::string> overri
       continue;
     }
     applier.apply_path(path, value, kNoLine, value_text.empty() ? "(empty)" : value_text);
+    for (const std::string& key : applier.applied()) {
+      if (std::find(set_keys.begin(), set_keys.end(), key) == set_keys.end()) {
+        set_keys.push_back(key);
+      }
+    }
   }
+  return set_keys;
 }
 
 void check_constraints(const LiodConfig& config, const ConfigRegistry& registry,
@@ -321,17 +326,18 @@ void check_constraints(const LiodConfig& config, const ConfigRegistry& registry,
   }
 }
 
-std::expected<LiodConfig, ConfigError> parse_impl(std::string_view yaml_text,
-                                                  const std::string& source,
-                                                  std::span<const std::string> overrides,
-                                                  const ConfigRegistry& registry) {
+std::expected<LoadedConfig, ConfigError> parse_impl(std::string_view yaml_text,
+                                                    const std::string& source,
+                                                    std::span<const std::string> overrides,
+                                                    const ConfigRegistry& registry) {
   std::vector<std::string> messages = registry.problems();
-  LiodConfig config;
-  parse_document(yaml_text, source, registry, config, messages);
-  apply_override_list(config, overrides, registry, messages);
-  check_constraints(config, registry, overrides.empty() ? source : source + " + --set", messages);
+  LoadedConfig loaded;
+  parse_document(yaml_text, source, registry, loaded.config, messages, loaded);
+  loaded.override_keys = apply_override_list(loaded.config, overrides, registry, messages);
+  check_constraints(loaded.config, registry, overrides.empty() ? source : source + " + --set",
+                    messages);
   if (!messages.empty()) return std::unexpected(ConfigError{std::move(messages)});
-  return config;
+  return loaded;
 }
 
 /// What a file that is not a regular file is, for the message refusing it.
@@ -388,10 +394,9 @@ ConfigError internal_error(const std::string& source, const char* what) {
 
 }  // namespace
 
-std::expected<LiodConfig, ConfigError> parse_config(std::string_view yaml_text,
-                                                    std::string_view source_name,
-                                                    std::span<const std::string> overrides,
-                                                    const ConfigRegistry& registry) {
+std::expected<LoadedConfig, ConfigError> parse_config_with_warnings(
+    std::string_view yaml_text, std::string_view source_name,
+    std::span<const std::string> overrides, const ConfigRegistry& registry) {
   const std::string source{source_name};
   try {
     return parse_impl(yaml_text, source, overrides, registry);
@@ -402,9 +407,9 @@ std::expected<LiodConfig, ConfigError> parse_config(std::string_view yaml_text,
   }
 }
 
-std::expected<LiodConfig, ConfigError> load_config_file(const std::filesystem::path& path,
-                                                        std::span<const std::string> overrides,
-                                                        const ConfigRegistry& registry) {
+std::expected<LoadedConfig, ConfigError> load_config_file_with_warnings(
+    const std::filesystem::path& path, std::span<const std::string> overrides,
+    const ConfigRegistry& registry) {
   const std::string source = path.string();
   try {
     auto text = read_config_text(source);
@@ -415,6 +420,23 @@ std::expected<LiodConfig, ConfigError> load_config_file(const std::filesystem::p
   } catch (...) {
     return std::unexpected(internal_error(source, "unknown exception"));
   }
+}
+
+std::expected<LiodConfig, ConfigError> parse_config(std::string_view yaml_text,
+                                                    std::string_view source_name,
+                                                    std::span<const std::string> overrides,
+                                                    const ConfigRegistry& registry) {
+  auto loaded = parse_config_with_warnings(yaml_text, source_name, overrides, registry);
+  if (!loaded) return std::unexpected(std::move(loaded.error()));
+  return std::move(loaded->config);
+}
+
+std::expected<LiodConfig, ConfigError> load_config_file(const std::filesystem::path& path,
+                                                        std::span<const std::string> overrides,
+                                                        const ConfigRegistry& registry) {
+  auto loaded = load_config_file_with_warnings(path, overrides, registry);
+  if (!loaded) return std::unexpected(std::move(loaded.error()));
+  return std::move(loaded->config);
 }
 
 std::expected<void, ConfigError> apply_overrides(LiodConfig& config,

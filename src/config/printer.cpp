@@ -8,6 +8,7 @@
 
 #include "liod/config/config.hpp"
 #include "liod/config/registry.hpp"
+#include "yaml_apply.hpp"
 
 namespace liod::config {
 namespace {
@@ -15,8 +16,9 @@ namespace {
 constexpr std::size_t kCommentWidth = 98;  ///< wrap comment lines at this column
 constexpr std::size_t kIndentPerLevel = 2;
 
-/// `# text` at `indent`, word-wrapped at kCommentWidth.
-std::string comment(std::string_view text, const std::string& indent) {
+}  // namespace
+
+std::string detail::comment(std::string_view text, const std::string& indent) {
   std::string out;
   std::string line = indent + "#";
   std::istringstream words{std::string{text}};
@@ -32,6 +34,11 @@ std::string comment(std::string_view text, const std::string& indent) {
   }
   return out + line + "\n";
 }
+
+namespace {
+
+using detail::comment;
+using detail::PrintSelection;
 
 /// The line print_config writes above each key and check_documentation looks for.
 std::string unit_default_line(const KeySpec& spec) {
@@ -57,31 +64,63 @@ std::string key_line(const KeySpec& spec, const ConfigValue& value, const std::s
   return out + "]\n";
 }
 
+bool in_section(const KeySpec& spec, const std::string& prefix) {
+  return prefix.empty() || (spec.path.starts_with(prefix) && spec.path.size() > prefix.size() &&
+                            spec.path[prefix.size()] == '.');
+}
+
+/// Whether the selection writes `spec` (as a key or a comment); every key without a selection.
+bool selected(const KeySpec& spec, const PrintSelection* selection) {
+  if (selection == nullptr) return true;
+  return (selection->include && selection->include(spec)) ||
+         (selection->commented && selection->commented(spec));
+}
+
+/// One key with its comments; commented out (`# name: value`) when the selection says so.
+void print_key(const KeySpec& spec, const LiodConfig& config, const std::string& name,
+               const std::string& indent, const PrintSelection* selection, std::string& out) {
+  out += comment(spec.description, indent);
+  out += indent + unit_default_line(spec) + "\n";
+  out += comment("allowed: " + allowed_text(spec), indent);
+  if (selection != nullptr && selection->note) {
+    if (const std::string note = selection->note(spec); !note.empty()) out += comment(note, indent);
+  }
+  const bool active = selection == nullptr || (selection->include && selection->include(spec));
+  const std::string line = key_line(spec, spec.get(config), name, indent);
+  if (active) {
+    out += line;
+    return;
+  }
+  // A matrix spans several lines: each is commented.
+  for (std::size_t start = 0; start < line.size();) {
+    const auto end = line.find('\n', start);
+    const auto text = std::string_view{line}.substr(start, end - start);
+    const auto first = text.find_first_not_of(' ');
+    out += std::string{text.substr(0, first)} + "# " + std::string{text.substr(first)} + "\n";
+    start = end + 1;
+  }
+}
+
 void print_children(const LiodConfig& config, const ConfigRegistry& registry,
-                    const std::string& prefix, std::size_t depth, std::string& out) {
+                    const std::string& prefix, std::size_t depth, std::string& out,
+                    const PrintSelection* selection) {
   const std::string indent(depth * kIndentPerLevel, ' ');
   std::vector<std::string> done;
   for (const auto& spec : registry.keys()) {
-    if (!prefix.empty() && !(spec.path.starts_with(prefix) && spec.path.size() > prefix.size() &&
-                             spec.path[prefix.size()] == '.')) {
-      continue;
-    }
+    if (!in_section(spec, prefix) || !selected(spec, selection)) continue;
     const std::string rest = prefix.empty() ? spec.path : spec.path.substr(prefix.size() + 1);
     const std::string child = rest.substr(0, rest.find('.'));
     if (std::find(done.begin(), done.end(), child) != done.end()) continue;
     if (depth == 0 || !done.empty()) out += "\n";
     done.push_back(child);
     if (child == rest) {
-      out += comment(spec.description, indent);
-      out += indent + unit_default_line(spec) + "\n";
-      out += comment("allowed: " + allowed_text(spec), indent);
-      out += key_line(spec, spec.get(config), child, indent);
+      print_key(spec, config, child, indent, selection, out);
     } else {
       const std::string section = prefix.empty() ? child : prefix + "." + child;
       const std::string_view description = registry.section_description(section);
       if (!description.empty()) out += comment(description, indent);
       out += indent + child + ":\n";
-      print_children(config, registry, section, depth + 1, out);
+      print_children(config, registry, section, depth + 1, out, selection);
     }
   }
 }
@@ -163,11 +202,18 @@ std::string print_config(const LiodConfig& config, const ConfigRegistry& registr
     std::string out =
         "# liod configuration. Above each key: its description; its unit and default; its "
         "allowed\n# values. Keys left out take their defaults.\n";
-    print_children(config, registry, "", 0, out);
+    print_children(config, registry, "", 0, out, nullptr);
     return out;
   } catch (const std::exception& e) {
     return std::string{"# internal error while printing the configuration: "} + e.what() + "\n";
   }
+}
+
+std::string detail::print_selected(const LiodConfig& config, const ConfigRegistry& registry,
+                                   const PrintSelection& selection) {
+  std::string out;
+  print_children(config, registry, "", 0, out, &selection);
+  return out;
 }
 
 std::vector<std::string> check_documentation(std::string_view yaml_text,

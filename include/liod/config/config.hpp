@@ -15,11 +15,13 @@
 /// static initialisation) and never modified afterwards.
 
 #include <cstddef>
+#include <cstdint>
 #include <expected>
 #include <filesystem>
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "liod/config/app_config.hpp"
@@ -95,6 +97,42 @@ std::expected<void, ConfigError> apply_overrides(
 /// (doubles are printed with round-trip precision).
 std::string print_config(const LiodConfig& config,
                          const ConfigRegistry& registry = default_registry());
+
+/// The format a configuration document was read as.
+enum class ConfigFormat : std::uint8_t {
+  kLiod,      ///< liod's own sections (config/liod.yaml)
+  kFastLio2,  ///< a FAST-LIO2 file (config/FASTLIO.md, fastlio.hpp), ROS 1 or ROS 2 layout
+};
+
+/// A loaded configuration with what loading it found short of an error.
+struct LoadedConfig {
+  LiodConfig config;
+  ConfigFormat format = ConfigFormat::kLiod;
+  /// One line each, `<source>:<line>: <key> = <value>: <what liod does instead>`: a FAST-LIO2
+  /// key liod ignores or reads differently, and which liod key to set instead.
+  std::vector<std::string> warnings;
+  /// The liod keys the document set, in the order it set them (each once).
+  std::vector<std::string> file_keys;
+  /// The liod keys `--set` set, in order (each once).
+  std::vector<std::string> override_keys;
+  /// FAST-LIO2 documents: liod key -> the FAST-LIO2 key(s) its value came from.
+  std::vector<std::pair<std::string, std::string>> origins;
+  /// FAST-LIO2 documents: liod keys a warning asks to set (what such a file cannot express).
+  std::vector<std::string> keys_to_set;
+};
+
+/// parse_config, also reading FAST-LIO2 documents (ConfigFormat::kFastLio2, detected from their
+/// top level: `common:`, `pcd_save:`, `preprocess.lidar_type`, or a ROS 2 `ros__parameters:`
+/// wrapper), with the warnings. parse_config and load_config_file accept the same documents.
+std::expected<LoadedConfig, ConfigError> parse_config_with_warnings(
+    std::string_view yaml_text, std::string_view source_name,
+    std::span<const std::string> overrides = {},
+    const ConfigRegistry& registry = default_registry());
+
+/// load_config_file with the warnings (see parse_config_with_warnings).
+std::expected<LoadedConfig, ConfigError> load_config_file_with_warnings(
+    const std::filesystem::path& path, std::span<const std::string> overrides = {},
+    const ConfigRegistry& registry = default_registry());
 
 /// Checks that a YAML document documents every registered key: each key is present, and the
 /// comment lines directly above it contain `unit: <unit>` and `default: <default>` exactly as

@@ -392,9 +392,10 @@ TEST(ConfigLoad, UnknownKeySuggestsTheClosestKey) {
               AllOf(HasSubstr("liod.yaml:1: mappin"), HasSubstr("did you mean mapping?")));
   EXPECT_THAT(parse_error("update:\n  max_iterations: 3\n"),
               HasSubstr("did you mean update.max_iteration?"));
-  // Nothing close: no suggestion.
-  const std::string far = parse_error("common:\n  lid_topic: /livox/lidar\n");
-  EXPECT_THAT(far, AllOf(HasSubstr("common = {...}"), HasSubstr("unknown key"),
+  // Nothing close: no suggestion. (FAST-LIO2's common: section makes a FAST-LIO2 file,
+  // test_fastlio.)
+  const std::string far = parse_error("telemetry:\n  broker: localhost\n");
+  EXPECT_THAT(far, AllOf(HasSubstr("telemetry = {...}"), HasSubstr("unknown key"),
                          Not(HasSubstr("did you mean"))));
 }
 
