@@ -277,6 +277,8 @@ class FastLioReader {
     decide_lidar_model();
     decide_ouster_extrinsic();
     finish_keys();
+    // What the file names itself is no longer to set.
+    std::erase_if(loaded_.keys_to_set, [this](const std::string& key) { return explicit_key(key); });
     // In the order of the lines they are about (the LiDAR's are decided last).
     std::stable_sort(pending_lines_.begin(), pending_lines_.end(),
                      [](const auto& a, const auto& b) { return a.first < b.first; });
