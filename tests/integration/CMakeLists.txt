@@ -106,3 +106,11 @@ liod_add_test(test_liod_udp_replay SOURCES test_liod_udp_replay.cpp DEPS liod_dr
 target_compile_definitions(test_liod_udp_replay PRIVATE
                            LIOD_UDP_REPLAY_BIN="$<TARGET_FILE:liod-udp-replay>")
 add_dependencies(test_liod_udp_replay liod-udp-replay)
+# liod-config import and the daemon's checks on FAST-LIO2 configuration files.
+if(TARGET liod AND TARGET liod-config)
+  liod_add_test(test_liod_config_tool SOURCES test_liod_config_tool.cpp
+                LABELS integration config TIMEOUT 120)
+  target_compile_definitions(test_liod_config_tool PRIVATE LIOD_BIN="$<TARGET_FILE:liod>"
+                             LIOD_CONFIG_BIN="$<TARGET_FILE:liod-config>")
+  add_dependencies(test_liod_config_tool liod liod-config)
+endif()
