@@ -12,6 +12,9 @@
 # top-level point_filter_num / filter_size_surf live in preprocess:, filter_size_map and
 # cube_side_length in mapping:, max_iteration in update:. extrinsic_T is t_imu_lidar
 # (FAST-LIO2's "LiDAR position in the IMU frame"), extrinsic_R is R_imu_lidar, row-major.
+# FAST-LIO2's common.time_offset_lidar_to_imu is mapping.time_offset with the sign flipped. liod
+# also reads a FAST-LIO2 file as it is (warning for each key it ignores), and
+# `liod-config import FAST_LIO.yaml -o liod.yaml` writes the liod equivalent: config/FASTLIO.md.
 #
 # Sections:
 #   preprocess  what happens to a sweep before the filter sees it

@@ -146,11 +146,16 @@ int run(int argc, char** argv) {
   const std::filesystem::path traj_path = cli.required("trajectory");
   const bool quiet = cli.flag("quiet");
   const std::vector<std::string> overrides = cli.all("set");
-  auto cfg = liod::config::load_config_file(cli.required("config"), overrides);
-  if (!cfg) {
-    std::fprintf(stderr, "liod-replay: %s\n", cfg.error().to_string().c_str());
+  auto loaded = liod::config::load_config_file_with_warnings(cli.required("config"), overrides);
+  if (!loaded) {
+    std::fprintf(stderr, "liod-replay: %s\n", loaded.error().to_string().c_str());
     return 2;
   }
+  // A FAST-LIO2 file's keys that liod ignores (config/FASTLIO.md), once each.
+  for (const std::string& warning : loaded->warnings) {
+    std::fprintf(stderr, "liod-replay: warning: %s\n", warning.c_str());
+  }
+  auto* cfg = &loaded->config;
   std::string input_note;
   const std::filesystem::path imu_input = cli.str("imu-input", "");
   auto source_or = liod::tools::open_input(input, *cfg, input_note, imu_input);

@@ -6,6 +6,8 @@
 /// Layout of the file: top-level sections (`preprocess:`, `mapping:`, `update:`, `init:`, and the
 /// daemon's `lidar:`, `imu:`, `publish:`, `runtime:`), each a mapping of keys; a key's full name is
 /// its dotted path (`mapping.acc_cov`). Missing keys keep their defaults (the struct defaults).
+/// A FAST-LIO2 configuration file is also read (fastlio.hpp, config/FASTLIO.md): its keys are
+/// mapped onto liod's, with warnings for those liod ignores (parse_config_with_warnings).
 ///
 /// Errors: every function returns all problems found, one message each, formatted
 /// `<source>[:<line>]: <key.path> = <value>: <problem>, allowed <what>` where source is the file
