@@ -125,3 +125,11 @@ add_dependencies(test_liod_udp_replay liod-udp-replay)
 # The published covariance against the true error on simulated drives (NEES).
 liod_add_test(test_covariance_consistency SOURCES test_covariance_consistency.cpp
               DEPS liod_core liod_sim liod_publish LABELS integration core TIMEOUT 300)
+# liod-config import and the daemon's checks on FAST-LIO2 configuration files.
+if(TARGET liod AND TARGET liod-config)
+  liod_add_test(test_liod_config_tool SOURCES test_liod_config_tool.cpp
+                LABELS integration config TIMEOUT 120)
+  target_compile_definitions(test_liod_config_tool PRIVATE LIOD_BIN="$<TARGET_FILE:liod>"
+                             LIOD_CONFIG_BIN="$<TARGET_FILE:liod-config>")
+  add_dependencies(test_liod_config_tool liod liod-config)
+endif()
