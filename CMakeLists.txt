@@ -13,6 +13,8 @@ option(LIOD_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
 option(LIOD_NATIVE "Compile with -march=native (the binary then only runs on this CPU)" OFF)
 set(LIOD_SANITIZER "" CACHE STRING "Sanitizers: empty, 'address' (ASan+UBSan) or 'thread' (TSan)")
 set_property(CACHE LIOD_SANITIZER PROPERTY STRINGS "" address thread)
+# What `--version` prints (src/setup/version.cpp.in); tools/package sets it from the package version.
+set(LIOD_VERSION ${PROJECT_VERSION} CACHE STRING "The version the daemon and the tools report")
 
 set(CMAKE_CXX_STANDARD 23)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -72,12 +74,19 @@ function(liod_add_library name)
   liod_configure_target(${name})
 endfunction()
 
+# An installed executable: liod_add_tool(NAME SOURCES ... DEPS ... [COMPONENT daemon]). The install
+# component is the Debian package it goes into (tools/package): `daemon` -> liod (what a robot
+# runs), the default `tools` -> liod-tools (simulation, evaluation, replay; may need cairo).
 function(liod_add_tool name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "" "COMPONENT" "SOURCES;DEPS" ${ARGN})
+  if(NOT ARG_COMPONENT)
+    set(ARG_COMPONENT tools)
+  endif()
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS})
   liod_configure_target(${name})
-  install(TARGETS ${name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  install(TARGETS ${name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT ${ARG_COMPONENT})
+  set_property(GLOBAL APPEND PROPERTY LIOD_INSTALLED_TOOLS ${name})
 endfunction()
 
 add_subdirectory(src)
@@ -85,10 +94,10 @@ add_subdirectory(drivers)
 add_subdirectory(tools)
 
 # Installation: binaries (liod_add_tool), the systemd unit, the configuration in /etc/liod (the
-# daemon's default path) and the example configurations; `cpack -G DEB` builds a Debian package.
-# The daemon's default configuration is /etc/liod/liod.yaml and the unit names the binary's
-# installed path, so the default prefix is /usr (as a Debian package installs it), the same for
-# `cmake --install` and `cpack -G DEB`; -DCMAKE_INSTALL_PREFIX=... still overrides.
+# daemon's default path: liod.yaml and the Cyclone DDS configuration the unit names) and the
+# example configurations. The default prefix is /usr (as the Debian package installs it) and the
+# unit names the binary's installed path; -DCMAKE_INSTALL_PREFIX=... still overrides. Components:
+# `daemon` (package liod) and `tools` (package liod-tools); tools/package builds both packages.
 set(LIOD_INSTALL_BINDIR ${CMAKE_INSTALL_FULL_BINDIR})
 if(CMAKE_INSTALL_PREFIX STREQUAL "/usr")
   set(LIOD_INSTALL_CONFDIR /etc/liod)
@@ -96,23 +105,14 @@ else()
   set(LIOD_INSTALL_CONFDIR ${CMAKE_INSTALL_FULL_SYSCONFDIR}/liod)
 endif()
 configure_file(systemd/liod.service.in ${PROJECT_BINARY_DIR}/systemd/liod.service @ONLY)
-install(FILES ${PROJECT_BINARY_DIR}/systemd/liod.service DESTINATION lib/systemd/system)
-install(FILES config/liod.yaml DESTINATION ${LIOD_INSTALL_CONFDIR})
+install(FILES ${PROJECT_BINARY_DIR}/systemd/liod.service DESTINATION lib/systemd/system
+        COMPONENT daemon)
+install(FILES config/liod.yaml config/cyclonedds.xml DESTINATION ${LIOD_INSTALL_CONFDIR}
+        COMPONENT daemon)
 install(FILES config/liod.yaml config/ouster.yaml config/sim-os1-64.yaml config/vlp16-xsens.yaml
               config/vlp16-can.yaml config/mid360.yaml config/xt32-can.yaml
-        DESTINATION ${CMAKE_INSTALL_DATADIR}/liod/config)
-install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
-set(CPACK_PACKAGE_NAME liod)
-set(CPACK_PACKAGE_CONTACT "liod maintainers <liod@localhost>")
-set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "LiDAR-inertial odometry daemon (ROS 2 compatible DDS output)")
-set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
-set(CPACK_DEBIAN_PACKAGE_SECTION science)
-set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
-set(CPACK_PACKAGING_INSTALL_PREFIX ${CMAKE_INSTALL_PREFIX})
-# The configuration is a conffile: upgrades keep the user's edits.
-file(WRITE ${PROJECT_BINARY_DIR}/debian/conffiles "${LIOD_INSTALL_CONFDIR}/liod.yaml\n")
-set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA ${PROJECT_BINARY_DIR}/debian/conffiles)
-include(CPack)
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/liod/config COMPONENT daemon)
+install(FILES README.md DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/liod COMPONENT daemon)
 
 if(LIOD_BUILD_TESTS)
   enable_testing()

@@ -19,7 +19,9 @@
 #include "liod/drivers/sensor/lidar_stream.hpp"
 #include "liod/setup/cli.hpp"
 #include "liod/setup/sensor_setup.hpp"
+#include "liod/setup/version.hpp"
 #include "pipeline.hpp"
+#include "unit_drop_in.hpp"
 
 namespace {
 
@@ -34,10 +36,15 @@ constexpr const char* kHelp = R"(liod: LiDAR-inertial odometry daemon
 Usage: liod [--config FILE] [--set key.path=value ...]
        liod --check-config FILE [--set ...]   validate FILE (and the sensor files it names), exit 0 / 2
        liod --print-config [--config FILE] [--set ...]   print the effective configuration
+       liod --print-unit-drop-in [--config FILE] [--set ...]   the systemd drop-in for it
        liod --version | --help
 
   --config FILE   the YAML configuration                         [/etc/liod/liod.yaml]
   --set K=V       override a key after the file (repeatable), e.g. --set lidar.port=7502
+  --print-unit-drop-in   print the liod.service drop-in this configuration needs: the serial /
+                  USB device it opens (the unit has PrivateDevices=yes) and RestrictRealtime=no
+                  for runtime.realtime_priority > 0; install it as
+                  /etc/systemd/system/liod.service.d/liod.conf, then systemctl daemon-reload
 
 Exit status: 0 stopped cleanly; 2 the configuration (or a sensor file it names) is invalid, the
 same for --config and --check-config; 1 a failure at start (a device, a UDP port another process
@@ -136,13 +143,14 @@ std::optional<SignalAction> action_of(int sig) {
 }
 
 int run(int argc, char** argv) {
-  const Cli cli(argc, argv, {"config", "set", "check-config"}, {"help", "version", "print-config"});
+  const Cli cli(argc, argv, {"config", "set", "check-config"},
+                {"help", "version", "print-config", "print-unit-drop-in"});
   if (cli.flag("help")) {
     std::fputs(kHelp, stdout);
     return 0;
   }
   if (cli.flag("version")) {
-    std::printf("liod %s\n", LIOD_VERSION);
+    std::printf("liod %s\n", liod::setup::version());
     return 0;
   }
   const std::vector<std::string> sets = cli.all("set");
@@ -157,13 +165,18 @@ int run(int argc, char** argv) {
   }
   const std::string path = cli.str("config", kDefaultConfig);
   const bool print = cli.flag("print-config");
-  auto cfg = print ? load(path, sets) : load_checked(path, sets);
+  const bool drop_in = cli.flag("print-unit-drop-in");
+  auto cfg = print || drop_in ? load(path, sets) : load_checked(path, sets);
   if (!cfg) {
     std::fprintf(stderr, "liod: %s\n", cfg.error().c_str());
     return 2;
   }
   if (print) {
     std::fputs(liod::config::print_config(*cfg).c_str(), stdout);
+    return 0;
+  }
+  if (drop_in) {
+    std::fputs(liod::app::unit_drop_in(*cfg, path).c_str(), stdout);
     return 0;
   }
 
@@ -182,7 +195,8 @@ int run(int argc, char** argv) {
   if (std::uint64_t usec = 0; sd_watchdog_enabled(0, &usec) > 0) {
     hooks.watchdog_interval_ns = static_cast<std::int64_t>(usec) * 1000 / 2;
   }
-  log_line(LogLevel::kInfo, std::string("liod ") + LIOD_VERSION + " starting with " + path);
+  log_line(LogLevel::kInfo,
+           std::string("liod ") + liod::setup::version() + " starting with " + path);
   auto pipeline = liod::app::Pipeline::create(*cfg, hooks);
   if (!pipeline) {
     log_line(LogLevel::kError, pipeline.error());

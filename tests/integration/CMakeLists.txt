@@ -80,7 +80,9 @@ if(TARGET liod)
                              LIOD_INSTALL_PREFIX="${CMAKE_INSTALL_PREFIX}"
                              LIOD_INSTALL_BINDIR="${LIOD_INSTALL_BINDIR}"
                              LIOD_INSTALL_CONFDIR="${LIOD_INSTALL_CONFDIR}")
-  add_dependencies(test_install liod liod-replay liod-sim liod-echo liod-decode)
+  # cmake --install needs every installed binary built.
+  get_property(liod_installed_tools GLOBAL PROPERTY LIOD_INSTALLED_TOOLS)
+  add_dependencies(test_install ${liod_installed_tools})
 endif()
 # External IMUs (candump / Xbus logs) through liod-replay, and the daemon with an Xsens on a pty.
 liod_add_test(test_external_imu SOURCES test_external_imu.cpp
@@ -106,3 +108,24 @@ liod_add_test(test_liod_udp_replay SOURCES test_liod_udp_replay.cpp DEPS liod_dr
 target_compile_definitions(test_liod_udp_replay PRIVATE
                            LIOD_UDP_REPLAY_BIN="$<TARGET_FILE:liod-udp-replay>")
 add_dependencies(test_liod_udp_replay liod-udp-replay)
+# The daemon under liod.service's system-call filter (seccomp_exec loads it as systemd would).
+if(TARGET liod)
+  pkg_check_modules(LIBSECCOMP IMPORTED_TARGET libseccomp)
+  if(LIBSECCOMP_FOUND)
+    add_executable(seccomp_exec seccomp_exec.cpp)
+    target_link_libraries(seccomp_exec PRIVATE PkgConfig::LIBSECCOMP)
+    liod_configure_target(seccomp_exec)
+    liod_add_test(test_unit_seccomp SOURCES test_unit_seccomp.cpp
+                  LABELS integration daemon TIMEOUT 300)
+    target_compile_definitions(test_unit_seccomp PRIVATE
+                               LIOD_SECCOMP_EXEC="$<TARGET_FILE:seccomp_exec>"
+                               LIOD_UNIT_FILE="${PROJECT_BINARY_DIR}/systemd/liod.service"
+                               LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
+                               LIOD_UDP_REPLAY_BIN="$<TARGET_FILE:liod-udp-replay>"
+                               LIOD_BIN="$<TARGET_FILE:liod>")
+    add_dependencies(test_unit_seccomp seccomp_exec liod liod-sim liod-udp-replay)
+  else()
+    message(WARNING "libseccomp not found (tools/install-deps installs libseccomp-dev): "
+                    "test_unit_seccomp is not built")
+  endif()
+endif()

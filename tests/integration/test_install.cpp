@@ -1,6 +1,7 @@
 // Installation as a package does it: the unit file passes `systemd-analyze verify` (and a broken
-// one does not), `cmake --install` places the binaries, /etc/liod/liod.yaml and the unit, and the
-// installed daemon validates the installed example configuration.
+// one does not), `cmake --install` places the binaries, /etc/liod/liod.yaml, cyclonedds.xml and
+// the unit, and the installed daemon validates the installed example configuration. The Debian
+// packages themselves are built and installed in a chroot by tools/package-test.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -38,7 +39,9 @@ TEST_F(Install, UnitFileVerifiesAndABrokenOneDoesNot) {
   ASSERT_FALSE(unit.empty());
   for (const char* key :
        {"Type=notify", "WatchdogSec=", "Restart=on-failure", "DynamicUser=yes",
-        "ProtectSystem=strict", "ConfigurationDirectory=liod", "StateDirectory=liod"}) {
+        "ProtectSystem=strict", "ConfigurationDirectory=liod", "StateDirectory=liod",
+        "PrivateDevices=yes", "SystemCallFilter=@system-service",
+        "Environment=CYCLONEDDS_URI=file://" LIOD_INSTALL_CONFDIR "/cyclonedds.xml"}) {
     EXPECT_NE(unit.find(key), std::string::npos) << key;
   }
   const std::string installed = std::string(LIOD_INSTALL_BINDIR) + "/liod";
@@ -47,14 +50,15 @@ TEST_F(Install, UnitFileVerifiesAndABrokenOneDoesNot) {
   }
   const fs::path good = dir_ / "liod.service";
   std::ofstream(good) << unit;
-  EXPECT_EQ(sh("systemd-analyze verify " + good.string(), dir_ / "verify.log"), 0)
+  // --man=no: Documentation=man:liod(1) is installed by the package (tools/package), not here.
+  EXPECT_EQ(sh("systemd-analyze verify --man=no " + good.string(), dir_ / "verify.log"), 0)
       << slurp(dir_ / "verify.log");
   std::string broken = unit;
   broken.replace(broken.find("Type=notify"), 11, "Type=notifyy");
   broken.replace(broken.find("Restart=on-failure"), 18, "Restart=sometimes");
   const fs::path bad = dir_ / "liod-broken.service";
   std::ofstream(bad) << broken;
-  sh("systemd-analyze verify " + bad.string(), dir_ / "verify_bad.log");
+  sh("systemd-analyze verify --man=no " + bad.string(), dir_ / "verify_bad.log");
   const std::string log = slurp(dir_ / "verify_bad.log");
   EXPECT_NE(log.find("notifyy"), std::string::npos) << log;
 }
@@ -71,6 +75,7 @@ TEST_F(Install, CmakeInstallPlacesEverything) {
   }
   const fs::path conf = dir_.string() + LIOD_INSTALL_CONFDIR + "/liod.yaml";
   ASSERT_TRUE(fs::exists(conf)) << conf;
+  EXPECT_TRUE(fs::exists(dir_.string() + LIOD_INSTALL_CONFDIR + "/cyclonedds.xml"));
   // The installed daemon runs and rejects a config whose sensor file is missing, naming it.
   EXPECT_EQ(sh((root / "bin/liod").string() + " --version", dir_ / "v.log"), 0);
   EXPECT_NE(slurp(dir_ / "v.log").find("liod 0."), std::string::npos);

@@ -17,6 +17,7 @@
 namespace {
 
 constexpr const char* kUsage =
+    "liod-echo: print or record liod's odometry from DDS\n\n"
     "usage: liod-echo [--topic /liod/odometry] [--domain N] [--count N] [--timeout S]\n"
     "                 [--tum OUT.tum] [--quiet]\n"
     "Subscribes to nav_msgs/Odometry on a ROS 2 topic (DDS topic rt/<topic>, reliable, volatile)\n"

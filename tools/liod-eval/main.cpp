@@ -29,7 +29,9 @@ constexpr int kExitUsage = 2;
 /// Largest accepted --max-dt [s].
 constexpr double kMaxMaxDt_s = 3600.0;
 
-constexpr const char* kUsage = R"(usage: liod-eval --gt GT --est EST [options]
+constexpr const char* kUsage = R"(liod-eval: trajectory error of an estimate against ground truth
+
+usage: liod-eval --gt GT --est EST [options]
 
 Compares an estimated trajectory with ground truth: associates every estimate pose with the
 ground truth interpolated at its time, aligns the estimate (Umeyama, SE(3) or Sim(3) with

@@ -3,16 +3,21 @@
 /// A small command-line parser for liod's tools: `--name value` and `--name=value` options, flags,
 /// typed getters with range checks, and messages that name the option, the value and what is
 /// allowed. Errors are reported through CliError (exit code 2 by convention); ToolFailure ends a
-/// tool with another exit status.
+/// tool with another exit status. Every tool answers `--version` ("<tool> <version>", exit 0)
+/// unless it declares a "version" flag of its own.
 
 #include <charconv>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <set>
 #include <stdexcept>
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include "liod/setup/version.hpp"
 
 namespace liod::setup {
 
@@ -45,6 +50,9 @@ class Cli {
         value = name.substr(eq + 1);
         name = name.substr(0, eq);
         has_value = true;
+      }
+      if (name == "version" && !has_value && !flags_.contains(name) && !options.contains(name)) {
+        print_version_and_exit(argv[0]);
       }
       if (flags_.contains(name)) {
         if (has_value) throw CliError("--" + name + " takes no value");
@@ -138,6 +146,14 @@ class Cli {
   }
 
  private:
+  [[noreturn]] static void print_version_and_exit(const char* argv0) {
+    const std::string_view path = argv0 == nullptr ? "liod" : argv0;
+    const auto slash = path.rfind('/');
+    const std::string_view name = slash == std::string_view::npos ? path : path.substr(slash + 1);
+    std::printf("%.*s %s\n", static_cast<int>(name.size()), name.data(), version());
+    std::exit(0);
+  }
+
   static std::string num(double v) {
     char buf[32];
     const auto r = std::to_chars(buf, buf + sizeof(buf), v);
