@@ -21,7 +21,9 @@ constexpr int kExitFailure = 1;
 constexpr int kExitUsage = 2;
 
 constexpr const char* kUsage =
-    R"(usage: liod-config import FILE [-o OUT] [--set key.path=value ...] [--force]
+    R"(liod-config: turn a FAST-LIO2 configuration file into a liod one
+
+usage: liod-config import FILE [-o OUT] [--set key.path=value ...] [--force]
 
 import   Reads FILE, a FAST-LIO2 configuration (hku-mars/FAST_LIO config/*.yaml, ROS 1 or ROS 2
          layout, launch-file parameters such as point_filter_num at the top level) or a liod
