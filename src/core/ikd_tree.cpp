@@ -1363,6 +1363,11 @@ std::size_t IkdTree::add_points(std::span<const Point> points, bool downsample) 
   return added;
 }
 
+void IkdTree::reserve_insert_scratch(std::size_t points) {
+  reserve_scratch(impl_->plain_buf, points);
+  reserve_scratch(impl_->full_buf, points);
+}
+
 std::size_t IkdTree::add_points_downsampled(std::span<const Point> points, const KnnHints& hints) {
   Impl& m = *impl_;
   const std::size_t n = points.size();

@@ -309,7 +309,12 @@ struct Odometry::Impl {
   void insert_into_map(OdometryResult& r, bool have_hints, std::uint64_t map_version) {
     if (config.map.deterministic_rebuild) map.sync_rebuild();
     r.health.map_moved = trim_local_map(x.p_world_imu);
-    if (map.size() > 0 && !moved_since_insert()) return;
+    if (map.size() > 0 && !moved_since_insert()) {
+      // Not inserted (at rest); the insert's buffers are kept at this scan's size so that the
+      // first insert once the robot moves does not allocate.
+      map.reserve_insert_scratch(world.size());
+      return;
+    }
     inserted_R = x.R_world_imu;
     inserted_p = x.p_world_imu;
     if (!have_hints) {

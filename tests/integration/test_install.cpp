@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <sstream>
 #include <string>
 
 #include "integration/process_helpers.hpp"
@@ -63,6 +64,47 @@ TEST_F(Install, UnitFileVerifiesAndABrokenOneDoesNot) {
   EXPECT_NE(log.find("notifyy"), std::string::npos) << log;
 }
 
+// `systemd-analyze security` (offline: no systemd as PID 1 here) rates the unit's exposure from
+// its hardening settings: 10 is none, the target is 2.0 or below. A unit without the system-call
+// filter and the device policy rates worse, so the figure follows the settings.
+double exposure(const std::string& log) {
+  const std::string marker = "Overall exposure level for ";
+  const auto at = log.find(marker);
+  if (at == std::string::npos) return -1.0;
+  const auto colon = log.find(": ", at);
+  return colon == std::string::npos ? -1.0 : std::strtod(log.c_str() + colon + 2, nullptr);
+}
+
+TEST_F(Install, UnitExposureIsAtMostTwo) {
+  const fs::path unit = dir_ / "liod.service";
+  std::ofstream(unit) << slurp(LIOD_UNIT_FILE);
+  const int rc = sh("systemd-analyze security --offline=yes --no-pager " + unit.string(),
+                    dir_ / "security.log");
+  const std::string log = slurp(dir_ / "security.log");
+  if (log.find("Overall exposure level") == std::string::npos &&
+      log.find("--offline") != std::string::npos) {
+    GTEST_SKIP() << "SKIPPED: this systemd-analyze has no --offline security check: " << log;
+  }
+  const double level = exposure(log);
+  ASSERT_GE(level, 0.0) << "rc " << rc << "\n" << log;
+  EXPECT_LE(level, 2.0) << log;
+  // The same unit with five of its settings commented out.
+  std::istringstream lines(slurp(LIOD_UNIT_FILE));
+  std::string weaker;
+  for (std::string line; std::getline(lines, line);) {
+    for (const char* key : {"SystemCallFilter=", "PrivateDevices=yes", "ProtectKernelLogs=yes",
+                            "ProtectClock=yes", "ProtectProc=invisible"}) {
+      if (line.starts_with(key)) line = "# " + line;
+    }
+    weaker += line + "\n";
+  }
+  const fs::path weak = dir_ / "liod-weak.service";
+  std::ofstream(weak) << weaker;
+  sh("systemd-analyze security --offline=yes --no-pager " + weak.string(), dir_ / "weak.log");
+  const double weak_level = exposure(slurp(dir_ / "weak.log"));
+  EXPECT_GT(weak_level, level + 0.5) << slurp(dir_ / "weak.log");
+}
+
 TEST_F(Install, CmakeInstallPlacesEverything) {
   ASSERT_EQ(sh("DESTDIR=" + dir_.string() + " cmake --install " + LIOD_BUILD_DIR, dir_ / "i.log"),
             0)
@@ -70,7 +112,7 @@ TEST_F(Install, CmakeInstallPlacesEverything) {
   const fs::path root = dir_.string() + LIOD_INSTALL_PREFIX;
   for (const char* f :
        {"bin/liod", "bin/liod-replay", "bin/liod-sim", "bin/liod-echo", "bin/liod-decode",
-        "lib/systemd/system/liod.service", "share/liod/config/ouster.yaml"}) {
+        "bin/liod-config", "lib/systemd/system/liod.service", "share/liod/config/ouster.yaml"}) {
     EXPECT_TRUE(fs::exists(root / f)) << f;
   }
   const fs::path conf = dir_.string() + LIOD_INSTALL_CONFDIR + "/liod.yaml";

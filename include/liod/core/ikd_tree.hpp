@@ -166,6 +166,10 @@ class IkdTree {
   /// by downsampled inserts. Hints whose tree_version differs from version(), or whose spans do
   /// not match points, are ignored (full path for every point). Returns the points added.
   std::size_t add_points_downsampled(std::span<const Point> points, const KnnHints& hints);
+  /// Grows add_points_downsampled's scratch buffers for a batch of `points` points now (to their
+  /// usual high-water mark), so that the first insert after a while without inserts (a robot at
+  /// rest) does not allocate. Allocates only when the buffers are smaller.
+  void reserve_insert_scratch(std::size_t points);
 
   /// Changes whenever the set of valid points changes (insert, delete, build); rebuilds keep it.
   std::uint64_t version() const;

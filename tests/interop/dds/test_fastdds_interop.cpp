@@ -459,8 +459,9 @@ TEST_F(FastDdsInterop, RosDiscoveryInfoNamesNodeLiodWithItsWriters) {
   EXPECT_EQ(std::string(node.node_name().c_str()), "liod");
   EXPECT_EQ(std::string(node.node_namespace().c_str()), "/");
   EXPECT_TRUE(node.reader_gid_seq().empty());
-  // odometry, IMU-rate odometry, tf, diagnostics: writers of liod's participant (GUID prefix).
-  ASSERT_EQ(node.writer_gid_seq().size(), 4U);
+  // odometry, IMU-rate odometry, tf, tf_static, diagnostics: writers of liod's participant (GUID
+  // prefix).
+  ASSERT_EQ(node.writer_gid_seq().size(), 5U);
   for (const auto& w : node.writer_gid_seq()) {
     EXPECT_TRUE(std::equal(ours.begin(), ours.begin() + 12, w.data().begin()));
     EXPECT_FALSE(std::equal(ours.begin(), ours.end(), w.data().begin()));

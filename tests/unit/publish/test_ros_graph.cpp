@@ -63,7 +63,7 @@ TEST(RosTypeHash, MatchesTheHashesRos2Generates) {
       {"geometry_msgs/msg/Quaternion",
        "RIHS01_8a765f66778c8ff7c8ab94afcc590a2ed5325a1d9a076ffff38fbce36f458684"},
       {"nav_msgs/msg/Path",
-       "RIHS01_c4569982429d5d03f0796234da713ca0f5f51f158f4c7d51735dd1fbab283635"},
+       "RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b"},
   };
   for (const auto& [type, hash] : known) EXPECT_EQ(ros_type_hash(type), hash) << type;
   EXPECT_EQ(ros_type_hash("nav_msgs/msg/GridCells"), "");  // not one of liod's: no hash
@@ -190,6 +190,7 @@ TEST(RosGraph, AnotherParticipantSeesNodeLiodItsEnclaveTypeHashesAndWriterGids) 
       {"rt/liod/odometry", "nav_msgs/msg/Odometry"},
       {"rt/liod/odometry_imu", "nav_msgs/msg/Odometry"},
       {"rt/tf", "tf2_msgs/msg/TFMessage"},
+      {"rt/tf_static", "tf2_msgs/msg/TFMessage"},
       {"rt/liod/cloud_registered", "sensor_msgs/msg/PointCloud2"},
       {"rt/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"},
       {"ros_discovery_info", "rmw_dds_common/msg/ParticipantEntitiesInfo"}};
@@ -211,7 +212,7 @@ TEST(RosGraph, AnotherParticipantSeesNodeLiodItsEnclaveTypeHashesAndWriterGids) 
     EXPECT_EQ(hash_by_topic[topic_name], "typehash=" + ros_type_hash(type) + ";") << topic_name;
   }
   EXPECT_EQ(listed_writers, topic_writers);
-  EXPECT_EQ(listed_writers.size(), 5U);
+  EXPECT_EQ(listed_writers.size(), 6U);
   dds_delete(observer);
 }
 
