@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "liod/sim/trajectory.hpp"
+#include "smootherstep.hpp"
 
 namespace liod::sim {
 
@@ -21,22 +22,10 @@ namespace {
 constexpr double kPi = std::numbers::pi;
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
 
-/// Quintic smoothstep S(x) = 10x^3 - 15x^4 + 6x^5 on [0, 1] (clamped): zero first and second
-/// derivatives at both ends. S'(1/2) = 15/8 is its peak slope.
-double smootherstep(double x) {
-  x = std::clamp(x, 0.0, 1.0);
-  return x * x * x * (10.0 + x * (-15.0 + 6.0 * x));
-}
-double smootherstep_slope(double x) {
-  if (x <= 0.0 || x >= 1.0) return 0.0;
-  return 30.0 * x * x * (1.0 - x) * (1.0 - x);
-}
-/// Integral of S from 0 to x, for x in [0, 1].
-double smootherstep_integral(double x) {
-  x = std::clamp(x, 0.0, 1.0);
-  return x * x * x * x * (2.5 + x * (-3.0 + x));
-}
-constexpr double kSmootherstepPeakSlope = 1.875;
+using detail::kSmootherstepPeakSlope;
+using detail::smootherstep;
+using detail::smootherstep_integral;
+using detail::smootherstep_slope;
 
 Eigen::Quaterniond from_yaw_pitch_roll(double yaw_rad, double pitch_rad, double roll_rad) {
   return Eigen::Quaterniond(Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()) *
@@ -248,7 +237,48 @@ constexpr double kDrivePitchPerAccel = 0.008;  ///< body pitch per longitudinal 
 constexpr double kDriveRollPerAccel = 0.010;   ///< body roll per lateral accel [rad/(m/s^2)]
 constexpr double kDrivePivotBelowSensorM = 1.3;  ///< body roll/pitch centre below the sensor [m]
 
-Trajectory make_drive(std::uint64_t seed, double duration_s) {
+/// A car body on a planar path driven with a speed profile: heading along the path, pitch from
+/// braking and accelerating, roll from cornering, small road vibration faded in with speed.
+class DriveBody {
+ public:
+  DriveBody(const PlanarPath& path, const SpeedProfile& speed, std::mt19937_64& rng)
+      : path_(path),
+        speed_(speed),
+        vib_phase_z_(uniform(rng, 0.0, kTwoPi)),
+        vib_phase_p_(uniform(rng, 0.0, kTwoPi)),
+        vib_phase_r_(uniform(rng, 0.0, kTwoPi)) {}
+
+  Pose operator()(double t_s) const {
+    const SpeedProfile::State st = speed_.at(t_s);
+    const PlanarPath::Point pt = path_.at(st.s_m);
+    const double a_lat = st.v_mps * st.v_mps * pt.curvature_per_m;
+    const double fade = st.v_mps * st.v_mps / (st.v_mps * st.v_mps + 9.0);
+    const double z_vib = fade * (0.0015 * std::sin(kTwoPi * 1.3 * t_s + vib_phase_z_) +
+                                 0.0008 * std::sin(kTwoPi * 2.9 * t_s + vib_phase_z_ * 1.7));
+    const double pitch = -kDrivePitchPerAccel * st.a_mps2 +
+                         fade * 0.0008 * std::sin(kTwoPi * 1.1 * t_s + vib_phase_p_);
+    const double roll =
+        kDriveRollPerAccel * a_lat + fade * 0.0008 * std::sin(kTwoPi * 0.9 * t_s + vib_phase_r_);
+    Pose pose;
+    pose.q = from_yaw_pitch_roll(pt.heading_rad, pitch, roll);
+    // The body tilts about a centre below the sensor, which moves the sensor slightly.
+    const Eigen::Vector3d pivot(0.0, 0.0, kDrivePivotBelowSensorM);
+    const Eigen::Vector3d tilt_offset =
+        Eigen::AngleAxisd(pt.heading_rad, Eigen::Vector3d::UnitZ()) *
+        (from_yaw_pitch_roll(0.0, pitch, roll) * pivot - pivot);
+    pose.p = Eigen::Vector3d(pt.xy.x(), pt.xy.y(), z_vib) + tilt_offset;
+    return pose;
+  }
+
+ private:
+  const PlanarPath& path_;
+  const SpeedProfile& speed_;
+  double vib_phase_z_;
+  double vib_phase_p_;
+  double vib_phase_r_;
+};
+
+Trajectory make_drive(std::uint64_t seed, double duration_s, double speed_mps) {
   std::mt19937_64 rng(seed);
   PlanarPath path;
   SpeedProfile speed;
@@ -258,7 +288,8 @@ Trajectory make_drive(std::uint64_t seed, double duration_s) {
   const double horizon_s = duration_s + 5.0;
   while (speed.end_s() < horizon_s) {
     const double run_m = uniform(rng, kDriveMinRunM, kDriveMaxRunM);
-    const double v_cap = uniform(rng, 9.0, 12.0);
+    const double v_drawn = uniform(rng, 9.0, 12.0);
+    const double v_cap = speed_mps > 0.0 ? speed_mps : v_drawn;
     const double v_turn = uniform(rng, 3.0, 4.5);
     // Peak yaw rate of the turn is v * pi / L for a 90 degree turn with the cosine profile.
     const double turn_m = kPi * v_turn / kDriveYawRatePeakRadps;
@@ -289,31 +320,33 @@ Trajectory make_drive(std::uint64_t seed, double duration_s) {
   path.add_straight(1e4);  // runs on at constant speed if the profile is exceeded
 
   // Small road vibration, faded in with speed so the car is still at rest at the start.
-  const double vib_phase_z = uniform(rng, 0.0, kTwoPi);
-  const double vib_phase_p = uniform(rng, 0.0, kTwoPi);
-  const double vib_phase_r = uniform(rng, 0.0, kTwoPi);
-  auto pose_at = [&](double t_s) {
-    const SpeedProfile::State st = speed.at(t_s);
-    const PlanarPath::Point pt = path.at(st.s_m);
-    const double a_lat = st.v_mps * st.v_mps * pt.curvature_per_m;
-    const double fade = st.v_mps * st.v_mps / (st.v_mps * st.v_mps + 9.0);
-    const double z_vib = fade * (0.0015 * std::sin(kTwoPi * 1.3 * t_s + vib_phase_z) +
-                                 0.0008 * std::sin(kTwoPi * 2.9 * t_s + vib_phase_z * 1.7));
-    const double pitch = -kDrivePitchPerAccel * st.a_mps2 +
-                         fade * 0.0008 * std::sin(kTwoPi * 1.1 * t_s + vib_phase_p);
-    const double roll =
-        kDriveRollPerAccel * a_lat + fade * 0.0008 * std::sin(kTwoPi * 0.9 * t_s + vib_phase_r);
-    Pose pose;
-    pose.q = from_yaw_pitch_roll(pt.heading_rad, pitch, roll);
-    // The body tilts about a centre below the sensor, which moves the sensor slightly.
-    const Eigen::Vector3d pivot(0.0, 0.0, kDrivePivotBelowSensorM);
-    const Eigen::Vector3d tilt_offset =
-        Eigen::AngleAxisd(pt.heading_rad, Eigen::Vector3d::UnitZ()) *
-        (from_yaw_pitch_roll(0.0, pitch, roll) * pivot - pivot);
-    pose.p = Eigen::Vector3d(pt.xy.x(), pt.xy.y(), z_vib) + tilt_offset;
-    return pose;
-  };
-  return spline_from_function(duration_s, kDriveKnotS, pose_at);
+  const DriveBody body(path, speed, rng);
+  return spline_from_function(duration_s, kDriveKnotS, body);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Highway: accelerate from rest to the cruise speed (peak 2.5 m/s^2), then cruise on a path of
+// long straights and gentle curves (3-10 degrees over 250-500 m).
+
+constexpr double kHighwayAccelPeakMps2 = 2.5;
+constexpr double kHighwayDefaultSpeedMps = 27.0;
+
+Trajectory make_highway(std::uint64_t seed, double duration_s, double speed_mps) {
+  std::mt19937_64 rng(seed);
+  const double v = speed_mps > 0.0 ? speed_mps : kHighwayDefaultSpeedMps;
+  SpeedProfile speed;
+  speed.add_transition(0.0, v, kHighwayAccelPeakMps2);
+  PlanarPath path;
+  path.add_straight(uniform(rng, 300.0, 500.0));
+  const double needed_m = v * (duration_s + 5.0) + 100.0;
+  while (path.length_m() < needed_m) {
+    const double sign = uniform(rng, 0.0, 1.0) < 0.5 ? 1.0 : -1.0;
+    path.add_turn(uniform(rng, 250.0, 500.0), sign * uniform(rng, 3.0, 10.0) * kPi / 180.0);
+    path.add_straight(uniform(rng, 200.0, 600.0));
+  }
+  path.add_straight(1e4);
+  const DriveBody body(path, speed, rng);
+  return spline_from_function(duration_s, kDriveKnotS, body);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -327,10 +360,11 @@ constexpr double kWalkStepM = 0.7;  ///< step length: head bob at v / step (~2 H
 constexpr double kWalkRampS = 2.0;
 constexpr double kWalkGridS = 1e-3;
 
-Trajectory make_walk(std::uint64_t seed, double duration_s) {
+Trajectory make_walk(std::uint64_t seed, double duration_s, double speed_mps) {
   std::mt19937_64 rng(seed);
   const double side = uniform(rng, 0.0, 1.0) < 0.5 ? 1.0 : -1.0;
-  const double v_nominal = uniform(rng, 1.3, 1.5);
+  const double v_drawn = uniform(rng, 1.3, 1.5);
+  const double v_nominal = speed_mps > 0.0 ? speed_mps : v_drawn;
   const double phase_v1 = uniform(rng, 0.0, kTwoPi);
   const double phase_v2 = uniform(rng, 0.0, kTwoPi);
   const double phase_look = uniform(rng, 0.0, kTwoPi);
@@ -453,6 +487,8 @@ bool parse_motion_kind(std::string_view name, MotionKind& out) {
     out = MotionKind::kWalk;
   } else if (name == "handheld") {
     out = MotionKind::kHandheld;
+  } else if (name == "highway") {
+    out = MotionKind::kHighway;
   } else {
     return false;
   }
@@ -467,6 +503,8 @@ std::string_view motion_kind_name(MotionKind kind) {
       return "walk";
     case MotionKind::kHandheld:
       return "handheld";
+    case MotionKind::kHighway:
+      return "highway";
   }
   return "unknown";
 }
@@ -474,15 +512,19 @@ std::string_view motion_kind_name(MotionKind kind) {
 Trajectory make_motion(const MotionConfig& config) {
   const double duration_s =
       std::isfinite(config.duration_s) && config.duration_s > 0.0 ? config.duration_s : 1.0;
+  const double speed =
+      std::isfinite(config.speed_mps) && config.speed_mps > 0.0 ? config.speed_mps : 0.0;
   switch (config.kind) {
     case MotionKind::kDrive:
-      return make_drive(config.seed, duration_s);
+      return make_drive(config.seed, duration_s, speed);
     case MotionKind::kWalk:
-      return make_walk(config.seed, duration_s);
+      return make_walk(config.seed, duration_s, speed);
     case MotionKind::kHandheld:
       return make_handheld(config.seed, duration_s);
+    case MotionKind::kHighway:
+      return make_highway(config.seed, duration_s, speed);
   }
-  return make_drive(config.seed, duration_s);
+  return make_drive(config.seed, duration_s, speed);
 }
 
 }  // namespace liod::sim

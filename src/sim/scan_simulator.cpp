@@ -1,5 +1,6 @@
 #include "liod/sim/scan_simulator.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -53,6 +54,68 @@ Eigen::Vector3d livox_direction(const LidarModel& m, std::uint64_t n, double t_s
   return {std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el)};
 }
 
+/// Salt of the foliage's per-ray random stream (kept apart from the noise stream, so the static
+/// returns are the same with and without foliage).
+constexpr std::uint64_t kFoliageSalt = 0x464F4C49414745ULL;  // "FOLIAGE"
+
+/// Axis-aligned box with a slab test, for culling agents per sweep.
+struct SweptBounds {
+  Eigen::Vector3d min = Eigen::Vector3d::Constant(1e300);
+  Eigen::Vector3d max = Eigen::Vector3d::Constant(-1e300);
+
+  void extend(const Eigen::Vector3d& p) {
+    min = min.cwiseMin(p);
+    max = max.cwiseMax(p);
+  }
+  bool empty() const { return (max.array() < min.array()).any(); }
+  /// True when the ray meets the box within (t_min, t_max).
+  bool hit(const Ray& ray, double t_min, double t_max) const {
+    for (int i = 0; i < 3; ++i) {
+      const double d = ray.direction[i];
+      if (std::abs(d) < 1e-15) {
+        if (ray.origin[i] < min[i] || ray.origin[i] > max[i]) return false;
+        continue;
+      }
+      double t0 = (min[i] - ray.origin[i]) / d;
+      double t1 = (max[i] - ray.origin[i]) / d;
+      if (t0 > t1) std::swap(t0, t1);
+      t_min = std::max(t_min, t0);
+      t_max = std::min(t_max, t1);
+      if (t_min > t_max) return false;
+    }
+    return true;
+  }
+  double distance(const Eigen::Vector3d& p) const {
+    return (p - p.cwiseMax(min).cwiseMin(max)).norm();
+  }
+};
+
+/// Bounds of an agent's primitive over [t0, t1] (sampled every 20 ms, padded for the motion
+/// between samples); empty when it is inactive throughout.
+SweptBounds agent_bounds(const Agent& a, StampNs t0, StampNs t1) {
+  SweptBounds box;
+  const StampNs step = 20'000'000;
+  const double radius = a.half_extents.head<2>().norm();
+  for (StampNs t = t0;; t += step) {
+    const StampNs tc = std::min(t, t1);
+    const Agent::State s = a.state(tc);
+    if (s.active) {
+      const Eigen::Vector3d c = s.T_world_agent.translation();
+      const Eigen::Vector3d e(radius, radius, a.half_extents.z());
+      box.extend(c - e);
+      box.extend(c + e);
+    }
+    if (tc == t1) break;
+  }
+  if (!box.empty()) {
+    // Between samples an agent moves at most speed * step (plus its turn, well inside 0.3 m).
+    const double pad = 0.3 + a.speed_mps * to_seconds(step);
+    box.min.array() -= pad;
+    box.max.array() += pad;
+  }
+  return box;
+}
+
 /// One sweep's ray caster: casts rays given in the model's internal frame from the pose at their
 /// firing time and collects the sweep's points, stats and (when asked) returns.
 class SweepCaster {
@@ -64,9 +127,12 @@ class SweepCaster {
     double range_sigma_m = 0.0;
   };
 
+  /// `effects` may be null (a static world); `labels` (may be null) receives each point's label;
+  /// [start, end] spans the sweep's firing times.
   SweepCaster(const Scene& scene, const Trajectory& trajectory, const ScanSimConfig& config,
               const Limits& limits, std::size_t k, StampNs start, LidarScan& scan,
-              SweepStats& stats, std::vector<RayReturn>* returns)
+              SweepStats& stats, std::vector<RayReturn>* returns, const WorldEffects* effects,
+              std::vector<std::uint8_t>* labels, StampNs end)
       : scene_(scene),
         trajectory_(trajectory),
         config_(config),
@@ -77,7 +143,19 @@ class SweepCaster {
         last_t_(start),
         scan_(scan),
         stats_(stats),
-        returns_(returns) {}
+        returns_(returns),
+        effects_(effects),
+        labels_(labels) {
+    if (effects_ == nullptr) return;
+    // Agents that can be within range during this sweep, with their swept bounds.
+    const Eigen::Vector3d p0 = trajectory_.evaluate(start).p_world;
+    const double reach =
+        limits_.max_range_m + (trajectory_.evaluate(end).p_world - p0).norm() + 2.0;
+    for (std::size_t i = 0; i < effects_->agents.size(); ++i) {
+      const SweptBounds box = agent_bounds(effects_->agents[i], start, end);
+      if (!box.empty() && box.distance(p0) <= reach) candidates_.push_back({i, box});
+    }
+  }
 
   /// Casts one ray fired at `t`; `range_offset_m` is added to the reported range (Ouster beam
   /// origin).
@@ -91,12 +169,19 @@ class SweepCaster {
     Ray ray{T * origin, T.linear() * dir};
     Hit hit;
     const double max_s = limits_.max_range_m - range_offset_m + 4.0 * limits_.range_sigma_m;
-    if (!scene_.intersect(ray, 1e-6, max_s, hit)) {
+    bool found = scene_.intersect(ray, 1e-6, max_s, hit);
+    PointLabel label = PointLabel::kStatic;
+    double leaf_cos = 1.0;
+    if (effects_ != nullptr) {
+      found = cast_effects(ray, t, max_s, ray_index, found, hit, label, leaf_cos);
+    }
+    if (!found) {
       ++stats_.out_of_range;
       return;
     }
     RayRandom rng(config_.seed, k_, ray_index);
-    const double cos_inc = std::abs(hit.normal.dot(ray.direction));
+    const double cos_inc =
+        label == PointLabel::kFoliage ? leaf_cos : std::abs(hit.normal.dot(ray.direction));
     if (cos_inc < 0.02 || rng.uniform() < config_.noise.dropout_probability) {
       ++stats_.dropped_noise;
       return;
@@ -118,7 +203,10 @@ class SweepCaster {
     pt.ring = ring;
     scan_.points.push_back(pt);
     if (returns_ != nullptr) returns_->push_back(RayReturn{group, beam, t, range, pt.intensity});
+    if (labels_ != nullptr) labels_->push_back(static_cast<std::uint8_t>(label));
     ++stats_.returns;
+    if (label == PointLabel::kAgent) ++stats_.agent_returns;
+    if (label == PointLabel::kFoliage) ++stats_.foliage_returns;
   }
 
   /// Time of the sweep's first ray (-1 before any) and of its last (the nominal start before any).
@@ -126,6 +214,51 @@ class SweepCaster {
   [[nodiscard]] StampNs last_t() const { return last_t_; }
 
  private:
+  /// The effects on a ray whose static hit (when `found`) is `hit`: rough ground moves a ground
+  /// hit onto the height field, a nearer agent or foliage return replaces it. Returns whether
+  /// anything was hit; sets the label and, for foliage, the leaf's incidence cosine.
+  bool cast_effects(const Ray& ray, StampNs t, double max_s, std::uint64_t ray_index, bool found,
+                    Hit& hit, PointLabel& label, double& leaf_cos) const {
+    const WorldEffects& fx = *effects_;
+    if (found && fx.rough_ground.enabled() && fx.rough_ground.is_ground(hit.primitive_id)) {
+      hit.distance = fx.rough_ground_hit(ray, hit.distance, hit.normal);
+    }
+    double best = found ? hit.distance : max_s;
+    for (const Candidate& c : candidates_) {
+      if (!c.bounds.hit(ray, 1e-6, best)) continue;
+      Hit h;
+      if (fx.agents[c.index].intersect(ray, t, 1e-6, best, h)) {
+        hit = h;
+        best = h.distance;
+        found = true;
+        label = PointLabel::kAgent;
+      }
+    }
+    if (fx.foliage_volumes.empty()) return found;
+    RayRandom rng(config_.seed ^ kFoliageSalt, k_, ray_index);
+    double cursor = 1e-6;
+    Hit entry;
+    while (cursor < best && fx.foliage.intersect(ray, cursor, best, entry)) {
+      double t_in = 0.0;
+      double t_out = 0.0;
+      if (!fx.foliage_span(entry.primitive_id, ray, cursor, t_in, t_out)) break;
+      const FoliageVolume& v = fx.foliage_volumes[entry.primitive_id];
+      // Beer-Lambert: the free path inside the volume is exponential with mean 1 / extinction.
+      const double depth = -std::log(1.0 - rng.uniform()) / v.extinction_per_m;
+      if (t_in + depth < std::min(t_out, best)) {
+        hit.distance = t_in + depth;
+        hit.reflectivity = v.reflectivity;
+        hit.normal = -ray.direction;
+        hit.primitive_id = entry.primitive_id;
+        leaf_cos = 0.2 + 0.8 * rng.uniform();  // a leaf or blade at a random angle
+        label = PointLabel::kFoliage;
+        return true;
+      }
+      cursor = std::max(t_out, std::nextafter(t_in, 1e300));
+    }
+    return found;
+  }
+
   /// Pose cache: consecutive rays often share a firing time (an Ouster column).
   const Eigen::Isometry3d& pose_at(StampNs t) {
     if (!have_cache_ || t != cached_t_) {
@@ -152,6 +285,13 @@ class SweepCaster {
   LidarScan& scan_;
   SweepStats& stats_;
   std::vector<RayReturn>* returns_;
+  const WorldEffects* effects_ = nullptr;
+  std::vector<std::uint8_t>* labels_ = nullptr;
+  struct Candidate {
+    std::size_t index;
+    SweptBounds bounds;
+  };
+  std::vector<Candidate> candidates_;
   StampNs cached_t_ = -1;
   bool have_cache_ = false;
   Eigen::Isometry3d T_world_internal_ = Eigen::Isometry3d::Identity();
@@ -227,8 +367,9 @@ void cast_livox(const ScanSimConfig& config, std::size_t k, LidarScan& scan, Swe
 
 }  // namespace
 
-ScanSimulator::ScanSimulator(const Scene& scene, const Trajectory& trajectory, ScanSimConfig config)
-    : scene_(scene), trajectory_(trajectory), config_(std::move(config)) {
+ScanSimulator::ScanSimulator(const Scene& scene, const Trajectory& trajectory, ScanSimConfig config,
+                             const WorldEffects* effects)
+    : scene_(scene), trajectory_(trajectory), config_(std::move(config)), effects_(effects) {
   const LidarModel& m = config_.model;
   sweep_period_ns_ = 1e9 / m.frame_rate_hz;
   range_sigma_m_ =
@@ -255,13 +396,20 @@ LidarScan ScanSimulator::sweep(std::size_t k, SweepStats* stats_out) const {
 
 LidarScan ScanSimulator::sweep(std::size_t k, SweepStats* stats_out,
                                std::vector<RayReturn>* returns) const {
+  return sweep(k, stats_out, returns, nullptr);
+}
+
+LidarScan ScanSimulator::sweep(std::size_t k, SweepStats* stats_out,
+                               std::vector<RayReturn>* returns,
+                               std::vector<std::uint8_t>* labels) const {
   LidarScan scan;
   SweepStats stats;
   const StampNs start = sweep_start_ns(k);
+  // A sweep's firings lie in [start, next start] (Livox: its share of the pattern, likewise).
   SweepCaster caster(
       scene_, trajectory_, config_,
       {.min_range_m = min_range_m_, .max_range_m = max_range_m_, .range_sigma_m = range_sigma_m_},
-      k, start, scan, stats, returns);
+      k, start, scan, stats, returns, effects_, labels, sweep_start_ns(k + 1));
   if (config_.model.pattern == LidarPattern::kSpinning) {
     cast_spinning(config_, sweep_period_ns_, k, start, sweep_start_ns(k + 1), scan, caster);
   } else {

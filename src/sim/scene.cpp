@@ -464,6 +464,37 @@ bool Scene::intersect_primitive(std::uint32_t id, const Ray& ray, double t_min, 
   return true;
 }
 
+bool Scene::intersect_one(std::uint32_t id, const Ray& ray, double t_min, double t_max,
+                          Hit& hit) const {
+  if (id >= prims_.size() || !finite(ray.origin) || !finite(ray.direction)) return false;
+  return intersect_primitive(id, ray, t_min, t_max, hit);
+}
+
+namespace {
+
+/// A single primitive's hit with its material, through the matching exact test.
+template <typename Primitive, typename Test>
+bool hit_one(const Primitive& p, const Ray& ray, double t_min, double t_max, Hit& hit, Test test) {
+  double t = 0.0;
+  Eigen::Vector3d normal;
+  if (!test(p, ray, t_min, t_max, t, normal)) return false;
+  hit.distance = t;
+  hit.normal = normal;
+  hit.reflectivity = p.material.reflectivity;
+  return true;
+}
+
+}  // namespace
+
+bool intersect_primitive(const Box& box, const Ray& ray, double t_min, double t_max, Hit& hit) {
+  return hit_one(box, ray, t_min, t_max, hit, hit_box);
+}
+
+bool intersect_primitive(const Cylinder& cylinder, const Ray& ray, double t_min, double t_max,
+                         Hit& hit) {
+  return hit_one(cylinder, ray, t_min, t_max, hit, hit_cylinder);
+}
+
 void Scene::test_primitive(std::uint32_t id, const Ray& ray, double t_min, double& best_t,
                            bool& found, Hit& best) const {
   // Accept a hit at exactly best_t too, so that ties resolve to the lower id in any order.

@@ -11,6 +11,8 @@ double default_clearance(SceneKind kind) {
     case SceneKind::kStreet:
       return 3.0;
     case SceneKind::kField:
+    case SceneKind::kTunnel:
+    case SceneKind::kHighway:
       return 3.0;
     case SceneKind::kRoom:
       return 0.8;
@@ -35,6 +37,15 @@ std::expected<Simulation, std::string> Simulation::create(const SimulationConfig
                            " Hz is out of range: allowed 100 - 1000 Hz");
   }
   if (c.rest_s < 0.0) return std::unexpected("rest period must be >= 0 s");
+  if (c.world.agents < 0 || c.world.agents > 10000) {
+    return std::unexpected("agents must be 0 - 10000");
+  }
+  if (!(c.world.foliage >= 0.0 && c.world.foliage <= 1.0)) {
+    return std::unexpected("foliage density must be in [0, 1]");
+  }
+  if (!(c.world.rough_ground_m >= 0.0 && c.world.rough_ground_m <= 0.5)) {
+    return std::unexpected("rough ground amplitude must be in [0, 0.5] m");
+  }
 
   // Motion, shifted to start at start_ns (after the rest period).
   Trajectory motion;
@@ -77,21 +88,30 @@ std::expected<Simulation, std::string> Simulation::create(const SimulationConfig
 
   // Scene around the path.
   std::vector<Eigen::Vector3d> path;
+  std::vector<StampNs> path_times;
   const StampNs step = from_seconds(0.05);
   Eigen::Vector3d last(1e300, 0.0, 0.0);
   for (StampNs t = sim.trajectory_->start_ns(); t <= sim.trajectory_->end_ns(); t += step) {
     const Eigen::Vector3d p = sim.trajectory_->evaluate(t).p_world;
     if ((p - last).norm() >= 0.25) {
       path.push_back(p);
+      path_times.push_back(t);
       last = p;
     }
   }
   path.push_back(sim.trajectory_->evaluate(sim.trajectory_->end_ns()).p_world);
+  path_times.push_back(sim.trajectory_->end_ns());
   SceneConfig sc;
   sc.kind = c.scene;
   sc.seed = c.seed;
   sc.clearance_m = c.clearance_m >= 0.0 ? c.clearance_m : default_clearance(c.scene);
-  sim.scene_ = std::make_unique<Scene>(generate_scene(sc, path));
+  WorldConfig wc = c.world;
+  wc.start_ns = sim.trajectory_->start_ns();
+  wc.end_ns = sim.trajectory_->end_ns();
+  GeneratedWorld world = generate_world(sc, wc, path, path_times);
+  sim.scene_ = std::make_unique<Scene>(std::move(world.scene));
+  sim.effects_ = std::make_unique<WorldEffects>(std::move(world.effects));
+  sim.features_ = std::move(world.features);
 
   // Sensors: the first sweep starts with the sequence.
   ScanSimConfig lc;
@@ -100,7 +120,8 @@ std::expected<Simulation, std::string> Simulation::create(const SimulationConfig
   lc.noise = c.noise;
   lc.seed = c.seed ^ 0x4C49444152ULL;  // "LIDAR"
   lc.first_sweep_ns = c.start_ns;
-  sim.lidar_ = std::make_unique<ScanSimulator>(*sim.scene_, *sim.trajectory_, lc);
+  sim.lidar_ = std::make_unique<ScanSimulator>(
+      *sim.scene_, *sim.trajectory_, lc, sim.effects_->empty() ? nullptr : sim.effects_.get());
   sim.imu_ = simulate_imu(*sim.trajectory_, c.imu, c.seed ^ 0x494D55ULL);  // "IMU"
   return sim;
 }

@@ -1,9 +1,12 @@
 // liod-sim as a user runs it: output layout, consistency between its files, and determinism
 // (same seed -> byte-identical output, whatever the thread count).
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -135,6 +138,56 @@ TEST_F(LiodSimTool, BadArgumentsGiveClearErrors) {
   EXPECT_NE(slurp(log).find("--bogus"), std::string::npos) << slurp(log);
   EXPECT_NE(0, run("--out " + out.string() + " --trajectory /nonexistent.tum", log));
   EXPECT_NE(slurp(log).find("/nonexistent.tum"), std::string::npos) << slurp(log);
+}
+
+TEST_F(LiodSimTool, WorldEffectsWriteLabelsAgentsAndAreDeterministic) {
+  const fs::path a = make("world_a");
+  const fs::path b = make("world_b");
+  const std::string args =
+      "--scene street --duration 1.5 --rest 0.5 --lidar VLP-16 --quiet --seed 9 --agents 12 "
+      "--foliage 0.5 --rough-ground 0.05 --facade-relief --out ";
+  ASSERT_EQ(0, run(args + a.string() + " --threads 1", a.string() + ".log"))
+      << slurp(a.string() + ".log");
+  ASSERT_EQ(0, run(args + b.string() + " --threads 2", b.string() + ".log"));
+  const nlohmann::json meta = nlohmann::json::parse(slurp(a / "sim.json"));
+  EXPECT_EQ(meta["world"]["agents"]["placed"], 12);
+  EXPECT_EQ(meta["files"]["agents"], "agents.csv");
+  const auto index = liod::dataset::read_scan_index(a);
+  ASSERT_TRUE(index) << index.error();
+  std::size_t agent_points = 0;
+  for (const auto& e : *index) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "labels/%06zu.bin", e.index);
+    const std::string labels = slurp(a / name);
+    EXPECT_EQ(labels.size(), e.points) << name;
+    agent_points += static_cast<std::size_t>(std::count(labels.begin(), labels.end(), '\x01'));
+    for (const char l : labels) ASSERT_LE(static_cast<unsigned char>(l), 2U);
+  }
+  EXPECT_EQ(meta["world"]["returns"]["agent"].get<std::size_t>(), agent_points);
+  EXPECT_EQ(slurp(a / "agents.csv").rfind("stamp_ns,id,kind,active,x_m", 0), 0U);
+  for (const auto& entry : fs::recursive_directory_iterator(a)) {
+    if (!entry.is_regular_file()) continue;
+    const fs::path rel = fs::relative(entry.path(), a);
+    EXPECT_EQ(slurp(a / rel), slurp(b / rel)) << rel << " differs between 1 and 2 threads";
+  }
+}
+
+TEST_F(LiodSimTool, BadWorldArgumentsGiveClearErrors) {
+  const fs::path out = make("bad_world");
+  const fs::path log = out.string() + ".log";
+  const auto expect_error = [&](const std::string& args, const std::string& word) {
+    EXPECT_EQ(2, WEXITSTATUS(run("--out " + out.string() + " " + args, log))) << args;
+    EXPECT_NE(slurp(log).find(word), std::string::npos) << args << ": " << slurp(log);
+  };
+  expect_error("--agents -1", "agents");
+  expect_error("--agents 5 --scene room", "agents");
+  expect_error("--foliage 1.5", "foliage");
+  expect_error("--rough-ground 2", "rough-ground");
+  expect_error("--facade-relief --scene field", "facade-relief");
+  expect_error("--speed 80", "speed");
+  expect_error("--speed 5 --scene room", "speed");
+  expect_error("--scene volcano", "tunnel");
+  EXPECT_FALSE(fs::exists(out / "sim.json"));
 }
 
 }  // namespace

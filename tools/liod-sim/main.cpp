@@ -38,10 +38,14 @@ constexpr const char* kHelp =
 Usage: liod-sim --out DIR [options]
 
 Scene and motion
-  --scene KIND            street | room | corridor | field                  [street]
-  --motion KIND           drive | walk | handheld   [street,field: drive; room: handheld;
-                                                     corridor: walk]
+  --scene KIND            street | room | corridor | field | tunnel | highway [street]
+  --motion KIND           drive | walk | handheld | highway  [street,field: drive; room:
+                                                     handheld; corridor: walk; tunnel,highway:
+                                                     highway]
   --duration S            length of the procedural motion, after the rest   [30]
+  --speed MPS             cruise speed: drive's top speed on the straights (slower in short
+                          runs and turns), highway's cruise speed, walk's mean speed
+                          [drive 9-12, highway 27 (tunnel scene 20), walk 1.3-1.5]
   --trajectory FILE       real motion instead: a TUM, KITTI or EuRoC ground-truth file
   --trajectory-format F   tum | kitti | euroc | auto                        [auto]
   --kitti-times FILE      KITTI times file (default: <stem>_times.txt beside the poses, or 10 Hz)
@@ -49,6 +53,20 @@ Scene and motion
   --rest S                at rest before the motion starts                  [2]
   --clearance M           free space kept around the path                   [per scene]
   --seed N                seed of everything random                         [1]
+
+World effects (each off by default; each draws from its own seeded stream, so the static layout
+stays the same with and without them)
+  --agents N              moving agents, 0 - 10000: street/field 60 % cars in the lanes beside
+                          the path in both directions (5-15 m/s), 15 % parked cars that pull
+                          out (street), 25 % pedestrians on the sidewalks; highway (22-33 m/s)
+                          and tunnel (12-22 m/s): cars. Never within 1 m of the path   [0]
+  --foliage D             foliage density 0 - 1: tree canopies become volumes returning at a
+                          random depth per ray (or letting it through), bushes and grass
+                          patches are added in proportion to D                  [0]
+  --rough-ground M        ground height field 0 .. 2M above the flat ground, wavelengths
+                          0.4 - 5 m, M in 0 - 0.5 m                             [0]
+  --facade-relief         street facades get floor bands and piers (window recesses),
+                          balconies and ground-floor pillars
   --start-time S          the LiDAR clock at the start [s]                  [1700000000]
 
 LiDAR
@@ -101,7 +119,8 @@ Output
   --help
 
 Writes DIR/sim.json, DIR/scans.csv, DIR/scans/NNNNNN.pcd, DIR/imu.csv, DIR/groundtruth.tum,
-DIR/imu_bias.csv; see tools/FORMATS.md.
+DIR/imu_bias.csv; with agents, foliage or rough ground also DIR/labels/NNNNNN.bin (a label per
+point) and with agents DIR/agents.csv; see tools/FORMATS.md.
 )";
 
 liod::sim::MotionKind default_motion(liod::sim::SceneKind s) {
@@ -112,6 +131,9 @@ liod::sim::MotionKind default_motion(liod::sim::SceneKind s) {
       return MotionKind::kHandheld;
     case SceneKind::kCorridor:
       return MotionKind::kWalk;
+    case SceneKind::kTunnel:
+    case SceneKind::kHighway:
+      return MotionKind::kHighway;
     default:
       return MotionKind::kDrive;
   }
@@ -165,15 +187,24 @@ void parse_scene_and_motion(const Cli& cli, liod::sim::SimulationConfig& cfg) {
   cfg.seed = static_cast<std::uint64_t>(cli.integer("seed", 1, 0, INT64_MAX));
   const std::string scene_name = cli.str("scene", "street");
   if (!liod::sim::parse_scene_kind(scene_name, cfg.scene)) {
-    throw CliError("--scene '" + scene_name + "': allowed street, room, corridor, field");
+    throw CliError("--scene '" + scene_name +
+                   "': allowed street, room, corridor, field, tunnel, highway");
   }
   cfg.motion.kind = default_motion(cfg.scene);
   if (cli.has("motion")) {
     const std::string m = cli.str("motion", "");
     if (!liod::sim::parse_motion_kind(m, cfg.motion.kind)) {
-      throw CliError("--motion '" + m + "': allowed drive, walk, handheld");
+      throw CliError("--motion '" + m + "': allowed drive, walk, handheld, highway");
     }
   }
+  if (cli.has("speed") && cfg.motion.kind == liod::sim::MotionKind::kHandheld) {
+    throw CliError("--speed: the handheld motion has no cruise speed (drive, walk, highway)");
+  }
+  const double default_speed = cfg.scene == liod::sim::SceneKind::kTunnel &&
+                                       cfg.motion.kind == liod::sim::MotionKind::kHighway
+                                   ? 20.0
+                                   : 0.0;
+  cfg.motion.speed_mps = cli.real("speed", default_speed, 0.3, 60.0);
   cfg.motion.seed = cfg.seed;
   cfg.motion.duration_s = cli.real("duration", 30.0, 0.5, 36000.0);
   cfg.rest_s = cli.real("rest", 2.0, 0.0, 600.0);
@@ -188,6 +219,23 @@ void parse_scene_and_motion(const Cli& cli, liod::sim::SimulationConfig& cfg) {
     if (!traj) throw ToolFailure(1, traj.error());
     cfg.ground_truth_samples = std::move(*traj);
     cfg.max_duration_s = cli.real("max-duration", 0.0, 0.0, 1e6);
+  }
+}
+
+/// The world's effects: agents, foliage, rough ground, facade relief.
+void parse_world(const Cli& cli, liod::sim::SimulationConfig& cfg) {
+  using liod::sim::SceneKind;
+  liod::sim::WorldConfig& w = cfg.world;
+  w.agents = static_cast<int>(cli.integer("agents", 0, 0, 10000));
+  if (w.agents > 0 && (cfg.scene == SceneKind::kRoom || cfg.scene == SceneKind::kCorridor)) {
+    throw CliError("--agents: the " + std::string(liod::sim::scene_kind_name(cfg.scene)) +
+                   " scene has no lanes or sidewalks (street, field, tunnel, highway)");
+  }
+  w.foliage = cli.real("foliage", 0.0, 0.0, 1.0);
+  w.rough_ground_m = cli.real("rough-ground", 0.0, 0.0, 0.5);
+  w.facade_relief = cli.flag("facade-relief");
+  if (w.facade_relief && cfg.scene != SceneKind::kStreet) {
+    throw CliError("--facade-relief: only the street scene has facades");
   }
 }
 
@@ -294,13 +342,87 @@ std::unique_ptr<liod::simwire::WireRecording> open_wire(liod::simwire::WireForma
   return std::move(*recording);
 }
 
+/// Writes DIR/labels/NNNNNN.bin: one PointLabel byte per point, in the PCD's order. Returns an
+/// error message, empty on success.
+std::string write_labels(const std::filesystem::path& dir, std::size_t k,
+                         const std::vector<std::uint8_t>& labels) {
+  char name[32];
+  std::snprintf(name, sizeof(name), "%06zu.bin", k);
+  const std::filesystem::path p = dir / name;
+  std::ofstream f(p, std::ios::binary);
+  f.write(reinterpret_cast<const char*>(labels.data()),
+          static_cast<std::streamsize>(labels.size()));
+  f.close();
+  return f ? std::string() : p.string() + ": write failed";
+}
+
+/// Writes DIR/agents.csv: every agent's pose every 0.1 s over the sequence.
+std::expected<void, std::string> write_agents_csv(const std::filesystem::path& p,
+                                                  const liod::sim::Simulation& sim) {
+  std::FILE* f = std::fopen(p.c_str(), "w");
+  bool ok = f != nullptr;
+  if (ok) {
+    std::fputs("stamp_ns,id,kind,active,x_m,y_m,z_m,yaw_rad,shape,half_x_m,half_y_m,half_z_m\n", f);
+    const liod::StampNs t0 = sim.trajectory().start_ns();
+    const liod::StampNs t1 = sim.trajectory().end_ns();
+    for (liod::StampNs t = t0; t <= t1; t += liod::kNsPerSecond / 10) {
+      for (const liod::sim::Agent& a : sim.effects().agents) {
+        const liod::sim::Agent::State s = a.state(t);
+        const Eigen::Vector3d c = s.T_world_agent.translation();
+        const Eigen::Matrix3d R = s.T_world_agent.linear();
+        std::fprintf(
+            f, "%lld,%u,%s,%d,%.4f,%.4f,%.4f,%.6f,%s,%.3f,%.3f,%.3f\n", static_cast<long long>(t),
+            a.id, std::string(liod::sim::agent_kind_name(a.kind)).c_str(), s.active ? 1 : 0, c.x(),
+            c.y(), c.z(), std::atan2(R(1, 0), R(0, 0)), a.cylinder ? "cylinder" : "box",
+            a.half_extents.x(), a.half_extents.y(), a.half_extents.z());
+      }
+    }
+    ok = std::fclose(f) == 0;
+  }
+  if (!ok) return std::unexpected(p.string() + ": write failed");
+  return {};
+}
+
+/// sim.json's "world" section: the effects, what they did, the scene's sparse features.
+json world_json(const liod::sim::SimulationConfig& cfg, const liod::sim::Simulation& sim,
+                const liod::sim::SweepStats& total) {
+  const liod::sim::WorldEffects& fx = sim.effects();
+  json agents = {{"requested", cfg.world.agents}, {"placed", fx.agents.size()}};
+  for (const auto kind : {liod::sim::AgentKind::kCar, liod::sim::AgentKind::kParkedCar,
+                          liod::sim::AgentKind::kPedestrian}) {
+    agents[std::string(liod::sim::agent_kind_name(kind))] =
+        std::count_if(fx.agents.begin(), fx.agents.end(),
+                      [&](const liod::sim::Agent& a) { return a.kind == kind; });
+  }
+  json foliage = {{"density", cfg.world.foliage}, {"volumes", fx.foliage_volumes.size()}};
+  const char* kinds[] = {"canopies", "bushes", "grass_patches"};
+  for (int k = 0; k < 3; ++k) {
+    foliage[kinds[k]] = std::count_if(
+        fx.foliage_volumes.begin(), fx.foliage_volumes.end(),
+        [&](const liod::sim::FoliageVolume& v) { return static_cast<int>(v.kind) == k; });
+  }
+  json features = json::array();
+  for (const liod::sim::SceneFeature& f : sim.features()) {
+    features.push_back({{"s_m", f.s_m}, {"x_m", f.xy.x()}, {"y_m", f.xy.y()}, {"kind", f.kind}});
+  }
+  return {{"agents", agents},
+          {"foliage", foliage},
+          {"rough_ground_m", cfg.world.rough_ground_m},
+          {"facade_relief", cfg.world.facade_relief},
+          {"features", features},
+          {"returns",
+           {{"static", total.returns - total.agent_returns - total.foliage_returns},
+            {"agent", total.agent_returns},
+            {"foliage", total.foliage_returns}}}};
+}
+
 /// Simulates every sweep on `threads` threads into `writer` (and `wire` when not null); each sweep
 /// is deterministic on its own, so the output does not depend on the thread count. Wire packets
 /// must leave in time order while sweeps finish in any order: the recording reorders.
 liod::sim::SweepStats simulate_sweeps(const liod::sim::ScanSimulator& lidar,
                                       liod::dataset::ScanIndexWriter& writer,
                                       liod::simwire::WireRecording* wire, unsigned threads,
-                                      bool progress) {
+                                      bool progress, const std::filesystem::path* labels_dir) {
   const std::size_t n_sweeps = lidar.num_sweeps();
   std::atomic<std::size_t> next{0};
   std::mutex mu;
@@ -312,9 +434,14 @@ liod::sim::SweepStats simulate_sweeps(const liod::sim::ScanSimulator& lidar,
     for (std::size_t k = next++; k < n_sweeps; k = next++) {
       liod::sim::SweepStats st;
       std::vector<liod::sim::RayReturn> rays;
-      liod::LidarScan scan = lidar.sweep(k, &st, need_rays ? &rays : nullptr);
+      std::vector<std::uint8_t> labels;
+      liod::LidarScan scan = lidar.sweep(k, &st, need_rays ? &rays : nullptr,
+                                         labels_dir != nullptr ? &labels : nullptr);
+      std::string label_error;
+      if (labels_dir != nullptr) label_error = write_labels(*labels_dir, k, labels);
       std::lock_guard lock(mu);
       if (auto r = writer.write(k, scan); !r && first_error.empty()) first_error = r.error();
+      if (!label_error.empty() && first_error.empty()) first_error = label_error;
       if (wire != nullptr) {
         auto r = wire->add_sweep(k, std::move(scan), std::move(rays));
         if (!r && first_error.empty()) first_error = r.error();
@@ -323,6 +450,8 @@ liod::sim::SweepStats simulate_sweeps(const liod::sim::ScanSimulator& lidar,
       total.returns += st.returns;
       total.dropped_noise += st.dropped_noise;
       total.out_of_range += st.out_of_range;
+      total.agent_returns += st.agent_returns;
+      total.foliage_returns += st.foliage_returns;
       ++done;
       if (progress && (done % 50 == 0 || done == n_sweeps)) {
         std::fprintf(stderr, "\rliod-sim: %zu / %zu sweeps", done, n_sweeps);
@@ -580,8 +709,9 @@ int run(int argc, char** argv) {
                              "accel-noise", "gyro-bias-rw", "accel-bias-rw",
                              "gyro-bias",   "accel-bias",   "gyro-range",
                              "accel-range", "clock-offset", "threads",
-                             "wire",        "imu-log"},
-                {"help", "perturbed", "quiet"});
+                             "wire",        "imu-log",      "speed",
+                             "agents",      "foliage",      "rough-ground"},
+                {"help", "perturbed", "quiet", "facade-relief"});
   if (cli.flag("help")) {
     std::fputs(kHelp, stdout);
     return 0;
@@ -592,6 +722,7 @@ int run(int argc, char** argv) {
 
   liod::sim::SimulationConfig cfg;
   parse_scene_and_motion(cli, cfg);
+  parse_world(cli, cfg);
   parse_lidar(cli, cfg);
   parse_imu(cli, cfg.seed, cfg.imu);
   const auto hw = std::max(1U, std::thread::hardware_concurrency());
@@ -606,7 +737,7 @@ int run(int argc, char** argv) {
   if (own_model) {
     liod::sim::ScanSimConfig lc = sim.lidar().config();
     lc.model = std::move(*own_model);
-    own_lidar.emplace(sim.scene(), sim.trajectory(), std::move(lc));
+    own_lidar.emplace(sim.scene(), sim.trajectory(), std::move(lc), sim.lidar().effects());
   }
   const liod::sim::ScanSimulator& lidar = own_lidar ? *own_lidar : sim.lidar();
   const auto t_setup = std::chrono::steady_clock::now();
@@ -618,8 +749,18 @@ int run(int argc, char** argv) {
   const liod::simwire::WireFormat wire_format = parse_wire(cli);
   const ImuLogs imu_logs = parse_imu_logs(cli);
   const auto wire = open_wire(wire_format, out_dir, lidar, sim, cfg.T_imu_lidar);
-  const liod::sim::SweepStats total =
-      simulate_sweeps(lidar, *writer, wire.get(), threads, progress);
+  const bool labelled = lidar.effects() != nullptr;
+  const std::filesystem::path labels_dir = out_dir / "labels";
+  if (labelled) {
+    std::error_code ec;
+    std::filesystem::create_directories(labels_dir, ec);
+    if (ec) throw ToolFailure(1, labels_dir.string() + ": " + ec.message());
+  }
+  const liod::sim::SweepStats total = simulate_sweeps(lidar, *writer, wire.get(), threads, progress,
+                                                      labelled ? &labels_dir : nullptr);
+  if (!sim.effects().agents.empty()) {
+    if (auto r = write_agents_csv(out_dir / "agents.csv", sim); !r) throw ToolFailure(1, r.error());
+  }
   if (auto r = writer->close(); !r) throw ToolFailure(1, r.error());
   if (wire) {
     if (auto r = wire->finish(); !r) throw ToolFailure(1, r.error());
@@ -630,6 +771,14 @@ int run(int argc, char** argv) {
   const double wall_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   json j = recording_json(cli, cfg, sim, lm, *writer, total);
+  if (labelled || !sim.features().empty() || cfg.world.facade_relief) {
+    j["world"] = world_json(cfg, sim, total);
+    if (labelled) j["files"]["labels"] = "labels/NNNNNN.bin";
+    if (!sim.effects().agents.empty()) j["files"]["agents"] = "agents.csv";
+  }
+  if (cfg.motion.speed_mps > 0.0 && cfg.ground_truth_samples.empty()) {
+    j["motion"]["speed_mps"] = cfg.motion.speed_mps;
+  }
   if (wire) wire->describe(j);
   imu_logs_json(logs, j);
   write_sim_json(out_dir, j);

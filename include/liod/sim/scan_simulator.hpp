@@ -11,6 +11,7 @@
 #include "liod/sim/lidar_model.hpp"
 #include "liod/sim/scene.hpp"
 #include "liod/sim/trajectory.hpp"
+#include "liod/sim/world.hpp"
 #include "liod/types/scan.hpp"
 #include "liod/types/stamp.hpp"
 
@@ -38,8 +39,10 @@ struct ScanSimConfig {
 struct SweepStats {
   std::size_t rays = 0;
   std::size_t returns = 0;
-  std::size_t dropped_noise = 0;  ///< lost to the dropout probability or grazing incidence
-  std::size_t out_of_range = 0;   ///< no surface within range
+  std::size_t dropped_noise = 0;    ///< lost to the dropout probability or grazing incidence
+  std::size_t out_of_range = 0;     ///< no surface within range
+  std::size_t agent_returns = 0;    ///< returns labelled PointLabel::kAgent
+  std::size_t foliage_returns = 0;  ///< returns labelled PointLabel::kFoliage
 };
 
 /// One return as the sensor measured it, before conversion to a point: what a wire-format
@@ -54,8 +57,11 @@ struct RayReturn {
 
 class ScanSimulator {
  public:
-  /// The scene and trajectory must outlive the simulator.
-  ScanSimulator(const Scene& scene, const Trajectory& trajectory, ScanSimConfig config);
+  /// The scene, trajectory and effects must outlive the simulator. With effects (not null), each
+  /// ray is also cast against the agents at its own firing time, the foliage volumes (a random
+  /// depth per ray, from a stream of its own) and the rough ground; the nearest return wins.
+  ScanSimulator(const Scene& scene, const Trajectory& trajectory, ScanSimConfig config,
+                const WorldEffects* effects = nullptr);
 
   /// Number of complete sweeps that fit in the trajectory after first_sweep_ns.
   std::size_t num_sweeps() const;
@@ -69,13 +75,19 @@ class ScanSimulator {
   /// As above, and also appends every return of the sweep to `returns` (in firing order, the
   /// same order as the scan's points; returns->size() grows by the scan's point count).
   LidarScan sweep(std::size_t k, SweepStats* stats, std::vector<RayReturn>* returns) const;
+  /// As above, and also appends each point's PointLabel (as a byte) to `labels` (same order as
+  /// the scan's points).
+  LidarScan sweep(std::size_t k, SweepStats* stats, std::vector<RayReturn>* returns,
+                  std::vector<std::uint8_t>* labels) const;
 
   const ScanSimConfig& config() const { return config_; }
+  const WorldEffects* effects() const { return effects_; }
 
  private:
   const Scene& scene_;
   const Trajectory& trajectory_;
   ScanSimConfig config_;
+  const WorldEffects* effects_ = nullptr;
   double sweep_period_ns_ = 0.0;
   double range_sigma_m_ = 0.0;
   double min_range_m_ = 0.0;

@@ -96,6 +96,10 @@ class Scene {
   /// Reference for intersect(): tests every primitive, ignores the hierarchy. Same result.
   bool intersect_brute_force(const Ray& ray, double t_min, double t_max, Hit& hit) const;
 
+  /// Exact test of primitive `id` alone (false for an unknown id). From inside a box or a
+  /// cylinder the hit is where the ray leaves it.
+  bool intersect_one(std::uint32_t id, const Ray& ray, double t_min, double t_max, Hit& hit) const;
+
   std::size_t size() const;
   /// Union of the bounds of all primitives (default, empty Aabb when there are none).
   Aabb bounds() const;
@@ -144,9 +148,16 @@ class Scene {
   bool built_ = false;
 };
 
-enum class SceneKind { kStreet, kRoom, kCorridor, kField };
+/// Exact ray tests of a single primitive, as Scene uses them: the nearest hit with distance in
+/// (t_min, t_max); from inside a box or a cylinder, where the ray leaves it. The primitive must be
+/// sanitised as Scene::add does (unit axes, non-negative extents).
+bool intersect_primitive(const Box& box, const Ray& ray, double t_min, double t_max, Hit& hit);
+bool intersect_primitive(const Cylinder& cylinder, const Ray& ray, double t_min, double t_max,
+                         Hit& hit);
 
-/// Parses "street", "room", "corridor", "field"; false on anything else.
+enum class SceneKind { kStreet, kRoom, kCorridor, kField, kTunnel, kHighway };
+
+/// Parses "street", "room", "corridor", "field", "tunnel", "highway"; false on anything else.
 bool parse_scene_kind(std::string_view name, SceneKind& out);
 std::string_view scene_kind_name(SceneKind kind);
 
@@ -164,7 +175,11 @@ struct SceneConfig {
 ///  - room: floor, ceiling, four walls enclosing the path with margin, furniture, pillars;
 ///  - corridor: a long corridor (floor, ceiling, two walls, end walls) along the path's principal
 ///    axis, nearly featureless along it (sparse door frames only): a degenerate case;
-///  - field: open ground and a few sparse objects.
+///  - field: open ground and a few sparse objects;
+///  - tunnel: a uniform two-lane tunnel (road, walls, vault) following the path, with niches,
+///    signs, lamps and cross-passages only every 40-80 m;
+///  - highway: a dual carriageway (guard rail, median barrier, light poles every ~60 m, sparse
+///    gantries, signs and trees).
 /// Heights: street/field ground lies 1.8 m (sensor height) below the lowest path point; when the
 /// path height varies by more than 0.5 m the ground is tiled along the path, 1.8 m below its
 /// smoothed height. Room/corridor floors lie 1.5 m below the lowest path point, ceilings at least

@@ -15,6 +15,7 @@
 #include "liod/sim/scan_simulator.hpp"
 #include "liod/sim/scene.hpp"
 #include "liod/sim/trajectory.hpp"
+#include "liod/sim/world.hpp"
 #include "liod/types/pose.hpp"
 
 namespace liod::sim {
@@ -23,6 +24,9 @@ struct SimulationConfig {
   std::uint64_t seed = 1;
   SceneKind scene = SceneKind::kStreet;
   double clearance_m = -1.0;  ///< < 0: a default per scene kind
+  /// Agents, foliage, rough ground, facade relief (all off by default). start_ns/end_ns are set
+  /// by create() to the sequence's span.
+  WorldConfig world;
 
   /// Procedural motion, used when ground_truth_samples is empty.
   MotionConfig motion;
@@ -64,6 +68,10 @@ class Simulation {
   const LidarModel& lidar_model() const { return lidar_->config().model; }
   const ScanSimulator& lidar() const { return *lidar_; }
   const ImuSimulation& imu() const { return imu_; }
+  /// The world's effects (agents, foliage, rough ground); empty without them.
+  const WorldEffects& effects() const { return *effects_; }
+  /// Sparse features of the scene (tunnel niches, signs, lamps, cross-passages).
+  const std::vector<SceneFeature>& features() const { return features_; }
 
   /// The rest period actually prepended: config().rest_s, or 0 when the motion starts moving.
   double applied_rest_s() const { return applied_rest_s_; }
@@ -78,6 +86,8 @@ class Simulation {
   // Held by pointer so the ScanSimulator's references stay valid when a Simulation moves.
   std::unique_ptr<SimulationConfig> config_;
   std::unique_ptr<Scene> scene_;
+  std::unique_ptr<WorldEffects> effects_;
+  std::vector<SceneFeature> features_;
   std::unique_ptr<Trajectory> trajectory_;
   std::unique_ptr<ScanSimulator> lidar_;
   ImuSimulation imu_;

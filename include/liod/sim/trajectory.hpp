@@ -98,7 +98,7 @@ class Trajectory {
   std::vector<Eigen::Vector3d> rotation_deltas_;
 };
 
-enum class MotionKind { kDrive, kWalk, kHandheld };
+enum class MotionKind { kDrive, kWalk, kHandheld, kHighway };
 
 bool parse_motion_kind(std::string_view name, MotionKind& out);
 std::string_view motion_kind_name(MotionKind kind);
@@ -107,6 +107,11 @@ struct MotionConfig {
   MotionKind kind = MotionKind::kDrive;
   std::uint64_t seed = 1;
   double duration_s = 60.0;  ///< length of the motion (without the rest period) [s]
+  /// Cruise speed [m/s]: drive's top speed on the straights (it still slows for the turns and
+  /// reaches it only where the run is long enough), highway's cruise speed, walk's mean speed.
+  /// 0 (or not finite): the kind's default (drive 9-12, highway 27, walk 1.3-1.5). Handheld
+  /// ignores it.
+  double speed_mps = 0.0;
 };
 
 /// Procedural motions, all starting at the world origin with heading +x and the body z axis up:
@@ -116,7 +121,9 @@ struct MotionConfig {
 ///  - walk: a person carrying the sensor at ~1.5 m, ~1.4 m/s, with head bob (vertical ~2 Hz,
 ///    lateral sway ~1 Hz) and slow heading changes, inside an area of about 20 x 8 m;
 ///  - handheld: aggressive hand-held motion inside a 6 x 5 x 3 m room: angular-rate peaks of at
-///    least 3 rad/s and acceleration peaks of at least 10 m/s^2.
+///    least 3 rad/s and acceleration peaks of at least 10 m/s^2;
+///  - highway: accelerates from rest (peak 2.5 m/s^2) to the cruise speed, then cruises on long
+///    straights (200-600 m) and gentle curves (3-10 degrees over 250-500 m), body motion as drive.
 /// Details: the drive's heading is always +x or +-y (each turn to +-y is followed by one back to
 /// +x), so the route never crosses itself; its sensor z stays within a few mm of 0 (ground is
 /// 1.8 m below). The walk loops over a closed course through the origin (y on one side of it).

@@ -374,13 +374,17 @@ std::vector<Vector3d> path_for(SceneKind kind) {
     case SceneKind::kStreet:
       return drive_path(1200.0);
     case SceneKind::kField:
+    case SceneKind::kHighway:
       return drive_path(1500.0);
+    case SceneKind::kTunnel:
+      return drive_path(600.0);
   }
   return {};
 }
 
-constexpr std::array<SceneKind, 4> kAllKinds{SceneKind::kStreet, SceneKind::kRoom,
-                                             SceneKind::kCorridor, SceneKind::kField};
+constexpr std::array<SceneKind, 6> kAllKinds{SceneKind::kStreet,   SceneKind::kRoom,
+                                             SceneKind::kCorridor, SceneKind::kField,
+                                             SceneKind::kTunnel,   SceneKind::kHighway};
 
 /// Independent reference: horizontal distance from p to a rectangle (centre, unit axis u,
 /// half extents) in the xy plane.
