@@ -168,28 +168,52 @@ double WorldEffects::rough_ground_hit(const Ray& ray, double t, Eigen::Vector3d&
   const double c = -normal.dot(ray.direction);  // normal faces the ray: c > 0
   if (!(c > 1e-6)) return t;
   // gap(s) = height above the flat ground - h: >= 0 where the ray is 2A above the ground, <= 0
-  // at the flat hit (h >= 0). March in steps short against the shortest wavelength (and at most
-  // kMaxSteps of them) to the first sign change, then bisect.
+  // at the flat hit (h >= 0). March with steps that cannot pass a root (gap / (c + |grad h|
+  // bound)), but at least kMinStep_m (a crest thinner than that along the ray may be missed),
+  // to the first sign change, then refine.
   const auto gap = [&](double s) {
     return (t - s) * c - g.height((ray.origin + s * ray.direction).head<2>());
   };
-  const double t_a = std::max(0.0, t - 2.0 * g.amplitude_m / c);
-  constexpr int kMaxSteps = 400;
-  constexpr double kStepPerWave = 0.1;  // of the shortest wavelength
-  const double step = std::max((t - t_a) / kMaxSteps, kStepPerWave * g.shortest_wavelength_m);
-  double lo = t_a;
+  constexpr double kMinStep_m = 0.02;
+  constexpr int kMaxSteps = 1000;
+  const double slope = c + g.lipschitz;
+  double lo = std::max(0.0, t - 2.0 * g.amplitude_m / c);
   double hi = t;
-  for (double s = t_a + step; s < t; s += step) {
-    if (gap(s) <= 0.0) {
-      hi = s;
+  double g_lo = gap(lo);
+  double g_hi = gap(hi);
+  for (int i = 0; i < kMaxSteps && g_lo > 0.0; ++i) {
+    const double next = std::min(t, lo + std::max(g_lo / slope, kMinStep_m));
+    const double g_next = next < t ? gap(next) : g_hi;
+    if (g_next <= 0.0) {
+      hi = next;
+      g_hi = g_next;
       break;
     }
-    lo = s;
+    lo = next;
+    g_lo = g_next;
   }
-  constexpr int kBisections = 40;
-  for (int i = 0; i < kBisections; ++i) {
-    const double mid = 0.5 * (lo + hi);
-    (gap(mid) > 0.0 ? lo : hi) = mid;
+  // Regula falsi with the Illinois modification (superlinear, keeps the bracket).
+  constexpr int kRefinements = 30;
+  constexpr double kTolerance_m = 1e-6;
+  int side = 0;
+  for (int i = 0; i < kRefinements && g_lo > 0.0 && hi - lo > 1e-9; ++i) {
+    const double m = lo + (hi - lo) * g_lo / (g_lo - g_hi);
+    const double g_m = gap(m);
+    if (std::abs(g_m) < kTolerance_m) {
+      lo = hi = m;
+      break;
+    }
+    if (g_m > 0.0) {
+      lo = m;
+      g_lo = g_m;
+      if (side == 1) g_hi *= 0.5;
+      side = 1;
+    } else {
+      hi = m;
+      g_hi = g_m;
+      if (side == -1) g_lo *= 0.5;
+      side = -1;
+    }
   }
   const double tc = hi;
   const Eigen::Vector2d grad = g.gradient((ray.origin + tc * ray.direction).head<2>());

@@ -259,7 +259,6 @@ void add_rough_ground(Builder& b) {
     g.terms.push_back(t);
   }
   g.lipschitz = 0.0;
-  g.shortest_wavelength_m = 0.4;
   for (RoughGround::Term& t : g.terms) {
     t.weight /= total;
     g.lipschitz += g.amplitude_m * t.weight * t.k.norm();

@@ -97,8 +97,7 @@ struct RoughGround {
     double phase = 0.0;
   };
   std::vector<Term> terms;
-  double lipschitz = 0.0;              ///< bound of |grad h|
-  double shortest_wavelength_m = 1.0;  ///< of the terms [m]
+  double lipschitz = 0.0;  ///< bound of |grad h|
   /// Ground primitive ids of the static scene (sorted) the height field lies on.
   std::vector<std::uint32_t> ground_ids;
 
