@@ -53,6 +53,7 @@ Scene and motion
   --rest S                at rest before the motion starts                  [2]
   --clearance M           free space kept around the path                   [per scene]
   --seed N                seed of everything random                         [1]
+  --start-time S          the LiDAR clock at the start [s]                  [1700000000]
 
 World effects (each off by default; each draws from its own seeded stream, so the static layout
 stays the same with and without them)
@@ -67,7 +68,6 @@ stays the same with and without them)
                           0.4 - 5 m, M in 0 - 0.5 m                             [0]
   --facade-relief         street facades get floor bands and piers (window recesses),
                           balconies and ground-floor pillars
-  --start-time S          the LiDAR clock at the start [s]                  [1700000000]
 
 LiDAR
   --lidar MODEL           OS1-64 | OS1-128 | VLP-16 | VLP-32C | HDL-32E | PandarXT32 |
