@@ -5,4 +5,5 @@ liod_add_library(liod_sim
     trajectory.cpp motion.cpp imu_model.cpp    # B-spline motion, procedural motions, IMU
     lidar_model.cpp scan_simulator.cpp         # LiDAR beam tables and sweep simulation
     simulation.cpp                             # a whole sequence: scene + motion + sensors
+    recording_faults.cpp                       # packet loss, IMU dropouts and delay, extrinsic error
   DEPS liod_types)

@@ -17,7 +17,7 @@ constexpr std::uint8_t kDistanceUnitMm = 4;  // the XT32's (drivers/FORMATS.md Â
 constexpr double kMetresPerMm = 1e-3;
 constexpr double kNsPerUs = 1000.0;
 constexpr long long kMaxRawDistance = 0xFFFF;
-constexpr std::size_t kBlocks = 8;
+constexpr std::size_t kBlocks = HesaiWireWriter::kColumnsPerPacket;
 constexpr std::size_t kChannels = 32;
 /// 1-sigma range noise of the simulated unit [m] (the XT32 data sheet's +-1 cm accuracy).
 constexpr double kRangeSigmaM = 0.01;
@@ -170,10 +170,12 @@ std::expected<void, std::string> HesaiWireWriter::emit_packet() {
   const double last_fire_us = *std::max_element(calibration_.firetimes.firetime_us.begin(),
                                                 calibration_.firetimes.firetime_us.end());
   const StampNs last_firing_ns = stamp_ns + std::llround(last_fire_us * kNsPerUs);
-  if (auto r = sink_(last_firing_ns + kCaptureLatencyNs, kDataPort, kDataPort, bytes_); !r) {
-    return r;
+  if (!drop_packet(packet_)) {
+    if (auto r = sink_(last_firing_ns + kCaptureLatencyNs, kDataPort, kDataPort, bytes_); !r) {
+      return r;
+    }
+    ++data_packets_;
   }
-  ++data_packets_;
   for (hs::Xt32EncodeBlock& b : packet_data_.blocks) {
     b.range_m.fill(0.0F);
     b.intensity.fill(0);

@@ -32,6 +32,7 @@ std::expected<std::unique_ptr<LivoxWireWriter>, std::string> LivoxWireWriter::cr
   c.time_type = lx::TimeType::kPtp;
   c.has_grid_origin = true;
   c.grid_origin_ns = lidar.config().first_sweep_ns;
+  w->grid_origin_ns_ = c.grid_origin_ns;
   c.frame_period_ns = std::llround(1e9 / m.frame_rate_hz);
   c.frame_phase_ns = lidar.config().first_sweep_ns;
   LivoxWireWriter* self = w.get();
@@ -67,6 +68,10 @@ void LivoxWireWriter::on_packet(drivers::Bytes packet, StampNs first_record_ns) 
       first_record_ns + (lx::kMid360PointsPerPacket - 1) * lx::kMid360PointPeriodNs;
   if (auto r = emit_imu_until(last_record_ns); !r) {
     error_ = r.error();
+    return;
+  }
+  constexpr StampNs kPacketNs = lx::kMid360PointsPerPacket * lx::kMid360PointPeriodNs;
+  if (drop_packet(static_cast<std::uint64_t>((first_record_ns - grid_origin_ns_) / kPacketNs))) {
     return;
   }
   if (auto r = sink_(last_record_ns + kCaptureLatencyNs, lx::kLidarPointPort, lx::kHostPointPort,

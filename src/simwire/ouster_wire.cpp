@@ -183,6 +183,7 @@ std::expected<void, std::string> OusterWireWriter::add_sweep(
     }
     const StampNs last_column_ns = column_time_ns_[first + cpp - 1];
     if (auto r = emit_imu_until(last_column_ns); !r) return r;
+    if (drop_packet((g0 + first) / cpp)) continue;
     packet_.frame_id = frame_id;
     packet_.init_id = meta_.init_id;
     packet_.serial = meta_.serial;

@@ -189,13 +189,15 @@ std::expected<void, std::string> VelodyneWireWriter::emit_packet() {
   bytes_[kProductIdOffset] = vel::product_id(model_);
   const StampNs last_firing_ns =
       t0 + vel::firing_offset_ns(model_, false, vel::kBlocksPerPacket - 1, vel::kSlotsPerBlock - 1);
-  if (auto r = sink_(last_firing_ns + kCaptureLatencyNs, kDataPort, kDataPort, bytes_); !r) {
-    return r;
+  if (!drop_packet(packet_)) {
+    if (auto r = sink_(last_firing_ns + kCaptureLatencyNs, kDataPort, kDataPort, bytes_); !r) {
+      return r;
+    }
+    ++data_packets_;
   }
-  ++data_packets_;
   std::fill(bytes_.begin(), bytes_.end(), std::uint8_t{0});
   ++packet_;
-  if (data_packets_ % kDataPacketsPerPosition == 0) {
+  if (packet_ % kDataPacketsPerPosition == 0) {
     return emit_position(last_firing_ns + kPositionDelayNs);
   }
   return {};

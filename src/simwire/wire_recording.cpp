@@ -172,6 +172,22 @@ std::expected<void, std::string> WireRecording::finish() {
   return r;
 }
 
+void WireRecording::set_packet_loss(const sim::PacketLoss* loss) {
+  packet_loss_ = loss != nullptr;
+  if (ouster_) ouster_->set_packet_loss(loss);
+  if (velodyne_) velodyne_->set_packet_loss(loss);
+  if (hesai_) hesai_->set_packet_loss(loss);
+  if (livox_) livox_->set_packet_loss(loss);
+}
+
+std::size_t WireRecording::lost_packets() const {
+  if (ouster_) return ouster_->lost_packets();
+  if (velodyne_) return velodyne_->lost_packets();
+  if (hesai_) return hesai_->lost_packets();
+  if (livox_) return livox_->lost_packets();
+  return 0;
+}
+
 void WireRecording::describe(nlohmann::json& j) const {
   if (ouster_) {
     j["files"]["wire_pcap"] = "ouster.pcap";
@@ -225,6 +241,7 @@ void WireRecording::describe(nlohmann::json& j) const {
                  {"clamped_points", livox_->encoder_stats().clamped},
                  {"capture_latency_ns", LivoxWireWriter::kCaptureLatencyNs}};
   }
+  if (packet_loss_) j["wire"]["lost_packets"] = lost_packets();
 }
 
 }  // namespace liod::simwire

@@ -29,12 +29,16 @@ using nlohmann::json;
 constexpr const char* kHelp =
     R"(liod-replay: run liod's estimator on a recording
 
-Usage: liod-replay --config FILE [--set key.path=value ...] --input PATH --trajectory OUT.tum
+Usage: liod-replay --config FILE [--set-file FILE ...] [--set key.path=value ...] --input PATH
+                   --trajectory OUT.tum
                    [--trajectory-frame imu|base] [--imu-input FILE] [--stats OUT.json] [--quiet]
 
   --config FILE      the YAML configuration (e.g. config/liod.yaml)
   --set K=V          override a key after the file (repeatable), e.g.
                      --set mapping.extrinsic_T=[0,0,0.1] --set update.max_iteration=3
+  --set-file FILE    --set overrides from a file, one key.path=value a line ('#' comments and
+                     blank lines skipped), applied before the --set options (repeatable); e.g.
+                     the extrinsic_hint.set that liod-sim --extrinsic-error writes
   --input PATH       a liod-sim recording directory (scans.csv, scans/*.pcd, imu.csv), or a
                      .pcap / .pcapng recording of the sensor's UDP packets, decoded with the
                      sensor of the config's lidar section (lidar.model, lidar.metadata or
@@ -155,9 +159,33 @@ void print_summary(const json& stats, const liod::tools::ReplayStats& series,
       outcome.map_points_final, outcome.peak_rss_mb, outcome.wall_s);
 }
 
+/// The overrides of every --set-file, in order, then the --set options.
+std::vector<std::string> collect_overrides(const Cli& cli) {
+  std::vector<std::string> out;
+  for (const std::string& path : cli.all("set-file")) {
+    std::ifstream f(path);
+    if (!f) throw CliError("--set-file " + path + ": cannot read");
+    std::string line;
+    for (int n = 1; std::getline(f, line); ++n) {
+      const auto first = line.find_first_not_of(" \t\r");
+      if (first == std::string::npos || line[first] == '#') continue;
+      const auto last = line.find_last_not_of(" \t\r");
+      std::string item = line.substr(first, last - first + 1);
+      if (item.find('=') == std::string::npos) {
+        throw CliError("--set-file " + path + ":" + std::to_string(n) + ": '" + item +
+                       "' is not key.path=value");
+      }
+      out.push_back(std::move(item));
+    }
+  }
+  for (std::string& s : cli.all("set")) out.push_back(std::move(s));
+  return out;
+}
+
 int run(int argc, char** argv) {
   const Cli cli(argc, argv,
-                {"config", "set", "input", "trajectory", "trajectory-frame", "stats", "imu-input"},
+                {"config", "set", "set-file", "input", "trajectory", "trajectory-frame", "stats",
+                 "imu-input"},
                 {"help", "quiet"});
   if (cli.flag("help")) {
     std::fputs(kHelp, stdout);
@@ -173,7 +201,7 @@ int run(int argc, char** argv) {
     return 2;
   }
   const bool base_frame = frame == "base";
-  const std::vector<std::string> overrides = cli.all("set");
+  const std::vector<std::string> overrides = collect_overrides(cli);
   auto loaded = liod::config::load_config_file_with_warnings(cli.required("config"), overrides);
   if (!loaded) {
     std::fprintf(stderr, "liod-replay: %s\n", loaded.error().to_string().c_str());

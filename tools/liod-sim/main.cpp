@@ -14,8 +14,10 @@
 #include <numbers>
 #include <optional>
 #include <random>
+#include <set>
 #include <thread>
 
+#include "liod-sim/faults.hpp"
 #include "liod/dataset/imu_csv.hpp"
 #include "liod/dataset/recording.hpp"
 #include "liod/dataset/trajectory_io.hpp"
@@ -73,6 +75,22 @@ IMU
   --gyro-range R          saturation per axis [rad/s], 0 = none             [0]
   --accel-range R         saturation per axis [m/s^2], 0 = none             [0]
   --clock-offset S        IMU clock minus LiDAR clock [s]                   [0]
+
+Recording faults (seeded; what was done goes to sim.json "faults"; see tools/FORMATS.md)
+  --packet-loss P         fraction of LiDAR packets lost (0 - 0.9), per packet of the sensor's
+                          wire layout: their points leave scans/*.pcd and the packets the pcap
+  --packet-loss-burst L   lose them in runs of mean length L packets (Gilbert model, L >= 1)
+                                                                [independent losses]
+  --lidar-outage S,D      no LiDAR packet meets [S, S + D) s after the start; pairs S,D,S,D..
+                          or repeated; ground truth in DIR/lidar_lost_packets.csv
+  --imu-dropout S,D       no IMU sample in [S, S + D) s after the start, in imu.csv and in every
+                          IMU log and packet stream; pairs or repeated
+  --imu-delay S           the host receives each IMU sample S later (0 - 1 s): in the host
+                          receive stamps of imu.candump and imu_xbus_times.csv [0]
+  --imu-jitter S          plus a Gaussian of this sigma per sample (0 - 0.1 s); per-sample truth
+                          in DIR/imu_delay.csv                                  [0]
+  --extrinsic-error D,M   write DIR/extrinsic_hint.set: the extrinsic rotated by D degrees and
+                          moved by M metres (seeded directions), for liod-replay --set-file
 
 Output
   --wire FORMAT           also write the sensor's own wire format: ouster (OS1-* only):
@@ -282,24 +300,28 @@ liod::simwire::WireFormat parse_wire(const Cli& cli) {
 std::unique_ptr<liod::simwire::WireRecording> open_wire(liod::simwire::WireFormat format,
                                                         const std::filesystem::path& out_dir,
                                                         const liod::sim::ScanSimulator& lidar,
-                                                        const liod::sim::Simulation& sim,
+                                                        const liod::tools::AppliedFaults& faults,
                                                         const Eigen::Isometry3d& T_imu_lidar) {
   if (format == liod::simwire::WireFormat::kNone) return nullptr;
   auto recording =
-      liod::simwire::WireRecording::create(format, out_dir, lidar, sim.imu().samples, T_imu_lidar);
+      liod::simwire::WireRecording::create(format, out_dir, lidar, faults.imu(), T_imu_lidar);
   if (!recording) {
     if (recording.error().bad_argument) throw CliError(recording.error().message);
     throw ToolFailure(1, recording.error().message);
   }
+  (*recording)->set_packet_loss(faults.packet_loss());
   return std::move(*recording);
 }
 
 /// Simulates every sweep on `threads` threads into `writer` (and `wire` when not null); each sweep
 /// is deterministic on its own, so the output does not depend on the thread count. Wire packets
-/// must leave in time order while sweeps finish in any order: the recording reorders.
+/// must leave in time order while sweeps finish in any order: the recording reorders. The points
+/// of lost packets (`faults`) are not written; nor is a sweep left without points. The wire
+/// recording gets the whole sweep and leaves out the lost packets itself.
 liod::sim::SweepStats simulate_sweeps(const liod::sim::ScanSimulator& lidar,
                                       liod::dataset::ScanIndexWriter& writer,
-                                      liod::simwire::WireRecording* wire, unsigned threads,
+                                      liod::simwire::WireRecording* wire,
+                                      liod::tools::AppliedFaults& faults, unsigned threads,
                                       bool progress) {
   const std::size_t n_sweeps = lidar.num_sweeps();
   std::atomic<std::size_t> next{0};
@@ -307,14 +329,25 @@ liod::sim::SweepStats simulate_sweeps(const liod::sim::ScanSimulator& lidar,
   std::string first_error;
   liod::sim::SweepStats total;
   std::size_t done = 0;
-  const bool need_rays = wire != nullptr && wire->needs_rays();
+  const bool need_rays = (wire != nullptr && wire->needs_rays()) || faults.packet_loss() != nullptr;
   auto worker = [&] {
     for (std::size_t k = next++; k < n_sweeps; k = next++) {
       liod::sim::SweepStats st;
       std::vector<liod::sim::RayReturn> rays;
       liod::LidarScan scan = lidar.sweep(k, &st, need_rays ? &rays : nullptr);
+      std::optional<liod::LidarScan> kept;
+      std::size_t lost = 0;
+      if (faults.packet_loss() != nullptr) {
+        kept = scan;
+        std::vector<liod::sim::RayReturn> kept_rays = rays;
+        lost = faults.drop_lost_points(*kept, kept_rays);
+      }
+      const liod::LidarScan& out = kept ? *kept : scan;
       std::lock_guard lock(mu);
-      if (auto r = writer.write(k, scan); !r && first_error.empty()) first_error = r.error();
+      if (kept) faults.count_sweep(lost, out.points.empty());
+      if (!out.points.empty() || !kept) {
+        if (auto r = writer.write(k, out); !r && first_error.empty()) first_error = r.error();
+      }
       if (wire != nullptr) {
         auto r = wire->add_sweep(k, std::move(scan), std::move(rays));
         if (!r && first_error.empty()) first_error = r.error();
@@ -372,10 +405,11 @@ struct ImuLogSummaries {
 ImuLogSummaries write_ground_truth_and_imu(const Cli& cli, const std::filesystem::path& out_dir,
                                            const liod::sim::Simulation& sim,
                                            const liod::sim::SimulationConfig& cfg,
-                                           const ImuLogs& logs) {
+                                           const ImuLogs& logs,
+                                           const liod::tools::AppliedFaults& faults) {
   const std::vector<liod::StampedPose> gt = sim.ground_truth();
   std::vector<std::expected<void, std::string>> results;
-  results.push_back(liod::dataset::write_imu_csv(out_dir / "imu.csv", sim.imu().samples));
+  results.push_back(liod::dataset::write_imu_csv(out_dir / "imu.csv", faults.imu()));
   results.push_back(liod::dataset::write_tum(out_dir / "groundtruth.tum", gt));
   if (cli.flag("perturbed")) {
     results.push_back(
@@ -384,8 +418,10 @@ ImuLogSummaries write_ground_truth_and_imu(const Cli& cli, const std::filesystem
   results.push_back(write_imu_bias_csv(out_dir / "imu_bias.csv", sim.imu()));
   const auto clock_offset_ns = liod::from_seconds(cfg.imu.clock_offset_s);
   ImuLogSummaries out;
+  out.candump_options.host_delay_ns = faults.host_delay_ns();
+  out.xbus_options.host_delay_ns = faults.host_delay_ns();
   if (logs.candump) {
-    auto r = liod::simwire::write_imu_candump(out_dir / "imu.candump", sim.imu().samples,
+    auto r = liod::simwire::write_imu_candump(out_dir / "imu.candump", faults.imu(),
                                               clock_offset_ns, out.candump_options);
     if (r) {
       out.candump = *r;
@@ -395,7 +431,7 @@ ImuLogSummaries write_ground_truth_and_imu(const Cli& cli, const std::filesystem
   }
   if (logs.xbus) {
     auto r = liod::simwire::write_imu_xbus(out_dir / "imu.xbus", out_dir / "imu_xbus_times.csv",
-                                           sim.imu().samples, cfg.start_ns, clock_offset_ns,
+                                           faults.imu(), cfg.start_ns, clock_offset_ns,
                                            out.xbus_options);
     if (r) {
       out.xbus = *r;
@@ -570,18 +606,19 @@ void write_sim_json(const std::filesystem::path& out_dir, const json& j) {
 }
 
 int run(int argc, char** argv) {
-  const Cli cli(argc, argv, {"out",         "scene",        "motion",
-                             "duration",    "trajectory",   "trajectory-format",
-                             "kitti-times", "max-duration", "rest",
-                             "clearance",   "seed",         "start-time",
-                             "lidar",       "lidar-mode",   "range-noise",
-                             "dropout",     "min-range",    "max-range",
-                             "extrinsic",   "imu-rate",     "gyro-noise",
-                             "accel-noise", "gyro-bias-rw", "accel-bias-rw",
-                             "gyro-bias",   "accel-bias",   "gyro-range",
-                             "accel-range", "clock-offset", "threads",
-                             "wire",        "imu-log"},
-                {"help", "perturbed", "quiet"});
+  std::set<std::string> options = {"out",         "scene",        "motion",
+                                   "duration",    "trajectory",   "trajectory-format",
+                                   "kitti-times", "max-duration", "rest",
+                                   "clearance",   "seed",         "start-time",
+                                   "lidar",       "lidar-mode",   "range-noise",
+                                   "dropout",     "min-range",    "max-range",
+                                   "extrinsic",   "imu-rate",     "gyro-noise",
+                                   "accel-noise", "gyro-bias-rw", "accel-bias-rw",
+                                   "gyro-bias",   "accel-bias",   "gyro-range",
+                                   "accel-range", "clock-offset", "threads",
+                                   "wire",        "imu-log"};
+  for (const std::string& o : liod::tools::fault_option_names()) options.insert(o);
+  const Cli cli(argc, argv, std::move(options), {"help", "perturbed", "quiet"});
   if (cli.flag("help")) {
     std::fputs(kHelp, stdout);
     return 0;
@@ -594,6 +631,8 @@ int run(int argc, char** argv) {
   parse_scene_and_motion(cli, cfg);
   parse_lidar(cli, cfg);
   parse_imu(cli, cfg.seed, cfg.imu);
+  const liod::tools::FaultFlags fault_flags =
+      liod::tools::parse_faults(cli, cfg.seed, cfg.start_ns);
   const auto hw = std::max(1U, std::thread::hardware_concurrency());
   const auto threads = static_cast<unsigned>(cli.integer("threads", hw, 1, 256));
 
@@ -613,18 +652,22 @@ int run(int argc, char** argv) {
   if (!sim.rest_note().empty()) std::fprintf(stderr, "liod-sim: %s\n", sim.rest_note().c_str());
   const bool progress = !quiet && ::isatty(STDERR_FILENO) == 1;
 
+  liod::tools::AppliedFaults faults(fault_flags, lidar, sim.imu().samples,
+                                    liod::from_seconds(cfg.imu.clock_offset_s), cfg.start_ns,
+                                    sim.trajectory().end_ns(), cfg.T_imu_lidar, cfg.seed);
   auto writer = liod::dataset::ScanIndexWriter::create(out_dir);
   if (!writer) throw ToolFailure(1, writer.error());
   const liod::simwire::WireFormat wire_format = parse_wire(cli);
   const ImuLogs imu_logs = parse_imu_logs(cli);
-  const auto wire = open_wire(wire_format, out_dir, lidar, sim, cfg.T_imu_lidar);
+  const auto wire = open_wire(wire_format, out_dir, lidar, faults, cfg.T_imu_lidar);
   const liod::sim::SweepStats total =
-      simulate_sweeps(lidar, *writer, wire.get(), threads, progress);
+      simulate_sweeps(lidar, *writer, wire.get(), faults, threads, progress);
   if (auto r = writer->close(); !r) throw ToolFailure(1, r.error());
   if (wire) {
     if (auto r = wire->finish(); !r) throw ToolFailure(1, r.error());
   }
-  const ImuLogSummaries logs = write_ground_truth_and_imu(cli, out_dir, sim, cfg, imu_logs);
+  const ImuLogSummaries logs = write_ground_truth_and_imu(cli, out_dir, sim, cfg, imu_logs, faults);
+  faults.write_files(out_dir, wire_format == liod::simwire::WireFormat::kOuster);
 
   const liod::sim::LidarModel& lm = lidar.config().model;
   const double wall_s =
@@ -632,6 +675,7 @@ int run(int argc, char** argv) {
   json j = recording_json(cli, cfg, sim, lm, *writer, total);
   if (wire) wire->describe(j);
   imu_logs_json(logs, j);
+  faults.describe(j);
   write_sim_json(out_dir, j);
   const double setup_s = std::chrono::duration<double>(t_setup - wall0).count();
   if (!quiet) print_summary(cfg, sim, lm, *writer, out_dir, wall_s, setup_s);

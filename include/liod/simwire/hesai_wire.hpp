@@ -55,12 +55,14 @@ std::string hesai_angle_csv(const drivers::hesai::AngleCorrection& angles);
 /// drivers::hesai::parse_firetime_csv.
 std::string hesai_firetime_csv(const drivers::hesai::FiretimeCorrection& firetimes);
 
-class HesaiWireWriter {
+class HesaiWireWriter : public LostPackets {
  public:
   /// UDP port of the data packets (drivers/FORMATS.md §4); source and destination.
   static constexpr std::uint16_t kDataPort = 2368;
   /// Delay between a packet's last firing and its capture time [ns].
   static constexpr StampNs kCaptureLatencyNs = 200'000;
+  /// Columns (blocks) per data packet.
+  static constexpr std::size_t kColumnsPerPacket = 8;
 
   /// `lidar` must simulate xt32_lidar_model() and outlive the writer.
   static std::expected<HesaiWireWriter, std::string> create(const sim::ScanSimulator& lidar,

@@ -27,6 +27,9 @@ struct CandumpLogOptions {
   StampNs latency_ns = 500'000;
   /// ARI -> ACCS receive time: one 8-byte extended frame at 250 kbit/s (about 130 bits) [ns].
   StampNs frame_spacing_ns = 520'000;
+  /// Per sample, a further host delay added to its receive time (an IMU delayed by the bus or
+  /// the host, sim::imu_host_delays); empty: none, else one per sample [ns].
+  std::span<const StampNs> host_delay_ns;
 };
 
 struct CandumpLogSummary {
@@ -35,7 +38,7 @@ struct CandumpLogSummary {
 };
 
 /// Writes `path` (candump -l format) from `samples` (IMU clock). `clock_offset_ns` = IMU clock
-/// minus LiDAR clock. Errors name the file.
+/// minus LiDAR clock. Errors name the file, or a host_delay_ns of the wrong size.
 std::expected<CandumpLogSummary, std::string> write_imu_candump(
     const std::filesystem::path& path, std::span<const ImuSample> samples, StampNs clock_offset_ns,
     const CandumpLogOptions& options = {});
@@ -46,6 +49,9 @@ struct XbusLogFileOptions {
   /// Device time (SampleTimeFine x 100 us) at the simulation's start_ns: the MTi was powered on
   /// this long before the recording started [ns].
   StampNs device_uptime_at_start_ns = 60 * kNsPerSecond;
+  /// Per sample, a further host delay added to its receive time (device time unchanged); empty:
+  /// none, else one per sample [ns].
+  std::span<const StampNs> host_delay_ns;
 };
 
 struct XbusLogSummary {

@@ -24,7 +24,7 @@
 
 namespace liod::simwire {
 
-class LivoxWireWriter {
+class LivoxWireWriter : public LostPackets {
  public:
   /// Delay between a packet's last record and its capture time [ns].
   static constexpr StampNs kCaptureLatencyNs = 200'000;
@@ -59,6 +59,7 @@ class LivoxWireWriter {
   std::string error_;  ///< first sink error inside the encoder's callback
   std::size_t point_packets_ = 0;
   std::size_t imu_packets_ = 0;
+  StampNs grid_origin_ns_ = 0;  ///< first record slot of point packet 0
 };
 
 }  // namespace liod::simwire

@@ -17,6 +17,7 @@
 #include "liod/drivers/ouster/packet.hpp"
 #include "liod/sim/lidar_model.hpp"
 #include "liod/sim/scan_simulator.hpp"
+#include "liod/simwire/wire_common.hpp"
 #include "liod/types/imu_sample.hpp"
 
 namespace liod::simwire {
@@ -35,7 +36,7 @@ std::expected<drivers::ouster::Metadata, std::string> ouster_metadata_for(
 std::string ouster_metadata_json(const drivers::ouster::Metadata& meta);
 
 /// Packetises sweeps in time order and interleaves the IMU packets by time.
-class OusterWireWriter {
+class OusterWireWriter : public LostPackets {
  public:
   static std::expected<OusterWireWriter, std::string> create(const drivers::ouster::Metadata& meta,
                                                              std::vector<ImuSample> imu,

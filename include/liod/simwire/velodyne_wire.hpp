@@ -50,7 +50,7 @@ bool calibration_differs(const drivers::velodyne::Calibration& a,
 /// drivers::velodyne::parse_calibration_yaml.
 std::string velodyne_calibration_yaml(const drivers::velodyne::Calibration& calibration);
 
-class VelodyneWireWriter {
+class VelodyneWireWriter : public LostPackets {
  public:
   /// UDP ports (drivers/FORMATS.md §1.1); the sensor sends from and to the same port.
   static constexpr std::uint16_t kDataPort = 2368;

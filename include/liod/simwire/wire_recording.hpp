@@ -68,6 +68,12 @@ class WireRecording {
   /// Writes what is left after the last sweep and closes the pcap.
   std::expected<void, std::string> finish();
 
+  /// Lost LiDAR data packets (LostPackets) are not written; null: none. `loss` must outlive the
+  /// recording and be set before the first sweep.
+  void set_packet_loss(const sim::PacketLoss* loss);
+  /// Data packets not written because they were lost.
+  [[nodiscard]] std::size_t lost_packets() const;
+
   /// Adds the recording to sim.json: its files to j["files"], its format and counts as j["wire"].
   void describe(nlohmann::json& j) const;
 
@@ -98,6 +104,7 @@ class WireRecording {
   std::string velodyne_calibration_file_;
   std::map<std::size_t, PendingSweep> pending_;
   std::size_t next_ = 0;
+  bool packet_loss_ = false;
 };
 
 }  // namespace liod::simwire
