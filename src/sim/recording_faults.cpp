@@ -21,6 +21,10 @@ StampNs PacketGrid::packet_end_ns(std::uint64_t packet) const {
   return group_time_ns((packet + 1) * groups_per_packet);
 }
 
+StampNs PacketGrid::packet_last_firing_end_ns(std::uint64_t packet) const {
+  return group_time_ns((packet + 1) * groups_per_packet - 1) + max_beam_offset_ns + 1;
+}
+
 std::expected<PacketLoss, std::string> PacketLoss::create(const PacketLossConfig& config,
                                                           const PacketGrid& grid,
                                                           std::uint64_t packets) {
@@ -68,7 +72,7 @@ std::expected<PacketLoss, std::string> PacketLoss::create(const PacketLossConfig
 PacketLossCause PacketLoss::cause(std::uint64_t packet) const {
   if (!config_.outages.empty()) {
     const StampNs a = grid_.packet_begin_ns(packet);
-    const StampNs b = grid_.packet_end_ns(packet);
+    const StampNs b = grid_.packet_last_firing_end_ns(packet);
     for (const TimeWindow& w : config_.outages) {
       if (w.overlaps(a, b)) return PacketLossCause::kOutage;
     }

@@ -1,5 +1,6 @@
 #include "liod/simwire/packet_grid.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "liod/drivers/livox/livox.hpp"
@@ -20,6 +21,9 @@ std::expected<sim::PacketGrid, std::string> lidar_packet_grid(const sim::ScanSim
     return grid;
   }
   grid.group_period_ns = m.group_period_ns;
+  for (const sim::Beam& b : m.beams) {
+    grid.max_beam_offset_ns = std::max<StampNs>(grid.max_beam_offset_ns, b.time_offset_ns);
+  }
   if (m.name == kXt32ModelName) {
     grid.groups_per_packet = HesaiWireWriter::kColumnsPerPacket;
     return grid;

@@ -156,3 +156,12 @@ if(TARGET liod)
                     "test_unit_seccomp is not built")
   endif()
 endif()
+# liod-sim's recording faults: lost packets in the point clouds and the pcap, IMU dropouts and
+# host delays in every IMU output, the extrinsic hint, bad values.
+liod_add_test(test_sim_faults SOURCES test_sim_faults.cpp
+              DEPS liod_dataset liod_drivers_io liod_drivers_can liod_drivers_sensor
+                   nlohmann_json::nlohmann_json
+              LABELS integration sim faults TIMEOUT 300)
+target_compile_definitions(test_sim_faults PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
+                           LIOD_REPLAY_BIN="$<TARGET_FILE:liod-replay>")
+add_dependencies(test_sim_faults liod-sim liod-replay)

@@ -31,11 +31,13 @@ struct TimeWindow {
 
 /// Where a LiDAR's packets lie on its firing grid: packet p carries the firing groups (Ouster
 /// columns, Velodyne firing sequences, Hesai columns, Livox points) [p * groups_per_packet,
-/// (p + 1) * groups_per_packet), and group g fires at first_ns + round(g * group_period_ns).
+/// (p + 1) * groups_per_packet), and group g fires at first_ns + round(g * group_period_ns), its
+/// beams up to max_beam_offset_ns later (past the group period on a PandarXT32).
 struct PacketGrid {
   StampNs first_ns = 0;
   double group_period_ns = 0.0;
   std::uint64_t groups_per_packet = 1;
+  StampNs max_beam_offset_ns = 0;
 
   [[nodiscard]] std::uint64_t packet_of_group(std::uint64_t group) const {
     return group / groups_per_packet;
@@ -44,6 +46,8 @@ struct PacketGrid {
   /// [first firing group's time, next packet's first group's time).
   [[nodiscard]] StampNs packet_begin_ns(std::uint64_t packet) const;
   [[nodiscard]] StampNs packet_end_ns(std::uint64_t packet) const;
+  /// Just past the packet's last firing: its last group's time + max_beam_offset_ns + 1.
+  [[nodiscard]] StampNs packet_last_firing_end_ns(std::uint64_t packet) const;
 };
 
 struct PacketLossConfig {
@@ -54,7 +58,8 @@ struct PacketLossConfig {
   /// lost) with P(bad -> good) = 1 / mean and P(good -> bad) = p / (mean (1 - p)), so that the
   /// stationary loss is p and runs are geometric with this mean.
   double mean_burst_packets = 0.0;
-  /// Outages: every packet whose firings meet a window is lost.
+  /// Outages: every packet whose firings [packet_begin_ns, packet_last_firing_end_ns) meet a
+  /// window is lost.
   std::vector<TimeWindow> outages;
   std::uint64_t seed = 1;
 };
