@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "integration/process_helpers.hpp"
+#include "integration/sim_recordings.hpp"
 #include "liod/dataset/imu_csv.hpp"
 #include "liod/dataset/recording.hpp"
 #include "liod/drivers/can/candump.hpp"
@@ -47,64 +48,24 @@ struct Case {
 };
 
 /// liod-sim runs (2 s: 0.5 s at rest, 1.5 s of street drive), written once, removed at exit.
-class Recordings : public ::testing::Environment {
- public:
-  static const fs::path& get(const std::string& name, const std::string& args) {
-    auto it = dirs_.find(name);
-    if (it != dirs_.end()) return it->second;
-    const fs::path dir =
-        fs::temp_directory_path() / ("liod_sim_faults_" + name + "_" + std::to_string(::getpid()));
-    fs::remove_all(dir);
-    const std::string log = dir.string() + ".log";
-    const std::string cmd = std::string(LIOD_SIM_BIN) + " --out " + dir.string() +
-                            " --scene street --duration 1.5 --rest 0.5 --seed 5 --threads 2 " +
-                            args + " --quiet > " + log + " 2>&1";
-    EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd << "\n" << slurp(log);
-    fs::remove(log);
-    return dirs_.emplace(name, dir).first->second;
-  }
-  void TearDown() override {
-    for (const auto& [name, dir] : dirs_) fs::remove_all(dir);
-  }
-
- private:
-  static std::map<std::string, fs::path> dirs_;
-};
-std::map<std::string, fs::path> Recordings::dirs_;
-const auto* const kRecordings = ::testing::AddGlobalTestEnvironment(new Recordings);
+using Recordings = liod::test_support::SimRecordings;
+const auto* const kRecordings = ::testing::AddGlobalTestEnvironment(new Recordings(
+    "liod_sim_faults_", "--scene street --duration 1.5 --rest 0.5 --seed 5 --threads 2"));
+using liod::test_support::Collector;
+using liod::test_support::simulated_scans;
+using liod::test_support::StampedPoint;
 
 nlohmann::json sim_json(const fs::path& dir) {
   std::ifstream f(dir / "sim.json");
   return nlohmann::json::parse(f);
 }
 
-/// A point with its absolute stamp.
-struct StampedPoint {
-  liod::LidarPoint p;
-  StampNs stamp_ns = 0;
-};
-
+/// The points of `scans` with absolute stamps, sorted by stamp and ring.
 std::vector<StampedPoint> flatten(const std::vector<liod::LidarScan>& scans) {
-  std::vector<StampedPoint> out;
-  for (const liod::LidarScan& s : scans) {
-    for (const liod::LidarPoint& p : s.points) out.push_back({p, s.start_ns + p.offset_ns});
-  }
+  std::vector<StampedPoint> out = liod::test_support::flatten(scans);
   std::sort(out.begin(), out.end(), [](const StampedPoint& a, const StampedPoint& b) {
     return a.stamp_ns != b.stamp_ns ? a.stamp_ns < b.stamp_ns : a.p.ring < b.p.ring;
   });
-  return out;
-}
-
-std::vector<liod::LidarScan> simulated_scans(const fs::path& dir) {
-  std::vector<liod::LidarScan> out;
-  auto index = liod::dataset::read_scan_index(dir);
-  EXPECT_TRUE(index) << index.error();
-  if (!index) return out;
-  for (const auto& e : *index) {
-    auto scan = liod::dataset::read_scan(dir, e);
-    EXPECT_TRUE(scan) << scan.error();
-    if (scan) out.push_back(std::move(*scan));
-  }
   return out;
 }
 
@@ -198,16 +159,6 @@ TEST_P(SimFaults, PointCloudsLoseExactlyTheLostPacketsPoints) {
   std::printf("%s: %zu lost packets, %zu of %zu points lost\n", GetParam().name, lost.size(),
               a.size() - b.size(), a.size());
 }
-
-class Collector final : public sensor::Sink {
- public:
-  void on_scan(const liod::LidarScan& scan, const sensor::SweepInfo& /*info*/) override {
-    sweeps.push_back(scan);
-  }
-  void on_imu(const liod::ImuSample& sample) override { imu.push_back(sample); }
-  std::vector<liod::LidarScan> sweeps;
-  std::vector<liod::ImuSample> imu;
-};
 
 TEST_P(SimFaults, PcapHoldsExactlyThePointsKept) {
   auto stream = sensor::make_lidar_stream(spec());

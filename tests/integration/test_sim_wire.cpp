@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "integration/process_helpers.hpp"
+#include "integration/sim_recordings.hpp"
 #include "liod/dataset/imu_csv.hpp"
 #include "liod/dataset/recording.hpp"
 #include "liod/drivers/can/candump.hpp"
@@ -158,51 +159,13 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 
 /// Recordings written once per test program (liod-sim runs of 1.5 s after 0.5 s at rest), removed
 /// at exit.
-class Recordings : public ::testing::Environment {
- public:
-  static const fs::path& get(const std::string& name, const std::string& args) {
-    auto it = dirs_.find(name);
-    if (it != dirs_.end()) return it->second;
-    const fs::path dir =
-        fs::temp_directory_path() / ("liod_sim_wire_" + name + "_" + std::to_string(::getpid()));
-    fs::remove_all(dir);
-    const std::string log = dir.string() + ".log";
-    const std::string cmd = std::string(LIOD_SIM_BIN) + " --out " + dir.string() +
-                            " --scene street --duration 1.5 --rest 0.5 --seed 11 " + args +
-                            " --quiet > " + log + " 2>&1";
-    const int rc = std::system(cmd.c_str());
-    EXPECT_EQ(rc, 0) << cmd << "\n" << slurp(log);
-    fs::remove(log);
-    return dirs_.emplace(name, dir).first->second;
-  }
-  void TearDown() override {
-    for (const auto& [name, dir] : dirs_) fs::remove_all(dir);
-  }
-
- private:
-  static std::map<std::string, fs::path> dirs_;
-};
-std::map<std::string, fs::path> Recordings::dirs_;
-const auto* const kRecordings = ::testing::AddGlobalTestEnvironment(new Recordings);
-
-/// A point with its absolute stamp.
-struct StampedPoint {
-  liod::LidarPoint p;
-  liod::StampNs stamp_ns = 0;
-};
-
-/// Collects a stream's sweeps and IMU samples.
-class Collector final : public sensor::Sink {
- public:
-  void on_scan(const liod::LidarScan& scan, const sensor::SweepInfo& info) override {
-    sweeps.push_back(scan);
-    complete.push_back(info.complete);
-  }
-  void on_imu(const liod::ImuSample& sample) override { imu.push_back(sample); }
-  std::vector<liod::LidarScan> sweeps;
-  std::vector<bool> complete;
-  std::vector<liod::ImuSample> imu;
-};
+using Recordings = liod::test_support::SimRecordings;
+const auto* const kRecordings = ::testing::AddGlobalTestEnvironment(
+    new Recordings("liod_sim_wire_", "--scene street --duration 1.5 --rest 0.5 --seed 11"));
+using liod::test_support::Collector;
+using liod::test_support::flatten;
+using liod::test_support::simulated_scans;
+using liod::test_support::StampedPoint;
 
 /// Decodes `pcap` through the sensor factory, as liod-replay does.
 void decode_recording(const fs::path& pcap, const sensor::SensorSpec& spec, Collector& out,
@@ -231,27 +194,6 @@ std::uint64_t counter(const std::vector<sensor::Counter>& stats, const std::stri
   }
   ADD_FAILURE() << "no counter " << name;
   return 0;
-}
-
-std::vector<liod::LidarScan> simulated_scans(const fs::path& dir) {
-  std::vector<liod::LidarScan> out;
-  auto index = liod::dataset::read_scan_index(dir);
-  EXPECT_TRUE(index) << index.error();
-  if (!index) return out;
-  for (const auto& e : *index) {
-    auto scan = liod::dataset::read_scan(dir, e);
-    EXPECT_TRUE(scan) << scan.error();
-    if (scan) out.push_back(std::move(*scan));
-  }
-  return out;
-}
-
-std::vector<StampedPoint> flatten(const std::vector<liod::LidarScan>& scans) {
-  std::vector<StampedPoint> out;
-  for (const liod::LidarScan& s : scans) {
-    for (const liod::LidarPoint& p : s.points) out.push_back({p, s.start_ns + p.offset_ns});
-  }
-  return out;
 }
 
 double norm3(const liod::LidarPoint& p) {
