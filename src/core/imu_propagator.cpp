@@ -154,6 +154,39 @@ std::expected<void, std::string> ImuPropagator::propagate(NavState& x, Mat24& P,
   return {};
 }
 
+std::expected<void, std::string> ImuPropagator::propagate_constant_velocity(
+    NavState& x, Mat24& P, const Vec3& omega_imu_radps, StampNs target_ns,
+    const LidarOnlyConfig& noise) {
+  if (target_ns < x.stamp_ns) {
+    return std::unexpected("imu_propagator: target time " + std::to_string(target_ns) +
+                           " ns lies before the state time " + std::to_string(x.stamp_ns) + " ns");
+  }
+  trace_.clear();
+  const double dt = to_seconds(target_ns - x.stamp_ns);
+  trace_.push_back(
+      {x.stamp_ns, x.R_world_imu, x.p_world_imu, x.v_world, Vec3::Zero(), omega_imu_radps});
+  Mat24 F = Mat24::Identity();
+  F.block<3, 3>(ErrIdx::kRot, ErrIdx::kRot) = math::exp_so3(-omega_imu_radps * dt);
+  F.block<3, 3>(ErrIdx::kPos, ErrIdx::kVel) = Mat3::Identity() * dt;
+  const double qa = noise.accel_std * noise.accel_std;
+  const double qw = noise.angular_accel_std * noise.angular_accel_std;
+  const double dt2 = dt * dt;
+  const double dt3 = dt2 * dt;
+  Mat24 P_new = F * P * F.transpose();
+  P_new.block<3, 3>(ErrIdx::kRot, ErrIdx::kRot) += Mat3::Identity() * (qw * dt3 / 3.0);
+  P_new.block<3, 3>(ErrIdx::kPos, ErrIdx::kPos) += Mat3::Identity() * (qa * dt3 / 3.0);
+  P_new.block<3, 3>(ErrIdx::kVel, ErrIdx::kVel) += Mat3::Identity() * (qa * dt);
+  P_new.block<3, 3>(ErrIdx::kPos, ErrIdx::kVel) += Mat3::Identity() * (qa * dt2 / 2.0);
+  P_new.block<3, 3>(ErrIdx::kVel, ErrIdx::kPos) += Mat3::Identity() * (qa * dt2 / 2.0);
+  P = 0.5 * (P_new + P_new.transpose());
+  x.R_world_imu = math::boxplus(x.R_world_imu, omega_imu_radps * dt);
+  x.p_world_imu += x.v_world * dt;
+  x.stamp_ns = target_ns;
+  trace_.push_back(
+      {x.stamp_ns, x.R_world_imu, x.p_world_imu, x.v_world, Vec3::Zero(), omega_imu_radps});
+  return {};
+}
+
 std::expected<void, std::string> ImuPropagator::propagate_mean(NavState& x,
                                                                std::span<const ImuSample> samples,
                                                                StampNs target_ns) {

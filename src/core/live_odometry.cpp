@@ -38,15 +38,27 @@ class LiveOdometry::EarlySink final : public EarlyPoseSink {
   StampNs received_ns_;
 };
 
+namespace {
+SyncConfig with_fallback(const LiveOdometryConfig& c) {
+  SyncConfig s = c.sync;
+  s.lidar_only_after_ns = c.imu_fallback ? c.imu_timeout_ns : 0;
+  return s;
+}
+}  // namespace
+
 LiveOdometry::LiveOdometry(const LiveOdometryConfig& config, Odometry odometry)
     : config_(config),
       odometry_(std::move(odometry)),
-      sync_(config.sync),
+      sync_(with_fallback(config)),
       lidar_arrival_(config.clock_jump_ns),
       imu_arrival_(config.clock_jump_ns) {}
 
 void LiveOdometry::push_imu(const ImuSample& sample, StampNs received_ns, LiveOdometrySink& sink) {
   ++counters_.imu_samples;
+  if (!plausible_imu(sample)) {  // no measurement: as if it had not come
+    ++counters_.imu_implausible;
+    return;
+  }
   check_imu_continuity(sample, received_ns, sink);
   imu_reference_ = sample;
   have_imu_reference_ = true;
@@ -98,6 +110,8 @@ void LiveOdometry::reinitialise(const char* what, StampNs amount_ns, LiveOdometr
   lidar_arrival_.reset();
   imu_arrival_.reset();
   bridge_end_ns_ = kNoBridge;
+  last_processed_end_ns_ = 0;
+  counters_.imu_mode = ImuMode::kTight;
   ++counters_.resets;
   update_sync_counters();
   sink.on_reset(last_reset_reason());
@@ -122,6 +136,19 @@ void LiveOdometry::check_imu_continuity(const ImuSample& sample, StampNs receive
   if (const StampNs jump = imu_arrival_.observe(sample.stamp_ns, received_ns); jump > 0) {
     ++counters_.clock_jumps;
     reinitialise("IMU clock jumped ahead by ", jump, sink);
+    return;
+  }
+  const bool fallback = config_.imu_fallback && odometry_.initialized();
+  if (fallback && step > config_.imu_timeout_ns) {
+    // The IMU is back after an outage the sweeps went through on LiDAR-only: its stream starts
+    // afresh (no bundle interpolates across the outage), tight coupling resumes with the first
+    // sweep it covers.
+    ++counters_.imu_restarts;
+    if (step > config_.imu_gap_ns) {
+      ++counters_.imu_gaps;
+      counters_.last_imu_gap_ns = step;
+    }
+    sync_.restart_imu();
     return;
   }
   if (step <= config_.imu_gap_ns) return;
@@ -170,6 +197,23 @@ void LiveOdometry::check_scan_continuity(const LidarScan& scan, StampNs received
   sync_.push_scan(std::move(bridge));
 }
 
+/// The time per mode and the switches between IMU use and LiDAR-only (initialising scans do not
+/// count: there is no mode before the state).
+void LiveOdometry::count_imu_mode(const OdometryResult& r) {
+  if (!r.has_pose) return;
+  const ImuMode mode = r.health.imu_mode;
+  const auto m = static_cast<std::size_t>(mode) % kImuModes;
+  if (last_processed_end_ns_ != 0 && r.stamp_ns > last_processed_end_ns_) {
+    counters_.imu_mode_ns[m] += r.stamp_ns - last_processed_end_ns_;
+  }
+  last_processed_end_ns_ = r.stamp_ns;
+  ++counters_.imu_mode_scans[m];
+  const bool was_lidar_only = counters_.imu_mode == ImuMode::kLidarOnly;
+  if (mode == ImuMode::kLidarOnly && !was_lidar_only) ++counters_.imu_fallbacks;
+  if (mode != ImuMode::kLidarOnly && was_lidar_only) ++counters_.imu_returns;
+  counters_.imu_mode = mode;
+}
+
 void LiveOdometry::process(const ScanBundle& bundle, LiveOdometrySink& sink) {
   if (bundle.scan.end_ns == bridge_end_ns_ && bundle.scan.points.empty()) {
     (void)odometry_.process(bundle);  // propagates the state across the gap; no pose
@@ -188,6 +232,7 @@ void LiveOdometry::process(const ScanBundle& bundle, LiveOdometrySink& sink) {
   const auto status = static_cast<std::size_t>(r.health.status);
   ++counters_.status_counts[status % counters_.status_counts.size()];
   counters_.last_status = r.health.status;
+  count_imu_mode(r);
   if (r.health.status == OdometryStatus::kSkipped)
     counters_.last_skip_reason = r.health.skip_reason;
   sink.on_scan(r);

@@ -1,6 +1,7 @@
 #include "liod/core/odometry.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <utility>
 #include <vector>
@@ -26,6 +27,9 @@ constexpr int kMinCorrespondences = 20;
 constexpr float kFar = 1e7F;
 /// Cap of the map's node reservation (2^24 nodes, 1 GiB of address space).
 constexpr double kMaxReservedMapNodes = 16777216.0;
+/// Sweeps predicted without (full) IMU data are deskewed again by the motion their update
+/// found, this many times, each followed by a new update.
+constexpr int kRedeskewPasses = 2;
 
 /// Nodes the map reserves up front: one point per filter_size_map voxel over a cube face of
 /// cube_side_length (a flat world's ground fully mapped), capped. The ikd-Tree leaves reserved
@@ -43,6 +47,18 @@ std::string check(bool ok, const char* key, double value, const char* allowed) {
 }
 
 }  // namespace
+
+const char* to_string(ImuMode mode) {
+  switch (mode) {
+    case ImuMode::kTight:
+      return "tight";
+    case ImuMode::kLidarOnly:
+      return "lidar_only";
+    case ImuMode::kImuSaturated:
+      return "imu_saturated";
+  }
+  return "unknown";
+}
 
 const char* to_string(OdometryStatus status) {
   switch (status) {
@@ -161,19 +177,70 @@ struct Odometry::Impl {
       return skip("scan starts before initialisation");
     }
 
-    // 1. Propagate to the scan's end, recording the trace for deskew.
+    // 1. Propagate to the scan's end, recording the trace for deskew: through the IMU samples,
+    // or by constant velocity without them (LiDAR-only).
     StageTimes t;
     t.start = now();
-    if (auto ok = propagator.propagate(x, P, bundle.imu, t_end_imu); !ok) {
-      return skip("IMU data unusable for the scan (missing, unsorted or non-finite)");
+    const math::Mat3 R_start = x.R_world_imu;
+    const math::Vec3 p_start = x.p_world_imu;
+    const StampNs t_start_imu = x.stamp_ns;
+    if (bundle.lidar_only) {
+      r.health.imu_mode = ImuMode::kLidarOnly;
+      if (last_mode != ImuMode::kLidarOnly) inflate_imu_covariance();  // the IMU was lost
+      if (auto ok = propagator.propagate_constant_velocity(x, P, omega_last, t_end_imu,
+                                                           config.lidar_only);
+          !ok) {
+        return skip("constant-velocity prediction failed");
+      }
+    } else {
+      if (last_mode == ImuMode::kLidarOnly) inflate_imu_covariance();  // the IMU is back
+      const std::span<const ImuSample> imu = unclipped(bundle.imu, r);
+      if (auto ok = propagator.propagate(x, P, imu, t_end_imu); !ok) {
+        return skip("IMU data unusable for the scan (missing, unsorted or non-finite)");
+      }
     }
+    last_mode = r.health.imu_mode;
     t.propagated = now();
     // 2.-4. Filter, deskew, downsample.
-    if (const char* why = prepare_points(bundle, r, t); why != nullptr) return skip(why);
+    if (const char* why = prepare_points(bundle, r, t, propagator.trace()); why != nullptr) {
+      return skip(why);
+    }
     // 5. Update against the map (the first scan seeds it instead).
     const std::uint64_t map_version = map.version();
     bool have_hints = false;
+    if (r.health.imu_mode != ImuMode::kTight && map.size() > 0) {
+      // Without (full) IMU data the sweep was deskewed by a predicted rate, which is off by the
+      // angular acceleration over the sweep: deskew it again by the motion the update found
+      // (constant rate and velocity from the previous scan's end to the updated end pose) and
+      // update again from the same prior (the prediction stays the only prior).
+      const NavState x_pred = x;
+      const Mat24 P_pred = P;
+      for (int pass = 0; pass < kRedeskewPasses; ++pass) {
+        if (const char* why = update_against_map(r, t, have_hints); why != nullptr) {
+          return skip(why);
+        }
+        const double dt = to_seconds(x.stamp_ns - t_start_imu);
+        if (!(dt > 0.0)) break;
+        redeskew_trace[0] = propagator.trace().front();
+        redeskew_trace[0].R_world_imu = R_start;
+        redeskew_trace[0].p_world_imu = p_start;
+        redeskew_trace[0].stamp_ns = t_start_imu;
+        redeskew_trace[0].omega_imu_radps = math::log_so3(R_start.transpose() * x.R_world_imu) / dt;
+        redeskew_trace[0].v_world = (x.p_world_imu - p_start) / dt;
+        redeskew_trace[0].acc_world_mps2.setZero();
+        redeskew_trace[1] = redeskew_trace[0];
+        redeskew_trace[1].stamp_ns = x.stamp_ns;
+        redeskew_trace[1].R_world_imu = x.R_world_imu;
+        redeskew_trace[1].p_world_imu = x.p_world_imu;
+        x = x_pred;
+        P = P_pred;
+        if (const char* why = prepare_points(bundle, r, t, redeskew_trace); why != nullptr) {
+          return skip(why);
+        }
+      }
+    }
     if (const char* why = update_against_map(r, t, have_hints); why != nullptr) return skip(why);
+    remember_rate(r.health.imu_mode, R_start, t_start_imu);
 
     // 6. The pose is final: hand it out before the map insert.
     body_to_world();
@@ -212,6 +279,67 @@ struct Odometry::Impl {
     StampNs updated = 0;
   };
 
+  /// The biases' and gravity's covariance back to the initialiser's (their correlations with
+  /// the rest dropped), when the IMU is lost and when it is back: the biases are re-estimated
+  /// from the new data; their values and the gravity direction are kept.
+  void inflate_imu_covariance() {
+    const double var_bg = config.init.init_bias_gyr_std * config.init.init_bias_gyr_std;
+    const double var_ba = config.init.init_bias_acc_std * config.init.init_bias_acc_std;
+    const double var_g = ImuInitStd{}.gravity_rad * ImuInitStd{}.gravity_rad;
+    const auto reset_block = [&](int first, int size, double var) {
+      P.middleRows(first, size).setZero();
+      P.middleCols(first, size).setZero();
+      for (int i = first; i < first + size; ++i) P(i, i) = var;
+    };
+    reset_block(ErrIdx::kBg, 3, var_bg);
+    reset_block(ErrIdx::kBa, 3, var_ba);
+    reset_block(ErrIdx::kGrav, 2, var_g);
+  }
+
+  /// The bundle's samples with every reading clipped at its range (imu.gyro_range /
+  /// imu.accel_range) flagged saturated, so its noise is scaled by saturated_noise_scale and the
+  /// LiDAR carries those steps; the sweep is then deskewed again by the motion the update found.
+  /// (Replacing the clipped axis by the predicted rate measured worse on the hand-held room:
+  /// the prediction lags the motion by half a sweep.) The bundle's own samples when nothing is
+  /// clipped or nothing needs a flag.
+  std::span<const ImuSample> unclipped(std::span<const ImuSample> imu, OdometryResult& r) {
+    const double gyro_limit = config.imu.gyro_range * kSaturationFraction;
+    const double accel_limit = config.imu.accel_range * kSaturationFraction;
+    const auto at_range = [&](const ImuSample& s) {
+      return (gyro_limit > 0.0 && s.gyro_radps.cwiseAbs().maxCoeff() >= gyro_limit) ||
+             (accel_limit > 0.0 && s.accel_mps2.cwiseAbs().maxCoeff() >= accel_limit);
+    };
+    int flagged = 0;
+    int unflagged = 0;
+    for (const ImuSample& s : imu) {
+      if (s.saturated) {
+        ++flagged;
+      } else if (at_range(s)) {
+        ++unflagged;
+      }
+    }
+    if (flagged + unflagged == 0) return imu;
+    r.health.saturated_samples = flagged + unflagged;
+    r.health.imu_mode = ImuMode::kImuSaturated;
+    if (unflagged == 0) return imu;
+    reserve_scratch(imu_fixed, imu.size());
+    imu_fixed.assign(imu.begin(), imu.end());
+    for (ImuSample& s : imu_fixed) s.saturated = s.saturated || at_range(s);
+    return imu_fixed;
+  }
+
+  /// The angular rate the next constant-velocity prediction uses: the IMU's at the scan end when it
+  /// was tightly coupled, else the mean rate of the updated rotation over the scan (the LiDAR's, as
+  /// KISS-ICP does).
+  void remember_rate(ImuMode mode, const math::Mat3& R_start, StampNs t_start_imu) {
+    const double dt = to_seconds(x.stamp_ns - t_start_imu);
+    if (mode == ImuMode::kTight || !(dt > 0.0)) {
+      if (mode == ImuMode::kTight) omega_last = propagator.trace().back().omega_imu_radps;
+      return;
+    }
+    omega_last = math::log_so3(R_start.transpose() * x.R_world_imu) / dt;
+  }
+
   /// The initialiser fed the bundle's samples; true once it has initialised the state (else r
   /// says what it waits for).
   bool initialize(const ScanBundle& bundle, OdometryResult& r) {
@@ -237,14 +365,15 @@ struct Odometry::Impl {
 
   /// 2. Range filter and decimation, 3. every point deskewed to the scan's end, 4. voxel
   /// downsampling into body. A skip reason, or nullptr.
-  const char* prepare_points(const ScanBundle& bundle, OdometryResult& r, StageTimes& t) {
+  const char* prepare_points(const ScanBundle& bundle, OdometryResult& r, StageTimes& t,
+                             std::span<const ImuTracePoint> trace) {
     range_filter(bundle.scan.points, config.preprocess, filtered.points);
     filtered.start_ns = bundle.scan.start_ns;
     filtered.end_ns = bundle.scan.end_ns;
     r.health.points_filtered = filtered.points.size();
     t.filtered = now();
-    if (auto ok = deskew_scan(propagator.trace(), filtered, x.R_imu_lidar, x.t_imu_lidar,
-                              x.time_offset_s, deskewed);
+    if (auto ok =
+            deskew_scan(trace, filtered, x.R_imu_lidar, x.t_imu_lidar, x.time_offset_s, deskewed);
         !ok) {
       return "deskew failed";
     }
@@ -351,6 +480,10 @@ struct Odometry::Impl {
 
   bool initialized = false;
   bool static_init = false;
+  ImuMode last_mode = ImuMode::kTight;          // of the last propagation
+  math::Vec3 omega_last = math::Vec3::Zero();   // for the constant-velocity prediction [rad/s]
+  std::vector<ImuSample> imu_fixed;             // a bundle's samples, clipped ones flagged
+  std::array<ImuTracePoint, 2> redeskew_trace;  // the motion an update found over its sweep
   NavState x;
   NavState x0;  // the initialiser's state of this run
   Mat24 P = Mat24::Zero();
@@ -426,6 +559,8 @@ void Odometry::reset() {
   i.initializer.reset();
   i.initialized = false;
   i.static_init = false;
+  i.last_mode = ImuMode::kTight;
+  i.omega_last.setZero();
   i.x = NavState{};
   i.P.setZero();
   i.box_initialized = false;

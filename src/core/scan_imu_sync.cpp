@@ -59,11 +59,22 @@ StampNs ScanImuSynchronizer::imu_lag_ns() const {
 bool ScanImuSynchronizer::pop(ScanBundle& out) {
   while (!scans_.empty()) {
     LidarScan& scan = scans_.front();
-    if (!have_imu_ || to_lidar_clock(last_imu_stamp_) < scan.end_ns) return false;
+    const bool lidar_only = config_.lidar_only_after_ns > 0;
+    if (!have_imu_ || to_lidar_clock(last_imu_stamp_) < scan.end_ns) {
+      if (!lidar_only || newest_scan_end_ - scan.end_ns < config_.lidar_only_after_ns) {
+        return false;
+      }
+      release_lidar_only(out);
+      return true;
+    }
     // First sample at or before the scan start, and first at or after its end.
     const auto after_start = std::upper_bound(
         imu_.begin(), imu_.end(), scan.start_ns,
         [&](StampNs t, const ImuSample& s) { return t < to_lidar_clock(s.stamp_ns); });
+    if (after_start == imu_.begin() && lidar_only) {
+      release_lidar_only(out);  // the IMU (re)started during the sweep
+      return true;
+    }
     if (after_start == imu_.begin()) {
       // No IMU sample covers the start of this scan: it cannot be deskewed. Drop it.
       ++counters_.scans_without_imu;
@@ -78,6 +89,7 @@ bool ScanImuSynchronizer::pop(ScanBundle& out) {
         [&](const ImuSample& s, StampNs t) { return to_lidar_clock(s.stamp_ns) < t; });
     out.imu.assign(first, end_it + 1);
     out.imu_gap = false;
+    out.lidar_only = false;
     for (std::size_t i = 1; i < out.imu.size(); ++i) {
       if (out.imu[i].stamp_ns - out.imu[i - 1].stamp_ns > max_gap_ns_) out.imu_gap = true;
     }
@@ -97,6 +109,30 @@ bool ScanImuSynchronizer::pop(ScanBundle& out) {
     return true;
   }
   return false;
+}
+
+/// The front sweep out without IMU; the IMU samples before its end are no longer needed.
+void ScanImuSynchronizer::release_lidar_only(ScanBundle& out) {
+  LidarScan& scan = scans_.front();
+  out.imu.clear();
+  out.imu_gap = false;
+  out.lidar_only = true;
+  std::swap(out.scan.points, scan.points);
+  out.scan.start_ns = scan.start_ns;
+  out.scan.end_ns = scan.end_ns;
+  last_scan_end_ = scan.end_ns;
+  keep_spare(std::move(scan.points));
+  scans_.erase(scans_.begin());
+  const auto keep = std::upper_bound(
+      imu_.begin(), imu_.end(), last_scan_end_,
+      [&](StampNs t, const ImuSample& s) { return t < to_lidar_clock(s.stamp_ns); });
+  if (keep != imu_.begin()) imu_.erase(imu_.begin(), keep - 1);
+  ++counters_.scans_lidar_only;
+  ++counters_.bundles;
+}
+
+void ScanImuSynchronizer::restart_imu() {
+  imu_.clear();
 }
 
 void ScanImuSynchronizer::keep_spare(std::vector<LidarPoint>&& buffer) {

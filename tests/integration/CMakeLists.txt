@@ -156,3 +156,6 @@ if(TARGET liod)
                     "test_unit_seccomp is not built")
   endif()
 endif()
+# IMU failures (dropouts, clipping) on LiveOdometry: LiDAR-only fallback and return.
+liod_add_test(test_imu_fallback SOURCES test_imu_fallback.cpp DEPS liod_core liod_sim liod_eval
+              LABELS integration core TIMEOUT 300)

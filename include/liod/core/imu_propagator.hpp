@@ -95,6 +95,20 @@ class ImuPropagator {
   std::expected<void, std::string> propagate(NavState& x, Mat24& P,
                                              std::span<const ImuSample> samples, StampNs target_ns);
 
+  /// LiDAR-only prediction (no IMU): constant velocity v_world and constant angular rate
+  /// omega_imu_radps (IMU frame) from x.stamp_ns to target_ns,
+  ///   R' = R exp(omega dt),  p' = p + v dt,  v, biases, gravity, extrinsic unchanged,
+  ///   F = identity except F_th_th = exp(-omega dt), F_p_v = I dt;
+  ///   P' = F P F^T + Q, Q the white-acceleration noise of LidarOnlyConfig (rotation
+  ///   angular_accel_std^2 dt^3 / 3, position accel_std^2 dt^3 / 3, velocity accel_std^2 dt,
+  ///   position-velocity accel_std^2 dt^2 / 2).
+  /// Records a two-point trace of that motion (zero acceleration), which deskews the sweep by
+  /// the same constant-velocity motion. Error (state untouched): target before the state.
+  std::expected<void, std::string> propagate_constant_velocity(NavState& x, Mat24& P,
+                                                               const math::Vec3& omega_imu_radps,
+                                                               StampNs target_ns,
+                                                               const LidarOnlyConfig& noise);
+
   /// The mean only (no covariance, no trace): the high-rate output between scans. Same rules and
   /// errors as propagate(). Pure, thread-safe.
   static std::expected<void, std::string> propagate_mean(NavState& x,

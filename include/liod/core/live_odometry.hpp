@@ -5,8 +5,15 @@
 /// sample, a LiDAR sweep, each with the host time it was received), it
 ///  - checks the continuity of each stream: a sensor clock that jumps back (by more than
 ///    clock_jump_ns) or ahead (ArrivalOffsetTracker: a datum earlier than any delay allows), an
-///    IMU gap longer than imu_gap_ns, a LiDAR gap longer than lidar_gap_ns: each re-initialises
-///    (odometry and synchronizer reset, counted, the reason named);
+///    LiDAR gap longer than lidar_gap_ns, and (without the IMU fallback, or before the estimator
+///    is initialised) an IMU gap longer than imu_gap_ns: each re-initialises (odometry and
+///    synchronizer reset, counted, the reason named);
+///  - with the IMU fallback (imu_fallback): when the IMU stops (no sample covers a sweep once the
+///    LiDAR is imu_timeout_ns ahead) the sweeps go on as LiDAR-only odometry against the same map;
+///    a step between IMU samples longer than imu_timeout_ns starts the IMU stream afresh, and the
+///    first sweep the new samples cover is tightly coupled again (no reset). Implausible samples
+///    (plausible_imu) are dropped and counted, so an IMU that turns implausible reads as one that
+///    stopped;
 ///  - bridges a shorter LiDAR gap (more than lidar_gap_min_ns) with an empty sweep over it, which
 ///    the synchronizer pairs with the gap's IMU samples and Odometry only propagates through;
 ///  - processes every bundle the synchronizer releases and counts what came of it.
@@ -51,6 +58,14 @@ struct LiveOdometryConfig {
   /// A sensor clock running backwards by more than this (reboot, PTP step), or arriving this much
   /// earlier than any delay allows, jumped: the state cannot be trusted across it [ns].
   StampNs clock_jump_ns = kNsPerSecond;
+  /// IMU failure fallback (runtime.imu_fallback): when the IMU stops, the sweeps go on as
+  /// LiDAR-only odometry (constant-velocity prediction, same map) instead of waiting for it and
+  /// re-initialising after an IMU gap; tight coupling resumes without a reset when it is back.
+  bool imu_fallback = true;
+  /// With the fallback: a sweep the IMU has not reached once the LiDAR is this much further
+  /// (sensor time) goes on LiDAR-only, and a longer step between IMU samples starts the IMU
+  /// stream afresh (runtime.imu_timeout) [ns].
+  StampNs imu_timeout_ns = 200'000'000;
 };
 
 /// Decoded IMU readings beyond these are corrupt data, not measurements: twice the range of the
@@ -109,6 +124,15 @@ struct LiveCounters {
   std::uint64_t clock_jumps = 0;         ///< either stream, either direction
   SyncCounters sync;                     ///< the synchronizer's (sweeps given up, out of order)
   StampNs imu_lag_ns = 0;                ///< ScanImuSynchronizer::imu_lag_ns after the last call
+  /// How the last processed scan used the IMU (tight, LiDAR-only, IMU saturated).
+  ImuMode imu_mode = ImuMode::kTight;
+  /// Sensor time spent per ImuMode (each processed scan's span since the previous one) [ns].
+  std::array<StampNs, kImuModes> imu_mode_ns{};
+  std::array<std::uint64_t, kImuModes> imu_mode_scans{};  ///< processed scans per ImuMode
+  std::uint64_t imu_fallbacks = 0;                        ///< switches from IMU use to LiDAR-only
+  std::uint64_t imu_returns = 0;      ///< switches from LiDAR-only back to IMU use
+  std::uint64_t imu_restarts = 0;     ///< IMU streams started afresh after an outage
+  std::uint64_t imu_implausible = 0;  ///< samples dropped here as no measurement (plausible_imu)
 };
 
 /// Receives LiveOdometry's outputs, on the caller's thread, during its calls.
@@ -167,6 +191,7 @@ class LiveOdometry {
   void reinitialise(const char* what, StampNs amount_ns, LiveOdometrySink& sink,
                     const char* limit_key = nullptr, StampNs limit_ns = 0);
   void process(const ScanBundle& bundle, LiveOdometrySink& sink);
+  void count_imu_mode(const OdometryResult& r);
   void update_sync_counters();
 
   /// Scans whose receive time is remembered until their update is done.
@@ -183,6 +208,7 @@ class LiveOdometry {
   ImuSample imu_reference_;  // the last sample, for the continuity check
   bool have_imu_reference_ = false;
   StampNs bridge_end_ns_ = kNoBridge;   // end of the bridging sweep in the synchronizer
+  StampNs last_processed_end_ns_ = 0;   // of the last processed scan, for the time per mode
   ArrivalOffsetTracker lidar_arrival_;  // sweep end vs. its arrival
   ArrivalOffsetTracker imu_arrival_;    // sample stamp vs. its arrival
   std::array<std::pair<StampNs, StampNs>, kArrivalSlots> arrivals_{};  // scan end -> received

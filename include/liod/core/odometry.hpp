@@ -16,6 +16,7 @@
 /// InlineExecutor, the default). With map.deterministic_rebuild the results are byte-identical
 /// on every executor.
 
+#include <cstddef>
 #include <cstdint>
 #include <expected>
 #include <memory>
@@ -43,6 +44,17 @@ enum class OdometryStatus : std::uint8_t {
 
 const char* to_string(OdometryStatus status);
 
+/// How a scan used the IMU.
+enum class ImuMode : std::uint8_t {
+  kTight,         ///< tightly coupled: propagated through the IMU samples
+  kLidarOnly,     ///< no IMU data: constant-velocity prediction, LiDAR-only update
+  kImuSaturated,  ///< IMU readings clipped at their range: those axes replaced by prediction
+};
+inline constexpr std::size_t kImuModes = 3;
+
+/// "tight", "lidar_only", "imu_saturated" (the /diagnostics and replay-stats names).
+const char* to_string(ImuMode mode);
+
 /// Wall time of each stage of one process() call [ms].
 struct StageTiming {
   double propagate_ms = 0.0;
@@ -59,6 +71,8 @@ struct OdometryHealth {
   const char* skip_reason = "";  ///< static text when status == kSkipped
   bool static_init = false;      ///< initialised from a detected static period
   bool imu_gap = false;          ///< the bundle's IMU data had a gap
+  ImuMode imu_mode = ImuMode::kTight;
+  int saturated_samples = 0;  ///< of the bundle's samples, those with a clipped axis
   int iterations = 0;
   bool converged = false;
   int valid_correspondences = 0;

@@ -32,6 +32,24 @@ struct ImuNoiseConfig {
   double gravity = 9.80665;  ///< local gravity magnitude [m/s^2]
   /// Samples the driver flagged as saturated get their noise variances multiplied by this.
   double saturated_noise_scale = 100.0;
+  /// Measurement range per axis of the gyroscope [rad/s] and accelerometer [m/s^2]
+  /// (imu.gyro_range, imu.accel_range); 0 = unknown. A reading at kSaturationFraction of it or
+  /// beyond is clipped: treated as a sample the driver flagged saturated.
+  double gyro_range = 0.0;
+  double accel_range = 0.0;
+};
+
+/// A reading at this fraction of the configured range or beyond counts as clipped (full-scale
+/// codes sit a few LSB below the nominal range).
+inline constexpr double kSaturationFraction = 0.99;
+
+/// LiDAR-only odometry while the IMU has stopped: constant-velocity prediction (the state's
+/// velocity, the last angular rate, as KISS-ICP does) with white-acceleration process noise: over
+/// a prediction of dt the velocity variance grows by accel_std^2 dt, the position variance by
+/// accel_std^2 dt^3 / 3, the rotation variance by angular_accel_std^2 dt^3 / 3 (per axis).
+struct LidarOnlyConfig {
+  double accel_std = 2.0;           ///< [m/s^2/sqrt(Hz)] (lidar_only.accel_std)
+  double angular_accel_std = 10.0;  ///< [rad/s^2/sqrt(Hz)] (lidar_only.angular_accel_std)
 };
 
 /// LiDAR-IMU extrinsic and time offset (FAST-LIO2 `mapping.extrinsic_*`).
@@ -103,6 +121,7 @@ struct OdometryConfig {
   MapConfig map;
   UpdateConfig update;
   InitConfig init;
+  LidarOnlyConfig lidar_only;
 };
 
 }  // namespace liod

@@ -16,6 +16,9 @@ struct ScanBundle {
   LidarScan scan;
   std::vector<ImuSample> imu;
   bool imu_gap = false;  ///< two consecutive IMU samples in this bundle were too far apart
+  /// No IMU data covers the sweep (the IMU stopped, the synchronizer released it without):
+  /// `imu` is empty and the estimator predicts by constant velocity (LiDAR-only odometry).
+  bool lidar_only = false;
 };
 
 }  // namespace liod

@@ -22,6 +22,11 @@ struct SyncConfig {
   /// Sweeps waiting for IMU at most (memory bound); the oldest is dropped beyond, counted as
   /// scans_dropped_waiting. Make it hold max_wait_s of sweeps at the fastest sweep rate.
   std::size_t max_pending_scans = 24;
+  /// LiDAR-only release [ns, LiDAR clock]: a sweep the IMU has not reached when the newest
+  /// sweep ends this much later, or one with no IMU sample at or before its start, goes out
+  /// without IMU (ScanBundle::lidar_only) instead of waiting or being dropped. 0 = never (the
+  /// sweeps wait for IMU data, as without the fallback).
+  StampNs lidar_only_after_ns = 0;
 };
 
 struct SyncCounters {
@@ -33,6 +38,7 @@ struct SyncCounters {
   std::uint64_t scans_dropped_waiting = 0;    ///< dropped because too many waited for IMU
   std::uint64_t scans_given_up_imu_late = 0;  ///< waited longer than max_wait_s for IMU data
   std::uint64_t scans_without_imu = 0;        ///< released with no IMU before their start: dropped
+  std::uint64_t scans_lidar_only = 0;         ///< released without IMU (lidar_only_after_ns)
   std::uint64_t bundles = 0;
 };
 
@@ -46,7 +52,8 @@ class ScanImuSynchronizer {
   void push_scan(LidarScan&& scan);
 
   /// Fills `out` with the next complete bundle and returns true, or returns false when the next
-  /// scan still waits for IMU data. `out`'s buffers are reused (no allocation in steady state).
+  /// scan still waits for IMU data (or, with lidar_only_after_ns, a bundle without IMU). `out`'s
+  /// buffers are reused (no allocation in steady state).
   bool pop(ScanBundle& out);
 
   /// Hands back a point buffer that a released bundle no longer needs (cleared, capacity kept),
@@ -55,6 +62,9 @@ class ScanImuSynchronizer {
 
   /// Forget everything queued (e.g. after a clock jump); counters are kept.
   void reset();
+  /// Forget the queued IMU samples (the IMU stream starts again after an outage: no bundle
+  /// spans the outage); sweeps stay queued, counters are kept.
+  void restart_imu();
 
   const SyncCounters& counters() const { return counters_; }
   std::size_t pending_scans() const { return scans_.size(); }
@@ -65,6 +75,7 @@ class ScanImuSynchronizer {
  private:
   StampNs to_lidar_clock(StampNs imu_stamp) const { return imu_stamp + offset_ns_; }
   void keep_spare(std::vector<LidarPoint>&& buffer);
+  void release_lidar_only(ScanBundle& out);
 
   SyncConfig config_;
   StampNs offset_ns_ = 0;

@@ -266,10 +266,14 @@ TEST(LiveOdometry, LidarOutageLongerThanTheLimitReinitialises) {
   EXPECT_EQ(o.rare_depth, 0);
 }
 
-TEST(LiveOdometry, ImuOutageReinitialisesOnce) {
-  // No IMU samples for 2 s (the sweeps go on and wait for them, then are given up).
+TEST(LiveOdometry, ImuOutageWithoutFallbackReinitialisesOnce) {
+  // No IMU samples for 2 s (the sweeps go on and wait for them, then are given up), with
+  // runtime.imu_fallback off.
+  LiveOdometryConfig config;
+  config.imu_fallback = false;
   const Outcome o =
-      run([](Record& r) { return !r.is_imu || !in_window(r, kFaultAtNs, kFaultAtNs + 2 * kS); });
+      run([](Record& r) { return !r.is_imu || !in_window(r, kFaultAtNs, kFaultAtNs + 2 * kS); },
+          config);
   ASSERT_EQ(o.resets.size(), 1U);
   EXPECT_EQ(o.counters.resets, 1U);
   EXPECT_NEAR(amount_s(o.resets[0], "IMU gap of "), 2.0, 0.02) << o.resets[0];
@@ -303,10 +307,11 @@ TEST(LiveOdometry, SensorClockJumpAheadIsTold) {
   EXPECT_EQ(o.counters.clock_jumps, 1U);
   EXPECT_NEAR(amount_s(o.resets[0], "IMU clock jumped ahead by "), 30.0, 0.05) << o.resets[0];
   EXPECT_EQ(o.counters.imu_gaps, 0U);
-  // Without receive times the same stamps can only be read as a gap.
+  // Without receive times the same stamps can only be read as a gap: the IMU's restarts its
+  // stream (the IMU fallback), the LiDAR's (longer than runtime.lidar_gap) re-initialises.
   const Outcome unknown = run(step_after_fault(30 * kS, /*receive_times=*/false));
   ASSERT_EQ(unknown.resets.size(), 1U);
-  EXPECT_NEAR(amount_s(unknown.resets[0], "IMU gap of "), 30.0, 0.05) << unknown.resets[0];
+  EXPECT_NEAR(amount_s(unknown.resets[0], "LiDAR gap of "), 30.0, 0.15) << unknown.resets[0];
   EXPECT_EQ(unknown.counters.clock_jumps, 0U);
 }
 
@@ -364,6 +369,35 @@ TEST(LiveOdometry, OneImuStampFarAheadReinitialisesTwice) {
   EXPECT_NEAR(amount_s(o.resets[1], "IMU clock jumped back by "), 100.0, 0.05) << o.resets[1];
   EXPECT_EQ(o.counters.clock_jumps, 2U);
   EXPECT_NE(o.last_status(), OdometryStatus::kInitializing);
+}
+
+TEST(LiveOdometry, ImuOutageGoesLidarOnlyAndBackWithoutReset) {
+  // The same 2 s outage with the fallback (the default): LiDAR-only through it, then tight again.
+  const Outcome o =
+      run([](Record& r) { return !r.is_imu || !in_window(r, kFaultAtNs, kFaultAtNs + 2 * kS); });
+  EXPECT_EQ(o.counters.resets, 0U) << (o.resets.empty() ? "" : o.resets.front());
+  EXPECT_EQ(o.counters.imu_fallbacks, 1U);
+  EXPECT_EQ(o.counters.imu_returns, 1U);
+  EXPECT_EQ(o.counters.imu_restarts, 1U);
+  EXPECT_EQ(o.counters.imu_gaps, 1U);
+  EXPECT_NEAR(to_seconds(o.counters.imu_mode_ns[static_cast<std::size_t>(ImuMode::kLidarOnly)]),
+              2.0, 0.25);
+  EXPECT_EQ(o.counters.sync.scans_given_up_imu_late, 0U);
+  EXPECT_GE(o.counters.sync.scans_lidar_only, 19U);
+  EXPECT_EQ(o.counters.imu_mode, ImuMode::kTight);
+  EXPECT_TRUE(o.tracking_at_end());
+  EXPECT_EQ(o.rare_depth, 0);
+}
+
+TEST(LiveOdometry, ImplausibleSamplesAreDroppedAndCounted) {
+  std::size_t n = 0;
+  const Outcome o = run([&](Record& r) {
+    if (r.is_imu && ++n % 40 == 0) r.imu.gyro_radps.x() = std::numeric_limits<double>::quiet_NaN();
+    return true;
+  });
+  EXPECT_EQ(o.counters.imu_implausible, n / 40);
+  EXPECT_EQ(o.counters.resets, 0U);
+  EXPECT_TRUE(o.tracking_at_end());
 }
 
 TEST(LiveOdometry, ImplausibleReadingsAreTold) {
