@@ -86,6 +86,18 @@ mapping:
   # allowed: 1 <= value <= 1000000
   saturated_noise_scale: 100
 
+  # LiDAR-only odometry (runtime.imu_fallback): white linear-acceleration noise of the
+  # constant-velocity prediction (velocity variance + std^2 dt).
+  # unit: m/s^2/sqrt(Hz) | default: 2
+  # allowed: 0 < value <= 1000 [m/s^2/sqrt(Hz)]
+  lidar_only_accel_std: 2
+
+  # LiDAR-only odometry: white angular-acceleration noise of the constant-rate prediction
+  # (rotation variance + std^2 dt^3 / 3).
+  # unit: rad/s^2/sqrt(Hz) | default: 10
+  # allowed: 0 < value <= 10000 [rad/s^2/sqrt(Hz)]
+  lidar_only_angular_accel_std: 10
+
   # Local gravity magnitude.
   # unit: m/s^2 | default: 9.80665
   # allowed: 9 <= value <= 10.5 [m/s^2]
@@ -360,6 +372,18 @@ imu:
              0, 1, 0,
              0, 0, 1]
 
+  # Gyroscope measurement range per axis (0 = unknown): a reading at 99 % of it or beyond is
+  # treated as clipped (as a sample the driver flagged saturated: mapping.saturated_noise_scale,
+  # the LiDAR carries it).
+  # unit: rad/s | default: 0
+  # allowed: 0 <= value <= 1000 [rad/s]
+  gyro_range: 0
+
+  # Accelerometer measurement range per axis (0 = unknown), as imu.gyro_range.
+  # unit: m/s^2 | default: 0
+  # allowed: 0 <= value <= 10000 [m/s^2]
+  accel_range: 0
+
 # DDS output as ROS 2 messages (a ROS 2 node subscribes with no bridge).
 publish:
   # DDS domain; -1: ROS_DOMAIN_ID from the environment, else 0.
@@ -581,11 +605,28 @@ runtime:
   # allowed: 0 < value <= 600 [s]
   input_timeout: 5
 
-  # A longer step between consecutive IMU samples (sensor time) re-initialises the estimator: the
-  # state cannot be propagated across it (counted and named on /diagnostics).
+  # A longer step between consecutive IMU samples (sensor time) re-initialises the estimator when
+  # runtime.imu_fallback is off or before it is initialised: the state cannot be propagated across
+  # it (counted and named on /diagnostics).
   # unit: s | default: 0.5
   # allowed: 0 < value <= 60 [s]
   imu_gap: 0.5
+
+  # When the IMU stops (runtime.imu_timeout), saturates or turns implausible, go on with
+  # LiDAR-only odometry (constant-velocity prediction and deskew, the same map) instead of
+  # re-initialising after runtime.imu_gap; tight coupling resumes without a reset when the IMU is
+  # back (mode on /diagnostics). Off: an IMU gap re-initialises. A LiDAR gap longer than
+  # runtime.lidar_gap and a sensor clock jump still re-initialise.
+  # unit: - | default: true
+  # allowed: true or false
+  imu_fallback: true
+
+  # With runtime.imu_fallback: a sweep the IMU has not reached once the LiDAR is this much further
+  # (sensor time) goes on LiDAR-only, and a longer step between IMU samples starts the IMU stream
+  # afresh.
+  # unit: s | default: 0.2
+  # allowed: 0 < value <= 10 [s]
+  imu_timeout: 0.2
 
   # A LiDAR gap (sensor time between consecutive sweeps) up to this long is bridged by IMU
   # propagation; a longer one re-initialises the estimator.

@@ -79,15 +79,26 @@ publish::DiagnosticEntry estimator(const PipelineSnapshot& s, const DiagnosticsC
   publish::DiagnosticEntry est;
   est.name = "liod: estimator";
   const auto status = static_cast<OdometryStatus>(s.status);
-  est.level = status == OdometryStatus::kDegenerate || status == OdometryStatus::kSkipped
+  const auto mode = static_cast<ImuMode>(s.imu_mode);
+  est.level = status == OdometryStatus::kDegenerate || status == OdometryStatus::kSkipped ||
+                      mode != ImuMode::kTight
                   ? Level::kWarn
                   : Level::kOk;
   est.message = to_string(status);
+  if (mode != ImuMode::kTight) est.message += std::string(" (") + to_string(mode) + ")";
   est.values = {{"scans_processed", n(s.scans_processed)},
                 {"odometry_published", n(s.odometry_published)},
                 {"resets", n(s.resets)},
                 {"last_reset", c.last_reset},
-                {"lidar_gaps_bridged", n(s.lidar_gaps_bridged)}};
+                {"lidar_gaps_bridged", n(s.lidar_gaps_bridged)},
+                {"mode", to_string(mode)},
+                {"imu_fallbacks", n(s.imu_fallbacks)},
+                {"imu_returns", n(s.imu_returns)},
+                {"scans_lidar_only", n(s.scans_lidar_only)}};
+  for (std::size_t i = 0; i < s.imu_mode_ns.size(); ++i) {
+    est.values.emplace_back(std::string("time_") + to_string(static_cast<ImuMode>(i)) + "_s",
+                            seconds_text(s.imu_mode_ns[i]));
+  }
   if (c.last != nullptr) {
     est.values.emplace_back("map_points", n(c.last->map_points));
     est.values.emplace_back("min_info_pos", std::to_string(c.last->min_info_pos));

@@ -101,6 +101,13 @@ void EstimatorStage::mirror_counters() {
   e.sync_out_of_order.store(c.sync.scans_out_of_order, kRelaxed);
   e.sync_queue.store(c.sync.scans_dropped_waiting, kRelaxed);
   e.imu_lag_ns.store(c.imu_lag_ns, kRelaxed);
+  e.imu_mode.store(static_cast<int>(c.imu_mode), kRelaxed);
+  for (std::size_t i = 0; i < e.imu_mode_ns.size(); ++i) {
+    e.imu_mode_ns[i].store(c.imu_mode_ns[i], kRelaxed);
+  }
+  e.imu_fallbacks.store(c.imu_fallbacks, kRelaxed);
+  e.imu_returns.store(c.imu_returns, kRelaxed);
+  e.sync_lidar_only.store(c.sync.scans_lidar_only, kRelaxed);
   // Last: the publisher reads it (acquire) before the reason.
   e.resets.store(c.resets, std::memory_order_release);
 }

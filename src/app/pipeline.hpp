@@ -100,8 +100,15 @@ struct PipelineSnapshot {
   std::uint64_t out_of_arrival_order = 0;
   std::uint64_t clouds_truncated = 0;  ///< registered scans published truncated
   std::uint64_t imu_rate_paused = 0;   ///< the high-rate poses paused: no scan update for long
-  int status = 0;                      ///< OdometryStatus of the last processed scan
-  bool initialized = false;            ///< the estimator is initialised
+  /// How the estimator uses the IMU (ImuMode of the last scan), the sensor time spent per mode,
+  /// the switches to LiDAR-only and back, and the sweeps released without IMU.
+  int imu_mode = 0;
+  std::array<StampNs, kImuModes> imu_mode_ns{};
+  std::uint64_t imu_fallbacks = 0;
+  std::uint64_t imu_returns = 0;
+  std::uint64_t scans_lidar_only = 0;
+  int status = 0;            ///< OdometryStatus of the last processed scan
+  bool initialized = false;  ///< the estimator is initialised
 };
 
 class Pipeline {

@@ -62,6 +62,12 @@ PipelineSnapshot read_counters(const LidarThreadCounters& lidar, const ImuThread
   s.clock_jumps = get(estimator.clock_jumps);
   s.out_of_arrival_order = get(estimator.out_of_arrival_order);
   s.status = get(estimator.status);
+  s.imu_mode = get(estimator.imu_mode);
+  for (std::size_t i = 0; i < s.imu_mode_ns.size(); ++i)
+    s.imu_mode_ns[i] = get(estimator.imu_mode_ns[i]);
+  s.imu_fallbacks = get(estimator.imu_fallbacks);
+  s.imu_returns = get(estimator.imu_returns);
+  s.scans_lidar_only = get(estimator.sync_lidar_only);
   s.initialized = get(estimator.initialized);
 
   s.odometry_published = get(publisher.odometry_published);

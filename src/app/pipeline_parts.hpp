@@ -126,6 +126,11 @@ struct EstimatorCounters {
   std::atomic<std::uint64_t> sync_out_of_order{0};
   std::atomic<std::uint64_t> sync_queue{0};
   std::atomic<StampNs> imu_lag_ns{0};
+  std::atomic<int> imu_mode{0};  ///< ImuMode of the last processed scan
+  std::array<std::atomic<StampNs>, kImuModes> imu_mode_ns{};
+  std::atomic<std::uint64_t> imu_fallbacks{0};
+  std::atomic<std::uint64_t> imu_returns{0};
+  std::atomic<std::uint64_t> sync_lidar_only{0};
   std::atomic<std::uint64_t> resets{0};           ///< release: the reason is set before it
   std::atomic<std::uint64_t> outputs_dropped{0};  ///< the output ring was full (oldest)
   std::atomic<std::uint64_t> clouds_dropped{0};   ///< the publisher held both cloud buffers

@@ -290,6 +290,22 @@ void register_app_keys(ConfigRegistry& registry) {
                       "composed with it).",
        .rotation = true},
       [](auto& c) -> auto& { return c.imu.rotation; });
+  add(
+      {.path = "imu.gyro_range",
+       .unit = "rad/s",
+       .description = "Gyroscope measurement range per axis (0 = unknown): a reading at 99 % of it "
+                      "or beyond is treated as clipped (as a sample the driver flagged "
+                      "saturated: mapping.saturated_noise_scale, the LiDAR carries it).",
+       .lower = ge(0.0),
+       .upper = le(1000.0)},
+      [](auto& c) -> auto& { return c.odometry.imu.gyro_range; });
+  add(
+      {.path = "imu.accel_range",
+       .unit = "m/s^2",
+       .description = "Accelerometer measurement range per axis (0 = unknown), as imu.gyro_range.",
+       .lower = ge(0.0),
+       .upper = le(10000.0)},
+      [](auto& c) -> auto& { return c.odometry.imu.accel_range; });
 
   // ---- publish
   registry.add_section("publish",
@@ -466,11 +482,30 @@ void register_app_keys(ConfigRegistry& registry) {
       {.path = "runtime.imu_gap",
        .unit = "s",
        .description = "A longer step between consecutive IMU samples (sensor time) re-initialises "
-                      "the estimator: the state cannot be propagated across it (counted and "
+                      "the estimator when runtime.imu_fallback is off or before it is "
+                      "initialised: the state cannot be propagated across it (counted and "
                       "named on /diagnostics).",
        .lower = gt(0.0),
        .upper = le(60.0)},
       [](auto& c) -> auto& { return c.runtime.imu_gap; });
+  add(
+      {.path = "runtime.imu_fallback",
+       .description = "When the IMU stops (runtime.imu_timeout), saturates or turns implausible, "
+                      "go on with LiDAR-only odometry (constant-velocity prediction and deskew, "
+                      "the same map) instead of re-initialising after runtime.imu_gap; tight "
+                      "coupling resumes without a reset when the IMU is back (mode on "
+                      "/diagnostics). Off: an IMU gap re-initialises. A LiDAR gap longer than "
+                      "runtime.lidar_gap and a sensor clock jump still re-initialise."},
+      [](auto& c) -> auto& { return c.runtime.imu_fallback; });
+  add(
+      {.path = "runtime.imu_timeout",
+       .unit = "s",
+       .description = "With runtime.imu_fallback: a sweep the IMU has not reached once the "
+                      "LiDAR is this much further (sensor time) goes on LiDAR-only, and a longer "
+                      "step between IMU samples starts the IMU stream afresh.",
+       .lower = gt(0.0),
+       .upper = le(10.0)},
+      [](auto& c) -> auto& { return c.runtime.imu_timeout; });
   add(
       {.path = "runtime.lidar_gap",
        .unit = "s",

@@ -471,6 +471,8 @@ LiveOdometryConfig live_odometry_config(const LiodConfig& config) {
   lc.sync = sync_config(config);
   lc.imu_gap_ns = from_seconds(config.runtime.imu_gap);
   lc.lidar_gap_ns = from_seconds(config.runtime.lidar_gap);
+  lc.imu_fallback = config.runtime.imu_fallback;
+  lc.imu_timeout_ns = from_seconds(config.runtime.imu_timeout);
   return lc;
 }
 

@@ -98,6 +98,22 @@ void register_odometry_keys(ConfigRegistry& registry) {
        .upper = le(1e6)},
       [](auto& c) -> auto& { return c.odometry.imu.saturated_noise_scale; });
   add(
+      {.path = "mapping.lidar_only_accel_std",
+       .unit = "m/s^2/sqrt(Hz)",
+       .description = "LiDAR-only odometry (runtime.imu_fallback): white linear-acceleration "
+                      "noise of the constant-velocity prediction (velocity variance + std^2 dt).",
+       .lower = gt(0.0),
+       .upper = le(1000.0)},
+      [](auto& c) -> auto& { return c.odometry.lidar_only.accel_std; });
+  add(
+      {.path = "mapping.lidar_only_angular_accel_std",
+       .unit = "rad/s^2/sqrt(Hz)",
+       .description = "LiDAR-only odometry: white angular-acceleration noise of the "
+                      "constant-rate prediction (rotation variance + std^2 dt^3 / 3).",
+       .lower = gt(0.0),
+       .upper = le(10000.0)},
+      [](auto& c) -> auto& { return c.odometry.lidar_only.angular_accel_std; });
+  add(
       {.path = "mapping.gravity",
        .unit = "m/s^2",
        .description = "Local gravity magnitude.",

@@ -100,11 +100,7 @@ bool ScanImuSynchronizer::pop(ScanBundle& out) {
     last_scan_end_ = scan.end_ns;
     keep_spare(std::move(scan.points));
     scans_.erase(scans_.begin());
-    // Keep the last sample at or before this scan's end: the next bundle starts from it.
-    const auto keep = std::upper_bound(
-        imu_.begin(), imu_.end(), last_scan_end_,
-        [&](StampNs t, const ImuSample& s) { return t < to_lidar_clock(s.stamp_ns); });
-    if (keep != imu_.begin()) imu_.erase(imu_.begin(), keep - 1);
+    trim_imu();
     ++counters_.bundles;
     return true;
   }
@@ -123,12 +119,18 @@ void ScanImuSynchronizer::release_lidar_only(ScanBundle& out) {
   last_scan_end_ = scan.end_ns;
   keep_spare(std::move(scan.points));
   scans_.erase(scans_.begin());
+  trim_imu();
+  ++counters_.scans_lidar_only;
+  ++counters_.bundles;
+}
+
+/// Keeps the last sample at or before the last released scan's end: the next bundle starts
+/// from it.
+void ScanImuSynchronizer::trim_imu() {
   const auto keep = std::upper_bound(
       imu_.begin(), imu_.end(), last_scan_end_,
       [&](StampNs t, const ImuSample& s) { return t < to_lidar_clock(s.stamp_ns); });
   if (keep != imu_.begin()) imu_.erase(imu_.begin(), keep - 1);
-  ++counters_.scans_lidar_only;
-  ++counters_.bundles;
 }
 
 void ScanImuSynchronizer::restart_imu() {

@@ -109,7 +109,15 @@ json ReplayStats::to_json(const Run& run, const LiveOdometry& live) const {
                    {"scans_given_up_imu_late", c.scans_given_up_imu_late},
                    {"scans_given_up_no_imu", c.scans_without_imu},
                    {"scans_given_up_out_of_order", c.scans_out_of_order},
-                   {"scans_given_up_queue", c.scans_dropped_waiting}};
+                   {"scans_given_up_queue", c.scans_dropped_waiting},
+                   {"mode", to_string(lc.imu_mode)},
+                   {"imu_fallbacks", lc.imu_fallbacks},
+                   {"imu_returns", lc.imu_returns},
+                   {"scans_lidar_only", c.scans_lidar_only}};
+  for (std::size_t i = 0; i < lc.imu_mode_ns.size(); ++i) {
+    stats["live"][std::string("time_") + to_string(static_cast<ImuMode>(i)) + "_s"] =
+        to_seconds(lc.imu_mode_ns[i]);
+  }
   return stats;
 }
 

@@ -167,6 +167,13 @@ struct RuntimeConfig {
   /// Latency budget for IMU data: a sweep the IMU has not covered when the newest sweep ends
   /// this much later (sensor time) is given up, counted [s]. Default: SyncConfig's.
   double imu_wait = SyncConfig{}.max_wait_s;
+  /// When the IMU stops, go on with LiDAR-only odometry instead of re-initialising after
+  /// imu_gap; tight coupling resumes without a reset when it is back. Default:
+  /// LiveOdometryConfig's.
+  bool imu_fallback = LiveOdometryConfig{}.imu_fallback;
+  /// With imu_fallback: a sweep the IMU has not reached once the LiDAR is this much further goes
+  /// on LiDAR-only [s]. Default: LiveOdometryConfig's.
+  double imu_timeout = to_seconds(LiveOdometryConfig{}.imu_timeout_ns);
 };
 
 }  // namespace liod::config

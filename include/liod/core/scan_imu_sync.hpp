@@ -76,6 +76,7 @@ class ScanImuSynchronizer {
   StampNs to_lidar_clock(StampNs imu_stamp) const { return imu_stamp + offset_ns_; }
   void keep_spare(std::vector<LidarPoint>&& buffer);
   void release_lidar_only(ScanBundle& out);
+  void trim_imu();
 
   SyncConfig config_;
   StampNs offset_ns_ = 0;
