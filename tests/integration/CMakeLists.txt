@@ -165,3 +165,6 @@ liod_add_test(test_sim_faults SOURCES test_sim_faults.cpp
 target_compile_definitions(test_sim_faults PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
                            LIOD_REPLAY_BIN="$<TARGET_FILE:liod-replay>")
 add_dependencies(test_sim_faults liod-sim liod-replay)
+# IMU failures (dropouts, clipping) on LiveOdometry: LiDAR-only fallback and return.
+liod_add_test(test_imu_fallback SOURCES test_imu_fallback.cpp DEPS liod_core liod_sim liod_eval
+              LABELS integration core TIMEOUT 300)
