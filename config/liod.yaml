@@ -155,6 +155,38 @@ mapping:
   # allowed: 0 <= value <= 180 [deg]
   insert_min_rotation: 1
 
+  # A point of an inserted scan stays out of the map when its residual after the update
+  # exceeds this although its map neighbours (within 2 * filter_size_map) form a plane: it lies
+  # off a surface the map already has (a moving object in front of it). Points without such a
+  # plane (new geometry) enter as before; 0: every point enters.
+  # unit: m | default: 0.3
+  # allowed: 0 <= value <= 100 [m]
+  insert_max_residual: 0.3
+
+  # Free-space carving: a map point that this many scans see through (it lies more than
+  # carve_margin in front of every return around its direction) is deleted from the map; a scan
+  # that sees it forgets its count. 0: off.
+  # unit: - | default: 3
+  # allowed: an integer 0 <= value <= 255
+  carve_misses: 3
+
+  # Free-space carving tests the map points within this of the sensor.
+  # unit: m | default: 30
+  # allowed: 0 < value <= 1000 [m]
+  carve_range: 30
+
+  # A map point counts as seen through when it lies more than this in front of the nearest
+  # return of its 3x3 range-image neighbourhood.
+  # unit: m | default: 0.5
+  # allowed: 0 < value <= 100 [m]
+  carve_margin: 0.5
+
+  # Bin of the range image free-space carving compares map points with (azimuth and
+  # elevation); about the sensor's vertical beam spacing or more.
+  # unit: deg | default: 1
+  # allowed: 0.1 <= value <= 10 [deg]
+  carve_bin_deg: 1
+
   # Rebuild large ikd-Tree subtrees in a second thread (off: deterministic).
   # unit: - | default: true
   # allowed: true or false
@@ -207,6 +239,13 @@ update:
   # unit: 1/m^2 | default: 10000
   # allowed: 0 < value <= 1e+12 [1/m^2]
   degenerate_min_info: 10000
+
+  # Robust (Cauchy) weighting of the point-to-plane residuals: a residual r counts with weight
+  # 1 / (1 + (r / robust_scale)^2), so points off the map's planes (moving objects) pull the
+  # pose less. 0: unweighted.
+  # unit: m | default: 0.1
+  # allowed: 0 <= value <= 100 [m]
+  robust_scale: 0.1
 
   # Threads evaluating residuals (1 = single core).
   # unit: - | default: 1

@@ -87,11 +87,27 @@ publish::DiagnosticEntry estimator(const PipelineSnapshot& s, const DiagnosticsC
                 {"odometry_published", n(s.odometry_published)},
                 {"resets", n(s.resets)},
                 {"last_reset", c.last_reset},
-                {"lidar_gaps_bridged", n(s.lidar_gaps_bridged)}};
+                {"lidar_gaps_bridged", n(s.lidar_gaps_bridged)},
+                {"degenerate_scans",
+                 n(s.status_counts[static_cast<std::size_t>(OdometryStatus::kDegenerate)])},
+                {"map_points_carved", n(s.map_points_carved)},
+                {"points_not_inserted", n(s.points_not_inserted)}};
   if (c.last != nullptr) {
     est.values.emplace_back("map_points", n(c.last->map_points));
     est.values.emplace_back("min_info_pos", std::to_string(c.last->min_info_pos));
     est.values.emplace_back("min_info_rot", std::to_string(c.last->min_info_rot));
+    // The least constrained position direction, in the odom frame (its sign is arbitrary), and
+    // whether the update left it to the IMU.
+    Eigen::Vector3d weak = c.odom_origin.R_odom_world * c.last->weak_pos_dir;
+    Eigen::Index largest = 0;
+    weak.cwiseAbs().maxCoeff(&largest);
+    if (weak(largest) < 0.0) weak = -weak;  // one sign: its largest component positive
+    est.values.emplace_back("weak_axis_x", std::to_string(weak.x()));
+    est.values.emplace_back("weak_axis_y", std::to_string(weak.y()));
+    est.values.emplace_back("weak_axis_z", std::to_string(weak.z()));
+    est.values.emplace_back("degenerate", flag(static_cast<OdometryStatus>(c.last->status) ==
+                                               OdometryStatus::kDegenerate));
+    est.values.emplace_back("weak_axes_left_to_imu", std::to_string(c.last->remapped_pos_dims));
     est.values.emplace_back("correspondences", std::to_string(c.last->valid_correspondences));
     est.values.emplace_back("scan_time_ms", std::to_string(c.last->total_ms));
   }

@@ -33,6 +33,8 @@ struct DiagnosticsContext {
   double imu_wait_s = 0.0;       ///< runtime.imu_wait
   bool clouds = false;           ///< publish.cloud
   const Output* last = nullptr;  ///< the last scan output published
+  /// The odom frame of last's run (the weak axis is reported in it).
+  publish::OdomOrigin odom_origin;
 };
 
 std::vector<publish::DiagnosticEntry> diagnostic_entries(const PipelineSnapshot& s,

@@ -105,7 +105,10 @@ void EstimatorStage::mirror_counters() {
   e.resets.store(c.resets, std::memory_order_release);
 }
 
-void EstimatorStage::Sink::on_scan(const OdometryResult& /*result*/) {
+void EstimatorStage::Sink::on_scan(const OdometryResult& result) {
+  EstimatorCounters& e = self->links_.counters;
+  e.map_points_carved.fetch_add(result.health.map_points_carved, std::memory_order_relaxed);
+  e.points_not_inserted.fetch_add(result.health.points_not_inserted, std::memory_order_relaxed);
   self->mirror_counters();
   self->links_.counters.last_progress_ns.store(steady_ns(), std::memory_order_relaxed);
   self->links_.counters.initialized.store(self->live_.odometry().initialized(),
@@ -146,6 +149,8 @@ void EstimatorStage::push_pose(const OdometryResult& r, StampNs received_ns) {
   o.status = r.health.status;
   o.min_info_pos = r.health.min_info_pos;
   o.min_info_rot = r.health.min_info_rot;
+  o.weak_pos_dir = r.health.weak_pos_dir;
+  o.remapped_pos_dims = r.health.remapped_pos_dims;
   o.map_points = r.health.map_points;
   o.valid_correspondences = r.health.valid_correspondences;
   o.total_ms = r.timing.total_ms;

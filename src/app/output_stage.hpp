@@ -67,6 +67,8 @@ class OutputStage {
   [[nodiscard]] publish::DdsPublisher& publisher() { return publisher_; }
   /// The last scan output published, or nullptr before any.
   [[nodiscard]] const Output* last_output() const { return have_out_ ? &last_out_ : nullptr; }
+  /// Where the odom frame of the last scan output's run lies in its world frame.
+  [[nodiscard]] const publish::OdomOrigin& odom_origin() const { return origin_; }
   /// The stamp an output is published with (see the file comment); nullopt when withheld
   /// (counted when `count`).
   std::optional<StampNs> publish_stamp(StampNs sensor_ns, bool mapped, StampNs host_minus_sensor_ns,

@@ -60,6 +60,8 @@ struct PipelineSnapshot {
   std::uint64_t imu_samples = 0;
   std::uint64_t imu_dropped = 0;
   std::uint64_t scans_processed = 0;
+  std::uint64_t map_points_carved = 0;    ///< deleted from the map by free-space carving
+  std::uint64_t points_not_inserted = 0;  ///< scan points kept out of the map (off its planes)
   std::uint64_t odometry_published = 0;
   std::uint64_t imu_rate_published = 0;
   std::uint64_t resets = 0;

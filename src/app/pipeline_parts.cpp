@@ -47,6 +47,8 @@ PipelineSnapshot read_counters(const LidarThreadCounters& lidar, const ImuThread
   s.scans_given_up_queue = get(estimator.sync_queue);
   s.imu_lag_ns = get(estimator.imu_lag_ns);
   s.scans_processed = get(estimator.scans_processed);
+  s.map_points_carved = get(estimator.map_points_carved);
+  s.points_not_inserted = get(estimator.points_not_inserted);
   for (std::size_t i = 0; i < s.status_counts.size(); ++i) {
     s.status_counts[i] = get(estimator.status_counts[i]);
   }

@@ -70,6 +70,8 @@ struct Output {
   OdometryStatus status = OdometryStatus::kInitializing;
   double min_info_pos = 0.0;
   double min_info_rot = 0.0;
+  Eigen::Vector3d weak_pos_dir = Eigen::Vector3d::UnitX();  ///< world frame (OdometryHealth)
+  int remapped_pos_dims = 0;
   std::size_t map_points = 0;
   int valid_correspondences = 0;
   double total_ms = 0.0;
@@ -111,6 +113,10 @@ struct ImuThreadCounters {
 /// The estimator thread's counters: LiveOdometry's, mirrored after each pass, and its own.
 struct EstimatorCounters {
   std::atomic<std::uint64_t> scans_processed{0};
+  /// Sums over the scans: map points deleted by free-space carving, scan points kept out of the
+  /// map (mapping.carve_misses, mapping.insert_max_residual).
+  std::atomic<std::uint64_t> map_points_carved{0};
+  std::atomic<std::uint64_t> points_not_inserted{0};
   std::array<std::atomic<std::uint64_t>, 5> status_counts{};
   std::atomic<const char*> last_skip_reason{""};
   std::atomic<int> status{0};

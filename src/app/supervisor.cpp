@@ -168,6 +168,7 @@ void Supervisor::publish_diagnostics(bool lidar_stale, bool imu_stale) {
   c.imu_wait_s = cfg.runtime.imu_wait;
   c.clouds = links_.clouds;
   c.last = links_.output.last_output();
+  c.odom_origin = links_.output.odom_origin();
   const StampNs stamp = c.last != nullptr ? links_.output
                                                 .publish_stamp(c.last->sensor_ns, true,
                                                                c.last->host_minus_sensor_ns, false)

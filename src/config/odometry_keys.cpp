@@ -181,6 +181,48 @@ void register_odometry_keys(ConfigRegistry& registry) {
        .upper = le(180.0)},
       [](auto& c) -> auto& { return c.odometry.map.insert_min_rotation; });
   add(
+      {.path = "mapping.insert_max_residual",
+       .unit = "m",
+       .description = "A point of an inserted scan stays out of the map when its residual after "
+                      "the update exceeds this although its map neighbours (within 2 * "
+                      "filter_size_map) form a plane: it lies off a surface the map already has "
+                      "(a moving object in front of it). Points without such a plane (new "
+                      "geometry) enter as before; 0: every point enters.",
+       .lower = ge(0.0),
+       .upper = le(100.0)},
+      [](auto& c) -> auto& { return c.odometry.map.insert_max_residual; });
+  add(
+      {.path = "mapping.carve_misses",
+       .description = "Free-space carving: a map point that this many scans see through (it lies "
+                      "more than carve_margin in front of every return around its direction) is "
+                      "deleted from the map; a scan that sees it forgets its count. 0: off.",
+       .lower = ge(0),
+       .upper = le(255)},
+      [](auto& c) -> auto& { return c.odometry.map.carve_misses; });
+  add(
+      {.path = "mapping.carve_range",
+       .unit = "m",
+       .description = "Free-space carving tests the map points within this of the sensor.",
+       .lower = gt(0.0),
+       .upper = le(1000.0)},
+      [](auto& c) -> auto& { return c.odometry.map.carve_range; });
+  add(
+      {.path = "mapping.carve_margin",
+       .unit = "m",
+       .description = "A map point counts as seen through when it lies more than this in front of "
+                      "the nearest return of its 3x3 range-image neighbourhood.",
+       .lower = gt(0.0),
+       .upper = le(100.0)},
+      [](auto& c) -> auto& { return c.odometry.map.carve_margin; });
+  add(
+      {.path = "mapping.carve_bin_deg",
+       .unit = "deg",
+       .description = "Bin of the range image free-space carving compares map points with "
+                      "(azimuth and elevation); about the sensor's vertical beam spacing or more.",
+       .lower = ge(0.1),
+       .upper = le(10.0)},
+      [](auto& c) -> auto& { return c.odometry.map.carve_bin_deg; });
+  add(
       {.path = "mapping.background_rebuild",
        .description = "Rebuild large ikd-Tree subtrees in a second thread (off: deterministic)."},
       [](auto& c) -> auto& { return c.odometry.map.background_rebuild; });
@@ -257,6 +299,15 @@ void register_odometry_keys(ConfigRegistry& registry) {
        .lower = gt(0.0),
        .upper = le(1e12)},
       [](auto& c) -> auto& { return c.odometry.update.degenerate_min_info; });
+  add(
+      {.path = "update.robust_scale",
+       .unit = "m",
+       .description = "Robust (Cauchy) weighting of the point-to-plane residuals: a residual r "
+                      "counts with weight 1 / (1 + (r / robust_scale)^2), so points off the "
+                      "map's planes (moving objects) pull the pose less. 0: unweighted.",
+       .lower = ge(0.0),
+       .upper = le(100.0)},
+      [](auto& c) -> auto& { return c.odometry.update.robust_scale; });
   add(
       {.path = "update.num_threads",
        .description = "Threads evaluating residuals (1 = single core).",

@@ -122,6 +122,7 @@ IekfResult Iekf::update(NavState& x, Mat24& P, const ScanMotion& motion,
     // featureless corridor that information is mostly noise in the fitted plane normals — so the
     // update leaves them to the prior (the IMU): S and g are projected onto the complement.
     const Mat3 S_pos = S.block<3, 3>(ErrIdx::kPos, ErrIdx::kPos);  // before projection
+    int remapped = 0;
     {
       const Eigen::SelfAdjointEigenSolver<Mat3> es(S_pos);
       Mat3 keep = Mat3::Identity();
@@ -130,6 +131,7 @@ IekfResult Iekf::update(NavState& x, Mat24& P, const ScanMotion& motion,
             es.eigenvalues()(k) < kDegenerateRatio * es.eigenvalues()(2)) {
           const math::Vec3 u = es.eigenvectors().col(k);
           keep -= u * u.transpose();
+          ++remapped;
         }
       }
       if (!keep.isIdentity(0.0)) {
@@ -165,6 +167,7 @@ IekfResult Iekf::update(NavState& x, Mat24& P, const ScanMotion& motion,
       P = 0.5 * (P_new + P_new.transpose());
       x = x_next;
       result.converged = converged;
+      result.remapped_pos_dims = remapped;
       smallest_eigen(S_pos, result.min_info_pos, result.min_info_pos_dir);
       smallest_eigen(S.block<3, 3>(ErrIdx::kRot, ErrIdx::kRot), result.min_info_rot,
                      result.min_info_rot_dir);

@@ -7,6 +7,7 @@
 
 #include "liod/core/buffer.hpp"
 #include "liod/core/deskew.hpp"
+#include "liod/core/free_space_carver.hpp"
 #include "liod/core/iekf.hpp"
 #include "liod/core/ikd_tree.hpp"
 #include "liod/core/imu_initializer.hpp"
@@ -35,6 +36,16 @@ std::size_t map_reserve_nodes(const MapConfig& m) {
   if (!(m.filter_size_map > 0.0)) return 0;
   const double per_side = m.cube_side_length / m.filter_size_map;
   return static_cast<std::size_t>(std::min(per_side * per_side, kMaxReservedMapNodes));
+}
+
+CarveConfig carve_config(const OdometryConfig& c) {
+  CarveConfig cc;
+  cc.misses = c.map.carve_misses;
+  cc.range = c.map.carve_range;
+  cc.margin = c.map.carve_margin;
+  cc.bin_deg = c.map.carve_bin_deg;
+  cc.blind = c.preprocess.blind;
+  return cc;
 }
 
 std::string check(bool ok, const char* key, double value, const char* allowed) {
@@ -68,7 +79,8 @@ struct Odometry::Impl {
         propagator(c.imu),
         iekf(c.update, c.extrinsic, PointToPlaneModel::kDefaultResidualRangeFactor,
              Iekf::kDefaultResearchDisplacement_m, executor),
-        map(std::move(tree)) {
+        map(std::move(tree)),
+        carver(carve_config(c)) {
     search = [this](const Eigen::Vector3f& q, int k, std::vector<Eigen::Vector3f>& out,
                     std::vector<float>& sq) {
       map.knn(q, static_cast<std::size_t>(k),
@@ -290,6 +302,7 @@ struct Odometry::Impl {
     r.health.weak_pos_dir = u.min_info_pos_dir;
     r.health.min_info_rot = u.min_info_rot;
     r.health.weak_rot_dir = u.min_info_rot_dir;
+    r.health.remapped_pos_dims = u.remapped_pos_dims;
     r.timing.update_ms = ms(t.downsampled, t.updated);
     if (u.valid_correspondences < kMinCorrespondences) {
       r.timing.propagate_ms = ms(t.start, t.propagated);
@@ -304,12 +317,21 @@ struct Odometry::Impl {
     return nullptr;
   }
 
-  /// 7. The scan into the map, the local map kept bounded. (Deterministic mode: a background
-  /// rebuild started by an earlier scan is swapped in here, at the same point every run.)
+  /// 7. The scan into the map, the local map kept bounded, then free-space carving. (Deterministic
+  /// mode: a background rebuild started by an earlier scan is swapped in here, at the same point
+  /// every run.)
   void insert_into_map(OdometryResult& r, bool have_hints, std::uint64_t map_version) {
     if (config.map.deterministic_rebuild) map.sync_rebuild();
     r.health.map_moved = trim_local_map(x.p_world_imu);
-    if (map.size() > 0 && !moved_since_insert()) return;
+    if (map.size() == 0 || moved_since_insert()) insert_scan(r, have_hints, map_version);
+    if (carver.enabled()) {
+      const Eigen::Matrix3d R = x.R_world_imu * x.R_imu_lidar;
+      const Eigen::Vector3d t = x.R_world_imu * x.t_imu_lidar + x.p_world_imu;
+      r.health.map_points_carved = carver.carve(map, R, t, deskewed).deleted;
+    }
+  }
+
+  void insert_scan(OdometryResult& r, bool have_hints, std::uint64_t map_version) {
     inserted_R = x.R_world_imu;
     inserted_p = x.p_world_imu;
     if (!have_hints) {
@@ -325,7 +347,46 @@ struct Odometry::Impl {
     hints.k = static_cast<std::size_t>(model.knn());
     hints.max_dist_m = static_cast<float>(config.update.max_neighbor_distance);
     hints.tree_version = map_version;
-    map.add_points_downsampled(world, hints);
+    if (!(config.map.insert_max_residual > 0.0)) {
+      map.add_points_downsampled(world, hints);
+      return;
+    }
+    // Points off a plane the map has near them stay out (with their hints).
+    const std::span<const double> res = model.residuals();
+    const std::span<const std::uint8_t> valid = model.plane_valid();
+    const std::size_t k = hints.k;
+    const float gate_sq =
+        static_cast<float>(4.0 * config.map.filter_size_map * config.map.filter_size_map);
+    const std::size_t n = world.size();
+    reserve_scratch(kept_world, n);
+    reserve_scratch(kept_queries, n);
+    reserve_scratch(kept_counts, n);
+    reserve_scratch(kept_neighbors, n * k);
+    kept_world.clear();
+    kept_queries.clear();
+    kept_counts.clear();
+    kept_neighbors.clear();
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::uint8_t count = hints.counts[i];
+      const bool off_plane =
+          i < res.size() && valid[i] != 0 && count > 0 &&
+          std::abs(res[i]) > config.map.insert_max_residual &&
+          (hints.neighbors[i * k + count - 1] - hints.queries[i]).squaredNorm() <= gate_sq;
+      if (off_plane) {
+        ++r.health.points_not_inserted;
+        continue;
+      }
+      kept_world.push_back(world[i]);
+      kept_queries.push_back(hints.queries[i]);
+      kept_counts.push_back(count);
+      kept_neighbors.insert(kept_neighbors.end(),
+                            hints.neighbors.begin() + static_cast<std::ptrdiff_t>(i * k),
+                            hints.neighbors.begin() + static_cast<std::ptrdiff_t>((i + 1) * k));
+    }
+    hints.queries = kept_queries;
+    hints.neighbors = kept_neighbors;
+    hints.counts = kept_counts;
+    map.add_points_downsampled(kept_world, hints);
   }
 
   /// True once the pose moved insert_min_translation or turned insert_min_rotation since the
@@ -364,6 +425,12 @@ struct Odometry::Impl {
   std::vector<LidarPoint> downsampled;
   std::vector<Eigen::Vector3f> body;
   std::vector<Eigen::Vector3f> world;
+  // The inserted points of a scan and their hints (insert_max_residual).
+  std::vector<Eigen::Vector3f> kept_world;
+  std::vector<Eigen::Vector3f> kept_queries;
+  std::vector<Eigen::Vector3f> kept_neighbors;
+  std::vector<std::uint8_t> kept_counts;
+  FreeSpaceCarver carver;
 };
 
 std::expected<Odometry, std::string> Odometry::create(const OdometryConfig& c,

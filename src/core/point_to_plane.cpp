@@ -3,6 +3,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "liod/core/buffer.hpp"
 
@@ -185,11 +186,13 @@ void PointToPlaneModel::evaluate(const NavState& x, const ScanMotion& motion,
     const std::size_t n = points_lidar.size();
     reserve_scratch(planes_, n);
     reserve_scratch(plane_valid_, n);
+    reserve_scratch(residuals_, n);
     reserve_scratch(search_points_, n);
     reserve_scratch(neighbors_, n * static_cast<std::size_t>(config_.knn));
     reserve_scratch(neighbor_counts_, n);
     planes_.resize(points_lidar.size());
     plane_valid_.assign(points_lidar.size(), 0);
+    residuals_.resize(points_lidar.size());
     search_points_.resize(points_lidar.size());
     neighbors_.resize(points_lidar.size() * static_cast<std::size_t>(config_.knn));
     neighbor_counts_.assign(points_lidar.size(), 0);
@@ -224,9 +227,11 @@ void PointToPlaneModel::process_chunk(std::size_t chunk) {
   const std::size_t end = n * (chunk + 1) / n_chunks;
   const double max_sq_dist = config_.max_neighbor_distance * config_.max_neighbor_distance;
   const ModelFrame frame(*x_, *motion_);
+  const double robust_scale = config_.robust_scale;
   Vec13 h;
   for (std::size_t i = begin; i < end; ++i) {
     const Vec3 p_lidar = points_[i].cast<double>();
+    residuals_[i] = std::numeric_limits<double>::quiet_NaN();
     if (search_neighbors_) {
       plane_valid_[i] = 0;
       const Vec3 p_world = frame.world(p_lidar);
@@ -254,11 +259,13 @@ void PointToPlaneModel::process_chunk(std::size_t chunk) {
     }
     if (plane_valid_[i] == 0) continue;
     const double r = frame.residual(planes_[i], p_lidar, &h);
-    if (!std::isfinite(r) || std::abs(r) > residual_range_factor_ * std::sqrt(p_lidar.norm())) {
-      continue;
-    }
-    buf.rows.col(buf.pending) = h;
-    buf.residuals(buf.pending) = r;
+    if (!std::isfinite(r)) continue;
+    residuals_[i] = r;
+    if (std::abs(r) > residual_range_factor_ * std::sqrt(p_lidar.norm())) continue;
+    // sqrt(w) on both the row and the residual: the block products give w h h^T and w h r.
+    const double sqrt_w = std::sqrt(robust_weight(r, robust_scale));
+    buf.rows.col(buf.pending) = sqrt_w * h;
+    buf.residuals(buf.pending) = sqrt_w * r;
     if (++buf.pending == kRowBlock) buf.flush();
     buf.sums.count += 1;
     buf.sums.sum_sq_residual += r * r;

@@ -56,7 +56,13 @@ void ReplayStats::add(const OdometryResult& r) {
   sum_iter_ += r.health.iterations;
   sum_corr_ += r.health.valid_correspondences;
   ++n_updates_;
-  if (r.health.status == OdometryStatus::kDegenerate) ++degenerate_;
+  carved_ += r.health.map_points_carved;
+  not_inserted_ += r.health.points_not_inserted;
+  if (r.health.remapped_pos_dims > 0) ++remapped_;
+  if (r.health.status == OdometryStatus::kDegenerate) {
+    ++degenerate_;
+    degenerate_axis_ += r.health.weak_pos_dir.cwiseAbs();
+  }
 }
 
 json ReplayStats::to_json(const Run& run, const LiveOdometry& live) const {
@@ -68,6 +74,16 @@ json ReplayStats::to_json(const Run& run, const LiveOdometry& live) const {
   stats["status"] = status_count_;
   stats["skipped"] = skip_count_;
   stats["degenerate_scans"] = degenerate_;
+  // The weak axis of the degenerate scans (world frame, |component| averaged: the sign of an
+  // eigenvector is arbitrary) and the scans whose update left a position direction to the IMU.
+  const Eigen::Vector3d axis =
+      degenerate_ > 0 ? Eigen::Vector3d(degenerate_axis_ / static_cast<double>(degenerate_))
+                      : Eigen::Vector3d::Zero();
+  stats["degenerate"] = {{"scans", degenerate_},
+                         {"weak_axis_mean_abs", {axis.x(), axis.y(), axis.z()}},
+                         {"scans_left_to_imu", remapped_}};
+  stats["map_points_carved"] = carved_;
+  stats["points_not_inserted"] = not_inserted_;
   stats["poses_written"] = run.poses_written;
   stats["scan_time_ms"] = percentiles(t_total_);
   json stages;

@@ -4,6 +4,7 @@
 /// constant-memory summaries (so peak RSS over a long recording is the estimator's), the peak RSS
 /// after every minute of input, and the stats JSON built from them and the live policy's counters.
 
+#include <Eigen/Core>
 #include <array>
 #include <cstddef>
 #include <map>
@@ -67,6 +68,10 @@ class ReplayStats {
   std::map<std::string, std::size_t> skip_count_;
   std::size_t max_map_ = 0;
   std::size_t degenerate_ = 0;
+  std::size_t remapped_ = 0;  ///< scans with an axis left to the IMU
+  Eigen::Vector3d degenerate_axis_ = Eigen::Vector3d::Zero();  ///< sum of |weak_pos_dir|
+  std::size_t carved_ = 0;
+  std::size_t not_inserted_ = 0;
   double sum_iter_ = 0.0;
   double sum_corr_ = 0.0;
   std::size_t n_updates_ = 0;

@@ -32,7 +32,9 @@
 /// Degenerate directions (solution remapping, Zhang, Kaess and Singh, ICRA 2016): a position
 /// direction whose information in S is below update.degenerate_min_info and below 2 % of the
 /// best-constrained direction's is projected out of S and g, so the update leaves it to the prior
-/// (the IMU). IekfResult still reports the information before the projection.
+/// (the IMU). IekfResult still reports the information before the projection. With robust
+/// weighting (point_to_plane.hpp) S and g are the weighted sums, so the information is the
+/// weighted one too.
 /// The extrinsic and time-offset columns are used only when their estimation is enabled;
 /// otherwise those components are treated as known: their rows and columns of P are zeroed and
 /// they are never changed.
@@ -60,6 +62,9 @@ struct IekfResult {
   /// The same for the rotation block [1/rad^2]; the eigenvector is an axis in the IMU frame.
   double min_info_rot = 0.0;
   math::Vec3 min_info_rot_dir = math::Vec3::UnitX();
+  /// Position directions the last iteration left to the prior (solution remapping, 0-3); when
+  /// 1, it is min_info_pos_dir.
+  int remapped_pos_dims = 0;
 };
 
 /// The update step. Not thread-safe (holds the measurement model's buffers); owns no thread (the

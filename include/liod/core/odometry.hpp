@@ -69,11 +69,18 @@ struct OdometryHealth {
   Eigen::Vector3d weak_pos_dir = Eigen::Vector3d::UnitX();  ///< world frame
   double min_info_rot = 0.0;
   Eigen::Vector3d weak_rot_dir = Eigen::Vector3d::UnitX();  ///< IMU frame
-  std::size_t points_in = 0;                                ///< points in the sweep
-  std::size_t points_filtered = 0;                          ///< after range filter and decimation
-  std::size_t points_downsampled = 0;                       ///< used by the update
-  std::size_t map_points = 0;  ///< valid points in the map after this scan
-  bool map_moved = false;      ///< the local map cube moved (points were trimmed)
+  /// Position directions the update left to the IMU (solution remapping, iekf.hpp); when 1,
+  /// that direction is weak_pos_dir.
+  int remapped_pos_dims = 0;
+  std::size_t points_in = 0;           ///< points in the sweep
+  std::size_t points_filtered = 0;     ///< after range filter and decimation
+  std::size_t points_downsampled = 0;  ///< used by the update
+  std::size_t map_points = 0;          ///< valid points in the map after this scan
+  bool map_moved = false;              ///< the local map cube moved (points were trimmed)
+  /// Points of this scan kept out of the map: off a plane the map has (insert_max_residual).
+  std::size_t points_not_inserted = 0;
+  /// Map points deleted by free-space carving after this scan (carve_misses).
+  std::size_t map_points_carved = 0;
 };
 
 struct OdometryResult {

@@ -58,6 +58,19 @@ struct MapConfig {
   /// 10 Hz scan still enters [m, deg].
   double insert_min_translation = 0.05;
   double insert_min_rotation = 1.0;
+  /// A point of an inserted scan stays out of the map when its residual after the update is
+  /// larger than this although its neighbours (all within 2 * filter_size_map) form a plane:
+  /// it lies off a surface the map already has (a car passing in front of a wall). Points
+  /// without such a plane (new geometry) are inserted as before [m]. 0: every point enters.
+  double insert_max_residual = 0.3;
+  /// Free-space carving (free_space_carver.hpp): a map point that carve_misses scans see
+  /// through (it lies more than carve_margin in front of every return around its direction) is
+  /// deleted; map points within carve_range of the sensor are tested, against a range image of
+  /// carve_bin_deg bins. carve_misses 0: off. [-, m, m, deg]
+  int carve_misses = 3;
+  double carve_range = 30.0;
+  double carve_margin = 0.5;
+  double carve_bin_deg = 1.0;
   /// Rebuild large subtrees in the background: on the Odometry's executor's lane (a second
   /// thread with runtime::ThreadExecutor, at once on the caller's with InlineExecutor).
   bool background_rebuild = true;
@@ -81,6 +94,11 @@ struct UpdateConfig {
   /// reported degenerate [1/m^2]; 1e4 means a scan-only standard deviation above 1 cm along
   /// some direction.
   double degenerate_min_info = 1e4;
+  /// Robust weighting of the point-to-plane residuals (iteratively reweighted, a Cauchy kernel):
+  /// a residual r counts with weight 1 / (1 + (r / robust_scale)^2) in the update, so that points
+  /// off the map's planes (a moving car, a ghost left in the map) pull the pose less the farther
+  /// off they are, on top of the hard residual_range_factor gate [m]. 0: unweighted.
+  double robust_scale = 0.1;
   /// Residual evaluation chunks, run in parallel on the Odometry's executor (one thread each
   /// with runtime::ThreadExecutor::for_estimator; 1 = single core).
   int num_threads = 1;

@@ -27,6 +27,14 @@
 /// of the query and within plane_thickness of the plane, and they are not collinear.
 /// Robustness (FAST-LIO2's test 1 - 0.9 |r| / sqrt(|p|) > 0.9): a correspondence is used only when
 /// |r| <= residual_range_factor * sqrt(|p| / 1 m) [m], |p| the point's range.
+/// Robust weighting (UpdateConfig::robust_scale = c > 0): each used correspondence enters the
+/// normal equations with the Cauchy weight w = 1 / (1 + r^2 / c^2) of its residual at the
+/// evaluation's state, HtH = sum w h h^T, Htr = sum w h r. The iterated update then is
+/// iteratively reweighted least squares: its fixed point is a stationary point of
+///   1/2 |x boxminus x^|^2_(P^-1) + (1 / lidar_meas_cov) sum rho(r_i),
+///   rho(r) = c^2 / 2 ln(1 + r^2 / c^2)   (rho'(r) = w r; rho(r) -> r^2 / 2 for |r| << c),
+/// so a point 3 c off its plane pulls a tenth as hard as an unweighted one, and points far off
+/// it (a car that moved) hardly at all.
 
 #include <Eigen/Core>
 #include <cstdint>
@@ -100,12 +108,19 @@ math::Vec3 point_to_world(const NavState& x, const ScanMotion& motion, const mat
 double point_to_plane_residual(const NavState& x, const ScanMotion& motion, const Plane& plane,
                                const math::Vec3& p_lidar, Vec13* h = nullptr);
 
+/// The Cauchy weight 1 / (1 + r^2 / scale^2) of residual r [m]; 1 when scale <= 0 (unweighted).
+inline double robust_weight(double r, double scale) {
+  if (!(scale > 0.0)) return 1.0;
+  const double u = r / scale;
+  return 1.0 / (1.0 + u * u);
+}
+
 /// Sums over the valid correspondences of one evaluation.
 struct NormalEquations {
-  Mat13 HtH = Mat13::Zero();  ///< sum h h^T [1/m^2 ...] (not divided by the measurement variance)
-  Vec13 Htr = Vec13::Zero();  ///< sum h r
-  int count = 0;              ///< valid correspondences
-  double sum_sq_residual = 0.0;  ///< sum r^2 [m^2]
+  Mat13 HtH = Mat13::Zero();     ///< sum w h h^T [1/m^2 ...] (not divided by the meas. variance)
+  Vec13 Htr = Vec13::Zero();     ///< sum w h r
+  int count = 0;                 ///< valid correspondences
+  double sum_sq_residual = 0.0;  ///< sum r^2 [m^2] (unweighted)
 
   void clear() { *this = NormalEquations{}; }
   void add(const NormalEquations& o) {
@@ -145,6 +160,9 @@ class PointToPlaneModel {
   /// test may still have rejected the point in the last evaluation).
   std::span<const Plane> planes() const { return planes_; }
   std::span<const std::uint8_t> plane_valid() const { return plane_valid_; }
+  /// Per point, its residual [m] in the last evaluation; NaN where no plane was fitted or the
+  /// residual is not finite (a residual beyond the range gate is kept: the point was not used).
+  std::span<const double> residuals() const { return residuals_; }
 
   /// Neighbour slots per point (UpdateConfig::knn, at least 3).
   int knn() const { return config_.knn; }
@@ -164,9 +182,10 @@ class PointToPlaneModel {
     std::vector<Eigen::Vector3f> neighbors;
     std::vector<float> sq_dist;
     NormalEquations sums;
-    Eigen::Matrix<double, HIdx::kDim, kRowBlock> rows;  ///< h of the pending points, one a column
-    Eigen::Matrix<double, kRowBlock, 1> residuals;      ///< r of the pending points [m]
-    int pending = 0;                                    ///< filled columns of rows
+    /// sqrt(w) h of the pending points, one a column
+    Eigen::Matrix<double, HIdx::kDim, kRowBlock> rows;
+    Eigen::Matrix<double, kRowBlock, 1> residuals;  ///< sqrt(w) r of the pending points
+    int pending = 0;                                ///< filled columns of rows
     /// Adds the pending rows to sums (upper triangle of HtH) and empties the block.
     void flush();
   };
@@ -177,6 +196,7 @@ class PointToPlaneModel {
   double residual_range_factor_;
   std::vector<Plane> planes_;
   std::vector<std::uint8_t> plane_valid_;
+  std::vector<double> residuals_;
   std::vector<Eigen::Vector3f> search_points_;
   std::vector<Eigen::Vector3f> neighbors_;
   std::vector<std::uint8_t> neighbor_counts_;

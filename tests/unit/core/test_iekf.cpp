@@ -387,14 +387,18 @@ TEST(Iekf, EstimatesTheTimeOffsetOnlyWhenEnabled) {
   }
 }
 
-TEST(Iekf, CorridorIsDegenerateAlongItsAxis) {
+/// Two parallel walls and a floor, along x.
+std::vector<Patch> corridor_patches() {
   const Vec3 X = Vec3::UnitX();
   const Vec3 Y = Vec3::UnitY();
   const Vec3 Z = Vec3::UnitZ();
-  // Two parallel walls and a floor, along x.
-  const std::vector<Patch> corridor = {{Vec3(0, 0, -1.5), X, Y, 20, 2},
-                                       {Vec3(0, 2, 0.0), X, Z, 20, 1.5},
-                                       {Vec3(0, -2, 0.0), X, Z, 20, 1.5}};
+  return {{Vec3(0, 0, -1.5), X, Y, 20, 2},
+          {Vec3(0, 2, 0.0), X, Z, 20, 1.5},
+          {Vec3(0, -2, 0.0), X, Z, 20, 1.5}};
+}
+
+TEST(Iekf, CorridorIsDegenerateAlongItsAxis) {
+  const std::vector<Patch> corridor = corridor_patches();
   NavState truth = base_state();
   truth.p_world_imu = Vec3(0.0, 0.3, 0.0);
   ScanMotion motion;
@@ -544,6 +548,216 @@ TEST(Iekf, NoCorrespondencesLeavesTheStateUnchanged) {
   EXPECT_EQ(res.valid_correspondences, 0);
   EXPECT_EQ(boxminus(x, x0).norm(), 0.0);
   EXPECT_EQ(P, Mat24::Identity());
+}
+
+// ---------------------------------------------------------------- robust weighting, remapping
+
+/// A scenario's search as a NeighborSearch (the Scenario must not move afterwards).
+void bind_search(Scenario& s) {
+  s.search = [map = &s.map](const Eigen::Vector3f& q, int k, std::vector<Eigen::Vector3f>& out,
+                            std::vector<float>& d2) { map->search(q, k, out, d2); };
+}
+
+/// The room scan plus an outlier cluster: points of a surface `offset_m` in front of the +x
+/// wall (a car parked against it that the map does not have), in body coordinates.
+std::unique_ptr<Scenario> room_with_cluster(int n_outliers, double offset_m, std::uint64_t seed) {
+  const NavState truth = base_state();
+  ScanMotion motion;
+  auto s = std::make_unique<Scenario>(make_scenario(room_patches(), truth, motion, 1500, seed));
+  bind_search(*s);
+  std::mt19937_64 rng(seed + 1);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<Vec3> cluster;
+  for (int i = 0; i < n_outliers; ++i) {
+    cluster.emplace_back(6.0 - offset_m, 1.5 * u(rng), 0.25 + 0.8 * u(rng));
+  }
+  const std::vector<Eigen::Vector3f> body = to_body(truth, motion, cluster);
+  s->body.insert(s->body.end(), body.begin(), body.end());
+  return s;
+}
+
+TEST(PointToPlane, WeightedNormalEquationsMatchABruteForceSum) {
+  auto s = room_with_cluster(300, 0.3, 51);
+  NavState x = boxplus(s->truth, (Vec24() << Vec3(0.01, -0.02, 0.01), Vec3(0.05, -0.03, 0.02),
+                                  Vec24::Zero().tail<18>())
+                                     .finished());
+  UpdateConfig cfg = test_update_config();
+  cfg.robust_scale = 0.1;
+  constexpr double kFactor = 2.0;  // gates none of the cluster: the weights do the work
+  PointToPlaneModel model(cfg, kFactor);
+  NormalEquations ne;
+  model.evaluate(x, s->motion, s->body, s->search, true, ne);
+  Mat13 HtH = Mat13::Zero();
+  Vec13 Htr = Vec13::Zero();
+  int count = 0;
+  int heavy_outliers = 0;
+  for (std::size_t i = 0; i < s->body.size(); ++i) {
+    if (model.plane_valid()[i] == 0) {
+      EXPECT_TRUE(std::isnan(model.residuals()[i]));
+      continue;
+    }
+    Vec13 h;
+    const Vec3 p = s->body[i].cast<double>();
+    const double r = point_to_plane_residual(x, s->motion, model.planes()[i], p, &h);
+    EXPECT_NEAR(model.residuals()[i], r, 1e-12);
+    if (std::abs(r) > kFactor * std::sqrt(p.norm())) continue;
+    const double w = 1.0 / (1.0 + (r / 0.1) * (r / 0.1));
+    HtH += w * h * h.transpose();
+    Htr += w * h * r;
+    ++count;
+    if (std::abs(r) > 0.2) ++heavy_outliers;
+  }
+  EXPECT_EQ(ne.count, count);
+  EXPECT_GT(heavy_outliers, 200);  // the cluster is in the sums, with small weights
+  EXPECT_LT((ne.HtH - HtH).norm(), 1e-9 * HtH.norm());
+  EXPECT_LT((ne.Htr - Htr).norm(), 1e-9 * Htr.norm());
+  // Unweighted (robust_scale 0): plain sums.
+  cfg.robust_scale = 0.0;
+  PointToPlaneModel plain(cfg, kFactor);
+  NormalEquations ne0;
+  plain.evaluate(x, s->motion, s->body, s->search, true, ne0);
+  EXPECT_EQ(ne0.count, count);
+  EXPECT_GT(ne0.HtH.trace(), HtH.trace());
+}
+
+/// The robust cost the weighted update minimises (point_to_plane.hpp), over the rotation and
+/// position of x (the other components at the prior's), with the planes of the model's last
+/// search.
+double robust_cost(const NavState& x, const NavState& prior, const Mat24& P_prior,
+                   const Scenario& s, const PointToPlaneModel& model, double scale,
+                   double meas_cov) {
+  const Vec24 d = boxminus(x, prior);
+  Eigen::Matrix<double, 6, 1> d6;
+  d6 << d.segment<3>(ErrIdx::kRot), d.segment<3>(ErrIdx::kPos);
+  Eigen::Matrix<double, 6, 6> P6;
+  P6 << P_prior.block<3, 3>(ErrIdx::kRot, ErrIdx::kRot),
+      P_prior.block<3, 3>(ErrIdx::kRot, ErrIdx::kPos),
+      P_prior.block<3, 3>(ErrIdx::kPos, ErrIdx::kRot),
+      P_prior.block<3, 3>(ErrIdx::kPos, ErrIdx::kPos);
+  double f = 0.5 * d6.dot(P6.ldlt().solve(d6));
+  for (std::size_t i = 0; i < s.body.size(); ++i) {
+    if (model.plane_valid()[i] == 0) continue;
+    const double r =
+        point_to_plane_residual(x, s.motion, model.planes()[i], s.body[i].cast<double>());
+    f += 0.5 * scale * scale * std::log1p((r / scale) * (r / scale)) / meas_cov;
+  }
+  return f;
+}
+
+TEST(Iekf, WeightedUpdateIsAStationaryPointOfTheRobustCost) {
+  auto s = room_with_cluster(300, 0.3, 52);
+  UpdateConfig cfg = test_update_config();
+  cfg.max_iteration = 60;
+  cfg.convergence_rot = 1e-9;
+  cfg.convergence_pos = 1e-9;
+  cfg.robust_scale = 0.1;
+  Vec24 delta = Vec24::Zero();
+  delta.segment<3>(ErrIdx::kRot) = Vec3(0.3, -0.2, 0.5) * kDegToRad;
+  delta.segment<3>(ErrIdx::kPos) = Vec3(0.04, -0.03, 0.02);
+  const NavState prior = boxplus(s->truth, delta);
+  const Mat24 P_prior = diag_cov(1.0 * kDegToRad, 0.1, 0.0, 0.0, 0.0);
+  NavState x = prior;
+  Mat24 P = P_prior;
+  // Every iteration searches (the planes then belong to the final iterate's neighbourhoods).
+  Iekf iekf(cfg, ExtrinsicConfig{}, 2.0, 0.0);
+  const IekfResult res = iekf.update(x, P, s->motion, s->body, s->search);
+  ASSERT_TRUE(res.converged) << res.iterations;
+  // Central differences of the cost along the six pose directions at the result and at the
+  // prior: the gradient vanishes at the result (relative to its size at the prior).
+  auto gradient = [&](const NavState& at) {
+    Eigen::Matrix<double, 6, 1> g;
+    for (int k = 0; k < 6; ++k) {
+      Vec24 e = Vec24::Zero();
+      const double step = k < 3 ? 1e-6 : 1e-6;
+      e(k < 3 ? ErrIdx::kRot + k : ErrIdx::kPos + k - 3) = step;
+      g(k) = (robust_cost(boxplus(at, e), prior, P_prior, *s, iekf.model(), 0.1, 0.001) -
+              robust_cost(boxplus(at, -e), prior, P_prior, *s, iekf.model(), 0.1, 0.001)) /
+             (2.0 * step);
+    }
+    return g;
+  };
+  const Eigen::Matrix<double, 6, 1> g_result = gradient(x);
+  const Eigen::Matrix<double, 6, 1> g_prior = gradient(prior);
+  std::cout << "robust cost gradient: at the prior " << g_prior.norm() << ", at the result "
+            << g_result.norm() << " (" << res.iterations << " iterations)\n";
+  EXPECT_LT(g_result.norm(), 1e-4 * g_prior.norm());
+}
+
+TEST(Iekf, OutlierClusterPullsThePoseOnlyWithoutWeighting) {
+  // A surface 0.5 m in front of a wall, a fifth of the scan: within the (here widened) range
+  // gate, so only the weights keep it from dragging the pose towards the wall.
+  auto s = room_with_cluster(400, 0.5, 53);
+  auto pos_error = [&](double robust_scale) {
+    UpdateConfig cfg = test_update_config();
+    cfg.robust_scale = robust_scale;
+    NavState x = boxplus(
+        s->truth,
+        (Vec24() << Vec3::Zero(), Vec3(0.03, -0.02, 0.02), Vec24::Zero().tail<18>()).finished());
+    Mat24 P = diag_cov(1.0 * kDegToRad, 0.1, 0.0, 0.0, 0.0);
+    Iekf iekf(cfg, ExtrinsicConfig{}, 2.0);
+    iekf.update(x, P, s->motion, s->body, s->search);
+    return (x.p_world_imu - s->truth.p_world_imu).norm();
+  };
+  const double unweighted = pos_error(0.0);
+  const double weighted = pos_error(0.1);
+  std::cout << "outlier cluster: position error unweighted " << unweighted << " m, weighted "
+            << weighted << " m\n";
+  EXPECT_GT(unweighted, 0.05);
+  EXPECT_LT(weighted, 0.2 * unweighted);
+  EXPECT_LT(weighted, 0.02);
+}
+
+TEST(Iekf, DegenerateDirectionKeepsThePriorMean) {
+  // The corridor of CorridorIsDegenerateAlongItsAxis with a sliver of an end wall: a little
+  // information along the axis (below degenerate_min_info and 2 % of the rest), pointing at a
+  // position 0.3 m from the prior's. Remapped, the update leaves the axis to the prior (the
+  // IMU) exactly, mean and variance; with remapping off the sliver pulls it.
+  std::vector<Patch> corridor = corridor_patches();
+  corridor.push_back({Vec3(15, 0, 0.0), Vec3::UnitY(), Vec3::UnitZ(), 0.4, 0.4});
+  NavState truth = base_state();
+  truth.p_world_imu = Vec3(0.0, 0.3, 0.0);
+  ScanMotion motion;
+  // The map has the end wall; the scan has 1500 points on the long walls and floor and 3 on it.
+  auto s = std::make_unique<Scenario>(make_scenario(corridor, truth, motion, 1500, 54));
+  bind_search(*s);
+  std::mt19937_64 rng(55);
+  s->body = to_body(truth, motion, sample_world(corridor_patches(), 1500, rng));
+  const std::vector<Eigen::Vector3f> sliver =
+      to_body(truth, motion, {Vec3(15, 0.1, 0.1), Vec3(15, -0.2, 0.0), Vec3(15, 0.0, -0.2)});
+  s->body.insert(s->body.end(), sliver.begin(), sliver.end());
+  const NavState prior = boxplus(
+      truth,
+      (Vec24() << Vec3::Zero(), Vec3(0.3, 0.05, -0.05), Vec24::Zero().tail<18>()).finished());
+  const Mat24 P_prior = diag_cov(1e-3, 0.1, 0.0, 0.0, 0.0);
+  auto run = [&](double min_info, IekfResult& res) {
+    UpdateConfig cfg = test_update_config();
+    cfg.degenerate_min_info = min_info;
+    NavState x = prior;
+    Mat24 P = P_prior;
+    Iekf iekf(cfg, ExtrinsicConfig{});
+    res = iekf.update(x, P, motion, s->body, s->search);
+    return std::make_pair(x, P);
+  };
+  IekfResult remapped;
+  const auto [x_r, P_r] = run(1e4, remapped);
+  std::cout << "corridor with a sliver: min info pos " << remapped.min_info_pos << " along "
+            << remapped.min_info_pos_dir.transpose() << ", " << remapped.remapped_pos_dims
+            << " direction(s) left to the prior\n";
+  ASSERT_GT(remapped.min_info_pos, 0.0);
+  ASSERT_LT(remapped.min_info_pos, 1e4);
+  EXPECT_GT(std::abs(remapped.min_info_pos_dir.x()), 0.99);
+  EXPECT_EQ(remapped.remapped_pos_dims, 1);
+  // The prior's position along the axis is kept (to rounding), and its variance with it.
+  EXPECT_NEAR(x_r.p_world_imu.x(), prior.p_world_imu.x(), 1e-9);
+  EXPECT_NEAR(P_r(ErrIdx::kPos, ErrIdx::kPos), P_prior(ErrIdx::kPos, ErrIdx::kPos), 1e-9);
+  // Across the axis the scan corrects it.
+  EXPECT_LT(std::abs(x_r.p_world_imu.y() - truth.p_world_imu.y()), 1e-3);
+  EXPECT_LT(std::abs(x_r.p_world_imu.z() - truth.p_world_imu.z()), 1e-3);
+  IekfResult plain;
+  const auto [x_p, P_p] = run(1e-9, plain);
+  EXPECT_EQ(plain.remapped_pos_dims, 0);
+  EXPECT_GT(std::abs(x_p.p_world_imu.x() - prior.p_world_imu.x()), 0.05);
+  EXPECT_LT(P_p(ErrIdx::kPos, ErrIdx::kPos), 0.5 * P_prior(ErrIdx::kPos, ErrIdx::kPos));
 }
 
 }  // namespace
