@@ -84,6 +84,7 @@ CarveStats FreeSpaceCarver::carve(IkdTree& map, const Eigen::Matrix3d& R_map_lid
                                   std::span<const LidarPoint> points_lidar) {
   CarveStats stats;
   if (!enabled() || points_lidar.empty()) return stats;
+  ++scan_;
   // The scan's range image and its 3x3 minimum (azimuth wraps around, elevation does not).
   std::fill(nearest_.begin(), nearest_.end(), kInf);
   for (const LidarPoint& lp : points_lidar) {
@@ -137,7 +138,8 @@ CarveStats FreeSpaceCarver::carve(IkdTree& map, const Eigen::Matrix3d& R_map_lid
     if (d + margin < around) {
       ++stats.missed;
       Slot* s = slot_of(p, true);
-      if (s == nullptr) continue;
+      if (s == nullptr || s->scan == scan_) continue;  // no room, or counted (a duplicate)
+      s->scan = scan_;
       if (++s->misses >= config_.misses) {
         to_delete_.push_back(p);
         // A tombstone until the next reset: a NaN key matches nothing, and the slot stays in
@@ -145,7 +147,10 @@ CarveStats FreeSpaceCarver::carve(IkdTree& map, const Eigen::Matrix3d& R_map_lid
         s->p = Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN());
       }
     } else if (std::abs(d - nearest_[static_cast<std::size_t>(b)]) <= margin) {
-      if (Slot* s = slot_of(p, false); s != nullptr) s->misses = 0;
+      if (Slot* s = slot_of(p, false); s != nullptr) {
+        s->misses = 0;
+        s->scan = scan_;
+      }
     }
   }
   if (!to_delete_.empty()) stats.deleted = map.delete_points(to_delete_);

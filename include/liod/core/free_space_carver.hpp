@@ -70,6 +70,7 @@ class FreeSpaceCarver {
  private:
   struct Slot {
     Eigen::Vector3f p = Eigen::Vector3f::Zero();
+    std::uint32_t scan = 0;  ///< the call that last counted it (a point counts once a call)
     std::uint8_t misses = 0;
     bool used = false;
   };
@@ -87,6 +88,7 @@ class FreeSpaceCarver {
   std::vector<Slot> table_;
   std::size_t used_slots_ = 0;
   std::size_t table_resets_ = 0;
+  std::uint32_t scan_ = 0;  ///< calls so far
   std::vector<Eigen::Vector3f> candidates_;
   std::vector<Eigen::Vector3f> to_delete_;
 };

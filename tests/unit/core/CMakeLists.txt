@@ -11,3 +11,4 @@ liod_add_test(test_clock_mapper SOURCES test_clock_mapper.cpp DEPS liod_core LAB
 liod_add_test(test_live_odometry SOURCES test_live_odometry.cpp DEPS liod_core liod_sim LABELS unit core)
 liod_add_test(test_imu_arrival_guard SOURCES test_imu_arrival_guard.cpp DEPS liod_core LABELS unit core)
 liod_add_test(test_imu_rate_poses SOURCES test_imu_rate_poses.cpp DEPS liod_core LABELS unit core)
+liod_add_test(test_free_space_carver SOURCES test_free_space_carver.cpp DEPS liod_core LABELS unit core TIMEOUT 60)
