@@ -488,6 +488,10 @@ std::size_t Odometry::map_size() const {
   return impl_->map.valid_size();
 }
 
+void Odometry::map_points(std::vector<Eigen::Vector3f>& out) const {
+  impl_->map.flatten(out);
+}
+
 void Odometry::reset() {
   Impl& i = *impl_;
   i.initializer.reset();

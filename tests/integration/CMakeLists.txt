@@ -156,3 +156,6 @@ if(TARGET liod)
                     "test_unit_seccomp is not built")
   endif()
 endif()
+# Moving objects (test-only agents ray-cast into a simulated street drive): pose and map.
+liod_add_test(test_dynamic_objects SOURCES test_dynamic_objects.cpp DEPS liod_core liod_sim
+              liod_eval LABELS integration core TIMEOUT 300)

@@ -5,6 +5,7 @@
 /// one more, then the sweep).
 
 #include <atomic>
+#include <functional>
 #include <thread>
 #include <utility>
 #include <vector>
@@ -22,13 +23,18 @@ struct SimulatedBundles {
 
 /// Simulates every sweep (two threads: sweeps are independent and deterministic) and pairs them
 /// with the IMU. With flush_tail the IMU samples after the last sweep are pushed as well, which
-/// releases a last sweep still waiting for IMU coverage.
-inline SimulatedBundles simulate_bundles(const sim::Simulation& s, bool flush_tail) {
+/// releases a last sweep still waiting for IMU coverage. `edit`, when set, changes each sweep
+/// before it is paired (on the simulating threads: it must be thread-safe).
+inline SimulatedBundles simulate_bundles(const sim::Simulation& s, bool flush_tail,
+                                         const std::function<void(LidarScan&)>& edit = {}) {
   const std::size_t n = s.lidar().num_sweeps();
   std::vector<LidarScan> scans(n);
   std::atomic<std::size_t> next{0};
   auto worker = [&] {
-    for (std::size_t k = next++; k < n; k = next++) scans[k] = s.lidar().sweep(k);
+    for (std::size_t k = next++; k < n; k = next++) {
+      scans[k] = s.lidar().sweep(k);
+      if (edit) edit(scans[k]);
+    }
   };
   std::thread helper(worker);
   worker();

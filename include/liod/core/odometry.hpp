@@ -21,6 +21,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <vector>
 
 #include "liod/core/odometry_config.hpp"
 #include "liod/core/scan_bundle.hpp"
@@ -133,6 +134,9 @@ class Odometry {
   /// (publish::odom_origin). Meaningful once initialized().
   const NavState& initial_state() const;
   std::size_t map_size() const;
+  /// Copies the map's valid points (world frame [m], order unspecified) into `out` (cleared
+  /// first): for tests and tools, not the hot path.
+  void map_points(std::vector<Eigen::Vector3f>& out) const;
   /// Forget the state and the map (e.g. after a clock jump); starts initialising again.
   void reset();
 
