@@ -166,9 +166,9 @@ mapping:
   # Free-space carving: a map point that this many scans see through (it lies more than
   # carve_margin in front of every return around its direction) is deleted from the map; a scan
   # that sees it forgets its count. 0: off.
-  # unit: - | default: 3
+  # unit: - | default: 5
   # allowed: an integer 0 <= value <= 255
-  carve_misses: 3
+  carve_misses: 5
 
   # Free-space carving tests the map points within this of the sensor.
   # unit: m | default: 30

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <limits>
 
+#include "liod/core/buffer.hpp"
+
 namespace liod {
 namespace {
 
@@ -12,6 +14,11 @@ constexpr float kPi = 3.14159265358979323846F;
 constexpr float kInf = std::numeric_limits<float>::infinity();
 /// Probes of the miss table before a point is given up on for this scan.
 constexpr std::size_t kMaxProbes = 16;
+/// Reservation of the map points of the carving cube: this many voxel layers over its face, at
+/// most kMaxReservedCandidates points; and of the points deleted by one call.
+constexpr double kReservedLayers = 8.0;
+constexpr double kMaxReservedCandidates = 4194304.0;
+constexpr std::size_t kReservedDeletes = 8192;
 
 /// atan2(y, x) to about 1e-5 rad (a minimax polynomial of atan on [0, 1] with octant
 /// reduction): plenty for degree-sized bins, several times cheaper than std::atan2.
@@ -47,6 +54,12 @@ FreeSpaceCarver::FreeSpaceCarver(const CarveConfig& config) : config_(config) {
     nearest_.assign(static_cast<std::size_t>(n_az_) * static_cast<std::size_t>(n_el_), kInf);
     dilated_ = nearest_;
     table_.resize(std::bit_ceil(std::max<std::size_t>(config_.table_slots, 64)));
+    // The map points of the carving cube: a few surface layers of voxels over its face (the
+    // pages stay untouched until used), so that a growing map does not reallocate per scan.
+    const double per_side = 2.0 * config_.range / std::max(config_.voxel_m, 0.05);
+    candidates_.reserve(static_cast<std::size_t>(
+        std::min(kReservedLayers * per_side * per_side, kMaxReservedCandidates)));
+    to_delete_.reserve(kReservedDeletes);
   }
 }
 
@@ -122,6 +135,7 @@ CarveStats FreeSpaceCarver::carve(IkdTree& map, const Eigen::Matrix3d& R_map_lid
   Aabb3f box;
   box.min = c.array() - range;
   box.max = c.array() + range;
+  reserve_scratch(candidates_, map.valid_size() / 4);  // past the reservation: rarely
   map.box_search(box, candidates_);
   const Eigen::Matrix3f R_lidar_map = R_map_lidar.transpose().cast<float>();
   const float margin = static_cast<float>(config_.margin);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <utility>
 #include <vector>
 
@@ -45,6 +46,7 @@ CarveConfig carve_config(const OdometryConfig& c) {
   cc.margin = c.map.carve_margin;
   cc.bin_deg = c.map.carve_bin_deg;
   cc.blind = c.preprocess.blind;
+  cc.voxel_m = c.map.filter_size_map;
   return cc;
 }
 
@@ -264,6 +266,9 @@ struct Odometry::Impl {
     voxel.filter(deskewed, config.preprocess.filter_size_surf, downsampled);
     reserve_scratch(body, downsampled.size());
     reserve_scratch(world, downsampled.size());
+    // The insert gate's copy (used only by inserted scans, which may first come long after the
+    // warm-up, e.g. after a rest).
+    reserve_scratch(kept_world, downsampled.size());
     body.resize(downsampled.size());
     for (std::size_t i = 0; i < downsampled.size(); ++i) {
       body[i] = Eigen::Vector3f(downsampled[i].x, downsampled[i].y, downsampled[i].z);
@@ -351,41 +356,24 @@ struct Odometry::Impl {
       map.add_points_downsampled(world, hints);
       return;
     }
-    // Points off a plane the map has near them stay out (with their hints).
+    // Points off a plane the map has near them stay out: they become NaN, which the insert
+    // skips (the batch keeps its size, so the hints still match it).
     const std::span<const double> res = model.residuals();
     const std::span<const std::uint8_t> valid = model.plane_valid();
     const std::size_t k = hints.k;
     const float gate_sq =
         static_cast<float>(4.0 * config.map.filter_size_map * config.map.filter_size_map);
     const std::size_t n = world.size();
-    reserve_scratch(kept_world, n);
-    reserve_scratch(kept_queries, n);
-    reserve_scratch(kept_counts, n);
-    reserve_scratch(kept_neighbors, n * k);
-    kept_world.clear();
-    kept_queries.clear();
-    kept_counts.clear();
-    kept_neighbors.clear();
-    for (std::size_t i = 0; i < n; ++i) {
+    kept_world.assign(world.begin(), world.end());
+    for (std::size_t i = 0; i < n && i < res.size(); ++i) {
       const std::uint8_t count = hints.counts[i];
       const bool off_plane =
-          i < res.size() && valid[i] != 0 && count > 0 &&
-          std::abs(res[i]) > config.map.insert_max_residual &&
+          valid[i] != 0 && count > 0 && std::abs(res[i]) > config.map.insert_max_residual &&
           (hints.neighbors[i * k + count - 1] - hints.queries[i]).squaredNorm() <= gate_sq;
-      if (off_plane) {
-        ++r.health.points_not_inserted;
-        continue;
-      }
-      kept_world.push_back(world[i]);
-      kept_queries.push_back(hints.queries[i]);
-      kept_counts.push_back(count);
-      kept_neighbors.insert(kept_neighbors.end(),
-                            hints.neighbors.begin() + static_cast<std::ptrdiff_t>(i * k),
-                            hints.neighbors.begin() + static_cast<std::ptrdiff_t>((i + 1) * k));
+      if (!off_plane) continue;
+      kept_world[i].setConstant(std::numeric_limits<float>::quiet_NaN());
+      ++r.health.points_not_inserted;
     }
-    hints.queries = kept_queries;
-    hints.neighbors = kept_neighbors;
-    hints.counts = kept_counts;
     map.add_points_downsampled(kept_world, hints);
   }
 
@@ -425,11 +413,8 @@ struct Odometry::Impl {
   std::vector<LidarPoint> downsampled;
   std::vector<Eigen::Vector3f> body;
   std::vector<Eigen::Vector3f> world;
-  // The inserted points of a scan and their hints (insert_max_residual).
+  // The points of a scan to insert, NaN where the insert gate keeps one out.
   std::vector<Eigen::Vector3f> kept_world;
-  std::vector<Eigen::Vector3f> kept_queries;
-  std::vector<Eigen::Vector3f> kept_neighbors;
-  std::vector<std::uint8_t> kept_counts;
   FreeSpaceCarver carver;
 };
 

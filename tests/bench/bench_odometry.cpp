@@ -4,7 +4,9 @@
 // estimator is rebuilt and warmed up again with the timer paused. The argument is
 // update.num_threads; the estimator runs on a runtime::ThreadExecutor as in the daemon (a pool
 // thread per residual chunk beyond the caller's, a lane thread for the map's rebuilds). Counters
-// give the mean stage breakdown (OdometryResult::timing) per timed scan [ms].
+// give the mean stage breakdown (OdometryResult::timing) per timed scan [ms]. The second
+// argument switches the moving-object handling (update.robust_scale, mapping.insert_max_residual,
+// mapping.carve_misses) on (the defaults) or off.
 
 #include <benchmark/benchmark.h>
 
@@ -81,11 +83,17 @@ const std::vector<ScanBundle>& bundles() {
   return b;
 }
 
-/// The estimator's config: liod-sim's extrinsic, `num_threads` residual chunks.
-liod::OdometryConfig odometry_config(int num_threads) {
+/// The estimator's config: liod-sim's extrinsic, `num_threads` residual chunks; without
+/// `dynamic`, the moving-object handling off (robust weights, insert gate, carving).
+liod::OdometryConfig odometry_config(int num_threads, bool dynamic) {
   liod::OdometryConfig c;
   c.extrinsic.extrinsic_T = Eigen::Vector3d(0.0, 0.0, 0.1);
   c.update.num_threads = num_threads;
+  if (!dynamic) {
+    c.update.robust_scale = 0.0;
+    c.map.insert_max_residual = 0.0;
+    c.map.carve_misses = 0;
+  }
   return c;
 }
 
@@ -104,7 +112,8 @@ void BM_OdometryProcessScan(benchmark::State& state) {
     state.SkipWithError("simulation gave too few scans");
     return;
   }
-  const liod::OdometryConfig config = odometry_config(static_cast<int>(state.range(0)));
+  const liod::OdometryConfig config =
+      odometry_config(static_cast<int>(state.range(0)), state.range(1) != 0);
   liod::runtime::ThreadExecutor executor(liod::runtime::ThreadExecutorConfig::for_estimator(
       config.update.num_threads, config.map.background_rebuild));
   std::optional<Odometry> odo = warmed_up_odometry(config, executor);
@@ -157,9 +166,8 @@ void BM_OdometryProcessScan(benchmark::State& state) {
   state.counters["map_points"] = static_cast<double>(odo->map_size());
 }
 BENCHMARK(BM_OdometryProcessScan)
-    ->ArgName("num_threads")
-    ->Arg(1)
-    ->Arg(2)
+    ->ArgNames({"num_threads", "dynamic"})
+    ->ArgsProduct({{1, 2}, {1, 0}})
     ->Unit(benchmark::kMillisecond);
 
 }  // namespace

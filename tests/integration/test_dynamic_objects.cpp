@@ -168,7 +168,7 @@ TEST(DynamicObjects, AgentsDoNotPullThePoseNorStayInTheMap) {
   // than without the defaults.
   EXPECT_LT(busy_on.ate_m, 1.5 * clean_on.ate_m);
   EXPECT_LE(busy_on.ate_m, busy_off.ate_m);
-  // The map: measured 304 agent points left of 1328 (258 of 1277 of agents gone for a second);
+  // The map: measured 330 agent points left of 1328 (284 of 1277 of agents gone for a second);
   // the rest were seen only beyond mapping.carve_range, along the road with nothing behind them
   // but sky, or are low parts within carve_margin of the ground at range. Not yet none.
   EXPECT_LT(ghost_on, ghost_off / 3);

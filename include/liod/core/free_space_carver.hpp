@@ -35,11 +35,12 @@
 namespace liod {
 
 struct CarveConfig {
-  int misses = 3;        ///< misses before a map point is deleted; 0: carving off
+  int misses = 5;        ///< misses before a map point is deleted; 0: carving off
   double range = 30.0;   ///< map points within this of the sensor are tested [m]
   double margin = 0.5;   ///< in front of the returns by more than this is a miss [m]
   double bin_deg = 1.0;  ///< range image bin, azimuth and elevation [deg]
   double blind = 0.5;    ///< map points nearer than this to the sensor are not tested [m]
+  double voxel_m = 0.5;  ///< the map's voxel (filter_size_map) [m], for the reservations
   /// Slots of the miss table (a power of two is used, at least this).
   std::size_t table_slots = 1U << 16;
 };

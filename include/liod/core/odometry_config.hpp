@@ -67,7 +67,7 @@ struct MapConfig {
   /// through (it lies more than carve_margin in front of every return around its direction) is
   /// deleted; map points within carve_range of the sensor are tested, against a range image of
   /// carve_bin_deg bins. carve_misses 0: off. [-, m, m, deg]
-  int carve_misses = 3;
+  int carve_misses = 5;
   double carve_range = 30.0;
   double carve_margin = 0.5;
   double carve_bin_deg = 1.0;
