@@ -14,6 +14,7 @@
 #include "liod/config/config.hpp"
 #include "liod/core/live_odometry.hpp"
 #include "liod/core/odometry.hpp"
+#include "liod/dataset/pcd.hpp"
 #include "liod/dataset/trajectory_io.hpp"
 #include "liod/publish/frames.hpp"
 #include "liod/runtime/thread_executor.hpp"
@@ -30,7 +31,8 @@ constexpr const char* kHelp =
     R"(liod-replay: run liod's estimator on a recording
 
 Usage: liod-replay --config FILE [--set key.path=value ...] --input PATH --trajectory OUT.tum
-                   [--trajectory-frame imu|base] [--imu-input FILE] [--stats OUT.json] [--quiet]
+                   [--trajectory-frame imu|base] [--imu-input FILE] [--stats OUT.json]
+                   [--map OUT.pcd] [--quiet]
 
   --config FILE      the YAML configuration (e.g. config/liod.yaml)
   --set K=V          override a key after the file (repeatable), e.g.
@@ -54,6 +56,8 @@ Usage: liod-replay --config FILE [--set key.path=value ...] --input PATH --traje
                      processed and skipped, map size, peak RSS, and the live policy's counters
                      (resets and their last reason, LiDAR and IMU gaps, clock jumps, implausible
                      IMU samples), as JSON
+  --map FILE         output: the final map's points (x y z in the estimator's world frame, the
+                     frame of --trajectory's imu poses) as a PCD file, at the end of the input
   --quiet            print only the summary JSON line
 
 The input runs through the daemon's own estimator front end (liod/core/live_odometry.hpp):
@@ -156,9 +160,10 @@ void print_summary(const json& stats, const liod::tools::ReplayStats& series,
 }
 
 int run(int argc, char** argv) {
-  const Cli cli(argc, argv,
-                {"config", "set", "input", "trajectory", "trajectory-frame", "stats", "imu-input"},
-                {"help", "quiet"});
+  const Cli cli(
+      argc, argv,
+      {"config", "set", "input", "trajectory", "trajectory-frame", "stats", "imu-input", "map"},
+      {"help", "quiet"});
   if (cli.flag("help")) {
     std::fputs(kHelp, stdout);
     return 0;
@@ -238,6 +243,23 @@ int run(int argc, char** argv) {
   outcome.scans_in_input = source.scans();
   outcome.input_reader = source.stats();
   outcome.map_points_final = live.odometry().map_size();
+  if (cli.has("map")) {
+    std::vector<Eigen::Vector3f> points;
+    live.odometry().map_points(points);
+    liod::LidarScan map;
+    map.points.reserve(points.size());
+    for (const Eigen::Vector3f& p : points) {
+      liod::LidarPoint lp;
+      lp.x = p.x();
+      lp.y = p.y();
+      lp.z = p.z();
+      map.points.push_back(lp);
+    }
+    if (auto w = liod::dataset::write_pcd(cli.str("map", ""), map); !w) {
+      std::fprintf(stderr, "liod-replay: %s\n", w.error().c_str());
+      return 1;
+    }
+  }
   const json stats = series.to_json(outcome, live);
   if (cli.has("stats")) {
     std::ofstream f(cli.str("stats", ""));
