@@ -168,3 +168,6 @@ add_dependencies(test_sim_faults liod-sim liod-replay)
 # IMU failures (dropouts, clipping) on LiveOdometry: LiDAR-only fallback and return.
 liod_add_test(test_imu_fallback SOURCES test_imu_fallback.cpp DEPS liod_core liod_sim liod_eval
               LABELS integration core TIMEOUT 300)
+# Moving objects (test-only agents ray-cast into a simulated street drive): pose and map.
+liod_add_test(test_dynamic_objects SOURCES test_dynamic_objects.cpp DEPS liod_core liod_sim
+              liod_eval LABELS integration core TIMEOUT 300)
