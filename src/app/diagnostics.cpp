@@ -1,6 +1,11 @@
 #include "diagnostics.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <numbers>
+
+#include "liod/math/so3.hpp"
 
 namespace liod::app {
 namespace {
@@ -75,6 +80,32 @@ publish::DiagnosticEntry inputs(const PipelineSnapshot& s, const DiagnosticsCont
   return in;
 }
 
+/// The online calibration's current estimates (their convergence): the time offset (LiDAR minus
+/// IMU clock) and the extrinsic T_imu_lidar with their 1-sigma, when estimated.
+void calibration_values(const Output& o, const DiagnosticsContext& c, Values& out) {
+  auto sd = [&](int i) { return std::sqrt(std::max(0.0, o.covariance(i, i))); };
+  if (c.time_offset_est_en) {
+    out.emplace_back("time_offset_s", std::to_string(o.state.time_offset_s));
+    out.emplace_back("time_offset_std_s", std::to_string(sd(ErrIdx::kTimeOffset)));
+  }
+  if (c.extrinsic_est_en) {
+    const Eigen::Vector3d& t = o.state.t_imu_lidar;
+    const Eigen::Vector3d r = math::log_so3(o.state.R_imu_lidar) * (180.0 / std::numbers::pi);
+    auto vec = [](const Eigen::Vector3d& v) {
+      return std::to_string(v.x()) + " " + std::to_string(v.y()) + " " + std::to_string(v.z());
+    };
+    auto block_std = [&](int i) {
+      return std::sqrt(std::max(0.0, o.covariance.block<3, 3>(i, i).trace()));
+    };
+    const double t_std = block_std(ErrIdx::kPosExt);
+    const double r_std = block_std(ErrIdx::kRotExt);
+    out.emplace_back("extrinsic_T_m", vec(t));
+    out.emplace_back("extrinsic_T_std_m", std::to_string(t_std));
+    out.emplace_back("extrinsic_rotvec_deg", vec(r));
+    out.emplace_back("extrinsic_R_std_deg", std::to_string(r_std * 180.0 / std::numbers::pi));
+  }
+}
+
 publish::DiagnosticEntry estimator(const PipelineSnapshot& s, const DiagnosticsContext& c) {
   publish::DiagnosticEntry est;
   est.name = "liod: estimator";
@@ -94,6 +125,7 @@ publish::DiagnosticEntry estimator(const PipelineSnapshot& s, const DiagnosticsC
     est.values.emplace_back("min_info_rot", std::to_string(c.last->min_info_rot));
     est.values.emplace_back("correspondences", std::to_string(c.last->valid_correspondences));
     est.values.emplace_back("scan_time_ms", std::to_string(c.last->total_ms));
+    calibration_values(*c.last, c, est.values);
   }
   // Receive -> publish latency since start: the scan's last datagram to its odometry, an IMU
   // sample to its high-rate pose.

@@ -29,10 +29,12 @@ struct DiagnosticsContext {
   bool ready = false;      ///< both devices delivered data
   bool lidar_stale = false;
   bool imu_stale = false;
-  bool giving_up = false;        ///< sweeps given up since the last diagnostics
-  double imu_wait_s = 0.0;       ///< runtime.imu_wait
-  bool clouds = false;           ///< publish.cloud
-  const Output* last = nullptr;  ///< the last scan output published
+  bool giving_up = false;           ///< sweeps given up since the last diagnostics
+  double imu_wait_s = 0.0;          ///< runtime.imu_wait
+  bool clouds = false;              ///< publish.cloud
+  const Output* last = nullptr;     ///< the last scan output published
+  bool time_offset_est_en = false;  ///< mapping.time_offset_est_en: report its estimate
+  bool extrinsic_est_en = false;    ///< mapping.extrinsic_est_en: report its estimate
 };
 
 std::vector<publish::DiagnosticEntry> diagnostic_entries(const PipelineSnapshot& s,

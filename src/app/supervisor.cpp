@@ -168,6 +168,8 @@ void Supervisor::publish_diagnostics(bool lidar_stale, bool imu_stale) {
   c.imu_wait_s = cfg.runtime.imu_wait;
   c.clouds = links_.clouds;
   c.last = links_.output.last_output();
+  c.time_offset_est_en = cfg.odometry.extrinsic.time_offset_est_en;
+  c.extrinsic_est_en = cfg.odometry.extrinsic.extrinsic_est_en;
   const StampNs stamp = c.last != nullptr ? links_.output
                                                 .publish_stamp(c.last->sensor_ns, true,
                                                                c.last->host_minus_sensor_ns, false)

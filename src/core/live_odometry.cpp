@@ -91,6 +91,7 @@ void LiveOdometry::reinitialise(const char* what, StampNs amount_ns, LiveOdometr
   reason_length_ = std::min(static_cast<std::size_t>(std::max(n, 0)), reason_.size() - 1);
   odometry_.reset();
   sync_.reset();
+  sync_.set_time_offset(config_.sync.time_offset_s);  // the estimate starts again too
   // Continuity is judged afresh from the next sweep and sample (one event, one reset: a sensor
   // clock jump seen first in the sweeps is not counted again in the IMU samples).
   last_scan_end_ns_ = 0;
@@ -184,6 +185,10 @@ void LiveOdometry::process(const ScanBundle& bundle, LiveOdometrySink& sink) {
   // The pose goes out as soon as the update is done (EarlyPoseSink), before the map insert.
   EarlySink early(sink, received_ns);
   const OdometryResult r = odometry_.process(bundle, &early);
+  // The next sweeps are paired with IMU data up to their end under the current offset estimate
+  // (the configured one while it is not estimated): propagating past the last sample would
+  // hold it, an error that grows with the offset and pulls the estimate further.
+  if (odometry_.initialized()) sync_.set_time_offset(odometry_.state().time_offset_s);
   ++counters_.scans_processed;
   const auto status = static_cast<std::size_t>(r.health.status);
   ++counters_.status_counts[status % counters_.status_counts.size()];

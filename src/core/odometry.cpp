@@ -13,6 +13,7 @@
 #include "liod/core/imu_propagator.hpp"
 #include "liod/core/point_filter.hpp"
 #include "liod/core/point_to_plane.hpp"
+#include "liod/core/time_offset_estimator.hpp"
 
 namespace liod {
 namespace {
@@ -42,6 +43,19 @@ std::string check(bool ok, const char* key, double value, const char* allowed) {
   return std::string("odometry config: ") + key + " = " + std::to_string(value) + ": " + allowed;
 }
 
+/// The IEKF's extrinsic config: the time offset is never a column of its update (it is
+/// estimated from the registered rotations instead, time_offset_estimator.hpp).
+ExtrinsicConfig iekf_extrinsic(ExtrinsicConfig c) {
+  c.time_offset_est_en = false;
+  return c;
+}
+
+TimeOffsetEstimatorConfig offset_estimator_config(const ExtrinsicConfig& c) {
+  TimeOffsetEstimatorConfig t;
+  t.initial_s = c.time_offset;
+  return t;
+}
+
 }  // namespace
 
 const char* to_string(OdometryStatus status) {
@@ -66,8 +80,9 @@ struct Odometry::Impl {
         clock(clk),
         initializer(c.init, c.imu, c.extrinsic),
         propagator(c.imu),
-        iekf(c.update, c.extrinsic, PointToPlaneModel::kDefaultResidualRangeFactor,
+        iekf(c.update, iekf_extrinsic(c.extrinsic), PointToPlaneModel::kDefaultResidualRangeFactor,
              Iekf::kDefaultResearchDisplacement_m, executor),
+        offset_estimator(offset_estimator_config(c.extrinsic)),
         map(std::move(tree)) {
     search = [this](const Eigen::Vector3f& q, int k, std::vector<Eigen::Vector3f>& out,
                     std::vector<float>& sq) {
@@ -164,9 +179,15 @@ struct Odometry::Impl {
     // 1. Propagate to the scan's end, recording the trace for deskew.
     StageTimes t;
     t.start = now();
+    // The offsets the propagation's start and end were placed with (time-offset estimate).
+    const double offset_start_s = state_offset_s;
+    const bool start_registered = state_registered;
+    state_registered = false;
     if (auto ok = propagator.propagate(x, P, bundle.imu, t_end_imu); !ok) {
       return skip("IMU data unusable for the scan (missing, unsorted or non-finite)");
     }
+    state_offset_s = x.time_offset_s;
+    const math::Mat3 R_prior = x.R_world_imu;
     t.propagated = now();
     // 2.-4. Filter, deskew, downsample.
     if (const char* why = prepare_points(bundle, r, t); why != nullptr) return skip(why);
@@ -174,6 +195,11 @@ struct Odometry::Impl {
     const std::uint64_t map_version = map.version();
     bool have_hints = false;
     if (const char* why = update_against_map(r, t, have_hints); why != nullptr) return skip(why);
+    state_registered = true;  // updated, or the map's first scan (the map's frame)
+    if (config.extrinsic.time_offset_est_en && start_registered &&
+        r.health.status == OdometryStatus::kTracking) {
+      estimate_time_offset(R_prior, offset_start_s);
+    }
 
     // 6. The pose is final: hand it out before the map insert.
     body_to_world();
@@ -200,6 +226,25 @@ struct Odometry::Impl {
     r.timing.map_ms = ms(t.updated, t_inserted - early_ns);
     r.timing.total_ms = ms(t_start, t_inserted - early_ns);
     return r;
+  }
+
+  /// Feeds the time-offset estimator the rotation this scan's update added to the gyro
+  /// prediction (time_offset_estimator.hpp) and takes its estimate for the next propagation.
+  void estimate_time_offset(const math::Mat3& R_prior, double offset_start_s) {
+    const auto trace = propagator.trace();
+    const ImuTracePoint& a = trace.front();
+    const ImuTracePoint& b = trace.back();
+    const math::Vec3 y = math::log_so3(R_prior.transpose() * x.R_world_imu);
+    if (!offset_estimator.add(y, a.omega_imu_radps, b.omega_imu_radps,
+                              a.R_world_imu.transpose() * b.R_world_imu, offset_start_s,
+                              state_offset_s)) {
+      return;
+    }
+    x.time_offset_s = offset_estimator.offset_s();
+    const double sd = offset_estimator.std_s();
+    P.row(ErrIdx::kTimeOffset).setZero();
+    P.col(ErrIdx::kTimeOffset).setZero();
+    P(ErrIdx::kTimeOffset, ErrIdx::kTimeOffset) = sd * sd;
   }
 
   /// The ends of process()'s stages (this estimator's clock).
@@ -229,6 +274,8 @@ struct Odometry::Impl {
     }
     x = init->state;
     x0 = init->state;
+    state_offset_s = x.time_offset_s;
+    state_registered = false;
     P = init->covariance;
     static_init = init->static_init;
     initialized = true;
@@ -345,6 +392,7 @@ struct Odometry::Impl {
   ImuInitializer initializer;
   ImuPropagator propagator;
   Iekf iekf;
+  TimeOffsetEstimator offset_estimator;
   IkdTree map;
   VoxelFilter voxel;
   NeighborSearch search;
@@ -353,6 +401,10 @@ struct Odometry::Impl {
   bool static_init = false;
   NavState x;
   NavState x0;  // the initialiser's state of this run
+  // The time offset x's stamp was placed with (its last propagation's), and whether x holds a
+  // scan's registered pose (the time-offset estimator's start of the next scan pair).
+  double state_offset_s = 0.0;
+  bool state_registered = false;
   Mat24 P = Mat24::Zero();
   bool box_initialized = false;
   Eigen::Vector3d box_min = Eigen::Vector3d::Zero();
@@ -426,6 +478,8 @@ void Odometry::reset() {
   i.initializer.reset();
   i.initialized = false;
   i.static_init = false;
+  i.offset_estimator.reset();
+  i.state_registered = false;
   i.x = NavState{};
   i.P.setZero();
   i.box_initialized = false;

@@ -9,6 +9,7 @@
 #include <string_view>
 #include <vector>
 
+#include "liod-replay/calibration_log.hpp"
 #include "liod-replay/inputs.hpp"
 #include "liod-replay/replay_stats.hpp"
 #include "liod/config/config.hpp"
@@ -31,7 +32,8 @@ constexpr const char* kHelp =
 
 Usage: liod-replay --config FILE [--set-file FILE ...] [--set key.path=value ...] --input PATH
                    --trajectory OUT.tum
-                   [--trajectory-frame imu|base] [--imu-input FILE] [--stats OUT.json] [--quiet]
+                   [--trajectory-frame imu|base] [--imu-input FILE] [--stats OUT.json]
+                   [--calibration OUT.csv] [--quiet]
 
   --config FILE      the YAML configuration (e.g. config/liod.yaml)
   --set K=V          override a key after the file (repeatable), e.g.
@@ -57,7 +59,11 @@ Usage: liod-replay --config FILE [--set-file FILE ...] [--set key.path=value ...
   --stats FILE       output: per-scan timing (mean, p50, p95, p99, max, per stage), scans
                      processed and skipped, map size, peak RSS, and the live policy's counters
                      (resets and their last reason, LiDAR and IMU gaps, clock jumps, implausible
-                     IMU samples), as JSON
+                     IMU samples), and the calibration estimate (time offset and extrinsic
+                     with their std: once a second and final), as JSON
+  --calibration FILE output: per scan the time offset mapping.time_offset (LiDAR minus IMU
+                     clock) and the extrinsic T_imu_lidar of the state with their std, CSV
+                     (tools/FORMATS.md): how the online estimates converge
   --quiet            print only the summary JSON line
 
 The input runs through the daemon's own estimator front end (liod/core/live_odometry.hpp):
@@ -76,8 +82,12 @@ liod::StampNs steady_now_ns() {
 /// the resets logged as the daemon does.
 class ReplaySink final : public liod::LiveOdometrySink {
  public:
-  ReplaySink(liod::dataset::TumWriter& trajectory, liod::tools::ReplayStats& stats, bool log_resets)
-      : trajectory_(trajectory), stats_(stats), log_resets_(log_resets) {}
+  ReplaySink(liod::dataset::TumWriter& trajectory, liod::tools::ReplayStats& stats,
+             liod::tools::CalibrationLog& calibration, bool log_resets)
+      : trajectory_(trajectory),
+        stats_(stats),
+        calibration_(calibration),
+        log_resets_(log_resets) {}
 
   /// --trajectory-frame base: the base's pose in odom (the daemon's odometry) instead.
   void write_base(const liod::Odometry& odometry, const liod::publish::BaseExtrinsic& base) {
@@ -89,6 +99,7 @@ class ReplaySink final : public liod::LiveOdometrySink {
 
   void on_scan(const liod::OdometryResult& r) override {
     stats_.add(r);
+    calibration_.add(r);
     if (r.has_pose && r.health.status != liod::OdometryStatus::kSkipped) {
       liod::StampedPose p;
       p.stamp_ns = r.stamp_ns;
@@ -118,6 +129,7 @@ class ReplaySink final : public liod::LiveOdometrySink {
   const liod::Odometry* odometry_ = nullptr;  // with --trajectory-frame base
   liod::publish::BaseExtrinsic base_;
   liod::tools::ReplayStats& stats_;
+  liod::tools::CalibrationLog& calibration_;
   bool log_resets_;
   std::size_t resets_ = 0;
 };
@@ -185,7 +197,7 @@ std::vector<std::string> collect_overrides(const Cli& cli) {
 int run(int argc, char** argv) {
   const Cli cli(argc, argv,
                 {"config", "set", "set-file", "input", "trajectory", "trajectory-frame", "stats",
-                 "imu-input"},
+                 "imu-input", "calibration"},
                 {"help", "quiet"});
   if (cli.flag("help")) {
     std::fputs(kHelp, stdout);
@@ -246,7 +258,12 @@ int run(int argc, char** argv) {
     return 1;
   }
   liod::tools::ReplayStats series;
-  ReplaySink sink(*writer, series, !quiet);
+  auto calibration = liod::tools::CalibrationLog::open(cli.str("calibration", ""));
+  if (!calibration) {
+    std::fprintf(stderr, "liod-replay: %s\n", calibration.error().c_str());
+    return 1;
+  }
+  ReplaySink sink(*writer, series, *calibration, !quiet);
   if (base_frame) {
     sink.write_base(live.odometry(),
                     liod::publish::base_extrinsic(
@@ -261,12 +278,18 @@ int run(int argc, char** argv) {
     std::fprintf(stderr, "liod-replay: %s\n", w.error().c_str());
     return 1;
   }
+  if (auto w = calibration->close(); !w) {
+    std::fprintf(stderr, "liod-replay: %s\n", w.error().c_str());
+    return 1;
+  }
   outcome.peak_rss_mb = liod::tools::peak_rss_mb();
   outcome.input = input.string();
   outcome.scans_in_input = source.scans();
   outcome.input_reader = source.stats();
   outcome.map_points_final = live.odometry().map_size();
-  const json stats = series.to_json(outcome, live);
+  json stats = series.to_json(outcome, live);
+  stats["calibration"] =
+      calibration->to_json(oc.extrinsic.time_offset_est_en, oc.extrinsic.extrinsic_est_en);
   if (cli.has("stats")) {
     std::ofstream f(cli.str("stats", ""));
     f << stats.dump(2) << '\n';

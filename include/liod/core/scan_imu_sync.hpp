@@ -53,6 +53,11 @@ class ScanImuSynchronizer {
   /// so a producer can fill its next sweep without allocating. False when none is spare.
   bool recycle(std::vector<LidarPoint>& buffer);
 
+  /// The time offset a sweep is paired with from now on (LiDAR clock minus IMU clock [s]): the
+  /// estimator's current estimate when it estimates the offset online, so that a bundle's IMU
+  /// samples reach the sweep's end on the IMU clock as the estimator will propagate to it.
+  void set_time_offset(double time_offset_s) { offset_ns_ = from_seconds(time_offset_s); }
+
   /// Forget everything queued (e.g. after a clock jump); counters are kept.
   void reset();
 
