@@ -35,3 +35,6 @@ mapping:
                 0, 1, 0,
                 0, 0, 1]
   extrinsic_est_en: false
+  # The kernel stamps CAN frames on receipt, an unknown latency after the measurement (5-30 ms
+  # for J1939 IMUs): estimated online from mapping.time_offset (config/liod.yaml).
+  time_offset_est_en: true

@@ -165,3 +165,11 @@ liod_add_test(test_sim_faults SOURCES test_sim_faults.cpp
 target_compile_definitions(test_sim_faults PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
                            LIOD_REPLAY_BIN="$<TARGET_FILE:liod-replay>")
 add_dependencies(test_sim_faults liod-sim liod-replay)
+# The LiDAR-IMU time offset estimated online: a VLP-16 walk with a J1939 IMU 15 ms late, packet
+# loss and an outage, against the recording's truth and the clean run.
+liod_add_test(test_time_offset SOURCES test_time_offset.cpp
+              DEPS liod_dataset liod_eval nlohmann_json::nlohmann_json
+              LABELS integration core TIMEOUT 240)
+target_compile_definitions(test_time_offset PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
+                           LIOD_REPLAY_BIN="$<TARGET_FILE:liod-replay>")
+add_dependencies(test_time_offset liod-sim liod-replay)

@@ -9,5 +9,6 @@ liod_add_test(test_iekf SOURCES test_iekf.cpp DEPS liod_core liod_runtime LABELS
 liod_add_test(test_imu_initializer SOURCES test_imu_initializer.cpp DEPS liod_core liod_sim LABELS unit core)
 liod_add_test(test_clock_mapper SOURCES test_clock_mapper.cpp DEPS liod_core LABELS unit core)
 liod_add_test(test_live_odometry SOURCES test_live_odometry.cpp DEPS liod_core liod_sim LABELS unit core)
+liod_add_test(test_time_offset_estimator SOURCES test_time_offset_estimator.cpp DEPS liod_core LABELS unit core)
 liod_add_test(test_imu_arrival_guard SOURCES test_imu_arrival_guard.cpp DEPS liod_core LABELS unit core)
 liod_add_test(test_imu_rate_poses SOURCES test_imu_rate_poses.cpp DEPS liod_core LABELS unit core)
