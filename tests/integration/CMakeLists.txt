@@ -171,3 +171,11 @@ liod_add_test(test_imu_fallback SOURCES test_imu_fallback.cpp DEPS liod_core lio
 # Moving objects (test-only agents ray-cast into a simulated street drive): pose and map.
 liod_add_test(test_dynamic_objects SOURCES test_dynamic_objects.cpp DEPS liod_core liod_sim
               liod_eval LABELS integration core TIMEOUT 300)
+# The LiDAR-IMU time offset estimated online: a VLP-16 walk with a J1939 IMU 15 ms late, packet
+# loss and an outage, against the recording's truth and the clean run.
+liod_add_test(test_time_offset SOURCES test_time_offset.cpp
+              DEPS liod_dataset liod_eval nlohmann_json::nlohmann_json
+              LABELS integration core TIMEOUT 240)
+target_compile_definitions(test_time_offset PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
+                           LIOD_REPLAY_BIN="$<TARGET_FILE:liod-replay>")
+add_dependencies(test_time_offset liod-sim liod-replay)

@@ -9,6 +9,7 @@
 #include <string_view>
 #include <vector>
 
+#include "liod-replay/calibration_log.hpp"
 #include "liod-replay/inputs.hpp"
 #include "liod-replay/replay_stats.hpp"
 #include "liod/config/config.hpp"
@@ -33,7 +34,7 @@ constexpr const char* kHelp =
 Usage: liod-replay --config FILE [--set-file FILE ...] [--set key.path=value ...] --input PATH
                    --trajectory OUT.tum
                    [--trajectory-frame imu|base] [--imu-input FILE] [--stats OUT.json]
-                   [--map OUT.pcd] [--quiet]
+                   [--map OUT.pcd] [--calibration OUT.csv] [--quiet]
 
   --config FILE      the YAML configuration (e.g. config/liod.yaml)
   --set K=V          override a key after the file (repeatable), e.g.
@@ -59,7 +60,11 @@ Usage: liod-replay --config FILE [--set-file FILE ...] [--set key.path=value ...
   --stats FILE       output: per-scan timing (mean, p50, p95, p99, max, per stage), scans
                      processed and skipped, map size, peak RSS, and the live policy's counters
                      (resets and their last reason, LiDAR and IMU gaps, clock jumps, implausible
-                     IMU samples), as JSON
+                     IMU samples), and the calibration estimate (time offset and extrinsic
+                     with their std: once a second and final), as JSON
+  --calibration FILE output: per scan the time offset mapping.time_offset (LiDAR minus IMU
+                     clock) and the extrinsic T_imu_lidar of the state with their std, CSV
+                     (tools/FORMATS.md): how the online estimates converge
   --map FILE         output: the final map's points (x y z in the estimator's world frame, the
                      frame of --trajectory's imu poses) as a PCD file, at the end of the input
   --quiet            print only the summary JSON line
@@ -80,8 +85,12 @@ liod::StampNs steady_now_ns() {
 /// the resets logged as the daemon does.
 class ReplaySink final : public liod::LiveOdometrySink {
  public:
-  ReplaySink(liod::dataset::TumWriter& trajectory, liod::tools::ReplayStats& stats, bool log_resets)
-      : trajectory_(trajectory), stats_(stats), log_resets_(log_resets) {}
+  ReplaySink(liod::dataset::TumWriter& trajectory, liod::tools::ReplayStats& stats,
+             liod::tools::CalibrationLog& calibration, bool log_resets)
+      : trajectory_(trajectory),
+        stats_(stats),
+        calibration_(calibration),
+        log_resets_(log_resets) {}
 
   /// --trajectory-frame base: the base's pose in odom (the daemon's odometry) instead.
   void write_base(const liod::Odometry& odometry, const liod::publish::BaseExtrinsic& base) {
@@ -93,6 +102,7 @@ class ReplaySink final : public liod::LiveOdometrySink {
 
   void on_scan(const liod::OdometryResult& r) override {
     stats_.add(r);
+    calibration_.add(r);
     if (r.has_pose && r.health.status != liod::OdometryStatus::kSkipped) {
       liod::StampedPose p;
       p.stamp_ns = r.stamp_ns;
@@ -122,6 +132,7 @@ class ReplaySink final : public liod::LiveOdometrySink {
   const liod::Odometry* odometry_ = nullptr;  // with --trajectory-frame base
   liod::publish::BaseExtrinsic base_;
   liod::tools::ReplayStats& stats_;
+  liod::tools::CalibrationLog& calibration_;
   bool log_resets_;
   std::size_t resets_ = 0;
 };
@@ -189,7 +200,7 @@ std::vector<std::string> collect_overrides(const Cli& cli) {
 int run(int argc, char** argv) {
   const Cli cli(argc, argv,
                 {"config", "set", "set-file", "input", "trajectory", "trajectory-frame", "stats",
-                 "imu-input", "map"},
+                 "imu-input", "map", "calibration"},
                 {"help", "quiet"});
   if (cli.flag("help")) {
     std::fputs(kHelp, stdout);
@@ -250,7 +261,12 @@ int run(int argc, char** argv) {
     return 1;
   }
   liod::tools::ReplayStats series;
-  ReplaySink sink(*writer, series, !quiet);
+  auto calibration = liod::tools::CalibrationLog::open(cli.str("calibration", ""));
+  if (!calibration) {
+    std::fprintf(stderr, "liod-replay: %s\n", calibration.error().c_str());
+    return 1;
+  }
+  ReplaySink sink(*writer, series, *calibration, !quiet);
   if (base_frame) {
     sink.write_base(live.odometry(),
                     liod::publish::base_extrinsic(
@@ -262,6 +278,10 @@ int run(int argc, char** argv) {
   outcome.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   outcome.poses_written = writer->count();
   if (auto w = writer->close(); !w) {
+    std::fprintf(stderr, "liod-replay: %s\n", w.error().c_str());
+    return 1;
+  }
+  if (auto w = calibration->close(); !w) {
     std::fprintf(stderr, "liod-replay: %s\n", w.error().c_str());
     return 1;
   }
@@ -287,7 +307,9 @@ int run(int argc, char** argv) {
       return 1;
     }
   }
-  const json stats = series.to_json(outcome, live);
+  json stats = series.to_json(outcome, live);
+  stats["calibration"] =
+      calibration->to_json(oc.extrinsic.time_offset_est_en, oc.extrinsic.extrinsic_est_en);
   if (cli.has("stats")) {
     std::ofstream f(cli.str("stats", ""));
     f << stats.dump(2) << '\n';
