@@ -217,22 +217,7 @@ struct Odometry::Impl {
     const math::Mat3 R_start = x.R_world_imu;
     const math::Vec3 p_start = x.p_world_imu;
     const StampNs t_start_imu = x.stamp_ns;
-    if (bundle.lidar_only) {
-      r.health.imu_mode = ImuMode::kLidarOnly;
-      if (last_mode != ImuMode::kLidarOnly) inflate_imu_covariance();  // the IMU was lost
-      if (auto ok = propagator.propagate_constant_velocity(x, P, omega_last, t_end_imu,
-                                                           config.lidar_only);
-          !ok) {
-        return skip("constant-velocity prediction failed");
-      }
-    } else {
-      if (last_mode == ImuMode::kLidarOnly) inflate_imu_covariance();  // the IMU is back
-      const std::span<const ImuSample> imu = unclipped(bundle.imu, r);
-      if (auto ok = propagator.propagate(x, P, imu, t_end_imu); !ok) {
-        return skip("IMU data unusable for the scan (missing, unsorted or non-finite)");
-      }
-    }
-    last_mode = r.health.imu_mode;
+    if (const char* why = propagate_scan(bundle, r, t_end_imu); why != nullptr) return skip(why);
     state_offset_s = x.time_offset_s;
     const math::Mat3 R_prior = x.R_world_imu;
     t.propagated = now();
@@ -244,34 +229,9 @@ struct Odometry::Impl {
     const std::uint64_t map_version = map.version();
     bool have_hints = false;
     if (r.health.imu_mode != ImuMode::kTight && map.size() > 0) {
-      // Without (full) IMU data the sweep was deskewed by a predicted rate, which is off by the
-      // angular acceleration over the sweep: deskew it again by the motion the update found
-      // (constant rate and velocity from the previous scan's end to the updated end pose) and
-      // update again from the same prior (the prediction stays the only prior).
-      const NavState x_pred = x;
-      const Mat24 P_pred = P;
-      for (int pass = 0; pass < kRedeskewPasses; ++pass) {
-        if (const char* why = update_against_map(r, t, have_hints); why != nullptr) {
-          return skip(why);
-        }
-        const double dt = to_seconds(x.stamp_ns - t_start_imu);
-        if (!(dt > 0.0)) break;
-        redeskew_trace[0] = propagator.trace().front();
-        redeskew_trace[0].R_world_imu = R_start;
-        redeskew_trace[0].p_world_imu = p_start;
-        redeskew_trace[0].stamp_ns = t_start_imu;
-        redeskew_trace[0].omega_imu_radps = math::log_so3(R_start.transpose() * x.R_world_imu) / dt;
-        redeskew_trace[0].v_world = (x.p_world_imu - p_start) / dt;
-        redeskew_trace[0].acc_world_mps2.setZero();
-        redeskew_trace[1] = redeskew_trace[0];
-        redeskew_trace[1].stamp_ns = x.stamp_ns;
-        redeskew_trace[1].R_world_imu = x.R_world_imu;
-        redeskew_trace[1].p_world_imu = x.p_world_imu;
-        x = x_pred;
-        P = P_pred;
-        if (const char* why = prepare_points(bundle, r, t, redeskew_trace); why != nullptr) {
-          return skip(why);
-        }
+      const MotionStart start{R_start, p_start, t_start_imu};
+      if (const char* why = update_redeskewed(bundle, r, t, have_hints, start); why != nullptr) {
+        return skip(why);
       }
     }
     if (const char* why = update_against_map(r, t, have_hints); why != nullptr) return skip(why);
@@ -339,6 +299,71 @@ struct Odometry::Impl {
     StampNs downsampled = 0;
     StampNs updated = 0;
   };
+
+  /// Step 1: propagation to the scan's end through the IMU samples (clipped ones inflated), or by
+  /// constant velocity for a LiDAR-only bundle; the bias and gravity covariance is inflated when
+  /// the IMU is lost and when it is back. nullptr, or why the scan is skipped.
+  const char* propagate_scan(const ScanBundle& bundle, OdometryResult& r, StampNs t_end_imu) {
+    if (bundle.lidar_only) {
+      r.health.imu_mode = ImuMode::kLidarOnly;
+      if (last_mode != ImuMode::kLidarOnly) inflate_imu_covariance();  // the IMU was lost
+      if (auto ok = propagator.propagate_constant_velocity(x, P, omega_last, t_end_imu,
+                                                           config.lidar_only);
+          !ok) {
+        return "constant-velocity prediction failed";
+      }
+    } else {
+      if (last_mode == ImuMode::kLidarOnly) inflate_imu_covariance();  // the IMU is back
+      const std::span<const ImuSample> imu = unclipped(bundle.imu, r);
+      if (auto ok = propagator.propagate(x, P, imu, t_end_imu); !ok) {
+        return "IMU data unusable for the scan (missing, unsorted or non-finite)";
+      }
+    }
+    last_mode = r.health.imu_mode;
+    return nullptr;
+  }
+
+  /// The state at the previous scan's end (where a re-deskew's constant motion starts).
+  struct MotionStart {
+    math::Mat3 R;
+    math::Vec3 p;
+    StampNs stamp_ns = 0;
+  };
+
+  /// Step 5 without (full) IMU data, before the final update: updates and deskews again.
+  const char* update_redeskewed(const ScanBundle& bundle, OdometryResult& r, StageTimes& t,
+                                bool& have_hints, const MotionStart& start) {
+    // Without (full) IMU data the sweep was deskewed by a predicted rate, which is off by the
+    // angular acceleration over the sweep: deskew it again by the motion the update found
+    // (constant rate and velocity from the previous scan's end to the updated end pose) and
+    // update again from the same prior (the prediction stays the only prior).
+    const NavState x_pred = x;
+    const Mat24 P_pred = P;
+    for (int pass = 0; pass < kRedeskewPasses; ++pass) {
+      if (const char* why = update_against_map(r, t, have_hints); why != nullptr) {
+        return why;
+      }
+      const double dt = to_seconds(x.stamp_ns - start.stamp_ns);
+      if (!(dt > 0.0)) break;
+      redeskew_trace[0] = propagator.trace().front();
+      redeskew_trace[0].R_world_imu = start.R;
+      redeskew_trace[0].p_world_imu = start.p;
+      redeskew_trace[0].stamp_ns = start.stamp_ns;
+      redeskew_trace[0].omega_imu_radps = math::log_so3(start.R.transpose() * x.R_world_imu) / dt;
+      redeskew_trace[0].v_world = (x.p_world_imu - start.p) / dt;
+      redeskew_trace[0].acc_world_mps2.setZero();
+      redeskew_trace[1] = redeskew_trace[0];
+      redeskew_trace[1].stamp_ns = x.stamp_ns;
+      redeskew_trace[1].R_world_imu = x.R_world_imu;
+      redeskew_trace[1].p_world_imu = x.p_world_imu;
+      x = x_pred;
+      P = P_pred;
+      if (const char* why = prepare_points(bundle, r, t, redeskew_trace); why != nullptr) {
+        return why;
+      }
+    }
+    return nullptr;
+  }
 
   /// The biases' and gravity's covariance back to the initialiser's (their correlations with
   /// the rest dropped), when the IMU is lost and when it is back: the biases are re-estimated

@@ -20,6 +20,7 @@ void ScanImuSynchronizer::push_imu(const ImuSample& sample) {
   if (have_imu_ && sample.stamp_ns - last_imu_stamp_ > max_gap_ns_) ++counters_.imu_gaps;
   have_imu_ = true;
   last_imu_stamp_ = sample.stamp_ns;
+  lidar_at_last_imu_ = newest_scan_end_;
   imu_.push_back(sample);
 }
 
@@ -40,7 +41,8 @@ void ScanImuSynchronizer::push_scan(LidarScan&& scan) {
   scans_.push_back(std::move(scan));
   scan.points.clear();
   // Sweeps the IMU has not reached within the latency budget are given up, oldest first (the
-  // newest is kept: the IMU may reach it; a later sweep decides).
+  // newest is kept: the IMU may reach it; a later sweep decides). An IMU that delivers late is
+  // not a failed IMU: the LiDAR-only release does not take these.
   while (max_wait_ns_ > 0 && scans_.size() > 1 &&
          newest_scan_end_ - scans_.front().end_ns > max_wait_ns_ &&
          (!have_imu_ || to_lidar_clock(last_imu_stamp_) < scans_.front().end_ns)) {
@@ -61,9 +63,7 @@ bool ScanImuSynchronizer::pop(ScanBundle& out) {
     LidarScan& scan = scans_.front();
     const bool lidar_only = config_.lidar_only_after_ns > 0;
     if (!have_imu_ || to_lidar_clock(last_imu_stamp_) < scan.end_ns) {
-      if (!lidar_only || newest_scan_end_ - scan.end_ns < config_.lidar_only_after_ns) {
-        return false;
-      }
+      if (!lidar_only || !imu_given_up_for(scan)) return false;
       release_lidar_only(out);
       return true;
     }
@@ -133,6 +133,13 @@ void ScanImuSynchronizer::trim_imu() {
   if (keep != imu_.begin()) imu_.erase(imu_.begin(), keep - 1);
 }
 
+bool ScanImuSynchronizer::imu_given_up_for(const LidarScan& scan) const {
+  // Silent: no sample while the LiDAR advanced lidar_only_after_ns (before any sample, counted
+  // from the sweep's end).
+  const StampNs silent_since = lidar_at_last_imu_ == INT64_MIN ? scan.end_ns : lidar_at_last_imu_;
+  return newest_scan_end_ - silent_since >= config_.lidar_only_after_ns;
+}
+
 void ScanImuSynchronizer::restart_imu() {
   imu_.clear();
 }
@@ -158,6 +165,7 @@ void ScanImuSynchronizer::reset() {
   have_imu_ = false;
   last_scan_end_ = INT64_MIN;
   newest_scan_end_ = INT64_MIN;
+  lidar_at_last_imu_ = INT64_MIN;
 }
 
 }  // namespace liod

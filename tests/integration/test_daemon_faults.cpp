@@ -693,8 +693,9 @@ TEST_F(DaemonFaults, LidarOutageIsReportedAndBridged) {
       last.real(kInputs, "last_lidar_gap_s"), a->rmse_m, a->max_after_m);
 }
 
-// ---- (b) The IMU stops for 2 s and resumes; the LiDAR continues.
-TEST_F(DaemonFaults, ImuOutageReinitialisesTheEstimator) {
+// ---- (b) The IMU stops for 2 s and resumes; the LiDAR continues: LiDAR-only odometry through
+// the outage (runtime.imu_fallback, the default) and back to tight coupling, without a reset.
+TEST_F(DaemonFaults, ImuOutageGoesLidarOnlyAndBackWithoutAReset) {
   start_daemon();
   if (HasFatalFailure()) return;
   std::uint64_t dropped = 0;
@@ -717,17 +718,23 @@ TEST_F(DaemonFaults, ImuOutageReinitialisesTheEstimator) {
     EXPECT_NE(stalled->message(kInputs).find("IMU"), std::string::npos) << stalled->text();
     EXPECT_EQ(stalled->by_name.at(kInputs).level, 2) << stalled->text();  // ERROR
   }
-  // The state cannot be propagated across 2 s without IMU: one re-initialisation, saying why.
+  // While the IMU is out the estimator says so: mode lidar_only, a WARN.
+  const auto lidar_only =
+      first_where([](const Diagnostics& d) { return d.value(kEstimator, "mode") == "lidar_only"; });
+  EXPECT_TRUE(lidar_only) << last_diagnostics();
+  if (lidar_only) {
+    EXPECT_EQ(lidar_only->by_name.at(kEstimator).level, 1) << lidar_only->text();  // WARN
+  }
   const auto v = diagnostics_->items();
   ASSERT_FALSE(v.empty());
   const Diagnostics& last = v.back();
   EXPECT_EQ(last.number(kInputs, "imu_gaps"), 1) << last.text();
   EXPECT_NEAR(last.real(kInputs, "last_imu_gap_s"), 2.0, 0.25) << last.text();
-  EXPECT_EQ(last.number(kEstimator, "resets"), 1) << last.text();
-  EXPECT_NE(last.value(kEstimator, "last_reset").find("IMU gap"), std::string::npos) << last.text();
-  EXPECT_EQ(last.message(kEstimator).find("initializing"), std::string::npos) << last.text();
-  EXPECT_NE(log().find("warning: estimator re-initialised: IMU gap of"), std::string::npos)
-      << log();
+  EXPECT_EQ(last.number(kEstimator, "resets"), 0) << last.text();
+  EXPECT_EQ(last.number(kEstimator, "imu_fallbacks"), 1) << last.text();
+  EXPECT_EQ(last.number(kEstimator, "imu_returns"), 1) << last.text();
+  EXPECT_EQ(last.value(kEstimator, "mode"), "tight") << last.text();
+  EXPECT_NEAR(last.real(kEstimator, "time_lidar_only_s"), 2.0, 0.3) << last.text();
   EXPECT_NE(log().find("IMU data arrives again"), std::string::npos) << log();
 
   const long long published = stop_daemon();
@@ -735,32 +742,20 @@ TEST_F(DaemonFaults, ImuOutageReinitialisesTheEstimator) {
   EXPECT_EQ(published, static_cast<long long>(received.size()));
   const auto est = on_sensor_clock(received);
   const auto since = [this](StampNs s) { return since_first(s); };
-  std::vector<liod::StampedPose> before;
-  std::vector<liod::StampedPose> after;
-  for (const auto& p : est) (since(p.stamp_ns) < kFaultBeginNs ? before : after).push_back(p);
-  // Every pose before the gap arrived (10 Hz, none missing) and was accurate.
-  ASSERT_GE(before.size(), 10U);
-  EXPECT_LE(largest_step(est, 0, kFaultBeginNs, since), 3 * kSweepPeriodNs / 2);
-  const auto a = accuracy(gt_, before, 0, since);
+  // One odometry frame throughout: every pose at 10 Hz (none missing across the outage) and
+  // accurate on one alignment of the whole run.
+  const StampNs end_ns = sender_->last_capture_ns() - sender_->first_capture_ns();
+  ASSERT_GE(est.size(), 40U);
+  EXPECT_LE(largest_step(est, 0, end_ns + kNsPerS, since), 3 * kSweepPeriodNs / 2);
+  const auto a = accuracy(gt_, est, 0, since);
   ASSERT_TRUE(a);
   EXPECT_LT(a->rmse_m, 0.10);
-  // After the re-initialisation (init.window of IMU data, then a new map) the odometry resumes
-  // in a new odometry frame, consistent with the ground truth on its own alignment.
-  const StampNs end_ns = sender_->last_capture_ns() - sender_->first_capture_ns();
-  ASSERT_GE(after.size(), 8U) << "too few poses after the IMU outage";
-  EXPECT_GE(since(after.front().stamp_ns), kFaultEndNs);
-  EXPECT_LE(largest_step(after, 0, end_ns + kNsPerS, since), 3 * kSweepPeriodNs / 2);
-  const auto b = accuracy(gt_, after, 0, since);
-  ASSERT_TRUE(b);
-  EXPECT_LT(b->rmse_m, 0.30);
   std::printf(
-      "IMU outage: %llu IMU datagrams dropped (2 s); %zu poses before (ATE RMSE %.3f m), %zu "
-      "after the re-initialisation from %.2f s (ATE RMSE %.3f m, max %.3f m), published %lld; "
-      "gap %.3f s, resets %lld (%s)\n",
-      static_cast<unsigned long long>(dropped), before.size(), a->rmse_m, after.size(),
-      static_cast<double>(since(after.front().stamp_ns)) * 1e-9, b->rmse_m, b->max_m, published,
-      last.real(kInputs, "last_imu_gap_s"), last.number(kEstimator, "resets"),
-      last.value(kEstimator, "last_reset").c_str());
+      "IMU outage: %llu IMU datagrams dropped (2 s); %zu poses, one frame, ATE RMSE %.3f m (max "
+      "%.3f m), published %lld; gap %.3f s, LiDAR-only %.2f s, resets %lld\n",
+      static_cast<unsigned long long>(dropped), est.size(), a->rmse_m, a->max_after_m, published,
+      last.real(kInputs, "last_imu_gap_s"), last.real(kEstimator, "time_lidar_only_s"),
+      last.number(kEstimator, "resets"));
 }
 
 // ---- (c) A subscriber disappears and a new one joins; the first reader stays throughout.
@@ -1128,8 +1123,11 @@ TEST_F(DaemonFaults, DaemonAndReplayAgreeOnARecordingWithFaults) {
   const nlohmann::json stats = nlohmann::json::parse(slurp(dir_ / "replay.json"));
   const nlohmann::json& live = stats["live"];
 
-  // Both faults happened, each re-initialised once, in both.
-  EXPECT_EQ(last.number(kEstimator, "resets"), 2) << last.text();
+  // Both faults happened, in both: the clock jump re-initialised, the IMU outage went LiDAR-only
+  // and back (runtime.imu_fallback).
+  EXPECT_EQ(last.number(kEstimator, "resets"), 1) << last.text();
+  EXPECT_EQ(last.number(kEstimator, "imu_fallbacks"), 1) << last.text();
+  EXPECT_EQ(live["imu_fallbacks"].get<long long>(), 1) << live.dump();
   EXPECT_EQ(last.number(kInputs, "imu_gaps"), 1) << last.text();
   EXPECT_EQ(last.number(kInputs, "clock_jumps"), 1) << last.text();
   for (const char* key :
@@ -1720,9 +1718,14 @@ TEST_F(DaemonFaults, EveryFaultPathRunsRaceFree) {
   EXPECT_GE(received.size(), 10U);
   const auto v = diagnostics_->items();
   ASSERT_FALSE(v.empty());
-  EXPECT_GE(v.back().number(kEstimator, "resets"), 1) << v.back().text();
-  std::printf("every fault path: %zu poses received, %lld published, resets %lld\n",
-              received.size(), published, v.back().number(kEstimator, "resets"));
+  // The IMU outage went LiDAR-only and came back; the clock faults re-initialise or not.
+  EXPECT_GE(v.back().number(kEstimator, "imu_fallbacks"), 1) << v.back().text();
+  EXPECT_EQ(v.back().number(kEstimator, "imu_returns"),
+            v.back().number(kEstimator, "imu_fallbacks"))
+      << v.back().text();
+  std::printf("every fault path: %zu poses received, %lld published, resets %lld, fallbacks %lld\n",
+              received.size(), published, v.back().number(kEstimator, "resets"),
+              v.back().number(kEstimator, "imu_fallbacks"));
 }
 
 }  // namespace

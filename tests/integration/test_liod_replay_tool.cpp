@@ -227,15 +227,16 @@ TEST_F(LiodReplayTool, FaultsReplayToTheDaemonsResetsAndCounters) {
     return nlohmann::json::parse(slurp(stats))["live"];
   };
   const nlohmann::json a = run(imu_out, "imu_out");
-  EXPECT_EQ(a["resets"], 1) << a.dump();
+  // The IMU outage goes LiDAR-only and back (runtime.imu_fallback, the default): no reset.
+  EXPECT_EQ(a["resets"], 0) << a.dump();
+  EXPECT_EQ(a["imu_fallbacks"], 1) << a.dump();
+  EXPECT_EQ(a["imu_returns"], 1) << a.dump();
+  EXPECT_EQ(a["mode"], "tight") << a.dump();
+  EXPECT_NEAR(a["time_lidar_only_s"].get<double>(), 2.0, 0.25) << a.dump();
   EXPECT_EQ(a["imu_gaps"], 1) << a.dump();
   EXPECT_NEAR(a["last_imu_gap_s"].get<double>(), 2.0, 0.02) << a.dump();
-  EXPECT_EQ(a["last_reset"].get<std::string>().rfind("IMU gap of 2.0", 0), 0U) << a.dump();
   EXPECT_EQ(a["imu_implausible"], 1) << a.dump();
   EXPECT_EQ(a["clock_jumps"], 0) << a.dump();
-  EXPECT_NE(slurp(dir_ / "log_imu_out").find("estimator re-initialised: IMU gap of"),
-            std::string::npos)
-      << slurp(dir_ / "log_imu_out");
   const nlohmann::json b = run(lidar_out, "lidar_out");
   EXPECT_EQ(b["resets"], 0) << b.dump();
   EXPECT_EQ(b["lidar_gaps"], 1) << b.dump();

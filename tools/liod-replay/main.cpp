@@ -197,6 +197,26 @@ std::vector<std::string> collect_overrides(const Cli& cli) {
   return out;
 }
 
+/// --map: the final map's points as a PCD file; false (said on stderr) when it cannot be written.
+bool write_map(const std::string& path, const liod::Odometry& odometry) {
+  std::vector<Eigen::Vector3f> points;
+  odometry.map_points(points);
+  liod::LidarScan map;
+  map.points.reserve(points.size());
+  for (const Eigen::Vector3f& p : points) {
+    liod::LidarPoint lp;
+    lp.x = p.x();
+    lp.y = p.y();
+    lp.z = p.z();
+    map.points.push_back(lp);
+  }
+  if (auto w = liod::dataset::write_pcd(path, map); !w) {
+    std::fprintf(stderr, "liod-replay: %s\n", w.error().c_str());
+    return false;
+  }
+  return true;
+}
+
 int run(int argc, char** argv) {
   const Cli cli(argc, argv,
                 {"config", "set", "set-file", "input", "trajectory", "trajectory-frame", "stats",
@@ -290,23 +310,7 @@ int run(int argc, char** argv) {
   outcome.scans_in_input = source.scans();
   outcome.input_reader = source.stats();
   outcome.map_points_final = live.odometry().map_size();
-  if (cli.has("map")) {
-    std::vector<Eigen::Vector3f> points;
-    live.odometry().map_points(points);
-    liod::LidarScan map;
-    map.points.reserve(points.size());
-    for (const Eigen::Vector3f& p : points) {
-      liod::LidarPoint lp;
-      lp.x = p.x();
-      lp.y = p.y();
-      lp.z = p.z();
-      map.points.push_back(lp);
-    }
-    if (auto w = liod::dataset::write_pcd(cli.str("map", ""), map); !w) {
-      std::fprintf(stderr, "liod-replay: %s\n", w.error().c_str());
-      return 1;
-    }
-  }
+  if (cli.has("map") && !write_map(cli.str("map", ""), live.odometry())) return 1;
   json stats = series.to_json(outcome, live);
   stats["calibration"] =
       calibration->to_json(oc.extrinsic.time_offset_est_en, oc.extrinsic.extrinsic_est_en);

@@ -22,10 +22,11 @@ struct SyncConfig {
   /// Sweeps waiting for IMU at most (memory bound); the oldest is dropped beyond, counted as
   /// scans_dropped_waiting. Make it hold max_wait_s of sweeps at the fastest sweep rate.
   std::size_t max_pending_scans = 24;
-  /// LiDAR-only release [ns, LiDAR clock]: a sweep the IMU has not reached when the newest
-  /// sweep ends this much later, or one with no IMU sample at or before its start, goes out
-  /// without IMU (ScanBundle::lidar_only) instead of waiting or being dropped. 0 = never (the
-  /// sweeps wait for IMU data, as without the fallback).
+  /// LiDAR-only release [ns, LiDAR clock]: a sweep the IMU has not reached goes out without IMU
+  /// (ScanBundle::lidar_only) instead of waiting or being dropped once the IMU is silent (no
+  /// sample pushed while the LiDAR advanced this much), or when the sweep has no IMU sample at or
+  /// before its start. An IMU that still delivers, however late, is not silent: it costs latency
+  /// within max_wait_s and given-up sweeps beyond, as without the fallback. 0 = never.
   StampNs lidar_only_after_ns = 0;
 };
 
@@ -81,6 +82,8 @@ class ScanImuSynchronizer {
   StampNs to_lidar_clock(StampNs imu_stamp) const { return imu_stamp + offset_ns_; }
   void keep_spare(std::vector<LidarPoint>&& buffer);
   void release_lidar_only(ScanBundle& out);
+  /// With the LiDAR-only release: the IMU has been silent long enough to send `scan` without.
+  [[nodiscard]] bool imu_given_up_for(const LidarScan& scan) const;
   void trim_imu();
 
   SyncConfig config_;
@@ -88,6 +91,8 @@ class ScanImuSynchronizer {
   StampNs max_gap_ns_ = 0;
   StampNs max_wait_ns_ = 0;
   StampNs newest_scan_end_ = INT64_MIN;
+  /// newest_scan_end_ when the last IMU sample was pushed (how long the IMU has been silent).
+  StampNs lidar_at_last_imu_ = INT64_MIN;
   std::vector<ImuSample> imu_;                  // time-ordered, oldest first
   std::vector<LidarScan> scans_;                // waiting for IMU, oldest first
   std::vector<std::vector<LidarPoint>> spare_;  // point buffers for recycle()
