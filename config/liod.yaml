@@ -86,6 +86,18 @@ mapping:
   # allowed: 1 <= value <= 1000000
   saturated_noise_scale: 100
 
+  # LiDAR-only odometry (runtime.imu_fallback): white linear-acceleration noise of the
+  # constant-velocity prediction (velocity variance + std^2 dt).
+  # unit: m/s^2/sqrt(Hz) | default: 2
+  # allowed: 0 < value <= 1000 [m/s^2/sqrt(Hz)]
+  lidar_only_accel_std: 2
+
+  # LiDAR-only odometry: white angular-acceleration noise of the constant-rate prediction
+  # (rotation variance + std^2 dt^3 / 3).
+  # unit: rad/s^2/sqrt(Hz) | default: 10
+  # allowed: 0 < value <= 10000 [rad/s^2/sqrt(Hz)]
+  lidar_only_angular_accel_std: 10
+
   # Local gravity magnitude.
   # unit: m/s^2 | default: 9.80665
   # allowed: 9 <= value <= 10.5 [m/s^2]
@@ -113,7 +125,13 @@ mapping:
   # allowed: -1 <= value <= 1 [s]
   time_offset: 0
 
-  # Estimate the LiDAR-IMU time offset online.
+  # Estimate the LiDAR-IMU time offset online, from mapping.time_offset (prior 1-sigma 20 ms, kept
+  # within +-0.5 s of it): the rotation each scan registration adds to the gyro prediction,
+  # regressed on the angular-rate change over the scan interval (robust fit over the last 600
+  # scans). Converges where the rate changes (walking, handheld, turning; a VLP-16 walk with a CAN
+  # IMU 15 ms late: within 1 ms after 10 s); on a gentle drive it moves slowly, with a std to
+  # match. For host-stamped IMUs (CAN, serial), whose receive latency is unknown; a LiDAR's
+  # built-in IMU shares its clock.
   # unit: - | default: false
   # allowed: true or false
   time_offset_est_en: false
@@ -154,6 +172,38 @@ mapping:
   # unit: deg | default: 1
   # allowed: 0 <= value <= 180 [deg]
   insert_min_rotation: 1
+
+  # A point of an inserted scan stays out of the map when its residual after the update
+  # exceeds this although its map neighbours (within 2 * filter_size_map) form a plane: it lies
+  # off a surface the map already has (a moving object in front of it). Points without such a
+  # plane (new geometry) enter as before; 0: every point enters.
+  # unit: m | default: 0.3
+  # allowed: 0 <= value <= 100 [m]
+  insert_max_residual: 0.3
+
+  # Free-space carving: a map point that this many scans see through (it lies more than
+  # carve_margin in front of every return around its direction) is deleted from the map; a scan
+  # that sees it forgets its count. 0: off.
+  # unit: - | default: 5
+  # allowed: an integer 0 <= value <= 255
+  carve_misses: 5
+
+  # Free-space carving tests the map points within this of the sensor.
+  # unit: m | default: 30
+  # allowed: 0 < value <= 1000 [m]
+  carve_range: 30
+
+  # A map point counts as seen through when it lies more than this in front of the nearest
+  # return of its 3x3 range-image neighbourhood.
+  # unit: m | default: 0.5
+  # allowed: 0 < value <= 100 [m]
+  carve_margin: 0.5
+
+  # Bin of the range image free-space carving compares map points with (azimuth and
+  # elevation); about the sensor's vertical beam spacing or more.
+  # unit: deg | default: 1
+  # allowed: 0.1 <= value <= 10 [deg]
+  carve_bin_deg: 1
 
   # Rebuild large ikd-Tree subtrees in a second thread (off: deterministic).
   # unit: - | default: true
@@ -207,6 +257,13 @@ update:
   # unit: 1/m^2 | default: 10000
   # allowed: 0 < value <= 1e+12 [1/m^2]
   degenerate_min_info: 10000
+
+  # Robust (Cauchy) weighting of the point-to-plane residuals: a residual r counts with weight
+  # 1 / (1 + (r / robust_scale)^2), so points off the map's planes (moving objects) pull the
+  # pose less. 0: unweighted.
+  # unit: m | default: 0.1
+  # allowed: 0 <= value <= 100 [m]
+  robust_scale: 0.1
 
   # Threads evaluating residuals (1 = single core).
   # unit: - | default: 1
@@ -359,6 +416,18 @@ imu:
   rotation: [1, 0, 0,
              0, 1, 0,
              0, 0, 1]
+
+  # Gyroscope measurement range per axis (0 = unknown): a reading at 99 % of it or beyond is
+  # treated as clipped (as a sample the driver flagged saturated: mapping.saturated_noise_scale,
+  # the LiDAR carries it).
+  # unit: rad/s | default: 0
+  # allowed: 0 <= value <= 1000 [rad/s]
+  gyro_range: 0
+
+  # Accelerometer measurement range per axis (0 = unknown), as imu.gyro_range.
+  # unit: m/s^2 | default: 0
+  # allowed: 0 <= value <= 10000 [m/s^2]
+  accel_range: 0
 
 # DDS output as ROS 2 messages (a ROS 2 node subscribes with no bridge).
 publish:
@@ -581,11 +650,28 @@ runtime:
   # allowed: 0 < value <= 600 [s]
   input_timeout: 5
 
-  # A longer step between consecutive IMU samples (sensor time) re-initialises the estimator: the
-  # state cannot be propagated across it (counted and named on /diagnostics).
+  # A longer step between consecutive IMU samples (sensor time) re-initialises the estimator when
+  # runtime.imu_fallback is off or before it is initialised: the state cannot be propagated across
+  # it (counted and named on /diagnostics).
   # unit: s | default: 0.5
   # allowed: 0 < value <= 60 [s]
   imu_gap: 0.5
+
+  # When the IMU stops (runtime.imu_timeout), saturates or turns implausible, go on with
+  # LiDAR-only odometry (constant-velocity prediction and deskew, the same map) instead of
+  # re-initialising after runtime.imu_gap; tight coupling resumes without a reset when the IMU is
+  # back (mode on /diagnostics). Off: an IMU gap re-initialises. A LiDAR gap longer than
+  # runtime.lidar_gap and a sensor clock jump still re-initialise.
+  # unit: - | default: true
+  # allowed: true or false
+  imu_fallback: true
+
+  # With runtime.imu_fallback: a sweep the IMU has not reached once the LiDAR is this much further
+  # (sensor time) goes on LiDAR-only, and a longer step between IMU samples starts the IMU stream
+  # afresh.
+  # unit: s | default: 0.2
+  # allowed: 0 < value <= 10 [s]
+  imu_timeout: 0.2
 
   # A LiDAR gap (sensor time between consecutive sweeps) up to this long is bridged by IMU
   # propagation; a longer one re-initialises the estimator.

@@ -1,6 +1,11 @@
 #include "diagnostics.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <numbers>
+
+#include "liod/math/so3.hpp"
 
 namespace liod::app {
 namespace {
@@ -75,25 +80,79 @@ publish::DiagnosticEntry inputs(const PipelineSnapshot& s, const DiagnosticsCont
   return in;
 }
 
+/// The online calibration's current estimates (their convergence): the time offset (LiDAR minus
+/// IMU clock) and the extrinsic T_imu_lidar with their 1-sigma, when estimated.
+void calibration_values(const Output& o, const DiagnosticsContext& c, Values& out) {
+  auto sd = [&](int i) { return std::sqrt(std::max(0.0, o.covariance(i, i))); };
+  if (c.time_offset_est_en) {
+    out.emplace_back("time_offset_s", std::to_string(o.state.time_offset_s));
+    out.emplace_back("time_offset_std_s", std::to_string(sd(ErrIdx::kTimeOffset)));
+  }
+  if (c.extrinsic_est_en) {
+    const Eigen::Vector3d& t = o.state.t_imu_lidar;
+    const Eigen::Vector3d r = math::log_so3(o.state.R_imu_lidar) * (180.0 / std::numbers::pi);
+    auto vec = [](const Eigen::Vector3d& v) {
+      return std::to_string(v.x()) + " " + std::to_string(v.y()) + " " + std::to_string(v.z());
+    };
+    auto block_std = [&](int i) {
+      return std::sqrt(std::max(0.0, o.covariance.block<3, 3>(i, i).trace()));
+    };
+    const double t_std = block_std(ErrIdx::kPosExt);
+    const double r_std = block_std(ErrIdx::kRotExt);
+    out.emplace_back("extrinsic_T_m", vec(t));
+    out.emplace_back("extrinsic_T_std_m", std::to_string(t_std));
+    out.emplace_back("extrinsic_rotvec_deg", vec(r));
+    out.emplace_back("extrinsic_R_std_deg", std::to_string(r_std * 180.0 / std::numbers::pi));
+  }
+}
+
 publish::DiagnosticEntry estimator(const PipelineSnapshot& s, const DiagnosticsContext& c) {
   publish::DiagnosticEntry est;
   est.name = "liod: estimator";
   const auto status = static_cast<OdometryStatus>(s.status);
-  est.level = status == OdometryStatus::kDegenerate || status == OdometryStatus::kSkipped
+  const auto mode = static_cast<ImuMode>(s.imu_mode);
+  est.level = status == OdometryStatus::kDegenerate || status == OdometryStatus::kSkipped ||
+                      mode != ImuMode::kTight
                   ? Level::kWarn
                   : Level::kOk;
   est.message = to_string(status);
+  if (mode != ImuMode::kTight) est.message += std::string(" (") + to_string(mode) + ")";
   est.values = {{"scans_processed", n(s.scans_processed)},
                 {"odometry_published", n(s.odometry_published)},
                 {"resets", n(s.resets)},
                 {"last_reset", c.last_reset},
-                {"lidar_gaps_bridged", n(s.lidar_gaps_bridged)}};
+                {"lidar_gaps_bridged", n(s.lidar_gaps_bridged)},
+                {"mode", to_string(mode)},
+                {"imu_fallbacks", n(s.imu_fallbacks)},
+                {"imu_returns", n(s.imu_returns)},
+                {"scans_lidar_only", n(s.scans_lidar_only)},
+                {"degenerate_scans",
+                 n(s.status_counts[static_cast<std::size_t>(OdometryStatus::kDegenerate)])},
+                {"map_points_carved", n(s.map_points_carved)},
+                {"points_not_inserted", n(s.points_not_inserted)}};
+  for (std::size_t i = 0; i < s.imu_mode_ns.size(); ++i) {
+    est.values.emplace_back(std::string("time_") + to_string(static_cast<ImuMode>(i)) + "_s",
+                            seconds_text(s.imu_mode_ns[i]));
+  }
   if (c.last != nullptr) {
     est.values.emplace_back("map_points", n(c.last->map_points));
     est.values.emplace_back("min_info_pos", std::to_string(c.last->min_info_pos));
     est.values.emplace_back("min_info_rot", std::to_string(c.last->min_info_rot));
+    // The least constrained position direction, in the odom frame (its sign is arbitrary), and
+    // whether the update left it to the IMU.
+    Eigen::Vector3d weak = c.odom_origin.R_odom_world * c.last->weak_pos_dir;
+    Eigen::Index largest = 0;
+    weak.cwiseAbs().maxCoeff(&largest);
+    if (weak(largest) < 0.0) weak = -weak;  // one sign: its largest component positive
+    est.values.emplace_back("weak_axis_x", std::to_string(weak.x()));
+    est.values.emplace_back("weak_axis_y", std::to_string(weak.y()));
+    est.values.emplace_back("weak_axis_z", std::to_string(weak.z()));
+    est.values.emplace_back("degenerate", flag(static_cast<OdometryStatus>(c.last->status) ==
+                                               OdometryStatus::kDegenerate));
+    est.values.emplace_back("weak_axes_left_to_imu", std::to_string(c.last->remapped_pos_dims));
     est.values.emplace_back("correspondences", std::to_string(c.last->valid_correspondences));
     est.values.emplace_back("scan_time_ms", std::to_string(c.last->total_ms));
+    calibration_values(*c.last, c, est.values);
   }
   // Receive -> publish latency since start: the scan's last datagram to its odometry, an IMU
   // sample to its high-rate pose.

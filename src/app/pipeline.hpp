@@ -60,6 +60,8 @@ struct PipelineSnapshot {
   std::uint64_t imu_samples = 0;
   std::uint64_t imu_dropped = 0;
   std::uint64_t scans_processed = 0;
+  std::uint64_t map_points_carved = 0;    ///< deleted from the map by free-space carving
+  std::uint64_t points_not_inserted = 0;  ///< scan points kept out of the map (off its planes)
   std::uint64_t odometry_published = 0;
   std::uint64_t imu_rate_published = 0;
   std::uint64_t resets = 0;
@@ -100,8 +102,15 @@ struct PipelineSnapshot {
   std::uint64_t out_of_arrival_order = 0;
   std::uint64_t clouds_truncated = 0;  ///< registered scans published truncated
   std::uint64_t imu_rate_paused = 0;   ///< the high-rate poses paused: no scan update for long
-  int status = 0;                      ///< OdometryStatus of the last processed scan
-  bool initialized = false;            ///< the estimator is initialised
+  /// How the estimator uses the IMU (ImuMode of the last scan), the sensor time spent per mode,
+  /// the switches to LiDAR-only and back, and the sweeps released without IMU.
+  int imu_mode = 0;
+  std::array<StampNs, kImuModes> imu_mode_ns{};
+  std::uint64_t imu_fallbacks = 0;
+  std::uint64_t imu_returns = 0;
+  std::uint64_t scans_lidar_only = 0;
+  int status = 0;            ///< OdometryStatus of the last processed scan
+  bool initialized = false;  ///< the estimator is initialised
 };
 
 class Pipeline {

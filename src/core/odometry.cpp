@@ -1,18 +1,22 @@
 #include "liod/core/odometry.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <limits>
 #include <utility>
 #include <vector>
 
 #include "liod/core/buffer.hpp"
 #include "liod/core/deskew.hpp"
+#include "liod/core/free_space_carver.hpp"
 #include "liod/core/iekf.hpp"
 #include "liod/core/ikd_tree.hpp"
 #include "liod/core/imu_initializer.hpp"
 #include "liod/core/imu_propagator.hpp"
 #include "liod/core/point_filter.hpp"
 #include "liod/core/point_to_plane.hpp"
+#include "liod/core/time_offset_estimator.hpp"
 
 namespace liod {
 namespace {
@@ -26,6 +30,9 @@ constexpr int kMinCorrespondences = 20;
 constexpr float kFar = 1e7F;
 /// Cap of the map's node reservation (2^24 nodes, 1 GiB of address space).
 constexpr double kMaxReservedMapNodes = 16777216.0;
+/// Sweeps predicted without (full) IMU data are deskewed again by the motion their update
+/// found, this many times, each followed by a new update.
+constexpr int kRedeskewPasses = 2;
 
 /// Nodes the map reserves up front: one point per filter_size_map voxel over a cube face of
 /// cube_side_length (a flat world's ground fully mapped), capped. The ikd-Tree leaves reserved
@@ -37,12 +44,48 @@ std::size_t map_reserve_nodes(const MapConfig& m) {
   return static_cast<std::size_t>(std::min(per_side * per_side, kMaxReservedMapNodes));
 }
 
+CarveConfig carve_config(const OdometryConfig& c) {
+  CarveConfig cc;
+  cc.misses = c.map.carve_misses;
+  cc.range = c.map.carve_range;
+  cc.margin = c.map.carve_margin;
+  cc.bin_deg = c.map.carve_bin_deg;
+  cc.blind = c.preprocess.blind;
+  cc.voxel_m = c.map.filter_size_map;
+  return cc;
+}
+
 std::string check(bool ok, const char* key, double value, const char* allowed) {
   if (ok) return {};
   return std::string("odometry config: ") + key + " = " + std::to_string(value) + ": " + allowed;
 }
 
+/// The IEKF's extrinsic config: the time offset is never a column of its update (it is
+/// estimated from the registered rotations instead, time_offset_estimator.hpp).
+ExtrinsicConfig iekf_extrinsic(ExtrinsicConfig c) {
+  c.time_offset_est_en = false;
+  return c;
+}
+
+TimeOffsetEstimatorConfig offset_estimator_config(const ExtrinsicConfig& c) {
+  TimeOffsetEstimatorConfig t;
+  t.initial_s = c.time_offset;
+  return t;
+}
+
 }  // namespace
+
+const char* to_string(ImuMode mode) {
+  switch (mode) {
+    case ImuMode::kTight:
+      return "tight";
+    case ImuMode::kLidarOnly:
+      return "lidar_only";
+    case ImuMode::kImuSaturated:
+      return "imu_saturated";
+  }
+  return "unknown";
+}
 
 const char* to_string(OdometryStatus status) {
   switch (status) {
@@ -66,9 +109,11 @@ struct Odometry::Impl {
         clock(clk),
         initializer(c.init, c.imu, c.extrinsic),
         propagator(c.imu),
-        iekf(c.update, c.extrinsic, PointToPlaneModel::kDefaultResidualRangeFactor,
+        iekf(c.update, iekf_extrinsic(c.extrinsic), PointToPlaneModel::kDefaultResidualRangeFactor,
              Iekf::kDefaultResearchDisplacement_m, executor),
-        map(std::move(tree)) {
+        offset_estimator(offset_estimator_config(c.extrinsic)),
+        map(std::move(tree)),
+        carver(carve_config(c)) {
     search = [this](const Eigen::Vector3f& q, int k, std::vector<Eigen::Vector3f>& out,
                     std::vector<float>& sq) {
       map.knn(q, static_cast<std::size_t>(k),
@@ -161,19 +206,43 @@ struct Odometry::Impl {
       return skip("scan starts before initialisation");
     }
 
-    // 1. Propagate to the scan's end, recording the trace for deskew.
+    // 1. Propagate to the scan's end, recording the trace for deskew: through the IMU samples,
+    // or by constant velocity without them (LiDAR-only).
     StageTimes t;
     t.start = now();
-    if (auto ok = propagator.propagate(x, P, bundle.imu, t_end_imu); !ok) {
-      return skip("IMU data unusable for the scan (missing, unsorted or non-finite)");
-    }
+    // The offsets the propagation's start and end were placed with (time-offset estimate).
+    const double offset_start_s = state_offset_s;
+    const bool start_registered = state_registered;
+    state_registered = false;
+    const math::Mat3 R_start = x.R_world_imu;
+    const math::Vec3 p_start = x.p_world_imu;
+    const StampNs t_start_imu = x.stamp_ns;
+    if (const char* why = propagate_scan(bundle, r, t_end_imu); why != nullptr) return skip(why);
+    state_offset_s = x.time_offset_s;
+    const math::Mat3 R_prior = x.R_world_imu;
     t.propagated = now();
     // 2.-4. Filter, deskew, downsample.
-    if (const char* why = prepare_points(bundle, r, t); why != nullptr) return skip(why);
+    if (const char* why = prepare_points(bundle, r, t, propagator.trace()); why != nullptr) {
+      return skip(why);
+    }
     // 5. Update against the map (the first scan seeds it instead).
     const std::uint64_t map_version = map.version();
     bool have_hints = false;
+    if (r.health.imu_mode != ImuMode::kTight && map.size() > 0) {
+      const MotionStart start{R_start, p_start, t_start_imu};
+      if (const char* why = update_redeskewed(bundle, r, t, have_hints, start); why != nullptr) {
+        return skip(why);
+      }
+    }
     if (const char* why = update_against_map(r, t, have_hints); why != nullptr) return skip(why);
+    remember_rate(r.health.imu_mode, R_start, t_start_imu);
+    state_registered = true;  // updated, or the map's first scan (the map's frame)
+    // The offset is learnt from the gyro's rotation against the scan match's: with every IMU
+    // sample of the scan only (not LiDAR-only, not with clipped samples).
+    if (config.extrinsic.time_offset_est_en && start_registered &&
+        r.health.status == OdometryStatus::kTracking && r.health.imu_mode == ImuMode::kTight) {
+      estimate_time_offset(R_prior, offset_start_s);
+    }
 
     // 6. The pose is final: hand it out before the map insert.
     body_to_world();
@@ -202,6 +271,25 @@ struct Odometry::Impl {
     return r;
   }
 
+  /// Feeds the time-offset estimator the rotation this scan's update added to the gyro
+  /// prediction (time_offset_estimator.hpp) and takes its estimate for the next propagation.
+  void estimate_time_offset(const math::Mat3& R_prior, double offset_start_s) {
+    const auto trace = propagator.trace();
+    const ImuTracePoint& a = trace.front();
+    const ImuTracePoint& b = trace.back();
+    const math::Vec3 y = math::log_so3(R_prior.transpose() * x.R_world_imu);
+    if (!offset_estimator.add(y, a.omega_imu_radps, b.omega_imu_radps,
+                              a.R_world_imu.transpose() * b.R_world_imu, offset_start_s,
+                              state_offset_s)) {
+      return;
+    }
+    x.time_offset_s = offset_estimator.offset_s();
+    const double sd = offset_estimator.std_s();
+    P.row(ErrIdx::kTimeOffset).setZero();
+    P.col(ErrIdx::kTimeOffset).setZero();
+    P(ErrIdx::kTimeOffset, ErrIdx::kTimeOffset) = sd * sd;
+  }
+
   /// The ends of process()'s stages (this estimator's clock).
   struct StageTimes {
     StampNs start = 0;
@@ -211,6 +299,132 @@ struct Odometry::Impl {
     StampNs downsampled = 0;
     StampNs updated = 0;
   };
+
+  /// Step 1: propagation to the scan's end through the IMU samples (clipped ones inflated), or by
+  /// constant velocity for a LiDAR-only bundle; the bias and gravity covariance is inflated when
+  /// the IMU is lost and when it is back. nullptr, or why the scan is skipped.
+  const char* propagate_scan(const ScanBundle& bundle, OdometryResult& r, StampNs t_end_imu) {
+    if (bundle.lidar_only) {
+      r.health.imu_mode = ImuMode::kLidarOnly;
+      if (last_mode != ImuMode::kLidarOnly) inflate_imu_covariance();  // the IMU was lost
+      if (auto ok = propagator.propagate_constant_velocity(x, P, omega_last, t_end_imu,
+                                                           config.lidar_only);
+          !ok) {
+        return "constant-velocity prediction failed";
+      }
+    } else {
+      if (last_mode == ImuMode::kLidarOnly) inflate_imu_covariance();  // the IMU is back
+      const std::span<const ImuSample> imu = unclipped(bundle.imu, r);
+      if (auto ok = propagator.propagate(x, P, imu, t_end_imu); !ok) {
+        return "IMU data unusable for the scan (missing, unsorted or non-finite)";
+      }
+    }
+    last_mode = r.health.imu_mode;
+    return nullptr;
+  }
+
+  /// The state at the previous scan's end (where a re-deskew's constant motion starts).
+  struct MotionStart {
+    math::Mat3 R;
+    math::Vec3 p;
+    StampNs stamp_ns = 0;
+  };
+
+  /// Step 5 without (full) IMU data, before the final update: updates and deskews again.
+  const char* update_redeskewed(const ScanBundle& bundle, OdometryResult& r, StageTimes& t,
+                                bool& have_hints, const MotionStart& start) {
+    // Without (full) IMU data the sweep was deskewed by a predicted rate, which is off by the
+    // angular acceleration over the sweep: deskew it again by the motion the update found
+    // (constant rate and velocity from the previous scan's end to the updated end pose) and
+    // update again from the same prior (the prediction stays the only prior).
+    const NavState x_pred = x;
+    const Mat24 P_pred = P;
+    for (int pass = 0; pass < kRedeskewPasses; ++pass) {
+      if (const char* why = update_against_map(r, t, have_hints); why != nullptr) {
+        return why;
+      }
+      const double dt = to_seconds(x.stamp_ns - start.stamp_ns);
+      if (!(dt > 0.0)) break;
+      redeskew_trace[0] = propagator.trace().front();
+      redeskew_trace[0].R_world_imu = start.R;
+      redeskew_trace[0].p_world_imu = start.p;
+      redeskew_trace[0].stamp_ns = start.stamp_ns;
+      redeskew_trace[0].omega_imu_radps = math::log_so3(start.R.transpose() * x.R_world_imu) / dt;
+      redeskew_trace[0].v_world = (x.p_world_imu - start.p) / dt;
+      redeskew_trace[0].acc_world_mps2.setZero();
+      redeskew_trace[1] = redeskew_trace[0];
+      redeskew_trace[1].stamp_ns = x.stamp_ns;
+      redeskew_trace[1].R_world_imu = x.R_world_imu;
+      redeskew_trace[1].p_world_imu = x.p_world_imu;
+      x = x_pred;
+      P = P_pred;
+      if (const char* why = prepare_points(bundle, r, t, redeskew_trace); why != nullptr) {
+        return why;
+      }
+    }
+    return nullptr;
+  }
+
+  /// The biases' and gravity's covariance back to the initialiser's (their correlations with
+  /// the rest dropped), when the IMU is lost and when it is back: the biases are re-estimated
+  /// from the new data; their values and the gravity direction are kept.
+  void inflate_imu_covariance() {
+    const double var_bg = config.init.init_bias_gyr_std * config.init.init_bias_gyr_std;
+    const double var_ba = config.init.init_bias_acc_std * config.init.init_bias_acc_std;
+    const double var_g = ImuInitStd{}.gravity_rad * ImuInitStd{}.gravity_rad;
+    const auto reset_block = [&](int first, int size, double var) {
+      P.middleRows(first, size).setZero();
+      P.middleCols(first, size).setZero();
+      for (int i = first; i < first + size; ++i) P(i, i) = var;
+    };
+    reset_block(ErrIdx::kBg, 3, var_bg);
+    reset_block(ErrIdx::kBa, 3, var_ba);
+    reset_block(ErrIdx::kGrav, 2, var_g);
+  }
+
+  /// The bundle's samples with every reading clipped at its range (imu.gyro_range /
+  /// imu.accel_range) flagged saturated, so its noise is scaled by saturated_noise_scale and the
+  /// LiDAR carries those steps; the sweep is then deskewed again by the motion the update found.
+  /// (Replacing the clipped axis by the predicted rate measured worse on the hand-held room:
+  /// the prediction lags the motion by half a sweep.) The bundle's own samples when nothing is
+  /// clipped or nothing needs a flag.
+  std::span<const ImuSample> unclipped(std::span<const ImuSample> imu, OdometryResult& r) {
+    const double gyro_limit = config.imu.gyro_range * kSaturationFraction;
+    const double accel_limit = config.imu.accel_range * kSaturationFraction;
+    const auto at_range = [&](const ImuSample& s) {
+      return (gyro_limit > 0.0 && s.gyro_radps.cwiseAbs().maxCoeff() >= gyro_limit) ||
+             (accel_limit > 0.0 && s.accel_mps2.cwiseAbs().maxCoeff() >= accel_limit);
+    };
+    int flagged = 0;
+    int unflagged = 0;
+    for (const ImuSample& s : imu) {
+      if (s.saturated) {
+        ++flagged;
+      } else if (at_range(s)) {
+        ++unflagged;
+      }
+    }
+    if (flagged + unflagged == 0) return imu;
+    r.health.saturated_samples = flagged + unflagged;
+    r.health.imu_mode = ImuMode::kImuSaturated;
+    if (unflagged == 0) return imu;
+    reserve_scratch(imu_fixed, imu.size());
+    imu_fixed.assign(imu.begin(), imu.end());
+    for (ImuSample& s : imu_fixed) s.saturated = s.saturated || at_range(s);
+    return imu_fixed;
+  }
+
+  /// The angular rate the next constant-velocity prediction uses: the IMU's at the scan end when it
+  /// was tightly coupled, else the mean rate of the updated rotation over the scan (the LiDAR's, as
+  /// KISS-ICP does).
+  void remember_rate(ImuMode mode, const math::Mat3& R_start, StampNs t_start_imu) {
+    const double dt = to_seconds(x.stamp_ns - t_start_imu);
+    if (mode == ImuMode::kTight || !(dt > 0.0)) {
+      if (mode == ImuMode::kTight) omega_last = propagator.trace().back().omega_imu_radps;
+      return;
+    }
+    omega_last = math::log_so3(R_start.transpose() * x.R_world_imu) / dt;
+  }
 
   /// The initialiser fed the bundle's samples; true once it has initialised the state (else r
   /// says what it waits for).
@@ -229,6 +443,8 @@ struct Odometry::Impl {
     }
     x = init->state;
     x0 = init->state;
+    state_offset_s = x.time_offset_s;
+    state_registered = false;
     P = init->covariance;
     static_init = init->static_init;
     initialized = true;
@@ -237,14 +453,15 @@ struct Odometry::Impl {
 
   /// 2. Range filter and decimation, 3. every point deskewed to the scan's end, 4. voxel
   /// downsampling into body. A skip reason, or nullptr.
-  const char* prepare_points(const ScanBundle& bundle, OdometryResult& r, StageTimes& t) {
+  const char* prepare_points(const ScanBundle& bundle, OdometryResult& r, StageTimes& t,
+                             std::span<const ImuTracePoint> trace) {
     range_filter(bundle.scan.points, config.preprocess, filtered.points);
     filtered.start_ns = bundle.scan.start_ns;
     filtered.end_ns = bundle.scan.end_ns;
     r.health.points_filtered = filtered.points.size();
     t.filtered = now();
-    if (auto ok = deskew_scan(propagator.trace(), filtered, x.R_imu_lidar, x.t_imu_lidar,
-                              x.time_offset_s, deskewed);
+    if (auto ok =
+            deskew_scan(trace, filtered, x.R_imu_lidar, x.t_imu_lidar, x.time_offset_s, deskewed);
         !ok) {
       return "deskew failed";
     }
@@ -252,6 +469,9 @@ struct Odometry::Impl {
     voxel.filter(deskewed, config.preprocess.filter_size_surf, downsampled);
     reserve_scratch(body, downsampled.size());
     reserve_scratch(world, downsampled.size());
+    // The insert gate's copy (used only by inserted scans, which may first come long after the
+    // warm-up, e.g. after a rest).
+    reserve_scratch(kept_world, downsampled.size());
     body.resize(downsampled.size());
     for (std::size_t i = 0; i < downsampled.size(); ++i) {
       body[i] = Eigen::Vector3f(downsampled[i].x, downsampled[i].y, downsampled[i].z);
@@ -290,6 +510,7 @@ struct Odometry::Impl {
     r.health.weak_pos_dir = u.min_info_pos_dir;
     r.health.min_info_rot = u.min_info_rot;
     r.health.weak_rot_dir = u.min_info_rot_dir;
+    r.health.remapped_pos_dims = u.remapped_pos_dims;
     r.timing.update_ms = ms(t.downsampled, t.updated);
     if (u.valid_correspondences < kMinCorrespondences) {
       r.timing.propagate_ms = ms(t.start, t.propagated);
@@ -304,17 +525,27 @@ struct Odometry::Impl {
     return nullptr;
   }
 
-  /// 7. The scan into the map, the local map kept bounded. (Deterministic mode: a background
-  /// rebuild started by an earlier scan is swapped in here, at the same point every run.)
+  /// 7. The scan into the map, the local map kept bounded, then free-space carving. (Deterministic
+  /// mode: a background rebuild started by an earlier scan is swapped in here, at the same point
+  /// every run.)
   void insert_into_map(OdometryResult& r, bool have_hints, std::uint64_t map_version) {
     if (config.map.deterministic_rebuild) map.sync_rebuild();
     r.health.map_moved = trim_local_map(x.p_world_imu);
-    if (map.size() > 0 && !moved_since_insert()) {
+    if (map.size() == 0 || moved_since_insert()) {
+      insert_scan(r, have_hints, map_version);
+    } else {
       // Not inserted (at rest); the insert's buffers are kept at this scan's size so that the
       // first insert once the robot moves does not allocate.
       map.reserve_insert_scratch(world.size());
-      return;
     }
+    if (carver.enabled()) {
+      const Eigen::Matrix3d R = x.R_world_imu * x.R_imu_lidar;
+      const Eigen::Vector3d t = x.R_world_imu * x.t_imu_lidar + x.p_world_imu;
+      r.health.map_points_carved = carver.carve(map, R, t, deskewed).deleted;
+    }
+  }
+
+  void insert_scan(OdometryResult& r, bool have_hints, std::uint64_t map_version) {
     inserted_R = x.R_world_imu;
     inserted_p = x.p_world_imu;
     if (!have_hints) {
@@ -330,7 +561,29 @@ struct Odometry::Impl {
     hints.k = static_cast<std::size_t>(model.knn());
     hints.max_dist_m = static_cast<float>(config.update.max_neighbor_distance);
     hints.tree_version = map_version;
-    map.add_points_downsampled(world, hints);
+    if (!(config.map.insert_max_residual > 0.0)) {
+      map.add_points_downsampled(world, hints);
+      return;
+    }
+    // Points off a plane the map has near them stay out: they become NaN, which the insert
+    // skips (the batch keeps its size, so the hints still match it).
+    const std::span<const double> res = model.residuals();
+    const std::span<const std::uint8_t> valid = model.plane_valid();
+    const std::size_t k = hints.k;
+    const float gate_sq =
+        static_cast<float>(4.0 * config.map.filter_size_map * config.map.filter_size_map);
+    const std::size_t n = world.size();
+    kept_world.assign(world.begin(), world.end());
+    for (std::size_t i = 0; i < n && i < res.size(); ++i) {
+      const std::uint8_t count = hints.counts[i];
+      const bool off_plane =
+          valid[i] != 0 && count > 0 && std::abs(res[i]) > config.map.insert_max_residual &&
+          (hints.neighbors[i * k + count - 1] - hints.queries[i]).squaredNorm() <= gate_sq;
+      if (!off_plane) continue;
+      kept_world[i].setConstant(std::numeric_limits<float>::quiet_NaN());
+      ++r.health.points_not_inserted;
+    }
+    map.add_points_downsampled(kept_world, hints);
   }
 
   /// True once the pose moved insert_min_translation or turned insert_min_rotation since the
@@ -350,14 +603,23 @@ struct Odometry::Impl {
   ImuInitializer initializer;
   ImuPropagator propagator;
   Iekf iekf;
+  TimeOffsetEstimator offset_estimator;
   IkdTree map;
   VoxelFilter voxel;
   NeighborSearch search;
 
   bool initialized = false;
   bool static_init = false;
+  ImuMode last_mode = ImuMode::kTight;          // of the last propagation
+  math::Vec3 omega_last = math::Vec3::Zero();   // for the constant-velocity prediction [rad/s]
+  std::vector<ImuSample> imu_fixed;             // a bundle's samples, clipped ones flagged
+  std::array<ImuTracePoint, 2> redeskew_trace;  // the motion an update found over its sweep
   NavState x;
   NavState x0;  // the initialiser's state of this run
+  // The time offset x's stamp was placed with (its last propagation's), and whether x holds a
+  // scan's registered pose (the time-offset estimator's start of the next scan pair).
+  double state_offset_s = 0.0;
+  bool state_registered = false;
   Mat24 P = Mat24::Zero();
   bool box_initialized = false;
   Eigen::Vector3d box_min = Eigen::Vector3d::Zero();
@@ -369,6 +631,9 @@ struct Odometry::Impl {
   std::vector<LidarPoint> downsampled;
   std::vector<Eigen::Vector3f> body;
   std::vector<Eigen::Vector3f> world;
+  // The points of a scan to insert, NaN where the insert gate keeps one out.
+  std::vector<Eigen::Vector3f> kept_world;
+  FreeSpaceCarver carver;
 };
 
 std::expected<Odometry, std::string> Odometry::create(const OdometryConfig& c,
@@ -426,11 +691,19 @@ std::size_t Odometry::map_size() const {
   return impl_->map.valid_size();
 }
 
+void Odometry::map_points(std::vector<Eigen::Vector3f>& out) const {
+  impl_->map.flatten(out);
+}
+
 void Odometry::reset() {
   Impl& i = *impl_;
   i.initializer.reset();
   i.initialized = false;
   i.static_init = false;
+  i.last_mode = ImuMode::kTight;
+  i.omega_last.setZero();
+  i.offset_estimator.reset();
+  i.state_registered = false;
   i.x = NavState{};
   i.P.setZero();
   i.box_initialized = false;

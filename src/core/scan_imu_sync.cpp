@@ -20,6 +20,7 @@ void ScanImuSynchronizer::push_imu(const ImuSample& sample) {
   if (have_imu_ && sample.stamp_ns - last_imu_stamp_ > max_gap_ns_) ++counters_.imu_gaps;
   have_imu_ = true;
   last_imu_stamp_ = sample.stamp_ns;
+  lidar_at_last_imu_ = newest_scan_end_;
   imu_.push_back(sample);
 }
 
@@ -40,7 +41,8 @@ void ScanImuSynchronizer::push_scan(LidarScan&& scan) {
   scans_.push_back(std::move(scan));
   scan.points.clear();
   // Sweeps the IMU has not reached within the latency budget are given up, oldest first (the
-  // newest is kept: the IMU may reach it; a later sweep decides).
+  // newest is kept: the IMU may reach it; a later sweep decides). An IMU that delivers late is
+  // not a failed IMU: the LiDAR-only release does not take these.
   while (max_wait_ns_ > 0 && scans_.size() > 1 &&
          newest_scan_end_ - scans_.front().end_ns > max_wait_ns_ &&
          (!have_imu_ || to_lidar_clock(last_imu_stamp_) < scans_.front().end_ns)) {
@@ -59,11 +61,20 @@ StampNs ScanImuSynchronizer::imu_lag_ns() const {
 bool ScanImuSynchronizer::pop(ScanBundle& out) {
   while (!scans_.empty()) {
     LidarScan& scan = scans_.front();
-    if (!have_imu_ || to_lidar_clock(last_imu_stamp_) < scan.end_ns) return false;
+    const bool lidar_only = config_.lidar_only_after_ns > 0;
+    if (!have_imu_ || to_lidar_clock(last_imu_stamp_) < scan.end_ns) {
+      if (!lidar_only || !imu_given_up_for(scan)) return false;
+      release_lidar_only(out);
+      return true;
+    }
     // First sample at or before the scan start, and first at or after its end.
     const auto after_start = std::upper_bound(
         imu_.begin(), imu_.end(), scan.start_ns,
         [&](StampNs t, const ImuSample& s) { return t < to_lidar_clock(s.stamp_ns); });
+    if (after_start == imu_.begin() && lidar_only) {
+      release_lidar_only(out);  // the IMU (re)started during the sweep
+      return true;
+    }
     if (after_start == imu_.begin()) {
       // No IMU sample covers the start of this scan: it cannot be deskewed. Drop it.
       ++counters_.scans_without_imu;
@@ -78,6 +89,7 @@ bool ScanImuSynchronizer::pop(ScanBundle& out) {
         [&](const ImuSample& s, StampNs t) { return to_lidar_clock(s.stamp_ns) < t; });
     out.imu.assign(first, end_it + 1);
     out.imu_gap = false;
+    out.lidar_only = false;
     for (std::size_t i = 1; i < out.imu.size(); ++i) {
       if (out.imu[i].stamp_ns - out.imu[i - 1].stamp_ns > max_gap_ns_) out.imu_gap = true;
     }
@@ -88,15 +100,48 @@ bool ScanImuSynchronizer::pop(ScanBundle& out) {
     last_scan_end_ = scan.end_ns;
     keep_spare(std::move(scan.points));
     scans_.erase(scans_.begin());
-    // Keep the last sample at or before this scan's end: the next bundle starts from it.
-    const auto keep = std::upper_bound(
-        imu_.begin(), imu_.end(), last_scan_end_,
-        [&](StampNs t, const ImuSample& s) { return t < to_lidar_clock(s.stamp_ns); });
-    if (keep != imu_.begin()) imu_.erase(imu_.begin(), keep - 1);
+    trim_imu();
     ++counters_.bundles;
     return true;
   }
   return false;
+}
+
+/// The front sweep out without IMU; the IMU samples before its end are no longer needed.
+void ScanImuSynchronizer::release_lidar_only(ScanBundle& out) {
+  LidarScan& scan = scans_.front();
+  out.imu.clear();
+  out.imu_gap = false;
+  out.lidar_only = true;
+  std::swap(out.scan.points, scan.points);
+  out.scan.start_ns = scan.start_ns;
+  out.scan.end_ns = scan.end_ns;
+  last_scan_end_ = scan.end_ns;
+  keep_spare(std::move(scan.points));
+  scans_.erase(scans_.begin());
+  trim_imu();
+  ++counters_.scans_lidar_only;
+  ++counters_.bundles;
+}
+
+/// Keeps the last sample at or before the last released scan's end: the next bundle starts
+/// from it.
+void ScanImuSynchronizer::trim_imu() {
+  const auto keep = std::upper_bound(
+      imu_.begin(), imu_.end(), last_scan_end_,
+      [&](StampNs t, const ImuSample& s) { return t < to_lidar_clock(s.stamp_ns); });
+  if (keep != imu_.begin()) imu_.erase(imu_.begin(), keep - 1);
+}
+
+bool ScanImuSynchronizer::imu_given_up_for(const LidarScan& scan) const {
+  // Silent: no sample while the LiDAR advanced lidar_only_after_ns (before any sample, counted
+  // from the sweep's end).
+  const StampNs silent_since = lidar_at_last_imu_ == INT64_MIN ? scan.end_ns : lidar_at_last_imu_;
+  return newest_scan_end_ - silent_since >= config_.lidar_only_after_ns;
+}
+
+void ScanImuSynchronizer::restart_imu() {
+  imu_.clear();
 }
 
 void ScanImuSynchronizer::keep_spare(std::vector<LidarPoint>&& buffer) {
@@ -120,6 +165,7 @@ void ScanImuSynchronizer::reset() {
   have_imu_ = false;
   last_scan_end_ = INT64_MIN;
   newest_scan_end_ = INT64_MIN;
+  lidar_at_last_imu_ = INT64_MIN;
 }
 
 }  // namespace liod

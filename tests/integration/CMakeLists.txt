@@ -156,3 +156,26 @@ if(TARGET liod)
                     "test_unit_seccomp is not built")
   endif()
 endif()
+# liod-sim's recording faults: lost packets in the point clouds and the pcap, IMU dropouts and
+# host delays in every IMU output, the extrinsic hint, bad values.
+liod_add_test(test_sim_faults SOURCES test_sim_faults.cpp
+              DEPS liod_dataset liod_drivers_io liod_drivers_can liod_drivers_sensor
+                   nlohmann_json::nlohmann_json
+              LABELS integration sim faults TIMEOUT 300)
+target_compile_definitions(test_sim_faults PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
+                           LIOD_REPLAY_BIN="$<TARGET_FILE:liod-replay>")
+add_dependencies(test_sim_faults liod-sim liod-replay)
+# IMU failures (dropouts, clipping) on LiveOdometry: LiDAR-only fallback and return.
+liod_add_test(test_imu_fallback SOURCES test_imu_fallback.cpp DEPS liod_core liod_sim liod_eval
+              LABELS integration core TIMEOUT 300)
+# Moving objects (test-only agents ray-cast into a simulated street drive): pose and map.
+liod_add_test(test_dynamic_objects SOURCES test_dynamic_objects.cpp DEPS liod_core liod_sim
+              liod_eval LABELS integration core TIMEOUT 300)
+# The LiDAR-IMU time offset estimated online: a VLP-16 walk with a J1939 IMU 15 ms late, packet
+# loss and an outage, against the recording's truth and the clean run.
+liod_add_test(test_time_offset SOURCES test_time_offset.cpp
+              DEPS liod_dataset liod_eval nlohmann_json::nlohmann_json
+              LABELS integration core TIMEOUT 240)
+target_compile_definitions(test_time_offset PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
+                           LIOD_REPLAY_BIN="$<TARGET_FILE:liod-replay>")
+add_dependencies(test_time_offset liod-sim liod-replay)

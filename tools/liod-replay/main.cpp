@@ -9,11 +9,13 @@
 #include <string_view>
 #include <vector>
 
+#include "liod-replay/calibration_log.hpp"
 #include "liod-replay/inputs.hpp"
 #include "liod-replay/replay_stats.hpp"
 #include "liod/config/config.hpp"
 #include "liod/core/live_odometry.hpp"
 #include "liod/core/odometry.hpp"
+#include "liod/dataset/pcd.hpp"
 #include "liod/dataset/trajectory_io.hpp"
 #include "liod/publish/frames.hpp"
 #include "liod/runtime/thread_executor.hpp"
@@ -29,12 +31,17 @@ using nlohmann::json;
 constexpr const char* kHelp =
     R"(liod-replay: run liod's estimator on a recording
 
-Usage: liod-replay --config FILE [--set key.path=value ...] --input PATH --trajectory OUT.tum
-                   [--trajectory-frame imu|base] [--imu-input FILE] [--stats OUT.json] [--quiet]
+Usage: liod-replay --config FILE [--set-file FILE ...] [--set key.path=value ...] --input PATH
+                   --trajectory OUT.tum
+                   [--trajectory-frame imu|base] [--imu-input FILE] [--stats OUT.json]
+                   [--map OUT.pcd] [--calibration OUT.csv] [--quiet]
 
   --config FILE      the YAML configuration (e.g. config/liod.yaml)
   --set K=V          override a key after the file (repeatable), e.g.
                      --set mapping.extrinsic_T=[0,0,0.1] --set update.max_iteration=3
+  --set-file FILE    --set overrides from a file, one key.path=value a line ('#' comments and
+                     blank lines skipped), applied before the --set options (repeatable); e.g.
+                     the extrinsic_hint.set that liod-sim --extrinsic-error writes
   --input PATH       a liod-sim recording directory (scans.csv, scans/*.pcd, imu.csv), or a
                      .pcap / .pcapng recording of the sensor's UDP packets, decoded with the
                      sensor of the config's lidar section (lidar.model, lidar.metadata or
@@ -53,7 +60,13 @@ Usage: liod-replay --config FILE [--set key.path=value ...] --input PATH --traje
   --stats FILE       output: per-scan timing (mean, p50, p95, p99, max, per stage), scans
                      processed and skipped, map size, peak RSS, and the live policy's counters
                      (resets and their last reason, LiDAR and IMU gaps, clock jumps, implausible
-                     IMU samples), as JSON
+                     IMU samples), and the calibration estimate (time offset and extrinsic
+                     with their std: once a second and final), as JSON
+  --calibration FILE output: per scan the time offset mapping.time_offset (LiDAR minus IMU
+                     clock) and the extrinsic T_imu_lidar of the state with their std, CSV
+                     (tools/FORMATS.md): how the online estimates converge
+  --map FILE         output: the final map's points (x y z in the estimator's world frame, the
+                     frame of --trajectory's imu poses) as a PCD file, at the end of the input
   --quiet            print only the summary JSON line
 
 The input runs through the daemon's own estimator front end (liod/core/live_odometry.hpp):
@@ -72,8 +85,12 @@ liod::StampNs steady_now_ns() {
 /// the resets logged as the daemon does.
 class ReplaySink final : public liod::LiveOdometrySink {
  public:
-  ReplaySink(liod::dataset::TumWriter& trajectory, liod::tools::ReplayStats& stats, bool log_resets)
-      : trajectory_(trajectory), stats_(stats), log_resets_(log_resets) {}
+  ReplaySink(liod::dataset::TumWriter& trajectory, liod::tools::ReplayStats& stats,
+             liod::tools::CalibrationLog& calibration, bool log_resets)
+      : trajectory_(trajectory),
+        stats_(stats),
+        calibration_(calibration),
+        log_resets_(log_resets) {}
 
   /// --trajectory-frame base: the base's pose in odom (the daemon's odometry) instead.
   void write_base(const liod::Odometry& odometry, const liod::publish::BaseExtrinsic& base) {
@@ -85,6 +102,7 @@ class ReplaySink final : public liod::LiveOdometrySink {
 
   void on_scan(const liod::OdometryResult& r) override {
     stats_.add(r);
+    calibration_.add(r);
     if (r.has_pose && r.health.status != liod::OdometryStatus::kSkipped) {
       liod::StampedPose p;
       p.stamp_ns = r.stamp_ns;
@@ -114,6 +132,7 @@ class ReplaySink final : public liod::LiveOdometrySink {
   const liod::Odometry* odometry_ = nullptr;  // with --trajectory-frame base
   liod::publish::BaseExtrinsic base_;
   liod::tools::ReplayStats& stats_;
+  liod::tools::CalibrationLog& calibration_;
   bool log_resets_;
   std::size_t resets_ = 0;
 };
@@ -155,9 +174,53 @@ void print_summary(const json& stats, const liod::tools::ReplayStats& series,
       outcome.map_points_final, outcome.peak_rss_mb, outcome.wall_s);
 }
 
+/// The overrides of every --set-file, in order, then the --set options.
+std::vector<std::string> collect_overrides(const Cli& cli) {
+  std::vector<std::string> out;
+  for (const std::string& path : cli.all("set-file")) {
+    std::ifstream f(path);
+    if (!f) throw CliError("--set-file " + path + ": cannot read");
+    std::string line;
+    for (int n = 1; std::getline(f, line); ++n) {
+      const auto first = line.find_first_not_of(" \t\r");
+      if (first == std::string::npos || line[first] == '#') continue;
+      const auto last = line.find_last_not_of(" \t\r");
+      std::string item = line.substr(first, last - first + 1);
+      if (item.find('=') == std::string::npos) {
+        throw CliError("--set-file " + path + ":" + std::to_string(n) + ": '" + item +
+                       "' is not key.path=value");
+      }
+      out.push_back(std::move(item));
+    }
+  }
+  for (std::string& s : cli.all("set")) out.push_back(std::move(s));
+  return out;
+}
+
+/// --map: the final map's points as a PCD file; false (said on stderr) when it cannot be written.
+bool write_map(const std::string& path, const liod::Odometry& odometry) {
+  std::vector<Eigen::Vector3f> points;
+  odometry.map_points(points);
+  liod::LidarScan map;
+  map.points.reserve(points.size());
+  for (const Eigen::Vector3f& p : points) {
+    liod::LidarPoint lp;
+    lp.x = p.x();
+    lp.y = p.y();
+    lp.z = p.z();
+    map.points.push_back(lp);
+  }
+  if (auto w = liod::dataset::write_pcd(path, map); !w) {
+    std::fprintf(stderr, "liod-replay: %s\n", w.error().c_str());
+    return false;
+  }
+  return true;
+}
+
 int run(int argc, char** argv) {
   const Cli cli(argc, argv,
-                {"config", "set", "input", "trajectory", "trajectory-frame", "stats", "imu-input"},
+                {"config", "set", "set-file", "input", "trajectory", "trajectory-frame", "stats",
+                 "imu-input", "map", "calibration"},
                 {"help", "quiet"});
   if (cli.flag("help")) {
     std::fputs(kHelp, stdout);
@@ -173,7 +236,7 @@ int run(int argc, char** argv) {
     return 2;
   }
   const bool base_frame = frame == "base";
-  const std::vector<std::string> overrides = cli.all("set");
+  const std::vector<std::string> overrides = collect_overrides(cli);
   auto loaded = liod::config::load_config_file_with_warnings(cli.required("config"), overrides);
   if (!loaded) {
     std::fprintf(stderr, "liod-replay: %s\n", loaded.error().to_string().c_str());
@@ -218,7 +281,12 @@ int run(int argc, char** argv) {
     return 1;
   }
   liod::tools::ReplayStats series;
-  ReplaySink sink(*writer, series, !quiet);
+  auto calibration = liod::tools::CalibrationLog::open(cli.str("calibration", ""));
+  if (!calibration) {
+    std::fprintf(stderr, "liod-replay: %s\n", calibration.error().c_str());
+    return 1;
+  }
+  ReplaySink sink(*writer, series, *calibration, !quiet);
   if (base_frame) {
     sink.write_base(live.odometry(),
                     liod::publish::base_extrinsic(
@@ -233,12 +301,19 @@ int run(int argc, char** argv) {
     std::fprintf(stderr, "liod-replay: %s\n", w.error().c_str());
     return 1;
   }
+  if (auto w = calibration->close(); !w) {
+    std::fprintf(stderr, "liod-replay: %s\n", w.error().c_str());
+    return 1;
+  }
   outcome.peak_rss_mb = liod::tools::peak_rss_mb();
   outcome.input = input.string();
   outcome.scans_in_input = source.scans();
   outcome.input_reader = source.stats();
   outcome.map_points_final = live.odometry().map_size();
-  const json stats = series.to_json(outcome, live);
+  if (cli.has("map") && !write_map(cli.str("map", ""), live.odometry())) return 1;
+  json stats = series.to_json(outcome, live);
+  stats["calibration"] =
+      calibration->to_json(oc.extrinsic.time_offset_est_en, oc.extrinsic.extrinsic_est_en);
   if (cli.has("stats")) {
     std::ofstream f(cli.str("stats", ""));
     f << stats.dump(2) << '\n';

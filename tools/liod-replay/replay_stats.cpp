@@ -56,7 +56,13 @@ void ReplayStats::add(const OdometryResult& r) {
   sum_iter_ += r.health.iterations;
   sum_corr_ += r.health.valid_correspondences;
   ++n_updates_;
-  if (r.health.status == OdometryStatus::kDegenerate) ++degenerate_;
+  carved_ += r.health.map_points_carved;
+  not_inserted_ += r.health.points_not_inserted;
+  if (r.health.remapped_pos_dims > 0) ++remapped_;
+  if (r.health.status == OdometryStatus::kDegenerate) {
+    ++degenerate_;
+    degenerate_axis_ += r.health.weak_pos_dir.cwiseAbs();
+  }
 }
 
 json ReplayStats::to_json(const Run& run, const LiveOdometry& live) const {
@@ -68,6 +74,16 @@ json ReplayStats::to_json(const Run& run, const LiveOdometry& live) const {
   stats["status"] = status_count_;
   stats["skipped"] = skip_count_;
   stats["degenerate_scans"] = degenerate_;
+  // The weak axis of the degenerate scans (world frame, |component| averaged: the sign of an
+  // eigenvector is arbitrary) and the scans whose update left a position direction to the IMU.
+  const Eigen::Vector3d axis =
+      degenerate_ > 0 ? Eigen::Vector3d(degenerate_axis_ / static_cast<double>(degenerate_))
+                      : Eigen::Vector3d::Zero();
+  stats["degenerate"] = {{"scans", degenerate_},
+                         {"weak_axis_mean_abs", {axis.x(), axis.y(), axis.z()}},
+                         {"scans_left_to_imu", remapped_}};
+  stats["map_points_carved"] = carved_;
+  stats["points_not_inserted"] = not_inserted_;
   stats["poses_written"] = run.poses_written;
   stats["scan_time_ms"] = percentiles(t_total_);
   json stages;
@@ -109,7 +125,15 @@ json ReplayStats::to_json(const Run& run, const LiveOdometry& live) const {
                    {"scans_given_up_imu_late", c.scans_given_up_imu_late},
                    {"scans_given_up_no_imu", c.scans_without_imu},
                    {"scans_given_up_out_of_order", c.scans_out_of_order},
-                   {"scans_given_up_queue", c.scans_dropped_waiting}};
+                   {"scans_given_up_queue", c.scans_dropped_waiting},
+                   {"mode", to_string(lc.imu_mode)},
+                   {"imu_fallbacks", lc.imu_fallbacks},
+                   {"imu_returns", lc.imu_returns},
+                   {"scans_lidar_only", c.scans_lidar_only}};
+  for (std::size_t i = 0; i < lc.imu_mode_ns.size(); ++i) {
+    stats["live"][std::string("time_") + to_string(static_cast<ImuMode>(i)) + "_s"] =
+        to_seconds(lc.imu_mode_ns[i]);
+  }
   return stats;
 }
 

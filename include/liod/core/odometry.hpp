@@ -16,11 +16,13 @@
 /// InlineExecutor, the default). With map.deterministic_rebuild the results are byte-identical
 /// on every executor.
 
+#include <cstddef>
 #include <cstdint>
 #include <expected>
 #include <memory>
 #include <span>
 #include <string>
+#include <vector>
 
 #include "liod/core/odometry_config.hpp"
 #include "liod/core/scan_bundle.hpp"
@@ -43,6 +45,17 @@ enum class OdometryStatus : std::uint8_t {
 
 const char* to_string(OdometryStatus status);
 
+/// How a scan used the IMU.
+enum class ImuMode : std::uint8_t {
+  kTight,         ///< tightly coupled: propagated through the IMU samples
+  kLidarOnly,     ///< no IMU data: constant-velocity prediction, LiDAR-only update
+  kImuSaturated,  ///< IMU readings clipped at their range: those axes replaced by prediction
+};
+inline constexpr std::size_t kImuModes = 3;
+
+/// "tight", "lidar_only", "imu_saturated" (the /diagnostics and replay-stats names).
+const char* to_string(ImuMode mode);
+
 /// Wall time of each stage of one process() call [ms].
 struct StageTiming {
   double propagate_ms = 0.0;
@@ -59,6 +72,8 @@ struct OdometryHealth {
   const char* skip_reason = "";  ///< static text when status == kSkipped
   bool static_init = false;      ///< initialised from a detected static period
   bool imu_gap = false;          ///< the bundle's IMU data had a gap
+  ImuMode imu_mode = ImuMode::kTight;
+  int saturated_samples = 0;  ///< of the bundle's samples, those with a clipped axis
   int iterations = 0;
   bool converged = false;
   int valid_correspondences = 0;
@@ -69,11 +84,18 @@ struct OdometryHealth {
   Eigen::Vector3d weak_pos_dir = Eigen::Vector3d::UnitX();  ///< world frame
   double min_info_rot = 0.0;
   Eigen::Vector3d weak_rot_dir = Eigen::Vector3d::UnitX();  ///< IMU frame
-  std::size_t points_in = 0;                                ///< points in the sweep
-  std::size_t points_filtered = 0;                          ///< after range filter and decimation
-  std::size_t points_downsampled = 0;                       ///< used by the update
-  std::size_t map_points = 0;  ///< valid points in the map after this scan
-  bool map_moved = false;      ///< the local map cube moved (points were trimmed)
+  /// Position directions the update left to the IMU (solution remapping, iekf.hpp); when 1,
+  /// that direction is weak_pos_dir.
+  int remapped_pos_dims = 0;
+  std::size_t points_in = 0;           ///< points in the sweep
+  std::size_t points_filtered = 0;     ///< after range filter and decimation
+  std::size_t points_downsampled = 0;  ///< used by the update
+  std::size_t map_points = 0;          ///< valid points in the map after this scan
+  bool map_moved = false;              ///< the local map cube moved (points were trimmed)
+  /// Points of this scan kept out of the map: off a plane the map has (insert_max_residual).
+  std::size_t points_not_inserted = 0;
+  /// Map points deleted by free-space carving after this scan (carve_misses).
+  std::size_t map_points_carved = 0;
 };
 
 struct OdometryResult {
@@ -126,6 +148,9 @@ class Odometry {
   /// (publish::odom_origin). Meaningful once initialized().
   const NavState& initial_state() const;
   std::size_t map_size() const;
+  /// Copies the map's valid points (world frame [m], order unspecified) into `out` (cleared
+  /// first): for tests and tools, not the hot path.
+  void map_points(std::vector<Eigen::Vector3f>& out) const;
   /// Forget the state and the map (e.g. after a clock jump); starts initialising again.
   void reset();
 
