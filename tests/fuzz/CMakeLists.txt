@@ -72,7 +72,7 @@ liod_fuzz_library(liod_fuzz_io SOURCES drivers/io/udp_datagram.cpp drivers/io/pc
                   DEPS PkgConfig::LIBPCAP)
 liod_fuzz_library(liod_fuzz_config
   SOURCES src/config/registry.cpp src/config/odometry_keys.cpp src/config/app_keys.cpp
-          src/config/loader.cpp src/config/printer.cpp
+          src/config/loader.cpp src/config/printer.cpp src/config/fastlio.cpp
   DEPS ${LIOD_YAML_CPP_TARGET})
 
 set(LIOD_FUZZ_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
