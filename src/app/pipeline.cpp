@@ -420,10 +420,10 @@ class LivePipeline final : public Pipeline {
   std::unique_ptr<runtime::Notifier> notifier_;         // the estimator waits on it
   std::unique_ptr<runtime::Notifier> output_notifier_;  // the publisher waits on it
   // The rings.
-  std::unique_ptr<runtime::RecyclingChannel<ScanSlot>> scans_;    // LiDAR -> estimator
-  std::unique_ptr<runtime::SpscRing<ImuRecord>> imu_;             // IMU -> estimator
-  std::unique_ptr<runtime::SpscRing<ImuRecord>> fast_imu_;        // IMU -> publisher
-  std::unique_ptr<runtime::SpscRing<Output>> outputs_;            // estimator -> publisher
+  std::unique_ptr<runtime::RecyclingChannel<ScanSlot>> scans_;  // LiDAR -> estimator
+  std::unique_ptr<runtime::SpscRing<ImuRecord>> imu_;           // IMU -> estimator
+  std::unique_ptr<runtime::SpscRing<ImuRecord>> fast_imu_;      // IMU -> publisher
+  std::unique_ptr<runtime::SpscRing<Output>> outputs_;          // estimator -> publisher
   // null unless publish.cloud or publish.cloud_body
   std::unique_ptr<runtime::RecyclingChannel<CloudSlot>> clouds_;
   Watermark imu_watermark_;

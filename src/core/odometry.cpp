@@ -214,9 +214,7 @@ struct Odometry::Impl {
     const double offset_start_s = state_offset_s;
     const bool start_registered = state_registered;
     state_registered = false;
-    const math::Mat3 R_start = x.R_world_imu;
-    const math::Vec3 p_start = x.p_world_imu;
-    const StampNs t_start_imu = x.stamp_ns;
+    const MotionStart start{x.R_world_imu, x.p_world_imu, x.stamp_ns};
     if (const char* why = propagate_scan(bundle, r, t_end_imu); why != nullptr) return skip(why);
     state_offset_s = x.time_offset_s;
     const math::Mat3 R_prior = x.R_world_imu;
@@ -229,13 +227,12 @@ struct Odometry::Impl {
     const std::uint64_t map_version = map.version();
     bool have_hints = false;
     if (r.health.imu_mode != ImuMode::kTight && map.size() > 0) {
-      const MotionStart start{R_start, p_start, t_start_imu};
       if (const char* why = update_redeskewed(bundle, r, t, have_hints, start); why != nullptr) {
         return skip(why);
       }
     }
     if (const char* why = update_against_map(r, t, have_hints); why != nullptr) return skip(why);
-    remember_rate(r.health.imu_mode, R_start, t_start_imu);
+    remember_rate(r.health.imu_mode, start);
     state_registered = true;  // updated, or the map's first scan (the map's frame)
     // The offset is learnt from the gyro's rotation against the scan match's: with every IMU
     // sample of the scan only (not LiDAR-only, not with clipped samples).
@@ -417,13 +414,13 @@ struct Odometry::Impl {
   /// The angular rate the next constant-velocity prediction uses: the IMU's at the scan end when it
   /// was tightly coupled, else the mean rate of the updated rotation over the scan (the LiDAR's, as
   /// KISS-ICP does).
-  void remember_rate(ImuMode mode, const math::Mat3& R_start, StampNs t_start_imu) {
-    const double dt = to_seconds(x.stamp_ns - t_start_imu);
+  void remember_rate(ImuMode mode, const MotionStart& start) {
+    const double dt = to_seconds(x.stamp_ns - start.stamp_ns);
     if (mode == ImuMode::kTight || !(dt > 0.0)) {
       if (mode == ImuMode::kTight) omega_last = propagator.trace().back().omega_imu_radps;
       return;
     }
-    omega_last = math::log_so3(R_start.transpose() * x.R_world_imu) / dt;
+    omega_last = math::log_so3(start.R.transpose() * x.R_world_imu) / dt;
   }
 
   /// The initialiser fed the bundle's samples; true once it has initialised the state (else r

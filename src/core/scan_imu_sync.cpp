@@ -93,15 +93,7 @@ bool ScanImuSynchronizer::pop(ScanBundle& out) {
     for (std::size_t i = 1; i < out.imu.size(); ++i) {
       if (out.imu[i].stamp_ns - out.imu[i - 1].stamp_ns > max_gap_ns_) out.imu_gap = true;
     }
-    // Swap the points out and keep the bundle's old buffer for reuse.
-    std::swap(out.scan.points, scan.points);
-    out.scan.start_ns = scan.start_ns;
-    out.scan.end_ns = scan.end_ns;
-    last_scan_end_ = scan.end_ns;
-    keep_spare(std::move(scan.points));
-    scans_.erase(scans_.begin());
-    trim_imu();
-    ++counters_.bundles;
+    hand_out_front(out);
     return true;
   }
   return false;
@@ -109,10 +101,17 @@ bool ScanImuSynchronizer::pop(ScanBundle& out) {
 
 /// The front sweep out without IMU; the IMU samples before its end are no longer needed.
 void ScanImuSynchronizer::release_lidar_only(ScanBundle& out) {
-  LidarScan& scan = scans_.front();
   out.imu.clear();
   out.imu_gap = false;
   out.lidar_only = true;
+  hand_out_front(out);
+  ++counters_.scans_lidar_only;
+}
+
+/// The front sweep's points into `out` (its old buffer kept for reuse), the sweep released and
+/// the IMU samples before its end trimmed.
+void ScanImuSynchronizer::hand_out_front(ScanBundle& out) {
+  LidarScan& scan = scans_.front();
   std::swap(out.scan.points, scan.points);
   out.scan.start_ns = scan.start_ns;
   out.scan.end_ns = scan.end_ns;
@@ -120,7 +119,6 @@ void ScanImuSynchronizer::release_lidar_only(ScanBundle& out) {
   keep_spare(std::move(scan.points));
   scans_.erase(scans_.begin());
   trim_imu();
-  ++counters_.scans_lidar_only;
   ++counters_.bundles;
 }
 

@@ -21,12 +21,10 @@ struct SimulatedBundles {
   SyncCounters sync;
 };
 
-/// Simulates every sweep (two threads: sweeps are independent and deterministic) and pairs them
-/// with the IMU. With flush_tail the IMU samples after the last sweep are pushed as well, which
-/// releases a last sweep still waiting for IMU coverage. `edit`, when set, changes each sweep
-/// before it is paired (on the simulating threads: it must be thread-safe).
-inline SimulatedBundles simulate_bundles(const sim::Simulation& s, bool flush_tail,
-                                         const std::function<void(LidarScan&)>& edit = {}) {
+/// Every sweep of `s`, simulated on two threads (sweeps are independent and deterministic).
+/// `edit`, when set, changes each sweep on the simulating threads (it must be thread-safe).
+inline std::vector<LidarScan> simulate_sweeps(const sim::Simulation& s,
+                                              const std::function<void(LidarScan&)>& edit = {}) {
   const std::size_t n = s.lidar().num_sweeps();
   std::vector<LidarScan> scans(n);
   std::atomic<std::size_t> next{0};
@@ -39,6 +37,15 @@ inline SimulatedBundles simulate_bundles(const sim::Simulation& s, bool flush_ta
   std::thread helper(worker);
   worker();
   helper.join();
+  return scans;
+}
+
+/// Simulates every sweep (simulate_sweeps) and pairs them with the IMU. With flush_tail the IMU
+/// samples after the last sweep are pushed as well, which releases a last sweep still waiting for
+/// IMU coverage. `edit`, when set, changes each sweep before it is paired.
+inline SimulatedBundles simulate_bundles(const sim::Simulation& s, bool flush_tail,
+                                         const std::function<void(LidarScan&)>& edit = {}) {
+  std::vector<LidarScan> scans = simulate_sweeps(s, edit);
 
   SimulatedBundles out;
   const std::vector<ImuSample>& imu = s.imu().samples;

@@ -6,16 +6,15 @@
 // biases re-converged, ATE within 2x of clean.
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <functional>
 #include <string>
-#include <thread>
 #include <utility>
 #include <vector>
 
+#include "integration/sim_bundles.hpp"
 #include "liod/core/live_odometry.hpp"
 #include "liod/eval/metrics.hpp"
 #include "liod/sim/simulation.hpp"
@@ -66,15 +65,7 @@ Sequence simulate(sim::SceneKind scene, sim::MotionKind motion, double duration_
   out.imu = s->imu().samples;
   out.true_gyro_bias = s->imu().gyro_bias;
   out.true_accel_bias = s->imu().accel_bias;
-  const std::size_t n = s->lidar().num_sweeps();
-  out.scans.resize(n);
-  std::atomic<std::size_t> next{0};
-  auto worker = [&] {
-    for (std::size_t k = next++; k < n; k = next++) out.scans[k] = s->lidar().sweep(k);
-  };
-  std::thread helper(worker);
-  worker();
-  helper.join();
+  out.scans = test_support::simulate_sweeps(*s);
   return out;
 }
 

@@ -82,6 +82,7 @@ class ScanImuSynchronizer {
   StampNs to_lidar_clock(StampNs imu_stamp) const { return imu_stamp + offset_ns_; }
   void keep_spare(std::vector<LidarPoint>&& buffer);
   void release_lidar_only(ScanBundle& out);
+  void hand_out_front(ScanBundle& out);
   /// With the LiDAR-only release: the IMU has been silent long enough to send `scan` without.
   [[nodiscard]] bool imu_given_up_for(const LidarScan& scan) const;
   void trim_imu();

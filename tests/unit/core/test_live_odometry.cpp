@@ -4,14 +4,13 @@
 // moving their stamps, or delaying their receive times.
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <cstdlib>
 #include <functional>
 #include <limits>
 #include <string>
-#include <thread>
 #include <vector>
 
+#include "integration/sim_bundles.hpp"
 #include "liod/core/live_odometry.hpp"
 #include "liod/sim/simulation.hpp"
 
@@ -65,15 +64,7 @@ const Sequence& sequence() {
     Sequence out;
     if (!s) return out;
     out.start_ns = c.start_ns;
-    const std::size_t n = s->lidar().num_sweeps();
-    out.scans.resize(n);
-    std::atomic<std::size_t> next{0};
-    auto worker = [&] {
-      for (std::size_t k = next++; k < n; k = next++) out.scans[k] = s->lidar().sweep(k);
-    };
-    std::thread helper(worker);
-    worker();
-    helper.join();
+    out.scans = test_support::simulate_sweeps(*s);
     const std::vector<ImuSample>& imu = s->imu().samples;
     std::size_t next_imu = 0;
     auto push_imu = [&] {
@@ -83,7 +74,7 @@ const Sequence& sequence() {
       r.received_ns = kHostStartNs + r.t_ns + kImuDelayNs;
       out.records.push_back(r);
     };
-    for (std::size_t k = 0; k < n; ++k) {
+    for (std::size_t k = 0; k < out.scans.size(); ++k) {
       while (next_imu < imu.size() && imu[next_imu].stamp_ns <= out.scans[k].end_ns) push_imu();
       if (next_imu < imu.size()) push_imu();
       Record r;
