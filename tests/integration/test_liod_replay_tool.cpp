@@ -9,8 +9,10 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <numbers>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -243,6 +245,74 @@ TEST_F(LiodReplayTool, FaultsReplayToTheDaemonsResetsAndCounters) {
   EXPECT_EQ(b["lidar_gaps_bridged"], 1) << b.dump();
   EXPECT_NEAR(b["last_lidar_gap_s"].get<double>(), 2.0, 0.15) << b.dump();
   EXPECT_EQ(b["imu_gaps"], 0) << b.dump();
+}
+
+/// --health: one line per processed scan, the same statuses as the stats JSON, a pose line for
+/// every trajectory pose at its stamp, and the weak axis a unit vector.
+TEST_F(LiodReplayTool, HealthCsvHasEveryScanAsTheStatsCountThem) {
+  const fs::path est = dir_ / "health.tum";
+  const fs::path stats = dir_ / "health.json";
+  const fs::path health = dir_ / "health.csv";
+  ASSERT_EQ(0, sh(replay("--trajectory " + est.string() + " --stats " + stats.string() +
+                         " --health " + health.string() + " --quiet"),
+                  dir_ / "loghealth"))
+      << slurp(dir_ / "loghealth");
+  std::ifstream in(health);
+  std::string line;
+  ASSERT_TRUE(std::getline(in, line));
+  const auto split = [](const std::string& l) {
+    std::vector<std::string> cells;
+    std::stringstream ss(l);
+    std::string c;
+    while (std::getline(ss, c, ',')) cells.push_back(c);
+    return cells;
+  };
+  const std::vector<std::string> header = split(line);
+  ASSERT_EQ(header.size(), 21U) << line;
+  EXPECT_EQ(header[1], "status");
+  EXPECT_EQ(header[3], "imu_mode");
+  std::map<std::string, std::size_t> statuses;
+  std::vector<double> pose_stamps;
+  std::size_t rows = 0;
+  while (std::getline(in, line)) {
+    const std::vector<std::string> c = split(line);
+    ASSERT_EQ(c.size(), header.size()) << line;
+    ++rows;
+    ++statuses[c[1]];
+    EXPECT_EQ(c[3], "tight") << line;  // this recording's IMU never stops
+    const double wx = std::stod(c[10]);
+    const double wy = std::stod(c[11]);
+    const double wz = std::stod(c[12]);
+    EXPECT_NEAR(std::sqrt(wx * wx + wy * wy + wz * wz), 1.0, 1e-3) << line;
+    if (c[1] == "tracking" || c[1] == "degenerate") {
+      EXPECT_GT(std::stoi(c[7]), 100) << line;   // correspondences
+      EXPECT_GT(std::stod(c[20]), 0.0) << line;  // scan time
+      EXPECT_EQ(c[1] == "degenerate", std::stod(c[9]) < 10000.0) << line;
+    }
+    if (c[1] == "tracking" || c[1] == "degenerate" || c[1] == "map_initialized") {
+      pose_stamps.push_back(std::stod(c[0]));
+    }
+  }
+  const nlohmann::json s = nlohmann::json::parse(slurp(stats));
+  std::size_t counted = 0;
+  for (const auto& [name, count] : s["status"].items()) {
+    EXPECT_EQ(statuses[name], count.get<std::size_t>()) << name;
+    counted += count.get<std::size_t>();
+  }
+  EXPECT_EQ(rows, counted);
+  EXPECT_GT(statuses["tracking"], 40U);
+  const auto e = liod::dataset::read_tum(est);
+  ASSERT_TRUE(e.has_value());
+  ASSERT_EQ(e->size(), pose_stamps.size());
+  for (std::size_t i = 0; i < e->size(); ++i) {
+    EXPECT_NEAR(liod::to_seconds((*e)[i].stamp_ns), pose_stamps[i], 1e-6) << i;
+  }
+  // An output that cannot be written is a clear error, before any work.
+  const fs::path log = dir_ / "loghealthbad";
+  EXPECT_EQ(1, WEXITSTATUS(sh(
+                   replay("--trajectory " + est.string() + " --health /nonexistent/dir/health.csv"),
+                   log)));
+  EXPECT_NE(slurp(log).find("/nonexistent/dir/health.csv"), std::string::npos) << slurp(log);
 }
 
 TEST_F(LiodReplayTool, BadConfigAndInputGiveClearErrors) {

@@ -53,30 +53,9 @@ nlohmann::json CalibrationSample::to_json(StampNs first_stamp_ns) const {
 
 std::expected<CalibrationLog, std::string> CalibrationLog::open(
     const std::filesystem::path& csv_path) {
-  if (csv_path.empty()) return CalibrationLog(nullptr, {});
-  std::FILE* f = std::fopen(csv_path.c_str(), "w");
-  if (f == nullptr) return std::unexpected(csv_path.string() + ": cannot open for writing");
-  if (std::fputs(kCsvHeader, f) < 0) {
-    (void)std::fclose(f);
-    return std::unexpected(csv_path.string() + ": write failed");
-  }
-  return CalibrationLog(f, csv_path);
-}
-
-CalibrationLog::CalibrationLog(std::FILE* f, std::filesystem::path path)
-    : csv_(f), path_(std::move(path)) {}
-
-CalibrationLog::CalibrationLog(CalibrationLog&& o) noexcept
-    : csv_(std::exchange(o.csv_, nullptr)),
-      path_(std::move(o.path_)),
-      write_failed_(o.write_failed_),
-      first_stamp_ns_(o.first_stamp_ns_),
-      have_last_(o.have_last_),
-      last_(o.last_),
-      per_second_(std::move(o.per_second_)) {}
-
-CalibrationLog::~CalibrationLog() {
-  if (csv_ != nullptr) (void)std::fclose(csv_);
+  auto csv = CsvOut::open(csv_path, kCsvHeader);
+  if (!csv) return std::unexpected(csv.error());
+  return CalibrationLog(std::move(*csv));
 }
 
 void CalibrationLog::add(const OdometryResult& r) {
@@ -90,21 +69,14 @@ void CalibrationLog::add(const OdometryResult& r) {
   if (per_second_.empty() || t_s >= static_cast<double>(per_second_.size())) {
     per_second_.push_back(s);
   }
-  if (csv_ == nullptr) return;
-  const int n = std::fprintf(csv_, "%.9f,%.9f,%.9f,%.6f,%.6f,%.6f,%.5f,%.5f,%.5f,%.6f,%.5f\n",
-                             to_seconds(s.stamp_ns), s.time_offset_s, s.time_offset_std_s,
-                             s.t_imu_lidar_m.x(), s.t_imu_lidar_m.y(), s.t_imu_lidar_m.z(),
-                             s.r_imu_lidar_deg.x(), s.r_imu_lidar_deg.y(), s.r_imu_lidar_deg.z(),
-                             s.t_std_m, s.r_std_deg);
-  if (n < 0) write_failed_ = true;
+  csv_.line("%.9f,%.9f,%.9f,%.6f,%.6f,%.6f,%.5f,%.5f,%.5f,%.6f,%.5f\n", to_seconds(s.stamp_ns),
+            s.time_offset_s, s.time_offset_std_s, s.t_imu_lidar_m.x(), s.t_imu_lidar_m.y(),
+            s.t_imu_lidar_m.z(), s.r_imu_lidar_deg.x(), s.r_imu_lidar_deg.y(),
+            s.r_imu_lidar_deg.z(), s.t_std_m, s.r_std_deg);
 }
 
 std::expected<void, std::string> CalibrationLog::close() {
-  if (csv_ == nullptr) return {};
-  const bool closed = std::fclose(csv_) == 0;
-  csv_ = nullptr;
-  if (write_failed_ || !closed) return std::unexpected(path_.string() + ": write failed");
-  return {};
+  return csv_.close();
 }
 
 nlohmann::json CalibrationLog::to_json(bool time_offset_est_en, bool extrinsic_est_en) const {

@@ -7,13 +7,14 @@
 /// streamed: constant memory) and one sample per second of input plus the final values to the
 /// stats JSON's "calibration" object (tools/FORMATS.md).
 
-#include <cstdio>
 #include <expected>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "liod-replay/csv_out.hpp"
 #include "liod/core/odometry.hpp"
 
 namespace liod::tools {
@@ -37,12 +38,6 @@ class CalibrationLog {
  public:
   /// `csv_path` empty: no CSV. Errors name the file.
   static std::expected<CalibrationLog, std::string> open(const std::filesystem::path& csv_path);
-  CalibrationLog(CalibrationLog&& o) noexcept;
-  CalibrationLog& operator=(CalibrationLog&&) = delete;
-  CalibrationLog(const CalibrationLog&) = delete;
-  CalibrationLog& operator=(const CalibrationLog&) = delete;
-  ~CalibrationLog();
-
   /// A scan with a pose (tracking, degenerate or map-initialised).
   void add(const OdometryResult& r);
   /// Closes the CSV; false (and the error) when a write failed.
@@ -52,11 +47,9 @@ class CalibrationLog {
   [[nodiscard]] nlohmann::json to_json(bool time_offset_est_en, bool extrinsic_est_en) const;
 
  private:
-  CalibrationLog(std::FILE* f, std::filesystem::path path);
+  explicit CalibrationLog(CsvOut csv) : csv_(std::move(csv)) {}
 
-  std::FILE* csv_ = nullptr;
-  std::filesystem::path path_;
-  bool write_failed_ = false;
+  CsvOut csv_;
   StampNs first_stamp_ns_ = 0;
   bool have_last_ = false;
   CalibrationSample last_;

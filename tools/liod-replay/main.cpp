@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "liod-replay/calibration_log.hpp"
+#include "liod-replay/health_log.hpp"
 #include "liod-replay/inputs.hpp"
 #include "liod-replay/replay_stats.hpp"
 #include "liod/config/config.hpp"
@@ -34,7 +35,7 @@ constexpr const char* kHelp =
 Usage: liod-replay --config FILE [--set-file FILE ...] [--set key.path=value ...] --input PATH
                    --trajectory OUT.tum
                    [--trajectory-frame imu|base] [--imu-input FILE] [--stats OUT.json]
-                   [--map OUT.pcd] [--calibration OUT.csv] [--quiet]
+                   [--map OUT.pcd] [--calibration OUT.csv] [--health OUT.csv] [--quiet]
 
   --config FILE      the YAML configuration (e.g. config/liod.yaml)
   --set K=V          override a key after the file (repeatable), e.g.
@@ -65,6 +66,10 @@ Usage: liod-replay --config FILE [--set-file FILE ...] [--set key.path=value ...
   --calibration FILE output: per scan the time offset mapping.time_offset (LiDAR minus IMU
                      clock) and the extrinsic T_imu_lidar of the state with their std, CSV
                      (tools/FORMATS.md): how the online estimates converge
+  --health FILE      output: per scan what /diagnostics reports of it, CSV (tools/FORMATS.md):
+                     status (tracking, degenerate, skipped and why), IMU mode (tight,
+                     lidar_only, imu_saturated), the weakest position direction and whether
+                     the update left it to the IMU, correspondences, residual, map size, time
   --map FILE         output: the final map's points (x y z in the estimator's world frame, the
                      frame of --trajectory's imu poses) as a PCD file, at the end of the input
   --quiet            print only the summary JSON line
@@ -86,10 +91,12 @@ liod::StampNs steady_now_ns() {
 class ReplaySink final : public liod::LiveOdometrySink {
  public:
   ReplaySink(liod::dataset::TumWriter& trajectory, liod::tools::ReplayStats& stats,
-             liod::tools::CalibrationLog& calibration, bool log_resets)
+             liod::tools::CalibrationLog& calibration, liod::tools::HealthLog& health,
+             bool log_resets)
       : trajectory_(trajectory),
         stats_(stats),
         calibration_(calibration),
+        health_(health),
         log_resets_(log_resets) {}
 
   /// --trajectory-frame base: the base's pose in odom (the daemon's odometry) instead.
@@ -103,6 +110,7 @@ class ReplaySink final : public liod::LiveOdometrySink {
   void on_scan(const liod::OdometryResult& r) override {
     stats_.add(r);
     calibration_.add(r);
+    health_.add(r);
     if (r.has_pose && r.health.status != liod::OdometryStatus::kSkipped) {
       liod::StampedPose p;
       p.stamp_ns = r.stamp_ns;
@@ -133,6 +141,7 @@ class ReplaySink final : public liod::LiveOdometrySink {
   liod::publish::BaseExtrinsic base_;
   liod::tools::ReplayStats& stats_;
   liod::tools::CalibrationLog& calibration_;
+  liod::tools::HealthLog& health_;
   bool log_resets_;
   std::size_t resets_ = 0;
 };
@@ -217,10 +226,34 @@ bool write_map(const std::string& path, const liod::Odometry& odometry) {
   return true;
 }
 
+/// The stats JSON (--stats), the summary (without --quiet) and the JSON line; the exit code.
+int report(const Cli& cli, const json& stats, const liod::tools::ReplayStats& series,
+           const liod::tools::ReplayStats::Run& outcome, bool quiet) {
+  if (cli.has("stats")) {
+    std::ofstream f(cli.str("stats", ""));
+    f << stats.dump(2) << '\n';
+    if (!f) {
+      std::fprintf(stderr, "liod-replay: %s: write failed\n", cli.str("stats", "").c_str());
+      return 1;
+    }
+  }
+  if (!quiet) print_summary(stats, series, outcome);
+  json line = {{"scans", outcome.scans_in_input},
+               {"updated", series.updated()},
+               {"poses", outcome.poses_written},
+               {"scan_ms_mean", stats["scan_time_ms"].value("mean", 0.0)},
+               {"scan_ms_p99", stats["scan_time_ms"].value("p99", 0.0)},
+               {"map_points", outcome.map_points_final},
+               {"peak_rss_mb", outcome.peak_rss_mb},
+               {"wall_s", outcome.wall_s}};
+  std::printf("%s\n", line.dump().c_str());
+  return outcome.poses_written == 0 ? 1 : 0;
+}
+
 int run(int argc, char** argv) {
   const Cli cli(argc, argv,
                 {"config", "set", "set-file", "input", "trajectory", "trajectory-frame", "stats",
-                 "imu-input", "map", "calibration"},
+                 "imu-input", "map", "calibration", "health"},
                 {"help", "quiet"});
   if (cli.flag("help")) {
     std::fputs(kHelp, stdout);
@@ -286,7 +319,12 @@ int run(int argc, char** argv) {
     std::fprintf(stderr, "liod-replay: %s\n", calibration.error().c_str());
     return 1;
   }
-  ReplaySink sink(*writer, series, *calibration, !quiet);
+  auto health = liod::tools::HealthLog::open(cli.str("health", ""));
+  if (!health) {
+    std::fprintf(stderr, "liod-replay: %s\n", health.error().c_str());
+    return 1;
+  }
+  ReplaySink sink(*writer, series, *calibration, *health, !quiet);
   if (base_frame) {
     sink.write_base(live.odometry(),
                     liod::publish::base_extrinsic(
@@ -301,9 +339,11 @@ int run(int argc, char** argv) {
     std::fprintf(stderr, "liod-replay: %s\n", w.error().c_str());
     return 1;
   }
-  if (auto w = calibration->close(); !w) {
-    std::fprintf(stderr, "liod-replay: %s\n", w.error().c_str());
-    return 1;
+  for (auto w : {calibration->close(), health->close()}) {
+    if (!w) {
+      std::fprintf(stderr, "liod-replay: %s\n", w.error().c_str());
+      return 1;
+    }
   }
   outcome.peak_rss_mb = liod::tools::peak_rss_mb();
   outcome.input = input.string();
@@ -314,25 +354,7 @@ int run(int argc, char** argv) {
   json stats = series.to_json(outcome, live);
   stats["calibration"] =
       calibration->to_json(oc.extrinsic.time_offset_est_en, oc.extrinsic.extrinsic_est_en);
-  if (cli.has("stats")) {
-    std::ofstream f(cli.str("stats", ""));
-    f << stats.dump(2) << '\n';
-    if (!f) {
-      std::fprintf(stderr, "liod-replay: %s: write failed\n", cli.str("stats", "").c_str());
-      return 1;
-    }
-  }
-  if (!quiet) print_summary(stats, series, outcome);
-  json line = {{"scans", outcome.scans_in_input},
-               {"updated", series.updated()},
-               {"poses", outcome.poses_written},
-               {"scan_ms_mean", stats["scan_time_ms"].value("mean", 0.0)},
-               {"scan_ms_p99", stats["scan_time_ms"].value("p99", 0.0)},
-               {"map_points", outcome.map_points_final},
-               {"peak_rss_mb", outcome.peak_rss_mb},
-               {"wall_s", outcome.wall_s}};
-  std::printf("%s\n", line.dump().c_str());
-  return outcome.poses_written == 0 ? 1 : 0;
+  return report(cli, stats, series, outcome, quiet);
 }
 
 }  // namespace
