@@ -179,3 +179,9 @@ liod_add_test(test_time_offset SOURCES test_time_offset.cpp
 target_compile_definitions(test_time_offset PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
                            LIOD_REPLAY_BIN="$<TARGET_FILE:liod-replay>")
 add_dependencies(test_time_offset liod-sim liod-replay)
+
+# tools/messy-world (the README's messy-world table): its counter and one whole row.
+liod_add_test(test_messy_world SOURCES test_messy_world.cpp
+              DEPS nlohmann_json::nlohmann_json LABELS integration core TIMEOUT 300)
+target_compile_definitions(test_messy_world PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>")
+add_dependencies(test_messy_world liod-sim liod-replay liod-eval)
