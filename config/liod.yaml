@@ -265,6 +265,42 @@ update:
   # allowed: 0 <= value <= 100 [m]
   robust_scale: 0.1
 
+  # Zero-velocity updates: a tightly coupled sweep whose IMU says at rest (the zero_velocity_*
+  # limits below) while the filter's speed is below zero_velocity_speed_max is taken as a
+  # measurement v = 0, so that a stop pins the velocity and the accelerometer bias where the LiDAR
+  # leaves a direction weak (tunnels, corridors).
+  # unit: - | default: true
+  # allowed: true or false
+  zero_velocity: true
+
+  # At rest: the sweep's mean bias-corrected angular rate is below this.
+  # unit: rad/s | default: 0.02
+  # allowed: 0 < value <= 1 [rad/s]
+  zero_velocity_gyro_max: 0.02
+
+  # At rest: every accelerometer axis' standard deviation over the sweep is below this (vibration
+  # of a running engine counts as motion above it).
+  # unit: m/s^2 | default: 0.1
+  # allowed: 0 < value <= 10 [m/s^2]
+  zero_velocity_accel_std: 0.1
+
+  # At rest: the sweep's mean gravity-compensated acceleration (with the filter's attitude, bias
+  # and gravity) is below this.
+  # unit: m/s^2 | default: 0.15
+  # allowed: 0 < value <= 10 [m/s^2]
+  zero_velocity_accel_max: 0.15
+
+  # At rest: the filter's speed after the LiDAR update is below this (an IMU cannot tell smooth
+  # cruising from rest; the filter's velocity can).
+  # unit: m/s | default: 0.2
+  # allowed: 0 < value <= 10 [m/s]
+  zero_velocity_speed_max: 0.2
+
+  # Standard deviation of the zero-velocity measurement, per axis.
+  # unit: m/s | default: 0.01
+  # allowed: 0 < value <= 10 [m/s]
+  zero_velocity_std: 0.01
+
   # Threads evaluating residuals (1 = single core).
   # unit: - | default: 1
   # allowed: an integer 1 <= value <= 256
@@ -672,6 +708,14 @@ runtime:
   # unit: s | default: 0.2
   # allowed: 0 < value <= 10 [s]
   imu_timeout: 0.2
+
+  # Lost: when every scan over this much sensor time is skipped because too few of its points
+  # match a plane of the map (the estimate left the map), the estimator re-initialises (a new
+  # odometry frame; counted as lost and named on /diagnostics) instead of skipping scans for ever.
+  # 0: never.
+  # unit: s | default: 1
+  # allowed: 0 <= value <= 600 [s]
+  lost_timeout: 1
 
   # A LiDAR gap (sensor time between consecutive sweeps) up to this long is bridged by IMU
   # propagation; a longer one re-initialises the estimator.

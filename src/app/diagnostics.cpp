@@ -124,12 +124,14 @@ publish::DiagnosticEntry estimator(const PipelineSnapshot& s, const DiagnosticsC
                 {"lidar_gaps_bridged", n(s.lidar_gaps_bridged)},
                 {"mode", to_string(mode)},
                 {"imu_fallbacks", n(s.imu_fallbacks)},
+                {"lost", n(s.lost)},
                 {"imu_returns", n(s.imu_returns)},
                 {"scans_lidar_only", n(s.scans_lidar_only)},
                 {"degenerate_scans",
                  n(s.status_counts[static_cast<std::size_t>(OdometryStatus::kDegenerate)])},
                 {"map_points_carved", n(s.map_points_carved)},
-                {"points_not_inserted", n(s.points_not_inserted)}};
+                {"points_not_inserted", n(s.points_not_inserted)},
+                {"scans_zero_velocity", n(s.scans_zero_velocity)}};
   for (std::size_t i = 0; i < s.imu_mode_ns.size(); ++i) {
     est.values.emplace_back(std::string("time_") + to_string(static_cast<ImuMode>(i)) + "_s",
                             seconds_text(s.imu_mode_ns[i]));
@@ -150,6 +152,7 @@ publish::DiagnosticEntry estimator(const PipelineSnapshot& s, const DiagnosticsC
     est.values.emplace_back("degenerate", flag(static_cast<OdometryStatus>(c.last->status) ==
                                                OdometryStatus::kDegenerate));
     est.values.emplace_back("weak_axes_left_to_imu", std::to_string(c.last->remapped_pos_dims));
+    est.values.emplace_back("at_rest", flag(c.last->zero_velocity));
     est.values.emplace_back("correspondences", std::to_string(c.last->valid_correspondences));
     est.values.emplace_back("scan_time_ms", std::to_string(c.last->total_ms));
     calibration_values(*c.last, c, est.values);

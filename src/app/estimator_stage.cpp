@@ -106,6 +106,7 @@ void EstimatorStage::mirror_counters() {
     e.imu_mode_ns[i].store(c.imu_mode_ns[i], kRelaxed);
   }
   e.imu_fallbacks.store(c.imu_fallbacks, kRelaxed);
+  e.lost.store(c.lost, kRelaxed);
   e.imu_returns.store(c.imu_returns, kRelaxed);
   e.sync_lidar_only.store(c.sync.scans_lidar_only, kRelaxed);
   // Last: the publisher reads it (acquire) before the reason.
@@ -116,6 +117,7 @@ void EstimatorStage::Sink::on_scan(const OdometryResult& result) {
   EstimatorCounters& e = self->links_.counters;
   e.map_points_carved.fetch_add(result.health.map_points_carved, std::memory_order_relaxed);
   e.points_not_inserted.fetch_add(result.health.points_not_inserted, std::memory_order_relaxed);
+  if (result.health.zero_velocity) e.scans_zero_velocity.fetch_add(1, std::memory_order_relaxed);
   self->mirror_counters();
   self->links_.counters.last_progress_ns.store(steady_ns(), std::memory_order_relaxed);
   self->links_.counters.initialized.store(self->live_.odometry().initialized(),
@@ -158,6 +160,7 @@ void EstimatorStage::push_pose(const OdometryResult& r, StampNs received_ns) {
   o.min_info_rot = r.health.min_info_rot;
   o.weak_pos_dir = r.health.weak_pos_dir;
   o.remapped_pos_dims = r.health.remapped_pos_dims;
+  o.zero_velocity = r.health.zero_velocity;
   o.map_points = r.health.map_points;
   o.valid_correspondences = r.health.valid_correspondences;
   o.total_ms = r.timing.total_ms;

@@ -62,6 +62,7 @@ struct PipelineSnapshot {
   std::uint64_t scans_processed = 0;
   std::uint64_t map_points_carved = 0;    ///< deleted from the map by free-space carving
   std::uint64_t points_not_inserted = 0;  ///< scan points kept out of the map (off its planes)
+  std::uint64_t scans_zero_velocity = 0;  ///< scans taken as at rest (update.zero_velocity)
   std::uint64_t odometry_published = 0;
   std::uint64_t imu_rate_published = 0;
   std::uint64_t resets = 0;
@@ -107,6 +108,7 @@ struct PipelineSnapshot {
   int imu_mode = 0;
   std::array<StampNs, kImuModes> imu_mode_ns{};
   std::uint64_t imu_fallbacks = 0;
+  std::uint64_t lost = 0;  ///< re-initialisations after runtime.lost_timeout without a map match
   std::uint64_t imu_returns = 0;
   std::uint64_t scans_lidar_only = 0;
   int status = 0;            ///< OdometryStatus of the last processed scan

@@ -49,6 +49,7 @@ PipelineSnapshot read_counters(const LidarThreadCounters& lidar, const ImuThread
   s.scans_processed = get(estimator.scans_processed);
   s.map_points_carved = get(estimator.map_points_carved);
   s.points_not_inserted = get(estimator.points_not_inserted);
+  s.scans_zero_velocity = get(estimator.scans_zero_velocity);
   for (std::size_t i = 0; i < s.status_counts.size(); ++i) {
     s.status_counts[i] = get(estimator.status_counts[i]);
   }
@@ -68,6 +69,7 @@ PipelineSnapshot read_counters(const LidarThreadCounters& lidar, const ImuThread
   for (std::size_t i = 0; i < s.imu_mode_ns.size(); ++i)
     s.imu_mode_ns[i] = get(estimator.imu_mode_ns[i]);
   s.imu_fallbacks = get(estimator.imu_fallbacks);
+  s.lost = get(estimator.lost);
   s.imu_returns = get(estimator.imu_returns);
   s.scans_lidar_only = get(estimator.sync_lidar_only);
   s.initialized = get(estimator.initialized);

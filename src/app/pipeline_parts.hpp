@@ -72,6 +72,7 @@ struct Output {
   double min_info_rot = 0.0;
   Eigen::Vector3d weak_pos_dir = Eigen::Vector3d::UnitX();  ///< world frame (OdometryHealth)
   int remapped_pos_dims = 0;
+  bool zero_velocity = false;  ///< the scan was taken as at rest (OdometryHealth)
   std::size_t map_points = 0;
   int valid_correspondences = 0;
   double total_ms = 0.0;
@@ -117,6 +118,8 @@ struct EstimatorCounters {
   /// map (mapping.carve_misses, mapping.insert_max_residual).
   std::atomic<std::uint64_t> map_points_carved{0};
   std::atomic<std::uint64_t> points_not_inserted{0};
+  /// Scans taken as at rest (update.zero_velocity).
+  std::atomic<std::uint64_t> scans_zero_velocity{0};
   std::array<std::atomic<std::uint64_t>, 5> status_counts{};
   std::atomic<const char*> last_skip_reason{""};
   std::atomic<int> status{0};
@@ -135,6 +138,7 @@ struct EstimatorCounters {
   std::atomic<int> imu_mode{0};  ///< ImuMode of the last processed scan
   std::array<std::atomic<StampNs>, kImuModes> imu_mode_ns{};
   std::atomic<std::uint64_t> imu_fallbacks{0};
+  std::atomic<std::uint64_t> lost{0};
   std::atomic<std::uint64_t> imu_returns{0};
   std::atomic<std::uint64_t> sync_lidar_only{0};
   std::atomic<std::uint64_t> resets{0};           ///< release: the reason is set before it

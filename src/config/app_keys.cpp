@@ -507,6 +507,16 @@ void register_app_keys(ConfigRegistry& registry) {
        .upper = le(10.0)},
       [](auto& c) -> auto& { return c.runtime.imu_timeout; });
   add(
+      {.path = "runtime.lost_timeout",
+       .unit = "s",
+       .description = "Lost: when every scan over this much sensor time is skipped because too "
+                      "few of its points match a plane of the map (the estimate left the map), "
+                      "the estimator re-initialises (a new odometry frame; counted as lost and "
+                      "named on /diagnostics) instead of skipping scans for ever. 0: never.",
+       .lower = ge(0.0),
+       .upper = le(600.0)},
+      [](auto& c) -> auto& { return c.runtime.lost_timeout; });
+  add(
       {.path = "runtime.lidar_gap",
        .unit = "s",
        .description = "A LiDAR gap (sensor time between consecutive sweeps) up to this long is "

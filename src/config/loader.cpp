@@ -473,6 +473,7 @@ LiveOdometryConfig live_odometry_config(const LiodConfig& config) {
   lc.lidar_gap_ns = from_seconds(config.runtime.lidar_gap);
   lc.imu_fallback = config.runtime.imu_fallback;
   lc.imu_timeout_ns = from_seconds(config.runtime.imu_timeout);
+  lc.lost_timeout_ns = from_seconds(config.runtime.lost_timeout);
   return lc;
 }
 

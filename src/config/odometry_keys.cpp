@@ -332,6 +332,52 @@ void register_odometry_keys(ConfigRegistry& registry) {
        .upper = le(100.0)},
       [](auto& c) -> auto& { return c.odometry.update.robust_scale; });
   add(
+      {.path = "update.zero_velocity",
+       .description = "Zero-velocity updates: a tightly coupled sweep whose IMU says at rest "
+                      "(the zero_velocity_* limits below) while the filter's speed is below "
+                      "zero_velocity_speed_max is taken as a measurement v = 0, so that a stop "
+                      "pins the velocity and the accelerometer bias where the LiDAR leaves a "
+                      "direction weak (tunnels, corridors)."},
+      [](auto& c) -> auto& { return c.odometry.update.zero_velocity; });
+  add(
+      {.path = "update.zero_velocity_gyro_max",
+       .unit = "rad/s",
+       .description = "At rest: the sweep's mean bias-corrected angular rate is below this.",
+       .lower = gt(0.0),
+       .upper = le(1.0)},
+      [](auto& c) -> auto& { return c.odometry.update.zero_velocity_gyro_max; });
+  add(
+      {.path = "update.zero_velocity_accel_std",
+       .unit = "m/s^2",
+       .description = "At rest: every accelerometer axis' standard deviation over the sweep is "
+                      "below this (vibration of a running engine counts as motion above it).",
+       .lower = gt(0.0),
+       .upper = le(10.0)},
+      [](auto& c) -> auto& { return c.odometry.update.zero_velocity_accel_std; });
+  add(
+      {.path = "update.zero_velocity_accel_max",
+       .unit = "m/s^2",
+       .description = "At rest: the sweep's mean gravity-compensated acceleration (with the "
+                      "filter's attitude, bias and gravity) is below this.",
+       .lower = gt(0.0),
+       .upper = le(10.0)},
+      [](auto& c) -> auto& { return c.odometry.update.zero_velocity_accel_max; });
+  add(
+      {.path = "update.zero_velocity_speed_max",
+       .unit = "m/s",
+       .description = "At rest: the filter's speed after the LiDAR update is below this (an IMU "
+                      "cannot tell smooth cruising from rest; the filter's velocity can).",
+       .lower = gt(0.0),
+       .upper = le(10.0)},
+      [](auto& c) -> auto& { return c.odometry.update.zero_velocity_speed_max; });
+  add(
+      {.path = "update.zero_velocity_std",
+       .unit = "m/s",
+       .description = "Standard deviation of the zero-velocity measurement, per axis.",
+       .lower = gt(0.0),
+       .upper = le(10.0)},
+      [](auto& c) -> auto& { return c.odometry.update.zero_velocity_std; });
+  add(
       {.path = "update.num_threads",
        .description = "Threads evaluating residuals (1 = single core).",
        .lower = ge(1),

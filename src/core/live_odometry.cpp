@@ -112,6 +112,7 @@ void LiveOdometry::reinitialise(const char* what, StampNs amount_ns, LiveOdometr
   imu_arrival_.reset();
   bridge_end_ns_ = kNoBridge;
   last_processed_end_ns_ = 0;
+  lost_since_ns_ = 0;
   counters_.imu_mode = ImuMode::kTight;
   ++counters_.resets;
   update_sync_counters();
@@ -241,6 +242,25 @@ void LiveOdometry::process(const ScanBundle& bundle, LiveOdometrySink& sink) {
   if (r.health.status == OdometryStatus::kSkipped)
     counters_.last_skip_reason = r.health.skip_reason;
   sink.on_scan(r);
+  check_lost(bundle, r, sink);
+}
+
+/// Scans that keep failing to match the map (the estimate left it: diverged, or the map is of
+/// another place) are skipped one by one; past lost_timeout_ns of them the estimator starts
+/// again, a new odometry frame, rather than skipping for ever.
+void LiveOdometry::check_lost(const ScanBundle& bundle, const OdometryResult& r,
+                              LiveOdometrySink& sink) {
+  if (!r.health.no_map_match) {
+    if (r.health.status != OdometryStatus::kSkipped) lost_since_ns_ = 0;
+    return;
+  }
+  if (lost_since_ns_ == 0) lost_since_ns_ = bundle.scan.start_ns;
+  const StampNs lost_ns = bundle.scan.end_ns - lost_since_ns_;
+  if (config_.lost_timeout_ns <= 0 || lost_ns <= config_.lost_timeout_ns) return;
+  ++counters_.lost;
+  lost_since_ns_ = 0;
+  reinitialise("lost: no scan matched the map for ", lost_ns, sink, "runtime.lost_timeout",
+               config_.lost_timeout_ns);
 }
 
 }  // namespace liod

@@ -17,6 +17,7 @@
 #include "liod/core/point_filter.hpp"
 #include "liod/core/point_to_plane.hpp"
 #include "liod/core/time_offset_estimator.hpp"
+#include "liod/core/zero_velocity.hpp"
 
 namespace liod {
 namespace {
@@ -232,6 +233,7 @@ struct Odometry::Impl {
       }
     }
     if (const char* why = update_against_map(r, t, have_hints); why != nullptr) return skip(why);
+    zero_velocity_if_at_rest(bundle, r);
     remember_rate(r.health.imu_mode, start);
     state_registered = true;  // updated, or the map's first scan (the map's frame)
     // The offset is learnt from the gyro's rotation against the scan match's: with every IMU
@@ -511,6 +513,7 @@ struct Odometry::Impl {
     r.timing.update_ms = ms(t.downsampled, t.updated);
     if (u.valid_correspondences < kMinCorrespondences) {
       r.timing.propagate_ms = ms(t.start, t.propagated);
+      r.health.no_map_match = true;
       return "too few valid correspondences with the map";
     }
     x = x_try;
@@ -520,6 +523,20 @@ struct Odometry::Impl {
                           ? OdometryStatus::kDegenerate
                           : OdometryStatus::kTracking;
     return nullptr;
+  }
+
+  /// 5b. A tightly coupled, updated sweep whose IMU says "at rest" while the filter is slow: the
+  /// measurement v = 0 (zero_velocity.hpp).
+  void zero_velocity_if_at_rest(const ScanBundle& bundle, OdometryResult& r) {
+    const UpdateConfig& c = config.update;
+    if (!c.zero_velocity || r.health.imu_mode != ImuMode::kTight) return;
+    if (r.health.status != OdometryStatus::kTracking &&
+        r.health.status != OdometryStatus::kDegenerate) {
+      return;
+    }
+    if (x.v_world.norm() >= c.zero_velocity_speed_max || !imu_stationary(bundle.imu, x, c)) return;
+    zero_velocity_update(x, P, c.zero_velocity_std);
+    r.health.zero_velocity = true;
   }
 
   /// 7. The scan into the map, the local map kept bounded, then free-space carving. (Deterministic

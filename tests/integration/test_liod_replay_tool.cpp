@@ -268,18 +268,21 @@ TEST_F(LiodReplayTool, HealthCsvHasEveryScanAsTheStatsCountThem) {
     return cells;
   };
   const std::vector<std::string> header = split(line);
-  ASSERT_EQ(header.size(), 21U) << line;
+  ASSERT_EQ(header.size(), 22U) << line;
+  EXPECT_EQ(header[21], "zero_velocity");
   EXPECT_EQ(header[1], "status");
   EXPECT_EQ(header[3], "imu_mode");
   std::map<std::string, std::size_t> statuses;
   std::vector<double> pose_stamps;
   std::size_t rows = 0;
+  std::size_t zero_velocity = 0;
   while (std::getline(in, line)) {
     const std::vector<std::string> c = split(line);
     ASSERT_EQ(c.size(), header.size()) << line;
     ++rows;
     ++statuses[c[1]];
     EXPECT_EQ(c[3], "tight") << line;  // this recording's IMU never stops
+    zero_velocity += c[21] == "1";
     const double wx = std::stod(c[10]);
     const double wy = std::stod(c[11]);
     const double wz = std::stod(c[12]);
@@ -301,6 +304,9 @@ TEST_F(LiodReplayTool, HealthCsvHasEveryScanAsTheStatsCountThem) {
   }
   EXPECT_EQ(rows, counted);
   EXPECT_GT(statuses["tracking"], 40U);
+  // The recording starts with 2 s at rest, about 1 s of it after initialisation.
+  EXPECT_EQ(zero_velocity, s["scans_zero_velocity"].get<std::size_t>());
+  EXPECT_GE(zero_velocity, 5U);
   const auto e = liod::dataset::read_tum(est);
   ASSERT_TRUE(e.has_value());
   ASSERT_EQ(e->size(), pose_stamps.size());

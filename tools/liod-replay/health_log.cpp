@@ -12,7 +12,7 @@ constexpr const char* kHeader =
     "stamp_s,status,skip_reason,imu_mode,saturated_samples,iterations,converged,"
     "correspondences,residual_rms_m,min_info_pos,weak_pos_x,weak_pos_y,weak_pos_z,"
     "weak_axes_left_to_imu,min_info_rot,points_in,points_used,map_points,points_not_inserted,"
-    "map_points_carved,scan_ms\n";
+    "map_points_carved,scan_ms,zero_velocity\n";
 
 }  // namespace
 
@@ -34,12 +34,13 @@ void HealthLog::add(const OdometryResult& r) {
   weak.cwiseAbs().maxCoeff(&largest);
   if (weak(largest) < 0.0) weak = -weak;
   csv_.line(
-      "%.9f,%s,\"%s\",%s,%d,%d,%d,%d,%.6f,%.6g,%.4f,%.4f,%.4f,%d,%.6g,%zu,%zu,%zu,%zu,%zu,%.3f\n",
+      "%.9f,%s,\"%s\",%s,%d,%d,%d,%d,%.6f,%.6g,%.4f,%.4f,%.4f,%d,%.6g,%zu,%zu,%zu,%zu,%zu,%.3f,%"
+      "d\n",
       to_seconds(r.stamp_ns), to_string(h.status), h.skip_reason, to_string(h.imu_mode),
       h.saturated_samples, h.iterations, h.converged ? 1 : 0, h.valid_correspondences,
       h.residual_rms_m, h.min_info_pos, weak.x(), weak.y(), weak.z(), h.remapped_pos_dims,
       h.min_info_rot, h.points_in, h.points_downsampled, h.map_points, h.points_not_inserted,
-      h.map_points_carved, r.timing.total_ms);
+      h.map_points_carved, r.timing.total_ms, h.zero_velocity ? 1 : 0);
 }
 
 }  // namespace liod::tools

@@ -58,6 +58,7 @@ void ReplayStats::add(const OdometryResult& r) {
   ++n_updates_;
   carved_ += r.health.map_points_carved;
   not_inserted_ += r.health.points_not_inserted;
+  if (r.health.zero_velocity) ++zero_velocity_;
   if (r.health.remapped_pos_dims > 0) ++remapped_;
   if (r.health.status == OdometryStatus::kDegenerate) {
     ++degenerate_;
@@ -84,6 +85,7 @@ json ReplayStats::to_json(const Run& run, const LiveOdometry& live) const {
                          {"scans_left_to_imu", remapped_}};
   stats["map_points_carved"] = carved_;
   stats["points_not_inserted"] = not_inserted_;
+  stats["scans_zero_velocity"] = zero_velocity_;
   stats["poses_written"] = run.poses_written;
   stats["scan_time_ms"] = percentiles(t_total_);
   json stages;
@@ -128,6 +130,7 @@ json ReplayStats::to_json(const Run& run, const LiveOdometry& live) const {
                    {"scans_given_up_queue", c.scans_dropped_waiting},
                    {"mode", to_string(lc.imu_mode)},
                    {"imu_fallbacks", lc.imu_fallbacks},
+                   {"lost", lc.lost},
                    {"imu_returns", lc.imu_returns},
                    {"scans_lidar_only", c.scans_lidar_only}};
   for (std::size_t i = 0; i < lc.imu_mode_ns.size(); ++i) {

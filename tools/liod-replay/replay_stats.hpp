@@ -71,6 +71,7 @@ class ReplayStats {
   std::size_t remapped_ = 0;  ///< scans with an axis left to the IMU
   Eigen::Vector3d degenerate_axis_ = Eigen::Vector3d::Zero();  ///< sum of |weak_pos_dir|
   std::size_t carved_ = 0;
+  std::size_t zero_velocity_ = 0;  ///< scans taken as at rest (update.zero_velocity)
   std::size_t not_inserted_ = 0;
   double sum_iter_ = 0.0;
   double sum_corr_ = 0.0;

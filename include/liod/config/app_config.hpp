@@ -174,6 +174,9 @@ struct RuntimeConfig {
   /// With imu_fallback: a sweep the IMU has not reached once the LiDAR is this much further goes
   /// on LiDAR-only [s]. Default: LiveOdometryConfig's.
   double imu_timeout = to_seconds(LiveOdometryConfig{}.imu_timeout_ns);
+  /// Re-initialise after this long of scans that match no map plane [s]; 0: never. Default:
+  /// LiveOdometryConfig's.
+  double lost_timeout = to_seconds(LiveOdometryConfig{}.lost_timeout_ns);
 };
 
 }  // namespace liod::config

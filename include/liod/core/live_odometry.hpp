@@ -66,6 +66,10 @@ struct LiveOdometryConfig {
   /// (sensor time) goes on LiDAR-only, and a longer step between IMU samples starts the IMU
   /// stream afresh (runtime.imu_timeout) [ns].
   StampNs imu_timeout_ns = 200'000'000;
+  /// Lost: when every scan over this much sensor time is skipped for too few correspondences
+  /// with the map (OdometryHealth::no_map_match), the estimator re-initialises instead of
+  /// skipping for ever (runtime.lost_timeout) [ns]; 0: never.
+  StampNs lost_timeout_ns = kNsPerSecond;
 };
 
 /// Decoded IMU readings beyond these are corrupt data, not measurements: twice the range of the
@@ -133,6 +137,7 @@ struct LiveCounters {
   std::uint64_t imu_returns = 0;      ///< switches from LiDAR-only back to IMU use
   std::uint64_t imu_restarts = 0;     ///< IMU streams started afresh after an outage
   std::uint64_t imu_implausible = 0;  ///< samples dropped here as no measurement (plausible_imu)
+  std::uint64_t lost = 0;  ///< re-initialisations after lost_timeout_ns without a map match
 };
 
 /// Receives LiveOdometry's outputs, on the caller's thread, during its calls.
@@ -192,6 +197,7 @@ class LiveOdometry {
                     const char* limit_key = nullptr, StampNs limit_ns = 0);
   void process(const ScanBundle& bundle, LiveOdometrySink& sink);
   void count_imu_mode(const OdometryResult& r);
+  void check_lost(const ScanBundle& bundle, const OdometryResult& r, LiveOdometrySink& sink);
   void update_sync_counters();
 
   /// Scans whose receive time is remembered until their update is done.
@@ -207,7 +213,8 @@ class LiveOdometry {
   StampNs last_scan_end_ns_ = 0;
   ImuSample imu_reference_;  // the last sample, for the continuity check
   bool have_imu_reference_ = false;
-  StampNs bridge_end_ns_ = kNoBridge;   // end of the bridging sweep in the synchronizer
+  StampNs bridge_end_ns_ = kNoBridge;  // end of the bridging sweep in the synchronizer
+  StampNs lost_since_ns_ = 0;  // start of the first of consecutive no_map_match scans, 0: none
   StampNs last_processed_end_ns_ = 0;   // of the last processed scan, for the time per mode
   ArrivalOffsetTracker lidar_arrival_;  // sweep end vs. its arrival
   ArrivalOffsetTracker imu_arrival_;    // sample stamp vs. its arrival

@@ -87,6 +87,11 @@ struct OdometryHealth {
   /// Position directions the update left to the IMU (solution remapping, iekf.hpp); when 1,
   /// that direction is weak_pos_dir.
   int remapped_pos_dims = 0;
+  /// The sweep was taken as at rest and the velocity updated to zero (zero_velocity.hpp).
+  bool zero_velocity = false;
+  /// Skipped because too few scan points matched a plane of the map: the estimate has lost the
+  /// map (LiveOdometryConfig::lost_timeout_ns re-initialises when it lasts).
+  bool no_map_match = false;
   std::size_t points_in = 0;           ///< points in the sweep
   std::size_t points_filtered = 0;     ///< after range filter and decimation
   std::size_t points_downsampled = 0;  ///< used by the update

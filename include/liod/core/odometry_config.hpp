@@ -117,6 +117,15 @@ struct UpdateConfig {
   /// off the map's planes (a moving car, a ghost left in the map) pull the pose less the farther
   /// off they are, on top of the hard residual_range_factor gate [m]. 0: unweighted.
   double robust_scale = 0.1;
+  /// Zero-velocity updates (zero_velocity.hpp): a tightly coupled sweep whose IMU says "at rest"
+  /// while the filter's speed is below zero_velocity_speed_max is a measurement v = 0 with
+  /// zero_velocity_std per axis.
+  bool zero_velocity = true;
+  double zero_velocity_gyro_max = 0.02;   ///< mean bias-corrected |angular rate| [rad/s]
+  double zero_velocity_accel_std = 0.1;   ///< std of each accelerometer axis [m/s^2]
+  double zero_velocity_accel_max = 0.15;  ///< |mean gravity-compensated acceleration| [m/s^2]
+  double zero_velocity_speed_max = 0.2;   ///< the filter's speed after the LiDAR update [m/s]
+  double zero_velocity_std = 0.01;        ///< the measurement's noise [m/s]
   /// Residual evaluation chunks, run in parallel on the Odometry's executor (one thread each
   /// with runtime::ThreadExecutor::for_estimator; 1 = single core).
   int num_threads = 1;

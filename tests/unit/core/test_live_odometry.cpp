@@ -139,7 +139,9 @@ OdometryConfig odometry_config() {
 }
 
 /// Feeds the sequence's records, edited by `edit` (false: the record is lost), to a LiveOdometry.
-Outcome run(const std::function<bool(Record&)>& edit, const LiveOdometryConfig& config = {}) {
+/// `edit_points` may change a sweep's points (e.g. move them away from everything mapped).
+Outcome run(const std::function<bool(Record&)>& edit, const LiveOdometryConfig& config = {},
+            const std::function<void(const Record&, LidarScan&)>& edit_points = {}) {
   const Sequence& seq = sequence();
   auto odo = Odometry::create(odometry_config());
   EXPECT_TRUE(odo.has_value()) << odo.error();
@@ -160,6 +162,7 @@ Outcome run(const std::function<bool(Record&)>& edit, const LiveOdometryConfig& 
     scan.start_ns = sweep.start_ns + r.shift_ns;
     scan.end_ns = sweep.end_ns + r.shift_ns;
     scan.points.assign(sweep.points.begin(), sweep.points.end());
+    if (edit_points) edit_points(r, scan);
     received_by_end.push_back(scan.end_ns);
     received_by_end.push_back(r.received_ns);
     live.push_scan(scan, r.received_ns, sink);
@@ -255,6 +258,38 @@ TEST(LiveOdometry, LidarOutageLongerThanTheLimitReinitialises) {
   EXPECT_NEAR(amount_s(o.resets[0], "LiDAR gap of "), 4.0, 0.15) << o.resets[0];
   EXPECT_NE(o.resets[0].find(" s (runtime.lidar_gap 3.00 s)"), std::string::npos) << o.resets[0];
   EXPECT_EQ(o.rare_depth, 0);
+}
+
+/// Sweeps of [kFaultAtNs, kFaultAtNs + 1.5 s) whose points lie 60 m above anything mapped: the
+/// estimate has lost the map.
+void lose_the_map(const Record& r, LidarScan& scan) {
+  if (!in_window(r, kFaultAtNs, kFaultAtNs + 3 * kS / 2)) return;
+  for (LidarPoint& p : scan.points) p.z += 60.0F;
+}
+
+TEST(LiveOdometry, LostMapReinitialisesAfterTheTimeoutAndTracksAgain) {
+  const Outcome o = run([](Record&) { return true; }, {}, lose_the_map);
+  ASSERT_EQ(o.resets.size(), 1U);
+  EXPECT_EQ(o.counters.resets, 1U);
+  EXPECT_EQ(o.counters.lost, 1U);
+  // Skipped from the first moved sweep until just over the 1 s default.
+  EXPECT_NEAR(amount_s(o.resets[0], "lost: no scan matched the map for "), 1.05, 0.11)
+      << o.resets[0];
+  EXPECT_NE(o.resets[0].find("(runtime.lost_timeout 1.00 s)"), std::string::npos) << o.resets[0];
+  EXPECT_GE(o.counters.status_counts[static_cast<std::size_t>(OdometryStatus::kSkipped)], 9U);
+  EXPECT_TRUE(o.tracking_at_end());
+  EXPECT_EQ(o.rare_depth, 0);
+}
+
+TEST(LiveOdometry, LostMapWithoutTimeoutSkipsAndNeverResets) {
+  LiveOdometryConfig c;
+  c.lost_timeout_ns = 0;
+  const Outcome o = run([](Record&) { return true; }, c, lose_the_map);
+  EXPECT_EQ(o.counters.resets, 0U);
+  EXPECT_EQ(o.counters.lost, 0U);
+  // The 15 moved sweeps are skipped; the estimate matched the map again afterwards.
+  EXPECT_GE(o.counters.status_counts[static_cast<std::size_t>(OdometryStatus::kSkipped)], 14U);
+  EXPECT_TRUE(o.tracking_at_end());
 }
 
 TEST(LiveOdometry, ImuOutageWithoutFallbackReinitialisesOnce) {
