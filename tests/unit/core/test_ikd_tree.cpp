@@ -15,6 +15,7 @@
 #include "liod/core/ikd_tree.hpp"
 #include "liod/runtime/thread_executor.hpp"
 #include "liod/types/executor.hpp"
+#include "unit/core/point_set_utils.hpp"
 
 namespace liod {
 namespace {
@@ -22,39 +23,11 @@ namespace {
 using Point = IkdTree::Point;
 using Key = std::array<std::int64_t, 3>;
 
-bool less_xyz(const Point& a, const Point& b) {
-  return std::tie(a.x(), a.y(), a.z()) < std::tie(b.x(), b.y(), b.z());
-}
-
-std::vector<Point> sorted(std::vector<Point> v) {
-  std::sort(v.begin(), v.end(), less_xyz);
-  return v;
-}
-
-/// The squared distance formula the header documents for knn: (dx*dx + dy*dy) + dz*dz in float.
-float sq_dist(const Point& a, const Point& b) {
-  const float dx = a.x() - b.x();
-  const float dy = a.y() - b.y();
-  const float dz = a.z() - b.z();
-  return dx * dx + dy * dy + dz * dz;
-}
-
-/// Voxel index floor(p / side) in double, as the header documents.
-Key voxel_of(const Point& p, double side) {
-  return {static_cast<std::int64_t>(std::floor(static_cast<double>(p.x()) / side)),
-          static_cast<std::int64_t>(std::floor(static_cast<double>(p.y()) / side)),
-          static_cast<std::int64_t>(std::floor(static_cast<double>(p.z()) / side))};
-}
-
-double centre_sq_dist(const Point& p, const Key& k, double side) {
-  double d = 0.0;
-  for (int i = 0; i < 3; ++i) {
-    const double c = (static_cast<double>(k[static_cast<std::size_t>(i)]) + 0.5) * side;
-    const double e = static_cast<double>(p[i]) - c;
-    d += e * e;
-  }
-  return d;
-}
+using test_support::centre_sq_dist;
+using test_support::less_xyz;
+using test_support::sorted;
+using test_support::sq_dist;
+using test_support::voxel_of;
 
 /// Brute-force model of the map: the multiset of valid points.
 struct Oracle {
