@@ -12,7 +12,7 @@ function(liod_add_benchmark name)
   set_tests_properties(${name}_smoke PROPERTIES LABELS bench TIMEOUT 300)
 endfunction()
 find_package(nanoflann REQUIRED)
-liod_add_benchmark(bench_ikd_tree SOURCES bench_ikd_tree.cpp DEPS liod_core liod_runtime
+liod_add_benchmark(bench_ikd_tree SOURCES bench_ikd_tree.cpp DEPS liod_core liod_runtime liod_sim
                    nanoflann::nanoflann)
 liod_add_benchmark(bench_odometry SOURCES bench_odometry.cpp DEPS liod_core liod_runtime liod_sim)
 liod_add_benchmark(bench_hesai SOURCES ${PROJECT_SOURCE_DIR}/tests/unit/drivers/hesai/bench_hesai.cpp

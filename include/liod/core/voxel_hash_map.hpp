@@ -26,7 +26,7 @@
 /// write; knn does not update the LRU order for that reason (only inserts do, as in [ivox]).
 ///
 /// Memory: every voxel owns a fixed slot of max_points_per_voxel() points in a pool of chunks
-/// (4096 slots each), taken when the voxel is created and recycled through a free list when it
+/// (256 voxel slots each), taken when the voxel is created and recycled through a free list when it
 /// empties; the voxel records and the open-addressing hash table (linear probing, load <= 1/2)
 /// grow by doubling. In steady state (the map no larger than it has been) no call allocates.
 
@@ -180,7 +180,7 @@ class VoxelHashMap {
   void remove_point(std::uint32_t v, std::uint32_t i);
   bool insert_plain(const Point& p, const Key& vkey);
   bool insert_downsampled(const Point& p, const Key& box, const Key& vkey);
-  static constexpr std::uint32_t kChunkShift = 12;  ///< 4096 voxel slots per pool chunk
+  static constexpr std::uint32_t kChunkShift = 8;  ///< 256 voxel slots per pool chunk
   Point* slot(std::uint32_t v) {
     return pool_[v >> kChunkShift].data() + static_cast<std::size_t>(v & kChunkMask) * cap_;
   }
@@ -196,7 +196,7 @@ class VoxelHashMap {
   std::uint32_t cap_ = 1;   ///< points per voxel slot
   std::vector<Key> offsets_;
   std::vector<Voxel> voxels_;
-  std::vector<std::vector<Point>> pool_;  ///< chunks of 4096 voxel slots
+  std::vector<std::vector<Point>> pool_;  ///< chunks of 256 voxel slots
   std::vector<TableSlot> table_;
   std::vector<std::uint32_t> free_;
   std::size_t table_used_ = 0;
