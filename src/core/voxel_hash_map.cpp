@@ -514,6 +514,7 @@ std::size_t VoxelHashMap::knn(const Point& query, std::size_t k, float max_dist_
   if (k == 0 || !(max_dist_m >= 0.0F) || !box_index(query, box) || points_ == 0) {
     return 0;
   }
+  k = std::min(k, points_);  // bounds the output buffers for an absurd k
   const Key centre = voxel_of_box(box);
   const float max_d2 = max_dist_m * max_dist_m;
   const float margin = kPruneMargin * side_;
