@@ -185,3 +185,9 @@ liod_add_test(test_messy_world SOURCES test_messy_world.cpp
               DEPS nlohmann_json::nlohmann_json LABELS integration core TIMEOUT 300)
 target_compile_definitions(test_messy_world PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>")
 add_dependencies(test_messy_world liod-sim liod-replay liod-eval)
+
+# tools/callgrind-scan (instructions per scan, issue 16).
+liod_add_test(test_callgrind_scan SOURCES test_callgrind_scan.cpp
+              DEPS nlohmann_json::nlohmann_json LABELS integration core TIMEOUT 300)
+target_compile_definitions(test_callgrind_scan PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>")
+add_dependencies(test_callgrind_scan liod-sim liod-replay)
