@@ -136,6 +136,25 @@ mapping:
   # allowed: true or false
   time_offset_est_en: false
 
+  # The map's structure: ikd_tree (the incremental k-d tree, FAST-LIO2's) or voxel_hash (an
+  # iVox-style voxel-hash map: points in hashed voxels of mapping.voxel_map_side, a k-NN searches
+  # the query's voxel and its neighbours, approximate beyond them; bench_ikd_tree compares the
+  # two).
+  # unit: - | default: ikd_tree
+  # allowed: one of: ikd_tree, voxel_hash
+  map_structure: ikd_tree
+
+  # voxel_hash: the side of a hash voxel, a whole multiple (1 to 6) of mapping.filter_size_map.
+  # unit: m | default: 1
+  # allowed: 0 < value <= 60 [m]
+  voxel_map_side: 1
+
+  # voxel_hash: the voxels a k-NN searches: 7 (the voxel and its faces), 19 (and its edges), 27
+  # (the whole 3x3x3 block: exact within one voxel side).
+  # unit: - | default: 19
+  # allowed: an integer 7 <= value <= 27
+  voxel_map_neighbors: 19
+
   # Side of the on-tree downsampling box of the map.
   # unit: m | default: 0.5
   # allowed: 0 < value <= 10 [m]

@@ -155,6 +155,28 @@ void register_odometry_keys(ConfigRegistry& registry) {
            "serial), whose receive latency is unknown; a LiDAR's built-in IMU shares its clock."},
       [](auto& c) -> auto& { return c.odometry.extrinsic.time_offset_est_en; });
   add(
+      {.path = "mapping.map_structure",
+       .description = "The map's structure: ikd_tree (the incremental k-d tree, FAST-LIO2's) or "
+                      "voxel_hash (an iVox-style voxel-hash map: points in hashed voxels of "
+                      "mapping.voxel_map_side, a k-NN searches the query's voxel and its "
+                      "neighbours, approximate beyond them; bench_ikd_tree compares the two)."},
+      [](auto& c) -> auto& { return c.odometry.map.structure; });
+  add(
+      {.path = "mapping.voxel_map_side",
+       .unit = "m",
+       .description = "voxel_hash: the side of a hash voxel, a whole multiple (1 to 6) of "
+                      "mapping.filter_size_map.",
+       .lower = gt(0.0),
+       .upper = le(60.0)},
+      [](auto& c) -> auto& { return c.odometry.map.voxel_map_side; });
+  add(
+      {.path = "mapping.voxel_map_neighbors",
+       .description = "voxel_hash: the voxels a k-NN searches: 7 (the voxel and its faces), 19 "
+                      "(and its edges), 27 (the whole 3x3x3 block: exact within one voxel side).",
+       .lower = ge(7),
+       .upper = le(27)},
+      [](auto& c) -> auto& { return c.odometry.map.voxel_map_neighbors; });
+  add(
       {.path = "mapping.filter_size_map",
        .unit = "m",
        .description = "Side of the on-tree downsampling box of the map.",

@@ -92,7 +92,7 @@ FreeSpaceCarver::Slot* FreeSpaceCarver::slot_of(const Eigen::Vector3f& p, bool c
   return nullptr;
 }
 
-CarveStats FreeSpaceCarver::carve(IkdTree& map, const Eigen::Matrix3d& R_map_lidar,
+CarveStats FreeSpaceCarver::carve(LocalMap& map, const Eigen::Matrix3d& R_map_lidar,
                                   const Eigen::Vector3d& t_map_lidar,
                                   std::span<const LidarPoint> points_lidar) {
   CarveStats stats;

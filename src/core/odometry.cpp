@@ -14,9 +14,11 @@
 #include "liod/core/ikd_tree.hpp"
 #include "liod/core/imu_initializer.hpp"
 #include "liod/core/imu_propagator.hpp"
+#include "liod/core/local_map.hpp"
 #include "liod/core/point_filter.hpp"
 #include "liod/core/point_to_plane.hpp"
 #include "liod/core/time_offset_estimator.hpp"
+#include "liod/core/voxel_hash_map.hpp"
 #include "liod/core/zero_velocity.hpp"
 
 namespace liod {
@@ -105,7 +107,7 @@ const char* to_string(OdometryStatus status) {
 }
 
 struct Odometry::Impl {
-  Impl(const OdometryConfig& c, MonotonicClockNs clk, Executor& executor, IkdTree&& tree)
+  Impl(const OdometryConfig& c, MonotonicClockNs clk, Executor& executor, LocalMap&& tree)
       : config(c),
         clock(clk),
         initializer(c.init, c.imu, c.extrinsic),
@@ -618,7 +620,7 @@ struct Odometry::Impl {
   ImuPropagator propagator;
   Iekf iekf;
   TimeOffsetEstimator offset_estimator;
-  IkdTree map;
+  LocalMap map;
   VoxelFilter voxel;
   NeighborSearch search;
 
@@ -664,6 +666,30 @@ std::expected<Odometry, std::string> Odometry::create(const OdometryConfig& c,
               c.preprocess.filter_size_surf, "must be >= 0 m");
   }
   if (!e.empty()) return std::unexpected(e);
+  if (m.structure == MapStructure::kVoxelHash) {
+    VoxelHashMapConfig vc;
+    vc.downsample_side_m = static_cast<float>(m.filter_size_map);
+    vc.voxel_side_m = static_cast<float>(m.voxel_map_side);
+    vc.max_points_per_voxel = 0;  // room for every downsampling box: the same map as the tree's
+    switch (m.voxel_map_neighbors) {
+      case 7:
+        vc.neighborhood = VoxelNeighborhood::kFaces7;
+        break;
+      case 19:
+        vc.neighborhood = VoxelNeighborhood::kEdges19;
+        break;
+      case 27:
+        vc.neighborhood = VoxelNeighborhood::kCube27;
+        break;
+      default:
+        return std::unexpected(check(false, "mapping.voxel_map_neighbors",
+                                     static_cast<double>(m.voxel_map_neighbors),
+                                     "allowed 7, 19 or 27"));
+    }
+    auto vox = VoxelHashMap::create(vc);
+    if (!vox) return std::unexpected("odometry config: map: " + vox.error());
+    return Odometry(std::make_unique<Impl>(c, clock, executor, LocalMap(std::move(*vox))));
+  }
   IkdTreeConfig tc;
   tc.downsample_side_m = static_cast<float>(m.filter_size_map);
   tc.alpha_bal = static_cast<float>(m.alpha_bal);
@@ -673,7 +699,7 @@ std::expected<Odometry, std::string> Odometry::create(const OdometryConfig& c,
   tc.reserve_nodes = map_reserve_nodes(m);
   auto tree = IkdTree::create(tc, executor);
   if (!tree) return std::unexpected("odometry config: map: " + tree.error());
-  return Odometry(std::make_unique<Impl>(c, clock, executor, std::move(*tree)));
+  return Odometry(std::make_unique<Impl>(c, clock, executor, LocalMap(std::move(*tree))));
 }
 
 Odometry::Odometry(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}

@@ -415,25 +415,8 @@ std::size_t VoxelHashMap::add_points(std::span<const Point> points, bool downsam
   return added;
 }
 
-std::size_t VoxelHashMap::delete_box(const Aabb3f& box) {
-  if (!finite(box.min) || !finite(box.max) || (box.min.array() > box.max.array()).any()) {
-    return 0;
-  }
-  const std::size_t before = points_;
-  auto erase_in_voxel = [&](std::uint32_t v) {
-    Voxel& x = voxels_[v];
-    Point* pts = slot(v);
-    for (std::uint32_t i = 0; i < x.count;) {
-      if (box.contains(pts[i])) {
-        remove_point(v, i);
-      } else {
-        ++i;
-      }
-    }
-    if (x.count == 0) {
-      free_voxel(v);
-    }
-  };
+template <typename Fn>
+void VoxelHashMap::for_each_voxel_in_box(const Aabb3f& box, Fn&& fn) const {
   // The voxel index range the box spans (one voxel of margin for the rounding of the key).
   std::array<double, 3> lo{};
   std::array<double, 3> hi{};
@@ -453,29 +436,72 @@ std::size_t VoxelHashMap::delete_box(const Aabb3f& box) {
           k = Key{static_cast<std::int32_t>(x), static_cast<std::int32_t>(y),
                   static_cast<std::int32_t>(z)};
           if (const std::uint32_t v = find(k); v != kNone) {
-            erase_in_voxel(v);
+            fn(v);
           }
         }
       }
     }
-  } else {
-    for (std::uint32_t v = 0; v < voxels_.size(); ++v) {
-      const Voxel& x = voxels_[v];
-      if (x.count == kNone) {
-        continue;
-      }
-      bool disjoint = false;
-      for (int i = 0; i < 3; ++i) {
-        const double k = x.key[static_cast<std::size_t>(i)];
-        disjoint =
-            disjoint || k < lo[static_cast<std::size_t>(i)] || k > hi[static_cast<std::size_t>(i)];
-      }
-      if (!disjoint) {
-        erase_in_voxel(v);
-      }
+    return;
+  }
+  for (std::uint32_t v = 0; v < voxels_.size(); ++v) {
+    const Voxel& x = voxels_[v];
+    if (x.count == kNone) {
+      continue;
+    }
+    bool disjoint = false;
+    for (int i = 0; i < 3; ++i) {
+      const double k = x.key[static_cast<std::size_t>(i)];
+      disjoint =
+          disjoint || k < lo[static_cast<std::size_t>(i)] || k > hi[static_cast<std::size_t>(i)];
+    }
+    if (!disjoint) {
+      fn(v);
     }
   }
+}
+
+namespace {
+bool usable_box(const Aabb3f& box) {
+  return finite(box.min) && finite(box.max) && !(box.min.array() > box.max.array()).any();
+}
+}  // namespace
+
+std::size_t VoxelHashMap::delete_box(const Aabb3f& box) {
+  if (!usable_box(box)) {
+    return 0;
+  }
+  const std::size_t before = points_;
+  for_each_voxel_in_box(box, [&](std::uint32_t v) {
+    Voxel& x = voxels_[v];
+    Point* pts = slot(v);
+    for (std::uint32_t i = 0; i < x.count;) {
+      if (box.contains(pts[i])) {
+        remove_point(v, i);
+      } else {
+        ++i;
+      }
+    }
+    if (x.count == 0) {
+      free_voxel(v);
+    }
+  });
   return before - points_;
+}
+
+std::size_t VoxelHashMap::box_search(const Aabb3f& box, std::vector<Point>& out) const {
+  out.clear();
+  if (!usable_box(box)) {
+    return 0;
+  }
+  for_each_voxel_in_box(box, [&](std::uint32_t v) {
+    const Point* pts = slot(v);
+    for (std::uint32_t i = 0; i < voxels_[v].count; ++i) {
+      if (box.contains(pts[i])) {
+        out.push_back(pts[i]);
+      }
+    }
+  });
+  return out.size();
 }
 
 std::size_t VoxelHashMap::delete_points(std::span<const Point> points) {

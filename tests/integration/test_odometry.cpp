@@ -574,6 +574,38 @@ TEST(Odometry, TwoResidualThreadsTrackLikeOne) {
   EXPECT_LT(worst_m, 1e-3);
 }
 
+TEST(Odometry, VoxelHashMapTracksTheStreetLikeTheTree) {
+  // mapping.map_structure voxel_hash (local_map.hpp): the same estimator on the iVox-style map,
+  // whose k-NN is approximate beyond its 19 voxels, tracks as accurately (the accuracy matrix
+  // and the instruction counts of both are in the README).
+  const auto& seq = short_street();
+  ASSERT_TRUE(seq.has_value()) << seq.error();
+  OdometryConfig vox = odometry_config();
+  vox.map.structure = MapStructure::kVoxelHash;
+  const OdoRun tree = run_odometry(seq->bundles);
+  const OdoRun hash = run_odometry(seq->bundles, vox);
+  ASSERT_GT(hash.poses.size(), 30U);
+  EXPECT_EQ(hash.poses.size(), tree.poses.size());
+  EXPECT_EQ(hash.count(OdometryStatus::kSkipped), tree.count(OdometryStatus::kSkipped))
+      << status_string(hash);
+  const auto e_tree = eval::evaluate(seq->ground_truth, tree.poses);
+  const auto e_hash = eval::evaluate(seq->ground_truth, hash.poses);
+  ASSERT_TRUE(e_tree && e_hash);
+  std::printf("short street ATE: ikd_tree %.4f m, voxel_hash %.4f m\n", e_tree->ate_m.rmse,
+              e_hash->ate_m.rmse);
+  EXPECT_LT(e_hash->ate_m.rmse, 0.05);
+  EXPECT_LT(e_hash->ate_m.rmse, 1.5 * e_tree->ate_m.rmse + 0.005);
+  // Its map holds the same downsampled scans: within a few percent of the tree's size.
+  const double ratio = static_cast<double>(hash.results.back().health.map_points) /
+                       static_cast<double>(tree.results.back().health.map_points);
+  EXPECT_NEAR(ratio, 1.0, 0.1);
+  // A voxel side that is no multiple of the downsampling box is a clear config error.
+  vox.map.voxel_map_side = 0.7;
+  const auto bad = Odometry::create(vox);
+  ASSERT_FALSE(bad.has_value());
+  EXPECT_NE(bad.error().find("voxel"), std::string::npos) << bad.error();
+}
+
 // 6. Bad input: counted as skipped with a reason, no crash, the next scans are processed.
 
 bool finite(const NavState& x) {

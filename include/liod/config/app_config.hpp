@@ -16,6 +16,7 @@
 
 #include "liod/config/enum_names.hpp"
 #include "liod/core/live_odometry.hpp"
+#include "liod/core/odometry_config.hpp"
 #include "liod/core/scan_imu_sync.hpp"
 #include "liod/publish/publisher_config.hpp"
 #include "liod/types/stamp.hpp"
@@ -121,6 +122,18 @@ constexpr std::span<const config::EnumName<DdsMulticast>> enum_names(DdsMulticas
   return kDdsMulticastNames;
 }
 }  // namespace liod::publish
+
+namespace liod {
+/// mapping.map_structure's names (found by ADL in MapStructure's namespace).
+inline constexpr std::array<config::EnumName<MapStructure>, 2> kMapStructureNames{{
+    {"ikd_tree", MapStructure::kIkdTree},
+    {"voxel_hash", MapStructure::kVoxelHash},
+}};
+/// The names of MapStructure (enum_names.hpp).
+constexpr std::span<const config::EnumName<MapStructure>> enum_names(MapStructure) {
+  return kMapStructureNames;
+}
+}  // namespace liod
 
 namespace liod::config {
 

@@ -29,7 +29,7 @@
 #include <span>
 #include <vector>
 
-#include "liod/core/ikd_tree.hpp"
+#include "liod/core/local_map.hpp"
 #include "liod/types/point.hpp"
 
 namespace liod {
@@ -60,7 +60,7 @@ class FreeSpaceCarver {
 
   /// One scan: `points_lidar` in the LiDAR frame at the scan end, the LiDAR's pose in the map's
   /// frame (p_map = R p_lidar + t). Deletes the map points that reached `misses`.
-  CarveStats carve(IkdTree& map, const Eigen::Matrix3d& R_map_lidar,
+  CarveStats carve(LocalMap& map, const Eigen::Matrix3d& R_map_lidar,
                    const Eigen::Vector3d& t_map_lidar, std::span<const LidarPoint> points_lidar);
 
   /// Times the miss table was full and cleared since construction.

@@ -62,7 +62,19 @@ struct ExtrinsicConfig {
 };
 
 /// The map (FAST-LIO2 `filter_size_map`, `cube_side_length`, `mapping.det_range`; ikd-Tree).
+/// The map's structure (local_map.hpp).
+enum class MapStructure : std::uint8_t {
+  kIkdTree,    ///< ikd_tree: the incremental k-d tree (FAST-LIO2's)
+  kVoxelHash,  ///< voxel_hash: the iVox-style voxel-hash map (Faster-LIO's kind)
+};
+
 struct MapConfig {
+  /// Which structure holds the map (mapping.map_structure).
+  MapStructure structure = MapStructure::kIkdTree;
+  /// voxel_hash: the hash voxel's side, a whole multiple (1-6) of filter_size_map [m].
+  double voxel_map_side = 1.0;
+  /// voxel_hash: the voxels a k-NN searches: 7 (faces), 19 (and edges), 27 (the 3x3x3 block).
+  int voxel_map_neighbors = 19;
   double filter_size_map = 0.5;      ///< on-tree downsampling box side [m]
   double cube_side_length = 1000.0;  ///< side of the local map cube kept around the sensor [m]
   double det_range = 100.0;  ///< the cube moves when the sensor gets this close to a face [m]

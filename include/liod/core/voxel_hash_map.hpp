@@ -115,6 +115,9 @@ class VoxelHashMap {
   std::size_t delete_box(const Aabb3f& box);
   /// Deletes every point exactly equal to one of `points`. Returns the number deleted.
   std::size_t delete_points(std::span<const Point> points);
+  /// Fills `out` (cleared first) with every point inside the closed box (IkdTree::box_search's
+  /// contract); returns the count. Order unspecified.
+  std::size_t box_search(const Aabb3f& box, std::vector<Point>& out) const;
 
   /// The up to k points nearest to `query` among those in the configured voxel pattern around
   /// the query's voxel, with squared distance <= max_dist_m^2, sorted by increasing distance.
@@ -165,6 +168,9 @@ class VoxelHashMap {
 
   explicit VoxelHashMap(const VoxelHashMapConfig& config);
 
+  /// Calls fn(voxel record) for every live voxel the box may touch.
+  template <typename Fn>
+  void for_each_voxel_in_box(const Aabb3f& box, Fn&& fn) const;
   bool box_index(const Point& p, Key& box) const;
   Key voxel_of_box(const Key& box) const;
   static std::size_t hash(const Key& key);

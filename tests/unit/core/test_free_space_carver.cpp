@@ -7,10 +7,13 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <string>
 #include <vector>
 
 #include "liod/core/free_space_carver.hpp"
 #include "liod/core/ikd_tree.hpp"
+#include "liod/core/odometry_config.hpp"
+#include "liod/core/voxel_hash_map.hpp"
 
 namespace liod {
 namespace {
@@ -97,7 +100,26 @@ struct Counts {
   std::size_t hidden = 0;
 };
 
-TEST(FreeSpaceCarver, DeletesAGhostButNotStaticStructure) {
+/// The carver on either map structure (local_map.hpp): it reads and deletes through the map's
+/// box search and point deletion, so the outcome must not depend on the structure.
+class FreeSpaceCarverOn : public ::testing::TestWithParam<MapStructure> {
+ protected:
+  static LocalMap make_map() {
+    if (GetParam() == MapStructure::kVoxelHash) {
+      VoxelHashMapConfig c;
+      c.voxel_side_m = 1.0F;
+      c.max_points_per_voxel = 255;  // build() keeps every point of these 0.25 m samplings
+      auto m = VoxelHashMap::create(c);
+      EXPECT_TRUE(m.has_value()) << m.error();
+      return LocalMap(std::move(*m));
+    }
+    auto t = IkdTree::create(IkdTreeConfig{});
+    EXPECT_TRUE(t.has_value()) << t.error();
+    return LocalMap(std::move(*t));
+  }
+};
+
+TEST_P(FreeSpaceCarverOn, DeletesAGhostButNotStaticStructure) {
   const Box ground{{-5, -12, -0.1}, {28, 12, 0.0}};
   const Box wall{{20, -12, 0.0}, {20.2, 12, 5}};
   const Box parked{{12, 2, 0.0}, {13.5, 3, 1.2}};  // a static box, in the map and the world
@@ -106,12 +128,11 @@ TEST(FreeSpaceCarver, DeletesAGhostButNotStaticStructure) {
   std::vector<Vector3f> map_points;
   for (const Box* b : {&ground, &wall, &parked, &ghost, &hidden})
     sample_faces(*b, 0.25, map_points);
-  auto map = IkdTree::create(IkdTreeConfig{});
-  ASSERT_TRUE(map.has_value());
-  map->build(map_points);
+  LocalMap map = make_map();
+  map.build(map_points);
   auto count = [&] {
     std::vector<Vector3f> pts;
-    map->flatten(pts);
+    map.flatten(pts);
     Counts c;
     for (const Vector3f& p : pts) {
       if (ghost.contains(p))
@@ -139,7 +160,7 @@ TEST(FreeSpaceCarver, DeletesAGhostButNotStaticStructure) {
     // The sensor drives along x, 1.5 m above the ground.
     const Vector3d origin(0.5 * k, 0.2 * k, 1.5);
     const std::vector<LidarPoint> scan = sweep(world, origin);
-    const CarveStats st = carver.carve(*map, Eigen::Matrix3d::Identity(), origin, scan);
+    const CarveStats st = carver.carve(map, Eigen::Matrix3d::Identity(), origin, scan);
     deleted += st.deleted;
     const Counts c = count();
     std::printf("scan %d: %zu tested, %zu missed, %zu deleted; ghost %zu of %zu left\n", k,
@@ -158,10 +179,9 @@ TEST(FreeSpaceCarver, DeletesAGhostButNotStaticStructure) {
   // underside's edges near the ground may remain within the margin of the ground returns.
   EXPECT_LT(after.ghost, before.ghost / 10) << after.ghost << " of " << before.ghost;
   EXPECT_EQ(deleted, before.ghost - after.ghost);
-  ASSERT_TRUE(map->check_invariants().has_value());
 }
 
-TEST(FreeSpaceCarver, AMapPointSeenAgainForgetsItsMisses) {
+TEST_P(FreeSpaceCarverOn, AMapPointSeenAgainForgetsItsMisses) {
   // A box that is there on alternate scans (a door opening and closing) is never deleted with
   // carve_misses 2: each scan that sees it resets its count.
   const Box ground{{-5, -12, -0.1}, {28, 12, 0.0}};
@@ -170,10 +190,9 @@ TEST(FreeSpaceCarver, AMapPointSeenAgainForgetsItsMisses) {
   std::vector<Vector3f> map_points;
   sample_faces(door, 0.25, map_points);
   sample_faces(wall, 0.25, map_points);
-  auto map = IkdTree::create(IkdTreeConfig{});
-  ASSERT_TRUE(map.has_value());
-  map->build(map_points);
-  const std::size_t n0 = map->valid_size();
+  LocalMap map = make_map();
+  map.build(map_points);
+  const std::size_t n0 = map.valid_size();
   CarveConfig cfg;
   cfg.misses = 2;
   FreeSpaceCarver carver(cfg);
@@ -181,30 +200,36 @@ TEST(FreeSpaceCarver, AMapPointSeenAgainForgetsItsMisses) {
   for (int k = 0; k < 6; ++k) {
     const std::vector<Box> world =
         k % 2 == 0 ? std::vector<Box>{ground, wall} : std::vector<Box>{ground, wall, door};
-    carver.carve(*map, Eigen::Matrix3d::Identity(), origin, sweep(world, origin));
+    carver.carve(map, Eigen::Matrix3d::Identity(), origin, sweep(world, origin));
   }
-  EXPECT_EQ(map->valid_size(), n0);
+  EXPECT_EQ(map.valid_size(), n0);
   // Two misses in a row delete it (the door's face towards the sensor and more).
   for (int k = 0; k < 2; ++k) {
-    carver.carve(*map, Eigen::Matrix3d::Identity(), origin, sweep({ground, wall}, origin));
+    carver.carve(map, Eigen::Matrix3d::Identity(), origin, sweep({ground, wall}, origin));
   }
-  EXPECT_LT(map->valid_size(), n0);
+  EXPECT_LT(map.valid_size(), n0);
 }
 
-TEST(FreeSpaceCarver, OffDoesNothing) {
+TEST_P(FreeSpaceCarverOn, OffDoesNothing) {
   CarveConfig cfg;
   cfg.misses = 0;
   FreeSpaceCarver carver(cfg);
   EXPECT_FALSE(carver.enabled());
-  auto map = IkdTree::create(IkdTreeConfig{});
-  ASSERT_TRUE(map.has_value());
+  LocalMap map = make_map();
   const std::vector<Vector3f> pts = {Vector3f(5, 0, 0)};
-  map->build(pts);
+  map.build(pts);
   const std::vector<LidarPoint> scan(1, LidarPoint{20.0F, 0.0F, 0.0F});
-  const CarveStats st = carver.carve(*map, Eigen::Matrix3d::Identity(), Vector3d::Zero(), scan);
+  const CarveStats st = carver.carve(map, Eigen::Matrix3d::Identity(), Vector3d::Zero(), scan);
   EXPECT_EQ(st.tested, 0U);
-  EXPECT_EQ(map->valid_size(), 1U);
+  EXPECT_EQ(map.valid_size(), 1U);
 }
+
+INSTANTIATE_TEST_SUITE_P(Maps, FreeSpaceCarverOn,
+                         ::testing::Values(MapStructure::kIkdTree, MapStructure::kVoxelHash),
+                         [](const ::testing::TestParamInfo<MapStructure>& i) {
+                           return i.param == MapStructure::kIkdTree ? std::string("IkdTree")
+                                                                    : std::string("VoxelHash");
+                         });
 
 }  // namespace
 }  // namespace liod

@@ -341,7 +341,7 @@ TEST(VoxelHashMap, PlainInsertFillsVoxelsUpToTheirSlotAndCountsDrops) {
   EXPECT_TRUE(map.check_invariants(false).has_value());
 }
 
-TEST(VoxelHashMap, DeleteBoxAndDeletePointsMatchBruteForce) {
+TEST(VoxelHashMap, BoxSearchDeleteBoxAndDeletePointsMatchBruteForce) {
   std::mt19937 rng(31);
   std::vector<Point> model = uniform_cloud(rng, 4000, 6.0F);
   const std::vector<Point> scan = lidar_cloud(rng, 0.0F);
@@ -362,6 +362,14 @@ TEST(VoxelHashMap, DeleteBoxAndDeletePointsMatchBruteForce) {
       box.min = Point(u(rng), -1e9F, -1e9F);
       box.max = Point(box.min.x() + 1.0F, 1e9F, 1e9F);
     }
+    // box_search first: exactly the model's points in the box (as sets).
+    std::vector<Point> found;
+    std::vector<Point> inside;
+    for (const Point& p : model) {
+      if (box.contains(p)) inside.push_back(p);
+    }
+    EXPECT_EQ(map.box_search(box, found), inside.size());
+    EXPECT_EQ(sorted(found), sorted(inside)) << i;
     const auto before = model.size();
     std::erase_if(model, [&](const Point& p) { return box.contains(p); });
     EXPECT_EQ(map.delete_box(box), before - model.size());
