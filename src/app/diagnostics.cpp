@@ -142,10 +142,7 @@ publish::DiagnosticEntry estimator(const PipelineSnapshot& s, const DiagnosticsC
     est.values.emplace_back("min_info_rot", std::to_string(c.last->min_info_rot));
     // The least constrained position direction, in the odom frame (its sign is arbitrary), and
     // whether the update left it to the IMU.
-    Eigen::Vector3d weak = c.odom_origin.R_odom_world * c.last->weak_pos_dir;
-    Eigen::Index largest = 0;
-    weak.cwiseAbs().maxCoeff(&largest);
-    if (weak(largest) < 0.0) weak = -weak;  // one sign: its largest component positive
+    const Eigen::Vector3d weak = canonical_axis(c.odom_origin.R_odom_world * c.last->weak_pos_dir);
     est.values.emplace_back("weak_axis_x", std::to_string(weak.x()));
     est.values.emplace_back("weak_axis_y", std::to_string(weak.y()));
     est.values.emplace_back("weak_axis_z", std::to_string(weak.z()));

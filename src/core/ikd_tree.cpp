@@ -12,6 +12,7 @@
 #include <utility>
 
 #include "liod/core/buffer.hpp"
+#include "liod/core/sorted_top_k.hpp"
 
 namespace liod {
 namespace {
@@ -539,14 +540,7 @@ struct KnnState {
   Point* pts;
 
   void push(float d2, const float* p) {
-    std::size_t i = count < k ? count++ : k - 1;
-    while (i > 0 && sq[i - 1] > d2) {
-      sq[i] = sq[i - 1];
-      pts[i] = pts[i - 1];
-      --i;
-    }
-    sq[i] = d2;
-    pts[i] = Point(p[0], p[1], p[2]);
+    insert_sorted_top_k(sq, pts, count, k, d2, Point(p[0], p[1], p[2]));
     if (count == k) {
       bound = sq[k - 1];
     }

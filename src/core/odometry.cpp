@@ -90,6 +90,12 @@ const char* to_string(ImuMode mode) {
   return "unknown";
 }
 
+Eigen::Vector3d canonical_axis(const Eigen::Vector3d& axis) {
+  Eigen::Index largest = 0;
+  axis.cwiseAbs().maxCoeff(&largest);
+  return axis(largest) < 0.0 ? Eigen::Vector3d(-axis) : axis;
+}
+
 const char* to_string(OdometryStatus status) {
   switch (status) {
     case OdometryStatus::kInitializing:

@@ -5,6 +5,8 @@
 #include <limits>
 #include <tuple>
 
+#include "liod/core/sorted_top_k.hpp"
+
 namespace liod {
 
 namespace {
@@ -466,25 +468,28 @@ bool usable_box(const Aabb3f& box) {
 }
 }  // namespace
 
+template <typename Pred>
+void VoxelHashMap::remove_if(std::uint32_t v, Pred&& doomed) {
+  const Point* pts = slot(v);
+  for (std::uint32_t i = 0; i < voxels_[v].count;) {
+    if (doomed(pts[i])) {
+      remove_point(v, i);
+    } else {
+      ++i;
+    }
+  }
+  if (voxels_[v].count == 0) {
+    free_voxel(v);
+  }
+}
+
 std::size_t VoxelHashMap::delete_box(const Aabb3f& box) {
   if (!usable_box(box)) {
     return 0;
   }
   const std::size_t before = points_;
-  for_each_voxel_in_box(box, [&](std::uint32_t v) {
-    Voxel& x = voxels_[v];
-    Point* pts = slot(v);
-    for (std::uint32_t i = 0; i < x.count;) {
-      if (box.contains(pts[i])) {
-        remove_point(v, i);
-      } else {
-        ++i;
-      }
-    }
-    if (x.count == 0) {
-      free_voxel(v);
-    }
-  });
+  for_each_voxel_in_box(
+      box, [&](std::uint32_t v) { remove_if(v, [&](const Point& p) { return box.contains(p); }); });
   return before - points_;
 }
 
@@ -511,21 +516,8 @@ std::size_t VoxelHashMap::delete_points(std::span<const Point> points) {
     if (!box_index(p, box)) {
       continue;
     }
-    const std::uint32_t v = find(voxel_of_box(box));
-    if (v == kNone) {
-      continue;
-    }
-    Voxel& x = voxels_[v];
-    const Point* pts = slot(v);
-    for (std::uint32_t i = 0; i < x.count;) {
-      if (pts[i] == p) {
-        remove_point(v, i);
-      } else {
-        ++i;
-      }
-    }
-    if (x.count == 0) {
-      free_voxel(v);
+    if (const std::uint32_t v = find(voxel_of_box(box)); v != kNone) {
+      remove_if(v, [&](const Point& q) { return q == p; });
     }
   }
   return before - points_;
@@ -577,15 +569,7 @@ std::size_t VoxelHashMap::knn(const Point& query, std::size_t k, float max_dist_
       if (d2 > max_d2 || (n == k && d2 >= out_sq_dists[k - 1])) {
         continue;
       }
-      // Insertion into the sorted top-k.
-      std::size_t j = n < k ? n++ : k - 1;
-      while (j > 0 && out_sq_dists[j - 1] > d2) {
-        out_sq_dists[j] = out_sq_dists[j - 1];
-        out_points[j] = out_points[j - 1];
-        --j;
-      }
-      out_sq_dists[j] = d2;
-      out_points[j] = pts[i];
+      insert_sorted_top_k(out_sq_dists.data(), out_points.data(), n, k, d2, pts[i]);
     }
   }
   out_points.resize(n);

@@ -63,6 +63,12 @@ inline std::string slurp(const fs::path& p) {
 }
 
 /// Runs `cmd` through the shell with stdout and stderr into `log`; returns the wait status.
+/// The build tree a built tool lies in (BUILD/tools/NAME/NAME), for the scripts that take it
+/// as LIOD_BUILD_DIR (tools/messy-world, tools/callgrind-scan).
+inline fs::path build_dir_of(const fs::path& tool) {
+  return tool.parent_path().parent_path().parent_path();
+}
+
 inline int sh(const std::string& cmd, const fs::path& log) {
   return std::system((cmd + " > " + log.string() + " 2>&1").c_str());
 }

@@ -4,7 +4,9 @@
 /// synchronizer in arrival order as liod-replay does (the IMU samples up to each sweep's end and
 /// one more, then the sweep).
 
+#include <Eigen/Geometry>
 #include <atomic>
+#include <cstdint>
 #include <functional>
 #include <thread>
 #include <utility>
@@ -15,6 +17,36 @@
 #include "liod/sim/simulation.hpp"
 
 namespace liod::test_support {
+
+/// liod-sim's default mounting: the LiDAR 10 cm above the IMU, axes aligned (config/sim-os1-64.yaml
+/// gives the estimator the same extrinsic).
+inline const Eigen::Vector3d kSimLidarInImu_m(0.0, 0.0, 0.1);
+/// Initial IMU biases of typical MEMS size (liod-sim draws them per seed with sigmas 0.002 rad/s
+/// and 0.05 m/s^2), fixed for tests that check the estimated biases.
+inline const Eigen::Vector3d kSimGyroBias_radps(0.0015, -0.002, 0.001);
+inline const Eigen::Vector3d kSimAccelBias_mps2(0.03, -0.02, 0.04);
+
+/// A sequence as liod-sim makes it by default: `seed` for the scene and the motion, `rest_s` at
+/// rest before `duration_s` of motion, 0.5 % of returns lost, the LiDAR kSimLidarInImu_m above the
+/// IMU; the IMU biases liod-sim draws (set c.imu.*_bias_initial for fixed ones).
+inline sim::SimulationConfig sim_config(sim::SceneKind scene, sim::MotionKind motion,
+                                        double duration_s, std::uint64_t seed,
+                                        const char* lidar = "OS1-64", const char* mode = "512x10",
+                                        double rest_s = 2.0) {
+  sim::SimulationConfig c;
+  c.seed = seed;
+  c.scene = scene;
+  c.motion.kind = motion;
+  c.motion.seed = seed;
+  c.motion.duration_s = duration_s;
+  c.rest_s = rest_s;
+  c.lidar = lidar;
+  c.lidar_mode = mode;
+  c.noise.dropout_probability = 0.005;
+  c.T_imu_lidar = Eigen::Isometry3d::Identity();
+  c.T_imu_lidar.translation() = kSimLidarInImu_m;
+  return c;
+}
 
 struct SimulatedBundles {
   std::vector<ScanBundle> bundles;

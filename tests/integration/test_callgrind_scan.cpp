@@ -34,7 +34,7 @@ TEST(CallgrindScan, CountsTheEstimatorsInstructionsPerScanRepeatably) {
                       " --seed 4 --quiet",
                   dir / "sim.log"))
       << slurp(dir / "sim.log");
-  const fs::path build = fs::path(LIOD_SIM_BIN).parent_path().parent_path().parent_path();
+  const fs::path build = liod::test_support::build_dir_of(LIOD_SIM_BIN);
   nlohmann::json runs[2];
   for (int i = 0; i < 2; ++i) {
     const fs::path out = dir / ("run" + std::to_string(i));

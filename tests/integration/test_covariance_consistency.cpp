@@ -29,7 +29,7 @@ namespace liod {
 namespace {
 
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
-const Eigen::Vector3d kLidarInImu_m(0.0, 0.0, 0.1);
+const Eigen::Vector3d& kLidarInImu_m = test_support::kSimLidarInImu_m;
 
 /// One scan's true error against its published covariance.
 struct ScanError {
@@ -42,20 +42,10 @@ struct ScanError {
 
 /// A 30 s street drive (plus 2 s at rest) with an OS1-64 512x10 and its IMU, seeded.
 std::vector<ScanError> drive(std::uint64_t seed) {
-  sim::SimulationConfig c;
-  c.seed = seed;
-  c.scene = sim::SceneKind::kStreet;
-  c.motion.kind = sim::MotionKind::kDrive;
-  c.motion.seed = seed;
-  c.motion.duration_s = 30.0;
-  c.rest_s = 2.0;
-  c.lidar = "OS1-64";
-  c.lidar_mode = "512x10";
-  c.noise.dropout_probability = 0.005;
-  c.T_imu_lidar = Eigen::Isometry3d::Identity();
-  c.T_imu_lidar.translation() = kLidarInImu_m;
-  c.imu.gyro_bias_initial = Eigen::Vector3d(0.0015, -0.002, 0.001);
-  c.imu.accel_bias_initial = Eigen::Vector3d(0.03, -0.02, 0.04);
+  sim::SimulationConfig c =
+      test_support::sim_config(sim::SceneKind::kStreet, sim::MotionKind::kDrive, 30.0, seed);
+  c.imu.gyro_bias_initial = test_support::kSimGyroBias_radps;
+  c.imu.accel_bias_initial = test_support::kSimAccelBias_mps2;
   std::vector<ScanError> out;
   auto s = sim::Simulation::create(c);
   EXPECT_TRUE(s.has_value()) << s.error();

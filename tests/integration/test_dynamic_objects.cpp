@@ -18,26 +18,13 @@
 namespace liod {
 namespace {
 
-/// liod-sim's default mounting (config/sim-os1-64.yaml): the LiDAR 10 cm above the IMU.
-const Eigen::Vector3d kLidarInImu_m(0.0, 0.0, 0.1);
+const Eigen::Vector3d& kLidarInImu_m = test_support::kSimLidarInImu_m;
 /// The street's ground lies this far below the IMU path (scene_generator.cpp).
 constexpr double kGroundBelowPath_m = 1.8;
 constexpr int kAgents = 16;
 
 sim::SimulationConfig drive_config() {
-  sim::SimulationConfig c;
-  c.seed = 17;
-  c.scene = sim::SceneKind::kStreet;
-  c.motion.kind = sim::MotionKind::kDrive;
-  c.motion.seed = 17;
-  c.motion.duration_s = 14.0;
-  c.rest_s = 2.0;
-  c.lidar = "OS1-64";
-  c.lidar_mode = "512x10";
-  c.noise.dropout_probability = 0.005;
-  c.T_imu_lidar = Eigen::Isometry3d::Identity();
-  c.T_imu_lidar.translation() = kLidarInImu_m;
-  return c;
+  return test_support::sim_config(sim::SceneKind::kStreet, sim::MotionKind::kDrive, 14.0, 17);
 }
 
 OdometryConfig odometry_config(bool dynamic_handling) {

@@ -23,9 +23,7 @@ namespace liod {
 namespace {
 
 constexpr StampNs kS = kNsPerSecond;
-const Eigen::Vector3d kLidarInImu_m(0.0, 0.0, 0.1);
-const Eigen::Vector3d kGyroBias_radps(0.0015, -0.002, 0.001);
-const Eigen::Vector3d kAccelBias_mps2(0.03, -0.02, 0.04);
+const Eigen::Vector3d& kLidarInImu_m = test_support::kSimLidarInImu_m;
 
 /// A simulated sequence: its sweeps, IMU samples (with the true biases) and ground truth.
 struct Sequence {
@@ -40,20 +38,9 @@ struct Sequence {
 
 Sequence simulate(sim::SceneKind scene, sim::MotionKind motion, double duration_s,
                   std::uint64_t seed, double gyro_range_radps = 0.0) {
-  sim::SimulationConfig c;
-  c.seed = seed;
-  c.scene = scene;
-  c.motion.kind = motion;
-  c.motion.seed = seed;
-  c.motion.duration_s = duration_s;
-  c.rest_s = 2.0;
-  c.lidar = "OS1-64";
-  c.lidar_mode = "512x10";
-  c.noise.dropout_probability = 0.005;
-  c.T_imu_lidar = Eigen::Isometry3d::Identity();
-  c.T_imu_lidar.translation() = kLidarInImu_m;
-  c.imu.gyro_bias_initial = kGyroBias_radps;
-  c.imu.accel_bias_initial = kAccelBias_mps2;
+  sim::SimulationConfig c = test_support::sim_config(scene, motion, duration_s, seed);
+  c.imu.gyro_bias_initial = test_support::kSimGyroBias_radps;
+  c.imu.accel_bias_initial = test_support::kSimAccelBias_mps2;
   c.imu.gyro_range_radps = gyro_range_radps;
   auto s = sim::Simulation::create(c);
   EXPECT_TRUE(s.has_value()) << s.error();

@@ -23,10 +23,6 @@ namespace {
 using liod::test_support::sh;
 using liod::test_support::slurp;
 
-fs::path build_dir() {
-  return fs::path(LIOD_SIM_BIN).parent_path().parent_path().parent_path();
-}
-
 std::string script() {
   return std::string("python3 ") + LIOD_SOURCE_DIR + "/tools/messy-world";
 }
@@ -84,7 +80,8 @@ TEST_F(MessyWorld, AgentsInMapCountsThePointsInsideAnAgentsPath) {
 
 TEST_F(MessyWorld, Vlp16RowEstimatesTheOffsetAndWritesTheSummary) {
   const fs::path log = dir_ / "row.log";
-  const std::string env = "LIOD_BUILD_DIR=" + build_dir().string() + " ";
+  const std::string env =
+      "LIOD_BUILD_DIR=" + liod::test_support::build_dir_of(LIOD_SIM_BIN).string() + " ";
   ASSERT_EQ(0, sh(env + script() + " --only vlp16-can --out " + (dir_ / "out").string(), log))
       << slurp(log);
   EXPECT_NE(slurp(log).find("VLP-16 walk 30 s"), std::string::npos) << slurp(log);

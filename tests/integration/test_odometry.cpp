@@ -26,13 +26,8 @@
 namespace liod {
 namespace {
 
-/// liod-sim's default mounting: the LiDAR 10 cm above the IMU, axes aligned
-/// (config/sim-os1-64.yaml gives the estimator the same extrinsic).
-const Eigen::Vector3d kLidarInImu_m(0.0, 0.0, 0.1);
-/// Initial IMU biases of typical MEMS size (liod-sim draws them per seed with sigmas 0.002 rad/s
-/// and 0.05 m/s^2).
-const Eigen::Vector3d kGyroBias_radps(0.0015, -0.002, 0.001);
-const Eigen::Vector3d kAccelBias_mps2(0.03, -0.02, 0.04);
+const Eigen::Vector3d& kLidarInImu_m = test_support::kSimLidarInImu_m;
+const Eigen::Vector3d& kAccelBias_mps2 = test_support::kSimAccelBias_mps2;
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 
 /// A simulated sequence, cut into the bundles the estimator consumes.
@@ -48,19 +43,9 @@ struct Sequence {
 sim::SimulationConfig base_config(sim::SceneKind scene, sim::MotionKind motion, double rest_s,
                                   double duration_s, const char* lidar, const char* mode,
                                   std::uint64_t seed) {
-  sim::SimulationConfig c;
-  c.seed = seed;
-  c.scene = scene;
-  c.motion.kind = motion;
-  c.motion.seed = seed;
-  c.motion.duration_s = duration_s;
-  c.rest_s = rest_s;
-  c.lidar = lidar;
-  c.lidar_mode = mode;
-  c.noise.dropout_probability = 0.005;
-  c.T_imu_lidar = Eigen::Isometry3d::Identity();
-  c.T_imu_lidar.translation() = kLidarInImu_m;
-  c.imu.gyro_bias_initial = kGyroBias_radps;
+  sim::SimulationConfig c =
+      test_support::sim_config(scene, motion, duration_s, seed, lidar, mode, rest_s);
+  c.imu.gyro_bias_initial = test_support::kSimGyroBias_radps;
   c.imu.accel_bias_initial = kAccelBias_mps2;
   return c;
 }

@@ -27,12 +27,8 @@ HealthLog::HealthLog(CsvOut csv) : csv_(std::move(csv)) {}
 void HealthLog::add(const OdometryResult& r) {
   if (!csv_.enabled()) return;
   const OdometryHealth& h = r.health;
-  // The weak direction in the estimator's world frame, one sign: its largest component positive
-  // (the direction of an eigenvector has none), as /diagnostics reports it.
-  Eigen::Vector3d weak = h.weak_pos_dir;
-  Eigen::Index largest = 0;
-  weak.cwiseAbs().maxCoeff(&largest);
-  if (weak(largest) < 0.0) weak = -weak;
+  // The weak direction in the estimator's world frame, signed as /diagnostics reports it.
+  const Eigen::Vector3d weak = canonical_axis(h.weak_pos_dir);
   csv_.line(
       "%.9f,%s,\"%s\",%s,%d,%d,%d,%d,%.6f,%.6g,%.4f,%.4f,%.4f,%d,%.6g,%zu,%zu,%zu,%zu,%zu,%.3f,%"
       "d\n",

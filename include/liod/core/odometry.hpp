@@ -103,6 +103,11 @@ struct OdometryHealth {
   std::size_t map_points_carved = 0;
 };
 
+/// An axis (an eigenvector, which has no sign, e.g. OdometryHealth::weak_pos_dir) with one sign:
+/// its largest component positive, so that reports of the same axis agree (/diagnostics,
+/// liod-replay --health).
+Eigen::Vector3d canonical_axis(const Eigen::Vector3d& axis);
+
 struct OdometryResult {
   StampNs stamp_ns = 0;   ///< the scan's end, LiDAR clock [ns]
   bool has_pose = false;  ///< false while initialising

@@ -184,6 +184,9 @@ class VoxelHashMap {
   void lru_push_front(std::uint32_t v);
   void touch(std::uint32_t v);
   void remove_point(std::uint32_t v, std::uint32_t i);
+  /// Removes voxel v's points for which doomed(point) holds; frees the voxel when it empties.
+  template <typename Pred>
+  void remove_if(std::uint32_t v, Pred&& doomed);
   bool insert_plain(const Point& p, const Key& vkey);
   bool insert_downsampled(const Point& p, const Key& box, const Key& vkey);
   static constexpr std::uint32_t kChunkShift = 8;  ///< 256 voxel slots per pool chunk
