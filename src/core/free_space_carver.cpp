@@ -53,6 +53,7 @@ FreeSpaceCarver::FreeSpaceCarver(const CarveConfig& config) : config_(config) {
   if (enabled()) {
     nearest_.assign(static_cast<std::size_t>(n_az_) * static_cast<std::size_t>(n_el_), kInf);
     dilated_ = nearest_;
+    row_min_ = nearest_;
     table_.resize(std::bit_ceil(std::max<std::size_t>(config_.table_slots, 64)));
     // The map points of the carving cube: a few surface layers of voxels over its face (the
     // pages stay untouched until used), so that a growing map does not reallocate per scan.
@@ -98,29 +99,51 @@ CarveStats FreeSpaceCarver::carve(LocalMap& map, const Eigen::Matrix3d& R_map_li
   CarveStats stats;
   if (!enabled() || points_lidar.empty()) return stats;
   ++scan_;
-  // The scan's range image and its 3x3 minimum (azimuth wraps around, elevation does not).
-  std::fill(nearest_.begin(), nearest_.end(), kInf);
+  // The scan's range image and its 3x3 minimum (azimuth wraps around, elevation does not). Only
+  // the elevation rows that hold returns (a LiDAR's vertical field of view) and their neighbours
+  // are filled and filtered; the rest of both images stays at infinity from the last call's reset.
+  const std::size_t n_az = static_cast<std::size_t>(n_az_);
+  std::fill(nearest_.begin() + static_cast<std::ptrdiff_t>(rows_lo_ * n_az),
+            nearest_.begin() + static_cast<std::ptrdiff_t>(rows_hi_ * n_az), kInf);
+  std::fill(dilated_.begin() + static_cast<std::ptrdiff_t>(dilated_lo_ * n_az),
+            dilated_.begin() + static_cast<std::ptrdiff_t>(dilated_hi_ * n_az), kInf);
+  int e_lo = n_el_;
+  int e_hi = -1;
   for (const LidarPoint& lp : points_lidar) {
     float r = 0.0F;
     const int b = bin_of(Eigen::Vector3f(lp.x, lp.y, lp.z), r);
     if (b < 0) continue;
     float& n = nearest_[static_cast<std::size_t>(b)];
     n = std::min(n, r);
+    const int e = b / n_az_;
+    e_lo = std::min(e_lo, e);
+    e_hi = std::max(e_hi, e);
   }
-  for (int e = 0; e < n_el_; ++e) {
-    for (int a = 0; a < n_az_; ++a) {
-      float m = kInf;
-      for (int de = -1; de <= 1; ++de) {
-        const int ee = e + de;
-        if (ee < 0 || ee >= n_el_) continue;
-        const float* row =
-            &nearest_[static_cast<std::size_t>(ee) * static_cast<std::size_t>(n_az_)];
-        const int am = a == 0 ? n_az_ - 1 : a - 1;
-        const int ap = a + 1 == n_az_ ? 0 : a + 1;
-        m = std::min({m, row[am], row[a], row[ap]});
+  rows_lo_ = 0;
+  rows_hi_ = 0;
+  dilated_lo_ = 0;
+  dilated_hi_ = 0;
+  if (e_hi >= e_lo) {
+    rows_lo_ = static_cast<std::size_t>(e_lo);
+    rows_hi_ = static_cast<std::size_t>(e_hi) + 1;
+    dilated_lo_ = static_cast<std::size_t>(std::max(e_lo - 1, 0));
+    dilated_hi_ = static_cast<std::size_t>(std::min(e_hi + 1, n_el_ - 1)) + 1;
+    // Separable: the azimuth minimum of three per row, then the elevation minimum of three rows.
+    for (std::size_t e = rows_lo_; e < rows_hi_; ++e) {
+      const float* row = &nearest_[e * n_az];
+      float* out = &row_min_[e * n_az];
+      out[0] = std::min({row[n_az - 1], row[0], row[n_az > 1 ? 1 : 0]});
+      for (std::size_t a = 1; a + 1 < n_az; ++a)
+        out[a] = std::min({row[a - 1], row[a], row[a + 1]});
+      if (n_az > 1) out[n_az - 1] = std::min({row[n_az - 2], row[n_az - 1], row[0]});
+    }
+    for (std::size_t e = dilated_lo_; e < dilated_hi_; ++e) {
+      float* out = &dilated_[e * n_az];
+      for (std::size_t de = (e == 0 ? e : e - 1); de <= e + 1 && de < rows_hi_; ++de) {
+        if (de < rows_lo_) continue;
+        const float* in = &row_min_[de * n_az];
+        for (std::size_t a = 0; a < n_az; ++a) out[a] = std::min(out[a], in[a]);
       }
-      dilated_[static_cast<std::size_t>(e) * static_cast<std::size_t>(n_az_) +
-               static_cast<std::size_t>(a)] = m;
     }
   }
   if (used_slots_ * 2 > table_.size()) {
@@ -140,9 +163,15 @@ CarveStats FreeSpaceCarver::carve(LocalMap& map, const Eigen::Matrix3d& R_map_li
   const Eigen::Matrix3f R_lidar_map = R_map_lidar.transpose().cast<float>();
   const float margin = static_cast<float>(config_.margin);
   const float blind = static_cast<float>(config_.blind);
+  // Squares a little past the bounds: the exact test on the range follows.
+  const float range_sq = range * range * (1.0F + 1e-5F);
+  const float blind_sq = blind * blind * (1.0F - 1e-5F);
   to_delete_.clear();
   for (const Eigen::Vector3f& p : candidates_) {
     const Eigen::Vector3f q = R_lidar_map * (p - c);
+    // Out of the carving sphere or in the blind zone: rejected before the angles are computed.
+    const float d2 = q.squaredNorm();
+    if (!(d2 <= range_sq) || d2 < blind_sq) continue;
     float d = 0.0F;
     const int b = bin_of(q, d);
     if (b < 0 || d > range || d < blind) continue;

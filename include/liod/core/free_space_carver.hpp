@@ -86,6 +86,12 @@ class FreeSpaceCarver {
   float inv_bin_rad_ = 0.0F;
   std::vector<float> nearest_;  ///< per bin, the nearest return [m] (inf: none)
   std::vector<float> dilated_;  ///< nearest_ min-filtered over 3x3 bins
+  std::vector<float> row_min_;  ///< nearest_ min-filtered over 3 azimuth bins (scratch)
+  /// Elevation rows [lo, hi) of nearest_ and of dilated_ the last call wrote (the rest is inf).
+  std::size_t rows_lo_ = 0;
+  std::size_t rows_hi_ = 0;
+  std::size_t dilated_lo_ = 0;
+  std::size_t dilated_hi_ = 0;
   std::vector<Slot> table_;
   std::size_t used_slots_ = 0;
   std::size_t table_resets_ = 0;
