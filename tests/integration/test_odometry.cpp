@@ -234,9 +234,14 @@ TEST(Odometry, StreetDriveStaticInitTracksAccurately) {
 // ---------------------------------------------------------------------------------------------
 // 2. Aggressive handheld motion in a room.
 
+const std::expected<Sequence, std::string>& handheld_room() {
+  static const std::expected<Sequence, std::string> seq = simulate(base_config(
+      sim::SceneKind::kRoom, sim::MotionKind::kHandheld, 2.0, 6.0, "OS1-64", "512x10", 12));
+  return seq;
+}
+
 TEST(Odometry, HandheldRoomAggressiveMotion) {
-  auto seq = simulate(base_config(sim::SceneKind::kRoom, sim::MotionKind::kHandheld, 2.0, 6.0,
-                                  "OS1-64", "512x10", 12));
+  const auto& seq = handheld_room();
   ASSERT_TRUE(seq.has_value()) << seq.error();
   ASSERT_GE(seq->motion.max_angular_rate_radps, 3.0);  // what makes the sequence aggressive
   const OdoRun r = run_odometry(seq->bundles);
@@ -589,6 +594,58 @@ TEST(Odometry, VoxelHashMapTracksTheStreetLikeTheTree) {
   const auto bad = Odometry::create(vox);
   ASSERT_FALSE(bad.has_value());
   EXPECT_NE(bad.error().find("voxel"), std::string::npos) << bad.error();
+}
+
+TEST(Odometry, ConvergenceTestStopsWhereFullConvergenceGainsNothing) {
+  // The update's convergence test (update.convergence_rot / convergence_pos) measured against
+  // iterating to 1e-6 rad / m with up to 12 iterations, on a street drive and the aggressive
+  // hand-held room: the default stop is as accurate as full convergence with fewer iterations.
+  // On the street the two trajectories stay within millimetres; in the hand-held room they part
+  // by about as much as either is off the truth (a centimetre), since each scan's sub-millimetre
+  // difference enters the map and the next scans' registration (Iekf.DefaultConvergenceTest*
+  // measures a single update). tools/accuracy's sequences swept over thresholds are in the README.
+  for (auto* seq_fn : {&short_street, &handheld_room}) {
+    const double apart_max_m = seq_fn == &short_street ? 0.003 : 0.02;
+    const auto& seq = (*seq_fn)();
+    ASSERT_TRUE(seq.has_value()) << seq.error();
+    OdometryConfig strict = odometry_config();
+    strict.update.convergence_rot = 1e-6;
+    strict.update.convergence_pos = 1e-6;
+    strict.update.max_iteration = 12;
+    const OdoRun def = run_odometry(seq->bundles);
+    const OdoRun full = run_odometry(seq->bundles, strict);
+    ASSERT_EQ(def.poses.size(), full.poses.size());
+    ASSERT_GT(def.poses.size(), 30U);
+    double sum_sq = 0.0;
+    double worst_m = 0.0;
+    for (std::size_t i = 0; i < def.poses.size(); ++i) {
+      const double d = (def.poses[i].p - full.poses[i].p).norm();
+      sum_sq += d * d;
+      worst_m = std::max(worst_m, d);
+    }
+    const double rms_m = std::sqrt(sum_sq / static_cast<double>(def.poses.size()));
+    const auto mean_iterations = [](const OdoRun& r) {
+      double sum = 0.0;
+      std::size_t n = 0;
+      for (const OdometryResult& x : r.results) {
+        if (x.health.iterations == 0) continue;
+        sum += x.health.iterations;
+        ++n;
+      }
+      return n > 0 ? sum / static_cast<double>(n) : 0.0;
+    };
+    const auto e_def = eval::evaluate(seq->ground_truth, def.poses);
+    const auto e_full = eval::evaluate(seq->ground_truth, full.poses);
+    ASSERT_TRUE(e_def && e_full);
+    std::printf(
+        "convergence: ATE %.4f m (default) / %.4f m (1e-6), iterations %.2f / %.2f, trajectories "
+        "apart by %.4f m RMS, %.4f m at most\n",
+        e_def->ate_m.rmse, e_full->ate_m.rmse, mean_iterations(def), mean_iterations(full), rms_m,
+        worst_m);
+    EXPECT_LT(rms_m, apart_max_m);
+    EXPECT_LT(e_def->ate_m.rmse, 1.15 * e_full->ate_m.rmse + 0.001);
+    EXPECT_LT(mean_iterations(def), mean_iterations(full));
+  }
 }
 
 // 6. Bad input: counted as skipped with a reason, no crash, the next scans are processed.

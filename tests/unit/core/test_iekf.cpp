@@ -277,6 +277,16 @@ Scenario make_scenario(const std::vector<Patch>& patches, const NavState& truth,
   return s;
 }
 
+/// make_scenario on the heap with its search bound to its own map.
+std::unique_ptr<Scenario> searchable_scenario(const std::vector<Patch>& patches,
+                                              const NavState& truth, const ScanMotion& motion,
+                                              int n_points, std::uint64_t seed) {
+  auto s = std::make_unique<Scenario>(make_scenario(patches, truth, motion, n_points, seed));
+  s->search = [map = &s->map](const Eigen::Vector3f& q, int k, std::vector<Eigen::Vector3f>& out,
+                              std::vector<float>& d2) { map->search(q, k, out, d2); };
+  return s;
+}
+
 UpdateConfig test_update_config() {
   UpdateConfig cfg;
   cfg.max_iteration = 10;
@@ -289,9 +299,7 @@ TEST(Iekf, ConvergesFromAPerturbedPrior) {
   const NavState truth = base_state();
   ScanMotion motion;
   motion.v_world = truth.v_world;
-  auto s = std::make_unique<Scenario>(make_scenario(room_patches(), truth, motion, 1500, 41));
-  s->search = [map = &s->map](const Eigen::Vector3f& q, int k, std::vector<Eigen::Vector3f>& out,
-                              std::vector<float>& d2) { map->search(q, k, out, d2); };
+  auto s = searchable_scenario(room_patches(), truth, motion, 1500, 41);
   Vec24 delta = Vec24::Zero();
   delta.segment<3>(ErrIdx::kRot) = Vec3(1.0, -2.0, 2.0).normalized() * 3.0 * kDegToRad;
   delta.segment<3>(ErrIdx::kPos) = Vec3(0.2, -0.15, 0.17).normalized() * 0.3;
@@ -326,12 +334,78 @@ TEST(Iekf, ConvergesFromAPerturbedPrior) {
   EXPECT_EQ(x.time_offset_s, truth.time_offset_s);
 }
 
+TEST(Iekf, DefaultConvergenceTestStopsWithinATenthOfTheUncertainty) {
+  // The default stop (UpdateConfig: steps below 1e-3 rad and 1e-3 m, at most 4 iterations)
+  // measured against iterating to 1e-6: from priors off by the errors a propagation between scans
+  // leaves (up to 1 deg and 5 cm), the estimate it stops at lies within a tenth of the
+  // posterior's own standard deviation of the fully converged one, in position and rotation.
+  const NavState truth = base_state();
+  ScanMotion motion;
+  motion.v_world = truth.v_world;
+  auto s = searchable_scenario(room_patches(), truth, motion, 1500, 43);
+  std::mt19937_64 rng(44);
+  std::normal_distribution<double> g(0.0, 1.0);
+  double worst_pos_sigmas = 0.0;
+  double worst_rot_sigmas = 0.0;
+  double worst_one_pos_sigmas = 0.0;
+  int iterations_default = 0;
+  int iterations_full = 0;
+  constexpr int kTrials = 20;
+  for (int trial = 0; trial < kTrials; ++trial) {
+    const double scale = (trial + 1.0) / kTrials;  // 5 % .. 100 % of the largest error
+    Vec24 delta = Vec24::Zero();
+    delta.segment<3>(ErrIdx::kRot) = Vec3(g(rng), g(rng), g(rng)).normalized() * scale * kDegToRad;
+    delta.segment<3>(ErrIdx::kPos) = Vec3(g(rng), g(rng), g(rng)).normalized() * scale * 0.05;
+    const NavState prior = boxplus(truth, delta);
+    const Mat24 P_prior = diag_cov(1.0 * kDegToRad, 0.05, 0.0, 0.0, 0.0);
+    NavState x_def = prior;
+    Mat24 P_def = P_prior;
+    Iekf def(UpdateConfig{}, ExtrinsicConfig{});
+    const IekfResult r_def = def.update(x_def, P_def, motion, s->body, s->search);
+    NavState x_full = prior;
+    Mat24 P_full = P_prior;
+    Iekf full(test_update_config(), ExtrinsicConfig{});
+    const IekfResult r_full = full.update(x_full, P_full, motion, s->body, s->search);
+    ASSERT_TRUE(r_full.converged) << "trial " << trial;
+    // One iteration only (a plain EKF update), for scale: what stopping too early leaves.
+    NavState x_one = prior;
+    Mat24 P_one = P_prior;
+    UpdateConfig one_config;
+    one_config.max_iteration = 1;
+    Iekf one(one_config, ExtrinsicConfig{});
+    (void)one.update(x_one, P_one, motion, s->body, s->search);
+    iterations_default += r_def.iterations;
+    iterations_full += r_full.iterations;
+    const double sigma_pos = std::sqrt(
+        Eigen::SelfAdjointEigenSolver<Mat3>(P_full.block<3, 3>(ErrIdx::kPos, ErrIdx::kPos))
+            .eigenvalues()
+            .minCoeff());
+    const double sigma_rot = std::sqrt(
+        Eigen::SelfAdjointEigenSolver<Mat3>(P_full.block<3, 3>(ErrIdx::kRot, ErrIdx::kRot))
+            .eigenvalues()
+            .minCoeff());
+    worst_pos_sigmas =
+        std::max(worst_pos_sigmas, (x_def.p_world_imu - x_full.p_world_imu).norm() / sigma_pos);
+    worst_rot_sigmas = std::max(
+        worst_rot_sigmas, math::boxminus(x_def.R_world_imu, x_full.R_world_imu).norm() / sigma_rot);
+    worst_one_pos_sigmas =
+        std::max(worst_one_pos_sigmas, (x_one.p_world_imu - x_full.p_world_imu).norm() / sigma_pos);
+  }
+  std::cout << "default stop against full convergence: at most " << worst_pos_sigmas
+            << " sigma in position, " << worst_rot_sigmas << " sigma in rotation; iterations "
+            << iterations_default << " against " << iterations_full << " over " << kTrials
+            << " updates; a single iteration leaves up to " << worst_one_pos_sigmas
+            << " sigma in position\n";
+  EXPECT_LT(worst_pos_sigmas, 0.1);
+  EXPECT_GT(worst_one_pos_sigmas, worst_pos_sigmas);
+  EXPECT_LT(worst_rot_sigmas, 0.1);
+  EXPECT_LT(iterations_default, iterations_full);
+}
+
 TEST(Iekf, EstimatesAPerturbedExtrinsic) {
   const NavState truth = base_state();
   ScanMotion motion;
-  auto s = std::make_unique<Scenario>(make_scenario(room_patches(), truth, motion, 1500, 42));
-  s->search = [map = &s->map](const Eigen::Vector3f& q, int k, std::vector<Eigen::Vector3f>& out,
-                              std::vector<float>& d2) { map->search(q, k, out, d2); };
+  auto s = searchable_scenario(room_patches(), truth, motion, 1500, 42);
   NavState x = truth;
   x.R_imu_lidar =
       math::boxplus(truth.R_imu_lidar, Vec3(0.5, -1.0, 0.8).normalized() * 1.5 * kDegToRad);
@@ -358,9 +432,7 @@ TEST(Iekf, EstimatesTheTimeOffsetOnlyWhenEnabled) {
   motion.v_world = Vec3(3.0, 1.0, 0.2);
   motion.time_offset_ref_s = 0.0;
   truth.time_offset_s = 0.006;  // the scan really ended 6 ms earlier on the IMU clock
-  auto s = std::make_unique<Scenario>(make_scenario(room_patches(), truth, motion, 1500, 43));
-  s->search = [map = &s->map](const Eigen::Vector3f& q, int k, std::vector<Eigen::Vector3f>& out,
-                              std::vector<float>& d2) { map->search(q, k, out, d2); };
+  auto s = searchable_scenario(room_patches(), truth, motion, 1500, 43);
   NavState prior = truth;
   prior.time_offset_s = 0.0;
   const Mat24 P0 = diag_cov(1e-6, 1e-6, 0.0, 0.0, 0.01);
@@ -402,9 +474,7 @@ TEST(Iekf, CorridorIsDegenerateAlongItsAxis) {
   NavState truth = base_state();
   truth.p_world_imu = Vec3(0.0, 0.3, 0.0);
   ScanMotion motion;
-  auto s = std::make_unique<Scenario>(make_scenario(corridor, truth, motion, 1500, 44));
-  s->search = [map = &s->map](const Eigen::Vector3f& q, int k, std::vector<Eigen::Vector3f>& out,
-                              std::vector<float>& d2) { map->search(q, k, out, d2); };
+  auto s = searchable_scenario(corridor, truth, motion, 1500, 44);
   NavState x = truth;
   x.p_world_imu += Vec3(0.0, 0.05, -0.05);
   Mat24 P = diag_cov(1e-3, 0.1, 0.0, 0.0, 0.0);
@@ -426,9 +496,7 @@ TEST(Iekf, CorridorIsDegenerateAlongItsAxis) {
 TEST(Iekf, TwoThreadsGiveTheSameUpdate) {
   const NavState truth = base_state();
   ScanMotion motion;
-  auto s = std::make_unique<Scenario>(make_scenario(room_patches(), truth, motion, 800, 45));
-  s->search = [map = &s->map](const Eigen::Vector3f& q, int k, std::vector<Eigen::Vector3f>& out,
-                              std::vector<float>& d2) { map->search(q, k, out, d2); };
+  auto s = searchable_scenario(room_patches(), truth, motion, 800, 45);
   Vec24 delta = Vec24::Zero();
   delta.segment<3>(ErrIdx::kPos) = Vec3(0.05, 0.02, -0.03);
   UpdateConfig cfg = test_update_config();
