@@ -129,6 +129,21 @@ void propagate_step_jacobians(const NavState& x, const Vec3& gyro_radps, const V
   G.block<3, 3>(ErrIdx::kBa, NoiseIdx::kBaRw) = Mat3::Identity() * dt_s;
 }
 
+void propagate_covariance(const Mat24& F, const Mat24x12& G, const Vec12& q_diag, Mat24& P) {
+  constexpr int kRows = ErrIdx::kVel + 3;   // rotation, position, velocity: F's non-identity rows
+  constexpr int kCols = ErrIdx::kGrav + 2;  // ... their nonzero columns, up to gravity
+  constexpr int kRest = ErrIdx::kDim - kRows;
+  const auto F_top = F.topLeftCorner<kRows, kCols>();
+  Mat24 FP;  // F P
+  FP.topRows<kRows>().noalias() = F_top * P.topRows<kCols>();
+  FP.bottomRows<kRest>() = P.bottomRows<kRest>();
+  Mat24 P_new;  // F P F^T
+  P_new.leftCols<kRows>().noalias() = FP.leftCols<kCols>() * F_top.transpose();
+  P_new.rightCols<kRest>() = FP.rightCols<kRest>();
+  P_new.noalias() += G * q_diag.asDiagonal() * G.transpose();
+  P = 0.5 * (P_new + P_new.transpose());
+}
+
 ImuPropagator::ImuPropagator(const ImuNoiseConfig& config) : config_(config) {}
 
 std::expected<void, std::string> ImuPropagator::propagate(NavState& x, Mat24& P,
@@ -146,9 +161,7 @@ std::expected<void, std::string> ImuPropagator::propagate(NavState& x, Mat24& P,
         trace_.push_back(trace_point(xb, m));
         propagate_step_jacobians(xb, m.gyro, m.accel, dt_s, F, G);
         const double scale = m.saturated ? config_.saturated_noise_scale : 1.0;
-        const Mat24 P_new =
-            F * P * F.transpose() + G * (scale * q_diag).asDiagonal() * G.transpose();
-        P = 0.5 * (P_new + P_new.transpose());
+        propagate_covariance(F, G, scale * q_diag, P);
       });
   trace_.push_back(trace_point(x, last));
   return {};

@@ -68,6 +68,12 @@ NavState propagate_step(const NavState& x, const math::Vec3& gyro_radps,
 void propagate_step_jacobians(const NavState& x, const math::Vec3& gyro_radps,
                               const math::Vec3& accel_mps2, double dt_s, Mat24& F, Mat24x12& G);
 
+/// P <- F P F^T + G diag(q) G^T for the F of propagate_step_jacobians, using its structure: F
+/// differs from the identity only in its first 9 rows (rotation, position, velocity), and there
+/// only in the first 17 columns (those and the biases and gravity), so F P F^T costs two
+/// 9x17x24 products instead of two dense 24x24x24 ones. The result is symmetrised.
+void propagate_covariance(const Mat24& F, const Mat24x12& G, const Vec12& q_diag, Mat24& P);
+
 /// The IMU motion over one propagation, for deskewing: point i holds the state at stamp_ns and
 /// the corrected rate/acceleration that are constant until point i + 1 (the last point repeats
 /// the last segment's values, for extrapolation).

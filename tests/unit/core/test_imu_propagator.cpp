@@ -31,17 +31,35 @@ NavState random_state(std::mt19937_64& rng) {
   return boxplus(x, random_vec<ErrIdx::kDim>(rng, 0.5));
 }
 
+/// A random state and IMU reading, and the step's F and G over dt_s.
+struct RandomStep {
+  NavState x;
+  Vec3 gyro;
+  Vec3 acc;
+  Mat24 F;
+  Mat24x12 G;
+};
+
+RandomStep random_step(std::mt19937_64& rng, double dt_s) {
+  RandomStep st;
+  st.x = random_state(rng);
+  st.gyro = random_vec<3>(rng, 2.0);
+  st.acc = random_vec<3>(rng, 5.0) + Vec3(0, 0, 9.81);
+  propagate_step_jacobians(st.x, st.gyro, st.acc, dt_s, st.F, st.G);
+  return st;
+}
+
 /// The discrete model's F and G against central differences of propagate_step itself.
 TEST(ImuPropagator, StepJacobiansMatchFiniteDifferences) {
   std::mt19937_64 rng(21);
   for (const double dt : {0.005, 0.05}) {
     for (int trial = 0; trial < 10; ++trial) {
-      const NavState x = random_state(rng);
-      const Vec3 gyro = random_vec<3>(rng, 2.0);
-      const Vec3 acc = random_vec<3>(rng, 5.0) + Vec3(0, 0, 9.81);
-      Mat24 F;
-      Mat24x12 G;
-      propagate_step_jacobians(x, gyro, acc, dt, F, G);
+      const RandomStep st = random_step(rng, dt);
+      const NavState& x = st.x;
+      const Vec3& gyro = st.gyro;
+      const Vec3& acc = st.acc;
+      const Mat24& F = st.F;
+      const Mat24x12& G = st.G;
       const auto plus = [](const NavState& s, const Vec24& d) { return boxplus(s, d); };
       const auto minus = [](const NavState& a, const NavState& b) { return boxminus(a, b); };
       const auto step = [&](const NavState& s) { return propagate_step(s, gyro, acc, dt); };
@@ -52,6 +70,27 @@ TEST(ImuPropagator, StepJacobiansMatchFiniteDifferences) {
           noisy, Vec12::Zero().eval(), math::EuclideanPlus{}, minus);
       EXPECT_LT((G - G_num).cwiseAbs().maxCoeff(), 1e-7) << "dt " << dt << " trial " << trial;
     }
+  }
+}
+
+/// The structured covariance step against the dense F P F^T + G Q G^T, for F of every shape the
+/// model gives (and a P with every entry set).
+TEST(ImuPropagator, StructuredCovarianceStepEqualsTheDenseProduct) {
+  std::mt19937_64 rng(22);
+  for (int trial = 0; trial < 20; ++trial) {
+    const RandomStep st = random_step(rng, trial % 2 == 0 ? 0.005 : 0.05);
+    const Mat24& F = st.F;
+    const Mat24x12& G = st.G;
+    Mat24 A;
+    for (int i = 0; i < ErrIdx::kDim; ++i) A.col(i) = random_vec<ErrIdx::kDim>(rng, 1.0);
+    const Mat24 P0 = A * A.transpose();
+    const Vec12 q = random_vec<NoiseIdx::kDim>(rng, 1.0).cwiseAbs();
+    const Mat24 dense = F * P0 * F.transpose() + G * q.asDiagonal() * G.transpose();
+    Mat24 P = P0;
+    propagate_covariance(F, G, q, P);
+    EXPECT_LT((P - dense).cwiseAbs().maxCoeff(), 1e-12 * dense.cwiseAbs().maxCoeff())
+        << "trial " << trial;
+    EXPECT_EQ(P, P.transpose());
   }
 }
 
