@@ -6,7 +6,11 @@
 // thread per residual chunk beyond the caller's, a lane thread for the map's rebuilds). Counters
 // give the mean stage breakdown (OdometryResult::timing) per timed scan [ms]. The second
 // argument switches the moving-object handling (update.robust_scale, mapping.insert_max_residual,
-// mapping.carve_misses) on (the defaults) or off.
+// mapping.carve_misses) on (the defaults) or off. BM_OdometryProcessScanBy runs the defaults
+// (one thread, moving-object handling on) per LiDAR (OS1-64 1024x10 with
+// preprocess.point_filter_num 4, or OS1-128 2048x10 with 8, as config/ouster.yaml sets and
+// advises) and map structure
+// (mapping.map_structure): the rows of issue 16's table.
 
 #include <benchmark/benchmark.h>
 
@@ -40,8 +44,11 @@ liod::StampNs steady_now_ns() {
       .count();
 }
 
+/// The LiDARs of the benchmarks.
+enum class Lidar { kOs1_64, kOs1_128 };
+
 /// The simulated bundles, fed through the synchronizer as liod-replay does.
-std::vector<ScanBundle> simulate_bundles() {
+std::vector<ScanBundle> simulate_bundles(Lidar lidar) {
   liod::sim::SimulationConfig c;
   c.seed = 3;
   c.scene = liod::sim::SceneKind::kStreet;
@@ -49,8 +56,8 @@ std::vector<ScanBundle> simulate_bundles() {
   c.motion.seed = 3;
   c.motion.duration_s = kDriveDuration_s;
   c.rest_s = kRest_s;
-  c.lidar = "OS1-64";
-  c.lidar_mode = "1024x10";
+  c.lidar = lidar == Lidar::kOs1_64 ? "OS1-64" : "OS1-128";
+  c.lidar_mode = lidar == Lidar::kOs1_64 ? "1024x10" : "2048x10";
   c.noise.dropout_probability = 0.005;
   c.T_imu_lidar = Eigen::Isometry3d::Identity();
   c.T_imu_lidar.translation() = Eigen::Vector3d(0.0, 0.0, 0.1);
@@ -78,9 +85,13 @@ std::vector<ScanBundle> simulate_bundles() {
   return out;
 }
 
-const std::vector<ScanBundle>& bundles() {
-  static const std::vector<ScanBundle> b = simulate_bundles();
-  return b;
+const std::vector<ScanBundle>& bundles(Lidar lidar = Lidar::kOs1_64) {
+  if (lidar == Lidar::kOs1_128) {
+    static const std::vector<ScanBundle> b128 = simulate_bundles(Lidar::kOs1_128);
+    return b128;
+  }
+  static const std::vector<ScanBundle> b64 = simulate_bundles(Lidar::kOs1_64);
+  return b64;
 }
 
 /// The estimator's config: liod-sim's extrinsic, `num_threads` residual chunks; without
@@ -98,25 +109,24 @@ liod::OdometryConfig odometry_config(int num_threads, bool dynamic) {
 }
 
 /// A fresh estimator on `executor` after the warm-up bundles.
-std::optional<Odometry> warmed_up_odometry(const liod::OdometryConfig& c,
-                                           liod::Executor& executor) {
+std::optional<Odometry> warmed_up_odometry(const liod::OdometryConfig& c, liod::Executor& executor,
+                                           const std::vector<ScanBundle>& b) {
   auto odo = Odometry::create(c, &steady_now_ns, executor);
   if (!odo) return std::nullopt;
-  for (std::size_t i = 0; i < kWarmupScans && i < bundles().size(); ++i) odo->process(bundles()[i]);
+  for (std::size_t i = 0; i < kWarmupScans && i < b.size(); ++i) odo->process(b[i]);
   return std::move(*odo);
 }
 
-void BM_OdometryProcessScan(benchmark::State& state) {
-  const std::vector<ScanBundle>& b = bundles();
+/// Times Odometry::process on `b` after the warm-up, with the stage breakdown as counters.
+void run_scans(benchmark::State& state, const liod::OdometryConfig& config,
+               const std::vector<ScanBundle>& b) {
   if (b.size() <= kWarmupScans) {
     state.SkipWithError("simulation gave too few scans");
     return;
   }
-  const liod::OdometryConfig config =
-      odometry_config(static_cast<int>(state.range(0)), state.range(1) != 0);
   liod::runtime::ThreadExecutor executor(liod::runtime::ThreadExecutorConfig::for_estimator(
       config.update.num_threads, config.map.background_rebuild));
-  std::optional<Odometry> odo = warmed_up_odometry(config, executor);
+  std::optional<Odometry> odo = warmed_up_odometry(config, executor, b);
   if (!odo) {
     state.SkipWithError("default odometry config rejected");
     return;
@@ -130,7 +140,7 @@ void BM_OdometryProcessScan(benchmark::State& state) {
     if (next == b.size()) {
       state.PauseTiming();
       odo.reset();  // before its successor: one estimator at a time on the executor
-      odo = warmed_up_odometry(config, executor);
+      odo = warmed_up_odometry(config, executor, b);
       next = kWarmupScans;
       state.ResumeTiming();
     }
@@ -165,9 +175,28 @@ void BM_OdometryProcessScan(benchmark::State& state) {
   state.counters["updated"] = avg(updated);
   state.counters["map_points"] = static_cast<double>(odo->map_size());
 }
+
+void BM_OdometryProcessScan(benchmark::State& state) {
+  run_scans(state, odometry_config(static_cast<int>(state.range(0)), state.range(1) != 0),
+            bundles());
+}
 BENCHMARK(BM_OdometryProcessScan)
     ->ArgNames({"num_threads", "dynamic"})
     ->ArgsProduct({{1, 2}, {1, 0}})
+    ->Unit(benchmark::kMillisecond);
+
+/// Argument 0: beams (64: OS1-64 1024x10 with point_filter_num 4, 128: OS1-128 2048x10 with 8);
+/// argument 1: mapping.map_structure (MapStructure's order: 0 ikd_tree, 1 voxel_hash).
+void BM_OdometryProcessScanBy(benchmark::State& state) {
+  const Lidar lidar = state.range(0) == 128 ? Lidar::kOs1_128 : Lidar::kOs1_64;
+  liod::OdometryConfig config = odometry_config(1, true);
+  config.preprocess.point_filter_num = lidar == Lidar::kOs1_128 ? 8 : 4;
+  config.map.structure = static_cast<liod::MapStructure>(state.range(1));
+  run_scans(state, config, bundles(lidar));
+}
+BENCHMARK(BM_OdometryProcessScanBy)
+    ->ArgNames({"beams", "map"})
+    ->ArgsProduct({{64, 128}, {0, 1}})
     ->Unit(benchmark::kMillisecond);
 
 }  // namespace
