@@ -1,0 +1,87 @@
+#pragma once
+/// @file map_file.hpp
+/// liod's map file (issue 17): a binary PCD (version 0.7) that PCL, CloudCompare and Open3D read
+/// as it is, with the fields `x y z intensity` (float32; the map keeps no intensity, so it is 0),
+/// whose points are ordered by square tiles of the x-y plane and whose header comments carry what
+/// liod needs to load it again. The comment lines (PCD readers skip lines starting with '#'):
+///
+///   # liod map 1                       format version of these comments
+///   # liod frame NAME                  the frame the points are in (e.g. map)
+///   # liod origin tx ty tz qx qy qz qw  pose of that frame in the recording's first odometry
+///                                      frame (the identity for a map of one run); informative
+///   # liod version X.Y.Z               the liod that wrote it
+///   # liod tile_side S                 tile side [m]
+///   # liod tiles N                     N lines follow:
+///   # liod tile IX IY FIRST COUNT      points [FIRST, FIRST + COUNT) lie in the tile
+///                                      [IX S, (IX + 1) S) x [IY S, (IY + 1) S)
+///
+/// Tiles appear in increasing (IX, IY) order and cover the points in order, so a loader reads only
+/// the tiles near the robot by seeking to FIRST * 16 bytes past the header (read_map_tiles): a
+/// prior map far larger than the local window costs memory only for the tiles in range.
+/// A PCD without these comments (another tool's) is read whole as one tile.
+///
+/// Writing is atomic: the file is written under a temporary name in the same directory, flushed
+/// to the disk (fsync), renamed over the target, and the directory flushed, so a power cut or a
+/// kill during a save leaves either the previous map or the new one, never a broken file.
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <expected>
+#include <filesystem>
+#include <functional>
+#include <span>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace liod::dataset {
+
+/// What a map file says about itself.
+struct MapFileInfo {
+  std::string frame = "map";
+  Eigen::Isometry3d origin = Eigen::Isometry3d::Identity();
+  std::string liod_version;
+  double tile_side_m = 20.0;  ///< > 0
+};
+
+struct MapTile {
+  std::int32_t ix = 0;
+  std::int32_t iy = 0;
+  std::uint64_t first = 0;  ///< index of its first point in the file
+  std::uint64_t count = 0;
+};
+
+/// A map file's header: its info, tiles and where the point data begins.
+struct MapFileIndex {
+  MapFileInfo info;
+  std::vector<MapTile> tiles;
+  std::uint64_t points = 0;
+  std::uint64_t data_offset = 0;  ///< bytes from the file's start to the first point
+  bool liod_map = false;          ///< false: another tool's PCD (tiles: one covering it all)
+};
+
+/// The tile (ix, iy) of a point for a tile side [m].
+std::pair<std::int32_t, std::int32_t> map_tile_of(const Eigen::Vector3f& p, double tile_side_m);
+
+/// Writes `points` (non-finite ones are dropped) atomically to `path` (see the file comment).
+/// The error names the file and the failed step.
+std::expected<void, std::string> write_map(const std::filesystem::path& path,
+                                           std::span<const Eigen::Vector3f> points,
+                                           const MapFileInfo& info);
+
+/// Reads a map file's header (liod's or any binary PCD with float x y z first).
+std::expected<MapFileIndex, std::string> read_map_index(const std::filesystem::path& path);
+
+/// Appends to `out` the points of the tiles of `index` for which `wanted(tile)` is true, reading
+/// only those byte ranges.
+std::expected<void, std::string> read_map_tiles(const std::filesystem::path& path,
+                                                const MapFileIndex& index,
+                                                const std::function<bool(const MapTile&)>& wanted,
+                                                std::vector<Eigen::Vector3f>& out);
+
+/// Every point of a map file (liod's, or any PCD read_pcd reads: binary or ASCII).
+std::expected<std::vector<Eigen::Vector3f>, std::string> read_map(
+    const std::filesystem::path& path);
+
+}  // namespace liod::dataset
