@@ -18,6 +18,7 @@
 
 #include "integration/process_helpers.hpp"
 #include "liod/dataset/imu_csv.hpp"
+#include "liod/dataset/map_file.hpp"
 #include "liod/dataset/trajectory_io.hpp"
 #include "liod/eval/metrics.hpp"
 
@@ -79,6 +80,39 @@ TEST_F(LiodReplayTool, TracksTheGroundTruthAndWritesStats) {
   }
   EXPECT_GT(s["map_points_final"].get<double>(), 1000.0);
   EXPECT_GE(s["scans_processed"].get<std::size_t>(), 60U);
+}
+
+TEST_F(LiodReplayTool, SavesTheFinalMapAsAMapFile) {
+  // --save-map: liod's map file (map_file.hpp) with every point of the final map, in the frame of
+  // the trajectory; an unwritable place is a clear error and exit 1.
+  const fs::path map = dir_ / "map.pcd";
+  const fs::path stats = dir_ / "map_stats.json";
+  const fs::path est = dir_ / "map_est.tum";
+  ASSERT_EQ(0, sh(replay("--quiet --trajectory " + est.string() + " --stats " + stats.string() +
+                         " --save-map " + map.string()),
+                  dir_ / "logmap"))
+      << slurp(dir_ / "logmap");
+  const auto index = liod::dataset::read_map_index(map);
+  ASSERT_TRUE(index) << index.error();
+  EXPECT_TRUE(index->liod_map);
+  EXPECT_EQ(index->info.frame, "map");
+  const nlohmann::json s = nlohmann::json::parse(slurp(stats));
+  EXPECT_EQ(index->points, s["map_points_final"].get<std::uint64_t>());
+  const auto points = liod::dataset::read_map(map);
+  ASSERT_TRUE(points) << points.error();
+  // The map surrounds the driven path: its centroid lies within the scene near the trajectory.
+  const auto e = liod::dataset::read_tum(est);
+  ASSERT_TRUE(e && !e->empty());
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3f& p : *points) c += p.cast<double>();
+  c /= static_cast<double>(points->size());
+  double nearest = 1e9;
+  for (const auto& pose : *e) nearest = std::min(nearest, (pose.p - c).head<2>().norm());
+  EXPECT_LT(nearest, 40.0);
+  const std::string bad = "/proc/no-such-dir/map.pcd";
+  EXPECT_NE(0, sh(replay("--quiet --trajectory " + est.string() + " --save-map " + bad),
+                  dir_ / "logbad"));
+  EXPECT_NE(slurp(dir_ / "logbad").find(bad), std::string::npos) << slurp(dir_ / "logbad");
 }
 
 TEST_F(LiodReplayTool, SameInputSameOutput) {

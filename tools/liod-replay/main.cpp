@@ -16,12 +16,13 @@
 #include "liod/config/config.hpp"
 #include "liod/core/live_odometry.hpp"
 #include "liod/core/odometry.hpp"
-#include "liod/dataset/pcd.hpp"
+#include "liod/dataset/map_file.hpp"
 #include "liod/dataset/trajectory_io.hpp"
 #include "liod/publish/frames.hpp"
 #include "liod/runtime/thread_executor.hpp"
 #include "liod/setup/cli.hpp"
 #include "liod/setup/sensor_setup.hpp"
+#include "liod/setup/version.hpp"
 
 namespace {
 
@@ -35,7 +36,7 @@ constexpr const char* kHelp =
 Usage: liod-replay --config FILE [--set-file FILE ...] [--set key.path=value ...] --input PATH
                    --trajectory OUT.tum
                    [--trajectory-frame imu|base] [--imu-input FILE] [--stats OUT.json]
-                   [--map OUT.pcd] [--calibration OUT.csv] [--health OUT.csv] [--quiet]
+                   [--save-map OUT.pcd] [--calibration OUT.csv] [--health OUT.csv] [--quiet]
 
   --config FILE      the YAML configuration (e.g. config/liod.yaml)
   --set K=V          override a key after the file (repeatable), e.g.
@@ -70,8 +71,10 @@ Usage: liod-replay --config FILE [--set-file FILE ...] [--set key.path=value ...
                      status (tracking, degenerate, skipped and why), IMU mode (tight,
                      lidar_only, imu_saturated), the weakest position direction and whether
                      the update left it to the IMU, correspondences, residual, map size, time
-  --map FILE         output: the final map's points (x y z in the estimator's world frame, the
-                     frame of --trajectory's imu poses) as a PCD file, at the end of the input
+  --save-map FILE    output: the final map (x y z in the estimator's world frame, the frame of
+                     --trajectory's imu poses) as liod's map file at the end of the input: a
+                     binary PCD that PCL, CloudCompare and Open3D read, ordered in tiles
+                     (tools/FORMATS.md), written atomically; --map FILE is the same
   --quiet            print only the summary JSON line
 
 The input runs through the daemon's own estimator front end (liod/core/live_odometry.hpp):
@@ -206,20 +209,13 @@ std::vector<std::string> collect_overrides(const Cli& cli) {
   return out;
 }
 
-/// --map: the final map's points as a PCD file; false (said on stderr) when it cannot be written.
-bool write_map(const std::string& path, const liod::Odometry& odometry) {
+/// --save-map: the final map as liod's map file; false (said on stderr) when it cannot be written.
+bool save_map(const std::string& path, const liod::Odometry& odometry) {
   std::vector<Eigen::Vector3f> points;
   odometry.map_points(points);
-  liod::LidarScan map;
-  map.points.reserve(points.size());
-  for (const Eigen::Vector3f& p : points) {
-    liod::LidarPoint lp;
-    lp.x = p.x();
-    lp.y = p.y();
-    lp.z = p.z();
-    map.points.push_back(lp);
-  }
-  if (auto w = liod::dataset::write_pcd(path, map); !w) {
+  liod::dataset::MapFileInfo info;
+  info.liod_version = liod::setup::version();
+  if (auto w = liod::dataset::write_map(path, points, info); !w) {
     std::fprintf(stderr, "liod-replay: %s\n", w.error().c_str());
     return false;
   }
@@ -253,7 +249,7 @@ int report(const Cli& cli, const json& stats, const liod::tools::ReplayStats& se
 int run(int argc, char** argv) {
   const Cli cli(argc, argv,
                 {"config", "set", "set-file", "input", "trajectory", "trajectory-frame", "stats",
-                 "imu-input", "map", "calibration", "health"},
+                 "imu-input", "map", "save-map", "calibration", "health"},
                 {"help", "quiet"});
   if (cli.flag("help")) {
     std::fputs(kHelp, stdout);
@@ -350,7 +346,9 @@ int run(int argc, char** argv) {
   outcome.scans_in_input = source.scans();
   outcome.input_reader = source.stats();
   outcome.map_points_final = live.odometry().map_size();
-  if (cli.has("map") && !write_map(cli.str("map", ""), live.odometry())) return 1;
+  for (const char* option : {"save-map", "map"}) {
+    if (cli.has(option) && !save_map(cli.str(option, ""), live.odometry())) return 1;
+  }
   json stats = series.to_json(outcome, live);
   stats["calibration"] =
       calibration->to_json(oc.extrinsic.time_offset_est_en, oc.extrinsic.extrinsic_est_en);
