@@ -144,6 +144,36 @@ mapping:
   # allowed: one of: ikd_tree, voxel_hash
   map_structure: ikd_tree
 
+  # What the map is for: odometry (it starts empty at the first scan, the world frame at the start
+  # pose), localization (a prior map, mapping.prior_map, kept fixed: the pose is in its frame) or
+  # mapping_on_prior (the prior map extended by the scans).
+  # unit: - | default: odometry
+  # allowed: one of: odometry, localization, mapping_on_prior
+  mode: odometry
+
+  # localization / mapping_on_prior: the prior map file (liod's map file, as liod-replay
+  # --save-map writes it, or any PCD); a path.
+  # unit: - | default: ""
+  # allowed: a string
+  prior_map: ""
+
+  # localization / mapping_on_prior: the prior map's tiles within this of the sensor are kept
+  # loaded (the rest stays on disk).
+  # unit: m | default: 150
+  # allowed: 0 < value <= 10000 [m]
+  prior_tile_radius: 150
+
+  # localization / mapping_on_prior: the IMU's start position in the prior map's frame.
+  # unit: m | default: [0, 0, 0]
+  # allowed: [x, y, z] with each -1e+06 <= value <= 1e+06 [m]
+  initial_position: [0, 0, 0]
+
+  # localization / mapping_on_prior: the IMU's start yaw about the prior map's z axis (roll and
+  # pitch come from gravity).
+  # unit: deg | default: 0
+  # allowed: -360 <= value <= 360 [deg]
+  initial_yaw: 0
+
   # voxel_hash: the side of a hash voxel, a whole multiple (1 to 6) of mapping.filter_size_map.
   # unit: m | default: 1
   # allowed: 0 < value <= 60 [m]

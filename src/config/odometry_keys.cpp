@@ -162,6 +162,42 @@ void register_odometry_keys(ConfigRegistry& registry) {
                       "neighbours, approximate beyond them; bench_ikd_tree compares the two)."},
       [](auto& c) -> auto& { return c.odometry.map.structure; });
   add(
+      {.path = "mapping.mode",
+       .description =
+           "What the map is for: odometry (it starts empty at the first scan, the world frame at "
+           "the start pose), localization (a prior map, mapping.prior_map, kept fixed: the pose "
+           "is in its frame) or mapping_on_prior (the prior map extended by the scans)."},
+      [](auto& c) -> auto& { return c.odometry.map.mode; });
+  add(
+      {.path = "mapping.prior_map",
+       .description = "localization / mapping_on_prior: the prior map file (liod's map file, as "
+                      "liod-replay --save-map writes it, or any PCD); a path."},
+      [](auto& c) -> auto& { return c.odometry.map.prior_map; });
+  add(
+      {.path = "mapping.prior_tile_radius",
+       .unit = "m",
+       .description = "localization / mapping_on_prior: the prior map's tiles within this of the "
+                      "sensor are kept loaded (the rest stays on disk).",
+       .lower = gt(0.0),
+       .upper = le(10000.0)},
+      [](auto& c) -> auto& { return c.odometry.map.prior_tile_radius; });
+  add(
+      {.path = "mapping.initial_position",
+       .unit = "m",
+       .description = "localization / mapping_on_prior: the IMU's start position in the prior "
+                      "map's frame.",
+       .lower = ge(-1e6),
+       .upper = le(1e6)},
+      [](auto& c) -> auto& { return c.odometry.map.initial_position; });
+  add(
+      {.path = "mapping.initial_yaw",
+       .unit = "deg",
+       .description = "localization / mapping_on_prior: the IMU's start yaw about the prior "
+                      "map's z axis (roll and pitch come from gravity).",
+       .lower = ge(-360.0),
+       .upper = le(360.0)},
+      [](auto& c) -> auto& { return c.odometry.map.initial_yaw; });
+  add(
       {.path = "mapping.voxel_map_side",
        .unit = "m",
        .description = "voxel_hash: the side of a hash voxel, a whole multiple (1 to 6) of "

@@ -1,5 +1,6 @@
 #include "liod/core/odometry.hpp"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -36,6 +37,10 @@ constexpr double kMaxReservedMapNodes = 16777216.0;
 /// Sweeps predicted without (full) IMU data are deskewed again by the motion their update
 /// found, this many times, each followed by a new update.
 constexpr int kRedeskewPasses = 2;
+/// With a prior map: the uncertainty of a given start pose (mapping.initial_position /
+/// initial_yaw, set_initial_pose), so that the first scans register it on the map [m, rad].
+constexpr double kPriorPositionStd_m = 1.0;
+constexpr double kPriorYawStd_rad = 10.0 * 3.14159265358979323846 / 180.0;
 
 /// Nodes the map reserves up front: one point per filter_size_map voxel over a cube face of
 /// cube_side_length (a flat world's ground fully mapped), capped. The ikd-Tree leaves reserved
@@ -122,6 +127,8 @@ struct Odometry::Impl {
              Iekf::kDefaultResearchDisplacement_m, executor),
         offset_estimator(offset_estimator_config(c.extrinsic)),
         map(std::move(tree)),
+        start_position(c.map.initial_position),
+        start_yaw_rad(c.map.initial_yaw * 3.14159265358979323846 / 180.0),
         carver(carve_config(c)) {
     search = [this](const Eigen::Vector3f& q, int k, std::vector<Eigen::Vector3f>& out,
                     std::vector<float>& sq) {
@@ -449,13 +456,49 @@ struct Odometry::Impl {
       return false;
     }
     x = init->state;
-    x0 = init->state;
+    P = init->covariance;
+    if (config.map.mode != MapMode::kOdometry) {
+      // The initialiser's state is at the origin with yaw 0: moved to the given start in the
+      // prior map's frame, with that start's uncertainty.
+      move_state(start_position, start_yaw_rad);
+    }
+    x0 = x;
     state_offset_s = x.time_offset_s;
     state_registered = false;
-    P = init->covariance;
     static_init = init->static_init;
     initialized = true;
     return true;
+  }
+
+  /// Yaw of R_world_imu about world z [rad] (of its x axis projected on the horizontal).
+  static double yaw_of(const math::Mat3& R) { return std::atan2(R(1, 0), R(0, 0)); }
+
+  /// The state moved rigidly (about world z and along it) so that the IMU is at p with yaw
+  /// `yaw` (its roll and pitch kept); the position and yaw uncertainty set to a start's.
+  /// Returns the motion applied (world -> world).
+  Eigen::Isometry3d move_state(const Eigen::Vector3d& p, double yaw) {
+    const Eigen::Matrix3d D_R =
+        Eigen::AngleAxisd(yaw - yaw_of(x.R_world_imu), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    Eigen::Isometry3d D = Eigen::Isometry3d::Identity();
+    D.linear() = D_R;
+    D.translation() = p - D_R * x.p_world_imu;
+    x.R_world_imu = D_R * x.R_world_imu;
+    x.p_world_imu = p;
+    x.v_world = D_R * x.v_world;
+    // Position and rotation decorrelated from the rest, then widened: position isotropic, the
+    // rotation's yaw (world z in the IMU frame; the rotation error is right-perturbed).
+    for (const int first : {ErrIdx::kRot, ErrIdx::kPos}) {
+      P.middleRows<3>(first).setZero();
+      P.middleCols<3>(first).setZero();
+    }
+    P.block<3, 3>(ErrIdx::kPos, ErrIdx::kPos) =
+        kPriorPositionStd_m * kPriorPositionStd_m * Eigen::Matrix3d::Identity();
+    const Eigen::Vector3d z_imu = x.R_world_imu.transpose() * Eigen::Vector3d::UnitZ();
+    const double var_tilt = ImuInitStd{}.rot_rad * ImuInitStd{}.rot_rad;
+    P.block<3, 3>(ErrIdx::kRot, ErrIdx::kRot) =
+        var_tilt * Eigen::Matrix3d::Identity() +
+        (kPriorYawStd_rad * kPriorYawStd_rad - var_tilt) * z_imu * z_imu.transpose();
+    return D;
   }
 
   /// 2. Range filter and decimation, 3. every point deskewed to the scan's end, 4. voxel
@@ -552,6 +595,9 @@ struct Odometry::Impl {
   /// every run.)
   void insert_into_map(OdometryResult& r, bool have_hints, std::uint64_t map_version) {
     if (config.map.deterministic_rebuild) map.sync_rebuild();
+    // Localization: the prior map is fixed (its tiles come and go through add_map_points and
+    // remove_map_box only).
+    if (config.map.mode == MapMode::kLocalization) return;
     r.health.map_moved = trim_local_map(x.p_world_imu);
     if (map.size() == 0 || moved_since_insert()) {
       insert_scan(r, have_hints, map_version);
@@ -637,7 +683,11 @@ struct Odometry::Impl {
   std::vector<ImuSample> imu_fixed;             // a bundle's samples, clipped ones flagged
   std::array<ImuTracePoint, 2> redeskew_trace;  // the motion an update found over its sweep
   NavState x;
-  NavState x0;  // the initialiser's state of this run
+  NavState x0;  // the initialiser's state of this run (moved with set_initial_pose)
+  // With a prior map: where the next run starts (mapping.initial_*, set_initial_pose, or the last
+  // pose before a reset).
+  Eigen::Vector3d start_position = Eigen::Vector3d::Zero();
+  double start_yaw_rad = 0.0;
   // The time offset x's stamp was placed with (its last propagation's), and whether x holds a
   // scan's registered pose (the time-offset estimator's start of the next scan pair).
   double state_offset_s = 0.0;
@@ -741,8 +791,34 @@ void Odometry::map_points(std::vector<Eigen::Vector3f>& out) const {
   impl_->map.flatten(out);
 }
 
+std::size_t Odometry::add_map_points(std::span<const Eigen::Vector3f> points) {
+  return impl_->map.add_points(points, true);
+}
+
+std::size_t Odometry::remove_map_box(const Aabb3f& box) {
+  return impl_->map.delete_box(box);
+}
+
+void Odometry::set_initial_pose(const Eigen::Vector3d& p_world_imu, double yaw_rad) {
+  Impl& i = *impl_;
+  i.start_position = p_world_imu;
+  i.start_yaw_rad = yaw_rad;
+  if (!i.initialized) return;
+  // Odom continuity: the odom frame (at x0) moves with the state.
+  const Eigen::Isometry3d D = i.move_state(p_world_imu, yaw_rad);
+  i.x0.R_world_imu = D.linear() * i.x0.R_world_imu;
+  i.x0.p_world_imu = D * i.x0.p_world_imu;
+  i.x0.v_world = D.linear() * i.x0.v_world;
+}
+
 void Odometry::reset() {
   Impl& i = *impl_;
+  const bool prior = i.config.map.mode != MapMode::kOdometry;
+  if (prior && i.initialized) {
+    // The next run starts where this one was, on the same map.
+    i.start_position = i.x.p_world_imu;
+    i.start_yaw_rad = Impl::yaw_of(i.x.R_world_imu);
+  }
   i.initializer.reset();
   i.initialized = false;
   i.static_init = false;
@@ -753,7 +829,7 @@ void Odometry::reset() {
   i.x = NavState{};
   i.P.setZero();
   i.box_initialized = false;
-  i.map.build({});
+  if (!prior) i.map.build({});
 }
 
 std::span<const Eigen::Vector3f> Odometry::last_registered_scan() const {

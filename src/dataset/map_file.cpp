@@ -333,4 +333,70 @@ std::expected<std::vector<Eigen::Vector3f>, std::string> read_map(
   return out;
 }
 
+std::expected<PriorMapTiles, std::string> PriorMapTiles::open(const std::filesystem::path& path,
+                                                              double radius_m) {
+  if (!(radius_m > 0.0)) {
+    return std::unexpected(err(path, "tile radius must be > 0, got " + std::to_string(radius_m)));
+  }
+  auto index = read_map_index(path);
+  if (!index) return std::unexpected(index.error());
+  return PriorMapTiles(path, std::move(*index), radius_m);
+}
+
+PriorMapTiles::PriorMapTiles(std::filesystem::path path, MapFileIndex index, double radius_m)
+    : path_(std::move(path)),
+      index_(std::move(index)),
+      radius_m_(radius_m),
+      loaded_(index_.tiles.size(), 0) {}
+
+double PriorMapTiles::distance(const MapTile& t, const Eigen::Vector3d& p) const {
+  if (!index_.liod_map) return 0.0;  // another tool's PCD: one tile, always in range
+  const double s = index_.info.tile_side_m;
+  const double dx = std::max({t.ix * s - p.x(), 0.0, p.x() - (t.ix + 1) * s});
+  const double dy = std::max({t.iy * s - p.y(), 0.0, p.y() - (t.iy + 1) * s});
+  return std::hypot(dx, dy);
+}
+
+std::expected<void, std::string> PriorMapTiles::update(const Eigen::Vector3d& position,
+                                                       std::vector<Eigen::Vector3f>& added,
+                                                       std::vector<MapTile>& dropped) {
+  added.clear();
+  dropped.clear();
+  std::vector<std::uint8_t> load(index_.tiles.size(), 0);
+  bool any = false;
+  const double keep_m = radius_m_ + (index_.liod_map ? index_.info.tile_side_m : 0.0);
+  for (std::size_t i = 0; i < index_.tiles.size(); ++i) {
+    const double d = distance(index_.tiles[i], position);
+    if (loaded_[i] == 0 && d <= radius_m_) {
+      load[i] = 1;
+      any = true;
+    } else if (loaded_[i] != 0 && d > keep_m) {
+      loaded_[i] = 0;
+      dropped.push_back(index_.tiles[i]);
+    }
+  }
+  if (!any) return {};
+  auto ok = read_map_tiles(
+      path_, index_,
+      [&](const MapTile& t) {
+        return load[static_cast<std::size_t>(&t - index_.tiles.data())] != 0;
+      },
+      added);
+  if (!ok) return ok;
+  for (std::size_t k = 0; k < load.size(); ++k) loaded_[k] = loaded_[k] != 0 || load[k] != 0;
+  return {};
+}
+
+std::size_t PriorMapTiles::loaded_tiles() const {
+  return static_cast<std::size_t>(std::count(loaded_.begin(), loaded_.end(), 1));
+}
+
+std::uint64_t PriorMapTiles::loaded_points() const {
+  std::uint64_t n = 0;
+  for (std::size_t i = 0; i < loaded_.size(); ++i) {
+    if (loaded_[i] != 0) n += index_.tiles[i].count;
+  }
+  return n;
+}
+
 }  // namespace liod::dataset

@@ -8,5 +8,5 @@ liod_add_library(liod_version SOURCES ${CMAKE_CURRENT_BINARY_DIR}/version.cpp)
 add_library(liod_setup INTERFACE)
 target_include_directories(liod_setup INTERFACE $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>)
 target_link_libraries(liod_setup INTERFACE liod_config liod_drivers_sensor liod_drivers_ouster
-                                           liod_drivers_can liod_version
+                                           liod_drivers_can liod_version liod_core liod_dataset
                                            Eigen3::Eigen)

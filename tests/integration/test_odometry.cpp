@@ -648,6 +648,82 @@ TEST(Odometry, ConvergenceTestStopsWhereFullConvergenceGainsNothing) {
   }
 }
 
+// ---------------------------------------------------------------------------------------------
+// Prior maps (issue 17): localization on a map from an earlier run.
+
+TEST(Odometry, LocalizesOnAPriorMapFromAnOffsetStart) {
+  // Run A maps the street; run B drives it again with mapping.mode localization on A's map,
+  // started 0.72 m and 4 deg off A's start: B's poses (in A's map frame) converge onto A's,
+  // the map stays A's (no scan enters it), a reset keeps it and starts at the last pose, and a
+  // new initial pose moves odom's origin with the state so that odom does not jump.
+  const auto& seq = short_street();
+  ASSERT_TRUE(seq.has_value()) << seq.error();
+  auto a = Odometry::create(odometry_config());
+  ASSERT_TRUE(a) << a.error();
+  std::vector<StampedPose> poses_a;
+  for (const ScanBundle& bundle : seq->bundles) {
+    const OdometryResult r = a->process(bundle);
+    if (r.has_pose && r.health.status != OdometryStatus::kSkipped) poses_a.push_back(pose_of(r));
+  }
+  std::vector<Eigen::Vector3f> map;
+  a->map_points(map);
+  ASSERT_GT(map.size(), 1000U);
+
+  OdometryConfig loc = odometry_config();
+  loc.map.mode = MapMode::kLocalization;
+  loc.map.initial_position = Eigen::Vector3d(0.6, -0.4, 0.0);
+  loc.map.initial_yaw = 4.0;
+  auto b = Odometry::create(loc);
+  ASSERT_TRUE(b) << b.error();
+  const std::size_t loaded = b->add_map_points(map);
+  EXPECT_EQ(loaded, map.size());  // one point per voxel already: all kept
+  std::size_t i_a = 0;
+  double worst_late_m = 0.0;
+  std::size_t late = 0;
+  StampNs first_ns = 0;
+  for (const ScanBundle& bundle : seq->bundles) {
+    const OdometryResult r = b->process(bundle);
+    EXPECT_EQ(b->map_size(), loaded) << "a scan entered the fixed map";
+    if (!r.has_pose || r.health.status == OdometryStatus::kSkipped) continue;
+    if (first_ns == 0) {
+      first_ns = r.stamp_ns;
+      // It started where it was told (before the first update moved it).
+      EXPECT_LT((b->initial_state().p_world_imu - loc.map.initial_position).norm(), 1e-9);
+    }
+    while (i_a < poses_a.size() && poses_a[i_a].stamp_ns < r.stamp_ns) ++i_a;
+    if (i_a == poses_a.size() || poses_a[i_a].stamp_ns != r.stamp_ns) continue;
+    if (r.stamp_ns - first_ns < from_seconds(2.0)) continue;
+    worst_late_m = std::max(worst_late_m, (r.state.p_world_imu - poses_a[i_a].p).norm());
+    ++late;
+  }
+  std::printf("localization: %zu poses after 2 s, at most %.4f m from run A's\n", late,
+              worst_late_m);
+  ASSERT_GT(late, 20U);
+  EXPECT_LT(worst_late_m, 0.03);
+
+  // Odom continuity under a new initial pose: T_odom_imu = T_world_odom^-1 T_world_imu before
+  // and after are the same.
+  const auto odom_pose = [](const Odometry& o) {
+    const NavState& x0 = o.initial_state();
+    const NavState& x = o.state();
+    return std::pair{
+        Eigen::Matrix3d(x0.R_world_imu.transpose() * x.R_world_imu),
+        Eigen::Vector3d(x0.R_world_imu.transpose() * (x.p_world_imu - x0.p_world_imu))};
+  };
+  const auto before = odom_pose(*b);
+  b->set_initial_pose(Eigen::Vector3d(5.0, 2.0, 0.3), 1.0);
+  const auto after = odom_pose(*b);
+  EXPECT_LT((before.first - after.first).norm(), 1e-9);
+  EXPECT_LT((before.second - after.second).norm(), 1e-9);
+  EXPECT_LT((b->state().p_world_imu - Eigen::Vector3d(5.0, 2.0, 0.3)).norm(), 1e-12);
+  EXPECT_NEAR(std::atan2(b->state().R_world_imu(1, 0), b->state().R_world_imu(0, 0)), 1.0, 1e-9);
+
+  // A reset keeps the prior map.
+  b->reset();
+  EXPECT_FALSE(b->initialized());
+  EXPECT_EQ(b->map_size(), loaded);
+}
+
 // 6. Bad input: counted as skipped with a reason, no crash, the next scans are processed.
 
 bool finite(const NavState& x) {

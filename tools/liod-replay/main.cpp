@@ -21,6 +21,7 @@
 #include "liod/publish/frames.hpp"
 #include "liod/runtime/thread_executor.hpp"
 #include "liod/setup/cli.hpp"
+#include "liod/setup/prior_map.hpp"
 #include "liod/setup/sensor_setup.hpp"
 #include "liod/setup/version.hpp"
 
@@ -108,9 +109,22 @@ class ReplaySink final : public liod::LiveOdometrySink {
     base_ = base;
   }
 
+  /// mapping.mode localization / mapping_on_prior: the prior map's tiles follow the pose.
+  void keep_prior_map(liod::setup::PriorMapKeeper& keeper, liod::Odometry& odometry) {
+    prior_ = &keeper;
+    live_odometry_ = &odometry;
+  }
+  /// The first error of the prior map's upkeep ("" without).
+  const std::string& prior_error() const { return prior_error_; }
+
   void on_pose(const liod::OdometryResult& /*early*/, liod::StampNs /*received_ns*/) override {}
 
   void on_scan(const liod::OdometryResult& r) override {
+    if (prior_ != nullptr && r.has_pose && prior_error_.empty()) {
+      if (auto ok = prior_->update(*live_odometry_, r.state.p_world_imu); !ok) {
+        prior_error_ = ok.error();
+      }
+    }
     stats_.add(r);
     calibration_.add(r);
     health_.add(r);
@@ -141,6 +155,9 @@ class ReplaySink final : public liod::LiveOdometrySink {
  private:
   liod::dataset::TumWriter& trajectory_;
   const liod::Odometry* odometry_ = nullptr;  // with --trajectory-frame base
+  liod::setup::PriorMapKeeper* prior_ = nullptr;
+  liod::Odometry* live_odometry_ = nullptr;
+  std::string prior_error_;
   liod::publish::BaseExtrinsic base_;
   liod::tools::ReplayStats& stats_;
   liod::tools::CalibrationLog& calibration_;
@@ -220,6 +237,34 @@ bool save_map(const std::string& path, const liod::Odometry& odometry) {
     return false;
   }
   return true;
+}
+
+/// A prior map (mapping.mode localization / mapping_on_prior): opened, and its tiles around the
+/// start loaded into the estimator (then the sink keeps them around each pose); nullopt in
+/// odometry mode; the exit code when it cannot be used (said on stderr).
+std::expected<std::optional<liod::setup::PriorMapKeeper>, int> start_prior_map(
+    const liod::OdometryConfig& oc, liod::LiveOdometry& live) {
+  auto prior = liod::setup::PriorMapKeeper::open(oc.map);
+  if (!prior) {
+    std::fprintf(stderr, "liod-replay: %s\n", prior.error().c_str());
+    return std::unexpected(2);
+  }
+  if (prior->has_value()) {
+    if (auto ok = (*prior)->update(live.odometry(), oc.map.initial_position); !ok) {
+      std::fprintf(stderr, "liod-replay: mapping.prior_map: %s\n", ok.error().c_str());
+      return std::unexpected(1);
+    }
+  }
+  return std::move(*prior);
+}
+
+/// The stats' "prior_map": the file, its size and the most of it held at once.
+json prior_map_json(const std::string& file, const liod::setup::PriorMapKeeper& k) {
+  return {{"file", file},
+          {"tiles", k.tiles()},
+          {"points", k.points()},
+          {"tiles_loaded_max", k.max_loaded_tiles()},
+          {"points_loaded_max", k.max_loaded_points()}};
 }
 
 /// The stats JSON (--stats), the summary (without --quiet) and the JSON line; the exit code.
@@ -321,6 +366,9 @@ int run(int argc, char** argv) {
     return 1;
   }
   ReplaySink sink(*writer, series, *calibration, *health, !quiet);
+  auto prior = start_prior_map(oc, live);
+  if (!prior) return prior.error();
+  if (prior->has_value()) sink.keep_prior_map(**prior, live.odometry());
   if (base_frame) {
     sink.write_base(live.odometry(),
                     liod::publish::base_extrinsic(
@@ -331,6 +379,10 @@ int run(int argc, char** argv) {
   outcome.imu_implausible = replay(source, cfg->imu, live, sink, quiet);
   outcome.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   outcome.poses_written = writer->count();
+  if (!sink.prior_error().empty()) {
+    std::fprintf(stderr, "liod-replay: mapping.prior_map: %s\n", sink.prior_error().c_str());
+    return 1;
+  }
   if (auto w = writer->close(); !w) {
     std::fprintf(stderr, "liod-replay: %s\n", w.error().c_str());
     return 1;
@@ -350,6 +402,7 @@ int run(int argc, char** argv) {
     if (cli.has(option) && !save_map(cli.str(option, ""), live.odometry())) return 1;
   }
   json stats = series.to_json(outcome, live);
+  if (prior->has_value()) stats["prior_map"] = prior_map_json(oc.map.prior_map, **prior);
   stats["calibration"] =
       calibration->to_json(oc.extrinsic.time_offset_est_en, oc.extrinsic.extrinsic_est_en);
   return report(cli, stats, series, outcome, quiet);

@@ -133,6 +133,14 @@ inline constexpr std::array<config::EnumName<MapStructure>, 2> kMapStructureName
 constexpr std::span<const config::EnumName<MapStructure>> enum_names(MapStructure) {
   return kMapStructureNames;
 }
+/// mapping.mode's names.
+inline constexpr std::array<config::EnumName<MapMode>, 3> kMapModeNames{{
+    {"odometry", MapMode::kOdometry},
+    {"localization", MapMode::kLocalization},
+    {"mapping_on_prior", MapMode::kMappingOnPrior},
+}};
+/// The names of MapMode (enum_names.hpp).
+constexpr std::span<const config::EnumName<MapMode>> enum_names(MapMode) { return kMapModeNames; }
 }  // namespace liod
 
 namespace liod::config {

@@ -186,6 +186,9 @@ class LiveOdometry {
     return {reason_.data(), reason_length_};
   }
   [[nodiscard]] const Odometry& odometry() const { return odometry_; }
+  /// The estimator itself, for map upkeep between scans (a prior map's tiles, prior_map.hpp):
+  /// from a sink's on_scan or between pushes, never from inside Odometry::process.
+  [[nodiscard]] Odometry& odometry() { return odometry_; }
 
  private:
   class EarlySink;

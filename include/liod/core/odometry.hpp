@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "liod/core/ikd_tree.hpp"
 #include "liod/core/odometry_config.hpp"
 #include "liod/core/scan_bundle.hpp"
 #include "liod/types/executor.hpp"
@@ -154,15 +155,32 @@ class Odometry {
   bool initialized() const;
   const NavState& state() const;
   /// The state the current run started from (the initialiser's: the IMU at the world's origin,
-  /// yaw 0): where the world frame lies, for the odom frame of a base mounted off the IMU
-  /// (publish::odom_origin). Meaningful once initialized().
+  /// yaw 0; with a prior map, at mapping.initial_position / initial_yaw in the map frame, moved
+  /// with every set_initial_pose() after the start): where the odom frame lies in the world, for
+  /// publish::odom_origin, so that odom stays continuous while the world (map) pose jumps.
+  /// Meaningful once initialized().
   const NavState& initial_state() const;
   std::size_t map_size() const;
   /// Copies the map's valid points (world frame [m], order unspecified) into `out` (cleared
   /// first): for tests and tools, not the hot path.
   void map_points(std::vector<Eigen::Vector3f>& out) const;
-  /// Forget the state and the map (e.g. after a clock jump); starts initialising again.
+  /// Forget the state and the map (e.g. after a clock jump); starts initialising again. With a
+  /// prior map (mapping.mode localization, mapping_on_prior) the map is kept and the next run
+  /// starts at the last pose (position and yaw) instead.
   void reset();
+
+  /// Prior map (issue 17): adds world-frame points to the map (downsampled to its resolution,
+  /// non-finite ones skipped), e.g. the tiles of a map file near the sensor; returns the points
+  /// added. Any mode; in localization the scans never add to the map, only this does.
+  std::size_t add_map_points(std::span<const Eigen::Vector3f> points);
+  /// Deletes the map's points inside `box` (world [m]), e.g. a tile left behind; their count.
+  std::size_t remove_map_box(const Aabb3f& box);
+  /// The IMU's pose in the world (map) frame: position [m] and yaw about world z [rad] (roll and
+  /// pitch stay the gravity's). Before initialisation it replaces mapping.initial_position /
+  /// initial_yaw for the next start. After it, the state is moved there (velocity turned with
+  /// it), its position and yaw uncertainty widened to re-register on the map, and
+  /// initial_state() moved by the same rigid motion so that odom does not jump.
+  void set_initial_pose(const Eigen::Vector3d& p_world_imu, double yaw_rad);
 
   /// The deskewed, downsampled points of the last processed scan in the world frame (the
   /// "registered scan"), for publishing or visualisation.

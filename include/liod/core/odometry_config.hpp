@@ -5,6 +5,8 @@
 /// where the idea is the same, so that its settings port over (same meaning, same units).
 
 #include <Eigen/Core>
+#include <cstdint>
+#include <string>
 
 namespace liod {
 
@@ -68,9 +70,27 @@ enum class MapStructure : std::uint8_t {
   kVoxelHash,  ///< voxel_hash: the iVox-style voxel-hash map (Faster-LIO's kind)
 };
 
+/// What the map is for (mapping.mode, issue 17).
+enum class MapMode : std::uint8_t {
+  kOdometry,       ///< odometry: the map starts empty with the first scan, the world at its pose
+  kLocalization,   ///< localization: a prior map in the world (map) frame, kept fixed
+  kMappingOnPrior  ///< mapping_on_prior: a prior map, extended by the scans
+};
+
 struct MapConfig {
   /// Which structure holds the map (mapping.map_structure).
   MapStructure structure = MapStructure::kIkdTree;
+  /// With a prior map (localization, mapping_on_prior) the world frame is the prior map's; the
+  /// caller loads its points (Odometry::add_map_points; the core never opens a file) and the
+  /// estimate starts at initial_position / initial_yaw, roll and pitch from gravity.
+  MapMode mode = MapMode::kOdometry;
+  /// The prior map file (map_file.hpp) the caller loads, and the radius around the sensor of
+  /// its tiles that are kept loaded [m].
+  std::string prior_map;
+  double prior_tile_radius = 150.0;
+  /// The IMU's initial position in the map frame [m] and yaw about its z axis [deg].
+  Eigen::Vector3d initial_position = Eigen::Vector3d::Zero();
+  double initial_yaw = 0.0;
   /// voxel_hash: the hash voxel's side, a whole multiple (1-6) of filter_size_map [m].
   double voxel_map_side = 1.0;
   /// voxel_hash: the voxels a k-NN searches: 7 (faces), 19 (and edges), 27 (the 3x3x3 block).

@@ -84,4 +84,35 @@ std::expected<void, std::string> read_map_tiles(const std::filesystem::path& pat
 std::expected<std::vector<Eigen::Vector3f>, std::string> read_map(
     const std::filesystem::path& path);
 
+/// The tiles of a prior map kept loaded around a moving sensor (issue 17): those whose square
+/// comes within `radius_m` of the sensor's x-y position are read from the file; those farther
+/// than radius_m plus one tile side (hysteresis, so a sensor on a tile border does not load and
+/// drop the same tile every scan) are handed back to be dropped from the live map. Memory: the
+/// index, and the points of the tiles in range while the caller holds them.
+class PriorMapTiles {
+ public:
+  static std::expected<PriorMapTiles, std::string> open(const std::filesystem::path& path,
+                                                        double radius_m);
+
+  /// For a sensor at `position` [m]: appends the points of newly wanted tiles to `added` and
+  /// the tiles to drop to `dropped` (both cleared first).
+  std::expected<void, std::string> update(const Eigen::Vector3d& position,
+                                          std::vector<Eigen::Vector3f>& added,
+                                          std::vector<MapTile>& dropped);
+
+  const MapFileIndex& index() const { return index_; }
+  std::size_t loaded_tiles() const;
+  std::uint64_t loaded_points() const;
+
+ private:
+  PriorMapTiles(std::filesystem::path path, MapFileIndex index, double radius_m);
+  /// Distance [m] in x-y from p to tile t's square (0 inside).
+  double distance(const MapTile& t, const Eigen::Vector3d& p) const;
+
+  std::filesystem::path path_;
+  MapFileIndex index_;
+  double radius_m_;
+  std::vector<std::uint8_t> loaded_;  ///< per tile of index_
+};
+
 }  // namespace liod::dataset
