@@ -65,6 +65,7 @@ NextInput EstimatorStage::next_input() {
 void EstimatorStage::take(NextInput which) {
   if (which == NextInput::kImu) {
     have_imu_head_ = false;
+    taking_received_ns_ = imu_head_.received_ns;
     last_imu_ = imu_head_;
     have_imu_ = true;
     live_.push_imu(imu_head_.sample, imu_head_.received_ns, sink_);
@@ -74,6 +75,9 @@ void EstimatorStage::take(NextInput which) {
   // with a buffer the synchronizer no longer needs (capacity kept), so the LiDAR thread fills
   // the next sweep without allocating.
   have_scan_head_ = false;
+  taking_received_ns_ = scan_head_.received_ns;
+  taken_[taken_next_++ % kTakenSlots] = {scan_head_.received_ns, scan_head_.queued_ns,
+                                         realtime_ns()};
   live_.push_scan(scan_head_.scan, scan_head_.received_ns, sink_);
   links_.scans.release(std::move(scan_head_));
   scan_head_ = ScanSlot{};
@@ -165,6 +169,16 @@ void EstimatorStage::push_pose(const OdometryResult& r, StampNs received_ns) {
   o.valid_correspondences = r.health.valid_correspondences;
   o.total_ms = r.timing.total_ms;
   o.received_ns = received_ns;
+  // The breakdown's stamps; r.timing.total_ms is the update's time up to this pose.
+  o.stages.posed_ns = realtime_ns();
+  o.stages.started_ns = o.stages.posed_ns - static_cast<StampNs>(r.timing.total_ms * 1e6);
+  o.stages.covered_ns = taking_received_ns_;
+  for (const Taken& t : taken_) {
+    if (t.received_ns == received_ns && received_ns != 0) {
+      o.stages.queued_ns = t.queued_ns;
+      o.stages.taken_ns = t.taken_ns;
+    }
+  }
   if (links_.clouds != nullptr) push_cloud(o);
   push_output(std::move(o));
 }

@@ -8,6 +8,7 @@
 /// Allocation: none in steady state (LiveOdometry's rare events are housekeeping).
 /// Thread-safety: run() on one thread; the counters it writes are readable from any.
 
+#include <array>
 #include <atomic>
 #include <optional>
 #include <string_view>
@@ -78,6 +79,17 @@ class EstimatorStage {
   bool have_scan_head_ = false;
   ImuRecord last_imu_;  // its host-clock mapping goes with the next pose
   bool have_imu_ = false;
+  // The latency breakdown: when the last scans were queued and taken (by their receive stamp),
+  // and the receive stamp of the record being taken (the one that releases a bundle).
+  struct Taken {
+    HostRealNs received_ns = 0;
+    HostRealNs queued_ns = 0;
+    HostRealNs taken_ns = 0;
+  };
+  static constexpr std::size_t kTakenSlots = 16;
+  std::array<Taken, kTakenSlots> taken_{};
+  std::size_t taken_next_ = 0;
+  HostRealNs taking_received_ns_ = 0;
 };
 
 }  // namespace liod::app

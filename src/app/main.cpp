@@ -259,6 +259,19 @@ int run(int argc, char** argv) {
                std::to_string(s.clouds_published) + " clouds published (" +
                std::to_string(s.clouds_dropped) + " dropped), " +
                std::to_string(s.outputs_dropped) + " outputs dropped");
+  // Where that time goes, stage by stage (LatencyBreakdown, pipeline.hpp).
+  const liod::app::LatencyBreakdown& b = s.latency_breakdown;
+  const auto stage = [&](const char* name, const liod::app::LatencySummary& l) {
+    return std::string(name) + " " + ms(l.p50_ms) + "/" + ms(l.p99_ms) + "/" + ms(l.max_ms);
+  };
+  log_line(LogLevel::kInfo,
+           "latency breakdown (p50/p99/max ms): scan " + stage("received->queued", b.scan[0]) +
+               ", " + stage("queued->taken", b.scan[1]) + ", " +
+               stage("taken->update start", b.scan[2]) + " (IMU cover received " +
+               ms(b.imu_cover.p50_ms) + "/" + ms(b.imu_cover.p99_ms) + " after the scan), " +
+               stage("update->pose", b.scan[3]) + ", " + stage("pose->written", b.scan[4]) +
+               "; IMU " + stage("received->queued", b.imu[0]) + ", " +
+               stage("queued->written", b.imu[1]));
   return 0;
 }
 

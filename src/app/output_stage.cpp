@@ -69,7 +69,9 @@ void OutputStage::publish(const Output& o) {
     if (options_.log) options_.log(LogLevel::kError, "publish odometry: " + r.error());
     return;
   }
-  if (o.received_ns != 0) links_.counters.scan_latency.add(realtime_ns() - o.received_ns);
+  const HostRealNs written_ns = realtime_ns();
+  if (o.received_ns != 0) links_.counters.scan_latency.add(written_ns - o.received_ns);
+  links_.counters.add_scan_stages(o, written_ns);
   if (options_.tf) (void)publisher_.publish_tf(m);
   if (options_.path) publish_path(*stamp, m);
   links_.counters.odometry_published.fetch_add(1, std::memory_order_relaxed);
@@ -79,7 +81,8 @@ void OutputStage::publish(const Output& o) {
 
 /// The high-rate pose: the last scan's state propagated through the samples since that scan's
 /// end, published with the scan's covariance.
-void OutputStage::publish_imu_rate(const ImuRecord& rec) {
+void OutputStage::publish_imu_rate(const FastImuRecord& queued) {
+  const ImuRecord& rec = queued.record;
   NavState x;
   const bool have_pose = imu_rate_.on_sample(rec.sample, x);
   links_.counters.imu_rate_paused.store(imu_rate_.overflows(), std::memory_order_relaxed);
@@ -91,7 +94,14 @@ void OutputStage::publish_imu_rate(const ImuRecord& rec) {
       *stamp, x, imu_rate_.covariance(), rec.sample.gyro_radps, base_, origin_);
   m.pose_covariance += drift_cov_;  // the last scan's distance, as its covariance is the scan's
   if (auto r = publisher_.publish_imu_rate_odometry(m); r) {
-    if (rec.received_ns != 0) links_.counters.imu_latency.add(realtime_ns() - rec.received_ns);
+    const HostRealNs written_ns = realtime_ns();
+    if (rec.received_ns != 0) {
+      links_.counters.imu_latency.add(written_ns - rec.received_ns);
+      if (queued.queued_ns != 0) {
+        links_.counters.imu_stages[0].add(queued.queued_ns - rec.received_ns);
+        links_.counters.imu_stages[1].add(written_ns - queued.queued_ns);
+      }
+    }
     links_.counters.imu_rate_published.fetch_add(1, std::memory_order_relaxed);
   }
 }

@@ -31,7 +31,7 @@ namespace liod::app {
 
 struct OutputLinks {
   runtime::SpscRing<Output>& outputs;
-  runtime::SpscRing<ImuRecord>& imu;             ///< the IMU thread's samples (publish.imu_rate)
+  runtime::SpscRing<FastImuRecord>& imu;         ///< the IMU thread's samples (publish.imu_rate)
   runtime::RecyclingChannel<CloudSlot>* clouds;  ///< null unless publish.cloud
   PublisherCounters& counters;
 };
@@ -76,7 +76,7 @@ class OutputStage {
 
  private:
   void publish(const Output& o);
-  void publish_imu_rate(const ImuRecord& rec);
+  void publish_imu_rate(const FastImuRecord& queued);
   void publish_cloud(CloudSlot& c);
   void publish_path(StampNs stamp_ns, const publish::OdometryMessage& m);
 
@@ -93,7 +93,7 @@ class OutputStage {
   publish::PathHistory path_;
   std::vector<Eigen::Vector3f> cloud_body_;  // reserved for kMaxCloudPoints with cloud_body
   Output out_;                               // drain buffers
-  ImuRecord sample_;
+  FastImuRecord sample_;
   CloudSlot cloud_;
   Output last_out_;
   bool have_out_ = false;

@@ -131,7 +131,7 @@ class LivePipeline final : public Pipeline {
         static_cast<std::size_t>(cfg_.runtime.imu_ring_capacity));
     outputs_ = std::make_unique<runtime::SpscRing<Output>>(
         static_cast<std::size_t>(cfg_.runtime.result_ring_capacity));
-    fast_imu_ = std::make_unique<runtime::SpscRing<ImuRecord>>(
+    fast_imu_ = std::make_unique<runtime::SpscRing<FastImuRecord>>(
         static_cast<std::size_t>(cfg_.runtime.imu_ring_capacity));
 
     // The estimator's pool and map-rebuild threads, with the estimator's role.
@@ -298,6 +298,7 @@ class LivePipeline final : public Pipeline {
       slot.scan.end_ns = scan.end_ns;
       slot.scan.points.assign(scan.points.begin(), scan.points.end());
       slot.received_ns = received_ns;
+      slot.queued_ns = realtime_ns();
       self->scans_->publish(std::move(slot));
       c.scans_received.fetch_add(1, std::memory_order_relaxed);
       self->notifier_->notify();
@@ -366,7 +367,7 @@ class LivePipeline final : public Pipeline {
         return;
       }
       if (self->cfg_.publish.dds.publish_imu_rate) {
-        (void)self->fast_imu_->push_drop_oldest(ImuRecord(r));
+        (void)self->fast_imu_->push_drop_oldest(FastImuRecord{r, realtime_ns()});
         self->output_notifier_->notify();
       }
       if (self->imu_->push_drop_oldest(std::move(r))) {
@@ -422,7 +423,7 @@ class LivePipeline final : public Pipeline {
   // The rings.
   std::unique_ptr<runtime::RecyclingChannel<ScanSlot>> scans_;  // LiDAR -> estimator
   std::unique_ptr<runtime::SpscRing<ImuRecord>> imu_;           // IMU -> estimator
-  std::unique_ptr<runtime::SpscRing<ImuRecord>> fast_imu_;      // IMU -> publisher
+  std::unique_ptr<runtime::SpscRing<FastImuRecord>> fast_imu_;  // IMU -> publisher
   std::unique_ptr<runtime::SpscRing<Output>> outputs_;          // estimator -> publisher
   // null unless publish.cloud or publish.cloud_body
   std::unique_ptr<runtime::RecyclingChannel<CloudSlot>> clouds_;

@@ -43,6 +43,25 @@ struct LatencySummary {
   double max_ms = 0.0;
 };
 
+/// The receive -> publish latencies split into their stages (each a LatencySummary of the time
+/// between consecutive host stamps), to see where the time goes.
+/// Scan stages: [0] the last datagram's receive stamp -> the sweep in the scan channel (LiDAR
+/// thread: wake-up, decode, copy); [1] -> taken by the estimator (arrival order: the IMU
+/// stream's watermark passing the sweep; the estimator busy or waking); [2] -> its update started
+/// (the synchronizer waiting for the IMU sample that covers the sweep's end); [3] -> its pose
+/// ready (the update, before the map insert); [4] -> its odometry written to DDS (publisher).
+/// IMU stages: [0] the sample's receive stamp -> queued for the publisher (IMU thread); [1] ->
+/// its high-rate pose written to DDS.
+inline constexpr std::size_t kScanLatencyStages = 5;
+inline constexpr std::size_t kImuLatencyStages = 2;
+struct LatencyBreakdown {
+  std::array<LatencySummary, kScanLatencyStages> scan{};
+  std::array<LatencySummary, kImuLatencyStages> imu{};
+  /// Receive stamp of the IMU datagram that released a scan's update minus the scan's own (0
+  /// when the IMU had covered the sweep before it arrived): the IMU's share of stage [2].
+  LatencySummary imu_cover;
+};
+
 /// Counters of a running pipeline, readable from any thread.
 struct PipelineSnapshot {
   std::uint64_t lidar_datagrams = 0;
@@ -81,6 +100,7 @@ struct PipelineSnapshot {
   LatencySummary scan_latency;
   /// The receive stamp of an IMU sample -> its high-rate pose written to DDS.
   LatencySummary imu_latency;
+  LatencyBreakdown latency_breakdown;
   /// Processed scans per OdometryStatus (initializing, map initialized, tracking, degenerate,
   /// skipped) and the last skip reason.
   std::array<std::uint64_t, 5> status_counts{};

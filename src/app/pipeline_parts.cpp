@@ -1,5 +1,7 @@
 #include "pipeline_parts.hpp"
 
+#include <algorithm>
+
 namespace liod::app {
 namespace {
 
@@ -81,7 +83,23 @@ PipelineSnapshot read_counters(const LidarThreadCounters& lidar, const ImuThread
   s.clouds_published = get(publisher.clouds_published);
   s.scan_latency = summarize(publisher.scan_latency);
   s.imu_latency = summarize(publisher.imu_latency);
+  for (std::size_t i = 0; i < kScanLatencyStages; ++i) {
+    s.latency_breakdown.scan[i] = summarize(publisher.scan_stages[i]);
+  }
+  for (std::size_t i = 0; i < kImuLatencyStages; ++i) {
+    s.latency_breakdown.imu[i] = summarize(publisher.imu_stages[i]);
+  }
+  s.latency_breakdown.imu_cover = summarize(publisher.imu_cover);
   return s;
+}
+
+void PublisherCounters::add_scan_stages(const Output& o, HostRealNs written_ns) {
+  const ScanStages& t = o.stages;
+  if (o.received_ns == 0 || t.queued_ns == 0 || t.taken_ns == 0 || t.started_ns == 0) return;
+  const std::array<HostRealNs, kScanLatencyStages + 1> at = {
+      o.received_ns, t.queued_ns, t.taken_ns, t.started_ns, t.posed_ns, written_ns};
+  for (std::size_t i = 0; i < kScanLatencyStages; ++i) scan_stages[i].add(at[i + 1] - at[i]);
+  imu_cover.add(std::max<HostRealNs>(0, t.covered_ns - o.received_ns));
 }
 
 }  // namespace liod::app

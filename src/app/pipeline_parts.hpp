@@ -29,6 +29,26 @@ namespace liod::app {
 struct ScanSlot {
   LidarScan scan;
   HostRealNs received_ns = 0;  ///< kernel receive stamp [ns]
+  HostRealNs queued_ns = 0;    ///< when the LiDAR thread put it in the channel [ns]
+};
+
+/// An IMU sample on its way to the publisher's high-rate pose, with when the IMU thread queued
+/// it (CLOCK_REALTIME [ns]), for the latency breakdown.
+struct FastImuRecord {
+  ImuRecord record;
+  HostRealNs queued_ns = 0;
+};
+
+/// Where a scan's receive -> publish time went: the host times (CLOCK_REALTIME [ns]) of its
+/// stages after the receive stamp of its last datagram (Output::received_ns); 0 = unknown.
+struct ScanStages {
+  HostRealNs queued_ns = 0;  ///< the LiDAR thread put the sweep in the scan channel
+  HostRealNs taken_ns = 0;   ///< the estimator took it (arrival order)
+  /// Receive stamp of the record whose taking released the scan's bundle: the IMU sample that
+  /// covered its end, or the scan itself when the IMU had covered it already.
+  HostRealNs covered_ns = 0;
+  HostRealNs started_ns = 0;  ///< its update started (Odometry::process)
+  HostRealNs posed_ns = 0;    ///< its pose was ready (before the map insert)
 };
 
 /// Where the estimator's current run started (Odometry::initial_state()): the publisher places
@@ -78,6 +98,7 @@ struct Output {
   double total_ms = 0.0;
   /// Receive time (CLOCK_REALTIME) of the last datagram of the scan.
   HostRealNs received_ns = 0;
+  ScanStages stages;  ///< the later stages' times, for the latency breakdown
 };
 
 /// A device thread that ended delivers nothing more: its watermark goes here, and a need of this
@@ -172,6 +193,13 @@ struct PublisherCounters {
   std::atomic<std::uint64_t> clouds_published{0};
   runtime::LatencyHistogram scan_latency;  ///< receive -> odometry written
   runtime::LatencyHistogram imu_latency;   ///< receive -> high-rate pose written
+  /// The same latencies stage by stage (LatencyBreakdown in pipeline.hpp says what each is).
+  std::array<runtime::LatencyHistogram, kScanLatencyStages> scan_stages;
+  std::array<runtime::LatencyHistogram, kImuLatencyStages> imu_stages;
+  runtime::LatencyHistogram imu_cover;  ///< ScanStages::covered_ns - received_ns
+
+  /// A scan's odometry written at `written_ns`: its stages into the histograms.
+  void add_scan_stages(const Output& o, HostRealNs written_ns);
 };
 
 /// Every thread's counters in one snapshot.
