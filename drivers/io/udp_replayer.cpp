@@ -44,8 +44,9 @@ std::expected<ReplayStats, std::string> replay_udp(PcapReader& reader, const Rep
   using Clock = std::chrono::steady_clock;
   ReplayStats stats;
   UdpDatagram datagram;
-  std::optional<StampNs> first_ns;
-  const Clock::time_point wall_start = Clock::now();
+  std::optional<StampNs> first_ns = options.origin_ns;  // the pace's time base
+  std::optional<StampNs> sent_first_ns;
+  const Clock::time_point wall_start = options.start.value_or(Clock::now());
   while (true) {
     if (stop != nullptr && stop->load(std::memory_order_relaxed)) {
       stats.stopped = true;
@@ -55,6 +56,7 @@ std::expected<ReplayStats, std::string> replay_udp(PcapReader& reader, const Rep
     if (status == ReadStatus::kError) return std::unexpected(reader.error());
     if (status == ReadStatus::kEnd) break;
     if (!first_ns) first_ns = datagram.capture_ns;
+    if (!sent_first_ns) sent_first_ns = datagram.capture_ns;
     const StampNs since_first_ns = datagram.capture_ns - *first_ns;
     if (options.speed > 0.0 && since_first_ns > 0) {
       const auto due = wall_start + std::chrono::nanoseconds(static_cast<std::int64_t>(
@@ -68,7 +70,7 @@ std::expected<ReplayStats, std::string> replay_udp(PcapReader& reader, const Rep
       ++stats.send_errors;
     } else {
       ++stats.datagrams_sent;
-      stats.recorded_span_ns = since_first_ns;
+      stats.recorded_span_ns = datagram.capture_ns - *sent_first_ns;
     }
   }
   stats.wall_ns =

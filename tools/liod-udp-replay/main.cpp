@@ -1,8 +1,11 @@
 // liod-udp-replay: sends a recording's UDP datagrams to live ports at their recorded pace, e.g. a
 // sensor capture to a running liod (its lidar.port / lidar.imu_port), for trying a
 // configuration without the sensor or for measuring the daemon's latency.
+#include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cstdio>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -22,7 +25,7 @@ Usage: liod-udp-replay --input REC.pcap --port RECORDED[:TO] [--port ...] [--to 
   --input   pcap / pcapng file (IPv4 fragments are reassembled)
   --port    a recorded destination port to send, optionally to another port (repeatable;
             e.g. --port 7502:17502 --port 7503:17503). Each port is sent by its own thread,
-            all starting together.
+            on one time base (the ports keep their recorded phase).
   --to      IPv4 destination address                                     [127.0.0.1]
   --speed   pace factor (2 = twice as fast, 0 = as fast as possible)     [1]
 
@@ -81,6 +84,20 @@ int run(int argc, char** argv) {
     }
     readers.push_back(std::move(*r));
   }
+  // One time base for every port: the earliest first capture, sent at one wall time, so that
+  // the streams keep their recorded phase (each thread on its own first datagram would shift a
+  // port that starts later earlier by the difference).
+  std::optional<liod::StampNs> origin_ns;
+  for (const Mapping& m : mappings) {
+    liod::drivers::io::PcapFilter f;
+    f.destination_ports = {m.recorded};
+    auto r = liod::drivers::io::PcapReader::open(input, f);
+    liod::drivers::io::UdpDatagram first;
+    if (r && r->next(first) == liod::drivers::io::ReadStatus::kDatagram) {
+      origin_ns = std::min(origin_ns.value_or(first.capture_ns), first.capture_ns);
+    }
+  }
+  const auto start = std::chrono::steady_clock::now();
   std::vector<std::expected<liod::drivers::io::ReplayStats, std::string>> results(
       mappings.size(), std::unexpected(std::string("not run")));
   std::vector<std::thread> threads;
@@ -90,6 +107,8 @@ int run(int argc, char** argv) {
       o.address = to;
       o.port = mappings[i].to;
       o.speed = speed;
+      o.origin_ns = origin_ns;
+      o.start = start;
       results[i] = liod::drivers::io::replay_udp(readers[i], o);
     });
   }

@@ -7,6 +7,7 @@
 /// through the `stop` flag.
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <expected>
 #include <optional>
@@ -21,6 +22,12 @@ struct ReplayOptions {
   std::string address = "127.0.0.1";  ///< IPv4 destination of every datagram
   std::optional<std::uint16_t> port;  ///< destination port; unset: the recorded one
   double speed = 1.0;                 ///< pace factor (2 = twice as fast); <= 0: no pacing
+  /// A common time base for several replays sent side by side (one per port, each on its own
+  /// thread): the capture time sent at `start` and that wall time (steady clock). Unset: the
+  /// reader's first datagram, sent when replay_udp begins, which shifts streams whose first
+  /// datagrams were captured at different times against each other.
+  std::optional<StampNs> origin_ns;
+  std::optional<std::chrono::steady_clock::time_point> start;
 };
 
 struct ReplayStats {
