@@ -271,7 +271,8 @@ int run(int argc, char** argv) {
                ms(b.imu_cover.p50_ms) + "/" + ms(b.imu_cover.p99_ms) + " after the scan), " +
                stage("update->pose", b.scan[3]) + ", " + stage("pose->written", b.scan[4]) +
                "; IMU " + stage("received->queued", b.imu[0]) + ", " +
-               stage("queued->written", b.imu[1]));
+               stage("queued->written", b.imu[1]) + "; publisher " +
+               stage("supervision pass", b.housekeeping));
   return 0;
 }
 

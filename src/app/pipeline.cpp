@@ -405,7 +405,9 @@ class LivePipeline final : public Pipeline {
       {
         // Events, STATUS, diagnostics (strings; not the hot path).
         const runtime::HousekeepingScope housekeeping;
-        supervisor.tick(steady_ns());
+        const StampNs begin = steady_ns();
+        supervisor.tick(begin);
+        publisher_counters_.housekeeping.add(steady_ns() - begin);
       }
       (void)output_notifier_->wait_for([this] { return output_->has_data(); },
                                        std::chrono::milliseconds(50));

@@ -60,6 +60,8 @@ struct LatencyBreakdown {
   /// Receive stamp of the IMU datagram that released a scan's update minus the scan's own (0
   /// when the IMU had covered the sweep before it arrived): the IMU's share of stage [2].
   LatencySummary imu_cover;
+  /// Duration of the publisher thread's supervision passes (an output arriving waits for one).
+  LatencySummary housekeeping;
 };
 
 /// Counters of a running pipeline, readable from any thread.

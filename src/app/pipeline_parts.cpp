@@ -90,6 +90,7 @@ PipelineSnapshot read_counters(const LidarThreadCounters& lidar, const ImuThread
     s.latency_breakdown.imu[i] = summarize(publisher.imu_stages[i]);
   }
   s.latency_breakdown.imu_cover = summarize(publisher.imu_cover);
+  s.latency_breakdown.housekeeping = summarize(publisher.housekeeping);
   return s;
 }
 

@@ -197,6 +197,9 @@ struct PublisherCounters {
   std::array<runtime::LatencyHistogram, kScanLatencyStages> scan_stages;
   std::array<runtime::LatencyHistogram, kImuLatencyStages> imu_stages;
   runtime::LatencyHistogram imu_cover;  ///< ScanStages::covered_ns - received_ns
+  /// How long each supervision pass (logs, sd_notify, STATUS, /diagnostics) held the publisher
+  /// thread: an output arriving meanwhile waits for it.
+  runtime::LatencyHistogram housekeeping;
 
   /// A scan's odometry written at `written_ns`: its stages into the histograms.
   void add_scan_stages(const Output& o, HostRealNs written_ns);
