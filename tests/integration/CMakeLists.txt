@@ -191,3 +191,11 @@ liod_add_test(test_callgrind_scan SOURCES test_callgrind_scan.cpp
               DEPS nlohmann_json::nlohmann_json LABELS integration core TIMEOUT 300)
 target_compile_definitions(test_callgrind_scan PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>")
 add_dependencies(test_callgrind_scan liod-sim liod-replay)
+
+# tools/latency (the daemon's latency, issue 16): its load option and a short drive under load.
+if(TARGET liod AND TARGET liod-echo)
+  liod_add_test(test_latency_tool SOURCES test_latency_tool.cpp
+                LABELS integration daemon TIMEOUT 300)
+  target_compile_definitions(test_latency_tool PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>")
+  add_dependencies(test_latency_tool liod-sim liod liod-echo liod-udp-replay)
+endif()
