@@ -179,13 +179,25 @@ void EstimatorStage::push_pose(const OdometryResult& r, StampNs received_ns) {
       o.stages.taken_ns = t.taken_ns;
     }
   }
-  if (links_.clouds != nullptr) push_cloud(o);
+  // The pose first: the registered scan's copy does not delay it.
+  if (links_.clouds == nullptr) {
+    push_output(std::move(o));
+    return;
+  }
+  CloudSlot header;  // the cloud's stamps and pose (no points: no allocation)
+  header.sensor_ns = o.sensor_ns;
+  header.mapped = o.mapped;
+  header.host_minus_sensor_ns = o.host_minus_sensor_ns;
+  header.start = o.start;
+  header.R_world_imu = o.state.R_world_imu;
+  header.p_world_imu = o.state.p_world_imu;
   push_output(std::move(o));
+  push_cloud(header);
 }
 
 /// The registered scan to the publisher: copied into a recycled, reserved buffer (no
 /// allocation); dropped and counted when the publisher still holds both buffers.
-void EstimatorStage::push_cloud(const Output& o) {
+void EstimatorStage::push_cloud(const CloudSlot& header) {
   CloudSlot c;
   if (!links_.clouds->acquire(c)) {
     links_.counters.clouds_dropped.fetch_add(1, std::memory_order_relaxed);
@@ -195,13 +207,14 @@ void EstimatorStage::push_cloud(const Output& o) {
   const std::size_t n = std::min(pts.size(), kMaxCloudPoints);
   if (n < pts.size()) links_.counters.clouds_truncated.fetch_add(1, std::memory_order_relaxed);
   c.points_odom_m.assign(pts.begin(), pts.begin() + static_cast<std::ptrdiff_t>(n));
-  c.sensor_ns = o.sensor_ns;
-  c.mapped = o.mapped;
-  c.host_minus_sensor_ns = o.host_minus_sensor_ns;
-  c.start = o.start;
-  c.R_world_imu = o.state.R_world_imu;
-  c.p_world_imu = o.state.p_world_imu;
+  c.sensor_ns = header.sensor_ns;
+  c.mapped = header.mapped;
+  c.host_minus_sensor_ns = header.host_minus_sensor_ns;
+  c.start = header.start;
+  c.R_world_imu = header.R_world_imu;
+  c.p_world_imu = header.p_world_imu;
   links_.clouds->publish(std::move(c));
+  links_.outputs_notifier.notify();
 }
 
 void EstimatorStage::push_output(Output&& o) {

@@ -66,7 +66,7 @@ class EstimatorStage {
   void mirror_counters();
   void on_reset(std::string_view reason);
   void push_pose(const OdometryResult& r, StampNs received_ns);
-  void push_cloud(const Output& o);
+  void push_cloud(const CloudSlot& header);
   void push_output(Output&& o);
 
   LiveOdometry live_;
