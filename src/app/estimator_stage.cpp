@@ -4,6 +4,7 @@
 #include <chrono>
 #include <span>
 #include <utility>
+#include <vector>
 
 #include "host_clock.hpp"
 #include "liod/runtime/thread_role.hpp"
@@ -206,13 +207,10 @@ void EstimatorStage::push_cloud(const CloudSlot& header) {
   const std::span<const Eigen::Vector3f> pts = live_.odometry().last_registered_scan();
   const std::size_t n = std::min(pts.size(), kMaxCloudPoints);
   if (n < pts.size()) links_.counters.clouds_truncated.fetch_add(1, std::memory_order_relaxed);
+  std::vector<Eigen::Vector3f> buffer = std::move(c.points_odom_m);  // reserved: kept
+  c = header;  // its stamps and pose (an empty vector: no allocation)
+  c.points_odom_m = std::move(buffer);
   c.points_odom_m.assign(pts.begin(), pts.begin() + static_cast<std::ptrdiff_t>(n));
-  c.sensor_ns = header.sensor_ns;
-  c.mapped = header.mapped;
-  c.host_minus_sensor_ns = header.host_minus_sensor_ns;
-  c.start = header.start;
-  c.R_world_imu = header.R_world_imu;
-  c.p_world_imu = header.p_world_imu;
   links_.clouds->publish(std::move(c));
   links_.outputs_notifier.notify();
 }
