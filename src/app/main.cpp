@@ -260,7 +260,7 @@ int run(int argc, char** argv) {
                std::to_string(s.clouds_dropped) + " dropped), " +
                std::to_string(s.outputs_dropped) + " outputs dropped");
   // Where that time goes, stage by stage (LatencyBreakdown, pipeline.hpp).
-  const liod::app::LatencyBreakdown& b = s.latency_breakdown;
+  const liod::app::LatencyBreakdown b = (*pipeline)->latency_breakdown();
   const auto stage = [&](const char* name, const liod::app::LatencySummary& l) {
     return std::string(name) + " " + ms(l.p50_ms) + "/" + ms(l.p99_ms) + "/" + ms(l.max_ms);
   };

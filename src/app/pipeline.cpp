@@ -265,6 +265,9 @@ class LivePipeline final : public Pipeline {
     s.lidar_receive_errors = lidar_failures_.failures();
     return s;
   }
+  [[nodiscard]] LatencyBreakdown latency_breakdown() const override {
+    return read_breakdown(publisher_counters_);
+  }
 
  private:
   void log(LogLevel level, const std::string& text) {

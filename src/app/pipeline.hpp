@@ -102,7 +102,6 @@ struct PipelineSnapshot {
   LatencySummary scan_latency;
   /// The receive stamp of an IMU sample -> its high-rate pose written to DDS.
   LatencySummary imu_latency;
-  LatencyBreakdown latency_breakdown;
   /// Processed scans per OdometryStatus (initializing, map initialized, tracking, degenerate,
   /// skipped) and the last skip reason.
   std::array<std::uint64_t, 5> status_counts{};
@@ -148,6 +147,9 @@ class Pipeline {
   /// Asks every thread to stop and joins them (idempotent).
   virtual void stop() = 0;
   [[nodiscard]] virtual PipelineSnapshot snapshot() const = 0;
+  /// Where the latency goes (not in snapshot(): its percentiles walk a dozen histograms, which
+  /// the publisher's once-a-second /diagnostics need not pay for).
+  [[nodiscard]] virtual LatencyBreakdown latency_breakdown() const = 0;
 };
 
 }  // namespace liod::app

@@ -83,15 +83,17 @@ PipelineSnapshot read_counters(const LidarThreadCounters& lidar, const ImuThread
   s.clouds_published = get(publisher.clouds_published);
   s.scan_latency = summarize(publisher.scan_latency);
   s.imu_latency = summarize(publisher.imu_latency);
-  for (std::size_t i = 0; i < kScanLatencyStages; ++i) {
-    s.latency_breakdown.scan[i] = summarize(publisher.scan_stages[i]);
-  }
-  for (std::size_t i = 0; i < kImuLatencyStages; ++i) {
-    s.latency_breakdown.imu[i] = summarize(publisher.imu_stages[i]);
-  }
-  s.latency_breakdown.imu_cover = summarize(publisher.imu_cover);
-  s.latency_breakdown.housekeeping = summarize(publisher.housekeeping);
   return s;
+}
+
+LatencyBreakdown read_breakdown(const PublisherCounters& publisher) {
+  LatencyBreakdown b;
+  for (std::size_t i = 0; i < kScanLatencyStages; ++i)
+    b.scan[i] = summarize(publisher.scan_stages[i]);
+  for (std::size_t i = 0; i < kImuLatencyStages; ++i) b.imu[i] = summarize(publisher.imu_stages[i]);
+  b.imu_cover = summarize(publisher.imu_cover);
+  b.housekeeping = summarize(publisher.housekeeping);
+  return b;
 }
 
 void PublisherCounters::add_scan_stages(const Output& o, HostRealNs written_ns) {

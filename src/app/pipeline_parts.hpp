@@ -209,5 +209,7 @@ struct PublisherCounters {
 PipelineSnapshot read_counters(const LidarThreadCounters& lidar, const ImuThreadCounters& imu,
                                const ImuSourceCounters& source, const EstimatorCounters& estimator,
                                const PublisherCounters& publisher);
+/// The publisher's latency histograms by stage.
+LatencyBreakdown read_breakdown(const PublisherCounters& publisher);
 
 }  // namespace liod::app
