@@ -39,6 +39,10 @@ namespace {
 /// any IMU rate liod supports); beyond, high-rate poses pause, counted.
 constexpr std::size_t kMaxFastSamples = 4096;
 
+/// Points a scan slot's buffer holds without growing (the largest sweeps liod reads, 128 x 1024,
+/// fit); larger sweeps grow it once, to twice their size.
+constexpr std::size_t kScanSlotPoints = 131072;
+
 /// The threads and what joins them: the LiDAR thread (datagrams -> sweeps -> scan ring), the IMU
 /// thread (the source -> ImuConditioner -> IMU ring, and the publisher's IMU ring), the
 /// estimator thread (EstimatorStage: LiveOdometry) and the publisher thread (OutputStage onto
@@ -117,7 +121,7 @@ class LivePipeline final : public Pipeline {
         static_cast<std::size_t>(cfg_.runtime.lidar_ring_capacity),
         static_cast<std::size_t>(cfg_.runtime.lidar_ring_capacity) + 2, [] {
           ScanSlot s;
-          s.scan.points.reserve(131072);
+          s.scan.points.reserve(kScanSlotPoints);
           return s;
         });
     if (cfg_.publish.dds.publish_cloud || cfg_.publish.dds.publish_cloud_body) {
@@ -299,6 +303,12 @@ class LivePipeline final : public Pipeline {
       }
       slot.scan.start_ns = scan.start_ns;
       slot.scan.end_ns = scan.end_ns;
+      // The slot's buffer comes back from the synchronizer (a spare of an earlier sweep's size):
+      // one smaller than this sweep grows once with room to spare, instead of to each larger
+      // sweep in turn (an allocation and its page faults on this thread, at the latency's start).
+      if (slot.scan.points.capacity() < scan.points.size()) {
+        slot.scan.points.reserve(std::max(2 * scan.points.size(), kScanSlotPoints));
+      }
       slot.scan.points.assign(scan.points.begin(), scan.points.end());
       slot.received_ns = received_ns;
       slot.queued_ns = realtime_ns();
