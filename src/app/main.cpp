@@ -153,6 +153,39 @@ std::optional<SignalAction> action_of(int sig) {
   return std::nullopt;
 }
 
+std::string ms(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3f", v);
+  return std::string(buf);
+}
+
+/// The exit line of the receive -> publish latencies and what was published.
+std::string latency_line(const liod::app::PipelineSnapshot& s) {
+  return "latency (received -> published): scan p50 " + ms(s.scan_latency.p50_ms) + " ms, p99 " +
+         ms(s.scan_latency.p99_ms) + " ms, max " + ms(s.scan_latency.max_ms) + " ms over " +
+         std::to_string(s.scan_latency.count) + " scans; IMU-rate pose p50 " +
+         ms(s.imu_latency.p50_ms) + " ms, p99 " + ms(s.imu_latency.p99_ms) + " ms, max " +
+         ms(s.imu_latency.max_ms) + " ms over " + std::to_string(s.imu_latency.count) +
+         " samples; " + std::to_string(s.imu_rate_published) + " IMU-rate poses, " +
+         std::to_string(s.clouds_published) + " clouds published (" +
+         std::to_string(s.clouds_dropped) + " dropped), " + std::to_string(s.outputs_dropped) +
+         " outputs dropped";
+}
+
+/// The exit line of where that time goes, stage by stage (LatencyBreakdown, pipeline.hpp).
+std::string breakdown_line(const liod::app::LatencyBreakdown& b) {
+  const auto stage = [](const char* name, const liod::app::LatencySummary& l) {
+    return std::string(name) + " " + ms(l.p50_ms) + "/" + ms(l.p99_ms) + "/" + ms(l.max_ms);
+  };
+  return "latency breakdown (p50/p99/max ms): scan " + stage("received->queued", b.scan[0]) + ", " +
+         stage("queued->taken", b.scan[1]) + ", " + stage("taken->update start", b.scan[2]) +
+         " (IMU cover received " + ms(b.imu_cover.p50_ms) + "/" + ms(b.imu_cover.p99_ms) +
+         " after the scan), " + stage("update->pose", b.scan[3]) + ", " +
+         stage("pose->written", b.scan[4]) + "; IMU " + stage("received->queued", b.imu[0]) + ", " +
+         stage("queued->written", b.imu[1]) + "; publisher " +
+         stage("supervision pass", b.housekeeping);
+}
+
 int run(int argc, char** argv) {
   const Cli cli(argc, argv, {"config", "set", "check-config"},
                 {"help", "version", "print-config", "print-unit-drop-in"});
@@ -244,35 +277,8 @@ int run(int argc, char** argv) {
   (*pipeline)->stop();
   const liod::app::PipelineSnapshot s = (*pipeline)->snapshot();
   log_line(LogLevel::kInfo, "stopped: " + summary_line(s));
-  const auto ms = [](double v) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.3f", v);
-    return std::string(buf);
-  };
-  log_line(LogLevel::kInfo,
-           "latency (received -> published): scan p50 " + ms(s.scan_latency.p50_ms) + " ms, p99 " +
-               ms(s.scan_latency.p99_ms) + " ms, max " + ms(s.scan_latency.max_ms) + " ms over " +
-               std::to_string(s.scan_latency.count) + " scans; IMU-rate pose p50 " +
-               ms(s.imu_latency.p50_ms) + " ms, p99 " + ms(s.imu_latency.p99_ms) + " ms, max " +
-               ms(s.imu_latency.max_ms) + " ms over " + std::to_string(s.imu_latency.count) +
-               " samples; " + std::to_string(s.imu_rate_published) + " IMU-rate poses, " +
-               std::to_string(s.clouds_published) + " clouds published (" +
-               std::to_string(s.clouds_dropped) + " dropped), " +
-               std::to_string(s.outputs_dropped) + " outputs dropped");
-  // Where that time goes, stage by stage (LatencyBreakdown, pipeline.hpp).
-  const liod::app::LatencyBreakdown b = (*pipeline)->latency_breakdown();
-  const auto stage = [&](const char* name, const liod::app::LatencySummary& l) {
-    return std::string(name) + " " + ms(l.p50_ms) + "/" + ms(l.p99_ms) + "/" + ms(l.max_ms);
-  };
-  log_line(LogLevel::kInfo,
-           "latency breakdown (p50/p99/max ms): scan " + stage("received->queued", b.scan[0]) +
-               ", " + stage("queued->taken", b.scan[1]) + ", " +
-               stage("taken->update start", b.scan[2]) + " (IMU cover received " +
-               ms(b.imu_cover.p50_ms) + "/" + ms(b.imu_cover.p99_ms) + " after the scan), " +
-               stage("update->pose", b.scan[3]) + ", " + stage("pose->written", b.scan[4]) +
-               "; IMU " + stage("received->queued", b.imu[0]) + ", " +
-               stage("queued->written", b.imu[1]) + "; publisher " +
-               stage("supervision pass", b.housekeeping));
+  log_line(LogLevel::kInfo, latency_line(s));
+  log_line(LogLevel::kInfo, breakdown_line((*pipeline)->latency_breakdown()));
   return 0;
 }
 
