@@ -489,3 +489,44 @@ TEST(UdpReceiver, PortHeldByAnotherUserIsAClearError) {
 }
 
 }  // namespace
+
+TEST(UdpReceiver, ReplayOnACommonTimeBaseKeepsItsOffsetFromTheOrigin) {
+  // One of several streams replayed side by side (liod-udp-replay): its first datagram was
+  // captured 150 ms after the common origin, so it is sent no earlier than 150 ms after the
+  // common start (sleep_until never returns early); the recorded span is its own.
+  const std::string path =
+      testing::TempDir() + "/udp_receiver_origin_" + std::to_string(::getpid()) + ".pcap";
+  constexpr liod::StampNs kFirstNs = 1'000'000'000;
+  {
+    auto writer = liod::drivers::io::PcapWriter::create(path);
+    ASSERT_TRUE(writer.has_value()) << writer.error();
+    for (std::uint32_t i = 0; i < 3; ++i) {
+      UdpDatagram d;
+      d.capture_ns = kFirstNs + static_cast<liod::StampNs>(i) * 1'000'000;
+      d.source = IpAddress::v4(10, 0, 0, 2);
+      d.destination = IpAddress::v4(10, 0, 0, 1);
+      d.source_port = 7503;
+      d.destination_port = 7503;
+      const ByteVec payload = numbered(i, 48);
+      d.payload = payload;
+      ASSERT_TRUE(writer->write(d).has_value());
+    }
+    ASSERT_TRUE(writer->close().has_value());
+  }
+  UdpReceiver receiver = open_loopback({});
+  auto reader = liod::drivers::io::PcapReader::open(path);
+  std::remove(path.c_str());
+  ASSERT_TRUE(reader.has_value()) << reader.error();
+  liod::drivers::io::ReplayOptions replay;
+  replay.port = receiver.bound_port();
+  replay.origin_ns = kFirstNs - 150'000'000;
+  const auto start = std::chrono::steady_clock::now();
+  replay.start = start;
+  auto stats = liod::drivers::io::replay_udp(*reader, replay);
+  const auto took = std::chrono::steady_clock::now() - start;
+  ASSERT_TRUE(stats.has_value()) << stats.error();
+  EXPECT_EQ(stats->datagrams_sent, 3u);
+  EXPECT_EQ(stats->recorded_span_ns, 2'000'000);
+  EXPECT_GE(took, std::chrono::milliseconds(152));
+  EXPECT_GE(stats->wall_ns, 152'000'000);
+}
