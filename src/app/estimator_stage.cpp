@@ -4,6 +4,7 @@
 #include <chrono>
 #include <span>
 #include <utility>
+#include <vector>
 
 #include "host_clock.hpp"
 #include "liod/runtime/thread_role.hpp"
@@ -65,6 +66,7 @@ NextInput EstimatorStage::next_input() {
 void EstimatorStage::take(NextInput which) {
   if (which == NextInput::kImu) {
     have_imu_head_ = false;
+    taking_received_ns_ = imu_head_.received_ns;
     last_imu_ = imu_head_;
     have_imu_ = true;
     live_.push_imu(imu_head_.sample, imu_head_.received_ns, sink_);
@@ -74,6 +76,9 @@ void EstimatorStage::take(NextInput which) {
   // with a buffer the synchronizer no longer needs (capacity kept), so the LiDAR thread fills
   // the next sweep without allocating.
   have_scan_head_ = false;
+  taking_received_ns_ = scan_head_.received_ns;
+  taken_[taken_next_++ % kTakenSlots] = {scan_head_.received_ns, scan_head_.queued_ns,
+                                         realtime_ns()};
   live_.push_scan(scan_head_.scan, scan_head_.received_ns, sink_);
   links_.scans.release(std::move(scan_head_));
   scan_head_ = ScanSlot{};
@@ -165,13 +170,35 @@ void EstimatorStage::push_pose(const OdometryResult& r, StampNs received_ns) {
   o.valid_correspondences = r.health.valid_correspondences;
   o.total_ms = r.timing.total_ms;
   o.received_ns = received_ns;
-  if (links_.clouds != nullptr) push_cloud(o);
+  // The breakdown's stamps; r.timing.total_ms is the update's time up to this pose.
+  o.stages.posed_ns = realtime_ns();
+  o.stages.started_ns = o.stages.posed_ns - static_cast<StampNs>(r.timing.total_ms * 1e6);
+  o.stages.covered_ns = taking_received_ns_;
+  for (const Taken& t : taken_) {
+    if (t.received_ns == received_ns && received_ns != 0) {
+      o.stages.queued_ns = t.queued_ns;
+      o.stages.taken_ns = t.taken_ns;
+    }
+  }
+  // The pose first: the registered scan's copy does not delay it.
+  if (links_.clouds == nullptr) {
+    push_output(std::move(o));
+    return;
+  }
+  CloudSlot header;  // the cloud's stamps and pose (no points: no allocation)
+  header.sensor_ns = o.sensor_ns;
+  header.mapped = o.mapped;
+  header.host_minus_sensor_ns = o.host_minus_sensor_ns;
+  header.start = o.start;
+  header.R_world_imu = o.state.R_world_imu;
+  header.p_world_imu = o.state.p_world_imu;
   push_output(std::move(o));
+  push_cloud(header);
 }
 
 /// The registered scan to the publisher: copied into a recycled, reserved buffer (no
 /// allocation); dropped and counted when the publisher still holds both buffers.
-void EstimatorStage::push_cloud(const Output& o) {
+void EstimatorStage::push_cloud(const CloudSlot& header) {
   CloudSlot c;
   if (!links_.clouds->acquire(c)) {
     links_.counters.clouds_dropped.fetch_add(1, std::memory_order_relaxed);
@@ -180,14 +207,12 @@ void EstimatorStage::push_cloud(const Output& o) {
   const std::span<const Eigen::Vector3f> pts = live_.odometry().last_registered_scan();
   const std::size_t n = std::min(pts.size(), kMaxCloudPoints);
   if (n < pts.size()) links_.counters.clouds_truncated.fetch_add(1, std::memory_order_relaxed);
+  std::vector<Eigen::Vector3f> buffer = std::move(c.points_odom_m);  // reserved: kept
+  c = header;  // its stamps and pose (an empty vector: no allocation)
+  c.points_odom_m = std::move(buffer);
   c.points_odom_m.assign(pts.begin(), pts.begin() + static_cast<std::ptrdiff_t>(n));
-  c.sensor_ns = o.sensor_ns;
-  c.mapped = o.mapped;
-  c.host_minus_sensor_ns = o.host_minus_sensor_ns;
-  c.start = o.start;
-  c.R_world_imu = o.state.R_world_imu;
-  c.p_world_imu = o.state.p_world_imu;
   links_.clouds->publish(std::move(c));
+  links_.outputs_notifier.notify();
 }
 
 void EstimatorStage::push_output(Output&& o) {

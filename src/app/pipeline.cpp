@@ -39,6 +39,10 @@ namespace {
 /// any IMU rate liod supports); beyond, high-rate poses pause, counted.
 constexpr std::size_t kMaxFastSamples = 4096;
 
+/// Points a scan slot's buffer holds without growing (the largest sweeps liod reads, 128 x 1024,
+/// fit); larger sweeps grow it once, to twice their size.
+constexpr std::size_t kScanSlotPoints = 131072;
+
 /// The threads and what joins them: the LiDAR thread (datagrams -> sweeps -> scan ring), the IMU
 /// thread (the source -> ImuConditioner -> IMU ring, and the publisher's IMU ring), the
 /// estimator thread (EstimatorStage: LiveOdometry) and the publisher thread (OutputStage onto
@@ -117,7 +121,7 @@ class LivePipeline final : public Pipeline {
         static_cast<std::size_t>(cfg_.runtime.lidar_ring_capacity),
         static_cast<std::size_t>(cfg_.runtime.lidar_ring_capacity) + 2, [] {
           ScanSlot s;
-          s.scan.points.reserve(131072);
+          s.scan.points.reserve(kScanSlotPoints);
           return s;
         });
     if (cfg_.publish.dds.publish_cloud || cfg_.publish.dds.publish_cloud_body) {
@@ -131,7 +135,7 @@ class LivePipeline final : public Pipeline {
         static_cast<std::size_t>(cfg_.runtime.imu_ring_capacity));
     outputs_ = std::make_unique<runtime::SpscRing<Output>>(
         static_cast<std::size_t>(cfg_.runtime.result_ring_capacity));
-    fast_imu_ = std::make_unique<runtime::SpscRing<ImuRecord>>(
+    fast_imu_ = std::make_unique<runtime::SpscRing<FastImuRecord>>(
         static_cast<std::size_t>(cfg_.runtime.imu_ring_capacity));
 
     // The estimator's pool and map-rebuild threads, with the estimator's role.
@@ -265,6 +269,9 @@ class LivePipeline final : public Pipeline {
     s.lidar_receive_errors = lidar_failures_.failures();
     return s;
   }
+  [[nodiscard]] LatencyBreakdown latency_breakdown() const override {
+    return read_breakdown(publisher_counters_);
+  }
 
  private:
   void log(LogLevel level, const std::string& text) {
@@ -296,8 +303,15 @@ class LivePipeline final : public Pipeline {
       }
       slot.scan.start_ns = scan.start_ns;
       slot.scan.end_ns = scan.end_ns;
+      // The slot's buffer comes back from the synchronizer (a spare of an earlier sweep's size):
+      // one smaller than this sweep grows once with room to spare, instead of to each larger
+      // sweep in turn (an allocation and its page faults on this thread, at the latency's start).
+      if (slot.scan.points.capacity() < scan.points.size()) {
+        slot.scan.points.reserve(std::max(2 * scan.points.size(), kScanSlotPoints));
+      }
       slot.scan.points.assign(scan.points.begin(), scan.points.end());
       slot.received_ns = received_ns;
+      slot.queued_ns = realtime_ns();
       self->scans_->publish(std::move(slot));
       c.scans_received.fetch_add(1, std::memory_order_relaxed);
       self->notifier_->notify();
@@ -366,7 +380,7 @@ class LivePipeline final : public Pipeline {
         return;
       }
       if (self->cfg_.publish.dds.publish_imu_rate) {
-        (void)self->fast_imu_->push_drop_oldest(ImuRecord(r));
+        (void)self->fast_imu_->push_drop_oldest(FastImuRecord{r, realtime_ns()});
         self->output_notifier_->notify();
       }
       if (self->imu_->push_drop_oldest(std::move(r))) {
@@ -404,7 +418,9 @@ class LivePipeline final : public Pipeline {
       {
         // Events, STATUS, diagnostics (strings; not the hot path).
         const runtime::HousekeepingScope housekeeping;
-        supervisor.tick(steady_ns());
+        const StampNs begin = steady_ns();
+        supervisor.tick(begin);
+        publisher_counters_.housekeeping.add(steady_ns() - begin);
       }
       (void)output_notifier_->wait_for([this] { return output_->has_data(); },
                                        std::chrono::milliseconds(50));
@@ -422,7 +438,7 @@ class LivePipeline final : public Pipeline {
   // The rings.
   std::unique_ptr<runtime::RecyclingChannel<ScanSlot>> scans_;  // LiDAR -> estimator
   std::unique_ptr<runtime::SpscRing<ImuRecord>> imu_;           // IMU -> estimator
-  std::unique_ptr<runtime::SpscRing<ImuRecord>> fast_imu_;      // IMU -> publisher
+  std::unique_ptr<runtime::SpscRing<FastImuRecord>> fast_imu_;  // IMU -> publisher
   std::unique_ptr<runtime::SpscRing<Output>> outputs_;          // estimator -> publisher
   // null unless publish.cloud or publish.cloud_body
   std::unique_ptr<runtime::RecyclingChannel<CloudSlot>> clouds_;

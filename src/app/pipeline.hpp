@@ -43,6 +43,27 @@ struct LatencySummary {
   double max_ms = 0.0;
 };
 
+/// The receive -> publish latencies split into their stages (each a LatencySummary of the time
+/// between consecutive host stamps), to see where the time goes.
+/// Scan stages: [0] the last datagram's receive stamp -> the sweep in the scan channel (LiDAR
+/// thread: wake-up, decode, copy); [1] -> taken by the estimator (arrival order: the IMU
+/// stream's watermark passing the sweep; the estimator busy or waking); [2] -> its update started
+/// (the synchronizer waiting for the IMU sample that covers the sweep's end); [3] -> its pose
+/// ready (the update, before the map insert); [4] -> its odometry written to DDS (publisher).
+/// IMU stages: [0] the sample's receive stamp -> queued for the publisher (IMU thread); [1] ->
+/// its high-rate pose written to DDS.
+inline constexpr std::size_t kScanLatencyStages = 5;
+inline constexpr std::size_t kImuLatencyStages = 2;
+struct LatencyBreakdown {
+  std::array<LatencySummary, kScanLatencyStages> scan{};
+  std::array<LatencySummary, kImuLatencyStages> imu{};
+  /// Receive stamp of the IMU datagram that released a scan's update minus the scan's own (0
+  /// when the IMU had covered the sweep before it arrived): the IMU's share of stage [2].
+  LatencySummary imu_cover;
+  /// Duration of the publisher thread's supervision passes (an output arriving waits for one).
+  LatencySummary housekeeping;
+};
+
 /// Counters of a running pipeline, readable from any thread.
 struct PipelineSnapshot {
   std::uint64_t lidar_datagrams = 0;
@@ -126,6 +147,9 @@ class Pipeline {
   /// Asks every thread to stop and joins them (idempotent).
   virtual void stop() = 0;
   [[nodiscard]] virtual PipelineSnapshot snapshot() const = 0;
+  /// Where the latency goes (not in snapshot(): its percentiles walk a dozen histograms, which
+  /// the publisher's once-a-second /diagnostics need not pay for).
+  [[nodiscard]] virtual LatencyBreakdown latency_breakdown() const = 0;
 };
 
 }  // namespace liod::app
