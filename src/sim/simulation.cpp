@@ -2,6 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <numbers>
+
+#include "smootherstep.hpp"
 
 namespace liod::sim {
 namespace {
@@ -20,6 +24,66 @@ double default_clearance(SceneKind kind) {
       return 0.6;
   }
   return 2.0;
+}
+
+/// Pass B of SimulationConfig::pass: pass A's path (`motion`, without its rest) retimed from
+/// rest at start_offset_s into it. Motion time s(t) = s0 +- w(t) with w' rising from 0 to 1 as a
+/// quintic smoothstep over the ramp (so the start is at rest with zero acceleration), then 1:
+/// the same poses in the same order, forwards to the path's end or (reverse, the body turned by
+/// 180 degrees about z so that it faces the way it goes) backwards to its start. The retimed
+/// poses, one per knot of `motion` up to the path's end, are fitted as a spline
+/// (Trajectory::fit), which keeps it within millimetres of pass A's path.
+Trajectory pass_motion(const Trajectory& motion, const SimulationConfig::Pass& pass) {
+  const StampNs dt = motion.knot_spacing_ns();
+  const StampNs s0 = motion.start_ns() + from_seconds(pass.start_offset_s);
+  const double v0 = motion.evaluate(s0).v_world.norm();
+  const double ramp_s = pass.ramp_s > 0.0 ? pass.ramp_s : std::clamp(v0 / 1.0, 1.0, 15.0);
+  const Eigen::Quaterniond turn =
+      pass.reverse
+          ? Eigen::Quaterniond(Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitZ()))
+          : Eigen::Quaterniond::Identity();
+  const double room_s =
+      to_seconds(pass.reverse ? s0 - motion.start_ns() : motion.end_ns() - s0);  // path left
+  std::vector<StampedPose> samples;
+  for (StampNs t = 0;; t += dt) {
+    const double ts = to_seconds(t);
+    const double w = ts < ramp_s ? ramp_s * detail::smootherstep_integral(ts / ramp_s)
+                                 : 0.5 * ramp_s + (ts - ramp_s);
+    if (w > room_s && samples.size() >= 2) break;  // the path's end: stop at the last knot
+    const double along = std::min(w, room_s);
+    const StampNs s = s0 + (pass.reverse ? -from_seconds(along) : from_seconds(along));
+    StampedPose p = motion.evaluate(s).pose();
+    p.stamp_ns = t;
+    p.q = (p.q * turn).normalized();
+    samples.push_back(p);
+  }
+  return Trajectory::fit(samples, dt);
+}
+
+/// Positions along `traj` every 0.25 m (sampled every 50 ms) with their times: what the scene is
+/// generated around.
+void sample_path(const Trajectory& traj, std::vector<Eigen::Vector3d>& path,
+                 std::vector<StampNs>& path_times) {
+  const StampNs step = from_seconds(0.05);
+  Eigen::Vector3d last(1e300, 0.0, 0.0);
+  for (StampNs t = traj.start_ns(); t <= traj.end_ns(); t += step) {
+    const Eigen::Vector3d p = traj.evaluate(t).p_world;
+    if ((p - last).norm() >= 0.25) {
+      path.push_back(p);
+      path_times.push_back(t);
+      last = p;
+    }
+  }
+  path.push_back(traj.evaluate(traj.end_ns()).p_world);
+  path_times.push_back(traj.end_ns());
+}
+
+/// A seed salt for pass B's sensor noise (0 for pass A, whose streams stay as they were).
+std::uint64_t pass_salt(const SimulationConfig::Pass& pass) {
+  if (!pass.active()) return 0;
+  std::uint64_t bits = 0;
+  std::memcpy(&bits, &pass.start_offset_s, sizeof bits);
+  return (bits * 0x9E3779B97F4A7C15ULL) ^ (pass.reverse ? 0x52455645ULL : 0ULL);
 }
 
 }  // namespace
@@ -69,38 +133,56 @@ std::expected<Simulation, std::string> Simulation::create(const SimulationConfig
     for (StampedPose& p : samples) p.p -= p0;
     motion = Trajectory::fit(samples, from_seconds(c.knot_dt_s));
   }
+  if (c.pass.active()) {
+    if (!(c.pass.start_offset_s < motion.duration_s() - 0.5)) {
+      return std::unexpected("pass start offset " + std::to_string(c.pass.start_offset_s) +
+                             " s must lie at least 0.5 s before the motion's end (" +
+                             std::to_string(motion.duration_s()) + " s)");
+    }
+    if (c.pass.reverse && c.pass.start_offset_s < 0.5) {
+      return std::unexpected("a reverse pass needs a start offset of at least 0.5 s");
+    }
+    if (!(c.pass.ramp_s >= 0.0 && c.pass.ramp_s <= 60.0)) {
+      return std::unexpected("pass ramp must be in [0, 60] s");
+    }
+  } else if (c.pass.start_offset_s < 0.0 || !std::isfinite(c.pass.start_offset_s)) {
+    return std::unexpected("pass start offset must be >= 0 s");
+  } else if (c.pass.reverse) {
+    return std::unexpected("a reverse pass needs a start offset > 0 s");
+  }
   // A rest period can only be prepended to a motion that starts (nearly) at rest: jumping from
   // rest to a recorded car's 9 m/s within a spline knot would be an unphysical acceleration.
   // Recorded motion that starts moving is used as is (the estimator then has to initialise on
-  // the move).
-  sim.applied_rest_s_ = c.rest_s;
-  if (c.rest_s > 0.0) {
-    const KinematicState s0 = motion.evaluate(motion.start_ns());
-    if (s0.v_world.norm() > 0.05 || s0.omega_body.norm() > 0.05 || s0.a_world.norm() > 0.5) {
-      sim.applied_rest_s_ = 0.0;
-      sim.rest_note_ = "the motion starts moving (" + std::to_string(s0.v_world.norm()) +
-                       " m/s): no rest period prepended";
+  // the move). Pass A's trajectory defines the scene; pass B (starting at rest) its sensors.
+  auto with_rest_if_at_rest = [&](const Trajectory& m, double& applied, std::string& note) {
+    applied = c.rest_s;
+    if (c.rest_s > 0.0) {
+      const KinematicState s0 = m.evaluate(m.start_ns());
+      if (s0.v_world.norm() > 0.05 || s0.omega_body.norm() > 0.05 || s0.a_world.norm() > 0.5) {
+        applied = 0.0;
+        note = "the motion starts moving (" + std::to_string(s0.v_world.norm()) +
+               " m/s): no rest period prepended";
+      }
     }
+    Trajectory t = applied > 0.0 ? m.with_rest(applied) : m;
+    return t.shifted(c.start_ns - t.start_ns());  // the sequence starts at start_ns
+  };
+  double rest_a = 0.0;
+  std::string note_a;
+  const Trajectory traj_a = with_rest_if_at_rest(motion, rest_a, note_a);
+  if (c.pass.active()) {
+    sim.trajectory_ = std::make_unique<Trajectory>(
+        with_rest_if_at_rest(pass_motion(motion, c.pass), sim.applied_rest_s_, sim.rest_note_));
+  } else {
+    sim.applied_rest_s_ = rest_a;
+    sim.rest_note_ = note_a;
+    sim.trajectory_ = std::make_unique<Trajectory>(traj_a);
   }
-  Trajectory traj = sim.applied_rest_s_ > 0.0 ? motion.with_rest(sim.applied_rest_s_) : motion;
-  traj = traj.shifted(c.start_ns - traj.start_ns());  // the sequence starts at start_ns
-  sim.trajectory_ = std::make_unique<Trajectory>(std::move(traj));
 
-  // Scene around the path.
+  // Scene around pass A's path.
   std::vector<Eigen::Vector3d> path;
   std::vector<StampNs> path_times;
-  const StampNs step = from_seconds(0.05);
-  Eigen::Vector3d last(1e300, 0.0, 0.0);
-  for (StampNs t = sim.trajectory_->start_ns(); t <= sim.trajectory_->end_ns(); t += step) {
-    const Eigen::Vector3d p = sim.trajectory_->evaluate(t).p_world;
-    if ((p - last).norm() >= 0.25) {
-      path.push_back(p);
-      path_times.push_back(t);
-      last = p;
-    }
-  }
-  path.push_back(sim.trajectory_->evaluate(sim.trajectory_->end_ns()).p_world);
-  path_times.push_back(sim.trajectory_->end_ns());
+  sample_path(traj_a, path, path_times);
   SceneConfig sc;
   sc.kind = c.scene;
   sc.seed = c.seed;
@@ -118,11 +200,12 @@ std::expected<Simulation, std::string> Simulation::create(const SimulationConfig
   lc.model = std::move(model);
   lc.T_imu_lidar = c.T_imu_lidar;
   lc.noise = c.noise;
-  lc.seed = c.seed ^ 0x4C49444152ULL;  // "LIDAR"
+  lc.seed = c.seed ^ 0x4C49444152ULL ^ pass_salt(c.pass);  // "LIDAR"
   lc.first_sweep_ns = c.start_ns;
   sim.lidar_ = std::make_unique<ScanSimulator>(
       *sim.scene_, *sim.trajectory_, lc, sim.effects_->empty() ? nullptr : sim.effects_.get());
-  sim.imu_ = simulate_imu(*sim.trajectory_, c.imu, c.seed ^ 0x494D55ULL);  // "IMU"
+  sim.imu_ = simulate_imu(*sim.trajectory_, c.imu,
+                          c.seed ^ 0x494D55ULL ^ pass_salt(c.pass));  // "IMU"
   return sim;
 }
 

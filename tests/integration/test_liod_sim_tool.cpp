@@ -125,6 +125,53 @@ TEST_F(LiodSimTool, SameSeedIsByteIdenticalWhateverTheThreadCount) {
   EXPECT_NE(slurp(a / "scans/000005.pcd"), slurp(c / "scans/000005.pcd"));
 }
 
+TEST_F(LiodSimTool, SecondPassSharesTheSceneAndItsFrame) {
+  // Pass A and a reversed pass B through one street (issue 17): the same scene, pass B's truth
+  // starts where sim.json says, in pass A's frame, on pass A's path.
+  const std::string args = "--scene street --duration 6 --rest 0.5 --lidar VLP-16 --quiet ";
+  const fs::path a = make("pass_a");
+  const fs::path b = make("pass_b");
+  ASSERT_EQ(0, run(args + "--out " + a.string(), a.string() + ".log"))
+      << slurp(a.string() + ".log");
+  ASSERT_EQ(0, run(args + "--start-offset 5 --reverse --out " + b.string(), b.string() + ".log"))
+      << slurp(b.string() + ".log");
+  const nlohmann::json ja = nlohmann::json::parse(slurp(a / "sim.json"));
+  const nlohmann::json jb = nlohmann::json::parse(slurp(b / "sim.json"));
+  EXPECT_EQ(ja["pass"]["name"], "A");
+  EXPECT_EQ(jb["pass"]["name"], "B");
+  EXPECT_EQ(jb["pass"]["reverse"], true);
+  EXPECT_EQ(ja["scene"]["primitives"], jb["scene"]["primitives"]);
+  const auto gta = liod::dataset::read_tum(a / "groundtruth.tum");
+  const auto gtb = liod::dataset::read_tum(b / "groundtruth.tum");
+  ASSERT_TRUE(gta && gtb);
+  EXPECT_LT(gta->front().p.norm(), 1e-6);
+  const auto& t = jb["pass"]["start_pose_world"]["translation_m"];
+  const Eigen::Vector3d start(t[0].get<double>(), t[1].get<double>(), t[2].get<double>());
+  EXPECT_LT((gtb->front().p - start).norm(), 1e-6);
+  EXPECT_GT(start.norm(), 5.0) << "5 s into a drive";
+  // Every pass-B position lies within 1 cm of some pass-A position (both at 200 Hz, a car at
+  // under 12 m/s moves 6 cm per sample: compare against the segment between samples).
+  double worst = 0.0;
+  for (std::size_t i = 0; i < gtb->size(); i += 20) {
+    double best = 1e9;
+    for (std::size_t j = 0; j + 1 < gta->size(); ++j) {
+      const Eigen::Vector3d d = (*gta)[j + 1].p - (*gta)[j].p;
+      const double u =
+          d.squaredNorm() > 0
+              ? std::clamp(((*gtb)[i].p - (*gta)[j].p).dot(d) / d.squaredNorm(), 0.0, 1.0)
+              : 0.0;
+      best = std::min(best, ((*gta)[j].p + u * d - (*gtb)[i].p).norm());
+    }
+    worst = std::max(worst, best);
+  }
+  EXPECT_LT(worst, 0.01);
+  const fs::path log = b.string() + ".bad.log";
+  EXPECT_NE(0, run(args + "--reverse --out " + b.string(), log));
+  EXPECT_NE(slurp(log).find("--start-offset"), std::string::npos) << slurp(log);
+  EXPECT_NE(0, run(args + "--start-offset 9 --out " + b.string(), log));
+  EXPECT_NE(slurp(log).find("start offset"), std::string::npos) << slurp(log);
+}
+
 TEST_F(LiodSimTool, BadArgumentsGiveClearErrors) {
   const fs::path out = make("bad");
   const fs::path log = out.string() + ".log";

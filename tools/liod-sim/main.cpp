@@ -55,6 +55,18 @@ Scene and motion
   --rest S                at rest before the motion starts                  [2]
   --clearance M           free space kept around the path                   [per scene]
   --seed N                seed of everything random                         [1]
+  --start-offset S        a second pass through the same scene: the scene is the one the same
+                          options without --start-offset give (pass A), and the sensors start
+                          S seconds into pass A's motion (which starts after the rest plus
+                          two spline knots, 0.1 s for drive and walk), at rest there for
+                          --rest, then move off along pass A's path to its end, reaching its
+                          pace over --pass-ramp. Ground truth (groundtruth.tum) is in the one
+                          scene frame of both passes (pass A starts at the identity); sim.json
+                          "pass" gives this pass's start pose in it            [0: pass A]
+  --reverse               with --start-offset: drive pass A's path backwards from there (the
+                          body turned 180 degrees about z), back to pass A's start
+  --pass-ramp S           with --start-offset: seconds from rest to the path's own pace
+                                                         [|v| / (1 m/s^2) there, 1 - 15]
   --start-time S          the LiDAR clock at the start [s]                  [1700000000]
 
 World effects (each off by default; each draws from its own seeded stream, so the static layout
@@ -226,6 +238,12 @@ void parse_scene_and_motion(const Cli& cli, liod::sim::SimulationConfig& cfg) {
   cfg.motion.seed = cfg.seed;
   cfg.motion.duration_s = cli.real("duration", 30.0, 0.5, 36000.0);
   cfg.rest_s = cli.real("rest", 2.0, 0.0, 600.0);
+  cfg.pass.start_offset_s = cli.real("start-offset", 0.0, 0.0, 36000.0);
+  cfg.pass.reverse = cli.flag("reverse");
+  cfg.pass.ramp_s = cli.real("pass-ramp", 0.0, 0.0, 60.0);
+  if ((cfg.pass.reverse || cli.has("pass-ramp")) && !cfg.pass.active()) {
+    throw CliError("--reverse and --pass-ramp need --start-offset S > 0");
+  }
   cfg.clearance_m = cli.real("clearance", -1.0, 0.0, 50.0);
   cfg.start_ns = liod::from_seconds(cli.real("start-time", 1.7e9, 0.0, 4.0e9));
   if (cli.has("trajectory")) {
@@ -596,6 +614,20 @@ json motion_json(const Cli& cli, const liod::sim::SimulationConfig& cfg,
   return m;
 }
 
+/// sim.json's "pass" section: which pass through the scene this is and where it starts.
+json pass_json(const liod::sim::SimulationConfig& cfg, const liod::sim::Simulation& sim) {
+  const liod::StampedPose p0 = sim.start_pose();
+  json j = {{"name", cfg.pass.active() ? "B" : "A"},
+            {"start_offset_s", cfg.pass.start_offset_s},
+            {"reverse", cfg.pass.reverse},
+            {"frame", "scene"},
+            {"start_pose_world",
+             {{"translation_m", vec_json(p0.p)},
+              {"rotation_wxyz", json::array({p0.q.w(), p0.q.x(), p0.q.y(), p0.q.z()})}}}};
+  if (cfg.pass.active()) j["ramp_s"] = cfg.pass.ramp_s;
+  return j;
+}
+
 /// sim.json's "lidar", "extrinsic" and "imu" sections.
 void sensors_json(const liod::sim::SimulationConfig& cfg, const liod::sim::LidarModel& lm,
                   json& j) {
@@ -680,6 +712,7 @@ json recording_json(const Cli& cli, const liod::sim::SimulationConfig& cfg,
                 {"clearance_m", cfg.clearance_m},
                 {"primitives", sim.scene().size()}};
   j["motion"] = motion_json(cli, cfg, sim);
+  j["pass"] = pass_json(cfg, sim);
   j["clock"] = {{"start_ns", cfg.start_ns},
                 {"lidar_clock", "true time"},
                 {"imu_clock_offset_s", cfg.imu.clock_offset_s}};
@@ -736,20 +769,22 @@ void write_sim_json(const std::filesystem::path& out_dir, const json& j) {
 }
 
 int run(int argc, char** argv) {
-  std::set<std::string> options = {"out",         "scene",        "motion",
-                                   "duration",    "trajectory",   "trajectory-format",
-                                   "kitti-times", "max-duration", "rest",
-                                   "clearance",   "seed",         "start-time",
-                                   "lidar",       "lidar-mode",   "range-noise",
-                                   "dropout",     "min-range",    "max-range",
-                                   "extrinsic",   "imu-rate",     "gyro-noise",
-                                   "accel-noise", "gyro-bias-rw", "accel-bias-rw",
-                                   "gyro-bias",   "accel-bias",   "gyro-range",
-                                   "accel-range", "clock-offset", "threads",
-                                   "wire",        "imu-log",      "speed",
-                                   "agents",      "foliage",      "rough-ground"};
+  std::set<std::string> options = {"out",          "scene",        "motion",
+                                   "duration",     "trajectory",   "trajectory-format",
+                                   "kitti-times",  "max-duration", "rest",
+                                   "clearance",    "seed",         "start-time",
+                                   "lidar",        "lidar-mode",   "range-noise",
+                                   "dropout",      "min-range",    "max-range",
+                                   "extrinsic",    "imu-rate",     "gyro-noise",
+                                   "accel-noise",  "gyro-bias-rw", "accel-bias-rw",
+                                   "gyro-bias",    "accel-bias",   "gyro-range",
+                                   "accel-range",  "clock-offset", "threads",
+                                   "wire",         "imu-log",      "speed",
+                                   "agents",       "foliage",      "rough-ground",
+                                   "start-offset", "pass-ramp"};
   for (const std::string& o : liod::tools::fault_option_names()) options.insert(o);
-  const Cli cli(argc, argv, std::move(options), {"help", "perturbed", "quiet", "facade-relief"});
+  const Cli cli(argc, argv, std::move(options),
+                {"help", "perturbed", "quiet", "facade-relief", "reverse"});
   if (cli.flag("help")) {
     std::fputs(kHelp, stdout);
     return 0;

@@ -38,6 +38,24 @@ struct SimulationConfig {
 
   double rest_s = 2.0;  ///< at rest at the start [s]
 
+  /// A later pass through the same scene (issue 17: a map from one pass, localisation in
+  /// another). With pass.start_offset_s > 0 the scene is exactly the one this config generates
+  /// with pass left at its defaults ("pass A": same seed, motion, duration, rest, clearance), and
+  /// the sensors ("pass B") follow pass A's path from start_offset_s seconds into its motion
+  /// (counted after the rest): at rest there for rest_s, then moving off along the same path
+  /// (see Simulation::pass_trajectory). Both passes' ground truth lies in the one world (scene)
+  /// frame: pass A's sequence starts at the identity, pass B's at pass A's pose start_offset_s
+  /// into the motion (turned by 180 degrees about z with reverse).
+  struct Pass {
+    double start_offset_s = 0.0;  ///< where along the motion the pass starts [s]; 0 = pass A
+    /// Drive the path backwards from there, facing the other way (back to pass A's start).
+    bool reverse = false;
+    /// Time to reach the path's own pace from rest [s]; 0 = |v| / (1 m/s^2) at the start point,
+    /// clamped to 1 - 15 s.
+    double ramp_s = 0.0;
+    bool active() const { return start_offset_s > 0.0; }
+  } pass;
+
   std::string lidar = "OS1-64";
   std::string lidar_mode;  ///< model-specific, e.g. "1024x10"; empty = the model's default
   ScanNoise noise;
@@ -77,6 +95,9 @@ class Simulation {
   double applied_rest_s() const { return applied_rest_s_; }
   /// Why the rest period was not applied (empty when it was).
   const std::string& rest_note() const { return rest_note_; }
+
+  /// Pose of the IMU frame in the world (scene) frame at the start of the sequence.
+  StampedPose start_pose() const { return trajectory_->evaluate(trajectory_->start_ns()).pose(); }
 
   /// Pose of the IMU frame in the world at each IMU sample's true time.
   std::vector<StampedPose> ground_truth() const;
