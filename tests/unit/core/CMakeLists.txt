@@ -15,3 +15,4 @@ liod_add_test(test_imu_arrival_guard SOURCES test_imu_arrival_guard.cpp DEPS lio
 liod_add_test(test_imu_rate_poses SOURCES test_imu_rate_poses.cpp DEPS liod_core LABELS unit core)
 liod_add_test(test_free_space_carver SOURCES test_free_space_carver.cpp DEPS liod_core LABELS unit core TIMEOUT 60)
 liod_add_test(test_zero_velocity SOURCES test_zero_velocity.cpp DEPS liod_core LABELS unit core)
+liod_add_test(test_relocalizer SOURCES test_relocalizer.cpp DEPS liod_core liod_sim LABELS unit core TIMEOUT 120)
