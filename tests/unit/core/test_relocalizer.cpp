@@ -89,7 +89,8 @@ struct Tally {
 };
 
 /// `trials` relocalisations of sweeps of `query` (spread over its motion) in `reloc`'s map,
-/// guesses within 10 m horizontally (and 0.3 m vertically) of the truth and any yaw.
+/// guesses within 10 m horizontally (and 0.3 m vertically) of the truth and any yaw, roll and
+/// pitch 0.3 degrees off.
 Tally run_trials(const Relocalizer& reloc, const sim::Simulation& query, int trials,
                  std::uint64_t seed, bool report) {
   std::mt19937_64 rng(seed);
@@ -197,6 +198,35 @@ TEST(Relocalizer, StreetPassBLocksOnPassAsMapAndAnotherStreetNever) {
 TEST(Relocalizer, RoomPassBLocksOnPassAsMapAndAnotherRoomNever) {
   check_scene({sim::SceneKind::kRoom, sim::MotionKind::kHandheld, 8.0, 3.0, "OS1-64", "512x10",
                0.25, RelocalizerConfig::indoor(), 0.03});
+}
+
+TEST(Relocalizer, WithoutAGuessSearchesTheWholeMap) {
+  // No prior at all: the whole street map's extent at the sensor's height (timing printed).
+  const sim::SimulationConfig ca =
+      scene_config(sim::SceneKind::kStreet, sim::MotionKind::kDrive, 20.0, 5, "VLP-16", "");
+  sim::SimulationConfig cb = ca;
+  cb.pass.start_offset_s = 6.0;
+  auto a = sim::Simulation::create(ca);
+  auto b = sim::Simulation::create(cb);
+  ASSERT_TRUE(a && b);
+  auto reloc = Relocalizer::create(world_map(*a, 5, 0.5));
+  ASSERT_TRUE(reloc.has_value()) << reloc.error();
+  const Eigen::AlignedBox3f box = reloc->bounds();
+  {
+    const std::size_t k = 80;  // one sweep: a whole-map search takes seconds
+    Eigen::Isometry3d truth;
+    const std::vector<Eigen::Vector3f> scan = body_sweep(*b, k, truth);
+    const auto t0 = std::chrono::steady_clock::now();
+    const RelocalizationResult res = reloc->localize(scan, Eigen::Quaterniond(truth.linear()),
+                                                     std::nullopt, truth.translation().z());
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double err = (res.world_T_body.translation() - truth.translation()).norm();
+    std::printf("whole map %.0f x %.0f m, sweep %zu: %s, error %.3f m, %zu poses scored, %.2f s\n",
+                box.sizes().x(), box.sizes().y(), k,
+                res.success() ? "relocalised" : res.reason.c_str(), err, res.poses_scored, s);
+    EXPECT_TRUE(res.success()) << res.reason;
+    EXPECT_LT(err, 0.1) << "never a wrong lock";
+  }
 }
 
 TEST(Relocalizer, BadInputGivesErrorsOrLost) {
