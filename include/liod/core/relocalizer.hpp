@@ -109,8 +109,11 @@ struct RelocalizationResult {
 };
 
 /// A prior map and its search structures. Build once per map (O(n log n) plus a plane fit per
-/// point), then localise any number of times. localize() is const and keeps no state between
-/// calls (scratch is allocated per call), so results depend only on the inputs.
+/// point: 0.1 s for 45k points), then localise any number of times. localize() is const and keeps
+/// no state between calls (scratch is allocated per call), so results depend only on the inputs;
+/// it is not safe to call concurrently (the k-d tree's queries are single-threaded).
+/// Measured (tests/unit/core/test_relocalizer.cpp, one 0.1 s sweep, guesses up to 10 m off and any
+/// yaw, a loaded 2-core machine): 0.13-0.17 s per relocalisation, pose error a few millimetres.
 class Relocalizer {
  public:
   /// The map's world-frame points (e.g. the saved map, downsampled at about 0.5 m). Errors on an
@@ -122,10 +125,14 @@ class Relocalizer {
   ~Relocalizer();
 
   /// Where the scan was taken. scan_body: deskewed points in the body frame (the frame the
-  /// result's world_T_body maps from). attitude: the body's orientation in a gravity-aligned
-  /// frame (z up); only its roll and pitch are used. guess: where to search; without one the
-  /// whole map's horizontal extent is searched at the height guess_z_m (slow: the time grows
-  /// with the area).
+  /// result's world_T_body maps from); a few scans merged into one body frame (with the
+  /// odometry's relative poses) work the same way. attitude: the body's orientation in a
+  /// gravity-aligned frame (z up); only its roll and pitch are used (errors of a few tenths of a
+  /// degree are corrected by the final 6-DOF step). guess: where to search; without one the whole
+  /// map's horizontal extent is searched at the height guess_z_m: the time grows with the area
+  /// (8-10 s for a 245 x 210 m street map), and beyond kMaxCoarseCells (a map diagonal of about
+  /// 300 m) the result is lost with "search region too large". Bad input (no points in range, a
+  /// non-finite guess) gives lost with a reason, never a crash.
   RelocalizationResult localize(std::span<const Eigen::Vector3f> scan_body,
                                 const Eigen::Quaterniond& attitude,
                                 const std::optional<RelocalizationGuess>& guess,
@@ -133,7 +140,7 @@ class Relocalizer {
 
   const RelocalizerConfig& config() const;
   std::size_t map_size() const;
-  /// Horizontal extent of the map [m] (min, max corners; z of the map points too).
+  /// Bounding box of the map's points [m].
   Eigen::AlignedBox3f bounds() const;
 
  private:
