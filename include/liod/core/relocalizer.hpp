@@ -130,7 +130,7 @@ class Relocalizer {
   /// gravity-aligned frame (z up); only its roll and pitch are used (errors of a few tenths of a
   /// degree are corrected by the final 6-DOF step). guess: where to search; without one the whole
   /// map's horizontal extent is searched at the height guess_z_m: the time grows with the area
-  /// (8-10 s for a 245 x 210 m street map), and beyond kMaxCoarseCells (a map diagonal of about
+  /// (8-10 s for a 245 x 210 m street map), and beyond 8 M coarse cells (a map diagonal of about
   /// 300 m) the result is lost with "search region too large". Bad input (no points in range, a
   /// non-finite guess) gives lost with a reason, never a crash.
   RelocalizationResult localize(std::span<const Eigen::Vector3f> scan_body,
