@@ -136,12 +136,14 @@ mapping:
   # allowed: true or false
   time_offset_est_en: false
 
-  # The map's structure: ikd_tree (the incremental k-d tree, FAST-LIO2's) or voxel_hash (an
+  # The map's structure: ikd_tree (the incremental k-d tree, FAST-LIO2's), voxel_hash (an
   # iVox-style voxel-hash map: points in hashed voxels of mapping.voxel_map_side, a k-NN searches
-  # the query's voxel and its neighbours, approximate beyond them; bench_ikd_tree compares the
-  # two).
+  # the query's voxel and its neighbours, approximate beyond them) or bucket_kd_tree (a k-d tree
+  # whose leaves hold up to 32 points each, exact like ikd_tree, rebuilt inline;
+  # mapping.alpha_bal, alpha_del and background_rebuild do not apply). bench_ikd_tree compares
+  # the three.
   # unit: - | default: ikd_tree
-  # allowed: one of: ikd_tree, voxel_hash
+  # allowed: one of: ikd_tree, voxel_hash, bucket_kd_tree
   map_structure: ikd_tree
 
   # voxel_hash: the side of a hash voxel, a whole multiple (1 to 6) of mapping.filter_size_map.

@@ -156,10 +156,13 @@ void register_odometry_keys(ConfigRegistry& registry) {
       [](auto& c) -> auto& { return c.odometry.extrinsic.time_offset_est_en; });
   add(
       {.path = "mapping.map_structure",
-       .description = "The map's structure: ikd_tree (the incremental k-d tree, FAST-LIO2's) or "
+       .description = "The map's structure: ikd_tree (the incremental k-d tree, FAST-LIO2's), "
                       "voxel_hash (an iVox-style voxel-hash map: points in hashed voxels of "
                       "mapping.voxel_map_side, a k-NN searches the query's voxel and its "
-                      "neighbours, approximate beyond them; bench_ikd_tree compares the two)."},
+                      "neighbours, approximate beyond them) or bucket_kd_tree (a k-d tree "
+                      "whose leaves hold up to 32 points each, exact like ikd_tree, rebuilt "
+                      "inline; mapping.alpha_bal, alpha_del and background_rebuild do not apply). "
+                      "bench_ikd_tree compares the three."},
       [](auto& c) -> auto& { return c.odometry.map.structure; });
   add(
       {.path = "mapping.voxel_map_side",

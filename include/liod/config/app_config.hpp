@@ -125,9 +125,10 @@ constexpr std::span<const config::EnumName<DdsMulticast>> enum_names(DdsMulticas
 
 namespace liod {
 /// mapping.map_structure's names (found by ADL in MapStructure's namespace).
-inline constexpr std::array<config::EnumName<MapStructure>, 2> kMapStructureNames{{
+inline constexpr std::array<config::EnumName<MapStructure>, 3> kMapStructureNames{{
     {"ikd_tree", MapStructure::kIkdTree},
     {"voxel_hash", MapStructure::kVoxelHash},
+    {"bucket_kd_tree", MapStructure::kBucketKdTree},
 }};
 /// The names of MapStructure (enum_names.hpp).
 constexpr std::span<const config::EnumName<MapStructure>> enum_names(MapStructure) {

@@ -64,8 +64,9 @@ struct ExtrinsicConfig {
 /// The map (FAST-LIO2 `filter_size_map`, `cube_side_length`, `mapping.det_range`; ikd-Tree).
 /// The map's structure (local_map.hpp).
 enum class MapStructure : std::uint8_t {
-  kIkdTree,    ///< ikd_tree: the incremental k-d tree (FAST-LIO2's)
-  kVoxelHash,  ///< voxel_hash: the iVox-style voxel-hash map (Faster-LIO's kind)
+  kIkdTree,       ///< ikd_tree: the incremental k-d tree (FAST-LIO2's)
+  kVoxelHash,     ///< voxel_hash: the iVox-style voxel-hash map (Faster-LIO's kind)
+  kBucketKdTree,  ///< bucket_kd_tree: the k-d tree with leaf buckets (bucket_kd_tree.hpp)
 };
 
 struct MapConfig {

@@ -1,6 +1,7 @@
 # The background rebuilds and the residual chunks on threads (runtime::ThreadExecutor).
 liod_add_test(test_ikd_tree SOURCES test_ikd_tree.cpp DEPS liod_core liod_runtime LABELS unit core)
 liod_add_test(test_voxel_hash_map SOURCES test_voxel_hash_map.cpp DEPS liod_core LABELS unit core TIMEOUT 60)
+liod_add_test(test_bucket_kd_tree SOURCES test_bucket_kd_tree.cpp DEPS liod_core LABELS unit core TIMEOUT 60)
 liod_add_test(test_point_filter SOURCES test_point_filter.cpp DEPS liod_core LABELS unit core)
 liod_add_test(test_scan_imu_sync SOURCES test_scan_imu_sync.cpp DEPS liod_core LABELS unit core)
 liod_add_test(test_arrival_offset SOURCES test_arrival_offset.cpp DEPS liod_core LABELS unit core)
