@@ -139,7 +139,7 @@ mapping:
   # The map's structure: ikd_tree (the incremental k-d tree, FAST-LIO2's), voxel_hash (an
   # iVox-style voxel-hash map: points in hashed voxels of mapping.voxel_map_side, a k-NN searches
   # the query's voxel and its neighbours, approximate beyond them) or bucket_kd_tree (a k-d tree
-  # whose leaves hold up to 32 points each, exact like ikd_tree, rebuilt inline;
+  # whose leaves hold up to 16 points each, exact like ikd_tree, rebuilt inline;
   # mapping.alpha_bal, alpha_del and background_rebuild do not apply). bench_ikd_tree compares
   # the three.
   # unit: - | default: ikd_tree

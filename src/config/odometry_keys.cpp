@@ -160,7 +160,7 @@ void register_odometry_keys(ConfigRegistry& registry) {
                       "voxel_hash (an iVox-style voxel-hash map: points in hashed voxels of "
                       "mapping.voxel_map_side, a k-NN searches the query's voxel and its "
                       "neighbours, approximate beyond them) or bucket_kd_tree (a k-d tree "
-                      "whose leaves hold up to 32 points each, exact like ikd_tree, rebuilt "
+                      "whose leaves hold up to 16 points each, exact like ikd_tree, rebuilt "
                       "inline; mapping.alpha_bal, alpha_del and background_rebuild do not apply). "
                       "bench_ikd_tree compares the three."},
       [](auto& c) -> auto& { return c.odometry.map.structure; });

@@ -1,5 +1,5 @@
 liod_add_library(liod_core SOURCES imu_propagator.cpp deskew.cpp point_to_plane.cpp iekf.cpp imu_initializer.cpp DEPS liod_types liod_math)
-target_sources(liod_core PRIVATE ikd_tree.cpp voxel_hash_map.cpp bucket_kd_tree.cpp)
+target_sources(liod_core PRIVATE ikd_tree.cpp voxel_hash_map.cpp bucket_kd_tree.cpp map_voxel.cpp)
 target_sources(liod_core PRIVATE point_filter.cpp scan_imu_sync.cpp odometry.cpp time_offset_estimator.cpp live_odometry.cpp)
 target_link_libraries(liod_core PUBLIC Threads::Threads)
 target_sources(liod_core PRIVATE clock_mapper.cpp imu_arrival_guard.cpp imu_rate_poses.cpp)

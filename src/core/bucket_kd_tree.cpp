@@ -9,6 +9,7 @@
 #include <limits>
 #include <tuple>
 
+#include "liod/core/map_voxel.hpp"
 #include "liod/core/sorted_top_k.hpp"
 
 namespace liod {
@@ -19,50 +20,13 @@ constexpr float kInf = std::numeric_limits<float>::infinity();
 /// Largest squared distance a search accepts.
 constexpr float kMaxSqDist = std::numeric_limits<float>::max();
 constexpr std::size_t kMaxLeaf = 64;
-/// Voxel indices are clamped to this magnitude before the integer conversion (as the ikd-Tree).
-constexpr double kMaxVoxelIndex = 1e15;
-/// The voxel search box is grown by this fraction of the side so that rounding in
-/// floor(x / side) never hides a point of the voxel; the exact test is on the index.
-constexpr double kVoxelSearchMargin = 0.01;
 /// Deferred subtrees a k-NN keeps on its own stack; deeper searches recurse.
 constexpr int kKnnStackDepth = 64;
 
 using Point = BucketKdTree::Point;
-using VoxelKey = std::array<std::int64_t, 3>;
 
 bool finite(const Point& p) {
   return std::isfinite(p.x()) && std::isfinite(p.y()) && std::isfinite(p.z());
-}
-
-VoxelKey voxel_key(const Point& p, double side) {
-  VoxelKey key{};
-  for (int i = 0; i < 3; ++i) {
-    const double v = std::floor(static_cast<double>(p[i]) / side);
-    key[static_cast<std::size_t>(i)] =
-        static_cast<std::int64_t>(std::clamp(v, -kMaxVoxelIndex, kMaxVoxelIndex));
-  }
-  return key;
-}
-
-Aabb3f voxel_search_box(const VoxelKey& key, double side) {
-  Aabb3f b;
-  const double margin = kVoxelSearchMargin * side;
-  for (int i = 0; i < 3; ++i) {
-    const double lo = static_cast<double>(key[static_cast<std::size_t>(i)]) * side;
-    b.min[i] = static_cast<float>(lo - margin);
-    b.max[i] = static_cast<float>(lo + side + margin);
-  }
-  return b;
-}
-
-double voxel_centre_sq_dist(const Point& p, const VoxelKey& key, double side) {
-  double d = 0.0;
-  for (int i = 0; i < 3; ++i) {
-    const double c = (static_cast<double>(key[static_cast<std::size_t>(i)]) + 0.5) * side;
-    const double e = static_cast<double>(p[i]) - c;
-    d += e * e;
-  }
-  return d;
 }
 
 /// Squared distance from q to the box (0 inside); never above the distance of a point in it.
@@ -333,7 +297,9 @@ bool has_nan(const Aabb3f& b) {
 /// Removes the points of the subtree at `slot` inside `region` for which doomed(p) holds
 /// (with whole_ok, subtrees inside region go whole: doomed must then be "inside region").
 /// An emptied subtree is freed and `slot` set to kNone; an inner node left with one child is
-/// replaced by it; one left with at most half a leaf collapses into a leaf.
+/// replaced by it; one left with at most half a leaf collapses into a leaf. Deletes check no
+/// balance: they make no path longer, and the next insert into a thinned subtree rebalances it
+/// (rebuilding on deletes cost the slab sweep of BM_BucketDeleteBox half its time).
 template <class Pred>
 std::size_t BucketKdTree::delete_rec(std::uint32_t& slot, const Aabb3f& region, bool whole_ok,
                                      const Pred& doomed) {
@@ -370,7 +336,6 @@ std::size_t BucketKdTree::delete_rec(std::uint32_t& slot, const Aabb3f& region, 
     }
     return removed;
   }
-  const std::size_t mark = pending_.size();
   std::size_t removed = delete_rec(nodes_[n].left, region, whole_ok, doomed);
   removed += delete_rec(nodes_[n].right, region, whole_ok, doomed);
   if (removed == 0) {
@@ -384,7 +349,6 @@ std::size_t BucketKdTree::delete_rec(std::uint32_t& slot, const Aabb3f& region, 
   }
   after.count -= static_cast<std::uint32_t>(removed);
   if (after.count <= leaf_ / 2) {
-    pending_.resize(mark);
     scratch_.clear();
     gather(n, scratch_);
     free_subtree(after.left);
@@ -393,10 +357,6 @@ std::size_t BucketKdTree::delete_rec(std::uint32_t& slot, const Aabb3f& region, 
     return removed;
   }
   inner_box(n);
-  if (unbalanced(n)) {
-    pending_.resize(mark);
-    pending_.push_back(n);
-  }
   return removed;
 }
 
@@ -405,16 +365,17 @@ std::size_t BucketKdTree::delete_where(const Aabb3f& region, bool whole_ok, cons
   if (root_ == kNone) {
     return 0;
   }
-  const std::size_t removed = delete_rec(root_, region, whole_ok, doomed);
-  finish_write();
-  return removed;
+  return delete_rec(root_, region, whole_ok, doomed);
 }
 
 std::size_t BucketKdTree::delete_box(const Aabb3f& box) {
   if (has_nan(box)) {
     return 0;
   }
-  return delete_where(box, true, [&box](const Point& p) { return box.contains(p); });
+  const std::size_t count =
+      delete_where(box, true, [&box](const Point& p) { return box.contains(p); });
+  version_ += count > 0 ? 1U : 0U;
+  return count;
 }
 
 std::size_t BucketKdTree::delete_points(std::span<const Point> points) {
@@ -424,6 +385,7 @@ std::size_t BucketKdTree::delete_points(std::span<const Point> points) {
       count += delete_where(Aabb3f{p, p}, false, [&p](const Point& q) { return q == p; });
     }
   }
+  version_ += count > 0 ? 1U : 0U;
   return count;
 }
 
@@ -458,10 +420,10 @@ bool BucketKdTree::replace_rec(std::uint32_t n, const Point& old_p, const Point&
 /// beats it, is overwritten in place.
 bool BucketKdTree::downsample_insert(const Point& p) {
   const double side = cfg_.downsample_side_m;
-  const VoxelKey key = voxel_key(p, side);
-  const Aabb3f search = voxel_search_box(key, side);
+  const map_voxel::Key key = map_voxel::key_of(p.data(), side);
+  const Aabb3f search = map_voxel::search_box(key, side);
   const auto in_voxel = [&key, &search, side](const Point& q) {
-    return search.contains(q) && voxel_key(q, side) == key;
+    return search.contains(q) && map_voxel::key_of(q.data(), side) == key;
   };
   voxel_buf_.clear();
   if (root_ != kNone) {
@@ -471,20 +433,9 @@ bool BucketKdTree::downsample_insert(const Point& p) {
     insert(p);
     return true;
   }
-  const double d_new = voxel_centre_sq_dist(p, key, side);
-  std::size_t best = 0;
-  double d_best = voxel_centre_sq_dist(voxel_buf_[0], key, side);
-  for (std::size_t i = 1; i < voxel_buf_.size(); ++i) {
-    const double d = voxel_centre_sq_dist(voxel_buf_[i], key, side);
-    const Point& a = voxel_buf_[i];
-    const Point& b = voxel_buf_[best];
-    if (d < d_best ||
-        (d == d_best && std::tie(a.x(), a.y(), a.z()) < std::tie(b.x(), b.y(), b.z()))) {
-      best = i;
-      d_best = d;
-    }
-  }
-  const bool new_wins = d_new < d_best;
+  double d_best = 0.0;
+  const std::size_t best = map_voxel::nearest_to_centre(voxel_buf_, key, side, d_best);
+  const bool new_wins = map_voxel::centre_sq_dist(p.data(), key, side) < d_best;
   if (voxel_buf_.size() == 1) {
     if (new_wins) {
       replace_rec(root_, voxel_buf_[0], p);
@@ -498,6 +449,7 @@ bool BucketKdTree::downsample_insert(const Point& p) {
 }
 
 void BucketKdTree::build(std::span<const Point> points) {
+  ++version_;
   nodes_.clear();
   coords_.clear();
   free_nodes_.clear();
@@ -517,6 +469,7 @@ void BucketKdTree::build(std::span<const Point> points) {
 }
 
 std::size_t BucketKdTree::add_points(std::span<const Point> points, bool downsample) {
+  ++version_;
   std::size_t added = 0;
   for (const Point& p : points) {
     if (!finite(p)) {
@@ -533,8 +486,25 @@ std::size_t BucketKdTree::add_points(std::span<const Point> points, bool downsam
 }
 
 std::size_t BucketKdTree::add_points_downsampled(std::span<const Point> points,
-                                                 const KnnHints& /*hints*/) {
-  return add_points(points, true);
+                                                 const KnnHints& hints) {
+  if (!map_voxel::hints_usable(points.size(), hints, version_)) {
+    return add_points(points, true);
+  }
+  ++version_;
+  map_voxel::plan_hinted_insert(points, hints, cfg_.downsample_side_m, plain_buf_, full_buf_);
+  std::size_t added = 0;
+  for (const map_voxel::HintedCandidate& c : plain_buf_) {
+    const Point& p = points[c.index];
+    // The voxel's one point, which p beats, is overwritten where it lies.
+    if (!c.replaces || root_ == kNone || !replace_rec(root_, c.replaced, p)) {
+      insert(p);
+    }
+    ++added;
+  }
+  for (const std::size_t i : full_buf_) {
+    added += downsample_insert(points[i]) ? 1U : 0U;
+  }
+  return added;
 }
 
 // ---- queries --------------------------------------------------------------------------------

@@ -12,6 +12,7 @@
 #include <utility>
 
 #include "liod/core/buffer.hpp"
+#include "liod/core/map_voxel.hpp"
 #include "liod/core/sorted_top_k.hpp"
 
 namespace liod {
@@ -32,15 +33,6 @@ constexpr std::size_t kMaxReserveNodes = std::size_t{1} << 28;
 constexpr float kInf = std::numeric_limits<float>::infinity();
 /// Largest squared distance a search accepts; keeps empty boxes (distance +inf) pruned.
 constexpr float kMaxSqDist = std::numeric_limits<float>::max();
-/// Voxel indices are clamped to this magnitude before the integer conversion.
-constexpr double kMaxVoxelIndex = 1e15;
-/// The voxel search box is grown by this fraction of the side so that rounding in
-/// floor(x / side) never hides a point of the voxel; the exact test is on the index.
-constexpr float kVoxelSearchMargin = 0.01F;
-/// Slack [m] (plus kHintRelativeMargin of the query's magnitude) added to the reach a k-NN hint
-/// must cover before it proves a voxel empty, for the float rounding of stored distances.
-constexpr double kHintMargin_m = 1e-3;
-constexpr double kHintRelativeMargin = 1e-6;
 
 /// One tree node: a point plus the bookkeeping of its subtree ([ikd] Sec. III-A). Exactly one
 /// cache line; the fields searches read come first.
@@ -494,38 +486,14 @@ void order_points(std::vector<Point>& points, std::vector<std::uint8_t>& axes) {
   order_range(b, b, b + points.size(), axes.data());
 }
 
-using VoxelKey = std::array<std::int64_t, kDims>;
+using VoxelKey = map_voxel::Key;
 
 VoxelKey voxel_key(const float* p, double side) {
-  VoxelKey key{};
-  for (int i = 0; i < kDims; ++i) {
-    const double v = std::floor(static_cast<double>(p[i]) / side);
-    key[static_cast<std::size_t>(i)] =
-        static_cast<std::int64_t>(std::clamp(v, -kMaxVoxelIndex, kMaxVoxelIndex));
-  }
-  return key;
+  return map_voxel::key_of(p, side);
 }
 
 Box voxel_search_box(const VoxelKey& key, double side) {
-  Box b{};
-  const double margin = kVoxelSearchMargin * side;
-  for (int i = 0; i < kDims; ++i) {
-    const double lo = static_cast<double>(key[static_cast<std::size_t>(i)]) * side;
-    b.lo[i] = static_cast<float>(lo - margin);
-    b.hi[i] = static_cast<float>(lo + side + margin);
-  }
-  return b;
-}
-
-/// Squared distance [m^2] in double from p to the centre of voxel `key`.
-double voxel_centre_sq_dist(const float* p, const VoxelKey& key, double side) {
-  double d = 0.0;
-  for (int i = 0; i < kDims; ++i) {
-    const double c = (static_cast<double>(key[static_cast<std::size_t>(i)]) + 0.5) * side;
-    const double e = static_cast<double>(p[i]) - c;
-    d += e * e;
-  }
-  return d;
+  return to_box(map_voxel::search_box(key, side));
 }
 
 /// k-NN result kept sorted in the caller's output arrays.
@@ -732,14 +700,7 @@ struct IkdTree::Impl {
   std::uint64_t version = 0;  ///< see IkdTree::version()
   /// Points of a hinted batch whose voxel the hints proved empty, or proved to hold one point
   /// farther from the centre (add_points_downsampled).
-  struct PlainCandidate {
-    VoxelKey key;
-    double centre_sq_dist;
-    std::size_t index;
-    bool replaces;  ///< the voxel holds `replaced`, which the winner replaces
-    Point replaced;
-  };
-  std::vector<PlainCandidate> plain_buf;
+  std::vector<map_voxel::HintedCandidate> plain_buf;
   std::vector<std::size_t> full_buf;
   std::size_t rebuilds_in_place = 0;
   std::size_t rebuilds_background = 0;
@@ -1152,21 +1113,10 @@ struct IkdTree::Impl {
           return in_box(search, q) && voxel_key(q, side) == key;
         },
         false, voxel_buf);
-    const double d_new = voxel_centre_sq_dist(pt.data(), key, side);
+    const double d_new = map_voxel::centre_sq_dist(pt.data(), key, side);
     if (!voxel_buf.empty()) {
-      std::size_t best = 0;
-      double d_best = voxel_centre_sq_dist(voxel_buf[0].data(), key, side);
-      for (std::size_t i = 1; i < voxel_buf.size(); ++i) {
-        const double d = voxel_centre_sq_dist(voxel_buf[i].data(), key, side);
-        const Point& a = voxel_buf[i];
-        const Point& b = voxel_buf[best];
-        if (d < d_best ||
-            (d == d_best && std::tie(a.x(), a.y(), a.z()) < std::tie(b.x(), b.y(), b.z()))) {
-          best = i;
-          d_best = d;
-        }
-      }
-      const Point kept = voxel_buf[best];
+      double d_best = 0.0;
+      const Point kept = voxel_buf[map_voxel::nearest_to_centre(voxel_buf, key, side, d_best)];
       const bool new_wins = d_new < d_best;
       if (!new_wins && voxel_buf.size() == 1) {
         return false;
@@ -1365,86 +1315,16 @@ void IkdTree::reserve_insert_scratch(std::size_t points) {
 std::size_t IkdTree::add_points_downsampled(std::span<const Point> points, const KnnHints& hints) {
   Impl& m = *impl_;
   const std::size_t n = points.size();
-  const bool usable = hints.tree_version == m.version && hints.k > 0 && hints.queries.size() == n &&
-                      hints.counts.size() == n && hints.neighbors.size() == n * hints.k;
-  if (!usable) {
+  if (!map_voxel::hints_usable(n, hints, m.version)) {
     return add_points(points, true);
   }
   m.poll_background(false);
   ++m.version;
-  const double side = m.cfg.downsample_side_m;
-  const double max_dist = static_cast<double>(hints.max_dist_m);
-  m.plain_buf.clear();
-  m.full_buf.clear();
   reserve_scratch(m.plain_buf, n);
   reserve_scratch(m.full_buf, n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const Point& p = points[i];
-    if (!finite(p)) {
-      continue;
-    }
-    const VoxelKey key = voxel_key(p.data(), side);
-    // Every point of the voxel lies in this box, so the exact (double) key test runs only for
-    // neighbours inside it.
-    const Box voxel_box = voxel_search_box(key, side);
-    const double d_new = voxel_centre_sq_dist(p.data(), key, side);
-    const std::size_t found = std::min<std::size_t>(hints.counts[i], hints.k);
-    const Point* nb = hints.neighbors.data() + i * hints.k;
-    std::size_t in_voxel = 0;
-    std::size_t existing = 0;
-    bool existing_wins = false;
-    for (std::size_t j = 0; j < found; ++j) {
-      if (in_box(voxel_box, nb[j].data()) && voxel_key(nb[j].data(), side) == key) {
-        ++in_voxel;
-        existing = j;
-        existing_wins = existing_wins || voxel_centre_sq_dist(nb[j].data(), key, side) <= d_new;
-      }
-    }
-    if (existing_wins) {
-      continue;  // the voxel keeps its (single) point, as downsample_insert would
-    }
-    if (in_voxel == 1) {
-      // A downsampled map holds at most one point per voxel: this one, which p beats.
-      m.plain_buf.push_back({key, d_new, i, true, nb[existing]});
-      continue;
-    }
-    const bool existing_in_voxel = in_voxel > 0;
-    bool proven_empty = false;
-    const Point& q = hints.queries[i];
-    if (!existing_in_voxel && finite(q)) {
-      // Every point of V lies within |p - q| + (p's farthest corner of V) of q.
-      double corner_sq = 0.0;
-      for (int a = 0; a < kDims; ++a) {
-        const double lo = static_cast<double>(key[static_cast<std::size_t>(a)]) * side;
-        const double pa = static_cast<double>(p[a]);
-        const double e = std::max(std::abs(pa - lo), std::abs(lo + side - pa));
-        corner_sq += e * e;
-      }
-      const double reach = (p - q).cast<double>().norm() + std::sqrt(corner_sq) + kHintMargin_m +
-                           kHintRelativeMargin * q.cast<double>().norm();
-      if (found == hints.k) {
-        proven_empty = (nb[found - 1] - q).cast<double>().norm() > reach;
-      } else {
-        proven_empty = reach < max_dist;
-      }
-    }
-    if (proven_empty) {
-      m.plain_buf.push_back({key, d_new, i, false, Point::Zero()});
-    } else {
-      m.full_buf.push_back(i);
-    }
-  }
-  // One point per empty voxel: the nearest its centre, the earliest of equals (as sequential
-  // downsampled inserts keep the first of equally near points).
-  std::sort(m.plain_buf.begin(), m.plain_buf.end(), [](const auto& a, const auto& b) {
-    return std::tie(a.key, a.centre_sq_dist, a.index) < std::tie(b.key, b.centre_sq_dist, b.index);
-  });
+  map_voxel::plan_hinted_insert(points, hints, m.cfg.downsample_side_m, m.plain_buf, m.full_buf);
   std::size_t added = 0;
-  for (std::size_t j = 0; j < m.plain_buf.size(); ++j) {
-    if (j > 0 && m.plain_buf[j].key == m.plain_buf[j - 1].key) {
-      continue;
-    }
-    const Impl::PlainCandidate& c = m.plain_buf[j];
+  for (const map_voxel::HintedCandidate& c : m.plain_buf) {
     if (c.replaces) {
       m.log_delete(Impl::OpKind::kDeletePoint, c.replaced, point_box(c.replaced.data()),
                    VoxelKey{});

@@ -17,9 +17,9 @@ std::size_t LocalMap::add_points(std::span<const Point> points, bool downsample)
 
 std::size_t LocalMap::add_points_downsampled(std::span<const Point> points, const KnnHints& hints) {
   if (auto* tree = std::get_if<IkdTree>(&map_)) return tree->add_points_downsampled(points, hints);
-  ++writes_;
   if (auto* tree = std::get_if<BucketKdTree>(&map_))
     return tree->add_points_downsampled(points, hints);
+  ++writes_;
   return std::get<VoxelHashMap>(map_).add_points(points, true);
 }
 
@@ -43,6 +43,7 @@ void LocalMap::reserve_insert_scratch(std::size_t points) {
 
 std::uint64_t LocalMap::version() const {
   if (const auto* tree = std::get_if<IkdTree>(&map_)) return tree->version();
+  if (const auto* tree = std::get_if<BucketKdTree>(&map_)) return tree->version();
   return writes_;
 }
 

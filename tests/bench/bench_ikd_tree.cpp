@@ -22,6 +22,7 @@
 #include <utility>
 #include <vector>
 
+#include "liod/core/bucket_kd_tree.hpp"
 #include "liod/core/ikd_tree.hpp"
 #include "liod/core/point_to_plane.hpp"
 #include "liod/core/voxel_hash_map.hpp"
@@ -424,6 +425,11 @@ BENCHMARK(BM_IkdDeleteBox)->Unit(benchmark::kMicrosecond);
 using liod::VoxelHashMap;
 using liod::VoxelNeighborhood;
 
+/// num / den, 0 for an empty structure (per-point and per-voxel counters).
+double ratio(std::size_t num, std::size_t den) {
+  return static_cast<double>(num) / static_cast<double>(std::max<std::size_t>(1, den));
+}
+
 /// The bench map's 0.15 m resolution in voxels of three boxes (0.45 m, the multiple nearest
 /// Faster-LIO's 0.5 m), 27 point places each, so that no downsampled insert is dropped.
 VoxelHashMap make_vox(std::int64_t pattern, float downsample_m = kVoxelM, int boxes = 3) {
@@ -437,18 +443,15 @@ VoxelHashMap make_vox(std::int64_t pattern, float downsample_m = kVoxelM, int bo
 
 void set_vox_counters(benchmark::State& state, const VoxelHashMap& m) {
   const liod::VoxelHashMapStats s = m.stats();
-  state.counters["bytes_per_point"] =
-      static_cast<double>(s.memory_bytes) / static_cast<double>(std::max<std::size_t>(1, s.points));
-  state.counters["points_per_voxel"] =
-      static_cast<double>(s.points) / static_cast<double>(std::max<std::size_t>(1, s.voxels));
+  state.counters["bytes_per_point"] = ratio(s.memory_bytes, s.points);
+  state.counters["points_per_voxel"] = ratio(s.points, s.voxels);
   state.counters["map_points"] = static_cast<double>(s.points);
   state.counters["dropped_full"] = static_cast<double>(s.dropped_full);
 }
 
 void set_ikd_memory(benchmark::State& state, const IkdTree& t) {
   const liod::IkdTreeStats s = t.stats();
-  state.counters["bytes_per_point"] = static_cast<double>(s.pool_bytes) /
-                                      static_cast<double>(std::max<std::size_t>(1, s.valid_points));
+  state.counters["bytes_per_point"] = ratio(s.pool_bytes, s.valid_points);
   state.counters["map_points"] = static_cast<double>(s.valid_points);
 }
 
@@ -653,6 +656,78 @@ void BM_VoxDeleteBox(benchmark::State& state) {
 }
 BENCHMARK(BM_VoxDeleteBox)->Unit(benchmark::kMicrosecond);
 
+// ---- Issue 16: the k-d tree with leaf buckets (liod::BucketKdTree) on the same workloads -------
+// The argument is the leaf size (points per bucket). Exact like the ikd-Tree: the recall
+// counters of BM_BucketKnn5LidarScan are a check (1, 0 % differing).
+
+using liod::BucketKdTree;
+
+BucketKdTree make_bucket(std::int64_t leaf, float downsample_m = kVoxelM) {
+  liod::BucketKdTreeConfig c;
+  c.downsample_side_m = downsample_m;
+  c.leaf_size = static_cast<std::size_t>(leaf);
+  auto t = BucketKdTree::create(c);
+  return std::move(*t);
+}
+
+void set_bucket_counters(benchmark::State& state, const BucketKdTree& t) {
+  const liod::BucketKdTreeStats s = t.stats();
+  state.counters["bytes_per_point"] = ratio(s.memory_bytes, s.points);
+  state.counters["points_per_leaf"] = ratio(s.points, s.leaves);
+  state.counters["map_points"] = static_cast<double>(s.points);
+  state.counters["depth"] = static_cast<double>(t.max_depth());
+  state.counters["rebuilds"] = static_cast<double>(s.rebuilds);
+}
+
+void BM_BucketBuild(benchmark::State& state) {
+  BucketKdTree t = make_bucket(state.range(0));
+  for (auto _ : state) {
+    t.build(data().map);
+    benchmark::DoNotOptimize(t.size());
+  }
+  set_bucket_counters(state, t);
+}
+BENCHMARK(BM_BucketBuild)->Arg(16)->Arg(32)->Unit(benchmark::kMillisecond);
+
+void BM_BucketKnn5LidarScan(benchmark::State& state) {
+  BucketKdTree t = make_bucket(state.range(0));
+  t.build(data().map);
+  run_knn_lidar_scan(state, t);
+  std::vector<Point> content;
+  t.flatten(content);
+  set_recall_counters(state, content, data().lidar_scan, 5.0F,
+                      [&t](const Point& q, float r, std::vector<Point>& o, std::vector<float>& s) {
+                        t.knn(q, 5, r, o, s);
+                      });
+}
+BENCHMARK(BM_BucketKnn5LidarScan)->Arg(16)->Arg(32)->Unit(benchmark::kMillisecond);
+
+void BM_BucketInsertMap200k(benchmark::State& state) {
+  std::optional<BucketKdTree> t;
+  for (auto _ : state) {
+    state.PauseTiming();
+    t.reset();
+    t.emplace(make_bucket(state.range(0)));
+    state.ResumeTiming();
+    benchmark::DoNotOptimize(t->add_points(data().map, true));
+  }
+  set_bucket_counters(state, *t);
+}
+BENCHMARK(BM_BucketInsertMap200k)->Arg(16)->Arg(32)->Unit(benchmark::kMillisecond);
+
+void BM_BucketInsertDownsampled(benchmark::State& state) {
+  BucketKdTree t = make_bucket(state.range(0));
+  run_insert_downsampled(state, t);
+  set_bucket_counters(state, t);
+}
+BENCHMARK(BM_BucketInsertDownsampled)->Arg(16)->Arg(32)->Unit(benchmark::kMillisecond);
+
+void BM_BucketDeleteBox(benchmark::State& state) {
+  BucketKdTree t = make_bucket(state.range(0));
+  run_delete_box(state, t);
+}
+BENCHMARK(BM_BucketDeleteBox)->Arg(16)->Arg(32)->Unit(benchmark::kMicrosecond);
+
 // ---- At the odometry's settings, on simulated sweeps ------------------------------------------
 
 constexpr float kOdoMapM = 0.5F;      // mapping.filter_size_map
@@ -729,39 +804,57 @@ VoxelHashMap make_sim_vox(std::int64_t structure) {
              : make_vox(structure % 100, kOdoMapM, 1 + static_cast<int>(structure / 100));
 }
 
+/// Structure codes of the BM_Sim benchmarks from 1000 on: a BucketKdTree of leaves of code - 1000
+/// points (1016, 1032).
+constexpr std::int64_t kSimBucket = 1000;
+
 /// One of the structures the BM_Sim benchmarks compare (their second argument): IkdTree (0; 0.5 m
-/// downsampling, background rebuilds on the lane as in the daemon) or make_sim_vox(structure).
+/// downsampling, background rebuilds on the lane as in the daemon), a BucketKdTree (kSimBucket +
+/// leaf size) or make_sim_vox(structure).
 class SimMap {
+  enum class Kind : std::uint8_t { kIkd, kVox, kBucket };
+  // The calls below go to the structure in use (defined first: their return type is deduced).
+  template <class Fn>
+  decltype(auto) visit(Fn&& fn) {
+    return kind_ == Kind::kIkd ? fn(tree_) : kind_ == Kind::kBucket ? fn(bucket_) : fn(vox_);
+  }
+  template <class Fn>
+  decltype(auto) visit(Fn&& fn) const {
+    return kind_ == Kind::kIkd ? fn(tree_) : kind_ == Kind::kBucket ? fn(bucket_) : fn(vox_);
+  }
+
  public:
   explicit SimMap(std::int64_t structure)
-      : ikd_(structure == 0), tree_(make_tree(sim_ikd_config())), vox_(make_sim_vox(structure)) {}
+      : kind_(structure == 0           ? Kind::kIkd
+              : structure > kSimBucket ? Kind::kBucket
+                                       : Kind::kVox),
+        tree_(make_tree(sim_ikd_config())),
+        vox_(make_sim_vox(kind_ == Kind::kVox ? structure : 0)),
+        bucket_(make_bucket(kind_ == Kind::kBucket ? structure - kSimBucket : 32, kOdoMapM)) {}
 
   void build(std::span<const Point> pts) {
-    if (ikd_) {
-      tree_.build(pts);
-      tree_.sync_rebuild();
-    } else {
-      vox_.build(pts);
-    }
+    visit([&](auto& m) { m.build(pts); });
+    if (kind_ == Kind::kIkd) tree_.sync_rebuild();
   }
   std::size_t add_points(std::span<const Point> pts) {
-    return ikd_ ? tree_.add_points(pts, true) : vox_.add_points(pts, true);
+    return visit([&](auto& m) { return m.add_points(pts, true); });
+  }
+  std::size_t delete_box(const liod::Aabb3f& box) {
+    return visit([&](auto& m) { return m.delete_box(box); });
   }
   std::size_t knn(const Point& q, float max_dist, std::vector<Point>& out,
                   std::vector<float>& d2) const {
-    return ikd_ ? tree_.knn(q, 5, max_dist, out, d2) : vox_.knn(q, 5, max_dist, out, d2);
+    return visit([&](const auto& m) { return m.knn(q, 5, max_dist, out, d2); });
   }
   void flatten(std::vector<Point>& out) const {
-    if (ikd_) {
-      tree_.flatten(out);
-    } else {
-      vox_.flatten(out);
-    }
+    visit([&](const auto& m) { m.flatten(out); });
   }
   void set_memory_counters(benchmark::State& state) {
-    if (ikd_) {
+    if (kind_ == Kind::kIkd) {
       tree_.sync_rebuild();
       set_ikd_memory(state, tree_);
+    } else if (kind_ == Kind::kBucket) {
+      set_bucket_counters(state, bucket_);
     } else {
       set_vox_counters(state, vox_);
     }
@@ -774,14 +867,15 @@ class SimMap {
     c.swap_only_on_sync = true;
     return c;
   }
-  bool ikd_;
+  Kind kind_;
   IkdTree tree_;
   VoxelHashMap vox_;
+  BucketKdTree bucket_;
 };
 
 /// 5-NN of the last sweep's points (max 5 m) in the map the earlier sweeps built by downsampled
 /// inserts at 0.5 m. Arguments: scene (0 street drive, 1 room hand-held, 2 corridor walk) and
-/// structure (0 IkdTree, else make_sim_vox's code).
+/// structure (0 IkdTree, 1016/1032 BucketKdTree, else make_sim_vox's code).
 void BM_SimKnn5(benchmark::State& state) {
   const SimData& d = sim_data(state.range(0));
   SimMap map(state.range(1));
@@ -803,19 +897,24 @@ void BM_SimKnn5(benchmark::State& state) {
                              std::vector<float>& s) { map.knn(q, r, o, s); });
 }
 BENCHMARK(BM_SimKnn5)
-    ->ArgsProduct({{0, 1, 2}, {0, 7, 19, 27, 107, 119, 127}})
+    ->ArgsProduct({{0, 1, 2}, {0, 7, 19, 27, 107, 119, 127, 1016, 1032}})
     ->Unit(benchmark::kMillisecond);
+
+/// The map of BM_SimKnn5 (the ikd-Tree's content after the inserts; every structure keeps the
+/// same points).
+std::vector<Point> sim_base_map(const SimData& d) {
+  SimMap m(0);
+  for (const auto& s : d.inserts) m.add_points(s);
+  std::vector<Point> base;
+  m.flatten(base);
+  return base;
+}
 
 /// Downsampled insert of the last sweep into the map of BM_SimKnn5 (the map restored, untimed,
 /// before each insert). Arguments as BM_SimKnn5.
 void BM_SimInsert(benchmark::State& state) {
   const SimData& d = sim_data(state.range(0));
-  std::vector<Point> base;
-  {
-    SimMap m(0);
-    for (const auto& s : d.inserts) m.add_points(s);
-    m.flatten(base);
-  }
+  const std::vector<Point> base = sim_base_map(d);
   SimMap map(state.range(1));
   std::size_t added = 0;
   for (auto _ : state) {
@@ -827,7 +926,42 @@ void BM_SimInsert(benchmark::State& state) {
   state.counters["added_per_scan"] =
       static_cast<double>(added) / static_cast<double>(state.iterations());
 }
-BENCHMARK(BM_SimInsert)->ArgsProduct({{0, 1, 2}, {0, 27, 127}})->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SimInsert)
+    ->ArgsProduct({{0, 1, 2}, {0, 27, 127, 1016, 1032}})
+    ->Unit(benchmark::kMillisecond);
+
+/// Box deletes on the map of BM_SimKnn5: slabs of 1 m across the map (all y and z) sliding along
+/// x from the map's start, the map restored (untimed) when they have swept it, as the map's cube
+/// moving with the sensor and the free-space carver delete. Arguments as BM_SimKnn5.
+void BM_SimDeleteBox(benchmark::State& state) {
+  const SimData& d = sim_data(state.range(0));
+  const std::vector<Point> base = sim_base_map(d);
+  float x_min = std::numeric_limits<float>::infinity();
+  float x_max = -x_min;
+  for (const Point& p : base) {
+    x_min = std::min(x_min, p.x());
+    x_max = std::max(x_max, p.x());
+  }
+  SimMap map(state.range(1));
+  map.build(base);
+  float x = x_min;
+  std::size_t deleted = 0;
+  for (auto _ : state) {
+    deleted += map.delete_box(liod::Aabb3f{Point(x, -1e4F, -1e4F), Point(x + kSlabM, 1e4F, 1e4F)});
+    x += kSlabM;
+    if (x > x_max) {
+      state.PauseTiming();
+      map.build(base);
+      x = x_min;
+      state.ResumeTiming();
+    }
+  }
+  state.counters["deleted_per_box"] =
+      static_cast<double>(deleted) / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_SimDeleteBox)
+    ->ArgsProduct({{0, 1, 2}, {0, 27, 127, 1016, 1032}})
+    ->Unit(benchmark::kMicrosecond);
 
 /// The recall of BM_SimKnn5 as the odometry meets it: every sweep after the first is queried
 /// against the map of the sweeps before it (true poses), then inserted. Not a timing (one pass).
@@ -852,7 +986,7 @@ void BM_SimRecall(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_SimRecall)
-    ->ArgsProduct({{0, 1, 2}, {0, 7, 19, 27, 107, 119, 127}})
+    ->ArgsProduct({{0, 1, 2}, {0, 7, 19, 27, 107, 119, 127, 1016, 1032}})
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond);
 

@@ -12,8 +12,8 @@
 /// A full leaf is split at the median of its axis of largest extent; deletes remove points from
 /// the bucket at once (no lazy tombstones), and a subtree that falls to half a leaf or less is
 /// collapsed into one leaf; a subtree with one child holding more than alpha_bal of its points is
-/// rebuilt in place (the topmost such on the paths of a call). Single-threaded and deterministic:
-/// no background rebuilds.
+/// rebuilt in place (the topmost such on an insert's path; deletes make no path longer and check
+/// nothing). Single-threaded and deterministic: no background rebuilds.
 ///
 /// Points are 3-D floats in the caller's map frame (the odometry's world frame) [m].
 ///
@@ -33,6 +33,7 @@
 #include <vector>
 
 #include "liod/core/ikd_tree.hpp"  // Aabb3f, KnnHints
+#include "liod/core/map_voxel.hpp"
 
 namespace liod {
 
@@ -41,8 +42,10 @@ struct BucketKdTreeConfig {
   /// Side of the downsampling voxel of add_points(..., downsample = true) [m]; as
   /// IkdTreeConfig::downsample_side_m. Must be finite and > 0.
   float downsample_side_m = 0.5F;
-  /// Most points a leaf holds. Must lie in [4, 64].
-  std::size_t leaf_size = 32;
+  /// Most points a leaf holds. Must lie in [4, 64]. 16: on the 10 s OS1-64 street,
+  /// tools/callgrind-scan counts 50.3 M instructions per updated scan at 16, 51.1 M at 8 and
+  /// 50.6 M at 32, and BM_SimKnn5 / BM_SimInsert run a little faster at 16 than at 32.
+  std::size_t leaf_size = 16;
   /// A subtree of at least 4 * leaf_size points is rebuilt when one child holds more than
   /// alpha_bal of its points. Must lie in (0.5, 1).
   float alpha_bal = 0.7F;
@@ -83,8 +86,13 @@ class BucketKdTree {
   /// stays (distance in double; ties go to an existing point, the lexicographically smallest
   /// (x, y, z) among equals). Non-finite points are skipped. Returns the input points added.
   std::size_t add_points(std::span<const Point> points, bool downsample);
-  /// add_points(points, true); the hints are not needed (the voxel search is a short descent).
+  /// add_points(points, true) with the voxel searches that earlier k-NN results decide saved:
+  /// IkdTree::add_points_downsampled's rule and contract (map_voxel::plan_hinted_insert), hints
+  /// of another version() ignored. A voxel's single point that the new one beats is overwritten
+  /// in place (the ikd-Tree deletes it and inserts).
   std::size_t add_points_downsampled(std::span<const Point> points, const KnnHints& hints);
+  /// Changes whenever the set of points changes (insert, delete, build).
+  std::uint64_t version() const { return version_; }
 
   /// Deletes every point inside the closed box. Returns the number deleted.
   std::size_t delete_box(const Aabb3f& box);
@@ -163,21 +171,24 @@ class BucketKdTree {
   void knn_search(std::uint32_t start, float lb, KnnState& s) const;
   bool replace_rec(std::uint32_t n, const Point& old_p, const Point& new_p);
   bool downsample_insert(const Point& p);
-  void finish_write();  ///< runs the rebuilds a write call queued
+  void finish_write();  ///< runs the rebuild an insert queued
   std::expected<std::size_t, std::string> check_rec(std::uint32_t n, std::size_t& nodes,
                                                     std::size_t& buckets) const;
 
   BucketKdTreeConfig cfg_;
-  std::size_t leaf_ = 32;    ///< cfg_.leaf_size
-  std::size_t stride_ = 96;  ///< floats per bucket: 3 * leaf_
+  std::size_t leaf_ = 16;    ///< cfg_.leaf_size
+  std::size_t stride_ = 48;  ///< floats per bucket: 3 * leaf_
   std::vector<Node> nodes_;
   std::vector<float> coords_;  ///< buckets of x[leaf_], y[leaf_], z[leaf_]
   std::vector<std::uint32_t> free_nodes_;
   std::vector<std::uint32_t> free_buckets_;
   std::uint32_t root_ = kNone;
-  std::vector<std::uint32_t> pending_;  ///< subtrees to rebuild after the current write
+  std::vector<std::uint32_t> pending_;  ///< the subtree to rebuild after the current insert
   std::vector<Point> scratch_;          ///< rebuild and split buffer
   std::vector<Point> voxel_buf_;        ///< downsampled insert's voxel content
+  std::vector<map_voxel::HintedCandidate> plain_buf_;  ///< hinted insert's plan
+  std::vector<std::size_t> full_buf_;
+  std::uint64_t version_ = 0;
   std::size_t rebuilds_ = 0;
   std::size_t rebuilt_points_ = 0;
 };

@@ -8,8 +8,8 @@
 ///
 /// The calls are the ones Odometry and the free-space carver make. What only the ikd-Tree has is
 /// a no-op for the other two: their writes need no background rebuild (sync_rebuild), no scratch
-/// warm-up (reserve_insert_scratch), and the ikd-Tree's insert hints (the update's own neighbour
-/// searches) are not needed to place a point.
+/// warm-up (reserve_insert_scratch), and the voxel map needs no insert hints (the update's own
+/// neighbour searches) to place a point.
 ///
 /// Thread-safety as the structures': queries may run concurrently with each other (the update's
 /// residual chunks), writes on one thread.
@@ -54,8 +54,8 @@ class LocalMap {
   /// Adds points, downsampled to the map resolution when `downsample` (non-finite points are
   /// skipped); returns the points added.
   std::size_t add_points(std::span<const Point> points, bool downsample);
-  /// The downsampled insert with the update's neighbour searches as hints (the ikd-Tree); the
-  /// others place the points without them.
+  /// The downsampled insert with the update's neighbour searches as hints (both trees); the
+  /// voxel map places the points without them.
   std::size_t add_points_downsampled(std::span<const Point> points, const KnnHints& hints);
   std::size_t delete_box(const Aabb3f& box);
   std::size_t delete_points(std::span<const Point> points);
@@ -64,7 +64,7 @@ class LocalMap {
   /// The ikd-Tree: keeps its insert buffers at this size. The others: nothing.
   void reserve_insert_scratch(std::size_t points);
 
-  /// Changes with every write (the ikd-Tree's version: hints of an older version are stale).
+  /// Changes with every write (the trees' versions: hints of an older version are stale).
   std::uint64_t version() const;
   /// Points held (the ikd-Tree: not counting the deleted ones it still stores).
   std::size_t valid_size() const;
@@ -74,7 +74,7 @@ class LocalMap {
 
  private:
   std::variant<IkdTree, VoxelHashMap, BucketKdTree> map_;
-  std::uint64_t writes_ = 0;  ///< the version of the structures other than the ikd-Tree
+  std::uint64_t writes_ = 0;  ///< the voxel map's version
 };
 
 }  // namespace liod

@@ -1,12 +1,14 @@
 #pragma once
-/// Helpers shared by the map tests (IkdTree, VoxelHashMap): point sets compared as sorted
-/// vectors and the squared distance formula the maps' knn documents.
+/// Helpers shared by the map tests (IkdTree, VoxelHashMap, BucketKdTree): point sets compared as
+/// sorted vectors, the squared distance formula the maps' knn documents and k-NN hints for the
+/// trees' hinted inserts.
 
 #include <Eigen/Core>
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <random>
 #include <tuple>
 #include <vector>
 
@@ -46,6 +48,32 @@ inline double centre_sq_dist(const Eigen::Vector3f& p, const std::array<std::int
     d += e * e;
   }
   return d;
+}
+
+/// k-NN hints for `batch` from queries made near each point (as an IEKF iteration leaves them).
+struct Hints {
+  std::vector<Eigen::Vector3f> queries;
+  std::vector<Eigen::Vector3f> neighbors;
+  std::vector<std::uint8_t> counts;
+};
+
+/// The hints of `tree` (any map with IkdTree::knn's call) for `batch`: each query is the point
+/// plus N(0, jitter_m) per axis; neighbour slots beyond the count are padded with the query.
+template <class Tree>
+Hints make_hints(const Tree& tree, const std::vector<Eigen::Vector3f>& batch, std::size_t k,
+                 float max_dist_m, float jitter_m, std::mt19937& rng) {
+  std::normal_distribution<float> n(0.0F, jitter_m);
+  Hints h;
+  std::vector<Eigen::Vector3f> out;
+  std::vector<float> sq;
+  for (const Eigen::Vector3f& p : batch) {
+    const Eigen::Vector3f q = p + Eigen::Vector3f(n(rng), n(rng), n(rng));
+    tree.knn(q, k, max_dist_m, out, sq);
+    h.queries.push_back(q);
+    h.counts.push_back(static_cast<std::uint8_t>(out.size()));
+    for (std::size_t j = 0; j < k; ++j) h.neighbors.push_back(j < out.size() ? out[j] : q);
+  }
+  return h;
 }
 
 }  // namespace liod::test_support

@@ -28,6 +28,15 @@ BucketKdTree make(std::size_t leaf, float alpha = 0.7F) {
   return std::move(*t);
 }
 
+/// The ikd-Tree the downsampling is compared with (single-threaded, deterministic).
+IkdTree make_ikd() {
+  IkdTreeConfig c;
+  c.background_rebuild = false;
+  auto t = IkdTree::create(c);
+  EXPECT_TRUE(t.has_value());
+  return std::move(*t);
+}
+
 std::vector<Point> contents(const BucketKdTree& t) {
   std::vector<Point> out;
   t.flatten(out);
@@ -260,27 +269,59 @@ TEST(BucketKdTree, DownsampledInsertsKeepWhatTheIkdTreeKeeps) {
     SCOPED_TRACE(leaf);
     std::mt19937 rng(21);
     BucketKdTree t = make(leaf);
-    IkdTreeConfig ic;
-    ic.background_rebuild = false;
-    auto ikd = IkdTree::create(ic);
-    ASSERT_TRUE(ikd.has_value());
+    IkdTree ikd = make_ikd();
     // Some voxels start with several points (plain inserts), as after a build.
     const std::vector<Point> base = random_cloud(rng, 2000, 6.0F);
     t.add_points(base, false);
-    ikd->add_points(base, false);
+    ikd.add_points(base, false);
     for (int batch = 0; batch < 6; ++batch) {
       std::vector<Point> scan = random_cloud(rng, 3000, 6.0F);
       // Repeats and points on voxel faces (ties between existing and new points).
       for (std::size_t i = 0; i < 200; ++i) scan.push_back(scan[i * 7]);
       for (std::size_t i = 0; i < 200; ++i) scan.push_back((scan[i] * 2.0F).array().round() / 2.0F);
-      const std::size_t added_ikd = ikd->add_points(scan, true);
+      const std::size_t added_ikd = ikd.add_points(scan, true);
       ASSERT_EQ(t.add_points_downsampled(scan, KnnHints{}), added_ikd) << "batch " << batch;
       std::vector<Point> want;
-      ikd->flatten(want);
+      ikd.flatten(want);
       ASSERT_EQ(contents(t), sorted(want)) << "batch " << batch;
       expect_valid(t);
     }
     expect_knn_exact(t, random_cloud(rng, 30, 6.0F));
+  }
+}
+
+TEST(BucketKdTree, HintedInsertsKeepWhatTheIkdTreeKeeps) {
+  std::mt19937 rng(31);
+  BucketKdTree t = make(16);
+  IkdTree ikd = make_ikd();
+  const std::vector<Point> first = random_cloud(rng, 3000, 8.0F);
+  t.add_points(first, true);
+  ikd.add_points(first, true);
+  constexpr std::size_t kK = 5;
+  for (int batch = 0; batch < 12; ++batch) {
+    const std::vector<Point> scan = random_cloud(rng, 1500, 8.0F + static_cast<float>(batch));
+    const float max_dist = batch % 2 == 0 ? 5.0F : 0.4F;  // full and short hint lists
+    std::mt19937 rng_t(100 + static_cast<unsigned>(batch));
+    std::mt19937 rng_i = rng_t;
+    const test_support::Hints ht = test_support::make_hints(t, scan, kK, max_dist, 0.05F, rng_t);
+    const test_support::Hints hi = test_support::make_hints(ikd, scan, kK, max_dist, 0.05F, rng_i);
+    const bool stale = batch % 5 == 4;  // hints of another version: ignored
+    const KnnHints kt{ht.queries, ht.neighbors, ht.counts,
+                      kK,         max_dist,     stale ? t.version() + 1 : t.version()};
+    const KnnHints ki{hi.queries, hi.neighbors, hi.counts, kK, max_dist, ikd.version()};
+    const std::uint64_t before = t.version();
+    const std::size_t added = t.add_points_downsampled(scan, kt);
+    EXPECT_NE(t.version(), before);
+    const std::size_t added_ikd = ikd.add_points_downsampled(scan, ki);
+    // The full path counts a point that a nearer one of the batch replaces later; the hinted
+    // path inserts the nearer one only. The maps agree either way.
+    if (!stale) {
+      ASSERT_EQ(added, added_ikd) << "batch " << batch;
+    }
+    std::vector<Point> want;
+    ikd.flatten(want);
+    ASSERT_EQ(contents(t), sorted(want)) << "batch " << batch;
+    expect_valid(t);
   }
 }
 

@@ -355,28 +355,8 @@ TEST(IkdTreeTest, DownsampledInsertKeepsOnePointPerVoxelNearestTheCentre) {
   EXPECT_LE(tree.valid_size(), 9U * 9U * 9U);  // voxels of [0, 8]^3
 }
 
-/// k-NN hints for `batch` from queries made near each point (as an IEKF iteration leaves them).
-struct Hints {
-  std::vector<Point> queries;
-  std::vector<Point> neighbors;
-  std::vector<std::uint8_t> counts;
-};
-
-Hints make_hints(const IkdTree& tree, const std::vector<Point>& batch, std::size_t k,
-                 float max_dist_m, float jitter_m, std::mt19937& rng) {
-  std::normal_distribution<float> n(0.0F, jitter_m);
-  Hints h;
-  std::vector<Point> out;
-  std::vector<float> sq;
-  for (const Point& p : batch) {
-    const Point q = p + Point(n(rng), n(rng), n(rng));
-    tree.knn(q, k, max_dist_m, out, sq);
-    h.queries.push_back(q);
-    h.counts.push_back(static_cast<std::uint8_t>(out.size()));
-    for (std::size_t j = 0; j < k; ++j) h.neighbors.push_back(j < out.size() ? out[j] : q);
-  }
-  return h;
-}
+using test_support::Hints;
+using test_support::make_hints;
 
 TEST(IkdTreeTest, HintedDownsampledInsertMatchesTheOracle) {
   for (const bool background : {false, true}) {
