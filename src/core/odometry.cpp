@@ -8,6 +8,7 @@
 #include <utility>
 #include <vector>
 
+#include "liod/core/bucket_kd_tree.hpp"
 #include "liod/core/buffer.hpp"
 #include "liod/core/deskew.hpp"
 #include "liod/core/free_space_carver.hpp"
@@ -745,6 +746,13 @@ std::expected<Odometry, std::string> Odometry::create(const OdometryConfig& c,
     auto vox = VoxelHashMap::create(vc);
     if (!vox) return std::unexpected("odometry config: map: " + vox.error());
     return Odometry(std::make_unique<Impl>(c, clock, executor, LocalMap(std::move(*vox))));
+  }
+  if (m.structure == MapStructure::kBucketKdTree) {
+    BucketKdTreeConfig bc;
+    bc.downsample_side_m = static_cast<float>(m.filter_size_map);
+    auto bucket = BucketKdTree::create(bc);
+    if (!bucket) return std::unexpected("odometry config: map: " + bucket.error());
+    return Odometry(std::make_unique<Impl>(c, clock, executor, LocalMap(std::move(*bucket))));
   }
   IkdTreeConfig tc;
   tc.downsample_side_m = static_cast<float>(m.filter_size_map);

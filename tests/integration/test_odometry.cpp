@@ -724,6 +724,28 @@ TEST(Odometry, LocalizesOnAPriorMapFromAnOffsetStart) {
   EXPECT_EQ(b->map_size(), loaded);
 }
 
+TEST(Odometry, BucketKdTreeGivesTheTreesTrajectory) {
+  // mapping.map_structure bucket_kd_tree: an exact k-NN and the tree's downsampling and insert
+  // rules, so the estimator follows the ikd-Tree's trajectory bit for bit (its cost and memory
+  // are in the README's map-structure table).
+  const auto& seq = short_street();
+  ASSERT_TRUE(seq.has_value()) << seq.error();
+  OdometryConfig bucket = odometry_config();
+  bucket.map.structure = MapStructure::kBucketKdTree;
+  bucket.map.background_rebuild = false;
+  OdometryConfig tree = odometry_config();
+  tree.map.background_rebuild = false;
+  const OdoRun a = run_odometry(seq->bundles, tree);
+  const OdoRun b = run_odometry(seq->bundles, bucket);
+  ASSERT_GT(a.poses.size(), 30U);
+  ASSERT_EQ(a.poses.size(), b.poses.size());
+  for (std::size_t i = 0; i < a.poses.size(); ++i) {
+    ASSERT_EQ(a.poses[i].p, b.poses[i].p) << "pose " << i;
+    ASSERT_EQ(a.poses[i].q.coeffs(), b.poses[i].q.coeffs()) << "pose " << i;
+  }
+  EXPECT_EQ(a.results.back().health.map_points, b.results.back().health.map_points);
+}
+
 // 6. Bad input: counted as skipped with a reason, no crash, the next scans are processed.
 
 bool finite(const NavState& x) {
