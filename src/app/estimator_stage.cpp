@@ -11,8 +11,9 @@
 
 namespace liod::app {
 
-EstimatorStage::EstimatorStage(LiveOdometry live, const EstimatorLinks& links)
-    : live_(std::move(live)), links_(links) {
+EstimatorStage::EstimatorStage(LiveOdometry live, const EstimatorLinks& links,
+                               std::optional<setup::PriorMapKeeper> prior)
+    : live_(std::move(live)), links_(links), prior_(std::move(prior)) {
   sink_.self = this;
 }
 
@@ -119,6 +120,16 @@ void EstimatorStage::mirror_counters() {
 }
 
 void EstimatorStage::Sink::on_scan(const OdometryResult& result) {
+  if (self->prior_.has_value() && result.has_pose) {
+    // The prior map's tiles follow the pose (file reads and map inserts: housekeeping for the
+    // allocation check; a tile read from the page cache costs well under a millisecond). A file
+    // that became unreadable ends the upkeep: the tiles loaded stay.
+    runtime::begin_housekeeping();
+    if (!self->prior_->update(self->live_.odometry(), result.state.p_world_imu)) {
+      self->prior_.reset();
+    }
+    runtime::end_housekeeping();
+  }
   EstimatorCounters& e = self->links_.counters;
   e.map_points_carved.fetch_add(result.health.map_points_carved, std::memory_order_relaxed);
   e.points_not_inserted.fetch_add(result.health.points_not_inserted, std::memory_order_relaxed);

@@ -18,6 +18,7 @@
 #include "liod/runtime/notifier.hpp"
 #include "liod/runtime/recycling_channel.hpp"
 #include "liod/runtime/spsc_ring.hpp"
+#include "liod/setup/prior_map.hpp"
 #include "pipeline_parts.hpp"
 
 namespace liod::app {
@@ -41,7 +42,10 @@ struct EstimatorLinks {
 
 class EstimatorStage {
  public:
-  EstimatorStage(LiveOdometry live, const EstimatorLinks& links);
+  /// `prior`: with mapping.mode localization / mapping_on_prior, the prior map's tiles (already
+  /// loaded around the start), kept around the pose after each scan.
+  EstimatorStage(LiveOdometry live, const EstimatorLinks& links,
+                 std::optional<setup::PriorMapKeeper> prior = std::nullopt);
 
   /// Waits for input and processes it until `stop`; then one pass more, which drains what the
   /// device threads (ended by then, their watermarks at the limit) delivered.
@@ -71,6 +75,7 @@ class EstimatorStage {
 
   LiveOdometry live_;
   EstimatorLinks links_;
+  std::optional<setup::PriorMapKeeper> prior_;
   Sink sink_;
   // The rings' heads, taken in arrival order.
   ImuRecord imu_head_;

@@ -18,6 +18,7 @@
 #include "liod/config/config.hpp"
 #include "liod/drivers/sensor/lidar_stream.hpp"
 #include "liod/setup/cli.hpp"
+#include "liod/setup/prior_map.hpp"
 #include "liod/setup/sensor_setup.hpp"
 #include "liod/setup/version.hpp"
 #include "pipeline.hpp"
@@ -107,6 +108,10 @@ std::expected<liod::config::LiodConfig, std::string> load_checked(
   }
   if (auto imu = liod::app::check_imu_config(*cfg, **stream); !imu) {
     return std::unexpected(path + ": " + imu.error());
+  }
+  // A prior map (mapping.mode localization / mapping_on_prior): named and readable.
+  if (auto prior = liod::setup::PriorMapKeeper::open(cfg->odometry.map); !prior) {
+    return std::unexpected(path + ": " + prior.error());
   }
   return cfg;
 }

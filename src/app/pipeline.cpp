@@ -144,10 +144,23 @@ class LivePipeline final : public Pipeline {
         runtime::ThreadRole::kEstimator));
     auto odo = Odometry::create(cfg_.odometry, &steady_ns, *executor_);
     if (!odo) return std::unexpected(odo.error());
+    // A prior map (mapping.mode localization / mapping_on_prior): its tiles around the start.
+    auto prior = setup::PriorMapKeeper::open(cfg_.odometry.map);
+    if (!prior) return std::unexpected(prior.error());
+    if (prior->has_value()) {
+      if (auto ok = (*prior)->update(*odo, cfg_.odometry.map.initial_position); !ok) {
+        return std::unexpected("mapping.prior_map: " + ok.error());
+      }
+      log(LogLevel::kInfo, "prior map " + cfg_.odometry.map.prior_map + ": " +
+                               std::to_string((*prior)->loaded_tiles()) + " of " +
+                               std::to_string((*prior)->tiles()) + " tiles loaded, " +
+                               std::to_string(odo->map_size()) + " points");
+    }
     estimator_.emplace(
         LiveOdometry(config::live_odometry_config(cfg_), std::move(*odo)),
         EstimatorLinks{*imu_, *scans_, imu_watermark_, scan_watermark_, *notifier_, *outputs_,
-                       clouds_.get(), *output_notifier_, estimator_counters_});
+                       clouds_.get(), *output_notifier_, estimator_counters_},
+        std::move(*prior));
     OutputOptions oo;
     oo.host_stamps = cfg_.publish.stamp_source == config::StampSource::kHost;
     oo.imu_rate = cfg_.publish.dds.publish_imu_rate;

@@ -222,6 +222,10 @@ TEST_F(DaemonNet, ConfigAndCheckConfigExitAlikeOnEveryConfigError) {
        {"lidar.port=" + same_port, "lidar.imu_port=" + same_port},
        "lidar.port and lidar.imu_port are both UDP " + same_port},
       {kMid360, {"imu.source=can"}, "an external IMU is placed on the host clock"},
+      {kMid360, {"mapping.mode=localization"}, "mapping.mode localization needs mapping.prior_map"},
+      {kMid360,
+       {"mapping.mode=mapping_on_prior", "mapping.prior_map=" + (dir_ / "none.pcd").string()},
+       "mapping.prior_map: " + (dir_ / "none.pcd").string() + ": cannot open"},
   };
   for (std::size_t i = 0; i < cases.size(); ++i) {
     const Case& c = cases[i];
