@@ -186,7 +186,8 @@ BENCHMARK(BM_OdometryProcessScan)
     ->Unit(benchmark::kMillisecond);
 
 /// Argument 0: beams (64: OS1-64 1024x10 with point_filter_num 4, 128: OS1-128 2048x10 with 8);
-/// argument 1: mapping.map_structure (MapStructure's order: 0 ikd_tree, 1 voxel_hash).
+/// argument 1: mapping.map_structure (MapStructure's order: 0 ikd_tree, 1 voxel_hash,
+/// 2 bucket_kd_tree).
 void BM_OdometryProcessScanBy(benchmark::State& state) {
   const Lidar lidar = state.range(0) == 128 ? Lidar::kOs1_128 : Lidar::kOs1_64;
   liod::OdometryConfig config = odometry_config(1, true);
@@ -196,7 +197,7 @@ void BM_OdometryProcessScanBy(benchmark::State& state) {
 }
 BENCHMARK(BM_OdometryProcessScanBy)
     ->ArgNames({"beams", "map"})
-    ->ArgsProduct({{64, 128}, {0, 1}})
+    ->ArgsProduct({{64, 128}, {0, 1, 2}})
     ->Unit(benchmark::kMillisecond);
 
 }  // namespace
