@@ -165,6 +165,18 @@ mapping:
   # allowed: 0 < value <= 10000 [m]
   prior_tile_radius: 150
 
+  # Where the daemon saves its map (liod's map file, written atomically); empty: map.pcd in the
+  # service's state directory ($STATE_DIRECTORY) under systemd, else nowhere. A path.
+  # unit: - | default: ""
+  # allowed: a string
+  save_map: ""
+
+  # The daemon saves its map there when it stops cleanly (not in localization, whose prior map is
+  # unchanged); with mapping_on_prior the prior map's tiles not loaded are kept in the file.
+  # unit: - | default: true
+  # allowed: true or false
+  save_on_exit: true
+
   # localization / mapping_on_prior: the IMU's start position in the prior map's frame.
   # unit: m | default: [0, 0, 0]
   # allowed: [x, y, z] with each -1e+06 <= value <= 1e+06 [m]

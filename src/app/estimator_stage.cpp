@@ -7,7 +7,9 @@
 #include <vector>
 
 #include "host_clock.hpp"
+#include "liod/dataset/map_file.hpp"
 #include "liod/runtime/thread_role.hpp"
+#include "liod/setup/version.hpp"
 
 namespace liod::app {
 
@@ -15,6 +17,19 @@ EstimatorStage::EstimatorStage(LiveOdometry live, const EstimatorLinks& links,
                                std::optional<setup::PriorMapKeeper> prior)
     : live_(std::move(live)), links_(links), prior_(std::move(prior)) {
   sink_.self = this;
+}
+
+std::expected<std::size_t, std::string> EstimatorStage::save_map(
+    const std::filesystem::path& path) const {
+  std::vector<Eigen::Vector3f> points;
+  live_.odometry().map_points(points);
+  if (prior_.has_value()) {
+    if (auto ok = prior_->append_unloaded(points); !ok) return std::unexpected(ok.error());
+  }
+  dataset::MapFileInfo info;
+  info.liod_version = setup::version();
+  if (auto ok = dataset::write_map(path, points, info); !ok) return std::unexpected(ok.error());
+  return points.size();
 }
 
 void EstimatorStage::run(const std::atomic<bool>& stop) {

@@ -10,6 +10,8 @@
 
 #include <array>
 #include <atomic>
+#include <expected>
+#include <filesystem>
 #include <optional>
 #include <string_view>
 
@@ -50,6 +52,10 @@ class EstimatorStage {
   /// Waits for input and processes it until `stop`; then one pass more, which drains what the
   /// device threads (ended by then, their watermarks at the limit) delivered.
   void run(const std::atomic<bool>& stop);
+
+  /// Writes the map to `path` (liod's map file; with a prior map in mapping_on_prior, its tiles
+  /// not loaded now are kept): the points written. Only while run() is not running.
+  std::expected<std::size_t, std::string> save_map(const std::filesystem::path& path) const;
 
  private:
   /// LiveOdometry's outputs. Its rare events (a reset, a bridging sweep) may allocate:

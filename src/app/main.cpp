@@ -4,7 +4,9 @@
 #include <unistd.h>
 
 #include <array>
+#include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <ctime>
 #include <filesystem>
@@ -191,6 +193,39 @@ std::string breakdown_line(const liod::app::LatencyBreakdown& b) {
          stage("supervision pass", b.housekeeping);
 }
 
+/// Where the map is saved: mapping.save_map, or map.pcd in the service's state directory
+/// ($STATE_DIRECTORY, set by systemd's StateDirectory=); "" for nowhere.
+std::string map_save_path(const liod::MapConfig& m) {
+  if (!m.save_map.empty()) return m.save_map;
+  const char* state = std::getenv("STATE_DIRECTORY");
+  if (state == nullptr || *state == '\0') return {};
+  // The first of a colon-separated list (several StateDirectory= entries).
+  const std::string dir(state, std::strcspn(state, ":"));
+  return dir + "/map.pcd";
+}
+
+/// mapping.save_on_exit after a clean stop (the estimator has ended): false when the save
+/// failed (logged; the previous map file, if any, is intact).
+bool save_map_on_exit(const liod::MapConfig& m, liod::app::Pipeline& pipeline) {
+  const std::string path = map_save_path(m);
+  if (!m.save_on_exit || path.empty()) return true;
+  if (m.mode == liod::MapMode::kLocalization) {
+    log_line(LogLevel::kInfo, "localization: the prior map is unchanged, not saved");
+    return true;
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  auto saved = pipeline.save_map(path);
+  if (!saved) {
+    log_line(LogLevel::kError, "map not saved: " + saved.error());
+    return false;
+  }
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  log_line(LogLevel::kInfo, "map saved to " + path + ": " + std::to_string(*saved) + " points (" +
+                                std::to_string(static_cast<int>(ms)) + " ms)");
+  return true;
+}
+
 int run(int argc, char** argv) {
   const Cli cli(argc, argv, {"config", "set", "check-config"},
                 {"help", "version", "print-config", "print-unit-drop-in"});
@@ -284,7 +319,7 @@ int run(int argc, char** argv) {
   log_line(LogLevel::kInfo, "stopped: " + summary_line(s));
   log_line(LogLevel::kInfo, latency_line(s));
   log_line(LogLevel::kInfo, breakdown_line((*pipeline)->latency_breakdown()));
-  return 0;
+  return save_map_on_exit(cfg->odometry.map, **pipeline) ? 0 : 1;
 }
 
 }  // namespace

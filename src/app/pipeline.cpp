@@ -286,6 +286,11 @@ class LivePipeline final : public Pipeline {
     return read_breakdown(publisher_counters_);
   }
 
+  std::expected<std::size_t, std::string> save_map(const std::filesystem::path& path) override {
+    if (estimator_thread_.joinable()) return std::unexpected("the estimator is still running");
+    return estimator_->save_map(path);
+  }
+
  private:
   void log(LogLevel level, const std::string& text) {
     if (hooks_.log) hooks_.log(level, text);

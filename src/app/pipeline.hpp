@@ -11,6 +11,7 @@
 #include <atomic>
 #include <cstdint>
 #include <expected>
+#include <filesystem>
 #include <functional>
 #include <memory>
 #include <string>
@@ -150,6 +151,9 @@ class Pipeline {
   /// Where the latency goes (not in snapshot(): its percentiles walk a dozen histograms, which
   /// the publisher's once-a-second /diagnostics need not pay for).
   [[nodiscard]] virtual LatencyBreakdown latency_breakdown() const = 0;
+  /// After stop(): writes the estimator's map to `path` (EstimatorStage::save_map); the points
+  /// written.
+  virtual std::expected<std::size_t, std::string> save_map(const std::filesystem::path& path) = 0;
 };
 
 }  // namespace liod::app

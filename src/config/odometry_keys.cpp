@@ -185,6 +185,18 @@ void register_odometry_keys(ConfigRegistry& registry) {
        .upper = le(10000.0)},
       [](auto& c) -> auto& { return c.odometry.map.prior_tile_radius; });
   add(
+      {.path = "mapping.save_map",
+       .description = "Where the daemon saves its map (liod's map file, written atomically); "
+                      "empty: map.pcd in the service's state directory ($STATE_DIRECTORY) under "
+                      "systemd, else nowhere. A path."},
+      [](auto& c) -> auto& { return c.odometry.map.save_map; });
+  add(
+      {.path = "mapping.save_on_exit",
+       .description = "The daemon saves its map there when it stops cleanly (not in "
+                      "localization, whose prior map is unchanged); with mapping_on_prior the "
+                      "prior map's tiles not loaded are kept in the file."},
+      [](auto& c) -> auto& { return c.odometry.map.save_on_exit; });
+  add(
       {.path = "mapping.initial_position",
        .unit = "m",
        .description = "localization / mapping_on_prior: the IMU's start position in the prior "

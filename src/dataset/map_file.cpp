@@ -387,6 +387,16 @@ std::expected<void, std::string> PriorMapTiles::update(const Eigen::Vector3d& po
   return {};
 }
 
+std::expected<void, std::string> PriorMapTiles::read_unloaded(
+    std::vector<Eigen::Vector3f>& out) const {
+  return read_map_tiles(
+      path_, index_,
+      [&](const MapTile& t) {
+        return loaded_[static_cast<std::size_t>(&t - index_.tiles.data())] == 0;
+      },
+      out);
+}
+
 std::size_t PriorMapTiles::loaded_tiles() const {
   return static_cast<std::size_t>(std::count(loaded_.begin(), loaded_.end(), 1));
 }

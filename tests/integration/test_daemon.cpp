@@ -31,6 +31,7 @@
 #include <vector>
 
 #include "integration/process_helpers.hpp"
+#include "liod/dataset/map_file.hpp"
 #include "liod/dataset/trajectory_io.hpp"
 #include "liod/drivers/io/pcap_reader.hpp"
 #include "liod/drivers/io/udp_replayer.hpp"
@@ -75,7 +76,8 @@ TEST(Daemon, OusterOnLoopbackPublishesTheTrajectory) {
   for (const std::string& a :
        {"lidar.metadata=" + (rec / "ouster_metadata.json").string(),
         "lidar.port=" + std::to_string(lidar_port), "lidar.imu_port=" + std::to_string(imu_port),
-        "publish.domain_id=" + std::to_string(domain), std::string("publish.cloud=true")}) {
+        "publish.domain_id=" + std::to_string(domain), std::string("publish.cloud=true"),
+        "mapping.save_map=" + (dir / "map.pcd").string()}) {
     args.emplace_back("--set");
     args.push_back(a);
   }
@@ -213,6 +215,16 @@ TEST(Daemon, OusterOnLoopbackPublishesTheTrajectory) {
   }
   EXPECT_EQ(scan_n, published);
   EXPECT_GT(imu_n, 10 * scan_n);  // 100 Hz IMU against a 10 Hz LiDAR, minus initialisation
+  // mapping.save_on_exit: the map, saved at the clean stop, as many points as the log says.
+  {
+    const auto at = log.find("map saved to " + (dir / "map.pcd").string() + ": ");
+    ASSERT_NE(at, std::string::npos) << log;
+    const auto index = liod::dataset::read_map_index(dir / "map.pcd");
+    ASSERT_TRUE(index) << index.error();
+    const std::string count = log.substr(log.find(": ", at) + 2);
+    EXPECT_EQ(index->points, std::stoull(count));
+    EXPECT_GT(index->points, 1000U);
+  }
   EXPECT_TRUE(scan_p50 > 0 && scan_p50 <= scan_p99 && scan_p99 <= scan_max) << log.substr(0);
   EXPECT_TRUE(imu_p50 > 0 && imu_p50 <= imu_p99 && imu_p99 <= imu_max);
   std::printf(

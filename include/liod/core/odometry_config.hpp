@@ -89,6 +89,11 @@ struct MapConfig {
   /// its tiles that are kept loaded [m].
   std::string prior_map;
   double prior_tile_radius = 150.0;
+  /// Where the daemon saves its map ("": map.pcd in the service's state directory,
+  /// $STATE_DIRECTORY, when it runs under systemd; else nowhere), and whether it does so when it
+  /// stops cleanly (never in localization: the prior map is unchanged). Read by the daemon.
+  std::string save_map;
+  bool save_on_exit = true;
   /// The IMU's initial position in the map frame [m] and yaw about its z axis [deg].
   Eigen::Vector3d initial_position = Eigen::Vector3d::Zero();
   double initial_yaw = 0.0;

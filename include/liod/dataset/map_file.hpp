@@ -100,6 +100,9 @@ class PriorMapTiles {
                                           std::vector<Eigen::Vector3f>& added,
                                           std::vector<MapTile>& dropped);
 
+  /// Appends to `out` the points of the tiles not loaded now (for a save that keeps them).
+  std::expected<void, std::string> read_unloaded(std::vector<Eigen::Vector3f>& out) const;
+
   const MapFileIndex& index() const { return index_; }
   std::size_t loaded_tiles() const;
   std::uint64_t loaded_points() const;

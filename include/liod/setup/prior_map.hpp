@@ -61,6 +61,11 @@ class PriorMapKeeper {
     return {};
   }
 
+  /// Appends the prior map's tiles not loaded now (a save of the extended map keeps them).
+  std::expected<void, std::string> append_unloaded(std::vector<Eigen::Vector3f>& out) const {
+    return tiles_.read_unloaded(out);
+  }
+
   std::size_t tiles() const { return tiles_.index().tiles.size(); }
   std::uint64_t points() const { return tiles_.index().points; }
   std::size_t loaded_tiles() const { return tiles_.loaded_tiles(); }
