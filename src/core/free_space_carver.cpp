@@ -139,8 +139,9 @@ CarveStats FreeSpaceCarver::carve(LocalMap& map, const Eigen::Matrix3d& R_map_li
     }
     for (std::size_t e = dilated_lo_; e < dilated_hi_; ++e) {
       float* out = &dilated_[e * n_az];
-      for (std::size_t de = (e == 0 ? e : e - 1); de <= e + 1 && de < rows_hi_; ++de) {
-        if (de < rows_lo_) continue;
+      const std::size_t de_lo = std::max(e, rows_lo_ + 1) - 1;  // max(e - 1, rows_lo_)
+      const std::size_t de_hi = std::min(e + 2, rows_hi_);      // min(e + 1, rows_hi_ - 1) + 1
+      for (std::size_t de = de_lo; de < de_hi; ++de) {
         const float* in = &row_min_[de * n_az];
         for (std::size_t a = 0; a < n_az; ++a) out[a] = std::min(out[a], in[a]);
       }

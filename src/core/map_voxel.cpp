@@ -60,10 +60,7 @@ std::size_t nearest_to_centre(std::span<const Eigen::Vector3f> pts, const Key& k
   d_best = centre_sq_dist(pts[0].data(), key, side);
   for (std::size_t i = 1; i < pts.size(); ++i) {
     const double d = centre_sq_dist(pts[i].data(), key, side);
-    const Eigen::Vector3f& a = pts[i];
-    const Eigen::Vector3f& b = pts[best];
-    if (d < d_best ||
-        (d == d_best && std::tie(a.x(), a.y(), a.z()) < std::tie(b.x(), b.y(), b.z()))) {
+    if (d < d_best || (d == d_best && lexicographic_less(pts[i], pts[best]))) {
       best = i;
       d_best = d;
     }

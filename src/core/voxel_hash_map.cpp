@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <tuple>
 
+#include "liod/core/map_voxel.hpp"
 #include "liod/core/sorted_top_k.hpp"
 
 namespace liod {
@@ -33,20 +33,10 @@ float sq_dist(const Eigen::Vector3f& a, const Eigen::Vector3f& b) {
 }
 
 /// Squared distance [m^2] in double from p to the centre of downsample box `box` of side `side`
-/// (as IkdTree's downsampling).
-template <class Key>
-double box_centre_sq_dist(const Eigen::Vector3f& p, const Key& box, double side) {
-  double d = 0.0;
-  for (int i = 0; i < 3; ++i) {
-    const double c = (static_cast<double>(box[static_cast<std::size_t>(i)]) + 0.5) * side;
-    const double e = static_cast<double>(p[i]) - c;
-    d += e * e;
-  }
-  return d;
-}
-
-bool lexicographic_less(const Eigen::Vector3f& a, const Eigen::Vector3f& b) {
-  return std::tie(a.x(), a.y(), a.z()) < std::tie(b.x(), b.y(), b.z());
+/// (the exact maps' rule, map_voxel.hpp).
+double box_centre_sq_dist(const Eigen::Vector3f& p, const std::array<std::int32_t, 3>& box,
+                          double side) {
+  return map_voxel::centre_sq_dist(p.data(), map_voxel::Key{box[0], box[1], box[2]}, side);
 }
 
 std::int32_t floor_div(std::int32_t a, std::int32_t m) {
@@ -367,7 +357,8 @@ bool VoxelHashMap::insert_downsampled(const Point& p, const Key& box, const Key&
     }
     ++in_box;
     const double d = box_centre_sq_dist(pts[i], box, box_side_);
-    if (best == kNone || d < d_best || (d == d_best && lexicographic_less(pts[i], pts[best]))) {
+    if (best == kNone || d < d_best ||
+        (d == d_best && map_voxel::lexicographic_less(pts[i], pts[best]))) {
       best = i;
       d_best = d;
     }

@@ -362,13 +362,13 @@ std::expected<void, std::string> PriorMapTiles::update(const Eigen::Vector3d& po
                                                        std::vector<MapTile>& dropped) {
   added.clear();
   dropped.clear();
-  std::vector<std::uint8_t> load(index_.tiles.size(), 0);
+  load_.assign(index_.tiles.size(), 0);
   bool any = false;
   const double keep_m = radius_m_ + (index_.liod_map ? index_.info.tile_side_m : 0.0);
   for (std::size_t i = 0; i < index_.tiles.size(); ++i) {
     const double d = distance(index_.tiles[i], position);
     if (loaded_[i] == 0 && d <= radius_m_) {
-      load[i] = 1;
+      load_[i] = 1;
       any = true;
     } else if (loaded_[i] != 0 && d > keep_m) {
       loaded_[i] = 0;
@@ -379,11 +379,11 @@ std::expected<void, std::string> PriorMapTiles::update(const Eigen::Vector3d& po
   auto ok = read_map_tiles(
       path_, index_,
       [&](const MapTile& t) {
-        return load[static_cast<std::size_t>(&t - index_.tiles.data())] != 0;
+        return load_[static_cast<std::size_t>(&t - index_.tiles.data())] != 0;
       },
       added);
   if (!ok) return ok;
-  for (std::size_t k = 0; k < load.size(); ++k) loaded_[k] = loaded_[k] != 0 || load[k] != 0;
+  for (std::size_t k = 0; k < load_.size(); ++k) loaded_[k] = loaded_[k] != 0 || load_[k] != 0;
   return {};
 }
 

@@ -441,18 +441,22 @@ VoxelHashMap make_vox(std::int64_t pattern, float downsample_m = kVoxelM, int bo
   return std::move(*m);
 }
 
+/// The memory counters every map structure reports: bytes per held point, and the points held.
+void set_memory_counters(benchmark::State& state, std::size_t memory_bytes, std::size_t points) {
+  state.counters["bytes_per_point"] = ratio(memory_bytes, points);
+  state.counters["map_points"] = static_cast<double>(points);
+}
+
 void set_vox_counters(benchmark::State& state, const VoxelHashMap& m) {
   const liod::VoxelHashMapStats s = m.stats();
-  state.counters["bytes_per_point"] = ratio(s.memory_bytes, s.points);
+  set_memory_counters(state, s.memory_bytes, s.points);
   state.counters["points_per_voxel"] = ratio(s.points, s.voxels);
-  state.counters["map_points"] = static_cast<double>(s.points);
   state.counters["dropped_full"] = static_cast<double>(s.dropped_full);
 }
 
 void set_ikd_memory(benchmark::State& state, const IkdTree& t) {
   const liod::IkdTreeStats s = t.stats();
-  state.counters["bytes_per_point"] = ratio(s.pool_bytes, s.valid_points);
-  state.counters["map_points"] = static_cast<double>(s.valid_points);
+  set_memory_counters(state, s.pool_bytes, s.valid_points);
 }
 
 /// Exact 5-NN of one query: squared distances ascending (the maps' formula) and the points.
@@ -672,9 +676,8 @@ BucketKdTree make_bucket(std::int64_t leaf, float downsample_m = kVoxelM) {
 
 void set_bucket_counters(benchmark::State& state, const BucketKdTree& t) {
   const liod::BucketKdTreeStats s = t.stats();
-  state.counters["bytes_per_point"] = ratio(s.memory_bytes, s.points);
+  set_memory_counters(state, s.memory_bytes, s.points);
   state.counters["points_per_leaf"] = ratio(s.points, s.leaves);
-  state.counters["map_points"] = static_cast<double>(s.points);
   state.counters["depth"] = static_cast<double>(t.max_depth());
   state.counters["rebuilds"] = static_cast<double>(s.rebuilds);
 }

@@ -141,7 +141,9 @@ inline constexpr std::array<config::EnumName<MapMode>, 3> kMapModeNames{{
     {"mapping_on_prior", MapMode::kMappingOnPrior},
 }};
 /// The names of MapMode (enum_names.hpp).
-constexpr std::span<const config::EnumName<MapMode>> enum_names(MapMode) { return kMapModeNames; }
+constexpr std::span<const config::EnumName<MapMode>> enum_names(MapMode) {
+  return kMapModeNames;
+}
 }  // namespace liod
 
 namespace liod::config {

@@ -25,6 +25,10 @@ Key key_of(const float* p, double side);
 Aabb3f search_box(const Key& key, double side);
 /// Squared distance [m^2] in double from p to the centre of voxel `key`.
 double centre_sq_dist(const float* p, const Key& key, double side);
+/// The order of (x, y, z) that breaks ties between points equally near a voxel's centre.
+inline bool lexicographic_less(const Eigen::Vector3f& a, const Eigen::Vector3f& b) {
+  return a.x() != b.x() ? a.x() < b.x() : (a.y() != b.y() ? a.y() < b.y() : a.z() < b.z());
+}
 /// Index of the point of `pts` (non-empty) nearest the centre of voxel `key`, the lexicographically
 /// smallest (x, y, z) among equally near ones; its centre distance in d_best.
 std::size_t nearest_to_centre(std::span<const Eigen::Vector3f> pts, const Key& key, double side,

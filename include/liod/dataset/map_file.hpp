@@ -116,6 +116,7 @@ class PriorMapTiles {
   MapFileIndex index_;
   double radius_m_;
   std::vector<std::uint8_t> loaded_;  ///< per tile of index_
+  std::vector<std::uint8_t> load_;    ///< per tile, to be read by the update in progress
 };
 
 }  // namespace liod::dataset

@@ -20,6 +20,7 @@
 #include <utility>
 #include <vector>
 
+#include "liod/config/app_config.hpp"
 #include "liod/core/odometry.hpp"
 #include "liod/core/odometry_config.hpp"
 #include "liod/dataset/map_file.hpp"
@@ -32,10 +33,8 @@ class PriorMapKeeper {
   static std::expected<std::optional<PriorMapKeeper>, std::string> open(const MapConfig& m) {
     if (m.mode == MapMode::kOdometry) return std::optional<PriorMapKeeper>{};
     if (m.prior_map.empty()) {
-      return std::unexpected(
-          std::string("mapping.mode ") +
-          (m.mode == MapMode::kLocalization ? "localization" : "mapping_on_prior") +
-          " needs mapping.prior_map (a map file)");
+      return std::unexpected("mapping.mode " + std::string(config::to_string(m.mode)) +
+                             " needs mapping.prior_map (a map file)");
     }
     auto tiles = dataset::PriorMapTiles::open(m.prior_map, m.prior_tile_radius);
     if (!tiles) return std::unexpected("mapping.prior_map: " + tiles.error());

@@ -105,7 +105,7 @@ TEST(MapFile, TilesInRangeReadAloneMatchBruteForce) {
     // The tile's nearest point to the robot within the radius.
     const double cx = std::clamp(robot.x(), ix * side, (ix + 1) * side);
     const double cy = std::clamp(robot.y(), iy * side, (iy + 1) * side);
-    return Eigen::Vector2d(cx, cy).operator-(robot).norm() <= radius;
+    return (Eigen::Vector2d(cx, cy) - robot).norm() <= radius;
   };
   std::vector<Vector3f> got;
   ASSERT_TRUE(read_map_tiles(
