@@ -188,6 +188,37 @@ mapping:
   # allowed: -360 <= value <= 360 [deg]
   initial_yaw: 0
 
+  # localization / mapping_on_prior: find the pose on the prior map (a coarse-to-fine search,
+  # then ICP) at the start around mapping.initial_position, after a re-initialisation, when
+  # tracking is lost and when /initialpose arrives; false trusts the initial pose.
+  # unit: - | default: true
+  # allowed: true or false
+  relocalize: true
+
+  # The relocalisation's search radius around its guess (the initial position, the last pose); 0
+  # searches the whole loaded map.
+  # unit: m | default: 10
+  # allowed: 0 <= value <= 150 [m]
+  relocalize_radius: 10
+
+  # The yaw the relocalisation searches around its guess's (mapping.initial_yaw, the last yaw);
+  # 180: any yaw.
+  # unit: deg | default: 180
+  # allowed: 0 < value <= 180 [deg]
+  relocalize_yaw_radius: 180
+
+  # On a prior map, a scan whose fraction of points matched to the map's planes is below this is
+  # poor; mapping.lost_scans poor scans in a row: lost, relocalise.
+  # unit: - | default: 0.3
+  # allowed: 0 <= value <= 1
+  min_match_fraction: 0.3
+
+  # On a prior map, this many poor scans in a row (mapping.min_match_fraction) mean lost: the pose
+  # is searched again around the last one.
+  # unit: - | default: 10
+  # allowed: an integer 1 <= value <= 1000
+  lost_scans: 10
+
   # voxel_hash: the side of a hash voxel, a whole multiple (1 to 6) of mapping.filter_size_map.
   # unit: m | default: 1
   # allowed: 0 < value <= 60 [m]

@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <cstring>
 #include <map>
+#include <numbers>
 #include <system_error>
 
 #include "liod/config/config.hpp"
@@ -474,6 +475,12 @@ LiveOdometryConfig live_odometry_config(const LiodConfig& config) {
   lc.imu_fallback = config.runtime.imu_fallback;
   lc.imu_timeout_ns = from_seconds(config.runtime.imu_timeout);
   lc.lost_timeout_ns = from_seconds(config.runtime.lost_timeout);
+  const MapConfig& m = config.odometry.map;
+  lc.localization.enabled = m.mode != MapMode::kOdometry && m.relocalize;
+  lc.localization.search_radius_m = m.relocalize_radius;
+  lc.localization.yaw_radius_rad = m.relocalize_yaw_radius * std::numbers::pi / 180.0;
+  lc.localization.min_match_fraction = m.min_match_fraction;
+  lc.localization.lost_scans = m.lost_scans;
   return lc;
 }
 

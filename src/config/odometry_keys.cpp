@@ -213,6 +213,44 @@ void register_odometry_keys(ConfigRegistry& registry) {
        .upper = le(360.0)},
       [](auto& c) -> auto& { return c.odometry.map.initial_yaw; });
   add(
+      {.path = "mapping.relocalize",
+       .description = "localization / mapping_on_prior: find the pose on the prior map (a "
+                      "coarse-to-fine search, then ICP) at the start around "
+                      "mapping.initial_position, after a re-initialisation, when tracking is lost "
+                      "and when /initialpose arrives; false trusts the initial pose."},
+      [](auto& c) -> auto& { return c.odometry.map.relocalize; });
+  add(
+      {.path = "mapping.relocalize_radius",
+       .unit = "m",
+       .description = "The relocalisation's search radius around its guess (the initial "
+                      "position, the last pose); 0 searches the whole loaded map.",
+       .lower = ge(0.0),
+       .upper = le(150.0)},
+      [](auto& c) -> auto& { return c.odometry.map.relocalize_radius; });
+  add(
+      {.path = "mapping.relocalize_yaw_radius",
+       .unit = "deg",
+       .description = "The yaw the relocalisation searches around its guess's (mapping.initial_"
+                      "yaw, the last yaw); 180: any yaw.",
+       .lower = gt(0.0),
+       .upper = le(180.0)},
+      [](auto& c) -> auto& { return c.odometry.map.relocalize_yaw_radius; });
+  add(
+      {.path = "mapping.min_match_fraction",
+       .description = "On a prior map, a scan whose fraction of points matched to the map's "
+                      "planes is below this is poor; mapping.lost_scans poor scans in a row: "
+                      "lost, relocalise.",
+       .lower = ge(0.0),
+       .upper = le(1.0)},
+      [](auto& c) -> auto& { return c.odometry.map.min_match_fraction; });
+  add(
+      {.path = "mapping.lost_scans",
+       .description = "On a prior map, this many poor scans in a row (mapping.min_match_fraction) "
+                      "mean lost: the pose is searched again around the last one.",
+       .lower = ge(1),
+       .upper = le(1000)},
+      [](auto& c) -> auto& { return c.odometry.map.lost_scans; });
+  add(
       {.path = "mapping.voxel_map_side",
        .unit = "m",
        .description = "voxel_hash: the side of a hash voxel, a whole multiple (1 to 6) of "

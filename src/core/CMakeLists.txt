@@ -4,4 +4,4 @@ target_sources(liod_core PRIVATE point_filter.cpp scan_imu_sync.cpp odometry.cpp
 target_link_libraries(liod_core PUBLIC Threads::Threads)
 target_sources(liod_core PRIVATE clock_mapper.cpp imu_arrival_guard.cpp imu_rate_poses.cpp)
 target_sources(liod_core PRIVATE free_space_carver.cpp zero_velocity.cpp local_map.cpp)
-target_sources(liod_core PRIVATE relocalizer.cpp)
+target_sources(liod_core PRIVATE relocalizer.cpp map_localization.cpp)

@@ -50,6 +50,7 @@ LiveOdometry::LiveOdometry(const LiveOdometryConfig& config, Odometry odometry)
     : config_(config),
       odometry_(std::move(odometry)),
       sync_(with_fallback(config)),
+      localization_(config.localization),
       lidar_arrival_(config.clock_jump_ns),
       imu_arrival_(config.clock_jump_ns) {}
 
@@ -113,6 +114,8 @@ void LiveOdometry::reinitialise(const char* what, StampNs amount_ns, LiveOdometr
   bridge_end_ns_ = kNoBridge;
   last_processed_end_ns_ = 0;
   lost_since_ns_ = 0;
+  localization_.on_reset();  // the next run starts at the last pose: relocalise there
+  counters_.localization_state = localization_.state();
   counters_.imu_mode = ImuMode::kTight;
   ++counters_.resets;
   update_sync_counters();
@@ -229,7 +232,18 @@ void LiveOdometry::process(const ScanBundle& bundle, LiveOdometrySink& sink) {
   }
   // The pose goes out as soon as the update is done (EarlyPoseSink), before the map insert.
   EarlySink early(sink, received_ns);
-  const OdometryResult r = odometry_.process(bundle, &early);
+  localization_.before_scan(odometry_);
+  OdometryResult r = odometry_.process(bundle, &early);
+  if (localization_.state() == LocalizationState::kRelocalizing && r.has_pose) {
+    // A relocalisation attempt: the map's points copied, search structures built (a rare
+    // event: it allocates). On success the state is on the map from here on.
+    const RareEvent rare_event(sink);
+    if (localization_.after_scan(odometry_, r)) r.state = odometry_.state();
+  } else {
+    (void)localization_.after_scan(odometry_, r);
+  }
+  counters_.localization_state = localization_.state();
+  counters_.localization = localization_.counters();
   // The next sweeps are paired with IMU data up to their end under the current offset estimate
   // (the configured one while it is not estimated): propagating past the last sample would
   // hold it, an error that grows with the offset and pulls the estimate further.
@@ -242,7 +256,17 @@ void LiveOdometry::process(const ScanBundle& bundle, LiveOdometrySink& sink) {
   if (r.health.status == OdometryStatus::kSkipped)
     counters_.last_skip_reason = r.health.skip_reason;
   sink.on_scan(r);
-  check_lost(bundle, r, sink);
+  // On a prior map the localisation decides what lost means (it relocalises instead).
+  if (localization_.state() == LocalizationState::kOff) check_lost(bundle, r, sink);
+}
+
+void LiveOdometry::request_pose(const RelocalizationGuess& guess) {
+  localization_.request(guess);
+  counters_.localization_state = localization_.state();
+  counters_.localization = localization_.counters();
+  if (localization_.state() == LocalizationState::kOff) {
+    odometry_.set_initial_pose(guess.position, guess.yaw_rad);
+  }
 }
 
 /// Scans that keep failing to match the map (the estimate left it: diverged, or the map is of

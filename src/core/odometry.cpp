@@ -240,6 +240,12 @@ struct Odometry::Impl {
     if (const char* why = prepare_points(bundle, r, t, propagator.trace()); why != nullptr) {
       return skip(why);
     }
+    if (hold) {
+      // Held (a relocalisation is pending): the scan is deskewed and downsampled for it, the
+      // state only propagated; no update, no insert.
+      body_to_world();
+      return skip("held: relocalising on the prior map");
+    }
     // 5. Update against the map (the first scan seeds it instead).
     const std::uint64_t map_version = map.version();
     bool have_hints = false;
@@ -679,6 +685,7 @@ struct Odometry::Impl {
 
   bool initialized = false;
   bool static_init = false;
+  bool hold = false;                            // hold_updates()
   ImuMode last_mode = ImuMode::kTight;          // of the last propagation
   math::Vec3 omega_last = math::Vec3::Zero();   // for the constant-velocity prediction [rad/s]
   std::vector<ImuSample> imu_fixed;             // a bundle's samples, clipped ones flagged
@@ -838,6 +845,14 @@ void Odometry::reset() {
   i.P.setZero();
   i.box_initialized = false;
   if (!prior) i.map.build({});
+}
+
+void Odometry::hold_updates(bool hold) {
+  impl_->hold = hold;
+}
+
+std::span<const Eigen::Vector3f> Odometry::last_scan_lidar() const {
+  return impl_->body;
 }
 
 std::span<const Eigen::Vector3f> Odometry::last_registered_scan() const {

@@ -276,9 +276,13 @@ std::expected<EvaluationResult, std::string> evaluate(std::span<const StampedPos
     p_est[i] = assoc.est[i].p;
     p_gt[i] = assoc.gt[i].p;
   }
-  const auto alignment = umeyama(p_est, p_gt, options.align_scale);
-  if (!alignment) return std::unexpected(alignment.error());
-  r.alignment = *alignment;
+  if (options.fixed_alignment) {
+    r.alignment = *options.fixed_alignment;
+  } else {
+    const auto alignment = umeyama(p_est, p_gt, options.align_scale);
+    if (!alignment) return std::unexpected(alignment.error());
+    r.alignment = *alignment;
+  }
 
   const StampNs t0_ns = assoc.gt.front().stamp_ns;
   r.duration_s = to_seconds(assoc.gt.back().stamp_ns - t0_ns);

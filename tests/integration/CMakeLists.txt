@@ -199,3 +199,7 @@ if(TARGET liod AND TARGET liod-echo)
   target_compile_definitions(test_latency_tool PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>")
   add_dependencies(test_latency_tool liod-sim liod liod-echo liod-udp-replay)
 endif()
+# Localisation on a prior map through LiveOdometry (issue 17): relocalisation from 10 m and any
+# yaw, no fix on a map of another place, a kidnapping, a pose request.
+liod_add_test(test_map_localization SOURCES test_map_localization.cpp DEPS liod_core liod_sim
+              liod_eval LABELS integration core TIMEOUT 300)

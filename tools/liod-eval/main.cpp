@@ -48,6 +48,9 @@ options:
   --max-dt S            association tolerance: the nearest gt sample must be within S seconds of
                         an estimate pose (default 0.05)
   --scale               align with scale (Sim(3)), for monocular estimates
+  --align-gt PATH       with --align-est: fit the alignment on this other pair instead (e.g. the
+  --align-est PATH      run that made a prior map and its ground truth) and apply it unchanged:
+                        the error of a run localised on that map, in the map's frame
   --step-frames N       start a relative-error segment every N poses (default 10, as KITTI)
   --plot OUT.png        write a PNG: top view of gt and aligned estimate, error over time
   --title TEXT          title of the plot (default: the estimate's file name)
@@ -103,14 +106,17 @@ nlohmann::json to_json(const liod::eval::EvaluationResult& r) {
           {"rpe_per_length", per_length}};
 }
 
-void print_report(const liod::eval::EvaluationResult& r, bool scale, double max_dt_s) {
+void print_report(const liod::eval::EvaluationResult& r, bool scale, double max_dt_s,
+                  bool fixed_alignment) {
   std::cout << "matched poses      : " << r.matched << " of " << r.num_est << " (" << r.num_outside
             << " outside the ground truth's time span, " << r.num_in_gap << " farther than "
             << max_dt_s << " s from a gt sample); gt has " << r.num_gt << " poses\n";
   std::cout << "duration           : " << fixed(r.duration_s, 3) << " s\n";
   std::cout << "path length (gt)   : " << fixed(r.path_length_m, 3) << " m\n";
   std::cout << "alignment          : " << (scale ? "Sim(3)" : "SE(3)")
-            << " Umeyama on all matched positions, scale " << fixed(r.alignment.scale, 6) << "\n";
+            << (fixed_alignment ? " Umeyama on --align-gt / --align-est, applied unchanged"
+                                : " Umeyama on all matched positions")
+            << ", scale " << fixed(r.alignment.scale, 6) << "\n";
   std::cout << "ATE [m]            : rmse " << fixed(r.ate_m.rmse, 4) << "  mean "
             << fixed(r.ate_m.mean, 4) << "  median " << fixed(r.ate_m.median, 4) << "  std "
             << fixed(r.ate_m.std_dev, 4) << "  max " << fixed(r.ate_m.max, 4) << "\n";
@@ -133,7 +139,7 @@ int run(int argc, char** argv) {
   using liod::setup::CliError;
   const Cli cli(argc, argv,
                 {"gt", "est", "gt-format", "est-format", "kitti-frame", "max-dt", "step-frames",
-                 "plot", "title", "json"},
+                 "align-gt", "align-est", "plot", "title", "json"},
                 {"scale", "help"});
   if (cli.flag("help")) {
     std::cout << kUsage;
@@ -179,12 +185,32 @@ int run(int argc, char** argv) {
   std::cout << "ground truth       : " << gt_path << " (" << gt->size() << " poses)\n";
   std::cout << "estimate           : " << est_path << " (" << est->size() << " poses)\n";
 
+  if (cli.has("align-gt") != cli.has("align-est")) {
+    throw CliError("--align-gt and --align-est go together");
+  }
+  if (cli.has("align-gt")) {
+    const auto agt =
+        liod::dataset::read_trajectory(cli.str("align-gt", ""), gt_format, read_options);
+    const auto aest =
+        liod::dataset::read_trajectory(cli.str("align-est", ""), est_format, read_options);
+    if (!agt || !aest) {
+      std::cerr << "liod-eval: --align-gt / --align-est: " << (agt ? aest.error() : agt.error())
+                << "\n";
+      return kExitFileError;
+    }
+    const auto fit = liod::eval::evaluate(*agt, *aest, options);
+    if (!fit) {
+      std::cerr << "liod-eval: --align-gt / --align-est: " << fit.error() << "\n";
+      return kExitFileError;
+    }
+    options.fixed_alignment = fit->alignment;
+  }
   const auto result = liod::eval::evaluate(*gt, *est, options);
   if (!result) {
     std::cerr << "liod-eval: " << result.error() << "\n";
     return kExitFileError;
   }
-  print_report(*result, options.align_scale, options.max_dt_s);
+  print_report(*result, options.align_scale, options.max_dt_s, options.fixed_alignment.has_value());
 
   const nlohmann::json summary = to_json(*result);
   if (cli.has("plot")) {

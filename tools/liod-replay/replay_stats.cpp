@@ -133,6 +133,24 @@ json ReplayStats::to_json(const Run& run, const LiveOdometry& live) const {
                    {"lost", lc.lost},
                    {"imu_returns", lc.imu_returns},
                    {"scans_lidar_only", c.scans_lidar_only}};
+  // On a prior map: the localisation (the daemon's /diagnostics names).
+  const LocalizationCounters& lz = lc.localization;
+  stats["localization"] = {
+      {"state", to_string(lc.localization_state)},
+      {"relocalizations", lz.attempts},
+      {"relocalized", lz.successes},
+      {"lost", lz.losses},
+      {"pose_requests", lz.requests},
+      {"last_inlier_fraction", lz.last_inlier_fraction},
+      {"last_rms_m", lz.last_rms_m},
+      {"last_ambiguity_ratio", lz.last_ambiguity_ratio},
+      {"last_failure", lz.last_reason},
+      {"match_fraction", lz.match_fraction},
+      // Sensor time from the first scan with a pose to the first relocalised one (null: never).
+      {"time_to_first_fix_s",
+       lz.first_tracking_ns != 0
+           ? nlohmann::json(to_seconds(lz.first_tracking_ns - lz.first_scan_ns))
+           : nlohmann::json(nullptr)}};
   for (std::size_t i = 0; i < lc.imu_mode_ns.size(); ++i) {
     stats["live"][std::string("time_") + to_string(static_cast<ImuMode>(i)) + "_s"] =
         to_seconds(lc.imu_mode_ns[i]);

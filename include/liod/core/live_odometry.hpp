@@ -35,6 +35,7 @@
 #include <utility>
 
 #include "liod/core/arrival_offset.hpp"
+#include "liod/core/map_localization.hpp"
 #include "liod/core/odometry.hpp"
 #include "liod/core/scan_bundle.hpp"
 #include "liod/core/scan_imu_sync.hpp"
@@ -70,6 +71,10 @@ struct LiveOdometryConfig {
   /// with the map (OdometryHealth::no_map_match), the estimator re-initialises instead of
   /// skipping for ever (runtime.lost_timeout) [ns]; 0: never.
   StampNs lost_timeout_ns = kNsPerSecond;
+  /// On a prior map (mapping.mode localization / mapping_on_prior, mapping.relocalize): where
+  /// the estimate is on the map, found again when lost (map_localization.hpp). While it is on,
+  /// it replaces lost_timeout_ns's re-initialisation.
+  LocalizationConfig localization;
 };
 
 /// Decoded IMU readings beyond these are corrupt data, not measurements: twice the range of the
@@ -138,6 +143,9 @@ struct LiveCounters {
   std::uint64_t imu_restarts = 0;     ///< IMU streams started afresh after an outage
   std::uint64_t imu_implausible = 0;  ///< samples dropped here as no measurement (plausible_imu)
   std::uint64_t lost = 0;  ///< re-initialisations after lost_timeout_ns without a map match
+  /// On a prior map: the localisation state and what its relocalisations gave.
+  LocalizationState localization_state = LocalizationState::kOff;
+  LocalizationCounters localization;
 };
 
 /// Receives LiveOdometry's outputs, on the caller's thread, during its calls.
@@ -180,6 +188,10 @@ class LiveOdometry {
   /// Processes every bundle the synchronizer releases (the pushes do so already; a no-op then).
   void process_ready(LiveOdometrySink& sink);
 
+  /// A pose guess on the prior map (an operator's /initialpose): the next scan relocalises
+  /// around it (with relocalisation off: the state is moved there, Odometry::set_initial_pose).
+  void request_pose(const RelocalizationGuess& guess);
+
   [[nodiscard]] const LiveCounters& counters() const { return counters_; }
   /// The reason of the last reset ("" before any).
   [[nodiscard]] std::string_view last_reset_reason() const {
@@ -211,6 +223,7 @@ class LiveOdometry {
   LiveOdometryConfig config_;
   Odometry odometry_;
   ScanImuSynchronizer sync_;
+  MapLocalization localization_;
   ScanBundle bundle_;
   LiveCounters counters_;
   StampNs last_scan_end_ns_ = 0;

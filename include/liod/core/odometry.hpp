@@ -182,9 +182,16 @@ class Odometry {
   /// initial_state() moved by the same rigid motion so that odom does not jump.
   void set_initial_pose(const Eigen::Vector3d& p_world_imu, double yaw_rad);
 
+  /// Holds the updates (relocalisation, map_localization.hpp): while held, every scan is still
+  /// filtered, deskewed and downsampled (last_scan_lidar()) and the state propagated through it,
+  /// but it is skipped ("held: relocalising on the prior map"): no update, no map insert.
+  void hold_updates(bool hold);
+
   /// The deskewed, downsampled points of the last processed scan in the world frame (the
   /// "registered scan"), for publishing or visualisation.
   std::span<const Eigen::Vector3f> last_registered_scan() const;
+  /// The same points in the LiDAR frame (deskewed to the scan's end).
+  std::span<const Eigen::Vector3f> last_scan_lidar() const;
 
  private:
   struct Impl;

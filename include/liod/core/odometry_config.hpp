@@ -97,6 +97,15 @@ struct MapConfig {
   /// The IMU's initial position in the map frame [m] and yaw about its z axis [deg].
   Eigen::Vector3d initial_position = Eigen::Vector3d::Zero();
   double initial_yaw = 0.0;
+  /// Relocalisation on the prior map (map_localization.hpp, read by LiveOdometry): on at all,
+  /// the search radius around the guess [m] (0: the whole loaded map) and the yaw searched
+  /// around its yaw [deg] (180: any), the match fraction below which a scan is poor and the poor
+  /// scans in a row that mean lost.
+  bool relocalize = true;
+  double relocalize_radius = 10.0;
+  double relocalize_yaw_radius = 180.0;
+  double min_match_fraction = 0.3;
+  int lost_scans = 10;
   /// voxel_hash: the hash voxel's side, a whole multiple (1-6) of filter_size_map [m].
   double voxel_map_side = 1.0;
   /// voxel_hash: the voxels a k-NN searches: 7 (faces), 19 (and edges), 27 (the 3x3x3 block).

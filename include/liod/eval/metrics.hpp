@@ -12,6 +12,7 @@
 #include <Eigen/Geometry>
 #include <cstddef>
 #include <expected>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -127,6 +128,9 @@ struct EvaluationOptions {
   double max_dt_s = kDefaultMaxDt_s;  ///< association tolerance [s], see associate()
   bool align_scale = false;           ///< Sim(3) instead of SE(3) alignment (monocular estimates)
   RpeOptions rpe;
+  /// Use this alignment instead of fitting one: e.g. the one fitted on the run that made a prior
+  /// map, so that a run localised on that map is judged in the map's frame (issue 17).
+  std::optional<Alignment> fixed_alignment;
 };
 
 /// Every figure of one evaluation.
