@@ -694,6 +694,30 @@ publish:
   # allowed: a string
   cloud_body_topic: /liod/cloud_body
 
+  # On a prior map (mapping.mode localization / mapping_on_prior): the map's frame id, tf parent
+  # of odom_frame (map -> odom, REP-105) and frame of map_pose_topic.
+  # unit: - | default: map
+  # allowed: a string
+  map_frame: map
+
+  # On a prior map: geometry_msgs/PoseWithCovarianceStamped of the base's pose in map_frame, with
+  # every scan's odometry.
+  # unit: - | default: /liod/map_pose
+  # allowed: a string
+  map_pose_topic: /liod/map_pose
+
+  # On a prior map: read pose guesses (geometry_msgs/PoseWithCovarianceStamped of the base in
+  # map_frame, as RViz's 2D Pose Estimate sends them) from initial_pose_topic and relocalise around
+  # each.
+  # unit: - | default: true
+  # allowed: true or false
+  initial_pose: true
+
+  # The pose guesses' topic (publish.initial_pose).
+  # unit: - | default: /initialpose
+  # allowed: a string
+  initial_pose_topic: /initialpose
+
   # Period of the diagnostics messages.
   # unit: s | default: 1
   # allowed: 0.1 <= value <= 60 [s]

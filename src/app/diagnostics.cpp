@@ -174,6 +174,35 @@ publish::DiagnosticEntry estimator(const PipelineSnapshot& s, const DiagnosticsC
   return est;
 }
 
+/// On a prior map: "liod: localization": tracking (OK), relocalizing (WARN: no pose on the map
+/// yet, or lost), off (relocalisation disabled: the initial pose is trusted).
+publish::DiagnosticEntry localization(const DiagnosticsContext& c) {
+  publish::DiagnosticEntry e;
+  e.name = "liod: localization";
+  const EstimatorCounters::Localization& l = c.localization;
+  const LocalizationCounters& lc = l.counters;
+  e.level = l.state == LocalizationState::kRelocalizing ? Level::kWarn : Level::kOk;
+  e.message = to_string(l.state);
+  if (l.state == LocalizationState::kRelocalizing && lc.attempts > 0 && !lc.last_success) {
+    e.message += std::string(": last attempt lost (") + lc.last_reason + ")";
+  }
+  e.values = {{"mode", c.map_mode},
+              {"state", to_string(l.state)},
+              {"match_fraction", std::to_string(lc.match_fraction)},
+              {"relocalizations", n(lc.attempts)},
+              {"relocalized", n(lc.successes)},
+              {"lost", n(lc.losses)},
+              {"last_inlier_fraction", std::to_string(lc.last_inlier_fraction)},
+              {"last_rms_m", std::to_string(lc.last_rms_m)},
+              {"last_ambiguity_ratio", std::to_string(lc.last_ambiguity_ratio)},
+              {"last_failure", lc.last_reason},
+              {"pose_requests_received", n(c.pose_requests_received)},
+              {"pose_requests_taken", n(l.requests_taken)},
+              {"pose_requests_refused", n(l.requests_refused)},
+              {"last_refusal", l.last_refusal}};
+  return e;
+}
+
 }  // namespace
 
 std::string seconds_text(StampNs ns) {
@@ -184,7 +213,8 @@ std::string seconds_text(StampNs ns) {
 
 std::vector<publish::DiagnosticEntry> diagnostic_entries(const PipelineSnapshot& s,
                                                          const DiagnosticsContext& c) {
-  return {inputs(s, c), estimator(s, c)};
+  if (c.map_mode.empty()) return {inputs(s, c), estimator(s, c)};
+  return {inputs(s, c), estimator(s, c), localization(c)};
 }
 
 }  // namespace liod::app

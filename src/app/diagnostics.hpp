@@ -37,6 +37,10 @@ struct DiagnosticsContext {
   bool extrinsic_est_en = false;    ///< mapping.extrinsic_est_en: report its estimate
   /// The odom frame of last's run (the weak axis is reported in it).
   publish::OdomOrigin odom_origin;
+  /// On a prior map (mapping.mode, "" in odometry): the localisation's state and match quality.
+  std::string map_mode;
+  EstimatorCounters::Localization localization;
+  std::uint64_t pose_requests_received = 0;  ///< on initial_pose_topic (the reader's count)
 };
 
 std::vector<publish::DiagnosticEntry> diagnostic_entries(const PipelineSnapshot& s,

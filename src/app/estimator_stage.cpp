@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <span>
 #include <utility>
 #include <vector>
@@ -32,6 +33,59 @@ std::expected<std::size_t, std::string> EstimatorStage::save_map(
   return points.size();
 }
 
+void EstimatorStage::take_pose_requests(std::shared_ptr<publish::PoseRequestSlot> slot,
+                                        const publish::RigidTransform& T_base_imu,
+                                        std::string map_frame) {
+  requests_ = std::move(slot);
+  T_base_imu_ = T_base_imu;
+  map_frame_ = std::move(map_frame);
+}
+
+/// A pending pose request into the localisation: the base's pose in the map turned into the
+/// IMU's, its covariance into the search region (3 sigma).
+void EstimatorStage::take_pose_request() {
+  if (!requests_ || !requests_->take(request_)) return;
+  const runtime::HousekeepingScope rare_event;  // an operator's request: rare
+  if (!request_.frame_id.empty() && request_.frame_id != map_frame_) {
+    ++localization_.requests_refused;
+    localization_.last_refusal = "header.frame_id is not publish.map_frame";
+    report_localization();
+    return;
+  }
+  const publish::RigidTransform T_map_base{request_.orientation.normalized().toRotationMatrix(),
+                                           request_.position_m};
+  const publish::RigidTransform T_map_imu = T_map_base * T_base_imu_;
+  if (!T_map_imu.t_m.allFinite() || !T_map_imu.R.allFinite()) {
+    ++localization_.requests_refused;
+    localization_.last_refusal = "pose not finite";
+    report_localization();
+    return;
+  }
+  constexpr double kPi = 3.14159265358979323846;
+  const double var_xy = std::max(request_.covariance(0, 0), request_.covariance(1, 1));
+  const double var_yaw = request_.covariance(5, 5);
+  RelocalizationGuess g;
+  g.position = T_map_imu.t_m;
+  g.radius_m = std::clamp(3.0 * std::sqrt(std::max(var_xy, 0.0)), 1.0, 30.0);
+  g.yaw_rad = std::atan2(T_map_imu.R(1, 0), T_map_imu.R(0, 0));
+  g.yaw_radius_rad = std::clamp(3.0 * std::sqrt(std::max(var_yaw, 0.0)), 10.0 * kPi / 180.0, kPi);
+  if (!std::isfinite(g.radius_m)) g.radius_m = 30.0;
+  if (!std::isfinite(g.yaw_radius_rad)) g.yaw_radius_rad = kPi;
+  // The prior map's tiles around the guess first (it may be far from the current pose).
+  if (prior_.has_value() && !prior_->update(live_.odometry(), g.position)) prior_.reset();
+  live_.request_pose(g);
+  ++localization_.requests_taken;
+  report_localization();
+}
+
+/// The localisation's state for /diagnostics (a lock; only on a prior map).
+void EstimatorStage::report_localization() {
+  const LiveCounters& c = live_.counters();
+  localization_.state = c.localization_state;
+  localization_.counters = c.localization;
+  links_.counters.set_localization(localization_);
+}
+
 void EstimatorStage::run(const std::atomic<bool>& stop) {
   for (bool last_pass = false; !last_pass;) {
     last_pass = stop.load(std::memory_order_acquire);
@@ -39,6 +93,7 @@ void EstimatorStage::run(const std::atomic<bool>& stop) {
       (void)links_.wake.wait_for([this] { return next_input() != NextInput::kWait; },
                                  std::chrono::milliseconds(100));
     }
+    take_pose_request();
     for (NextInput n = next_input(); n != NextInput::kWait; n = next_input()) take(n);
     mirror_counters();
     // Alive: every pass ends with nothing it may take yet (a head waits at most
@@ -144,6 +199,9 @@ void EstimatorStage::Sink::on_scan(const OdometryResult& result) {
       self->prior_.reset();
     }
     runtime::end_housekeeping();
+  }
+  if (self->live_.counters().localization_state != LocalizationState::kOff) {
+    self->report_localization();
   }
   EstimatorCounters& e = self->links_.counters;
   e.map_points_carved.fetch_add(result.health.map_points_carved, std::memory_order_relaxed);

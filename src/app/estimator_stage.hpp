@@ -17,6 +17,8 @@
 
 #include "liod/core/arrival_order.hpp"
 #include "liod/core/live_odometry.hpp"
+#include "liod/publish/dds_publisher.hpp"
+#include "liod/publish/frames.hpp"
 #include "liod/runtime/notifier.hpp"
 #include "liod/runtime/recycling_channel.hpp"
 #include "liod/runtime/spsc_ring.hpp"
@@ -49,6 +51,14 @@ class EstimatorStage {
   EstimatorStage(LiveOdometry live, const EstimatorLinks& links,
                  std::optional<setup::PriorMapKeeper> prior = std::nullopt);
 
+  /// Pose requests (/initialpose, the publisher's reader fills `slot`): each is taken between
+  /// inputs and handed to LiveOdometry::request_pose as a guess for the IMU, from the base's
+  /// pose in `map_frame` (T_base_imu: frames.imu_in_base) and its covariance (search radius and
+  /// yaw range 3 sigma, at least 1 m and 10 degrees). A request in another frame is refused
+  /// (counted).
+  void take_pose_requests(std::shared_ptr<publish::PoseRequestSlot> slot,
+                          const publish::RigidTransform& T_base_imu, std::string map_frame);
+
   /// Waits for input and processes it until `stop`; then one pass more, which drains what the
   /// device threads (ended by then, their watermarks at the limit) delivered.
   void run(const std::atomic<bool>& stop);
@@ -78,10 +88,17 @@ class EstimatorStage {
   void push_pose(const OdometryResult& r, StampNs received_ns);
   void push_cloud(const CloudSlot& header);
   void push_output(Output&& o);
+  void take_pose_request();
+  void report_localization();
 
   LiveOdometry live_;
   EstimatorLinks links_;
   std::optional<setup::PriorMapKeeper> prior_;
+  std::shared_ptr<publish::PoseRequestSlot> requests_;  // null: no /initialpose reader
+  publish::RigidTransform T_base_imu_;
+  std::string map_frame_;
+  publish::PoseRequest request_;
+  EstimatorCounters::Localization localization_;
   Sink sink_;
   // The rings' heads, taken in arrival order.
   ImuRecord imu_head_;

@@ -73,6 +73,7 @@ void OutputStage::publish(const Output& o) {
   if (o.received_ns != 0) links_.counters.scan_latency.add(written_ns - o.received_ns);
   links_.counters.add_scan_stages(o, written_ns);
   if (options_.tf) (void)publisher_.publish_tf(m);
+  if (options_.map) publish_map(*stamp, o);
   if (options_.path) publish_path(*stamp, m);
   links_.counters.odometry_published.fetch_add(1, std::memory_order_relaxed);
   last_out_ = o;
@@ -103,6 +104,25 @@ void OutputStage::publish_imu_rate(const FastImuRecord& queued) {
       }
     }
     links_.counters.imu_rate_published.fetch_add(1, std::memory_order_relaxed);
+  }
+}
+
+/// On a prior map, where the world frame is the map's: map -> odom (T_world_odom, which a
+/// relocalisation moves while odom stays continuous) and the base's pose in the map, with the
+/// filter's covariance in the map's axes (no drift term: the map bounds it).
+void OutputStage::publish_map(StampNs stamp_ns, const Output& o) {
+  const publish::RigidTransform T_odom_map{origin_.R_odom_world, origin_.p_odom_world_m};
+  if (options_.tf) {
+    if (auto r = publisher_.publish_map_tf(stamp_ns, T_odom_map.inverse()); !r) {
+      if (options_.log) options_.log(LogLevel::kError, "publish map tf: " + r.error());
+    }
+  }
+  const publish::OdometryMessage in_map =
+      publish::make_odometry_message(stamp_ns, o.state, o.covariance, o.gyro_radps, base_);
+  const publish::RigidTransform T_map_base{in_map.q_odom_base.toRotationMatrix(),
+                                           in_map.p_odom_base_m};
+  if (auto r = publisher_.publish_map_pose(stamp_ns, T_map_base, in_map.pose_covariance); !r) {
+    if (options_.log) options_.log(LogLevel::kError, "publish map pose: " + r.error());
   }
 }
 

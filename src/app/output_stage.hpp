@@ -37,13 +37,16 @@ struct OutputLinks {
 };
 
 struct OutputOptions {
-  bool host_stamps = true;              ///< publish.stamp_source host
-  bool imu_rate = true;                 ///< publish.imu_rate
-  bool tf = true;                       ///< publish.tf
-  bool path = false;                    ///< publish.path
-  std::size_t path_max_poses = 1;       ///< publish.path_max_poses
-  double path_min_distance_m = 0.0;     ///< publish.path_min_distance
-  bool cloud_body = false;              ///< publish.cloud_body
+  bool host_stamps = true;           ///< publish.stamp_source host
+  bool imu_rate = true;              ///< publish.imu_rate
+  bool tf = true;                    ///< publish.tf
+  bool path = false;                 ///< publish.path
+  std::size_t path_max_poses = 1;    ///< publish.path_max_poses
+  double path_min_distance_m = 0.0;  ///< publish.path_min_distance
+  bool cloud_body = false;           ///< publish.cloud_body
+  /// On a prior map (mapping.mode localization / mapping_on_prior): map -> odom on tf and the
+  /// base's pose in the map (publish.map_frame, map_pose_topic) with every scan's odometry.
+  bool map = false;
   publish::RigidTransform T_base_imu;   ///< frames.imu_in_base
   publish::RigidTransform T_imu_lidar;  ///< mapping.extrinsic_* (or an Ouster's metadata)
   StampNs time_offset_ns = 0;           ///< mapping.time_offset: IMU time -> LiDAR time
@@ -78,6 +81,7 @@ class OutputStage {
   void publish(const Output& o);
   void publish_imu_rate(const FastImuRecord& queued);
   void publish_cloud(CloudSlot& c);
+  void publish_map(StampNs stamp_ns, const Output& o);
   void publish_path(StampNs stamp_ns, const publish::OdometryMessage& m);
 
   publish::DdsPublisher publisher_;

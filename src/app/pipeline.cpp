@@ -110,6 +110,8 @@ class LivePipeline final : public Pipeline {
     if (!imu_source) return std::unexpected(imu_source.error());
     imu_source_ = std::move(*imu_source);
 
+    // On a prior map: map -> odom, the map pose and the /initialpose reader.
+    cfg_.publish.dds.publish_map = cfg_.odometry.map.mode != MapMode::kOdometry;
     auto pub = publish::DdsPublisher::create(cfg_.publish.dds);
     if (!pub) return std::unexpected("publish (DDS): " + pub.error());
     return make_stages(std::move(*pub));
@@ -161,6 +163,11 @@ class LivePipeline final : public Pipeline {
         EstimatorLinks{*imu_, *scans_, imu_watermark_, scan_watermark_, *notifier_, *outputs_,
                        clouds_.get(), *output_notifier_, estimator_counters_},
         std::move(*prior));
+    if (auto slot = publisher.pose_requests()) {
+      estimator_->take_pose_requests(
+          std::move(slot), {cfg_.frames.imu_in_base_rotation, cfg_.frames.imu_in_base_translation},
+          cfg_.publish.dds.map_frame);
+    }
     OutputOptions oo;
     oo.host_stamps = cfg_.publish.stamp_source == config::StampSource::kHost;
     oo.imu_rate = cfg_.publish.dds.publish_imu_rate;
@@ -169,6 +176,7 @@ class LivePipeline final : public Pipeline {
     oo.path_max_poses = static_cast<std::size_t>(cfg_.publish.dds.path_max_poses);
     oo.path_min_distance_m = cfg_.publish.dds.path_min_distance_m;
     oo.cloud_body = cfg_.publish.dds.publish_cloud_body;
+    oo.map = cfg_.publish.dds.publish_map;
     oo.T_base_imu = {cfg_.frames.imu_in_base_rotation, cfg_.frames.imu_in_base_translation};
     // After apply_metadata_extrinsic: an Ouster's metadata extrinsic when it is used.
     oo.T_imu_lidar = {cfg_.odometry.extrinsic.extrinsic_R, cfg_.odometry.extrinsic.extrinsic_T};

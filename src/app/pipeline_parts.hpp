@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "imu_source.hpp"
+#include "liod/core/map_localization.hpp"
 #include "liod/core/odometry.hpp"
 #include "liod/drivers/sensor/lidar_stream.hpp"
 #include "liod/runtime/latency_histogram.hpp"
@@ -170,6 +171,24 @@ struct EstimatorCounters {
   std::atomic<StampNs> last_progress_ns{0};            ///< steady clock of the last scan
   std::atomic<StampNs> pass_ns{0};                     ///< end of the last pass (release)
 
+  /// On a prior map: the localisation (map_localization.hpp) after the last scan, and the pose
+  /// requests (/initialpose) taken and refused.
+  struct Localization {
+    LocalizationState state = LocalizationState::kOff;
+    LocalizationCounters counters;
+    std::uint64_t requests_taken = 0;
+    std::uint64_t requests_refused = 0;
+    const char* last_refusal = "";  ///< static text
+  };
+  void set_localization(const Localization& l) {
+    const std::lock_guard lock(reset_mutex_);
+    localization_ = l;
+  }
+  [[nodiscard]] Localization localization() const {
+    const std::lock_guard lock(reset_mutex_);
+    return localization_;
+  }
+
   void set_reset_reason(std::string_view reason) {
     const std::lock_guard lock(reset_mutex_);
     reset_reason_.assign(reason);
@@ -180,8 +199,9 @@ struct EstimatorCounters {
   }
 
  private:
-  mutable std::mutex reset_mutex_;
+  mutable std::mutex reset_mutex_;  // also the localisation's
   std::string reset_reason_;
+  Localization localization_;
 };
 
 /// The publisher thread's counters.

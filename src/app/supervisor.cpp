@@ -171,6 +171,13 @@ void Supervisor::publish_diagnostics(bool lidar_stale, bool imu_stale) {
   c.odom_origin = links_.output.odom_origin();
   c.time_offset_est_en = cfg.odometry.extrinsic.time_offset_est_en;
   c.extrinsic_est_en = cfg.odometry.extrinsic.extrinsic_est_en;
+  if (cfg.odometry.map.mode != MapMode::kOdometry) {
+    c.map_mode = config::to_string(cfg.odometry.map.mode);
+    c.localization = links_.estimator.localization();
+    if (const auto slot = links_.output.publisher().pose_requests()) {
+      c.pose_requests_received = slot->received();
+    }
+  }
   const StampNs stamp = c.last != nullptr ? links_.output
                                                 .publish_stamp(c.last->sensor_ns, true,
                                                                c.last->host_minus_sensor_ns, false)

@@ -110,6 +110,30 @@ void add_frame_stream_keys(const Add& add) {
        .description = "sensor_msgs/PointCloud2 of the registered scan in base_frame.",
        .check = check_topic},
       [](auto& c) -> auto& { return c.publish.dds.cloud_body_topic; });
+  add(
+      {.path = "publish.map_frame",
+       .description = "On a prior map (mapping.mode localization / mapping_on_prior): the map's "
+                      "frame id, tf parent of odom_frame (map -> odom, REP-105) and frame of "
+                      "map_pose_topic.",
+       .check = check_frame},
+      [](auto& c) -> auto& { return c.publish.dds.map_frame; });
+  add(
+      {.path = "publish.map_pose_topic",
+       .description = "On a prior map: geometry_msgs/PoseWithCovarianceStamped of the base's pose "
+                      "in map_frame, with every scan's odometry.",
+       .check = check_topic},
+      [](auto& c) -> auto& { return c.publish.dds.map_pose_topic; });
+  add(
+      {.path = "publish.initial_pose",
+       .description = "On a prior map: read pose guesses (geometry_msgs/PoseWithCovarianceStamped "
+                      "of the base in map_frame, as RViz's 2D Pose Estimate sends them) from "
+                      "initial_pose_topic and relocalise around each."},
+      [](auto& c) -> auto& { return c.publish.dds.subscribe_initial_pose; });
+  add(
+      {.path = "publish.initial_pose_topic",
+       .description = "The pose guesses' topic (publish.initial_pose).",
+       .check = check_topic},
+      [](auto& c) -> auto& { return c.publish.dds.initial_pose_topic; });
 }
 
 void register_frames_keys(ConfigRegistry& registry, const auto& add) {

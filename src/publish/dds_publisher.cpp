@@ -20,7 +20,7 @@ namespace liod::publish {
 
 namespace {
 
-constexpr std::size_t kStreamCount = 8;
+constexpr std::size_t kStreamCount = 9;
 constexpr dds_duration_t kMaxBlockingNs = 100'000'000;  ///< reliable write blocking bound
 
 /// sensor_msgs/PointField datatype FLOAT32.
@@ -112,6 +112,11 @@ struct DdsPublisher::Impl {
   std::vector<diagnostic_msgs_msg_dds__DiagnosticStatus_> diagnostic_status;
   std::vector<diagnostic_msgs_msg_dds__KeyValue_> diagnostic_values;
   std::string empty_frame;
+  tf2_msgs_msg_dds__TFMessage_ tf_map{};
+  geometry_msgs_msg_dds__TransformStamped_ tf_map_transform{};
+  geometry_msgs_msg_dds__PoseWithCovarianceStamped_ map_pose{};
+  dds_entity_t initial_pose_reader = 0;
+  std::shared_ptr<PoseRequestSlot> pose_requests;
 
   ~Impl() {
     if (participant > 0) dds_delete(participant);
@@ -162,7 +167,9 @@ struct DdsPublisher::Impl {
   }
 
   std::expected<void, std::string> add_frame_streams();
+  std::expected<void, std::string> add_initial_pose_reader();
   void init_frame_samples();
+  void init_samples();
   std::expected<void, std::string> publish_cloud(Stream s, const std::string& frame,
                                                  StampNs stamp_ns,
                                                  std::span<const Eigen::Vector3f> points_m,
@@ -171,6 +178,53 @@ struct DdsPublisher::Impl {
 
 /// The streams of the robot's frames: tf_static (transient local, keep last 1, as tf2_ros's
 /// StaticTransformBroadcaster), the path and the body-frame cloud (the cloud's QoS).
+/// Cyclone's listener (its own thread): every new sample on initial_pose_topic into the slot.
+static void on_initial_pose(dds_entity_t reader, void* arg) {
+  auto* slot = static_cast<PoseRequestSlot*>(arg);
+  geometry_msgs_msg_dds__PoseWithCovarianceStamped_* sample = nullptr;
+  void* samples[1] = {nullptr};
+  dds_sample_info_t info[1];
+  for (;;) {
+    const dds_return_t n = dds_take(reader, samples, info, 1, 1);
+    if (n <= 0) break;
+    sample = static_cast<geometry_msgs_msg_dds__PoseWithCovarianceStamped_*>(samples[0]);
+    if (info[0].valid_data) {
+      PoseRequest r;
+      r.stamp_ns = from_ros_time(sample->header.stamp.sec, sample->header.stamp.nanosec);
+      r.frame_id = sample->header.frame_id != nullptr ? sample->header.frame_id : "";
+      const auto& p = sample->pose.pose;
+      r.position_m = Eigen::Vector3d(p.position.x, p.position.y, p.position.z);
+      r.orientation =
+          Eigen::Quaterniond(p.orientation.w, p.orientation.x, p.orientation.y, p.orientation.z);
+      for (int i = 0; i < kCovarianceSize; ++i) {
+        r.covariance(i / RosCovIdx::kDim, i % RosCovIdx::kDim) = sample->pose.covariance[i];
+      }
+      slot->put(std::move(r));
+    }
+    dds_return_loan(reader, samples, n);
+    samples[0] = nullptr;
+  }
+}
+
+std::expected<void, std::string> DdsPublisher::Impl::add_initial_pose_reader() {
+  auto name = to_dds_topic_name(config.initial_pose_topic);
+  if (!name) return std::unexpected("initial_pose_topic: " + name.error());
+  const Qos qos(false, 1);
+  const dds_entity_t topic =
+      dds_create_topic(participant, &geometry_msgs_msg_dds__PoseWithCovarianceStamped__desc,
+                       name->c_str(), qos.qos, nullptr);
+  if (topic < 0) return std::unexpected(dds_error(("creating topic " + *name).c_str(), topic));
+  pose_requests = std::make_shared<PoseRequestSlot>();
+  dds_listener_t* listener = dds_create_listener(pose_requests.get());
+  dds_lset_data_available(listener, on_initial_pose);
+  initial_pose_reader = dds_create_reader(participant, topic, qos.qos, listener);
+  dds_delete_listener(listener);
+  if (initial_pose_reader < 0) {
+    return std::unexpected(dds_error(("creating reader " + *name).c_str(), initial_pose_reader));
+  }
+  return {};
+}
+
 std::expected<void, std::string> DdsPublisher::Impl::add_frame_streams() {
   if (config.publish_tf_static) {
     if (config.imu_frame.empty() || config.lidar_frame.empty() ||
@@ -201,6 +255,21 @@ std::expected<void, std::string> DdsPublisher::Impl::add_frame_streams() {
     }
     path_poses.reserve(static_cast<std::size_t>(config.path_max_poses));
   }
+  if (config.publish_map) {
+    if (config.map_frame.empty() || config.map_frame == config.odom_frame) {
+      return std::unexpected("map_frame '" + config.map_frame +
+                             "' must be a frame other than odom_frame");
+    }
+    if (auto r = add_stream(Stream::kMapPose, config.map_pose_topic, "map_pose_topic",
+                            &geometry_msgs_msg_dds__PoseWithCovarianceStamped__desc,
+                            "geometry_msgs/msg/PoseWithCovarianceStamped", true, config.qos_depth);
+        !r) {
+      return r;
+    }
+    if (config.subscribe_initial_pose) {
+      if (auto r = add_initial_pose_reader(); !r) return r;
+    }
+  }
   if (config.publish_cloud_body) {
     if (auto r = add_stream(Stream::kCloudBody, config.cloud_body_topic, "cloud_body_topic",
                             &sensor_msgs_msg_dds__PointCloud2__desc, "sensor_msgs/msg/PointCloud2",
@@ -228,6 +297,40 @@ DdsPublisher::DdsPublisher(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) 
 DdsPublisher::DdsPublisher(DdsPublisher&&) noexcept = default;
 DdsPublisher& DdsPublisher::operator=(DdsPublisher&&) noexcept = default;
 DdsPublisher::~DdsPublisher() = default;
+
+/// Fixed parts of the reused samples (frame ids, the cloud's fields, the single-transform
+/// messages).
+void DdsPublisher::Impl::init_samples() {
+  Impl& m = *this;
+  m.tf.transforms._buffer = &m.tf_transform;
+  m.tf.transforms._length = 1;
+  m.tf.transforms._maximum = 1;
+  m.tf.transforms._release = false;
+  m.tf_transform.header.frame_id = c_str(m.config.odom_frame);
+  m.tf_transform.child_frame_id = c_str(m.config.base_frame);
+  for (std::uint32_t i = 0; i < kCloudFieldCount; ++i) {
+    m.cloud_fields[i] = {c_str(m.cloud_field_names[i]), i * std::uint32_t{sizeof(float)},
+                         kPointFieldFloat32, 1};
+  }
+  m.cloud.header.frame_id = c_str(m.config.odom_frame);
+  m.cloud.height = 1;
+  m.cloud.fields._buffer = m.cloud_fields.data();
+  m.cloud.fields._length = kCloudFieldCount;
+  m.cloud.fields._maximum = kCloudFieldCount;
+  m.cloud.fields._release = false;
+  m.cloud.is_bigendian = false;
+  m.cloud.point_step = kCloudPointStep;
+  m.cloud.is_dense = true;
+  m.diagnostics.header.frame_id = c_str(m.empty_frame);  // as ROS diagnostic publishers do
+  m.tf_map.transforms._buffer = &m.tf_map_transform;
+  m.tf_map.transforms._length = 1;
+  m.tf_map.transforms._maximum = 1;
+  m.tf_map.transforms._release = false;
+  m.tf_map_transform.header.frame_id = c_str(m.config.map_frame);
+  m.tf_map_transform.child_frame_id = c_str(m.config.odom_frame);
+  m.map_pose.header.frame_id = c_str(m.config.map_frame);
+  m.init_frame_samples();
+}
 
 std::expected<DdsPublisher, std::string> DdsPublisher::create(const PublisherConfig& config) {
   const auto interfaces = list_network_interfaces();
@@ -330,29 +433,7 @@ std::expected<DdsPublisher, std::string> DdsPublisher::create(
   if (!discovery) return std::unexpected(discovery.error());
   impl->discovery_writer = *discovery;
 
-  // Fixed parts of the reused samples.
-  Impl& m = *impl;
-  m.tf.transforms._buffer = &m.tf_transform;
-  m.tf.transforms._length = 1;
-  m.tf.transforms._maximum = 1;
-  m.tf.transforms._release = false;
-  m.tf_transform.header.frame_id = c_str(m.config.odom_frame);
-  m.tf_transform.child_frame_id = c_str(m.config.base_frame);
-  for (std::uint32_t i = 0; i < kCloudFieldCount; ++i) {
-    m.cloud_fields[i] = {c_str(m.cloud_field_names[i]), i * std::uint32_t{sizeof(float)},
-                         kPointFieldFloat32, 1};
-  }
-  m.cloud.header.frame_id = c_str(m.config.odom_frame);
-  m.cloud.height = 1;
-  m.cloud.fields._buffer = m.cloud_fields.data();
-  m.cloud.fields._length = kCloudFieldCount;
-  m.cloud.fields._maximum = kCloudFieldCount;
-  m.cloud.fields._release = false;
-  m.cloud.is_bigendian = false;
-  m.cloud.point_step = kCloudPointStep;
-  m.cloud.is_dense = true;
-  m.diagnostics.header.frame_id = c_str(m.empty_frame);  // as ROS diagnostic publishers do
-  m.init_frame_samples();
+  impl->init_samples();
   return DdsPublisher(std::move(impl));
 }
 
@@ -376,6 +457,35 @@ std::expected<void, std::string> DdsPublisher::publish_tf(const OdometryMessage&
   ts.transform.rotation = {msg.q_odom_base.x(), msg.q_odom_base.y(), msg.q_odom_base.z(),
                            msg.q_odom_base.w()};
   return impl_->write(Stream::kTf, &impl_->tf);
+}
+
+std::expected<void, std::string> DdsPublisher::publish_map_tf(StampNs stamp_ns,
+                                                              const RigidTransform& T_map_odom) {
+  if (!impl_->config.publish_map || impl_->writers[index(Stream::kTf)] == 0) return {};
+  const auto t = to_ros_time(stamp_ns);
+  if (!t) return std::unexpected(t.error());
+  set_time(impl_->tf_map_transform.header.stamp, *t);
+  set_transform(impl_->tf_map_transform.transform, T_map_odom);
+  return impl_->write(Stream::kTf, &impl_->tf_map);
+}
+
+std::expected<void, std::string> DdsPublisher::publish_map_pose(StampNs stamp_ns,
+                                                                const RigidTransform& T_map_base,
+                                                                const Mat6& covariance) {
+  if (impl_->writers[index(Stream::kMapPose)] == 0) return {};
+  const auto t = to_ros_time(stamp_ns);
+  if (!t) return std::unexpected(t.error());
+  auto& m = impl_->map_pose;
+  set_time(m.header.stamp, *t);
+  const Eigen::Quaterniond q = Eigen::Quaterniond(T_map_base.R).normalized();
+  m.pose.pose.position = {T_map_base.t_m.x(), T_map_base.t_m.y(), T_map_base.t_m.z()};
+  m.pose.pose.orientation = {q.x(), q.y(), q.z(), q.w()};
+  set_covariance(m.pose.covariance, covariance);
+  return impl_->write(Stream::kMapPose, &m);
+}
+
+std::shared_ptr<PoseRequestSlot> DdsPublisher::pose_requests() const {
+  return impl_->pose_requests;
 }
 
 std::expected<void, std::string> DdsPublisher::publish_cloud(

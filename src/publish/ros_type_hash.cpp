@@ -49,6 +49,7 @@ constexpr std::string_view kQuaternion = "geometry_msgs/msg/Quaternion";
 constexpr std::string_view kPose = "geometry_msgs/msg/Pose";
 constexpr std::string_view kPoseCov = "geometry_msgs/msg/PoseWithCovariance";
 constexpr std::string_view kPoseStamped = "geometry_msgs/msg/PoseStamped";
+constexpr std::string_view kPoseCovStamped = "geometry_msgs/msg/PoseWithCovarianceStamped";
 constexpr std::string_view kTwist = "geometry_msgs/msg/Twist";
 constexpr std::string_view kTwistCov = "geometry_msgs/msg/TwistWithCovariance";
 constexpr std::string_view kTransform = "geometry_msgs/msg/Transform";
@@ -69,6 +70,8 @@ constexpr Field kPoseCovFields[] = {{"pose", kNested, 0, 0, kPose},
                                     {"covariance", kFloat64 + kArray, 36}};
 constexpr Field kPoseStampedFields[] = {{"header", kNested, 0, 0, kHeader},
                                         {"pose", kNested, 0, 0, kPose}};
+constexpr Field kPoseCovStampedFields[] = {{"header", kNested, 0, 0, kHeader},
+                                           {"pose", kNested, 0, 0, kPoseCov}};
 constexpr Field kPathFields[] = {{"header", kNested, 0, 0, kHeader},
                                  {"poses", kNested + kUnboundedSequence, 0, 0, kPoseStamped}};
 constexpr Field kTwistFields[] = {{"linear", kNested, 0, 0, kVector3},
@@ -123,6 +126,7 @@ constexpr std::array kTypes{
     Type{kPose, kPoseFields},
     Type{kPoseCov, kPoseCovFields},
     Type{kPoseStamped, kPoseStampedFields},
+    Type{kPoseCovStamped, kPoseCovStampedFields},
     Type{"nav_msgs/msg/Path", kPathFields},
     Type{kTwist, kTwistFields},
     Type{kTwistCov, kTwistCovFields},

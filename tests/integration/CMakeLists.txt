@@ -54,8 +54,9 @@ if(TARGET liod AND TARGET liod-echo)
                 LABELS integration daemon TIMEOUT 300)
   target_compile_definitions(test_daemon_frames PRIVATE
                              LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
+                             LIOD_REPLAY_BIN="$<TARGET_FILE:liod-replay>"
                              LIOD_BIN="$<TARGET_FILE:liod>")
-  add_dependencies(test_daemon_frames liod-sim liod)
+  add_dependencies(test_daemon_frames liod-sim liod-replay liod)
   # The live pipeline in-process under a counting allocator: no allocation on the hot path.
   liod_add_test(test_daemon_alloc SOURCES test_daemon_alloc.cpp
                 DEPS liod_app liod_config liod_drivers_io LABELS integration daemon TIMEOUT 300)

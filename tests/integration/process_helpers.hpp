@@ -8,6 +8,7 @@
 #include <fcntl.h>
 #include <netinet/in.h>
 #include <poll.h>
+#include <signal.h>
 #include <spawn.h>
 #include <sys/socket.h>
 #include <sys/un.h>
@@ -135,6 +136,22 @@ inline int wait_child(pid_t pid, std::chrono::seconds limit) {
   }
   return -1;
 }
+
+/// Kills (SIGKILL) and reaps a child at scope exit unless it was reaped: a failed assertion must
+/// not leave a daemon running.
+struct ChildReaper {
+  explicit ChildReaper(pid_t child) : pid(child) {}
+  ChildReaper(const ChildReaper&) = delete;
+  ChildReaper& operator=(const ChildReaper&) = delete;
+  pid_t pid;
+  bool reaped = false;
+  ~ChildReaper() {
+    if (!reaped) {
+      ::kill(pid, SIGKILL);
+      (void)wait_child(pid, std::chrono::seconds(10));
+    }
+  }
+};
 
 /// The systemd side of sd_notify: an AF_UNIX datagram socket read by its own thread.
 class NotifySocket {

@@ -28,6 +28,8 @@
 #include <thread>
 #include <vector>
 
+#include "diagnostic_msgs.h"
+#include "geometry_msgs.h"
 #include "integration/process_helpers.hpp"
 #include "integration/replay_helpers.hpp"
 #include "liod/dataset/trajectory_io.hpp"
@@ -148,6 +150,22 @@ double angle_deg(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
          180.0 / std::numbers::pi;
 }
 
+/// The daemon, logging to dir/liod.log, notifying dir/notify.sock, Cyclone DDS on loopback.
+pid_t spawn_daemon(const std::vector<std::string>& args, const fs::path& dir) {
+  return spawn(
+      args, dir / "liod.log",
+      {"NOTIFY_SOCKET=" + (dir / "notify.sock").string(),
+       "CYCLONEDDS_URI=file://" LIOD_SOURCE_DIR "/tests/unit/publish/cyclonedds_loopback.xml"});
+}
+
+/// Reliable readers of the odometry and /tf with room for a whole run.
+CycloneReader<nav_msgs_msg_dds__Odometry_> odometry_reader(std::uint32_t domain) {
+  return {domain, &nav_msgs_msg_dds__Odometry__desc, "rt/liod/odometry", true, 5000};
+}
+CycloneReader<tf2_msgs_msg_dds__TFMessage_> tf_reader_of(std::uint32_t domain) {
+  return {domain, &tf2_msgs_msg_dds__TFMessage__desc, "rt/tf", true, 5000};
+}
+
 /// The recording replayed to the daemon's ports at its pace.
 void replay_recording(const fs::path& pcap, std::uint16_t lidar_port, std::uint16_t imu_port) {
   using liod::test_support::replay_recorded_port;
@@ -190,10 +208,8 @@ TEST(DaemonFrames, BaseOffTheImuIsPublishedAgainstTheBasesGroundTruth) {
   liod::publish::testing::use_loopback_config();
   const auto dom = static_cast<std::uint32_t>(domain);
   // Volatile readers first, so they match before the data flows.
-  CycloneReader<nav_msgs_msg_dds__Odometry_> odom_reader(dom, &nav_msgs_msg_dds__Odometry__desc,
-                                                         "rt/liod/odometry", true, 5000);
-  CycloneReader<tf2_msgs_msg_dds__TFMessage_> tf_reader(dom, &tf2_msgs_msg_dds__TFMessage__desc,
-                                                        "rt/tf", true, 5000);
+  CycloneReader<nav_msgs_msg_dds__Odometry_> odom_reader = odometry_reader(dom);
+  CycloneReader<tf2_msgs_msg_dds__TFMessage_> tf_reader = tf_reader_of(dom);
   CycloneReader<nav_msgs_msg_dds__Path_> path_reader(dom, &nav_msgs_msg_dds__Path__desc,
                                                      "rt/liod/path", true, 5000);
   CycloneReader<sensor_msgs_msg_dds__PointCloud2_> body_reader(
@@ -205,21 +221,9 @@ TEST(DaemonFrames, BaseOffTheImuIsPublishedAgainstTheBasesGroundTruth) {
 
   NotifySocket notify(dir / "notify.sock");
   ASSERT_TRUE(notify.ok());
-  const pid_t daemon = spawn(
-      args, dir / "liod.log",
-      {"NOTIFY_SOCKET=" + (dir / "notify.sock").string(),
-       "CYCLONEDDS_URI=file://" LIOD_SOURCE_DIR "/tests/unit/publish/cyclonedds_loopback.xml"});
+  const pid_t daemon = spawn_daemon(args, dir);
   ASSERT_GT(daemon, 0);
-  struct Reaper {  // a failed assertion must not leave the daemon running
-    pid_t pid;
-    bool reaped = false;
-    ~Reaper() {
-      if (!reaped) {
-        ::kill(pid, SIGKILL);
-        (void)wait_child(pid, 10s);
-      }
-    }
-  } reaper{daemon};
+  liod::test_support::ChildReaper reaper{daemon};  // a failed assertion: killed
   ASSERT_TRUE(notify.wait_for("STATUS=waiting", 20s)) << slurp(dir / "liod.log");
 
   // /tf_static was written at start-up, before this reader existed: a late joiner.
@@ -415,6 +419,280 @@ TEST(DaemonFrames, BaseOffTheImuIsPublishedAgainstTheBasesGroundTruth) {
       est.size(), r->ate_m.rmse, max_rot_deg, tilt_deg, max_start_aligned_m, ri->ate_m.rmse, v_rms,
       v_max, speed_max, w_rms, w_max, odo.front().pose.p.norm(), paths.size(), compared,
       max_diff_m);
+  fs::remove_all(dir);
+}
+
+/// The values of the named status in a DiagnosticArray (empty when it is not there).
+std::map<std::string, std::string> status_values(const diagnostic_msgs_msg_dds__DiagnosticArray_& m,
+                                                 const std::string& name) {
+  std::map<std::string, std::string> out;
+  for (std::uint32_t i = 0; i < m.status._length; ++i) {
+    const auto& st = m.status._buffer[i];
+    if (name != st.name) continue;
+    out["message"] = st.message;
+    for (std::uint32_t k = 0; k < st.values._length; ++k) {
+      out[st.values._buffer[k].key] = st.values._buffer[k].value;
+    }
+  }
+  return out;
+}
+
+/// A geometry_msgs/PoseWithCovarianceStamped writer on /initialpose, as RViz's 2D Pose Estimate
+/// (reliable, volatile).
+class InitialPoseWriter {
+ public:
+  explicit InitialPoseWriter(std::uint32_t domain) {
+    participant_ = dds_create_participant(domain, nullptr, nullptr);
+    dds_qos_t* qos = dds_create_qos();
+    dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, 100'000'000);
+    const dds_data_representation_id_t rep = DDS_DATA_REPRESENTATION_XCDR1;
+    dds_qset_data_representation(qos, 1, &rep);
+    const dds_entity_t topic =
+        dds_create_topic(participant_, &geometry_msgs_msg_dds__PoseWithCovarianceStamped__desc,
+                         "rt/initialpose", nullptr, nullptr);
+    writer_ = dds_create_writer(participant_, topic, qos, nullptr);
+    dds_delete_qos(qos);
+  }
+  ~InitialPoseWriter() {
+    if (participant_ > 0) dds_delete(participant_);
+  }
+  InitialPoseWriter(const InitialPoseWriter&) = delete;
+  InitialPoseWriter& operator=(const InitialPoseWriter&) = delete;
+  bool ok() const { return writer_ > 0; }
+  /// Waits (a DDS status condition, no polling) for the daemon's reader to match.
+  bool wait_matched(std::chrono::nanoseconds timeout) const {
+    const dds_entity_t ws = dds_create_waitset(participant_);
+    dds_set_status_mask(writer_, DDS_PUBLICATION_MATCHED_STATUS);
+    dds_waitset_attach(ws, writer_, writer_);
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    bool matched = false;
+    while (!matched && std::chrono::steady_clock::now() < deadline) {
+      dds_publication_matched_status_t st{};
+      dds_get_publication_matched_status(writer_, &st);
+      matched = st.current_count > 0;
+      if (!matched) dds_waitset_wait(ws, nullptr, 0, DDS_MSECS(200));
+    }
+    dds_delete(ws);
+    return matched;
+  }
+  bool write(StampNs stamp, const char* frame, const StampedPose& p, double var_xy,
+             double var_yaw) {
+    geometry_msgs_msg_dds__PoseWithCovarianceStamped_ m{};
+    m.header.stamp.sec = static_cast<std::int32_t>(stamp / liod::kNsPerSecond);
+    m.header.stamp.nanosec = static_cast<std::uint32_t>(stamp % liod::kNsPerSecond);
+    m.header.frame_id = const_cast<char*>(frame);
+    m.pose.pose.position = {p.p.x(), p.p.y(), p.p.z()};
+    m.pose.pose.orientation = {p.q.x(), p.q.y(), p.q.z(), p.q.w()};
+    m.pose.covariance[0] = var_xy;
+    m.pose.covariance[7] = var_xy;
+    m.pose.covariance[35] = var_yaw;
+    return dds_write(writer_, &m) == DDS_RETCODE_OK;
+  }
+
+ private:
+  dds_entity_t participant_ = 0;
+  dds_entity_t writer_ = 0;
+};
+
+TEST(DaemonFrames, LocalisesOnAPriorMapAndPublishesTheMapFrame) {
+  // Pass A of a street is mapped by liod-replay (--save-map); the daemon runs pass B (the same
+  // street driven backwards from 4 s into pass A) with mapping.mode localization on that map,
+  // started 6.4 m off and turned 120 degrees. It must find itself, publish map -> odom on /tf,
+  // the base's pose in the map on /liod/map_pose (against the ground truth in the map's frame,
+  // the alignment of pass A applied unchanged), report the localisation on /diagnostics, take a
+  // pose request from /initialpose (one in another frame refused), and save no map.
+  const fs::path dir =
+      fs::temp_directory_path() / ("liod_daemon_loc_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string sim = std::string(LIOD_SIM_BIN) +
+                          " --scene street --duration 10 --rest 2 --seed 3 --wire ouster --quiet";
+  ASSERT_EQ(liod::test_support::sh(sim + " --out " + (dir / "a").string(), dir / "sim.log"), 0)
+      << slurp(dir / "sim.log");
+  ASSERT_EQ(liod::test_support::sh(
+                sim + " --start-offset 4 --reverse --out " + (dir / "b").string(), dir / "sim.log"),
+            0)
+      << slurp(dir / "sim.log");
+  const std::string config = LIOD_SOURCE_DIR "/config/ouster.yaml";
+  ASSERT_EQ(liod::test_support::sh(
+                std::string(LIOD_REPLAY_BIN) + " --config " + config +
+                    " --set lidar.metadata=" + (dir / "a" / "ouster_metadata.json").string() +
+                    " --input " + (dir / "a" / "ouster.pcap").string() + " --trajectory " +
+                    (dir / "a.tum").string() + " --save-map " + (dir / "map.pcd").string(),
+                dir / "replay.log"),
+            0)
+      << slurp(dir / "replay.log");
+  auto gt_a = liod::dataset::read_tum(dir / "a" / "groundtruth.tum");
+  auto est_a = liod::dataset::read_tum(dir / "a.tum");
+  auto gt_b = liod::dataset::read_tum(dir / "b" / "groundtruth.tum");
+  ASSERT_TRUE(gt_a && est_a && gt_b);
+  const auto fit = liod::eval::evaluate(*gt_a, *est_a);
+  ASSERT_TRUE(fit) << fit.error();
+  const liod::eval::Alignment scene_from_map = fit->alignment;
+  // The guess: pass B's true start in the map frame, moved (4, -5) m and turned 120 degrees.
+  const Eigen::Matrix3d R_map_scene = scene_from_map.R_gt_est.transpose();
+  const Eigen::Vector3d start_map =
+      R_map_scene * (gt_b->front().p - scene_from_map.t_gt_est) + Eigen::Vector3d(4.0, -5.0, 0.0);
+  const Eigen::Matrix3d R0 = R_map_scene * gt_b->front().q.toRotationMatrix();
+  const double yaw0_deg = std::atan2(R0(1, 0), R0(0, 0)) * 180.0 / std::numbers::pi + 120.0;
+
+  const std::uint16_t lidar_port = free_udp_port();
+  const std::uint16_t imu_port = free_udp_port();
+  const int domain = 40 + (::getpid() + 71) % 150;
+  std::vector<std::string> args = {LIOD_BIN, "--config", config};
+  for (std::string& a : liod::test_support::sanitizer_overrides()) args.push_back(std::move(a));
+  char position[128];
+  std::snprintf(position, sizeof position, "mapping.initial_position=[%.6f,%.6f,%.6f]",
+                start_map.x(), start_map.y(), start_map.z());
+  for (const std::string& a :
+       {"lidar.metadata=" + (dir / "b" / "ouster_metadata.json").string(),
+        "lidar.port=" + std::to_string(lidar_port), "lidar.imu_port=" + std::to_string(imu_port),
+        "publish.domain_id=" + std::to_string(domain), std::string("publish.stamp_source=sensor"),
+        std::string("mapping.mode=localization"), "mapping.prior_map=" + (dir / "map.pcd").string(),
+        std::string(position),
+        "mapping.initial_yaw=" + std::to_string(yaw0_deg > 180.0 ? yaw0_deg - 360.0 : yaw0_deg),
+        "mapping.save_map=" + (dir / "saved.pcd").string()}) {
+    args.emplace_back("--set");
+    args.push_back(a);
+  }
+  liod::publish::testing::use_loopback_config();
+  const auto dom = static_cast<std::uint32_t>(domain);
+  CycloneReader<nav_msgs_msg_dds__Odometry_> odom_reader = odometry_reader(dom);
+  CycloneReader<tf2_msgs_msg_dds__TFMessage_> tf_reader = tf_reader_of(dom);
+  CycloneReader<geometry_msgs_msg_dds__PoseWithCovarianceStamped_> map_reader(
+      dom, &geometry_msgs_msg_dds__PoseWithCovarianceStamped__desc, "rt/liod/map_pose", true, 5000);
+  CycloneReader<diagnostic_msgs_msg_dds__DiagnosticArray_> diag_reader(
+      dom, &diagnostic_msgs_msg_dds__DiagnosticArray__desc, "rt/diagnostics", true, 1000);
+  InitialPoseWriter initial_pose(dom);
+  ASSERT_TRUE(odom_reader.ok() && tf_reader.ok() && map_reader.ok() && diag_reader.ok() &&
+              initial_pose.ok());
+
+  NotifySocket notify(dir / "notify.sock");
+  ASSERT_TRUE(notify.ok());
+  const pid_t daemon = spawn_daemon(args, dir);
+  ASSERT_GT(daemon, 0);
+  liod::test_support::ChildReaper reaper{daemon};  // a failed assertion: killed
+  ASSERT_TRUE(notify.wait_for("STATUS=waiting", 20s)) << slurp(dir / "liod.log");
+  ASSERT_TRUE(initial_pose.wait_matched(10s)) << "the daemon's /initialpose reader";
+
+  // Pass B at its pace; once the map poses flow, a request in the odom frame (refused) and one
+  // in the map frame 0.8 m off the last map pose (taken: found again around it).
+  std::thread player(replay_recording, dir / "b" / "ouster.pcap", lidar_port, imu_port);
+  std::vector<StampedPose> map_poses;
+  std::vector<std::string> map_frames;
+  auto map_pose_of = [](const geometry_msgs_msg_dds__PoseWithCovarianceStamped_& m) {
+    return std::pair{pose_of(stamp_of(m.header.stamp), m.pose.pose),
+                     std::string(m.header.frame_id)};
+  };
+  for (int k = 0; k < 20; ++k) {
+    auto m = map_reader.take(map_pose_of, 20s);
+    ASSERT_TRUE(m.has_value()) << "no map pose " << k << "\n" << slurp(dir / "liod.log");
+    map_poses.push_back(m->first);
+    map_frames.push_back(m->second);
+  }
+  EXPECT_TRUE(initial_pose.write(map_poses.back().stamp_ns, "odom", map_poses.back(), 1.0, 0.05));
+  // Five scans later (the estimator takes requests between inputs: the first is taken by then,
+  // not replaced by the second), the one in the map frame.
+  for (int k = 0; k < 5; ++k) {
+    auto m = map_reader.take(map_pose_of, 20s);
+    ASSERT_TRUE(m.has_value()) << slurp(dir / "liod.log");
+    map_poses.push_back(m->first);
+    map_frames.push_back(m->second);
+  }
+  StampedPose guess = map_poses.back();
+  guess.p += Eigen::Vector3d(0.8, -0.6, 0.0);
+  EXPECT_TRUE(initial_pose.write(guess.stamp_ns, "map", guess, 4.0, 0.05));
+  player.join();
+  ::kill(daemon, SIGTERM);
+  const int status = wait_child(daemon, 30s);
+  reaper.reaped = status != -1;
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << slurp(dir / "liod.log");
+
+  for (auto& m : drain(map_reader, map_pose_of)) {
+    map_poses.push_back(m.first);
+    map_frames.push_back(m.second);
+  }
+  const auto odo = drain(odom_reader, [](const nav_msgs_msg_dds__Odometry_& m) {
+    return pose_of(stamp_of(m.header.stamp), m.pose.pose);
+  });
+  const auto tfs = drain(tf_reader, transforms_of);
+  const auto diags = drain(diag_reader, [](const diagnostic_msgs_msg_dds__DiagnosticArray_& m) {
+    return status_values(m, "liod: localization");
+  });
+  const std::string log = slurp(dir / "liod.log");
+  ASSERT_GT(map_poses.size(), 50u) << log;
+
+  // The map pose against the truth in the map's frame (pass A's alignment, unchanged).
+  double worst_m = 0.0, sq = 0.0;
+  std::size_t compared = 0;
+  for (std::size_t i = 0; i < map_poses.size(); ++i) {
+    EXPECT_EQ(map_frames[i], "map");
+    StampedPose t;
+    if (!liod::interpolate_at(*gt_b, map_poses[i].stamp_ns, t)) continue;
+    const double e = (scene_from_map.apply(map_poses[i].p) - t.p).norm();
+    worst_m = std::max(worst_m, e);
+    sq += e * e;
+    ++compared;
+  }
+  ASSERT_GT(compared, map_poses.size() - 3);
+  const double rmse_m = std::sqrt(sq / static_cast<double>(compared));
+  EXPECT_LT(rmse_m, 0.05) << "map-frame ATE";
+  EXPECT_LT(worst_m, 0.15);
+
+  // map -> odom on /tf: with odom -> base it gives the map pose of the same stamp, and odom is
+  // continuous (steps no longer than the drive's).
+  std::map<StampNs, StampedPose> odom_at, map_odom_at;
+  for (const StampedPose& o : odo) odom_at[o.stamp_ns] = o;
+  for (const auto& m : tfs) {
+    for (const Tf& t : m) {
+      if (t.parent == "map") {
+        EXPECT_EQ(t.child, "odom");
+        map_odom_at[t.pose.stamp_ns] = t.pose;
+      }
+    }
+  }
+  ASSERT_GE(map_odom_at.size(), map_poses.size() - 1);
+  std::size_t chained = 0;
+  for (const StampedPose& m : map_poses) {
+    const auto a = map_odom_at.find(m.stamp_ns);
+    const auto b = odom_at.find(m.stamp_ns);
+    if (a == map_odom_at.end() || b == odom_at.end()) continue;
+    const RigidTransform T = RigidTransform{a->second.q.toRotationMatrix(), a->second.p} *
+                             RigidTransform{b->second.q.toRotationMatrix(), b->second.p};
+    EXPECT_LT((T.t_m - m.p).norm(), 1e-6);
+    EXPECT_LT(angle_deg(Eigen::Quaterniond(T.R), m.q), 1e-4);
+    ++chained;
+  }
+  EXPECT_GE(chained, map_poses.size() - 1);
+  double max_step_m = 0.0;
+  for (std::size_t i = 1; i < odo.size(); ++i) {
+    max_step_m = std::max(max_step_m, (odo[i].p - odo[i - 1].p).norm());
+  }
+  EXPECT_LT(max_step_m, 2.0) << "odom jumped";
+
+  // /diagnostics: tracking, found at the start and again after the request; the request in the
+  // odom frame refused.
+  ASSERT_FALSE(diags.empty());
+  const std::map<std::string, std::string>* last = nullptr;
+  for (const auto& d : diags) {
+    if (!d.empty()) last = &d;
+  }
+  ASSERT_NE(last, nullptr) << "no liod: localization status";
+  EXPECT_EQ(last->at("mode"), "localization");
+  EXPECT_EQ(last->at("state"), "tracking");
+  EXPECT_EQ(last->at("relocalized"), "2") << last->at("relocalizations") << " attempts";
+  EXPECT_EQ(last->at("pose_requests_received"), "2");
+  EXPECT_EQ(last->at("pose_requests_taken"), "1");
+  EXPECT_EQ(last->at("pose_requests_refused"), "1");
+  EXPECT_GT(std::stod(last->at("match_fraction")), 0.5);
+  // Localization leaves the prior map as it is: nothing saved.
+  EXPECT_FALSE(fs::exists(dir / "saved.pcd"));
+  std::printf(
+      "daemon on a prior map: %zu map poses, map-frame ATE RMSE %.4f m (max %.4f m), %zu map -> "
+      "odom transforms chained with the odometry, max odom step %.3f m; relocalisations %s, "
+      "match fraction %s\n",
+      map_poses.size(), rmse_m, worst_m, chained, max_step_m, last->at("relocalizations").c_str(),
+      last->at("match_fraction").c_str());
   fs::remove_all(dir);
 }
 

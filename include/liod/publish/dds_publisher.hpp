@@ -15,6 +15,10 @@
 ///   tf_static           tf2_msgs/TFMessage           reliable, transient local, keep last 1
 ///   path                nav_msgs/Path                reliable, volatile, keep last 1
 ///   diagnostics         diagnostic_msgs/DiagnosticArray  reliable, volatile, keep last qos_depth
+///   map pose            geometry_msgs/PoseWithCovarianceStamped  reliable, volatile, keep last
+///                       qos_depth (on a prior map; map -> odom goes on tf)
+/// and one reader: initial_pose_topic, geometry_msgs/PoseWithCovarianceStamped, best effort (so it
+/// matches RViz's reliable writer and best-effort ones), keep last 1.
 ///
 /// Allocation: every message struct and the cloud byte buffer live in the publisher and are
 /// reused; strings point at the config's and the caller's std::string storage (no copies). After
@@ -41,11 +45,13 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <expected>
 #include <memory>
+#include <mutex>
 #include <span>
 #include <string>
 #include <utility>
@@ -68,7 +74,58 @@ enum class Stream : std::uint8_t {
   kDiagnostics,
   kTfStatic,
   kPath,
-  kCloudBody
+  kCloudBody,
+  kMapPose
+};
+
+/// A pose guess read from initial_pose_topic (geometry_msgs/PoseWithCovarianceStamped): the
+/// base's pose in header.frame_id with its covariance (RosCovIdx order).
+struct PoseRequest {
+  StampNs stamp_ns = 0;
+  std::string frame_id;
+  Eigen::Vector3d position_m = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();
+  Mat6 covariance = Mat6::Zero();
+};
+
+/// The latest pose request, handed from the DDS listener thread to whoever takes it (the
+/// estimator). Thread-safe; a newer request replaces one not yet taken (counted).
+class PoseRequestSlot {
+ public:
+  void put(PoseRequest r) {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    if (pending_) ++replaced_;
+    request_ = std::move(r);
+    pending_ = true;
+    ++received_;
+    has_.store(true, std::memory_order_release);
+  }
+  /// False when nothing is pending (a relaxed load, then the lock only when there is).
+  bool take(PoseRequest& out) {
+    if (!has_.load(std::memory_order_acquire)) return false;
+    const std::lock_guard<std::mutex> lock(mutex_);
+    if (!pending_) return false;
+    out = std::move(request_);
+    pending_ = false;
+    has_.store(false, std::memory_order_release);
+    return true;
+  }
+  std::uint64_t received() const {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    return received_;
+  }
+  std::uint64_t replaced() const {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    return replaced_;
+  }
+
+ private:
+  mutable std::mutex mutex_;
+  std::atomic<bool> has_{false};
+  PoseRequest request_;
+  bool pending_ = false;
+  std::uint64_t received_ = 0;
+  std::uint64_t replaced_ = 0;
 };
 
 /// One diagnostic_msgs/DiagnosticStatus.
@@ -105,6 +162,20 @@ class DdsPublisher {
   /// tf2_msgs/TFMessage with one transform odom_frame -> base_frame (the pose of msg, i.e. of the
   /// base, not the IMU; no-op when publish_tf is false).
   std::expected<void, std::string> publish_tf(const OdometryMessage& msg);
+  /// On a prior map (publish_map): tf2_msgs/TFMessage with one transform map_frame ->
+  /// odom_frame (T_map_odom: where odom lies in the map; REP-105) on tf_topic, and the base's
+  /// pose in map_frame with its covariance (RosCovIdx order, map axes) as
+  /// geometry_msgs/PoseWithCovarianceStamped on map_pose_topic. No-ops without publish_map (the
+  /// transform also without publish_tf).
+  std::expected<void, std::string> publish_map_tf(StampNs stamp_ns,
+                                                  const RigidTransform& T_map_odom);
+  std::expected<void, std::string> publish_map_pose(StampNs stamp_ns,
+                                                    const RigidTransform& T_map_base,
+                                                    const Mat6& covariance);
+  /// With publish_map and subscribe_initial_pose: the slot the initial_pose_topic reader fills
+  /// (from Cyclone's listener thread); null otherwise. It outlives this object while shared.
+  std::shared_ptr<PoseRequestSlot> pose_requests() const;
+
   /// sensor_msgs/PointCloud2, frame odom_frame, height 1, fields x y z intensity (float32,
   /// little endian, point_step 16). `intensity` is empty (published as 0) or one per point.
   /// No-op when publish_cloud is false.

@@ -54,7 +54,13 @@ struct PublisherConfig {
   std::string tf_static_topic = "/tf_static";      ///< ROS topic, tf2_msgs/TFMessage (latched)
   std::string path_topic = "/liod/path";           ///< ROS topic, nav_msgs/Path
   std::string cloud_body_topic = "/liod/cloud_body";  ///< ROS topic, PointCloud2 in base_frame
-  std::string odom_frame = "odom";                    ///< header.frame_id of odometry, tf parent
+  /// ROS topic, geometry_msgs/PoseWithCovarianceStamped: the base's pose in map_frame
+  std::string map_pose_topic = "/liod/map_pose";
+  /// ROS topic read for pose guesses (geometry_msgs/PoseWithCovarianceStamped, as RViz's
+  /// "2D Pose Estimate" sends it)
+  std::string initial_pose_topic = "/initialpose";
+  std::string map_frame = "map";           ///< the prior map's frame: tf parent of odom_frame
+  std::string odom_frame = "odom";         ///< header.frame_id of odometry, tf parent
   std::string base_frame = "base_link";    ///< child_frame_id of odometry and tf, tf_static parent
   std::string imu_frame = "imu_link";      ///< tf_static child: the IMU (liod's IMU frame)
   std::string lidar_frame = "lidar_link";  ///< tf_static child: the LiDAR
@@ -70,8 +76,13 @@ struct PublisherConfig {
   bool publish_cloud_body = false;     ///< the registered scan in base_frame on cloud_body_topic
   bool publish_cloud = false;          ///< the registered scan on cloud_topic
   bool publish_diagnostics = true;     ///< the health on diagnostics_topic
-  bool cloud_reliable = false;         ///< false: best effort (SensorDataQoS on the ROS side)
-  std::int32_t cloud_qos_depth = 1;    ///< keep-last depth of the cloud stream, >= 1
+  /// On a prior map (the daemon sets it from mapping.mode): map_frame -> odom_frame on tf_topic
+  /// (REP-105) and the base's pose in map_frame on map_pose_topic.
+  bool publish_map = false;
+  /// With publish_map: pose guesses read from initial_pose_topic (DdsPublisher::take_pose_request).
+  bool subscribe_initial_pose = true;
+  bool cloud_reliable = false;       ///< false: best effort (SensorDataQoS on the ROS side)
+  std::int32_t cloud_qos_depth = 1;  ///< keep-last depth of the cloud stream, >= 1
 };
 
 }  // namespace liod::publish

@@ -331,16 +331,7 @@ TEST(DaemonFastDds, EveryPublishedSampleArrivesAtFastDdsReaders) {
       args, dir / "liod.log",
       {"NOTIFY_SOCKET=" + (dir / "notify.sock").string(), "WATCHDOG_USEC=2000000", kCycloneUri});
   ASSERT_GT(daemon, 0);
-  struct Reaper {  // a failed assertion must not leave the daemon running
-    pid_t pid;
-    bool reaped = false;
-    ~Reaper() {
-      if (!reaped) {
-        ::kill(pid, SIGKILL);
-        (void)wait_child(pid, 10s);
-      }
-    }
-  } reaper{daemon};
+  liod::test_support::ChildReaper reaper{daemon};  // a failed assertion: killed
   ASSERT_TRUE(notify.wait_for("STATUS=waiting", 20s)) << slurp(dir / "liod.log");
 
   // Volatile streams: a sample written before its reader matched is not for that reader, so every

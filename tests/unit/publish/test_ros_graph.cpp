@@ -65,6 +65,11 @@ TEST(RosTypeHash, MatchesTheHashesRos2Generates) {
       {"nav_msgs/msg/Path",
        "RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b"},
   };
+  // geometry_msgs/msg/PoseWithCovarianceStamped (the map pose, /initialpose) has no value here
+  // from Iron/Jazzy to compare with (a generated header found from another ROS release differs
+  // for PoseWithCovariance too, whose Iron/Jazzy description nav_msgs/Odometry's hash above
+  // confirms); it is built from the same verified parts: Header and PoseWithCovariance.
+  EXPECT_FALSE(ros_type_hash("geometry_msgs/msg/PoseWithCovarianceStamped").empty());
   for (const auto& [type, hash] : known) EXPECT_EQ(ros_type_hash(type), hash) << type;
   EXPECT_EQ(ros_type_hash("nav_msgs/msg/GridCells"), "");  // not one of liod's: no hash
   // The hashed text, as rosidl writes it (Python json.dumps default separators, no defaults).
