@@ -199,3 +199,7 @@ if(TARGET liod AND TARGET liod-echo)
   target_compile_definitions(test_latency_tool PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>")
   add_dependencies(test_latency_tool liod-sim liod liod-echo liod-udp-replay)
 endif()
+liod_add_test(test_liod_sim_bag SOURCES test_liod_sim_bag.cpp
+              DEPS liod_bag liod_dataset LABELS integration sim bag TIMEOUT 120)
+target_compile_definitions(test_liod_sim_bag PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>")
+add_dependencies(test_liod_sim_bag liod-sim)

@@ -18,6 +18,7 @@
 #include <thread>
 
 #include "liod-sim/faults.hpp"
+#include "liod-sim/ros_bag.hpp"
 #include "liod/dataset/imu_csv.hpp"
 #include "liod/dataset/recording.hpp"
 #include "liod/dataset/trajectory_io.hpp"
@@ -142,6 +143,13 @@ Output
                           address 0x80 on can0, stamped on the LiDAR clock + 0.5 ms);
                           xbus: DIR/imu.xbus (Xsens MTData2 byte stream) and
                           DIR/imu_xbus_times.csv (each message's host receive time)
+  --bag PATH              also write the recording as a ROS 2 bag of sensor_msgs/msg/PointCloud2
+                          on /ouster/points (ouster-ros's point layout, one row per sweep,
+                          frame os_lidar, stamped at the sweep's start, logged at its end) and
+                          sensor_msgs/msg/Imu on /ouster/imu (frame os_imu, no orientation,
+                          logged at the sample time): PATH.mcap -> one MCAP file; otherwise a
+                          rosbag2 sqlite3 directory PATH (must not exist); see tools/FORMATS.md
+  --bag-compression C     MCAP chunk compression: none | zstd | lz4          [zstd]
   --threads N             sweeps simulated in parallel                      [cores]
   --perturbed             also write perturbed.tum: the ground truth at 10 Hz with a known
                           drift and noise (a stand-in estimate to exercise liod-eval)
@@ -769,19 +777,26 @@ void write_sim_json(const std::filesystem::path& out_dir, const json& j) {
 }
 
 int run(int argc, char** argv) {
-  std::set<std::string> options = {"out",          "scene",        "motion",
-                                   "duration",     "trajectory",   "trajectory-format",
-                                   "kitti-times",  "max-duration", "rest",
-                                   "clearance",    "seed",         "start-time",
-                                   "lidar",        "lidar-mode",   "range-noise",
-                                   "dropout",      "min-range",    "max-range",
-                                   "extrinsic",    "imu-rate",     "gyro-noise",
-                                   "accel-noise",  "gyro-bias-rw", "accel-bias-rw",
-                                   "gyro-bias",    "accel-bias",   "gyro-range",
-                                   "accel-range",  "clock-offset", "threads",
-                                   "wire",         "imu-log",      "speed",
-                                   "agents",       "foliage",      "rough-ground",
-                                   "start-offset", "pass-ramp"};
+  std::set<std::string> options = {"out",          "scene",
+                                   "motion",       "duration",
+                                   "trajectory",   "trajectory-format",
+                                   "kitti-times",  "max-duration",
+                                   "rest",         "clearance",
+                                   "seed",         "start-time",
+                                   "lidar",        "lidar-mode",
+                                   "range-noise",  "dropout",
+                                   "min-range",    "max-range",
+                                   "extrinsic",    "imu-rate",
+                                   "gyro-noise",   "accel-noise",
+                                   "gyro-bias-rw", "accel-bias-rw",
+                                   "gyro-bias",    "accel-bias",
+                                   "gyro-range",   "accel-range",
+                                   "clock-offset", "threads",
+                                   "wire",         "imu-log",
+                                   "speed",        "agents",
+                                   "foliage",      "rough-ground",
+                                   "start-offset", "pass-ramp",
+                                   "bag",          "bag-compression"};
   for (const std::string& o : liod::tools::fault_option_names()) options.insert(o);
   const Cli cli(argc, argv, std::move(options),
                 {"help", "perturbed", "quiet", "facade-relief", "reverse"});
@@ -792,6 +807,20 @@ int run(int argc, char** argv) {
   const auto wall0 = std::chrono::steady_clock::now();
   const std::filesystem::path out_dir = cli.required("out");
   const bool quiet = cli.flag("quiet");
+  std::optional<liod::tools::RosBagOptions> bag;
+  if (cli.has("bag")) {
+    bag.emplace();
+    bag->path = cli.str("bag", "");
+    const std::string c = cli.str("bag-compression", "zstd");
+    if (!liod::bag::parse_mcap_compression(c, bag->compression)) {
+      throw CliError("--bag-compression '" + c + "': allowed none, zstd, lz4");
+    }
+    if (cli.has("bag-compression") && bag->path.extension() != ".mcap") {
+      throw CliError("--bag-compression: only for an MCAP bag (--bag FILE.mcap)");
+    }
+  } else if (cli.has("bag-compression")) {
+    throw CliError("--bag-compression needs --bag FILE.mcap");
+  }
 
   liod::sim::SimulationConfig cfg;
   parse_scene_and_motion(cli, cfg);
@@ -843,8 +872,18 @@ int run(int argc, char** argv) {
   if (wire) {
     if (auto r = wire->finish(); !r) throw ToolFailure(1, r.error());
   }
+  std::optional<liod::tools::RosBagSummary> bag_summary;
   const ImuLogSummaries logs = write_ground_truth_and_imu(cli, out_dir, sim, cfg, imu_logs, faults);
   faults.write_files(out_dir, wire_format == liod::simwire::WireFormat::kOuster);
+  if (bag) {
+    // Discrete white noise: variance = density^2 * rate.
+    bag->gyro_variance = cfg.imu.gyro_noise_density * cfg.imu.gyro_noise_density * cfg.imu.rate_hz;
+    bag->accel_variance =
+        cfg.imu.accel_noise_density * cfg.imu.accel_noise_density * cfg.imu.rate_hz;
+    auto r = liod::tools::write_ros_bag(out_dir, *bag);
+    if (!r) throw ToolFailure(1, r.error());
+    bag_summary = *r;
+  }
 
   const liod::sim::LidarModel& lm = lidar.config().model;
   const double wall_s =
@@ -859,6 +898,13 @@ int run(int argc, char** argv) {
     j["motion"]["speed_mps"] = cfg.motion.speed_mps;
   }
   if (wire) wire->describe(j);
+  if (bag_summary) {
+    j["files"]["ros_bag"] = bag->path.string();
+    j["ros_bag"] = {{"storage", bag_summary->storage},
+                    {"clouds", bag_summary->clouds},
+                    {"imu", bag_summary->imu},
+                    {"topics", {"/ouster/points", "/ouster/imu"}}};
+  }
   imu_logs_json(logs, j);
   faults.describe(j);
   write_sim_json(out_dir, j);
