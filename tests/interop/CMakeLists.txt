@@ -1,2 +1,3 @@
 add_subdirectory(can)
 add_subdirectory(dds)
+add_subdirectory(mcap)
