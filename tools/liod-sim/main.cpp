@@ -776,6 +776,46 @@ void write_sim_json(const std::filesystem::path& out_dir, const json& j) {
   if (!f) throw ToolFailure(1, (out_dir / "sim.json").string() + ": write failed");
 }
 
+/// --bag and --bag-compression; nothing without --bag.
+std::optional<liod::tools::RosBagOptions> parse_bag(const Cli& cli) {
+  if (!cli.has("bag")) {
+    if (cli.has("bag-compression")) throw CliError("--bag-compression needs --bag FILE.mcap");
+    return std::nullopt;
+  }
+  liod::tools::RosBagOptions bag;
+  bag.path = cli.str("bag", "");
+  const std::string c = cli.str("bag-compression", "zstd");
+  if (!liod::bag::parse_mcap_compression(c, bag.compression)) {
+    throw CliError("--bag-compression '" + c + "': allowed none, zstd, lz4");
+  }
+  if (cli.has("bag-compression") && bag.path.extension() != ".mcap") {
+    throw CliError("--bag-compression: only for an MCAP bag (--bag FILE.mcap)");
+  }
+  return bag;
+}
+
+/// The recording in `out_dir` written again as the ROS 2 bag `bag`.
+liod::tools::RosBagSummary write_bag(const std::filesystem::path& out_dir,
+                                     const liod::sim::ImuModel& imu,
+                                     liod::tools::RosBagOptions& bag) {
+  // Discrete white noise: variance = density^2 * rate.
+  bag.gyro_variance = imu.gyro_noise_density * imu.gyro_noise_density * imu.rate_hz;
+  bag.accel_variance = imu.accel_noise_density * imu.accel_noise_density * imu.rate_hz;
+  auto r = liod::tools::write_ros_bag(out_dir, bag);
+  if (!r) throw ToolFailure(1, r.error());
+  return *r;
+}
+
+/// sim.json's "ros_bag" section and file.
+void bag_json(const liod::tools::RosBagOptions& bag, const liod::tools::RosBagSummary& summary,
+              json& j) {
+  j["files"]["ros_bag"] = bag.path.string();
+  j["ros_bag"] = {{"storage", summary.storage},
+                  {"clouds", summary.clouds},
+                  {"imu", summary.imu},
+                  {"topics", {"/ouster/points", "/ouster/imu"}}};
+}
+
 int run(int argc, char** argv) {
   std::set<std::string> options = {"out",          "scene",
                                    "motion",       "duration",
@@ -807,20 +847,7 @@ int run(int argc, char** argv) {
   const auto wall0 = std::chrono::steady_clock::now();
   const std::filesystem::path out_dir = cli.required("out");
   const bool quiet = cli.flag("quiet");
-  std::optional<liod::tools::RosBagOptions> bag;
-  if (cli.has("bag")) {
-    bag.emplace();
-    bag->path = cli.str("bag", "");
-    const std::string c = cli.str("bag-compression", "zstd");
-    if (!liod::bag::parse_mcap_compression(c, bag->compression)) {
-      throw CliError("--bag-compression '" + c + "': allowed none, zstd, lz4");
-    }
-    if (cli.has("bag-compression") && bag->path.extension() != ".mcap") {
-      throw CliError("--bag-compression: only for an MCAP bag (--bag FILE.mcap)");
-    }
-  } else if (cli.has("bag-compression")) {
-    throw CliError("--bag-compression needs --bag FILE.mcap");
-  }
+  std::optional<liod::tools::RosBagOptions> bag = parse_bag(cli);
 
   liod::sim::SimulationConfig cfg;
   parse_scene_and_motion(cli, cfg);
@@ -875,15 +902,7 @@ int run(int argc, char** argv) {
   std::optional<liod::tools::RosBagSummary> bag_summary;
   const ImuLogSummaries logs = write_ground_truth_and_imu(cli, out_dir, sim, cfg, imu_logs, faults);
   faults.write_files(out_dir, wire_format == liod::simwire::WireFormat::kOuster);
-  if (bag) {
-    // Discrete white noise: variance = density^2 * rate.
-    bag->gyro_variance = cfg.imu.gyro_noise_density * cfg.imu.gyro_noise_density * cfg.imu.rate_hz;
-    bag->accel_variance =
-        cfg.imu.accel_noise_density * cfg.imu.accel_noise_density * cfg.imu.rate_hz;
-    auto r = liod::tools::write_ros_bag(out_dir, *bag);
-    if (!r) throw ToolFailure(1, r.error());
-    bag_summary = *r;
-  }
+  if (bag) bag_summary = write_bag(out_dir, cfg.imu, *bag);
 
   const liod::sim::LidarModel& lm = lidar.config().model;
   const double wall_s =
@@ -898,13 +917,7 @@ int run(int argc, char** argv) {
     j["motion"]["speed_mps"] = cfg.motion.speed_mps;
   }
   if (wire) wire->describe(j);
-  if (bag_summary) {
-    j["files"]["ros_bag"] = bag->path.string();
-    j["ros_bag"] = {{"storage", bag_summary->storage},
-                    {"clouds", bag_summary->clouds},
-                    {"imu", bag_summary->imu},
-                    {"topics", {"/ouster/points", "/ouster/imu"}}};
-  }
+  if (bag_summary) bag_json(*bag, *bag_summary, j);
   imu_logs_json(logs, j);
   faults.describe(j);
   write_sim_json(out_dir, j);
