@@ -70,6 +70,14 @@ liod_fuzz_library(liod_fuzz_can
           drivers/can/candump.cpp)
 liod_fuzz_library(liod_fuzz_io SOURCES drivers/io/udp_datagram.cpp drivers/io/pcap_reader.cpp
                   DEPS PkgConfig::LIBPCAP)
+pkg_check_modules(LIBZSTD REQUIRED IMPORTED_TARGET libzstd)
+pkg_check_modules(LIBLZ4 REQUIRED IMPORTED_TARGET liblz4)
+pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
+# The MCAP reader (fuzzed) and the writers (the seed builder's MCAP files).
+liod_fuzz_library(liod_fuzz_bag
+  SOURCES src/bag/mcap_bag.cpp src/bag/mcap_format.cpp src/bag/bag_writer.cpp
+  DEPS PkgConfig::LIBZSTD PkgConfig::LIBLZ4 PkgConfig::SQLITE3 ${LIOD_YAML_CPP_TARGET})
+target_include_directories(liod_fuzz_bag PUBLIC ${LIOD_ROOT}/src/bag)
 liod_fuzz_library(liod_fuzz_config
   SOURCES src/config/registry.cpp src/config/odometry_keys.cpp src/config/app_keys.cpp
           src/config/loader.cpp src/config/printer.cpp src/config/fastlio.cpp
@@ -102,9 +110,10 @@ liod_fuzz_target(fuzz_xsens DEPS liod_fuzz_xsens)
 liod_fuzz_target(fuzz_can DEPS liod_fuzz_can)
 liod_fuzz_target(fuzz_pcap DEPS liod_fuzz_io)
 liod_fuzz_target(fuzz_config DEPS liod_fuzz_config)
+liod_fuzz_target(fuzz_mcap DEPS liod_fuzz_bag)
 
 # Seed-corpus builder (not a fuzz target): real pcap datagrams -> length-prefixed record files,
-# pcap heads, simulated Livox packets.
+# pcap heads, simulated Livox packets, small MCAP files.
 add_executable(fuzz_seeds fuzz_seeds.cpp)
 target_compile_options(fuzz_seeds PRIVATE ${LIOD_FUZZ_WARNINGS})
-target_link_libraries(fuzz_seeds PRIVATE liod_fuzz_io liod_fuzz_livox)
+target_link_libraries(fuzz_seeds PRIVATE liod_fuzz_io liod_fuzz_livox liod_fuzz_bag)

@@ -10,6 +10,9 @@
 ///       a classic pcap file cut after its first RECORDS records
 ///   fuzz_seeds livox OUT_DIR
 ///       simulated Mid-360 point (cartesian high / low) and IMU packets from liod's encoder
+///   fuzz_seeds mcap OUT_DIR
+///       small MCAP files from liod's writer: two topics, 1 KiB chunks, no / zstd / lz4
+///       compression, times out of order (chunks overlapping), and one with no messages
 /// Exit status 0 on success, 1 with a message on stderr.
 
 #include <cmath>
@@ -20,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include "liod/bag/bag_writer.hpp"
 #include "liod/drivers/io/pcap_reader.hpp"
 #include "liod/drivers/livox/livox.hpp"
 
@@ -169,6 +173,39 @@ int livox_seeds(int argc, char** argv) {
   return 0;
 }
 
+int mcap_seeds(int argc, char** argv) {
+  if (argc != 3) return fail("usage: fuzz_seeds mcap OUT_DIR");
+  const std::string dir = argv[2];
+  const struct {
+    liod::bag::McapCompression compression;
+    const char* name;
+    int messages;
+  } kinds[] = {{liod::bag::McapCompression::kNone, "none", 24},
+               {liod::bag::McapCompression::kZstd, "zstd", 24},
+               {liod::bag::McapCompression::kLz4, "lz4", 24},
+               {liod::bag::McapCompression::kNone, "empty", 0}};
+  for (const auto& k : kinds) {
+    liod::bag::BagWriterOptions o;
+    o.compression = k.compression;
+    o.chunk_size = 1024;
+    const std::string path = dir + "/mcap_" + k.name + ".mcap";
+    auto w = liod::bag::BagWriter::create(path, o);
+    if (!w) return fail(w.error());
+    if (!(*w)->add_topic("/a", "pkg/msg/A", liod::bag::Encoding::kCdr, "uint8[] data\n") ||
+        !(*w)->add_topic("/b", "pkg/B", liod::bag::Encoding::kRos1, "uint8[] data\n")) {
+      return fail("mcap: add_topic failed");
+    }
+    for (int i = 0; i < k.messages; ++i) {
+      const std::vector<std::uint8_t> data(static_cast<std::size_t>(20 + 7 * i),
+                                           static_cast<std::uint8_t>(i));
+      const std::int64_t t = 1000 + 10 * i + (i % 3 == 0 ? 25 : 0);
+      if (!(*w)->write(static_cast<std::size_t>(i % 2), t, data)) return fail("mcap: write");
+    }
+    if (auto r = (*w)->close(); !r) return fail(r.error());
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -177,5 +214,6 @@ int main(int argc, char** argv) {
   if (command == "raw") return from_pcap(false, argc, argv);
   if (command == "pcap-head") return pcap_head(argc, argv);
   if (command == "livox") return livox_seeds(argc, argv);
-  return fail("usage: fuzz_seeds records|raw|pcap-head|livox ... (see fuzz_seeds.cpp)");
+  if (command == "mcap") return mcap_seeds(argc, argv);
+  return fail("usage: fuzz_seeds records|raw|pcap-head|livox|mcap ... (see fuzz_seeds.cpp)");
 }
