@@ -3,7 +3,9 @@
 #include <cstdint>
 #include <cstdio>
 
+#include "liod-replay/bag_input.hpp"
 #include "liod-replay/external_imu.hpp"
+#include "liod/bag/bag.hpp"
 #include "liod/core/arrival_order.hpp"
 #include "liod/core/imu_arrival_guard.hpp"
 #include "liod/dataset/imu_csv.hpp"
@@ -233,8 +235,9 @@ bool is_pcap(const std::filesystem::path& p) {
 
 std::expected<std::unique_ptr<InputSource>, std::string> open_own_input(
     const std::filesystem::path& path, config::LiodConfig& cfg, std::string& note,
-    bool external_imu) {
+    bool external_imu, const BagInputOptions& bag_options) {
   std::error_code ec;
+  if (bag::is_bag(path)) return open_bag_input(path, cfg, note, bag_options, external_imu);
   if (std::filesystem::is_regular_file(path, ec) && is_pcap(path)) {
     auto stream = drivers::sensor::make_lidar_stream(setup::sensor_spec_from(cfg.lidar));
     if (!stream) return std::unexpected("lidar.model / lidar.metadata: " + stream.error());
@@ -266,8 +269,9 @@ std::expected<std::unique_ptr<InputSource>, std::string> open_own_input(
     return std::make_unique<PcapSource>(std::move(*reader), std::move(*stream), std::move(*guard));
   }
   if (!std::filesystem::is_directory(path, ec)) {
-    return std::unexpected(path.string() +
-                           ": neither a liod-sim recording directory nor a .pcap / .pcapng file");
+    return std::unexpected(
+        path.string() +
+        ": neither a liod-sim recording directory, a .pcap / .pcapng file nor a ROS bag");
   }
   auto index = dataset::read_scan_index(path);
   if (!index) return std::unexpected(index.error());
@@ -285,8 +289,8 @@ std::expected<std::unique_ptr<InputSource>, std::string> open_own_input(
 
 std::expected<std::unique_ptr<InputSource>, std::string> open_input(
     const std::filesystem::path& path, config::LiodConfig& cfg, std::string& note,
-    const std::filesystem::path& imu_input) {
-  auto inner = open_own_input(path, cfg, note, !imu_input.empty());
+    const std::filesystem::path& imu_input, const BagInputOptions& bag_options) {
+  auto inner = open_own_input(path, cfg, note, !imu_input.empty(), bag_options);
   if (!inner || imu_input.empty()) return inner;
   auto imu = read_external_imu(imu_input, cfg);
   if (!imu) return std::unexpected(imu.error());

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "liod/bag/ros_messages.hpp"
 #include "liod/config/config.hpp"
 #include "liod/types/imu_sample.hpp"
 #include "liod/types/scan.hpp"
@@ -39,13 +40,21 @@ class InputSource {
   [[nodiscard]] virtual nlohmann::json stats() const = 0;
 };
 
-/// Opens a recording directory or a .pcap / .pcapng file. For pcap input the sensor comes from
-/// the config's lidar section, and an Ouster's extrinsic may be taken from its metadata (cfg is
-/// updated; `note` receives a line for the log). With `imu_input` (an external IMU log, see
-/// external_imu.hpp) its samples replace the input's own IMU (imu.csv, or the LiDAR's built-in
-/// IMU packets), merged in arrival order before each sweep.
+/// A ROS bag's topics and cloud time convention (--lidar-topic, --imu-topic, --cloud-time-field,
+/// --cloud-time-unit); empty: chosen from the bag (bag_input.hpp).
+struct BagInputOptions {
+  std::string lidar_topic;
+  std::string imu_topic;
+  bag::CloudOptions cloud;
+};
+
+/// Opens a recording directory, a .pcap / .pcapng file or a ROS bag (bag_input.hpp). For pcap input
+/// the sensor comes from the config's lidar section, and an Ouster's extrinsic may be taken from
+/// its metadata (cfg is updated; `note` receives a line for the log). With `imu_input` (an external
+/// IMU log, see external_imu.hpp) its samples replace the input's own IMU (imu.csv, or the LiDAR's
+/// built-in IMU packets), merged in arrival order before each sweep.
 std::expected<std::unique_ptr<InputSource>, std::string> open_input(
     const std::filesystem::path& path, config::LiodConfig& cfg, std::string& note,
-    const std::filesystem::path& imu_input = {});
+    const std::filesystem::path& imu_input = {}, const BagInputOptions& bag_options = {});
 
 }  // namespace liod::tools

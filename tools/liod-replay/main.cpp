@@ -38,6 +38,7 @@ Usage: liod-replay --config FILE [--set-file FILE ...] [--set key.path=value ...
                    --trajectory OUT.tum
                    [--trajectory-frame imu|base] [--imu-input FILE] [--stats OUT.json]
                    [--save-map OUT.pcd] [--calibration OUT.csv] [--health OUT.csv] [--quiet]
+                   [--lidar-topic T] [--imu-topic T] [--cloud-time-field F] [--cloud-time-unit U]
 
   --config FILE      the YAML configuration (e.g. config/liod.yaml)
   --set K=V          override a key after the file (repeatable), e.g.
@@ -48,7 +49,18 @@ Usage: liod-replay --config FILE [--set-file FILE ...] [--set key.path=value ...
   --input PATH       a liod-sim recording directory (scans.csv, scans/*.pcd, imu.csv), or a
                      .pcap / .pcapng recording of the sensor's UDP packets, decoded with the
                      sensor of the config's lidar section (lidar.model, lidar.metadata or
-                     lidar.calibration, lidar.port / imu_port); stamps are the sensor's clock
+                     lidar.calibration, lidar.port / imu_port); stamps are the sensor's clock;
+                     or a ROS 1 bag FILE.bag: a LiDAR topic (sensor_msgs/PointCloud2, Livox
+                     CustomMsg, or packets: ouster_ros/PacketMsg, velodyne_msgs/VelodyneScan,
+                     pandar_msgs/PandarScan, nebula_msgs/NebulaPackets, decoded with the lidar
+                     section) and an IMU topic (sensor_msgs/Imu or an Ouster's imu_packets), the
+                     bag's log times as the receive times (tools/FORMATS.md)
+  --lidar-topic T    the bag's LiDAR topic (default: the bag's only LiDAR topic; with several,
+                     the error lists them with types and counts)
+  --imu-topic T      the bag's IMU topic (default: the bag's only IMU topic)
+  --cloud-time-field F  a PointCloud2's per-point time field (default: detected, t, time,
+                     time_stamp, timestamp, offset_time; tools/FORMATS.md)
+  --cloud-time-unit U   its unit: s, ms, us, ns or auto (default auto: floats s, integers ns)
   --imu-input FILE   an external IMU's log used instead of the input's IMU (imu.csv or the
                      LiDAR's built-in IMU), read as imu.source says: can = a candump -l log
                      (imu.can_protocol j1939 | xsens, imu.can_source_address), xsens_serial /
@@ -294,7 +306,8 @@ int report(const Cli& cli, const json& stats, const liod::tools::ReplayStats& se
 int run(int argc, char** argv) {
   const Cli cli(argc, argv,
                 {"config", "set", "set-file", "input", "trajectory", "trajectory-frame", "stats",
-                 "imu-input", "map", "save-map", "calibration", "health"},
+                 "imu-input", "map", "save-map", "calibration", "health", "lidar-topic",
+                 "imu-topic", "cloud-time-field", "cloud-time-unit"},
                 {"help", "quiet"});
   if (cli.flag("help")) {
     std::fputs(kHelp, stdout);
@@ -323,7 +336,17 @@ int run(int argc, char** argv) {
   auto* cfg = &loaded->config;
   std::string input_note;
   const std::filesystem::path imu_input = cli.str("imu-input", "");
-  auto source_or = liod::tools::open_input(input, *cfg, input_note, imu_input);
+  liod::tools::BagInputOptions bag_options;
+  bag_options.lidar_topic = cli.str("lidar-topic", "");
+  bag_options.imu_topic = cli.str("imu-topic", "");
+  bag_options.cloud.time_field = cli.str("cloud-time-field", "");
+  if (auto u = liod::bag::parse_time_unit(cli.str("cloud-time-unit", "auto")); u) {
+    bag_options.cloud.time_unit = *u;
+  } else {
+    std::fprintf(stderr, "liod-replay: --cloud-time-unit: %s\n", u.error().c_str());
+    return 2;
+  }
+  auto source_or = liod::tools::open_input(input, *cfg, input_note, imu_input, bag_options);
   if (!source_or) {
     std::fprintf(stderr, "liod-replay: %s\n", source_or.error().c_str());
     return 1;
