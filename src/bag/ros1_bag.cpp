@@ -125,7 +125,9 @@ struct MemRecord {
 
 std::expected<MemRecord, std::string> parse_mem_record(std::span<const std::uint8_t> block,
                                                        std::size_t pos) {
-  if (block.size() - pos < 4) return std::unexpected("record header length cut off");
+  if (pos > block.size() || block.size() - pos < 4) {
+    return std::unexpected("record header length cut off");
+  }
   const std::uint32_t hl = le32(block.data() + pos);
   pos += 4;
   if (hl > block.size() - pos || block.size() - pos - hl < 4) {
