@@ -427,36 +427,61 @@ std::expected<std::vector<PacketPayload>, std::string> decode_packets(
     MessageKind kind, Encoding encoding, std::span<const std::uint8_t> data) {
   auto r = MessageReader::open(encoding, data);
   if (!r) return std::unexpected(r.error());
-  std::vector<PacketPayload> out;
   if (kind == MessageKind::kOusterPacket) {  // uint8[] buf
     PacketPayload p;
     if (!r->byte_array(p.bytes)) return std::unexpected(truncated("Ouster PacketMsg"));
-    out.push_back(p);
-    return out;
+    return std::vector<PacketPayload>{p};
   }
-  RosHeader h;
-  std::uint32_t n = 0;
-  r->header(h);
-  r->length(n, 8);
-  if (!r->ok()) return std::unexpected(truncated("packet scan"));
-  out.reserve(n);
-  for (std::uint32_t i = 0; i < n; ++i) {
-    PacketPayload p;
-    r->stamp(p.stamp_ns);
-    if (kind == MessageKind::kVelodyneScan) {
-      r->bytes(p.bytes, 1206);  // uint8[1206] data: fixed size, no length
-    } else {
-      r->byte_array(p.bytes);
+  // Header, then a sequence of (stamp, payload[, uint32 size]); the payload's layout by kind.
+  // pandar_msgs/PandarPacket: nebula's (ROS 2) is uint8[1500] data + uint32 size (measured on its
+  // bags: 1512 bytes a packet in CDR); others write uint8[] data + uint32 size: both are tried.
+  const auto parse =
+      [&](bool fixed_pandar) -> std::expected<std::vector<PacketPayload>, std::string> {
+    auto rr = MessageReader::open(encoding, data);
+    if (!rr) return std::unexpected(rr.error());
+    RosHeader h;
+    std::uint32_t n = 0;
+    rr->header(h);
+    rr->length(n, 8);
+    if (!rr->ok()) return std::unexpected(truncated("packet scan"));
+    std::vector<PacketPayload> v;
+    v.reserve(n);
+    for (std::uint32_t i = 0; i < n; ++i) {
+      PacketPayload p;
+      rr->stamp(p.stamp_ns);
+      if (kind == MessageKind::kVelodyneScan) {
+        rr->bytes(p.bytes, 1206);  // uint8[1206] data: fixed size, no length
+      } else if (kind == MessageKind::kPandarScan && fixed_pandar) {
+        rr->bytes(p.bytes, 1500);
+      } else {
+        rr->byte_array(p.bytes);
+      }
       if (kind == MessageKind::kPandarScan) {  // uint32 size: the bytes of data in use
         std::uint32_t size = 0;
-        r->u32(size);
-        if (r->ok() && size <= p.bytes.size()) p.bytes = p.bytes.first(size);
+        rr->u32(size);
+        if (rr->ok() && size > p.bytes.size()) {
+          return std::unexpected("PandarPacket size " + std::to_string(size) + " beyond its " +
+                                 std::to_string(p.bytes.size()) + " data bytes");
+        }
+        if (rr->ok()) p.bytes = p.bytes.first(size);
       }
+      if (!rr->ok()) return std::unexpected(truncated("packet scan"));
+      v.push_back(p);
     }
-    if (!r->ok()) return std::unexpected(truncated("packet scan"));
-    out.push_back(p);
+    if (rr->remaining() > 7)
+      return std::unexpected("packet scan with " + std::to_string(rr->remaining()) +
+                             " bytes after its packets");
+    return v;
+  };
+  if (kind == MessageKind::kPandarScan) {
+    auto fixed = parse(true);
+    if (fixed) return fixed;
+    auto variable = parse(false);
+    if (variable) return variable;
+    return std::unexpected(fixed.error() + " (as uint8[1500] data); " + variable.error() +
+                           " (as uint8[] data)");
   }
-  return out;
+  return parse(false);
 }
 
 std::expected<std::string, std::string> decode_string(Encoding encoding,
