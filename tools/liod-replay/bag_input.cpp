@@ -7,9 +7,8 @@
 #include <deque>
 #include <fstream>
 
+#include "liod-replay/arrival_queue.hpp"
 #include "liod/bag/bag.hpp"
-#include "liod/core/arrival_order.hpp"
-#include "liod/core/imu_arrival_guard.hpp"
 #include "liod/drivers/sensor/lidar_stream.hpp"
 #include "liod/setup/sensor_setup.hpp"
 
@@ -108,7 +107,7 @@ class BagSource final : public InputSource, private drivers::sensor::Sink {
     nlohmann::json imu_units;
     std::filesystem::path temp_metadata;  // removed with the source
   };
-  BagSource(Setup s, ImuArrivalGuard guard) : s_(std::move(s)), guard_(std::move(guard)) {
+  BagSource(Setup s, ImuArrivalGuard guard) : s_(std::move(s)), queue_(std::move(guard)) {
     lidar_kind_ = bag::message_kind(s_.reader->topics()[s_.lidar_topic].type);
     if (s_.imu_topic) imu_kind_ = bag::message_kind(s_.reader->topics()[*s_.imu_topic].type);
     std::vector<std::size_t> sel{s_.lidar_topic};
@@ -125,28 +124,11 @@ class BagSource final : public InputSource, private drivers::sensor::Sink {
   BagSource& operator=(const BagSource&) = delete;
 
   bool next(InputEvent& out) override {
-    while (true) {
-      ArrivalHeads h;
-      if (!imu_.empty()) h.imu = imu_.front().received_ns;
-      if (!scans_queue_.empty()) h.scan = scans_queue_.front().received_ns;
-      h.scan_watermark = ended_ ? INT64_MAX : now_;
-      h.imu_watermark = ended_ ? INT64_MAX : guard_.delivered_up_to(now_);
-      const NextInput n = next_in_arrival_order(h);
-      if (n == NextInput::kImu) {
-        out.kind = InputEvent::Kind::kImu;
-        out.imu = imu_.front().sample;
-        out.received_ns = imu_.front().received_ns;
-        imu_.pop_front();
-        return true;
-      }
-      if (n == NextInput::kScan) {
-        out = std::move(scans_queue_.front());
-        scans_queue_.pop_front();
-        return true;
-      }
+    while (!queue_.pop(out, now_, ended_)) {
       if (ended_) return false;
       read_one();
     }
+    return true;
   }
   [[nodiscard]] std::size_t scans() const override { return scans_; }
   [[nodiscard]] nlohmann::json stats() const override {
@@ -177,8 +159,7 @@ class BagSource final : public InputSource, private drivers::sensor::Sink {
       j["decoder"] = d;
     }
     if (!s_.imu_units.is_null()) j["imu_units"] = s_.imu_units;
-    const ImuArrivalCounters& g = guard_.counters();
-    j["imu_guard"] = {{"placed", g.placed}, {"unplaced", g.unplaced}, {"rejected", g.rejected}};
+    j["imu_guard"] = queue_.guard_json();
     if (!file_error_.empty()) j["file_error"] = file_error_;
     return j;
   }
@@ -215,11 +196,7 @@ class BagSource final : public InputSource, private drivers::sensor::Sink {
         if (!c) return undecodable(c.error());
         nan_dropped_ += c->nan_dropped;
         if (rule_.field.empty()) rule_ = c->rule;
-        InputEvent e;
-        e.kind = InputEvent::Kind::kScan;
-        e.scan = std::move(c->scan);
-        e.received_ns = now_;
-        scans_queue_.push_back(std::move(e));
+        queue_.push_scan(std::move(c->scan), now_);
         ++scans_;
         return;
       }
@@ -246,25 +223,17 @@ class BagSource final : public InputSource, private drivers::sensor::Sink {
     }
   }
   void on_scan(const LidarScan& scan, const drivers::sensor::SweepInfo& /*info*/) override {
-    InputEvent e;
-    e.kind = InputEvent::Kind::kScan;
-    e.scan = scan;
-    e.received_ns = now_;
-    scans_queue_.push_back(std::move(e));
+    queue_.push_scan(scan, now_);
     ++scans_;
   }
-  void on_imu(const ImuSample& sample) override {
-    for (const ImuRecord& r : guard_.push(sample, now_)) imu_.push_back(r);
-  }
+  void on_imu(const ImuSample& sample) override { queue_.push_imu(sample, now_); }
 
   Setup s_;
-  ImuArrivalGuard guard_;
+  ArrivalQueue queue_;
   MessageKind lidar_kind_ = MessageKind::kOther;
   MessageKind imu_kind_ = MessageKind::kOther;
   bag::BagMessage msg_;
   StampNs now_ = 0;
-  std::deque<InputEvent> scans_queue_;
-  std::deque<ImuRecord> imu_;
   bool ended_ = false;
   std::size_t scans_ = 0;
   std::size_t undecodable_ = 0;

@@ -3,10 +3,10 @@
 #include <cstdint>
 #include <cstdio>
 
+#include "liod-replay/arrival_queue.hpp"
 #include "liod-replay/bag_input.hpp"
 #include "liod-replay/external_imu.hpp"
 #include "liod/bag/bag.hpp"
-#include "liod/core/arrival_order.hpp"
 #include "liod/core/imu_arrival_guard.hpp"
 #include "liod/dataset/imu_csv.hpp"
 #include "liod/dataset/recording.hpp"
@@ -84,31 +84,14 @@ class PcapSource final : public InputSource, private drivers::sensor::Sink {
  public:
   PcapSource(drivers::io::PcapReader reader, std::unique_ptr<drivers::sensor::LidarStream> stream,
              ImuArrivalGuard guard)
-      : reader_(std::move(reader)), stream_(std::move(stream)), guard_(std::move(guard)) {}
+      : reader_(std::move(reader)), stream_(std::move(stream)), queue_(std::move(guard)) {}
 
   bool next(InputEvent& out) override {
-    while (true) {
-      ArrivalHeads h;
-      if (!imu_.empty()) h.imu = imu_.front().received_ns;
-      if (!scans_queue_.empty()) h.scan = scans_queue_.front().received_ns;
-      h.scan_watermark = ended_ ? INT64_MAX : datagram_.capture_ns;
-      h.imu_watermark = ended_ ? INT64_MAX : guard_.delivered_up_to(datagram_.capture_ns);
-      const NextInput n = next_in_arrival_order(h);
-      if (n == NextInput::kImu) {
-        out.kind = InputEvent::Kind::kImu;
-        out.imu = imu_.front().sample;
-        out.received_ns = imu_.front().received_ns;
-        imu_.pop_front();
-        return true;
-      }
-      if (n == NextInput::kScan) {
-        out = std::move(scans_queue_.front());
-        scans_queue_.pop_front();
-        return true;
-      }
+    while (!queue_.pop(out, datagram_.capture_ns, ended_)) {
       if (ended_) return false;
       read_one();
     }
+    return true;
   }
   [[nodiscard]] std::size_t scans() const override { return scans_; }
   [[nodiscard]] nlohmann::json stats() const override {
@@ -126,8 +109,7 @@ class PcapSource final : public InputSource, private drivers::sensor::Sink {
     nlohmann::json d;
     for (const drivers::sensor::Counter& k : stream_->stats()) d[k.name] = k.value;
     j["decoder"] = d;
-    const ImuArrivalCounters& g = guard_.counters();
-    j["imu_guard"] = {{"placed", g.placed}, {"unplaced", g.unplaced}, {"rejected", g.rejected}};
+    j["imu_guard"] = queue_.guard_json();
     if (!file_error_.empty()) j["file_error"] = file_error_;
     return j;
   }
@@ -149,23 +131,15 @@ class PcapSource final : public InputSource, private drivers::sensor::Sink {
     ended_ = true;
   }
   void on_scan(const LidarScan& scan, const drivers::sensor::SweepInfo& /*info*/) override {
-    InputEvent e;
-    e.kind = InputEvent::Kind::kScan;
-    e.scan = scan;
-    e.received_ns = datagram_.capture_ns;
-    scans_queue_.push_back(std::move(e));
+    queue_.push_scan(scan, datagram_.capture_ns);
     ++scans_;
   }
-  void on_imu(const ImuSample& sample) override {
-    for (const ImuRecord& r : guard_.push(sample, datagram_.capture_ns)) imu_.push_back(r);
-  }
+  void on_imu(const ImuSample& sample) override { queue_.push_imu(sample, datagram_.capture_ns); }
 
   drivers::io::PcapReader reader_;
   std::unique_ptr<drivers::sensor::LidarStream> stream_;
-  ImuArrivalGuard guard_;
+  ArrivalQueue queue_;
   drivers::io::UdpDatagram datagram_;
-  std::deque<InputEvent> scans_queue_;
-  std::deque<ImuRecord> imu_;
   bool ended_ = false;
   std::size_t scans_ = 0;
   std::string file_error_;
