@@ -166,9 +166,10 @@ std::expected<void, std::string> finish_scan(LidarScan& scan, std::vector<std::i
   const auto [lo, hi] = std::minmax_element(times.begin(), times.end());
   const std::int64_t start = *lo;
   const std::int64_t end = *hi;
-  if (end - start > static_cast<std::int64_t>(std::numeric_limits<std::uint32_t>::max())) {
-    return std::unexpected("point times span " +
-                           std::to_string(static_cast<double>(end - start) * 1e-9) +
+  // end >= start: the unsigned difference is exact (no signed overflow on absurd stamps).
+  const std::uint64_t span = static_cast<std::uint64_t>(end) - static_cast<std::uint64_t>(start);
+  if (span > std::numeric_limits<std::uint32_t>::max()) {
+    return std::unexpected("point times span " + std::to_string(static_cast<double>(span) * 1e-9) +
                            " s (more than a sweep): wrong time field or unit?");
   }
   scan.start_ns = start;
@@ -222,6 +223,7 @@ std::expected<DecodedCloud, std::string> decode_point_cloud2(Encoding encoding,
                              " outside the point (point_step " + std::to_string(point_step) + ")");
     }
   }
+  if (width == 0) height = 0;  // no points (and no loop over empty rows: fuzz_ros_messages)
   if (std::uint64_t{width} * point_step > row_step ||
       std::uint64_t{height} * row_step > bytes.size()) {
     return std::unexpected("PointCloud2 of " + std::to_string(height) + " x " +
@@ -294,6 +296,9 @@ std::expected<DecodedCloud, std::string> decode_point_cloud2(Encoding encoding,
         t_ns = tv;  // Livox ROS driver 2's `timestamp`: float64 epoch nanoseconds
         unit = TimeUnit::kNanoseconds;
       }
+      if (std::abs(t_ns) > 9e18) {  // beyond int64 ns
+        return std::unexpected("PointCloud2 field '" + ft->name + "' holds a time beyond 2255");
+      }
       if (!absolute) absolute = std::abs(t_ns) > kAbsoluteAboveS * 1e9;
       if (!absolute.value() && std::abs(t_ns) > 1e12) {
         return std::unexpected("PointCloud2 field '" + ft->name +
@@ -333,6 +338,11 @@ std::expected<DecodedCloud, std::string> decode_livox_custom(Encoding encoding,
   for (std::uint8_t& b : rsvd) r->u8(b);
   r->length(n, 19);
   if (!r->ok()) return std::unexpected(truncated("Livox CustomMsg"));
+  if (timebase >
+      static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max()) - (1ULL << 32)) {
+    return std::unexpected("Livox CustomMsg timebase " + std::to_string(timebase) +
+                           " beyond int64 ns");
+  }
   std::vector<std::int64_t> times;
   times.reserve(n);
   out.scan.points.reserve(n);

@@ -75,6 +75,11 @@ liod_fuzz_library(liod_fuzz_config
           src/config/loader.cpp src/config/printer.cpp src/config/fastlio.cpp
   DEPS ${LIOD_YAML_CPP_TARGET})
 
+find_library(LIOD_BZ2_LIBRARY bz2 REQUIRED)
+find_library(LIOD_LZ4_LIBRARY lz4 REQUIRED)
+liod_fuzz_library(liod_fuzz_bag SOURCES src/bag/open_bag.cpp src/bag/ros1_bag.cpp src/bag/ros_messages.cpp
+                  DEPS ${LIOD_BZ2_LIBRARY} ${LIOD_LZ4_LIBRARY})
+
 set(LIOD_FUZZ_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
                        -Wold-style-cast)
 
@@ -102,6 +107,8 @@ liod_fuzz_target(fuzz_xsens DEPS liod_fuzz_xsens)
 liod_fuzz_target(fuzz_can DEPS liod_fuzz_can)
 liod_fuzz_target(fuzz_pcap DEPS liod_fuzz_io)
 liod_fuzz_target(fuzz_config DEPS liod_fuzz_config)
+liod_fuzz_target(fuzz_ros1_bag DEPS liod_fuzz_bag)
+liod_fuzz_target(fuzz_ros_messages DEPS liod_fuzz_bag)
 
 # Seed-corpus builder (not a fuzz target): real pcap datagrams -> length-prefixed record files,
 # pcap heads, simulated Livox packets.
