@@ -4,6 +4,8 @@
 /// directory with the calibration / metadata files the targets load at start-up, and checks of
 /// documented invariants (a failed check aborts, which libFuzzer reports as a crash).
 
+#include <unistd.h>
+
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
@@ -76,6 +78,26 @@ auto setup(Expected&& result, const char* what) {
     std::abort();
   }
   return std::move(*result);
+}
+
+/// The input written to this process's temporary file `<TMPDIR>/liod_fuzz_<stem>_<pid><ext>`
+/// (for the readers that take a path); returns the path. Aborts when it cannot be written.
+inline const std::string& write_temp_input(const char* stem, const char* ext,
+                                           const std::uint8_t* data, std::size_t size) {
+  static const std::string path = [&] {
+    const char* dir = std::getenv("TMPDIR");
+    return std::string(dir != nullptr && *dir != '\0' ? dir : "/tmp") + "/liod_fuzz_" + stem + "_" +
+           std::to_string(::getpid()) + ext;
+  }();
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  if (f == nullptr) {
+    std::perror(path.c_str());
+    std::abort();
+  }
+  const bool written = std::fwrite(data, 1, size, f) == size;
+  std::fclose(f);
+  check(written, "temporary input file written");
+  return path;
 }
 
 }  // namespace liod::fuzz

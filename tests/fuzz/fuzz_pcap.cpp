@@ -3,8 +3,6 @@
 /// end (or to its first error) twice, without a filter and with a port filter and small
 /// reassembly bounds. Checks the reader's documented packet accounting at the end of the file.
 
-#include <unistd.h>
-
 #include <cstdio>
 #include <string>
 
@@ -15,15 +13,6 @@ namespace io = liod::drivers::io;
 using liod::fuzz::check;
 
 namespace {
-
-const std::string& temp_path() {
-  static const std::string path = [] {
-    const char* dir = std::getenv("TMPDIR");
-    return std::string(dir != nullptr && *dir != '\0' ? dir : "/tmp") + "/liod_fuzz_pcap_" +
-           std::to_string(::getpid()) + ".pcap";
-  }();
-  return path;
-}
 
 void read_all(const std::string& path, io::PcapFilter filter, io::PcapReaderOptions options) {
   auto reader = io::PcapReader::open(path, std::move(filter), options);
@@ -51,15 +40,7 @@ void read_all(const std::string& path, io::PcapFilter filter, io::PcapReaderOpti
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  const std::string& path = temp_path();
-  std::FILE* f = std::fopen(path.c_str(), "wb");
-  if (f == nullptr) {
-    std::perror(path.c_str());
-    std::abort();
-  }
-  const bool written = std::fwrite(data, 1, size, f) == size;
-  std::fclose(f);
-  check(written, "pcap: temporary file written");
+  const std::string& path = liod::fuzz::write_temp_input("pcap", ".pcap", data, size);
 
   read_all(path, {}, {});
   io::PcapFilter filter;

@@ -4,8 +4,6 @@
 /// its topic's kind. Checks: messages leave in log-time order, an error comes with a message and
 /// ends the reading, the counters count what was returned.
 
-#include <unistd.h>
-
 #include <cstdio>
 #include <string>
 
@@ -16,15 +14,6 @@
 using liod::fuzz::check;
 
 namespace {
-
-const std::string& temp_path() {
-  static const std::string path = [] {
-    const char* dir = std::getenv("TMPDIR");
-    return std::string(dir != nullptr && *dir != '\0' ? dir : "/tmp") + "/liod_fuzz_bag_" +
-           std::to_string(::getpid()) + ".bag";
-  }();
-  return path;
-}
 
 void decode(const liod::bag::TopicInfo& topic, const std::vector<std::uint8_t>& data) {
   using liod::bag::MessageKind;
@@ -55,15 +44,7 @@ void decode(const liod::bag::TopicInfo& topic, const std::vector<std::uint8_t>& 
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  const std::string& path = temp_path();
-  std::FILE* f = std::fopen(path.c_str(), "wb");
-  if (f == nullptr) {
-    std::perror(path.c_str());
-    std::abort();
-  }
-  const bool written = std::fwrite(data, 1, size, f) == size;
-  std::fclose(f);
-  check(written, "bag: temporary file written");
+  const std::string& path = liod::fuzz::write_temp_input("bag", ".bag", data, size);
   auto reader = liod::bag::open_bag(path);
   if (!reader) {
     check(!reader.error().empty(), "bag: open error has a message");
