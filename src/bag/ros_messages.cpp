@@ -180,6 +180,25 @@ std::expected<void, std::string> finish_scan(LidarScan& scan, std::vector<std::i
   return {};
 }
 
+/// The cloud's per-point time field: the configured one, else the first of the detection table.
+std::expected<const Field*, std::string> time_field(const std::vector<Field>& fields,
+                                                    const CloudOptions& options) {
+  const Field* ft =
+      options.time_field.empty()
+          ? find_field(fields, {"t", "time", "time_stamp", "timestamp", "offset_time"})
+          : find_field(fields, {options.time_field.c_str()});
+  if (ft != nullptr) return ft;
+  if (!options.time_field.empty()) {
+    return std::unexpected("PointCloud2 has no field '" + options.time_field +
+                           "' (the configured time field); it has " + field_list(fields));
+  }
+  return std::unexpected(
+      "PointCloud2 without a per-point time field (t, time, time_stamp, timestamp or "
+      "offset_time): liod deskews every point by its own time; the cloud has " +
+      field_list(fields) +
+      " (set the driver to publish point times, or name the field with --cloud-time-field)");
+}
+
 std::string truncated(const char* what) {
   return std::string(what) + " message truncated or malformed";
 }
@@ -239,22 +258,9 @@ std::expected<DecodedCloud, std::string> decode_point_cloud2(Encoding encoding,
   }
   const Field* fi = find_field(fields, {"intensity", "reflectivity"});
   const Field* fr = find_field(fields, {"ring", "channel", "line"});
-  const Field* ft =
-      options.time_field.empty()
-          ? find_field(fields, {"t", "time", "time_stamp", "timestamp", "offset_time"})
-          : find_field(fields, {options.time_field.c_str()});
-  if (ft == nullptr) {
-    if (!options.time_field.empty()) {
-      return std::unexpected("PointCloud2 has no field '" + options.time_field +
-                             "' (the configured time field); it has " + field_list(fields));
-    }
-    return std::unexpected(
-        "PointCloud2 without a per-point time field (t, time, time_stamp, timestamp or "
-        "offset_time): liod deskews every point by its own time; the cloud has " +
-        field_list(fields) +
-        " (set the driver to publish point times, or name the field with "
-        "--cloud-time-field)");
-  }
+  auto ft_or = time_field(fields, options);
+  if (!ft_or) return std::unexpected(ft_or.error());
+  const Field* ft = *ft_or;
   // The unit: the option, else by datatype (floats in seconds except a large `timestamp`, which is
   // Livox's ns; integers in ns).
   TimeUnit unit = options.time_unit;

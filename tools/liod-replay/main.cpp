@@ -303,6 +303,19 @@ int report(const Cli& cli, const json& stats, const liod::tools::ReplayStats& se
   return outcome.poses_written == 0 ? 1 : 0;
 }
 
+/// A bag's topics and cloud time convention from --lidar-topic, --imu-topic, --cloud-time-field,
+/// --cloud-time-unit.
+liod::tools::BagInputOptions bag_options(const Cli& cli) {
+  liod::tools::BagInputOptions o;
+  o.lidar_topic = cli.str("lidar-topic", "");
+  o.imu_topic = cli.str("imu-topic", "");
+  o.cloud.time_field = cli.str("cloud-time-field", "");
+  auto unit = liod::bag::parse_time_unit(cli.str("cloud-time-unit", "auto"));
+  if (!unit) throw CliError("--cloud-time-unit: " + unit.error());
+  o.cloud.time_unit = *unit;
+  return o;
+}
+
 int run(int argc, char** argv) {
   const Cli cli(argc, argv,
                 {"config", "set", "set-file", "input", "trajectory", "trajectory-frame", "stats",
@@ -336,17 +349,7 @@ int run(int argc, char** argv) {
   auto* cfg = &loaded->config;
   std::string input_note;
   const std::filesystem::path imu_input = cli.str("imu-input", "");
-  liod::tools::BagInputOptions bag_options;
-  bag_options.lidar_topic = cli.str("lidar-topic", "");
-  bag_options.imu_topic = cli.str("imu-topic", "");
-  bag_options.cloud.time_field = cli.str("cloud-time-field", "");
-  if (auto u = liod::bag::parse_time_unit(cli.str("cloud-time-unit", "auto")); u) {
-    bag_options.cloud.time_unit = *u;
-  } else {
-    std::fprintf(stderr, "liod-replay: --cloud-time-unit: %s\n", u.error().c_str());
-    return 2;
-  }
-  auto source_or = liod::tools::open_input(input, *cfg, input_note, imu_input, bag_options);
+  auto source_or = liod::tools::open_input(input, *cfg, input_note, imu_input, bag_options(cli));
   if (!source_or) {
     std::fprintf(stderr, "liod-replay: %s\n", source_or.error().c_str());
     return 1;
