@@ -201,7 +201,8 @@ if(TARGET liod AND TARGET liod-echo)
 endif()
 # liod-replay on a ROS 1 bag written from a liod-sim recording (issue 18).
 liod_add_test(test_bag_replay SOURCES test_bag_replay.cpp
-              DEPS liod_dataset bz2 lz4 LABELS integration bag TIMEOUT 120)
+              DEPS liod_dataset nlohmann_json::nlohmann_json bz2 lz4 LABELS integration bag
+              TIMEOUT 120)
 target_compile_definitions(test_bag_replay PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
                                                    LIOD_REPLAY_BIN="$<TARGET_FILE:liod-replay>")
 add_dependencies(test_bag_replay liod-sim liod-replay)

@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "integration/process_helpers.hpp"
@@ -138,6 +139,32 @@ TEST_F(BagReplay, TopicChoiceErrorsListTheTopics) {
   EXPECT_NE(rc3, 0);
   EXPECT_NE(slurp(dir_ / "log_type").find("is no IMU type"), std::string::npos)
       << slurp(dir_ / "log_type");
+}
+
+// The real Ouster packet bag through liod-replay: topics chosen, metadata from the bag, every
+// packet decoded by the Ouster driver (its counters in the stats). One sweep: no pose (exit 1).
+TEST_F(BagReplay, RealOusterPacketBag) {
+  const fs::path bag = fs::path(LIOD_REAL_DATA_DIR) / "ouster-sdk/tests/bags/512x10_raw.bag";
+  if (!fs::exists(bag)) {
+    GTEST_SKIP() << "no real data at " << bag;
+  }
+  const fs::path stats = dir_ / "ouster_stats.json";
+  const std::string cmd = std::string(LIOD_REPLAY_BIN) + " --config " + LIOD_SOURCE_DIR +
+                          "/config/liod.yaml --input " + bag.string() + " --trajectory " +
+                          (dir_ / "ouster.tum").string() + " --stats " + stats.string();
+  (void)sh(cmd, dir_ / "log_ouster");
+  const std::string log = slurp(dir_ / "log_ouster");
+  EXPECT_NE(log.find("LiDAR topic /os_node0/lidar_packets"), std::string::npos) << log;
+  EXPECT_NE(log.find("IMU topic /os_node0/imu_packets"), std::string::npos) << log;
+  EXPECT_NE(log.find("lidar.metadata from the bag's metadata topic"), std::string::npos) << log;
+  const auto j = nlohmann::json::parse(slurp(stats));
+  const auto& in = j.at("input_reader");
+  EXPECT_EQ(in.at("bag").at("messages"), 42);  // 32 lidar + 10 IMU packets; metadata not asked
+  EXPECT_EQ(in.at("bag").at("undecodable_messages"), 0);
+  EXPECT_EQ(in.at("decoder").at("lidar_packets"), 32);
+  EXPECT_EQ(in.at("decoder").at("imu_samples"), 10);
+  EXPECT_EQ(in.at("decoder").at("complete_sweeps"), 1);
+  EXPECT_EQ(in.at("decoder").at("malformed"), 0);
 }
 
 }  // namespace
