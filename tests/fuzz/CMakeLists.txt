@@ -73,15 +73,21 @@ liod_fuzz_library(liod_fuzz_io SOURCES drivers/io/udp_datagram.cpp drivers/io/pc
 pkg_check_modules(LIBZSTD REQUIRED IMPORTED_TARGET libzstd)
 pkg_check_modules(LIBLZ4 REQUIRED IMPORTED_TARGET liblz4)
 pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
-# The MCAP reader (fuzzed) and the writers (the seed builder's MCAP files).
+# The bag readers (fuzzed: MCAP, ROS 1, the message decoders) and the writers (the seed builder's
+# MCAP files).
+find_library(LIOD_BZ2_LIBRARY bz2 REQUIRED)
 liod_fuzz_library(liod_fuzz_bag
-  SOURCES src/bag/mcap_bag.cpp src/bag/mcap_format.cpp src/bag/bag_writer.cpp
-  DEPS PkgConfig::LIBZSTD PkgConfig::LIBLZ4 PkgConfig::SQLITE3 ${LIOD_YAML_CPP_TARGET})
+  SOURCES src/bag/open_bag.cpp src/bag/sqlite_bag.cpp src/bag/mcap_bag.cpp src/bag/mcap_format.cpp
+          src/bag/ros1_bag.cpp src/bag/ros_messages.cpp src/bag/bag_writer.cpp
+  DEPS PkgConfig::LIBZSTD PkgConfig::LIBLZ4 PkgConfig::SQLITE3 ${LIOD_BZ2_LIBRARY}
+       ${LIOD_YAML_CPP_TARGET})
 target_include_directories(liod_fuzz_bag PUBLIC ${LIOD_ROOT}/src/bag)
+target_compile_definitions(liod_fuzz_bag PUBLIC LIOD_BAG_HAVE_ROS1)
 liod_fuzz_library(liod_fuzz_config
   SOURCES src/config/registry.cpp src/config/odometry_keys.cpp src/config/app_keys.cpp
           src/config/loader.cpp src/config/printer.cpp src/config/fastlio.cpp
   DEPS ${LIOD_YAML_CPP_TARGET})
+
 
 set(LIOD_FUZZ_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
                        -Wold-style-cast)
@@ -111,6 +117,8 @@ liod_fuzz_target(fuzz_can DEPS liod_fuzz_can)
 liod_fuzz_target(fuzz_pcap DEPS liod_fuzz_io)
 liod_fuzz_target(fuzz_config DEPS liod_fuzz_config)
 liod_fuzz_target(fuzz_mcap DEPS liod_fuzz_bag)
+liod_fuzz_target(fuzz_ros1_bag DEPS liod_fuzz_bag)
+liod_fuzz_target(fuzz_ros_messages DEPS liod_fuzz_bag)
 
 # Seed-corpus builder (not a fuzz target): real pcap datagrams -> length-prefixed record files,
 # pcap heads, simulated Livox packets, small MCAP files.
