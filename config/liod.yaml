@@ -177,6 +177,20 @@ mapping:
   # allowed: true or false
   save_on_exit: true
 
+  # Odometry mode: the points the moving local map (mapping.cube_side_length) trims are kept in
+  # memory (12 bytes each: 1.7 MB per km of a street at filter_size_map 0.5), so that a saved map
+  # (mapping.save_map, liod-replay --save-map) holds the whole run; false saves the local map only.
+  # unit: - | default: true
+  # allowed: true or false
+  keep_trimmed: true
+
+  # The daemon also saves its map there every this many seconds while it runs (as on SIGUSR2:
+  # copied between two scans, written by a thread of its own, atomically); 0: only on SIGUSR2 and
+  # at a clean stop.
+  # unit: s | default: 0
+  # allowed: 0 <= value <= 86400 [s]
+  save_interval: 0
+
   # localization / mapping_on_prior: the IMU's start position in the prior map's frame.
   # unit: m | default: [0, 0, 0]
   # allowed: [x, y, z] with each -1e+06 <= value <= 1e+06 [m]

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <span>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -20,10 +21,71 @@ EstimatorStage::EstimatorStage(LiveOdometry live, const EstimatorLinks& links,
   sink_.self = this;
 }
 
+EstimatorStage::~EstimatorStage() {
+  if (saver_.joinable()) saver_.join();
+}
+
+/// The map's points, with a prior map's tiles not loaded now (mapping_on_prior keeps them);
+/// an unreadable prior file leaves them out (the save then holds the loaded part only).
+std::vector<Eigen::Vector3f> EstimatorStage::map_copy() const {
+  std::vector<Eigen::Vector3f> points;
+  live_.odometry().full_map_points(points);
+  if (prior_.has_value()) (void)prior_->append_unloaded(points);
+  return points;
+}
+
+bool EstimatorStage::request_save(const std::filesystem::path& path) {
+  const std::lock_guard lock(save_mutex_);
+  if (saving_.load(std::memory_order_acquire) || save_requested_.load()) return false;
+  save_path_ = path;
+  save_requested_.store(true, std::memory_order_release);
+  links_.wake.notify();
+  return true;
+}
+
+std::optional<MapSaveOutcome> EstimatorStage::take_save_outcome() {
+  const std::lock_guard lock(save_mutex_);
+  std::optional<MapSaveOutcome> out = std::move(save_outcome_);
+  save_outcome_.reset();
+  return out;
+}
+
+/// A requested save: the copy here, between inputs (the estimator's own map: no lock), the
+/// write on the saver thread (a large map's file takes longer than a scan period).
+void EstimatorStage::start_requested_save() {
+  if (!save_requested_.load(std::memory_order_acquire)) return;
+  const runtime::HousekeepingScope rare_event;  // an operator's or a timer's request: rare
+  std::filesystem::path path;
+  {
+    const std::lock_guard lock(save_mutex_);
+    path = save_path_;
+    saving_.store(true, std::memory_order_release);
+    save_requested_.store(false, std::memory_order_release);
+  }
+  if (saver_.joinable()) saver_.join();  // the previous one has finished (saving_ was false)
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<Eigen::Vector3f> points = map_copy();
+  const double copy_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  saver_ = std::thread([this, path, copy_ms, points = std::move(points)] {
+    const auto t1 = std::chrono::steady_clock::now();
+    dataset::MapFileInfo info;
+    info.liod_version = setup::version();
+    MapSaveOutcome o{path, points.size(), copy_ms, 0.0};
+    if (auto ok = dataset::write_map(path, points, info); !ok)
+      o.points = std::unexpected(ok.error());
+    o.write_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count();
+    const std::lock_guard lock(save_mutex_);
+    save_outcome_ = std::move(o);
+    saving_.store(false, std::memory_order_release);
+  });
+}
+
 std::expected<std::size_t, std::string> EstimatorStage::save_map(
     const std::filesystem::path& path) const {
   std::vector<Eigen::Vector3f> points;
-  live_.odometry().map_points(points);
+  live_.odometry().full_map_points(points);
   if (prior_.has_value()) {
     if (auto ok = prior_->append_unloaded(points); !ok) return std::unexpected(ok.error());
   }
@@ -94,6 +156,7 @@ void EstimatorStage::run(const std::atomic<bool>& stop) {
                                  std::chrono::milliseconds(100));
     }
     take_pose_request();
+    start_requested_save();
     for (NextInput n = next_input(); n != NextInput::kWait; n = next_input()) take(n);
     mirror_counters();
     // Alive: every pass ends with nothing it may take yet (a head waits at most

@@ -12,8 +12,11 @@
 #include <atomic>
 #include <expected>
 #include <filesystem>
+#include <mutex>
 #include <optional>
 #include <string_view>
+#include <thread>
+#include <vector>
 
 #include "liod/core/arrival_order.hpp"
 #include "liod/core/live_odometry.hpp"
@@ -67,6 +70,19 @@ class EstimatorStage {
   /// not loaded now are kept): the points written. Only while run() is not running.
   std::expected<std::size_t, std::string> save_map(const std::filesystem::path& path) const;
 
+  /// While run() runs (any thread): the map saved to `path` as soon as the estimator is between
+  /// inputs: the points copied there (housekeeping), written by a thread of its own. False while
+  /// a save is in progress.
+  bool request_save(const std::filesystem::path& path);
+  /// The outcome of the last save, once (any thread).
+  std::optional<MapSaveOutcome> take_save_outcome();
+  /// Waits for a save in progress to finish (before the exit's save to the same path).
+  void finish_save() {
+    if (saver_.joinable()) saver_.join();
+  }
+  ~EstimatorStage();
+  EstimatorStage(EstimatorStage&&) = delete;
+
  private:
   /// LiveOdometry's outputs. Its rare events (a reset, a bridging sweep) may allocate:
   /// housekeeping for the allocation check.
@@ -89,6 +105,8 @@ class EstimatorStage {
   void push_cloud(const CloudSlot& header);
   void push_output(Output&& o);
   void take_pose_request();
+  void start_requested_save();
+  std::vector<Eigen::Vector3f> map_copy() const;
   void report_localization();
 
   LiveOdometry live_;
@@ -99,6 +117,13 @@ class EstimatorStage {
   std::string map_frame_;
   publish::PoseRequest request_;
   EstimatorCounters::Localization localization_;
+  // Saves while running: the request (path under the mutex, flag), the saver thread, its outcome.
+  std::mutex save_mutex_;
+  std::filesystem::path save_path_;
+  std::atomic<bool> save_requested_{false};
+  std::atomic<bool> saving_{false};
+  std::optional<MapSaveOutcome> save_outcome_;
+  std::thread saver_;
   Sink sink_;
   // The rings' heads, taken in arrival order.
   ImuRecord imu_head_;

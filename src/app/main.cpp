@@ -60,7 +60,8 @@ tf2_msgs/TFMessage (/tf and /tf_static), diagnostic_msgs/DiagnosticArray and opt
 nav_msgs/Path and sensor_msgs/PointCloud2 over DDS (ROS 2 compatible), for the base frame. Under
 systemd (Type=notify) it reports READY=1 once the devices deliver data, WATCHDOG=1 while the
 estimator makes progress and readable STATUS= lines; log lines carry journald priorities.
-SIGINT / SIGTERM stop it cleanly. SIGUSR1 logs the counters summary line and continues; SIGHUP
+SIGINT / SIGTERM stop it cleanly. SIGUSR1 logs the counters summary line and continues; SIGUSR2
+saves the map (mapping.save_map, else map.pcd in $STATE_DIRECTORY) while it runs; SIGHUP
 logs that a reload is not supported; SIGPIPE is ignored.
 )";
 
@@ -144,13 +145,17 @@ std::string summary_line(const liod::app::PipelineSnapshot& s) {
 
 /// What a signal asks of the running daemon (taken by the main thread with sigtimedwait). One
 /// entry per signal: a new use of a signal (e.g. SIGUSR1 "save the map") is a new action here.
-enum class SignalAction { kStop, kRefuseReload, kLogSummary };
+/// SIGUSR2 saves the map: a signal reaches the daemon from a shell, `systemctl kill -s USR2 liod`
+/// or a systemd timer with nothing else installed, and it cannot be spoofed from the network (a
+/// DDS request topic could, from any host on the domain).
+enum class SignalAction { kStop, kRefuseReload, kLogSummary, kSaveMap };
 
-constexpr std::array<std::pair<int, SignalAction>, 4> kSignalActions = {{
+constexpr std::array<std::pair<int, SignalAction>, 5> kSignalActions = {{
     {SIGINT, SignalAction::kStop},
     {SIGTERM, SignalAction::kStop},
     {SIGHUP, SignalAction::kRefuseReload},
     {SIGUSR1, SignalAction::kLogSummary},
+    {SIGUSR2, SignalAction::kSaveMap},
 }};
 
 std::optional<SignalAction> action_of(int sig) {
@@ -226,6 +231,43 @@ bool save_map_on_exit(const liod::MapConfig& m, liod::app::Pipeline& pipeline) {
   return true;
 }
 
+/// A save while running (SIGUSR2, mapping.save_interval): asked of the estimator; `why` names the
+/// trigger in the log.
+void request_map_save(const liod::MapConfig& m, liod::app::Pipeline& pipeline, const char* why) {
+  const std::string path = map_save_path(m);
+  if (path.empty()) {
+    log_line(LogLevel::kWarning, std::string(why) +
+                                     ": no map path (mapping.save_map empty and no "
+                                     "$STATE_DIRECTORY): not saved");
+    return;
+  }
+  if (m.mode == liod::MapMode::kLocalization) {
+    log_line(LogLevel::kInfo, std::string(why) +
+                                  ": localization: the prior map is unchanged, "
+                                  "not saved");
+    return;
+  }
+  if (!pipeline.request_map_save(path)) {
+    log_line(LogLevel::kWarning, std::string(why) + ": a map save is still in progress");
+    return;
+  }
+  log_line(LogLevel::kInfo, std::string(why) + ": saving the map to " + path);
+}
+
+/// The outcome of a save while running, logged once it is done.
+void log_map_save(liod::app::Pipeline& pipeline) {
+  const auto o = pipeline.take_map_save_outcome();
+  if (!o) return;
+  if (!o->points) {
+    log_line(LogLevel::kError, "map not saved to " + o->path + ": " + o->points.error());
+    return;
+  }
+  log_line(LogLevel::kInfo, "map saved to " + o->path + ": " + std::to_string(*o->points) +
+                                " points (copy " + std::to_string(static_cast<int>(o->copy_ms)) +
+                                " ms, write " + std::to_string(static_cast<int>(o->write_ms)) +
+                                " ms)");
+}
+
 int run(int argc, char** argv) {
   const Cli cli(argc, argv, {"config", "set", "check-config"},
                 {"help", "version", "print-config", "print-unit-drop-in"});
@@ -292,9 +334,19 @@ int run(int argc, char** argv) {
     return 1;
   }
   (void)sd_notify(0, "STATUS=waiting for LiDAR and IMU data");
+  const liod::MapConfig& map = cfg->odometry.map;
+  auto next_save = std::chrono::steady_clock::now() +
+                   std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                       std::chrono::duration<double>(map.save_interval));
   for (bool running = true; running;) {
     timespec timeout{1, 0};
     const int sig = sigtimedwait(&signals, nullptr, &timeout);
+    log_map_save(**pipeline);
+    if (map.save_interval > 0.0 && std::chrono::steady_clock::now() >= next_save) {
+      next_save += std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+          std::chrono::duration<double>(map.save_interval));
+      request_map_save(map, **pipeline, "mapping.save_interval");
+    }
     const std::optional<SignalAction> action = action_of(sig);
     if (!action) continue;  // the time-out
     switch (*action) {
@@ -307,6 +359,9 @@ int run(int argc, char** argv) {
                  "SIGHUP: configuration reload is not supported; restart the "
                  "service to apply a new configuration");
         break;
+      case SignalAction::kSaveMap:
+        request_map_save(map, **pipeline, "SIGUSR2");
+        break;
       case SignalAction::kLogSummary:
         log_line(LogLevel::kInfo, std::string("SIG") + sigabbrev_np(sig) + ": " +
                                       summary_line((*pipeline)->snapshot()));
@@ -315,6 +370,7 @@ int run(int argc, char** argv) {
   }
   (void)sd_notify(0, "STOPPING=1");
   (*pipeline)->stop();
+  log_map_save(**pipeline);
   const liod::app::PipelineSnapshot s = (*pipeline)->snapshot();
   log_line(LogLevel::kInfo, "stopped: " + summary_line(s));
   log_line(LogLevel::kInfo, latency_line(s));

@@ -294,8 +294,17 @@ class LivePipeline final : public Pipeline {
     return read_breakdown(publisher_counters_);
   }
 
+  bool request_map_save(const std::filesystem::path& path) override {
+    return estimator_.has_value() && estimator_->request_save(path);
+  }
+  std::optional<MapSaveOutcome> take_map_save_outcome() override {
+    return estimator_.has_value() ? estimator_->take_save_outcome() : std::nullopt;
+  }
+
   std::expected<std::size_t, std::string> save_map(const std::filesystem::path& path) override {
     if (estimator_thread_.joinable()) return std::unexpected("the estimator is still running");
+    if (estimator_.has_value())
+      estimator_->finish_save();  // a save while running, to the same file
     return estimator_->save_map(path);
   }
 

@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "liod/config/config.hpp"
@@ -137,6 +138,14 @@ struct PipelineSnapshot {
   bool initialized = false;  ///< the estimator is initialised
 };
 
+/// A map save requested while running (Pipeline::request_map_save).
+struct MapSaveOutcome {
+  std::string path;
+  std::expected<std::size_t, std::string> points;  ///< written, or the error
+  double copy_ms = 0.0;   ///< on the estimator thread (the map flattened, unloaded tiles read)
+  double write_ms = 0.0;  ///< on the saver thread
+};
+
 class Pipeline {
  public:
   /// Opens the sockets, the decoders and the DDS participant; errors name the config key.
@@ -154,6 +163,13 @@ class Pipeline {
   /// After stop(): writes the estimator's map to `path` (EstimatorStage::save_map); the points
   /// written.
   virtual std::expected<std::size_t, std::string> save_map(const std::filesystem::path& path) = 0;
+  /// While running: asks the estimator to save its map to `path` (SIGUSR2, mapping.save_interval):
+  /// it copies the map between two inputs, a thread of its own writes the file atomically. False
+  /// when a save is still in progress (the request is dropped).
+  virtual bool request_map_save(const std::filesystem::path& path) = 0;
+  /// The outcome of the last requested save, once (points written, or the error); nullopt while
+  /// none finished since the last call.
+  virtual std::optional<MapSaveOutcome> take_map_save_outcome() = 0;
 };
 
 }  // namespace liod::app

@@ -197,6 +197,22 @@ void register_odometry_keys(ConfigRegistry& registry) {
                       "prior map's tiles not loaded are kept in the file."},
       [](auto& c) -> auto& { return c.odometry.map.save_on_exit; });
   add(
+      {.path = "mapping.keep_trimmed",
+       .description = "Odometry mode: the points the moving local map (mapping.cube_side_length) "
+                      "trims are kept in memory (12 bytes each: 1.7 MB per km of a street at "
+                      "filter_size_map 0.5), so that a saved map (mapping.save_map, liod-replay "
+                      "--save-map) holds the whole run; false saves the local map only."},
+      [](auto& c) -> auto& { return c.odometry.map.keep_trimmed; });
+  add(
+      {.path = "mapping.save_interval",
+       .unit = "s",
+       .description = "The daemon also saves its map there every this many seconds while it runs "
+                      "(as on SIGUSR2: copied between two scans, written by a thread of its own, "
+                      "atomically); 0: only on SIGUSR2 and at a clean stop.",
+       .lower = ge(0.0),
+       .upper = le(86400.0)},
+      [](auto& c) -> auto& { return c.odometry.map.save_interval; });
+  add(
       {.path = "mapping.initial_position",
        .unit = "m",
        .description = "localization / mapping_on_prior: the IMU's start position in the prior "

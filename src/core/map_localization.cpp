@@ -117,6 +117,37 @@ bool MapLocalization::after_scan(Odometry& odometry, const OdometryResult& resul
   return true;
 }
 
+/// The IMU's height in the map at the guess: the map's ground there (the 10th percentile of the
+/// map points' heights within the search radius plus 5 m) plus the IMU's height over the ground
+/// the scan sees (minus the 10th percentile of the levelled scan points' heights within 20 m).
+/// nullopt with too few points of either.
+std::optional<double> MapLocalization::height_from_ground(const RelocalizationGuess& g,
+                                                          const Eigen::Matrix3d& R_world_imu) {
+  constexpr std::size_t kMinPoints = 50;
+  heights_.clear();
+  const double r = g.radius_m + 5.0;
+  for (const Eigen::Vector3f& p : map_) {
+    if ((p.head<2>().cast<double>() - g.position.head<2>()).squaredNorm() <= r * r) {
+      heights_.push_back(p.z());
+    }
+  }
+  if (heights_.size() < kMinPoints) return std::nullopt;
+  const auto decile = [this] {
+    auto k = heights_.begin() + static_cast<std::ptrdiff_t>(heights_.size() / 10);
+    std::nth_element(heights_.begin(), k, heights_.end());
+    return static_cast<double>(*k);
+  };
+  const double ground_map = decile();
+  heights_.clear();
+  const Eigen::Matrix3f Rw = R_world_imu.cast<float>();
+  for (const Eigen::Vector3f& p : scan_imu_) {
+    const Eigen::Vector3f q = Rw * p;
+    if (q.head<2>().squaredNorm() <= 400.0F) heights_.push_back(q.z());
+  }
+  if (heights_.size() < kMinPoints) return std::nullopt;
+  return ground_map - decile();
+}
+
 /// One relocalisation on this (held) scan: its points into the IMU frame, the map thinned to the
 /// relocaliser's resolution around the guess, the search; success moves the state onto the map.
 void MapLocalization::attempt(Odometry& odometry, const OdometryResult& result) {
@@ -146,20 +177,25 @@ void MapLocalization::attempt(Odometry& odometry, const OdometryResult& result) 
   const float reach = static_cast<float>(guess.radius_m + rc.max_range_m + 2.0 * rc.coarse_cell_m);
   thin_map(map_, indoor ? 0.25F : 0.5F, guess.position.cast<float>(), whole_map ? 0.0F : reach);
 
+  // The held scan's points, LiDAR -> IMU frame.
+  const std::span<const Eigen::Vector3f> lidar = odometry.last_scan_lidar();
+  const Eigen::Matrix3f R = x.R_imu_lidar.cast<float>();
+  const Eigen::Vector3f t = x.t_imu_lidar.cast<float>();
+  scan_imu_.resize(lidar.size());
+  for (std::size_t i = 0; i < lidar.size(); ++i) scan_imu_[i] = R * lidar[i] + t;
+  // The height: a guess's z is rarely known (RViz's pose estimate is 2-D; a map's frame may be
+  // tilted against the world a start position was measured in), so it is taken from the map's
+  // ground near the guess plus the sensor's height over the ground the scan sees.
+  if (const auto z = height_from_ground(guess, x.R_world_imu)) guess.position.z() = *z;
+
   auto reloc = Relocalizer::create(map_, rc);
   RelocalizationResult res;
   if (!reloc) {
     res.reason = "the map has too few points near the guess";
   } else {
-    // The held scan's points, LiDAR -> IMU frame.
-    const std::span<const Eigen::Vector3f> lidar = odometry.last_scan_lidar();
-    const Eigen::Matrix3f R = x.R_imu_lidar.cast<float>();
-    const Eigen::Vector3f t = x.t_imu_lidar.cast<float>();
-    scan_imu_.resize(lidar.size());
-    for (std::size_t i = 0; i < lidar.size(); ++i) scan_imu_[i] = R * lidar[i] + t;
     res = reloc->localize(scan_imu_, Eigen::Quaterniond(x.R_world_imu),
                           whole_map ? std::nullopt : std::optional<RelocalizationGuess>(guess),
-                          x.p_world_imu.z());
+                          guess.position.z());
   }
   counters_.last_success = res.success();
   counters_.last_inlier_fraction = res.inlier_fraction;

@@ -151,6 +151,19 @@ struct Odometry::Impl {
     for (std::size_t i = 0; i < body.size(); ++i) world[i] = Rf * body[i] + tf;
   }
 
+  /// mapping.keep_trimmed (odometry mode): the points of a slab about to leave the local map are
+  /// kept, so that a saved map holds the whole run (full_map_points). A rare event (every few
+  /// hundred metres with the default cube): the map is flattened once per move (`flattened`).
+  void keep_trimmed(const Aabb3f& cut, bool flattened) {
+    if (!config.map.keep_trimmed || config.map.mode != MapMode::kOdometry) return;
+    if (!flattened) map.flatten(trim_scratch);
+    for (const Eigen::Vector3f& q : trim_scratch) {
+      if ((q.array() >= cut.min.array()).all() && (q.array() <= cut.max.array()).all()) {
+        trimmed.push_back(q);
+      }
+    }
+  }
+
   // FAST-LIO2's moving local map: keep a cube of side cube_side_length around the sensor; when
   // the sensor comes near a face, move the cube and delete the slab left behind.
   bool trim_local_map(const Eigen::Vector3d& p) {
@@ -185,6 +198,7 @@ struct Odometry::Impl {
       } else {
         continue;
       }
+      keep_trimmed(cut, moved);
       map.delete_box(cut);
       moved = true;
     }
@@ -711,6 +725,8 @@ struct Odometry::Impl {
   std::vector<LidarPoint> downsampled;
   std::vector<Eigen::Vector3f> body;
   std::vector<Eigen::Vector3f> world;
+  std::vector<Eigen::Vector3f> trimmed;       // keep_trimmed(): left the local map
+  std::vector<Eigen::Vector3f> trim_scratch;  // the map flattened at a move
   // The points of a scan to insert, NaN where the insert gate keeps one out.
   std::vector<Eigen::Vector3f> kept_world;
   FreeSpaceCarver carver;
@@ -806,6 +822,11 @@ void Odometry::map_points(std::vector<Eigen::Vector3f>& out) const {
   impl_->map.flatten(out);
 }
 
+void Odometry::full_map_points(std::vector<Eigen::Vector3f>& out) const {
+  impl_->map.flatten(out);
+  out.insert(out.end(), impl_->trimmed.begin(), impl_->trimmed.end());
+}
+
 std::size_t Odometry::add_map_points(std::span<const Eigen::Vector3f> points) {
   return impl_->map.add_points(points, true);
 }
@@ -844,7 +865,10 @@ void Odometry::reset() {
   i.x = NavState{};
   i.P.setZero();
   i.box_initialized = false;
-  if (!prior) i.map.build({});
+  if (!prior) {
+    i.map.build({});
+    i.trimmed.clear();  // a new world frame: the old run's points do not belong to it
+  }
 }
 
 void Odometry::hold_updates(bool hold) {

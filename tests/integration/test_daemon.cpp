@@ -77,7 +77,7 @@ TEST(Daemon, OusterOnLoopbackPublishesTheTrajectory) {
        {"lidar.metadata=" + (rec / "ouster_metadata.json").string(),
         "lidar.port=" + std::to_string(lidar_port), "lidar.imu_port=" + std::to_string(imu_port),
         "publish.domain_id=" + std::to_string(domain), std::string("publish.cloud=true"),
-        "mapping.save_map=" + (dir / "map.pcd").string()}) {
+        "mapping.save_map=" + (dir / "map.pcd").string(), std::string("mapping.save_interval=3")}) {
     args.emplace_back("--set");
     args.push_back(a);
   }
@@ -171,6 +171,9 @@ TEST(Daemon, OusterOnLoopbackPublishesTheTrajectory) {
 
   EXPECT_TRUE(notify.wait_for("WATCHDOG=1", 1s));
   EXPECT_TRUE(notify.wait_for("STATUS=tracking", 3s)) << notify.all();
+  // SIGUSR2: a map save while running (SIGUSR2 comes before SIGTERM: lower-numbered pending
+  // signals are taken first); its outcome is logged at the latest at the stop.
+  ::kill(daemon, SIGUSR2);
   // SIGTERM right after the recording's last packet: the scans still in flight must be
   // estimated and published before the daemon exits, within 1 s.
   const auto term_at = std::chrono::steady_clock::now();
@@ -215,9 +218,21 @@ TEST(Daemon, OusterOnLoopbackPublishesTheTrajectory) {
   }
   EXPECT_EQ(scan_n, published);
   EXPECT_GT(imu_n, 10 * scan_n);  // 100 Hz IMU against a 10 Hz LiDAR, minus initialisation
+  // Saves while running: every 3 s (mapping.save_interval) during the 12 s recording, and one on
+  // SIGUSR2; each logged with its points, copied between scans, written by the saver thread.
+  {
+    std::size_t running_saves = 0;
+    for (auto at = log.find("points (copy "); at != std::string::npos;
+         at = log.find("points (copy ", at + 1)) {
+      ++running_saves;
+    }
+    EXPECT_GE(running_saves, 3U) << log;
+    EXPECT_EQ(log.find("map not saved"), std::string::npos) << log;
+    EXPECT_NE(log.find("SIGUSR2: saving the map to"), std::string::npos) << log;
+  }
   // mapping.save_on_exit: the map, saved at the clean stop, as many points as the log says.
   {
-    const auto at = log.find("map saved to " + (dir / "map.pcd").string() + ": ");
+    const auto at = log.rfind("map saved to " + (dir / "map.pcd").string() + ": ");  // the last
     ASSERT_NE(at, std::string::npos) << log;
     const auto index = liod::dataset::read_map_index(dir / "map.pcd");
     ASSERT_TRUE(index) << index.error();

@@ -90,6 +90,13 @@ nlohmann::json to_json(const liod::eval::EvaluationResult& r) {
           {"duration_s", number(r.duration_s)},
           {"path_length_m", number(r.path_length_m)},
           {"scale", number(r.alignment.scale)},
+          // The alignment estimate -> ground truth: p_gt = scale R p_est + t (R row-major).
+          {"alignment_R",
+           {r.alignment.R_gt_est(0, 0), r.alignment.R_gt_est(0, 1), r.alignment.R_gt_est(0, 2),
+            r.alignment.R_gt_est(1, 0), r.alignment.R_gt_est(1, 1), r.alignment.R_gt_est(1, 2),
+            r.alignment.R_gt_est(2, 0), r.alignment.R_gt_est(2, 1), r.alignment.R_gt_est(2, 2)}},
+          {"alignment_t_m",
+           {r.alignment.t_gt_est.x(), r.alignment.t_gt_est.y(), r.alignment.t_gt_est.z()}},
           {"ate_rmse_m", number(r.ate_m.rmse)},
           {"ate_mean_m", number(r.ate_m.mean)},
           {"ate_median_m", number(r.ate_m.median)},

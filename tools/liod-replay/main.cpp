@@ -241,7 +241,7 @@ std::vector<std::string> collect_overrides(const Cli& cli) {
 /// --save-map: the final map as liod's map file; false (said on stderr) when it cannot be written.
 bool save_map(const std::string& path, const liod::Odometry& odometry) {
   std::vector<Eigen::Vector3f> points;
-  odometry.map_points(points);
+  odometry.full_map_points(points);
   liod::dataset::MapFileInfo info;
   info.liod_version = liod::setup::version();
   if (auto w = liod::dataset::write_map(path, points, info); !w) {

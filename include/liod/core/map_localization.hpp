@@ -102,6 +102,8 @@ class MapLocalization {
 
  private:
   void attempt(Odometry& odometry, const OdometryResult& result);
+  std::optional<double> height_from_ground(const RelocalizationGuess& g,
+                                           const Eigen::Matrix3d& R_world_imu);
 
   LocalizationConfig config_;
   LocalizationState state_;
@@ -112,6 +114,7 @@ class MapLocalization {
   bool attempted_ = false;  // since entering kRelocalizing
   std::vector<Eigen::Vector3f> map_;
   std::vector<Eigen::Vector3f> scan_imu_;
+  std::vector<float> heights_;
 };
 
 }  // namespace liod

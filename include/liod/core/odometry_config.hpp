@@ -94,6 +94,12 @@ struct MapConfig {
   /// stops cleanly (never in localization: the prior map is unchanged). Read by the daemon.
   std::string save_map;
   bool save_on_exit = true;
+  /// Odometry mode: keep the points the moving local map trims (in memory, 12 bytes each), so
+  /// that a saved map holds the whole run, not only the last cube_side_length
+  /// (mapping.keep_trimmed).
+  bool keep_trimmed = true;
+  /// And every this many seconds while it runs (0: only on SIGUSR2 and at the stop) [s].
+  double save_interval = 0.0;
   /// The IMU's initial position in the map frame [m] and yaw about its z axis [deg].
   Eigen::Vector3d initial_position = Eigen::Vector3d::Zero();
   double initial_yaw = 0.0;
