@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -115,6 +116,35 @@ TEST_F(BagReplay, TrajectoryEqualsTheRecordingDirectorys) {
               ta->size(), static_cast<long long>(worst_dt), worst);
   const std::string stats = slurp(dir_ / "stats.json");
   EXPECT_NE(stats.find("\"undecodable_messages\": 0"), std::string::npos) << stats;
+}
+
+TEST_F(BagReplay, LiodSimRos2BagsReplayToTheRecordingsTrajectory) {
+  // liod-sim's own ROS 2 bags (MCAP with zstd, rosbag2 sqlite3) of an OS1-64 street: the same
+  // trajectory as the recording directory, byte for byte (an Ouster sweep's last firing returns
+  // points, so the cloud's latest point is the sweep's end; measured on a 60 s drive too).
+  const std::string sim = std::string(LIOD_SIM_BIN) +
+                          " --scene street --duration 4 --lidar OS1-64 --lidar-mode 512x10 "
+                          "--seed 6 --quiet";
+  ASSERT_EQ(0,
+            sh(sim + " --out " + (dir_ / "os").string() + " --bag " + (dir_ / "os.mcap").string(),
+               dir_ / "log_sim_mcap"))
+      << slurp(dir_ / "log_sim_mcap");
+  ASSERT_EQ(
+      0, sh(sim + " --out " + (dir_ / "os2").string() + " --bag " + (dir_ / "os_sqlite").string(),
+            dir_ / "log_sim_sqlite"))
+      << slurp(dir_ / "log_sim_sqlite");
+  std::string tum[3];
+  const fs::path inputs[3] = {dir_ / "os", dir_ / "os.mcap", dir_ / "os_sqlite"};
+  for (int i = 0; i < 3; ++i) {
+    const fs::path out = dir_ / ("os" + std::to_string(i) + ".tum");
+    ASSERT_EQ(0, sh(replay(inputs[i], "--trajectory " + out.string()), dir_ / "log_os"))
+        << inputs[i] << "\n"
+        << slurp(dir_ / "log_os");
+    tum[i] = slurp(out);
+  }
+  EXPECT_GT(std::count(tum[0].begin(), tum[0].end(), '\n'), 30);
+  EXPECT_EQ(tum[1], tum[0]) << "MCAP";
+  EXPECT_EQ(tum[2], tum[0]) << "rosbag2 sqlite3";
 }
 
 TEST_F(BagReplay, TopicChoiceErrorsListTheTopics) {
