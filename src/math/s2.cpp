@@ -113,6 +113,9 @@ S2 boxplus(const S2& x, const Vec2& u) {
 Vec2 boxminus(const S2& y, const S2& x) {
   const Vec3 a = x.direction();
   const Vec3 b = y.direction();
+  // The same direction is exactly zero: a x a is not exactly zero where the compiler fuses
+  // multiply-adds (aarch64: fma(a1, a2, -a2 a1) is the rounding error of a2 a1).
+  if (a == b) return Vec2::Zero();
   const Vec3 c = a.cross(b);
   const double s = c.norm();  // sin(theta)
   const double cos_theta = a.dot(b);

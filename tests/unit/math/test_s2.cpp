@@ -116,7 +116,9 @@ TEST(S2Basis, IsThePoleFrameAtThePole) {
   for (int i = 0; i < 20; ++i) {
     const Vec3 p = test::random_unit(rng);
     const Mat32 B = s2_tangent_basis(p, p);
-    expect_valid_basis(B, p, 1e-15, "at the pole");
+    // 2e-15 = 9 epsilon: aarch64's fused multiply-adds round the products differently (1.1e-15
+    // measured there, below 1e-15 on x86-64).
+    expect_valid_basis(B, p, 2e-15, "at the pole");
     // Scaling either argument changes nothing.
     EXPECT_LT(max_abs(s2_tangent_basis(5.0 * p, 0.1 * p) - B), 1e-15);
   }
