@@ -19,6 +19,9 @@ constexpr double kMinPlanarSpread_m2 = 1e-10;
 /// step is below kNewtonTolerance times the matrix's largest coefficient.
 constexpr int kMaxNewtonSteps = 30;
 constexpr double kNewtonTolerance = 1e-9;
+/// smallest_eigenpair: the rows of m - smallest I count as parallel when their largest cross
+/// product is below this times the longest row's squared length.
+constexpr double kParallelRows = 1e-12;
 /// Largest neighbour count per plane fit (neighbor_counts() are bytes).
 constexpr int kMaxKnn = 255;
 
@@ -77,8 +80,13 @@ void smallest_eigenpair(const Mat3& m, double& smallest, double& middle, Vec3& v
   const double scale = m.cwiseAbs().maxCoeff();
   // Start below every eigenvalue: at 0 when c0, c1, c2 >= 0 (then the polynomial is negative
   // for every l < 0, so no eigenvalue is: a covariance), else at the Gershgorin bound.
+  // A coefficient below zero by rounding only (a line's or a plane's c0, c1 are sums of products
+  // that cancel to zero, rounded differently with fused multiply-adds) still counts as >= 0.
+  const double round_off = 64.0 * std::numeric_limits<double>::epsilon();
+  const bool covariance =
+      c0 >= -round_off * scale * scale * scale && c1 >= -round_off * scale * scale && c2 >= 0.0;
   double l = 0.0;
-  if (!(c0 >= 0.0 && c1 >= 0.0 && c2 >= 0.0)) {
+  if (!covariance) {
     for (int r = 0; r < 3; ++r) {
       l = std::min(l, m(r, r) - (m.row(r).cwiseAbs().sum() - std::abs(m(r, r))));
     }
@@ -100,7 +108,16 @@ void smallest_eigenpair(const Mat3& m, double& smallest, double& middle, Vec3& v
   const double n01 = c01.squaredNorm();
   const double n02 = c02.squaredNorm();
   const double n12 = c12.squaredNorm();
-  if (n01 >= n02 && n01 >= n12 && n01 > 0.0) {
+  // Rows parallel to rounding (a double smallest eigenvalue: a line's covariance): the cross
+  // products are rounding noise, not orthogonal to the rows (with fused multiply-adds, as on
+  // aarch64, they are not even exactly zero); any unit vector orthogonal to the longest row is
+  // then an eigenvector. Such a patch is below kMinPlanarSpread_m2 and no plane.
+  Eigen::Index longest = 0;
+  const double row_max = s.rowwise().squaredNorm().maxCoeff(&longest);
+  const double n_max = std::max({n01, n02, n12});
+  if (n_max > 0.0 && std::sqrt(n_max) <= kParallelRows * row_max) {
+    vector = s.row(longest).transpose().unitOrthogonal();
+  } else if (n01 >= n02 && n01 >= n12 && n01 > 0.0) {
     vector = c01 * (1.0 / std::sqrt(n01));
   } else if (n02 >= n12 && n02 > 0.0) {
     vector = c02 * (1.0 / std::sqrt(n02));
