@@ -54,8 +54,9 @@ if(TARGET liod AND TARGET liod-echo)
                 LABELS integration daemon TIMEOUT 300)
   target_compile_definitions(test_daemon_frames PRIVATE
                              LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
+                             LIOD_REPLAY_BIN="$<TARGET_FILE:liod-replay>"
                              LIOD_BIN="$<TARGET_FILE:liod>")
-  add_dependencies(test_daemon_frames liod-sim liod)
+  add_dependencies(test_daemon_frames liod-sim liod-replay liod)
   # The live pipeline in-process under a counting allocator: no allocation on the hot path.
   liod_add_test(test_daemon_alloc SOURCES test_daemon_alloc.cpp
                 DEPS liod_app liod_config liod_drivers_io LABELS integration daemon TIMEOUT 300)
@@ -199,3 +200,19 @@ if(TARGET liod AND TARGET liod-echo)
   target_compile_definitions(test_latency_tool PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>")
   add_dependencies(test_latency_tool liod-sim liod liod-echo liod-udp-replay)
 endif()
+# Localisation on a prior map through LiveOdometry (issue 17): relocalisation from 10 m and any
+# yaw, no fix on a map of another place, a kidnapping, a pose request.
+liod_add_test(test_map_localization SOURCES test_map_localization.cpp DEPS liod_core liod_sim
+              liod_eval LABELS integration core TIMEOUT 300)
+# liod-sim --bag (issue 18): its MCAP and rosbag2 sqlite3 output against the recording directory.
+liod_add_test(test_liod_sim_bag SOURCES test_liod_sim_bag.cpp
+              DEPS liod_bag liod_dataset LABELS integration sim bag TIMEOUT 120)
+target_compile_definitions(test_liod_sim_bag PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>")
+add_dependencies(test_liod_sim_bag liod-sim)
+# liod-replay on a ROS 1 bag written from a liod-sim recording (issue 18).
+liod_add_test(test_bag_replay SOURCES test_bag_replay.cpp
+              DEPS liod_dataset nlohmann_json::nlohmann_json bz2 lz4 LABELS integration bag
+              TIMEOUT 120)
+target_compile_definitions(test_bag_replay PRIVATE LIOD_SIM_BIN="$<TARGET_FILE:liod-sim>"
+                                                   LIOD_REPLAY_BIN="$<TARGET_FILE:liod-replay>")
+add_dependencies(test_bag_replay liod-sim liod-replay)
