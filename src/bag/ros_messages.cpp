@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -66,47 +67,31 @@ struct Field {
   std::uint32_t count = 0;
 };
 
-/// Reads one field value of a point as double.
+/// Reads one field value of a point as double. The bytes are assembled into an integer in the
+/// message's byte order (is_bigendian), so the host's byte order does not matter.
 double read_value(const std::uint8_t* p, std::uint8_t type, bool big_endian) {
-  std::array<std::uint8_t, 8> b{};
   const std::size_t n = kTypeSize[type];
-  std::memcpy(b.data(), p, n);
-  if (big_endian) std::reverse(b.begin(), b.begin() + static_cast<std::ptrdiff_t>(n));
+  std::uint64_t u = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    u = (u << 8U) | p[big_endian ? i : n - 1 - i];  // most significant byte first
+  }
   switch (type) {
     case 1:
-      return static_cast<std::int8_t>(b[0]);
+      return static_cast<std::int8_t>(static_cast<std::uint8_t>(u));
     case 2:
-      return b[0];
-    case 3: {
-      std::int16_t v;
-      std::memcpy(&v, b.data(), 2);
-      return v;
-    }
-    case 4: {
-      std::uint16_t v;
-      std::memcpy(&v, b.data(), 2);
-      return v;
-    }
-    case 5: {
-      std::int32_t v;
-      std::memcpy(&v, b.data(), 4);
-      return v;
-    }
-    case 6: {
-      std::uint32_t v;
-      std::memcpy(&v, b.data(), 4);
-      return v;
-    }
-    case 7: {
-      float v;
-      std::memcpy(&v, b.data(), 4);
-      return v;
-    }
-    default: {
-      double v;
-      std::memcpy(&v, b.data(), 8);
-      return v;
-    }
+      return static_cast<std::uint8_t>(u);
+    case 3:
+      return static_cast<std::int16_t>(static_cast<std::uint16_t>(u));
+    case 4:
+      return static_cast<std::uint16_t>(u);
+    case 5:
+      return static_cast<std::int32_t>(static_cast<std::uint32_t>(u));
+    case 6:
+      return static_cast<std::uint32_t>(u);
+    case 7:
+      return std::bit_cast<float>(static_cast<std::uint32_t>(u));
+    default:
+      return std::bit_cast<double>(u);
   }
 }
 
