@@ -7,6 +7,7 @@
 #include <bzlib.h>
 #include <lz4frame.h>
 
+#include <bit>
 #include <cstdint>
 #include <cstring>
 #include <fstream>
@@ -148,7 +149,10 @@ inline std::vector<std::uint8_t> make_cloud(bag::Encoding e, std::int64_t stamp_
           break;
       }
       const std::size_t n = datatype_size(fields[f].datatype);
-      if (big_endian) std::reverse(tmp, tmp + n);
+      // tmp holds the host's byte order; the message's is is_bigendian.
+      if (big_endian != (std::endian::native == std::endian::big)) {
+        for (std::size_t i = 0; i < n / 2; ++i) std::swap(tmp[i], tmp[n - 1 - i]);
+      }
       data.insert(data.end(), tmp, tmp + n);
     }
   }
