@@ -177,9 +177,10 @@ mapping:
   # allowed: true or false
   save_on_exit: true
 
-  # Odometry mode: the points the moving local map (mapping.cube_side_length) trims are kept in
-  # memory (12 bytes each: 1.7 MB per km of a street at filter_size_map 0.5), so that a saved map
-  # (mapping.save_map, liod-replay --save-map) holds the whole run; false saves the local map only.
+  # Odometry and mapping_on_prior: the points the moving local map (mapping.cube_side_length)
+  # trims are kept in memory (12 bytes each: 1.7 MB per km of a street at filter_size_map 0.5), so
+  # that a saved map (mapping.save_map, liod-replay --save-map) holds the whole run; false saves
+  # the local map only.
   # unit: - | default: true
   # allowed: true or false
   keep_trimmed: true

@@ -198,7 +198,8 @@ void register_odometry_keys(ConfigRegistry& registry) {
       [](auto& c) -> auto& { return c.odometry.map.save_on_exit; });
   add(
       {.path = "mapping.keep_trimmed",
-       .description = "Odometry mode: the points the moving local map (mapping.cube_side_length) "
+       .description = "Odometry and mapping_on_prior: the points the moving local map "
+                      "(mapping.cube_side_length) "
                       "trims are kept in memory (12 bytes each: 1.7 MB per km of a street at "
                       "filter_size_map 0.5), so that a saved map (mapping.save_map, liod-replay "
                       "--save-map) holds the whole run; false saves the local map only."},

@@ -347,7 +347,8 @@ PriorMapTiles::PriorMapTiles(std::filesystem::path path, MapFileIndex index, dou
     : path_(std::move(path)),
       index_(std::move(index)),
       radius_m_(radius_m),
-      loaded_(index_.tiles.size(), 0) {}
+      loaded_(index_.tiles.size(), 0),
+      edited_(index_.tiles.size(), 0) {}
 
 double PriorMapTiles::distance(const MapTile& t, const Eigen::Vector3d& p) const {
   if (!index_.liod_map) return 0.0;  // another tool's PCD: one tile, always in range
@@ -362,17 +363,25 @@ std::expected<void, std::string> PriorMapTiles::update(const Eigen::Vector3d& po
                                                        std::vector<MapTile>& dropped) {
   added.clear();
   dropped.clear();
+  dropped_i_.clear();
+  edited_i_.clear();
   load_.assign(index_.tiles.size(), 0);
   bool any = false;
   const double keep_m = radius_m_ + (index_.liod_map ? index_.info.tile_side_m : 0.0);
   for (std::size_t i = 0; i < index_.tiles.size(); ++i) {
     const double d = distance(index_.tiles[i], position);
     if (loaded_[i] == 0 && d <= radius_m_) {
+      if (edited_[i] != 0) {
+        loaded_[i] = 1;  // the caller's points, not the file's
+        edited_i_.push_back(i);
+        continue;
+      }
       load_[i] = 1;
       any = true;
     } else if (loaded_[i] != 0 && d > keep_m) {
       loaded_[i] = 0;
       dropped.push_back(index_.tiles[i]);
+      dropped_i_.push_back(i);
     }
   }
   if (!any) return {};
@@ -392,7 +401,8 @@ std::expected<void, std::string> PriorMapTiles::read_unloaded(
   return read_map_tiles(
       path_, index_,
       [&](const MapTile& t) {
-        return loaded_[static_cast<std::size_t>(&t - index_.tiles.data())] == 0;
+        const auto i = static_cast<std::size_t>(&t - index_.tiles.data());
+        return loaded_[i] == 0 && edited_[i] == 0;
       },
       out);
 }

@@ -203,7 +203,7 @@ endif()
 # Localisation on a prior map through LiveOdometry (issue 17): relocalisation from 10 m and any
 # yaw, no fix on a map of another place, a kidnapping, a pose request.
 liod_add_test(test_map_localization SOURCES test_map_localization.cpp DEPS liod_core liod_sim
-              liod_eval LABELS integration core TIMEOUT 300)
+              liod_eval liod_setup liod_dataset LABELS integration core TIMEOUT 300)
 # liod-sim --bag (issue 18): its MCAP and rosbag2 sqlite3 output against the recording directory.
 liod_add_test(test_liod_sim_bag SOURCES test_liod_sim_bag.cpp
               DEPS liod_bag liod_dataset LABELS integration sim bag TIMEOUT 120)

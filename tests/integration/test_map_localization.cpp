@@ -4,16 +4,20 @@
 // in the map frame: pass A's estimate is aligned to the ground truth once, and that alignment is
 // applied unchanged to pass B (the map's frame, not a fit of B).
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "integration/sim_bundles.hpp"
 #include "liod/core/live_odometry.hpp"
+#include "liod/dataset/map_file.hpp"
 #include "liod/eval/metrics.hpp"
+#include "liod/setup/prior_map.hpp"
 #include "liod/sim/simulation.hpp"
 
 namespace liod {
@@ -289,6 +293,57 @@ TEST(MapLocalization, APoseRequestRelocalisesAroundIt) {
   EXPECT_EQ(r.counters.localization_state, LocalizationState::kTracking);
   ASSERT_GT(r.poses.size(), 20U);
   EXPECT_LT(max_error_m(r.poses, b, s.map_to_scene), 0.05);
+}
+
+TEST(MapLocalization, MappingOnPriorKeepsWhatADroppedTileGained) {
+  // mapping_on_prior: tile A (around (10, 10)) is loaded and extended by 40 points (as scans
+  // would), then dropped when the sensor goes to tile B 500 m away: the save holds A with its
+  // additions; back at A, the estimator gets A with them again, not the file's A.
+  const std::filesystem::path file = std::filesystem::temp_directory_path() /
+                                     ("liod_prior_edit_" + std::to_string(::getpid()) + ".pcd");
+  std::vector<Eigen::Vector3f> prior;
+  for (float i = 0.0F; i < 10.0F; i += 1.0F) {
+    for (float j = 0.0F; j < 10.0F; j += 1.0F) {
+      prior.emplace_back(2.0F + 1.5F * i, 2.0F + 1.5F * j, 0.0F);    // tile A
+      prior.emplace_back(482.0F + 1.5F * i, 2.0F + 1.5F * j, 0.0F);  // tile B
+    }
+  }
+  ASSERT_TRUE(dataset::write_map(file, prior, {}));
+  MapConfig m;
+  m.mode = MapMode::kMappingOnPrior;
+  m.prior_map = file.string();
+  m.prior_tile_radius = 50.0;
+  auto keeper = setup::PriorMapKeeper::open(m);
+  ASSERT_TRUE(keeper && keeper->has_value()) << (keeper ? "" : keeper.error());
+  OdometryConfig oc = odometry_config(MapMode::kMappingOnPrior);
+  auto odo = Odometry::create(oc);
+  ASSERT_TRUE(odo);
+  ASSERT_TRUE((*keeper)->update(*odo, Eigen::Vector3d(10, 10, 0)));
+  EXPECT_EQ(odo->map_size(), 100U);
+  std::vector<Eigen::Vector3f> gained;
+  for (float i = 0.0F; i < 8.0F; i += 1.0F) {
+    for (float j = 0.0F; j < 5.0F; j += 1.0F) gained.emplace_back(2.25F + i, 3.25F + j, 2.25F);
+  }
+  EXPECT_EQ(odo->add_map_points(gained), 40U);
+  ASSERT_TRUE((*keeper)->update(*odo, Eigen::Vector3d(490, 10, 0)));
+  EXPECT_EQ(odo->map_size(), 100U) << "B alone";
+  EXPECT_EQ((*keeper)->edited_tiles(), 1U);
+  std::vector<Eigen::Vector3f> unloaded;
+  ASSERT_TRUE((*keeper)->append_unloaded(unloaded));
+  EXPECT_EQ(unloaded.size(), 140U) << "A as it was extended";
+  const auto has = [](const std::vector<Eigen::Vector3f>& v, const Eigen::Vector3f& p) {
+    return std::any_of(v.begin(), v.end(), [&](const auto& q) { return (q - p).norm() < 1e-4F; });
+  };
+  for (const auto& g : gained) EXPECT_TRUE(has(unloaded, g));
+  ASSERT_TRUE((*keeper)->update(*odo, Eigen::Vector3d(10, 10, 0)));
+  EXPECT_EQ(odo->map_size(), 140U) << "A back, with what it gained";
+  std::vector<Eigen::Vector3f> now;
+  odo->map_points(now);
+  for (const auto& g : gained) EXPECT_TRUE(has(now, g));
+  unloaded.clear();
+  ASSERT_TRUE((*keeper)->append_unloaded(unloaded));
+  EXPECT_EQ(unloaded.size(), 100U) << "B from the file";
+  std::filesystem::remove(file);
 }
 
 }  // namespace

@@ -165,7 +165,8 @@ class Odometry {
   /// first): for tests and tools, not the hot path.
   void map_points(std::vector<Eigen::Vector3f>& out) const;
   /// The map of the whole run, for saving: the local map's points and, with mapping.keep_trimmed
-  /// (odometry mode), those its moves trimmed away since the start (or the last reset).
+  /// (odometry, mapping_on_prior), those its moves trimmed away since the start (or the last
+  /// reset).
   void full_map_points(std::vector<Eigen::Vector3f>& out) const;
   /// Forget the state and the map (e.g. after a clock jump); starts initialising again. With a
   /// prior map (mapping.mode localization, mapping_on_prior) the map is kept and the next run

@@ -94,7 +94,7 @@ struct MapConfig {
   /// stops cleanly (never in localization: the prior map is unchanged). Read by the daemon.
   std::string save_map;
   bool save_on_exit = true;
-  /// Odometry mode: keep the points the moving local map trims (in memory, 12 bytes each), so
+  /// Odometry and mapping_on_prior: keep the points the moving local map trims (12 bytes each), so
   /// that a saved map holds the whole run, not only the last cube_side_length
   /// (mapping.keep_trimmed).
   bool keep_trimmed = true;

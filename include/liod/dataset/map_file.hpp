@@ -100,11 +100,21 @@ class PriorMapTiles {
                                           std::vector<Eigen::Vector3f>& added,
                                           std::vector<MapTile>& dropped);
 
-  /// Appends to `out` the points of the tiles not loaded now (for a save that keeps them).
+  /// Appends to `out` the points of the tiles not loaded now (for a save that keeps them), except
+  /// the edited ones (their points are the caller's).
   std::expected<void, std::string> read_unloaded(std::vector<Eigen::Vector3f>& out) const;
+
+  /// Tile `i` (of index().tiles) is the caller's from now on (mapping_on_prior: extended, then
+  /// dropped): update() no longer reads it from the file, it lists it in last_loaded_edited().
+  void set_edited(std::size_t i) { edited_[i] = 1; }
+  [[nodiscard]] bool edited(std::size_t i) const { return edited_[i] != 0; }
+  /// The last update()'s dropped tiles and its newly wanted edited ones (indices of index().tiles).
+  [[nodiscard]] const std::vector<std::size_t>& last_dropped() const { return dropped_i_; }
+  [[nodiscard]] const std::vector<std::size_t>& last_loaded_edited() const { return edited_i_; }
 
   const MapFileIndex& index() const { return index_; }
   std::size_t loaded_tiles() const;
+  [[nodiscard]] bool loaded(std::size_t i) const { return loaded_[i] != 0; }
   std::uint64_t loaded_points() const;
 
  private:
@@ -117,6 +127,9 @@ class PriorMapTiles {
   double radius_m_;
   std::vector<std::uint8_t> loaded_;  ///< per tile of index_
   std::vector<std::uint8_t> load_;    ///< per tile, to be read by the update in progress
+  std::vector<std::uint8_t> edited_;  ///< per tile: set_edited()
+  std::vector<std::size_t> dropped_i_;
+  std::vector<std::size_t> edited_i_;
 };
 
 }  // namespace liod::dataset
