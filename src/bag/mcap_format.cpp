@@ -16,8 +16,9 @@ std::array<std::uint32_t, 256> make_crc_table() {
   return t;
 }
 
-// Chunks larger than this are refused (a corrupt size field must not allocate the machine away).
-constexpr std::uint64_t kMaxChunkBytes = 1ULL << 32U;
+// Chunks larger than this are refused before anything is allocated (a corrupt size field must
+// not take the memory; writers use chunks of a few MiB: the mcap library 768 KiB, liod 4 MiB).
+constexpr std::uint64_t kMaxChunkBytes = 256ULL << 20U;
 
 }  // namespace
 
@@ -33,7 +34,7 @@ std::expected<std::vector<std::uint8_t>, std::string> decompress(std::string_vie
                                                                  std::uint64_t uncompressed_size) {
   if (uncompressed_size > kMaxChunkBytes) {
     return std::unexpected("chunk of " + std::to_string(uncompressed_size) +
-                           " bytes uncompressed: over the 4 GiB limit");
+                           " bytes uncompressed: over the 256 MiB limit");
   }
   const auto n = static_cast<std::size_t>(uncompressed_size);
   if (compression.empty()) {

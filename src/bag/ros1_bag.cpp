@@ -41,7 +41,12 @@ constexpr std::uint8_t kOpChunkInfo = 0x06;
 constexpr std::uint8_t kOpConnection = 0x07;
 /// Sanity bound of one record's header or a chunk's uncompressed size (corrupt lengths).
 constexpr std::uint64_t kMaxHeader = 1U << 24;
-constexpr std::uint64_t kMaxChunk = 1ULL << 31;
+/// Chunks declaring more than this uncompressed are refused before anything is allocated:
+/// rosbag writes 768 KiB chunks by default (--chunksize), so 256 MiB is far beyond real bags and
+/// keeps a corrupt size field from taking the memory.
+constexpr std::uint64_t kMaxChunk = 256ULL << 20;
+/// An LZ4 frame expands at most about 255 times (plus its headers).
+constexpr std::uint64_t kMaxLz4Ratio = 255;
 
 std::uint32_t le32(const std::uint8_t* p) {
   std::uint32_t v = 0;
@@ -167,9 +172,16 @@ struct Chunk {
 std::expected<std::vector<std::uint8_t>, std::string> decompress(std::string_view compression,
                                                                  std::span<const std::uint8_t> in,
                                                                  std::uint32_t size) {
+  // The declared size is checked against what the data can give before it is allocated.
+  if (compression == "none" && in.size() != size) {
+    return std::unexpected("plain chunk size differs from its data");
+  }
+  if (compression == "lz4" && size > kMaxLz4Ratio * in.size() + 65536) {
+    return std::unexpected("lz4 chunk declares " + std::to_string(size) + " bytes from " +
+                           std::to_string(in.size()) + ": more than LZ4 can expand to");
+  }
   std::vector<std::uint8_t> out(size);
   if (compression == "none") {
-    if (in.size() != size) return std::unexpected("plain chunk size differs from its data");
     std::copy(in.begin(), in.end(), out.begin());
     return out;
   }
@@ -536,7 +548,10 @@ class Ros1BagReader final : public BagReader {
     auto comp = r.fields.get("compression");
     auto size = r.fields.u32("size");
     if (!comp || !size) return std::unexpected("malformed chunk header before " + at(r.data_pos));
-    if (*size > kMaxChunk) return std::unexpected("chunk size implausible at " + at(r.data_pos));
+    if (*size > kMaxChunk) {
+      return std::unexpected("chunk of " + std::to_string(*size) +
+                             " bytes (more than 256 MiB) at " + at(r.data_pos));
+    }
     auto raw = read_data(r);
     if (!raw) return raw;
     auto d = decompress(*comp, *raw, *size);
