@@ -127,9 +127,13 @@ TEST(UdpReceiver, BatchesStampsAndOrder) {
   }
   EXPECT_EQ(batch_sizes, (std::vector<std::size_t>{16, 16, 8}));
   ASSERT_EQ(stamps.size(), kCount);
+  // The kernel stamps a datagram with its own reading of the real-time clock, the test reads it
+  // through the vDSO: on a virtual machine the two were seen 130 us apart (a stamp after the
+  // time read once every send had returned). They must agree to within 5 ms, and stay ordered.
+  constexpr liod::StampNs kClockReadingsApartNs = 5'000'000;
   for (std::size_t i = 0; i < stamps.size(); ++i) {
-    EXPECT_GE(stamps[i], before_ns);
-    EXPECT_LE(stamps[i], after_ns);
+    EXPECT_GE(stamps[i], before_ns - kClockReadingsApartNs);
+    EXPECT_LE(stamps[i], after_ns + kClockReadingsApartNs);
     if (i > 0) {
       EXPECT_GE(stamps[i], stamps[i - 1]);
     }
