@@ -25,12 +25,27 @@ EstimatorStage::~EstimatorStage() {
   if (saver_.joinable()) saver_.join();
 }
 
-/// The map's points, with a prior map's tiles not loaded now (mapping_on_prior keeps them);
-/// an unreadable prior file leaves them out (the save then holds the loaded part only).
-std::vector<Eigen::Vector3f> EstimatorStage::map_copy() const {
+namespace {
+
+/// The points as liod's map file (atomically), stamped with this version: the points written.
+std::expected<std::size_t, std::string> write_map_file(const std::filesystem::path& path,
+                                                       const std::vector<Eigen::Vector3f>& points) {
+  dataset::MapFileInfo info;
+  info.liod_version = setup::version();
+  if (auto ok = dataset::write_map(path, points, info); !ok) return std::unexpected(ok.error());
+  return points.size();
+}
+
+}  // namespace
+
+/// The whole run's map, with a prior map's tiles not loaded now (mapping_on_prior keeps them);
+/// an unreadable prior file is an error (a save without those tiles would lose them).
+std::expected<std::vector<Eigen::Vector3f>, std::string> EstimatorStage::map_copy() const {
   std::vector<Eigen::Vector3f> points;
   live_.odometry().full_map_points(points);
-  if (prior_.has_value()) (void)prior_->append_unloaded(points);
+  if (prior_.has_value()) {
+    if (auto ok = prior_->append_unloaded(points); !ok) return std::unexpected(ok.error());
+  }
   return points;
 }
 
@@ -64,16 +79,18 @@ void EstimatorStage::start_requested_save() {
   }
   if (saver_.joinable()) saver_.join();  // the previous one has finished (saving_ was false)
   const auto t0 = std::chrono::steady_clock::now();
-  std::vector<Eigen::Vector3f> points = map_copy();
+  auto points = map_copy();
   const double copy_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  saver_ = std::thread([this, path, copy_ms, points = std::move(points)] {
+  if (!points) {
+    const std::lock_guard lock(save_mutex_);
+    save_outcome_ = MapSaveOutcome{path.string(), std::unexpected(points.error()), copy_ms, 0.0};
+    saving_.store(false, std::memory_order_release);
+    return;
+  }
+  saver_ = std::thread([this, path, copy_ms, points = std::move(*points)] {
     const auto t1 = std::chrono::steady_clock::now();
-    dataset::MapFileInfo info;
-    info.liod_version = setup::version();
-    MapSaveOutcome o{path, points.size(), copy_ms, 0.0};
-    if (auto ok = dataset::write_map(path, points, info); !ok)
-      o.points = std::unexpected(ok.error());
+    MapSaveOutcome o{path.string(), write_map_file(path, points), copy_ms, 0.0};
     o.write_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count();
     const std::lock_guard lock(save_mutex_);
@@ -84,15 +101,9 @@ void EstimatorStage::start_requested_save() {
 
 std::expected<std::size_t, std::string> EstimatorStage::save_map(
     const std::filesystem::path& path) const {
-  std::vector<Eigen::Vector3f> points;
-  live_.odometry().full_map_points(points);
-  if (prior_.has_value()) {
-    if (auto ok = prior_->append_unloaded(points); !ok) return std::unexpected(ok.error());
-  }
-  dataset::MapFileInfo info;
-  info.liod_version = setup::version();
-  if (auto ok = dataset::write_map(path, points, info); !ok) return std::unexpected(ok.error());
-  return points.size();
+  auto points = map_copy();
+  if (!points) return std::unexpected(points.error());
+  return write_map_file(path, *points);
 }
 
 void EstimatorStage::take_pose_requests(std::shared_ptr<publish::PoseRequestSlot> slot,

@@ -106,7 +106,7 @@ class EstimatorStage {
   void push_output(Output&& o);
   void take_pose_request();
   void start_requested_save();
-  std::vector<Eigen::Vector3f> map_copy() const;
+  std::expected<std::vector<Eigen::Vector3f>, std::string> map_copy() const;
   void report_localization();
 
   LiveOdometry live_;

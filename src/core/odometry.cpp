@@ -151,9 +151,10 @@ struct Odometry::Impl {
     for (std::size_t i = 0; i < body.size(); ++i) world[i] = Rf * body[i] + tf;
   }
 
-  /// mapping.keep_trimmed (odometry, mapping_on_prior): the points of a slab about to leave the local map are
-  /// kept, so that a saved map holds the whole run (full_map_points). A rare event (every few
-  /// hundred metres with the default cube): the map is flattened once per move (`flattened`).
+  /// mapping.keep_trimmed (odometry, mapping_on_prior): the points of a slab about to leave the
+  /// local map are kept, so that a saved map holds the whole run (full_map_points). A rare event
+  /// (every few hundred metres with the default cube): the map is flattened once per move
+  /// (`flattened`).
   void keep_trimmed(const Aabb3f& cut, bool flattened) {
     if (!config.map.keep_trimmed || config.map.mode == MapMode::kLocalization) return;
     if (!flattened) map.flatten(trim_scratch);

@@ -86,6 +86,17 @@ void set_transform(geometry_msgs_msg_dds__Transform_& out, const RigidTransform&
   out.rotation = {q.x(), q.y(), q.z(), q.w()};
 }
 
+/// A TFMessage whose one transform (parent -> child) is `ts`, reused for every write.
+void one_transform(tf2_msgs_msg_dds__TFMessage_& msg, geometry_msgs_msg_dds__TransformStamped_& ts,
+                   const std::string& parent, const std::string& child) {
+  msg.transforms._buffer = &ts;
+  msg.transforms._length = 1;
+  msg.transforms._maximum = 1;
+  msg.transforms._release = false;
+  ts.header.frame_id = c_str(parent);
+  ts.child_frame_id = c_str(child);
+}
+
 }  // namespace
 
 struct DdsPublisher::Impl {
@@ -302,12 +313,7 @@ DdsPublisher::~DdsPublisher() = default;
 /// messages).
 void DdsPublisher::Impl::init_samples() {
   Impl& m = *this;
-  m.tf.transforms._buffer = &m.tf_transform;
-  m.tf.transforms._length = 1;
-  m.tf.transforms._maximum = 1;
-  m.tf.transforms._release = false;
-  m.tf_transform.header.frame_id = c_str(m.config.odom_frame);
-  m.tf_transform.child_frame_id = c_str(m.config.base_frame);
+  one_transform(m.tf, m.tf_transform, m.config.odom_frame, m.config.base_frame);
   for (std::uint32_t i = 0; i < kCloudFieldCount; ++i) {
     m.cloud_fields[i] = {c_str(m.cloud_field_names[i]), i * std::uint32_t{sizeof(float)},
                          kPointFieldFloat32, 1};
@@ -322,12 +328,7 @@ void DdsPublisher::Impl::init_samples() {
   m.cloud.point_step = kCloudPointStep;
   m.cloud.is_dense = true;
   m.diagnostics.header.frame_id = c_str(m.empty_frame);  // as ROS diagnostic publishers do
-  m.tf_map.transforms._buffer = &m.tf_map_transform;
-  m.tf_map.transforms._length = 1;
-  m.tf_map.transforms._maximum = 1;
-  m.tf_map.transforms._release = false;
-  m.tf_map_transform.header.frame_id = c_str(m.config.map_frame);
-  m.tf_map_transform.child_frame_id = c_str(m.config.odom_frame);
+  one_transform(m.tf_map, m.tf_map_transform, m.config.map_frame, m.config.odom_frame);
   m.map_pose.header.frame_id = c_str(m.config.map_frame);
   m.init_frame_samples();
 }
